@@ -1,0 +1,64 @@
+cmake_minimum_required(VERSION 3.25)
+project(furrow VERSION 0.1.0 LANGUAGES CXX)
+
+option(FURROW_BUILD_APP "Build the SDL2 + ImGui app" OFF)
+option(FURROW_BUILD_HEADLESS "Build the furrow command line (headless runs)" ON)
+option(FURROW_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(FURROW_BUILD_BENCH "Build the Google Benchmark suite" ON)
+option(FURROW_WERROR "Treat warnings as errors" OFF)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+# Release builds target any x86-64 machine with AVX2 and FMA (never -march=native).
+set(FURROW_ARCH_FLAGS "")
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  set(FURROW_ARCH_FLAGS -mavx2 -mfma)
+endif()
+
+add_library(furrow_warnings INTERFACE)
+target_compile_options(furrow_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow=local)
+if(FURROW_WERROR)
+  target_compile_options(furrow_warnings INTERFACE -Werror)
+endif()
+
+find_package(Threads REQUIRED)
+
+# The physics library: no OpenGL, SDL, ImGui or file formats in it.
+add_library(furrow_engine
+  engine/src/bed.cpp
+  engine/src/contact_law.cpp
+  engine/src/contacts.cpp
+  engine/src/integrate.cpp
+  engine/src/neighbor_list.cpp
+  engine/src/observables.cpp
+  engine/src/plow.cpp
+  engine/src/state.cpp
+  engine/src/thread_pool.cpp
+  engine/src/world.cpp)
+target_include_directories(furrow_engine PUBLIC engine/include PRIVATE engine/src)
+target_compile_options(furrow_engine PRIVATE ${FURROW_ARCH_FLAGS})
+target_link_libraries(furrow_engine PUBLIC Threads::Threads PRIVATE furrow_warnings)
+
+# File formats beside the engine: bed files, scene files, outputs.
+add_library(furrow_io io/bed_file.cpp)
+target_include_directories(furrow_io PUBLIC io)
+target_link_libraries(furrow_io PUBLIC furrow_engine PRIVATE furrow_warnings)
+
+if(FURROW_BUILD_HEADLESS)
+  add_executable(furrow app/main.cpp)
+  target_link_libraries(furrow PRIVATE furrow_engine furrow_io furrow_warnings)
+endif()
+
+if(FURROW_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+if(FURROW_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,51 @@
+// furrow — the contact law's pair constants and its analytic two-body solution.
+//
+// Normal force (paper Eq. 1): F_n = 2 (k r / R) delta + (eta R / (2 r)) d(delta)/dt, clipped at F_n >= 0,
+// with R = 1/2 the mean radius and 1/r = 1/r_i + 1/r_j (a wall or a frozen grain counts with its own radius;
+// a flat wall has infinite radius).
+#pragma once
+
+#include "furrow/params.h"
+
+namespace furrow {
+
+/// Mean grain radius R (unit: d).
+inline constexpr double kMeanRadius = 0.5;
+
+/// Spring constant of a pair, 2 k r / R (unit: m̄ g / d). reducedRadius is r (unit: d).
+inline double normalStiffness(double k, double reducedRadius) { return 2.0 * k * reducedRadius / kMeanRadius; }
+
+/// Dashpot constant of a pair, eta R / (2 r) (unit: m̄ sqrt(g / d)).
+inline double normalDamping(double eta, double reducedRadius) { return eta * kMeanRadius / (2.0 * reducedRadius); }
+
+/// Collision time of two mean disks, tau = pi sqrt(m̄ / (2 k)) (unit: sqrt(d / g)).
+double collisionTime(double k);
+
+/// The analytic head-on collision of a linear spring-dashpot with the force clipped at zero.
+struct PairCollision {
+    double naturalFrequency = 0;   ///< omega_0 = sqrt(k_n / m_eff) (unit: sqrt(g / d))
+    double dampingRatio = 0;       ///< zeta = c_n / (2 sqrt(k_n m_eff)) (dimensionless)
+    double restitution = 0;        ///< e = separation speed / approach speed, with clipping (dimensionless)
+    double unclippedRestitution = 0;  ///< exp(-pi zeta / sqrt(1 - zeta^2)) (dimensionless)
+    double forceDuration = 0;      ///< time from first touch to F_n = 0 (unit: sqrt(d / g))
+    double contactDuration = 0;    ///< time from first touch to delta = 0 again (unit: sqrt(d / g))
+    double stableTimeStep = 0;     ///< velocity-Verlet limit 2 (sqrt(1 + zeta^2) - zeta) / omega_0 (unit: sqrt(d / g))
+};
+
+/// Solves the two-body collision for spring kn, dashpot cn and reduced mass mEff (any units, consistent).
+PairCollision analyzeCollision(double kn, double cn, double mEff);
+
+/// eta such that two mean disks (r = R/2, m_eff = 1/2) collide with restitution e, clipping included.
+/// Solved by bisection on analyzeCollision; e = 1 gives eta = 0.
+double etaForRestitution(double k, double restitution);
+
+/// The eta a material uses: the literal one, or the one derived from its restitution (default e = 0.8).
+double resolvedEta(const MaterialParams& material);
+
+/// Mass of a grain of radius r in a bed of polydispersity p: mass ∝ area, mean mass 1 (unit: m̄).
+double grainMass(double radius, double polydispersity);
+
+/// Areal density of grain material, mass per unit area (unit: m̄ / d^2).
+double materialDensity(double polydispersity);
+
+}  // namespace furrow

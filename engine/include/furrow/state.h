@@ -1,0 +1,91 @@
+// furrow — the simulation state: plain arrays, saved and restored exactly.
+//
+// Design note: bodies live in one structure-of-arrays, in three contiguous ranges,
+//   [0, grainCount)                         dynamic grains (integrated),
+//   [grainCount, grainCount + floorCount)   frozen floor grains (never move),
+//   [.. , bodyCount)                        plow disks (kinematic: position imposed).
+// so one neighbour list and one contact kernel serve every contact kind, and the hot loops run over
+// the grains only. Dynamic grains are reordered by a periodic spatial sort; grainId keeps each
+// grain's identity across sorts (outputs are written in id order).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+namespace furrow {
+
+/// Phase of the plow's imposed motion.
+enum class PlowPhase : std::int32_t {
+    lowering = 0,  ///< moving down at the lowering speed towards the target tip height
+    holding = 1,   ///< at the target tip height
+};
+
+/// The plow's imposed kinematics (a rigid body with prescribed velocity, no rotation).
+struct PlowState {
+    double tipX = 0;          ///< tip x, not wrapped (unit: d)
+    double tipY = 0;          ///< tip height (unit: d)
+    double velocityX = 0;     ///< (unit: sqrt(g d))
+    double velocityY = 0;     ///< (unit: sqrt(g d))
+    double targetTipY = 0;    ///< tip height held after lowering (unit: d)
+    PlowPhase phase = PlowPhase::lowering;
+};
+
+/// Running integrals of the energy budget (MODEL.md, "Energy").
+struct EnergyLedger {
+    double initialEnergy = 0;            ///< total energy when the ledger was started (unit: m̄ g d)
+    double injectedWork = 0;             ///< integral of P_i (unit: m̄ g d)
+    double collisionalDissipation = 0;   ///< integral of P_c (unit: m̄ g d)
+    double frictionalDissipation = 0;    ///< integral of P_f (unit: m̄ g d)
+    double lastInjectedPower = 0;        ///< P_i at the last step, for the trapezoidal rule (unit: m̄ g sqrt(g d))
+    double lastCollisionalPower = 0;     ///< P_c at the last step
+    double lastFrictionalPower = 0;      ///< P_f at the last step
+};
+
+/// Tangential-spring history of one contact, keyed by the grains' ids (spring model only).
+struct ContactHistory {
+    std::int32_t idA = 0;    ///< id of one body (grain id, or -1 - k for non-grain body k)
+    std::int32_t idB = 0;
+    double springStretch = 0;  ///< xi, accumulated tangential slip (unit: d)
+};
+
+struct State {
+    std::int32_t grainCount = 0;
+    std::int32_t floorCount = 0;
+    std::int32_t plowDiskCount = 0;
+
+    // Per body (bodyCount = grainCount + floorCount + plowDiskCount).
+    std::vector<double> x, y;          ///< centre (unit: d); x in [0, L) after each list rebuild
+    std::vector<double> vx, vy;        ///< velocity (unit: sqrt(g d))
+    std::vector<double> spin;          ///< angular velocity, counter-clockwise (unit: sqrt(g / d))
+    std::vector<double> radius;        ///< (unit: d)
+    std::vector<double> fx, fy;        ///< total force at the current positions (unit: m̄ g)
+    std::vector<double> torque;        ///< (unit: m̄ g d)
+    std::vector<std::int32_t> grainId; ///< identity of each dynamic grain (grains only)
+
+    /// Arc length of each plow disk from the tip along the blade (unit: d).
+    std::vector<double> plowDiskArc;
+    /// Wall-contact spring stretch per grain (flat wall + spring model only) (unit: d).
+    std::vector<double> wallSpringStretch;
+
+    /// Spring-model contact histories; filled by World::captureState, consumed by World::restoreState.
+    std::vector<ContactHistory> contactHistory;
+
+    PlowState plow;
+    EnergyLedger ledger;
+
+    double time = 0;                   ///< (unit: sqrt(d / g))
+    std::int64_t step = 0;
+    double bedSurfaceHeight = 0;       ///< measured after preparation (unit: d)
+    double bedPackingFraction = 0;     ///< bulk packing fraction measured after preparation
+    double moundToeDistance = 0;       ///< tip to toe of the mound, from the last surface profile (unit: d)
+    double avalancheAngle = 0;         ///< slip-face angle theta, running mean of the profiles (unit: degrees)
+
+    std::int32_t bodyCount() const { return grainCount + floorCount + plowDiskCount; }
+    std::int32_t firstPlowDisk() const { return grainCount + floorCount; }
+};
+
+/// A 64-bit FNV-1a hash of every bit of the dynamic state (positions, velocities, spins, forces,
+/// time, plow, ledger), in grain-id order so that it does not depend on the spatial sort.
+std::uint64_t stateHash(const State& state);
+
+}  // namespace furrow

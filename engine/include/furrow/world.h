@@ -1,0 +1,124 @@
+// furrow — the public engine API: a model (parameters and derived constants), a state, and a step.
+//
+//   furrow::World world(scene);      // validates the scene, derives eta, dt, ...
+//   world.prepareBed();              // drop and settle (or place explicit grains)
+//   world.placePlow();               // blade above the measured surface, ready to lower
+//   world.step(1000);                // velocity Verlet, observables every step
+//   world.observables().dragForce;
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "furrow/params.h"
+#include "furrow/state.h"
+
+namespace furrow {
+
+/// A scene parameter out of range: the message names the field, the value and the fix.
+class ParameterError : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+/// The integration blew up (non-finite values or overlaps past the guard). Names step, dt/tau, limit.
+class BlowUpError : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+/// Throws ParameterError for the first out-of-range field of a scene.
+void validateScene(const SceneParams& scene);
+
+/// Immutable derived constants of a scene.
+struct Model {
+    SceneParams scene;
+    double eta = 0;            ///< damping actually used (unit: m̄ sqrt(g / d))
+    double tau = 0;            ///< collision time of two mean disks (unit: sqrt(d / g))
+    double timeStep = 0;       ///< dt (unit: sqrt(d / g))
+    double density = 0;        ///< areal density of grain material (unit: m̄ / d^2)
+    double stableTimeStep = 0; ///< smallest velocity-Verlet limit over the scene's pair kinds (unit: sqrt(d / g))
+    std::string stiffestPair;  ///< which pair kind sets stableTimeStep
+    double maxGrainRadius = 0; ///< (unit: d)
+    double minGrainRadius = 0; ///< (unit: d)
+};
+
+/// Builds the model; throws ParameterError on a bad scene.
+Model makeModel(const SceneParams& scene);
+
+/// Everything measured at one step (MODEL.md, "Measurements").
+struct Observables {
+    double time = 0;                 ///< (unit: sqrt(d / g))
+    std::int64_t step = 0;
+    double plowTipX = 0, plowTipY = 0;   ///< tip position, x not wrapped (unit: d)
+    double liftForce = 0;            ///< F_L, vertical force of the grains on the plow (unit: m̄ g)
+    double dragForce = 0;            ///< F_D, horizontal force opposing the motion (unit: m̄ g)
+    double plowedMassArea = 0;       ///< grains above the tip level between tip and mound toe (unit: m̄)
+    double plowedMassMomentum = 0;   ///< (1/v) sum m_i v_x,i (unit: m̄)
+    double plowedMassGeometric = 0;  ///< ½ rho phi l² sin²α (1/tanα + 1/tanθ) (unit: m̄)
+    double contactLength = 0;        ///< l, mound contact length on the front face (unit: d)
+    double avalancheAngle = 0;       ///< theta of the slip face used by the geometric method (unit: degrees)
+    double moundToeDistance = 0;     ///< tip to toe of the slip face, horizontally (unit: d)
+    double translationalKinetic = 0; ///< (unit: m̄ g d)
+    double rotationalKinetic = 0;    ///< (unit: m̄ g d)
+    double gravitational = 0;        ///< sum m g y (unit: m̄ g d)
+    double elastic = 0;              ///< sum ½ k_n delta² (+ ½ k_t xi²) (unit: m̄ g d)
+    double injectedPower = 0;        ///< P_i, plow force times plow velocity (unit: m̄ g sqrt(g d))
+    double collisionalPower = 0;     ///< P_c (unit: m̄ g sqrt(g d))
+    double frictionalPower = 0;      ///< P_f (unit: m̄ g sqrt(g d))
+    double injectedWork = 0;         ///< integral of P_i since the ledger started (unit: m̄ g d)
+    double collisionalDissipation = 0;
+    double frictionalDissipation = 0;
+    double energyResidual = 0;       ///< (E - E_0) - (W_i - D_c - D_f) (unit: m̄ g d)
+    std::int64_t contactCount = 0;
+    double maxOverlapFraction = 0;   ///< max over contacts of delta / smaller radius
+
+    double totalEnergy() const { return translationalKinetic + rotationalKinetic + gravitational + elastic; }
+};
+
+/// Progress of a long operation (preparation): done in [0, 1] and a short status.
+using ProgressFn = std::function<void(double done, const std::string& status)>;
+
+class World {
+public:
+    explicit World(const SceneParams& scene);
+    ~World();
+    World(World&&) noexcept;
+    World& operator=(World&&) noexcept;
+
+    /// Creates the floor and the grains: explicit ones as given, or a random bed dropped and settled
+    /// until the mean kinetic energy per grain is below the threshold. Deterministic for a seed.
+    void prepareBed(const ProgressFn& progress = {});
+    /// Adds the blade with its tip startClearance above the measured surface, lowering towards
+    /// tipDepth below it. Restarts the energy ledger.
+    void placePlow();
+    /// Advances n steps. Throws BlowUpError (with the state left at the last good step's values).
+    void step(std::int64_t n = 1);
+
+    const Model& model() const;
+    const State& state() const;
+    const Observables& observables() const;
+
+    /// A full copy of the state, including spring-model contact histories.
+    State captureState() const;
+    /// Replaces the state (a saved bed or checkpoint); the next step rebuilds the neighbour list.
+    void restoreState(const State& state);
+    /// Makes the next step rebuild (and sort) the neighbour list, as after a restore.
+    void requestRebuild();
+    /// Restarts the energy ledger at the current total energy.
+    void resetLedger();
+    /// Changes the worker thread count (results do not depend on it).
+    void setThreads(int threads);
+
+    /// Measured bed surface: median over columns of the highest grain top (unit: d).
+    double measureSurfaceHeight() const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace furrow

@@ -1,0 +1,234 @@
+// furrow — cell grid, Verlet list with periodic images, and the periodic spatial sort.
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <unordered_map>
+
+#include "world_impl.h"
+
+namespace furrow {
+
+namespace {
+
+struct Grid {
+    int nx = 0, ny = 0;
+    double cellWidth = 0, cellHeight = 0, yMin = 0;
+};
+
+Grid makeGrid(const State& state, double length, double cellSize) {
+    Grid grid;
+    double yMin = 0, yMax = 0;
+    const int n = state.bodyCount();
+    if (n > 0) {
+        auto [lo, hi] = std::minmax_element(state.y.begin(), state.y.begin() + n);
+        yMin = *lo;
+        yMax = *hi;
+    }
+    grid.nx = std::max(3, static_cast<int>(std::floor(length / cellSize)));
+    grid.cellWidth = length / grid.nx;
+    grid.cellHeight = cellSize;
+    grid.yMin = yMin - 1e-9;
+    grid.ny = static_cast<int>(std::floor((yMax - grid.yMin) / cellSize)) + 1;
+    return grid;
+}
+
+inline int cellOf(const Grid& grid, double x, double y) {
+    int cx = static_cast<int>(x / grid.cellWidth);
+    cx = std::clamp(cx, 0, grid.nx - 1);
+    int cy = static_cast<int>((y - grid.yMin) / grid.cellHeight);
+    cy = std::clamp(cy, 0, grid.ny - 1);
+    return cy * grid.nx + cx;
+}
+
+}  // namespace
+
+void World::Impl::rebuildIfNeeded() {
+    if (!list.valid) {
+        rebuild();
+        return;
+    }
+    double maxDisplacement2 = 0;
+    for (const auto& sums : chunkSums) maxDisplacement2 = std::max(maxDisplacement2, sums.maxDisplacement2);
+    const double grainShift = std::sqrt(maxDisplacement2);
+    const double plowDx = state.plow.tipX - list.referencePlowX, plowDy = state.plow.tipY - list.referencePlowY;
+    const double plowShift = state.plowDiskCount > 0 ? std::sqrt(plowDx * plowDx + plowDy * plowDy) : 0.0;
+    // A pair can close at most the sum of both bodies' displacements since the build.
+    const double skin = model.scene.numerics.skin;
+    if (2 * grainShift > skin || grainShift + plowShift > skin) rebuild();
+}
+
+void World::Impl::sortGrains() {
+    // Reorder grains by cell (row-major), so neighbours sit close in memory.
+    const double length = model.scene.domain.length;
+    const Grid grid = makeGrid(state, length, 2 * model.maxGrainRadius + model.scene.numerics.skin);
+    const int n = state.grainCount;
+    std::vector<std::int32_t>& cell = list.bodyCell;
+    cell.resize(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i) cell[i] = cellOf(grid, state.x[i], state.y[i]);
+    std::vector<std::int32_t> order(static_cast<size_t>(n));
+    std::iota(order.begin(), order.end(), 0);
+    std::stable_sort(order.begin(), order.end(), [&](std::int32_t a, std::int32_t b) { return cell[a] < cell[b]; });
+
+    auto permute = [&](auto& values) {
+        using T = typename std::decay_t<decltype(values)>::value_type;
+        std::vector<T> sorted(values.begin(), values.begin() + n);
+        for (int i = 0; i < n; ++i) sorted[i] = values[order[i]];
+        std::copy(sorted.begin(), sorted.end(), values.begin());
+    };
+    for (auto* v : {&state.x, &state.y, &state.vx, &state.vy, &state.spin, &state.radius, &state.fx, &state.fy,
+                    &state.torque, &mass, &invMass, &invInertia})
+        permute(*v);
+    permute(state.grainId);
+    if (!state.wallSpringStretch.empty()) permute(state.wallSpringStretch);
+
+    // Carry spring histories over to the new indices: remember them by id, re-applied after the build.
+    if (model.scene.material.tangentialModel == TangentialModel::spring && list.valid && pendingHistory.empty()) {
+        std::vector<std::int32_t> newOfOld(static_cast<size_t>(n));
+        for (int i = 0; i < n; ++i) newOfOld[order[i]] = i;
+        auto idOf = [&](std::int32_t oldBody) {
+            return oldBody < n ? state.grainId[newOfOld[oldBody]] : -1 - (oldBody - n);
+        };
+        for (std::int32_t i = 0; i < n; ++i)
+            for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p)
+                if (list.springStretch[p] != 0.0)
+                    pendingHistory.push_back({idOf(i), idOf(list.partner[p]), list.springStretch[p]});
+    }
+    list.valid = false;
+}
+
+void World::Impl::rebuild() {
+    const double length = model.scene.domain.length;
+    const double skin = model.scene.numerics.skin;
+    const bool spring = model.scene.material.tangentialModel == TangentialModel::spring;
+    const int n = state.grainCount;
+    const int bodies = state.bodyCount();
+    const int sortInterval = model.scene.numerics.sortInterval;
+
+    // Wrap x into [0, L); pair displacements use the minimum image, so wrapping never moves a pair.
+    for (int i = 0; i < bodies; ++i) state.x[i] -= length * std::floor(state.x[i] / length);
+    if (sortInterval > 0 && list.builds % sortInterval == 0) sortGrains();
+
+    // Old rows, kept to carry spring histories when the grain order did not change.
+    std::vector<std::int32_t> oldStart, oldPartner;
+    std::vector<double> oldStretch;
+    if (spring && list.valid && pendingHistory.empty()) {
+        oldStart.swap(list.start);
+        oldPartner.swap(list.partner);
+        oldStretch.swap(list.springStretch);
+    }
+
+    // Cell grid by counting sort: cellBody lists bodies cell by cell, in index order within a cell.
+    const Grid grid = makeGrid(state, length, 2 * model.maxGrainRadius + skin);
+    const int cells = grid.nx * grid.ny;
+    list.cellStart.assign(static_cast<size_t>(cells) + 1, 0);
+    list.bodyCell.resize(static_cast<size_t>(bodies));
+    for (int i = 0; i < bodies; ++i) {
+        const int c = cellOf(grid, state.x[i], state.y[i]);
+        list.bodyCell[i] = c;
+        ++list.cellStart[c + 1];
+    }
+    for (int c = 0; c < cells; ++c) list.cellStart[c + 1] += list.cellStart[c];
+    list.cellBody.resize(static_cast<size_t>(bodies));
+    {
+        std::vector<std::int32_t> fill(list.cellStart.begin(), list.cellStart.end() - 1);
+        for (int i = 0; i < bodies; ++i) list.cellBody[fill[list.bodyCell[i]]++] = i;
+    }
+
+    // Rows per chunk, in parallel; each chunk writes only its own buffer.
+    const int chunks = chunkCount();
+    list.chunkPartners.resize(static_cast<size_t>(chunks));
+    list.rowCount.resize(static_cast<size_t>(n));
+    const double* x = state.x.data();
+    const double* y = state.y.data();
+    const double* r = state.radius.data();
+    const double invLength = 1.0 / length;
+    pool.forChunks(chunks, [&](int chunk) {
+        auto& partners = list.chunkPartners[static_cast<size_t>(chunk)];
+        partners.clear();
+        const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
+        for (int i = begin; i < end; ++i) {
+            const size_t before = partners.size();
+            const int c = list.bodyCell[i];
+            const int cx = c % grid.nx, cy = c / grid.nx;
+            for (int oy = -1; oy <= 1; ++oy) {
+                const int ny = cy + oy;
+                if (ny < 0 || ny >= grid.ny) continue;
+                for (int ox = -1; ox <= 1; ++ox) {
+                    const int nxCell = (cx + ox + grid.nx) % grid.nx;
+                    const int neighbor = ny * grid.nx + nxCell;
+                    for (int q = list.cellStart[neighbor]; q < list.cellStart[neighbor + 1]; ++q) {
+                        const int j = list.cellBody[q];
+                        if (j <= i) continue;
+                        double dx = x[i] - x[j];
+                        dx -= length * std::nearbyint(dx * invLength);
+                        const double dy = y[i] - y[j];
+                        const double reach = r[i] + r[j] + skin;
+                        if (dx * dx + dy * dy < reach * reach) partners.push_back(j);
+                    }
+                }
+            }
+            list.rowCount[i] = static_cast<std::int32_t>(partners.size() - before);
+        }
+    });
+
+    // Concatenate rows; then the reverse index (pairs by partner, in pair order).
+    list.start.resize(static_cast<size_t>(n) + 1);
+    list.start[0] = 0;
+    for (int i = 0; i < n; ++i) list.start[i + 1] = list.start[i] + list.rowCount[i];
+    const std::int32_t pairs = list.start[n];
+    list.partner.resize(static_cast<size_t>(pairs));
+    pool.forChunks(chunks, [&](int chunk) {
+        const auto& partners = list.chunkPartners[static_cast<size_t>(chunk)];
+        std::copy(partners.begin(), partners.end(), list.partner.begin() + list.start[chunk * kChunkSize]);
+    });
+    list.reverseStart.assign(static_cast<size_t>(bodies) + 1, 0);
+    for (std::int32_t p = 0; p < pairs; ++p) ++list.reverseStart[list.partner[p] + 1];
+    for (int b = 0; b < bodies; ++b) list.reverseStart[b + 1] += list.reverseStart[b];
+    list.reversePair.resize(static_cast<size_t>(pairs));
+    {
+        std::vector<std::int32_t> fill(list.reverseStart.begin(), list.reverseStart.end() - 1);
+        for (int i = 0; i < n; ++i)
+            for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) list.reversePair[fill[list.partner[p]]++] = p;
+    }
+    list.pairFx.assign(static_cast<size_t>(pairs), 0.0);
+    list.pairFy.assign(static_cast<size_t>(pairs), 0.0);
+    list.pairTangential.assign(static_cast<size_t>(pairs), 0.0);
+
+    // Spring histories: from the previous rows (same order), or by id after a sort or a restore.
+    if (spring) {
+        list.springStretch.assign(static_cast<size_t>(pairs), 0.0);
+        if (!pendingHistory.empty()) {
+            auto key = [](std::int32_t a, std::int32_t b) {
+                if (a > b) std::swap(a, b);
+                return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a)) << 32) | static_cast<std::uint32_t>(b);
+            };
+            std::unordered_map<std::uint64_t, double> byId;
+            for (const auto& h : pendingHistory) byId[key(h.idA, h.idB)] = h.springStretch;
+            auto idOf = [&](std::int32_t body) { return body < n ? state.grainId[body] : -1 - (body - n); };
+            for (int i = 0; i < n; ++i)
+                for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) {
+                    auto found = byId.find(key(idOf(i), idOf(list.partner[p])));
+                    if (found != byId.end()) list.springStretch[p] = found->second;
+                }
+            pendingHistory.clear();
+        } else if (!oldStart.empty()) {
+            for (int i = 0; i < n; ++i)
+                for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p)
+                    for (std::int32_t q = oldStart[i]; q < oldStart[i + 1]; ++q)
+                        if (oldPartner[q] == list.partner[p]) {
+                            list.springStretch[p] = oldStretch[q];
+                            break;
+                        }
+        }
+    }
+
+    list.referenceX.assign(state.x.begin(), state.x.begin() + n);
+    list.referenceY.assign(state.y.begin(), state.y.begin() + n);
+    list.referencePlowX = state.plow.tipX;
+    list.referencePlowY = state.plow.tipY;
+    for (auto& sums : chunkSums) sums.maxDisplacement2 = 0;
+    ++list.builds;
+    list.valid = true;
+}
+
+}  // namespace furrow

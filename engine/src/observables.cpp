@@ -1,0 +1,184 @@
+// furrow — per-step measurements: lift and drag, plowed mass three ways, energies and the ledger,
+// the mound's surface profile, and the blow-up guard.
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <sstream>
+
+#include "world_impl.h"
+
+namespace furrow {
+
+std::string World::Impl::blowUpMessage(const std::string& what) const {
+    std::ostringstream message;
+    const double limit = model.stableTimeStep / model.tau;
+    message << "the simulation blew up at step " << state.step << " (t = " << state.time << "): " << what
+            << ". dt/tau = " << model.scene.numerics.timeStepOverTau << "; this scene is stable only for dt/tau < "
+            << limit << " (set by the " << model.stiffestPair << "). Lower numerics.dt_over_tau to "
+            << std::min(0.01, 0.5 * limit) << " or less";
+    if (model.scene.numerics.timeStepOverTau < limit)
+        message << ", or slow the plow / soften the impact (an overlap past the guard at a stable dt means the "
+                   "contacts are too soft for the load)";
+    return message.str();
+}
+
+void World::Impl::refreshSurfaceProfile() {
+    // Column tops in the plow frame, ahead of the tip: x_rel in [0, L), bins of the profile width.
+    const auto& params = model.scene.measurement;
+    const double length = model.scene.domain.length;
+    const int bins = std::max(4, static_cast<int>(std::floor(length / params.profileBinWidth)));
+    const double width = length / bins;
+    std::vector<double> top(static_cast<size_t>(bins), -1e300);
+    for (int i = 0; i < state.grainCount; ++i) {
+        double ahead = state.x[i] - state.plow.tipX;
+        ahead -= length * std::floor(ahead / length);
+        const int b = std::min(bins - 1, static_cast<int>(ahead / width));
+        top[b] = std::max(top[b], state.y[i] + state.radius[i]);
+    }
+    // Far field: the bed opposite the plow, [0.35 L, 0.65 L] ahead.
+    std::vector<double> far;
+    for (int b = static_cast<int>(0.35 * bins); b < static_cast<int>(0.65 * bins); ++b)
+        if (top[b] > -1e299) far.push_back(top[b]);
+    if (far.empty()) return;
+    std::nth_element(far.begin(), far.begin() + far.size() / 2, far.end());
+    const double farSurface = far[far.size() / 2];
+
+    const double alpha = model.scene.plow.angleOfAttack * std::numbers::pi / 180.0;
+    const double contactTop = std::max(0.0, observables.contactLength * std::cos(alpha));
+    if (observables.contactLength <= 0) {
+        state.moundToeDistance = 0;
+        return;
+    }
+    // Toe: the first column past the top of the blade contact that is back down to the far surface.
+    const int firstBin = static_cast<int>(contactTop / width) + 1;
+    const int lastBin = static_cast<int>(0.35 * bins);
+    int toeBin = lastBin;
+    for (int b = firstBin; b < lastBin; ++b)
+        if (top[b] <= farSurface + 0.5) {
+            toeBin = b;
+            break;
+        }
+    state.moundToeDistance = toeBin * width;
+
+    // Slip face: least-squares slope of the tops between the contact top and the toe.
+    double sx = 0, sy = 0, sxx = 0, sxy = 0;
+    int count = 0;
+    for (int b = firstBin; b < toeBin; ++b) {
+        if (top[b] < -1e299) continue;
+        const double xc = (b + 0.5) * width;
+        sx += xc;
+        sy += top[b];
+        sxx += xc * xc;
+        sxy += xc * top[b];
+        ++count;
+    }
+    if (count >= 3) {
+        const double slope = (count * sxy - sx * sy) / (count * sxx - sx * sx);
+        const double theta = std::atan(-slope) * 180.0 / std::numbers::pi;
+        if (theta > 2.0 && theta < 80.0 && state.plow.phase == PlowPhase::holding)
+            state.avalancheAngle += 0.05 * (theta - state.avalancheAngle);  // running mean over ~20 profiles
+    }
+}
+
+void World::Impl::measure(bool integrateLedger) {
+    Observables o;
+    o.time = state.time;
+    o.step = state.step;
+    ChunkSums total;
+    for (const auto& sums : chunkSums) {
+        total.elastic += sums.elastic;
+        total.collisionalPower += sums.collisionalPower;
+        total.frictionalPower += sums.frictionalPower;
+        total.injectedPower += sums.injectedPower;
+        total.translationalKinetic += sums.translationalKinetic;
+        total.rotationalKinetic += sums.rotationalKinetic;
+        total.gravitational += sums.gravitational;
+        total.momentumX += sums.momentumX;
+        total.areaMass += sums.areaMass;
+        total.contacts += sums.contacts;
+        total.maxOverlapFraction = std::max(total.maxOverlapFraction, sums.maxOverlapFraction);
+    }
+    o.translationalKinetic = total.translationalKinetic;
+    o.rotationalKinetic = total.rotationalKinetic;
+    o.gravitational = total.gravitational;
+    o.elastic = total.elastic;
+    o.collisionalPower = total.collisionalPower;
+    o.frictionalPower = total.frictionalPower;
+    o.injectedPower = total.injectedPower;
+    o.contactCount = total.contacts;
+    o.maxOverlapFraction = total.maxOverlapFraction;
+
+    // Blow-up guard: never publish non-finite values or let grains pass through each other.
+    if (!std::isfinite(o.totalEnergy()) || !std::isfinite(total.momentumX) || !std::isfinite(o.injectedPower))
+        throw BlowUpError(blowUpMessage("positions or velocities became non-finite"));
+    if (o.maxOverlapFraction > model.scene.numerics.maxOverlapFraction) {
+        std::ostringstream what;
+        what << "an overlap reached " << o.maxOverlapFraction << " of the smaller radius (guard "
+             << model.scene.numerics.maxOverlapFraction << ")";
+        throw BlowUpError(blowUpMessage(what.str()));
+    }
+
+    if (state.plowDiskCount > 0) {
+        const auto& plowParams = model.scene.plow;
+        const double alpha = plowParams.angleOfAttack * std::numbers::pi / 180.0;
+        const double backX = -std::sin(alpha), backY = std::cos(alpha);  // a front-face grain pushes this way
+        const int first = state.firstPlowDisk();
+        double forceX = 0, forceY = 0, lastContact = 0;
+        bool contactRun = true;
+        for (int k = 0; k < state.plowDiskCount; ++k) {
+            const int b = first + k;
+            double diskX = 0, diskY = 0;
+            for (std::int32_t q = list.reverseStart[b]; q < list.reverseStart[b + 1]; ++q) {
+                const std::int32_t p = list.reversePair[q];
+                diskX -= list.pairFx[p];
+                diskY -= list.pairFy[p];
+            }
+            state.fx[b] = diskX;
+            state.fy[b] = diskY;
+            forceX += diskX;
+            forceY += diskY;
+            // Contact length: the front-face contacts that run on from the tip without a long gap.
+            if (contactRun && diskX * backX + diskY * backY > 0) {
+                const double arc = state.plowDiskArc[k];
+                if (arc - lastContact > model.scene.measurement.contactGapTolerance) contactRun = false;
+                else lastContact = arc;
+            }
+        }
+        o.liftForce = forceY;
+        o.dragForce = plowParams.speed >= 0 ? -forceX : forceX;
+        o.contactLength = lastContact;
+        o.plowTipX = state.plow.tipX;
+        o.plowTipY = state.plow.tipY;
+        if (plowParams.speed != 0) o.plowedMassMomentum = total.momentumX / plowParams.speed;
+        o.plowedMassArea = total.areaMass;
+        const double theta = state.avalancheAngle * std::numbers::pi / 180.0;
+        const double sinAlpha = std::sin(alpha);
+        o.plowedMassGeometric = 0.5 * model.density * state.bedPackingFraction * o.contactLength * o.contactLength *
+                                sinAlpha * sinAlpha * (1.0 / std::tan(alpha) + 1.0 / std::tan(theta));
+    }
+    o.avalancheAngle = state.avalancheAngle;
+
+    auto& ledger = state.ledger;
+    if (integrateLedger) {
+        const double halfDt = 0.5 * model.timeStep;
+        ledger.injectedWork += halfDt * (ledger.lastInjectedPower + o.injectedPower);
+        ledger.collisionalDissipation += halfDt * (ledger.lastCollisionalPower + o.collisionalPower);
+        ledger.frictionalDissipation += halfDt * (ledger.lastFrictionalPower + o.frictionalPower);
+        ledger.lastInjectedPower = o.injectedPower;
+        ledger.lastCollisionalPower = o.collisionalPower;
+        ledger.lastFrictionalPower = o.frictionalPower;
+    }
+    o.injectedWork = ledger.injectedWork;
+    o.collisionalDissipation = ledger.collisionalDissipation;
+    o.frictionalDissipation = ledger.frictionalDissipation;
+    o.energyResidual = (o.totalEnergy() - ledger.initialEnergy) -
+                       (ledger.injectedWork - ledger.collisionalDissipation - ledger.frictionalDissipation);
+    observables = o;
+    if (state.plowDiskCount > 0 && state.step % model.scene.measurement.profileInterval == 0) {
+        refreshSurfaceProfile();
+        observables.moundToeDistance = state.moundToeDistance;
+    }
+    observables.moundToeDistance = state.moundToeDistance;
+}
+
+}  // namespace furrow

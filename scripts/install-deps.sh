@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages furrow needs to build and test. Run as root.
+# Usage: scripts/install-deps.sh [--all]   (--all also installs what the app/renderer need)
+set -euo pipefail
+core=(build-essential cmake ninja-build pkg-config git
+      libgtest-dev libgmock-dev libbenchmark-dev
+      libtomlplusplus-dev libcli11-dev)
+extra=(libsdl2-dev libimgui-dev libstb-dev libosmesa6-dev libgl-dev ffmpeg xvfb xauth)
+pkgs=("${core[@]}")
+if [ "${1:-}" = "--all" ]; then pkgs+=("${extra[@]}"); fi
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+echo "furrow: build dependencies present (${#pkgs[@]} packages)"
