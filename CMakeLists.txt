@@ -33,6 +33,7 @@ add_library(furrow_engine
   engine/src/bed.cpp
   engine/src/contact_law.cpp
   engine/src/contacts.cpp
+  engine/src/inspect.cpp
   engine/src/integrate.cpp
   engine/src/neighbor_list.cpp
   engine/src/observables.cpp

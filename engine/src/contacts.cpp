@@ -43,6 +43,13 @@ void World::Impl::contactForces() {
     double* __restrict pfy = list.pairFy.data();
     double* __restrict pft = list.pairTangential.data();
     double* __restrict stretchOf = list.springStretch.data();
+    const bool record = recordContacts;
+    if (record) {
+        list.pairCollisionalPower.resize(list.partner.size());
+        list.pairFrictionalPower.resize(list.partner.size());
+    }
+    double* pairPc = list.pairCollisionalPower.data();
+    double* pairPf = list.pairFrictionalPower.data();
 
     pool.forChunks(chunkCount(), [&](int chunk) {
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
@@ -65,6 +72,7 @@ void World::Impl::contactForces() {
                     pfy[p] = 0;
                     pft[p] = 0;
                     if (spring) stretchOf[p] = 0;
+                    if (record) pairPc[p] = pairPf[p] = 0;
                     continue;
                 }
                 const double distance = std::sqrt(distance2);
@@ -79,7 +87,7 @@ void World::Impl::contactForces() {
                 const double fn = std::max(0.0, kn * delta + cn * overlapRate);
                 const double slip = -dvx * ny + dvy * nx - (ri * wi + rj * w[j]);
                 const double cap = mu * fn;
-                double ft;
+                double ft, frictionPower;
                 if (spring) {
                     const double kt = ktRatio * kn;
                     const double oldStretch = stretchOf[p];
@@ -91,10 +99,17 @@ void World::Impl::contactForces() {
                     }
                     stretchOf[p] = stretch;
                     elastic += 0.5 * kt * stretch * stretch;
-                    frictional += (-ft * slip * dt - 0.5 * kt * (stretch * stretch - oldStretch * oldStretch)) / dt;
+                    frictionPower = (-ft * slip * dt - 0.5 * kt * (stretch * stretch - oldStretch * oldStretch)) / dt;
                 } else {
                     ft = std::clamp(-gammaT * slip, -cap, cap);
-                    frictional += -ft * slip;
+                    frictionPower = -ft * slip;
+                }
+                const double collisionPower = (fn - kn * delta) * overlapRate;
+                frictional += frictionPower;
+                collisional += collisionPower;
+                if (record) {
+                    pairPc[p] = collisionPower;
+                    pairPf[p] = frictionPower;
                 }
                 const double forceX = fn * nx - ft * ny;
                 const double forceY = fn * ny + ft * nx;
@@ -105,7 +120,6 @@ void World::Impl::contactForces() {
                 pfy[p] = forceY;
                 pft[p] = ft;
                 elastic += 0.5 * kn * delta * delta;
-                collisional += (fn - kn * delta) * overlapRate;
                 ++contacts;
                 if (j >= firstPlow) {
                     // Work the plow does on the grain: its force on the grain times the blade's velocity.

@@ -105,6 +105,11 @@ void World::Impl::gatherKick(bool kick) {
     const double* __restrict pft = list.pairTangential.data();
     double* wallStretch = state.wallSpringStretch.data();
     const int n = state.grainCount;
+    const bool record = recordContacts && wall;
+    if (record) {
+        for (auto* v : {&wallNormalForce, &wallTangentialForce, &wallCollisionalPower, &wallFrictionalPower})
+            v->assign(static_cast<size_t>(n), 0.0);
+    }
 
     pool.forChunks(chunkCount(), [&](int chunk) {
         ChunkSums& sums = chunkSums[static_cast<size_t>(chunk)];
@@ -132,7 +137,7 @@ void World::Impl::gatherKick(bool kick) {
                 const double fn = std::max(0.0, kn * delta + cn * overlapRate);
                 const double slip = -vx[i] - r[i] * w[i];
                 const double cap = mu * fn;
-                double ft;
+                double ft, frictionPower = 0;
                 if (spring) {
                     const double kt = ktRatio * kn;
                     const double oldStretch = wallStretch[i];
@@ -144,18 +149,26 @@ void World::Impl::gatherKick(bool kick) {
                     }
                     if (kick) {
                         wallStretch[i] = stretch;
-                        frictional += (-ft * slip * dt - 0.5 * kt * (stretch * stretch - oldStretch * oldStretch)) / dt;
+                        frictionPower = (-ft * slip * dt - 0.5 * kt * (stretch * stretch - oldStretch * oldStretch)) / dt;
                     }
                     elastic += 0.5 * kt * stretch * stretch;
                 } else {
                     ft = std::clamp(-gammaT * slip, -cap, cap);
-                    frictional += -ft * slip;
+                    frictionPower = -ft * slip;
+                }
+                const double collisionPower = (fn - kn * delta) * overlapRate;
+                frictional += frictionPower;
+                collisional += collisionPower;
+                if (record) {
+                    wallNormalForce[i] = fn;
+                    wallTangentialForce[i] = ft;
+                    wallCollisionalPower[i] = collisionPower;
+                    wallFrictionalPower[i] = frictionPower;
                 }
                 sumX -= ft;
                 sumY += fn;
                 sumT -= r[i] * ft;
                 elastic += 0.5 * kn * delta * delta;
-                collisional += (fn - kn * delta) * overlapRate;
                 maxOverlap = std::max(maxOverlap, delta / r[i]);
                 ++contacts;
             } else if (wall && spring && kick) {

@@ -185,10 +185,15 @@ void World::Impl::rebuild() {
     for (std::int32_t p = 0; p < pairs; ++p) ++list.reverseStart[list.partner[p] + 1];
     for (int b = 0; b < bodies; ++b) list.reverseStart[b + 1] += list.reverseStart[b];
     list.reversePair.resize(static_cast<size_t>(pairs));
+    list.reverseRow.resize(static_cast<size_t>(pairs));
     {
         std::vector<std::int32_t> fill(list.reverseStart.begin(), list.reverseStart.end() - 1);
         for (int i = 0; i < n; ++i)
-            for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) list.reversePair[fill[list.partner[p]]++] = p;
+            for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) {
+                const std::int32_t q = fill[list.partner[p]]++;
+                list.reversePair[q] = p;
+                list.reverseRow[q] = i;
+            }
     }
     list.pairFx.assign(static_cast<size_t>(pairs), 0.0);
     list.pairFy.assign(static_cast<size_t>(pairs), 0.0);

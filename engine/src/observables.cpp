@@ -121,32 +121,43 @@ void World::Impl::measure(bool integrateLedger) {
     if (state.plowDiskCount > 0) {
         const auto& plowParams = model.scene.plow;
         const double alpha = plowParams.angleOfAttack * std::numbers::pi / 180.0;
-        const double backX = -std::sin(alpha), backY = std::cos(alpha);  // a front-face grain pushes this way
+        const double frontX = std::sin(alpha), frontY = -std::cos(alpha);  // front-face normal
+        const double length = model.scene.domain.length;
+        const double wetGap = model.scene.measurement.contactGapTolerance;
         const int first = state.firstPlowDisk();
-        double forceX = 0, forceY = 0, lastContact = 0;
-        bool contactRun = true;
+        double forceX = 0, forceY = 0, lastWetted = 0;
+        bool wettedRun = true;
         for (int k = 0; k < state.plowDiskCount; ++k) {
             const int b = first + k;
             double diskX = 0, diskY = 0;
+            bool wetted = false;
             for (std::int32_t q = list.reverseStart[b]; q < list.reverseStart[b + 1]; ++q) {
                 const std::int32_t p = list.reversePair[q];
                 diskX -= list.pairFx[p];
                 diskY -= list.pairFy[p];
+                // Contact length counts grains on the front face within a tenth of a diameter of it,
+                // touching or not: the mound's extent, not the instantaneous force chains.
+                const std::int32_t i = list.reverseRow[q];
+                double dx = state.x[i] - state.x[b];
+                dx -= length * std::nearbyint(dx / length);
+                const double dy = state.y[i] - state.y[b];
+                const double reach = state.radius[i] + state.radius[b] + 0.1;
+                if (dx * frontX + dy * frontY > 0 && dx * dx + dy * dy < reach * reach) wetted = true;
             }
             state.fx[b] = diskX;
             state.fy[b] = diskY;
             forceX += diskX;
             forceY += diskY;
-            // Contact length: the front-face contacts that run on from the tip without a long gap.
-            if (contactRun && diskX * backX + diskY * backY > 0) {
+            // The run of wetted disks from the tip up, bridging gaps shorter than the tolerance.
+            if (wettedRun && wetted) {
                 const double arc = state.plowDiskArc[k];
-                if (arc - lastContact > model.scene.measurement.contactGapTolerance) contactRun = false;
-                else lastContact = arc;
+                if (arc - lastWetted > wetGap) wettedRun = false;
+                else lastWetted = arc;
             }
         }
         o.liftForce = forceY;
         o.dragForce = plowParams.speed >= 0 ? -forceX : forceX;
-        o.contactLength = lastContact;
+        o.contactLength = lastWetted;
         o.plowTipX = state.plow.tipX;
         o.plowTipY = state.plow.tipY;
         if (plowParams.speed != 0) o.plowedMassMomentum = total.momentumX / plowParams.speed;

@@ -47,8 +47,10 @@ struct NeighborList {
     std::vector<std::int32_t> partner;
     std::vector<std::int32_t> reverseStart;
     std::vector<std::int32_t> reversePair;
+    std::vector<std::int32_t> reverseRow;   ///< the row's grain of each reversePair entry
     std::vector<double> pairFx, pairFy, pairTangential;  ///< force on i (the row's grain), F_t along t
     std::vector<double> springStretch;                   ///< per pair, spring model only
+    std::vector<double> pairCollisionalPower, pairFrictionalPower;  ///< per pair, when recording
     std::vector<double> referenceX, referenceY;           ///< grain positions at the last build
     double referencePlowX = 0, referencePlowY = 0;
     std::int64_t builds = 0;
@@ -71,6 +73,9 @@ struct World::Impl {
     std::vector<double> mass, invMass, invInertia;
     std::vector<ChunkSums> chunkSums;
     std::vector<ContactHistory> pendingHistory;  ///< from restoreState, applied at the next rebuild
+    bool recordContacts = false;
+    /// Flat-wall contact of each grain at the last step, when recording: normal and tangential force, powers.
+    std::vector<double> wallNormalForce, wallTangentialForce, wallCollisionalPower, wallFrictionalPower;
 
 
     explicit Impl(const SceneParams& scene);

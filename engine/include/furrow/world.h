@@ -79,6 +79,18 @@ struct Observables {
     double totalEnergy() const { return translationalKinetic + rotationalKinetic + gravitational + elastic; }
 };
 
+/// One contact of the last step (for coarse-graining and drawing).
+struct ContactRecord {
+    std::int32_t bodyA = 0;        ///< always a dynamic grain
+    std::int32_t bodyB = 0;        ///< a grain, a floor grain, a plow disk, or -1 for the flat wall
+    double forceX = 0, forceY = 0; ///< force on A by B (unit: m̄ g); B feels the opposite
+    double normalX = 0, normalY = 0;  ///< unit normal from B to A
+    double contactX = 0, contactY = 0; ///< contact point: on the line of centres, mid-overlap (unit: d)
+    double overlap = 0;            ///< delta (unit: d)
+    double collisionalPower = 0;   ///< P_c of this contact, if recording (unit: m̄ g sqrt(g d))
+    double frictionalPower = 0;    ///< P_f of this contact, if recording (unit: m̄ g sqrt(g d))
+};
+
 /// Progress of a long operation (preparation): done in [0, 1] and a short status.
 using ProgressFn = std::function<void(double done, const std::string& status)>;
 
@@ -112,6 +124,14 @@ public:
     void resetLedger();
     /// Changes the worker thread count (results do not depend on it).
     void setThreads(int threads);
+
+    /// Makes the following steps store each contact's dissipated powers (a little slower).
+    void setContactRecording(bool on);
+    /// Calls visit for every contact of the last step, grains in index order. Powers are zero unless
+    /// recording was on during that step. x of the contact point is not wrapped.
+    void forEachContact(const std::function<void(const ContactRecord&)>& visit) const;
+    /// Contacts per body at the last step (index as in State; the flat wall is not a body).
+    void contactCounts(std::vector<std::int32_t>& counts) const;
 
     /// Measured bed surface: median over columns of the highest grain top (unit: d).
     double measureSurfaceHeight() const;
