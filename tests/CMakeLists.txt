@@ -1,5 +1,5 @@
 find_package(GTest REQUIRED)
-add_executable(furrow_tests test_contact_law.cpp)
+add_executable(furrow_tests test_contact_law.cpp test_coarse_grain.cpp)
 target_link_libraries(furrow_tests PRIVATE furrow_engine furrow_io furrow_warnings GTest::gtest_main)
 include(GoogleTest)
 gtest_discover_tests(furrow_tests DISCOVERY_TIMEOUT 60)
