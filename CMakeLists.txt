@@ -46,14 +46,28 @@ target_include_directories(furrow_engine PUBLIC engine/include PRIVATE engine/sr
 target_compile_options(furrow_engine PRIVATE ${FURROW_ARCH_FLAGS})
 target_link_libraries(furrow_engine PUBLIC Threads::Threads PRIVATE furrow_warnings)
 
-# File formats beside the engine: bed files, scene files, outputs.
+# File formats beside the engine: bed files, scene files (toml++, header-only), outputs, headless runs.
+# The default scene, version and commit are embedded at configure time (binaries run from any folder).
+find_path(FURROW_TOMLPP_INCLUDE toml++/toml.h REQUIRED)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/assets/scenes/default.toml FURROW_DEFAULT_SCENE_TEXT)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS assets/scenes/default.toml)
+execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+                OUTPUT_VARIABLE FURROW_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT FURROW_GIT_COMMIT)
+  set(FURROW_GIT_COMMIT unknown)
+endif()
+configure_file(io/build_info.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp @ONLY)
 add_library(furrow_io io/bed_file.cpp io/field_output.cpp)
+target_sources(furrow_io PRIVATE io/scene_file.cpp io/outputs.cpp io/run.cpp
+               ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp)
 target_include_directories(furrow_io PUBLIC io)
+target_include_directories(furrow_io SYSTEM PRIVATE ${FURROW_TOMLPP_INCLUDE})
 target_link_libraries(furrow_io PUBLIC furrow_engine PRIVATE furrow_warnings)
 
 if(FURROW_BUILD_HEADLESS)
+  find_package(CLI11 CONFIG REQUIRED)
   add_executable(furrow app/main.cpp)
-  target_link_libraries(furrow PRIVATE furrow_engine furrow_io furrow_warnings)
+  target_link_libraries(furrow PRIVATE furrow_engine furrow_io CLI11::CLI11 furrow_warnings)
 endif()
 
 if(FURROW_BUILD_TESTS)

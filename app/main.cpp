@@ -1,43 +1,152 @@
-// furrow — command-line entry. Until the app and scene files exist, the main job is a headless run
-// of the small default plow scene that prints lift, drag and plowed mass as it goes.
+// furrow — the command line.
+//
+//   furrow                          headless run of the embedded default scene, printing lift, drag
+//                                   and plowed mass (no files)
+//   furrow run SCENE.toml -o OUT    simulate without a display and write the outputs (io/run.h)
+//   furrow run --resume OUT         continue a stopped run
+//   furrow info SCENE.toml          what a scene implies before running it
+//   furrow prepare SCENE.toml -o bed.state   prepare and save a bed, for [bed] file = ...
+//
+// Exit codes: 0 success, 1 bad input, 2 blow-up, 3 I/O failure, 130 interrupted (resumable).
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <exception>
+#include <string>
 
-#include "furrow/world.h"
+#include <CLI/CLI.hpp>
 
-int main() {
+#include "build_info.h"
+#include "run.h"
+#include "scene_file.h"
+
+namespace {
+
+volatile std::sig_atomic_t stopRequested = 0;
+
+extern "C" void requestStop(int) { stopRequested = 1; }
+
+void installSignalHandlers() {
+    struct sigaction action = {};
+    action.sa_handler = requestStop;
+    sigemptyset(&action.sa_mask);
+    sigaction(SIGINT, &action, nullptr);
+    sigaction(SIGTERM, &action, nullptr);
+}
+
+furrow::Scene loadScene(const std::string& path) {
     try {
-        furrow::SceneParams scene;
-        scene.name = "default";
-        scene.grains.count = 1200;
-        scene.domain.length = 60;
-        scene.plow.bladeLength = 10;
-        scene.plow.tipDepth = 3;
-        scene.numerics.threads = 2; scene.numerics.maxOverlapFraction = 1.0;
-        furrow::World world(scene);
-        std::printf("furrow: preparing a bed of %d grains (L = %g d)\n", scene.grains.count, scene.domain.length);
-        auto t0 = std::chrono::steady_clock::now();
-        world.prepareBed();
-        world.placePlow();
-        std::printf("bed surface %.2f d, packing fraction %.3f, dt/tau %.3g\n", world.state().bedSurfaceHeight,
-                    world.state().bedPackingFraction, scene.numerics.timeStepOverTau);
-        std::printf("%8s %8s %8s %8s %9s %9s %9s %7s\n", "t", "tipY", "lift", "drag", "M_area", "M_mom", "M_geo", "l");
-        const double total = 60.0;
-        const auto stepsPerReport = static_cast<long>(1.0 / world.model().timeStep);
-        while (world.state().time < total) {
-            world.step(stepsPerReport);
-            const auto& o = world.observables();
-            std::printf("%8.2f %8.2f %8.2f %8.2f %9.2f %9.2f %9.2f %7.2f %6.3f %8.3g\n", o.time, o.plowTipY, o.liftForce,
-                        o.dragForce, o.plowedMassArea, o.plowedMassMomentum, o.plowedMassGeometric, o.contactLength, o.maxOverlapFraction, o.energyResidual);
-            std::fflush(stdout);
+        return furrow::loadSceneFile(path);
+    } catch (const furrow::SceneFileError& error) {
+        throw furrow::CommandError(furrow::exitcode::badInput, error.what());
+    }
+}
+
+int fail(int code, const std::string& message) {
+    std::fprintf(stderr, "furrow: %s\n", message.c_str());
+    return code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    CLI::App app{"furrow: a 2D granular DEM lab for a plow dragged over a bed of sand (Percier et al. 2011).\n"
+                 "With no arguments, runs the small default scene and prints lift, drag and plowed mass.",
+                 "furrow"};
+    app.set_version_flag("--version", std::string(furrow::furrowVersion()) + " (" + furrow::furrowCommit() + ")");
+    app.require_subcommand(0, 1);
+
+    std::string scenePath, outDir, resumeDir;
+    bool force = false, quiet = false, allowUnstable = false;
+    int threads = 0;
+    long long crashAtStep = -1;
+
+    auto* run = app.add_subcommand("run", "Simulate a scene without a display and write its outputs to a folder");
+    run->add_option("scene", scenePath, "Scene file (TOML); not needed with --resume")->check(CLI::ExistingFile);
+    run->add_option("-o,--output", outDir, "Output folder (refused if it exists, unless --force)");
+    run->add_option("--resume", resumeDir, "Continue the stopped run in this folder from its checkpoint");
+    run->add_flag("--force", force, "Overwrite the outputs in an existing output folder");
+    run->add_flag("-q,--quiet", quiet, "No progress line (for scripts)");
+    run->add_flag("--allow-unstable", allowUnstable, "Run a time step past the stability limit");
+    run->add_option("-j,--threads", threads, "Worker threads (default: the scene's numerics.threads)")->check(CLI::Range(1, 256));
+    run->add_option("--crash-at-step", crashAtStep, "Testing: exit abruptly at this step, as a crash would")->group("");
+
+    auto* info = app.add_subcommand("info", "Show what a scene implies before running it (tau, damping, restitution, dt margin, run length)");
+    info->add_option("scene", scenePath, "Scene file (TOML)")->required()->check(CLI::ExistingFile);
+    info->add_option("-j,--threads", threads, "Threads to assume for the wall-time estimate")->check(CLI::Range(1, 256));
+
+    auto* prepare = app.add_subcommand("prepare", "Prepare a scene's bed (drop and settle) and save it for [bed] file = ...");
+    prepare->add_option("scene", scenePath, "Scene file (TOML)")->required()->check(CLI::ExistingFile);
+    prepare->add_option("-o,--output", outDir, "Bed file to write (e.g. bed.state)")->required();
+    prepare->add_flag("--force", force, "Overwrite an existing bed file");
+    prepare->add_flag("-q,--quiet", quiet, "No progress line");
+    prepare->add_flag("--allow-unstable", allowUnstable, "Accept a time step past the stability limit");
+    prepare->add_option("-j,--threads", threads, "Worker threads")->check(CLI::Range(1, 256));
+
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& error) {
+        if (error.get_exit_code() == 0) return app.exit(error);  // --help, --version
+        return fail(furrow::exitcode::badInput, std::string(error.what()) + " (see furrow --help)");
+    }
+
+    installSignalHandlers();
+    try {
+        if (*run) {
+            furrow::RunOptions options;
+            options.force = force;
+            options.quiet = quiet;
+            options.allowUnstable = allowUnstable;
+            options.threads = threads;
+            options.crashAtStep = crashAtStep;
+            options.stopRequested = &stopRequested;
+            furrow::Scene scene;
+            if (!resumeDir.empty()) {
+                if (!outDir.empty() && outDir != resumeDir)
+                    return fail(furrow::exitcode::badInput, "give either -o or --resume, not both");
+                options.resume = true;
+                options.outDir = resumeDir;
+                scene = furrow::resumeScene(resumeDir);
+            } else {
+                if (scenePath.empty()) return fail(furrow::exitcode::badInput, "run: give a scene file (or --resume OUTDIR); see furrow run --help");
+                if (outDir.empty()) return fail(furrow::exitcode::badInput, "run: give an output folder with -o OUTDIR");
+                options.outDir = outDir;
+                scene = loadScene(scenePath);
+            }
+            const auto result = furrow::runScene(scene, options);
+            std::printf("furrow: run complete: %lld steps, state hash %016llx, outputs in %s\n",
+                        static_cast<long long>(result.steps), static_cast<unsigned long long>(result.stateHash),
+                        options.outDir.c_str());
+            return furrow::exitcode::success;
         }
-        const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        std::printf("done in %.1f s; energy residual %.3g of injected work %.3g\n", seconds,
-                    world.observables().energyResidual, world.observables().injectedWork);
-        return 0;
-    } catch (const std::exception& e) {
-        std::fprintf(stderr, "furrow: %s\n", e.what());
-        return 1;
+        if (*info) {
+            std::fputs(furrow::describeScene(loadScene(scenePath), threads).c_str(), stdout);
+            return furrow::exitcode::success;
+        }
+        if (*prepare) {
+            furrow::prepareBedFile(loadScene(scenePath), outDir, force, quiet, allowUnstable, threads, &stopRequested);
+            return furrow::exitcode::success;
+        }
+
+        // No subcommand: the README's main job, the default scene headless with a table on stdout.
+        const auto scene = furrow::parseScene(furrow::defaultSceneText(), "default.toml (built in)");
+        std::printf("furrow: preparing a bed of %d grains (L = %g d)\n", scene.params.grains.count, scene.params.domain.length);
+        std::fflush(stdout);
+        furrow::RunOptions options;
+        options.table = true;
+        options.quiet = true;
+        options.stopRequested = &stopRequested;
+        const auto start = std::chrono::steady_clock::now();
+        const auto result = furrow::runScene(scene, options);
+        std::printf("done in %.1f s (%lld steps, state hash %016llx)\n",
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+                    static_cast<long long>(result.steps), static_cast<unsigned long long>(result.stateHash));
+        return furrow::exitcode::success;
+    } catch (const furrow::CommandError& error) {
+        return fail(error.code, error.what());
+    } catch (const furrow::SceneFileError& error) {
+        return fail(furrow::exitcode::badInput, error.what());
+    } catch (const std::exception& error) {
+        return fail(furrow::exitcode::ioFailure, error.what());
     }
 }

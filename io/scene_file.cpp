@@ -1,0 +1,490 @@
+// furrow — scene file parsing, checking and writing (toml++).
+#include "scene_file.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <sstream>
+
+#include <toml++/toml.h>
+
+#include "furrow/contact_law.h"
+
+namespace furrow {
+
+int editDistance(const std::string& a, const std::string& b) {
+    std::vector<int> row(b.size() + 1);
+    for (size_t j = 0; j <= b.size(); ++j) row[j] = static_cast<int>(j);
+    for (size_t i = 1; i <= a.size(); ++i) {
+        int diagonal = row[0];
+        row[0] = static_cast<int>(i);
+        for (size_t j = 1; j <= b.size(); ++j) {
+            const int up = row[j];
+            row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+            diagonal = up;
+        }
+    }
+    return row[b.size()];
+}
+
+namespace {
+
+std::string nearest(const std::string& word, const std::vector<std::string>& candidates) {
+    std::string best;
+    int bestDistance = 1 << 30;
+    for (const auto& c : candidates) {
+        const int distance = editDistance(word, c);
+        if (distance < bestDistance) {
+            bestDistance = distance;
+            best = c;
+        }
+    }
+    return best;
+}
+
+/// One section's keys: a parser per key, and the order keys are written back in.
+struct Parser {
+    Scene& scene;
+    const std::string& source;
+
+    [[noreturn]] void fail(const toml::source_region& where, const std::string& message) const {
+        std::ostringstream out;
+        out << source;
+        if (where.begin.line > 0) out << ":" << where.begin.line;
+        out << ": " << message;
+        throw SceneFileError(out.str());
+    }
+
+    void record(const std::string& key, const toml::node& node) {
+        scene.keyLines[key] = static_cast<int>(node.source().begin.line);
+    }
+
+    double number(const toml::node& node, const std::string& key) {
+        record(key, node);
+        if (auto v = node.as_floating_point()) return v->get();
+        if (auto v = node.as_integer()) return static_cast<double>(v->get());
+        fail(node.source(), key + " must be a number, not " + typeName(node));
+    }
+    std::int64_t integer(const toml::node& node, const std::string& key) {
+        record(key, node);
+        if (auto v = node.as_integer()) return v->get();
+        if (auto v = node.as_floating_point())
+            fail(node.source(), key + " must be an integer, not the float " + std::to_string(v->get()));
+        fail(node.source(), key + " must be an integer, not " + typeName(node));
+    }
+    int smallInteger(const toml::node& node, const std::string& key) {
+        const std::int64_t v = integer(node, key);
+        if (v < -(1ll << 31) || v >= (1ll << 31)) fail(node.source(), key + " = " + std::to_string(v) + " is too large");
+        return static_cast<int>(v);
+    }
+    std::int64_t steps(const toml::node& node, const std::string& key) {
+        const std::int64_t v = integer(node, key);
+        if (v < 0) fail(node.source(), key + " = " + std::to_string(v) + ": must be >= 0 steps");
+        return v;
+    }
+    bool boolean(const toml::node& node, const std::string& key) {
+        record(key, node);
+        if (auto v = node.as_boolean()) return v->get();
+        fail(node.source(), key + " must be true or false, not " + typeName(node));
+    }
+    std::string string(const toml::node& node, const std::string& key) {
+        record(key, node);
+        if (auto v = node.as_string()) return v->get();
+        fail(node.source(), key + " must be a string, not " + typeName(node));
+    }
+    template <class Enum>
+    Enum choice(const toml::node& node, const std::string& key, const std::vector<std::pair<std::string, Enum>>& options) {
+        const std::string value = string(node, key);
+        std::vector<std::string> names;
+        for (const auto& [name, e] : options) {
+            if (name == value) return e;
+            names.push_back(name);
+        }
+        std::string list;
+        for (const auto& n : names) list += (list.empty() ? "" : ", ") + ("\"" + n + "\"");
+        fail(node.source(), key + " = \"" + value + "\" is not one of " + list + " (did you mean \"" +
+                                nearest(value, names) + "\"?)");
+    }
+
+    static std::string typeName(const toml::node& node) {
+        switch (node.type()) {
+            case toml::node_type::table: return "a table";
+            case toml::node_type::array: return "an array";
+            case toml::node_type::string: return "a string";
+            case toml::node_type::integer: return "an integer";
+            case toml::node_type::floating_point: return "a float";
+            case toml::node_type::boolean: return "a boolean";
+            default: return "a date or time";
+        }
+    }
+
+    using KeyParser = std::function<void(const toml::node&, const std::string& dotted)>;
+
+    void section(const toml::table& table, const std::string& name, const std::vector<std::pair<std::string, KeyParser>>& keys) {
+        std::vector<std::string> names;
+        for (const auto& [key, parser] : keys) names.push_back(key);
+        for (auto&& [key, node] : table) {
+            const std::string k(key.str());
+            const std::string dotted = name.empty() ? k : name + "." + k;
+            auto it = std::find_if(keys.begin(), keys.end(), [&](const auto& entry) { return entry.first == k; });
+            if (it == keys.end()) {
+                const std::string suggestion = nearest(k, names);
+                fail(key.source(), "unknown key " + dotted + "; did you mean " +
+                                       (name.empty() ? suggestion : name + "." + suggestion) + "?");
+            }
+            it->second(node, dotted);
+        }
+    }
+
+    const toml::table& table(const toml::node& node, const std::string& key) {
+        record(key, node);
+        if (auto t = node.as_table()) return *t;
+        fail(node.source(), key + " must be a table ([" + key + "]), not " + typeName(node));
+    }
+};
+
+}  // namespace
+
+Scene parseScene(const std::string& text, const std::string& sourceName, const std::string& baseDir) {
+    Scene scene;
+    scene.sourceName = sourceName;
+    toml::table root;
+    try {
+        root = toml::parse(text, sourceName);
+    } catch (const toml::parse_error& error) {
+        std::ostringstream out;
+        out << sourceName << ":" << error.source().begin.line << ": malformed TOML: " << error.description();
+        throw SceneFileError(out.str());
+    }
+    Parser p{scene, scene.sourceName};
+    auto& s = scene.params;
+    auto& run = scene.run;
+    const toml::node* etaNode = nullptr;
+    const toml::node* restitutionNode = nullptr;
+    std::vector<const toml::node*> grainNodes;
+
+    auto grains = [&](const toml::node& node, const std::string& name) {
+        p.section(p.table(node, name), name,
+                  {{"count", [&](auto& n, auto& k) { s.grains.count = p.smallInteger(n, k); }},
+                   {"polydispersity", [&](auto& n, auto& k) { s.grains.polydispersity = p.number(n, k); }},
+                   {"list", [&](auto& n, auto& k) {
+                        p.record(k, n);
+                        const auto* array = n.as_array();
+                        if (!array)
+                            p.fail(n.source(), k + " must be an array of tables ([[grains.list]]), not " + Parser::typeName(n));
+                        for (size_t i = 0; i < array->size(); ++i) {
+                            const auto& entry = *array->get(i);
+                            const std::string item = k + "[" + std::to_string(i) + "]";
+                            ExplicitGrain g;
+                            p.section(p.table(entry, item), item,
+                                      {{"x", [&](auto& m, auto& kk) { g.x = p.number(m, kk); }},
+                                       {"y", [&](auto& m, auto& kk) { g.y = p.number(m, kk); }},
+                                       {"radius", [&](auto& m, auto& kk) { g.radius = p.number(m, kk); }},
+                                       {"vx", [&](auto& m, auto& kk) { g.vx = p.number(m, kk); }},
+                                       {"vy", [&](auto& m, auto& kk) { g.vy = p.number(m, kk); }},
+                                       {"spin", [&](auto& m, auto& kk) { g.spin = p.number(m, kk); }}});
+                            s.grains.explicitGrains.push_back(g);
+                            grainNodes.push_back(&entry);
+                        }
+                    }}});
+    };
+    auto material = [&](const toml::node& node, const std::string& name) {
+        p.section(p.table(node, name), name,
+                  {{"stiffness", [&](auto& n, auto& k) { s.material.stiffness = p.number(n, k); }},
+                   {"restitution", [&](auto& n, auto& k) { s.material.restitution = p.number(n, k); restitutionNode = &n; }},
+                   {"eta", [&](auto& n, auto& k) { s.material.eta = p.number(n, k); etaNode = &n; }},
+                   {"friction", [&](auto& n, auto& k) { s.material.friction = p.number(n, k); }},
+                   {"tangential_damping", [&](auto& n, auto& k) { s.material.tangentialDamping = p.number(n, k); }},
+                   {"tangential_model", [&](auto& n, auto& k) {
+                        s.material.tangentialModel = p.choice<TangentialModel>(
+                            n, k, {{"regularized_coulomb", TangentialModel::regularizedCoulomb},
+                                   {"spring", TangentialModel::spring}});
+                    }},
+                   {"tangential_stiffness_ratio",
+                    [&](auto& n, auto& k) { s.material.tangentialStiffnessRatio = p.number(n, k); }}});
+    };
+    auto domain = [&](const toml::node& node, const std::string& name) {
+        p.section(p.table(node, name), name,
+                  {{"length", [&](auto& n, auto& k) { s.domain.length = p.number(n, k); }},
+                   {"gravity", [&](auto& n, auto& k) { s.domain.gravity = p.number(n, k); }},
+                   {"floor", [&](auto& n, auto& k) {
+                        s.domain.floor = p.choice<FloorKind>(n, k, {{"frozen_grains", FloorKind::frozenGrains},
+                                                                    {"flat_wall", FloorKind::flatWall},
+                                                                    {"none", FloorKind::none}});
+                    }}});
+    };
+    auto numerics = [&](const toml::node& node, const std::string& name) {
+        p.section(p.table(node, name), name,
+                  {{"dt_over_tau", [&](auto& n, auto& k) { s.numerics.timeStepOverTau = p.number(n, k); }},
+                   {"skin", [&](auto& n, auto& k) { s.numerics.skin = p.number(n, k); }},
+                   {"sort_interval", [&](auto& n, auto& k) { s.numerics.sortInterval = p.smallInteger(n, k); }},
+                   {"threads", [&](auto& n, auto& k) { s.numerics.threads = p.smallInteger(n, k); }},
+                   {"max_overlap_fraction", [&](auto& n, auto& k) { s.numerics.maxOverlapFraction = p.number(n, k); }}});
+    };
+    auto preparation = [&](const toml::node& node, const std::string& name) {
+        p.section(p.table(node, name), name,
+                  {{"seed", [&](auto& n, auto& k) {
+                        const auto v = p.integer(n, k);
+                        if (v < 0) p.fail(n.source(), k + " = " + std::to_string(v) + ": must be >= 0");
+                        s.preparation.seed = static_cast<std::uint64_t>(v);
+                    }},
+                   {"drop_packing_fraction", [&](auto& n, auto& k) { s.preparation.dropPackingFraction = p.number(n, k); }},
+                   {"drop_speed", [&](auto& n, auto& k) { s.preparation.dropSpeed = p.number(n, k); }},
+                   {"settled_kinetic_energy", [&](auto& n, auto& k) { s.preparation.settledKineticEnergy = p.number(n, k); }},
+                   {"max_settle_time", [&](auto& n, auto& k) { s.preparation.maxSettleTime = p.number(n, k); }}});
+    };
+    auto plow = [&](const toml::node& node, const std::string& name) {
+        p.section(p.table(node, name), name,
+                  {{"enabled", [&](auto& n, auto& k) { s.plow.enabled = p.boolean(n, k); }},
+                   {"length", [&](auto& n, auto& k) { s.plow.bladeLength = p.number(n, k); }},
+                   {"angle", [&](auto& n, auto& k) { s.plow.angleOfAttack = p.number(n, k); }},
+                   {"disk_diameter", [&](auto& n, auto& k) { s.plow.diskDiameter = p.number(n, k); }},
+                   {"disk_spacing", [&](auto& n, auto& k) { s.plow.diskSpacingFraction = p.number(n, k); }},
+                   {"speed", [&](auto& n, auto& k) { s.plow.speed = p.number(n, k); }},
+                   {"tip_depth", [&](auto& n, auto& k) { s.plow.tipDepth = p.number(n, k); }},
+                   {"start_clearance", [&](auto& n, auto& k) { s.plow.startClearance = p.number(n, k); }},
+                   {"lowering_speed", [&](auto& n, auto& k) { s.plow.loweringSpeed = p.number(n, k); }},
+                   {"start_x", [&](auto& n, auto& k) { s.plow.startX = p.number(n, k); }},
+                   {"hold_time", [&](auto& n, auto& k) {
+                        run.holdTime = p.number(n, k);
+                        if (!(*run.holdTime > 0) || !std::isfinite(*run.holdTime))
+                            p.fail(n.source(), k + " = " + std::to_string(*run.holdTime) + ": must be > 0");
+                    }}});
+    };
+    auto measurement = [&](const toml::node& node, const std::string& name) {
+        p.section(p.table(node, name), name,
+                  {{"profile_bin_width", [&](auto& n, auto& k) { s.measurement.profileBinWidth = p.number(n, k); }},
+                   {"profile_interval", [&](auto& n, auto& k) { s.measurement.profileInterval = p.smallInteger(n, k); }},
+                   {"avalanche_angle", [&](auto& n, auto& k) { s.measurement.defaultAvalancheAngle = p.number(n, k); }},
+                   {"contact_gap_tolerance",
+                    [&](auto& n, auto& k) { s.measurement.contactGapTolerance = p.number(n, k); }}});
+    };
+    auto runSection = [&](const toml::node& node, const std::string& name) {
+        auto positiveTime = [&](const toml::node& n, const std::string& k) {
+            const double v = p.number(n, k);
+            if (!(v >= 0) || !std::isfinite(v)) p.fail(n.source(), k + " = " + std::to_string(v) + ": must be >= 0");
+            return v;
+        };
+        p.section(p.table(node, name), name,
+                  {{"total_time", [&](auto& n, auto& k) {
+                        run.totalTime = positiveTime(n, k);
+                        if (run.totalTime <= 0) p.fail(n.source(), k + ": must be > 0");
+                    }},
+                   {"sample_interval", [&](auto& n, auto& k) {
+                        run.sampleInterval = p.steps(n, k);
+                        if (run.sampleInterval < 1) p.fail(n.source(), k + " = 0: must be at least 1 step");
+                    }},
+                   {"checkpoint_interval", [&](auto& n, auto& k) { run.checkpointInterval = p.steps(n, k); }},
+                   {"snapshot_interval", [&](auto& n, auto& k) { run.snapshotInterval = p.steps(n, k); }},
+                   {"steady_state_start", [&](auto& n, auto& k) {
+                        if (n.is_string()) {
+                            if (p.string(n, k) != "auto") p.fail(n.source(), k + " must be a time or \"auto\"");
+                            run.steadyStateStart.reset();
+                        } else {
+                            run.steadyStateStart = positiveTime(n, k);
+                        }
+                    }},
+                   {"steady_state_end", [&](auto& n, auto& k) { run.steadyStateEnd = positiveTime(n, k); }},
+                   {"error_blocks", [&](auto& n, auto& k) {
+                        run.errorBlocks = p.smallInteger(n, k);
+                        if (run.errorBlocks < 2 || run.errorBlocks > 1000)
+                            p.fail(n.source(), k + " = " + std::to_string(run.errorBlocks) + ": must be in [2, 1000]");
+                    }}});
+    };
+    auto bed = [&](const toml::node& node, const std::string& name) {
+        p.section(p.table(node, name), name, {{"file", [&](auto& n, auto& k) {
+                                                   std::filesystem::path file(p.string(n, k));
+                                                   if (file.is_relative()) file = std::filesystem::path(baseDir) / file;
+                                                   run.bedFile = file.lexically_normal().string();
+                                               }}});
+    };
+    auto fields = [&](const toml::node& node, const std::string& name) {
+        // Reserved for the coarse-grained fields; that module checks its own keys.
+        std::ostringstream out;
+        out << p.table(node, name);
+        run.fieldsSection = out.str();
+    };
+
+    p.section(root, "",
+              {{"name", [&](auto& n, auto& k) { s.name = p.string(n, k); }},
+               {"description", [&](auto& n, auto& k) { p.string(n, k); }},
+               {"grains", grains},
+               {"material", material},
+               {"domain", domain},
+               {"numerics", numerics},
+               {"preparation", preparation},
+               {"plow", plow},
+               {"measurement", measurement},
+               {"run", runSection},
+               {"bed", bed},
+               {"fields", fields}});
+
+    if (etaNode && restitutionNode)
+        p.fail(etaNode->source(), "material.eta and material.restitution (line " +
+                                      std::to_string(restitutionNode->source().begin.line) +
+                                      ") are both given; give one (restitution = 0.8 derives eta for two mean disks, "
+                                      "eta = 7.085 is the paper's literal value)");
+    if (run.steadyStateStart && run.steadyStateEnd && *run.steadyStateEnd <= *run.steadyStateStart)
+        p.fail(root["run"]["steady_state_end"].node()->source(), "run.steady_state_end must be after run.steady_state_start");
+
+    // Overlapping explicit grains start with a violent force: refuse them here, with their lines.
+    const auto& list = s.grains.explicitGrains;
+    if (list.size() <= 5000) {
+        const double length = s.domain.length > 0 ? s.domain.length : 1e300;
+        for (size_t i = 0; i < list.size(); ++i)
+            for (size_t j = i + 1; j < list.size(); ++j) {
+                double dx = list[i].x - list[j].x;
+                dx -= length * std::nearbyint(dx / length);
+                const double dy = list[i].y - list[j].y;
+                const double reach = list[i].radius + list[j].radius;
+                if (dx * dx + dy * dy < reach * reach * (1 - 1e-9)) {
+                    std::ostringstream message;
+                    message << "grains.list[" << i << "] and grains.list[" << j << "] (line "
+                            << grainNodes[j]->source().begin.line << ") overlap by "
+                            << reach - std::sqrt(dx * dx + dy * dy) << " d: move them apart";
+                    p.fail(grainNodes[i]->source(), message.str());
+                }
+            }
+    }
+    return scene;
+}
+
+Scene loadSceneFile(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw SceneFileError(path + ": cannot open scene file");
+    std::ostringstream text;
+    text << in.rdbuf();
+    const auto base = std::filesystem::path(path).parent_path();
+    return parseScene(text.str(), path, base.empty() ? "." : base.string());
+}
+
+Model checkScene(const Scene& scene, bool allowUnstable) {
+    Model model;
+    try {
+        model = makeModel(scene.params);
+    } catch (const ParameterError& error) {
+        // Messages start with the field name ("plow.angle = ..." or "grains.list[3].x = ..."): add its line.
+        const std::string message = error.what();
+        std::string field = message.substr(0, message.find_first_of(" :"));
+        int line = 0;
+        for (std::string key = field; !key.empty(); key = key.substr(0, std::min(key.find_last_of(".["), key.size()))) {
+            if (auto it = scene.keyLines.find(key); it != scene.keyLines.end()) {
+                line = it->second;
+                break;
+            }
+            if (key.find_last_of(".[") == std::string::npos) break;
+        }
+        throw SceneFileError(scene.sourceName + (line > 0 ? ":" + std::to_string(line) : "") + ": " + message +
+                             (line > 0 ? "" : " (the default value; set it in the scene)"));
+    }
+    if (!allowUnstable && model.timeStep >= model.stableTimeStep) {
+        std::ostringstream out;
+        out << scene.sourceName;
+        if (auto it = scene.keyLines.find("numerics.dt_over_tau"); it != scene.keyLines.end()) out << ":" << it->second;
+        out << ": numerics.dt_over_tau = " << scene.params.numerics.timeStepOverTau
+            << " is past the velocity-Verlet stability limit dt/tau < " << model.stableTimeStep / model.tau
+            << " (set by the " << model.stiffestPair << "); lower it (0.01 is the paper's) or pass --allow-unstable";
+        throw SceneFileError(out.str());
+    }
+    return model;
+}
+
+namespace {
+
+toml::table sceneTable(const Scene& scene) {
+    const auto& s = scene.params;
+    const auto& run = scene.run;
+    toml::table root;
+    root.insert("name", s.name);
+
+    toml::table grains{{"count", s.grains.count}, {"polydispersity", s.grains.polydispersity}};
+    if (!s.grains.explicitGrains.empty()) {
+        toml::array list;
+        for (const auto& g : s.grains.explicitGrains)
+            list.push_back(toml::table{{"x", g.x}, {"y", g.y}, {"radius", g.radius}, {"vx", g.vx}, {"vy", g.vy}, {"spin", g.spin}});
+        grains.insert("list", std::move(list));
+    }
+    root.insert("grains", std::move(grains));
+
+    const auto& m = s.material;
+    toml::table material{{"stiffness", m.stiffness},
+                         {"friction", m.friction},
+                         {"tangential_damping", m.tangentialDamping},
+                         {"tangential_model", m.tangentialModel == TangentialModel::spring ? "spring" : "regularized_coulomb"},
+                         {"tangential_stiffness_ratio", m.tangentialStiffnessRatio}};
+    if (m.restitution) material.insert("restitution", *m.restitution);
+    if (m.eta) material.insert("eta", *m.eta);
+    root.insert("material", std::move(material));
+
+    const char* floor = s.domain.floor == FloorKind::frozenGrains ? "frozen_grains"
+                        : s.domain.floor == FloorKind::flatWall   ? "flat_wall"
+                                                                  : "none";
+    root.insert("domain", toml::table{{"length", s.domain.length}, {"gravity", s.domain.gravity}, {"floor", floor}});
+    const auto& n = s.numerics;
+    root.insert("numerics", toml::table{{"dt_over_tau", n.timeStepOverTau},
+                                        {"skin", n.skin},
+                                        {"sort_interval", n.sortInterval},
+                                        {"threads", n.threads},
+                                        {"max_overlap_fraction", n.maxOverlapFraction}});
+    const auto& pr = s.preparation;
+    root.insert("preparation", toml::table{{"seed", static_cast<std::int64_t>(pr.seed)},
+                                           {"drop_packing_fraction", pr.dropPackingFraction},
+                                           {"drop_speed", pr.dropSpeed},
+                                           {"settled_kinetic_energy", pr.settledKineticEnergy},
+                                           {"max_settle_time", pr.maxSettleTime}});
+    const auto& b = s.plow;
+    toml::table plow{{"enabled", b.enabled},
+                     {"length", b.bladeLength},
+                     {"angle", b.angleOfAttack},
+                     {"disk_diameter", b.diskDiameter},
+                     {"disk_spacing", b.diskSpacingFraction},
+                     {"speed", b.speed},
+                     {"tip_depth", b.tipDepth},
+                     {"start_clearance", b.startClearance},
+                     {"lowering_speed", b.loweringSpeed},
+                     {"start_x", b.startX}};
+    if (run.holdTime) plow.insert("hold_time", *run.holdTime);
+    root.insert("plow", std::move(plow));
+    const auto& me = s.measurement;
+    root.insert("measurement", toml::table{{"profile_bin_width", me.profileBinWidth},
+                                           {"profile_interval", me.profileInterval},
+                                           {"avalanche_angle", me.defaultAvalancheAngle},
+                                           {"contact_gap_tolerance", me.contactGapTolerance}});
+    toml::table runTable{{"total_time", run.totalTime},
+                         {"sample_interval", run.sampleInterval},
+                         {"checkpoint_interval", run.checkpointInterval},
+                         {"snapshot_interval", run.snapshotInterval},
+                         {"error_blocks", run.errorBlocks}};
+    if (run.steadyStateStart) runTable.insert("steady_state_start", *run.steadyStateStart);
+    else runTable.insert("steady_state_start", "auto");
+    if (run.steadyStateEnd) runTable.insert("steady_state_end", *run.steadyStateEnd);
+    root.insert("run", std::move(runTable));
+    if (!run.bedFile.empty())
+        root.insert("bed", toml::table{{"file", std::filesystem::absolute(run.bedFile).lexically_normal().string()}});
+    if (!run.fieldsSection.empty()) {
+        try {
+            root.insert("fields", toml::parse(run.fieldsSection));
+        } catch (const toml::parse_error&) {
+        }
+    }
+    return root;
+}
+
+}  // namespace
+
+std::string sceneToToml(const Scene& scene) {
+    std::ostringstream out;
+    out << "# furrow scene, every parameter written out (units: d, m̄, sqrt(d/g); see MODEL.md)\n";
+    out << toml::toml_formatter{sceneTable(scene)} << "\n";
+    return out.str();
+}
+
+std::string sceneToJson(const Scene& scene) {
+    std::ostringstream out;
+    out << toml::json_formatter{sceneTable(scene)};
+    return out.str();
+}
+
+}  // namespace furrow
