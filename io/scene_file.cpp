@@ -35,7 +35,8 @@ std::string nearest(const std::string& word, const std::vector<std::string>& can
     std::string best;
     int bestDistance = 1 << 30;
     for (const auto& c : candidates) {
-        const int distance = editDistance(word, c);
+        // A candidate that contains the word ("flat" in "flat_wall") counts as one edit away.
+        const int distance = c.find(word) != std::string::npos ? 1 : editDistance(word, c);
         if (distance < bestDistance) {
             bestDistance = distance;
             best = c;

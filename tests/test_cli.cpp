@@ -1,0 +1,301 @@
+// The furrow command line, run as a program: bad input (clear error, non-zero exit, no output),
+// a tiny run end to end with every output, resume after a crash (bit-identical), SIGINT.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <thread>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+    int code = -1;
+    std::string out, err;
+};
+
+/// A fresh scratch folder for one test (removed at the start, so a failed test leaves its files).
+fs::path scratch(const std::string& name) {
+    const fs::path dir = fs::path(FURROW_TEST_TMP) / ("cli_" + name);
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    return dir;
+}
+
+std::string readText(const fs::path& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::ostringstream text;
+    text << in.rdbuf();
+    return text.str();
+}
+
+void writeText(const fs::path& path, const std::string& text) {
+    std::ofstream(path, std::ios::binary) << text;
+}
+
+Result furrow(const std::string& arguments, const fs::path& dir) {
+    const fs::path out = dir / "stdout.txt", err = dir / "stderr.txt";
+    const std::string command = std::string("'") + FURROW_BINARY + "' " + arguments + " > '" + out.string() + "' 2> '" +
+                                err.string() + "'";
+    const int status = std::system(command.c_str());
+    Result result;
+    result.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    result.out = readText(out);
+    result.err = readText(err);
+    return result;
+}
+
+/// A small bed (100 grains, L = 12 d) and a short plow run; total time and intervals are arguments.
+std::string tinyScene(double totalTime, const std::string& bed, const std::string& extra = "") {
+    std::ostringstream text;
+    text << "name = \"tiny\"\n"
+         << "[grains]\ncount = 100\n"
+         << "[domain]\nlength = 12.0\n"
+         << "[numerics]\nthreads = 2\nmax_overlap_fraction = 1.0\n"
+         << "[preparation]\nsettled_kinetic_energy = 1e-2\nmax_settle_time = 60.0\n"
+         << "[plow]\nlength = 3.0\ntip_depth = 1.0\nlowering_speed = 1.0\nstart_clearance = 0.5\n"
+         << "[run]\ntotal_time = " << totalTime << "\nsample_interval = 10\ncheckpoint_interval = 2000\n"
+         << "snapshot_interval = 3000\n"
+         << extra;
+    if (!bed.empty()) text << "[bed]\nfile = \"" << bed << "\"\n";
+    return text.str();
+}
+
+/// A prepared tiny bed, shared by the tests (prepared once, atomically published).
+std::string tinyBed() {
+    const fs::path bed = fs::path(FURROW_TEST_TMP) / "cli_tiny_bed.state";
+    if (fs::exists(bed)) return bed.string();
+    const fs::path dir = fs::path(FURROW_TEST_TMP) / ("cli_bed_" + std::to_string(::getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    writeText(dir / "tiny.toml", tinyScene(1, ""));
+    const auto result = furrow("prepare '" + (dir / "tiny.toml").string() + "' -o '" + (dir / "bed.state").string() + "' -q", dir);
+    EXPECT_EQ(result.code, 0) << result.err;
+    fs::rename(dir / "bed.state", bed);  // atomic: concurrent tests see a whole file or none
+    fs::remove_all(dir);
+    return bed.string();
+}
+
+std::string jsonString(const std::string& json, const std::string& key) {
+    std::smatch match;
+    if (std::regex_search(json, match, std::regex("\"" + key + "\": \"([^\"]*)\""))) return match[1];
+    return "";
+}
+
+int countLines(const std::string& text) { return static_cast<int>(std::count(text.begin(), text.end(), '\n')); }
+
+TEST(Cli, HelpOnEverySubcommand) {
+    const auto dir = scratch("help");
+    for (const char* sub : {"", "run ", "info ", "prepare "}) {
+        const auto result = furrow(std::string(sub) + "--help", dir);
+        EXPECT_EQ(result.code, 0) << sub;
+        EXPECT_NE(result.out.find("Usage"), std::string::npos) << sub << result.out;
+    }
+    const auto unknown = furrow("run --frobnicate", dir);
+    EXPECT_EQ(unknown.code, 1);
+    EXPECT_EQ(countLines(unknown.err), 1) << unknown.err;
+}
+
+TEST(Cli, BadInputIsRefusedWithOneLineAndNoOutput) {
+    const auto dir = scratch("bad");
+    struct Case {
+        const char* name;
+        std::string text;
+        const char* expected;
+    };
+    const std::string grains = "[domain]\nfloor = \"none\"\ngravity = 0.0\n[plow]\nenabled = false\n"
+                               "[[grains.list]]\nx = 1.0\ny = 1.0\n";
+    const Case cases[] = {
+        {"malformed", "[plow]\nangle = \n", "bad.toml:2: malformed TOML"},
+        {"unknown", "[plow]\nangel = 30\n", "did you mean plow.angle?"},
+        {"type", "[material]\nstiffness = \"hard\"\n", "material.stiffness must be a number"},
+        {"stiffness", "[material]\nstiffness = -1e4\n", "bad.toml:2: material.stiffness = -10000"},
+        {"friction", "[material]\nfriction = -0.3\n", "bad.toml:2: material.friction = -0.3"},
+        {"angle", "[plow]\nangle = 200\n", "bad.toml:2: plow.angle = 200"},
+        {"zero", "[grains]\ncount = 0\n", "bad.toml:2: grains.count = 0"},
+        {"poly", "[grains]\npolydispersity = 2\n", "grains.polydispersity = 2"},
+        {"both", "[material]\neta = 7.085\nrestitution = 0.8\n", "both given"},
+        {"unstable", "[numerics]\ndt_over_tau = 0.9\n", "past the velocity-Verlet stability limit"},
+        {"overlap", grains + "[[grains.list]]\nx = 1.5\ny = 1.0\n", "overlap by 0.5 d"},
+    };
+    for (const auto& c : cases) {
+        SCOPED_TRACE(c.name);
+        writeText(dir / "bad.toml", c.text);
+        const fs::path out = dir / (std::string("out_") + c.name);
+        const auto result = furrow("run '" + (dir / "bad.toml").string() + "' -o '" + out.string() + "' -q", dir);
+        EXPECT_EQ(result.code, 1);
+        EXPECT_EQ(countLines(result.err), 1) << result.err;
+        EXPECT_NE(result.err.find(c.expected), std::string::npos) << result.err;
+        EXPECT_FALSE(fs::exists(out)) << "partial output left";
+        // info refuses the same scenes, except the unstable one (which info describes).
+        if (std::string(c.name) != "unstable") {
+            EXPECT_EQ(furrow("info '" + (dir / "bad.toml").string() + "'", dir).code, 1);
+        }
+    }
+    // A missing scene file.
+    EXPECT_EQ(furrow("run '" + (dir / "missing.toml").string() + "' -o '" + (dir / "o").string() + "'", dir).code, 1);
+}
+
+TEST(Cli, UnstableTimeStepRunsOnlyWhenAllowed) {
+    const auto dir = scratch("unstable");
+    writeText(dir / "s.toml", "[numerics]\ndt_over_tau = 0.7\n[domain]\nfloor = \"none\"\ngravity = 0.0\n[plow]\nenabled = false\n"
+                              "[[grains.list]]\nx = 1.0\ny = 1.0\nvx = 1.0\n[[grains.list]]\nx = 3.0\ny = 1.0\nvx = -1.0\n"
+                              "[run]\ntotal_time = 3.0\n");
+    const auto info = furrow("info '" + (dir / "s.toml").string() + "'", dir);
+    EXPECT_EQ(info.code, 0);
+    EXPECT_NE(info.out.find("UNSTABLE"), std::string::npos) << info.out;
+    EXPECT_EQ(furrow("run '" + (dir / "s.toml").string() + "' -o '" + (dir / "a").string() + "' -q", dir).code, 1);
+    const auto allowed = furrow("run '" + (dir / "s.toml").string() + "' -o '" + (dir / "b").string() + "' -q --allow-unstable", dir);
+    EXPECT_NE(allowed.code, 1) << allowed.err;  // runs: completes, or stops with a blow-up message (2)
+    if (allowed.code == 2) {
+        EXPECT_NE(allowed.err.find("blew up"), std::string::npos) << allowed.err;
+    }
+}
+
+TEST(Cli, OutputFolderThatExistsOrCannotBeWritten) {
+    const auto dir = scratch("folder");
+    writeText(dir / "s.toml", "[domain]\nfloor = \"none\"\ngravity = 0.0\n[plow]\nenabled = false\n"
+                              "[[grains.list]]\nx = 1.0\ny = 1.0\n[run]\ntotal_time = 0.1\n");
+    const std::string scene = "'" + (dir / "s.toml").string() + "'";
+    fs::create_directories(dir / "exists");
+    writeText(dir / "exists" / "notes.txt", "keep me");
+    auto result = furrow("run " + scene + " -o '" + (dir / "exists").string() + "' -q", dir);
+    EXPECT_EQ(result.code, 1);
+    EXPECT_NE(result.err.find("exists; pass --force"), std::string::npos) << result.err;
+    EXPECT_FALSE(fs::exists(dir / "exists" / "timeseries.csv"));
+    result = furrow("run " + scene + " -o '" + (dir / "exists").string() + "' -q --force", dir);
+    EXPECT_EQ(result.code, 0) << result.err;
+    EXPECT_TRUE(fs::exists(dir / "exists" / "summary.json"));
+    EXPECT_EQ(readText(dir / "exists" / "notes.txt"), "keep me");
+    // A folder below a regular file cannot be created (holds even when run as root).
+    writeText(dir / "file", "x");
+    result = furrow("run " + scene + " -o '" + (dir / "file" / "out").string() + "' -q", dir);
+    EXPECT_EQ(result.code, 3);
+    EXPECT_EQ(countLines(result.err), 1) << result.err;
+    EXPECT_NE(result.err.find("cannot create output folder"), std::string::npos) << result.err;
+}
+
+TEST(Cli, InfoDescribesTheScene) {
+    const auto dir = scratch("info");
+    const auto result = furrow(std::string("info '") + FURROW_SOURCE_DIR + "/assets/scenes/paper.toml'", dir);
+    ASSERT_EQ(result.code, 0) << result.err;
+    for (const char* expected : {"20000", "tau", "eta", "grain-grain", "grain-plow", "grain-floor", "dt/tau", "margin",
+                                 "steps", "wall time"})
+        EXPECT_NE(result.out.find(expected), std::string::npos) << expected << "\n" << result.out;
+}
+
+TEST(Cli, TinyRunWritesEveryOutput) {
+    const auto dir = scratch("tiny");
+    writeText(dir / "s.toml", tinyScene(2.0, tinyBed()));
+    const auto result = furrow("run '" + (dir / "s.toml").string() + "' -o '" + (dir / "out").string() + "' -q", dir);
+    ASSERT_EQ(result.code, 0) << result.err;
+    const fs::path out = dir / "out";
+    for (const char* name : {"scene.toml", "timeseries.csv", "summary.json", "spectra.csv", "checkpoint.state"})
+        EXPECT_TRUE(fs::exists(out / name)) << name;
+    for (const auto& entry : fs::recursive_directory_iterator(out))
+        EXPECT_EQ(entry.path().string().find(".partial"), std::string::npos) << entry.path();
+
+    // The time series: header, one row per 10 steps, no NaN.
+    const std::string series = readText(out / "timeseries.csv");
+    EXPECT_EQ(series.find("nan"), std::string::npos);
+    EXPECT_EQ(series.substr(0, 20), "time,step,plow_tip_x");
+    const int steps = static_cast<int>(std::llround(2.0 / (0.01 * 3.14159265358979 * std::sqrt(1 / 2e4))));
+    EXPECT_NEAR(countLines(series), 1 + steps / 10 + 1, 2);
+
+    // The summary: steady state, error bars, residual, slopes, version, hash, the scene.
+    const std::string summary = readText(out / "summary.json");
+    for (const char* key : {"\"steady_state\"", "\"drag_force\": {\"mean\"", "\"error\"", "\"energy_balance\"",
+                            "\"lift_slope\"", "\"furrow_version\"", "\"furrow_commit\"", "\"scene\"", "\"fields\""})
+        EXPECT_NE(summary.find(key), std::string::npos) << key;
+    EXPECT_EQ(summary.find("nan"), std::string::npos);
+    EXPECT_EQ(jsonString(summary, "state_hash").size(), 16u);
+    EXPECT_NE(result.out.find(jsonString(summary, "state_hash")), std::string::npos);
+
+    // The scene as run reads back as a scene.
+    writeText(dir / "again.toml", readText(out / "scene.toml"));
+    EXPECT_EQ(furrow("info '" + (dir / "again.toml").string() + "'", dir).code, 0);
+
+    // Snapshots at steps 0, 3000, 6000 (and 9000 if the run reaches it): parse one back.
+    std::vector<fs::path> snapshots;
+    for (const auto& entry : fs::directory_iterator(out / "snapshots")) snapshots.push_back(entry.path());
+    std::sort(snapshots.begin(), snapshots.end());
+    ASSERT_GE(snapshots.size(), 3u);
+    const std::string vtp = readText(snapshots[1]);
+    std::smatch match;
+    ASSERT_TRUE(std::regex_search(vtp, match, std::regex("NumberOfPoints=\"([0-9]+)\"")));
+    const int points = std::stoi(match[1]);
+    EXPECT_GT(points, 100);  // grains + floor + plow disks
+    const auto radiusStart = vtp.find("Name=\"radius\" format=\"ascii\">");
+    ASSERT_NE(radiusStart, std::string::npos);
+    std::istringstream radii(vtp.substr(vtp.find('>', radiusStart) + 1));
+    int count = 0;
+    for (double r; radii >> r; ++count) EXPECT_GT(r, 0.0);
+    EXPECT_EQ(count, points);
+    for (const char* name : {"velocity", "spin", "contact_count", "</VTKFile>"}) EXPECT_NE(vtp.find(name), std::string::npos);
+}
+
+TEST(Cli, ResumeAfterACrashIsBitIdentical) {
+    const auto dir = scratch("resume");
+    writeText(dir / "s.toml", tinyScene(2.0, tinyBed()));
+    const std::string scene = "'" + (dir / "s.toml").string() + "'";
+    const auto straight = furrow("run " + scene + " -o '" + (dir / "straight").string() + "' -q", dir);
+    ASSERT_EQ(straight.code, 0) << straight.err;
+
+    // Crash at step 5000 (no flush, no checkpoint): the last checkpoint is at step 4000.
+    const auto crashed = furrow("run " + scene + " -o '" + (dir / "crashed").string() + "' -q --crash-at-step 5000", dir);
+    ASSERT_EQ(crashed.code, 99) << crashed.err;
+    EXPECT_FALSE(fs::exists(dir / "crashed" / "summary.json"));
+    EXPECT_EQ(furrow("run " + scene + " -o '" + (dir / "crashed").string() + "' -q", dir).code, 1);  // exists
+    const auto resumed = furrow("run --resume '" + (dir / "crashed").string() + "' -q", dir);
+    ASSERT_EQ(resumed.code, 0) << resumed.err;
+    EXPECT_NE(resumed.err.find("resuming"), std::string::npos);
+
+    const std::string a = readText(dir / "straight" / "summary.json"), b = readText(dir / "crashed" / "summary.json");
+    EXPECT_EQ(jsonString(a, "state_hash"), jsonString(b, "state_hash"));
+    EXPECT_FALSE(jsonString(a, "state_hash").empty());
+    EXPECT_EQ(readText(dir / "straight" / "timeseries.csv"), readText(dir / "crashed" / "timeseries.csv"));
+    EXPECT_EQ(readText(dir / "straight" / "spectra.csv"), readText(dir / "crashed" / "spectra.csv"));
+    // A complete run is not resumed again.
+    EXPECT_EQ(furrow("run --resume '" + (dir / "crashed").string() + "' -q", dir).code, 1);
+}
+
+TEST(Cli, SigintWritesACheckpointAndTheRunResumes) {
+    const auto dir = scratch("sigint");
+    writeText(dir / "s.toml", tinyScene(20.0, tinyBed()));
+    const fs::path out = dir / "out";
+    const pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+        const std::string scenePath = (dir / "s.toml").string(), outPath = out.string();
+        ::execl(FURROW_BINARY, FURROW_BINARY, "run", scenePath.c_str(), "-o", outPath.c_str(), "-q", static_cast<char*>(nullptr));
+        std::_Exit(127);
+    }
+    // Wait until the run has started stepping (its first checkpoint exists), then interrupt it.
+    for (int i = 0; i < 400 && !fs::exists(out / "checkpoint.state"); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    ::kill(pid, SIGINT);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    ASSERT_TRUE(WIFEXITED(status));
+    if (WEXITSTATUS(status) == 0) GTEST_SKIP() << "the run finished before the signal arrived";
+    EXPECT_EQ(WEXITSTATUS(status), 130);
+    EXPECT_FALSE(fs::exists(out / "summary.json"));
+    EXPECT_TRUE(fs::exists(out / "checkpoint.state"));
+    const std::string series = readText(out / "timeseries.csv");
+    EXPECT_EQ(series.back(), '\n');  // flushed whole rows
+    const auto resumed = furrow("run --resume '" + out.string() + "' -q", dir);
+    EXPECT_EQ(resumed.code, 0) << resumed.err;
+    EXPECT_TRUE(fs::exists(out / "summary.json"));
+}
+
+}  // namespace

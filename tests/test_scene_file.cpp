@@ -1,0 +1,355 @@
+// Scene files: parsing, every kind of bad input (with its line), round trips, the shipped scenes;
+// and the output helpers (FFT, spectra, block averages, VTP) against analytic results.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <random>
+#include <sstream>
+
+#include "build_info.h"
+#include "outputs.h"
+#include "scene_file.h"
+
+namespace furrow {
+namespace {
+
+/// The message of the SceneFileError that parsing (and checking) text raises; "" if none.
+std::string errorOf(const std::string& text, bool check = true, bool allowUnstable = false) {
+    try {
+        const Scene scene = parseScene(text, "test.toml");
+        if (check) checkScene(scene, allowUnstable);
+    } catch (const SceneFileError& error) {
+        return error.what();
+    }
+    return "";
+}
+
+std::string readText(const std::filesystem::path& path) {
+    std::ifstream in(path);
+    std::ostringstream text;
+    text << in.rdbuf();
+    return text.str();
+}
+
+TEST(SceneFile, MalformedTomlNamesTheLine) {
+    const auto message = errorOf("name = \"x\"\n[grains]\ncount = = 3\n");
+    EXPECT_NE(message.find("test.toml:3:"), std::string::npos) << message;
+    EXPECT_NE(message.find("malformed TOML"), std::string::npos) << message;
+}
+
+TEST(SceneFile, UnknownKeySuggestsTheNearest) {
+    auto message = errorOf("[plow]\nspeed = 4\nangel = 30\n");
+    EXPECT_NE(message.find("test.toml:3:"), std::string::npos) << message;
+    EXPECT_NE(message.find("unknown key plow.angel; did you mean plow.angle?"), std::string::npos) << message;
+    message = errorOf("[plwo]\nangle = 30\n");
+    EXPECT_NE(message.find("did you mean plow?"), std::string::npos) << message;
+    message = errorOf("[material]\nstifness = 1e4\n");
+    EXPECT_NE(message.find("did you mean material.stiffness?"), std::string::npos) << message;
+    message = errorOf("[[grains.list]]\nx = 1\nrdius = 0.5\n");
+    EXPECT_NE(message.find("did you mean grains.list[0].radius?"), std::string::npos) << message;
+}
+
+TEST(SceneFile, WrongTypes) {
+    auto message = errorOf("[material]\nstiffness = \"hard\"\n");
+    EXPECT_NE(message.find("test.toml:2: material.stiffness must be a number, not a string"), std::string::npos) << message;
+    message = errorOf("[grains]\ncount = 1.5\n");
+    EXPECT_NE(message.find("test.toml:2: grains.count must be an integer"), std::string::npos) << message;
+    message = errorOf("[plow]\nenabled = 1\n");
+    EXPECT_NE(message.find("plow.enabled must be true or false"), std::string::npos) << message;
+    message = errorOf("plow = 3\n");
+    EXPECT_NE(message.find("plow must be a table"), std::string::npos) << message;
+    message = errorOf("[domain]\nfloor = \"flat\"\n");
+    EXPECT_NE(message.find("did you mean \"flat_wall\"?"), std::string::npos) << message;
+}
+
+TEST(SceneFile, OutOfRangeValuesNameFieldAndLine) {
+    struct Case {
+        const char* text;
+        const char* expected;
+    };
+    const Case cases[] = {
+        {"[material]\n\nstiffness = -1\n", "test.toml:3: material.stiffness = -1"},
+        {"[material]\nfriction = -0.1\n", "test.toml:2: material.friction = -0.1"},
+        {"[plow]\nangle = 0\n", "test.toml:2: plow.angle = 0"},
+        {"[plow]\nangle = 180\n", "test.toml:2: plow.angle = 180"},
+        {"[plow]\nangle = -30\n", "test.toml:2: plow.angle = -30"},
+        {"[grains]\ncount = 0\n", "test.toml:2: grains.count = 0"},
+        {"[grains]\npolydispersity = 2\n", "test.toml:2: grains.polydispersity = 2"},
+        {"[grains]\npolydispersity = 1.0\n", "test.toml:2: grains.polydispersity = 1"},
+        {"[domain]\nlength = -5\n", "test.toml:2: domain.length = -5"},
+    };
+    for (const auto& c : cases) {
+        const auto message = errorOf(c.text);
+        EXPECT_NE(message.find(c.expected), std::string::npos) << c.text << " -> " << message;
+    }
+}
+
+TEST(SceneFile, EtaAndRestitutionTogetherAreRefused) {
+    const auto message = errorOf("[material]\nrestitution = 0.8\neta = 7.085\n", false);
+    EXPECT_NE(message.find("test.toml:3:"), std::string::npos) << message;
+    EXPECT_NE(message.find("both given"), std::string::npos) << message;
+}
+
+TEST(SceneFile, UnstableTimeStepIsRefusedUnlessAllowed) {
+    const std::string text = "[numerics]\ndt_over_tau = 0.5\n";
+    const auto message = errorOf(text);
+    EXPECT_NE(message.find("test.toml:2: numerics.dt_over_tau = 0.5 is past the velocity-Verlet stability limit"),
+              std::string::npos)
+        << message;
+    EXPECT_NE(message.find("--allow-unstable"), std::string::npos);
+    EXPECT_EQ(errorOf(text, true, true), "");
+}
+
+TEST(SceneFile, OverlappingExplicitGrainsAreRefused) {
+    const auto message = errorOf("[domain]\nfloor = \"none\"\n[[grains.list]]\nx = 1\ny = 1\n[[grains.list]]\nx = 1.5\ny = 1\n");
+    EXPECT_NE(message.find("test.toml:3: grains.list[0] and grains.list[1] (line 6) overlap by 0.5 d"), std::string::npos)
+        << message;
+    // Across the periodic boundary too.
+    const auto wrapped = errorOf("[domain]\nlength = 10\n[[grains.list]]\nx = 0.2\n[[grains.list]]\nx = 9.6\n");
+    EXPECT_NE(wrapped.find("overlap"), std::string::npos) << wrapped;
+}
+
+TEST(SceneFile, ParsesEveryParameter) {
+    const Scene scene = parseScene(R"(
+name = "all"
+[grains]
+count = 321
+polydispersity = 0.1
+[material]
+stiffness = 2e4
+eta = 7.085
+friction = 0.4
+tangential_damping = 50
+tangential_model = "spring"
+tangential_stiffness_ratio = 0.3
+[domain]
+length = 40
+gravity = 0.5
+floor = "flat_wall"
+[numerics]
+dt_over_tau = 0.02
+skin = 0.2
+sort_interval = 5
+threads = 3
+max_overlap_fraction = 0.7
+[preparation]
+seed = 42
+drop_packing_fraction = 0.4
+drop_speed = 0.3
+settled_kinetic_energy = 1e-3
+max_settle_time = 50
+[plow]
+enabled = true
+length = 8
+angle = 60
+disk_diameter = 0.2
+disk_spacing = 0.4
+speed = 3
+tip_depth = 2
+start_clearance = 0.5
+lowering_speed = 0.5
+start_x = 3
+hold_time = 20
+[measurement]
+profile_bin_width = 0.5
+profile_interval = 10
+avalanche_angle = 30
+contact_gap_tolerance = 1.5
+[run]
+total_time = 25
+sample_interval = 7
+checkpoint_interval = 1000
+snapshot_interval = 500
+steady_state_start = 5
+steady_state_end = 20
+error_blocks = 8
+[bed]
+file = "beds/b.state"
+)",
+                                   "all.toml", "/data");
+    const auto& s = scene.params;
+    EXPECT_EQ(s.name, "all");
+    EXPECT_EQ(s.grains.count, 321);
+    EXPECT_EQ(s.grains.polydispersity, 0.1);
+    EXPECT_EQ(s.material.stiffness, 2e4);
+    EXPECT_EQ(*s.material.eta, 7.085);
+    EXPECT_FALSE(s.material.restitution);
+    EXPECT_EQ(s.material.friction, 0.4);
+    EXPECT_EQ(s.material.tangentialDamping, 50);
+    EXPECT_EQ(s.material.tangentialModel, TangentialModel::spring);
+    EXPECT_EQ(s.material.tangentialStiffnessRatio, 0.3);
+    EXPECT_EQ(s.domain.length, 40);
+    EXPECT_EQ(s.domain.gravity, 0.5);
+    EXPECT_EQ(s.domain.floor, FloorKind::flatWall);
+    EXPECT_EQ(s.numerics.timeStepOverTau, 0.02);
+    EXPECT_EQ(s.numerics.skin, 0.2);
+    EXPECT_EQ(s.numerics.sortInterval, 5);
+    EXPECT_EQ(s.numerics.threads, 3);
+    EXPECT_EQ(s.numerics.maxOverlapFraction, 0.7);
+    EXPECT_EQ(s.preparation.seed, 42u);
+    EXPECT_EQ(s.preparation.dropPackingFraction, 0.4);
+    EXPECT_EQ(s.preparation.dropSpeed, 0.3);
+    EXPECT_EQ(s.preparation.settledKineticEnergy, 1e-3);
+    EXPECT_EQ(s.preparation.maxSettleTime, 50);
+    EXPECT_TRUE(s.plow.enabled);
+    EXPECT_EQ(s.plow.bladeLength, 8);
+    EXPECT_EQ(s.plow.angleOfAttack, 60);
+    EXPECT_EQ(s.plow.diskDiameter, 0.2);
+    EXPECT_EQ(s.plow.diskSpacingFraction, 0.4);
+    EXPECT_EQ(s.plow.speed, 3);
+    EXPECT_EQ(s.plow.tipDepth, 2);
+    EXPECT_EQ(s.plow.startClearance, 0.5);
+    EXPECT_EQ(s.plow.loweringSpeed, 0.5);
+    EXPECT_EQ(s.plow.startX, 3);
+    EXPECT_EQ(s.measurement.profileBinWidth, 0.5);
+    EXPECT_EQ(s.measurement.profileInterval, 10);
+    EXPECT_EQ(s.measurement.defaultAvalancheAngle, 30);
+    EXPECT_EQ(s.measurement.contactGapTolerance, 1.5);
+    const auto& r = scene.run;
+    EXPECT_EQ(*r.holdTime, 20);
+    EXPECT_EQ(r.totalTime, 25);
+    EXPECT_EQ(r.sampleInterval, 7);
+    EXPECT_EQ(r.checkpointInterval, 1000);
+    EXPECT_EQ(r.snapshotInterval, 500);
+    EXPECT_EQ(*r.steadyStateStart, 5);
+    EXPECT_EQ(*r.steadyStateEnd, 20);
+    EXPECT_EQ(r.errorBlocks, 8);
+    EXPECT_EQ(r.bedFile, "/data/beds/b.state");
+    EXPECT_EQ(scene.keyLines.at("plow.angle"), 32);
+
+    // Round trip: written out and read back, the same scene and the same text.
+    const std::string once = sceneToToml(scene);
+    const Scene again = parseScene(once, "again.toml");
+    EXPECT_EQ(sceneToToml(again), once);
+    EXPECT_EQ(again.params.plow.angleOfAttack, 60);
+    EXPECT_EQ(*again.params.material.eta, 7.085);
+    EXPECT_EQ(again.params.material.tangentialModel, TangentialModel::spring);
+    EXPECT_EQ(again.run.bedFile, "/data/beds/b.state");
+    EXPECT_EQ(*again.run.steadyStateStart, 5);
+}
+
+TEST(SceneFile, ExplicitGrainsRoundTrip) {
+    const Scene scene = parseScene("[[grains.list]]\nx = 1.25\ny = 2\nradius = 0.4\nvx = 0.1\nvy = -0.2\nspin = 3\n"
+                                   "[[grains.list]]\nx = 3\ny = 2\n",
+                                   "g.toml");
+    ASSERT_EQ(scene.params.grains.explicitGrains.size(), 2u);
+    const Scene again = parseScene(sceneToToml(scene), "again.toml");
+    ASSERT_EQ(again.params.grains.explicitGrains.size(), 2u);
+    const auto& g = again.params.grains.explicitGrains[0];
+    EXPECT_EQ(g.x, 1.25);
+    EXPECT_EQ(g.y, 2);
+    EXPECT_EQ(g.radius, 0.4);
+    EXPECT_EQ(g.vx, 0.1);
+    EXPECT_EQ(g.vy, -0.2);
+    EXPECT_EQ(g.spin, 3);
+    EXPECT_EQ(again.params.grains.explicitGrains[1].radius, 0.5);
+    EXPECT_FALSE(again.run.steadyStateStart);  // "auto" survives
+}
+
+TEST(SceneFile, ShippedScenesParseAndCheck) {
+    const std::filesystem::path dir = std::filesystem::path(FURROW_SOURCE_DIR) / "assets" / "scenes";
+    int count = 0;
+    for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+        if (entry.path().extension() != ".toml") continue;
+        SCOPED_TRACE(entry.path().string());
+        const Scene scene = loadSceneFile(entry.path().string());
+        EXPECT_NO_THROW(checkScene(scene, false));
+        ++count;
+    }
+    EXPECT_GE(count, 5);
+    const Scene paper = loadSceneFile((dir / "paper.toml").string());
+    EXPECT_EQ(paper.params.domain.length, 500);
+    EXPECT_EQ(paper.params.grains.count, 20000);
+    EXPECT_EQ(paper.params.plow.angleOfAttack, 45);
+    EXPECT_EQ(paper.params.plow.speed, 4);
+    // The binary embeds the default scene verbatim.
+    EXPECT_EQ(std::string(defaultSceneText()), readText(dir / "default.toml"));
+}
+
+TEST(Outputs, FftMatchesTheDefinition) {
+    const size_t n = 64;
+    std::vector<std::complex<double>> data(n);
+    std::mt19937_64 rng(3);
+    std::uniform_real_distribution<double> u(-1, 1);
+    for (auto& z : data) z = {u(rng), u(rng)};
+    auto transformed = data;
+    fft(transformed);
+    for (size_t k = 0; k < n; k += 7) {
+        std::complex<double> direct = 0;
+        for (size_t j = 0; j < n; ++j)
+            direct += data[j] * std::polar(1.0, -2 * std::numbers::pi * static_cast<double>(j * k) / static_cast<double>(n));
+        EXPECT_NEAR(std::abs(transformed[k] - direct), 0.0, 1e-12);
+    }
+    fft(transformed, true);
+    for (size_t j = 0; j < n; ++j) EXPECT_NEAR(std::abs(transformed[j] / static_cast<double>(n) - data[j]), 0.0, 1e-13);
+}
+
+TEST(Outputs, SpectrumOfASineAndOfBrownNoise) {
+    // A sine of amplitude A: the PSD peaks at its frequency and integrates to A²/2.
+    const double dt = 0.01, f0 = 5.0, amplitude = 2.0;
+    std::vector<double> sine(8192);
+    for (size_t i = 0; i < sine.size(); ++i) sine[i] = amplitude * std::sin(2 * std::numbers::pi * f0 * dt * static_cast<double>(i));
+    const auto spectrum = powerSpectrum(sine, dt);
+    ASSERT_GT(spectrum.segments, 1);
+    const auto peak = std::max_element(spectrum.power.begin(), spectrum.power.end()) - spectrum.power.begin();
+    const double df = spectrum.frequency[1];
+    EXPECT_NEAR(spectrum.frequency[peak], f0, df);
+    double integral = 0;
+    for (double p : spectrum.power) integral += p * df;
+    EXPECT_NEAR(integral, amplitude * amplitude / 2, 0.02 * amplitude * amplitude / 2);
+
+    // A random walk has P ~ 1/f²: the fitted slope is -2 within 0.3 (finite record, Hann leakage).
+    std::mt19937_64 rng(7);
+    std::normal_distribution<double> normal;
+    std::vector<double> walk(1 << 15);
+    double x = 0;
+    for (auto& w : walk) w = (x += normal(rng));
+    EXPECT_NEAR(spectralSlope(powerSpectrum(walk, dt)), -2.0, 0.3);
+    // White noise: slope 0 within 0.2.
+    std::vector<double> white(1 << 15);
+    for (auto& w : white) w = normal(rng);
+    EXPECT_NEAR(spectralSlope(powerSpectrum(white, dt)), 0.0, 0.2);
+}
+
+TEST(Outputs, BlockAverageOfIndependentSamples) {
+    // For independent unit-variance samples the error is 1/sqrt(n) (within 30 % for 20 blocks).
+    std::mt19937_64 rng(11);
+    std::normal_distribution<double> normal(3.0, 1.0);
+    std::vector<double> values(20000);
+    for (auto& v : values) v = normal(rng);
+    const auto average = blockAverage(values, 20);
+    EXPECT_NEAR(average.mean, 3.0, 0.03);
+    EXPECT_NEAR(average.error, 1 / std::sqrt(20000.0), 0.3 / std::sqrt(20000.0));
+    // A transient then a plateau: MSER cuts the transient.
+    std::vector<double> transient(2000);
+    for (size_t i = 0; i < transient.size(); ++i) transient[i] = (i < 400 ? 50.0 * (1.0 - static_cast<double>(i) / 400) : 0.0) + normal(rng);
+    const size_t cut = mserTruncation(transient);
+    EXPECT_GE(cut, 300u);
+    EXPECT_LE(cut, 600u);
+}
+
+TEST(Outputs, VtpHasEveryBodyAndItsContacts) {
+    State state;
+    state.grainCount = 3;
+    state.floorCount = 0;
+    state.plowDiskCount = 1;
+    state.x = {0.3, 1.2, 9.5, 5.0};
+    state.y = {1.0, 1.0, 1.0, 5.0};
+    state.vx = {0.5, 0, 0, 4};
+    state.vy = {0, 0, 0, 0};
+    state.spin = {0, 1, 0, 0};
+    state.radius = {0.5, 0.5, 0.5, 0.05};
+    state.grainId = {2, 0, 1};
+    const auto counts = contactCounts(state, 10.0, false);
+    EXPECT_EQ(counts, (std::vector<std::int32_t>{2, 1, 1, 0}));  // 0-1 touch, 0-2 touch across x = 0
+    const std::string text = vtpText(state, 10.0, false);
+    EXPECT_NE(text.find("NumberOfPoints=\"4\""), std::string::npos);
+    for (const char* name : {"radius", "velocity", "spin", "contact_count", "id", "kind"})
+        EXPECT_NE(text.find(std::string("Name=\"") + name + "\""), std::string::npos) << name;
+}
+
+}  // namespace
+}  // namespace furrow
