@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -65,6 +66,36 @@ CoarseGrainSettings wholeDomainGrid(const State& state, double length, CoarseGra
     return s;
 }
 
+/// A hand-made configuration in simple shear vx = shearRate0 y + drift: rows of grains at y = (k + ½) h,
+/// every row of one parity a copy of the same random pattern of x positions and radii. Every cell centre
+/// is then a mirror plane of the rows around it, so the CG velocity at the cell centres is exactly
+/// shearRate0 y + drift and its central differences are exact.
+State shearedLattice(double length, double cellSize, int rows, double shearRate0, double drift) {
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> uniform(0.0, 1.0);
+    const int perRow = static_cast<int>(length);
+    std::vector<double> patternX[2], patternRadius[2];
+    for (int parity = 0; parity < 2; ++parity)
+        for (int k = 0; k < perRow; ++k) {
+            patternX[parity].push_back((k + uniform(rng)) * length / perRow);
+            patternRadius[parity].push_back(0.4 + 0.2 * uniform(rng));
+        }
+    State state;
+    for (int row = 0; row < rows; ++row) {
+        const double y = (row + 0.5) * cellSize;
+        for (int k = 0; k < perRow; ++k) {
+            state.x.push_back(patternX[row % 2][k]);
+            state.y.push_back(y);
+            state.radius.push_back(patternRadius[row % 2][k]);
+            state.vx.push_back(shearRate0 * y + drift);
+            state.vy.push_back(0.0);
+            state.spin.push_back(0.0);
+        }
+    }
+    state.grainCount = static_cast<std::int32_t>(state.x.size());
+    return state;
+}
+
 TEST(CoarseGrain, KernelIntegratesToOneOnTheGrid) {
     // One grain: the integral of phi over the grid is its area, for both kernels, wherever it sits,
     // including across the periodic seam.
@@ -90,6 +121,98 @@ TEST(CoarseGrain, KernelIntegratesToOneOnTheGrid) {
             double integral = 0;
             for (double phi : f.packingFraction) integral += phi * s.cellSize * s.cellSize;
             EXPECT_NEAR(integral / (std::numbers::pi * 0.25), 1.0, 1e-4) << "x = " << x;
+        }
+    }
+}
+
+TEST(CoarseGrain, ContactStressIsTheBranchLineIntegral) {
+    // Two grains in contact across the periodic seam and one grain on the flat wall, against a direct
+    // evaluation of sum f ⊗ b int_0^1 W(r - c0 - s b) ds with the public kernel and the same 8-node rule.
+    const double length = 16.0;
+    State state;
+    state.grainCount = 3;
+    state.x = {15.8, 0.55, 6.0};
+    state.y = {2.0, 2.4, 0.45};
+    state.vx = state.vy = state.spin = {0.0, 0.0, 0.0};
+    state.radius = {0.5, 0.45, 0.5};
+    std::vector<ContactRecord> contacts(2);
+    contacts[0].bodyA = 0;  // on A = 0 by B = 1
+    contacts[0].bodyB = 1;
+    contacts[0].forceX = -3.0;
+    contacts[0].forceY = -1.5;
+    contacts[1].bodyA = 2;  // on the flat wall
+    contacts[1].bodyB = -1;
+    contacts[1].forceX = 0.7;
+    contacts[1].forceY = 5.0;
+    contacts[1].contactX = 6.0;
+    contacts[1].contactY = -0.025;
+    const std::array<double, 4> t = {0.1834346424956498, 0.5255324099163290, 0.7966664774136267, 0.9602898564975363};
+    const std::array<double, 4> w = {0.3626837833783620, 0.3137066458778873, 0.2223810344533745, 0.1012285362903763};
+    for (auto kernel : {CoarseGrainKernel::gaussian, CoarseGrainKernel::lucy}) {
+        CoarseGrainSettings s;
+        s.kernel = kernel;
+        s.width = kernel == CoarseGrainKernel::gaussian ? 0.6 : 2.0;
+        s.cellSize = 0.25;
+        s.nx = 64;
+        s.ny = 32;
+        s.originY = -3.0;
+        CoarseGrainer cg(s);
+        cg.sample(state, contacts, length, 0.2);
+        const auto f = cg.fields();
+        double integralXX = 0, integralYX = 0;
+        double worst = 0;
+        for (int j = 0; j < f.ny(); ++j)
+            for (int i = 0; i < f.nx(); ++i) {
+                double expectedXY = 0;
+                for (size_t k = 0; k < contacts.size(); ++k) {
+                    const auto& c = contacts[k];
+                    double bx, by;
+                    if (c.bodyB >= 0) {
+                        bx = state.x[c.bodyA] - state.x[c.bodyB];
+                        bx -= length * std::nearbyint(bx / length);
+                        by = state.y[c.bodyA] - state.y[c.bodyB];
+                    } else {
+                        bx = state.x[c.bodyA] - c.contactX;
+                        by = state.y[c.bodyA] - c.contactY;
+                    }
+                    for (int q = 0; q < 8; ++q) {
+                        const double sq = 0.5 * (1.0 + (q % 2 ? 1 : -1) * t[q / 2]), wq = 0.5 * w[q / 2];
+                        double dx = f.x(i) - (state.x[c.bodyA] - (1 - sq) * bx);
+                        dx -= length * std::nearbyint(dx / length);
+                        const double dy = f.y(j) - (state.y[c.bodyA] - (1 - sq) * by);
+                        expectedXY += wq * cg.kernel(std::hypot(dx, dy)) * c.forceX * by;
+                    }
+                }
+                const size_t c = f.index(i, j);
+                worst = std::max(worst, std::fabs(f.stressXY[c] - expectedXY));
+                integralXX += f.stressXX[c] * s.cellSize * s.cellSize;
+                integralYX += f.stressYX[c] * s.cellSize * s.cellSize;
+            }
+        EXPECT_LT(worst, 1e-12);
+        // The domain integral is sum f ⊗ b: each node deposits a normalised kernel.
+        const double bx0 = 15.8 - 0.55 - length;
+        EXPECT_NEAR(integralXX, -3.0 * bx0 + 0.7 * 0.0, 1e-3 * std::fabs(3.0 * bx0));
+        EXPECT_NEAR(integralYX, -1.5 * bx0, 1e-3 * std::fabs(1.5 * bx0));
+    }
+}
+
+TEST(CoarseGrain, KineticStressVanishesForARigidTranslation) {
+    // v' is relative to the CG velocity: grains all moving alike carry no kinetic stress.
+    State state = shearedLattice(12.0, 0.5, 16, 0.0, 2.5);
+    for (std::int32_t i = 0; i < state.grainCount; ++i) state.vy[i] = -0.75;
+    CoarseGrainSettings s;
+    s.nx = 24;
+    s.ny = 16;
+    CoarseGrainer cg(s);
+    cg.sample(state, {}, 12.0, 0.2);
+    const auto f = cg.fields();
+    for (size_t c = 0; c < f.kineticStressXX.size(); ++c) {
+        const double scale = 1e-12 * std::max(1.0, f.density[c] * 6.25);
+        ASSERT_NEAR(f.kineticStressXX[c], 0.0, scale);
+        ASSERT_NEAR(f.kineticStressXY[c], 0.0, scale);
+        ASSERT_NEAR(f.kineticStressYY[c], 0.0, scale);
+        if (f.density[c] > 0) {
+            ASSERT_NEAR(f.velocityX[c], 2.5, 1e-12);
         }
     }
 }
@@ -221,36 +344,6 @@ TEST(CoarseGrain, DissipationFieldIntegratesToTheStepTotal) {
                          << "checked, grid vs the step's total not";
         EXPECT_NEAR((collisional + frictional) / total, 1.0, 1e-3);
     }
-}
-
-/// A hand-made configuration in simple shear vx = shearRate0 y + drift: rows of grains at y = (k + ½) h,
-/// every row of one parity a copy of the same random pattern of x positions and radii. Every cell centre
-/// is then a mirror plane of the rows around it, so the CG velocity at the cell centres is exactly
-/// shearRate0 y + drift and its central differences are exact.
-State shearedLattice(double length, double cellSize, int rows, double shearRate0, double drift) {
-    std::mt19937_64 rng(11);
-    std::uniform_real_distribution<double> uniform(0.0, 1.0);
-    const int perRow = static_cast<int>(length);
-    std::vector<double> patternX[2], patternRadius[2];
-    for (int parity = 0; parity < 2; ++parity)
-        for (int k = 0; k < perRow; ++k) {
-            patternX[parity].push_back((k + uniform(rng)) * length / perRow);
-            patternRadius[parity].push_back(0.4 + 0.2 * uniform(rng));
-        }
-    State state;
-    for (int row = 0; row < rows; ++row) {
-        const double y = (row + 0.5) * cellSize;
-        for (int k = 0; k < perRow; ++k) {
-            state.x.push_back(patternX[row % 2][k]);
-            state.y.push_back(y);
-            state.radius.push_back(patternRadius[row % 2][k]);
-            state.vx.push_back(shearRate0 * y + drift);
-            state.vy.push_back(0.0);
-            state.spin.push_back(0.0);
-        }
-    }
-    state.grainCount = static_cast<std::int32_t>(state.x.size());
-    return state;
 }
 
 TEST(CoarseGrain, UniformShearGivesTheShearRateExactly) {

@@ -14,10 +14,12 @@ namespace furrow {
 
 namespace {
 
+constexpr int kBranchNodes = 8;
+
 /// 8-point Gauss–Legendre rule mapped to s in [0, 1] (nodes and weights; the weights sum to 1).
 /// Exact for polynomials of degree 15 in s; the kernel along a branch of length ~d with w ~ d is smooth.
 struct BranchQuadrature {
-    std::array<double, 8> node{}, weight{};
+    std::array<double, kBranchNodes> node{}, weight{};
     BranchQuadrature() {
         constexpr std::array<double, 4> t = {0.1834346424956498, 0.5255324099163290, 0.7966664774136267,
                                              0.9602898564975363};
@@ -90,48 +92,142 @@ double CoarseGrainer::kernelOfSquare(double r2) const {
 
 double CoarseGrainer::kernel(double r) const { return kernelOfSquare(r * r); }
 
+namespace {
+
+/// First and last index of the cells whose centre origin + (k + ½) h lies in [low, high] (relative to
+/// the origin), clipped to [0, count). Clamped as doubles first, so a far-away point cannot overflow.
+int firstCell(double low, double invH, int count) {
+    return static_cast<int>(std::clamp(std::ceil(low * invH - 0.5), 0.0, static_cast<double>(count)));
+}
+int lastCell(double high, double invH, int count) {
+    return static_cast<int>(std::clamp(std::floor(high * invH - 0.5), -1.0, static_cast<double>(count - 1)));
+}
+
+}  // namespace
+
 void CoarseGrainer::gatherWeights(double px, double py) {
     footprint_.clear();
+    appendWeights(px, py, 1.0);
+}
+
+void CoarseGrainer::appendWeights(double px, double py, double scale) {
     const auto& s = settings_;
     const double h = s.cellSize, invH = 1.0 / h;
-    // Cells whose centre y_j = originY + (j + ½) h lies within the cutoff of py. Clamped as doubles first,
-    // so a far-away point cannot overflow the int conversion.
-    auto firstIndex = [&](double lowEdge, int count) {
-        return static_cast<int>(std::clamp(std::ceil(lowEdge * invH - 0.5), 0.0, static_cast<double>(count)));
-    };
-    auto lastIndex = [&](double highEdge, int count) {
-        return static_cast<int>(std::clamp(std::floor(highEdge * invH - 0.5), -1.0, static_cast<double>(count - 1)));
-    };
-    const int j0 = firstIndex(py - cutoff_ - s.originY, s.ny), j1 = lastIndex(py + cutoff_ - s.originY, s.ny);
+    const int j0 = firstCell(py - cutoff_ - s.originY, invH, s.ny), j1 = lastCell(py + cutoff_ - s.originY, invH, s.ny);
     if (j0 > j1) return;
     const bool gaussian = s.kernel == CoarseGrainKernel::gaussian;
-    for (int j = j0; j <= j1; ++j) {
-        const double dy = s.originY + (j + 0.5) * h - py;
-        rowWeight_[static_cast<size_t>(j - j0)] = gaussian ? std::exp(-dy * dy * inverseTwoWidth2_) : dy;
-    }
+    if (gaussian)
+        for (int j = j0; j <= j1; ++j) {
+            const double dy = s.originY + (j + 0.5) * h - py;
+            rowWeight_[static_cast<size_t>(j - j0)] = std::exp(-dy * dy * inverseTwoWidth2_);
+        }
     // x is periodic: wrap px into [originX, originX + L); the grid spans at most L and the cutoff is below
     // L / 2, so each cell sees at most one of the images px - L, px, px + L.
     const double base = px - length_ * std::floor((px - s.originX) / length_);
+    const double amplitude = scale * normalisation_;
     for (int image = -1; image <= 1; ++image) {
         const double qx = base + image * length_;
-        const int i0 = firstIndex(qx - cutoff_ - s.originX, s.nx), i1 = lastIndex(qx + cutoff_ - s.originX, s.nx);
+        const int i0 = firstCell(qx - cutoff_ - s.originX, invH, s.nx);
+        const int i1 = lastCell(qx + cutoff_ - s.originX, invH, s.nx);
         if (i0 > i1) continue;
-        for (int i = i0; i <= i1; ++i) {
-            const double dx = s.originX + (i + 0.5) * h - qx;
-            columnWeight_[static_cast<size_t>(i - i0)] = gaussian ? std::exp(-dx * dx * inverseTwoWidth2_) : dx;
-        }
+        if (gaussian)
+            for (int i = i0; i <= i1; ++i) {
+                const double dx = s.originX + (i + 0.5) * h - qx;
+                columnWeight_[static_cast<size_t>(i - i0)] = std::exp(-dx * dx * inverseTwoWidth2_);
+            }
         for (int j = j0; j <= j1; ++j) {
             const double dy = s.originY + (j + 0.5) * h - py;
-            const double ey = rowWeight_[static_cast<size_t>(j - j0)];
+            const double ey = gaussian ? rowWeight_[static_cast<size_t>(j - j0)] : 0.0;
             const std::int32_t row = j * s.nx;
             for (int i = i0; i <= i1; ++i) {
                 const double dx = s.originX + (i + 0.5) * h - qx;
                 const double r2 = dx * dx + dy * dy;
                 if (r2 >= cutoff2_) continue;
                 // Gaussian: separable, W = A exp(-dx²/2w²) exp(-dy²/2w²); Lucy needs r itself.
-                const double weight = gaussian ? normalisation_ * ey * columnWeight_[static_cast<size_t>(i - i0)]
-                                               : kernelOfSquare(r2);
+                const double weight = gaussian ? amplitude * ey * columnWeight_[static_cast<size_t>(i - i0)]
+                                               : scale * kernelOfSquare(r2);
                 footprint_.push_back({row + i, weight});
+            }
+        }
+    }
+}
+
+void CoarseGrainer::gatherBranchWeights(double startX, double startY, double branchX, double branchY) {
+    // The line integral int_0^1 W(r - start - s branch) ds at every cell, by the 8-node rule, in one pass
+    // over the union of the nodes' footprints (one entry per cell, not one per node and cell).
+    constexpr int nodes = kBranchNodes;
+    footprint_.clear();
+    const auto& s = settings_;
+    const double h = s.cellSize, invH = 1.0 / h;
+    // Shift the whole segment by the start point's periodic wrap, so its nodes stay together.
+    const double shift = -length_ * std::floor((startX - s.originX) / length_);
+    std::array<double, nodes> nodeX{}, nodeY{};
+    double minX = 1e300, maxX = -1e300, minY = 1e300, maxY = -1e300;
+    for (int q = 0; q < nodes; ++q) {
+        nodeX[q] = startX + shift + kBranch.node[q] * branchX;
+        nodeY[q] = startY + kBranch.node[q] * branchY;
+        minX = std::min(minX, nodeX[q]);
+        maxX = std::max(maxX, nodeX[q]);
+        minY = std::min(minY, nodeY[q]);
+        maxY = std::max(maxY, nodeY[q]);
+    }
+    if (maxX - minX + 2 * cutoff_ >= length_) {
+        // A branch too long for the image logic below (never for contacting grains): node by node.
+        for (int q = 0; q < nodes; ++q) appendWeights(nodeX[q], nodeY[q], kBranch.weight[q]);
+        return;
+    }
+    const int j0 = firstCell(minY - cutoff_ - s.originY, invH, s.ny);
+    const int j1 = lastCell(maxY + cutoff_ - s.originY, invH, s.ny);
+    if (j0 > j1) return;
+    const bool gaussian = s.kernel == CoarseGrainKernel::gaussian;
+    const auto rows = static_cast<size_t>(j1 - j0 + 1);
+    if (branchRow_.size() < 2 * nodes * rows) branchRow_.resize(2 * nodes * rows);
+    // Per row and node: dy^2 and (Gaussian) the node's quadrature weight times exp(-dy^2 / 2w^2).
+    for (int j = j0; j <= j1; ++j) {
+        double* row = branchRow_.data() + 2 * nodes * static_cast<size_t>(j - j0);
+        const double y = s.originY + (j + 0.5) * h;
+        for (int q = 0; q < nodes; ++q) {
+            const double dy = y - nodeY[q];
+            row[q] = dy * dy;
+            row[nodes + q] = gaussian ? kBranch.weight[q] * std::exp(-dy * dy * inverseTwoWidth2_) : kBranch.weight[q];
+        }
+    }
+    for (int image = -1; image <= 1; ++image) {
+        const double offset = image * length_;
+        const int i0 = firstCell(minX + offset - cutoff_ - s.originX, invH, s.nx);
+        const int i1 = lastCell(maxX + offset + cutoff_ - s.originX, invH, s.nx);
+        if (i0 > i1) continue;
+        const auto columns = static_cast<size_t>(i1 - i0 + 1);
+        if (branchColumn_.size() < 2 * nodes * columns) branchColumn_.resize(2 * nodes * columns);
+        for (int i = i0; i <= i1; ++i) {
+            double* column = branchColumn_.data() + 2 * nodes * static_cast<size_t>(i - i0);
+            const double x = s.originX + (i + 0.5) * h;
+            for (int q = 0; q < nodes; ++q) {
+                const double dx = x - (nodeX[q] + offset);
+                column[q] = dx * dx;
+                column[nodes + q] = gaussian ? std::exp(-dx * dx * inverseTwoWidth2_) : 1.0;
+            }
+        }
+        for (int j = j0; j <= j1; ++j) {
+            const double* row = branchRow_.data() + 2 * nodes * static_cast<size_t>(j - j0);
+            const std::int32_t rowStart = j * s.nx;
+            for (int i = i0; i <= i1; ++i) {
+                const double* column = branchColumn_.data() + 2 * nodes * static_cast<size_t>(i - i0);
+                double sum = 0;
+                if (gaussian) {
+                    for (int q = 0; q < nodes; ++q) {
+                        const double r2 = row[q] + column[q];
+                        sum += r2 < cutoff2_ ? row[nodes + q] * column[nodes + q] : 0.0;
+                    }
+                } else {
+                    for (int q = 0; q < nodes; ++q) {
+                        // Lucy, branch-free: u = 0 beyond the support.
+                        const double r = std::sqrt(row[q] + column[q]) * inverseWidth_;
+                        const double u = std::max(0.0, 1.0 - r);
+                        sum += row[nodes + q] * (1.0 + 3.0 * r) * u * u * u;
+                    }
+                }
+                if (sum != 0.0) footprint_.push_back({rowStart + i, normalisation_ * sum});
             }
         }
     }
@@ -213,17 +309,13 @@ void CoarseGrainer::sample(const State& state, std::span<const ContactRecord> co
         const double startX = xa - branchX, startY = ya - branchY;
         const double sxx = contact.forceX * branchX, sxy = contact.forceX * branchY;
         const double syx = contact.forceY * branchX, syy = contact.forceY * branchY;
-        for (size_t q = 0; q < kBranch.node.size(); ++q) {
-            gatherWeights(startX + kBranch.node[q] * branchX, startY + kBranch.node[q] * branchY);
-            const double wq = kBranch.weight[q];
-            for (const auto& f : footprint_) {
-                const auto c = static_cast<size_t>(f.cell);
-                const double w = wq * f.weight;
-                sumContactXX_[c] += w * sxx;
-                sumContactXY_[c] += w * sxy;
-                sumContactYX_[c] += w * syx;
-                sumContactYY_[c] += w * syy;
-            }
+        gatherBranchWeights(startX, startY, branchX, branchY);
+        for (const auto& f : footprint_) {
+            const auto c = static_cast<size_t>(f.cell);
+            sumContactXX_[c] += f.weight * sxx;
+            sumContactXY_[c] += f.weight * sxy;
+            sumContactYX_[c] += f.weight * syx;
+            sumContactYY_[c] += f.weight * syy;
         }
         if (contact.collisionalPower != 0.0 || contact.frictionalPower != 0.0) {
             gatherWeights(contact.contactX - frameX, contact.contactY);

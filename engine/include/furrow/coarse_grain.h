@@ -133,6 +133,10 @@ private:
     };
     /// Fills footprint_ with the grid cells within the cutoff of (px, py) (frame coordinates) and W there.
     void gatherWeights(double px, double py);
+    /// Appends the cells near (px, py) with scale W.
+    void appendWeights(double px, double py, double scale);
+    /// Fills footprint_ with the line integral of W along start + s branch, s in [0, 1] (8 Gauss–Legendre nodes).
+    void gatherBranchWeights(double startX, double startY, double branchX, double branchY);
     double kernelOfSquare(double r2) const;
 
     CoarseGrainSettings settings_;
@@ -150,6 +154,7 @@ private:
     std::vector<double> density_, momentumX_, momentumY_, secondXX_, secondXY_, secondYY_;
     std::vector<Footprint> footprint_;
     std::vector<double> rowWeight_, columnWeight_;
+    std::vector<double> branchRow_, branchColumn_;  ///< per row / column and node: distance², weight factor
     std::vector<ContactRecord> contacts_;
 };
 
