@@ -1,5 +1,17 @@
 find_package(GTest REQUIRED)
-add_executable(furrow_tests test_contact_law.cpp test_coarse_grain.cpp)
+# The physics suite: one file per subsystem (STYLE.md). Each test compares against an analytic result
+# or a conservation law with the tolerance stated next to it.
+add_executable(furrow_tests
+  test_contact_law.cpp
+  test_coarse_grain.cpp
+  test_collision.cpp
+  test_wall_friction.cpp
+  test_energy_ledger.cpp
+  test_periodic.cpp
+  test_determinism.cpp
+  test_blowup_guard.cpp
+  test_validation.cpp
+  test_state_file.cpp)
 target_link_libraries(furrow_tests PRIVATE furrow_engine furrow_io furrow_warnings GTest::gtest_main)
 include(GoogleTest)
 gtest_discover_tests(furrow_tests DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,91 @@
+// furrow tests — determinism: a seed fixes the run, and the thread count does not change it.
+#include <gtest/gtest.h>
+
+#include "test_support.h"
+
+namespace furrow {
+namespace {
+
+SceneParams tinyBed(std::uint64_t seed) {
+    SceneParams scene;
+    scene.grains.count = 120;
+    scene.domain.length = 12.0;
+    scene.plow.enabled = false;
+    scene.preparation.seed = seed;
+    scene.preparation.settledKineticEnergy = 1e-3;
+    return scene;
+}
+
+std::uint64_t hashAfterPreparation(std::uint64_t seed, std::int64_t steps) {
+    World world(tinyBed(seed));
+    world.prepareBed();
+    world.step(steps);
+    return stateHash(world.state());
+}
+
+// Same seed, same bed, bit for bit; a different seed gives a different bed (so the check can fail).
+TEST(Determinism, SameSeedSameHash) {
+    const std::uint64_t a = hashAfterPreparation(7, 500);
+    const std::uint64_t b = hashAfterPreparation(7, 500);
+    const std::uint64_t c = hashAfterPreparation(8, 500);
+    EXPECT_EQ(a, b);
+    EXPECT_NE(a, c);
+}
+
+// The hash covers the dynamic state: one more step changes it.
+TEST(Determinism, HashSeesOneStep) {
+    World world(tinyBed(7));
+    world.prepareBed();
+    const std::uint64_t before = stateHash(world.state());
+    world.step(1);
+    EXPECT_NE(stateHash(world.state()), before);
+}
+
+/// A plowing run over a bed of more than two parallel chunks (kChunkSize = 256 grains), so two
+/// threads really split the work.
+std::uint64_t plowRunHash(int threadsDuringRun, bool switchMidway) {
+    SceneParams scene = testing::smallPlowScene(600, 30.0, 6.0, 1.5);
+    scene.plow.loweringSpeed = 2.0;
+    scene.plow.startClearance = 0.2;
+    scene.preparation.seed = 3;
+    World world(scene);
+    world.prepareBed();
+    world.placePlow();
+    world.setThreads(threadsDuringRun);
+    world.step(1500);
+    if (switchMidway) world.setThreads(threadsDuringRun == 1 ? 2 : 1);
+    world.step(1500);
+    EXPECT_GT(world.observables().injectedWork, 0.0) << "the plow never touched the bed";
+    return stateHash(world.state());
+}
+
+// threads = 1 and threads = 2 give the same hash on a plowing run, also when switched midway.
+TEST(Determinism, ThreadCountDoesNotChangeHash) {
+    const std::uint64_t one = plowRunHash(1, false);
+    const std::uint64_t two = plowRunHash(2, false);
+    const std::uint64_t switched = plowRunHash(2, true);
+    EXPECT_EQ(one, two);
+    EXPECT_EQ(one, switched);
+}
+
+// numerics.threads in the scene: a restored bed steps to the same hash with 1 and 2 threads.
+TEST(Determinism, SceneThreadsGiveSameHash) {
+    SceneParams scene = tinyBed(5);
+    scene.grains.count = 600;
+    scene.domain.length = 30.0;
+    World preparer(scene);
+    preparer.prepareBed();
+    const State bed = preparer.captureState();
+    World single(scene);
+    scene.numerics.threads = 2;
+    World dual(scene);
+    EXPECT_EQ(dual.model().scene.numerics.threads, 2);
+    single.restoreState(bed);
+    dual.restoreState(bed);
+    single.step(1000);
+    dual.step(1000);
+    EXPECT_EQ(stateHash(single.state()), stateHash(dual.state()));
+}
+
+}  // namespace
+}  // namespace furrow

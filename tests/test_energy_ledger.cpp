@@ -1,0 +1,78 @@
+// furrow tests — the energy ledger: injected work = energy change + collisional + frictional loss.
+#include <gtest/gtest.h>
+
+#include "test_support.h"
+
+namespace furrow {
+namespace {
+
+// A short plowing run on a small prepared bed: W_i = (E - E0) + D_c + D_f within 0.5 % of W_i.
+TEST(EnergyLedger, PlowingRunCloses) {
+    SceneParams scene = testing::smallPlowScene(400, 25.0, 6.0, 1.5);
+    scene.plow.loweringSpeed = 2.0;   // reach the target depth in ~0.85 time units (3800 steps)
+    scene.plow.startClearance = 0.2;
+    World world(scene);
+    world.prepareBed();
+    world.placePlow();
+    world.step(8000);
+    const Observables& o = world.observables();
+    const State& s = world.state();
+    // The plow is down and working: holding at its depth, pushing a mound (work of hundreds of m̄ g d,
+    // i.e. more than the whole bed's weight lifted by a grain diameter ~ 0.5 of it).
+    EXPECT_EQ(s.plow.phase, PlowPhase::holding);
+    EXPECT_GT(o.injectedWork, 400.0);
+    EXPECT_GT(o.collisionalDissipation, 0.0);
+    EXPECT_GT(o.frictionalDissipation, 0.0);
+    const double balance = (o.totalEnergy() - s.ledger.initialEnergy) + o.collisionalDissipation +
+                           o.frictionalDissipation;
+    EXPECT_NEAR(balance - o.injectedWork, o.energyResidual, 1e-9 * o.injectedWork);
+    EXPECT_LT(std::fabs(o.energyResidual), 0.005 * o.injectedWork)
+        << "residual " << o.energyResidual << " of injected work " << o.injectedWork;
+}
+
+// resetLedger() right after restoreState() must start the ledger at the restored state's energy.
+// ENGINE BUG (see the report): World::restoreState (world.cpp) zeroes the per-chunk sums and does not
+// recompute forces or energies, and World::resetLedger takes the "current total energy" from those
+// sums (measure(false)), so initialEnergy becomes 0 and the residual is the whole energy of the bed.
+TEST(EnergyLedger, EngineBug_ResetLedgerAfterRestore) {
+    SceneParams scene;
+    scene.grains.count = 150;
+    scene.domain.length = 15.0;
+    scene.plow.enabled = false;
+    World world(scene);
+    world.prepareBed();
+    const State state = world.captureState();
+    const double energy = world.observables().totalEnergy();
+    World restored(scene);
+    restored.restoreState(state);
+    restored.resetLedger();
+    EXPECT_NEAR(restored.state().ledger.initialEnergy, energy, 1e-9 * std::fabs(energy));
+    restored.step(10);
+    EXPECT_LT(std::fabs(restored.observables().energyResidual), 1e-3 * std::fabs(energy));
+}
+
+// The ledger must close as well as velocity Verlet conserves energy: O(dt^2), bounded. The exact work
+// of the two half kicks at step n is F(n) . v(n) dt with the FULL-step velocity v(n); the engine books
+// the dissipated powers with the half-step velocity v(n - 1/2) (contacts.cpp / gatherKick), which
+// leaves a systematic error of F_d . F dt^2 / (2 m) per step: first order in dt, about zeta omega dt of
+// the dissipated energy (0.8 % for e = 0.5 at dt = tau / 100). Booking P_c = (F_n - k_n delta) with
+// the full-step overlap rate closes this collision to 3e-5 of the dissipated energy (checked outside the
+// engine). Tolerance: 1e-3 of the dissipated energy.
+// ENGINE BUG (see the report).
+TEST(EnergyLedger, EngineBug_DampedCollisionClosesToSecondOrder) {
+    SceneParams scene = testing::twoDiskScene();
+    scene.material.restitution = 0.5;
+    scene.grains.explicitGrains = {ExplicitGrain{9.45, 5.0, 0.5, 1.0, 0.0, 0.0},
+                                   ExplicitGrain{10.55, 5.0, 0.5, -1.0, 0.0, 0.0}};
+    World world(scene);
+    world.prepareBed();
+    const auto measured = testing::measureCollision(world);
+    const Observables& o = world.observables();
+    ASSERT_GT(o.collisionalDissipation, 0.5);
+    EXPECT_LT(std::fabs(o.energyResidual), 1e-3 * o.collisionalDissipation)
+        << "residual " << o.energyResidual << " of dissipated " << o.collisionalDissipation
+        << " (e = " << measured.restitution << ")";
+}
+
+}  // namespace
+}  // namespace furrow

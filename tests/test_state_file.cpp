@@ -1,0 +1,162 @@
+// furrow tests — state files: exact save/load, bit-identical resume, corrupt files refused.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
+
+#include "bed_file.h"
+#include "test_support.h"
+
+namespace furrow {
+namespace {
+
+namespace fs = std::filesystem;
+
+/// A file in the test's own temporary folder (ctest may run tests in parallel).
+class StateFile : public ::testing::Test {
+protected:
+    void SetUp() override {
+        const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+        folder_ = fs::temp_directory_path() /
+                  ("furrow-test-" + std::string(info->test_suite_name()) + "-" + info->name() + "-" +
+                   std::to_string(static_cast<long>(::getpid())));
+        fs::create_directories(folder_);
+    }
+    void TearDown() override {
+        std::error_code ignored;
+        fs::remove_all(folder_, ignored);
+    }
+    std::string path(const std::string& name) const { return (folder_ / name).string(); }
+
+    fs::path folder_;
+};
+
+SceneParams plowScene(TangentialModel model) {
+    SceneParams scene = testing::smallPlowScene(300, 20.0, 5.0, 1.0);
+    scene.material.tangentialModel = model;
+    scene.plow.loweringSpeed = 2.0;
+    scene.plow.startClearance = 0.2;
+    return scene;
+}
+
+std::vector<char> readBytes(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+void writeBytes(const std::string& path, const std::vector<char>& bytes) {
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+}
+
+TEST_F(StateFile, RoundTripKeepsHash) {
+    World world(plowScene(TangentialModel::regularizedCoulomb));
+    world.prepareBed();
+    world.placePlow();
+    world.step(1000);
+    const State saved = world.captureState();
+    saveState(saved, path("run.state"));
+    EXPECT_FALSE(fs::exists(path("run.state.partial")));
+    const State loaded = loadState(path("run.state"));
+    EXPECT_EQ(stateHash(loaded), stateHash(saved));
+    // Fields outside the hash come back too.
+    EXPECT_EQ(loaded.plowDiskArc, saved.plowDiskArc);
+    EXPECT_EQ(loaded.bedSurfaceHeight, saved.bedSurfaceHeight);
+    EXPECT_EQ(loaded.ledger.initialEnergy, saved.ledger.initialEnergy);
+    EXPECT_EQ(loaded.plow.phase, saved.plow.phase);
+}
+
+/// Runs `first` steps, checkpoints through a file, and compares `second` more steps of the restored
+/// world with the uninterrupted one, which calls requestRebuild() at the checkpoint (the documented
+/// protocol for a bit-identical resume).
+void expectBitIdenticalResume(const SceneParams& scene, const std::string& file, std::int64_t first,
+                              std::int64_t second) {
+    World original(scene);
+    original.prepareBed();
+    original.placePlow();
+    original.step(first);
+    saveState(original.captureState(), file);
+    original.requestRebuild();
+    original.step(second);
+
+    World resumed(scene);
+    resumed.restoreState(loadState(file));
+    resumed.step(second);
+    EXPECT_EQ(resumed.state().step, original.state().step);
+    EXPECT_EQ(stateHash(resumed.state()), stateHash(original.state()));
+    EXPECT_EQ(resumed.observables().dragForce, original.observables().dragForce);
+    EXPECT_EQ(resumed.observables().energyResidual, original.observables().energyResidual);
+    EXPECT_GT(original.observables().injectedWork, 0.0) << "the plow never touched the bed";
+}
+
+TEST_F(StateFile, ResumeIsBitIdentical) {
+    expectBitIdenticalResume(plowScene(TangentialModel::regularizedCoulomb), path("resume.state"), 1500, 1500);
+}
+
+// The same with the tangential spring model, whose contact histories travel in the state file.
+// ENGINE BUG (see the report): World::requestRebuild (world.cpp) only sets list.valid = false; the next
+// rebuild then neither carries the per-pair spring stretches over (rebuild() and sortGrains() only do
+// that when list.valid is true) nor has pendingHistory to apply, so the uninterrupted run silently drops
+// every tangential spring, while the restored run re-applies them from the file. Resume is not
+// bit-identical, and requestRebuild() changes the physics of a spring-model run.
+TEST_F(StateFile, EngineBug_SpringModelResumeIsBitIdentical) {
+    expectBitIdenticalResume(plowScene(TangentialModel::spring), path("spring.state"), 1500, 1500);
+}
+
+// Only the rebuild: a spring-model run with requestRebuild() must follow the run without it to rounding
+// of the neighbour order at most; dropping the spring stretches changes the forces at once. The check
+// compares the total tangential elastic energy just after the rebuild, which the springs carry.
+TEST(StateFileSpring, EngineBug_RequestRebuildKeepsSpringStretch) {
+    SceneParams scene = plowScene(TangentialModel::spring);
+    scene.plow.enabled = false;
+    World world(scene);
+    world.prepareBed();
+    world.step(200);
+    const double elasticBefore = world.observables().elastic;
+    World control(scene);
+    control.prepareBed();
+    control.step(201);
+    world.requestRebuild();
+    world.step(1);
+    // Positions are the same in both runs, so the normal part is the same; the spring part must be too.
+    // 1e-9 relative allows only for the summation order after the sort.
+    EXPECT_GT(elasticBefore, 0.0);
+    EXPECT_NEAR(world.observables().elastic, control.observables().elastic, 1e-9 * control.observables().elastic);
+}
+
+TEST_F(StateFile, TruncatedFileThrows) {
+    World world(plowScene(TangentialModel::regularizedCoulomb));
+    world.prepareBed();
+    saveState(world.captureState(), path("bed.state"));
+    std::vector<char> bytes = readBytes(path("bed.state"));
+    ASSERT_GT(bytes.size(), 100u);
+    for (size_t keep : {bytes.size() - 1, bytes.size() / 2, size_t{30}, size_t{10}, size_t{0}}) {
+        writeBytes(path("truncated.state"), std::vector<char>(bytes.begin(), bytes.begin() + static_cast<long>(keep)));
+        EXPECT_THROW(loadState(path("truncated.state")), StateFileError) << "kept " << keep << " bytes";
+    }
+}
+
+TEST_F(StateFile, CorruptFileThrows) {
+    World world(plowScene(TangentialModel::regularizedCoulomb));
+    world.prepareBed();
+    saveState(world.captureState(), path("bed.state"));
+    const std::vector<char> bytes = readBytes(path("bed.state"));
+    // A flipped bit in the payload (checksum), in the magic, and in the version.
+    for (size_t at : {bytes.size() / 2, size_t{0}, size_t{8}}) {
+        std::vector<char> corrupt = bytes;
+        corrupt[at] = static_cast<char>(corrupt[at] ^ 0x10);
+        writeBytes(path("corrupt.state"), corrupt);
+        EXPECT_THROW(loadState(path("corrupt.state")), StateFileError) << "flipped byte " << at;
+    }
+    EXPECT_THROW(loadState(path("missing.state")), StateFileError);
+    EXPECT_THROW(saveState(world.captureState(), path("no-such-folder/bed.state")), StateFileError);
+}
+
+}  // namespace
+}  // namespace furrow
