@@ -28,8 +28,8 @@ namespace furrow {
 namespace {
 
 /// Assumed throughput for the wall-time estimate of `furrow info` (particle-steps per second per
-/// thread; measured on the development machine with the default scene, Release build).
-constexpr double kParticleStepsPerSecondPerThread = 1.0e7;
+/// thread; rough: a tiny scene on the shared 2-core development machine, Release build).
+constexpr double kParticleStepsPerSecondPerThread = 3.0e6;
 
 std::string jsonNumber(double value) {
     if (!std::isfinite(value)) return "null";

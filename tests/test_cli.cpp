@@ -264,8 +264,8 @@ TEST(Cli, ResumeAfterACrashIsBitIdentical) {
     const std::string a = readText(dir / "straight" / "summary.json"), b = readText(dir / "crashed" / "summary.json");
     EXPECT_EQ(jsonString(a, "state_hash"), jsonString(b, "state_hash"));
     EXPECT_FALSE(jsonString(a, "state_hash").empty());
-    EXPECT_EQ(readText(dir / "straight" / "timeseries.csv"), readText(dir / "crashed" / "timeseries.csv"));
-    EXPECT_EQ(readText(dir / "straight" / "spectra.csv"), readText(dir / "crashed" / "spectra.csv"));
+    EXPECT_TRUE(readText(dir / "straight" / "timeseries.csv") == readText(dir / "crashed" / "timeseries.csv"));
+    EXPECT_TRUE(readText(dir / "straight" / "spectra.csv") == readText(dir / "crashed" / "spectra.csv"));
     // A complete run is not resumed again.
     EXPECT_EQ(furrow("run --resume '" + (dir / "crashed").string() + "' -q", dir).code, 1);
 }
