@@ -1,1 +1,5 @@
 find_package(benchmark REQUIRED)
+add_executable(furrow_bench bench_step.cpp)
+target_link_libraries(furrow_bench PRIVATE furrow_engine furrow_io furrow_warnings benchmark::benchmark)
+add_executable(furrow_profile_run profile_run.cpp)
+target_link_libraries(furrow_profile_run PRIVATE furrow_engine furrow_io furrow_warnings)

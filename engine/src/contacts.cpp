@@ -8,139 +8,291 @@
 //   force on i: F_n n + F_t t; torque on i: -r_i F_t; on j the opposite force and torque -r_j F_t.
 // Powers: P_c = (F_n - k_n delta) d(delta)/dt (also right when F_n is clipped), P_f = -F_t v_s.
 // The velocities are the half-step ones, v(n+1/2): the same the dissipation is booked with.
+//
+// Design note: the kernel runs over the flat pair list and only writes each pair's force (on the
+// row's grain i) and F_t; gatherKick sums them per body in a fixed order. So the kernel has no
+// scatter, vectorizes four pairs at a time (AVX2), and any thread count gives the same sums.
+// The regularized law has an AVX2 path; the spring model (history per pair) and non-AVX builds use
+// the scalar path, which performs the same IEEE operations in the same order.
 #include <algorithm>
 #include <cmath>
+
+#if defined(__AVX2__)
+#include <immintrin.h>
+#endif
 
 #include "world_impl.h"
 
 namespace furrow {
 
+namespace {
+
+struct PairKernel {
+    const double* x;
+    const double* y;
+    const double* vx;
+    const double* vy;
+    const double* w;
+    const double* r;
+    const double* invR;
+    const std::int32_t* row;
+    const std::int32_t* partner;
+    double* pfx;
+    double* pfy;
+    double* pft;
+    double* stretch;
+    double* pairPc;
+    double* pairPf;
+    double length, invLength, fourK, quarterEta, mu, gammaT, ktRatio, dt;
+    std::int32_t firstPlow;
+};
+
+struct PairSums {
+    double elastic = 0, collisional = 0, frictional = 0, injected = 0, maxOverlap = 0;
+    std::int64_t contacts = 0;
+};
+
+template <bool Spring, bool Record>
+void scalarPairs(const PairKernel& kernel, std::int32_t begin, std::int32_t end, PairSums& sums) {
+    const PairKernel k = kernel;  // a local copy: no store can alias its pointers
+    const double* __restrict x = k.x;
+    const double* __restrict y = k.y;
+    const double* __restrict vx = k.vx;
+    const double* __restrict vy = k.vy;
+    const double* __restrict w = k.w;
+    const double* __restrict r = k.r;
+    const double* __restrict invR = k.invR;
+    double* __restrict pfx = k.pfx;
+    double* __restrict pfy = k.pfy;
+    double* __restrict pft = k.pft;
+    for (std::int32_t p = begin; p < end; ++p) {
+        const std::int32_t i = k.row[p], j = k.partner[p];
+        double dx = x[i] - x[j];
+        dx -= k.length * std::nearbyint(dx * k.invLength);
+        const double dy = y[i] - y[j];
+        const double touch = r[i] + r[j];
+        const double distance2 = dx * dx + dy * dy;
+        if (distance2 >= touch * touch) {
+            pfx[p] = pfy[p] = pft[p] = 0;
+            if constexpr (Spring) k.stretch[p] = 0;
+            if constexpr (Record) k.pairPc[p] = k.pairPf[p] = 0;
+            continue;
+        }
+        const double distance = std::sqrt(distance2);
+        const double invDistance = 1.0 / distance;
+        const double nx = dx * invDistance, ny = dy * invDistance;
+        const double delta = touch - distance;
+        const double invReduced = invR[i] + invR[j];
+        const double kn = k.fourK / invReduced;
+        const double cn = k.quarterEta * invReduced;
+        const double dvx = vx[i] - vx[j], dvy = vy[i] - vy[j];
+        const double overlapRate = -(dvx * nx + dvy * ny);
+        const double fn = std::max(0.0, kn * delta + cn * overlapRate);
+        const double slip = (dvy * nx - dvx * ny) - (r[i] * w[i] + r[j] * w[j]);
+        const double cap = k.mu * fn;
+        double ft, frictionPower;
+        if constexpr (Spring) {
+            const double kt = k.ktRatio * kn;
+            const double oldStretch = k.stretch[p];
+            double stretch = oldStretch + slip * k.dt;
+            ft = -kt * stretch - k.gammaT * slip;
+            if (std::fabs(ft) > cap) {
+                ft = std::copysign(cap, ft);
+                stretch = -ft / kt;
+            }
+            k.stretch[p] = stretch;
+            sums.elastic += 0.5 * kt * stretch * stretch;
+            frictionPower = (-ft * slip * k.dt - 0.5 * kt * (stretch * stretch - oldStretch * oldStretch)) / k.dt;
+        } else {
+            ft = std::min(std::max(-k.gammaT * slip, -cap), cap);
+            frictionPower = -ft * slip;
+        }
+        const double collisionPower = (fn - kn * delta) * overlapRate;
+        const double forceX = fn * nx - ft * ny;
+        const double forceY = fn * ny + ft * nx;
+        pfx[p] = forceX;
+        pfy[p] = forceY;
+        pft[p] = ft;
+        if constexpr (Record) {
+            k.pairPc[p] = collisionPower;
+            k.pairPf[p] = frictionPower;
+        }
+        sums.elastic += 0.5 * kn * delta * delta;
+        sums.collisional += collisionPower;
+        sums.frictional += frictionPower;
+        ++sums.contacts;
+        if (j >= k.firstPlow) {
+            // Work the plow does on the grain: its force on the grain times the blade's velocity.
+            sums.injected += forceX * vx[j] + forceY * vy[j];
+            // The blade is only 2 r_j thick: the guard's "half a radius" becomes "the grain's
+            // surface has reached the back face", delta = 2 r_j, i.e. delta / (4 r_j) = 0.5.
+            sums.maxOverlap = std::max(sums.maxOverlap, delta / std::min(r[i], 4 * r[j]));
+        } else {
+            sums.maxOverlap = std::max(sums.maxOverlap, delta / std::min(r[i], r[j]));
+        }
+    }
+}
+
+#if defined(__AVX2__)
+/// Four doubles base[idx[0..3]] (the masked form: GCC 12 warns about the plain one's undefined source).
+inline __m256d gather(const double* base, __m128i idx) {
+    return _mm256_mask_i32gather_pd(_mm256_setzero_pd(), base, idx, _mm256_castsi256_pd(_mm256_set1_epi64x(-1)), 8);
+}
+
+// Four pairs per iteration; lanes that are not in contact carry zero force. Sums are kept per lane
+// and reduced in lane order at the end of the chunk (deterministic, thread-count independent).
+template <bool Record>
+void vectorPairs(const PairKernel& kernel, std::int32_t begin, std::int32_t end, PairSums& sums) {
+    const PairKernel k = kernel;  // a local copy: no store can alias its pointers
+    const __m256d zero = _mm256_setzero_pd(), half = _mm256_set1_pd(0.5), one = _mm256_set1_pd(1.0);
+    const __m256d length = _mm256_set1_pd(k.length), invLength = _mm256_set1_pd(k.invLength);
+    const __m256d fourK = _mm256_set1_pd(k.fourK), quarterEta = _mm256_set1_pd(k.quarterEta);
+    const __m256d mu = _mm256_set1_pd(k.mu), minusGamma = _mm256_set1_pd(-k.gammaT), four = _mm256_set1_pd(4.0);
+    const __m256d signMask = _mm256_set1_pd(-0.0);
+    const __m128i firstPlow = _mm_set1_epi32(k.firstPlow);
+    __m256d elastic = zero, collisional = zero, frictional = zero, injected = zero, maxOverlap = zero;
+    __m256d contacts = zero;
+    std::int32_t p = begin;
+    for (; p + 4 <= end; p += 4) {
+        const __m128i i = _mm_loadu_si128(reinterpret_cast<const __m128i*>(k.row + p));
+        const __m128i j = _mm_loadu_si128(reinterpret_cast<const __m128i*>(k.partner + p));
+        __m256d dx = _mm256_sub_pd(gather(k.x, i), gather(k.x, j));
+        dx = _mm256_sub_pd(dx, _mm256_mul_pd(length, _mm256_round_pd(_mm256_mul_pd(dx, invLength),
+                                                                     _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC)));
+        const __m256d dy = _mm256_sub_pd(gather(k.y, i), gather(k.y, j));
+        const __m256d ri = gather(k.r, i), rj = gather(k.r, j);
+        const __m256d touch = _mm256_add_pd(ri, rj);
+        const __m256d distance2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+        const __m256d inContact = _mm256_cmp_pd(distance2, _mm256_mul_pd(touch, touch), _CMP_LT_OQ);
+        if (_mm256_movemask_pd(inContact) == 0) {
+            _mm256_storeu_pd(k.pfx + p, zero);
+            _mm256_storeu_pd(k.pfy + p, zero);
+            _mm256_storeu_pd(k.pft + p, zero);
+            if constexpr (Record) {
+                _mm256_storeu_pd(k.pairPc + p, zero);
+                _mm256_storeu_pd(k.pairPf + p, zero);
+            }
+            continue;
+        }
+        // Lanes out of contact get distance = touch (delta = 0) so nothing divides by zero.
+        const __m256d distance = _mm256_blendv_pd(touch, _mm256_sqrt_pd(distance2), inContact);
+        const __m256d invDistance = _mm256_div_pd(one, distance);
+        const __m256d nx = _mm256_mul_pd(dx, invDistance), ny = _mm256_mul_pd(dy, invDistance);
+        const __m256d delta = _mm256_sub_pd(touch, distance);
+        const __m256d invReduced = _mm256_add_pd(gather(k.invR, i), gather(k.invR, j));
+        const __m256d kn = _mm256_div_pd(fourK, invReduced);
+        const __m256d cn = _mm256_mul_pd(quarterEta, invReduced);
+        const __m256d vxj = gather(k.vx, j), vyj = gather(k.vy, j);
+        const __m256d dvx = _mm256_sub_pd(gather(k.vx, i), vxj);
+        const __m256d dvy = _mm256_sub_pd(gather(k.vy, i), vyj);
+        const __m256d overlapRate =
+            _mm256_xor_pd(_mm256_add_pd(_mm256_mul_pd(dvx, nx), _mm256_mul_pd(dvy, ny)), signMask);
+        const __m256d fn = _mm256_and_pd(
+            inContact, _mm256_max_pd(zero, _mm256_add_pd(_mm256_mul_pd(kn, delta), _mm256_mul_pd(cn, overlapRate))));
+        const __m256d spin = _mm256_add_pd(_mm256_mul_pd(ri, gather(k.w, i)),
+                                           _mm256_mul_pd(rj, gather(k.w, j)));
+        const __m256d slip = _mm256_sub_pd(_mm256_sub_pd(_mm256_mul_pd(dvy, nx), _mm256_mul_pd(dvx, ny)), spin);
+        const __m256d cap = _mm256_mul_pd(mu, fn);
+        const __m256d minusCap = _mm256_xor_pd(cap, signMask);
+        const __m256d ft = _mm256_min_pd(_mm256_max_pd(_mm256_mul_pd(minusGamma, slip), minusCap), cap);
+        const __m256d frictionPower = _mm256_xor_pd(_mm256_mul_pd(ft, slip), signMask);
+        const __m256d collisionPower = _mm256_mul_pd(_mm256_sub_pd(fn, _mm256_mul_pd(kn, delta)), overlapRate);
+        const __m256d forceX = _mm256_sub_pd(_mm256_mul_pd(fn, nx), _mm256_mul_pd(ft, ny));
+        const __m256d forceY = _mm256_add_pd(_mm256_mul_pd(fn, ny), _mm256_mul_pd(ft, nx));
+        _mm256_storeu_pd(k.pfx + p, forceX);
+        _mm256_storeu_pd(k.pfy + p, forceY);
+        _mm256_storeu_pd(k.pft + p, ft);
+        // Out-of-contact lanes: delta = 0, fn = 0, ft = 0, so these sums get exact zeros from them.
+        const __m256d collisionMasked = _mm256_and_pd(inContact, collisionPower);
+        const __m256d frictionMasked = _mm256_and_pd(inContact, frictionPower);
+        if constexpr (Record) {
+            _mm256_storeu_pd(k.pairPc + p, collisionMasked);
+            _mm256_storeu_pd(k.pairPf + p, frictionMasked);
+        }
+        elastic = _mm256_add_pd(elastic, _mm256_mul_pd(_mm256_mul_pd(half, kn), _mm256_mul_pd(delta, delta)));
+        collisional = _mm256_add_pd(collisional, collisionMasked);
+        frictional = _mm256_add_pd(frictional, frictionMasked);
+        contacts = _mm256_add_pd(contacts, _mm256_and_pd(inContact, one));
+        const __m256d plow = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_cmpgt_epi32(j, _mm_sub_epi32(firstPlow, _mm_set1_epi32(1)))));
+        const __m256d power = _mm256_add_pd(_mm256_mul_pd(forceX, vxj), _mm256_mul_pd(forceY, vyj));
+        injected = _mm256_add_pd(injected, _mm256_and_pd(_mm256_and_pd(plow, inContact), power));
+        const __m256d reference = _mm256_min_pd(ri, _mm256_blendv_pd(rj, _mm256_mul_pd(four, rj), plow));
+        maxOverlap = _mm256_max_pd(maxOverlap, _mm256_div_pd(delta, reference));
+    }
+    alignas(32) double lane[4];
+    auto reduce = [&](__m256d v) {
+        _mm256_store_pd(lane, v);
+        return ((lane[0] + lane[1]) + lane[2]) + lane[3];
+    };
+    sums.elastic += reduce(elastic);
+    sums.collisional += reduce(collisional);
+    sums.frictional += reduce(frictional);
+    sums.injected += reduce(injected);
+    sums.contacts += static_cast<std::int64_t>(reduce(contacts));
+    _mm256_store_pd(lane, maxOverlap);
+    sums.maxOverlap = std::max({sums.maxOverlap, lane[0], lane[1], lane[2], lane[3]});
+    scalarPairs<false, Record>(k, p, end, sums);  // the last few pairs of the chunk
+}
+#endif
+
+}  // namespace
+
 void World::Impl::contactForces() {
     const auto& scene = model.scene;
-    const double length = scene.domain.length, invLength = 1.0 / length;
-    const double fourK = 4.0 * scene.material.stiffness;  // 2 k r / R with R = 1/2
-    const double quarterEta = 0.25 * model.eta;           // eta R / (2 r) = (eta / 4) (1/r_i + 1/r_j)
-    const double mu = scene.material.friction;
-    const double gammaT = scene.material.tangentialDamping;
     const bool spring = scene.material.tangentialModel == TangentialModel::spring;
-    const double ktRatio = scene.material.tangentialStiffnessRatio;
-    const double dt = model.timeStep;
-    const int n = state.grainCount;
-    const std::int32_t firstPlow = state.firstPlowDisk();
-
-    const double* __restrict x = state.x.data();
-    const double* __restrict y = state.y.data();
-    const double* __restrict vx = state.vx.data();
-    const double* __restrict vy = state.vy.data();
-    const double* __restrict w = state.spin.data();
-    const double* __restrict r = state.radius.data();
-    double* __restrict fx = state.fx.data();
-    double* __restrict fy = state.fy.data();
-    double* __restrict tq = state.torque.data();
-    const std::int32_t* __restrict start = list.start.data();
-    const std::int32_t* __restrict partner = list.partner.data();
-    double* __restrict pfx = list.pairFx.data();
-    double* __restrict pfy = list.pairFy.data();
-    double* __restrict pft = list.pairTangential.data();
-    double* __restrict stretchOf = list.springStretch.data();
     const bool record = recordContacts;
     if (record) {
         list.pairCollisionalPower.resize(list.partner.size());
         list.pairFrictionalPower.resize(list.partner.size());
     }
-    double* pairPc = list.pairCollisionalPower.data();
-    double* pairPf = list.pairFrictionalPower.data();
-
-    pool.forChunks(chunkCount(), [&](int chunk) {
-        const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
-        double elastic = 0, collisional = 0, frictional = 0, injected = 0, maxOverlap = 0;
-        std::int64_t contacts = 0;
-        for (int i = begin; i < end; ++i) {
-            const double xi = x[i], yi = y[i], vxi = vx[i], vyi = vy[i], wi = w[i], ri = r[i];
-            const double invRi = 1.0 / ri;
-            double sumX = 0, sumY = 0, sumT = 0;
-            for (std::int32_t p = start[i]; p < start[i + 1]; ++p) {
-                const std::int32_t j = partner[p];
-                double dx = xi - x[j];
-                dx -= length * std::nearbyint(dx * invLength);
-                const double dy = yi - y[j];
-                const double rj = r[j];
-                const double touch = ri + rj;
-                const double distance2 = dx * dx + dy * dy;
-                if (distance2 >= touch * touch) {
-                    pfx[p] = 0;
-                    pfy[p] = 0;
-                    pft[p] = 0;
-                    if (spring) stretchOf[p] = 0;
-                    if (record) pairPc[p] = pairPf[p] = 0;
-                    continue;
-                }
-                const double distance = std::sqrt(distance2);
-                const double invDistance = 1.0 / distance;
-                const double nx = dx * invDistance, ny = dy * invDistance;
-                const double delta = touch - distance;
-                const double invReduced = invRi + 1.0 / rj;
-                const double kn = fourK / invReduced;
-                const double cn = quarterEta * invReduced;
-                const double dvx = vxi - vx[j], dvy = vyi - vy[j];
-                const double overlapRate = -(dvx * nx + dvy * ny);
-                const double fn = std::max(0.0, kn * delta + cn * overlapRate);
-                const double slip = -dvx * ny + dvy * nx - (ri * wi + rj * w[j]);
-                const double cap = mu * fn;
-                double ft, frictionPower;
-                if (spring) {
-                    const double kt = ktRatio * kn;
-                    const double oldStretch = stretchOf[p];
-                    double stretch = oldStretch + slip * dt;
-                    ft = -kt * stretch - gammaT * slip;
-                    if (std::fabs(ft) > cap) {
-                        ft = std::copysign(cap, ft);
-                        stretch = -ft / kt;
-                    }
-                    stretchOf[p] = stretch;
-                    elastic += 0.5 * kt * stretch * stretch;
-                    frictionPower = (-ft * slip * dt - 0.5 * kt * (stretch * stretch - oldStretch * oldStretch)) / dt;
-                } else {
-                    ft = std::clamp(-gammaT * slip, -cap, cap);
-                    frictionPower = -ft * slip;
-                }
-                const double collisionPower = (fn - kn * delta) * overlapRate;
-                frictional += frictionPower;
-                collisional += collisionPower;
-                if (record) {
-                    pairPc[p] = collisionPower;
-                    pairPf[p] = frictionPower;
-                }
-                const double forceX = fn * nx - ft * ny;
-                const double forceY = fn * ny + ft * nx;
-                sumX += forceX;
-                sumY += forceY;
-                sumT -= ri * ft;
-                pfx[p] = forceX;
-                pfy[p] = forceY;
-                pft[p] = ft;
-                elastic += 0.5 * kn * delta * delta;
-                ++contacts;
-                if (j >= firstPlow) {
-                    // Work the plow does on the grain: its force on the grain times the blade's velocity.
-                    injected += forceX * vx[j] + forceY * vy[j];
-                    // A grain passes through the blade when it overlaps its full thickness, 2 r_j.
-                    maxOverlap = std::max(maxOverlap, delta / std::min(ri, 2 * rj));
-                } else {
-                    maxOverlap = std::max(maxOverlap, delta / std::min(ri, rj));
-                }
-            }
-            fx[i] = sumX;
-            fy[i] = sumY;
-            tq[i] = sumT;
+    PairKernel k{state.x.data(),
+                 state.y.data(),
+                 state.vx.data(),
+                 state.vy.data(),
+                 state.spin.data(),
+                 state.radius.data(),
+                 invRadius.data(),
+                 list.row.data(),
+                 list.partner.data(),
+                 list.pairFx.data(),
+                 list.pairFy.data(),
+                 list.pairTangential.data(),
+                 list.springStretch.data(),
+                 list.pairCollisionalPower.data(),
+                 list.pairFrictionalPower.data(),
+                 scene.domain.length,
+                 1.0 / scene.domain.length,
+                 4.0 * scene.material.stiffness,  // 2 k r / R with R = 1/2
+                 0.25 * model.eta,                // eta R / (2 r) = (eta / 4) (1/r_i + 1/r_j)
+                 scene.material.friction,
+                 scene.material.tangentialDamping,
+                 scene.material.tangentialStiffnessRatio,
+                 model.timeStep,
+                 state.firstPlowDisk()};
+    const int n = state.grainCount;
+    pool.forChunks(chunkCount(), [&, spring, record](int chunk) {
+        const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
+        const std::int32_t begin = list.start[firstGrain], end = list.start[lastGrain];
+        PairSums sums;
+        if (spring) {
+            if (record) scalarPairs<true, true>(k, begin, end, sums);
+            else scalarPairs<true, false>(k, begin, end, sums);
+        } else {
+#if defined(__AVX2__)
+            if (record) vectorPairs<true>(k, begin, end, sums);
+            else vectorPairs<false>(k, begin, end, sums);
+#else
+            if (record) scalarPairs<false, true>(k, begin, end, sums);
+            else scalarPairs<false, false>(k, begin, end, sums);
+#endif
         }
-        ChunkSums& sums = chunkSums[static_cast<size_t>(chunk)];
-        sums.elastic = elastic;
-        sums.collisionalPower = collisional;
-        sums.frictionalPower = frictional;
-        sums.injectedPower = injected;
-        sums.maxOverlapFraction = maxOverlap;
-        sums.contacts = contacts;
+        ChunkSums& out = chunkSums[static_cast<size_t>(chunk)];
+        out.elastic = sums.elastic;
+        out.collisionalPower = sums.collisional;
+        out.frictionalPower = sums.frictional;
+        out.injectedPower = sums.injected;
+        out.maxOverlapFraction = sums.maxOverlap;
+        out.contacts = sums.contacts;
     });
 }
 

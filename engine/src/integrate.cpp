@@ -2,6 +2,10 @@
 #include <algorithm>
 #include <cmath>
 
+#if defined(__AVX2__)
+#include <immintrin.h>
+#endif
+
 #include "furrow/contact_law.h"
 #include "world_impl.h"
 
@@ -9,12 +13,13 @@ namespace furrow {
 
 void World::Impl::resizeBodies() {
     const size_t n = static_cast<size_t>(state.bodyCount());
-    for (auto* v : {&state.x, &state.y, &state.vx, &state.vy, &state.spin, &state.radius, &state.fx, &state.fy,
-                    &state.torque})
+    for (auto* v :
+         {&state.x, &state.y, &state.vx, &state.vy, &state.spin, &state.radius, &state.fx, &state.fy, &state.torque})
         v->resize(n, 0.0);
     state.grainId.resize(static_cast<size_t>(state.grainCount));
     state.plowDiskArc.resize(static_cast<size_t>(state.plowDiskCount));
-    if (model.scene.material.tangentialModel == TangentialModel::spring && model.scene.domain.floor == FloorKind::flatWall)
+    if (model.scene.material.tangentialModel == TangentialModel::spring &&
+        model.scene.domain.floor == FloorKind::flatWall)
         state.wallSpringStretch.resize(static_cast<size_t>(state.grainCount), 0.0);
     else
         state.wallSpringStretch.clear();
@@ -50,25 +55,90 @@ void World::Impl::kickDrift() {
     const double* __restrict ii = invInertia.data();
     const double* __restrict rx = list.referenceX.data();
     const double* __restrict ry = list.referenceY.data();
-    const bool track = list.valid;
+
+    if (!list.valid) {  // no reference positions yet: measure displacements from here
+        list.referenceX.assign(state.x.begin(), state.x.begin() + state.grainCount);
+        list.referenceY.assign(state.y.begin(), state.y.begin() + state.grainCount);
+        rx = list.referenceX.data();
+        ry = list.referenceY.data();
+    }
     const int n = state.grainCount;
-    pool.forChunks(chunkCount(), [&](int chunk) {
+    pool.forChunks(chunkCount(), [=, this](int chunk) {
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
         double maxDisplacement2 = 0;
-        for (int i = begin; i < end; ++i) {
+        int i = begin;
+#if defined(__AVX2__)
+        const __m256d h = _mm256_set1_pd(halfDt), step = _mm256_set1_pd(dt);
+        __m256d farthest = _mm256_setzero_pd();
+        for (; i + 4 <= end; i += 4) {
+            const __m256d velocityX =
+                _mm256_add_pd(_mm256_loadu_pd(vx + i),
+                              _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(fx + i)), _mm256_loadu_pd(im + i)));
+            const __m256d velocityY =
+                _mm256_add_pd(_mm256_loadu_pd(vy + i),
+                              _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(fy + i)), _mm256_loadu_pd(im + i)));
+            const __m256d spin =
+                _mm256_add_pd(_mm256_loadu_pd(w + i),
+                              _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(tq + i)), _mm256_loadu_pd(ii + i)));
+            const __m256d px = _mm256_add_pd(_mm256_loadu_pd(x + i), _mm256_mul_pd(step, velocityX));
+            const __m256d py = _mm256_add_pd(_mm256_loadu_pd(y + i), _mm256_mul_pd(step, velocityY));
+            _mm256_storeu_pd(vx + i, velocityX);
+            _mm256_storeu_pd(vy + i, velocityY);
+            _mm256_storeu_pd(w + i, spin);
+            _mm256_storeu_pd(x + i, px);
+            _mm256_storeu_pd(y + i, py);
+            const __m256d dx = _mm256_sub_pd(px, _mm256_loadu_pd(rx + i));
+            const __m256d dy = _mm256_sub_pd(py, _mm256_loadu_pd(ry + i));
+            farthest = _mm256_max_pd(farthest, _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)));
+        }
+        alignas(32) double lane[4];
+        _mm256_store_pd(lane, farthest);
+        maxDisplacement2 = std::max({lane[0], lane[1], lane[2], lane[3]});
+#endif
+        for (; i < end; ++i) {
             vx[i] += halfDt * fx[i] * im[i];
             vy[i] += halfDt * fy[i] * im[i];
             w[i] += halfDt * tq[i] * ii[i];
             x[i] += dt * vx[i];
             y[i] += dt * vy[i];
-            if (track) {
-                const double dx = x[i] - rx[i], dy = y[i] - ry[i];
-                maxDisplacement2 = std::max(maxDisplacement2, dx * dx + dy * dy);
-            }
+            const double dx = x[i] - rx[i], dy = y[i] - ry[i];
+            maxDisplacement2 = std::max(maxDisplacement2, dx * dx + dy * dy);
         }
         chunkSums[static_cast<size_t>(chunk)].maxDisplacement2 = maxDisplacement2;
     });
 }
+
+namespace {
+
+/// Per-grain sum of the pair forces in a fixed order: i's own row (force on i), then the pairs where
+/// i is the partner (minus the stored force); torque -r_i F_t from both sides; then gravity.
+void sumPairForces(const std::int32_t* __restrict rowStart, const std::int32_t* __restrict reverseStart,
+                   const std::int32_t* __restrict reversePair, const double* __restrict pfx,
+                   const double* __restrict pfy, const double* __restrict pft, const double* __restrict r,
+                   const double* __restrict m, double g, double* __restrict fx, double* __restrict fy,
+                   double* __restrict tq, int begin, int end) {
+    for (int i = begin; i < end; ++i) {
+        double sumX = 0, sumY = 0, tangentialSum = 0;
+        const std::int32_t rowEnd = rowStart[i + 1];
+        for (std::int32_t p = rowStart[i]; p < rowEnd; ++p) {
+            sumX += pfx[p];
+            sumY += pfy[p];
+            tangentialSum += pft[p];
+        }
+        const std::int32_t reverseEnd = reverseStart[i + 1];
+        for (std::int32_t q = reverseStart[i]; q < reverseEnd; ++q) {
+            const std::int32_t p = reversePair[q];
+            sumX -= pfx[p];
+            sumY -= pfy[p];
+            tangentialSum += pft[p];
+        }
+        fx[i] = sumX;
+        fy[i] = sumY - m[i] * g;
+        tq[i] = -r[i] * tangentialSum;
+    }
+}
+
+}  // namespace
 
 void World::Impl::gatherKick(bool kick) {
     const auto& scene = model.scene;
@@ -98,6 +168,7 @@ void World::Impl::gatherKick(bool kick) {
     const double* __restrict m = mass.data();
     const double* __restrict im = invMass.data();
     const double* __restrict ii = invInertia.data();
+    const std::int32_t* __restrict rowStart = list.start.data();
     const std::int32_t* __restrict reverseStart = list.reverseStart.data();
     const std::int32_t* __restrict reversePair = list.reversePair.data();
     const double* __restrict pfx = list.pairFx.data();
@@ -111,25 +182,20 @@ void World::Impl::gatherKick(bool kick) {
             v->assign(static_cast<size_t>(n), 0.0);
     }
 
-    pool.forChunks(chunkCount(), [&](int chunk) {
+    pool.forChunks(chunkCount(), [=, this](int chunk) {
         ChunkSums& sums = chunkSums[static_cast<size_t>(chunk)];
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
         double kinetic = 0, rotational = 0, gravitational = 0, momentumX = 0, areaMass = 0;
         double elastic = 0, collisional = 0, frictional = 0, maxOverlap = sums.maxOverlapFraction;
         std::int64_t contacts = 0;
-        for (int i = begin; i < end; ++i) {
-            // The j side of pairs listed in lower grains' rows: minus the stored force on i.
-            double sumX = fx[i], sumY = fy[i], sumT = tq[i];
-            double tangentialSum = 0;
-            for (std::int32_t q = reverseStart[i]; q < reverseStart[i + 1]; ++q) {
-                const std::int32_t p = reversePair[q];
-                sumX -= pfx[p];
-                sumY -= pfy[p];
-                tangentialSum += pft[p];
-            }
-            sumT -= r[i] * tangentialSum;
-
-            if (wall && y[i] < r[i]) {
+        sumPairForces(rowStart, reverseStart, reversePair, pfx, pfy, pft, r, m, g, fx, fy, tq, begin, end);
+        if (wall) {
+            for (int i = begin; i < end; ++i) {
+                if (y[i] >= r[i]) {
+                    if (spring && kick) wallStretch[i] = 0.0;
+                    continue;
+                }
+                double sumX = fx[i], sumY = fy[i], sumT = tq[i];
                 // Flat wall at y = 0: a contact with 1/r = 1/r_i (infinite wall radius), n = +y, t = -x.
                 const double delta = r[i] - y[i];
                 const double kn = normalStiffness(k, r[i]), cn = normalDamping(eta, r[i]);
@@ -149,7 +215,8 @@ void World::Impl::gatherKick(bool kick) {
                     }
                     if (kick) {
                         wallStretch[i] = stretch;
-                        frictionPower = (-ft * slip * dt - 0.5 * kt * (stretch * stretch - oldStretch * oldStretch)) / dt;
+                        frictionPower =
+                            (-ft * slip * dt - 0.5 * kt * (stretch * stretch - oldStretch * oldStretch)) / dt;
                     }
                     elastic += 0.5 * kt * stretch * stretch;
                 } else {
@@ -171,25 +238,73 @@ void World::Impl::gatherKick(bool kick) {
                 elastic += 0.5 * kn * delta * delta;
                 maxOverlap = std::max(maxOverlap, delta / r[i]);
                 ++contacts;
-            } else if (wall && spring && kick) {
-                wallStretch[i] = 0.0;
+                fx[i] = sumX;
+                fy[i] = sumY;
+                tq[i] = sumT;
             }
+        }
 
-            sumY -= m[i] * g;
-            fx[i] = sumX;
-            fy[i] = sumY;
-            tq[i] = sumT;
-            vx[i] += halfDt * sumX * im[i];
-            vy[i] += halfDt * sumY * im[i];
-            w[i] += halfDt * sumT * ii[i];
-
+        // Second half kick and the energies, four grains at a time.
+        int i = begin;
+#if defined(__AVX2__)
+        const __m256d h = _mm256_set1_pd(halfDt), half = _mm256_set1_pd(0.5), gravity = _mm256_set1_pd(g);
+        const __m256d tip = _mm256_set1_pd(tipX), tipHeight = _mm256_set1_pd(tipY), toeDistance = _mm256_set1_pd(toe);
+        const __m256d period = _mm256_set1_pd(L), invPeriod = _mm256_set1_pd(1.0 / L);
+        const __m256d countArea = _mm256_castsi256_pd(_mm256_set1_epi64x(plow ? -1 : 0));
+        __m256d kineticLanes = _mm256_setzero_pd(), rotationalLanes = kineticLanes, gravitationalLanes = kineticLanes;
+        __m256d momentumLanes = kineticLanes, areaLanes = kineticLanes;
+        for (; i + 4 <= end; i += 4) {
+            const __m256d mi = _mm256_loadu_pd(m + i), invM = _mm256_loadu_pd(im + i);
+            const __m256d velocityX =
+                _mm256_add_pd(_mm256_loadu_pd(vx + i), _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(fx + i)), invM));
+            const __m256d velocityY =
+                _mm256_add_pd(_mm256_loadu_pd(vy + i), _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(fy + i)), invM));
+            const __m256d spin =
+                _mm256_add_pd(_mm256_loadu_pd(w + i),
+                              _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(tq + i)), _mm256_loadu_pd(ii + i)));
+            _mm256_storeu_pd(vx + i, velocityX);
+            _mm256_storeu_pd(vy + i, velocityY);
+            _mm256_storeu_pd(w + i, spin);
+            const __m256d ri = _mm256_loadu_pd(r + i), yi = _mm256_loadu_pd(y + i);
+            kineticLanes = _mm256_add_pd(
+                kineticLanes,
+                _mm256_mul_pd(_mm256_mul_pd(half, mi),
+                              _mm256_add_pd(_mm256_mul_pd(velocityX, velocityX), _mm256_mul_pd(velocityY, velocityY))));
+            // I = m r^2 / 2
+            rotationalLanes = _mm256_add_pd(
+                rotationalLanes, _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(half, _mm256_mul_pd(spin, spin)), half),
+                                               _mm256_mul_pd(mi, _mm256_mul_pd(ri, ri))));
+            gravitationalLanes = _mm256_add_pd(gravitationalLanes, _mm256_mul_pd(_mm256_mul_pd(mi, gravity), yi));
+            momentumLanes = _mm256_add_pd(momentumLanes, _mm256_mul_pd(mi, velocityX));
+            __m256d ahead = _mm256_sub_pd(_mm256_loadu_pd(x + i), tip);
+            ahead = _mm256_sub_pd(ahead, _mm256_mul_pd(period, _mm256_floor_pd(_mm256_mul_pd(ahead, invPeriod))));
+            const __m256d inMound = _mm256_and_pd(
+                _mm256_and_pd(_mm256_cmp_pd(yi, tipHeight, _CMP_GT_OQ), _mm256_cmp_pd(ahead, toeDistance, _CMP_LE_OQ)),
+                countArea);
+            areaLanes = _mm256_add_pd(areaLanes, _mm256_and_pd(inMound, mi));
+        }
+        alignas(32) double lane[4];
+        auto reduce = [&](__m256d v) {
+            _mm256_store_pd(lane, v);
+            return ((lane[0] + lane[1]) + lane[2]) + lane[3];
+        };
+        kinetic = reduce(kineticLanes);
+        rotational = reduce(rotationalLanes);
+        gravitational = reduce(gravitationalLanes);
+        momentumX = reduce(momentumLanes);
+        areaMass = reduce(areaLanes);
+#endif
+        for (; i < end; ++i) {
+            vx[i] += halfDt * fx[i] * im[i];
+            vy[i] += halfDt * fy[i] * im[i];
+            w[i] += halfDt * tq[i] * ii[i];
             kinetic += 0.5 * m[i] * (vx[i] * vx[i] + vy[i] * vy[i]);
-            rotational += 0.5 * w[i] * w[i] / ii[i];
+            rotational += 0.5 * (w[i] * w[i]) * 0.5 * (m[i] * (r[i] * r[i]));
             gravitational += m[i] * g * y[i];
             momentumX += m[i] * vx[i];
             if (plow && y[i] > tipY) {
                 double ahead = x[i] - tipX;
-                ahead -= L * std::floor(ahead / L);  // in [0, L)
+                ahead -= L * std::floor(ahead * (1.0 / L));  // in [0, L)
                 if (ahead <= toe) areaMass += m[i];
             }
         }

@@ -177,10 +177,15 @@ void World::Impl::rebuild() {
     for (int i = 0; i < n; ++i) list.start[i + 1] = list.start[i] + list.rowCount[i];
     const std::int32_t pairs = list.start[n];
     list.partner.resize(static_cast<size_t>(pairs));
+    list.row.resize(static_cast<size_t>(pairs));
     pool.forChunks(chunks, [&](int chunk) {
         const auto& partners = list.chunkPartners[static_cast<size_t>(chunk)];
         std::copy(partners.begin(), partners.end(), list.partner.begin() + list.start[chunk * kChunkSize]);
+        const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
+        for (int i = begin; i < end; ++i) std::fill(list.row.begin() + list.start[i], list.row.begin() + list.start[i + 1], i);
     });
+    invRadius.resize(static_cast<size_t>(bodies));
+    for (int b = 0; b < bodies; ++b) invRadius[b] = 1.0 / state.radius[b];
     list.reverseStart.assign(static_cast<size_t>(bodies) + 1, 0);
     for (std::int32_t p = 0; p < pairs; ++p) ++list.reverseStart[list.partner[p] + 1];
     for (int b = 0; b < bodies; ++b) list.reverseStart[b + 1] += list.reverseStart[b];

@@ -45,6 +45,7 @@ struct alignas(64) ChunkSums {
 struct NeighborList {
     std::vector<std::int32_t> start;
     std::vector<std::int32_t> partner;
+    std::vector<std::int32_t> row;          ///< the row's grain i of each pair (the kernel runs over pairs)
     std::vector<std::int32_t> reverseStart;
     std::vector<std::int32_t> reversePair;
     std::vector<std::int32_t> reverseRow;   ///< the row's grain of each reversePair entry
@@ -71,6 +72,7 @@ struct World::Impl {
 
     // Per-grain constants derived from the radius (permuted with the grains by the sort).
     std::vector<double> mass, invMass, invInertia;
+    std::vector<double> invRadius;  ///< every body, refreshed at each list build
     std::vector<ChunkSums> chunkSums;
     std::vector<ContactHistory> pendingHistory;  ///< from restoreState, applied at the next rebuild
     bool recordContacts = false;

@@ -63,7 +63,7 @@ struct NumericsParams {
     double skin = 0.15;               ///< Verlet-list skin (unit: d)
     int sortInterval = 20;            ///< spatial sort every this many list rebuilds (0: never)
     int threads = 1;                  ///< worker threads; results are bit-identical for any count
-    double maxOverlapFraction = 0.5;  ///< blow-up guard: overlap / smaller radius (blade: / blade thickness) beyond this stops the run
+    double maxOverlapFraction = 0.5;  ///< blow-up guard: overlap / smaller radius beyond this stops the run (blade contacts: overlap / twice the blade thickness)
 };
 
 /// Bed preparation: grains dropped from random positions and velocities, settled under gravity.

@@ -1,0 +1,101 @@
+// furrow — step throughput on the paper's scene (Percier et al. 2011, Sec. III):
+// 20 000 disks, L = 500 d, y0 ≈ 40 d, plow at alpha = 45°, v = 4 sqrt(gd), tip 3 d below the surface,
+// measured after the mound has formed; and the same bed without the plow.
+//
+// The prepared states are cached (FURROW_BENCH_CACHE, default ./bench-cache) because preparing them
+// takes minutes: delete the folder to rebuild them. Reports particle-steps per second.
+#include <benchmark/benchmark.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+
+#include "bed_file.h"
+#include "furrow/world.h"
+
+namespace {
+
+furrow::SceneParams paperScene() {
+    furrow::SceneParams scene;
+    scene.name = "paper";
+    scene.grains.count = 20000;
+    scene.domain.length = 500;
+    scene.plow.bladeLength = 40;
+    scene.plow.angleOfAttack = 45;
+    scene.plow.speed = 4;
+    scene.plow.tipDepth = 3;
+    scene.plow.loweringSpeed = 0.5;
+    scene.numerics.threads = 2;
+    return scene;
+}
+
+std::string cacheDir() {
+    const char* env = std::getenv("FURROW_BENCH_CACHE");
+    return env ? env : "bench-cache";
+}
+
+void report(double done, const std::string& status) {
+    std::fprintf(stderr, "\r  %3.0f%% %s        ", 100 * done, status.c_str());
+}
+
+/// The settled bed (no plow) and the plowed state with a formed mound, from the cache or made now.
+furrow::State preparedState(bool withPlow) {
+    std::filesystem::create_directories(cacheDir());
+    const std::string bedPath = cacheDir() + "/paper_bed.state";
+    const std::string plowPath = cacheDir() + "/paper_plow.state";
+    if (!std::filesystem::exists(bedPath)) {
+        std::fprintf(stderr, "bench: preparing the paper bed (20 000 grains; cached in %s)\n", bedPath.c_str());
+        furrow::World world(paperScene());
+        world.prepareBed(report);
+        std::fprintf(stderr, "\n");
+        furrow::saveState(world.captureState(), bedPath);
+    }
+    if (!withPlow) return furrow::loadState(bedPath);
+    if (!std::filesystem::exists(plowPath)) {
+        std::fprintf(stderr, "bench: plowing until the mound has formed (cached in %s)\n", plowPath.c_str());
+        furrow::World world(paperScene());
+        world.restoreState(furrow::loadState(bedPath));
+        world.placePlow();
+        // Lower the blade, then travel 60 d with the tip held: the mound is formed by then.
+        while (world.state().plow.phase == furrow::PlowPhase::lowering) world.step(1000);
+        const double holdStart = world.state().time;
+        while (world.state().time < holdStart + 60.0 / 4.0) {
+            world.step(2000);
+            const auto& o = world.observables();
+            std::fprintf(stderr, "\r  t = %.1f drag %.1f lift %.1f M %.0f   ", o.time, o.dragForce, o.liftForce,
+                         o.plowedMassMomentum);
+        }
+        std::fprintf(stderr, "\n");
+        furrow::saveState(world.captureState(), plowPath);
+    }
+    return furrow::loadState(plowPath);
+}
+
+void stepBenchmark(benchmark::State& bench, bool withPlow) {
+    static std::map<bool, furrow::State> cache;
+    if (!cache.count(withPlow)) cache[withPlow] = preparedState(withPlow);
+    furrow::SceneParams scene = paperScene();
+    scene.plow.enabled = withPlow;
+    scene.numerics.threads = static_cast<int>(bench.range(0));
+    furrow::World world(scene);
+    world.restoreState(cache[withPlow]);
+    world.step(200);  // warm up: list built, caches hot
+    for (auto _ : bench) world.step(100);
+    const double grains = world.state().grainCount;
+    bench.SetItemsProcessed(static_cast<std::int64_t>(bench.iterations() * 100 * grains));
+    bench.counters["grains"] = grains;
+    bench.counters["contacts"] = static_cast<double>(world.observables().contactCount);
+}
+
+void BM_StepPaperPlow(benchmark::State& bench) { stepBenchmark(bench, true); }
+void BM_StepBedOnly(benchmark::State& bench) { stepBenchmark(bench, false); }
+
+}  // namespace
+
+BENCHMARK(BM_StepPaperPlow)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
+BENCHMARK(BM_StepBedOnly)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
+
+BENCHMARK_MAIN();
