@@ -98,8 +98,10 @@ struct CoarseGrainFields {
 };
 
 /// Accumulates time averages of coarse-grained fields over samples. Buffers are allocated once in the
-/// constructor; a sample allocates nothing (after the first, which sizes the contact buffer).
-/// Cost of a sample: O(grains + 8 contacts) times the kernel footprint (2 cutoff / cellSize)^2, plus O(cells).
+/// constructor; a sample allocates nothing (after the first ones, which size the contact and branch buffers).
+/// Cost of a sample: O(grains + contacts) times the kernel footprint (2 cutoff / cellSize)^2 (a branch
+/// costs 8 kernel terms per cell of its footprint), plus O(cells). Measured: 3000 grains, 5700 contacts,
+/// Gaussian w = 1 on h = 0.5: ~18 ms, the time of ~180 steps; so sample every few hundred steps.
 class CoarseGrainer {
 public:
     /// Throws std::invalid_argument on a non-positive size, count or width.
