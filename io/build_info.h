@@ -7,7 +7,7 @@ namespace furrow {
 const char* defaultSceneText();
 /// The project version, e.g. "0.1.0".
 const char* furrowVersion();
-/// The git commit the build was configured from ("unknown" outside a checkout; "+dirty" if modified).
+/// The git commit the build was configured from ("unknown" outside a checkout; set at configure time).
 const char* furrowCommit();
 
 }  // namespace furrow
