@@ -11,7 +11,8 @@ add_executable(furrow_tests
   test_determinism.cpp
   test_blowup_guard.cpp
   test_validation.cpp
-  test_state_file.cpp)
+  test_state_file.cpp
+  test_plowed_mass.cpp)
 target_link_libraries(furrow_tests PRIVATE furrow_engine furrow_io furrow_warnings GTest::gtest_main)
 include(GoogleTest)
 gtest_discover_tests(furrow_tests DISCOVERY_TIMEOUT 60)
