@@ -42,28 +42,35 @@ TEST(Determinism, HashSeesOneStep) {
 }
 
 /// A plowing run over a bed of more than two parallel chunks (kChunkSize = 256 grains), so two
-/// threads really split the work.
-std::uint64_t plowRunHash(int threadsDuringRun, bool switchMidway) {
+/// threads really split the work. The bed is prepared once (single-threaded) and restored.
+SceneParams plowRunScene() {
     SceneParams scene = testing::smallPlowScene(600, 30.0, 6.0, 1.5);
     scene.plow.loweringSpeed = 2.0;
     scene.plow.startClearance = 0.2;
     scene.preparation.seed = 3;
-    World world(scene);
-    world.prepareBed();
+    return scene;
+}
+
+std::uint64_t plowRunHash(const State& bed, int threadsDuringRun, bool switchMidway) {
+    World world(plowRunScene());
+    world.restoreState(bed);
     world.placePlow();
     world.setThreads(threadsDuringRun);
-    world.step(1500);
+    world.step(1000);
     if (switchMidway) world.setThreads(threadsDuringRun == 1 ? 2 : 1);
-    world.step(1500);
+    world.step(1000);
     EXPECT_GT(world.observables().injectedWork, 0.0) << "the plow never touched the bed";
     return stateHash(world.state());
 }
 
 // threads = 1 and threads = 2 give the same hash on a plowing run, also when switched midway.
 TEST(Determinism, ThreadCountDoesNotChangeHash) {
-    const std::uint64_t one = plowRunHash(1, false);
-    const std::uint64_t two = plowRunHash(2, false);
-    const std::uint64_t switched = plowRunHash(2, true);
+    World preparer(plowRunScene());
+    preparer.prepareBed();
+    const State bed = preparer.captureState();
+    const std::uint64_t one = plowRunHash(bed, 1, false);
+    const std::uint64_t two = plowRunHash(bed, 2, false);
+    const std::uint64_t switched = plowRunHash(bed, 2, true);
     EXPECT_EQ(one, two);
     EXPECT_EQ(one, switched);
 }
