@@ -60,7 +60,7 @@ INSTANTIATE_TEST_SUITE_P(Pairs, HeadOnCollision,
                          [](const ::testing::TestParamInfo<HeadOnCase>& param) { return std::string(param.param.name); });
 
 // Momentum is conserved to rounding in every collision (the pair forces are equal and opposite).
-TEST(HeadOnCollision, ConservesMomentum) {
+TEST(TwoDiskCollision, ConservesMomentum) {
     SceneParams scene = headOn(0.4, 0.6);
     scene.material.restitution = 0.8;
     World world(scene);
@@ -76,7 +76,7 @@ TEST(HeadOnCollision, ConservesMomentum) {
 // With eta = 0 and no friction the collision is elastic: e = 1 within 0.5 %, and the energy from the
 // observables (kinetic + elastic) is conserved. Velocity Verlet conserves a shadow energy: the measured
 // one oscillates by O((omega dt)^2); the tolerance is (omega dt)^2 / 2 relative (omega dt = 0.032 here).
-TEST(HeadOnCollision, ElasticConservesEnergy) {
+TEST(TwoDiskCollision, ElasticConservesEnergy) {
     for (const auto& [r1, r2] : {std::pair{0.5, 0.5}, std::pair{0.4, 0.6}}) {
         SceneParams scene = headOn(r1, r2);
         scene.material.eta = 0.0;
@@ -100,7 +100,7 @@ TEST(HeadOnCollision, ElasticConservesEnergy) {
 // (MODEL.md, "The restitution discrepancy"). The mean disk has d = 1 and mass m̄ = 1, which with the
 // mass-from-area rule is the r = 0.5 disk of a monodisperse bed (p = 0; with p = 0.2 the d = 1 disk
 // has mass 1 / (1 + p^2 / 3) = 0.987). Tolerance 0.5 %.
-TEST(HeadOnCollision, MeanDisksHaveRequestedRestitution) {
+TEST(TwoDiskCollision, MeanDisksHaveRequestedRestitution) {
     SceneParams scene = headOn(0.5, 0.5);
     scene.grains.polydispersity = 0.0;
     scene.material.restitution = 0.8;

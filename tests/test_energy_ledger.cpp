@@ -17,8 +17,8 @@ TEST(EnergyLedger, PlowingRunCloses) {
     world.step(8000);
     const Observables& o = world.observables();
     const State& s = world.state();
-    // The plow is down and working: holding at its depth, pushing a mound (work of hundreds of m̄ g d,
-    // i.e. more than the whole bed's weight lifted by a grain diameter ~ 0.5 of it).
+    // The plow is down and working: holding at its depth and pushing a mound. W_i > 400 m̄ g d is more
+    // than lifting the whole bed (400 grains) by one diameter (here W_i ~ 1300).
     EXPECT_EQ(s.plow.phase, PlowPhase::holding);
     EXPECT_GT(o.injectedWork, 400.0);
     EXPECT_GT(o.collisionalDissipation, 0.0);

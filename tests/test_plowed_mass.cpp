@@ -28,7 +28,7 @@ struct SteadyMound {
 // the steady mound holds ~140-170 m̄; with the avalanche angle (~25°) its crest is ~10 d above the tip
 // (blade top 11.3 d) and its toe ~28 d ahead (< 0.35 L, where the profile's far-field window begins).
 // The surface ahead has dropped to the plowed level after one rotation, L / v = 20; averages are taken
-// over the next 10 time units (45 000 steps; the forces fluctuate at ~100 %, their means to ~5 %).
+// over the next 10 time units (45 000 steps, sampled every 10; the forces fluctuate by ~100 %).
 SteadyMound runSteadyMound() {
     SceneParams scene = testing::smallPlowScene(800, 80.0, 16.0, 0.75);
     scene.plow.loweringSpeed = 1.0;

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -112,7 +113,7 @@ TEST_F(StateFile, EngineBug_SpringModelResumeIsBitIdentical) {
 // Only the rebuild: a spring-model run with requestRebuild() must follow the run without it to rounding
 // of the neighbour order at most; dropping the spring stretches changes the forces at once. The check
 // compares the total tangential elastic energy just after the rebuild, which the springs carry.
-TEST(StateFileSpring, EngineBug_RequestRebuildKeepsSpringStretch) {
+TEST(SpringHistory, EngineBug_RequestRebuildKeepsSpringStretch) {
     SceneParams scene = plowScene(TangentialModel::spring);
     scene.plow.enabled = false;
     World world(scene);
@@ -128,6 +129,35 @@ TEST(StateFileSpring, EngineBug_RequestRebuildKeepsSpringStretch) {
     // 1e-9 relative allows only for the summation order after the sort.
     EXPECT_GT(elasticBefore, 0.0);
     EXPECT_NEAR(world.observables().elastic, control.observables().elastic, 1e-9 * control.observables().elastic);
+}
+
+// Placing the plow takes no time, so it must not touch the grain-grain spring stretches.
+// ENGINE BUG (same root cause): placePlow -> resizeBodies sets list.valid = false, so the rebuild in
+// computeForces() drops every history, and computeForces() -> contactForces() also advances each
+// stretch by slip dt although no step is taken.
+TEST(SpringHistory, EngineBug_PlacePlowKeepsGrainSpringStretch) {
+    SceneParams scene = plowScene(TangentialModel::spring);
+    World world(scene);
+    world.prepareBed();
+    world.step(100);
+    const State before = world.captureState();
+    ASSERT_FALSE(before.contactHistory.empty());
+    world.placePlow();
+    const State after = world.captureState();
+    auto key = [](const ContactHistory& h) { return std::pair{std::min(h.idA, h.idB), std::max(h.idA, h.idB)}; };
+    std::map<std::pair<std::int32_t, std::int32_t>, double> stretchAfter;
+    for (const auto& h : after.contactHistory) stretchAfter[key(h)] = h.springStretch;
+    int kept = 0, present = 0, total = 0;
+    for (const auto& h : before.contactHistory) {
+        if (h.idA < 0 || h.idB < 0) continue;  // grain-grain only
+        ++total;
+        const auto found = stretchAfter.find(key(h));
+        if (found == stretchAfter.end()) continue;
+        ++present;
+        if (found->second == h.springStretch) ++kept;
+    }
+    EXPECT_EQ(kept, total) << kept << " of " << total << " grain-grain spring stretches unchanged by placePlow() ("
+                           << present << " still present at all)";
 }
 
 TEST_F(StateFile, TruncatedFileThrows) {

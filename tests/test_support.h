@@ -1,6 +1,7 @@
 // furrow tests — shared scene builders and measurements for the physics suite.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <stdexcept>
