@@ -10,7 +10,7 @@ namespace furrow {
 namespace {
 
 constexpr char kMagic[8] = {'F', 'U', 'R', 'R', 'O', 'W', 'S', 'T'};
-constexpr std::uint32_t kVersion = 1;
+constexpr std::uint32_t kVersion = 2;
 
 std::uint64_t checksum(const std::vector<char>& bytes) {
     std::uint64_t value = 1469598103934665603ull;
@@ -75,6 +75,11 @@ void fields(Archive& a, S& s) {
         a.array(*v);
     a.array(s.grainId);
     a.array(s.contactHistory);
+    a.array(s.listReferenceX);
+    a.array(s.listReferenceY);
+    scalar(s.listReferencePlowX);
+    scalar(s.listReferencePlowY);
+    scalar(s.listBuilds);
     scalar(s.plow);
     scalar(s.ledger);
     scalar(s.time);
@@ -82,6 +87,7 @@ void fields(Archive& a, S& s) {
     scalar(s.bedSurfaceHeight);
     scalar(s.bedPackingFraction);
     scalar(s.moundToeDistance);
+    scalar(s.plowedSurfaceHeight);
     scalar(s.avalancheAngle);
 }
 

@@ -29,6 +29,7 @@ const std::vector<TimeseriesColumn>& timeseriesColumns() {
         {"contact_length", [](const Observables& o) { return o.contactLength; }},
         {"avalanche_angle", [](const Observables& o) { return o.avalancheAngle; }},
         {"mound_toe_distance", [](const Observables& o) { return o.moundToeDistance; }},
+        {"plowed_surface_height", [](const Observables& o) { return o.plowedSurfaceHeight; }},
         {"translational_kinetic", [](const Observables& o) { return o.translationalKinetic; }},
         {"rotational_kinetic", [](const Observables& o) { return o.rotationalKinetic; }},
         {"gravitational", [](const Observables& o) { return o.gravitational; }},

@@ -456,13 +456,12 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
     }
     const double endTime = static_cast<double>(endStep) * model.timeStep;
 
-    // Checkpoint protocol (bit-identical resume): capture, save, then make this process rebuild its
-    // neighbour list now, exactly as the resumed process does after restoreState.
+    // Checkpoint: the captured state carries where its neighbour list was built, so the resumed
+    // process rebuilds the same list and continues bit-identically from any step (SIGINT included).
     auto checkpoint = [&] {
         if (!files) return;
         appendRows(out / "timeseries.csv", series);
         const State state = world.captureState();
-        world.requestRebuild();
         try {
             saveState(state, (out / "checkpoint.state").string());
         } catch (const StateFileError& error) {

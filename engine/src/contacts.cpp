@@ -41,18 +41,19 @@ struct PairKernel {
     double* pfy;
     double* pft;
     double* stretch;
-    double* pairPc;
-    double* pairPf;
+    double* normalX;
+    double* normalY;
+    double* normalDamping;
     double length, invLength, fourK, quarterEta, mu, gammaT, ktRatio, dt;
     std::int32_t firstPlow;
 };
 
 struct PairSums {
-    double elastic = 0, collisional = 0, frictional = 0, injected = 0, maxOverlap = 0;
+    double elastic = 0, springEnergyChange = 0, injected = 0, maxOverlap = 0;
     std::int64_t contacts = 0;
 };
 
-template <bool Spring, bool Record>
+template <bool Spring, bool Advance>
 void scalarPairs(const PairKernel& kernel, std::int32_t begin, std::int32_t end, PairSums& sums) {
     const PairKernel k = kernel;  // a local copy: no store can alias its pointers
     const double* __restrict x = k.x;
@@ -74,8 +75,11 @@ void scalarPairs(const PairKernel& kernel, std::int32_t begin, std::int32_t end,
         const double distance2 = dx * dx + dy * dy;
         if (distance2 >= touch * touch) {
             pfx[p] = pfy[p] = pft[p] = 0;
-            if constexpr (Spring) k.stretch[p] = 0;
-            if constexpr (Record) k.pairPc[p] = k.pairPf[p] = 0;
+            k.normalDamping[p] = 0;
+            if constexpr (Spring && Advance) {
+                sums.springEnergyChange -= 0.5 * k.ktRatio * k.fourK / (invR[i] + invR[j]) * k.stretch[p] * k.stretch[p];
+                k.stretch[p] = 0;
+            }
             continue;
         }
         const double distance = std::sqrt(distance2);
@@ -90,36 +94,33 @@ void scalarPairs(const PairKernel& kernel, std::int32_t begin, std::int32_t end,
         const double fn = std::max(0.0, kn * delta + cn * overlapRate);
         const double slip = (dvy * nx - dvx * ny) - (r[i] * w[i] + r[j] * w[j]);
         const double cap = k.mu * fn;
-        double ft, frictionPower;
+        double ft;
         if constexpr (Spring) {
             const double kt = k.ktRatio * kn;
             const double oldStretch = k.stretch[p];
-            double stretch = oldStretch + slip * k.dt;
+            double stretch = Advance ? oldStretch + slip * k.dt : oldStretch;  // a dry run only measures
             ft = -kt * stretch - k.gammaT * slip;
-            if (std::fabs(ft) > cap) {
+            if (std::fabs(ft) > cap) {  // sliding: the spring is cut back to carry mu F_n
                 ft = std::copysign(cap, ft);
                 stretch = -ft / kt;
             }
-            k.stretch[p] = stretch;
+            if constexpr (Advance) {
+                k.stretch[p] = stretch;
+                sums.springEnergyChange += 0.5 * kt * (stretch * stretch - oldStretch * oldStretch);
+            }
             sums.elastic += 0.5 * kt * stretch * stretch;
-            frictionPower = (-ft * slip * k.dt - 0.5 * kt * (stretch * stretch - oldStretch * oldStretch)) / k.dt;
         } else {
             ft = std::min(std::max(-k.gammaT * slip, -cap), cap);
-            frictionPower = -ft * slip;
         }
-        const double collisionPower = (fn - kn * delta) * overlapRate;
         const double forceX = fn * nx - ft * ny;
         const double forceY = fn * ny + ft * nx;
         pfx[p] = forceX;
         pfy[p] = forceY;
         pft[p] = ft;
-        if constexpr (Record) {
-            k.pairPc[p] = collisionPower;
-            k.pairPf[p] = frictionPower;
-        }
+        k.normalX[p] = nx;
+        k.normalY[p] = ny;
+        k.normalDamping[p] = fn - kn * delta;
         sums.elastic += 0.5 * kn * delta * delta;
-        sums.collisional += collisionPower;
-        sums.frictional += frictionPower;
         ++sums.contacts;
         if (j >= k.firstPlow) {
             // Work the plow does on the grain: its force on the grain times the blade's velocity.
@@ -141,7 +142,6 @@ inline __m256d gather(const double* base, __m128i idx) {
 
 // Four pairs per iteration; lanes that are not in contact carry zero force. Sums are kept per lane
 // and reduced in lane order at the end of the chunk (deterministic, thread-count independent).
-template <bool Record>
 void vectorPairs(const PairKernel& kernel, std::int32_t begin, std::int32_t end, PairSums& sums) {
     const PairKernel k = kernel;  // a local copy: no store can alias its pointers
     const __m256d zero = _mm256_setzero_pd(), half = _mm256_set1_pd(0.5), one = _mm256_set1_pd(1.0);
@@ -150,7 +150,7 @@ void vectorPairs(const PairKernel& kernel, std::int32_t begin, std::int32_t end,
     const __m256d mu = _mm256_set1_pd(k.mu), minusGamma = _mm256_set1_pd(-k.gammaT), four = _mm256_set1_pd(4.0);
     const __m256d signMask = _mm256_set1_pd(-0.0);
     const __m128i firstPlow = _mm_set1_epi32(k.firstPlow);
-    __m256d elastic = zero, collisional = zero, frictional = zero, injected = zero, maxOverlap = zero;
+    __m256d elastic = zero, injected = zero, maxOverlap = zero;
     __m256d contacts = zero;
     std::int32_t p = begin;
     for (; p + 4 <= end; p += 4) {
@@ -168,10 +168,7 @@ void vectorPairs(const PairKernel& kernel, std::int32_t begin, std::int32_t end,
             _mm256_storeu_pd(k.pfx + p, zero);
             _mm256_storeu_pd(k.pfy + p, zero);
             _mm256_storeu_pd(k.pft + p, zero);
-            if constexpr (Record) {
-                _mm256_storeu_pd(k.pairPc + p, zero);
-                _mm256_storeu_pd(k.pairPf + p, zero);
-            }
+            _mm256_storeu_pd(k.normalDamping + p, zero);
             continue;
         }
         // Lanes out of contact get distance = touch (delta = 0) so nothing divides by zero.
@@ -195,23 +192,16 @@ void vectorPairs(const PairKernel& kernel, std::int32_t begin, std::int32_t end,
         const __m256d cap = _mm256_mul_pd(mu, fn);
         const __m256d minusCap = _mm256_xor_pd(cap, signMask);
         const __m256d ft = _mm256_min_pd(_mm256_max_pd(_mm256_mul_pd(minusGamma, slip), minusCap), cap);
-        const __m256d frictionPower = _mm256_xor_pd(_mm256_mul_pd(ft, slip), signMask);
-        const __m256d collisionPower = _mm256_mul_pd(_mm256_sub_pd(fn, _mm256_mul_pd(kn, delta)), overlapRate);
         const __m256d forceX = _mm256_sub_pd(_mm256_mul_pd(fn, nx), _mm256_mul_pd(ft, ny));
         const __m256d forceY = _mm256_add_pd(_mm256_mul_pd(fn, ny), _mm256_mul_pd(ft, nx));
         _mm256_storeu_pd(k.pfx + p, forceX);
         _mm256_storeu_pd(k.pfy + p, forceY);
         _mm256_storeu_pd(k.pft + p, ft);
-        // Out-of-contact lanes: delta = 0, fn = 0, ft = 0, so these sums get exact zeros from them.
-        const __m256d collisionMasked = _mm256_and_pd(inContact, collisionPower);
-        const __m256d frictionMasked = _mm256_and_pd(inContact, frictionPower);
-        if constexpr (Record) {
-            _mm256_storeu_pd(k.pairPc + p, collisionMasked);
-            _mm256_storeu_pd(k.pairPf + p, frictionMasked);
-        }
+        _mm256_storeu_pd(k.normalX + p, nx);
+        _mm256_storeu_pd(k.normalY + p, ny);
+        // Out-of-contact lanes: delta = 0, fn = 0, ft = 0, so every sum below gets exact zeros from them.
+        _mm256_storeu_pd(k.normalDamping + p, _mm256_sub_pd(fn, _mm256_mul_pd(kn, delta)));
         elastic = _mm256_add_pd(elastic, _mm256_mul_pd(_mm256_mul_pd(half, kn), _mm256_mul_pd(delta, delta)));
-        collisional = _mm256_add_pd(collisional, collisionMasked);
-        frictional = _mm256_add_pd(frictional, frictionMasked);
         contacts = _mm256_add_pd(contacts, _mm256_and_pd(inContact, one));
         const __m256d plow = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_cmpgt_epi32(j, _mm_sub_epi32(firstPlow, _mm_set1_epi32(1)))));
         const __m256d power = _mm256_add_pd(_mm256_mul_pd(forceX, vxj), _mm256_mul_pd(forceY, vyj));
@@ -225,26 +215,21 @@ void vectorPairs(const PairKernel& kernel, std::int32_t begin, std::int32_t end,
         return ((lane[0] + lane[1]) + lane[2]) + lane[3];
     };
     sums.elastic += reduce(elastic);
-    sums.collisional += reduce(collisional);
-    sums.frictional += reduce(frictional);
     sums.injected += reduce(injected);
     sums.contacts += static_cast<std::int64_t>(reduce(contacts));
     _mm256_store_pd(lane, maxOverlap);
     sums.maxOverlap = std::max({sums.maxOverlap, lane[0], lane[1], lane[2], lane[3]});
-    scalarPairs<false, Record>(k, p, end, sums);  // the last few pairs of the chunk
+    scalarPairs<false, true>(k, p, end, sums);  // the last few pairs of the chunk
 }
 #endif
 
 }  // namespace
 
-void World::Impl::contactForces() {
+void World::Impl::contactForces(bool advanceHistory) {
     const auto& scene = model.scene;
     const bool spring = scene.material.tangentialModel == TangentialModel::spring;
-    const bool record = recordContacts;
-    if (record) {
-        list.pairCollisionalPower.resize(list.partner.size());
-        list.pairFrictionalPower.resize(list.partner.size());
-    }
+    const size_t pairs = list.partner.size();
+    for (auto* v : {&list.pairNormalX, &list.pairNormalY, &list.pairNormalDamping}) v->resize(pairs);
     PairKernel k{state.x.data(),
                  state.y.data(),
                  state.vx.data(),
@@ -258,8 +243,9 @@ void World::Impl::contactForces() {
                  list.pairFy.data(),
                  list.pairTangential.data(),
                  list.springStretch.data(),
-                 list.pairCollisionalPower.data(),
-                 list.pairFrictionalPower.data(),
+                 list.pairNormalX.data(),
+                 list.pairNormalY.data(),
+                 list.pairNormalDamping.data(),
                  scene.domain.length,
                  1.0 / scene.domain.length,
                  4.0 * scene.material.stiffness,  // 2 k r / R with R = 1/2
@@ -270,29 +256,118 @@ void World::Impl::contactForces() {
                  model.timeStep,
                  state.firstPlowDisk()};
     const int n = state.grainCount;
-    pool.forChunks(chunkCount(), [&, spring, record](int chunk) {
+    const double invDt = 1.0 / model.timeStep;
+    pool.forChunks(chunkCount(), [&, spring, advanceHistory](int chunk) {
         const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
         const std::int32_t begin = list.start[firstGrain], end = list.start[lastGrain];
         PairSums sums;
         if (spring) {
-            if (record) scalarPairs<true, true>(k, begin, end, sums);
+            if (advanceHistory) scalarPairs<true, true>(k, begin, end, sums);
             else scalarPairs<true, false>(k, begin, end, sums);
         } else {
 #if defined(__AVX2__)
-            if (record) vectorPairs<true>(k, begin, end, sums);
-            else vectorPairs<false>(k, begin, end, sums);
+            vectorPairs(k, begin, end, sums);
 #else
-            if (record) scalarPairs<false, true>(k, begin, end, sums);
-            else scalarPairs<false, false>(k, begin, end, sums);
+            scalarPairs<false, true>(k, begin, end, sums);
 #endif
         }
         ChunkSums& out = chunkSums[static_cast<size_t>(chunk)];
         out.elastic = sums.elastic;
-        out.collisionalPower = sums.collisional;
-        out.frictionalPower = sums.frictional;
+        out.collisionalPower = 0;
+        // The spring model stores tangential energy: what the springs gained is not dissipated.
+        out.frictionalPower = -sums.springEnergyChange * invDt;  // bookDissipation adds -F_t v_s
         out.injectedPower = sums.injected;
         out.maxOverlapFraction = sums.maxOverlap;
         out.contacts = sums.contacts;
+    });
+}
+
+void World::Impl::bookDissipation() {
+    // P_c = sum (F_n - k_n delta) d(delta)/dt and P_f = -sum F_t v_s (minus, for the spring model, what
+    // the springs stored), with the full-step velocities: the energy the forces of this step take out
+    // of the grains over their two half kicks.
+    const bool record = recordContacts;
+    if (record) {
+        list.pairCollisionalPower.resize(list.partner.size());
+        list.pairFrictionalPower.resize(list.partner.size());
+    }
+    const double* vx = state.vx.data();
+    const double* vy = state.vy.data();
+    const double* w = state.spin.data();
+    const double* r = state.radius.data();
+    const std::int32_t* row = list.row.data();
+    const std::int32_t* partner = list.partner.data();
+    const double* nxOf = list.pairNormalX.data();
+    const double* nyOf = list.pairNormalY.data();
+    const double* normalDamping = list.pairNormalDamping.data();
+    const double* tangentialForce = list.pairTangential.data();
+    double* pairPc = list.pairCollisionalPower.data();
+    double* pairPf = list.pairFrictionalPower.data();
+    const bool wall = !wallNormalDamping.empty();
+    const int n = state.grainCount;
+    pool.forChunks(chunkCount(), [=, this](int chunk) {
+        const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
+        const std::int32_t begin = list.start[firstGrain], end = list.start[lastGrain];
+        double collisional = 0, frictional = 0;
+        std::int32_t p = begin;
+#if defined(__AVX2__)
+        if (!record) {
+            const __m256d signMask = _mm256_set1_pd(-0.0);
+            __m256d collisionalLanes = _mm256_setzero_pd(), frictionalLanes = collisionalLanes;
+            for (; p + 4 <= end; p += 4) {
+                const __m128i i = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + p));
+                const __m128i j = _mm_loadu_si128(reinterpret_cast<const __m128i*>(partner + p));
+                const __m256d nx = _mm256_loadu_pd(nxOf + p), ny = _mm256_loadu_pd(nyOf + p);
+                const __m256d dvx = _mm256_sub_pd(gather(vx, i), gather(vx, j));
+                const __m256d dvy = _mm256_sub_pd(gather(vy, i), gather(vy, j));
+                const __m256d overlapRate =
+                    _mm256_xor_pd(_mm256_add_pd(_mm256_mul_pd(dvx, nx), _mm256_mul_pd(dvy, ny)), signMask);
+                const __m256d spin = _mm256_add_pd(_mm256_mul_pd(gather(r, i), gather(w, i)),
+                                                   _mm256_mul_pd(gather(r, j), gather(w, j)));
+                const __m256d slip = _mm256_sub_pd(_mm256_sub_pd(_mm256_mul_pd(dvy, nx), _mm256_mul_pd(dvx, ny)), spin);
+                collisionalLanes =
+                    _mm256_add_pd(collisionalLanes, _mm256_mul_pd(_mm256_loadu_pd(normalDamping + p), overlapRate));
+                frictionalLanes =
+                    _mm256_sub_pd(frictionalLanes, _mm256_mul_pd(_mm256_loadu_pd(tangentialForce + p), slip));
+            }
+            alignas(32) double lane[4];
+            _mm256_store_pd(lane, collisionalLanes);
+            collisional = ((lane[0] + lane[1]) + lane[2]) + lane[3];
+            _mm256_store_pd(lane, frictionalLanes);
+            frictional = ((lane[0] + lane[1]) + lane[2]) + lane[3];
+        }
+#endif
+        for (; p < end; ++p) {
+            const std::int32_t i = row[p], j = partner[p];
+            const double dvx = vx[i] - vx[j], dvy = vy[i] - vy[j];
+            const double overlapRate = -(dvx * nxOf[p] + dvy * nyOf[p]);
+            const double slip = (dvy * nxOf[p] - dvx * nyOf[p]) - (r[i] * w[i] + r[j] * w[j]);
+            const double collisionPower = normalDamping[p] * overlapRate;
+            const double frictionPower = -tangentialForce[p] * slip;
+            collisional += collisionPower;
+            frictional += frictionPower;
+            if (record) {
+                pairPc[p] = collisionPower;
+                pairPf[p] = frictionPower;
+            }
+        }
+        if (wall) {
+            // Flat wall: n = +y, t = -x, so d(delta)/dt = -v_y and v_s = -v_x - r w.
+            for (int i = firstGrain; i < lastGrain; ++i) {
+                if (wallNormalDamping[i] == 0.0 && wallTangentialDamping[i] == 0.0) continue;
+                const double collisionPower = wallNormalDamping[i] * -vy[i];
+                const double frictionPower = -wallTangentialDamping[i] * (-vx[i] - r[i] * w[i]);
+                collisional += collisionPower;
+                frictional += frictionPower;
+                if (record) {
+                    wallCollisionalPower[i] = collisionPower;
+                    wallFrictionalPower[i] = frictionPower;
+                }
+            }
+        }
+        ChunkSums& out = chunkSums[static_cast<size_t>(chunk)];
+        out.collisionalPower += collisional;
+        out.frictionalPower += frictional;
     });
 }
 

@@ -11,7 +11,7 @@
 
 namespace furrow {
 
-void World::Impl::resizeBodies() {
+void World::Impl::resizeBodies(bool keepPairs) {
     const size_t n = static_cast<size_t>(state.bodyCount());
     for (auto* v :
          {&state.x, &state.y, &state.vx, &state.vy, &state.spin, &state.radius, &state.fx, &state.fy, &state.torque})
@@ -26,6 +26,25 @@ void World::Impl::resizeBodies() {
     deriveGrainConstants();
     chunkSums.assign(static_cast<size_t>(chunkCount()), ChunkSums{});
     list.valid = false;
+    // Bodies appended at the end (the plow) keep the rows of the others meaningful.
+    if (!keepPairs) list.hasPairs = false;
+}
+
+void World::Impl::sumBodyEnergies() {
+    const double g = model.scene.domain.gravity;
+    for (int chunk = 0; chunk < chunkCount(); ++chunk) {
+        ChunkSums& sums = chunkSums[static_cast<size_t>(chunk)];
+        const int begin = chunk * kChunkSize, end = std::min(state.grainCount, begin + kChunkSize);
+        sums.translationalKinetic = sums.rotationalKinetic = sums.gravitational = sums.momentumX = 0;
+        sums.areaMass = 0;
+        for (int i = begin; i < end; ++i) {
+            const double m = mass[i], r = state.radius[i];
+            sums.translationalKinetic += 0.5 * m * (state.vx[i] * state.vx[i] + state.vy[i] * state.vy[i]);
+            sums.rotationalKinetic += 0.5 * (state.spin[i] * state.spin[i]) * 0.5 * (m * (r * r));
+            sums.gravitational += m * g * state.y[i];
+            sums.momentumX += m * state.vx[i];
+        }
+    }
 }
 
 void World::Impl::deriveGrainConstants() {
@@ -154,7 +173,10 @@ void World::Impl::gatherKick(bool kick) {
     const bool wall = scene.domain.floor == FloorKind::flatWall;
     const bool plow = state.plowDiskCount > 0;
     const double L = scene.domain.length;
-    const double tipX = state.plow.tipX, tipY = state.plow.tipY, toe = state.moundToeDistance;
+    // Area method (paper Sec. III): grains between the tip and the mound's toe above the level the mound
+    // slides on: the plowed surface behind the tip, or the tip itself if that is lower.
+    const double tipX = state.plow.tipX, toe = state.moundToeDistance;
+    const double tipY = std::min(state.plow.tipY, state.plowedSurfaceHeight);
 
     double* __restrict vx = state.vx.data();
     double* __restrict vy = state.vy.data();
@@ -181,18 +203,33 @@ void World::Impl::gatherKick(bool kick) {
         for (auto* v : {&wallNormalForce, &wallTangentialForce, &wallCollisionalPower, &wallFrictionalPower})
             v->assign(static_cast<size_t>(n), 0.0);
     }
+    if (wall) {
+        wallNormalDamping.resize(static_cast<size_t>(n));
+        wallTangentialDamping.resize(static_cast<size_t>(n));
+    } else {
+        wallNormalDamping.clear();
+        wallTangentialDamping.clear();
+    }
+    double* wallNormalPart = wallNormalDamping.data();
+    double* wallTangentialPart = wallTangentialDamping.data();
+    const double invDt = 1.0 / dt;
 
     pool.forChunks(chunkCount(), [=, this](int chunk) {
         ChunkSums& sums = chunkSums[static_cast<size_t>(chunk)];
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
         double kinetic = 0, rotational = 0, gravitational = 0, momentumX = 0, areaMass = 0;
-        double elastic = 0, collisional = 0, frictional = 0, maxOverlap = sums.maxOverlapFraction;
+        double elastic = 0, frictional = 0, maxOverlap = sums.maxOverlapFraction;
         std::int64_t contacts = 0;
         sumPairForces(rowStart, reverseStart, reversePair, pfx, pfy, pft, r, m, g, fx, fy, tq, begin, end);
         if (wall) {
             for (int i = begin; i < end; ++i) {
                 if (y[i] >= r[i]) {
-                    if (spring && kick) wallStretch[i] = 0.0;
+                    if (spring && kick && wallStretch[i] != 0.0) {  // lift-off releases the spring's energy
+                        const double kt = ktRatio * normalStiffness(k, r[i]);
+                        frictional += 0.5 * kt * wallStretch[i] * wallStretch[i] * invDt;
+                        wallStretch[i] = 0.0;
+                    }
+                    wallNormalPart[i] = wallTangentialPart[i] = 0.0;
                     continue;
                 }
                 double sumX = fx[i], sumY = fy[i], sumT = tq[i];
@@ -203,7 +240,7 @@ void World::Impl::gatherKick(bool kick) {
                 const double fn = std::max(0.0, kn * delta + cn * overlapRate);
                 const double slip = -vx[i] - r[i] * w[i];
                 const double cap = mu * fn;
-                double ft, frictionPower = 0;
+                double ft;
                 if (spring) {
                     const double kt = ktRatio * kn;
                     const double oldStretch = wallStretch[i];
@@ -215,22 +252,17 @@ void World::Impl::gatherKick(bool kick) {
                     }
                     if (kick) {
                         wallStretch[i] = stretch;
-                        frictionPower =
-                            (-ft * slip * dt - 0.5 * kt * (stretch * stretch - oldStretch * oldStretch)) / dt;
+                        frictional -= 0.5 * kt * (stretch * stretch - oldStretch * oldStretch) * invDt;
                     }
                     elastic += 0.5 * kt * stretch * stretch;
                 } else {
                     ft = std::clamp(-gammaT * slip, -cap, cap);
-                    frictionPower = -ft * slip;
                 }
-                const double collisionPower = (fn - kn * delta) * overlapRate;
-                frictional += frictionPower;
-                collisional += collisionPower;
+                wallNormalPart[i] = fn - kn * delta;
+                wallTangentialPart[i] = ft;
                 if (record) {
                     wallNormalForce[i] = fn;
                     wallTangentialForce[i] = ft;
-                    wallCollisionalPower[i] = collisionPower;
-                    wallFrictionalPower[i] = frictionPower;
                 }
                 sumX -= ft;
                 sumY += fn;
@@ -314,7 +346,6 @@ void World::Impl::gatherKick(bool kick) {
         sums.momentumX = momentumX;
         sums.areaMass = areaMass;
         sums.elastic += elastic;
-        sums.collisionalPower += collisional;
         sums.frictionalPower += frictional;
         sums.maxOverlapFraction = maxOverlap;
         sums.contacts += contacts;
@@ -327,6 +358,7 @@ void World::Impl::computeForces() {
     if (!list.valid) rebuild();
     contactForces();
     gatherKick(false);
+    bookDissipation();
     measure(false);
 }
 

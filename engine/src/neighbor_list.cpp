@@ -82,7 +82,7 @@ void World::Impl::sortGrains() {
     if (!state.wallSpringStretch.empty()) permute(state.wallSpringStretch);
 
     // Carry spring histories over to the new indices: remember them by id, re-applied after the build.
-    if (model.scene.material.tangentialModel == TangentialModel::spring && list.valid && pendingHistory.empty()) {
+    if (model.scene.material.tangentialModel == TangentialModel::spring && list.hasPairs && pendingHistory.empty()) {
         std::vector<std::int32_t> newOfOld(static_cast<size_t>(n));
         for (int i = 0; i < n; ++i) newOfOld[order[i]] = i;
         auto idOf = [&](std::int32_t oldBody) {
@@ -94,9 +94,10 @@ void World::Impl::sortGrains() {
                     pendingHistory.push_back({idOf(i), idOf(list.partner[p]), list.springStretch[p]});
     }
     list.valid = false;
+    list.hasPairs = false;  // the rows refer to the old order now
 }
 
-void World::Impl::rebuild() {
+void World::Impl::rebuild(bool allowSort) {
     const double length = model.scene.domain.length;
     const double skin = model.scene.numerics.skin;
     const bool spring = model.scene.material.tangentialModel == TangentialModel::spring;
@@ -106,12 +107,12 @@ void World::Impl::rebuild() {
 
     // Wrap x into [0, L); pair displacements use the minimum image, so wrapping never moves a pair.
     for (int i = 0; i < bodies; ++i) state.x[i] -= length * std::floor(state.x[i] / length);
-    if (sortInterval > 0 && list.builds % sortInterval == 0) sortGrains();
+    if (allowSort && sortInterval > 0 && list.builds % sortInterval == 0) sortGrains();
 
     // Old rows, kept to carry spring histories when the grain order did not change.
     std::vector<std::int32_t> oldStart, oldPartner;
     std::vector<double> oldStretch;
-    if (spring && list.valid && pendingHistory.empty()) {
+    if (spring && list.hasPairs && pendingHistory.empty()) {
         oldStart.swap(list.start);
         oldPartner.swap(list.partner);
         oldStretch.swap(list.springStretch);
@@ -239,6 +240,7 @@ void World::Impl::rebuild() {
     for (auto& sums : chunkSums) sums.maxDisplacement2 = 0;
     ++list.builds;
     list.valid = true;
+    list.hasPairs = true;
 }
 
 }  // namespace furrow

@@ -35,6 +35,17 @@ void World::Impl::refreshSurfaceProfile() {
         const int b = std::min(bins - 1, static_cast<int>(ahead / width));
         top[b] = std::max(top[b], state.y[i] + state.radius[i]);
     }
+    // Plowed surface: the bed just behind the plow, [0.05 L, 0.3 L] behind the tip. The mound slides on
+    // it, so the area method counts the grains above it (in steady state it is also the far field).
+    {
+        std::vector<double> wake;
+        for (int b = static_cast<int>(0.70 * bins); b < static_cast<int>(0.95 * bins); ++b)
+            if (top[b] > -1e299) wake.push_back(top[b]);
+        if (!wake.empty()) {
+            std::nth_element(wake.begin(), wake.begin() + wake.size() / 2, wake.end());
+            state.plowedSurfaceHeight = wake[wake.size() / 2];
+        }
+    }
     // Far field: the bed opposite the plow, [0.35 L, 0.65 L] ahead.
     std::vector<double> far;
     for (int b = static_cast<int>(0.35 * bins); b < static_cast<int>(0.65 * bins); ++b)
@@ -190,6 +201,7 @@ void World::Impl::measure(bool integrateLedger) {
         observables.moundToeDistance = state.moundToeDistance;
     }
     observables.moundToeDistance = state.moundToeDistance;
+    observables.plowedSurfaceHeight = state.plowedSurfaceHeight;
 }
 
 }  // namespace furrow

@@ -55,7 +55,7 @@ void World::placePlow() {
     const int disks = std::max(2, static_cast<int>(std::ceil(params.bladeLength / spacing)) + 1);
     const int first = state.firstPlowDisk();
     state.plowDiskCount = disks;
-    impl.resizeBodies();
+    impl.resizeBodies(true);
     for (int k = 0; k < disks; ++k) {
         state.plowDiskArc[k] = params.bladeLength * k / (disks - 1);
         state.radius[first + k] = 0.5 * params.diskDiameter;
@@ -65,6 +65,7 @@ void World::placePlow() {
     // Start with the tip above the surface; raise further until no grain touches the blade.
     const double surface = impl.measureSurfaceHeight();
     state.bedSurfaceHeight = surface;
+    state.plowedSurfaceHeight = surface;
     auto& plow = state.plow;
     plow.tipX = params.startX;
     plow.tipY = surface + params.startClearance;
@@ -93,8 +94,15 @@ void World::placePlow() {
         plow.velocityY = 0.0;
         plow.phase = PlowPhase::holding;
     }
+    // The blade touches nothing yet, so the grains' forces stay as they are (computed with the
+    // half-step velocities); only the list (now with the blade) and the energies are refreshed.
+    // A dry contact pass leaves spring histories untouched.
     impl.list.valid = false;
-    impl.computeForces();
+    impl.updatePlowDisks();
+    impl.rebuild();
+    impl.contactForces(false);
+    impl.bookDissipation();
+    impl.sumBodyEnergies();
     resetLedger();
 }
 

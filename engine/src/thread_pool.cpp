@@ -84,7 +84,11 @@ void ThreadPool::forChunks(int chunkCount, const std::function<void(int)>& task)
     }
     wake_.notify_all();
     drain();
-    while (busyWorkers_.load(std::memory_order_acquire) != 0) FURROW_PAUSE();
+    // Wait for the workers; if one was preempted (a shared machine), give up the core to it.
+    for (int spin = 0; busyWorkers_.load(std::memory_order_acquire) != 0; ++spin) {
+        if (spin < 4000) FURROW_PAUSE();
+        else std::this_thread::yield();
+    }
 }
 
 }  // namespace furrow

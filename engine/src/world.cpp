@@ -196,6 +196,7 @@ void World::Impl::stepOnce() {
     rebuildIfNeeded();
     contactForces();
     gatherKick(true);
+    bookDissipation();
     state.time += model.timeStep;
     state.step += 1;
     measure(true);
@@ -217,7 +218,17 @@ State World::captureState() const {
     const auto& impl = *impl_;
     State copy = impl.state;
     copy.contactHistory.clear();
-    if (impl.model.scene.material.tangentialModel == TangentialModel::spring && impl.list.valid) {
+    copy.listReferenceX.clear();
+    copy.listReferenceY.clear();
+    copy.listBuilds = 0;
+    if (impl.list.valid) {
+        copy.listReferenceX = impl.list.referenceX;
+        copy.listReferenceY = impl.list.referenceY;
+        copy.listReferencePlowX = impl.list.referencePlowX;
+        copy.listReferencePlowY = impl.list.referencePlowY;
+        copy.listBuilds = impl.list.builds;
+    }
+    if (impl.model.scene.material.tangentialModel == TangentialModel::spring && impl.list.hasPairs) {
         const auto& list = impl.list;
         auto idOf = [&](std::int32_t body) {
             return body < impl.state.grainCount ? impl.state.grainId[body] : -1 - (body - impl.state.grainCount);
@@ -239,7 +250,37 @@ void World::restoreState(const State& state) {
     impl.state.contactHistory.clear();
     impl.deriveGrainConstants();
     impl.chunkSums.assign(impl.chunkCount(), ChunkSums{});
-    requestRebuild();
+    impl.list.valid = false;
+    impl.list.hasPairs = false;
+    auto& s = impl.state;
+    const size_t n = static_cast<size_t>(s.grainCount);
+    const bool sameList = s.listReferenceX.size() == n && s.listReferenceY.size() == n && s.listBuilds > 0;
+    if (sameList) {
+        // Rebuild the list exactly as it was built: from the positions of that build, without sorting.
+        std::vector<double> x(s.x.begin(), s.x.begin() + s.grainCount), y(s.y.begin(), s.y.begin() + s.grainCount);
+        const PlowState plow = s.plow;
+        std::copy(s.listReferenceX.begin(), s.listReferenceX.end(), s.x.begin());
+        std::copy(s.listReferenceY.begin(), s.listReferenceY.end(), s.y.begin());
+        s.plow.tipX = s.listReferencePlowX;
+        s.plow.tipY = s.listReferencePlowY;
+        impl.updatePlowDisks();
+        impl.rebuild(false);
+        std::copy(x.begin(), x.end(), s.x.begin());
+        std::copy(y.begin(), y.end(), s.y.begin());
+        s.plow = plow;
+        impl.list.builds = s.listBuilds;
+    } else {
+        impl.rebuild(false);
+    }
+    impl.updatePlowDisks();
+    s.listReferenceX.clear();
+    s.listReferenceY.clear();
+    // Observables of the restored state: contact energies without advancing spring histories, body
+    // energies without a kick. The saved forces stay: they were computed with half-step velocities.
+    impl.contactForces(false);
+    impl.sumBodyEnergies();
+    impl.measure(false);
+    if (!sameList) requestRebuild();  // a fresh list at the next step, sorted
 }
 
 }  // namespace furrow

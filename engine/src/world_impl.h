@@ -7,8 +7,11 @@
 //   4. contactForces  pair forces at x(n+1) with the half-step velocities v(n+1/2)     (contacts.cpp)
 //   5. gatherKick     per-body force sums, v(n+1) = v(n+1/2) + a(n+1) dt/2, energies   (integrate.cpp)
 //   6. measure        lift, drag, plowed mass, ledger, blow-up guard                   (observables.cpp)
-// Damping and slip therefore use the half-step velocity; the energy ledger integrates the powers
-// with the trapezoidal rule, which is what velocity Verlet does with the forces.
+//   7. bookDissipation P_c, P_f of the forces F(n+1) with the full-step v(n+1)           (contacts.cpp)
+// Damping and slip in the force use the half-step velocity v(n+1/2). The two half kicks around
+// t(n+1) change the kinetic energy by exactly F(n+1) . v(n+1) dt, so the ledger books the dissipated
+// powers with the full-step velocity and integrates them (and P_i) with the trapezoidal rule; what
+// is left over is the O(dt^2), bounded mismatch of the elastic energy, not a drift.
 #pragma once
 
 #include <cstdint>
@@ -52,10 +55,14 @@ struct NeighborList {
     std::vector<double> pairFx, pairFy, pairTangential;  ///< force on i (the row's grain), F_t along t
     std::vector<double> springStretch;                   ///< per pair, spring model only
     std::vector<double> pairCollisionalPower, pairFrictionalPower;  ///< per pair, when recording
+    /// For the energy ledger: the contact normal and the dissipative part of the normal force,
+    /// F_n - k_n delta. bookDissipation() multiplies it and F_t by the full-step velocities.
+    std::vector<double> pairNormalX, pairNormalY, pairNormalDamping;
     std::vector<double> referenceX, referenceY;           ///< grain positions at the last build
     double referencePlowX = 0, referencePlowY = 0;
     std::int64_t builds = 0;
-    bool valid = false;
+    bool valid = false;     ///< rows are up to date (else the next step rebuilds)
+    bool hasPairs = false;  ///< rows (and spring stretches) refer to the current body order
 
     // Cell grid and per-chunk build buffers, reused.
     std::vector<std::int32_t> cellStart, cellBody, bodyCell;
@@ -78,21 +85,25 @@ struct World::Impl {
     bool recordContacts = false;
     /// Flat-wall contact of each grain at the last step, when recording: normal and tangential force, powers.
     std::vector<double> wallNormalForce, wallTangentialForce, wallCollisionalPower, wallFrictionalPower;
+    /// Flat-wall contact of each grain: F_n - k_n delta and F_t, for the ledger (0: no contact).
+    std::vector<double> wallNormalDamping, wallTangentialDamping;
 
 
     explicit Impl(const SceneParams& scene);
 
     int chunkCount() const { return (state.grainCount + kChunkSize - 1) / kChunkSize; }
-    void resizeBodies();
+    void resizeBodies(bool keepPairs = false);
     void deriveGrainConstants();
 
     // Stages (see the note at the top).
     void kickDrift();
     void movePlow();
     void rebuildIfNeeded();
-    void rebuild();
+    void rebuild(bool allowSort = true);
     void sortGrains();
-    void contactForces();
+    void contactForces(bool advanceHistory = true);
+    void bookDissipation();  ///< P_c and P_f with the full-step velocities v(n+1) (after the kick)
+    void sumBodyEnergies();  ///< kinetic and potential energies of the state as it is (no kick)
     void gatherKick(bool kick);
     void measure(bool integrateLedger);
     void computeForces();  ///< forces at the current state with no kick (after preparation)

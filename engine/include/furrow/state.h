@@ -70,6 +70,13 @@ struct State {
     /// Spring-model contact histories; filled by World::captureState, consumed by World::restoreState.
     std::vector<ContactHistory> contactHistory;
 
+    /// Where the neighbour list was last built (grain positions, plow tip) and how many builds ran:
+    /// restoreState rebuilds the very same list from these, so a run resumed from any step continues
+    /// bit-identically. Filled by World::captureState; empty means "build a fresh list".
+    std::vector<double> listReferenceX, listReferenceY;
+    double listReferencePlowX = 0, listReferencePlowY = 0;
+    std::int64_t listBuilds = 0;
+
     PlowState plow;
     EnergyLedger ledger;
 
@@ -78,6 +85,7 @@ struct State {
     double bedSurfaceHeight = 0;       ///< measured after preparation (unit: d)
     double bedPackingFraction = 0;     ///< bulk packing fraction measured after preparation
     double moundToeDistance = 0;       ///< tip to toe of the mound, from the last surface profile (unit: d)
+    double plowedSurfaceHeight = 0;    ///< surface the plow leaves behind it, from the last profile (unit: d)
     double avalancheAngle = 0;         ///< slip-face angle theta, running mean of the profiles (unit: degrees)
 
     std::int32_t bodyCount() const { return grainCount + floorCount + plowDiskCount; }

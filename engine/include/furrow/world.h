@@ -56,12 +56,13 @@ struct Observables {
     double plowTipX = 0, plowTipY = 0;   ///< tip position, x not wrapped (unit: d)
     double liftForce = 0;            ///< F_L, vertical force of the grains on the plow (unit: m̄ g)
     double dragForce = 0;            ///< F_D, horizontal force opposing the motion (unit: m̄ g)
-    double plowedMassArea = 0;       ///< grains above the tip level between tip and mound toe (unit: m̄)
+    double plowedMassArea = 0;       ///< grains between tip and mound toe above the plowed surface (unit: m̄)
     double plowedMassMomentum = 0;   ///< (1/v) sum m_i v_x,i (unit: m̄)
     double plowedMassGeometric = 0;  ///< ½ rho phi l² sin²α (1/tanα + 1/tanθ) (unit: m̄)
     double contactLength = 0;        ///< l, mound contact length on the front face (unit: d)
     double avalancheAngle = 0;       ///< theta of the slip face used by the geometric method (unit: degrees)
     double moundToeDistance = 0;     ///< tip to toe of the slip face, horizontally (unit: d)
+    double plowedSurfaceHeight = 0;  ///< top of the bed the plow leaves behind (unit: d)
     double translationalKinetic = 0; ///< (unit: m̄ g d)
     double rotationalKinetic = 0;    ///< (unit: m̄ g d)
     double gravitational = 0;        ///< sum m g y (unit: m̄ g d)
@@ -107,7 +108,8 @@ public:
     /// Adds the blade with its tip startClearance above the measured surface, lowering towards
     /// tipDepth below it. Restarts the energy ledger.
     void placePlow();
-    /// Advances n steps. Throws BlowUpError (with the state left at the last good step's values).
+    /// Advances n steps. Throws BlowUpError when the guard fires; the state is then the failed one
+    /// (do not continue from it), observables() still hold the last good step's values.
     void step(std::int64_t n = 1);
 
     const Model& model() const;
@@ -116,9 +118,11 @@ public:
 
     /// A full copy of the state, including spring-model contact histories.
     State captureState() const;
-    /// Replaces the state (a saved bed or checkpoint); the next step rebuilds the neighbour list.
+    /// Replaces the state (a saved bed or checkpoint) and measures its observables. A state from
+    /// captureState continues bit-identically (its neighbour list is rebuilt as it was); one
+    /// without list references gets a fresh list at the next step.
     void restoreState(const State& state);
-    /// Makes the next step rebuild (and sort) the neighbour list, as after a restore.
+    /// Makes the next step rebuild (and sort) the neighbour list.
     void requestRebuild();
     /// Restarts the energy ledger at the current total energy.
     void resetLedger();
