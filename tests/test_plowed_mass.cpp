@@ -64,8 +64,9 @@ SteadyMound runSteadyMound() {
         // Independent of the engine's estimates: in a statistically steady state moving at v, mass
         // conservation in the plow frame gives sum m v_x = v (M_total - m_far L): the momentum is v times the
         // mass in excess of the far field's mass per length (the plowed bed behind the plow). Far field:
-        // [0.4 L, 0.9 L] ahead of the tip; window: [-2 d, 0.35 L] around the tip.
-        const double windowBegin = -2.0, windowEnd = 0.35 * L, farBegin = 0.4 * L, farEnd = 0.9 * L;
+        // [0.55 L, 0.95 L] ahead of the tip; window: [-3 d, 0.5 L] around the tip (the mound and the bed it
+        // drags along ahead of its toe).
+        const double windowBegin = -3.0, windowEnd = 0.5 * L, farBegin = 0.55 * L, farEnd = 0.95 * L;
         double window = 0, far = 0;
         const int columns = 40;
         tops.assign(columns, -1e300);
