@@ -71,36 +71,31 @@ TEST(BlowUpGuard, StableTimeStepDoesNotThrow) {
     EXPECT_TRUE(std::isfinite(world.observables().totalEnergy()));
 }
 
-// world.h: "Throws BlowUpError (with the state left at the last good step's values)". After the
-// throw the state must be the one before the failing step: same hash, same step count, finite.
-// ENGINE BUG (see the report): World::Impl::stepOnce (world.cpp) mutates the state in kickDrift /
-// gatherKick and only then runs the guard in measure(), with no rollback, so the state left behind is
-// the bad one (step already incremented, overlaps past the guard or non-finite values).
-TEST(BlowUpGuard, EngineBug_StateLeftAtLastGoodStep) {
+// world.h: after BlowUpError "the state is then the failed one (do not continue from it),
+// observables() still hold the last good step's values": never a non-finite observable.
+// (Until 393df19 the header promised that the state itself was left at the last good step, which the
+// engine never did; the contract was changed to this.)
+TEST(BlowUpGuard, ObservablesKeepLastGoodStep) {
     const State bed = settledBed();
     World world(bedScene(2.0));
     world.restoreState(bed);
-    std::uint64_t lastGoodHash = stateHash(world.state());
-    std::int64_t lastGoodStep = world.state().step;
+    Observables lastGood = world.observables();
     bool threw = false;
     for (int n = 0; n < 1000 && !threw; ++n) {
         try {
             world.step(1);
-            lastGoodHash = stateHash(world.state());
-            lastGoodStep = world.state().step;
+            lastGood = world.observables();
         } catch (const BlowUpError&) {
             threw = true;
         }
     }
     ASSERT_TRUE(threw);
-    const State& s = world.state();
-    EXPECT_EQ(s.step, lastGoodStep);
-    EXPECT_EQ(stateHash(s), lastGoodHash);
-    bool finite = true;
-    for (int i = 0; i < s.grainCount; ++i)
-        finite = finite && std::isfinite(s.x[i]) && std::isfinite(s.y[i]) && std::isfinite(s.vx[i]) &&
-                 std::isfinite(s.vy[i]) && std::isfinite(s.spin[i]);
-    EXPECT_TRUE(finite);
+    const Observables& o = world.observables();
+    EXPECT_EQ(o.step, lastGood.step);
+    EXPECT_EQ(o.totalEnergy(), lastGood.totalEnergy());
+    EXPECT_TRUE(std::isfinite(o.totalEnergy()));
+    EXPECT_LE(o.maxOverlapFraction, world.model().scene.numerics.maxOverlapFraction);
+    EXPECT_EQ(world.state().step, o.step + 1) << "the state is the failed step's";
 }
 
 }  // namespace

@@ -31,10 +31,9 @@ TEST(EnergyLedger, PlowingRunCloses) {
 }
 
 // resetLedger() right after restoreState() must start the ledger at the restored state's energy.
-// ENGINE BUG (see the report): World::restoreState (world.cpp) zeroes the per-chunk sums and does not
-// recompute forces or energies, and World::resetLedger takes the "current total energy" from those
-// sums (measure(false)), so initialEnergy becomes 0 and the residual is the whole energy of the bed.
-TEST(EnergyLedger, EngineBug_ResetLedgerAfterRestore) {
+// (Until 393df19 restoreState zeroed the per-chunk sums without measuring the state, so initialEnergy
+// became 0 and the residual was the whole energy of the bed.)
+TEST(EnergyLedger, ResetLedgerAfterRestore) {
     SceneParams scene;
     scene.grains.count = 150;
     scene.domain.length = 15.0;
@@ -52,14 +51,12 @@ TEST(EnergyLedger, EngineBug_ResetLedgerAfterRestore) {
 }
 
 // The ledger must close as well as velocity Verlet conserves energy: O(dt^2), bounded. The exact work
-// of the two half kicks at step n is F(n) . v(n) dt with the FULL-step velocity v(n); the engine books
-// the dissipated powers with the half-step velocity v(n - 1/2) (contacts.cpp / gatherKick), which
-// leaves a systematic error of F_d . F dt^2 / (2 m) per step: first order in dt, about zeta omega dt of
-// the dissipated energy (0.8 % for e = 0.5 at dt = tau / 100). Booking P_c = (F_n - k_n delta) with
-// the full-step overlap rate closes this collision to 3e-5 of the dissipated energy (checked outside the
-// engine). Tolerance: 1e-3 of the dissipated energy.
-// ENGINE BUG (see the report).
-TEST(EnergyLedger, EngineBug_DampedCollisionClosesToSecondOrder) {
+// of the two half kicks at step n is F(n) . v(n) dt with the FULL-step velocity v(n). Booking the
+// dissipated powers with the half-step velocity v(n - 1/2) instead (the engine before 393df19) leaves a
+// systematic error of F_d . F dt^2 / (2 m) per step: first order in dt, about zeta omega dt of the
+// dissipated energy (0.84 % for this e = 0.5 collision at dt = tau / 100, halving with dt). With
+// full-step booking the residual is ~3e-5 of the dissipated energy. Tolerance: 1e-3 of it.
+TEST(EnergyLedger, DampedCollisionClosesToSecondOrder) {
     SceneParams scene = testing::twoDiskScene();
     scene.material.restitution = 0.5;
     scene.grains.explicitGrains = {ExplicitGrain{9.45, 5.0, 0.5, 1.0, 0.0, 0.0},

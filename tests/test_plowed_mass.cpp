@@ -123,13 +123,12 @@ TEST(PlowedMass, SteadyMoundPushesBladeUpAndBack) {
 
 // The area estimate (grains above the tip level between tip and toe) and the momentum estimate agree
 // within 10 % (the paper: "All three methods gave the same results").
-// ENGINE BUG (definition; see the report): they do not (M_area ~ 136, M_mom ~ 170 here). The momentum
-// estimate matches the excess mass (test above); the area estimate in gatherKick (integrate.cpp) counts
-// grains above the geometric tip height tipY, but the surface the mound slides on, the plowed surface the
-// tip leaves, lies ~1 d lower (the 0.05 d tip disk sweeps away every grain whose top reaches it), so the
-// mound's bottom layer is missed. Counting above the measured plowed (far-field) surface instead gives
-// the mass above the wake surface printed here, which agrees with M_mom.
-TEST(PlowedMass, EngineBug_AreaAndMomentumEstimatesAgree) {
+// History: until 393df19 they did not (M_area 135, M_mom 177 here). The area estimate counted grains
+// above the geometric tip height, but the surface the mound slides on, the plowed surface the tip leaves,
+// lies ~1-1.5 d lower (the 0.05 d tip disk sweeps away every grain whose top reaches it), so the
+// mound's bottom layer was missed; the engine now counts above the measured plowed surface. The mass
+// above the wake surface printed here is this test's own version of that count.
+TEST(PlowedMass, AreaAndMomentumEstimatesAgree) {
     const SteadyMound r = runSteadyMound();
     ASSERT_GT(r.massMomentum, 50.0) << "no mound formed\n" << r.series;
     EXPECT_LT(std::fabs(r.massArea / r.massMomentum - 1.0), 0.10) << r.series;

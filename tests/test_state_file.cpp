@@ -74,16 +74,24 @@ TEST_F(StateFile, RoundTripKeepsHash) {
 }
 
 /// Runs `first` steps, checkpoints through a file, and compares `second` more steps of the restored
-/// world with the uninterrupted one, which calls requestRebuild() at the checkpoint (the documented
-/// protocol for a bit-identical resume).
+/// world with the uninterrupted one. world.h: a state from captureState continues bit-identically (the
+/// neighbour list is rebuilt as it was). With freshList the saved list references are dropped (as in a
+/// state from elsewhere): then the restored world builds a fresh, sorted list at its next step, which
+/// the uninterrupted run matches by calling requestRebuild() at the checkpoint.
 void expectBitIdenticalResume(const SceneParams& scene, const std::string& file, std::int64_t first,
-                              std::int64_t second) {
+                              std::int64_t second, bool freshList) {
     World original(scene);
     original.prepareBed();
     original.placePlow();
     original.step(first);
-    saveState(original.captureState(), file);
-    original.requestRebuild();
+    State checkpoint = original.captureState();
+    if (freshList) {
+        checkpoint.listReferenceX.clear();
+        checkpoint.listReferenceY.clear();
+        checkpoint.listBuilds = 0;
+        original.requestRebuild();
+    }
+    saveState(checkpoint, file);
     original.step(second);
 
     World resumed(scene);
@@ -97,23 +105,27 @@ void expectBitIdenticalResume(const SceneParams& scene, const std::string& file,
 }
 
 TEST_F(StateFile, ResumeIsBitIdentical) {
-    expectBitIdenticalResume(plowScene(TangentialModel::regularizedCoulomb), path("resume.state"), 1500, 1500);
+    expectBitIdenticalResume(plowScene(TangentialModel::regularizedCoulomb), path("resume.state"), 1500, 1500, false);
+}
+
+TEST_F(StateFile, ResumeWithFreshListMatchesRequestRebuild) {
+    expectBitIdenticalResume(plowScene(TangentialModel::regularizedCoulomb), path("fresh.state"), 1500, 1500, true);
 }
 
 // The same with the tangential spring model, whose contact histories travel in the state file.
-// ENGINE BUG (see the report): World::requestRebuild (world.cpp) only sets list.valid = false; the next
-// rebuild then neither carries the per-pair spring stretches over (rebuild() and sortGrains() only do
-// that when list.valid is true) nor has pendingHistory to apply, so the uninterrupted run silently drops
-// every tangential spring, while the restored run re-applies them from the file. Resume is not
-// bit-identical, and requestRebuild() changes the physics of a spring-model run.
-TEST_F(StateFile, EngineBug_SpringModelResumeIsBitIdentical) {
-    expectBitIdenticalResume(plowScene(TangentialModel::spring), path("spring.state"), 1500, 1500);
+// (Until 393df19 requestRebuild() dropped every spring stretch, so this failed.)
+TEST_F(StateFile, SpringModelResumeIsBitIdentical) {
+    expectBitIdenticalResume(plowScene(TangentialModel::spring), path("spring.state"), 1500, 1500, false);
+}
+
+TEST_F(StateFile, SpringModelResumeWithFreshListMatchesRequestRebuild) {
+    expectBitIdenticalResume(plowScene(TangentialModel::spring), path("spring-fresh.state"), 1500, 1500, true);
 }
 
 // Only the rebuild: a spring-model run with requestRebuild() must follow the run without it to rounding
 // of the neighbour order at most; dropping the spring stretches changes the forces at once. The check
 // compares the total tangential elastic energy just after the rebuild, which the springs carry.
-TEST(SpringHistory, EngineBug_RequestRebuildKeepsSpringStretch) {
+TEST(SpringHistory, RequestRebuildKeepsSpringStretch) {
     SceneParams scene = plowScene(TangentialModel::spring);
     scene.plow.enabled = false;
     World world(scene);
@@ -132,10 +144,9 @@ TEST(SpringHistory, EngineBug_RequestRebuildKeepsSpringStretch) {
 }
 
 // Placing the plow takes no time, so it must not touch the grain-grain spring stretches.
-// ENGINE BUG (same root cause): placePlow -> resizeBodies sets list.valid = false, so the rebuild in
-// computeForces() drops every history, and computeForces() -> contactForces() also advances each
-// stretch by slip dt although no step is taken.
-TEST(SpringHistory, EngineBug_PlacePlowKeepsGrainSpringStretch) {
+// (Until 393df19 placePlow -> resizeBodies invalidated the list, the rebuild in computeForces() dropped
+// every history, and contactForces() advanced each stretch by slip dt although no step was taken.)
+TEST(SpringHistory, PlacePlowKeepsGrainSpringStretch) {
     SceneParams scene = plowScene(TangentialModel::spring);
     World world(scene);
     world.prepareBed();
