@@ -30,42 +30,49 @@ void ThreadPool::stop() {
     {
         std::lock_guard<std::mutex> lock(mutex_);
         quit_ = true;
-        generation_.fetch_add(1, std::memory_order_release);
+        job_.fetch_add(1, std::memory_order_release);
     }
     wake_.notify_all();
     for (auto& worker : workers_) worker.join();
     workers_.clear();
 }
 
-void ThreadPool::drain() {
+void ThreadPool::drain(std::uint32_t job) {
     for (;;) {
-        const int chunk = nextChunk_.fetch_add(1, std::memory_order_relaxed);
-        if (chunk >= chunkCount_) break;
-        (*task_)(chunk);
+        // The claim counter carries its job number and is only advanced for that job (compare and
+        // swap), so a late worker can neither run nor swallow a chunk of a newer job.
+        std::uint64_t claim = claim_.load(std::memory_order_acquire);
+        int chunk;
+        do {
+            if (static_cast<std::uint32_t>(claim >> 32) != job) return;
+            chunk = static_cast<int>(claim & 0xffffffffu);
+            if (chunk >= chunkCount_.load(std::memory_order_acquire)) return;
+        } while (!claim_.compare_exchange_weak(claim, claim + 1, std::memory_order_acq_rel, std::memory_order_acquire));
+        (*task_.load(std::memory_order_acquire))(chunk);
+        completed_.fetch_add(1, std::memory_order_acq_rel);
     }
 }
 
 void ThreadPool::workerLoop() {
-    std::uint64_t seen = 0;
+    std::uint32_t seen = 0;
     for (;;) {
         // Spin briefly (the step issues a few parallel loops in quick succession), then sleep.
-        std::uint64_t now = generation_.load(std::memory_order_acquire);
+        std::uint32_t now = job_.load(std::memory_order_acquire);
         for (int spin = 0; now == seen && spin < 20000; ++spin) {
             FURROW_PAUSE();
-            now = generation_.load(std::memory_order_acquire);
+            now = job_.load(std::memory_order_acquire);
         }
         if (now == seen) {
             std::unique_lock<std::mutex> lock(mutex_);
-            wake_.wait(lock, [&] { return generation_.load(std::memory_order_acquire) != seen; });
-            now = generation_.load(std::memory_order_acquire);
+            wake_.wait(lock, [&] { return job_.load(std::memory_order_acquire) != seen || quit_; });
+            now = job_.load(std::memory_order_acquire);
         }
         seen = now;
         {
             std::lock_guard<std::mutex> lock(mutex_);
             if (quit_) return;
         }
-        drain();
-        busyWorkers_.fetch_sub(1, std::memory_order_acq_rel);
+        drain(now);
     }
 }
 
@@ -74,19 +81,22 @@ void ThreadPool::forChunks(int chunkCount, const std::function<void(int)>& task)
         for (int chunk = 0; chunk < chunkCount; ++chunk) task(chunk);
         return;
     }
+    std::uint32_t job;
     {
         std::lock_guard<std::mutex> lock(mutex_);
-        task_ = &task;
-        chunkCount_ = chunkCount;
-        nextChunk_.store(0, std::memory_order_relaxed);
-        busyWorkers_.store(static_cast<int>(workers_.size()), std::memory_order_relaxed);
-        generation_.fetch_add(1, std::memory_order_release);
+        job = job_.load(std::memory_order_relaxed) + 1;
+        if (job == 0) job = 1;
+        task_.store(&task, std::memory_order_release);
+        chunkCount_.store(chunkCount, std::memory_order_release);
+        completed_.store(0, std::memory_order_release);
+        claim_.store(static_cast<std::uint64_t>(job) << 32, std::memory_order_release);
+        job_.store(job, std::memory_order_release);
     }
     wake_.notify_all();
-    drain();
-    // Wait for the workers; if one was preempted (a shared machine), give up the core to it.
-    for (int spin = 0; busyWorkers_.load(std::memory_order_acquire) != 0; ++spin) {
-        if (spin < 4000) FURROW_PAUSE();
+    drain(job);
+    // Wait only for chunks a worker has claimed and not finished; yield if it was preempted.
+    for (int spin = 0; completed_.load(std::memory_order_acquire) < chunkCount; ++spin) {
+        if (spin < 2000) FURROW_PAUSE();
         else std::this_thread::yield();
     }
 }

@@ -3,6 +3,9 @@
 // Work is split into chunks whose boundaries do not depend on the thread count; each chunk writes
 // only its own outputs (per-chunk partial sums, per-body results), and the caller merges chunk
 // results in chunk order. So any thread count gives bit-identical results. No floating-point atomics.
+//
+// The caller works too and only waits for chunks that a worker has actually claimed: on a shared
+// machine a descheduled worker costs at most the chunk it holds, not the whole loop.
 #pragma once
 
 #include <atomic>
@@ -32,16 +35,17 @@ private:
     void start(int threads);
     void stop();
     void workerLoop();
-    void drain();
+    /// Claims and runs chunks of job `job` until none are left.
+    void drain(std::uint32_t job);
 
     std::vector<std::thread> workers_;
     std::mutex mutex_;
     std::condition_variable wake_;
-    std::atomic<std::uint64_t> generation_{0};
-    std::atomic<int> nextChunk_{0};
-    std::atomic<int> busyWorkers_{0};
-    int chunkCount_ = 0;
-    const std::function<void(int)>* task_ = nullptr;
+    std::atomic<std::uint32_t> job_{0};          ///< current job number (0: none yet)
+    std::atomic<std::uint64_t> claim_{0};        ///< job << 32 | next chunk index
+    std::atomic<int> completed_{0};              ///< chunks of the current job finished
+    std::atomic<int> chunkCount_{0};
+    std::atomic<const std::function<void(int)>*> task_{nullptr};
     bool quit_ = false;
 };
 
