@@ -44,6 +44,7 @@ struct PairKernel {
     double* normalX;
     double* normalY;
     double* normalDamping;
+    double* springPower;  ///< null unless recording with the spring model
     double length, invLength, fourK, quarterEta, mu, gammaT, ktRatio, dt;
     std::int32_t firstPlow;
 };
@@ -77,7 +78,9 @@ void scalarPairs(const PairKernel& kernel, std::int32_t begin, std::int32_t end,
             pfx[p] = pfy[p] = pft[p] = 0;
             k.normalDamping[p] = 0;
             if constexpr (Spring && Advance) {
-                sums.springEnergyChange -= 0.5 * k.ktRatio * k.fourK / (invR[i] + invR[j]) * k.stretch[p] * k.stretch[p];
+                const double released = 0.5 * k.ktRatio * k.fourK / (invR[i] + invR[j]) * k.stretch[p] * k.stretch[p];
+                sums.springEnergyChange -= released;
+                if (k.springPower) k.springPower[p] = -released / k.dt;
                 k.stretch[p] = 0;
             }
             continue;
@@ -106,7 +109,9 @@ void scalarPairs(const PairKernel& kernel, std::int32_t begin, std::int32_t end,
             }
             if constexpr (Advance) {
                 k.stretch[p] = stretch;
-                sums.springEnergyChange += 0.5 * kt * (stretch * stretch - oldStretch * oldStretch);
+                const double gained = 0.5 * kt * (stretch * stretch - oldStretch * oldStretch);
+                sums.springEnergyChange += gained;
+                if (k.springPower) k.springPower[p] = gained / k.dt;
             }
             sums.elastic += 0.5 * kt * stretch * stretch;
         } else {
@@ -230,6 +235,8 @@ void World::Impl::contactForces(bool advanceHistory) {
     const bool spring = scene.material.tangentialModel == TangentialModel::spring;
     const size_t pairs = list.partner.size();
     for (auto* v : {&list.pairNormalX, &list.pairNormalY, &list.pairNormalDamping}) v->resize(pairs);
+    const bool recordSpring = spring && recordContacts && advanceHistory;
+    if (recordSpring) list.pairSpringPower.assign(pairs, 0.0);
     PairKernel k{state.x.data(),
                  state.y.data(),
                  state.vx.data(),
@@ -246,6 +253,7 @@ void World::Impl::contactForces(bool advanceHistory) {
                  list.pairNormalX.data(),
                  list.pairNormalY.data(),
                  list.pairNormalDamping.data(),
+                 recordSpring ? list.pairSpringPower.data() : nullptr,
                  scene.domain.length,
                  1.0 / scene.domain.length,
                  4.0 * scene.material.stiffness,  // 2 k r / R with R = 1/2
@@ -303,6 +311,7 @@ void World::Impl::bookDissipation() {
     const double* tangentialForce = list.pairTangential.data();
     double* pairPc = list.pairCollisionalPower.data();
     double* pairPf = list.pairFrictionalPower.data();
+    const double* springPower = list.pairSpringPower.size() == list.partner.size() ? list.pairSpringPower.data() : nullptr;
     const bool wall = !wallNormalDamping.empty();
     const int n = state.grainCount;
     pool.forChunks(chunkCount(), [=, this](int chunk) {
@@ -348,20 +357,28 @@ void World::Impl::bookDissipation() {
             frictional += frictionPower;
             if (record) {
                 pairPc[p] = collisionPower;
-                pairPf[p] = frictionPower;
+                pairPf[p] = springPower ? frictionPower - springPower[p] : frictionPower;
             }
         }
         if (wall) {
             // Flat wall: n = +y, t = -x, so d(delta)/dt = -v_y and v_s = -v_x - r w.
             for (int i = firstGrain; i < lastGrain; ++i) {
-                if (wallNormalDamping[i] == 0.0 && wallTangentialDamping[i] == 0.0) continue;
+                if (wallNormalDamping[i] == 0.0 && wallTangentialDamping[i] == 0.0) {
+                    // Lift-off with the spring model releases its energy: dissipated, with no force left.
+                    if (record && !wallSpringPower.empty() && wallSpringPower[i] != 0.0) {
+                        wallCollisionalPower[i] = 0.0;
+                        wallFrictionalPower[i] = -wallSpringPower[i];
+                    }
+                    continue;
+                }
                 const double collisionPower = wallNormalDamping[i] * -vy[i];
                 const double frictionPower = -wallTangentialDamping[i] * (-vx[i] - r[i] * w[i]);
                 collisional += collisionPower;
                 frictional += frictionPower;
                 if (record) {
                     wallCollisionalPower[i] = collisionPower;
-                    wallFrictionalPower[i] = frictionPower;
+                    wallFrictionalPower[i] =
+                        wallSpringPower.empty() ? frictionPower : frictionPower - wallSpringPower[i];
                 }
             }
         }

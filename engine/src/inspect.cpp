@@ -17,7 +17,9 @@ void World::forEachContact(const std::function<void(const ContactRecord&)>& visi
     for (std::int32_t i = 0; i < state.grainCount; ++i) {
         for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) {
             // A contact separating with F_n clipped to zero still dissipates: keep it.
-            if (list.pairFx[p] == 0.0 && list.pairFy[p] == 0.0 && list.pairNormalDamping[p] == 0.0) continue;
+            if (list.pairFx[p] == 0.0 && list.pairFy[p] == 0.0 && list.pairNormalDamping[p] == 0.0 &&
+                (!recorded || (list.pairCollisionalPower[p] == 0.0 && list.pairFrictionalPower[p] == 0.0)))
+                continue;
             const std::int32_t j = list.partner[p];
             double dx = state.x[i] - state.x[j];
             dx -= length * std::nearbyint(dx / length);
@@ -41,7 +43,8 @@ void World::forEachContact(const std::function<void(const ContactRecord&)>& visi
             visit(c);
         }
         if (recorded && !impl.wallNormalForce.empty() &&
-            (impl.wallNormalForce[i] != 0.0 || impl.wallNormalDamping[i] != 0.0 || impl.wallTangentialDamping[i] != 0.0)) {
+            (impl.wallNormalForce[i] != 0.0 || impl.wallNormalDamping[i] != 0.0 ||
+             impl.wallTangentialDamping[i] != 0.0 || impl.wallFrictionalPower[i] != 0.0)) {
             ContactRecord c;
             c.bodyA = i;
             c.bodyB = -1;

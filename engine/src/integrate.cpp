@@ -210,6 +210,9 @@ void World::Impl::gatherKick(bool kick) {
         wallNormalDamping.clear();
         wallTangentialDamping.clear();
     }
+    if (record && spring) wallSpringPower.assign(static_cast<size_t>(n), 0.0);
+    else wallSpringPower.clear();
+    double* wallSpring = wallSpringPower.data();
     double* wallNormalPart = wallNormalDamping.data();
     double* wallTangentialPart = wallTangentialDamping.data();
     const double invDt = 1.0 / dt;
@@ -226,7 +229,9 @@ void World::Impl::gatherKick(bool kick) {
                 if (y[i] >= r[i]) {
                     if (spring && kick && wallStretch[i] != 0.0) {  // lift-off releases the spring's energy
                         const double kt = ktRatio * normalStiffness(k, r[i]);
-                        frictional += 0.5 * kt * wallStretch[i] * wallStretch[i] * invDt;
+                        const double released = 0.5 * kt * wallStretch[i] * wallStretch[i];
+                        frictional += released * invDt;
+                        if (wallSpring) wallSpring[i] = -released * invDt;
                         wallStretch[i] = 0.0;
                     }
                     wallNormalPart[i] = wallTangentialPart[i] = 0.0;
@@ -252,7 +257,9 @@ void World::Impl::gatherKick(bool kick) {
                     }
                     if (kick) {
                         wallStretch[i] = stretch;
-                        frictional -= 0.5 * kt * (stretch * stretch - oldStretch * oldStretch) * invDt;
+                        const double gained = 0.5 * kt * (stretch * stretch - oldStretch * oldStretch);
+                        frictional -= gained * invDt;
+                        if (wallSpring) wallSpring[i] = gained * invDt;
                     }
                     elastic += 0.5 * kt * stretch * stretch;
                 } else {

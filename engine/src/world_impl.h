@@ -58,6 +58,7 @@ struct NeighborList {
     /// For the energy ledger: the contact normal and the dissipative part of the normal force,
     /// F_n - k_n delta. bookDissipation() multiplies it and F_t by the full-step velocities.
     std::vector<double> pairNormalX, pairNormalY, pairNormalDamping;
+    std::vector<double> pairSpringPower;  ///< spring model, when recording: d/dt of ½ k_t xi² per pair
     std::vector<double> referenceX, referenceY;           ///< grain positions at the last build
     double referencePlowX = 0, referencePlowY = 0;
     std::int64_t builds = 0;
@@ -87,6 +88,7 @@ struct World::Impl {
     std::vector<double> wallNormalForce, wallTangentialForce, wallCollisionalPower, wallFrictionalPower;
     /// Flat-wall contact of each grain: F_n - k_n delta and F_t, for the ledger (0: no contact).
     std::vector<double> wallNormalDamping, wallTangentialDamping;
+    std::vector<double> wallSpringPower;  ///< spring model, when recording: d/dt of the wall spring's energy
 
 
     explicit Impl(const SceneParams& scene);
