@@ -40,6 +40,7 @@ struct Reader {
     const std::vector<char>& bytes;
     size_t at = 0;
     const std::string& path;
+    std::uint32_t version = kVersion;
     void need(size_t size) {
         if (at + size > bytes.size()) throw StateFileError(path + ": truncated state file");
     }
@@ -61,6 +62,13 @@ struct Reader {
     }
 };
 
+/// Whether the file being read has the fields added in format version `since`.
+template <class Archive>
+bool has(const Archive& a, std::uint32_t since) {
+    if constexpr (std::is_same_v<Archive, Reader>) return a.version >= since;
+    else return true;
+}
+
 template <class Archive, class S>
 void fields(Archive& a, S& s) {
     auto scalar = [&](auto& v) {
@@ -75,11 +83,13 @@ void fields(Archive& a, S& s) {
         a.array(*v);
     a.array(s.grainId);
     a.array(s.contactHistory);
-    a.array(s.listReferenceX);
-    a.array(s.listReferenceY);
-    scalar(s.listReferencePlowX);
-    scalar(s.listReferencePlowY);
-    scalar(s.listBuilds);
+    if (has(a, 2)) {  // version 2: the neighbour list's build references (exact resume)
+        a.array(s.listReferenceX);
+        a.array(s.listReferenceY);
+        scalar(s.listReferencePlowX);
+        scalar(s.listReferencePlowY);
+        scalar(s.listBuilds);
+    }
     scalar(s.plow);
     scalar(s.ledger);
     scalar(s.time);
@@ -87,7 +97,7 @@ void fields(Archive& a, S& s) {
     scalar(s.bedSurfaceHeight);
     scalar(s.bedPackingFraction);
     scalar(s.moundToeDistance);
-    scalar(s.plowedSurfaceHeight);
+    if (has(a, 2)) scalar(s.plowedSurfaceHeight);
     scalar(s.avalancheAngle);
 }
 
@@ -125,8 +135,8 @@ State loadState(const std::string& path) {
     in.read(reinterpret_cast<char*>(&size), sizeof size);
     if (!in || std::memcmp(magic, kMagic, sizeof kMagic) != 0)
         throw StateFileError(path + ": not a furrow state file");
-    if (version != kVersion)
-        throw StateFileError(path + ": state file version " + std::to_string(version) + ", this furrow reads " +
+    if (version < 1 || version > kVersion)
+        throw StateFileError(path + ": state file version " + std::to_string(version) + ", this furrow reads 1 to " +
                              std::to_string(kVersion));
     if (size > (1ull << 34)) throw StateFileError(path + ": corrupt header");
     std::vector<char> bytes(size);
@@ -136,7 +146,7 @@ State loadState(const std::string& path) {
     if (!in) throw StateFileError(path + ": truncated state file");
     if (sum != checksum(bytes)) throw StateFileError(path + ": checksum mismatch (corrupt state file)");
     State state;
-    Reader r{bytes, 0, path};
+    Reader r{bytes, 0, path, version};
     fields(r, state);
     const size_t bodies = static_cast<size_t>(state.bodyCount());
     if (state.grainCount < 0 || state.x.size() != bodies || state.grainId.size() != static_cast<size_t>(state.grainCount))
