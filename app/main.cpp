@@ -13,12 +13,16 @@
 #include <cstdio>
 #include <exception>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
 #include "build_info.h"
 #include "run.h"
 #include "scene_file.h"
+#ifdef FURROW_HAVE_RENDER
+#include "render_command.h"  // furrow render (app/headless/)
+#endif
 
 namespace {
 
@@ -34,9 +38,9 @@ void installSignalHandlers() {
     sigaction(SIGTERM, &action, nullptr);
 }
 
-furrow::Scene loadScene(const std::string& path) {
+furrow::Scene loadScene(const std::string& path, const std::vector<std::string>& overrides) {
     try {
-        return furrow::loadSceneFile(path);
+        return furrow::loadSceneFile(path, overrides);
     } catch (const furrow::SceneFileError& error) {
         throw furrow::CommandError(furrow::exitcode::badInput, error.what());
     }
@@ -60,6 +64,9 @@ int main(int argc, char** argv) {
     bool force = false, quiet = false, allowUnstable = false;
     int threads = 0;
     long long crashAtStep = -1;
+    std::vector<std::string> overrides;
+    bool noCalibrate = false;
+    const char* setHelp = "Override a scene key: --set run.total_time=5 --set plow.angle=30 (TOML values; checked like the file)";
 
     auto* run = app.add_subcommand("run", "Simulate a scene without a display and write its outputs to a folder");
     run->add_option("scene", scenePath, "Scene file (TOML); not needed with --resume")->check(CLI::ExistingFile);
@@ -69,11 +76,15 @@ int main(int argc, char** argv) {
     run->add_flag("-q,--quiet", quiet, "No progress line (for scripts)");
     run->add_flag("--allow-unstable", allowUnstable, "Run a time step past the stability limit");
     run->add_option("-j,--threads", threads, "Worker threads (default: the scene's numerics.threads)")->check(CLI::Range(1, 256));
+    run->add_option("--set", overrides, setHelp)->allow_extra_args(false);
     run->add_option("--crash-at-step", crashAtStep, "Testing: exit abruptly at this step, as a crash would")->group("");
 
     auto* info = app.add_subcommand("info", "Show what a scene implies before running it (tau, damping, restitution, dt margin, run length)");
     info->add_option("scene", scenePath, "Scene file (TOML)")->required()->check(CLI::ExistingFile);
     info->add_option("-j,--threads", threads, "Threads to assume for the wall-time estimate")->check(CLI::Range(1, 256));
+    info->add_option("--set", overrides, setHelp)->allow_extra_args(false);
+    info->add_flag("--no-calibrate", noCalibrate,
+                   "Estimate the wall time from a fixed throughput instead of timing 200 steps of the scene");
 
     auto* prepare = app.add_subcommand("prepare", "Prepare a scene's bed (drop and settle) and save it for [bed] file = ...");
     prepare->add_option("scene", scenePath, "Scene file (TOML)")->required()->check(CLI::ExistingFile);
@@ -82,6 +93,11 @@ int main(int argc, char** argv) {
     prepare->add_flag("-q,--quiet", quiet, "No progress line");
     prepare->add_flag("--allow-unstable", allowUnstable, "Accept a time step past the stability limit");
     prepare->add_option("-j,--threads", threads, "Worker threads")->check(CLI::Range(1, 256));
+    prepare->add_option("--set", overrides, setHelp)->allow_extra_args(false);
+
+#ifdef FURROW_HAVE_RENDER
+    const auto renderOptions = furrow::addRenderCommand(app);
+#endif
 
     try {
         app.parse(argc, argv);
@@ -104,6 +120,7 @@ int main(int argc, char** argv) {
             if (!resumeDir.empty()) {
                 if (!outDir.empty() && outDir != resumeDir)
                     return fail(furrow::exitcode::badInput, "give either -o or --resume, not both");
+                if (!overrides.empty()) return fail(furrow::exitcode::badInput, "--set cannot change a run being resumed");
                 options.resume = true;
                 options.outDir = resumeDir;
                 scene = furrow::resumeScene(resumeDir);
@@ -111,7 +128,7 @@ int main(int argc, char** argv) {
                 if (scenePath.empty()) return fail(furrow::exitcode::badInput, "run: give a scene file (or --resume OUTDIR); see furrow run --help");
                 if (outDir.empty()) return fail(furrow::exitcode::badInput, "run: give an output folder with -o OUTDIR");
                 options.outDir = outDir;
-                scene = loadScene(scenePath);
+                scene = loadScene(scenePath, overrides);
             }
             const auto result = furrow::runScene(scene, options);
             std::printf("furrow: run complete: %lld steps, state hash %016llx, outputs in %s\n",
@@ -119,12 +136,15 @@ int main(int argc, char** argv) {
                         options.outDir.c_str());
             return furrow::exitcode::success;
         }
+#ifdef FURROW_HAVE_RENDER
+        if (furrow::renderCommandSelected(*renderOptions)) return furrow::runRenderCommand(*renderOptions, &stopRequested);
+#endif
         if (*info) {
-            std::fputs(furrow::describeScene(loadScene(scenePath), threads).c_str(), stdout);
+            std::fputs(furrow::describeScene(loadScene(scenePath, overrides), threads, !noCalibrate).c_str(), stdout);
             return furrow::exitcode::success;
         }
         if (*prepare) {
-            furrow::prepareBedFile(loadScene(scenePath), outDir, force, quiet, allowUnstable, threads, &stopRequested);
+            furrow::prepareBedFile(loadScene(scenePath, overrides), outDir, force, quiet, allowUnstable, threads, &stopRequested);
             return furrow::exitcode::success;
         }
 

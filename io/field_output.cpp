@@ -1,6 +1,8 @@
 #include "field_output.h"
 
 #include <cerrno>
+#include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -134,5 +136,213 @@ void writeFieldsVti(const CoarseGrainFields& f, const std::string& path) {
 }
 
 void writeFieldsVti(const CoarseGrainer& cg, const std::string& path) { writeFieldsVti(cg.fields(), path); }
+
+namespace {
+
+/// The arrays of CoarseGrainFields, in file order.
+std::vector<std::vector<double>*> arrays(CoarseGrainFields& f) {
+    return {&f.packingFraction, &f.density,         &f.velocityX,       &f.velocityY,       &f.strainRateXX,
+            &f.strainRateXY,    &f.strainRateYY,    &f.shearRate,       &f.stressXX,        &f.stressXY,
+            &f.stressYX,        &f.stressYY,        &f.kineticStressXX, &f.kineticStressXY, &f.kineticStressYY,
+            &f.pressure,        &f.collisionalPower, &f.frictionalPower};
+}
+
+bool sameGrid(const CoarseGrainSettings& a, const CoarseGrainSettings& b) {
+    return a.originX == b.originX && a.originY == b.originY && a.cellSize == b.cellSize && a.nx == b.nx && a.ny == b.ny &&
+           a.frame == b.frame && a.kernel == b.kernel && a.width == b.width;
+}
+
+}  // namespace
+
+CoarseGrainFields combineFields(const std::vector<CoarseGrainFields>& parts, double domainLength) {
+    if (parts.empty()) throw FieldFileError("combineFields: no parts");
+    CoarseGrainFields out;
+    out.settings = parts.front().settings;
+    for (const auto& part : parts)
+        if (part.samples > 0) {
+            out.settings = part.settings;
+            break;
+        }
+    const auto& s = out.settings;
+    const size_t cells = static_cast<size_t>(s.nx) * static_cast<size_t>(s.ny);
+    for (auto* v : arrays(out)) v->assign(cells, 0.0);
+    std::vector<double> momentumX(cells, 0.0), momentumY(cells, 0.0);
+    for (const auto& part : parts) {
+        if (part.samples == 0) continue;  // an empty part may carry default settings
+        if (!sameGrid(part.settings, s)) throw FieldFileError("combineFields: the parts have different grids");
+        if (part.density.size() != cells) throw FieldFileError("combineFields: a part has the wrong number of cells");
+        out.samples += part.samples;
+        const double n = static_cast<double>(part.samples);
+        for (size_t c = 0; c < cells; ++c) {
+            out.packingFraction[c] += n * part.packingFraction[c];
+            out.density[c] += n * part.density[c];
+            momentumX[c] += n * part.density[c] * part.velocityX[c];
+            momentumY[c] += n * part.density[c] * part.velocityY[c];
+            out.kineticStressXX[c] += n * part.kineticStressXX[c];
+            out.kineticStressXY[c] += n * part.kineticStressXY[c];
+            out.kineticStressYY[c] += n * part.kineticStressYY[c];
+            out.stressXX[c] += n * part.stressXX[c];
+            out.stressXY[c] += n * part.stressXY[c];
+            out.stressYX[c] += n * part.stressYX[c];
+            out.stressYY[c] += n * part.stressYY[c];
+            out.collisionalPower[c] += n * part.collisionalPower[c];
+            out.frictionalPower[c] += n * part.frictionalPower[c];
+        }
+    }
+    if (out.samples == 0) return out;
+    const double inverse = 1.0 / static_cast<double>(out.samples);
+    for (size_t c = 0; c < cells; ++c) {
+        if (out.density[c] > 0) {
+            out.velocityX[c] = momentumX[c] / out.density[c];
+            out.velocityY[c] = momentumY[c] / out.density[c];
+        }
+        for (auto* v : {&out.packingFraction, &out.density, &out.kineticStressXX, &out.kineticStressXY, &out.kineticStressYY,
+                        &out.stressXX, &out.stressXY, &out.stressYX, &out.stressYY, &out.collisionalPower,
+                        &out.frictionalPower})
+            (*v)[c] *= inverse;
+        out.pressure[c] = 0.5 * (out.stressXX[c] + out.stressYY[c]);
+    }
+
+    // The velocity gradient as in CoarseGrainer::fields (engine/src/coarse_grain.cpp): keep the two in step.
+    const int nx = s.nx, ny = s.ny;
+    const double h = s.cellSize;
+    const bool periodicX = domainLength > 0 && std::fabs(nx * h - domainLength) <= 1e-9 * domainLength;
+    auto defined = [&](int i, int j) { return out.density[out.index(i, j)] > 0; };
+    auto derivative = [&](int i, int j, int iLow, int jLow, bool hasLow, int iHigh, int jHigh, bool hasHigh, double& dvx,
+                          double& dvy) {
+        hasLow = hasLow && defined(iLow, jLow);
+        hasHigh = hasHigh && defined(iHigh, jHigh);
+        dvx = dvy = 0.0;
+        if (!hasLow && !hasHigh) return;
+        const size_t low = hasLow ? out.index(iLow, jLow) : out.index(i, j);
+        const size_t high = hasHigh ? out.index(iHigh, jHigh) : out.index(i, j);
+        const double span = (hasLow && hasHigh ? 2.0 : 1.0) * h;
+        dvx = (out.velocityX[high] - out.velocityX[low]) / span;
+        dvy = (out.velocityY[high] - out.velocityY[low]) / span;
+    };
+    for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i) {
+            if (!defined(i, j)) continue;
+            const size_t c = out.index(i, j);
+            int left = i - 1, right = i + 1;
+            bool hasLeft = left >= 0, hasRight = right < nx;
+            if (periodicX) {
+                left = (left + nx) % nx;
+                right = right % nx;
+                hasLeft = hasRight = nx > 1;
+            }
+            double dvxdx, dvydx, dvxdy, dvydy;
+            derivative(i, j, left, j, hasLeft, right, j, hasRight, dvxdx, dvydx);
+            derivative(i, j, i, j - 1, j > 0, i, j + 1, j + 1 < ny, dvxdy, dvydy);
+            out.strainRateXX[c] = dvxdx;
+            out.strainRateYY[c] = dvydy;
+            out.strainRateXY[c] = 0.5 * (dvxdy + dvydx);
+            const double normalDifference = dvxdx - dvydy;
+            out.shearRate[c] = std::sqrt(normalDifference * normalDifference + 4.0 * out.strainRateXY[c] * out.strainRateXY[c]);
+        }
+    return out;
+}
+
+namespace {
+
+constexpr char kBlockMagic[8] = {'F', 'U', 'R', 'C', 'G', 'B', 'K', '1'};
+
+template <class T>
+void put(std::string& out, T value) {
+    out.append(reinterpret_cast<const char*>(&value), sizeof value);
+}
+
+struct Reader {
+    const std::string& bytes;
+    const std::string& path;
+    size_t at = 0;
+    template <class T>
+    T get() {
+        T value;
+        if (at + sizeof value > bytes.size()) throw FieldFileError(path + ": truncated field checkpoint");
+        std::memcpy(&value, bytes.data() + at, sizeof value);
+        at += sizeof value;
+        return value;
+    }
+};
+
+void putGrid(std::string& out, const CoarseGrainSettings& g) {
+    put(out, g.originX);
+    put(out, g.originY);
+    put(out, g.cellSize);
+    put(out, static_cast<std::int32_t>(g.nx));
+    put(out, static_cast<std::int32_t>(g.ny));
+    put(out, static_cast<std::int32_t>(g.frame));
+    put(out, static_cast<std::int32_t>(g.kernel));
+    put(out, g.width);
+}
+
+CoarseGrainSettings getGrid(Reader& in) {
+    CoarseGrainSettings g;
+    g.originX = in.get<double>();
+    g.originY = in.get<double>();
+    g.cellSize = in.get<double>();
+    g.nx = in.get<std::int32_t>();
+    g.ny = in.get<std::int32_t>();
+    g.frame = static_cast<CoarseGrainFrame>(in.get<std::int32_t>());
+    g.kernel = static_cast<CoarseGrainKernel>(in.get<std::int32_t>());
+    g.width = in.get<double>();
+    if (g.nx <= 0 || g.ny <= 0 || static_cast<double>(g.nx) * g.ny > 4e7) throw FieldFileError(in.path + ": bad grid size");
+    return g;
+}
+
+}  // namespace
+
+std::string fieldBlocksBytes(const CoarseGrainSettings& grid, std::int64_t step, std::int64_t samplesPerBlock,
+                             const std::vector<FieldBlock>& blocks) {
+    std::string out(kBlockMagic, sizeof kBlockMagic);
+    putGrid(out, grid);
+    put(out, step);
+    put(out, samplesPerBlock);
+    put(out, static_cast<std::int64_t>(blocks.size()));
+    const size_t cells = static_cast<size_t>(grid.nx) * static_cast<size_t>(grid.ny);
+    for (const auto& block : blocks) {
+        if (!sameGrid(block.fields.settings, grid)) throw FieldFileError("fieldBlocksBytes: a block has another grid");
+        put(out, block.firstTime);
+        put(out, block.lastTime);
+        put(out, block.fields.samples);
+        auto copy = block.fields;
+        for (auto* v : arrays(copy)) {
+            if (v->size() != cells) throw FieldFileError("fieldBlocksBytes: a block has the wrong number of cells");
+            out.append(reinterpret_cast<const char*>(v->data()), cells * sizeof(double));
+        }
+    }
+    return out;
+}
+
+FieldBlockFile parseFieldBlocks(const std::string& bytes, const std::string& path) {
+    if (bytes.size() < sizeof kBlockMagic || std::memcmp(bytes.data(), kBlockMagic, sizeof kBlockMagic) != 0)
+        throw FieldFileError(path + ": not a furrow field checkpoint");
+    Reader in{bytes, path, sizeof kBlockMagic};
+    FieldBlockFile file;
+    file.grid = getGrid(in);
+    file.step = in.get<std::int64_t>();
+    file.samplesPerBlock = in.get<std::int64_t>();
+    const auto count = in.get<std::int64_t>();
+    const size_t cells = static_cast<size_t>(file.grid.nx) * static_cast<size_t>(file.grid.ny);
+    if (count < 0 || static_cast<double>(count) * static_cast<double>(cells) * 8 > static_cast<double>(bytes.size()))
+        throw FieldFileError(path + ": bad block count");
+    for (std::int64_t b = 0; b < count; ++b) {
+        FieldBlock block;
+        block.firstTime = in.get<double>();
+        block.lastTime = in.get<double>();
+        block.fields.settings = file.grid;
+        block.fields.samples = in.get<std::int64_t>();
+        for (auto* v : arrays(block.fields)) {
+            v->resize(cells);
+            if (in.at + cells * sizeof(double) > bytes.size()) throw FieldFileError(path + ": truncated field checkpoint");
+            std::memcpy(v->data(), bytes.data() + in.at, cells * sizeof(double));
+            in.at += cells * sizeof(double);
+        }
+        file.blocks.push_back(std::move(block));
+    }
+    if (in.at != bytes.size()) throw FieldFileError(path + ": trailing bytes in field checkpoint");
+    return file;
+}
 
 }  // namespace furrow

@@ -12,6 +12,7 @@
 
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "furrow/coarse_grain.h"
 
@@ -34,5 +35,33 @@ void writeFieldsCsv(const CoarseGrainer& cg, const std::string& path);
 void writeFieldsVti(const CoarseGrainFields& fields, const std::string& path);
 /// Writes the current time averages of cg as .vti.
 void writeFieldsVti(const CoarseGrainer& cg, const std::string& path);
+
+/// Time averages of several parts (CoarseGrainer::fields() of disjoint sets of samples on one grid)
+/// combined as if one CoarseGrainer had taken all their samples: every mean weighted by the parts'
+/// sample counts, the velocity mass-weighted (<p> / <rho> from each part's rho V), and the strain rates
+/// and shear rate recomputed from the combined velocity as CoarseGrainer::fields() does (central
+/// differences, one-sided at edges and empty cells, periodic in x if the grid spans domainLength).
+/// Equal to a single accumulator to rounding (not bit for bit). Throws FieldFileError if the grids differ.
+CoarseGrainFields combineFields(const std::vector<CoarseGrainFields>& parts, double domainLength);
+
+/// A block of consecutive field samples (for run checkpoints and steady-state selection).
+struct FieldBlock {
+    double firstTime = 0;       ///< time of the block's first sample (unit: sqrt(d / g))
+    double lastTime = 0;        ///< time of its last sample
+    CoarseGrainFields fields;   ///< the block's time averages
+};
+
+/// Field blocks as a small binary file (little-endian doubles, a magic, the grid, the step of the run's
+/// checkpoint they belong to and the samples per block), and back. Reading checks the magic, the sizes
+/// and the grid; throws FieldFileError.
+std::string fieldBlocksBytes(const CoarseGrainSettings& grid, std::int64_t step, std::int64_t samplesPerBlock,
+                             const std::vector<FieldBlock>& blocks);
+struct FieldBlockFile {
+    CoarseGrainSettings grid;
+    std::int64_t step = 0;
+    std::int64_t samplesPerBlock = 0;
+    std::vector<FieldBlock> blocks;
+};
+FieldBlockFile parseFieldBlocks(const std::string& bytes, const std::string& path);
 
 }  // namespace furrow

@@ -19,6 +19,7 @@
 #include "bed_file.h"
 #include "build_info.h"
 #include "furrow/contact_law.h"
+#include "field_output.h"
 #include "outputs.h"
 
 namespace fs = std::filesystem;
@@ -27,8 +28,8 @@ namespace furrow {
 
 namespace {
 
-/// Assumed throughput for the wall-time estimate of `furrow info` (particle-steps per second per
-/// thread; rough: a tiny scene on the shared 2-core development machine, Release build).
+/// Throughput assumed by `furrow info --no-calibrate` (particle-steps per second per thread; the
+/// calibration measures the scene instead). Measured: default scene, Release, shared 2-core machine.
 constexpr double kParticleStepsPerSecondPerThread = 3.0e6;
 
 std::string jsonNumber(double value) {
@@ -75,8 +76,8 @@ std::string duration(double seconds) {
 }
 
 /// Files a run writes (removed by --force; nothing else in the folder is touched).
-const char* const kRunFiles[] = {"scene.toml", "run.json", "timeseries.csv", "checkpoint.state", "spectra.csv",
-                                 "summary.json", "error.txt"};
+const char* const kRunFiles[] = {"scene.toml", "run.json",   "timeseries.csv", "checkpoint.state", "spectra.csv",
+                                 "summary.json", "error.txt", "fields.csv",     "fields.vti",       "fields.state"};
 
 /// Refuses or prepares the output folder before anything is computed; does not create it.
 void checkOutputFolder(const fs::path& out, bool force) {
@@ -201,36 +202,177 @@ std::vector<double> slice(const std::vector<double>& v, size_t begin, size_t end
     return {v.begin() + static_cast<std::ptrdiff_t>(begin), v.begin() + static_cast<std::ptrdiff_t>(end)};
 }
 
+/// The steady-state window, rows [begin, end) of the series: from the (given or detected) start to the
+/// (given) end. Detection: after the plow reaches its depth (tip height constant from then on), MSER-5
+/// on lift and drag.
+struct SteadyWindow {
+    size_t holdStart = 0, begin = 0, end = 0;
+    std::string method;
+    bool valid() const { return end >= begin + 2; }
+};
+
+SteadyWindow steadyWindow(const Scene& scene, const Series& series) {
+    const auto& time = series.column("time");
+    const auto& tipY = series.column("plow_tip_y");
+    const size_t n = series.rows();
+    SteadyWindow w;
+    if (scene.params.plow.enabled && n > 0) {
+        w.holdStart = n - 1;
+        while (w.holdStart > 0 && tipY[w.holdStart - 1] == tipY[n - 1]) --w.holdStart;
+    }
+    w.begin = w.holdStart;
+    if (scene.run.steadyStateStart) {
+        w.begin = static_cast<size_t>(std::lower_bound(time.begin(), time.end(), *scene.run.steadyStateStart) - time.begin());
+        w.method = "given";
+    } else {
+        const auto lift = slice(series.column("lift_force"), w.holdStart, n);
+        const auto drag = slice(series.column("drag_force"), w.holdStart, n);
+        w.begin = w.holdStart + std::max(mserTruncation(lift), mserTruncation(drag));
+        w.method = "auto (plow at depth, then MSER-5 on lift and drag)";
+    }
+    w.end = n;
+    if (scene.run.steadyStateEnd)
+        w.end = static_cast<size_t>(std::upper_bound(time.begin(), time.end(), *scene.run.steadyStateEnd) - time.begin());
+    w.begin = std::min(w.begin, w.end);
+    return w;
+}
+
+/// The coarse-grained fields of a run ([fields]): samples go into blocks of consecutive samples, so that
+/// the blocks inside the steady-state window (known only at the end) can be picked, and so that a
+/// checkpoint can save them (fields.state) and a resumed run continue them.
+class FieldRecorder {
+public:
+    FieldRecorder(const FieldsParams& params, const CoarseGrainSettings& grid, std::int64_t samplesPerBlock, double length)
+        : params_(params), grid_(grid), samplesPerBlock_(std::max<std::int64_t>(1, samplesPerBlock)), length_(length) {
+        CoarseGrainer check(grid_);  // throws std::invalid_argument on a bad grid
+    }
+
+    /// Whether the sample at the world's current state counts (start time, or the steady state).
+    bool wanted(const State& state, const RunParams& run, bool plow) const {
+        const double eps = 1e-9;
+        if (params_.start) return state.time >= *params_.start - eps;
+        if (run.steadyStateEnd && state.time > *run.steadyStateEnd + eps) return false;
+        if (run.steadyStateStart) return state.time >= *run.steadyStateStart - eps;
+        return !plow || state.plow.phase == PlowPhase::holding;
+    }
+
+    void sample(const World& world) {
+        if (blocks_.empty() || blocks_.back().samples() >= samplesPerBlock_) {
+            blocks_.emplace_back();
+            blocks_.back().firstTime = world.state().time;
+            blocks_.back().live = std::make_unique<CoarseGrainer>(grid_);
+        }
+        auto& block = blocks_.back();
+        block.live->sample(world);
+        block.lastTime = world.state().time;
+    }
+
+    /// Every block's time averages (for the checkpoint and the end).
+    std::vector<FieldBlock> blocks() const {
+        std::vector<FieldBlock> out;
+        for (const auto& b : blocks_) {
+            FieldBlock block{b.firstTime, b.lastTime, combineFields({b.frozen, b.live->fields()}, length_)};
+            out.push_back(std::move(block));
+        }
+        return out;
+    }
+
+    std::string checkpointBytes(std::int64_t step) const { return fieldBlocksBytes(grid_, step, samplesPerBlock_, blocks()); }
+
+    /// Continues from a checkpoint's blocks (the last one keeps filling).
+    void restore(const FieldBlockFile& file) {
+        blocks_.clear();
+        samplesPerBlock_ = file.samplesPerBlock;
+        for (const auto& b : file.blocks) {
+            blocks_.emplace_back();
+            blocks_.back().firstTime = b.firstTime;
+            blocks_.back().lastTime = b.lastTime;
+            blocks_.back().frozen = b.fields;
+            blocks_.back().live = std::make_unique<CoarseGrainer>(grid_);
+        }
+    }
+
+    const CoarseGrainSettings& grid() const { return grid_; }
+    std::int64_t samplesPerBlock() const { return samplesPerBlock_; }
+
+private:
+    struct Block {
+        double firstTime = 0, lastTime = 0;
+        CoarseGrainFields frozen;  ///< samples before a resume
+        std::unique_ptr<CoarseGrainer> live;
+        std::int64_t samples() const { return frozen.samples + live->sampleCount(); }
+    };
+    FieldsParams params_;
+    CoarseGrainSettings grid_;
+    std::int64_t samplesPerBlock_;
+    double length_;
+    std::vector<Block> blocks_;
+};
+
+const char* frameName(CoarseGrainFrame frame) { return frame == CoarseGrainFrame::plow ? "plow" : "lab"; }
+
+/// Writes fields.csv and fields.vti from the blocks in the steady-state window (or all of them if the
+/// scene gives a start time) and returns summary.json's "fields" object.
+std::string finishFields(const FieldRecorder& recorder, const Scene& scene, const Series& series, const fs::path& out) {
+    const auto blocks = recorder.blocks();
+    const auto& f = scene.run.fields;
+    const auto& time = series.column("time");
+    std::vector<size_t> picked;
+    std::string selection;
+    if (f.start) {
+        selection = "from the given start t = " + jsonNumber(*f.start);
+        for (size_t k = 0; k < blocks.size(); ++k) picked.push_back(k);
+    } else {
+        const SteadyWindow window = steadyWindow(scene, series);
+        const double from = window.valid() ? time[window.begin] : 0.0;
+        const double to = window.valid() ? time[window.end - 1] : 0.0;
+        const double eps = 1e-9;
+        for (size_t k = 0; k < blocks.size(); ++k)
+            if (window.valid() && blocks[k].firstTime >= from - eps && blocks[k].lastTime <= to + eps) picked.push_back(k);
+        if (!picked.empty()) {
+            selection = "steady state: the sample blocks inside the window from t = " + jsonNumber(from);
+        } else {
+            for (size_t k = 0; k < blocks.size(); ++k) picked.push_back(k);
+            selection = blocks.empty() ? "no samples (the plow never reached its depth?)"
+                                       : "every sample with the plow at depth (no sample block lies inside the steady window)";
+        }
+    }
+    std::vector<CoarseGrainFields> chosen;
+    for (size_t k : picked) chosen.push_back(blocks[k].fields);
+    const double first = picked.empty() ? 0.0 : blocks[picked.front()].firstTime;
+    const double last = picked.empty() ? 0.0 : blocks[picked.back()].lastTime;
+    const size_t used = picked.size();
+    const CoarseGrainFields fields = chosen.empty() ? CoarseGrainer(recorder.grid()).fields()
+                                                    : combineFields(chosen, scene.params.domain.length);
+    try {
+        writeFieldsCsv(fields, (out / "fields.csv").string());
+        writeFieldsVti(fields, (out / "fields.vti").string());
+    } catch (const FieldFileError& error) {
+        throw CommandError(exitcode::ioFailure, error.what());
+    }
+    const auto& g = recorder.grid();
+    std::ostringstream json;
+    json << "{\"csv\": \"fields.csv\", \"vti\": \"fields.vti\", \"samples\": " << fields.samples
+         << ", \"blocks_used\": " << used << ", \"blocks\": " << blocks.size()
+         << ", \"first_sample_time\": " << jsonNumber(first) << ", \"last_sample_time\": " << jsonNumber(last)
+         << ", \"selection\": " << jsonString(selection) << ", \"frame\": \"" << frameName(g.frame) << "\""
+         << ", \"kernel\": \"" << (g.kernel == CoarseGrainKernel::gaussian ? "gaussian" : "lucy") << "\""
+         << ", \"width\": " << jsonNumber(g.width) << ", \"sample_interval\": " << f.sampleInterval
+         << ", \"grid\": {\"origin_x\": " << jsonNumber(g.originX) << ", \"origin_y\": " << jsonNumber(g.originY)
+         << ", \"cell_size\": " << jsonNumber(g.cellSize) << ", \"nx\": " << g.nx << ", \"ny\": " << g.ny
+         << ", \"x_relative_to\": \"" << (g.frame == CoarseGrainFrame::plow ? "plow tip" : "lab origin") << "\"}}";
+    return json.str();
+}
+
 /// Statistics at the end of a run: summary.json (returned) and spectra.csv (written).
 std::string summarize(const Scene& scene, const Model& model, const Series& series, const fs::path& out,
                       std::uint64_t hash, std::int64_t step, double wallSeconds, const std::string& fieldsJson) {
     const auto& time = series.column("time");
-    const auto& tipY = series.column("plow_tip_y");
     const size_t n = series.rows();
-
-    // The window: from the (given or detected) start to the (given) end. Detection: after the plow
-    // reaches its depth (tip height constant from then on), MSER-5 on lift and drag.
-    size_t holdStart = 0;
-    if (scene.params.plow.enabled && n > 0) {
-        holdStart = n - 1;
-        while (holdStart > 0 && tipY[holdStart - 1] == tipY[n - 1]) --holdStart;
-    }
-    size_t begin = holdStart;
-    std::string startMethod;
-    if (scene.run.steadyStateStart) {
-        begin = static_cast<size_t>(std::lower_bound(time.begin(), time.end(), *scene.run.steadyStateStart) - time.begin());
-        startMethod = "given";
-    } else {
-        const auto lift = slice(series.column("lift_force"), holdStart, n);
-        const auto drag = slice(series.column("drag_force"), holdStart, n);
-        begin = holdStart + std::max(mserTruncation(lift), mserTruncation(drag));
-        startMethod = "auto (plow at depth, then MSER-5 on lift and drag)";
-    }
-    size_t end = n;
-    if (scene.run.steadyStateEnd)
-        end = static_cast<size_t>(std::upper_bound(time.begin(), time.end(), *scene.run.steadyStateEnd) - time.begin());
-    begin = std::min(begin, end);
-    const bool windowOk = end - begin >= 2;
+    const SteadyWindow window = steadyWindow(scene, series);
+    const size_t begin = window.begin, end = window.end, holdStart = window.holdStart;
+    const std::string& startMethod = window.method;
+    const bool windowOk = window.valid();
 
     std::ostringstream json;
     json << "{\n";
@@ -388,6 +530,93 @@ void setThreads(Scene& scene, int threads) {
     if (threads > 0) scene.params.numerics.threads = threads;
 }
 
+/// A stand-in for a bed that has not been prepared yet (for timing only): the scene's grain count in
+/// touching rows (diameters from the scene's distribution) over the floor, a bed of the right size and
+/// depth that needs no settling.
+State latticeBed(const SceneParams& s) {
+    State state;
+    const double p = s.grains.polydispersity, length = s.domain.length;
+    std::uint64_t seed = 0x9e3779b97f4a7c15ull;
+    auto uniform = [&] {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        return static_cast<double>(seed >> 11) * 0x1.0p-53;
+    };
+    auto radius = [&] { return 0.5 * (1 - p + 2 * p * uniform()); };
+    std::vector<double> x, y, r;
+    auto row = [&](double height, int limit) {
+        std::vector<double> radii;
+        double used = 0;
+        while (static_cast<int>(radii.size()) < limit) {
+            const double next = radius();
+            if (used + 2 * next > length) break;
+            radii.push_back(next);
+            used += 2 * next;
+        }
+        const double stretch = used > 0 ? length / used : 1.0;
+        double cursor = 0;
+        for (double a : radii) {
+            x.push_back((cursor + a) * stretch);
+            y.push_back(height);
+            r.push_back(a);
+            cursor += 2 * a;
+        }
+        return static_cast<int>(radii.size());
+    };
+    const double pitch = 1 + p;
+    if (s.domain.floor == FloorKind::frozenGrains) state.floorCount = row(0.5 * (1 + p) - 0.5, 1 << 30);
+    std::vector<double> fx(x), fy(y), fr(r);
+    x.clear(), y.clear(), r.clear();
+    const double floorTop = s.domain.floor == FloorKind::frozenGrains ? 1 + p : 0.0;
+    int placed = 0;
+    for (int k = 0; placed < s.grains.count; ++k) placed += row(floorTop + 0.5 * pitch + k * pitch, s.grains.count - placed);
+    state.grainCount = placed;
+    x.insert(x.end(), fx.begin(), fx.end());
+    y.insert(y.end(), fy.begin(), fy.end());
+    r.insert(r.end(), fr.begin(), fr.end());
+    const size_t n = x.size();
+    state.x = x;
+    state.y = y;
+    state.radius = r;
+    for (auto* v : {&state.vx, &state.vy, &state.spin, &state.fx, &state.fy, &state.torque}) v->assign(n, 0.0);
+    for (int i = 0; i < placed; ++i) state.grainId.push_back(i);
+    if (s.domain.floor == FloorKind::flatWall && s.material.tangentialModel == TangentialModel::spring)
+        state.wallSpringStretch.assign(static_cast<size_t>(placed), 0.0);
+    double top = 0;
+    for (int i = 0; i < placed; ++i) top = std::max(top, y[static_cast<size_t>(i)] + r[static_cast<size_t>(i)]);
+    state.bedSurfaceHeight = top;
+    state.bedPackingFraction = 0.7;
+    return state;
+}
+
+/// Particle-steps per second of the scene on its threads: 200 steps timed after 20 warm-up steps, on
+/// the scene's own bed if it has one (a [bed] file or listed grains), else on latticeBed. The plow is
+/// placed as a run places it. Returns the rate and what it was measured on.
+std::pair<double, std::string> calibrateRate(const Scene& scene) {
+    World world(scene.params);
+    std::string on;
+    if (!scene.run.bedFile.empty()) {
+        world.restoreState(loadBed(scene));
+        on = "the [bed] file";
+    } else if (!scene.params.grains.explicitGrains.empty()) {
+        world.prepareBed();
+        on = "the listed grains";
+    } else {
+        world.restoreState(latticeBed(scene.params));
+        on = "a stand-in bed (grains in rows; the settled bed has more contacts)";
+    }
+    if (scene.params.plow.enabled) world.placePlow();
+    world.step(20);
+    const auto start = std::chrono::steady_clock::now();
+    const int steps = 200;
+    world.step(steps);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const auto& st = world.state();
+    const double bodies = st.grainCount + st.floorCount + st.plowDiskCount;
+    return {seconds > 0 ? steps * bodies / seconds : 0.0, on};
+}
+
 }  // namespace
 
 Scene resumeScene(const std::string& outDir) {
@@ -420,6 +649,7 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
 
     World world(scene.params);
     Series series;
+    std::unique_ptr<FieldRecorder> recorder;  // [fields]; only for runs that write files
     std::int64_t endStep = 0;
     const auto stop = options.stopRequested;
     const auto& run = scene.run;
@@ -431,8 +661,21 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
         } catch (const StateFileError& error) {
             throw CommandError(exitcode::ioFailure, error.what());
         }
-        world.restoreState(checkpoint);  // also forces the rebuild the checkpointing run did (see checkpoint below)
+        world.restoreState(checkpoint);  // rebuilds the neighbour list the checkpointed run had
         series = reloadSeries(out / "timeseries.csv", checkpoint.step);
+        if (run.fields.enabled) {
+            try {
+                const auto file = parseFieldBlocks(readFile(out / "fields.state"), (out / "fields.state").string());
+                if (file.step != checkpoint.step)
+                    throw CommandError(exitcode::ioFailure, (out / "fields.state").string() + " is from step " +
+                                                                std::to_string(file.step) + ", the checkpoint from step " +
+                                                                std::to_string(checkpoint.step) + " (torn checkpoint)");
+                recorder = std::make_unique<FieldRecorder>(run.fields, file.grid, file.samplesPerBlock, scene.params.domain.length);
+                recorder->restore(file);
+            } catch (const FieldFileError& error) {
+                throw CommandError(exitcode::ioFailure, error.what());
+            }
+        }
         std::fprintf(stderr, "furrow: resuming %s at step %lld (t = %.3f) of %lld\n", out.c_str(),
                      static_cast<long long>(checkpoint.step), checkpoint.time, static_cast<long long>(endStep));
     } else {
@@ -453,6 +696,16 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
             endStep = std::min(endStep, static_cast<std::int64_t>(std::ceil((lowering + *run.holdTime) / model.timeStep)));
         }
         series.add(world.observables());
+        if (files && run.fields.enabled) {
+            // Blocks of about 1/32 of the run's field samples: the steady window picks whole blocks.
+            const std::int64_t expected = (endStep - world.state().step) / run.fields.sampleInterval;
+            try {
+                recorder = std::make_unique<FieldRecorder>(run.fields, fieldGrid(run.fields, world.state().plow.targetTipY),
+                                                           (expected + 31) / 32, scene.params.domain.length);
+            } catch (const std::invalid_argument& error) {
+                throw CommandError(exitcode::badInput, scene.sourceName + ": [fields]: " + error.what());
+            }
+        }
     }
     const double endTime = static_cast<double>(endStep) * model.timeStep;
 
@@ -462,6 +715,8 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
         if (!files) return;
         appendRows(out / "timeseries.csv", series);
         const State state = world.captureState();
+        // fields.state first: a checkpoint.state always has its fields.state (same step) next to it.
+        if (recorder) writeFileAtomic((out / "fields.state").string(), recorder->checkpointBytes(state.step));
         try {
             saveState(state, (out / "checkpoint.state").string());
         } catch (const StateFileError& error) {
@@ -513,9 +768,20 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
             const std::int64_t now = state.step;
             std::int64_t next = std::min({endStep, nextMultiple(now, run.sampleInterval), nextMultiple(now, run.checkpointInterval),
                                           nextMultiple(now, run.snapshotInterval), nextMultiple(now, tableInterval),
-                                          now + 1000});
+                                          nextMultiple(now, recorder ? run.fields.sampleInterval : 0), now + 1000});
             if (options.crashAtStep > now) next = std::min(next, options.crashAtStep);
-            world.step(next - now);
+            // A field sample needs the contacts' powers of its step: record them for that step only (the
+            // world reports them only while recording is on, so it goes off after the sample).
+            const bool fieldStep = recorder && next % run.fields.sampleInterval == 0;
+            if (fieldStep) {
+                if (next - now > 1) world.step(next - now - 1);
+                world.setContactRecording(true);
+                world.step(1);
+                if (recorder->wanted(state, run, scene.params.plow.enabled)) recorder->sample(world);
+                world.setContactRecording(false);
+            } else {
+                world.step(next - now);
+            }
             const std::int64_t step = state.step;
             if (step % run.sampleInterval == 0 || step == endStep) {
                 series.add(world.observables());
@@ -561,7 +827,9 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
     if (files) {
         try {
             checkpoint();
-            const std::string fields = options.hooks.onFinish ? options.hooks.onFinish(out.string()) : std::string();
+            const std::string fields = recorder              ? finishFields(*recorder, scene, series, out)
+                                       : options.hooks.onFinish ? options.hooks.onFinish(out.string())
+                                                                : std::string();
             const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wallStart).count();
             writeFileAtomic((out / "summary.json").string(),
                             summarize(scene, model, series, out, result.stateHash, state.step, wall, fields));
@@ -573,7 +841,7 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
     return result;
 }
 
-std::string describeScene(const Scene& sceneIn, int threads) {
+std::string describeScene(const Scene& sceneIn, int threads, bool calibrate) {
     Scene scene = sceneIn;
     setThreads(scene, threads);
     const Model model = checkScene(scene, true);
@@ -651,19 +919,41 @@ std::string describeScene(const Scene& sceneIn, int threads) {
     const double floorGrains = s.domain.floor == FloorKind::frozenGrains ? s.domain.length : 0.0;
     const double plowDisks = s.plow.enabled ? s.plow.bladeLength / (s.plow.diskDiameter * s.plow.diskSpacingFraction) : 0.0;
     const double bodies = grains + floorGrains + plowDisks;
-    const double rate = kParticleStepsPerSecondPerThread * std::max(1, s.numerics.threads);
+    double rate = kParticleStepsPerSecondPerThread * std::max(1, s.numerics.threads);
+    std::string rateSource = "assumed (--no-calibrate)";
+    if (calibrate) {
+        try {
+            const auto [measured, on] = calibrateRate(scene);
+            if (measured > 0) {
+                rate = measured;
+                rateSource = "measured: 200 steps on " + on;
+            }
+        } catch (const std::exception& error) {
+            rateSource = std::string("assumed (calibration failed: ") + error.what() + ")";
+        }
+    }
     print("  run              %.4g sqrt(d/g)%s = %lld steps, %lld samples, %s snapshots, checkpoint every %lld steps\n",
           static_cast<double>(steps) * dt, hold.c_str(), static_cast<long long>(steps),
           static_cast<long long>(steps / scene.run.sampleInterval + 1),
           scene.run.snapshotInterval > 0 ? std::to_string(steps / scene.run.snapshotInterval + 1).c_str() : "no",
           static_cast<long long>(scene.run.checkpointInterval));
-    print("  wall time        about %s for the run (%.3g particle-steps at ~%.2g per second on %d thread%s)\n",
+    print("  wall time        about %s for the run (%.3g particle-steps at ~%.2g per second on %d thread%s,\n",
           duration(static_cast<double>(steps) * bodies / rate).c_str(), static_cast<double>(steps) * bodies, rate,
           s.numerics.threads, s.numerics.threads > 1 ? "s" : "");
+    out << "                   " << rateSource << ")\n";
     if (!explicitGrains && scene.run.bedFile.empty())
         print("  preparation      up to %s more (settling for at most %g sqrt(d/g)); cache it with furrow prepare\n",
               duration(s.preparation.maxSettleTime / dt * bodies / rate).c_str(), s.preparation.maxSettleTime);
     if (!scene.run.bedFile.empty()) print("  bed              loaded from %s\n", scene.run.bedFile.c_str());
+    if (scene.run.fields.enabled) {
+        const auto& f = scene.run.fields;
+        const auto grid = fieldGrid(f, 0.0);
+        print("  fields           %s frame, %s w = %g, %d x %d cells of %g d over x %g..%g, y %g..%g%s, every %lld steps, %s\n",
+              f.frame == CoarseGrainFrame::plow ? "plow" : "lab", f.kernel == CoarseGrainKernel::gaussian ? "gaussian" : "lucy",
+              f.width, grid.nx, grid.ny, f.cellSize, f.xMin, f.xMax, f.yMin, f.yMax,
+              f.frame == CoarseGrainFrame::plow ? " (from the tip)" : "", static_cast<long long>(f.sampleInterval),
+              f.start ? ("from t = " + std::to_string(*f.start)).c_str() : "steady state");
+    }
     return out.str();
 }
 

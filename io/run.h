@@ -73,8 +73,8 @@ RunResult runScene(const Scene& scene, const RunOptions& options);
 Scene resumeScene(const std::string& outDir);
 
 /// What a scene implies before running it (grain count, tau, damping, restitution ranges, dt margins,
-/// run length and an estimated wall time).
-std::string describeScene(const Scene& scene, int threads);
+/// run length and an estimated wall time, from timing 200 steps of the scene if calibrate).
+std::string describeScene(const Scene& scene, int threads, bool calibrate = true);
 
 /// Prepares the scene's bed and saves it with saveState; refuses an existing file unless force.
 void prepareBedFile(const Scene& scene, const std::string& path, bool force, bool quiet, bool allowUnstable,

@@ -50,8 +50,15 @@ struct Parser {
     Scene& scene;
     const std::string& source;
 
+    /// A node from a --set override carries the override as its source path.
+    static bool fromOverride(const toml::source_region& where) { return where.path && where.path->rfind("--set ", 0) == 0; }
+
     [[noreturn]] void fail(const toml::source_region& where, const std::string& message) const {
         std::ostringstream out;
+        if (fromOverride(where)) {
+            out << source << ": " << *where.path << ": " << message;
+            throw SceneFileError(out.str());
+        }
         out << source;
         if (where.begin.line > 0) out << ":" << where.begin.line;
         out << ": " << message;
@@ -59,7 +66,7 @@ struct Parser {
     }
 
     void record(const std::string& key, const toml::node& node) {
-        scene.keyLines[key] = static_cast<int>(node.source().begin.line);
+        scene.keyLines[key] = fromOverride(node.source()) ? -1 : static_cast<int>(node.source().begin.line);
     }
 
     double number(const toml::node& node, const std::string& key) {
@@ -146,9 +153,67 @@ struct Parser {
     }
 };
 
+/// Moves every key of src into dst, recursing into tables both have.
+void mergeTable(toml::table& dst, toml::table& src) {
+    for (auto&& [key, node] : src) {
+        auto* existing = dst.get(key);
+        if (existing && existing->is_table() && node.is_table()) {
+            mergeTable(*existing->as_table(), *node.as_table());
+            continue;
+        }
+        node.visit([&, k = std::string(key.str())](auto&& value) { dst.insert_or_assign(k, std::move(value)); });
+    }
+}
+
+/// Applies one "KEY=VALUE" override (TOML value; a bare word is a string) to the parsed scene.
+void applyOverride(toml::table& root, const std::string& sourceName, const std::string& item) {
+    const std::string tag = "--set " + item;
+    const auto eq = item.find('=');
+    auto trim = [](std::string t) {
+        const auto a = t.find_first_not_of(" \t"), b = t.find_last_not_of(" \t");
+        return a == std::string::npos ? std::string() : t.substr(a, b - a + 1);
+    };
+    if (eq == std::string::npos || trim(item.substr(0, eq)).empty())
+        throw SceneFileError(sourceName + ": " + tag + ": expected KEY=VALUE, e.g. --set run.total_time=5");
+    const std::string key = trim(item.substr(0, eq)), value = trim(item.substr(eq + 1));
+    if (key.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.") != std::string::npos)
+        throw SceneFileError(sourceName + ": " + tag + ": KEY must be a dotted key such as plow.angle");
+    toml::table overlay;
+    try {
+        overlay = toml::parse(key + " = " + value, tag);
+    } catch (const toml::parse_error&) {
+        std::string quoted = "\"";
+        for (char c : value) {
+            if (c == '"' || c == '\\') quoted += '\\';
+            quoted += c;
+        }
+        try {
+            overlay = toml::parse(key + " = " + quoted + "\"", tag);
+        } catch (const toml::parse_error& error) {
+            throw SceneFileError(sourceName + ": " + tag + ": " + std::string(error.description()));
+        }
+    }
+    // A key under a value that is not a table ("plow.angle.x=1") is refused by the section parsers.
+    mergeTable(root, overlay);
+}
+
 }  // namespace
 
-Scene parseScene(const std::string& text, const std::string& sourceName, const std::string& baseDir) {
+CoarseGrainSettings fieldGrid(const FieldsParams& f, double plowTipHeldY) {
+    CoarseGrainSettings g;
+    g.frame = f.frame;
+    g.kernel = f.kernel;
+    g.width = f.width;
+    g.cellSize = f.cellSize;
+    g.originX = f.xMin;
+    g.originY = f.yMin + (f.frame == CoarseGrainFrame::plow ? plowTipHeldY : 0.0);
+    g.nx = std::max(1, static_cast<int>(std::lround((f.xMax - f.xMin) / f.cellSize)));
+    g.ny = std::max(1, static_cast<int>(std::lround((f.yMax - f.yMin) / f.cellSize)));
+    return g;
+}
+
+Scene parseScene(const std::string& text, const std::string& sourceName, const std::string& baseDir,
+                 const std::vector<std::string>& overrides) {
     Scene scene;
     scene.sourceName = sourceName;
     toml::table root;
@@ -159,6 +224,7 @@ Scene parseScene(const std::string& text, const std::string& sourceName, const s
         out << sourceName << ":" << error.source().begin.line << ": malformed TOML: " << error.description();
         throw SceneFileError(out.str());
     }
+    for (const auto& item : overrides) applyOverride(root, sourceName, item);
     Parser p{scene, scene.sourceName};
     auto& s = scene.params;
     auto& run = scene.run;
@@ -301,11 +367,50 @@ Scene parseScene(const std::string& text, const std::string& sourceName, const s
                                                    run.bedFile = file.lexically_normal().string();
                                                }}});
     };
+    const toml::node* fieldsNode = nullptr;
     auto fields = [&](const toml::node& node, const std::string& name) {
-        // Reserved for the coarse-grained fields; that module checks its own keys.
-        std::ostringstream out;
-        out << p.table(node, name);
-        run.fieldsSection = out.str();
+        auto& f = run.fields;
+        f.enabled = true;  // a [fields] section turns them on unless it says enabled = false
+        fieldsNode = &node;
+        auto positive = [&](const toml::node& n, const std::string& k) {
+            const double v = p.number(n, k);
+            if (!(v > 0) || !std::isfinite(v)) p.fail(n.source(), k + " = " + std::to_string(v) + ": must be > 0");
+            return v;
+        };
+        auto finite = [&](const toml::node& n, const std::string& k) {
+            const double v = p.number(n, k);
+            if (!std::isfinite(v)) p.fail(n.source(), k + " must be finite");
+            return v;
+        };
+        p.section(p.table(node, name), name,
+                  {{"enabled", [&](auto& n, auto& k) { f.enabled = p.boolean(n, k); }},
+                   {"frame", [&](auto& n, auto& k) {
+                        f.frame = p.choice<CoarseGrainFrame>(n, k, {{"plow", CoarseGrainFrame::plow}, {"lab", CoarseGrainFrame::lab}});
+                    }},
+                   {"kernel", [&](auto& n, auto& k) {
+                        f.kernel = p.choice<CoarseGrainKernel>(n, k, {{"gaussian", CoarseGrainKernel::gaussian},
+                                                                      {"lucy", CoarseGrainKernel::lucy}});
+                    }},
+                   {"width", [&](auto& n, auto& k) { f.width = positive(n, k); }},
+                   {"cell_size", [&](auto& n, auto& k) { f.cellSize = positive(n, k); }},
+                   {"x_min", [&](auto& n, auto& k) { f.xMin = finite(n, k); }},
+                   {"x_max", [&](auto& n, auto& k) { f.xMax = finite(n, k); }},
+                   {"y_min", [&](auto& n, auto& k) { f.yMin = finite(n, k); }},
+                   {"y_max", [&](auto& n, auto& k) { f.yMax = finite(n, k); }},
+                   {"sample_interval", [&](auto& n, auto& k) {
+                        f.sampleInterval = p.steps(n, k);
+                        if (f.sampleInterval < 1) p.fail(n.source(), k + " = 0: must be at least 1 step");
+                    }},
+                   {"start", [&](auto& n, auto& k) {
+                        if (n.is_string()) {
+                            if (p.string(n, k) != "steady")
+                                p.fail(n.source(), k + " must be a time or \"steady\" (the steady-state window)");
+                            f.start.reset();
+                        } else {
+                            f.start = p.number(n, k);
+                            if (!(*f.start >= 0) || !std::isfinite(*f.start)) p.fail(n.source(), k + ": must be a time >= 0");
+                        }
+                    }}});
     };
 
     p.section(root, "",
@@ -330,6 +435,27 @@ Scene parseScene(const std::string& text, const std::string& sourceName, const s
     if (run.steadyStateStart && run.steadyStateEnd && *run.steadyStateEnd <= *run.steadyStateStart)
         p.fail(root["run"]["steady_state_end"].node()->source(), "run.steady_state_end must be after run.steady_state_start");
 
+    if (fieldsNode && run.fields.enabled) {
+        const auto& f = run.fields;
+        auto at = [&](const char* key) -> const toml::node& {
+            const auto* n = root["fields"][key].node();
+            return n ? *n : *fieldsNode;
+        };
+        if (!(f.xMax > f.xMin)) p.fail(at("x_max").source(), "fields.x_max must be larger than fields.x_min");
+        if (!(f.yMax > f.yMin)) p.fail(at("y_max").source(), "fields.y_max must be larger than fields.y_min");
+        if (s.domain.length > 0 && f.xMax - f.xMin > s.domain.length * (1 + 1e-12))
+            p.fail(at("x_max").source(), "the fields grid (x_max - x_min = " + std::to_string(f.xMax - f.xMin) +
+                                             " d) is wider than domain.length = " + std::to_string(s.domain.length) + " d");
+        const double cutoff = f.kernel == CoarseGrainKernel::gaussian ? 3 * f.width : f.width;
+        if (s.domain.length > 0 && cutoff >= s.domain.length / 2)
+            p.fail(at("width").source(), "fields.width = " + std::to_string(f.width) + ": the kernel's reach (" +
+                                             std::to_string(cutoff) + " d) must be below domain.length / 2");
+        if (f.frame == CoarseGrainFrame::plow && !s.plow.enabled)
+            p.fail(at("frame").source(), "fields.frame = \"plow\" needs a plow; use frame = \"lab\" (or enable the plow)");
+        if (static_cast<double>(fieldGrid(f, 0).nx) * fieldGrid(f, 0).ny > 4e6)
+            p.fail(at("cell_size").source(), "the fields grid has more than 4 million cells; raise fields.cell_size");
+    }
+
     // Overlapping explicit grains start with a violent force: refuse them here, with their lines.
     const auto& list = s.grains.explicitGrains;
     if (list.size() <= 5000) {
@@ -352,13 +478,13 @@ Scene parseScene(const std::string& text, const std::string& sourceName, const s
     return scene;
 }
 
-Scene loadSceneFile(const std::string& path) {
+Scene loadSceneFile(const std::string& path, const std::vector<std::string>& overrides) {
     std::ifstream in(path, std::ios::binary);
     if (!in) throw SceneFileError(path + ": cannot open scene file");
     std::ostringstream text;
     text << in.rdbuf();
     const auto base = std::filesystem::path(path).parent_path();
-    return parseScene(text.str(), path, base.empty() ? "." : base.string());
+    return parseScene(text.str(), path, base.empty() ? "." : base.string(), overrides);
 }
 
 Model checkScene(const Scene& scene, bool allowUnstable) {
@@ -377,6 +503,7 @@ Model checkScene(const Scene& scene, bool allowUnstable) {
             }
             if (key.find_last_of(".[") == std::string::npos) break;
         }
+        if (line < 0) throw SceneFileError(scene.sourceName + ": --set " + field + ": " + message);
         throw SceneFileError(scene.sourceName + (line > 0 ? ":" + std::to_string(line) : "") + ": " + message +
                              (line > 0 ? "" : " (the default value; set it in the scene)"));
     }
@@ -464,11 +591,21 @@ toml::table sceneTable(const Scene& scene) {
     root.insert("run", std::move(runTable));
     if (!run.bedFile.empty())
         root.insert("bed", toml::table{{"file", std::filesystem::absolute(run.bedFile).lexically_normal().string()}});
-    if (!run.fieldsSection.empty()) {
-        try {
-            root.insert("fields", toml::parse(run.fieldsSection));
-        } catch (const toml::parse_error&) {
-        }
+    if (run.fields.enabled) {
+        const auto& f = run.fields;
+        toml::table fields{{"enabled", true},
+                           {"frame", f.frame == CoarseGrainFrame::plow ? "plow" : "lab"},
+                           {"kernel", f.kernel == CoarseGrainKernel::gaussian ? "gaussian" : "lucy"},
+                           {"width", f.width},
+                           {"cell_size", f.cellSize},
+                           {"x_min", f.xMin},
+                           {"x_max", f.xMax},
+                           {"y_min", f.yMin},
+                           {"y_max", f.yMax},
+                           {"sample_interval", f.sampleInterval}};
+        if (f.start) fields.insert("start", *f.start);
+        else fields.insert("start", "steady");
+        root.insert("fields", std::move(fields));
     }
     return root;
 }

@@ -1,7 +1,7 @@
 // furrow — scene files (TOML): every parameter of MODEL.md, the run protocol and the outputs.
 //
 // A scene file has the sections [grains] [material] [domain] [numerics] [preparation] [plow]
-// [measurement] [run] [bed] (and [fields], reserved for the coarse-graining outputs). Keys are
+// [measurement] [run] [bed] [fields]. Keys are
 // snake_case and match the names the engine's ParameterError messages use (material.stiffness, ...).
 // Every error names the file and the line, and an unknown key comes with the nearest valid one.
 #pragma once
@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "furrow/coarse_grain.h"
 #include "furrow/params.h"
 #include "furrow/world.h"
 
@@ -22,6 +23,21 @@ namespace furrow {
 class SceneFileError : public std::runtime_error {
 public:
     using std::runtime_error::runtime_error;
+};
+
+/// The coarse-grained fields written by a run ([fields]; io/field_output.h, MODEL.md "Measurements").
+/// Plow frame: x relative to the plow tip, y relative to the tip's held height (bed surface - tip_depth),
+/// velocities relative to the plow. Lab frame: absolute x and y, lab velocities.
+struct FieldsParams {
+    bool enabled = false;
+    CoarseGrainFrame frame = CoarseGrainFrame::plow;
+    CoarseGrainKernel kernel = CoarseGrainKernel::gaussian;
+    double width = 1.0;                    ///< Gaussian standard deviation / Lucy support radius (unit: d)
+    double cellSize = 0.5;                 ///< (unit: d)
+    double xMin = -10, xMax = 40;          ///< grid extent in x (unit: d; plow frame: from the tip)
+    double yMin = -10, yMax = 20;          ///< grid extent in y (unit: d; plow frame: from the tip's held height)
+    std::int64_t sampleInterval = 500;     ///< steps between samples
+    std::optional<double> start;           ///< time of the first sample; unset = "steady" (the steady-state window)
 };
 
 /// The run protocol and the outputs (the engine does not see these).
@@ -35,7 +51,7 @@ struct RunParams {
     std::optional<double> steadyStateEnd;    ///< end of the window; unset = end of the run (unit: sqrt(d / g))
     int errorBlocks = 10;                  ///< blocks for block-averaged error bars
     std::string bedFile;                   ///< saved bed to load instead of preparing (resolved path; empty: prepare)
-    std::string fieldsSection;             ///< the [fields] table as TOML text, for the coarse-graining hook
+    FieldsParams fields;                   ///< [fields]
 };
 
 /// A parsed scene: the engine's parameters, the run protocol, and where each key came from.
@@ -48,10 +64,17 @@ struct Scene {
 
 /// Parses scene text; throws SceneFileError (malformed TOML, unknown key, wrong type, both eta and
 /// restitution, overlapping explicit grains, out-of-range values as the engine defines them).
-/// baseDir resolves a relative [bed] file.
-Scene parseScene(const std::string& text, const std::string& sourceName, const std::string& baseDir = ".");
-/// Reads and parses a scene file.
-Scene loadSceneFile(const std::string& path);
+/// baseDir resolves a relative [bed] file. overrides are "KEY=VALUE" with a dotted key and a TOML value
+/// ("run.total_time=5", "fields.frame=\"lab\"", a bare word is taken as a string), applied over the
+/// file and checked like it (errors name the override).
+Scene parseScene(const std::string& text, const std::string& sourceName, const std::string& baseDir = ".",
+                 const std::vector<std::string>& overrides = {});
+/// Reads and parses a scene file (with overrides as for parseScene).
+Scene loadSceneFile(const std::string& path, const std::vector<std::string>& overrides = {});
+
+/// The fields grid of a scene in the CoarseGrainer's terms; plowTipHeldY is the tip's held height
+/// (plow frame) and is ignored in the lab frame.
+CoarseGrainSettings fieldGrid(const FieldsParams& fields, double plowTipHeldY);
 
 /// Builds the model and refuses a time step past the stability limit unless allowUnstable.
 /// ParameterErrors become SceneFileErrors with the line of the offending key.
