@@ -49,16 +49,20 @@ void ThreadPool::drain(std::uint32_t job) {
             if (chunk >= chunkCount_.load(std::memory_order_acquire)) return;
         } while (!claim_.compare_exchange_weak(claim, claim + 1, std::memory_order_acq_rel, std::memory_order_acquire));
         (*task_.load(std::memory_order_acquire))(chunk);
-        completed_.fetch_add(1, std::memory_order_acq_rel);
+        if (completed_.fetch_add(1, std::memory_order_acq_rel) + 1 == chunkCount_.load(std::memory_order_acquire)) {
+            std::lock_guard<std::mutex> lock(mutex_);  // the last chunk: wake the caller if it sleeps
+            done_.notify_all();
+        }
     }
 }
 
 void ThreadPool::workerLoop() {
     std::uint32_t seen = 0;
     for (;;) {
-        // Spin briefly (the step issues a few parallel loops in quick succession), then sleep.
+        // Spin briefly (the step issues a few parallel loops in quick succession), then sleep: on a
+        // shared machine a spinning thread takes the core from someone else's work.
         std::uint32_t now = job_.load(std::memory_order_acquire);
-        for (int spin = 0; now == seen && spin < 20000; ++spin) {
+        for (int spin = 0; now == seen && spin < 4000; ++spin) {
             FURROW_PAUSE();
             now = job_.load(std::memory_order_acquire);
         }
@@ -94,10 +98,11 @@ void ThreadPool::forChunks(int chunkCount, const std::function<void(int)>& task)
     }
     wake_.notify_all();
     drain(job);
-    // Wait only for chunks a worker has claimed and not finished; yield if it was preempted.
-    for (int spin = 0; completed_.load(std::memory_order_acquire) < chunkCount; ++spin) {
-        if (spin < 2000) FURROW_PAUSE();
-        else std::this_thread::yield();
+    // Wait only for chunks a worker has claimed and not finished; sleep if it was preempted.
+    for (int spin = 0; completed_.load(std::memory_order_acquire) < chunkCount && spin < 4000; ++spin) FURROW_PAUSE();
+    if (completed_.load(std::memory_order_acquire) < chunkCount) {
+        std::unique_lock<std::mutex> lock(mutex_);
+        done_.wait(lock, [&] { return completed_.load(std::memory_order_acquire) >= chunkCount; });
     }
 }
 

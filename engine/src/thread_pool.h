@@ -41,6 +41,7 @@ private:
     std::vector<std::thread> workers_;
     std::mutex mutex_;
     std::condition_variable wake_;
+    std::condition_variable done_;
     std::atomic<std::uint32_t> job_{0};          ///< current job number (0: none yet)
     std::atomic<std::uint64_t> claim_{0};        ///< job << 32 | next chunk index
     std::atomic<int> completed_{0};              ///< chunks of the current job finished
