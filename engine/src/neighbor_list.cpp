@@ -131,7 +131,8 @@ void World::Impl::rebuild(bool allowSort) {
     for (int c = 0; c < cells; ++c) list.cellStart[c + 1] += list.cellStart[c];
     list.cellBody.resize(static_cast<size_t>(bodies));
     {
-        std::vector<std::int32_t> fill(list.cellStart.begin(), list.cellStart.end() - 1);
+        auto& fill = list.fill;
+        fill.assign(list.cellStart.begin(), list.cellStart.end() - 1);
         for (int i = 0; i < bodies; ++i) list.cellBody[fill[list.bodyCell[i]]++] = i;
     }
 
@@ -193,7 +194,8 @@ void World::Impl::rebuild(bool allowSort) {
     list.reversePair.resize(static_cast<size_t>(pairs));
     list.reverseRow.resize(static_cast<size_t>(pairs));
     {
-        std::vector<std::int32_t> fill(list.reverseStart.begin(), list.reverseStart.end() - 1);
+        auto& fill = list.fill;
+        fill.assign(list.reverseStart.begin(), list.reverseStart.end() - 1);
         for (int i = 0; i < n; ++i)
             for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) {
                 const std::int32_t q = fill[list.partner[p]]++;

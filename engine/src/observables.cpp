@@ -28,7 +28,8 @@ void World::Impl::refreshSurfaceProfile() {
     const double length = model.scene.domain.length;
     const int bins = std::max(4, static_cast<int>(std::floor(length / params.profileBinWidth)));
     const double width = length / bins;
-    std::vector<double> top(static_cast<size_t>(bins), -1e300);
+    std::vector<double>& top = profileTop;
+    top.assign(static_cast<size_t>(bins), -1e300);
     for (int i = 0; i < state.grainCount; ++i) {
         double ahead = state.x[i] - state.plow.tipX;
         ahead -= length * std::floor(ahead / length);
@@ -38,7 +39,8 @@ void World::Impl::refreshSurfaceProfile() {
     // Plowed surface: the bed just behind the plow, [0.05 L, 0.3 L] behind the tip. The mound slides on
     // it, so the area method counts the grains above it (in steady state it is also the far field).
     {
-        std::vector<double> wake;
+        std::vector<double>& wake = profileScratch;
+        wake.clear();
         for (int b = static_cast<int>(0.70 * bins); b < static_cast<int>(0.95 * bins); ++b)
             if (top[b] > -1e299) wake.push_back(top[b]);
         if (!wake.empty()) {
@@ -47,7 +49,8 @@ void World::Impl::refreshSurfaceProfile() {
         }
     }
     // Far field: the bed opposite the plow, [0.35 L, 0.65 L] ahead.
-    std::vector<double> far;
+    std::vector<double>& far = profileScratch;
+    far.clear();
     for (int b = static_cast<int>(0.35 * bins); b < static_cast<int>(0.65 * bins); ++b)
         if (top[b] > -1e299) far.push_back(top[b]);
     if (far.empty()) return;

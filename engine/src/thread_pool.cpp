@@ -48,7 +48,7 @@ void ThreadPool::drain(std::uint32_t job) {
             chunk = static_cast<int>(claim & 0xffffffffu);
             if (chunk >= chunkCount_.load(std::memory_order_acquire)) return;
         } while (!claim_.compare_exchange_weak(claim, claim + 1, std::memory_order_acq_rel, std::memory_order_acquire));
-        (*task_.load(std::memory_order_acquire))(chunk);
+        taskFunction_.load(std::memory_order_acquire)(taskContext_.load(std::memory_order_acquire), chunk);
         if (completed_.fetch_add(1, std::memory_order_acq_rel) + 1 == chunkCount_.load(std::memory_order_acquire)) {
             std::lock_guard<std::mutex> lock(mutex_);  // the last chunk: wake the caller if it sleeps
             done_.notify_all();
@@ -80,9 +80,9 @@ void ThreadPool::workerLoop() {
     }
 }
 
-void ThreadPool::forChunks(int chunkCount, const std::function<void(int)>& task) {
+void ThreadPool::run(int chunkCount, TaskFn function, void* context) {
     if (workers_.empty() || chunkCount <= 1) {
-        for (int chunk = 0; chunk < chunkCount; ++chunk) task(chunk);
+        for (int chunk = 0; chunk < chunkCount; ++chunk) function(context, chunk);
         return;
     }
     std::uint32_t job;
@@ -90,7 +90,8 @@ void ThreadPool::forChunks(int chunkCount, const std::function<void(int)>& task)
         std::lock_guard<std::mutex> lock(mutex_);
         job = job_.load(std::memory_order_relaxed) + 1;
         if (job == 0) job = 1;
-        task_.store(&task, std::memory_order_release);
+        taskFunction_.store(function, std::memory_order_release);
+        taskContext_.store(context, std::memory_order_release);
         chunkCount_.store(chunkCount, std::memory_order_release);
         completed_.store(0, std::memory_order_release);
         claim_.store(static_cast<std::uint64_t>(job) << 32, std::memory_order_release);

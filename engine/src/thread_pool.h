@@ -11,7 +11,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
-#include <functional>
+#include <type_traits>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -29,9 +29,17 @@ public:
     void resize(int threads);
 
     /// Runs task(chunk) for chunk in [0, chunkCount), on all threads; returns when all are done.
-    void forChunks(int chunkCount, const std::function<void(int)>& task);
+    /// The task is called through a plain function pointer: nothing is allocated per loop.
+    template <class Task>
+    void forChunks(int chunkCount, Task&& task) {
+        using Callable = std::remove_reference_t<Task>;
+        run(chunkCount, [](void* context, int chunk) { (*static_cast<Callable*>(context))(chunk); },
+            const_cast<void*>(static_cast<const void*>(&task)));
+    }
 
 private:
+    using TaskFn = void (*)(void*, int);
+    void run(int chunkCount, TaskFn function, void* context);
     void start(int threads);
     void stop();
     void workerLoop();
@@ -46,7 +54,8 @@ private:
     std::atomic<std::uint64_t> claim_{0};        ///< job << 32 | next chunk index
     std::atomic<int> completed_{0};              ///< chunks of the current job finished
     std::atomic<int> chunkCount_{0};
-    std::atomic<const std::function<void(int)>*> task_{nullptr};
+    std::atomic<TaskFn> taskFunction_{nullptr};
+    std::atomic<void*> taskContext_{nullptr};
     bool quit_ = false;
 };
 

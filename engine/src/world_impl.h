@@ -68,7 +68,7 @@ struct NeighborList {
     // Cell grid and per-chunk build buffers, reused.
     std::vector<std::int32_t> cellStart, cellBody, bodyCell;
     std::vector<std::vector<std::int32_t>> chunkPartners;
-    std::vector<std::int32_t> rowCount;
+    std::vector<std::int32_t> rowCount, fill;
 };
 
 struct World::Impl {
@@ -84,6 +84,7 @@ struct World::Impl {
     std::vector<ChunkSums> chunkSums;
     std::vector<ContactHistory> pendingHistory;  ///< from restoreState, applied at the next rebuild
     bool recordContacts = false;
+    std::vector<double> profileTop, profileScratch;  ///< surface-profile buffers, reused
     /// Flat-wall contact of each grain at the last step, when recording: normal and tangential force, powers.
     std::vector<double> wallNormalForce, wallTangentialForce, wallCollisionalPower, wallFrictionalPower;
     /// Flat-wall contact of each grain: F_n - k_n delta and F_t, for the ledger (0: no contact).
