@@ -8,6 +8,9 @@
 #   cmake -S . -B build-lmp -G Ninja -DCMAKE_BUILD_TYPE=Release -DFURROW_BUILD_TESTS=OFF
 #   cmake --build build-lmp --target furrow_export_lammps furrow_lammps_compare
 #   BUILD=build-lmp STATE=build/bench-cache/paper_plow.state bench/compare_lammps.sh
+# To time a commit rather than a work tree shared with others, build a clean export of it:
+#   git archive C | tar -x -C build-lmp/src && git rev-parse --short C > build-lmp/src/SOURCE_COMMIT
+#   cmake -S build-lmp/src -B build-lmp/clean ... && BUILD=build-lmp/clean bench/compare_lammps.sh
 # and LAMMPS from Debian (not in scripts/install-deps.sh, only this benchmark needs it):
 #   apt-get install -y lammps        # binary: lmp, needs the GRANULAR package (lmp -h)
 # STATE is a furrow state of the paper scene with the plow (furrow_bench writes one to
@@ -40,11 +43,13 @@ echo "date:    $(date -u '+%Y-%m-%d %H:%M:%S UTC')"
 # What the furrow binaries were built from: the build's source folder, a git checkout (commit, and
 # whether engine/ or io/ differ from it) or an export carrying a SOURCE_COMMIT file (git archive).
 SRC=$(sed -n 's/^CMAKE_HOME_DIRECTORY:INTERNAL=//p' "$BUILD/CMakeCache.txt")
-if git -C "$SRC" rev-parse --git-dir >/dev/null 2>&1; then
+if [[ -f $SRC/SOURCE_COMMIT ]]; then
+    source="$(cat "$SRC/SOURCE_COMMIT") (clean export in $SRC)"
+elif [[ $(git -C "$SRC" rev-parse --show-toplevel 2>/dev/null) == "$(cd "$SRC" && pwd -P)" ]]; then
     source="$(git -C "$SRC" rev-parse --short HEAD)$(git -C "$SRC" diff --quiet HEAD -- engine io ||
         echo " + uncommitted engine/io changes: $(git -C "$SRC" diff --stat HEAD -- engine io | tail -1)")"
 else
-    source="$(cat "$SRC/SOURCE_COMMIT" 2>/dev/null || echo unknown) (clean export in $SRC)"
+    source="$SRC (unknown commit)"
 fi
 echo "furrow:  built from $source"
 echo "lammps:  $("$LMP" -h | sed -n 's/^Large-scale Atomic\/Molecular Massively Parallel Simulator - //p') ($(dpkg-query -W -f '${Version}' lammps 2>/dev/null || echo '?'))"
