@@ -70,6 +70,46 @@ if(FURROW_BUILD_HEADLESS)
   target_link_libraries(furrow PRIVATE furrow_engine furrow_io CLI11::CLI11 furrow_warnings)
 endif()
 
+# The renderer (OpenGL 3.3 core, functions loaded at run time, so it links no GL library) and the
+# headless render command (OSMesa, PNG frames, an ffmpeg pipe). Shaders are embedded at build time.
+find_library(FURROW_OSMESA_LIBRARY OSMesa)
+find_path(FURROW_OSMESA_INCLUDE GL/osmesa.h)
+find_path(FURROW_GLCOREARB_INCLUDE GL/glcorearb.h)
+find_path(FURROW_STB_INCLUDE stb_image_write.h PATH_SUFFIXES stb)
+if(FURROW_OSMESA_LIBRARY AND FURROW_OSMESA_INCLUDE AND FURROW_GLCOREARB_INCLUDE AND FURROW_STB_INCLUDE)
+  set(FURROW_RENDER_DEFAULT ON)
+else()
+  set(FURROW_RENDER_DEFAULT OFF)
+endif()
+option(FURROW_BUILD_RENDER "Build the renderer and furrow render (needs libosmesa6-dev, libgl-dev, libstb-dev)" ${FURROW_RENDER_DEFAULT})
+if(FURROW_BUILD_RENDER)
+  if(NOT FURROW_RENDER_DEFAULT)
+    message(FATAL_ERROR "FURROW_BUILD_RENDER needs OSMesa, GL/glcorearb.h and stb_image_write.h (bash scripts/install-deps.sh)")
+  endif()
+  file(GLOB FURROW_SHADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/shaders/*.glsl)
+  add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/shaders.h
+                     COMMAND ${CMAKE_COMMAND} -DSHADER_DIR=${CMAKE_CURRENT_SOURCE_DIR}/shaders
+                             -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/generated/shaders.h -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/embed_shaders.cmake
+                     DEPENDS ${FURROW_SHADERS} ${CMAKE_CURRENT_SOURCE_DIR}/cmake/embed_shaders.cmake
+                     COMMENT "Embedding shaders/*.glsl")
+  add_library(furrow_render app/render/renderer.cpp app/render/snapshot.cpp app/render/gl_loader.cpp
+              ${CMAKE_CURRENT_BINARY_DIR}/generated/shaders.h)
+  target_include_directories(furrow_render PUBLIC app/render PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+  target_include_directories(furrow_render SYSTEM PUBLIC ${FURROW_GLCOREARB_INCLUDE})
+  target_link_libraries(furrow_render PUBLIC furrow_engine PRIVATE furrow_warnings)
+  find_package(CLI11 CONFIG REQUIRED)
+  add_library(furrow_headless app/headless/offscreen_context.cpp app/headless/image_output.cpp
+              app/headless/frame_worker.cpp app/headless/render_command.cpp)
+  target_include_directories(furrow_headless PUBLIC app/headless)
+  target_include_directories(furrow_headless SYSTEM PRIVATE ${FURROW_STB_INCLUDE} ${FURROW_OSMESA_INCLUDE})
+  target_link_libraries(furrow_headless PUBLIC furrow_render furrow_io Threads::Threads
+                        PRIVATE ${FURROW_OSMESA_LIBRARY} CLI11::CLI11 furrow_warnings)
+  if(TARGET furrow)
+    target_link_libraries(furrow PRIVATE furrow_headless)
+    target_compile_definitions(furrow PRIVATE FURROW_HAVE_RENDER)
+  endif()
+endif()
+
 if(FURROW_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages furrow needs to build and test. Run as root.
-# Usage: scripts/install-deps.sh [--all]   (--all also installs what the app/renderer need)
+# Usage: scripts/install-deps.sh [--all]   (--all also installs what the windowed app needs)
 set -euo pipefail
 core=(build-essential cmake ninja-build pkg-config git
       libgtest-dev libgmock-dev libbenchmark-dev
-      libtomlplusplus-dev libcli11-dev)
-extra=(libsdl2-dev libimgui-dev libstb-dev libosmesa6-dev libgl-dev ffmpeg xvfb xauth)
+      libtomlplusplus-dev libcli11-dev
+      libosmesa6-dev libgl-dev libstb-dev ffmpeg)   # the renderer, furrow render and its tests (OSMesa, PNG, H.264)
+extra=(libsdl2-dev libimgui-dev xvfb xauth)
 pkgs=("${core[@]}")
 if [ "${1:-}" = "--all" ]; then pkgs+=("${extra[@]}"); fi
 missing=()

@@ -1,0 +1,131 @@
+// furrow — PNG frames and the ffmpeg pipe (see image_output.h).
+#include "image_output.h"
+
+#include <cerrno>
+#include <csignal>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#define STB_IMAGE_WRITE_IMPLEMENTATION
+#include <stb_image_write.h>
+
+extern char** environ;
+
+namespace furrow::headless {
+
+void writePng(const std::string& path, int width, int height, const std::vector<std::uint8_t>& rgb) {
+    if (!stbi_write_png(path.c_str(), width, height, 3, rgb.data(), width * 3))
+        throw OutputError("cannot write " + path + ": " + std::strerror(errno));
+}
+
+std::string findFfmpeg(const std::string& given) {
+    auto executable = [](const std::string& p) {
+        struct stat info {};
+        return ::stat(p.c_str(), &info) == 0 && S_ISREG(info.st_mode) && ::access(p.c_str(), X_OK) == 0;
+    };
+    if (!given.empty()) return executable(given) ? given : std::string();
+    const char* path = std::getenv("PATH");
+    std::stringstream folders(path ? path : "");
+    std::string folder;
+    while (std::getline(folders, folder, ':')) {
+        if (folder.empty()) continue;
+        const std::string candidate = folder + "/ffmpeg";
+        if (executable(candidate)) return candidate;
+    }
+    return {};
+}
+
+MoviePipe::MoviePipe(const std::string& ffmpeg, const std::string& path, int width, int height, double framesPerSecond,
+                     const std::string& logPath)
+    : path_(path), logPath_(logPath), width_(width), height_(height) {
+    if (width % 2 || height % 2)
+        throw OutputError("a movie needs an even width and height (yuv420p), not " + std::to_string(width) + "x" +
+                          std::to_string(height));
+    // A dead ffmpeg must surface as EPIPE from write(), not kill furrow.
+    std::signal(SIGPIPE, SIG_IGN);
+    int fds[2];
+    if (::pipe(fds) != 0) throw OutputError(std::string("cannot create a pipe to ffmpeg: ") + std::strerror(errno));
+    ::fcntl(fds[1], F_SETFD, FD_CLOEXEC);
+    char size[32], rate[32];
+    std::snprintf(size, sizeof size, "%dx%d", width, height);
+    std::snprintf(rate, sizeof rate, "%.6g", framesPerSecond);
+    std::vector<std::string> args = {ffmpeg, "-hide_banner", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24",
+                                     "-s", size, "-framerate", rate, "-i", "-", "-an", "-c:v", "libx264", "-preset", "veryfast",
+                                     "-crf", "20", "-pix_fmt", "yuv420p", "-movflags", "+faststart", path};
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_adddup2(&actions, fds[0], STDIN_FILENO);
+    posix_spawn_file_actions_addclose(&actions, fds[0]);
+    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+    posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, logPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawnattr_t attributes;
+    posix_spawnattr_init(&attributes);
+    posix_spawnattr_setpgroup(&attributes, 0);
+    sigset_t defaults;
+    sigemptyset(&defaults);
+    sigaddset(&defaults, SIGPIPE);
+    sigaddset(&defaults, SIGINT);
+    sigaddset(&defaults, SIGTERM);
+    posix_spawnattr_setsigdefault(&attributes, &defaults);
+    posix_spawnattr_setflags(&attributes, POSIX_SPAWN_SETPGROUP | POSIX_SPAWN_SETSIGDEF);
+    pid_t pid = -1;
+    const int status = ::posix_spawn(&pid, ffmpeg.c_str(), &actions, &attributes, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&actions);
+    posix_spawnattr_destroy(&attributes);
+    ::close(fds[0]);
+    if (status != 0) {
+        ::close(fds[1]);
+        throw OutputError("cannot start " + ffmpeg + ": " + std::strerror(status));
+    }
+    pid_ = pid;
+    fd_ = fds[1];
+}
+
+MoviePipe::~MoviePipe() {
+    try {
+        finish();
+    } catch (...) {
+    }
+}
+
+void MoviePipe::write(const std::vector<std::uint8_t>& rgb) {
+    if (fd_ < 0) throw OutputError("the movie " + path_ + " is already finished");
+    const size_t bytes = static_cast<size_t>(width_) * static_cast<size_t>(height_) * 3;
+    size_t done = 0;
+    while (done < bytes) {
+        const ssize_t n = ::write(fd_, rgb.data() + done, bytes - done);
+        if (n < 0 && errno == EINTR) continue;  // a signal (SIGINT) arrived: keep the frame whole
+        if (n <= 0) throw OutputError("ffmpeg stopped while writing " + path_ + " (see " + logPath_ + ")");
+        done += static_cast<size_t>(n);
+    }
+    ++frames_;
+}
+
+void MoviePipe::finish() {
+    if (fd_ < 0) return;
+    ::close(fd_);
+    fd_ = -1;
+    int status = 0;
+    while (::waitpid(pid_, &status, 0) < 0 && errno == EINTR) {
+    }
+    pid_ = -1;
+    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+        std::ifstream log(logPath_);
+        std::string first;
+        std::getline(log, first);
+        throw OutputError("ffmpeg failed writing " + path_ + (first.empty() ? "" : ": " + first) + " (see " + logPath_ + ")");
+    }
+}
+
+}  // namespace furrow::headless

@@ -1,0 +1,234 @@
+// The renderer and `furrow render`, run as a program on OSMesa (no display, no GPU): a frame of a
+// small known scene has the requested size, grain pixels in the grain colour at the grains' centres,
+// background elsewhere and the blade where it was placed; a short movie has the requested frames,
+// size and codec (ffprobe); a missing ffmpeg, an unwritable folder and a bad size fail clearly.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <vector>
+
+#include <sys/wait.h>
+
+#define STB_IMAGE_IMPLEMENTATION
+#include <stb_image.h>
+
+#include "colormap.h"
+#include "renderer.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+    int code = -1;
+    std::string out, err;
+};
+
+fs::path scratch(const std::string& name) {
+    const fs::path dir = fs::path(FURROW_TEST_TMP) / ("render_" + name);
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    return dir;
+}
+
+std::string readText(const fs::path& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::ostringstream text;
+    text << in.rdbuf();
+    return text.str();
+}
+
+/// Runs a shell command line (with the furrow binary as $F) and collects its exit code and output.
+Result shell(const std::string& commandLine, const fs::path& dir) {
+    const fs::path out = dir / "stdout.txt", err = dir / "stderr.txt";
+    const std::string command = "F='" + std::string(FURROW_BINARY) + "'; " + commandLine + " > '" + out.string() + "' 2> '" +
+                                err.string() + "'";
+    const int status = std::system(command.c_str());
+    Result result;
+    result.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    result.out = readText(out);
+    result.err = readText(err);
+    return result;
+}
+
+Result furrow(const std::string& arguments, const fs::path& dir) { return shell("\"$F\" " + arguments, dir); }
+
+/// Five grains resting on a frozen floor at known places, a plow to the right of them.
+constexpr double kGrainX[] = {8.0, 10.0, 12.0, 14.0, 16.0};
+constexpr double kGrainY = 1.05, kGrainRadius = 0.5;
+std::string knownScene() {
+    std::ostringstream text;
+    text << "name = \"known\"\n[grains]\npolydispersity = 0.0\n[domain]\nlength = 40.0\nfloor = \"frozen_grains\"\n"
+         << "[plow]\nlength = 6.0\nangle = 45.0\nstart_x = 26.0\ntip_depth = 0.5\nstart_clearance = 1.0\n"
+         << "[run]\ntotal_time = 1.0\n";
+    for (double x : kGrainX) text << "[[grains.list]]\nx = " << x << "\ny = " << kGrainY << "\nradius = " << kGrainRadius << "\n";
+    return text.str();
+}
+
+struct Image {
+    int width = 0, height = 0;
+    std::vector<unsigned char> rgb;
+    const unsigned char* at(int x, int y) const { return &rgb[(static_cast<size_t>(y) * width + x) * 3]; }
+};
+
+Image loadPng(const fs::path& path) {
+    Image image;
+    int channels = 0;
+    unsigned char* data = stbi_load(path.c_str(), &image.width, &image.height, &channels, 3);
+    if (!data) return image;
+    image.rgb.assign(data, data + static_cast<size_t>(image.width) * image.height * 3);
+    stbi_image_free(data);
+    return image;
+}
+
+/// Each channel within tolerance (8-bit) of a [0, 1] colour.
+bool near(const unsigned char* pixel, furrow::render::Rgb color, int tolerance) {
+    const float c[3] = {color.r, color.g, color.b};
+    for (int k = 0; k < 3; ++k)
+        if (std::abs(pixel[k] - static_cast<int>(std::lround(c[k] * 255))) > tolerance) return false;
+    return true;
+}
+
+/// The first data row of frames.csv as column -> value.
+std::map<std::string, double> frameRow(const fs::path& csv, int row) {
+    std::ifstream in(csv);
+    std::string header, line;
+    std::getline(in, header);
+    for (int k = 0; k <= row; ++k) std::getline(in, line);
+    std::map<std::string, double> values;
+    std::stringstream names(header), cells(line);
+    std::string name, cell;
+    while (std::getline(names, name, ',') && std::getline(cells, cell, ',')) values[name] = std::stod(cell);
+    return values;
+}
+
+TEST(Colormap, MatchesPublishedViridisAndMagma) {
+    using furrow::render::ColorMap;
+    using furrow::render::colorAt;
+    // matplotlib's _viridis_data / _magma_data at entries 0, 128 and 255; the degree-6 fits stray most at the ends, by up to 0.02.
+    struct Point {
+        ColorMap map;
+        float t, r, g, b;
+    };
+    const Point points[] = {{ColorMap::viridis, 0.f, 0.267004f, 0.004874f, 0.329415f},
+                            {ColorMap::viridis, 128 / 255.f, 0.128729f, 0.563265f, 0.551229f},
+                            {ColorMap::viridis, 1.f, 0.993248f, 0.906157f, 0.143936f},
+                            {ColorMap::magma, 0.f, 0.001462f, 0.000466f, 0.013866f},
+                            {ColorMap::magma, 1.f, 0.987053f, 0.991438f, 0.749504f}};
+    for (const auto& p : points) {
+        const auto c = colorAt(p.map, p.t);
+        EXPECT_NEAR(c.r, p.r, 0.025) << furrow::render::colorMapName(p.map) << " at " << p.t;
+        EXPECT_NEAR(c.g, p.g, 0.025) << furrow::render::colorMapName(p.map) << " at " << p.t;
+        EXPECT_NEAR(c.b, p.b, 0.025) << furrow::render::colorMapName(p.map) << " at " << p.t;
+    }
+}
+
+TEST(RenderCommand, KnownSceneHasGrainsBackgroundAndPlowWhereExpected) {
+    const fs::path dir = scratch("known");
+    std::ofstream(dir / "known.toml") << knownScene();
+    // A fixed camera: 40 d wide centred on (20, 5), 320 x 180 pixels, so 8 pixels per d.
+    const auto r = furrow("render '" + (dir / "known.toml").string() + "' -o '" + (dir / "frames").string() +
+                              "' --frames 1 --size 320x180 --color-by none --camera 20,5,40 -q",
+                          dir);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const Image image = loadPng(dir / "frames" / "frame_000000.png");
+    ASSERT_EQ(image.width, 320);
+    ASSERT_EQ(image.height, 180);
+    const double cx = 20, cy = 5, pixelsPerD = 320.0 / 40.0;
+    auto px = [&](double x) { return static_cast<int>(std::floor((x - cx) * pixelsPerD + 160)); };
+    auto py = [&](double y) { return static_cast<int>(std::floor(90 - (y - cy) * pixelsPerD)); };
+    const furrow::render::Style style;
+
+    // The grains have not moved (frame 0 is drawn right after the plow is placed).
+    for (double x : kGrainX)
+        EXPECT_TRUE(near(image.at(px(x), py(kGrainY)), style.sand, 3)) << "no grain colour at the grain centred at x = " << x;
+    // Background: between the grains' tops and the blade, and far above everything.
+    for (auto [x, y] : {std::pair{9.0, 4.0}, std::pair{5.0, 12.0}, std::pair{12.0, 10.0}, std::pair{36.0, 1.0}})
+        EXPECT_TRUE(near(image.at(px(x), py(y)), style.background, 3)) << "not background at (" << x << ", " << y << ")";
+    // Just left of the first grain's edge: background, right of it: grain.
+    EXPECT_TRUE(near(image.at(px(kGrainX[0] - kGrainRadius - 0.25), py(kGrainY)), style.background, 3));
+
+    // The blade: white pixels at the tip that frames.csv reports and along the blade, none far from it.
+    const auto row = frameRow(dir / "frames" / "frames.csv", 0);
+    ASSERT_EQ(row.count("plow_tip_x"), 1u);
+    const double tipX = row.at("plow_tip_x"), tipY = row.at("plow_tip_y");
+    EXPECT_NEAR(tipX, 26.0, 1e-9);
+    auto plowNear = [&](double x, double y) {
+        for (int dy = -2; dy <= 2; ++dy)
+            for (int dx = -2; dx <= 2; ++dx)
+                if (near(image.at(px(x) + dx, py(y) + dy), style.plow, 12)) return true;
+        return false;
+    };
+    EXPECT_TRUE(plowNear(tipX, tipY)) << "no blade pixel at the tip (" << tipX << ", " << tipY << ")";
+    // Along the blade (length 6 at 45 degrees) in one of the two directions it may lean.
+    const double along = 3.0 / std::sqrt(2.0);
+    EXPECT_TRUE(plowNear(tipX + along, tipY + along) || plowNear(tipX - along, tipY + along)) << "no blade pixel halfway up";
+    EXPECT_FALSE(plowNear(tipX, tipY + 4.5)) << "blade pixels straight above the tip (the blade is inclined)";
+    EXPECT_FALSE(plowNear(tipX + 3, tipY - 2)) << "blade pixels below the tip";
+}
+
+TEST(RenderCommand, MovieHasRequestedFramesSizeAndCodec) {
+    const fs::path dir = scratch("movie");
+    std::ofstream(dir / "known.toml") << knownScene();
+    const fs::path movie = dir / "known.mp4";
+    const auto r = furrow("render '" + (dir / "known.toml").string() + "' -o '" + (dir / "frames").string() +
+                              "' --frames 7 --every 20 --size 320x240 --movie '" + movie.string() + "' -q",
+                          dir);
+    ASSERT_EQ(r.code, 0) << r.err;
+    ASSERT_TRUE(fs::exists(movie));
+    EXPECT_TRUE(fs::exists(dir / "frames" / "frame_000006.png"));
+    const auto probe = shell("ffprobe -v error -select_streams v:0 -count_frames -show_entries "
+                             "stream=codec_name,width,height,pix_fmt,nb_read_frames -of default=noprint_wrappers=1 '" +
+                                 movie.string() + "'",
+                             dir);
+    ASSERT_EQ(probe.code, 0) << probe.err;
+    EXPECT_NE(probe.out.find("codec_name=h264"), std::string::npos) << probe.out;
+    EXPECT_NE(probe.out.find("width=320"), std::string::npos) << probe.out;
+    EXPECT_NE(probe.out.find("height=240"), std::string::npos) << probe.out;
+    EXPECT_NE(probe.out.find("pix_fmt=yuv420p"), std::string::npos) << probe.out;
+    EXPECT_NE(probe.out.find("nb_read_frames=7"), std::string::npos) << probe.out;
+}
+
+TEST(RenderCommand, RefusesMissingFfmpegUnwritableFolderAndBadSize) {
+    const fs::path dir = scratch("errors");
+    std::string scene = (dir / "known.toml").string();
+    scene = "'" + scene + "'";  // (two statements: GCC 12 warns falsely, -Wrestrict, on the one-line form)
+    std::ofstream(dir / "known.toml") << knownScene();
+
+    // ffmpeg neither on PATH nor where --ffmpeg says: refused before anything is simulated.
+    auto r = shell("env PATH=/nonexistent \"$F\" render " + scene + " -o '" + (dir / "a").string() + "' --frames 1 --movie '" +
+                       (dir / "a.mp4").string() + "'",
+                   dir);
+    EXPECT_NE(r.code, 0);
+    EXPECT_NE(r.err.find("ffmpeg"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("PATH"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir / "a.mp4"));
+    r = furrow("render " + scene + " -o '" + (dir / "b").string() + "' --frames 1 --movie x.mp4 --ffmpeg /nonexistent/ffmpeg", dir);
+    EXPECT_NE(r.code, 0);
+    EXPECT_NE(r.err.find("/nonexistent/ffmpeg"), std::string::npos) << r.err;
+
+    // An output folder that cannot be created (a file stands in the way).
+    std::ofstream(dir / "file") << "x";
+    r = furrow("render " + scene + " -o '" + (dir / "file" / "frames").string() + "' --frames 1", dir);
+    EXPECT_NE(r.code, 0);
+    EXPECT_NE(r.err.find("output folder"), std::string::npos) << r.err;
+
+    // Bad size strings.
+    for (const char* size : {"1280", "1280x", "x720", "12x720", "1280x720x3", "big"}) {
+        r = furrow("render " + scene + " -o '" + (dir / "c").string() + "' --frames 1 --size " + size, dir);
+        EXPECT_EQ(r.code, 1) << size;
+        EXPECT_NE(r.err.find("--size"), std::string::npos) << size << ": " << r.err;
+    }
+    EXPECT_FALSE(fs::exists(dir / "c" / "frame_000000.png"));
+    // An odd size is fine for frames but not for an H.264 yuv420p movie.
+    r = furrow("render " + scene + " -o '" + (dir / "d").string() + "' --frames 1 --size 321x180 --movie '" + (dir / "d.mp4").string() + "'", dir);
+    EXPECT_EQ(r.code, 1);
+    EXPECT_NE(r.err.find("even"), std::string::npos) << r.err;
+}
+
+}  // namespace
