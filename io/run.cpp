@@ -564,7 +564,7 @@ State latticeBed(const SceneParams& s) {
         }
         return static_cast<int>(radii.size());
     };
-    const double pitch = 1 + p;
+    const double pitch = 1 + p / 2;  // rows of mean grains within the list skin of each other; the largest overlap a little
     if (s.domain.floor == FloorKind::frozenGrains) state.floorCount = row(0.5 * (1 + p) - 0.5, 1 << 30);
     std::vector<double> fx(x), fy(y), fr(r);
     x.clear(), y.clear(), r.clear();

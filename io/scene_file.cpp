@@ -161,7 +161,7 @@ void mergeTable(toml::table& dst, toml::table& src) {
             mergeTable(*existing->as_table(), *node.as_table());
             continue;
         }
-        node.visit([&, k = std::string(key.str())](auto&& value) { dst.insert_or_assign(k, std::move(value)); });
+        node.visit([&, k = toml::key(key)](auto&& value) { dst.insert_or_assign(k, std::move(value)); });
     }
 }
 

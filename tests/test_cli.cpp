@@ -1,5 +1,6 @@
 // The furrow command line, run as a program: bad input (clear error, non-zero exit, no output),
-// a tiny run end to end with every output, resume after a crash (bit-identical), SIGINT.
+// a tiny run end to end with every output, resume after a crash and after SIGINT (bit-identical),
+// coarse-grained fields ([fields]) and their resume, --set overrides.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -12,6 +13,7 @@
 #include <regex>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -191,8 +193,11 @@ TEST(Cli, InfoDescribesTheScene) {
     const auto result = furrow(std::string("info '") + FURROW_SOURCE_DIR + "/assets/scenes/paper.toml'", dir);
     ASSERT_EQ(result.code, 0) << result.err;
     for (const char* expected : {"20000", "tau", "eta", "grain-grain", "grain-plow", "grain-floor", "dt/tau", "margin",
-                                 "steps", "wall time"})
+                                 "steps", "wall time", "measured: 200 steps", "fields", "100 x 60 cells"})
         EXPECT_NE(result.out.find(expected), std::string::npos) << expected << "\n" << result.out;
+    const auto fixed = furrow(std::string("info --no-calibrate '") + FURROW_SOURCE_DIR + "/assets/scenes/paper.toml'", dir);
+    ASSERT_EQ(fixed.code, 0) << fixed.err;
+    EXPECT_NE(fixed.out.find("assumed (--no-calibrate)"), std::string::npos) << fixed.out;
 }
 
 TEST(Cli, TinyRunWritesEveryOutput) {
@@ -270,10 +275,12 @@ TEST(Cli, ResumeAfterACrashIsBitIdentical) {
     EXPECT_EQ(furrow("run --resume '" + (dir / "crashed").string() + "' -q", dir).code, 1);
 }
 
-TEST(Cli, SigintWritesACheckpointAndTheRunResumes) {
+TEST(Cli, SigintWritesACheckpointAndTheRunResumesBitIdentically) {
     const auto dir = scratch("sigint");
-    writeText(dir / "s.toml", tinyScene(20.0, tinyBed()));
+    writeText(dir / "s.toml", tinyScene(6.0, tinyBed()));
     const fs::path out = dir / "out";
+    const auto straight = furrow("run '" + (dir / "s.toml").string() + "' -o '" + (dir / "straight").string() + "' -q", dir);
+    ASSERT_EQ(straight.code, 0) << straight.err;
     const pid_t pid = ::fork();
     ASSERT_GE(pid, 0);
     if (pid == 0) {
@@ -295,7 +302,119 @@ TEST(Cli, SigintWritesACheckpointAndTheRunResumes) {
     EXPECT_EQ(series.back(), '\n');  // flushed whole rows
     const auto resumed = furrow("run --resume '" + out.string() + "' -q", dir);
     EXPECT_EQ(resumed.code, 0) << resumed.err;
-    EXPECT_TRUE(fs::exists(out / "summary.json"));
+    ASSERT_TRUE(fs::exists(out / "summary.json"));
+    // The SIGINT checkpoint is at an arbitrary step, yet the resumed run is the uninterrupted one.
+    const std::string a = readText(dir / "straight" / "summary.json"), b = readText(out / "summary.json");
+    EXPECT_FALSE(jsonString(a, "state_hash").empty());
+    EXPECT_EQ(jsonString(a, "state_hash"), jsonString(b, "state_hash"));
+    EXPECT_TRUE(readText(dir / "straight" / "timeseries.csv") == readText(out / "timeseries.csv"));
+}
+
+/// The [fields] section of the tiny scene: plow frame around the tip, a sample every 50 steps.
+const char* kTinyFields = "[fields]\nx_min = -3.0\nx_max = 6.0\ny_min = -3.0\ny_max = 3.0\nwidth = 0.5\nsample_interval = 50\n";
+
+/// fields.csv as rows of numbers (header checked).
+std::vector<std::vector<double>> readFieldsCsv(const fs::path& path) {
+    std::istringstream in(readText(path));
+    std::string line;
+    std::getline(in, line);
+    EXPECT_EQ(line, "x,y,phi,vx,vy,shear_rate,pressure,sigma_xx,sigma_xy,sigma_yy,collisional_power,frictional_power,samples");
+    std::vector<std::vector<double>> rows;
+    while (std::getline(in, line)) {
+        std::vector<double> row;
+        std::istringstream cells(line);
+        for (std::string cell; std::getline(cells, cell, ',');) row.push_back(std::stod(cell));
+        rows.push_back(row);
+    }
+    return rows;
+}
+
+TEST(Cli, FieldsAreWrittenAndDoNotChangeTheRun) {
+    const auto dir = scratch("fields");
+    writeText(dir / "s.toml", tinyScene(4.0, tinyBed(), kTinyFields));
+    const auto with = furrow("run '" + (dir / "s.toml").string() + "' -o '" + (dir / "with").string() + "' -q", dir);
+    ASSERT_EQ(with.code, 0) << with.err;
+    const auto without = furrow("run '" + (dir / "s.toml").string() + "' -o '" + (dir / "without").string() +
+                                    "' -q --set fields.enabled=false",
+                                dir);
+    ASSERT_EQ(without.code, 0) << without.err;
+    EXPECT_FALSE(fs::exists(dir / "without" / "fields.csv"));
+    const std::string summary = readText(dir / "with" / "summary.json");
+    // Recording the contacts' powers for the sampled steps leaves the trajectory bit for bit.
+    EXPECT_EQ(jsonString(summary, "state_hash"), jsonString(readText(dir / "without" / "summary.json"), "state_hash"));
+    EXPECT_NE(summary.find("\"fields\": {\"csv\": \"fields.csv\", \"vti\": \"fields.vti\""), std::string::npos) << summary;
+    EXPECT_NE(summary.find("\"nx\": 18, \"ny\": 12"), std::string::npos) << summary;
+    std::smatch match;
+    ASSERT_TRUE(std::regex_search(summary, match, std::regex("\"samples\": ([0-9]+), \"blocks_used\"")));
+    const int samples = std::stoi(match[1]);
+    EXPECT_GT(samples, 50);  // the steady window after the plow reaches its depth (t ~ 2 of 4, 90 samples)
+
+    const auto rows = readFieldsCsv(dir / "with" / "fields.csv");
+    ASSERT_EQ(rows.size(), 18u * 12u);
+    double maxPhi = 0, dissipation = 0, minVx = 0;
+    for (const auto& row : rows) {
+        ASSERT_EQ(row.size(), 13u);
+        for (double v : row) ASSERT_TRUE(std::isfinite(v));
+        EXPECT_EQ(row[12], samples);
+        maxPhi = std::max(maxPhi, row[2]);
+        minVx = std::min(minVx, row[3]);
+        dissipation += row[10] + row[11];
+    }
+    EXPECT_GT(maxPhi, 0.6);  // the bed under and ahead of the tip
+    EXPECT_LT(maxPhi, 1.0);
+    EXPECT_LT(minVx, -1.0);  // the bed streams past the plow at -v in the plow frame
+    EXPECT_GT(dissipation, 0.0);  // the contacts' powers were recorded for the sampled steps
+    const std::string vti = readText(dir / "with" / "fields.vti");
+    for (const char* name : {"WholeExtent=\"0 18 0 12 0 0\"", "Name=\"phi\"", "Name=\"velocity\"", "Name=\"shear_rate\"",
+                             "Name=\"pressure\"", "Name=\"frictional_power\"", "</VTKFile>"})
+        EXPECT_NE(vti.find(name), std::string::npos) << name;
+}
+
+TEST(Cli, FieldsSurviveAResume) {
+    const auto dir = scratch("fields_resume");
+    writeText(dir / "s.toml", tinyScene(4.0, tinyBed(), kTinyFields));
+    const std::string scene = "'" + (dir / "s.toml").string() + "'";
+    ASSERT_EQ(furrow("run " + scene + " -o '" + (dir / "straight").string() + "' -q", dir).code, 0);
+    // Crash at step 15000: the last checkpoint (with fields.state) is at 14000, inside the field samples.
+    ASSERT_EQ(furrow("run " + scene + " -o '" + (dir / "crashed").string() + "' -q --crash-at-step 15000", dir).code, 99);
+    EXPECT_TRUE(fs::exists(dir / "crashed" / "fields.state"));
+    const auto resumed = furrow("run --resume '" + (dir / "crashed").string() + "' -q", dir);
+    ASSERT_EQ(resumed.code, 0) << resumed.err;
+    const std::string a = readText(dir / "straight" / "summary.json"), b = readText(dir / "crashed" / "summary.json");
+    EXPECT_EQ(jsonString(a, "state_hash"), jsonString(b, "state_hash"));
+    // The same samples, the same averages (to rounding: a block split at the checkpoint is recombined).
+    const auto x = readFieldsCsv(dir / "straight" / "fields.csv"), y = readFieldsCsv(dir / "crashed" / "fields.csv");
+    ASSERT_EQ(x.size(), y.size());
+    for (size_t r = 0; r < x.size(); ++r)
+        for (size_t c = 0; c < x[r].size(); ++c)
+            ASSERT_NEAR(x[r][c], y[r][c], 1e-9 * (1 + std::fabs(x[r][c]))) << "row " << r << " column " << c;
+}
+
+TEST(Cli, SetOverridesAreCheckedLikeTheFile) {
+    const auto dir = scratch("set");
+    writeText(dir / "s.toml", tinyScene(2.0, tinyBed()));
+    const std::string scene = "'" + (dir / "s.toml").string() + "'";
+    auto run = [&](const std::string& extra) { return furrow("run " + scene + " -o '" + (dir / "out").string() + "' -q " + extra, dir); };
+    auto refused = [&](const std::string& extra, const std::string& expected) {
+        const auto result = run(extra);
+        EXPECT_EQ(result.code, 1) << extra;
+        EXPECT_EQ(countLines(result.err), 1) << result.err;
+        EXPECT_NE(result.err.find(expected), std::string::npos) << result.err;
+        EXPECT_FALSE(fs::exists(dir / "out"));
+    };
+    refused("--set run.totl_time=1", "--set run.totl_time=1: unknown key run.totl_time; did you mean run.total_time?");
+    refused("--set plow.angle=steep", "plow.angle must be a number, not a string");
+    refused("--set material.stiffness=-1", "--set material.stiffness");
+    refused("--set fields.frame=lagrange", "did you mean");
+    refused("--set fields.x_max=40", "wider than domain.length");
+    refused("--set total_time", "expected KEY=VALUE");
+    const auto ok = run("--set run.total_time=0.5 --set fields.frame=lab --set fields.x_min=0 --set fields.x_max=12");
+    ASSERT_EQ(ok.code, 0) << ok.err;
+    const std::string asRun = readText(dir / "out" / "scene.toml");
+    EXPECT_NE(asRun.find("total_time = 0.5"), std::string::npos) << asRun;
+    EXPECT_NE(asRun.find("frame = 'lab'"), std::string::npos) << asRun;
+    EXPECT_TRUE(fs::exists(dir / "out" / "fields.vti"));
+    EXPECT_EQ(furrow("run --resume '" + (dir / "out").string() + "' --set run.total_time=9", dir).code, 1);
 }
 
 }  // namespace

@@ -267,6 +267,81 @@ TEST(SceneFile, ShippedScenesParseAndCheck) {
     EXPECT_EQ(paper.params.plow.speed, 4);
     // The binary embeds the default scene verbatim.
     EXPECT_EQ(std::string(defaultSceneText()), readText(dir / "default.toml"));
+    // The paper's scene writes the Fig. 7 fields around the mound, in the plow frame, from the steady state.
+    EXPECT_TRUE(paper.run.fields.enabled);
+    EXPECT_EQ(paper.run.fields.frame, CoarseGrainFrame::plow);
+    EXPECT_EQ(paper.run.fields.xMin, -10);
+    EXPECT_EQ(paper.run.fields.xMax, 40);
+    EXPECT_FALSE(paper.run.fields.start.has_value());
+    EXPECT_TRUE(loadSceneFile((dir / "default.toml").string()).run.fields.enabled);
+}
+
+TEST(SceneFile, FieldsSectionParsesChecksAndRoundTrips) {
+    const std::string text = "[fields]\nframe = \"lab\"\nkernel = \"lucy\"\nwidth = 2.0\ncell_size = 0.25\nx_min = 5\n"
+                             "x_max = 25\ny_min = 0\ny_max = 10\nsample_interval = 300\nstart = 12.5\n";
+    const Scene scene = parseScene(text, "test.toml");
+    const auto& f = scene.run.fields;
+    EXPECT_TRUE(f.enabled);  // a [fields] section turns them on
+    EXPECT_EQ(f.frame, CoarseGrainFrame::lab);
+    EXPECT_EQ(f.kernel, CoarseGrainKernel::lucy);
+    EXPECT_EQ(f.width, 2.0);
+    EXPECT_EQ(f.sampleInterval, 300);
+    ASSERT_TRUE(f.start.has_value());
+    EXPECT_EQ(*f.start, 12.5);
+    const auto grid = fieldGrid(f, 7.0);
+    EXPECT_EQ(grid.nx, 80);
+    EXPECT_EQ(grid.ny, 40);
+    EXPECT_EQ(grid.originX, 5.0);
+    EXPECT_EQ(grid.originY, 0.0);  // lab frame: absolute
+    EXPECT_EQ(fieldGrid(parseScene("[fields]\ny_min = -4\n", "t").run.fields, 7.0).originY, 3.0);  // plow: from the tip
+    const Scene again = parseScene(sceneToToml(scene), "again.toml");
+    EXPECT_EQ(again.run.fields.kernel, CoarseGrainKernel::lucy);
+    EXPECT_EQ(again.run.fields.xMax, 25.0);
+    EXPECT_EQ(*again.run.fields.start, 12.5);
+    EXPECT_FALSE(parseScene("[fields]\nenabled = false\n", "t").run.fields.enabled);
+    EXPECT_FALSE(parseScene("", "t").run.fields.enabled);
+    EXPECT_FALSE(parseScene("[fields]\nstart = \"steady\"\n", "t").run.fields.start.has_value());
+
+    auto expect = [](const std::string& bad, const std::string& part) {
+        const auto message = errorOf(bad, false);
+        EXPECT_NE(message.find(part), std::string::npos) << bad << " -> " << message;
+    };
+    expect("[fields]\nwidht = 1\n", "test.toml:2: unknown key fields.widht; did you mean fields.width?");
+    expect("[fields]\nframe = \"plough\"\n", "did you mean \"plow\"?");
+    expect("[fields]\nkernel = \"gauss\"\n", "did you mean \"gaussian\"?");
+    expect("[fields]\nwidth = 0\n", "test.toml:2: fields.width = 0");
+    expect("[fields]\nx_min = 5\nx_max = 5\n", "test.toml:3: fields.x_max must be larger than fields.x_min");
+    expect("[fields]\nx_max = 100\n", "wider than domain.length");
+    expect("[domain]\nlength = 10\n[fields]\nx_min = 0\nx_max = 10\nwidth = 2\n", "must be below domain.length / 2");
+    expect("[plow]\nenabled = false\n[fields]\n", "needs a plow");
+    expect("[fields]\nstart = \"soon\"\n", "must be a time or \"steady\"");
+    expect("[fields]\nsample_interval = 0\n", "at least 1 step");
+}
+
+TEST(SceneFile, OverridesApplyOverTheFileAndAreChecked) {
+    const std::string text = "[plow]\nangle = 45.0\n[run]\ntotal_time = 60\n";
+    const Scene scene = parseScene(text, "test.toml", ".", {"run.total_time=5", "plow.angle = 30", "fields.frame=lab",
+                                                             "domain.floor=flat_wall", "name=\"renamed\""});
+    EXPECT_EQ(scene.run.totalTime, 5.0);
+    EXPECT_EQ(scene.params.plow.angleOfAttack, 30.0);
+    EXPECT_EQ(scene.params.domain.floor, FloorKind::flatWall);  // a bare word is a string
+    EXPECT_TRUE(scene.run.fields.enabled);
+    EXPECT_EQ(scene.run.fields.frame, CoarseGrainFrame::lab);
+    EXPECT_EQ(scene.params.name, "renamed");
+    auto error = [&](const std::string& item) {
+        try {
+            checkScene(parseScene(text, "test.toml", ".", {item}), false);
+        } catch (const SceneFileError& e) {
+            return std::string(e.what());
+        }
+        return std::string();
+    };
+    EXPECT_EQ(error("plow.angel=30"), "test.toml: --set plow.angel=30: unknown key plow.angel; did you mean plow.angle?");
+    EXPECT_EQ(error("run.total_time=\"long\""), "test.toml: --set run.total_time=\"long\": run.total_time must be a number, not a string");
+    EXPECT_NE(error("material.friction=-1").find("test.toml: --set material.friction: material.friction = -1"), std::string::npos)
+        << error("material.friction=-1");
+    EXPECT_NE(error("=3").find("expected KEY=VALUE"), std::string::npos);
+    EXPECT_NE(error("run..x=3").find("--set run..x=3"), std::string::npos) << error("run..x=3");
 }
 
 TEST(Outputs, FftMatchesTheDefinition) {
