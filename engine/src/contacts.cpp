@@ -152,7 +152,7 @@ void vectorPairs(const PairKernel& kernel, std::int32_t begin, std::int32_t end,
     const __m256d zero = _mm256_setzero_pd(), half = _mm256_set1_pd(0.5), one = _mm256_set1_pd(1.0);
     const __m256d length = _mm256_set1_pd(k.length), invLength = _mm256_set1_pd(k.invLength);
     const __m256d fourK = _mm256_set1_pd(k.fourK), quarterEta = _mm256_set1_pd(k.quarterEta);
-    const __m256d mu = _mm256_set1_pd(k.mu), minusGamma = _mm256_set1_pd(-k.gammaT), four = _mm256_set1_pd(4.0);
+    const __m256d mu = _mm256_set1_pd(k.mu), minusGamma = _mm256_set1_pd(-k.gammaT), quarter = _mm256_set1_pd(0.25);
     const __m256d signMask = _mm256_set1_pd(-0.0);
     const __m128i firstPlow = _mm_set1_epi32(k.firstPlow);
     __m256d elastic = zero, injected = zero, maxOverlap = zero;
@@ -181,7 +181,8 @@ void vectorPairs(const PairKernel& kernel, std::int32_t begin, std::int32_t end,
         const __m256d invDistance = _mm256_div_pd(one, distance);
         const __m256d nx = _mm256_mul_pd(dx, invDistance), ny = _mm256_mul_pd(dy, invDistance);
         const __m256d delta = _mm256_sub_pd(touch, distance);
-        const __m256d invReduced = _mm256_add_pd(gather(k.invR, i), gather(k.invR, j));
+        const __m256d invRi = gather(k.invR, i), invRj = gather(k.invR, j);
+        const __m256d invReduced = _mm256_add_pd(invRi, invRj);
         const __m256d kn = _mm256_div_pd(fourK, invReduced);
         const __m256d cn = _mm256_mul_pd(quarterEta, invReduced);
         const __m256d vxj = gather(k.vx, j), vyj = gather(k.vy, j);
@@ -211,8 +212,9 @@ void vectorPairs(const PairKernel& kernel, std::int32_t begin, std::int32_t end,
         const __m256d plow = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_cmpgt_epi32(j, _mm_sub_epi32(firstPlow, _mm_set1_epi32(1)))));
         const __m256d power = _mm256_add_pd(_mm256_mul_pd(forceX, vxj), _mm256_mul_pd(forceY, vyj));
         injected = _mm256_add_pd(injected, _mm256_and_pd(_mm256_and_pd(plow, inContact), power));
-        const __m256d reference = _mm256_min_pd(ri, _mm256_blendv_pd(rj, _mm256_mul_pd(four, rj), plow));
-        maxOverlap = _mm256_max_pd(maxOverlap, _mm256_div_pd(delta, reference));
+        // delta / min(r_i, r_j or 4 r_j) = delta * max(1/r_i, 1/r_j or 1/(4 r_j)): no division.
+        const __m256d invReference = _mm256_max_pd(invRi, _mm256_blendv_pd(invRj, _mm256_mul_pd(quarter, invRj), plow));
+        maxOverlap = _mm256_max_pd(maxOverlap, _mm256_mul_pd(delta, invReference));
     }
     alignas(32) double lane[4];
     auto reduce = [&](__m256d v) {
