@@ -7,6 +7,7 @@ add_executable(furrow_tests
   test_collision.cpp
   test_wall_friction.cpp
   test_energy_ledger.cpp
+  test_live_controls.cpp
   test_periodic.cpp
   test_determinism.cpp
   test_blowup_guard.cpp

@@ -35,12 +35,51 @@ void World::Impl::movePlow() {
     const double dt = model.timeStep;
     plow.tipX += plow.velocityX * dt;
     plow.tipY += plow.velocityY * dt;
-    if (plow.phase == PlowPhase::lowering && plow.tipY <= plow.targetTipY) {
+    // Moving towards the target height (down while lowering, up after a shallower target was set).
+    const bool arrived = plow.velocityY < 0 ? plow.tipY <= plow.targetTipY : plow.tipY >= plow.targetTipY;
+    if (plow.phase == PlowPhase::lowering && arrived) {
         plow.tipY = plow.targetTipY;
         plow.velocityY = 0.0;
         plow.phase = PlowPhase::holding;
     }
     updatePlowDisks();
+}
+
+void World::setPlowSpeed(double speed) {
+    auto& impl = *impl_;
+    SceneParams scene = impl.model.scene;
+    scene.plow.speed = speed;
+    validateScene(scene);
+    impl.model.scene.plow.speed = speed;
+    impl.state.plow.velocityX = speed;
+    impl.updatePlowDisks();
+}
+
+void World::setTipDepth(double depth) {
+    auto& impl = *impl_;
+    SceneParams scene = impl.model.scene;
+    scene.plow.tipDepth = depth;
+    validateScene(scene);
+    impl.model.scene.plow.tipDepth = depth;
+    auto& plow = impl.state.plow;
+    plow.targetTipY = impl.state.bedSurfaceHeight - depth;
+    if (impl.state.plowDiskCount == 0 || plow.tipY == plow.targetTipY) return;
+    // Move there at the lowering speed, down or up, then hold.
+    plow.phase = PlowPhase::lowering;
+    plow.velocityY = plow.targetTipY < plow.tipY ? -scene.plow.loweringSpeed : scene.plow.loweringSpeed;
+    impl.updatePlowDisks();
+}
+
+void World::setAngleOfAttack(double degrees) {
+    auto& impl = *impl_;
+    SceneParams scene = impl.model.scene;
+    scene.plow.angleOfAttack = degrees;
+    validateScene(scene);
+    impl.model.scene.plow.angleOfAttack = degrees;
+    // The blade turns about its tip at once; grains it lands on are pushed out by the contact law
+    // (the blow-up guard stops the run if that is too violent: turn in small steps).
+    impl.updatePlowDisks();
+    impl.list.valid = false;
 }
 
 void World::placePlow() {

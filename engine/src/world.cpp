@@ -180,6 +180,20 @@ void World::requestRebuild() {
     impl_->list.valid = false;
     impl_->list.builds = 0;
 }
+void World::setMaterial(const MaterialParams& material) {
+    auto& impl = *impl_;
+    SceneParams scene = impl.model.scene;
+    scene.material = material;
+    impl.model = makeModel(scene);  // eta, tau, dt and the stability limit follow; throws if invalid
+}
+
+void World::setTimeStepOverTau(double timeStepOverTau) {
+    auto& impl = *impl_;
+    SceneParams scene = impl.model.scene;
+    scene.numerics.timeStepOverTau = timeStepOverTau;
+    impl.model = makeModel(scene);
+}
+
 void World::setThreads(int threads) {
     impl_->pool.resize(std::max(1, threads));
     impl_->model.scene.numerics.threads = impl_->pool.threads();

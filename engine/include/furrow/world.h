@@ -129,6 +129,20 @@ public:
     /// Changes the worker thread count (results do not depend on it).
     void setThreads(int threads);
 
+    // Live changes, applied from the next step (the app's controls). Each validates like the scene
+    // file and throws ParameterError on a bad value, leaving everything as it was.
+    /// Horizontal plow speed v (unit: sqrt(g d)).
+    void setPlowSpeed(double speed);
+    /// Target tip depth below the bed surface (unit: d); the plow moves there at the lowering speed.
+    void setTipDepth(double depth);
+    /// Angle of attack (unit: degrees, 0 < alpha < 180); the blade turns about its tip at once.
+    void setAngleOfAttack(double degrees);
+    /// Contact law (friction, damping, stiffness, tangential model). The bed is kept: a new stiffness
+    /// changes tau and so dt; a model switch starts spring histories from zero.
+    void setMaterial(const MaterialParams& material);
+    /// dt / tau (dimensionless); may be past the stability limit (the guard watches).
+    void setTimeStepOverTau(double timeStepOverTau);
+
     /// Makes the following steps store each contact's dissipated powers (a little slower).
     void setContactRecording(bool on);
     /// Calls visit for every contact of the last step, grains in index order. Powers are zero unless
