@@ -8,6 +8,8 @@
 //   checkpoint.state  the latest checkpoint (saveState, atomic)
 //   snapshots/particles_STEP.vtp   VTK polydata for ParaView, and particles.pvd listing them
 //   spectra.csv       power spectra of lift and drag (at the end)
+//   fields.csv, fields.vti   time-averaged coarse-grained fields ([fields]; io/field_output.h), at the end
+//   fields.state      the field sample blocks at the latest checkpoint (same step as checkpoint.state)
 //   summary.json      steady-state means and errors, ...: written last; its presence marks a complete run
 //   error.txt         why the run stopped, if it blew up
 // Every file but the appended time series is written to NAME.partial and renamed.
