@@ -1,0 +1,460 @@
+// furrow — the app's simulation thread: commands at step boundaries, frames through a triple buffer.
+#include "sim_worker.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <memory>
+#include <utility>
+
+#include "furrow/coarse_grain.h"
+
+namespace furrow::app {
+
+// ---- CommandQueue -------------------------------------------------------------------------------
+
+void CommandQueue::push(Command command) {
+    {
+        std::lock_guard lock(mutex_);
+        pending_.push_back(std::move(command));
+        woken_ = true;
+    }
+    changed_.notify_one();
+}
+
+void CommandQueue::drain(std::vector<Command>& out) {
+    out.clear();
+    std::lock_guard lock(mutex_);
+    out.swap(pending_);
+    woken_ = false;
+}
+
+bool CommandQueue::waitFor(double seconds) {
+    std::unique_lock lock(mutex_);
+    changed_.wait_for(lock, std::chrono::duration<double>(seconds), [&] { return woken_; });
+    return !pending_.empty();
+}
+
+void CommandQueue::notify() {
+    {
+        std::lock_guard lock(mutex_);
+        woken_ = true;
+    }
+    changed_.notify_one();
+}
+
+// ---- SampleHistory ------------------------------------------------------------------------------
+
+void SampleHistory::add(const Observables& o, bool plowAtDepth) {
+    if (taken++ % stride != 0) return;
+    time.push_back(o.time);
+    lift.push_back(o.liftForce);
+    drag.push_back(o.dragForce);
+    plowedMass.push_back(o.plowedMassArea);
+    energyResidual.push_back(o.energyResidual);
+    atDepth.push_back(plowAtDepth ? 1 : 0);
+    if (time.size() < kCapacity) return;
+    // Full: keep every other sample and take half as many from now on.
+    auto halve = [](auto& v) {
+        for (std::size_t i = 0; 2 * i < v.size(); ++i) v[i] = v[2 * i];
+        v.resize((v.size() + 1) / 2);
+    };
+    halve(time), halve(lift), halve(drag), halve(plowedMass), halve(energyResidual), halve(atDepth);
+    // The last kept sample is now the one stride offers before the newest: the next one to keep comes
+    // stride offers after the newest, i.e. 2 stride after the last kept one.
+    taken = stride + 1;
+    stride *= 2;
+}
+
+void SampleHistory::clear() {
+    time.clear(), lift.clear(), drag.clear(), plowedMass.clear(), energyResidual.clear(), atDepth.clear();
+    stride = 1;
+    taken = 0;
+}
+
+// ---- the worker's state (worker thread only) ----------------------------------------------------
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double secondsSince(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+/// Thrown from the preparation progress callback to abandon a preparation when the app closes.
+struct Abandon {};
+
+/// Largest blade rotation per step chunk: the blade turns gradually so the grains it sweeps are
+/// pushed aside by the contact law instead of being overlapped at once (unit: degrees per sqrt(d / g)).
+constexpr double kTurnRate = 20.0;
+}  // namespace
+
+struct SimWorker::Engine {
+    SimWorkerSettings settings;
+    TripleBuffer<SimFrame>& frames;
+    std::atomic<bool>& quit;
+
+    SceneParams scene;                 ///< what the world runs (live changes included)
+    std::unique_ptr<World> world;
+    std::optional<State> preparedBed;  ///< the bed before the plow was placed (Reset)
+    SampleHistory history;
+    SimStatus status;
+    ViewRequest view;
+    std::uint64_t sequence = 0;
+
+    bool paused = false;
+    std::int64_t pendingSteps = 0;     ///< Step command: steps still to take before pausing
+    double speedLimit = 0;
+    int threads = 1;
+    PlowControls plowTarget;
+    std::optional<double> raiseTo;     ///< tip height the plow is being raised to (unit: d)
+
+    // Throughput and throttling.
+    Clock::time_point rateStart = Clock::now();
+    std::int64_t rateSteps = 0;
+    Clock::time_point throttleStart = Clock::now();
+    double throttleSimStart = 0;
+    Clock::time_point lastPublish = Clock::now() - std::chrono::hours(1);
+    bool dirty = true;
+
+    // Fields for the heatmap and streamlines (plow frame), averaged over a few samples.
+    std::optional<CoarseGrainer> grainer;
+    std::optional<CoarseGrainFields> fields;
+    static constexpr std::int64_t kFieldInterval = 250;  ///< steps between field samples
+    static constexpr std::int64_t kFieldSamples = 12;     ///< samples per averaged field
+
+    Engine(SimWorkerSettings s, TripleBuffer<SimFrame>& f, std::atomic<bool>& q)
+        : settings(std::move(s)), frames(f), quit(q) {
+        paused = settings.startPaused;
+        view = settings.view;
+        threads = settings.threads > 0 ? settings.threads : settings.scene.numerics.threads;
+    }
+
+    // ---- building worlds ----
+
+    void startScene(const SceneParams& newScene, const std::optional<State>& bed) {
+        scene = newScene;
+        world.reset();
+        preparedBed.reset();
+        history.clear();
+        grainer.reset(), fields.reset();
+        raiseTo.reset();
+        status.message.clear();
+        status.phase = SimPhase::preparing;
+        status.progress = 0;
+        plowTarget = {scene.plow.speed, scene.plow.angleOfAttack, scene.plow.tipDepth, scene.plow.loweringSpeed};
+        try {
+            auto fresh = std::make_unique<World>(scene);
+            fresh->setThreads(threads);
+            if (bed) {
+                fresh->restoreState(*bed);
+            } else {
+                World* preparing = fresh.get();
+                fresh->prepareBed([&](double done, const std::string& what) {
+                    if (quit.load(std::memory_order_relaxed)) throw Abandon{};
+                    status.progress = done;
+                    status.message = what;
+                    publishIfDue(false, preparing);
+                });
+                status.message.clear();
+            }
+            preparedBed = fresh->captureState();
+            fresh->placePlow();
+            world = std::move(fresh);
+            status.phase = paused ? SimPhase::paused : SimPhase::running;
+        } catch (const Abandon&) {
+            throw;
+        } catch (const std::exception& error) {
+            status.phase = SimPhase::failed;
+            status.message = error.what();
+        }
+        resetThrottle();
+        dirty = true;
+    }
+
+    void reset() {
+        if (!preparedBed) return;
+        auto bed = std::move(preparedBed);
+        SceneParams original = scene;
+        startScene(original, bed);
+    }
+
+    /// Replaces the world by one of newScene continuing from the current state, changed by edit.
+    /// The engine's model is immutable, so a live change is a new World restored from a capture.
+    bool rebuild(const SceneParams& newScene, const std::function<void(State&)>& edit = {}) {
+        if (!world) return false;
+        try {
+            State state = world->captureState();
+            if (edit) edit(state);
+            auto fresh = std::make_unique<World>(newScene);
+            fresh->setThreads(threads);
+            fresh->restoreState(state);
+            world = std::move(fresh);
+            scene = newScene;
+            dirty = true;
+            return true;
+        } catch (const std::exception& error) {
+            status.message = error.what();
+            dirty = true;
+            return false;
+        }
+    }
+
+    // ---- commands ----
+
+    void apply(Command& command) {
+        std::visit([&](auto& c) { on(c); }, command);
+        dirty = true;
+    }
+
+    void on(command::SetPlow& c) {
+        plowTarget = c.plow;
+        if (!world) return;
+        SceneParams next = scene;
+        next.plow.speed = c.plow.speed;
+        next.plow.tipDepth = c.plow.tipDepth;
+        next.plow.loweringSpeed = c.plow.loweringSpeed;
+        const double target = world->state().bedSurfaceHeight - c.plow.tipDepth;
+        const double v = c.plow.loweringSpeed;
+        raiseTo.reset();
+        rebuild(next, [&](State& s) {
+            s.plow.velocityX = c.plow.speed;
+            if (s.plowDiskCount == 0) return;
+            s.plow.targetTipY = target;
+            if (target < s.plow.tipY) {  // the engine lowers and stops at the target
+                s.plow.phase = PlowPhase::lowering;
+                s.plow.velocityY = -v;
+            } else if (target > s.plow.tipY) {  // raised here, stopped by advance()
+                s.plow.phase = PlowPhase::holding;
+                s.plow.velocityY = v;
+                raiseTo = target;
+            }
+        });
+        // The angle follows in advance(), a little per chunk.
+    }
+
+    void on(command::SetMaterial& c) {
+        SceneParams next = scene;
+        next.material = c.material;
+        if (rebuild(next)) world->resetLedger();
+    }
+
+    void on(command::SetTimeStepOverTau& c) {
+        SceneParams next = scene;
+        next.numerics.timeStepOverTau = c.value;
+        rebuild(next);
+    }
+
+    void on(command::SetThreads& c) {
+        threads = std::clamp(c.threads, 1, 64);
+        if (world) world->setThreads(threads);
+    }
+
+    void on(command::SetPaused& c) {
+        paused = c.paused;
+        pendingSteps = 0;
+        resetThrottle();
+    }
+
+    void on(command::Step& c) {
+        paused = true;
+        pendingSteps += std::max<std::int64_t>(0, c.steps);
+    }
+
+    void on(command::SetSpeedLimit& c) {
+        speedLimit = std::max(0.0, c.simTimePerSecond);
+        resetThrottle();
+    }
+
+    void on(command::SetView& c) {
+        const bool wantFields = c.view.field != render::FieldKind::none || c.view.streamlines;
+        if (!wantFields || c.view.aspect != view.aspect) grainer.reset(), fields.reset();
+        view = c.view;
+        if (world) world->setContactRecording(view.field == render::FieldKind::dissipation);
+    }
+
+    void on(command::Reset&) { reset(); }
+
+    void on(command::NewScene& c) {
+        threads = c.scene.numerics.threads;
+        startScene(c.scene, c.bed);
+    }
+
+    // ---- stepping ----
+
+    bool wantsToStep() const {
+        return world && status.phase != SimPhase::failed && (!paused || pendingSteps > 0);
+    }
+
+    void resetThrottle() {
+        throttleStart = Clock::now();
+        throttleSimStart = world ? world->state().time : 0.0;
+    }
+
+    /// Seconds to wait before the next chunk to keep to the speed limit (0: step now).
+    double throttleWait() const {
+        if (speedLimit <= 0 || pendingSteps > 0 || !world) return 0;
+        const double ahead = (world->state().time - throttleSimStart) / speedLimit - secondsSince(throttleStart);
+        return std::max(0.0, ahead);
+    }
+
+    /// One chunk: up to the next sample boundary (or the remaining single steps), then the live
+    /// adjustments that must follow the motion (blade turning, raising), the history and the fields.
+    void advance() {
+        const std::int64_t interval = std::max<std::int64_t>(1, settings.sampleInterval);
+        const std::int64_t step = world->state().step;
+        std::int64_t n = interval - step % interval;
+        if (pendingSteps > 0) n = std::min(n, pendingSteps);
+        const auto start = Clock::now();
+        try {
+            world->step(n);
+        } catch (const BlowUpError& error) {
+            status.phase = SimPhase::failed;
+            status.message = std::string(error.what()) + " (Reset, or load the scene again)";
+            dirty = true;
+            return;
+        }
+        status.stepSeconds += secondsSince(start);
+        status.stepsTaken += n;
+        rateSteps += n;
+        if (pendingSteps > 0) pendingSteps -= n;
+
+        const State& s = world->state();
+        if (s.step % interval == 0) history.add(world->observables(), s.plow.phase == PlowPhase::holding);
+
+        // Stop a raise at the target (the engine's lowering phase stops only on the way down).
+        if (raiseTo && s.plow.tipY >= *raiseTo) {
+            const double held = s.plow.tipY;
+            raiseTo.reset();
+            rebuild(scene, [&](State& st) {
+                st.plow.velocityY = 0;
+                st.plow.targetTipY = held;
+                st.plow.phase = PlowPhase::holding;
+            });
+        }
+        // Turn the blade towards the requested angle.
+        const double angle = scene.plow.angleOfAttack;
+        if (angle != plowTarget.angleOfAttack && world->state().plowDiskCount > 0) {
+            const double most = kTurnRate * n * world->model().timeStep;
+            SceneParams next = scene;
+            next.plow.angleOfAttack = angle + std::clamp(plowTarget.angleOfAttack - angle, -most, most);
+            if (!rebuild(next)) plowTarget.angleOfAttack = angle;
+        }
+        sampleFields();
+        dirty = true;
+    }
+
+    void sampleFields() {
+        const bool wantFields = view.field != render::FieldKind::none || view.streamlines;
+        if (!wantFields || world->state().plowDiskCount == 0 || world->state().step % kFieldInterval != 0) return;
+        try {
+            if (!grainer) {
+                const auto camera = render::defaultCamera(*world, view.aspect);
+                grainer.emplace(render::fieldGridFor(*world, camera, view.aspect, 0.5, 1.0));
+            }
+            grainer->sample(*world);
+            fields = grainer->fields();
+            if (grainer->sampleCount() >= kFieldSamples) grainer->reset();
+        } catch (const std::exception& error) {
+            status.message = error.what();
+            grainer.reset(), fields.reset();
+            view.field = render::FieldKind::none;
+            view.streamlines = false;
+        }
+    }
+
+    // ---- publishing ----
+
+    void updateStatus(const World& w) {
+        const double elapsed = secondsSince(rateStart);
+        if (elapsed >= 0.5) {
+            status.stepsPerSecond = rateSteps / elapsed;
+            rateSteps = 0;
+            rateStart = Clock::now();
+        }
+        if (paused && pendingSteps == 0) status.stepsPerSecond = 0;
+        status.grainCount = w.state().grainCount;
+        status.particleStepsPerSecond = status.stepsPerSecond * status.grainCount;
+        status.timeStep = w.model().timeStep;
+        status.tau = w.model().tau;
+        status.stableTimeStep = w.model().stableTimeStep;
+        status.energyScale = std::fabs(w.observables().injectedWork);
+        status.plowAtDepth = w.state().plowDiskCount > 0 && w.state().plow.phase == PlowPhase::holding;
+        status.scene = scene;
+        status.plow = plowTarget;
+        status.speedLimit = speedLimit;
+        status.threads = threads;
+        if (status.phase != SimPhase::failed && status.phase != SimPhase::preparing)
+            status.phase = (paused && pendingSteps == 0) ? SimPhase::paused : SimPhase::running;
+    }
+
+    /// Publishes a frame if one is due (at most publishRate per second; idle: when something changed).
+    void publishIfDue(bool force, const World* preparing = nullptr) {
+        const World* w = preparing ? preparing : world.get();
+        const double since = secondsSince(lastPublish);
+        if (!force && since < 1.0 / std::max(1.0, settings.publishRate)) return;
+        if (!force && !dirty && since < 0.25) return;
+        SimFrame& frame = frames.back();
+        frame.sequence = ++sequence;
+        if (w) {
+            updateStatus(*w);
+            render::SnapshotSettings snap;
+            snap.coloring = view.coloring;
+            snap.field = fields ? view.field : render::FieldKind::none;
+            snap.streamlines = fields && view.streamlines;
+            snap.caption = scene.name;
+            frame.snapshot = render::makeSnapshot(*w, snap, render::defaultCamera(*w, view.aspect),
+                                                  fields ? &*fields : nullptr);
+            frame.observables = w->observables();
+        } else {
+            frame.snapshot = {};
+            frame.observables = {};
+        }
+        if (preparing) status.phase = SimPhase::preparing;
+        frame.history = history;
+        frame.status = status;
+        frames.publish();
+        lastPublish = Clock::now();
+        dirty = false;
+    }
+};
+
+// ---- SimWorker ----------------------------------------------------------------------------------
+
+SimWorker::SimWorker(SimWorkerSettings settings) : settings_(std::move(settings)) {
+    thread_ = std::thread([this] { run(); });
+}
+
+SimWorker::~SimWorker() { stop(); }
+
+void SimWorker::send(Command command) { commands_.push(std::move(command)); }
+
+void SimWorker::stop() {
+    quit_.store(true);
+    commands_.notify();
+    if (thread_.joinable()) thread_.join();
+}
+
+void SimWorker::run() {
+    Engine engine(settings_, frames_, quit_);
+    std::vector<Command> batch;
+    try {
+        engine.startScene(settings_.scene, settings_.bed);
+        engine.publishIfDue(true);
+        while (!quit_.load()) {
+            commands_.drain(batch);
+            for (auto& command : batch) engine.apply(command);
+            if (quit_.load()) break;
+            const double wait = engine.wantsToStep() ? engine.throttleWait() : 0.02;
+            if (wait > 0) {
+                engine.publishIfDue(false);
+                commands_.waitFor(std::min(wait, 0.02));
+                continue;
+            }
+            engine.advance();
+            engine.publishIfDue(false);
+        }
+    } catch (const Abandon&) {
+        // The app closed during preparation.
+    }
+}
+
+}  // namespace furrow::app

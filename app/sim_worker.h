@@ -1,0 +1,196 @@
+// furrow — the interactive app's simulation thread (MuJoCo `simulate` style): the worker owns the
+// World; the UI sends commands, applied at step boundaries, and reads the latest published frame.
+//
+//   furrow::app::SimWorker worker({scene});            // prepares the bed on its thread, places the plow
+//   worker.send(furrow::app::command::SetPaused{true});
+//   if (worker.fetch()) draw(worker.frame().snapshot);  // never blocks the worker, never waits for it
+//
+// Handoff: a lock-free triple buffer (TripleBuffer): the worker fills a back slot and swaps it with the
+// middle one; the UI swaps the middle one into its front slot when a new frame is there. Neither side
+// ever waits for the other. Commands: a small mutex-guarded queue (CommandQueue), drained by the worker
+// between steps, so a command never lands inside a step.
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <variant>
+#include <vector>
+
+#include "furrow/params.h"
+#include "furrow/state.h"
+#include "furrow/world.h"
+#include "snapshot.h"
+
+namespace furrow::app {
+
+/// Three slots handed between one writer and one reader without locks. The writer owns the back slot,
+/// the reader the front slot; the middle slot changes hands through one atomic exchange, tagged with a
+/// "fresh" bit, so the reader always gets the latest complete value and never a half-written one.
+template <class T>
+class TripleBuffer {
+public:
+    /// The slot the writer fills (writer thread only).
+    T& back() { return slots_[backIndex_]; }
+    /// Hands the back slot over as the newest value (writer thread only).
+    void publish() {
+        const unsigned old = middle_.exchange(backIndex_ | kFresh, std::memory_order_acq_rel);
+        backIndex_ = old & kIndexMask;
+    }
+    /// Takes the newest value if one was published since the last call (reader thread only).
+    bool update() {
+        if ((middle_.load(std::memory_order_relaxed) & kFresh) == 0) return false;
+        const unsigned old = middle_.exchange(frontIndex_, std::memory_order_acq_rel);
+        frontIndex_ = old & kIndexMask;
+        return true;
+    }
+    /// The reader's current value (reader thread only).
+    T& front() { return slots_[frontIndex_]; }
+    const T& front() const { return slots_[frontIndex_]; }
+
+private:
+    static constexpr unsigned kFresh = 4, kIndexMask = 3;
+    T slots_[3]{};
+    unsigned backIndex_ = 0, frontIndex_ = 1;
+    std::atomic<unsigned> middle_{2};
+};
+
+/// Plow controls, applied live (speeds in sqrt(g d), lengths in d, angles in degrees).
+struct PlowControls {
+    double speed = 4.0;          ///< horizontal speed v (unit: sqrt(g d))
+    double angleOfAttack = 45.0; ///< alpha (unit: degrees)
+    double tipDepth = 3.0;       ///< target tip height below the bed surface (unit: d)
+    double loweringSpeed = 0.25; ///< vertical speed towards a new tip height (unit: sqrt(g d))
+};
+
+/// What the worker draws into the published snapshot (the UI pans and zooms the camera itself).
+struct ViewRequest {
+    render::GrainColoring coloring = render::GrainColoring::speedLab;
+    render::FieldKind field = render::FieldKind::none;
+    bool streamlines = false;
+    double aspect = 16.0 / 9.0;  ///< width / height of the scene view
+};
+
+namespace command {
+struct SetPlow { PlowControls plow; };                ///< angle changes turn the blade gradually
+struct SetMaterial { MaterialParams material; };      ///< live; the ledger restarts
+struct SetTimeStepOverTau { double value = 0.01; };   ///< live
+struct SetThreads { int threads = 1; };
+struct SetPaused { bool paused = false; };
+struct Step { std::int64_t steps = 1; };              ///< advance exactly this many steps, then pause
+struct SetSpeedLimit { double simTimePerSecond = 0; };  ///< simulated time per wall second; 0: as fast as possible
+struct SetView { ViewRequest view; };
+struct Reset {};                                      ///< back to the prepared bed, plow placed anew
+struct NewScene { SceneParams scene; std::optional<State> bed; };  ///< a new scene (fresh bed unless given)
+}  // namespace command
+
+using Command = std::variant<command::SetPlow, command::SetMaterial, command::SetTimeStepOverTau, command::SetThreads,
+                             command::SetPaused, command::Step, command::SetSpeedLimit, command::SetView,
+                             command::Reset, command::NewScene>;
+
+/// Many producers, one consumer. push never waits for a step (the lock guards a vector swap only).
+class CommandQueue {
+public:
+    void push(Command command);
+    /// Moves every queued command into out (cleared first), oldest first.
+    void drain(std::vector<Command>& out);
+    /// Waits until a command is queued or the timeout passes; true if one is queued.
+    bool waitFor(double seconds);
+    void notify();
+
+private:
+    std::mutex mutex_;
+    std::condition_variable changed_;
+    std::vector<Command> pending_;
+    bool woken_ = false;
+};
+
+/// Samples of the time series for the live plots, decimated by 2 whenever full (bounded memory).
+struct SampleHistory {
+    static constexpr std::size_t kCapacity = 8192;
+    std::vector<double> time;        ///< (unit: sqrt(d / g))
+    std::vector<double> lift, drag;  ///< F_L, F_D (unit: m̄ g)
+    std::vector<double> plowedMass;  ///< area method (unit: m̄)
+    std::vector<double> energyResidual;  ///< (unit: m̄ g d)
+    std::vector<std::uint8_t> atDepth;   ///< 1 once the plow holds its depth (steady-state candidates)
+    std::int64_t stride = 1;         ///< samples taken every stride-th sample interval
+    std::int64_t taken = 0;          ///< samples offered since the last clear
+
+    void add(const Observables& o, bool plowAtDepth);
+    void clear();
+    std::size_t size() const { return time.size(); }
+};
+
+/// What the worker is doing.
+enum class SimPhase { preparing, running, paused, failed };
+
+struct SimStatus {
+    SimPhase phase = SimPhase::preparing;
+    double progress = 0;            ///< of bed preparation, in [0, 1]
+    std::string message;            ///< last error or notice ("" if none)
+    double stepsPerSecond = 0;      ///< measured over the last half second of stepping
+    double particleStepsPerSecond = 0;
+    double stepSeconds = 0;         ///< wall time spent inside World::step since the start
+    std::int64_t stepsTaken = 0;    ///< steps since the start (all worlds)
+    int grainCount = 0;
+    double timeStep = 0, tau = 0, stableTimeStep = 0;  ///< (unit: sqrt(d / g))
+    double energyScale = 0;         ///< injected work + |initial energy| for a relative residual (unit: m̄ g d)
+    bool plowAtDepth = false;
+    SceneParams scene;              ///< the scene as the world runs it now (live changes included)
+    PlowControls plow;              ///< the targets last requested
+    double speedLimit = 0;
+    int threads = 1;
+};
+
+/// One published frame.
+struct SimFrame {
+    std::uint64_t sequence = 0;     ///< increases by one per publish
+    render::RenderSnapshot snapshot;
+    Observables observables;
+    SampleHistory history;
+    SimStatus status;
+};
+
+struct SimWorkerSettings {
+    SceneParams scene;
+    std::optional<State> bed;       ///< a prepared bed (bed file); empty: prepare one
+    std::int64_t sampleInterval = 20;   ///< steps between history samples (and between command checks)
+    double publishRate = 60;        ///< frames per wall second at most
+    bool startPaused = false;
+    int threads = 0;                ///< 0: the scene's numerics.threads
+    ViewRequest view;
+};
+
+class SimWorker {
+public:
+    /// Starts the thread; preparation runs there (watch status().phase).
+    explicit SimWorker(SimWorkerSettings settings);
+    ~SimWorker();
+    SimWorker(const SimWorker&) = delete;
+    SimWorker& operator=(const SimWorker&) = delete;
+
+    /// Queues a command (any thread).
+    void send(Command command);
+    /// Takes the newest frame if there is one (the UI thread only); true if frame() changed.
+    bool fetch() { return frames_.update(); }
+    /// The frame taken by the last fetch (the UI thread only).
+    const SimFrame& frame() const { return frames_.front(); }
+    /// Stops and joins the thread (also done by the destructor).
+    void stop();
+
+private:
+    struct Engine;
+    void run();
+
+    SimWorkerSettings settings_;
+    CommandQueue commands_;
+    TripleBuffer<SimFrame> frames_;
+    std::atomic<bool> quit_{false};
+    std::thread thread_;
+};
+
+}  // namespace furrow::app

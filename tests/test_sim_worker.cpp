@@ -1,0 +1,209 @@
+// furrow tests — the app's worker/UI handoff (triple buffer), the command queue and the worker's
+// contract: commands apply at step boundaries, exactly; the UI never waits for a step. Run these under
+// ThreadSanitizer too (cmake --preset tsan; ctest -R SimWorker).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <thread>
+#include <vector>
+
+#include "sim_worker.h"
+#include "test_support.h"
+
+namespace furrow::app {
+namespace {
+
+using namespace std::chrono_literals;
+
+struct Payload {
+    std::uint64_t sequence = 0;
+    std::vector<std::uint64_t> copies;  ///< every entry equals sequence in a complete value
+};
+
+TEST(TripleBuffer, ReaderSeesOnlyCompleteIncreasingValues) {
+    TripleBuffer<Payload> buffer;
+    constexpr std::uint64_t kValues = 20000;
+    std::atomic<bool> done{false};
+    std::thread writer([&] {
+        for (std::uint64_t k = 1; k <= kValues; ++k) {
+            Payload& p = buffer.back();
+            p.sequence = k;
+            p.copies.assign(64, k);
+            buffer.publish();
+        }
+        done = true;
+    });
+    std::uint64_t last = 0, seen = 0;
+    for (;;) {
+        const bool finished = done.load();
+        if (buffer.update()) {
+            const Payload& p = buffer.front();
+            ASSERT_GT(p.sequence, last);
+            ASSERT_EQ(p.copies.size(), 64u);
+            for (auto c : p.copies) ASSERT_EQ(c, p.sequence);
+            last = p.sequence;
+            ++seen;
+        } else if (finished) {
+            break;  // everything was published before `finished` was read, and nothing is fresh
+        }
+    }
+    writer.join();
+    EXPECT_EQ(last, kValues);  // the last value is never lost
+    EXPECT_GT(seen, 0u);
+}
+
+TEST(TripleBuffer, UpdateIsFalseWithoutANewValue) {
+    TripleBuffer<int> buffer;
+    EXPECT_FALSE(buffer.update());
+    buffer.back() = 7;
+    buffer.publish();
+    EXPECT_TRUE(buffer.update());
+    EXPECT_EQ(buffer.front(), 7);
+    EXPECT_FALSE(buffer.update());
+    buffer.back() = 8;
+    buffer.publish();
+    buffer.back() = 9;
+    buffer.publish();
+    EXPECT_TRUE(buffer.update());
+    EXPECT_EQ(buffer.front(), 9);  // latest wins
+}
+
+TEST(CommandQueue, KeepsOrderAcrossProducers) {
+    CommandQueue queue;
+    constexpr int kPerProducer = 2000;
+    std::vector<std::thread> producers;
+    for (int p = 0; p < 3; ++p)
+        producers.emplace_back([&queue, p] {
+            for (int k = 0; k < kPerProducer; ++k) queue.push(command::Step{p * kPerProducer + k});
+        });
+    std::vector<Command> batch;
+    std::vector<std::int64_t> last(3, -1);
+    int received = 0;
+    while (received < 3 * kPerProducer) {
+        queue.waitFor(0.01);
+        queue.drain(batch);
+        for (const auto& c : batch) {
+            const auto steps = std::get<command::Step>(c).steps;
+            const auto producer = static_cast<std::size_t>(steps / kPerProducer);
+            EXPECT_GT(steps, last[producer]);  // each producer's commands arrive in order
+            last[producer] = steps;
+            ++received;
+        }
+    }
+    for (auto& t : producers) t.join();
+    EXPECT_EQ(received, 3 * kPerProducer);
+}
+
+TEST(SampleHistory, StaysBoundedAndEvenlySpaced) {
+    SampleHistory history;
+    Observables o;
+    for (int k = 0; k < 5 * static_cast<int>(SampleHistory::kCapacity); ++k) {
+        o.time = k;
+        history.add(o, false);
+    }
+    ASSERT_LT(history.size(), SampleHistory::kCapacity);
+    ASSERT_GT(history.size(), SampleHistory::kCapacity / 4);
+    const double spacing = history.time[1] - history.time[0];
+    for (std::size_t i = 1; i < history.size(); ++i) ASSERT_DOUBLE_EQ(history.time[i] - history.time[i - 1], spacing);
+    EXPECT_DOUBLE_EQ(spacing, static_cast<double>(history.stride));
+}
+
+SceneParams workerScene() {
+    SceneParams scene = testing::smallPlowScene(150, 20.0, 5.0, 1.0);
+    scene.plow.loweringSpeed = 2.0;
+    scene.numerics.threads = 1;
+    return scene;
+}
+
+/// Waits (the test thread is the UI) until pred holds for a fetched frame; fails after a timeout.
+template <class Pred>
+bool waitForFrame(SimWorker& worker, Pred pred, std::chrono::seconds timeout = 120s) {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < end) {
+        if (worker.fetch() && pred(worker.frame())) return true;
+        std::this_thread::sleep_for(2ms);
+    }
+    return false;
+}
+
+TEST(SimWorker, StepCommandAdvancesExactlyThatManySteps) {
+    SimWorkerSettings settings;
+    settings.scene = workerScene();
+    settings.startPaused = true;
+    SimWorker worker(settings);
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) { return f.status.phase == SimPhase::paused; }));
+    const std::int64_t before = worker.frame().snapshot.step;
+    worker.send(command::Step{37});
+    ASSERT_TRUE(waitForFrame(worker, [&](const SimFrame& f) { return f.snapshot.step >= before + 37; }));
+    std::this_thread::sleep_for(50ms);
+    worker.fetch();
+    EXPECT_EQ(worker.frame().snapshot.step, before + 37);
+    EXPECT_EQ(worker.frame().status.phase, SimPhase::paused);
+}
+
+TEST(SimWorker, PlowSpeedChangesAtAStepBoundary) {
+    SimWorkerSettings settings;
+    settings.scene = workerScene();
+    settings.startPaused = true;
+    SimWorker worker(settings);
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) { return f.status.phase == SimPhase::paused; }));
+    PlowControls plow = worker.frame().status.plow;
+    plow.speed = 1.5;
+    worker.send(command::SetPlow{plow});
+    worker.send(command::Step{100});
+    const std::int64_t before = worker.frame().snapshot.step;
+    const double tipBefore = worker.frame().snapshot.plowTipX;
+    ASSERT_TRUE(waitForFrame(worker, [&](const SimFrame& f) { return f.snapshot.step == before + 100; }));
+    const double dt = worker.frame().status.timeStep;
+    // 100 steps at the new speed; tolerance: rounding of the running sum.
+    EXPECT_NEAR(worker.frame().snapshot.plowTipX - tipBefore, 1.5 * 100 * dt, 1e-9);
+    EXPECT_EQ(worker.frame().status.scene.plow.speed, 1.5);
+}
+
+TEST(SimWorker, RunsFreelyThenPausesAndResets) {
+    SimWorkerSettings settings;
+    settings.scene = workerScene();
+    SimWorker worker(settings);
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) {
+        return f.status.phase == SimPhase::running && f.history.size() >= 5;
+    }));
+    worker.send(command::SetPaused{true});
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) { return f.status.phase == SimPhase::paused; }));
+    const std::int64_t pausedAt = worker.frame().snapshot.step;
+    std::this_thread::sleep_for(100ms);
+    while (worker.fetch()) {
+    }
+    EXPECT_EQ(worker.frame().snapshot.step, pausedAt);  // nothing steps while paused
+    worker.send(command::Reset{});
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) { return f.snapshot.step == 0 && f.history.size() == 0; }));
+}
+
+TEST(SimWorker, RejectedMaterialKeepsTheWorldAndSaysWhy) {
+    SimWorkerSettings settings;
+    settings.scene = workerScene();
+    settings.startPaused = true;
+    SimWorker worker(settings);
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) { return f.status.phase == SimPhase::paused; }));
+    MaterialParams material = worker.frame().status.scene.material;
+    material.friction = -1;
+    worker.send(command::SetMaterial{material});
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) { return !f.status.message.empty(); }));
+    EXPECT_NE(worker.frame().status.message.find("friction"), std::string::npos) << worker.frame().status.message;
+    EXPECT_EQ(worker.frame().status.scene.material.friction, settings.scene.material.friction);
+}
+
+TEST(SimWorker, ClosesDuringPreparationAndWhileRunning) {
+    SimWorkerSettings settings;
+    settings.scene = workerScene();
+    for (auto delay : {0ms, 20ms, 300ms}) {
+        auto worker = std::make_unique<SimWorker>(settings);
+        std::this_thread::sleep_for(delay);
+        worker.reset();  // joins: the preparation is abandoned, or the loop ends at a step boundary
+    }
+    SUCCEED();
+}
+
+}  // namespace
+}  // namespace furrow::app
