@@ -132,6 +132,12 @@ void World::prepareBed(const ProgressFn& progress) {
         if (fallen && perGrain < threshold) break;
         if (state.time > scene.preparation.maxSettleTime) {
             std::ostringstream message;
+            if (!fallen) {
+                message << "preparation.max_settle_time = " << scene.preparation.maxSettleTime
+                        << " is shorter than the time the grains take to fall onto the bed (" << fallTime
+                        << "): raise it";
+                throw ParameterError(message.str());
+            }
             message << "the bed did not settle within preparation.max_settle_time = " << scene.preparation.maxSettleTime
                     << " (kinetic energy per grain " << perGrain << " > " << threshold
                     << "): raise max_settle_time or settled_kinetic_energy";

@@ -297,6 +297,7 @@ void World::Impl::bookDissipation() {
     // the springs stored), with the full-step velocities: the energy the forces of this step take out
     // of the grains over their two half kicks.
     const bool record = recordContacts;
+    lastStepRecorded = record;
     if (record) {
         list.pairCollisionalPower.resize(list.partner.size());
         list.pairFrictionalPower.resize(list.partner.size());

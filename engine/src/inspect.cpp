@@ -13,7 +13,7 @@ void World::forEachContact(const std::function<void(const ContactRecord&)>& visi
     const auto& list = impl.list;
     if (!list.hasPairs) return;
     const double length = impl.model.scene.domain.length;
-    const bool recorded = !list.pairCollisionalPower.empty() && impl.recordContacts;
+    const bool recorded = impl.lastStepRecorded && list.pairCollisionalPower.size() == list.partner.size();
     for (std::int32_t i = 0; i < state.grainCount; ++i) {
         for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) {
             // A contact separating with F_n clipped to zero still dissipates: keep it.

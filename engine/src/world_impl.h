@@ -84,6 +84,7 @@ struct World::Impl {
     std::vector<ChunkSums> chunkSums;
     std::vector<ContactHistory> pendingHistory;  ///< from restoreState, applied at the next rebuild
     bool recordContacts = false;
+    bool lastStepRecorded = false;  ///< the per-contact powers in the list are from the last step
     std::vector<double> profileTop, profileScratch;  ///< surface-profile buffers, reused
     /// Flat-wall contact of each grain at the last step, when recording: normal and tangential force, powers.
     std::vector<double> wallNormalForce, wallTangentialForce, wallCollisionalPower, wallFrictionalPower;

@@ -146,7 +146,8 @@ public:
     /// Makes the following steps store each contact's dissipated powers (a little slower).
     void setContactRecording(bool on);
     /// Calls visit for every contact of the last step, grains in index order. Powers are zero unless
-    /// recording was on during that step. x of the contact point is not wrapped.
+    /// recording was on during that step (it may be off again when this is called). x of the contact
+    /// point is not wrapped.
     void forEachContact(const std::function<void(const ContactRecord&)>& visit) const;
     /// Contacts per body at the last step (index as in State; the flat wall is not a body).
     void contactCounts(std::vector<std::int32_t>& counts) const;
