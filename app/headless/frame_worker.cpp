@@ -44,7 +44,7 @@ void FrameWorker::run() {
         changed_.notify_all();
         std::vector<std::uint8_t> rgba, rgb;
         for (;;) {
-            std::pair<render::RenderSnapshot, int> job;
+            Job job;
             {
                 std::unique_lock lock(mutex_);
                 changed_.wait(lock, [this] { return pending_.has_value() || quit_; });
@@ -54,7 +54,7 @@ void FrameWorker::run() {
             }
             changed_.notify_all();
             const auto start = clock::now();
-            renderer.draw(job.first, settings_.width, settings_.height);
+            renderer.draw(job.snapshot, settings_.width, settings_.height);
             renderer.readPixels(settings_.width, settings_.height, rgba);
             const auto drawn = clock::now();
             rgb.resize(rgba.size() / 4 * 3);
@@ -63,12 +63,9 @@ void FrameWorker::run() {
                 rgb[3 * p + 1] = rgba[4 * p + 1];
                 rgb[3 * p + 2] = rgba[4 * p + 2];
             }
-            if (!settings_.pngFolder.empty()) {
-                char name[32];
-                std::snprintf(name, sizeof name, "/frame_%06d.png", job.second);
-                writePng(settings_.pngFolder + name, settings_.width, settings_.height, rgb);
-            }
-            if (movie_) movie_->write(rgb);
+            if (!settings_.pngFolder.empty() && !job.pngName.empty())
+                writePng(settings_.pngFolder + "/" + job.pngName, settings_.width, settings_.height, rgb);
+            if (movie_ && job.toMovie) movie_->write(rgb);
             const auto written = clock::now();
             std::lock_guard lock(mutex_);
             ++times_.frames;
@@ -85,7 +82,7 @@ void FrameWorker::run() {
     changed_.notify_all();
 }
 
-void FrameWorker::submit(render::RenderSnapshot snapshot, int index) {
+void FrameWorker::submit(render::RenderSnapshot snapshot, const std::string& pngName, bool toMovie) {
     std::unique_lock lock(mutex_);
     changed_.wait(lock, [this] { return !pending_.has_value() || failed_; });
     if (failed_) {
@@ -93,7 +90,7 @@ void FrameWorker::submit(render::RenderSnapshot snapshot, int index) {
         finish();  // rethrows
         return;
     }
-    pending_.emplace(std::move(snapshot), index);
+    pending_.emplace(Job{std::move(snapshot), pngName, toMovie});
     lock.unlock();
     changed_.notify_all();
 }

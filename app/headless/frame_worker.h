@@ -42,8 +42,9 @@ public:
     FrameWorker(const FrameWorker&) = delete;
     FrameWorker& operator=(const FrameWorker&) = delete;
 
-    /// Hands over a frame (index numbers the PNG file); rethrows a failure of an earlier frame.
-    void submit(render::RenderSnapshot snapshot, int index);
+    /// Hands over a frame: written as pngName in the PNG folder (if both are set) and appended to the
+    /// movie if toMovie. Rethrows a failure of an earlier frame.
+    void submit(render::RenderSnapshot snapshot, const std::string& pngName, bool toMovie = true);
     /// Draws what is pending, stops the thread, finishes the movie; rethrows any failure.
     void finish();
 
@@ -58,7 +59,12 @@ private:
     std::unique_ptr<MoviePipe> movie_;
     mutable std::mutex mutex_;
     std::condition_variable changed_;
-    std::optional<std::pair<render::RenderSnapshot, int>> pending_;
+    struct Job {
+        render::RenderSnapshot snapshot;
+        std::string pngName;
+        bool toMovie = true;
+    };
+    std::optional<Job> pending_;
     bool ready_ = false, quit_ = false, failed_ = false, finished_ = false;
     std::exception_ptr error_;
     FrameTimes times_;

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <regex>
+#include <sstream>
 
 #include <CLI/CLI.hpp>
 #include <unistd.h>
@@ -27,8 +28,8 @@ struct RenderCommandOptions {
     std::string movie, ffmpeg, camera, pan, grainRange, fieldRange;
     long long every = 0, frames = 0, cgEvery = 0;
     double fps = 0, duration = 0, start = 0, zoom = 1, movieRate = 30, cgCell = 0.5, cgWidth = 1.0;
-    int threads = 0, seeds = 24;
-    bool streamlines = false, log = false, quiet = false, noPng = false, allowUnstable = false;
+    int threads = 0, seeds = 16;
+    bool streamlines = false, log = false, linear = false, quiet = false, noPng = false, allowUnstable = false;
 };
 
 std::shared_ptr<RenderCommandOptions> addRenderCommand(CLI::App& app) {
@@ -46,8 +47,12 @@ std::shared_ptr<RenderCommandOptions> addRenderCommand(CLI::App& app) {
         ->check(CLI::NonNegativeNumber);
     c->add_option("--size", o->size, "Image size WIDTHxHEIGHT in pixels")->capture_default_str();
     c->add_option("--color-by", o->colorBy, "Grain colour: " + render::grainColoringNames())->capture_default_str();
-    c->add_option("--field", o->field, "Coarse-grained heatmap (plow frame): " + render::fieldKindNames())->capture_default_str();
-    c->add_flag("--log", o->log, "Logarithmic colour scale for the field");
+    c->add_option("--field", o->field,
+                  "Coarse-grained heatmap (plow frame): " + render::fieldKindNames() +
+                      "; several, comma separated, write frame_N_FIELD.png for all but the first (the movie shows the first)")
+        ->capture_default_str();
+    c->add_flag("--log", o->log, "Logarithmic colour scale for every field (default: log for shear and dissipation)");
+    c->add_flag("--linear", o->linear, "Linear colour scale for every field");
     c->add_option("--colormap", o->colormap, "viridis, magma, inferno, plasma or coolwarm (default: per quantity)");
     c->add_option("--range", o->fieldRange, "Field colour range LOW,HIGH (default: 2% to 98% of the values)");
     c->add_option("--grain-range", o->grainRange, "Grain colour range LOW,HIGH (default: 1% to 99% of the values)");
@@ -151,9 +156,21 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
     render::SnapshotSettings look;
     if (!render::parseGrainColoring(o.colorBy, look.coloring))
         throw badInput("--color-by '" + o.colorBy + "': use one of " + render::grainColoringNames());
-    if (!render::parseFieldKind(o.field, look.field))
-        throw badInput("--field '" + o.field + "': use one of " + render::fieldKindNames());
-    look.fieldLog = o.log;
+    std::vector<std::pair<render::FieldKind, std::string>> fieldList;  // the fields after the first, with their names
+    {
+        std::stringstream names(o.field);
+        std::string name;
+        bool first = true;
+        while (std::getline(names, name, ',')) {
+            render::FieldKind kind;
+            if (!render::parseFieldKind(name, kind)) throw badInput("--field '" + name + "': use one of " + render::fieldKindNames());
+            if (first) look.field = kind;
+            else fieldList.emplace_back(kind, name);
+            first = false;
+        }
+    }
+    if (o.log && o.linear) throw badInput("give --log or --linear, not both");
+    if (o.log || o.linear) look.fieldLog = o.log;
     look.streamlines = o.streamlines;
     look.streamlineSeeds = o.seeds;
     if (!o.colormap.empty()) {
@@ -282,7 +299,7 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
 
     // Coarse-graining for the heatmap and the streamlines: a plow-frame grid over the view, averaged
     // from the moment the plow reaches its depth (the lowering transient is dropped then).
-    const bool needFields = look.field != render::FieldKind::none || look.streamlines;
+    const bool needFields = look.field != render::FieldKind::none || !fieldList.empty() || look.streamlines;
     std::unique_ptr<CoarseGrainer> grainer;
     if (needFields) {
         if (!state.plowDiskCount) throw badInput("--field and --streamlines need a scene with a plow (they are plow-frame averages)");
@@ -291,7 +308,9 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
         } catch (const std::invalid_argument& error) {
             throw badInput(std::string("coarse-graining grid: ") + error.what());
         }
-        if (look.field == render::FieldKind::dissipation) world.setContactRecording(true);
+        bool dissipation = look.field == render::FieldKind::dissipation;
+        for (const auto& f : fieldList) dissipation = dissipation || f.first == render::FieldKind::dissipation;
+        if (dissipation) world.setContactRecording(true);  // the contacts' powers
     }
     bool holding = state.plow.phase == PlowPhase::holding;
     auto sampleFields = [&] {
@@ -338,7 +357,17 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
             if (grainer && grainer->sampleCount() == 0) sampleFields();  // the first frame has one sample
             const render::Camera camera = cameraNow();
             const CoarseGrainFields fields = grainer ? grainer->fields() : CoarseGrainFields{};
-            worker->submit(render::makeSnapshot(world, look, camera, grainer ? &fields : nullptr), static_cast<int>(frame));
+            char name[48];
+            std::snprintf(name, sizeof name, "frame_%06lld", frame);
+            worker->submit(render::makeSnapshot(world, look, camera, grainer ? &fields : nullptr), std::string(name) + ".png");
+            for (const auto& [kind, kindName] : fieldList) {
+                render::SnapshotSettings other = look;
+                other.field = kind;
+                other.fieldMap.reset();
+                other.fieldLow.reset();
+                other.fieldHigh.reset();
+                worker->submit(render::makeSnapshot(world, other, camera, &fields), std::string(name) + "_" + kindName + ".png", false);
+            }
             std::fprintf(csv, "%lld,%lld,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%d,%d\n", frame, static_cast<long long>(state.step), state.time,
                          state.plow.tipX, state.plow.tipY, camera.centerX, camera.centerY, camera.width, width, height);
             std::fflush(csv);

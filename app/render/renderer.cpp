@@ -52,7 +52,7 @@ float textWidth(const std::string& s, float scale) {
 /// A tick label: up to three significant digits, no trailing zeros.
 std::string tickLabel(double value) {
     char buffer[32];
-    if (value != 0 && (std::fabs(value) >= 1e4 || std::fabs(value) < 1e-2)) std::snprintf(buffer, sizeof buffer, "%.0e", value);
+    if (value != 0 && (std::fabs(value) >= 1e5 || std::fabs(value) < 1e-3)) std::snprintf(buffer, sizeof buffer, "%.0e", value);
     else std::snprintf(buffer, sizeof buffer, "%.3g", value);
     return buffer;
 }
@@ -505,7 +505,26 @@ void Renderer::draw(const RenderSnapshot& snap, int width, int height) {
     gl::BlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
 
     const float rim = static_cast<float>(std::max(1.0, overlayScale(height)));
-    if (snap.field) drawDisks(snap.grainX, snap.grainY, snap.grainRadius, nullptr, nullptr, style.grainUnderField, 1, 0.5f, 0, rim);
+    if (snap.field) {
+        // Only the grains the heatmap does not cover (in blank cells or off the grid): the software
+        // rasterizer then shades a few hundred disks instead of all of them under an opaque field.
+        const FieldImage& f = *snap.field;
+        visibleX_.clear();
+        visibleY_.clear();
+        visibleRadius_.clear();
+        for (size_t k = 0; k < snap.grainX.size(); ++k) {
+            double gx = (snap.grainX[k] - f.originX) / f.cellSize;
+            gx -= std::floor(gx * f.cellSize / length_) * length_ / f.cellSize;  // the grid's own period image
+            const double gy = (snap.grainY[k] - f.originY) / f.cellSize;
+            const int i = static_cast<int>(std::floor(gx)), j = static_cast<int>(std::floor(gy));
+            const bool covered = i >= 0 && j >= 0 && i < f.nx && j < f.ny && std::isfinite(f.value[static_cast<size_t>(j) * f.nx + i]);
+            if (covered) continue;
+            visibleX_.push_back(snap.grainX[k]);
+            visibleY_.push_back(snap.grainY[k]);
+            visibleRadius_.push_back(snap.grainRadius[k]);
+        }
+        drawDisks(visibleX_, visibleY_, visibleRadius_, nullptr, nullptr, style.grainUnderField, 1, 0.5f, 0, rim);
+    }
     else if (snap.grainsUniform) drawDisks(snap.grainX, snap.grainY, snap.grainRadius, nullptr, nullptr, style.sand, 1, 0.5f, 0, rim);
     else drawDisks(snap.grainX, snap.grainY, snap.grainRadius, &snap.grainValue, &snap.grainScale, {1, 1, 1}, 1, 0.5f, 0, rim);
     drawDisks(snap.floorX, snap.floorY, snap.floorRadius, nullptr, nullptr, style.floor, 1, 0.5f, 0, 0);

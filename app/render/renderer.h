@@ -82,6 +82,7 @@ private:
     double centerX_ = 0, centerY_ = 0, halfWidth_ = 1, halfHeight_ = 1, pixel_ = 1, length_ = 1;
     std::vector<float> scratch_;
     std::vector<std::uint8_t> fieldPixels_;
+    std::vector<float> visibleX_, visibleY_, visibleRadius_;  ///< grains not under the field
 };
 
 }  // namespace furrow::render

@@ -302,7 +302,7 @@ RenderSnapshot makeSnapshot(const World& world, const SnapshotSettings& settings
         image.originY = f.settings.originY;
         image.value.resize(f.packingFraction.size());
         auto& scale = image.scale;
-        scale.log = settings.fieldLog;
+        scale.log = settings.fieldLog.value_or(settings.field == FieldKind::shearRate || settings.field == FieldKind::dissipation);
         switch (settings.field) {
             case FieldKind::packingFraction:
                 scale.map = ColorMap::viridis;
@@ -335,7 +335,7 @@ RenderSnapshot makeSnapshot(const World& world, const SnapshotSettings& settings
             image.value[k] = f.packingFraction[k] < settings.emptyPackingFraction ? std::numeric_limits<float>::quiet_NaN()
                                                                                   : static_cast<float>(v);
         }
-        fitRange(scale, image.value, settings.fieldLow, settings.fieldHigh, 0.02, settings.fieldLog ? 0.995 : 0.98);
+        fitRange(scale, image.value, settings.fieldLow, settings.fieldHigh, 0.02, scale.log ? 0.995 : 0.98);
         snap.field = std::move(image);
     }
 
@@ -345,7 +345,11 @@ RenderSnapshot makeSnapshot(const World& world, const SnapshotSettings& settings
         const bool forward = s.plow.velocityX >= 0;
         const double seedX = forward ? g.originX + (g.nx - 1.5) * g.cellSize : g.originX + 1.5 * g.cellSize;
         const double surface = s.bedSurfaceHeight > 0 ? s.bedSurfaceHeight : world.measureSurfaceHeight();
-        auto lines = traceStreamlines(*fields, seedX, std::max(g.originY, 0.5), surface - 0.5, settings.streamlineSeeds,
+        // From one blade height below the tip (the flow deeper down is a plain translation) to the surface.
+        double rise = 0;
+        for (int b = s.firstPlowDisk(); b < s.bodyCount(); ++b) rise = std::max(rise, s.y[static_cast<size_t>(b)] - s.plow.tipY);
+        const double low = std::max({g.originY, 0.5, s.plow.tipY - std::max(rise, 2.0)});
+        auto lines = traceStreamlines(*fields, seedX, low, surface - 0.5, settings.streamlineSeeds,
                                       settings.emptyPackingFraction);
         const double shift = g.frame == CoarseGrainFrame::plow ? s.plow.tipX : 0.0;
         for (auto& line : lines)

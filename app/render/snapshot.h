@@ -108,10 +108,10 @@ struct SnapshotSettings {
     std::optional<double> grainLow, grainHigh; ///< default: from the values (robust range)
     FieldKind field = FieldKind::none;
     std::optional<ColorMap> fieldMap;          ///< default: per field
-    bool fieldLog = false;
+    std::optional<bool> fieldLog;              ///< default: log for shear rate and dissipation (heavy tailed), linear otherwise
     std::optional<double> fieldLow, fieldHigh;
     bool streamlines = false;
-    int streamlineSeeds = 24;                  ///< seeds on a vertical line ahead of the plow
+    int streamlineSeeds = 16;                  ///< seeds on a vertical line ahead of the plow, from a blade height below the tip to the surface
     double emptyPackingFraction = 0.25;        ///< field cells below this phi are left blank
     std::string caption;
 };
