@@ -431,7 +431,8 @@ void Renderer::drawOverlay(const RenderSnapshot& snap) {
     char stamp[160];
     std::snprintf(stamp, sizeof stamp, "t = %.2f sqrt(d/g)   step %lld%s%s", snap.time, static_cast<long long>(snap.step),
                   snap.caption.empty() ? "" : "   ", snap.caption.c_str());
-    o.rect(0, 0, textWidth(stamp, s) + 2 * pad, kGlyphRows * s + 2 * pad, panel);
+    const float stampWidth = textWidth(stamp, s) + 2 * pad;
+    o.rect(0, 0, stampWidth, kGlyphRows * s + 2 * pad, panel);
     o.text(stamp, pad, pad, s, text);
 
     // Scale bar in grain diameters, bottom left: the largest 1-2-5 length under a sixth of the view.
@@ -457,8 +458,10 @@ void Renderer::drawOverlay(const RenderSnapshot& snap) {
         const std::string label = scale->label + (scale->log ? " (log)" : "");
         const float boxWidth = std::max(barWidth, textWidth(label, s)) + 2 * pad + 6 * s;
         const float x0 = W - boxWidth, x1 = W;
-        const float labelY = pad, barY = labelY + lineHeight, tickY = barY + barHeight, tickLabelY = tickY + 3 * s;
-        o.rect(x0, 0, x1, tickLabelY + kGlyphRows * s + pad, panel);
+        // Below the time stamp if the two would overlap (narrow images).
+        const float top = x0 < stampWidth + pad ? kGlyphRows * s + 3 * pad : 0;
+        const float labelY = top + pad, barY = labelY + lineHeight, tickY = barY + barHeight, tickLabelY = tickY + 3 * s;
+        o.rect(x0, top, x1, tickLabelY + kGlyphRows * s + pad, panel);
         o.text(label, x1 - pad - textWidth(label, s), labelY, s, text);
         const float bx0 = x1 - pad - 3 * s - barWidth, bx1 = bx0 + barWidth;
         float full[4] = {1, 1, 1, 1};

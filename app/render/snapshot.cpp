@@ -117,7 +117,8 @@ Camera defaultCamera(const World& world, double aspect) {
                 topX = s.x[static_cast<size_t>(b)];
             }
         const double rise = topY - s.plow.tipY;
-        const double top = std::max(s.plow.targetTipY + rise + 3.0, s.bedSurfaceHeight + 4.0);
+        double top = std::max(s.plow.targetTipY + rise + 2.0, s.bedSurfaceHeight + 4.0);
+        top += 0.1 * (top - bottom);  // room for the overlay panels above the blade
         const double height = top - bottom;
         camera.width = height * aspect;
         camera.centerY = 0.5 * (top + bottom);
