@@ -48,10 +48,12 @@ void World::Impl::refreshSurfaceProfile() {
             state.plowedSurfaceHeight = wake[wake.size() / 2];
         }
     }
-    // Far field: the bed opposite the plow, [0.35 L, 0.65 L] ahead.
+    // Far field: the bed ahead of the mound and before the wake, [0.5 L, 0.7 L] ahead. The toe is
+    // looked for up to 0.5 L ahead: a steady mound's toe lies about 2.5 sqrt(L (depth + 1.3 d)) ahead
+    // at 45°, so the domain must be longer than ~25 (depth + 1.3 d) for the area method to see it all.
     std::vector<double>& far = profileScratch;
     far.clear();
-    for (int b = static_cast<int>(0.35 * bins); b < static_cast<int>(0.65 * bins); ++b)
+    for (int b = static_cast<int>(0.5 * bins); b < static_cast<int>(0.7 * bins); ++b)
         if (top[b] > -1e299) far.push_back(top[b]);
     if (far.empty()) return;
     std::nth_element(far.begin(), far.begin() + far.size() / 2, far.end());
@@ -65,7 +67,7 @@ void World::Impl::refreshSurfaceProfile() {
     }
     // Toe: the first column past the top of the blade contact that is back down to the far surface.
     const int firstBin = static_cast<int>(contactTop / width) + 1;
-    const int lastBin = static_cast<int>(0.35 * bins);
+    const int lastBin = static_cast<int>(0.5 * bins);
     int toeBin = lastBin;
     for (int b = firstBin; b < lastBin; ++b)
         if (top[b] <= farSurface + 0.5) {
