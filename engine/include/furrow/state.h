@@ -16,7 +16,7 @@ namespace furrow {
 
 /// Phase of the plow's imposed motion.
 enum class PlowPhase : std::int32_t {
-    lowering = 0,  ///< moving down at the lowering speed towards the target tip height
+    lowering = 0,  ///< moving at the lowering speed towards the target tip height (down; up after setTipDepth)
     holding = 1,   ///< at the target tip height
 };
 
