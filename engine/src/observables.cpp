@@ -201,7 +201,9 @@ void World::Impl::measure(bool integrateLedger) {
     o.energyResidual = (o.totalEnergy() - ledger.initialEnergy) -
                        (ledger.injectedWork - ledger.collisionalDissipation - ledger.frictionalDissipation);
     observables = o;
-    if (state.plowDiskCount > 0 && state.step % model.scene.measurement.profileInterval == 0) {
+    // Only real steps refresh the profile (its running mean is state): a measurement of a restored
+    // state must not update it a second time.
+    if (integrateLedger && state.plowDiskCount > 0 && state.step % model.scene.measurement.profileInterval == 0) {
         refreshSurfaceProfile();
         observables.moundToeDistance = state.moundToeDistance;
     }
