@@ -110,11 +110,14 @@ Camera defaultCamera(const World& world, double aspect) {
     if (s.plowDiskCount > 0) {
         // Hold the frame that fits the blade at its working depth, so the camera does not move while
         // the plow is lowered; the tip sits left of centre, the mound ahead of it stays in view.
+        // Disk x is wrapped into [0, L) but tipX is not: measure the top disk from the tip.
         double topY = -1e300, topX = s.plow.tipX;
         for (int b = s.firstPlowDisk(); b < s.bodyCount(); ++b)
             if (s.y[static_cast<size_t>(b)] > topY) {
                 topY = s.y[static_cast<size_t>(b)];
-                topX = s.x[static_cast<size_t>(b)];
+                double ahead = s.x[static_cast<size_t>(b)] - s.plow.tipX;
+                ahead -= length * std::nearbyint(ahead / length);
+                topX = s.plow.tipX + ahead;
             }
         const double rise = topY - s.plow.tipY;
         double top = std::max(s.plow.targetTipY + rise + 2.0, s.bedSurfaceHeight + 4.0);
