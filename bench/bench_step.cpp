@@ -14,21 +14,14 @@
 #include <string>
 
 #include "bed_file.h"
+#include "paper_scene.h"
 #include "furrow/world.h"
 
 namespace {
 
 furrow::SceneParams paperScene() {
-    furrow::SceneParams scene;
-    scene.name = "paper";
-    scene.grains.count = 20000;
-    scene.domain.length = 500;
-    scene.plow.bladeLength = 40;
-    scene.plow.angleOfAttack = 45;
-    scene.plow.speed = 4;
-    scene.plow.tipDepth = 3;
-    scene.plow.loweringSpeed = 0.5;
-    scene.numerics.threads = 2;
+    furrow::SceneParams scene = furrow::bench::paperScene();
+    scene.numerics.threads = 2;  // preparing the cached states
     return scene;
 }
 

@@ -21,7 +21,7 @@
 #include "bed_file.h"
 #include "furrow/contact_law.h"
 #include "furrow/world.h"
-#include "lammps_scene.h"
+#include "paper_scene.h"
 
 namespace {
 

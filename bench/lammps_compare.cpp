@@ -14,7 +14,7 @@
 
 #include "bed_file.h"
 #include "furrow/world.h"
-#include "lammps_scene.h"
+#include "paper_scene.h"
 
 int main(int argc, char** argv) {
     if (argc < 2) {

@@ -1,5 +1,6 @@
-// furrow — the paper scene of bench_step.cpp, shared by the LAMMPS comparison tools
-// (export_lammps.cpp, lammps_compare.cpp). Keep in step with paperScene() in bench_step.cpp.
+// furrow — the benchmarks' paper scene (20 000 grains, L = 500 d, blade 40 d at 45°, v = 4, tip 3 d
+// down), shared by bench_step.cpp and the LAMMPS comparison tools (export_lammps.cpp,
+// lammps_compare.cpp). The cached states in bench-cache/ were made with it.
 #pragma once
 
 #include "furrow/params.h"
