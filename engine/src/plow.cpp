@@ -45,37 +45,43 @@ void World::Impl::movePlow() {
     updatePlowDisks();
 }
 
+namespace {
+
+/// Applies edit to a copy of the plow's parameters, validates the scene with it, then keeps it:
+/// a refused value leaves everything as it was.
+template <class Edit>
+void editPlowParams(Model& model, Edit edit) {
+    SceneParams scene = model.scene;
+    edit(scene.plow);
+    validateScene(scene);
+    model.scene.plow = scene.plow;
+}
+
+}  // namespace
+
 void World::setPlowSpeed(double speed) {
     auto& impl = *impl_;
-    SceneParams scene = impl.model.scene;
-    scene.plow.speed = speed;
-    validateScene(scene);
-    impl.model.scene.plow.speed = speed;
+    editPlowParams(impl.model, [&](PlowParams& plow) { plow.speed = speed; });
     impl.state.plow.velocityX = speed;
     impl.updatePlowDisks();
 }
 
 void World::setTipDepth(double depth) {
     auto& impl = *impl_;
-    SceneParams scene = impl.model.scene;
-    scene.plow.tipDepth = depth;
-    validateScene(scene);
-    impl.model.scene.plow.tipDepth = depth;
+    editPlowParams(impl.model, [&](PlowParams& plow) { plow.tipDepth = depth; });
     auto& plow = impl.state.plow;
     plow.targetTipY = impl.state.bedSurfaceHeight - depth;
     if (impl.state.plowDiskCount == 0 || plow.tipY == plow.targetTipY) return;
     // Move there at the lowering speed, down or up, then hold.
+    const double speed = impl.model.scene.plow.loweringSpeed;
     plow.phase = PlowPhase::lowering;
-    plow.velocityY = plow.targetTipY < plow.tipY ? -scene.plow.loweringSpeed : scene.plow.loweringSpeed;
+    plow.velocityY = plow.targetTipY < plow.tipY ? -speed : speed;
     impl.updatePlowDisks();
 }
 
 void World::setAngleOfAttack(double degrees) {
     auto& impl = *impl_;
-    SceneParams scene = impl.model.scene;
-    scene.plow.angleOfAttack = degrees;
-    validateScene(scene);
-    impl.model.scene.plow.angleOfAttack = degrees;
+    editPlowParams(impl.model, [&](PlowParams& plow) { plow.angleOfAttack = degrees; });
     // The blade turns about its tip at once; grains it lands on are pushed out by the contact law
     // (the blow-up guard stops the run if that is too violent: turn in small steps).
     impl.updatePlowDisks();
