@@ -1,7 +1,8 @@
 // furrow — the command line.
 //
-//   furrow                          headless run of the embedded default scene, printing lift, drag
-//                                   and plowed mass (no files)
+//   furrow                          the app on the embedded default scene (with a display; without one,
+//                                   the headless run printing lift, drag and plowed mass, no files)
+//   furrow gui [SCENE.toml]         the app (SDL2 + ImGui) on a scene
 //   furrow run SCENE.toml -o OUT    simulate without a display and write the outputs (io/run.h)
 //   furrow run --resume OUT         continue a stopped run
 //   furrow info SCENE.toml          what a scene implies before running it
@@ -22,6 +23,10 @@
 #include "scene_file.h"
 #ifdef FURROW_HAVE_RENDER
 #include "render_command.h"  // furrow render (app/headless/)
+#endif
+#ifdef FURROW_HAVE_GUI
+#include "bed_file.h"
+#include "gui_app.h"  // furrow gui (app/gui/)
 #endif
 
 namespace {
@@ -99,6 +104,42 @@ int main(int argc, char** argv) {
     const auto renderOptions = furrow::addRenderCommand(app);
 #endif
 
+#ifdef FURROW_HAVE_GUI
+    furrow::gui::GuiOptions guiOptions;
+    std::string guiScene;
+    auto* gui = app.add_subcommand("gui", "Open the interactive app (a window) on a scene; the default scene if none");
+    gui->add_option("scene", guiScene, "Scene file (TOML)")->check(CLI::ExistingFile);
+    gui->add_option("--set", overrides, setHelp)->allow_extra_args(false);
+    gui->add_option("-j,--threads", guiOptions.threads, "Simulation threads (default: the scene's)")->check(CLI::Range(1, 256));
+    gui->add_option("--size", guiOptions.width, "Window width in pixels (the height is 9/16 of it)")->check(CLI::Range(320, 8192));
+    gui->add_option("--frames", guiOptions.frames, "Testing: exit after N frames once the plow is placed")->check(CLI::Range(1, 1000000));
+    gui->add_option("--screenshot", guiOptions.screenshot, "Testing: write the window as a PNG at the last frame (with --frames)");
+    // The app; without a display, say so and name the headless commands. fallback: run the table instead.
+    auto openApp = [&](const std::string& path, bool fallback) -> int {
+        std::string why;
+        if (!furrow::gui::displayAvailable(why)) {
+            const std::string shown = path.empty() ? "assets/scenes/default.toml" : path;
+            std::fprintf(stderr,
+                         "furrow: no display for the window (%s). Headless: furrow run %s -o runs/out  or  furrow render %s -o frames/\n",
+                         why.c_str(), shown.c_str(), shown.c_str());
+            return fallback ? -1 : furrow::exitcode::badInput;
+        }
+        furrow::Scene scene = path.empty() ? furrow::parseScene(furrow::defaultSceneText(), "default.toml (built in)", ".", overrides)
+                                           : loadScene(path, overrides);
+        guiOptions.sceneSource = path.empty() ? "default.toml (built in)" : path;
+        guiOptions.height = guiOptions.width * 9 / 16;
+        if (!scene.run.bedFile.empty()) guiOptions.bed = furrow::loadState(scene.run.bedFile);
+        guiOptions.scene = std::move(scene);
+        try {
+            return furrow::gui::runGui(guiOptions);
+        } catch (const furrow::gui::NoDisplayError& error) {
+            std::fprintf(stderr, "furrow: %s. Headless: furrow run %s -o runs/out\n", error.what(),
+                         path.empty() ? "assets/scenes/default.toml" : path.c_str());
+            return fallback ? -1 : furrow::exitcode::badInput;
+        }
+    };
+#endif
+
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& error) {
@@ -148,7 +189,13 @@ int main(int argc, char** argv) {
             return furrow::exitcode::success;
         }
 
-        // No subcommand: the README's main job, the default scene headless with a table on stdout.
+#ifdef FURROW_HAVE_GUI
+        if (*gui) return openApp(guiScene, false);
+        // No subcommand: the app on the default scene if there is a display.
+        if (const int code = openApp("", true); code >= 0) return code;
+        std::fprintf(stderr, "furrow: running the default scene headless instead (a table of lift, drag, plowed mass)\n");
+#endif
+        // No subcommand (and no window): the default scene headless with a table on stdout.
         const auto scene = furrow::parseScene(furrow::defaultSceneText(), "default.toml (built in)");
         std::printf("furrow: preparing a bed of %d grains (L = %g d)\n", scene.params.grains.count, scene.params.domain.length);
         std::fflush(stdout);

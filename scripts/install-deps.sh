@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages furrow needs to build and test. Run as root.
-# Usage: scripts/install-deps.sh [--all]   (--all also installs what the windowed app needs)
+# Usage: scripts/install-deps.sh [--all]   (the app's packages are in the core set; --all adds nothing now)
 set -euo pipefail
 core=(build-essential cmake ninja-build pkg-config git
       libgtest-dev libgmock-dev libbenchmark-dev
       libtomlplusplus-dev libcli11-dev
-      libosmesa6-dev libgl-dev libstb-dev ffmpeg)   # the renderer, furrow render and its tests (OSMesa, PNG, H.264)
-extra=(libsdl2-dev libimgui-dev xvfb xauth)
+      libosmesa6-dev libgl-dev libstb-dev ffmpeg   # the renderer, furrow render and its tests (OSMesa, PNG, H.264)
+      libsdl2-dev libimgui-dev xvfb xauth)         # the app (SDL2 + Dear ImGui) and its test under Xvfb
+extra=()
 pkgs=("${core[@]}")
 if [ "${1:-}" = "--all" ]; then pkgs+=("${extra[@]}"); fi
 missing=()

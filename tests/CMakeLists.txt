@@ -38,3 +38,19 @@ if(TARGET furrow_headless AND TARGET furrow)
   add_dependencies(furrow_render_tests furrow)
   gtest_discover_tests(furrow_render_tests DISCOVERY_TIMEOUT 60)
 endif()
+
+# The app's simulation worker: triple-buffer handoff, command queue, commands at step boundaries
+# (also under ThreadSanitizer: cmake --preset tsan). The window test runs the binary under Xvfb.
+if(TARGET furrow_sim)
+  add_executable(furrow_app_tests test_sim_worker.cpp)
+  target_link_libraries(furrow_app_tests PRIVATE furrow_sim furrow_warnings GTest::gtest_main)
+  gtest_discover_tests(furrow_app_tests DISCOVERY_TIMEOUT 60)
+endif()
+if(TARGET furrow_gui AND TARGET furrow)
+  add_executable(furrow_gui_tests test_gui.cpp)
+  target_link_libraries(furrow_gui_tests PRIVATE furrow_warnings GTest::gtest_main PkgConfig::FURROW_IMGUI)
+  target_compile_definitions(furrow_gui_tests PRIVATE FURROW_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/gui_tests_tmp"
+                             FURROW_BINARY="$<TARGET_FILE:furrow>")
+  add_dependencies(furrow_gui_tests furrow)
+  gtest_discover_tests(furrow_gui_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endif()

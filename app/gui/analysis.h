@@ -1,0 +1,27 @@
+// furrow — what the app's plots derive from the sample history: least-squares lines over the
+// steady-state samples (lift and drag against plowed mass, the paper's Fig. 4; drag against lift + M g,
+// whose slope through the origin is the effective friction mu_eff = F_D / (F_L + M g)).
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace furrow::gui {
+
+/// y = slope x + intercept by least squares.
+struct LineFit {
+    double slope = 0, intercept = 0;
+    double xLow = 0, xHigh = 0;  ///< range of the fitted x
+    int points = 0;
+    bool valid = false;          ///< at least 3 points and a non-degenerate x spread
+};
+
+/// Fits the points i with use[i] != 0 (all if use is empty). throughOrigin forces intercept = 0.
+LineFit fitLine(std::span<const double> x, std::span<const double> y, std::span<const std::uint8_t> use,
+                bool throughOrigin = false);
+
+/// Steady-state samples: the plow at its depth, the first `transient` fraction of those dropped.
+std::vector<std::uint8_t> steadyMask(std::span<const std::uint8_t> atDepth, double transient = 0.2);
+
+}  // namespace furrow::gui

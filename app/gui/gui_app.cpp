@@ -1,0 +1,633 @@
+// furrow — the interactive app (see gui_app.h). Layout: controls on the left, the scene on the top
+// right, the live plots below it, a status bar at the bottom. The scene is drawn by the same renderer
+// as furrow render, into a texture (an FBO) that ImGui shows as an image.
+#include "gui_app.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <thread>
+#include <vector>
+
+#include <SDL.h>
+#include <imgui.h>
+#include <imgui_impl_opengl3.h>
+#include <imgui_impl_sdl.h>
+#include <stb_image_write.h>
+
+#include "analysis.h"
+#include "bed_file.h"
+#include "build_info.h"
+#include "outputs.h"
+#include "plot.h"
+#include "renderer.h"
+#include "sim_worker.h"
+
+namespace furrow::gui {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// ---- the few GL calls beyond the renderer's: a framebuffer object to draw the scene into ----------
+
+struct FramebufferGl {
+    PFNGLGENFRAMEBUFFERSPROC GenFramebuffers = nullptr;
+    PFNGLBINDFRAMEBUFFERPROC BindFramebuffer = nullptr;
+    PFNGLFRAMEBUFFERTEXTURE2DPROC FramebufferTexture2D = nullptr;
+    PFNGLCHECKFRAMEBUFFERSTATUSPROC CheckFramebufferStatus = nullptr;
+    PFNGLDELETEFRAMEBUFFERSPROC DeleteFramebuffers = nullptr;
+
+    bool load() {
+        GenFramebuffers = reinterpret_cast<PFNGLGENFRAMEBUFFERSPROC>(SDL_GL_GetProcAddress("glGenFramebuffers"));
+        BindFramebuffer = reinterpret_cast<PFNGLBINDFRAMEBUFFERPROC>(SDL_GL_GetProcAddress("glBindFramebuffer"));
+        FramebufferTexture2D = reinterpret_cast<PFNGLFRAMEBUFFERTEXTURE2DPROC>(SDL_GL_GetProcAddress("glFramebufferTexture2D"));
+        CheckFramebufferStatus = reinterpret_cast<PFNGLCHECKFRAMEBUFFERSTATUSPROC>(SDL_GL_GetProcAddress("glCheckFramebufferStatus"));
+        DeleteFramebuffers = reinterpret_cast<PFNGLDELETEFRAMEBUFFERSPROC>(SDL_GL_GetProcAddress("glDeleteFramebuffers"));
+        return GenFramebuffers && BindFramebuffer && FramebufferTexture2D && CheckFramebufferStatus && DeleteFramebuffers;
+    }
+};
+
+/// A colour texture the scene is drawn into, resized with the view.
+class SceneTarget {
+public:
+    explicit SceneTarget(const FramebufferGl& gl) : gl_(gl) {}
+    ~SceneTarget() {
+        if (framebuffer_) gl_.DeleteFramebuffers(1, &framebuffer_);
+        if (texture_) gl::DeleteTextures(1, &texture_);
+    }
+    /// Binds the framebuffer at width x height (recreating the texture on a size change).
+    void bind(int width, int height) {
+        if (width != width_ || height != height_) {
+            if (!framebuffer_) gl_.GenFramebuffers(1, &framebuffer_);
+            if (!texture_) gl::GenTextures(1, &texture_);
+            gl::BindTexture(GL_TEXTURE_2D, texture_);
+            gl::TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, width, height, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+            gl::TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+            gl::TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+            gl_.BindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
+            gl_.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, texture_, 0);
+            width_ = width, height_ = height;
+        }
+        gl_.BindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
+    }
+    void unbind() { gl_.BindFramebuffer(GL_FRAMEBUFFER, 0); }
+    ImTextureID texture() const { return reinterpret_cast<ImTextureID>(static_cast<std::intptr_t>(texture_)); }
+
+private:
+    const FramebufferGl& gl_;
+    unsigned framebuffer_ = 0, texture_ = 0;
+    int width_ = 0, height_ = 0;
+};
+
+// ---- UI state ------------------------------------------------------------------------------------
+
+constexpr ImU32 kLiftColor = IM_COL32(90, 170, 255, 255);
+constexpr ImU32 kDragColor = IM_COL32(255, 150, 60, 255);
+constexpr ImU32 kFitColor = IM_COL32(240, 240, 240, 230);
+
+struct ViewState {
+    app::ViewRequest request;
+    bool follow = true;
+    double zoom = 1.0;               ///< visible width / the default camera's width
+    double panX = 0, panY = 0;       ///< offset from the followed camera (unit: d)
+    double fixedX = 0, fixedY = 0;   ///< camera centre when not following (unit: d)
+};
+
+struct UiState {
+    app::PlowControls plow;
+    MaterialParams material;
+    bool useEta = false;
+    double etaValue = 7.0, restitution = 0.8;
+    double dtOverTau = 0.01;
+    int threads = 1;
+    double speedLimit = 0;
+    bool paused = false;
+    ViewState view;
+    bool initialised = false;
+    char scenePath[512] = "assets/scenes/default.toml";
+    char savePath[512] = "scene-saved.toml";
+    char shotPath[512] = "furrow-screenshot.png";
+    std::string notice;
+    int plotTab = 0;
+    // Spectrum, recomputed a few times a second.
+    Clock::time_point spectrumTime{};
+    std::vector<double> spectrumFrequency, spectrumLift, spectrumDrag;
+};
+
+const char* phaseName(app::SimPhase phase) {
+    switch (phase) {
+        case app::SimPhase::preparing: return "preparing the bed";
+        case app::SimPhase::running: return "running";
+        case app::SimPhase::paused: return "paused";
+        case app::SimPhase::failed: return "stopped";
+    }
+    return "";
+}
+
+bool sliderDouble(const char* label, double& value, double low, double high, const char* format, bool log = false) {
+    float v = static_cast<float>(value);
+    const bool changed = ImGui::SliderFloat(label, &v, static_cast<float>(low), static_cast<float>(high), format,
+                                            log ? ImGuiSliderFlags_Logarithmic : ImGuiSliderFlags_None);
+    if (changed) value = v;
+    return changed;
+}
+
+void syncFromWorker(UiState& ui, const app::SimFrame& frame) {
+    const auto& scene = frame.status.scene;
+    ui.plow = frame.status.plow;
+    ui.material = scene.material;
+    ui.useEta = scene.material.eta.has_value();
+    if (scene.material.eta) ui.etaValue = *scene.material.eta;
+    if (scene.material.restitution) ui.restitution = *scene.material.restitution;
+    ui.dtOverTau = scene.numerics.timeStepOverTau;
+    ui.threads = frame.status.threads;
+    ui.speedLimit = frame.status.speedLimit;
+    ui.initialised = true;
+}
+
+// ---- panels --------------------------------------------------------------------------------------
+
+void plowPanel(UiState& ui, app::SimWorker& worker) {
+    bool changed = false;
+    changed |= sliderDouble("speed v", ui.plow.speed, 0.0, 10.0, "%.2f sqrt(gd)");
+    changed |= sliderDouble("angle alpha", ui.plow.angleOfAttack, 10.0, 170.0, "%.1f deg");
+    changed |= sliderDouble("tip depth", ui.plow.tipDepth, -2.0, 8.0, "%.2f d");
+    changed |= sliderDouble("lowering speed", ui.plow.loweringSpeed, 0.05, 2.0, "%.2f sqrt(gd)");
+    if (changed) worker.send(app::command::SetPlow{ui.plow});
+    ImGui::TextDisabled("applied at the next step; the blade turns at 20 deg per unit time");
+}
+
+void materialPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& frame) {
+    auto& m = ui.material;
+    sliderDouble("friction mu", m.friction, 0.0, 1.5, "%.3f");
+    ImGui::Checkbox("literal eta", &ui.useEta);
+    if (ui.useEta) sliderDouble("eta", ui.etaValue, 0.0, 60.0, "%.3f");
+    else sliderDouble("restitution e", ui.restitution, 0.05, 1.0, "%.3f");
+    sliderDouble("stiffness k", m.stiffness, 1e2, 1e6, "%.3g m g/d", true);
+    sliderDouble("gamma_t", m.tangentialDamping, 0.0, 1000.0, "%.1f", true);
+    int model = m.tangentialModel == TangentialModel::spring ? 1 : 0;
+    if (ImGui::Combo("tangential", &model, "regularized Coulomb\0spring (Cundall-Strack)\0"))
+        m.tangentialModel = model == 1 ? TangentialModel::spring : TangentialModel::regularizedCoulomb;
+    if (ui.useEta) m.eta = ui.etaValue, m.restitution.reset();
+    else m.restitution = ui.restitution, m.eta.reset();
+    if (ImGui::Button("Apply live")) worker.send(app::command::SetMaterial{m});
+    ImGui::SameLine();
+    if (ImGui::Button("Fresh bed with these")) {
+        SceneParams scene = frame.status.scene;
+        scene.material = m;
+        worker.send(app::command::NewScene{scene, std::nullopt});
+    }
+    const double k0 = frame.status.scene.material.stiffness;
+    if (std::fabs(m.stiffness / k0 - 1) > 0.01)
+        ImGui::TextColored(ImVec4(1, 0.8f, 0.3f, 1), "the bed was settled at k = %.3g:\nlive, its overlaps change; a fresh bed settles anew", k0);
+    ImGui::TextDisabled("live changes restart the energy ledger");
+}
+
+void numericsPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& frame) {
+    const auto& st = frame.status;
+    if (sliderDouble("dt / tau", ui.dtOverTau, 0.001, 0.2, "%.4f", true))
+        worker.send(app::command::SetTimeStepOverTau{ui.dtOverTau});
+    if (st.tau > 0) {
+        const double limit = st.stableTimeStep / st.tau;
+        const double margin = st.stableTimeStep / std::max(1e-300, st.timeStep);
+        ImGui::TextColored(margin > 1.5 ? ImVec4(0.6f, 1, 0.6f, 1) : ImVec4(1, 0.5f, 0.4f, 1),
+                           "stable below dt/tau = %.4f (%s): margin x%.1f", limit, "limit", margin);
+    }
+    if (ImGui::SliderInt("threads", &ui.threads, 1, std::max(2, static_cast<int>(std::thread::hardware_concurrency()))))
+        worker.send(app::command::SetThreads{ui.threads});
+    if (sliderDouble("speed limit", ui.speedLimit, 0.0, 5.0, ui.speedLimit > 0 ? "%.2f t/s" : "as fast as possible"))
+        worker.send(app::command::SetSpeedLimit{ui.speedLimit});
+    const bool paused = st.phase == app::SimPhase::paused;
+    if (ImGui::Button(paused ? "Run" : "Pause")) worker.send(app::command::SetPaused{!paused});
+    ImGui::SameLine();
+    if (ImGui::Button("Step")) worker.send(app::command::Step{1});
+    ImGui::SameLine();
+    if (ImGui::Button("Step 100")) worker.send(app::command::Step{100});
+    ImGui::SameLine();
+    if (ImGui::Button("Reset")) worker.send(app::command::Reset{});
+}
+
+void viewPanel(UiState& ui, const app::SimFrame& frame) {
+    auto& v = ui.view;
+    int coloring = static_cast<int>(v.request.coloring);
+    ImGui::Combo("colour by", &coloring, "sand\0speed (lab)\0speed (plow frame)\0spin\0contact force\0contacts\0size\0");
+    v.request.coloring = static_cast<render::GrainColoring>(coloring);
+    int field = static_cast<int>(v.request.field);
+    ImGui::Combo("heatmap", &field, "none\0packing fraction\0shear rate\0pressure\0dissipation\0");
+    v.request.field = static_cast<render::FieldKind>(field);
+    ImGui::Checkbox("streamlines", &v.request.streamlines);
+    if (ImGui::Checkbox("follow plow", &v.follow) && !v.follow) {
+        v.fixedX = frame.snapshot.camera.centerX + v.panX;
+        v.fixedY = frame.snapshot.camera.centerY + v.panY;
+        v.panX = v.panY = 0;
+    }
+    ImGui::SameLine();
+    if (ImGui::Button("Reset view")) v.zoom = 1, v.panX = v.panY = 0, v.follow = true;
+    ImGui::TextDisabled("drag: pan, wheel: zoom (fields: a few samples, plow frame)");
+}
+
+void scenesPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& frame) {
+    ImGui::InputText("scene file", ui.scenePath, sizeof ui.scenePath);
+    if (ImGui::Button("Load")) {
+        try {
+            Scene scene = loadSceneFile(ui.scenePath);
+            std::optional<State> bed;
+            if (!scene.run.bedFile.empty()) bed = loadState(scene.run.bedFile);
+            worker.send(app::command::NewScene{scene.params, bed});
+            ui.initialised = false;
+            ui.notice = std::string("loaded ") + ui.scenePath;
+        } catch (const std::exception& error) {
+            ui.notice = error.what();
+        }
+    }
+    ImGui::SameLine();
+    if (ImGui::Button("Default scene")) {
+        worker.send(app::command::NewScene{parseScene(defaultSceneText(), "default.toml (built in)").params, std::nullopt});
+        ui.initialised = false;
+    }
+    ImGui::InputText("save as", ui.savePath, sizeof ui.savePath);
+    if (ImGui::Button("Save TOML")) {
+        Scene scene = parseScene(defaultSceneText(), "default.toml (built in)");
+        scene.params = frame.status.scene;
+        std::ofstream out(ui.savePath);
+        out << sceneToToml(scene);
+        ui.notice = out ? std::string("saved ") + ui.savePath : std::string("could not write ") + ui.savePath;
+    }
+    std::error_code ec;
+    if (std::filesystem::is_directory("assets/scenes", ec)) {
+        ImGui::TextDisabled("presets (assets/scenes):");
+        for (const auto& entry : std::filesystem::directory_iterator("assets/scenes", ec)) {
+            if (entry.path().extension() != ".toml") continue;
+            const std::string name = entry.path().filename().string();
+            if (ImGui::SmallButton(name.c_str())) {
+                std::snprintf(ui.scenePath, sizeof ui.scenePath, "%s", entry.path().string().c_str());
+            }
+            ImGui::SameLine();
+        }
+        ImGui::NewLine();
+    }
+}
+
+// ---- plots ---------------------------------------------------------------------------------------
+
+void updateSpectrum(UiState& ui, const app::SimFrame& frame, std::span<const std::uint8_t> steady) {
+    if (Clock::now() - ui.spectrumTime < std::chrono::milliseconds(250)) return;
+    ui.spectrumTime = Clock::now();
+    const auto& h = frame.history;
+    std::vector<double> lift, drag;
+    for (std::size_t i = 0; i < h.size(); ++i)
+        if (steady[i]) lift.push_back(h.lift[i]), drag.push_back(h.drag[i]);
+    ui.spectrumFrequency.clear(), ui.spectrumLift.clear(), ui.spectrumDrag.clear();
+    if (lift.size() < 64 || h.size() < 2) return;
+    const double spacing = h.time[1] - h.time[0];
+    const auto pl = powerSpectrum(lift, spacing), pd = powerSpectrum(drag, spacing);
+    for (std::size_t k = 1; k < pl.frequency.size() && k < pd.power.size(); ++k)
+        if (pl.power[k] > 0 && pd.power[k] > 0) {
+            ui.spectrumFrequency.push_back(std::log10(pl.frequency[k]));
+            ui.spectrumLift.push_back(std::log10(pl.power[k]));
+            ui.spectrumDrag.push_back(std::log10(pd.power[k]));
+        }
+}
+
+void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
+    const auto& h = frame.history;
+    const float half = (size.x - ImGui::GetStyle().ItemSpacing.x) / 2;
+    using Style = PlotSeries::Style;
+    PlotSeries vsTime[] = {{"lift F_L", h.time.data(), h.lift.data(), h.size(), kLiftColor},
+                           {"drag F_D", h.time.data(), h.drag.data(), h.size(), kDragColor}};
+    plot("##time", ImVec2(half, size.y), {"Forces on the plow", "time t [sqrt(d/g)]", "F [m g]"}, vsTime);
+    ImGui::SameLine();
+    ImGui::BeginGroup();
+    const auto steady = steadyMask(h.atDepth);
+    const char* tabs[] = {"vs plowed mass", "mu_eff", "spectrum"};
+    for (int t = 0; t < 3; ++t) {
+        if (t) ImGui::SameLine();
+        if (ImGui::RadioButton(tabs[t], ui.plotTab == t)) ui.plotTab = t;
+    }
+    const ImVec2 plotSize(half, size.y - ImGui::GetFrameHeightWithSpacing());
+    if (ui.plotTab == 0) {
+        std::vector<double> mass, lift, drag;
+        for (std::size_t i = 0; i < h.size(); ++i)
+            if (steady[i]) mass.push_back(h.plowedMass[i]), lift.push_back(h.lift[i]), drag.push_back(h.drag[i]);
+        PlotSeries series[] = {{"lift (steady)", mass.data(), lift.data(), mass.size(), kLiftColor, Style::points, 1.5f},
+                               {"drag (steady)", mass.data(), drag.data(), mass.size(), kDragColor, Style::points, 1.5f}};
+        std::vector<PlotLine> lines;
+        char label[96];
+        const auto fl = fitLine(mass, lift, {}), fd = fitLine(mass, drag, {});
+        if (fl.valid) {
+            std::snprintf(label, sizeof label, "F_L = %.3f M %+.2f", fl.slope, fl.intercept);
+            lines.push_back({label, fl.slope, fl.intercept, fl.xLow, fl.xHigh, IM_COL32(160, 210, 255, 255)});
+        }
+        if (fd.valid) {
+            std::snprintf(label, sizeof label, "F_D = %.3f M %+.2f", fd.slope, fd.intercept);
+            lines.push_back({label, fd.slope, fd.intercept, fd.xLow, fd.xHigh, IM_COL32(255, 200, 140, 255)});
+        }
+        plot("##mass", plotSize, {"Lift and drag vs plowed mass (Fig. 4)", "plowed mass M [m] (area method)", "F [m g]"},
+             series, lines);
+    } else if (ui.plotTab == 1) {
+        const double g = frame.status.scene.domain.gravity;
+        std::vector<double> load, drag;
+        for (std::size_t i = 0; i < h.size(); ++i)
+            if (steady[i]) load.push_back(h.lift[i] + h.plowedMass[i] * g), drag.push_back(h.drag[i]);
+        PlotSeries series[] = {{"steady samples", load.data(), drag.data(), load.size(), kDragColor, Style::points, 1.5f}};
+        std::vector<PlotLine> lines;
+        const auto fit = fitLine(load, drag, {}, true);
+        if (fit.valid) {
+            char label[64];
+            std::snprintf(label, sizeof label, "mu_eff = %.3f", fit.slope);
+            lines.push_back({label, fit.slope, 0, 0, fit.xHigh, kFitColor});
+        }
+        PlotOptions options{"Drag vs lift + M g", "F_L + M g [m g]", "F_D [m g]"};
+        options.includeZeroY = true;
+        plot("##mu", plotSize, options, series, lines);
+    } else {
+        updateSpectrum(ui, frame, steady);
+        PlotSeries series[] = {{"lift", ui.spectrumFrequency.data(), ui.spectrumLift.data(), ui.spectrumFrequency.size(), kLiftColor},
+                               {"drag", ui.spectrumFrequency.data(), ui.spectrumDrag.data(), ui.spectrumFrequency.size(), kDragColor}};
+        PlotOptions options{"Power spectrum (Welch, steady samples)", "frequency f [sqrt(g/d)]", "PSD"};
+        options.logX = options.logY = true;
+        plot("##psd", plotSize, options, series);
+    }
+    ImGui::EndGroup();
+}
+
+void statusBar(const app::SimFrame& frame, double uiFramesPerSecond) {
+    const auto& st = frame.status;
+    const auto& o = frame.observables;
+    const double relative = st.energyScale > 0 ? o.energyResidual / st.energyScale : 0.0;
+    ImGui::Text("%s | %.0f frames/s | %.0f steps/s | %.2e particle-steps/s | t = %.2f | dt/tau = %.4f | energy residual %.2e (%.1e of W_i) | %d grains",
+                phaseName(st.phase), uiFramesPerSecond, st.stepsPerSecond, st.particleStepsPerSecond, frame.snapshot.time,
+                st.tau > 0 ? st.timeStep / st.tau : 0.0, o.energyResidual, relative, st.grainCount);
+    if (st.phase == app::SimPhase::preparing) {
+        ImGui::SameLine();
+        ImGui::ProgressBar(static_cast<float>(st.progress), ImVec2(200, 0));
+    }
+    if (!st.message.empty()) {
+        ImGui::SameLine();
+        ImGui::TextColored(ImVec4(1, 0.75f, 0.3f, 1), "| %s", st.message.c_str());
+    }
+}
+
+/// Writes the window's back buffer as a PNG (top row first).
+bool saveWindowPng(const std::string& path, int width, int height) {
+    std::vector<std::uint8_t> rgba(static_cast<std::size_t>(width) * height * 4);
+    gl::PixelStorei(GL_PACK_ALIGNMENT, 1);
+    gl::ReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, rgba.data());
+    std::vector<std::uint8_t> rgb(static_cast<std::size_t>(width) * height * 3);
+    for (int y = 0; y < height; ++y)
+        for (int x = 0; x < width; ++x)
+            for (int c = 0; c < 3; ++c)
+                rgb[(static_cast<std::size_t>(y) * width + x) * 3 + c] =
+                    rgba[(static_cast<std::size_t>(height - 1 - y) * width + x) * 4 + c];
+    return stbi_write_png(path.c_str(), width, height, 3, rgb.data(), width * 3) != 0;
+}
+
+void* getProcAddress(const char* name) { return SDL_GL_GetProcAddress(name); }
+
+}  // namespace
+
+bool displayAvailable(std::string& why) {
+    if (SDL_Init(SDL_INIT_VIDEO) != 0) {
+        why = SDL_GetError();
+        return false;
+    }
+    SDL_QuitSubSystem(SDL_INIT_VIDEO);
+    return true;
+}
+
+int runGui(const GuiOptions& options) {
+    if (SDL_Init(SDL_INIT_VIDEO) != 0) throw NoDisplayError(SDL_GetError());
+    SDL_GL_SetAttribute(SDL_GL_CONTEXT_PROFILE_MASK, SDL_GL_CONTEXT_PROFILE_CORE);
+    SDL_GL_SetAttribute(SDL_GL_CONTEXT_MAJOR_VERSION, 3);
+    SDL_GL_SetAttribute(SDL_GL_CONTEXT_MINOR_VERSION, 3);
+    SDL_GL_SetAttribute(SDL_GL_CONTEXT_FLAGS, SDL_GL_CONTEXT_FORWARD_COMPATIBLE_FLAG);
+    SDL_GL_SetAttribute(SDL_GL_DOUBLEBUFFER, 1);
+    SDL_GL_SetAttribute(SDL_GL_DEPTH_SIZE, 0);
+    const std::string title = "furrow — " + options.sceneSource;
+    SDL_Window* window = SDL_CreateWindow(title.c_str(), SDL_WINDOWPOS_CENTERED, SDL_WINDOWPOS_CENTERED, options.width,
+                                          options.height, SDL_WINDOW_OPENGL | SDL_WINDOW_RESIZABLE | SDL_WINDOW_ALLOW_HIGHDPI);
+    if (!window) {
+        const std::string why = SDL_GetError();
+        SDL_Quit();
+        throw NoDisplayError("no window: " + why);
+    }
+    SDL_GLContext context = SDL_GL_CreateContext(window);
+    if (!context) {
+        const std::string why = SDL_GetError();
+        SDL_DestroyWindow(window);
+        SDL_Quit();
+        throw NoDisplayError("no OpenGL 3.3 core context: " + why);
+    }
+    SDL_GL_MakeCurrent(window, context);
+    SDL_GL_SetSwapInterval(options.frames > 0 ? 0 : 1);
+
+    int exitCode = 0;
+    {
+        render::Renderer renderer(getProcAddress);
+        FramebufferGl fbo;
+        if (!fbo.load()) throw render::RenderError("the GL context has no framebuffer objects");
+        SceneTarget target(fbo);
+        if (std::getenv("FURROW_GUI_PROFILE")) std::printf("%s\n", renderer.glDescription().c_str());
+
+        IMGUI_CHECKVERSION();
+        ImGui::CreateContext();
+        ImGuiIO& io = ImGui::GetIO();
+        io.IniFilename = nullptr;
+        ImGui::StyleColorsDark();
+        ImGui::GetStyle().WindowRounding = 0;
+        // Software GL (Mesa llvmpipe) pays per vertex: no anti-aliased fill fringes (lines keep theirs).
+        ImGui::GetStyle().AntiAliasedFill = false;
+        ImGui_ImplSDL2_InitForOpenGL(window, context);
+        ImGui_ImplOpenGL3_Init("#version 330 core");
+
+        app::SimWorkerSettings settings;
+        settings.scene = options.scene.params;
+        settings.bed = options.bed;
+        settings.threads = options.threads;
+        settings.sampleInterval = options.scene.run.sampleInterval;
+        settings.view.coloring = render::GrainColoring::speedLab;
+        app::SimWorker worker(settings);
+
+        UiState ui;
+        int framesAfterStart = 0;
+        double framesPerSecond = 0;
+        auto fpsStart = Clock::now();
+        int fpsFrames = 0;
+        app::ViewRequest sentView = settings.view;
+        bool quit = false;
+        double profileDraw = 0, profileSwap = 0, profileTotal = 0, profileImgui = 0;
+        while (!quit) {
+            const auto frameStart = Clock::now();
+            SDL_Event event;
+            while (SDL_PollEvent(&event)) {
+                ImGui_ImplSDL2_ProcessEvent(&event);
+                if (event.type == SDL_QUIT) quit = true;
+                if (event.type == SDL_WINDOWEVENT && event.window.event == SDL_WINDOWEVENT_CLOSE &&
+                    event.window.windowID == SDL_GetWindowID(window))
+                    quit = true;
+            }
+            worker.fetch();
+            const app::SimFrame& frame = worker.frame();
+            if (!ui.initialised && frame.sequence > 0 && frame.status.phase != app::SimPhase::preparing) syncFromWorker(ui, frame);
+
+            ImGui_ImplOpenGL3_NewFrame();
+            ImGui_ImplSDL2_NewFrame();
+            ImGui::NewFrame();
+            const ImVec2 display = io.DisplaySize;
+            const float panelWidth = std::min(360.f, display.x * 0.3f);
+            const float statusHeight = ImGui::GetFrameHeightWithSpacing() + 8;
+            const float plotsHeight = std::max(200.f, (display.y - statusHeight) * 0.36f);
+            const ImGuiWindowFlags fixed = ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse |
+                                           ImGuiWindowFlags_NoSavedSettings;
+
+            // Controls.
+            ImGui::SetNextWindowPos(ImVec2(0, 0));
+            ImGui::SetNextWindowSize(ImVec2(panelWidth, display.y - statusHeight));
+            ImGui::Begin("furrow", nullptr, fixed);
+            ImGui::TextWrapped("%s", options.sceneSource.c_str());
+            if (ImGui::CollapsingHeader("Plow", ImGuiTreeNodeFlags_DefaultOpen)) plowPanel(ui, worker);
+            if (ImGui::CollapsingHeader("Numerics", ImGuiTreeNodeFlags_DefaultOpen)) numericsPanel(ui, worker, frame);
+            if (ImGui::CollapsingHeader("View", ImGuiTreeNodeFlags_DefaultOpen)) viewPanel(ui, frame);
+            if (ImGui::CollapsingHeader("Material")) materialPanel(ui, worker, frame);
+            if (ImGui::CollapsingHeader("Scenes")) scenesPanel(ui, worker, frame);
+            if (ImGui::CollapsingHeader("Record")) {
+                ImGui::InputText("PNG", ui.shotPath, sizeof ui.shotPath);
+                if (ImGui::Button("Save window")) ui.notice = "screenshot pending";
+                ImGui::TextDisabled("movies: furrow render SCENE --movie out.mp4 (same renderer)");
+            }
+            if (!ui.notice.empty()) ImGui::TextWrapped("%s", ui.notice.c_str());
+            ImGui::End();
+
+            // The scene.
+            const ImVec2 scenePos(panelWidth, 0);
+            const ImVec2 sceneSize(display.x - panelWidth, display.y - statusHeight - plotsHeight);
+            ImGui::SetNextWindowPos(scenePos);
+            ImGui::SetNextWindowSize(sceneSize);
+            ImGui::PushStyleVar(ImGuiStyleVar_WindowPadding, ImVec2(0, 0));
+            ImGui::Begin("scene", nullptr, fixed | ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoScrollbar |
+                                               ImGuiWindowFlags_NoScrollWithMouse);
+            const ImVec2 imageSize = ImGui::GetContentRegionAvail();
+            const int pixelW = std::max(16, static_cast<int>(imageSize.x * io.DisplayFramebufferScale.x));
+            const int pixelH = std::max(16, static_cast<int>(imageSize.y * io.DisplayFramebufferScale.y));
+            ui.view.request.aspect = static_cast<double>(pixelW) / pixelH;
+            if (frame.sequence > 0 && !frame.snapshot.grainX.empty()) {
+                render::RenderSnapshot snapshot = frame.snapshot;  // the UI's own camera over the worker's picture
+                auto& camera = snapshot.camera;
+                if (!ui.view.follow) camera.centerX = ui.view.fixedX, camera.centerY = ui.view.fixedY;
+                camera.width *= ui.view.zoom;
+                camera.centerX += ui.view.panX;
+                camera.centerY += ui.view.panY;
+                const auto t0 = Clock::now();
+                target.bind(pixelW, pixelH);
+                renderer.draw(snapshot, pixelW, pixelH);
+                target.unbind();
+                profileDraw += std::chrono::duration<double>(Clock::now() - t0).count();
+                ImGui::Image(target.texture(), imageSize, ImVec2(0, 1), ImVec2(1, 0));
+                // Pan with a drag, zoom with the wheel (about the view's centre).
+                if (ImGui::IsItemHovered()) {
+                    const double unitsPerPixel = camera.width / imageSize.x;
+                    if (ImGui::IsMouseDragging(ImGuiMouseButton_Left)) {
+                        ui.view.panX -= io.MouseDelta.x * unitsPerPixel;
+                        ui.view.panY += io.MouseDelta.y * unitsPerPixel;
+                    }
+                    if (io.MouseWheel != 0) ui.view.zoom = std::clamp(ui.view.zoom * std::pow(0.85, io.MouseWheel), 0.05, 20.0);
+                }
+            } else {
+                ImGui::SetCursorPos(ImVec2(20, 20));
+                ImGui::Text("%s ... %.0f %%  %s", phaseName(frame.status.phase), 100 * frame.status.progress,
+                            frame.status.message.c_str());
+            }
+            ImGui::End();
+            ImGui::PopStyleVar();
+
+            // Plots.
+            ImGui::SetNextWindowPos(ImVec2(panelWidth, display.y - statusHeight - plotsHeight));
+            ImGui::SetNextWindowSize(ImVec2(display.x - panelWidth, plotsHeight));
+            ImGui::Begin("plots", nullptr, fixed | ImGuiWindowFlags_NoTitleBar);
+            plotsPanel(ui, frame, ImGui::GetContentRegionAvail());
+            ImGui::End();
+
+            // Status bar.
+            ImGui::SetNextWindowPos(ImVec2(0, display.y - statusHeight));
+            ImGui::SetNextWindowSize(ImVec2(display.x, statusHeight));
+            ImGui::Begin("status", nullptr, fixed | ImGuiWindowFlags_NoTitleBar);
+            statusBar(frame, framesPerSecond);
+            ImGui::End();
+
+            // View changes go to the worker (it builds the snapshot's colours, fields and camera).
+            const auto& want = ui.view.request;
+            if (want.coloring != sentView.coloring || want.field != sentView.field ||
+                want.streamlines != sentView.streamlines || std::fabs(want.aspect / sentView.aspect - 1) > 1e-3) {
+                worker.send(app::command::SetView{want});
+                sentView = want;
+            }
+
+            const auto tRender = Clock::now();
+            ImGui::Render();
+            int drawableW = 0, drawableH = 0;
+            SDL_GL_GetDrawableSize(window, &drawableW, &drawableH);
+            gl::Viewport(0, 0, drawableW, drawableH);
+            gl::ClearColor(0.08f, 0.08f, 0.1f, 1);
+            gl::Clear(GL_COLOR_BUFFER_BIT);
+            ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+
+            const bool started = frame.sequence > 0 && frame.status.phase != app::SimPhase::preparing;
+            if (started) ++framesAfterStart;
+            const bool last = options.frames > 0 && framesAfterStart >= options.frames;
+            if (ui.notice == "screenshot pending") {
+                ui.notice = saveWindowPng(ui.shotPath, drawableW, drawableH) ? std::string("saved ") + ui.shotPath
+                                                                              : std::string("could not write ") + ui.shotPath;
+            }
+            if (last && !options.screenshot.empty() && !saveWindowPng(options.screenshot, drawableW, drawableH)) {
+                std::fprintf(stderr, "furrow: could not write %s\n", options.screenshot.c_str());
+                exitCode = 3;
+            }
+            const auto t1 = Clock::now();
+            SDL_GL_SwapWindow(window);
+            profileSwap += std::chrono::duration<double>(Clock::now() - t1).count();
+            if (started) profileTotal += std::chrono::duration<double>(Clock::now() - frameStart).count();
+            if (started) profileImgui += std::chrono::duration<double>(t1 - tRender).count();
+            if (last) quit = true;
+
+            ++fpsFrames;
+            const double fpsElapsed = std::chrono::duration<double>(Clock::now() - fpsStart).count();
+            if (fpsElapsed >= 0.5) {
+                framesPerSecond = fpsFrames / fpsElapsed;
+                fpsFrames = 0;
+                fpsStart = Clock::now();
+            }
+            // Leave the cores to the simulation: no more than maxFramesPerSecond.
+            if (options.maxFramesPerSecond > 0) {
+                const auto budget = std::chrono::duration<double>(1.0 / options.maxFramesPerSecond);
+                const auto spent = Clock::now() - frameStart;
+                if (spent < budget) std::this_thread::sleep_for(budget - spent);
+            }
+        }
+        if (options.frames > 0) {
+            const auto& st = worker.frame().status;
+            std::printf("furrow gui: %d frames, %.1f frames/s, %.0f steps/s (%.3g particle-steps/s), t = %.2f\n",
+                        framesAfterStart, framesPerSecond, st.stepsPerSecond, st.particleStepsPerSecond,
+                        worker.frame().snapshot.time);
+            std::printf("furrow gui: simulation %lld steps in %.2f s of stepping: %.3g particle-steps/s\n",
+                        static_cast<long long>(st.stepsTaken), st.stepSeconds,
+                        st.stepSeconds > 0 ? st.stepsTaken * static_cast<double>(st.grainCount) / st.stepSeconds : 0.0);
+        }
+        if (std::getenv("FURROW_GUI_PROFILE"))
+            std::printf("profile: draw %.3f s, imgui+gl %.3f s, swap %.3f s, total %.3f s\n", profileDraw, profileImgui, profileSwap, profileTotal);
+        worker.stop();
+        ImGui_ImplOpenGL3_Shutdown();
+        ImGui_ImplSDL2_Shutdown();
+        ImGui::DestroyContext();
+    }
+    SDL_GL_DeleteContext(context);
+    SDL_DestroyWindow(window);
+    SDL_Quit();
+    return exitCode;
+}
+
+}  // namespace furrow::gui

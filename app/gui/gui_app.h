@@ -1,0 +1,39 @@
+// furrow — the interactive app: an SDL2 window with an OpenGL 3.3 core context, Dear ImGui panels,
+// the renderer's picture of the latest frame from the simulation worker (app/sim_worker.h), live plots
+// and a status bar. The UI thread only draws and sends commands; it never waits for a step.
+#pragma once
+
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+#include "furrow/state.h"
+#include "scene_file.h"
+
+namespace furrow::gui {
+
+/// No display to open a window on (SDL could not start its video subsystem or make a GL 3.3 context).
+class NoDisplayError : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+struct GuiOptions {
+    Scene scene;
+    std::optional<State> bed;       ///< a prepared bed (the scene's [bed] file); empty: prepare one
+    std::string sceneSource;        ///< shown in the title ("default.toml (built in)" or the path)
+    int width = 1600, height = 900; ///< window size (pixels)
+    int frames = 0;                 ///< > 0: exit after this many frames once the plow is placed
+    std::string screenshot;         ///< PNG of the whole window written at the last frame (with frames)
+    int threads = 0;                ///< simulation threads (0: the scene's)
+    double maxFramesPerSecond = 60; ///< the UI sleeps to stay below this (leaves the cores to the simulation)
+};
+
+/// Whether a window can be opened; if not, why (SDL's message).
+bool displayAvailable(std::string& why);
+
+/// Runs the window until it is closed (or options.frames are drawn). Returns an exit code.
+/// Throws NoDisplayError without a display.
+int runGui(const GuiOptions& options);
+
+}  // namespace furrow::gui
