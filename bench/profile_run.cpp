@@ -7,6 +7,7 @@
 #include <ctime>
 
 #include "bed_file.h"
+#include "paper_scene.h"
 #include "furrow/world.h"
 
 int main(int argc, char** argv) {
@@ -21,12 +22,12 @@ int main(int argc, char** argv) {
     scene.plow.loweringSpeed = 1.0;
     scene.numerics.threads = threads;
     scene.preparation.settledKineticEnergy = 1e-2;
-    if (fromFile) {
+    if (fromFile) {  // a cached benchmark state: the paper scene, with its plow if it has one
         const furrow::State bed = furrow::loadState(argv[1]);
+        scene = furrow::bench::paperScene();
+        scene.numerics.threads = threads;
+        scene.plow.enabled = bed.plowDiskCount > 0;
         grains = bed.grainCount;
-        scene.grains.count = grains;
-        scene.domain.length = 500;
-        scene.plow.enabled = false;
     }
     furrow::World world(scene);
     if (fromFile) {
