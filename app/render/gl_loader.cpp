@@ -11,7 +11,10 @@ std::string load(GetProcAddress getProcAddress) {
     std::string missing;
 #define FURROW_GL_LOAD(type, name)                                             \
     name = reinterpret_cast<type>(getProcAddress("gl" #name));                 \
-    if (!name) missing += (missing.empty() ? "gl" : ", gl") + std::string(#name);
+    if (!name) {                                                               \
+        missing.append(missing.empty() ? "gl" : ", gl");                       \
+        missing.append(#name);                                                 \
+    }
     FURROW_GL_FUNCTIONS(FURROW_GL_LOAD)
 #undef FURROW_GL_LOAD
     return missing;
