@@ -130,6 +130,7 @@ int main(int argc, char** argv) {
         guiOptions.height = guiOptions.width * 9 / 16;
         if (!scene.run.bedFile.empty()) guiOptions.bed = furrow::loadState(scene.run.bedFile);
         guiOptions.scene = std::move(scene);
+        guiOptions.stopRequested = &stopRequested;
         try {
             return furrow::gui::runGui(guiOptions);
         } catch (const furrow::gui::NoDisplayError& error) {

@@ -313,7 +313,7 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
     if (ui.plotTab == 0) {
         std::vector<double> mass, lift, drag;
         for (std::size_t i = 0; i < h.size(); ++i)
-            if (steady[i]) mass.push_back(h.plowedMass[i]), lift.push_back(h.lift[i]), drag.push_back(h.drag[i]);
+            if (steady[i] && h.plowedMass[i] > 0) mass.push_back(h.plowedMass[i]), lift.push_back(h.lift[i]), drag.push_back(h.drag[i]);
         PlotSeries series[] = {{"lift (steady)", mass.data(), lift.data(), mass.size(), kLiftColor, Style::points, 1.5f},
                                {"drag (steady)", mass.data(), drag.data(), mass.size(), kDragColor, Style::points, 1.5f}};
         std::vector<PlotLine> lines;
@@ -333,7 +333,7 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
         const double g = frame.status.scene.domain.gravity;
         std::vector<double> load, drag;
         for (std::size_t i = 0; i < h.size(); ++i)
-            if (steady[i]) load.push_back(h.lift[i] + h.plowedMass[i] * g), drag.push_back(h.drag[i]);
+            if (steady[i] && h.plowedMass[i] > 0) load.push_back(h.lift[i] + h.plowedMass[i] * g), drag.push_back(h.drag[i]);
         PlotSeries series[] = {{"steady samples", load.data(), drag.data(), load.size(), kDragColor, Style::points, 1.5f}};
         std::vector<PlotLine> lines;
         const auto fit = fitLine(load, drag, {}, true);
@@ -391,17 +391,33 @@ void* getProcAddress(const char* name) { return SDL_GL_GetProcAddress(name); }
 
 }  // namespace
 
-bool displayAvailable(std::string& why) {
+namespace {
+/// Starts SDL's video; false (and why) without a real display. SDL falls back to its "offscreen" or
+/// "dummy" driver when there is none: those count as no display unless SDL_VIDEODRIVER asks for them.
+bool startVideo(std::string& why) {
     if (SDL_Init(SDL_INIT_VIDEO) != 0) {
         why = SDL_GetError();
         return false;
     }
-    SDL_QuitSubSystem(SDL_INIT_VIDEO);
+    const char* driver = SDL_GetCurrentVideoDriver();
+    const std::string name = driver ? driver : "";
+    if ((name == "offscreen" || name == "dummy") && !std::getenv("SDL_VIDEODRIVER")) {
+        why = "no X11 or Wayland display (DISPLAY and WAYLAND_DISPLAY unset)";
+        SDL_Quit();
+        return false;
+    }
+    return true;
+}
+}  // namespace
+
+bool displayAvailable(std::string& why) {
+    if (!startVideo(why)) return false;
+    SDL_Quit();
     return true;
 }
 
 int runGui(const GuiOptions& options) {
-    if (SDL_Init(SDL_INIT_VIDEO) != 0) throw NoDisplayError(SDL_GetError());
+    if (std::string why; !startVideo(why)) throw NoDisplayError(why);
     SDL_GL_SetAttribute(SDL_GL_CONTEXT_PROFILE_MASK, SDL_GL_CONTEXT_PROFILE_CORE);
     SDL_GL_SetAttribute(SDL_GL_CONTEXT_MAJOR_VERSION, 3);
     SDL_GL_SetAttribute(SDL_GL_CONTEXT_MINOR_VERSION, 3);
@@ -460,8 +476,11 @@ int runGui(const GuiOptions& options) {
         int fpsFrames = 0;
         app::ViewRequest sentView = settings.view;
         bool quit = false;
+        auto startTime = Clock::now();
+        std::int64_t startStep = 0;
         double profileDraw = 0, profileSwap = 0, profileTotal = 0, profileImgui = 0;
         while (!quit) {
+            if (options.stopRequested && *options.stopRequested) break;  // SIGINT / SIGTERM
             const auto frameStart = Clock::now();
             SDL_Event event;
             while (SDL_PollEvent(&event)) {
@@ -577,6 +596,7 @@ int runGui(const GuiOptions& options) {
             ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
 
             const bool started = frame.sequence > 0 && frame.status.phase != app::SimPhase::preparing;
+            if (started && framesAfterStart == 0) startTime = Clock::now(), startStep = frame.snapshot.step;
             if (started) ++framesAfterStart;
             const bool last = options.frames > 0 && framesAfterStart >= options.frames;
             if (ui.notice == "screenshot pending") {
@@ -610,6 +630,10 @@ int runGui(const GuiOptions& options) {
         }
         if (options.frames > 0) {
             const auto& st = worker.frame().status;
+            const double wall = std::chrono::duration<double>(Clock::now() - startTime).count();
+            const double steps = static_cast<double>(worker.frame().snapshot.step - startStep);
+            std::printf("furrow gui: %.0f steps in %.2f s with the window open: %.0f steps/s, %.3g particle-steps/s, %.1f frames/s\n",
+                        steps, wall, steps / wall, steps * st.grainCount / wall, framesAfterStart / wall);
             std::printf("furrow gui: %d frames, %.1f frames/s, %.0f steps/s (%.3g particle-steps/s), t = %.2f\n",
                         framesAfterStart, framesPerSecond, st.stepsPerSecond, st.particleStepsPerSecond,
                         worker.frame().snapshot.time);

@@ -3,6 +3,7 @@
 // and a status bar. The UI thread only draws and sends commands; it never waits for a step.
 #pragma once
 
+#include <csignal>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -27,6 +28,7 @@ struct GuiOptions {
     std::string screenshot;         ///< PNG of the whole window written at the last frame (with frames)
     int threads = 0;                ///< simulation threads (0: the scene's)
     double maxFramesPerSecond = 60; ///< the UI sleeps to stay below this (leaves the cores to the simulation)
+    const volatile std::sig_atomic_t* stopRequested = nullptr;  ///< set by a signal handler: close the window
 };
 
 /// Whether a window can be opened; if not, why (SDL's message).
