@@ -22,8 +22,9 @@ void ThreadPool::resize(int threads) {
 
 void ThreadPool::start(int threads) {
     quit_ = false;
-    const int extra = std::max(0, threads - 1);
-    for (int i = 0; i < extra; ++i) workers_.emplace_back([this] { workerLoop(); });
+    const int count = std::max(1, threads);
+    shares_ = std::make_unique<Share[]>(static_cast<size_t>(count));
+    for (int i = 1; i < count; ++i) workers_.emplace_back([this, i] { workerLoop(i); });
 }
 
 void ThreadPool::stop() {
@@ -37,26 +38,32 @@ void ThreadPool::stop() {
     workers_.clear();
 }
 
-void ThreadPool::drain(std::uint32_t job) {
-    for (;;) {
-        // The claim counter carries its job number and is only advanced for that job (compare and
-        // swap), so a late worker can neither run nor swallow a chunk of a newer job.
-        std::uint64_t claim = claim_.load(std::memory_order_acquire);
+bool ThreadPool::claimFrom(Share& share, std::uint32_t job, int& chunk) {
+    std::uint64_t claim = share.claim.load(std::memory_order_acquire);
+    do {
+        if (static_cast<std::uint32_t>(claim >> 32) != job) return false;
+        chunk = static_cast<int>(claim & 0xffffffffu);
+        if (chunk >= share.end.load(std::memory_order_acquire)) return false;
+    } while (!share.claim.compare_exchange_weak(claim, claim + 1, std::memory_order_acq_rel, std::memory_order_acquire));
+    return true;
+}
+
+void ThreadPool::drain(std::uint32_t job, int self) {
+    const int count = threads();
+    for (int k = 0; k < count; ++k) {  // own share first, then the others'
+        Share& share = shares_[static_cast<size_t>((self + k) % count)];
         int chunk;
-        do {
-            if (static_cast<std::uint32_t>(claim >> 32) != job) return;
-            chunk = static_cast<int>(claim & 0xffffffffu);
-            if (chunk >= chunkCount_.load(std::memory_order_acquire)) return;
-        } while (!claim_.compare_exchange_weak(claim, claim + 1, std::memory_order_acq_rel, std::memory_order_acquire));
-        taskFunction_.load(std::memory_order_acquire)(taskContext_.load(std::memory_order_acquire), chunk);
-        if (completed_.fetch_add(1, std::memory_order_acq_rel) + 1 == chunkCount_.load(std::memory_order_acquire)) {
-            std::lock_guard<std::mutex> lock(mutex_);  // the last chunk: wake the caller if it sleeps
-            done_.notify_all();
+        while (claimFrom(share, job, chunk)) {
+            taskFunction_(taskContext_, chunk);
+            if (completed_.fetch_add(1, std::memory_order_acq_rel) + 1 == chunkCount_) {
+                std::lock_guard<std::mutex> lock(mutex_);  // the last chunk: wake the caller if it sleeps
+                done_.notify_all();
+            }
         }
     }
 }
 
-void ThreadPool::workerLoop() {
+void ThreadPool::workerLoop(int self) {
     std::uint32_t seen = 0;
     for (;;) {
         // Spin briefly (the step issues a few parallel loops in quick succession), then sleep: on a
@@ -76,7 +83,7 @@ void ThreadPool::workerLoop() {
             std::lock_guard<std::mutex> lock(mutex_);
             if (quit_) return;
         }
-        drain(now);
+        drain(now, self);
     }
 }
 
@@ -85,20 +92,27 @@ void ThreadPool::run(int chunkCount, TaskFn function, void* context) {
         for (int chunk = 0; chunk < chunkCount; ++chunk) function(context, chunk);
         return;
     }
+    const int count = threads();
     std::uint32_t job;
     {
         std::lock_guard<std::mutex> lock(mutex_);
         job = job_.load(std::memory_order_relaxed) + 1;
         if (job == 0) job = 1;
-        taskFunction_.store(function, std::memory_order_release);
-        taskContext_.store(context, std::memory_order_release);
-        chunkCount_.store(chunkCount, std::memory_order_release);
-        completed_.store(0, std::memory_order_release);
-        claim_.store(static_cast<std::uint64_t>(job) << 32, std::memory_order_release);
-        job_.store(job, std::memory_order_release);
+        taskFunction_ = function;
+        taskContext_ = context;
+        chunkCount_ = chunkCount;
+        completed_.store(0, std::memory_order_relaxed);
+        for (int t = 0; t < count; ++t) {
+            Share& share = shares_[static_cast<size_t>(t)];
+            const int begin = static_cast<int>(static_cast<long>(chunkCount) * t / count);
+            share.end.store(static_cast<int>(static_cast<long>(chunkCount) * (t + 1) / count), std::memory_order_relaxed);
+            share.claim.store((static_cast<std::uint64_t>(job) << 32) | static_cast<std::uint32_t>(begin),
+                              std::memory_order_relaxed);
+        }
+        job_.store(job, std::memory_order_release);  // publishes everything above
     }
     wake_.notify_all();
-    drain(job);
+    drain(job, 0);
     // Wait only for chunks a worker has claimed and not finished; sleep if it was preempted.
     for (int spin = 0; completed_.load(std::memory_order_acquire) < chunkCount && spin < 4000; ++spin) FURROW_PAUSE();
     if (completed_.load(std::memory_order_acquire) < chunkCount) {

@@ -4,16 +4,19 @@
 // only its own outputs (per-chunk partial sums, per-body results), and the caller merges chunk
 // results in chunk order. So any thread count gives bit-identical results. No floating-point atomics.
 //
-// The caller works too and only waits for chunks that a worker has actually claimed: on a shared
-// machine a descheduled worker costs at most the chunk it holds, not the whole loop.
+// Scheduling: thread t first works through its own contiguous share of the chunks, the same share in
+// every loop, so a grain's data stays in one core's cache from stage to stage; a thread that runs out
+// takes the chunks left in the others' shares (a descheduled worker on a shared machine costs at most
+// the chunk it holds). The caller works too and sleeps until the last claimed chunk is done.
 #pragma once
 
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
-#include <type_traits>
+#include <memory>
 #include <mutex>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 namespace furrow {
@@ -39,23 +42,29 @@ public:
 
 private:
     using TaskFn = void (*)(void*, int);
+    /// One thread's share of a loop: the next chunk to claim (tagged with the job number, so a late
+    /// worker can neither run nor swallow a chunk of a newer job) and the end of the share.
+    struct alignas(64) Share {
+        std::atomic<std::uint64_t> claim{0};
+        std::atomic<int> end{0};
+    };
     void run(int chunkCount, TaskFn function, void* context);
     void start(int threads);
     void stop();
-    void workerLoop();
-    /// Claims and runs chunks of job `job` until none are left.
-    void drain(std::uint32_t job);
+    void workerLoop(int self);
+    bool claimFrom(Share& share, std::uint32_t job, int& chunk);
+    void drain(std::uint32_t job, int self);
 
     std::vector<std::thread> workers_;
+    std::unique_ptr<Share[]> shares_;
     std::mutex mutex_;
     std::condition_variable wake_;
     std::condition_variable done_;
-    std::atomic<std::uint32_t> job_{0};          ///< current job number (0: none yet)
-    std::atomic<std::uint64_t> claim_{0};        ///< job << 32 | next chunk index
-    std::atomic<int> completed_{0};              ///< chunks of the current job finished
-    std::atomic<int> chunkCount_{0};
-    std::atomic<TaskFn> taskFunction_{nullptr};
-    std::atomic<void*> taskContext_{nullptr};
+    alignas(64) std::atomic<std::uint32_t> job_{0};  ///< current job number (0: none yet)
+    alignas(64) std::atomic<int> completed_{0};      ///< chunks of the current job finished
+    alignas(64) int chunkCount_ = 0;
+    TaskFn taskFunction_ = nullptr;                  ///< published with job_ (release/acquire)
+    void* taskContext_ = nullptr;
     bool quit_ = false;
 };
 
