@@ -23,7 +23,9 @@ void ThreadPool::resize(int threads) {
 void ThreadPool::start(int threads) {
     quit_ = false;
     const int count = std::max(1, threads);
+    count_ = count;  // before any worker starts: workers read it
     shares_ = std::make_unique<Share[]>(static_cast<size_t>(count));
+    workers_.reserve(static_cast<size_t>(count - 1));
     for (int i = 1; i < count; ++i) workers_.emplace_back([this, i] { workerLoop(i); });
 }
 
@@ -36,6 +38,7 @@ void ThreadPool::stop() {
     wake_.notify_all();
     for (auto& worker : workers_) worker.join();
     workers_.clear();
+    count_ = 1;
 }
 
 bool ThreadPool::claimFrom(Share& share, std::uint32_t job, int& chunk) {
@@ -55,7 +58,7 @@ void ThreadPool::drain(std::uint32_t job, int self) {
         int chunk;
         while (claimFrom(share, job, chunk)) {
             taskFunction_(taskContext_, chunk);
-            if (completed_.fetch_add(1, std::memory_order_acq_rel) + 1 == chunkCount_) {
+            if (completed_.fetch_add(1, std::memory_order_acq_rel) + 1 == chunkCount_.load(std::memory_order_acquire)) {
                 std::lock_guard<std::mutex> lock(mutex_);  // the last chunk: wake the caller if it sleeps
                 done_.notify_all();
             }
@@ -100,7 +103,7 @@ void ThreadPool::run(int chunkCount, TaskFn function, void* context) {
         if (job == 0) job = 1;
         taskFunction_ = function;
         taskContext_ = context;
-        chunkCount_ = chunkCount;
+        chunkCount_.store(chunkCount, std::memory_order_relaxed);
         completed_.store(0, std::memory_order_relaxed);
         for (int t = 0; t < count; ++t) {
             Share& share = shares_[static_cast<size_t>(t)];

@@ -28,7 +28,7 @@ public:
     ThreadPool(const ThreadPool&) = delete;
     ThreadPool& operator=(const ThreadPool&) = delete;
 
-    int threads() const { return static_cast<int>(workers_.size()) + 1; }
+    int threads() const { return count_; }
     void resize(int threads);
 
     /// Runs task(chunk) for chunk in [0, chunkCount), on all threads; returns when all are done.
@@ -56,13 +56,14 @@ private:
     void drain(std::uint32_t job, int self);
 
     std::vector<std::thread> workers_;
+    int count_ = 1;  ///< threads including the caller; fixed while the workers run
     std::unique_ptr<Share[]> shares_;
     std::mutex mutex_;
     std::condition_variable wake_;
     std::condition_variable done_;
     alignas(64) std::atomic<std::uint32_t> job_{0};  ///< current job number (0: none yet)
     alignas(64) std::atomic<int> completed_{0};      ///< chunks of the current job finished
-    alignas(64) int chunkCount_ = 0;
+    alignas(64) std::atomic<int> chunkCount_{0};     ///< a late worker may read it as the next job starts
     TaskFn taskFunction_ = nullptr;                  ///< published with job_ (release/acquire)
     void* taskContext_ = nullptr;
     bool quit_ = false;
