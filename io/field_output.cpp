@@ -203,43 +203,7 @@ CoarseGrainFields combineFields(const std::vector<CoarseGrainFields>& parts, dou
         out.pressure[c] = 0.5 * (out.stressXX[c] + out.stressYY[c]);
     }
 
-    // The velocity gradient as in CoarseGrainer::fields (engine/src/coarse_grain.cpp): keep the two in step.
-    const int nx = s.nx, ny = s.ny;
-    const double h = s.cellSize;
-    const bool periodicX = domainLength > 0 && std::fabs(nx * h - domainLength) <= 1e-9 * domainLength;
-    auto defined = [&](int i, int j) { return out.density[out.index(i, j)] > 0; };
-    auto derivative = [&](int i, int j, int iLow, int jLow, bool hasLow, int iHigh, int jHigh, bool hasHigh, double& dvx,
-                          double& dvy) {
-        hasLow = hasLow && defined(iLow, jLow);
-        hasHigh = hasHigh && defined(iHigh, jHigh);
-        dvx = dvy = 0.0;
-        if (!hasLow && !hasHigh) return;
-        const size_t low = hasLow ? out.index(iLow, jLow) : out.index(i, j);
-        const size_t high = hasHigh ? out.index(iHigh, jHigh) : out.index(i, j);
-        const double span = (hasLow && hasHigh ? 2.0 : 1.0) * h;
-        dvx = (out.velocityX[high] - out.velocityX[low]) / span;
-        dvy = (out.velocityY[high] - out.velocityY[low]) / span;
-    };
-    for (int j = 0; j < ny; ++j)
-        for (int i = 0; i < nx; ++i) {
-            if (!defined(i, j)) continue;
-            const size_t c = out.index(i, j);
-            int left = i - 1, right = i + 1;
-            bool hasLeft = left >= 0, hasRight = right < nx;
-            if (periodicX) {
-                left = (left + nx) % nx;
-                right = right % nx;
-                hasLeft = hasRight = nx > 1;
-            }
-            double dvxdx, dvydx, dvxdy, dvydy;
-            derivative(i, j, left, j, hasLeft, right, j, hasRight, dvxdx, dvydx);
-            derivative(i, j, i, j - 1, j > 0, i, j + 1, j + 1 < ny, dvxdy, dvydy);
-            out.strainRateXX[c] = dvxdx;
-            out.strainRateYY[c] = dvydy;
-            out.strainRateXY[c] = 0.5 * (dvxdy + dvydx);
-            const double normalDifference = dvxdx - dvydy;
-            out.shearRate[c] = std::sqrt(normalDifference * normalDifference + 4.0 * out.strainRateXY[c] * out.strainRateXY[c]);
-        }
+    velocityGradient(out, s, domainLength);
     return out;
 }
 

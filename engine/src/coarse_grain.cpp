@@ -363,13 +363,18 @@ CoarseGrainFields CoarseGrainer::fields() const {
         out.frictionalPower[c] = sumFrictional_[c] * invSamples;
     }
 
+    velocityGradient(out, s, length_);
+    return out;
+}
+
+void velocityGradient(CoarseGrainFields& out, const CoarseGrainSettings& s, double domainLength) {
     // Velocity gradient by central differences of the mean velocity; one-sided next to an edge or an
     // empty cell (no grain within the cutoff in any sample), zero if both neighbours are missing.
     // Periodic in x when the grid spans exactly one period.
     const int nx = s.nx, ny = s.ny;
     const double h = s.cellSize;
-    const bool periodicX = length_ > 0 && std::fabs(nx * h - length_) <= 1e-9 * length_;
-    auto defined = [&](int i, int j) { return sumDensity_[out.index(i, j)] > 0; };
+    const bool periodicX = domainLength > 0 && std::fabs(nx * h - domainLength) <= 1e-9 * domainLength;
+    auto defined = [&](int i, int j) { return out.density[out.index(i, j)] > 0; };
     // d/dx or d/dy of both velocity components at (i, j) from neighbours (iLow, jLow), (iHigh, jHigh).
     auto derivative = [&](int i, int j, int iLow, int jLow, bool hasLow, int iHigh, int jHigh, bool hasHigh,
                           double& dvx, double& dvy) {
@@ -406,7 +411,6 @@ CoarseGrainFields CoarseGrainer::fields() const {
                                          4.0 * out.strainRateXY[c] * out.strainRateXY[c]);
         }
     }
-    return out;
 }
 
 }  // namespace furrow

@@ -160,4 +160,9 @@ private:
     std::vector<ContactRecord> contacts_;
 };
 
+/// Fills the strain rate and shear rate of fields from their mean velocity: central differences,
+/// one-sided next to an edge or an empty cell (zero density), periodic in x when the grid spans
+/// exactly one period of domainLength (unit: d). CoarseGrainer::fields uses it.
+void velocityGradient(CoarseGrainFields& fields, const CoarseGrainSettings& grid, double domainLength);
+
 }  // namespace furrow
