@@ -16,46 +16,22 @@
 #include <vector>
 
 #include <sys/wait.h>
+
+#include "process_support.h"
 #include <unistd.h>
 
 namespace {
 
 namespace fs = std::filesystem;
+using furrow::testing::furrow;
+using furrow::testing::readText;
+using furrow::testing::Result;
+using furrow::testing::shell;
 
-struct Result {
-    int code = -1;
-    std::string out, err;
-};
-
-/// A fresh scratch folder for one test (removed at the start, so a failed test leaves its files).
-fs::path scratch(const std::string& name) {
-    const fs::path dir = fs::path(FURROW_TEST_TMP) / ("cli_" + name);
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-    return dir;
-}
-
-std::string readText(const fs::path& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::ostringstream text;
-    text << in.rdbuf();
-    return text.str();
-}
+fs::path scratch(const std::string& name) { return furrow::testing::scratch("cli", name); }
 
 void writeText(const fs::path& path, const std::string& text) {
     std::ofstream(path, std::ios::binary) << text;
-}
-
-Result furrow(const std::string& arguments, const fs::path& dir) {
-    const fs::path out = dir / "stdout.txt", err = dir / "stderr.txt";
-    const std::string command = std::string("'") + FURROW_BINARY + "' " + arguments + " > '" + out.string() + "' 2> '" +
-                                err.string() + "'";
-    const int status = std::system(command.c_str());
-    Result result;
-    result.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-    result.out = readText(out);
-    result.err = readText(err);
-    return result;
 }
 
 /// A small bed (100 grains, L = 12 d) and a short plow run; total time and intervals are arguments.

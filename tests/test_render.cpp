@@ -14,6 +14,8 @@
 
 #include <sys/wait.h>
 
+#include "process_support.h"
+
 #define STB_IMAGE_IMPLEMENTATION
 #include <stb_image.h>
 
@@ -23,40 +25,12 @@
 namespace {
 
 namespace fs = std::filesystem;
+using furrow::testing::furrow;
+using furrow::testing::readText;
+using furrow::testing::Result;
+using furrow::testing::shell;
 
-struct Result {
-    int code = -1;
-    std::string out, err;
-};
-
-fs::path scratch(const std::string& name) {
-    const fs::path dir = fs::path(FURROW_TEST_TMP) / ("render_" + name);
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-    return dir;
-}
-
-std::string readText(const fs::path& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::ostringstream text;
-    text << in.rdbuf();
-    return text.str();
-}
-
-/// Runs a shell command line (with the furrow binary as $F) and collects its exit code and output.
-Result shell(const std::string& commandLine, const fs::path& dir) {
-    const fs::path out = dir / "stdout.txt", err = dir / "stderr.txt";
-    const std::string command = "F='" + std::string(FURROW_BINARY) + "'; " + commandLine + " > '" + out.string() + "' 2> '" +
-                                err.string() + "'";
-    const int status = std::system(command.c_str());
-    Result result;
-    result.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-    result.out = readText(out);
-    result.err = readText(err);
-    return result;
-}
-
-Result furrow(const std::string& arguments, const fs::path& dir) { return shell("\"$F\" " + arguments, dir); }
+fs::path scratch(const std::string& name) { return furrow::testing::scratch("render", name); }
 
 /// Five grains resting on a frozen floor at known places, a plow to the right of them.
 constexpr double kGrainX[] = {8.0, 10.0, 12.0, 14.0, 16.0};
