@@ -6,8 +6,8 @@
 //   3. rebuild        Verlet list from a cell grid when the skin is used up, sort      (neighbor_list.cpp)
 //   4. contactForces  pair forces at x(n+1) with the half-step velocities v(n+1/2)     (contacts.cpp)
 //   5. gatherKick     per-body force sums, v(n+1) = v(n+1/2) + a(n+1) dt/2, energies   (integrate.cpp)
-//   6. measure        lift, drag, plowed mass, ledger, blow-up guard                   (observables.cpp)
-//   7. bookDissipation P_c, P_f of the forces F(n+1) with the full-step v(n+1)           (contacts.cpp)
+//   6. bookDissipation P_c, P_f of the forces F(n+1) with the full-step v(n+1)           (contacts.cpp)
+//   7. measure        lift, drag, plowed mass, ledger, blow-up guard                   (observables.cpp)
 // Damping and slip in the force use the half-step velocity v(n+1/2). The two half kicks around
 // t(n+1) change the kinetic energy by exactly F(n+1) . v(n+1) dt, so the ledger books the dissipated
 // powers with the full-step velocity and integrates them (and P_i) with the trapezoidal rule; what
