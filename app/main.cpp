@@ -112,6 +112,8 @@ int main(int argc, char** argv) {
     gui->add_option("--set", overrides, setHelp)->allow_extra_args(false);
     gui->add_option("-j,--threads", guiOptions.threads, "Simulation threads (default: the scene's)")->check(CLI::Range(1, 256));
     gui->add_option("--size", guiOptions.width, "Window width in pixels (the height is 9/16 of it)")->check(CLI::Range(320, 8192));
+    gui->add_option("--max-fps", guiOptions.maxFramesPerSecond, "Frame-rate cap (default: 40 on a software renderer, else 60)")
+        ->check(CLI::Range(1.0, 1000.0));
     gui->add_option("--frames", guiOptions.frames, "Testing: exit after N frames once the plow is placed")->check(CLI::Range(1, 1000000));
     gui->add_option("--screenshot", guiOptions.screenshot, "Testing: write the window as a PNG at the last frame (with --frames)");
     // The app; without a display, say so and name the headless commands. fallback: run the table instead.

@@ -1,6 +1,8 @@
 // furrow — the interactive app (see gui_app.h). Layout: controls on the left, the scene on the top
 // right, the live plots below it, a status bar at the bottom. The scene is drawn by the same renderer
-// as furrow render, into a texture (an FBO) that ImGui shows as an image.
+// as furrow render, straight into its rectangle of the window before ImGui draws the panels around
+// it (the scene window has no background): with Mesa's software rasterizer every pixel shaded counts,
+// and an offscreen texture shown as an image would shade the scene twice.
 #include "gui_app.h"
 
 #include <algorithm>
@@ -8,6 +10,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
+#include <optional>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -33,56 +37,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// ---- the few GL calls beyond the renderer's: a framebuffer object to draw the scene into ----------
-
-struct FramebufferGl {
-    PFNGLGENFRAMEBUFFERSPROC GenFramebuffers = nullptr;
-    PFNGLBINDFRAMEBUFFERPROC BindFramebuffer = nullptr;
-    PFNGLFRAMEBUFFERTEXTURE2DPROC FramebufferTexture2D = nullptr;
-    PFNGLCHECKFRAMEBUFFERSTATUSPROC CheckFramebufferStatus = nullptr;
-    PFNGLDELETEFRAMEBUFFERSPROC DeleteFramebuffers = nullptr;
-
-    bool load() {
-        GenFramebuffers = reinterpret_cast<PFNGLGENFRAMEBUFFERSPROC>(SDL_GL_GetProcAddress("glGenFramebuffers"));
-        BindFramebuffer = reinterpret_cast<PFNGLBINDFRAMEBUFFERPROC>(SDL_GL_GetProcAddress("glBindFramebuffer"));
-        FramebufferTexture2D = reinterpret_cast<PFNGLFRAMEBUFFERTEXTURE2DPROC>(SDL_GL_GetProcAddress("glFramebufferTexture2D"));
-        CheckFramebufferStatus = reinterpret_cast<PFNGLCHECKFRAMEBUFFERSTATUSPROC>(SDL_GL_GetProcAddress("glCheckFramebufferStatus"));
-        DeleteFramebuffers = reinterpret_cast<PFNGLDELETEFRAMEBUFFERSPROC>(SDL_GL_GetProcAddress("glDeleteFramebuffers"));
-        return GenFramebuffers && BindFramebuffer && FramebufferTexture2D && CheckFramebufferStatus && DeleteFramebuffers;
-    }
-};
-
-/// A colour texture the scene is drawn into, resized with the view.
-class SceneTarget {
-public:
-    explicit SceneTarget(const FramebufferGl& gl) : gl_(gl) {}
-    ~SceneTarget() {
-        if (framebuffer_) gl_.DeleteFramebuffers(1, &framebuffer_);
-        if (texture_) gl::DeleteTextures(1, &texture_);
-    }
-    /// Binds the framebuffer at width x height (recreating the texture on a size change).
-    void bind(int width, int height) {
-        if (width != width_ || height != height_) {
-            if (!framebuffer_) gl_.GenFramebuffers(1, &framebuffer_);
-            if (!texture_) gl::GenTextures(1, &texture_);
-            gl::BindTexture(GL_TEXTURE_2D, texture_);
-            gl::TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, width, height, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
-            gl::TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-            gl::TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-            gl_.BindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
-            gl_.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, texture_, 0);
-            width_ = width, height_ = height;
-        }
-        gl_.BindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
-    }
-    void unbind() { gl_.BindFramebuffer(GL_FRAMEBUFFER, 0); }
-    ImTextureID texture() const { return reinterpret_cast<ImTextureID>(static_cast<std::intptr_t>(texture_)); }
-
-private:
-    const FramebufferGl& gl_;
-    unsigned framebuffer_ = 0, texture_ = 0;
-    int width_ = 0, height_ = 0;
-};
+/// Frame-rate caps (frames per second) when GuiOptions::maxFramesPerSecond is 0.
+constexpr double kSoftwareFrameCap = 40;  ///< Mesa llvmpipe: responsive, and the simulation keeps its core
+constexpr double kHardwareFrameCap = 60;
 
 // ---- UI state ------------------------------------------------------------------------------------
 
@@ -389,6 +346,13 @@ bool saveWindowPng(const std::string& path, int width, int height) {
 
 void* getProcAddress(const char* name) { return SDL_GL_GetProcAddress(name); }
 
+/// CPU time of the calling thread (seconds): what the UI costs, apart from Mesa's raster threads.
+double threadCpuSeconds() {
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
 }  // namespace
 
 namespace {
@@ -418,6 +382,10 @@ bool displayAvailable(std::string& why) {
 
 int runGui(const GuiOptions& options) {
     if (std::string why; !startVideo(why)) throw NoDisplayError(why);
+    // Mesa's software rasterizer (llvmpipe) starts one raster thread per core by default; they would
+    // take the simulation's cores. One is enough for the app's views (measured in bench/RESULTS.md).
+    // Ignored by hardware drivers; a value set by the user wins.
+    setenv("LP_NUM_THREADS", "1", 0);
     SDL_GL_SetAttribute(SDL_GL_CONTEXT_PROFILE_MASK, SDL_GL_CONTEXT_PROFILE_CORE);
     SDL_GL_SetAttribute(SDL_GL_CONTEXT_MAJOR_VERSION, 3);
     SDL_GL_SetAttribute(SDL_GL_CONTEXT_MINOR_VERSION, 3);
@@ -445,11 +413,11 @@ int runGui(const GuiOptions& options) {
     int exitCode = 0;
     {
         render::Renderer renderer(getProcAddress);
-        FramebufferGl fbo;
-        if (!fbo.load()) throw render::RenderError("the GL context has no framebuffer objects");
-        SceneTarget target(fbo);
-        if (std::getenv("FURROW_GUI_PROFILE")) std::printf("%s\n", renderer.glDescription().c_str());
-
+        // Frame-rate cap: on a software renderer every frame costs CPU the simulation could use.
+        const std::string glName = renderer.glDescription();
+        const bool softwareGl = glName.find("llvmpipe") != std::string::npos || glName.find("softpipe") != std::string::npos;
+        const double maxFramesPerSecond =
+            options.maxFramesPerSecond > 0 ? options.maxFramesPerSecond : (softwareGl ? kSoftwareFrameCap : kHardwareFrameCap);
         IMGUI_CHECKVERSION();
         ImGui::CreateContext();
         ImGuiIO& io = ImGui::GetIO();
@@ -478,7 +446,7 @@ int runGui(const GuiOptions& options) {
         bool quit = false;
         auto startTime = Clock::now();
         std::int64_t startStep = 0;
-        double profileDraw = 0, profileSwap = 0, profileTotal = 0, profileImgui = 0;
+        double uiCpuStart = 0;  // the UI thread's CPU seconds when the plow was placed
         while (!quit) {
             if (options.stopRequested && *options.stopRequested) break;  // SIGINT / SIGTERM
             const auto frameStart = Clock::now();
@@ -529,28 +497,28 @@ int runGui(const GuiOptions& options) {
             ImGui::SetNextWindowSize(sceneSize);
             ImGui::PushStyleVar(ImGuiStyleVar_WindowPadding, ImVec2(0, 0));
             ImGui::Begin("scene", nullptr, fixed | ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoScrollbar |
-                                               ImGuiWindowFlags_NoScrollWithMouse);
+                                               ImGuiWindowFlags_NoScrollWithMouse |
+                                               (frame.snapshot.grainX.empty() ? 0 : ImGuiWindowFlags_NoBackground));
             const ImVec2 imageSize = ImGui::GetContentRegionAvail();
-            const int pixelW = std::max(16, static_cast<int>(imageSize.x * io.DisplayFramebufferScale.x));
-            const int pixelH = std::max(16, static_cast<int>(imageSize.y * io.DisplayFramebufferScale.y));
+            const ImVec2 imageOrigin = ImGui::GetCursorScreenPos();
+            const ImVec2 scale = io.DisplayFramebufferScale;
+            const int pixelW = std::max(16, static_cast<int>(imageSize.x * scale.x));
+            const int pixelH = std::max(16, static_cast<int>(imageSize.y * scale.y));
             ui.view.request.aspect = static_cast<double>(pixelW) / pixelH;
+            std::optional<render::RenderSnapshot> sceneToDraw;
             if (frame.sequence > 0 && !frame.snapshot.grainX.empty()) {
-                render::RenderSnapshot snapshot = frame.snapshot;  // the UI's own camera over the worker's picture
-                auto& camera = snapshot.camera;
+                sceneToDraw = frame.snapshot;  // the UI's own camera over the worker's picture
+                auto& camera = sceneToDraw->camera;
                 if (!ui.view.follow) camera.centerX = ui.view.fixedX, camera.centerY = ui.view.fixedY;
                 camera.width *= ui.view.zoom;
                 camera.centerX += ui.view.panX;
                 camera.centerY += ui.view.panY;
-                const auto t0 = Clock::now();
-                target.bind(pixelW, pixelH);
-                renderer.draw(snapshot, pixelW, pixelH);
-                target.unbind();
-                profileDraw += std::chrono::duration<double>(Clock::now() - t0).count();
-                ImGui::Image(target.texture(), imageSize, ImVec2(0, 1), ImVec2(1, 0));
+                // Drawn after ImGui::Render, below the panels; this item takes the mouse.
+                ImGui::InvisibleButton("scene view", imageSize);
                 // Pan with a drag, zoom with the wheel (about the view's centre).
-                if (ImGui::IsItemHovered()) {
+                if (ImGui::IsItemHovered() || ImGui::IsItemActive()) {
                     const double unitsPerPixel = camera.width / imageSize.x;
-                    if (ImGui::IsMouseDragging(ImGuiMouseButton_Left)) {
+                    if (ImGui::IsItemActive() && ImGui::IsMouseDragging(ImGuiMouseButton_Left)) {
                         ui.view.panX -= io.MouseDelta.x * unitsPerPixel;
                         ui.view.panY += io.MouseDelta.y * unitsPerPixel;
                     }
@@ -586,17 +554,22 @@ int runGui(const GuiOptions& options) {
                 sentView = want;
             }
 
-            const auto tRender = Clock::now();
             ImGui::Render();
             int drawableW = 0, drawableH = 0;
             SDL_GL_GetDrawableSize(window, &drawableW, &drawableH);
             gl::Viewport(0, 0, drawableW, drawableH);
             gl::ClearColor(0.08f, 0.08f, 0.1f, 1);
             gl::Clear(GL_COLOR_BUFFER_BIT);
+            if (sceneToDraw) {  // GL's rows count from the bottom
+                const int x = static_cast<int>(imageOrigin.x * scale.x);
+                const int y = drawableH - static_cast<int>(imageOrigin.y * scale.y) - pixelH;
+                renderer.draw(*sceneToDraw, x, y, pixelW, pixelH);
+            }
             ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
 
             const bool started = frame.sequence > 0 && frame.status.phase != app::SimPhase::preparing;
-            if (started && framesAfterStart == 0) startTime = Clock::now(), startStep = frame.snapshot.step;
+            if (started && framesAfterStart == 0)
+                startTime = Clock::now(), startStep = frame.snapshot.step, uiCpuStart = threadCpuSeconds();
             if (started) ++framesAfterStart;
             const bool last = options.frames > 0 && framesAfterStart >= options.frames;
             if (ui.notice == "screenshot pending") {
@@ -607,11 +580,7 @@ int runGui(const GuiOptions& options) {
                 std::fprintf(stderr, "furrow: could not write %s\n", options.screenshot.c_str());
                 exitCode = 3;
             }
-            const auto t1 = Clock::now();
             SDL_GL_SwapWindow(window);
-            profileSwap += std::chrono::duration<double>(Clock::now() - t1).count();
-            if (started) profileTotal += std::chrono::duration<double>(Clock::now() - frameStart).count();
-            if (started) profileImgui += std::chrono::duration<double>(t1 - tRender).count();
             if (last) quit = true;
 
             ++fpsFrames;
@@ -622,8 +591,8 @@ int runGui(const GuiOptions& options) {
                 fpsStart = Clock::now();
             }
             // Leave the cores to the simulation: no more than maxFramesPerSecond.
-            if (options.maxFramesPerSecond > 0) {
-                const auto budget = std::chrono::duration<double>(1.0 / options.maxFramesPerSecond);
+            {
+                const auto budget = std::chrono::duration<double>(1.0 / maxFramesPerSecond);
                 const auto spent = Clock::now() - frameStart;
                 if (spent < budget) std::this_thread::sleep_for(budget - spent);
             }
@@ -637,12 +606,11 @@ int runGui(const GuiOptions& options) {
             std::printf("furrow gui: %d frames, %.1f frames/s, %.0f steps/s (%.3g particle-steps/s), t = %.2f\n",
                         framesAfterStart, framesPerSecond, st.stepsPerSecond, st.particleStepsPerSecond,
                         worker.frame().snapshot.time);
-            std::printf("furrow gui: simulation %lld steps in %.2f s of stepping: %.3g particle-steps/s\n",
+            std::printf("furrow gui: simulation %lld steps in %.2f s of stepping: %.3g particle-steps/s; UI thread %.1f ms CPU per frame\n",
                         static_cast<long long>(st.stepsTaken), st.stepSeconds,
-                        st.stepSeconds > 0 ? st.stepsTaken * static_cast<double>(st.grainCount) / st.stepSeconds : 0.0);
+                        st.stepSeconds > 0 ? st.stepsTaken * static_cast<double>(st.grainCount) / st.stepSeconds : 0.0,
+                        1e3 * (threadCpuSeconds() - uiCpuStart) / std::max(1, framesAfterStart));
         }
-        if (std::getenv("FURROW_GUI_PROFILE"))
-            std::printf("profile: draw %.3f s, imgui+gl %.3f s, swap %.3f s, total %.3f s\n", profileDraw, profileImgui, profileSwap, profileTotal);
         worker.stop();
         ImGui_ImplOpenGL3_Shutdown();
         ImGui_ImplSDL2_Shutdown();

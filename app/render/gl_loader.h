@@ -12,6 +12,7 @@
     X(PFNGLGETSTRINGPROC, GetString)                                \
     X(PFNGLGETERRORPROC, GetError)                                  \
     X(PFNGLVIEWPORTPROC, Viewport)                                  \
+    X(PFNGLSCISSORPROC, Scissor)                                    \
     X(PFNGLCLEARCOLORPROC, ClearColor)                              \
     X(PFNGLCLEARPROC, Clear)                                        \
     X(PFNGLENABLEPROC, Enable)                                      \

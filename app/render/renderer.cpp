@@ -490,7 +490,7 @@ void Renderer::drawOverlay(const RenderSnapshot& snap) {
     gl::DrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(o.v.size() / kOverlayFloats));
 }
 
-void Renderer::draw(const RenderSnapshot& snap, int width, int height) {
+void Renderer::draw(const RenderSnapshot& snap, int x, int y, int width, int height) {
     width_ = width;
     height_ = height;
     length_ = snap.domainLength > 0 ? snap.domainLength : 1e30;
@@ -500,7 +500,9 @@ void Renderer::draw(const RenderSnapshot& snap, int width, int height) {
     halfHeight_ = halfWidth_ * height / width;
     pixel_ = snap.camera.width / width;
 
-    gl::Viewport(0, 0, width, height);
+    gl::Viewport(x, y, width, height);
+    gl::Enable(GL_SCISSOR_TEST);  // the clear and every layer stay inside the rectangle
+    gl::Scissor(x, y, width, height);
     gl::ClearColor(style.background.r, style.background.g, style.background.b, 1);
     gl::Clear(GL_COLOR_BUFFER_BIT);
     gl::Disable(GL_DEPTH_TEST);
@@ -540,6 +542,7 @@ void Renderer::draw(const RenderSnapshot& snap, int width, int height) {
         drawDisks(snap.plowX, snap.plowY, snap.plowRadius, nullptr, nullptr, style.plow, 1, 1.2f, 0, 0);
     }
     drawOverlay(snap);
+    gl::Disable(GL_SCISSOR_TEST);
     gl::BindVertexArray(0);
     gl::UseProgram(0);
 }

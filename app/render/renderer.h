@@ -41,7 +41,10 @@ public:
     Renderer& operator=(const Renderer&) = delete;
 
     /// Draws a frame of width x height pixels into the bound framebuffer (viewport set here).
-    void draw(const RenderSnapshot& snapshot, int width, int height);
+    void draw(const RenderSnapshot& snapshot, int width, int height) { draw(snapshot, 0, 0, width, height); }
+    /// Draws into the framebuffer's rectangle whose lower-left pixel is (x, y); the rest of the
+    /// framebuffer is left alone (the app draws the scene straight into its window this way).
+    void draw(const RenderSnapshot& snapshot, int x, int y, int width, int height);
     /// Reads the frame back as RGBA8, top row first (width * height * 4 bytes).
     void readPixels(int width, int height, std::vector<std::uint8_t>& rgba) const;
 
