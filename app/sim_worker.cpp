@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <functional>
 #include <memory>
 #include <utility>
 
@@ -92,7 +91,7 @@ struct SimWorker::Engine {
     TripleBuffer<SimFrame>& frames;
     std::atomic<bool>& quit;
 
-    SceneParams scene;                 ///< what the world runs (live changes included)
+    SceneParams scene;                 ///< what the world runs (live changes included; Reset starts from it)
     std::unique_ptr<World> world;
     std::optional<State> preparedBed;  ///< the bed before the plow was placed (Reset)
     SampleHistory history;
@@ -104,8 +103,7 @@ struct SimWorker::Engine {
     std::int64_t pendingSteps = 0;     ///< Step command: steps still to take before pausing
     double speedLimit = 0;
     int threads = 1;
-    PlowControls plowTarget;
-    std::optional<double> raiseTo;     ///< tip height the plow is being raised to (unit: d)
+    PlowControls plowTarget;           ///< the blade turns towards plowTarget.angleOfAttack in advance()
 
     // Throughput and throttling.
     Clock::time_point rateStart = Clock::now();
@@ -136,7 +134,6 @@ struct SimWorker::Engine {
         preparedBed.reset();
         history.clear();
         grainer.reset(), fields.reset();
-        raiseTo.reset();
         status.message.clear();
         status.phase = SimPhase::preparing;
         status.progress = 0;
@@ -177,25 +174,21 @@ struct SimWorker::Engine {
         startScene(original, bed);
     }
 
-    /// Replaces the world by one of newScene continuing from the current state, changed by edit.
-    /// The engine's model is immutable, so a live change is a new World restored from a capture.
-    bool rebuild(const SceneParams& newScene, const std::function<void(State&)>& edit = {}) {
+    /// Applies a live change to the world (World's setters, which validate and leave everything as it
+    /// was when they refuse a value) and keeps `scene` in step with the world's model. A refusal goes
+    /// into status.message; false then, or without a world.
+    template <class Change>
+    bool changeLive(Change change) {
         if (!world) return false;
+        dirty = true;
         try {
-            State state = world->captureState();
-            if (edit) edit(state);
-            auto fresh = std::make_unique<World>(newScene);
-            fresh->setThreads(threads);
-            fresh->restoreState(state);
-            world = std::move(fresh);
-            scene = newScene;
-            dirty = true;
-            return true;
+            change(*world);
         } catch (const std::exception& error) {
             status.message = error.what();
-            dirty = true;
             return false;
         }
+        scene = world->model().scene;
+        return true;
     }
 
     // ---- commands ----
@@ -206,41 +199,42 @@ struct SimWorker::Engine {
     }
 
     void on(command::SetPlow& c) {
-        plowTarget = c.plow;
-        if (!world) return;
+        // The lowering speed stays the scene's: the engine has no live setter for it (World::setTipDepth
+        // moves the tip at the scene's plow.lowering_speed, down or up). status.plow shows the one in use.
+        PlowControls requested = c.plow;
+        requested.loweringSpeed = scene.plow.loweringSpeed;
+        if (!world) {
+            plowTarget = requested;
+            return;
+        }
+        // Check the whole request first, so a refused value changes nothing (the angle is only set later,
+        // a little per chunk, and would be refused only then).
         SceneParams next = scene;
-        next.plow.speed = c.plow.speed;
-        next.plow.tipDepth = c.plow.tipDepth;
-        next.plow.loweringSpeed = c.plow.loweringSpeed;
-        const double target = world->state().bedSurfaceHeight - c.plow.tipDepth;
-        const double v = c.plow.loweringSpeed;
-        raiseTo.reset();
-        rebuild(next, [&](State& s) {
-            s.plow.velocityX = c.plow.speed;
-            if (s.plowDiskCount == 0) return;
-            s.plow.targetTipY = target;
-            if (target < s.plow.tipY) {  // the engine lowers and stops at the target
-                s.plow.phase = PlowPhase::lowering;
-                s.plow.velocityY = -v;
-            } else if (target > s.plow.tipY) {  // raised here, stopped by advance()
-                s.plow.phase = PlowPhase::holding;
-                s.plow.velocityY = v;
-                raiseTo = target;
-            }
+        next.plow.speed = requested.speed;
+        next.plow.tipDepth = requested.tipDepth;
+        next.plow.angleOfAttack = requested.angleOfAttack;
+        try {
+            validateScene(next);
+        } catch (const ParameterError& error) {
+            status.message = error.what();
+            return;
+        }
+        plowTarget = requested;
+        changeLive([&](World& w) {
+            if (requested.speed != scene.plow.speed) w.setPlowSpeed(requested.speed);
+            // Moves the tip to the new depth at the lowering speed (up for a shallower one) and holds it there.
+            if (requested.tipDepth != scene.plow.tipDepth) w.setTipDepth(requested.tipDepth);
         });
         // The angle follows in advance(), a little per chunk.
     }
 
     void on(command::SetMaterial& c) {
-        SceneParams next = scene;
-        next.material = c.material;
-        if (rebuild(next)) world->resetLedger();
+        // The ledger restarts: the new contact law changes the elastic energy of the contacts it keeps.
+        if (changeLive([&](World& w) { w.setMaterial(c.material); })) world->resetLedger();
     }
 
     void on(command::SetTimeStepOverTau& c) {
-        SceneParams next = scene;
-        next.numerics.timeStepOverTau = c.value;
-        rebuild(next);
+        changeLive([&](World& w) { w.setTimeStepOverTau(c.value); });
     }
 
     void on(command::SetThreads& c) {
@@ -297,7 +291,7 @@ struct SimWorker::Engine {
     }
 
     /// One chunk: up to the next sample boundary (or the remaining single steps), then the live
-    /// adjustments that must follow the motion (blade turning, raising), the history and the fields.
+    /// adjustment that must follow the motion (blade turning), the history and the fields.
     void advance() {
         const std::int64_t interval = std::max<std::int64_t>(1, settings.sampleInterval);
         const std::int64_t step = world->state().step;
@@ -320,23 +314,12 @@ struct SimWorker::Engine {
         const State& s = world->state();
         if (s.step % interval == 0) history.add(world->observables(), s.plow.phase == PlowPhase::holding);
 
-        // Stop a raise at the target (the engine's lowering phase stops only on the way down).
-        if (raiseTo && s.plow.tipY >= *raiseTo) {
-            const double held = s.plow.tipY;
-            raiseTo.reset();
-            rebuild(scene, [&](State& st) {
-                st.plow.velocityY = 0;
-                st.plow.targetTipY = held;
-                st.plow.phase = PlowPhase::holding;
-            });
-        }
-        // Turn the blade towards the requested angle.
+        // Turn the blade towards the requested angle (World::setAngleOfAttack turns it at once).
         const double angle = scene.plow.angleOfAttack;
         if (angle != plowTarget.angleOfAttack && world->state().plowDiskCount > 0) {
             const double most = kTurnRate * n * world->model().timeStep;
-            SceneParams next = scene;
-            next.plow.angleOfAttack = angle + std::clamp(plowTarget.angleOfAttack - angle, -most, most);
-            if (!rebuild(next)) plowTarget.angleOfAttack = angle;
+            const double next = angle + std::clamp(plowTarget.angleOfAttack - angle, -most, most);
+            if (!changeLive([&](World& w) { w.setAngleOfAttack(next); })) plowTarget.angleOfAttack = angle;
         }
         sampleFields();
         dirty = true;
@@ -378,7 +361,7 @@ struct SimWorker::Engine {
         status.stableTimeStep = w.model().stableTimeStep;
         status.energyScale = std::fabs(w.observables().injectedWork);
         status.plowAtDepth = w.state().plowDiskCount > 0 && w.state().plow.phase == PlowPhase::holding;
-        status.scene = scene;
+        status.scene = w.model().scene;  // the live values, as World's setters keep them
         status.plow = plowTarget;
         status.speedLimit = speedLimit;
         status.threads = threads;

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <numbers>
 #include <thread>
 #include <vector>
 
@@ -178,6 +179,75 @@ TEST(SimWorker, RunsFreelyThenPausesAndResets) {
     EXPECT_EQ(worker.frame().snapshot.step, pausedAt);  // nothing steps while paused
     worker.send(command::Reset{});
     ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) { return f.snapshot.step == 0 && f.history.size() == 0; }));
+}
+
+/// The blade's angle from its first and last disks (unit: degrees).
+double bladeAngle(const render::RenderSnapshot& snapshot) {
+    const double dx = snapshot.plowX.back() - snapshot.plowX.front();
+    const double dy = snapshot.plowY.back() - snapshot.plowY.front();
+    return std::atan2(dy, dx) * 180.0 / std::numbers::pi;
+}
+
+TEST(SimWorker, NewAngleOfAttackIsReachedGradually) {
+    SimWorkerSettings settings;
+    settings.scene = workerScene();
+    settings.startPaused = true;
+    SimWorker worker(settings);
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) { return f.status.phase == SimPhase::paused; }));
+    const double start = worker.frame().status.scene.plow.angleOfAttack;
+    const double dt = worker.frame().status.timeStep;
+    PlowControls plow = worker.frame().status.plow;
+    plow.angleOfAttack = start + 15.0;
+    worker.send(command::SetPlow{plow});
+    // One chunk (the sample interval): the blade turns by the turning rate times the chunk's time only.
+    const std::int64_t chunk = settings.sampleInterval;
+    std::int64_t target = worker.frame().snapshot.step + chunk;
+    worker.send(command::Step{chunk});
+    ASSERT_TRUE(waitForFrame(worker, [&](const SimFrame& f) { return f.snapshot.step == target; }));
+    const double turnRate = 20.0;  // degrees per sqrt(d / g), the worker's kTurnRate
+    const double turned = worker.frame().status.scene.plow.angleOfAttack - start;
+    EXPECT_NEAR(turned, turnRate * chunk * dt, 1e-9);
+    ASSERT_LT(turned, 15.0);
+    EXPECT_NEAR(bladeAngle(worker.frame().snapshot), start + turned, 1e-4);  // floats in the snapshot
+    // Enough chunks to get there, and some more: it stops at the target.
+    const auto chunks = static_cast<std::int64_t>(std::ceil(15.0 / (turnRate * chunk * dt))) + 3;
+    target += chunks * chunk;
+    worker.send(command::Step{chunks * chunk});
+    ASSERT_TRUE(waitForFrame(worker, [&](const SimFrame& f) { return f.snapshot.step == target; }));
+    EXPECT_EQ(worker.frame().status.scene.plow.angleOfAttack, start + 15.0);
+    EXPECT_NEAR(bladeAngle(worker.frame().snapshot), start + 15.0, 1e-4);
+    EXPECT_TRUE(worker.frame().status.message.empty()) << worker.frame().status.message;
+}
+
+TEST(SimWorker, ShallowerTipDepthRaisesThePlowAndHoldsIt) {
+    SimWorkerSettings settings;
+    settings.scene = workerScene();
+    SimWorker worker(settings);
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) { return f.status.plowAtDepth; }));
+    worker.send(command::SetPaused{true});
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) { return f.status.phase == SimPhase::paused; }));
+    const SimStatus held = worker.frame().status;
+    const double tipBefore = worker.frame().snapshot.plowTipY;
+    const double depth = held.scene.plow.tipDepth;
+    const double surface = tipBefore + depth;  // the tip holds at the surface minus the depth
+    const double dt = held.timeStep, loweringSpeed = held.scene.plow.loweringSpeed;
+    PlowControls plow = held.plow;
+    plow.tipDepth = depth - 1.0;
+    worker.send(command::SetPlow{plow});
+    // Half way up at the lowering speed: still rising.
+    const auto halfWay = static_cast<std::int64_t>(0.5 / (loweringSpeed * dt));
+    std::int64_t target = worker.frame().snapshot.step + halfWay;
+    worker.send(command::Step{halfWay});
+    ASSERT_TRUE(waitForFrame(worker, [&](const SimFrame& f) { return f.snapshot.step == target; }));
+    EXPECT_NEAR(worker.frame().snapshot.plowTipY - tipBefore, halfWay * loweringSpeed * dt, 1e-9);
+    EXPECT_FALSE(worker.frame().status.plowAtDepth);
+    // Past the new depth by as long again: it stopped there.
+    target += 2 * halfWay;
+    worker.send(command::Step{2 * halfWay});
+    ASSERT_TRUE(waitForFrame(worker, [&](const SimFrame& f) { return f.snapshot.step == target; }));
+    EXPECT_NEAR(worker.frame().snapshot.plowTipY, surface - (depth - 1.0), 1e-9);
+    EXPECT_TRUE(worker.frame().status.plowAtDepth);
+    EXPECT_EQ(worker.frame().status.scene.plow.tipDepth, depth - 1.0);
 }
 
 TEST(SimWorker, RejectedMaterialKeepsTheWorldAndSaysWhy) {
