@@ -521,8 +521,11 @@ State loadBed(const Scene& scene) {
         refuse("the bed has " + std::to_string(bed.grainCount) + " grains, the scene's grains.count is " +
                std::to_string(s.grains.count));
     if ((bed.floorCount > 0) != (s.domain.floor == FloorKind::frozenGrains)) refuse("the bed's floor differs from domain.floor");
+    // Positions are wrapped into [0, L) when the neighbour list is built and drift by less than the
+    // skin until the next build: a bed of this domain lies within the skin of [0, L).
+    const double slack = s.numerics.skin + 1e-9;
     for (int b = 0; b < bed.bodyCount(); ++b)
-        if (bed.x[b] < -1e-9 || bed.x[b] > s.domain.length + 1e-9) refuse("the bed is wider than domain.length");
+        if (bed.x[b] < -slack || bed.x[b] > s.domain.length + slack) refuse("the bed is wider than domain.length");
     return bed;
 }
 

@@ -17,6 +17,7 @@
 
 #include <sys/wait.h>
 
+#include "bed_file.h"
 #include "process_support.h"
 #include <unistd.h>
 
@@ -72,6 +73,29 @@ std::string jsonString(const std::string& json, const std::string& key) {
 }
 
 int countLines(const std::string& text) { return static_cast<int>(std::count(text.begin(), text.end(), '\n')); }
+
+/// A bed's grains drift up to half the skin past [0, L) between list builds (a prepared bed is saved
+/// as it lies): such a bed loads; one from a shorter domain is refused.
+TEST(Cli, BedWithinTheSkinOfThePeriodLoadsAndAShorterDomainsBedIsRefused) {
+    const auto dir = scratch("bed_slack");
+    furrow::State bed = furrow::loadState(tinyBed());
+    // The whole bed moved along the period until its rightmost body is 0.07 d past L = 12 (skin 0.15).
+    const double shift = 12.0 + 0.07 - *std::max_element(bed.x.begin(), bed.x.end());
+    for (double& x : bed.x) x += shift;
+    for (double& x : bed.listReferenceX) x += shift;
+    furrow::saveState(bed, (dir / "drifted.state").string());
+    writeText(dir / "s.toml", tinyScene(0.2, (dir / "drifted.state").string()));
+    const auto ok = furrow("run '" + (dir / "s.toml").string() + "' -o '" + (dir / "out").string() + "' -q", dir);
+    EXPECT_EQ(ok.code, 0) << ok.err;
+    writeText(dir / "short.toml", tinyScene(0.2, (dir / "drifted.state").string()));
+    std::string text = readText(dir / "short.toml");
+    text.replace(text.find("length = 12.0"), 13, "length = 11.0");
+    writeText(dir / "short.toml", text);
+    const auto refused = furrow("run '" + (dir / "short.toml").string() + "' -o '" + (dir / "out2").string() + "' -q", dir);
+    EXPECT_EQ(refused.code, 1);
+    EXPECT_NE(refused.err.find("wider than domain.length"), std::string::npos) << refused.err;
+    EXPECT_FALSE(fs::exists(dir / "out2"));
+}
 
 TEST(Cli, HelpOnEverySubcommand) {
     const auto dir = scratch("help");
