@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <string>
 #include <utility>
 
 #include "furrow/coarse_grain.h"
@@ -81,6 +82,9 @@ double secondsSince(Clock::time_point t) { return std::chrono::duration<double>(
 /// Thrown from the preparation progress callback to abandon a preparation when the app closes.
 struct Abandon {};
 
+/// "N frames" ("1 frame").
+std::string frameCount(int frames) { return std::to_string(frames) + (frames == 1 ? " frame" : " frames"); }
+
 /// Largest blade rotation per step chunk: the blade turns gradually so the grains it sweeps are
 /// pushed aside by the contact law instead of being overlapped at once (unit: degrees per sqrt(d / g)).
 constexpr double kTurnRate = 20.0;
@@ -119,16 +123,30 @@ struct SimWorker::Engine {
     static constexpr std::int64_t kFieldInterval = 250;  ///< steps between field samples
     static constexpr std::int64_t kFieldSamples = 12;     ///< samples per averaged field
 
+    // The recording (StartRecording): frame k at the step nearest startTime + k / framesPerTime, so the
+    // frame rate holds over a long recording (no rounding carried from frame to frame).
+    struct Recording {
+        RecordRequest request;
+        std::string destination;  ///< the recorder's, for messages
+        double startTime = 0;     ///< simulated time of frame 0 (unit: sqrt(d / g))
+    };
+    std::optional<Recording> recording;
+
     Engine(SimWorkerSettings s, TripleBuffer<SimFrame>& f, std::atomic<bool>& q)
         : settings(std::move(s)), frames(f), quit(q) {
         paused = settings.startPaused;
         view = settings.view;
         threads = settings.threads > 0 ? settings.threads : settings.scene.numerics.threads;
     }
+    /// Shutdown finishes the recording, so the movie is closed properly.
+    ~Engine() { stopRecording(); }
+    Engine(const Engine&) = delete;
+    Engine& operator=(const Engine&) = delete;
 
     // ---- building worlds ----
 
     void startScene(const SceneParams& newScene, const std::optional<State>& bed) {
+        stopRecording();  // a recording shows one run: Reset and a new scene end it
         scene = newScene;
         world.reset();
         preparedBed.reset();
@@ -272,6 +290,93 @@ struct SimWorker::Engine {
         startScene(c.scene, c.bed);
     }
 
+    void on(command::StartRecording& c) {
+        stopRecording();
+        startRecording(std::move(c.request));
+    }
+
+    void on(command::StopRecording&) { stopRecording(); }
+
+    // ---- recording ----
+
+    void startRecording(RecordRequest request) {
+        const auto positive = [](double value) { return std::isfinite(value) && value > 0; };
+        std::string refusal;
+        if (!request.recorder)
+            refusal = "no recorder";
+        else if (!positive(request.framesPerTime) || !positive(request.aspect) || !positive(request.zoom) ||
+                 !std::isfinite(request.panX) || !std::isfinite(request.panY))
+            refusal = "frames per time, aspect and zoom must be > 0, the pan finite";
+        else if (!world || status.phase == SimPhase::failed)
+            refusal = "no running simulation to record (Reset, or load a scene)";
+        std::string destination;
+        if (refusal.empty()) {
+            try {
+                destination = request.recorder->destination();
+            } catch (const std::exception& error) {
+                refusal = error.what();
+            }
+        }
+        dirty = true;
+        if (!refusal.empty()) {
+            status.recordMessage = "not recording: " + refusal;
+            return;
+        }
+        recording = Recording{std::move(request), destination, world->state().time};
+        status.recording = true;
+        status.recordedFrames = 0;
+        recordFrame();  // frame 0, at the current step
+    }
+
+    /// The step of the next frame: the one nearest the frame's time, counted from the current step with
+    /// the current dt (a live change holds from here on); the next step if that time has passed.
+    std::int64_t nextFrameStep() const {
+        const State& s = world->state();
+        const double frameTime = recording->startTime + status.recordedFrames / recording->request.framesPerTime;
+        const auto steps = std::llround((frameTime - s.time) / world->model().timeStep);
+        return s.step + std::max<std::int64_t>(1, steps);
+    }
+
+    /// Hands the current step to the recorder as the next frame; a failure ends the recording.
+    void recordFrame() {
+        const RecordRequest& request = recording->request;
+        // The window's camera logic, for the recording's aspect, then its own zoom and pan.
+        render::Camera camera = render::defaultCamera(*world, request.aspect);
+        camera.width *= request.zoom;
+        camera.centerX += request.panX;
+        camera.centerY += request.panY;
+        try {
+            request.recorder->submit(snapshotOf(*world, camera), status.recordedFrames);
+        } catch (const std::exception& error) {
+            stopRecording(error.what());
+            return;
+        }
+        ++status.recordedFrames;
+        status.recordMessage = "recording to " + recording->destination + ": " + frameCount(status.recordedFrames);
+        dirty = true;
+    }
+
+    /// Ends the recording, if any: the recorder's finish() writes what is pending and closes the files.
+    /// A failed recording is finished too (its files closed); the first error is the one reported. The
+    /// simulation goes on either way.
+    void stopRecording(const std::string& failure = {}) {
+        if (!recording) return;
+        const auto recorder = std::move(recording->request.recorder);
+        const std::string destination = recording->destination;
+        recording.reset();
+        status.recording = false;
+        std::string error = failure;
+        try {
+            recorder->finish();
+        } catch (const std::exception& finishing) {
+            if (error.empty()) error = finishing.what();
+        }
+        status.recordMessage = error.empty()
+                                   ? "recorded " + frameCount(status.recordedFrames) + " to " + destination
+                                   : "recording stopped after " + frameCount(status.recordedFrames) + ": " + error;
+        dirty = true;
+    }
+
     // ---- stepping ----
 
     bool wantsToStep() const {
@@ -290,13 +395,17 @@ struct SimWorker::Engine {
         return std::max(0.0, ahead);
     }
 
-    /// One chunk: up to the next sample boundary (or the remaining single steps), then the live
-    /// adjustment that must follow the motion (blade turning), the history and the fields.
+    /// One chunk: up to the next sample boundary (or the remaining single steps, or the next recorded
+    /// frame), then the live adjustment that must follow the motion (blade turning), the history, the
+    /// fields and the frame.
     void advance() {
         const std::int64_t interval = std::max<std::int64_t>(1, settings.sampleInterval);
         const std::int64_t step = world->state().step;
         std::int64_t n = interval - step % interval;
         if (pendingSteps > 0) n = std::min(n, pendingSteps);
+        // End the chunk on the next frame's step.
+        const std::int64_t frameStep = recording ? nextFrameStep() : 0;
+        if (recording) n = std::min(n, frameStep - step);
         const auto start = Clock::now();
         try {
             world->step(n);
@@ -322,6 +431,7 @@ struct SimWorker::Engine {
             if (!changeLive([&](World& w) { w.setAngleOfAttack(next); })) plowTarget.angleOfAttack = angle;
         }
         sampleFields();
+        if (recording && world->state().step >= frameStep) recordFrame();
         dirty = true;
     }
 
@@ -369,6 +479,16 @@ struct SimWorker::Engine {
             status.phase = (paused && pendingSteps == 0) ? SimPhase::paused : SimPhase::running;
     }
 
+    /// A snapshot drawn as the view asks (colouring, field, streamlines; the fields if sampled) through camera.
+    render::RenderSnapshot snapshotOf(const World& w, const render::Camera& camera) const {
+        render::SnapshotSettings snap;
+        snap.coloring = view.coloring;
+        snap.field = fields ? view.field : render::FieldKind::none;
+        snap.streamlines = fields && view.streamlines;
+        snap.caption = scene.name;
+        return render::makeSnapshot(w, snap, camera, fields ? &*fields : nullptr);
+    }
+
     /// Publishes a frame if one is due (at most publishRate per second; idle: when something changed).
     void publishIfDue(bool force, const World* preparing = nullptr) {
         const World* w = preparing ? preparing : world.get();
@@ -379,13 +499,7 @@ struct SimWorker::Engine {
         frame.sequence = ++sequence;
         if (w) {
             updateStatus(*w);
-            render::SnapshotSettings snap;
-            snap.coloring = view.coloring;
-            snap.field = fields ? view.field : render::FieldKind::none;
-            snap.streamlines = fields && view.streamlines;
-            snap.caption = scene.name;
-            frame.snapshot = render::makeSnapshot(*w, snap, render::defaultCamera(*w, view.aspect),
-                                                  fields ? &*fields : nullptr);
+            frame.snapshot = snapshotOf(*w, render::defaultCamera(*w, view.aspect));
             frame.observables = w->observables();
         } else {
             frame.snapshot = {};

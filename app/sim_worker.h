@@ -9,11 +9,15 @@
 // middle one; the UI swaps the middle one into its front slot when a new frame is there. Neither side
 // ever waits for the other. Commands: a small mutex-guarded queue (CommandQueue), drained by the worker
 // between steps, so a command never lands inside a step.
+//
+// Recording: command::StartRecording hands frames (snapshots, as the view asks) to a FrameRecorder on the
+// worker thread at fixed intervals of simulated time; a slow recorder slows the simulation, not the UI.
 #pragma once
 
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -75,6 +79,30 @@ struct ViewRequest {
     double aspect = 16.0 / 9.0;  ///< width / height of the scene view
 };
 
+/// Where recorded frames go. The app hands in one that draws with the headless renderer (FrameWorker);
+/// tests hand in a fake. Called on the worker thread only.
+class FrameRecorder {
+public:
+    virtual ~FrameRecorder() = default;
+    /// One frame (index 0, 1, ...). May block while the recorder is busy: the simulation waits for it, the UI
+    /// does not. Throws std::exception on failure (message shown to the user).
+    virtual void submit(render::RenderSnapshot snapshot, int index) = 0;
+    /// Writes what is pending and closes the files (the movie); throws on failure.
+    virtual void finish() = 0;
+    /// Where the frames go, for messages ("frames/ and movie.mp4").
+    virtual std::string destination() const = 0;
+};
+
+/// A recording: frame 0 at once, then one frame per 1 / framesPerTime of simulated time, on the step nearest
+/// each frame's time. Frames follow the simulated time: none while paused (Step commands record as they go).
+struct RecordRequest {
+    std::shared_ptr<FrameRecorder> recorder;
+    double framesPerTime = 10;      ///< frames per unit of simulated time sqrt(d/g)
+    double aspect = 16.0 / 9.0;     ///< the recording's width / height
+    /// Camera: the default (plow-following) one, its width times zoom, its centre moved by pan (unit: d).
+    double zoom = 1, panX = 0, panY = 0;
+};
+
 namespace command {
 struct SetPlow { PlowControls plow; };                ///< angle changes turn the blade gradually
 struct SetMaterial { MaterialParams material; };      ///< live; the ledger restarts
@@ -86,11 +114,13 @@ struct SetSpeedLimit { double simTimePerSecond = 0; };  ///< simulated time per 
 struct SetView { ViewRequest view; };
 struct Reset {};                                      ///< back to the prepared bed, plow placed anew
 struct NewScene { SceneParams scene; std::optional<State> bed; };  ///< a new scene (fresh bed unless given)
+struct StartRecording { RecordRequest request; };     ///< finishes the current recording first
+struct StopRecording {};                              ///< the recorder's finish(); also on Reset, NewScene and shutdown
 }  // namespace command
 
 using Command = std::variant<command::SetPlow, command::SetMaterial, command::SetTimeStepOverTau, command::SetThreads,
                              command::SetPaused, command::Step, command::SetSpeedLimit, command::SetView,
-                             command::Reset, command::NewScene>;
+                             command::Reset, command::NewScene, command::StartRecording, command::StopRecording>;
 
 /// Many producers, one consumer. push never waits for a step (the lock guards a vector swap only).
 class CommandQueue {
@@ -144,6 +174,9 @@ struct SimStatus {
     PlowControls plow;              ///< the targets last requested
     double speedLimit = 0;
     int threads = 1;
+    bool recording = false;         ///< a recording is running
+    int recordedFrames = 0;         ///< frames submitted by the current (or the last) recording
+    std::string recordMessage;      ///< "recording to X: N frames", "recorded N frames to X", or why it stopped
 };
 
 /// One published frame.

@@ -6,7 +6,11 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <memory>
+#include <mutex>
 #include <numbers>
+#include <stdexcept>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -262,6 +266,131 @@ TEST(SimWorker, RejectedMaterialKeepsTheWorldAndSaysWhy) {
     ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) { return !f.status.message.empty(); }));
     EXPECT_NE(worker.frame().status.message.find("friction"), std::string::npos) << worker.frame().status.message;
     EXPECT_EQ(worker.frame().status.scene.material.friction, settings.scene.material.friction);
+}
+
+/// Keeps the recorded frames' times; throws on the submit of frame failOn (if >= 0).
+class FakeRecorder : public FrameRecorder {
+public:
+    explicit FakeRecorder(int failOn = -1) : failOn_(failOn) {}
+    void submit(render::RenderSnapshot snapshot, int index) override {
+        if (index == failOn_) throw std::runtime_error("disk full");
+        std::lock_guard lock(mutex_);
+        EXPECT_EQ(index, static_cast<int>(times_.size()));
+        times_.push_back(snapshot.time);
+    }
+    void finish() override {
+        std::lock_guard lock(mutex_);
+        ++finishes_;
+    }
+    std::string destination() const override { return "fake/"; }
+    std::vector<double> times() const {
+        std::lock_guard lock(mutex_);
+        return times_;
+    }
+    int finishes() const {
+        std::lock_guard lock(mutex_);
+        return finishes_;
+    }
+
+private:
+    mutable std::mutex mutex_;  // written on the worker thread, read on the test's
+    std::vector<double> times_;
+    int finishes_ = 0;
+    int failOn_;
+};
+
+TEST(SimWorker, RecordsAFrameEveryOneOverFramesPerTime) {
+    SimWorkerSettings settings;
+    settings.scene = workerScene();
+    settings.startPaused = true;
+    SimWorker worker(settings);
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) { return f.status.phase == SimPhase::paused; }));
+    const double dt = worker.frame().status.timeStep, startTime = worker.frame().snapshot.time;
+    const std::int64_t start = worker.frame().snapshot.step;
+    auto recorder = std::make_shared<FakeRecorder>();
+    RecordRequest request;
+    request.recorder = recorder;
+    request.framesPerTime = 1.0 / (12.2 * dt);  // frame k at step start + round(12.2 k), never half way
+    worker.send(command::StartRecording{request});
+    worker.send(command::Step{200});
+    ASSERT_TRUE(waitForFrame(worker, [&](const SimFrame& f) { return f.snapshot.step == start + 200; }));
+    const auto firstTimes = recorder->times();
+    ASSERT_EQ(firstTimes.size(), 17u);  // k = 0 .. 16 (step 195)
+    for (std::size_t k = 0; k < firstTimes.size(); ++k)  // tolerance: rounding of the running time
+        EXPECT_NEAR(firstTimes[k], startTime + std::round(12.2 * k) * dt, 1e-9) << "frame " << k;
+    EXPECT_EQ(worker.frame().status.recordedFrames, 17);
+    EXPECT_EQ(worker.frame().status.recordMessage, "recording to fake/: 17 frames");
+    // A shorter dt from here: the frames keep their spacing in time.
+    worker.send(command::SetTimeStepOverTau{0.8 * settings.scene.numerics.timeStepOverTau});
+    worker.send(command::Step{200});
+    ASSERT_TRUE(waitForFrame(worker, [&](const SimFrame& f) { return f.snapshot.step == start + 400; }));
+    worker.send(command::StopRecording{});
+    ASSERT_TRUE(waitForFrame(worker, [&](const SimFrame& f) { return !f.status.recording; }));
+    const auto times = recorder->times();
+    ASSERT_GT(times.size(), 17u + 12u);  // 200 steps of 0.8 dt: 13 frames
+    EXPECT_EQ(times.front(), startTime);
+    // Each frame on the step nearest its time: consecutive ones 1 / framesPerTime apart within a step.
+    for (std::size_t k = 1; k < times.size(); ++k)
+        EXPECT_NEAR(times[k] - times[k - 1], 1.0 / request.framesPerTime, dt) << "frame " << k;
+    EXPECT_EQ(worker.frame().status.recordMessage, "recorded " + std::to_string(times.size()) + " frames to fake/");
+    EXPECT_EQ(recorder->finishes(), 1);
+}
+
+TEST(SimWorker, FailingRecorderStopsTheRecordingNotTheSimulation) {
+    SimWorkerSettings settings;
+    settings.scene = workerScene();
+    SimWorker worker(settings);
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) { return f.status.phase == SimPhase::running; }));
+    auto recorder = std::make_shared<FakeRecorder>(2);  // the 3rd frame fails
+    RecordRequest request;
+    request.recorder = recorder;
+    request.framesPerTime = 1.0 / (5 * worker.frame().status.timeStep);
+    worker.send(command::StartRecording{request});
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) {
+        return !f.status.recording && f.status.recordMessage.find("disk full") != std::string::npos;
+    }));
+    EXPECT_EQ(worker.frame().status.recordedFrames, 2);
+    EXPECT_EQ(worker.frame().status.phase, SimPhase::running);
+    EXPECT_TRUE(worker.frame().status.message.empty()) << worker.frame().status.message;
+    const std::int64_t failedAt = worker.frame().snapshot.step;
+    ASSERT_TRUE(waitForFrame(worker, [&](const SimFrame& f) { return f.snapshot.step > failedAt + 100; }));
+    EXPECT_EQ(recorder->times().size(), 2u);
+    EXPECT_EQ(recorder->finishes(), 1);  // its files are closed all the same
+}
+
+TEST(SimWorker, EachRecordingIsFinishedOnce) {
+    SimWorkerSettings settings;
+    settings.scene = workerScene();
+    settings.startPaused = true;
+    auto worker = std::make_unique<SimWorker>(settings);
+    ASSERT_TRUE(waitForFrame(*worker, [](const SimFrame& f) { return f.status.phase == SimPhase::paused; }));
+    const std::int64_t start = worker->frame().snapshot.step;
+    auto stopped = std::make_shared<FakeRecorder>(), replaced = std::make_shared<FakeRecorder>(),
+         untilReset = std::make_shared<FakeRecorder>(), untilShutdown = std::make_shared<FakeRecorder>();
+    RecordRequest request;
+    request.framesPerTime = 1.0 / (100 * worker->frame().status.timeStep);  // frame 1 after 100 steps
+    request.recorder = stopped;
+    worker->send(command::StartRecording{request});
+    worker->send(command::Step{50});
+    ASSERT_TRUE(waitForFrame(*worker, [&](const SimFrame& f) { return f.snapshot.step == start + 50; }));
+    worker->send(command::StopRecording{});
+    worker->send(command::StopRecording{});  // nothing left to stop
+    request.recorder = replaced;
+    worker->send(command::StartRecording{request});
+    request.recorder = untilReset;
+    worker->send(command::StartRecording{request});  // finishes the one before
+    worker->send(command::Reset{});                  // ends this one
+    ASSERT_TRUE(waitForFrame(*worker, [&](const SimFrame& f) { return f.snapshot.step == start; }));
+    EXPECT_FALSE(worker->frame().status.recording);
+    EXPECT_EQ(worker->frame().status.recordMessage, "recorded 1 frame to fake/");
+    request.recorder = untilShutdown;
+    worker->send(command::StartRecording{request});
+    ASSERT_TRUE(waitForFrame(*worker, [](const SimFrame& f) { return f.status.recording; }));
+    worker.reset();  // shutdown ends the last one
+    for (const auto* recorder : {stopped.get(), replaced.get(), untilReset.get(), untilShutdown.get()}) {
+        EXPECT_EQ(recorder->finishes(), 1);
+        EXPECT_EQ(recorder->times().size(), 1u);  // frame 0 only: none ran 100 steps
+    }
 }
 
 TEST(SimWorker, ClosesDuringPreparationAndWhileRunning) {
