@@ -122,6 +122,7 @@ struct SimWorker::Engine {
     std::optional<CoarseGrainFields> fields;
     static constexpr std::int64_t kFieldInterval = 250;  ///< steps between field samples
     static constexpr std::int64_t kFieldSamples = 12;     ///< samples per averaged field
+    std::int64_t lastFieldStep = -1;                      ///< step of the last field sample (-1: none yet)
 
     // The recording (StartRecording): frame k at the step nearest startTime + k / framesPerTime, so the
     // frame rate holds over a long recording (no rounding carried from frame to frame).
@@ -152,6 +153,8 @@ struct SimWorker::Engine {
         preparedBed.reset();
         history.clear();
         grainer.reset(), fields.reset();
+        lastFieldStep = -1;
+        pendingSteps = 0;  // a Step still under way does not carry over to the new world
         status.message.clear();
         status.phase = SimPhase::preparing;
         status.progress = 0;
@@ -217,10 +220,7 @@ struct SimWorker::Engine {
     }
 
     void on(command::SetPlow& c) {
-        // The lowering speed stays the scene's: the engine has no live setter for it (World::setTipDepth
-        // moves the tip at the scene's plow.lowering_speed, down or up). status.plow shows the one in use.
-        PlowControls requested = c.plow;
-        requested.loweringSpeed = scene.plow.loweringSpeed;
+        const PlowControls requested = c.plow;
         if (!world) {
             plowTarget = requested;
             return;
@@ -231,6 +231,7 @@ struct SimWorker::Engine {
         next.plow.speed = requested.speed;
         next.plow.tipDepth = requested.tipDepth;
         next.plow.angleOfAttack = requested.angleOfAttack;
+        next.plow.loweringSpeed = requested.loweringSpeed;
         try {
             validateScene(next);
         } catch (const ParameterError& error) {
@@ -240,6 +241,7 @@ struct SimWorker::Engine {
         plowTarget = requested;
         changeLive([&](World& w) {
             if (requested.speed != scene.plow.speed) w.setPlowSpeed(requested.speed);
+            if (requested.loweringSpeed != scene.plow.loweringSpeed) w.setLoweringSpeed(requested.loweringSpeed);
             // Moves the tip to the new depth at the lowering speed (up for a shallower one) and holds it there.
             if (requested.tipDepth != scene.plow.tipDepth) w.setTipDepth(requested.tipDepth);
         });
@@ -437,7 +439,11 @@ struct SimWorker::Engine {
 
     void sampleFields() {
         const bool wantFields = view.field != render::FieldKind::none || view.streamlines;
-        if (!wantFields || world->state().plowDiskCount == 0 || world->state().step % kFieldInterval != 0) return;
+        // Chunks end on sample (and recording) steps, not on multiples of kFieldInterval: sample once
+        // kFieldInterval steps have passed since the last field sample.
+        if (!wantFields || world->state().plowDiskCount == 0) return;
+        if (lastFieldStep >= 0 && world->state().step - lastFieldStep < kFieldInterval) return;
+        lastFieldStep = world->state().step;
         try {
             if (!grainer) {
                 const auto camera = render::defaultCamera(*world, view.aspect);

@@ -68,7 +68,7 @@ struct PlowControls {
     double speed = 4.0;          ///< horizontal speed v (unit: sqrt(g d))
     double angleOfAttack = 45.0; ///< alpha, reached gradually (unit: degrees)
     double tipDepth = 3.0;       ///< target tip height below the bed surface, reached at the lowering speed (unit: d)
-    double loweringSpeed = 0.25; ///< vertical speed towards a new tip height; not live: the scene's (unit: sqrt(g d))
+    double loweringSpeed = 0.25; ///< vertical speed towards a new tip height, live (unit: sqrt(g d))
 };
 
 /// What the worker draws into the published snapshot (the UI pans and zooms the camera itself).

@@ -66,5 +66,43 @@ TEST(LiveControls, AngleAndMaterialChangesKeepTheRunGoing) {
     EXPECT_NEAR(world.model().timeStep, dt / 2, 1e-12 * dt);
 }
 
+/// Switching the tangential model mid-run, both ways and back, keeps the run finite, and the spring
+/// starts from zero stretch each time (no history from an earlier spring phase comes back).
+TEST(LiveControls, TangentialModelSwitchesStartSpringsFromZero) {
+    World world(liveScene());
+    world.prepareBed();
+    world.placePlow();
+    world.step(300);
+    MaterialParams material = world.model().scene.material;
+    for (TangentialModel model : {TangentialModel::spring, TangentialModel::regularizedCoulomb, TangentialModel::spring}) {
+        material.tangentialModel = model;
+        world.setMaterial(material);
+        if (model == TangentialModel::spring) {
+            EXPECT_TRUE(world.captureState().contactHistory.empty());
+        }
+        world.step(300);
+        EXPECT_TRUE(std::isfinite(world.observables().dragForce));
+        EXPECT_TRUE(std::isfinite(world.observables().totalEnergy()));
+        if (model == TangentialModel::spring) {
+            EXPECT_FALSE(world.captureState().contactHistory.empty());
+        }
+    }
+}
+
+/// A new lowering speed applies to a move under way, and to the next one.
+TEST(LiveControls, LoweringSpeedAppliesToTheMoveUnderWay) {
+    World world(liveScene());
+    world.prepareBed();
+    world.placePlow();
+    ASSERT_EQ(world.state().plow.phase, PlowPhase::lowering);
+    world.setLoweringSpeed(0.5);
+    EXPECT_EQ(world.state().plow.velocityY, -0.5);
+    const double y0 = world.state().plow.tipY;
+    world.step(10);
+    EXPECT_NEAR(world.state().plow.tipY - y0, -0.5 * 10 * world.model().timeStep, 1e-9);
+    EXPECT_THROW(world.setLoweringSpeed(0.0), ParameterError);
+    EXPECT_EQ(world.model().scene.plow.loweringSpeed, 0.5);
+}
+
 }  // namespace
 }  // namespace furrow

@@ -79,6 +79,15 @@ void World::setTipDepth(double depth) {
     impl.updatePlowDisks();
 }
 
+void World::setLoweringSpeed(double speed) {
+    auto& impl = *impl_;
+    editPlowParams(impl.model, [&](PlowParams& plow) { plow.loweringSpeed = speed; });
+    auto& plow = impl.state.plow;
+    if (impl.state.plowDiskCount == 0 || plow.phase != PlowPhase::lowering) return;
+    plow.velocityY = plow.velocityY < 0 ? -speed : speed;  // a move under way goes on at the new speed
+    impl.updatePlowDisks();
+}
+
 void World::setAngleOfAttack(double degrees) {
     auto& impl = *impl_;
     editPlowParams(impl.model, [&](PlowParams& plow) { plow.angleOfAttack = degrees; });

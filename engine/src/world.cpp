@@ -184,7 +184,14 @@ void World::setMaterial(const MaterialParams& material) {
     auto& impl = *impl_;
     SceneParams scene = impl.model.scene;
     scene.material = material;
+    const bool switched = material.tangentialModel != impl.model.scene.material.tangentialModel;
     impl.model = makeModel(scene);  // eta, tau, dt and the stability limit follow; throws if invalid
+    if (switched) {
+        // Spring histories start from zero: one (zero) stretch per listed pair, so the kernel and the
+        // next build's carry-over see rows of the list's size, whichever model filled them before.
+        impl.list.springStretch.assign(impl.list.partner.size(), 0.0);
+        impl.pendingHistory.clear();
+    }
 }
 
 void World::setTimeStepOverTau(double timeStepOverTau) {

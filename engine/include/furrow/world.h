@@ -135,6 +135,8 @@ public:
     void setPlowSpeed(double speed);
     /// Target tip depth below the bed surface (unit: d); the plow moves there at the lowering speed.
     void setTipDepth(double depth);
+    /// Vertical speed of the moves setTipDepth starts, and of one under way (unit: sqrt(g d)).
+    void setLoweringSpeed(double speed);
     /// Angle of attack (unit: degrees, 0 < alpha < 180); the blade turns about its tip at once.
     void setAngleOfAttack(double degrees);
     /// Contact law (friction, damping, stiffness, tangential model). The bed is kept: a new stiffness
