@@ -112,6 +112,8 @@ int main(int argc, char** argv) {
     gui->add_option("--set", overrides, setHelp)->allow_extra_args(false);
     gui->add_option("-j,--threads", guiOptions.threads, "Simulation threads (default: the scene's)")->check(CLI::Range(1, 256));
     gui->add_option("--size", guiOptions.width, "Window width in pixels (the height is 9/16 of it)")->check(CLI::Range(320, 8192));
+    gui->add_option("--record", guiOptions.recordFolder, "Record PNG frames and movie.mp4 into this folder from the start (as the Record panel)");
+    gui->add_flag("--paused", guiOptions.startPaused, "Open with the simulation paused (Run in the Numerics panel starts it)");
     gui->add_option("--max-fps", guiOptions.maxFramesPerSecond, "Frame-rate cap (default: 40 on a software renderer, else 60)")
         ->check(CLI::Range(1.0, 1000.0));
     gui->add_option("--frames", guiOptions.frames, "Testing: exit after N frames once the plow is placed")->check(CLI::Range(1, 1000000));

@@ -555,6 +555,9 @@ void SimWorker::run() {
             engine.advance();
             engine.publishIfDue(false);
         }
+        // Closing: finish a recording and publish its last word (the UI may read it after stop()).
+        engine.stopRecording();
+        engine.publishIfDue(true);
     } catch (const Abandon&) {
         // The app closed during preparation.
     }

@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include <stb_image.h>
 
@@ -61,6 +62,80 @@ TEST(GuiApp, ScreenshotUnderXvfbShowsGrainsPlowAndPlots) {
     EXPECT_GT(plowPixels, 100) << "the plow's blade";
     EXPECT_GT(liftPixels, 200) << "lift curve";
     EXPECT_GT(dragPixels, 200) << "drag curve";
+}
+
+/// The Record panel's path (`--record` starts it at the first frame): PNG frames, frames.csv and an
+/// H.264 movie drawn by the headless renderer, one frame per 0.1 time units (10 per sqrt(d/g)) on the
+/// step nearest each frame's time.
+TEST(GuiApp, RecordsFramesAndAMovieThroughTheHeadlessRenderer) {
+    if (std::system("command -v xvfb-run >/dev/null 2>&1") != 0) GTEST_SKIP() << "xvfb-run not installed (apt-get install xvfb xauth)";
+    if (std::system("command -v ffprobe >/dev/null 2>&1") != 0) GTEST_SKIP() << "ffmpeg not installed";
+    namespace fs = std::filesystem;
+    const fs::path folder = fs::path(FURROW_TEST_TMP) / "gui_record";
+    fs::remove_all(folder);
+    const std::string log = std::string(FURROW_TEST_TMP) + "/gui_record.log";
+    const std::string command = std::string("xvfb-run -a -s '-screen 0 1280x720x24' ") + FURROW_BINARY +
+                                " gui --size 960 --frames 60 --record " + folder.string() + " > " + log + " 2>&1";
+    ASSERT_EQ(std::system(command.c_str()), 0) << "see " << log;
+
+    // frames.csv: one row per frame, times 0.1 apart (within one step, dt = 0.01 tau ~ 2.2e-4 here).
+    std::FILE* csv = std::fopen((folder / "frames.csv").c_str(), "r");
+    ASSERT_NE(csv, nullptr);
+    char header[256];
+    ASSERT_NE(std::fgets(header, sizeof header, csv), nullptr);
+    std::vector<double> times;
+    int frame = 0, width = 0, height = 0;
+    long long step = 0;
+    double time = 0, tipX = 0, tipY = 0, cx = 0, cy = 0, cw = 0;
+    while (std::fscanf(csv, "%d,%lld,%lf,%lf,%lf,%lf,%lf,%lf,%d,%d\n", &frame, &step, &time, &tipX, &tipY, &cx, &cy, &cw, &width,
+                       &height) == 10) {
+        EXPECT_EQ(frame, static_cast<int>(times.size()));
+        EXPECT_EQ(width, 1280);
+        EXPECT_EQ(height, 720);
+        times.push_back(time);
+    }
+    std::fclose(csv);
+    ASSERT_GE(times.size(), 3u) << "see " << log;
+    for (std::size_t k = 1; k < times.size(); ++k) EXPECT_NEAR(times[k] - times[k - 1], 0.1, 1e-3) << "frame " << k;
+    for (std::size_t k = 0; k < times.size(); ++k) {
+        char name[32];
+        std::snprintf(name, sizeof name, "frame_%06zu.png", k);
+        EXPECT_TRUE(fs::exists(folder / name)) << name;
+    }
+    // The movie has every frame.
+    const std::string probe = "ffprobe -v error -select_streams v:0 -count_frames -show_entries stream=codec_name,nb_read_frames "
+                              "-of csv=p=0 " + (folder / "movie.mp4").string() + " > " + FURROW_TEST_TMP + "/gui_record.probe";
+    ASSERT_EQ(std::system(probe.c_str()), 0);
+    std::FILE* out = std::fopen((std::string(FURROW_TEST_TMP) + "/gui_record.probe").c_str(), "r");
+    ASSERT_NE(out, nullptr);
+    char codec[32] = {};
+    int frames = 0;
+    EXPECT_EQ(std::fscanf(out, "%31[^,],%d", codec, &frames), 2);
+    std::fclose(out);
+    EXPECT_STREQ(codec, "h264");
+    EXPECT_EQ(frames, static_cast<int>(times.size()));
+}
+
+/// A recording folder that cannot be made: a clear error, a non-zero exit, nothing left half-made.
+TEST(GuiApp, UnwritableRecordingFolderIsRefused) {
+    if (std::system("command -v xvfb-run >/dev/null 2>&1") != 0) GTEST_SKIP() << "xvfb-run not installed (apt-get install xvfb xauth)";
+    namespace fs = std::filesystem;
+    const fs::path blocker = fs::path(FURROW_TEST_TMP) / "gui_record_blocker";
+    fs::remove_all(blocker);
+    std::FILE* file = std::fopen(blocker.c_str(), "w");  // a file where a folder should go
+    ASSERT_NE(file, nullptr);
+    std::fclose(file);
+    const std::string log = std::string(FURROW_TEST_TMP) + "/gui_record_refused.log";
+    const std::string command = std::string("xvfb-run -a -s '-screen 0 1280x720x24' ") + FURROW_BINARY +
+                                " gui --size 960 --frames 30 --record " + (blocker / "inside").string() + " > " + log + " 2>&1";
+    const int status = std::system(command.c_str());
+    EXPECT_NE(status, 0);
+    std::FILE* f = std::fopen(log.c_str(), "r");
+    ASSERT_NE(f, nullptr);
+    std::string text(4096, '\0');
+    text.resize(std::fread(text.data(), 1, text.size(), f));
+    std::fclose(f);
+    EXPECT_NE(text.find("cannot create the recording folder"), std::string::npos) << text;
 }
 
 }  // namespace

@@ -29,6 +29,7 @@
 #include "build_info.h"
 #include "outputs.h"
 #include "plot.h"
+#include "recording.h"
 #include "renderer.h"
 #include "sim_worker.h"
 
@@ -69,6 +70,12 @@ struct UiState {
     char scenePath[512] = "assets/scenes/default.toml";
     char savePath[512] = "scene-saved.toml";
     char shotPath[512] = "furrow-screenshot.png";
+    // Record panel.
+    char recordFolder[512] = "";
+    bool recordPng = true, recordMovie = true;
+    int recordSize = 1;              ///< index into kRecordSizes
+    double recordRate = 10;          ///< frames per unit of simulated time
+    int movieRate = 30;              ///< movie frames per second
     std::string notice;
     int plotTab = 0;
     // Spectrum, recomputed a few times a second.
@@ -108,6 +115,64 @@ void syncFromWorker(UiState& ui, const app::SimFrame& frame) {
 }
 
 // ---- panels --------------------------------------------------------------------------------------
+
+struct RecordSize {
+    const char* label;
+    int width, height;
+};
+constexpr RecordSize kRecordSizes[] = {{"640x360", 640, 360}, {"1280x720", 1280, 720}, {"1920x1080", 1920, 1080}};
+
+/// Starts a recording of what the view shows (colours, heatmap, streamlines, zoom and pan), through the
+/// headless renderer; an error (no ffmpeg, an unwritable folder) is shown and nothing starts.
+void startRecording(UiState& ui, app::SimWorker& worker) {
+    if (ui.recordFolder[0] == '\0') std::snprintf(ui.recordFolder, sizeof ui.recordFolder, "%s", defaultRecordingFolder().c_str());
+    const RecordSize& size = kRecordSizes[ui.recordSize];
+    try {
+        RecorderSettings settings;
+        settings.folder = ui.recordFolder;
+        settings.pngFrames = ui.recordPng;
+        settings.movie = ui.recordMovie;
+        settings.width = size.width;
+        settings.height = size.height;
+        settings.movieFramesPerSecond = ui.movieRate;
+        app::RecordRequest request;
+        request.recorder = startRecorder(settings);
+        request.framesPerTime = ui.recordRate;
+        request.aspect = static_cast<double>(size.width) / size.height;
+        request.zoom = ui.view.zoom;
+        request.panX = ui.view.follow ? ui.view.panX : 0.0;
+        request.panY = ui.view.follow ? ui.view.panY : 0.0;
+        worker.send(app::command::StartRecording{request});
+        ui.notice.clear();
+    } catch (const std::exception& error) {
+        ui.notice = std::string("not recording: ") + error.what();
+    }
+}
+
+void recordPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& frame) {
+    const auto& st = frame.status;
+    ImGui::BeginDisabled(st.recording);
+    ImGui::InputTextWithHint("folder", "recordings/furrow-DATE-TIME", ui.recordFolder, sizeof ui.recordFolder);
+    ImGui::Checkbox("PNG frames", &ui.recordPng);
+    ImGui::SameLine();
+    ImGui::Checkbox("movie (H.264)", &ui.recordMovie);
+    const char* sizes[] = {kRecordSizes[0].label, kRecordSizes[1].label, kRecordSizes[2].label};
+    ImGui::Combo("size", &ui.recordSize, sizes, 3);
+    sliderDouble("frames per t", ui.recordRate, 1.0, 60.0, "%.0f per sqrt(d/g)");
+    ImGui::SliderInt("movie fps", &ui.movieRate, 10, 60);
+    ImGui::EndDisabled();
+    if (!st.recording) {
+        if (ImGui::Button("Start recording")) startRecording(ui, worker);
+    } else if (ImGui::Button("Stop recording")) {
+        worker.send(app::command::StopRecording{});
+        ui.recordFolder[0] = '\0';  // the next recording gets a folder of its own
+    }
+    if (!st.recordMessage.empty()) ImGui::TextWrapped("%s", st.recordMessage.c_str());
+    ImGui::TextDisabled("frames follow simulated time (none while paused), drawn\nby furrow render's renderer; the plow-following camera");
+    ImGui::Separator();
+    ImGui::InputText("window PNG", ui.shotPath, sizeof ui.shotPath);
+    if (ImGui::Button("Save window")) ui.notice = "screenshot pending";
+}
 
 void plowPanel(UiState& ui, app::SimWorker& worker) {
     bool changed = false;
@@ -432,7 +497,14 @@ int runGui(const GuiOptions& options) {
         app::SimWorkerSettings settings;
         settings.scene = options.scene.params;
         settings.bed = options.bed;
-        settings.threads = options.threads;
+        // Simulation threads: the scene's, but on a software renderer one core is left to draw the
+        // window: two simulation threads sharing their cores with Mesa's rasterizer wait on each other
+        // at every stage and run slower than one (measured in bench/RESULTS.md). -j overrides.
+        const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+        settings.threads = options.threads > 0 ? options.threads
+                           : softwareGl       ? std::clamp(cores - 1, 1, std::max(1, options.scene.params.numerics.threads))
+                                              : 0;
+        settings.startPaused = options.startPaused;
         settings.sampleInterval = options.scene.run.sampleInterval;
         settings.view.coloring = render::GrainColoring::speedLab;
         app::SimWorker worker(settings);
@@ -444,6 +516,7 @@ int runGui(const GuiOptions& options) {
         int fpsFrames = 0;
         app::ViewRequest sentView = settings.view;
         bool quit = false;
+        bool recordRequested = false;
         auto startTime = Clock::now();
         std::int64_t startStep = 0;
         double uiCpuStart = 0;  // the UI thread's CPU seconds when the plow was placed
@@ -460,7 +533,19 @@ int runGui(const GuiOptions& options) {
             }
             worker.fetch();
             const app::SimFrame& frame = worker.frame();
-            if (!ui.initialised && frame.sequence > 0 && frame.status.phase != app::SimPhase::preparing) syncFromWorker(ui, frame);
+            if (!ui.initialised && frame.sequence > 0 && frame.status.phase != app::SimPhase::preparing) {
+                syncFromWorker(ui, frame);
+                if (!options.recordFolder.empty() && !recordRequested) {  // --record: from the first frame on
+                    recordRequested = true;
+                    std::snprintf(ui.recordFolder, sizeof ui.recordFolder, "%s", options.recordFolder.c_str());
+                    startRecording(ui, worker);
+                    if (!ui.notice.empty()) {
+                        std::fprintf(stderr, "furrow: %s\n", ui.notice.c_str());
+                        exitCode = 3;
+                        break;
+                    }
+                }
+            }
 
             ImGui_ImplOpenGL3_NewFrame();
             ImGui_ImplSDL2_NewFrame();
@@ -482,11 +567,8 @@ int runGui(const GuiOptions& options) {
             if (ImGui::CollapsingHeader("View", ImGuiTreeNodeFlags_DefaultOpen)) viewPanel(ui, frame);
             if (ImGui::CollapsingHeader("Material")) materialPanel(ui, worker, frame);
             if (ImGui::CollapsingHeader("Scenes")) scenesPanel(ui, worker, frame);
-            if (ImGui::CollapsingHeader("Record")) {
-                ImGui::InputText("PNG", ui.shotPath, sizeof ui.shotPath);
-                if (ImGui::Button("Save window")) ui.notice = "screenshot pending";
-                ImGui::TextDisabled("movies: furrow render SCENE --movie out.mp4 (same renderer)");
-            }
+            if (ImGui::CollapsingHeader("Record", options.recordFolder.empty() ? 0 : ImGuiTreeNodeFlags_DefaultOpen))
+                recordPanel(ui, worker, frame);
             if (!ui.notice.empty()) ImGui::TextWrapped("%s", ui.notice.c_str());
             ImGui::End();
 
@@ -597,7 +679,7 @@ int runGui(const GuiOptions& options) {
                 if (spent < budget) std::this_thread::sleep_for(budget - spent);
             }
         }
-        if (options.frames > 0) {
+        if (options.frames > 0 && framesAfterStart > 0) {
             const auto& st = worker.frame().status;
             const double wall = std::chrono::duration<double>(Clock::now() - startTime).count();
             const double steps = static_cast<double>(worker.frame().snapshot.step - startStep);
@@ -611,7 +693,10 @@ int runGui(const GuiOptions& options) {
                         st.stepSeconds > 0 ? st.stepsTaken * static_cast<double>(st.grainCount) / st.stepSeconds : 0.0,
                         1e3 * (threadCpuSeconds() - uiCpuStart) / std::max(1, framesAfterStart));
         }
-        worker.stop();
+        worker.stop();  // finishes a recording
+        worker.fetch();
+        if (options.frames > 0 && !worker.frame().status.recordMessage.empty())
+            std::printf("furrow gui: %s\n", worker.frame().status.recordMessage.c_str());
         ImGui_ImplOpenGL3_Shutdown();
         ImGui_ImplSDL2_Shutdown();
         ImGui::DestroyContext();
