@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <string>
 #include <utility>
@@ -54,21 +55,33 @@ void SampleHistory::add(const Observables& o, bool plowAtDepth) {
     plowedMass.push_back(o.plowedMassArea);
     energyResidual.push_back(o.energyResidual);
     atDepth.push_back(plowAtDepth ? 1 : 0);
+    if (settings.empty()) settings.emplace_back("initial");
+    setting.push_back(static_cast<std::int32_t>(settings.size() - 1));
     if (time.size() < kCapacity) return;
     // Full: keep every other sample and take half as many from now on.
     auto halve = [](auto& v) {
         for (std::size_t i = 0; 2 * i < v.size(); ++i) v[i] = v[2 * i];
         v.resize((v.size() + 1) / 2);
     };
-    halve(time), halve(lift), halve(drag), halve(plowedMass), halve(energyResidual), halve(atDepth);
+    halve(time), halve(lift), halve(drag), halve(plowedMass), halve(energyResidual), halve(atDepth), halve(setting);
     // The last kept sample is now the one stride offers before the newest: the next one to keep comes
     // stride offers after the newest, i.e. 2 stride after the last kept one.
     taken = stride + 1;
     stride *= 2;
 }
 
+void SampleHistory::beginSetting(std::string label) {
+    // A setting no sample ran with is replaced (several slider moves in a row make one setting).
+    if (!settings.empty() && (setting.empty() || setting.back() != static_cast<std::int32_t>(settings.size() - 1))) {
+        settings.back() = std::move(label);
+        return;
+    }
+    settings.push_back(std::move(label));
+}
+
 void SampleHistory::clear() {
     time.clear(), lift.clear(), drag.clear(), plowedMass.clear(), energyResidual.clear(), atDepth.clear();
+    setting.clear(), settings.clear();
     stride = 1;
     taken = 0;
 }
@@ -159,6 +172,7 @@ struct SimWorker::Engine {
         status.phase = SimPhase::preparing;
         status.progress = 0;
         plowTarget = {scene.plow.speed, scene.plow.angleOfAttack, scene.plow.tipDepth, scene.plow.loweringSpeed};
+        history.beginSetting(settingLabel());
         try {
             auto fresh = std::make_unique<World>(scene);
             fresh->setThreads(threads);
@@ -238,7 +252,10 @@ struct SimWorker::Engine {
             status.message = error.what();
             return;
         }
+        const bool steadyStateChanges = requested.speed != plowTarget.speed || requested.tipDepth != plowTarget.tipDepth ||
+                                        requested.angleOfAttack != plowTarget.angleOfAttack;
         plowTarget = requested;
+        if (steadyStateChanges) history.beginSetting(settingLabel());
         changeLive([&](World& w) {
             if (requested.speed != scene.plow.speed) w.setPlowSpeed(requested.speed);
             if (requested.loweringSpeed != scene.plow.loweringSpeed) w.setLoweringSpeed(requested.loweringSpeed);
@@ -250,11 +267,22 @@ struct SimWorker::Engine {
 
     void on(command::SetMaterial& c) {
         // The ledger restarts: the new contact law changes the elastic energy of the contacts it keeps.
-        if (changeLive([&](World& w) { w.setMaterial(c.material); })) world->resetLedger();
+        if (changeLive([&](World& w) { w.setMaterial(c.material); })) {
+            world->resetLedger();
+            history.beginSetting(settingLabel());
+        }
     }
 
     void on(command::SetTimeStepOverTau& c) {
-        changeLive([&](World& w) { w.setTimeStepOverTau(c.value); });
+        if (changeLive([&](World& w) { w.setTimeStepOverTau(c.value); })) history.beginSetting(settingLabel());
+    }
+
+    /// The settings a steady state depends on, for the plot of steady points ("v 4.00, alpha 45, depth 2.00, mu 0.30").
+    std::string settingLabel() const {
+        char label[128];
+        std::snprintf(label, sizeof label, "v %.2f, alpha %.0f, depth %.2f, mu %.2f", plowTarget.speed, plowTarget.angleOfAttack,
+                      plowTarget.tipDepth, scene.material.friction);
+        return label;
     }
 
     void on(command::SetThreads& c) {

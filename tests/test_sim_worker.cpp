@@ -167,6 +167,31 @@ TEST(SimWorker, PlowSpeedChangesAtAStepBoundary) {
     EXPECT_EQ(worker.frame().status.scene.plow.speed, 1.5);
 }
 
+/// Each live change of a steady-state setting starts a new setting in the history; samples carry it.
+TEST(SimWorker, LiveChangesStartNewSettingsInTheHistory) {
+    SimWorkerSettings settings;
+    settings.scene = workerScene();
+    settings.startPaused = true;
+    SimWorker worker(settings);
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) { return f.status.phase == SimPhase::paused; }));
+    worker.send(command::Step{100});
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) { return f.history.size() >= 5 && f.status.phase == SimPhase::paused; }));
+    PlowControls plow = worker.frame().status.plow;
+    plow.tipDepth += 0.5;
+    worker.send(command::SetPlow{plow});
+    plow.tipDepth += 0.25;  // a second move before any sample: the same new setting
+    worker.send(command::SetPlow{plow});
+    const std::size_t before = worker.frame().history.size();
+    worker.send(command::Step{100});
+    ASSERT_TRUE(waitForFrame(worker, [&](const SimFrame& f) { return f.history.size() >= before + 5 && f.status.phase == SimPhase::paused; }));
+    const auto& h = worker.frame().history;
+    ASSERT_EQ(h.settings.size(), 2u);
+    EXPECT_NE(h.settings[1].find("depth"), std::string::npos) << h.settings[1];
+    EXPECT_EQ(h.setting.front(), 0);
+    EXPECT_EQ(h.setting.back(), 1);
+    EXPECT_EQ(h.setting.size(), h.time.size());
+}
+
 TEST(SimWorker, RunsFreelyThenPausesAndResets) {
     SimWorkerSettings settings;
     settings.scene = workerScene();

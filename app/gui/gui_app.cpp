@@ -333,24 +333,35 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
     }
     const ImVec2 plotSize(half, size.y - ImGui::GetFrameHeightWithSpacing());
     if (ui.plotTab == 0) {
-        std::vector<double> mass, lift, drag;
+        // The paper's Fig. 4 from the settings visited: one steady point (time average) per setting, the
+        // fitted lines through them, and the current setting's steady samples behind them.
+        const auto points = steadyPoints(h.setting, h.atDepth, h.plowedMass, h.lift, h.drag);
+        std::vector<double> mass, lift, drag, nowMass, nowLift, nowDrag;
+        for (const auto& p : points) mass.push_back(p.mass), lift.push_back(p.lift), drag.push_back(p.drag);
+        const std::int32_t current = h.setting.empty() ? -1 : h.setting.back();
         for (std::size_t i = 0; i < h.size(); ++i)
-            if (steady[i] && h.plowedMass[i] > 0) mass.push_back(h.plowedMass[i]), lift.push_back(h.lift[i]), drag.push_back(h.drag[i]);
-        PlotSeries series[] = {{"lift (steady)", mass.data(), lift.data(), mass.size(), kLiftColor, Style::points, 1.5f},
-                               {"drag (steady)", mass.data(), drag.data(), mass.size(), kDragColor, Style::points, 1.5f}};
+            if (h.setting[i] == current && h.atDepth[i] && h.plowedMass[i] > 0)
+                nowMass.push_back(h.plowedMass[i]), nowLift.push_back(h.lift[i]), nowDrag.push_back(h.drag[i]);
+        constexpr ImU32 kLiftFaint = IM_COL32(90, 170, 255, 70), kDragFaint = IM_COL32(255, 150, 60, 70);
+        PlotSeries series[] = {{"lift, this setting", nowMass.data(), nowLift.data(), nowMass.size(), kLiftFaint, Style::points, 1.0f},
+                               {"drag, this setting", nowMass.data(), nowDrag.data(), nowMass.size(), kDragFaint, Style::points, 1.0f},
+                               {"lift, steady per setting", mass.data(), lift.data(), mass.size(), kLiftColor, Style::points, 4.0f},
+                               {"drag, steady per setting", mass.data(), drag.data(), mass.size(), kDragColor, Style::points, 4.0f}};
         std::vector<PlotLine> lines;
         char label[96];
-        const auto fl = fitLine(mass, lift, {}), fd = fitLine(mass, drag, {});
+        const auto fl = fitLine(mass, lift, {}, false, 2), fd = fitLine(mass, drag, {}, false, 2);
         if (fl.valid) {
-            std::snprintf(label, sizeof label, "F_L = %.3f M %+.2f", fl.slope, fl.intercept);
+            std::snprintf(label, sizeof label, "F_L = %.3f M %+.1f", fl.slope, fl.intercept);
             lines.push_back({label, fl.slope, fl.intercept, fl.xLow, fl.xHigh, IM_COL32(160, 210, 255, 255)});
         }
         if (fd.valid) {
-            std::snprintf(label, sizeof label, "F_D = %.3f M %+.2f", fd.slope, fd.intercept);
+            std::snprintf(label, sizeof label, "F_D = %.3f M %+.1f", fd.slope, fd.intercept);
             lines.push_back({label, fd.slope, fd.intercept, fd.xLow, fd.xHigh, IM_COL32(255, 200, 140, 255)});
         }
-        plot("##mass", plotSize, {"Lift and drag vs plowed mass (Fig. 4)", "plowed mass M [m] (area method)", "F [m g]"},
-             series, lines);
+        char title[96];
+        std::snprintf(title, sizeof title, "Lift and drag vs plowed mass (Fig. 4): %zu steady setting%s%s", points.size(),
+                      points.size() == 1 ? "" : "s", points.size() < 2 ? " - change depth or angle for more" : "");
+        plot("##mass", plotSize, {title, "plowed mass M [m] (area method)", "F [m g]"}, series, lines);
     } else if (ui.plotTab == 1) {
         const double g = frame.status.scene.domain.gravity;
         std::vector<double> load, drag;
