@@ -342,7 +342,7 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
         for (std::size_t i = 0; i < h.size(); ++i)
             if (h.setting[i] == current && h.atDepth[i] && h.plowedMass[i] > 0)
                 nowMass.push_back(h.plowedMass[i]), nowLift.push_back(h.lift[i]), nowDrag.push_back(h.drag[i]);
-        constexpr ImU32 kLiftFaint = IM_COL32(90, 170, 255, 70), kDragFaint = IM_COL32(255, 150, 60, 70);
+        constexpr ImU32 kLiftFaint = IM_COL32(90, 170, 255, 120), kDragFaint = IM_COL32(255, 150, 60, 120);
         PlotSeries series[] = {{"lift, this setting", nowMass.data(), nowLift.data(), nowMass.size(), kLiftFaint, Style::points, 1.0f},
                                {"drag, this setting", nowMass.data(), nowDrag.data(), nowMass.size(), kDragFaint, Style::points, 1.0f},
                                {"lift, steady per setting", mass.data(), lift.data(), mass.size(), kLiftColor, Style::points, 4.0f},
@@ -359,8 +359,8 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
             lines.push_back({label, fd.slope, fd.intercept, fd.xLow, fd.xHigh, IM_COL32(255, 200, 140, 255)});
         }
         char title[96];
-        std::snprintf(title, sizeof title, "Lift and drag vs plowed mass (Fig. 4): %zu steady setting%s%s", points.size(),
-                      points.size() == 1 ? "" : "s", points.size() < 2 ? " - change depth or angle for more" : "");
+        std::snprintf(title, sizeof title, "Fig. 4: F vs M, %zu steady setting%s%s", points.size(), points.size() == 1 ? "" : "s",
+                      points.size() < 2 ? " (vary depth, angle)" : "");
         plot("##mass", plotSize, {title, "plowed mass M [m] (area method)", "F [m g]"}, series, lines);
     } else if (ui.plotTab == 1) {
         const double g = frame.status.scene.domain.gravity;
@@ -517,10 +517,11 @@ int runGui(const GuiOptions& options) {
                                               : 0;
         settings.startPaused = options.startPaused;
         settings.sampleInterval = options.scene.run.sampleInterval;
-        settings.view.coloring = render::GrainColoring::speedLab;
+        settings.view = options.view;
         app::SimWorker worker(settings);
 
         UiState ui;
+        ui.view.request = settings.view;
         int framesAfterStart = 0;
         double framesPerSecond = 0;
         auto fpsStart = Clock::now();

@@ -10,6 +10,7 @@
 
 #include "furrow/state.h"
 #include "scene_file.h"
+#include "sim_worker.h"
 
 namespace furrow::gui {
 
@@ -28,6 +29,7 @@ struct GuiOptions {
     std::string screenshot;         ///< PNG of the whole window written at the last frame (with frames)
     int threads = 0;                ///< simulation threads (0: the scene's)
     std::string recordFolder;       ///< record PNG frames and a movie here from the start (the Record panel's)
+    app::ViewRequest view;          ///< colours, heatmap and streamlines at the start (the View panel)
     bool startPaused = false;       ///< open with the simulation paused (the plow placed, waiting for Run)
     double maxFramesPerSecond = 0;  ///< the UI sleeps to stay below this (0: 40 on software GL, else 60)
     const volatile std::sig_atomic_t* stopRequested = nullptr;  ///< set by a signal handler: close the window
