@@ -146,8 +146,10 @@ struct SimWorker::Engine {
     };
     std::optional<Recording> recording;
 
-    Engine(SimWorkerSettings s, TripleBuffer<SimFrame>& f, std::atomic<bool>& q)
-        : settings(std::move(s)), frames(f), quit(q) {
+    const std::atomic<bool>& uiDrawing;  ///< the worlds' core-sharing flag (SimWorker::setUiDrawing)
+
+    Engine(SimWorkerSettings s, TripleBuffer<SimFrame>& f, std::atomic<bool>& q, const std::atomic<bool>& drawing)
+        : settings(std::move(s)), frames(f), quit(q), uiDrawing(drawing) {
         paused = settings.startPaused;
         view = settings.view;
         threads = settings.threads > 0 ? settings.threads : settings.scene.numerics.threads;
@@ -176,6 +178,7 @@ struct SimWorker::Engine {
         try {
             auto fresh = std::make_unique<World>(scene);
             fresh->setThreads(threads);
+            fresh->setCoreSharingFlag(&uiDrawing);
             if (bed) {
                 fresh->restoreState(*bed);
             } else {
@@ -565,7 +568,7 @@ void SimWorker::stop() {
 }
 
 void SimWorker::run() {
-    Engine engine(settings_, frames_, quit_);
+    Engine engine(settings_, frames_, quit_, uiDrawing_);
     std::vector<Command> batch;
     try {
         engine.startScene(settings_.scene, settings_.bed);

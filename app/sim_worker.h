@@ -220,6 +220,10 @@ public:
     const SimFrame& frame() const { return frames_.front(); }
     /// Stops and joins the thread (also done by the destructor).
     void stop();
+    /// The UI says it is drawing (any thread, lock-free): meanwhile the simulation runs each stage on
+    /// its own thread alone (World::setCoreSharingFlag), leaving the other cores to the drawing. For a
+    /// window drawn on the CPU (software GL); results are unchanged.
+    void setUiDrawing(bool drawing) { uiDrawing_.store(drawing, std::memory_order_relaxed); }
 
 private:
     struct Engine;
@@ -229,6 +233,7 @@ private:
     CommandQueue commands_;
     TripleBuffer<SimFrame> frames_;
     std::atomic<bool> quit_{false};
+    std::atomic<bool> uiDrawing_{false};
     std::thread thread_;
 };
 

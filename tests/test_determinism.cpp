@@ -1,6 +1,12 @@
 // furrow tests — determinism: a seed fixes the run, and the thread count does not change it.
 #include <gtest/gtest.h>
 
+#include <thread>
+
+#include <chrono>
+
+#include <atomic>
+
 #include "test_support.h"
 
 namespace furrow {
@@ -73,6 +79,32 @@ TEST(Determinism, ThreadCountDoesNotChangeHash) {
     const std::uint64_t switched = plowRunHash(bed, 2, true);
     EXPECT_EQ(one, two);
     EXPECT_EQ(one, switched);
+}
+
+// Core sharing (the app drawing its window): a flag toggled from another thread while two threads
+// step sends stages to the stepping thread alone now and then; the run is unchanged.
+TEST(Determinism, CoreSharingFlagDoesNotChangeHash) {
+    World preparer(plowRunScene());
+    preparer.prepareBed();
+    const State bed = preparer.captureState();
+    const std::uint64_t plain = plowRunHash(bed, 2, false);
+    World world(plowRunScene());
+    world.restoreState(bed);
+    world.placePlow();
+    world.setThreads(2);
+    std::atomic<bool> drawing{false}, done{false};
+    world.setCoreSharingFlag(&drawing);
+    std::thread ui([&] {
+        while (!done.load()) {
+            drawing.store(!drawing.load());
+            std::this_thread::sleep_for(std::chrono::microseconds(200));
+        }
+    });
+    world.step(2000);
+    done.store(true);
+    ui.join();
+    world.setCoreSharingFlag(nullptr);
+    EXPECT_EQ(stateHash(world.state()), plain);
 }
 
 // numerics.threads in the scene: a restored bed steps to the same hash with 1 and 2 threads.

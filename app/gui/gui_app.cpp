@@ -78,6 +78,7 @@ struct UiState {
     int movieRate = 30;              ///< movie frames per second
     std::string notice;
     int plotTab = 0;
+    bool shareCores = false;  ///< software GL: the simulation steps on one thread while the window draws
     // Spectrum, recomputed a few times a second.
     Clock::time_point spectrumTime{};
     std::vector<double> spectrumFrequency, spectrumLift, spectrumDrag;
@@ -222,6 +223,8 @@ void numericsPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& fra
     }
     if (ImGui::SliderInt("threads", &ui.threads, 1, std::max(2, static_cast<int>(std::thread::hardware_concurrency()))))
         worker.send(app::command::SetThreads{ui.threads});
+    if (ui.shareCores && ui.threads > 1)
+        ImGui::TextDisabled("software GL: 1 thread while the window draws");
     if (sliderDouble("speed limit", ui.speedLimit, 0.0, 5.0, ui.speedLimit > 0 ? "%.2f t/s" : "as fast as possible"))
         worker.send(app::command::SetSpeedLimit{ui.speedLimit});
     const bool paused = st.phase == app::SimPhase::paused;
@@ -508,13 +511,12 @@ int runGui(const GuiOptions& options) {
         app::SimWorkerSettings settings;
         settings.scene = options.scene.params;
         settings.bed = options.bed;
-        // Simulation threads: the scene's, but on a software renderer one core is left to draw the
-        // window: two simulation threads sharing their cores with Mesa's rasterizer wait on each other
-        // at every stage and run slower than one (measured in bench/RESULTS.md). -j overrides.
-        const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-        settings.threads = options.threads > 0 ? options.threads
-                           : softwareGl       ? std::clamp(cores - 1, 1, std::max(1, options.scene.params.numerics.threads))
-                                              : 0;
+        // Simulation threads: the scene's (or -j). On a software renderer the window is drawn on the
+        // CPU: while it draws, the simulation runs each stage on one thread and leaves the other cores
+        // to Mesa (SimWorker::setUiDrawing); two threads sharing their cores with the rasterizer would
+        // wait on each other at every stage (measured in bench/RESULTS.md).
+        const bool shareCores = softwareGl;
+        settings.threads = options.threads;
         settings.startPaused = options.startPaused;
         settings.sampleInterval = options.scene.run.sampleInterval;
         settings.view = options.view;
@@ -522,6 +524,7 @@ int runGui(const GuiOptions& options) {
 
         UiState ui;
         ui.view.request = settings.view;
+        ui.shareCores = shareCores;
         int framesAfterStart = 0;
         double framesPerSecond = 0;
         auto fpsStart = Clock::now();
@@ -535,6 +538,7 @@ int runGui(const GuiOptions& options) {
         while (!quit) {
             if (options.stopRequested && *options.stopRequested) break;  // SIGINT / SIGTERM
             const auto frameStart = Clock::now();
+            if (shareCores) worker.setUiDrawing(true);
             SDL_Event event;
             while (SDL_PollEvent(&event)) {
                 ImGui_ImplSDL2_ProcessEvent(&event);
@@ -675,6 +679,7 @@ int runGui(const GuiOptions& options) {
                 exitCode = 3;
             }
             SDL_GL_SwapWindow(window);
+            if (shareCores) worker.setUiDrawing(false);  // the cap's sleep leaves all cores to the simulation
             if (last) quit = true;
 
             ++fpsFrames;

@@ -91,7 +91,8 @@ void ThreadPool::workerLoop(int self) {
 }
 
 void ThreadPool::run(int chunkCount, TaskFn function, void* context) {
-    if (workers_.empty() || chunkCount <= 1) {
+    const bool solo = soloFlag_ && soloFlag_->load(std::memory_order_relaxed);
+    if (workers_.empty() || chunkCount <= 1 || solo) {
         for (int chunk = 0; chunk < chunkCount; ++chunk) function(context, chunk);
         return;
     }

@@ -30,6 +30,10 @@ public:
 
     int threads() const { return count_; }
     void resize(int threads);
+    /// While *flag is true, loops run on the calling thread alone and the workers sleep: another
+    /// program (the app drawing its window) gets the other cores without stalling a loop on a
+    /// descheduled worker. Results do not change. flag must outlive the pool (nullptr: none).
+    void setSoloFlag(const std::atomic<bool>* flag) { soloFlag_ = flag; }
 
     /// Runs task(chunk) for chunk in [0, chunkCount), on all threads; returns when all are done.
     /// The task is called through a plain function pointer: nothing is allocated per loop.
@@ -67,6 +71,7 @@ private:
     TaskFn taskFunction_ = nullptr;                  ///< published with job_ (release/acquire)
     void* taskContext_ = nullptr;
     bool quit_ = false;
+    const std::atomic<bool>* soloFlag_ = nullptr;
 };
 
 }  // namespace furrow

@@ -201,6 +201,8 @@ void World::setTimeStepOverTau(double timeStepOverTau) {
     impl.model = makeModel(scene);
 }
 
+void World::setCoreSharingFlag(const std::atomic<bool>* flag) { impl_->pool.setSoloFlag(flag); }
+
 void World::setThreads(int threads) {
     impl_->pool.resize(std::max(1, threads));
     impl_->model.scene.numerics.threads = impl_->pool.threads();

@@ -7,6 +7,8 @@
 //   world.observables().dragForce;
 #pragma once
 
+#include <atomic>
+
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -128,6 +130,11 @@ public:
     void resetLedger();
     /// Changes the worker thread count (results do not depend on it).
     void setThreads(int threads);
+    /// Core sharing: while *flag is true (set from any thread), each parallel stage runs on the
+    /// stepping thread alone and the other threads sleep, so a program drawing on the CPU (the app's
+    /// window under software GL) does not stall a stage on a descheduled worker. Results do not
+    /// change. flag must outlive the World; nullptr ends it.
+    void setCoreSharingFlag(const std::atomic<bool>* flag);
 
     // Live changes, applied from the next step (the app's controls). Each validates like the scene
     // file and throws ParameterError on a bad value, leaving everything as it was.
