@@ -1,6 +1,8 @@
 // furrow tests — a disk launched sliding on the flat wall ends rolling (rigid-body friction result).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "test_support.h"
 
 namespace furrow {
@@ -62,6 +64,33 @@ INSTANTIATE_TEST_SUITE_P(Models, SlidingDisk,
                              return param.param == TangentialModel::spring ? std::string("Spring")
                                                                            : std::string("RegularizedCoulomb");
                          });
+
+/// The three-disk pyramid (assets/scenes/pyramid.toml, pyramid_spring.toml): with mu = 0.3 above the
+/// static minimum 2 - sqrt 3 = 0.27 the tangential spring holds it (the top disk stays within 1e-3 d of
+/// its height over 20 time units), while regularized Coulomb friction, which has no static friction,
+/// lets the bottom disks creep apart and the top one fall (below 1 d, from 1.366 d).
+double pyramidTopHeight(TangentialModel model, double time) {
+    SceneParams scene;
+    scene.name = "pyramid";
+    scene.domain.length = 20.0;
+    scene.domain.floor = FloorKind::flatWall;
+    scene.plow.enabled = false;
+    scene.grains.polydispersity = 0.0;
+    scene.material.friction = 0.3;
+    scene.material.tangentialDamping = 10.0;
+    scene.material.tangentialModel = model;
+    scene.grains.explicitGrains = {ExplicitGrain{10.0, 0.5, 0.5}, ExplicitGrain{11.0, 0.5, 0.5}, ExplicitGrain{10.5, 1.3661, 0.5}};
+    World world(scene);
+    world.prepareBed();
+    world.step(static_cast<std::int64_t>(time / world.model().timeStep));
+    const State& s = world.state();
+    return std::max({s.y[0], s.y[1], s.y[2]});
+}
+
+TEST(WallFriction, ThreeDiskPyramidStandsOnTheSpringAndCreepsDownWithout) {
+    EXPECT_NEAR(pyramidTopHeight(TangentialModel::spring, 20.0), 1.3661, 1e-3);
+    EXPECT_LT(pyramidTopHeight(TangentialModel::regularizedCoulomb, 20.0), 1.0);
+}
 
 }  // namespace
 }  // namespace furrow
