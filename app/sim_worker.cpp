@@ -101,6 +101,9 @@ std::string frameCount(int frames) { return std::to_string(frames) + (frames == 
 /// Largest blade rotation per step chunk: the blade turns gradually so the grains it sweeps are
 /// pushed aside by the contact law instead of being overlapped at once (unit: degrees per sqrt(d / g)).
 constexpr double kTurnRate = 20.0;
+
+/// Simulated time per wall second for scenes without a plow (unit: sqrt(d / g) per second).
+constexpr double kDemoSpeedLimit = 2.0;
 }  // namespace
 
 struct SimWorker::Engine {
@@ -318,7 +321,13 @@ struct SimWorker::Engine {
 
     void on(command::Reset&) { reset(); }
 
+    /// Scenes without a plow are the teaching demos (a collision, a sliding disk, a pyramid): a few grains
+    /// that would run thousands of time units a second; they play at kDemoSpeedLimit. Plow scenes run
+    /// as fast as they can. The Numerics panel changes it.
+    static double defaultSpeedLimit(const SceneParams& s) { return s.plow.enabled ? 0.0 : kDemoSpeedLimit; }
+
     void on(command::NewScene& c) {
+        speedLimit = defaultSpeedLimit(c.scene);
         threads = c.scene.numerics.threads;
         startScene(c.scene, c.bed);
     }
@@ -569,6 +578,7 @@ void SimWorker::stop() {
 
 void SimWorker::run() {
     Engine engine(settings_, frames_, quit_, uiDrawing_);
+    engine.speedLimit = Engine::defaultSpeedLimit(settings_.scene);
     std::vector<Command> batch;
     try {
         engine.startScene(settings_.scene, settings_.bed);

@@ -578,7 +578,10 @@ int runGui(const GuiOptions& options) {
             ImGui::SetNextWindowSize(ImVec2(panelWidth, display.y - statusHeight));
             ImGui::Begin("furrow", nullptr, fixed);
             ImGui::TextWrapped("%s", options.sceneSource.c_str());
-            if (ImGui::CollapsingHeader("Plow", ImGuiTreeNodeFlags_DefaultOpen)) plowPanel(ui, worker);
+            if (ImGui::CollapsingHeader("Plow", ImGuiTreeNodeFlags_DefaultOpen)) {
+                if (frame.status.scene.plow.enabled) plowPanel(ui, worker);
+                else ImGui::TextDisabled("this scene has no plow (a teaching demo; Scenes loads another)");
+            }
             if (ImGui::CollapsingHeader("Numerics", ImGuiTreeNodeFlags_DefaultOpen)) numericsPanel(ui, worker, frame);
             if (ImGui::CollapsingHeader("View", ImGuiTreeNodeFlags_DefaultOpen)) viewPanel(ui, frame);
             if (ImGui::CollapsingHeader("Material")) materialPanel(ui, worker, frame);
