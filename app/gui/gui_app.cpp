@@ -502,6 +502,10 @@ int runGui(const GuiOptions& options) {
         ImGuiIO& io = ImGui::GetIO();
         io.IniFilename = nullptr;
         ImGui::StyleColorsDark();
+        // The panels' backgrounds come from the window clear (a tile clear in llvmpipe), not from ImGui's
+        // blended full-panel rectangles: the same picture, a full window of fill less per frame.
+        const ImVec4 panelBackground = ImGui::GetStyle().Colors[ImGuiCol_WindowBg];
+        ImGui::GetStyle().Colors[ImGuiCol_WindowBg].w = 0;
         ImGui::GetStyle().WindowRounding = 0;
         // Software GL (Mesa llvmpipe) pays per vertex: no anti-aliased fill fringes (lines keep theirs).
         ImGui::GetStyle().AntiAliasedFill = false;
@@ -659,7 +663,7 @@ int runGui(const GuiOptions& options) {
             int drawableW = 0, drawableH = 0;
             SDL_GL_GetDrawableSize(window, &drawableW, &drawableH);
             gl::Viewport(0, 0, drawableW, drawableH);
-            gl::ClearColor(0.08f, 0.08f, 0.1f, 1);
+            gl::ClearColor(panelBackground.x, panelBackground.y, panelBackground.z, 1);
             gl::Clear(GL_COLOR_BUFFER_BIT);
             if (sceneToDraw) {  // GL's rows count from the bottom
                 const int x = static_cast<int>(imageOrigin.x * scale.x);
