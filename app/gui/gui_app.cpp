@@ -78,6 +78,7 @@ struct UiState {
     int movieRate = 30;              ///< movie frames per second
     std::string notice;
     int plotTab = 0;
+    std::string sceneSource;  ///< the scene shown (a path, or "default.toml (built in)")
     bool shareCores = false;  ///< software GL: the simulation steps on one thread while the window draws
     // Spectrum, recomputed a few times a second.
     Clock::time_point spectrumTime{};
@@ -256,24 +257,44 @@ void viewPanel(UiState& ui, const app::SimFrame& frame) {
     ImGui::TextDisabled("drag: pan, wheel: zoom (fields: a few samples, plow frame)");
 }
 
+/// The shipped scenes: assets/scenes under the working directory, else next to the executable or in
+/// its folder's parent (the source tree for build/furrow).
+std::filesystem::path presetFolder() {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    std::vector<fs::path> candidates{fs::path("assets/scenes")};
+    const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+    if (!ec) candidates.push_back(exe.parent_path() / "assets/scenes"), candidates.push_back(exe.parent_path().parent_path() / "assets/scenes");
+    for (const auto& c : candidates)
+        if (fs::is_directory(c, ec)) return c;
+    return {};
+}
+
+/// Loads a scene file (and its [bed] file) into the worker; false and the reason in ui.notice if not.
+bool loadScenePath(UiState& ui, app::SimWorker& worker, const std::string& path) {
+    try {
+        Scene scene = loadSceneFile(path);
+        std::optional<State> bed;
+        if (!scene.run.bedFile.empty()) bed = loadState(scene.run.bedFile);
+        worker.send(app::command::NewScene{scene.params, bed});
+        ui.initialised = false;
+        ui.sceneSource = path;
+        ui.notice = "loaded " + path + (bed ? "" : (scene.params.grains.explicitGrains.empty() ? " (preparing its bed)" : ""));
+        return true;
+    } catch (const std::exception& error) {
+        ui.notice = error.what();
+        return false;
+    }
+}
+
 void scenesPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& frame) {
     ImGui::InputText("scene file", ui.scenePath, sizeof ui.scenePath);
-    if (ImGui::Button("Load")) {
-        try {
-            Scene scene = loadSceneFile(ui.scenePath);
-            std::optional<State> bed;
-            if (!scene.run.bedFile.empty()) bed = loadState(scene.run.bedFile);
-            worker.send(app::command::NewScene{scene.params, bed});
-            ui.initialised = false;
-            ui.notice = std::string("loaded ") + ui.scenePath;
-        } catch (const std::exception& error) {
-            ui.notice = error.what();
-        }
-    }
+    if (ImGui::Button("Load")) loadScenePath(ui, worker, ui.scenePath);
     ImGui::SameLine();
     if (ImGui::Button("Default scene")) {
         worker.send(app::command::NewScene{parseScene(defaultSceneText(), "default.toml (built in)").params, std::nullopt});
         ui.initialised = false;
+        ui.sceneSource = "default.toml (built in)";
     }
     ImGui::InputText("save as", ui.savePath, sizeof ui.savePath);
     if (ImGui::Button("Save TOML")) {
@@ -281,20 +302,30 @@ void scenesPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& frame
         scene.params = frame.status.scene;
         std::ofstream out(ui.savePath);
         out << sceneToToml(scene);
-        ui.notice = out ? std::string("saved ") + ui.savePath : std::string("could not write ") + ui.savePath;
+        out.close();
+        ui.notice = out ? std::string("saved ") + ui.savePath : std::string("could not write ") + ui.savePath + " (choose a folder you can write)";
     }
+    static const std::filesystem::path presets = presetFolder();
+    if (presets.empty()) return;
+    ImGui::TextDisabled("presets (%s), click to load:", presets.string().c_str());
     std::error_code ec;
-    if (std::filesystem::is_directory("assets/scenes", ec)) {
-        ImGui::TextDisabled("presets (assets/scenes):");
-        for (const auto& entry : std::filesystem::directory_iterator("assets/scenes", ec)) {
-            if (entry.path().extension() != ".toml") continue;
-            const std::string name = entry.path().filename().string();
-            if (ImGui::SmallButton(name.c_str())) {
-                std::snprintf(ui.scenePath, sizeof ui.scenePath, "%s", entry.path().string().c_str());
-            }
-            ImGui::SameLine();
+    std::vector<std::filesystem::path> files;
+    for (const auto& entry : std::filesystem::directory_iterator(presets, ec))
+        if (entry.path().extension() == ".toml") files.push_back(entry.path());
+    std::sort(files.begin(), files.end());
+    const float right = ImGui::GetWindowContentRegionMax().x;
+    for (std::size_t k = 0; k < files.size(); ++k) {
+        const std::string name = files[k].stem().string();
+        if (ImGui::SmallButton(name.c_str())) {
+            std::snprintf(ui.scenePath, sizeof ui.scenePath, "%s", files[k].string().c_str());
+            loadScenePath(ui, worker, files[k].string());
         }
-        ImGui::NewLine();
+        // Wrap the row of buttons at the panel's edge.
+        if (k + 1 < files.size()) {
+            const float next = ImGui::GetItemRectMax().x - ImGui::GetWindowPos().x + ImGui::GetStyle().ItemSpacing.x +
+                               ImGui::CalcTextSize(files[k + 1].stem().string().c_str()).x + 2 * ImGui::GetStyle().FramePadding.x;
+            if (next < right) ImGui::SameLine();
+        }
     }
 }
 
@@ -529,6 +560,7 @@ int runGui(const GuiOptions& options) {
         UiState ui;
         ui.view.request = settings.view;
         ui.shareCores = shareCores;
+        ui.sceneSource = options.sceneSource;
         int framesAfterStart = 0;
         double framesPerSecond = 0;
         auto fpsStart = Clock::now();
@@ -581,7 +613,7 @@ int runGui(const GuiOptions& options) {
             ImGui::SetNextWindowPos(ImVec2(0, 0));
             ImGui::SetNextWindowSize(ImVec2(panelWidth, display.y - statusHeight));
             ImGui::Begin("furrow", nullptr, fixed);
-            ImGui::TextWrapped("%s", options.sceneSource.c_str());
+            ImGui::TextWrapped("%s", ui.sceneSource.c_str());
             if (ImGui::CollapsingHeader("Plow", ImGuiTreeNodeFlags_DefaultOpen)) {
                 if (frame.status.scene.plow.enabled) plowPanel(ui, worker);
                 else ImGui::TextDisabled("this scene has no plow (a teaching demo; Scenes loads another)");
@@ -589,7 +621,7 @@ int runGui(const GuiOptions& options) {
             if (ImGui::CollapsingHeader("Numerics", ImGuiTreeNodeFlags_DefaultOpen)) numericsPanel(ui, worker, frame);
             if (ImGui::CollapsingHeader("View", ImGuiTreeNodeFlags_DefaultOpen)) viewPanel(ui, frame);
             if (ImGui::CollapsingHeader("Material")) materialPanel(ui, worker, frame);
-            if (ImGui::CollapsingHeader("Scenes")) scenesPanel(ui, worker, frame);
+            if (ImGui::CollapsingHeader("Scenes", ImGuiTreeNodeFlags_DefaultOpen)) scenesPanel(ui, worker, frame);
             if (ImGui::CollapsingHeader("Record", options.recordFolder.empty() ? 0 : ImGuiTreeNodeFlags_DefaultOpen))
                 recordPanel(ui, worker, frame);
             if (!ui.notice.empty()) ImGui::TextWrapped("%s", ui.notice.c_str());
