@@ -52,7 +52,8 @@ if(TARGET furrow_gui AND TARGET furrow)
   target_compile_definitions(furrow_gui_tests PRIVATE FURROW_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/gui_tests_tmp"
                              FURROW_BINARY="$<TARGET_FILE:furrow>")
   add_dependencies(furrow_gui_tests furrow)
-  gtest_discover_tests(furrow_gui_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # RUN_SERIAL: concurrent `xvfb-run -a` calls can pick the same display number and fail.
+  gtest_discover_tests(furrow_gui_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
   add_executable(furrow_analysis_tests test_analysis.cpp)
   target_link_libraries(furrow_analysis_tests PRIVATE furrow_gui furrow_warnings GTest::gtest_main)
   gtest_discover_tests(furrow_analysis_tests DISCOVERY_TIMEOUT 60)

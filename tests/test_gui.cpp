@@ -26,14 +26,36 @@ bool near(const unsigned char* p, int r, int g, int b, int tolerance) {
     return std::abs(p[0] - r) <= tolerance && std::abs(p[1] - g) <= tolerance && std::abs(p[2] - b) <= tolerance;
 }
 
+std::string readFile(const std::string& path) {
+    std::string text;
+    if (std::FILE* f = std::fopen(path.c_str(), "r")) {
+        char buffer[4096];
+        for (std::size_t n; (n = std::fread(buffer, 1, sizeof buffer, f)) > 0;) text.append(buffer, n);
+        std::fclose(f);
+    }
+    return text;
+}
+
+/// Runs `furrow ARGS > log 2>&1` under a fresh Xvfb; returns system()'s status. `xvfb-run -a` picks a
+/// free display number, but two started at once (another test suite on the machine) can pick the same
+/// one, and one of them finds no display: that case is tried again, up to three times.
+int furrowUnderXvfb(const std::string& args, const std::string& log) {
+    const std::string command = std::string("xvfb-run -a -s '-screen 0 1280x720x24' ") + FURROW_BINARY + " " + args + " > " + log + " 2>&1";
+    int status = 0;
+    for (int attempt = 0; attempt < 3; ++attempt) {
+        status = std::system(command.c_str());
+        if (readFile(log).find("no X11 or Wayland display") == std::string::npos) break;
+    }
+    return status;
+}
+
 TEST(GuiApp, ScreenshotUnderXvfbShowsGrainsPlowAndPlots) {
     if (std::system("command -v xvfb-run >/dev/null 2>&1") != 0) GTEST_SKIP() << "xvfb-run not installed (apt-get install xvfb xauth)";
     std::filesystem::create_directories(FURROW_TEST_TMP);
     const std::string shot = std::string(FURROW_TEST_TMP) + "/gui.png";
     std::filesystem::remove(shot);
-    const std::string command = std::string("xvfb-run -a -s '-screen 0 1280x720x24' ") + FURROW_BINARY +
-                                " gui --size 1280 --frames 40 --screenshot " + shot + " > " + FURROW_TEST_TMP + "/gui.log 2>&1";
-    ASSERT_EQ(std::system(command.c_str()), 0) << "see " << FURROW_TEST_TMP << "/gui.log";
+    const std::string log = std::string(FURROW_TEST_TMP) + "/gui.log";
+    ASSERT_EQ(furrowUnderXvfb("gui --size 1280 --frames 40 --screenshot " + shot, log), 0) << "see " << log;
     Image image;
     int channels = 0;
     image.pixels = stbi_load(shot.c_str(), &image.width, &image.height, &channels, 3);
@@ -74,9 +96,7 @@ TEST(GuiApp, RecordsFramesAndAMovieThroughTheHeadlessRenderer) {
     const fs::path folder = fs::path(FURROW_TEST_TMP) / "gui_record";
     fs::remove_all(folder);
     const std::string log = std::string(FURROW_TEST_TMP) + "/gui_record.log";
-    const std::string command = std::string("xvfb-run -a -s '-screen 0 1280x720x24' ") + FURROW_BINARY +
-                                " gui --size 960 --frames 60 --record " + folder.string() + " > " + log + " 2>&1";
-    ASSERT_EQ(std::system(command.c_str()), 0) << "see " << log;
+    ASSERT_EQ(furrowUnderXvfb("gui --size 960 --frames 60 --record " + folder.string(), log), 0) << "see " << log;
 
     // frames.csv: one row per frame, times 0.1 apart (within one step, dt = 0.01 tau ~ 2.2e-4 here).
     std::FILE* csv = std::fopen((folder / "frames.csv").c_str(), "r");
@@ -126,15 +146,8 @@ TEST(GuiApp, UnwritableRecordingFolderIsRefused) {
     ASSERT_NE(file, nullptr);
     std::fclose(file);
     const std::string log = std::string(FURROW_TEST_TMP) + "/gui_record_refused.log";
-    const std::string command = std::string("xvfb-run -a -s '-screen 0 1280x720x24' ") + FURROW_BINARY +
-                                " gui --size 960 --frames 30 --record " + (blocker / "inside").string() + " > " + log + " 2>&1";
-    const int status = std::system(command.c_str());
-    EXPECT_NE(status, 0);
-    std::FILE* f = std::fopen(log.c_str(), "r");
-    ASSERT_NE(f, nullptr);
-    std::string text(4096, '\0');
-    text.resize(std::fread(text.data(), 1, text.size(), f));
-    std::fclose(f);
+    EXPECT_NE(furrowUnderXvfb("gui --size 960 --frames 30 --record " + (blocker / "inside").string(), log), 0);
+    const std::string text = readFile(log);
     EXPECT_NE(text.find("cannot create the recording folder"), std::string::npos) << text;
 }
 
