@@ -78,6 +78,7 @@ struct UiState {
     int movieRate = 30;              ///< movie frames per second
     std::string notice;
     int plotTab = 0;
+    std::vector<FillRect> plotBackgrounds;  ///< this frame's plot frames, cleared with GL before ImGui draws
     std::string sceneSource;  ///< the scene shown (a path, or "default.toml (built in)")
     bool shareCores = false;  ///< software GL: the simulation steps on one thread while the window draws
     // Spectrum, recomputed a few times a second.
@@ -356,7 +357,9 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
     using Style = PlotSeries::Style;
     PlotSeries vsTime[] = {{"lift F_L", h.time.data(), h.lift.data(), h.size(), kLiftColor},
                            {"drag F_D", h.time.data(), h.drag.data(), h.size(), kDragColor}};
-    plot("##time", ImVec2(half, size.y), {"Forces on the plow", "time t [sqrt(d/g)]", "F [m g]"}, vsTime);
+    PlotOptions timeOptions{"Forces on the plow", "time t [sqrt(d/g)]", "F [m g]"};
+    timeOptions.backgrounds = &ui.plotBackgrounds;
+    plot("##time", ImVec2(half, size.y), timeOptions, vsTime);
     ImGui::SameLine();
     ImGui::BeginGroup();
     const auto steady = steadyMask(h.atDepth);
@@ -395,7 +398,9 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
         char title[96];
         std::snprintf(title, sizeof title, "Fig. 4: F vs M, %zu steady setting%s%s", points.size(), points.size() == 1 ? "" : "s",
                       points.size() < 2 ? " (vary depth, angle)" : "");
-        plot("##mass", plotSize, {title, "plowed mass M [m] (area method)", "F [m g]"}, series, lines);
+        PlotOptions options{title, "plowed mass M [m] (area method)", "F [m g]"};
+        options.backgrounds = &ui.plotBackgrounds;
+        plot("##mass", plotSize, options, series, lines);
     } else if (ui.plotTab == 1) {
         const double g = frame.status.scene.domain.gravity;
         std::vector<double> load, drag;
@@ -410,6 +415,7 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
             lines.push_back({label, fit.slope, 0, 0, fit.xHigh, kFitColor});
         }
         PlotOptions options{"Drag vs lift + M g", "F_L + M g [m g]", "F_D [m g]"};
+        options.backgrounds = &ui.plotBackgrounds;
         options.includeZeroY = true;
         plot("##mu", plotSize, options, series, lines);
     } else {
@@ -417,6 +423,7 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
         PlotSeries series[] = {{"lift", ui.spectrumFrequency.data(), ui.spectrumLift.data(), ui.spectrumFrequency.size(), kLiftColor},
                                {"drag", ui.spectrumFrequency.data(), ui.spectrumDrag.data(), ui.spectrumFrequency.size(), kDragColor}};
         PlotOptions options{"Power spectrum (Welch, steady samples)", "frequency f [sqrt(g/d)]", "PSD"};
+        options.backgrounds = &ui.plotBackgrounds;
         options.logX = options.logY = true;
         plot("##psd", plotSize, options, series);
     }
@@ -697,6 +704,20 @@ int runGui(const GuiOptions& options) {
             gl::Viewport(0, 0, drawableW, drawableH);
             gl::ClearColor(panelBackground.x, panelBackground.y, panelBackground.z, 1);
             gl::Clear(GL_COLOR_BUFFER_BIT);
+            // The plot frames' backgrounds, as ImGui would have blended them over the panel colour.
+            gl::Enable(GL_SCISSOR_TEST);
+            for (const FillRect& r : ui.plotBackgrounds) {
+                const int x0 = static_cast<int>(r.min.x * scale.x), x1 = static_cast<int>(r.max.x * scale.x);
+                const int y0 = drawableH - static_cast<int>(r.max.y * scale.y), y1 = drawableH - static_cast<int>(r.min.y * scale.y);
+                if (x1 <= x0 || y1 <= y0) continue;
+                const float a = r.color.w;
+                gl::Scissor(x0, y0, x1 - x0, y1 - y0);
+                gl::ClearColor(r.color.x * a + panelBackground.x * (1 - a), r.color.y * a + panelBackground.y * (1 - a),
+                               r.color.z * a + panelBackground.z * (1 - a), 1);
+                gl::Clear(GL_COLOR_BUFFER_BIT);
+            }
+            gl::Disable(GL_SCISSOR_TEST);
+            ui.plotBackgrounds.clear();
             if (sceneToDraw) {  // GL's rows count from the bottom
                 const int x = static_cast<int>(imageOrigin.x * scale.x);
                 const int y = drawableH - static_cast<int>(imageOrigin.y * scale.y) - pixelH;

@@ -87,7 +87,11 @@ void plot(const char* id, ImVec2 size, const PlotOptions& options, std::span<con
         ImGui::PopID();
         return;
     }
-    draw->AddRectFilled(ImVec2(left, top), ImVec2(right, bottom), frame);
+    if (options.backgrounds) {
+        options.backgrounds->push_back({ImVec2(left, top), ImVec2(right, bottom), ImGui::ColorConvertU32ToFloat4(frame)});
+    } else {
+        draw->AddRectFilled(ImVec2(left, top), ImVec2(right, bottom), frame);
+    }
     auto toX = [&](double x) { return left + static_cast<float>((x - xr.low) / (xr.high - xr.low)) * (right - left); };
     auto toY = [&](double y) { return bottom - static_cast<float>((y - yr.low) / (yr.high - yr.low)) * (bottom - top); };
 

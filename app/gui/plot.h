@@ -32,10 +32,20 @@ struct PlotLine {
     ImU32 color = IM_COL32(255, 255, 255, 255);
 };
 
+/// A rectangle of the window to fill before ImGui draws (screen coordinates); color's alpha is to be
+/// blended over the window's background, as ImGui would have drawn it.
+struct FillRect {
+    ImVec2 min, max;
+    ImVec4 color;
+};
+
 struct PlotOptions {
     std::string title, xLabel, yLabel;
     bool logX = false, logY = false;  ///< the data are log10 values: ticks are labelled 10^k
     bool includeZeroY = false;        ///< the y range reaches 0
+    /// If set, the frame's background is added here instead of drawn (the app clears these rectangles
+    /// with GL before ImGui draws: on a software rasterizer a clear is far cheaper than a blended fill).
+    std::vector<FillRect>* backgrounds = nullptr;
 };
 
 /// Draws the plot in the current window at the cursor and advances the cursor by size.
