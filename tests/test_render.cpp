@@ -203,6 +203,11 @@ TEST(RenderCommand, RefusesMissingFfmpegUnwritableFolderAndBadSize) {
     r = furrow("render " + scene + " -o '" + (dir / "d").string() + "' --frames 1 --size 321x180 --movie '" + (dir / "d.mp4").string() + "'", dir);
     EXPECT_EQ(r.code, 1);
     EXPECT_NE(r.err.find("even"), std::string::npos) << r.err;
+    // --set is checked like the scene file.
+    r = furrow("render " + scene + " -o '" + (dir / "e").string() + "' --frames 1 --set plow.angel=30", dir);
+    EXPECT_EQ(r.code, 1);
+    EXPECT_NE(r.err.find("did you mean plow.angle"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir / "e"));
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <regex>
 #include <sstream>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <unistd.h>
@@ -26,6 +27,7 @@ struct RenderCommandOptions {
     CLI::App* command = nullptr;
     std::string scenePath, outDir, from, size = "1280x720", colorBy = "speed", field = "none", colormap;
     std::string movie, ffmpeg, camera, pan, grainRange, fieldRange;
+    std::vector<std::string> overrides;  ///< --set KEY=VALUE
     long long every = 0, frames = 0, cgEvery = 0;
     double fps = 0, duration = 0, start = 0, zoom = 1, movieRate = 30, cgCell = 0.5, cgWidth = 1.0;
     int threads = 0, seeds = 16;
@@ -37,6 +39,9 @@ std::shared_ptr<RenderCommandOptions> addRenderCommand(CLI::App& app) {
     auto* c = app.add_subcommand("render", "Simulate a scene and draw it without a display: PNG frames and an H.264 movie");
     o->command = c;
     c->add_option("scene", o->scenePath, "Scene file (TOML)")->required()->check(CLI::ExistingFile);
+    c->add_option("--set", o->overrides,
+                  "Override a scene key: --set plow.angle=30 --set 'bed.file=\"bed.state\"' (TOML values; checked like the file)")
+        ->allow_extra_args(false);
     c->add_option("-o,--output", o->outDir, "Folder for frame_NNNNNN.png and frames.csv (created if needed)")->required();
     c->add_option("--every", o->every, "Steps between frames")->check(CLI::PositiveNumber);
     c->add_option("--fps", o->fps, "Frames per unit of simulated time sqrt(d/g), instead of --every (default 10)")
@@ -219,7 +224,7 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
 
     Scene scene;
     try {
-        scene = loadSceneFile(o.scenePath);
+        scene = loadSceneFile(o.scenePath, o.overrides);
     } catch (const SceneFileError& error) {
         throw CommandError(exitcode::badInput, error.what());
     }
