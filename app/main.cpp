@@ -25,7 +25,6 @@
 #include "render_command.h"  // furrow render (app/headless/)
 #endif
 #ifdef FURROW_HAVE_GUI
-#include "bed_file.h"
 #include "gui_app.h"  // furrow gui (app/gui/)
 #endif
 
@@ -148,7 +147,7 @@ int main(int argc, char** argv) {
         furrow::render::parseGrainColoring(guiColorBy, guiOptions.view.coloring);  // checked by CLI11
         furrow::render::parseFieldKind(guiField, guiOptions.view.field);
         guiOptions.height = guiOptions.width * 9 / 16;
-        if (!scene.run.bedFile.empty()) guiOptions.bed = furrow::loadState(scene.run.bedFile);
+        if (!scene.run.bedFile.empty()) guiOptions.bed = furrow::loadBed(scene);  // checked against the scene
         guiOptions.scene = std::move(scene);
         guiOptions.stopRequested = &stopRequested;
         try {

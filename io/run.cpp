@@ -504,30 +504,6 @@ ProgressFn preparationProgress(bool quiet, const volatile std::sig_atomic_t* sto
     };
 }
 
-State loadBed(const Scene& scene) {
-    State bed;
-    try {
-        bed = loadState(scene.run.bedFile);
-    } catch (const StateFileError& error) {
-        throw CommandError(exitcode::ioFailure, std::string("[bed] file: ") + error.what());
-    }
-    const auto& s = scene.params;
-    auto refuse = [&](const std::string& why) {
-        throw CommandError(exitcode::badInput, scene.run.bedFile + ": " + why + " (prepare it again with furrow prepare)");
-    };
-    if (!s.grains.explicitGrains.empty()) refuse("a scene with explicit grains cannot load a bed");
-    if (bed.plowDiskCount != 0) refuse("this state has a plow (a checkpoint, not a bed)");
-    if (bed.grainCount != s.grains.count)
-        refuse("the bed has " + std::to_string(bed.grainCount) + " grains, the scene's grains.count is " +
-               std::to_string(s.grains.count));
-    if ((bed.floorCount > 0) != (s.domain.floor == FloorKind::frozenGrains)) refuse("the bed's floor differs from domain.floor");
-    // Positions are wrapped into [0, L) when the neighbour list is built and drift by less than the
-    // skin until the next build: a bed of this domain lies within the skin of [0, L).
-    const double slack = s.numerics.skin + 1e-9;
-    for (int b = 0; b < bed.bodyCount(); ++b)
-        if (bed.x[b] < -slack || bed.x[b] > s.domain.length + slack) refuse("the bed is wider than domain.length");
-    return bed;
-}
 
 void setThreads(Scene& scene, int threads) {
     if (threads > 0) scene.params.numerics.threads = threads;
@@ -990,6 +966,31 @@ void prepareBedFile(const Scene& sceneIn, const std::string& path, bool force, b
     if (!quiet)
         std::fprintf(stderr, "furrow: saved a bed of %d grains (surface %.2f d, packing %.3f) to %s\n", world.state().grainCount,
                      world.state().bedSurfaceHeight, world.state().bedPackingFraction, path.c_str());
+}
+
+State loadBed(const Scene& scene) {
+    State bed;
+    try {
+        bed = loadState(scene.run.bedFile);
+    } catch (const StateFileError& error) {
+        throw CommandError(exitcode::ioFailure, std::string("[bed] file: ") + error.what());
+    }
+    const auto& s = scene.params;
+    auto refuse = [&](const std::string& why) {
+        throw CommandError(exitcode::badInput, scene.run.bedFile + ": " + why + " (prepare it again with furrow prepare)");
+    };
+    if (!s.grains.explicitGrains.empty()) refuse("a scene with explicit grains cannot load a bed");
+    if (bed.plowDiskCount != 0) refuse("this state has a plow (a checkpoint, not a bed)");
+    if (bed.grainCount != s.grains.count)
+        refuse("the bed has " + std::to_string(bed.grainCount) + " grains, the scene's grains.count is " +
+               std::to_string(s.grains.count));
+    if ((bed.floorCount > 0) != (s.domain.floor == FloorKind::frozenGrains)) refuse("the bed's floor differs from domain.floor");
+    // Positions are wrapped into [0, L) when the neighbour list is built and drift by less than the
+    // skin until the next build: a bed of this domain lies within the skin of [0, L).
+    const double slack = s.numerics.skin + 1e-9;
+    for (int b = 0; b < bed.bodyCount(); ++b)
+        if (bed.x[b] < -slack || bed.x[b] > s.domain.length + slack) refuse("the bed is wider than domain.length");
+    return bed;
 }
 
 }  // namespace furrow

@@ -71,6 +71,9 @@ struct RunResult {
 /// Runs a scene (or resumes the run in options.outDir, whose scene.toml is then used).
 /// Throws CommandError with the exit code and reason.
 RunResult runScene(const Scene& scene, const RunOptions& options);
+/// The scene's [bed] file, checked against the scene (grain count, floor, width; no plow). Throws
+/// CommandError naming the file and the fix.
+State loadBed(const Scene& scene);
 /// Loads OUTDIR/scene.toml for a resume.
 Scene resumeScene(const std::string& outDir);
 

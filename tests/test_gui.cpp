@@ -151,4 +151,28 @@ TEST(GuiApp, UnwritableRecordingFolderIsRefused) {
     EXPECT_NE(text.find("cannot create the recording folder"), std::string::npos) << text;
 }
 
+/// A [bed] file that does not fit the scene (another grain count) is refused before the window opens,
+/// with the reason and the fix, as `furrow run` refuses it.
+TEST(GuiApp, MismatchedBedFileIsRefused) {
+    if (std::system("command -v xvfb-run >/dev/null 2>&1") != 0) GTEST_SKIP() << "xvfb-run not installed (apt-get install xvfb xauth)";
+    namespace fs = std::filesystem;
+    const fs::path dir = fs::path(FURROW_TEST_TMP) / "gui_bed";
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    std::FILE* scene = std::fopen((dir / "tiny.toml").c_str(), "w");
+    ASSERT_NE(scene, nullptr);
+    std::fputs("name = \"tiny\"\n[grains]\ncount = 60\n[domain]\nlength = 10.0\n[plow]\nenabled = false\n"
+               "[preparation]\nsettled_kinetic_energy = 1e-2\nmax_settle_time = 30.0\n", scene);
+    std::fclose(scene);
+    const std::string prepare = std::string(FURROW_BINARY) + " prepare " + (dir / "tiny.toml").string() + " -o " +
+                                (dir / "tiny.state").string() + " -q > " + (dir / "prepare.log").string() + " 2>&1";
+    ASSERT_EQ(std::system(prepare.c_str()), 0) << readFile((dir / "prepare.log").string());
+    const std::string log = (dir / "gui.log").string();
+    const int status = furrowUnderXvfb("gui --frames 5 --set 'bed.file=\"" + (dir / "tiny.state").string() + "\"'", log);
+    EXPECT_NE(status, 0);
+    const std::string text = readFile(log);
+    EXPECT_NE(text.find("the bed has 60 grains, the scene's grains.count is 1500"), std::string::npos) << text;
+    EXPECT_NE(text.find("furrow prepare"), std::string::npos) << text;
+}
+
 }  // namespace

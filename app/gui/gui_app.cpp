@@ -25,12 +25,12 @@
 #include <stb_image_write.h>
 
 #include "analysis.h"
-#include "bed_file.h"
 #include "build_info.h"
 #include "outputs.h"
 #include "plot.h"
 #include "recording.h"
 #include "renderer.h"
+#include "run.h"
 #include "sim_worker.h"
 
 namespace furrow::gui {
@@ -276,7 +276,7 @@ bool loadScenePath(UiState& ui, app::SimWorker& worker, const std::string& path)
     try {
         Scene scene = loadSceneFile(path);
         std::optional<State> bed;
-        if (!scene.run.bedFile.empty()) bed = loadState(scene.run.bedFile);
+        if (!scene.run.bedFile.empty()) bed = loadBed(scene);  // checked against the scene
         worker.send(app::command::NewScene{scene.params, bed});
         ui.initialised = false;
         ui.sceneSource = path;
