@@ -1,6 +1,7 @@
 #include "thread_pool.h"
 
 #include <algorithm>
+#include <chrono>
 
 #if defined(__x86_64__)
 #include <immintrin.h>
@@ -22,6 +23,7 @@ void ThreadPool::resize(int threads) {
 
 void ThreadPool::start(int threads) {
     quit_ = false;
+    tuning_ = Tuning{};
     const int count = std::max(1, threads);
     count_ = count;  // before any worker starts: workers read it
     shares_ = std::make_unique<Share[]>(static_cast<size_t>(count));
@@ -90,12 +92,56 @@ void ThreadPool::workerLoop(int self) {
     }
 }
 
+namespace {
+double secondsNow() {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+}  // namespace
+
+bool ThreadPool::tunedSolo(bool& timed) {
+    auto& t = tuning_;
+    if (t.left <= 0) {  // next phase
+        switch (t.phase) {
+            case Tuning::Phase::probeParallel: t.phase = Tuning::Phase::probeSolo, t.left = Tuning::kProbeLoops; break;
+            case Tuning::Phase::probeSolo:
+                t.phase = Tuning::Phase::exploit, t.left = Tuning::kExploitLoops;
+                t.solo = t.soloSeconds < Tuning::kSoloMargin * t.parallelSeconds;
+                break;
+            case Tuning::Phase::exploit:
+                t.phase = Tuning::Phase::probeParallel, t.left = Tuning::kProbeLoops;
+                t.parallelSeconds = t.soloSeconds = 0;
+                break;
+        }
+    }
+    --t.left;
+    timed = t.phase != Tuning::Phase::exploit;
+    return t.phase == Tuning::Phase::probeSolo || (t.phase == Tuning::Phase::exploit && t.solo);
+}
+
+void ThreadPool::tuningDone(double seconds) {
+    if (tuning_.phase == Tuning::Phase::probeParallel) tuning_.parallelSeconds += seconds;
+    if (tuning_.phase == Tuning::Phase::probeSolo) tuning_.soloSeconds += seconds;
+}
+
 void ThreadPool::run(int chunkCount, TaskFn function, void* context) {
-    const bool solo = soloFlag_ && soloFlag_->load(std::memory_order_relaxed);
-    if (workers_.empty() || chunkCount <= 1 || solo) {
+    const bool shared = soloFlag_ && soloFlag_->load(std::memory_order_relaxed);
+    if (workers_.empty() || chunkCount <= 1 || shared) {
         for (int chunk = 0; chunk < chunkCount; ++chunk) function(context, chunk);
         return;
     }
+    bool timed = false;
+    const bool solo = tunedSolo(timed);
+    const double start = timed ? secondsNow() : 0.0;
+    if (solo) {
+        for (int chunk = 0; chunk < chunkCount; ++chunk) function(context, chunk);
+        if (timed) tuningDone(secondsNow() - start);
+        return;
+    }
+    runParallel(chunkCount, function, context);
+    if (timed) tuningDone(secondsNow() - start);
+}
+
+void ThreadPool::runParallel(int chunkCount, TaskFn function, void* context) {
     const int count = threads();
     std::uint32_t job;
     {

@@ -8,6 +8,11 @@
 // every loop, so a grain's data stays in one core's cache from stage to stage; a thread that runs out
 // takes the chunks left in the others' shares (a descheduled worker on a shared machine costs at most
 // the chunk it holds). The caller works too and sleeps until the last claimed chunk is done.
+//
+// On a shared machine that chunk can hold up every loop (the worker's core is given to someone else
+// for milliseconds), and two threads then run slower than one. So the pool now and then times ~100
+// steps' worth of loops with its workers and as many on the caller alone, and uses the faster for the
+// next ~6000 steps (Tuning). Results do not depend on it.
 #pragma once
 
 #include <atomic>
@@ -35,6 +40,7 @@ public:
     /// descheduled worker. Results do not change. flag must outlive the pool (nullptr: none).
     void setSoloFlag(const std::atomic<bool>* flag) { soloFlag_ = flag; }
 
+
     /// Runs task(chunk) for chunk in [0, chunkCount), on all threads; returns when all are done.
     /// The task is called through a plain function pointer: nothing is allocated per loop.
     template <class Task>
@@ -53,6 +59,7 @@ private:
         std::atomic<int> end{0};
     };
     void run(int chunkCount, TaskFn function, void* context);
+    void runParallel(int chunkCount, TaskFn function, void* context);
     void start(int threads);
     void stop();
     void workerLoop(int self);
@@ -72,6 +79,22 @@ private:
     void* taskContext_ = nullptr;
     bool quit_ = false;
     const std::atomic<bool>* soloFlag_ = nullptr;
+
+    /// Adaptive mode for shared machines: a worker descheduled by another program holds up every loop
+    /// it has a chunk in, and two threads can then be slower than one. The pool times a window of loops
+    /// in each mode now and then and uses the faster one in between (results are the same either way).
+    struct Tuning {
+        static constexpr int kProbeLoops = 600;                ///< loops per probe window (about 100 steps)
+        static constexpr int kExploitLoops = 60 * kProbeLoops; ///< loops between probes
+        static constexpr double kSoloMargin = 0.95;            ///< solo must be 5 % faster to be chosen
+        enum class Phase { probeParallel, probeSolo, exploit } phase = Phase::probeParallel;
+        int left = kProbeLoops;       ///< loops left in this phase
+        double parallelSeconds = 0, soloSeconds = 0;  ///< wall time of the last probe windows
+        bool solo = false;            ///< the mode of the exploit phase
+    } tuning_;
+    /// Whether this loop runs on the caller alone, and whether to time it (probe phases).
+    bool tunedSolo(bool& timed);
+    void tuningDone(double seconds);
 };
 
 }  // namespace furrow
