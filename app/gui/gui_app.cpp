@@ -255,7 +255,7 @@ void viewPanel(UiState& ui, const app::SimFrame& frame) {
     }
     ImGui::SameLine();
     if (ImGui::Button("Reset view")) v.zoom = 1, v.panX = v.panY = 0, v.follow = true;
-    ImGui::TextDisabled("drag: pan, wheel: zoom (fields: a few samples, plow frame)");
+    ImGui::TextDisabled("drag: pan, wheel: zoom, F: back to the plow\nkeys: space run/pause, S step, R reset");
 }
 
 /// The shipped scenes: assets/scenes under the working directory, else next to the executable or in
@@ -689,6 +689,15 @@ int runGui(const GuiOptions& options) {
             ImGui::Begin("status", nullptr, fixed | ImGuiWindowFlags_NoTitleBar);
             statusBar(frame, framesPerSecond);
             ImGui::End();
+
+            // Keys (when no text field has them): space runs or pauses, S steps once, R resets, F follows the plow.
+            if (!io.WantTextInput && frame.sequence > 0) {
+                if (ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_Space), false))
+                    worker.send(app::command::SetPaused{frame.status.phase != app::SimPhase::paused});
+                if (ImGui::IsKeyPressed(SDL_SCANCODE_S, true)) worker.send(app::command::Step{1});
+                if (ImGui::IsKeyPressed(SDL_SCANCODE_R, false)) worker.send(app::command::Reset{});
+                if (ImGui::IsKeyPressed(SDL_SCANCODE_F, false)) ui.view.zoom = 1, ui.view.panX = ui.view.panY = 0, ui.view.follow = true;
+            }
 
             // View changes go to the worker (it builds the snapshot's colours, fields and camera).
             const auto& want = ui.view.request;
