@@ -13,8 +13,10 @@ add_executable(furrow_tests
   test_blowup_guard.cpp
   test_validation.cpp
   test_state_file.cpp
-  test_plowed_mass.cpp)
+  test_plowed_mass.cpp
+  test_thread_pool.cpp)
 target_link_libraries(furrow_tests PRIVATE furrow_engine furrow_io furrow_warnings GTest::gtest_main)
+target_include_directories(furrow_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine/src)  # thread_pool.h
 include(GoogleTest)
 gtest_discover_tests(furrow_tests DISCOVERY_TIMEOUT 60)
 

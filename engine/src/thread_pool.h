@@ -39,6 +39,8 @@ public:
     /// program (the app drawing its window) gets the other cores without stalling a loop on a
     /// descheduled worker. Results do not change. flag must outlive the pool (nullptr: none).
     void setSoloFlag(const std::atomic<bool>* flag) { soloFlag_ = flag; }
+    /// Loops per probe window of the adaptive mode (see Tuning).
+    static constexpr int kTuningProbeLoops = 600;
 
 
     /// Runs task(chunk) for chunk in [0, chunkCount), on all threads; returns when all are done.
@@ -84,7 +86,7 @@ private:
     /// it has a chunk in, and two threads can then be slower than one. The pool times a window of loops
     /// in each mode now and then and uses the faster one in between (results are the same either way).
     struct Tuning {
-        static constexpr int kProbeLoops = 600;                ///< loops per probe window (about 100 steps)
+        static constexpr int kProbeLoops = kTuningProbeLoops;  ///< loops per probe window (about 100 steps)
         static constexpr int kExploitLoops = 60 * kProbeLoops; ///< loops between probes
         static constexpr double kSoloMargin = 0.95;            ///< solo must be 5 % faster to be chosen
         enum class Phase { probeParallel, probeSolo, exploit } phase = Phase::probeParallel;
