@@ -114,17 +114,8 @@ int main(int argc, char** argv) {
     gui->add_option("--record", guiOptions.recordFolder, "Record PNG frames and movie.mp4 into this folder from the start (as the Record panel)");
     std::string guiColorBy = "speed", guiField = "none";
     gui->add_option("--color-by", guiColorBy, "Grain colour at the start (the View panel's): " + furrow::render::grainColoringNames())
-        ->capture_default_str()
-        ->check([](const std::string& name) {
-            furrow::render::GrainColoring c;
-            return furrow::render::parseGrainColoring(name, c) ? std::string() : "unknown colouring '" + name + "'; one of " + furrow::render::grainColoringNames();
-        });
-    gui->add_option("--field", guiField, "Heatmap at the start: " + furrow::render::fieldKindNames())
-        ->capture_default_str()
-        ->check([](const std::string& name) {
-            furrow::render::FieldKind f;
-            return furrow::render::parseFieldKind(name, f) ? std::string() : "unknown field '" + name + "'; one of " + furrow::render::fieldKindNames();
-        });
+        ->capture_default_str();
+    gui->add_option("--field", guiField, "Heatmap at the start: " + furrow::render::fieldKindNames())->capture_default_str();
     gui->add_flag("--streamlines", guiOptions.view.streamlines, "Plow-frame streamlines at the start");
     gui->add_flag("--paused", guiOptions.startPaused, "Open with the simulation paused (Run in the Numerics panel starts it)");
     gui->add_option("--max-fps", guiOptions.maxFramesPerSecond, "Frame-rate cap (default: 40 on a software renderer, else 60)")
@@ -144,8 +135,11 @@ int main(int argc, char** argv) {
         furrow::Scene scene = path.empty() ? furrow::parseScene(furrow::defaultSceneText(), "default.toml (built in)", ".", overrides)
                                            : loadScene(path, overrides);
         guiOptions.sceneSource = path.empty() ? "default.toml (built in)" : path;
-        furrow::render::parseGrainColoring(guiColorBy, guiOptions.view.coloring);  // checked by CLI11
-        furrow::render::parseFieldKind(guiField, guiOptions.view.field);
+        if (!furrow::render::parseGrainColoring(guiColorBy, guiOptions.view.coloring))
+            throw furrow::CommandError(furrow::exitcode::badInput,
+                                       "--color-by '" + guiColorBy + "': use one of " + furrow::render::grainColoringNames());
+        if (!furrow::render::parseFieldKind(guiField, guiOptions.view.field))
+            throw furrow::CommandError(furrow::exitcode::badInput, "--field '" + guiField + "': use one of " + furrow::render::fieldKindNames());
         guiOptions.height = guiOptions.width * 9 / 16;
         if (!scene.run.bedFile.empty()) guiOptions.bed = furrow::loadBed(scene);  // checked against the scene
         guiOptions.scene = std::move(scene);
