@@ -20,6 +20,10 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   set(FURROW_ARCH_FLAGS -mavx2 -mfma)
 endif()
 
+# No floating-point contraction (a * b + c fused into one FMA): the contact law is one source for the
+# scalar and the AVX2 paths (engine/src/pair_law.h), and they give the same bits only if neither fuses.
+add_compile_options(-ffp-contract=off)
+
 add_library(furrow_warnings INTERFACE)
 target_compile_options(furrow_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow=local)
 if(FURROW_WERROR)

@@ -71,5 +71,61 @@ TEST(EnergyLedger, DampedCollisionClosesToSecondOrder) {
         << " (e = " << measured.restitution << ")";
 }
 
+// Issue 14 item 13: recording the contacts (a coarse-grained field sample) must not change what a
+// step reports. Two runs from one bed, one recording on some steps: every step's powers (and the
+// rest of the observables) must be the same bits. Before the fix the recording path summed P_c and
+// P_f one pair at a time while the plain path summed four lanes at a time, so the sums differed in
+// the last bits on the recorded rows. Both tangential models, on a bed with a flat wall (so the
+// wall's powers are covered too).
+class RecordingDoesNotChangePowers : public ::testing::TestWithParam<TangentialModel> {};
+
+TEST_P(RecordingDoesNotChangePowers, EveryStepTheSameBits) {
+    SceneParams scene = testing::smallPlowScene(300, 20.0, 5.0, 1.0);
+    scene.material.tangentialModel = GetParam();
+    scene.domain.floor = FloorKind::flatWall;
+    scene.plow.loweringSpeed = 3.0;
+    scene.plow.startClearance = 0.2;
+    World preparer(scene);
+    preparer.prepareBed();
+    preparer.placePlow();
+    preparer.step(800);  // the blade is in the bed
+    const State start = preparer.captureState();
+    World plain(scene), sampled(scene);
+    plain.restoreState(start);
+    sampled.restoreState(start);
+    int recordedSteps = 0, differingSteps = 0;
+    for (int step = 0; step < 300; ++step) {
+        const bool record = step % 7 == 3;
+        sampled.setContactRecording(record);
+        plain.step();
+        sampled.step();
+        recordedSteps += record;
+        const Observables& a = plain.observables();
+        const Observables& b = sampled.observables();
+        if (a.collisionalPower != b.collisionalPower || a.frictionalPower != b.frictionalPower ||
+            a.injectedPower != b.injectedPower || a.elastic != b.elastic)
+            ++differingSteps;
+        if (record) {
+            // The recorded contacts add up to the step's totals (to rounding): they are the same powers.
+            double collisional = 0, frictional = 0;
+            sampled.forEachContact([&](const ContactRecord& c) {
+                collisional += c.collisionalPower;
+                frictional += c.frictionalPower;
+            });
+            EXPECT_NEAR(collisional, b.collisionalPower, 1e-9 * (std::fabs(b.collisionalPower) + 1));
+            EXPECT_NEAR(frictional, b.frictionalPower, 1e-9 * (std::fabs(b.frictionalPower) + 1));
+        }
+    }
+    EXPECT_GT(plain.observables().injectedWork, 0.0) << "the blade never touched the bed";
+    EXPECT_EQ(differingSteps, 0) << "of " << recordedSteps << " recorded steps";
+    EXPECT_EQ(stateHash(plain.state()), stateHash(sampled.state()));
+}
+
+INSTANTIATE_TEST_SUITE_P(Models, RecordingDoesNotChangePowers,
+                         ::testing::Values(TangentialModel::regularizedCoulomb, TangentialModel::spring),
+                         [](const auto& param) {
+                             return param.param == TangentialModel::spring ? "Spring" : "RegularizedCoulomb";
+                         });
+
 }  // namespace
 }  // namespace furrow

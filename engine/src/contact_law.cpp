@@ -1,10 +1,22 @@
 // furrow — analytic pair collision and the eta-from-restitution inversion.
 #include "furrow/contact_law.h"
 
+#include "pair_law.h"
+
 #include <cmath>
 #include <numbers>
 
 namespace furrow {
+
+double normalStiffness(double k, double reducedRadius) {
+    MaterialParams material;
+    material.stiffness = k;
+    return pairStiffness(contactLawConstants<double>(material, 0.0, 0.0, false), 1.0 / reducedRadius);
+}
+
+double normalDamping(double eta, double reducedRadius) {
+    return pairDamping(contactLawConstants<double>(MaterialParams{}, eta, 0.0, false), 1.0 / reducedRadius);
+}
 
 double collisionTime(double k) { return std::numbers::pi * std::sqrt(1.0 / (2.0 * k)); }
 

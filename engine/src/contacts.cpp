@@ -1,33 +1,26 @@
-// furrow — the contact law (MODEL.md, "Contact law") evaluated over the Verlet list.
+// furrow — the contact law (pair_law.h) over the Verlet list, and the dissipated powers of its forces.
 //
-// For a pair (i, j) with n the unit vector from j to i and t = (-n_y, n_x):
-//   delta  = r_i + r_j - |x_i - x_j|,   d(delta)/dt = -(v_i - v_j) . n
-//   F_n    = max(0, k_n delta + c_n d(delta)/dt),  k_n = 2 k r / R,  c_n = eta R / (2 r),  1/r = 1/r_i + 1/r_j
-//   v_s    = (v_i - v_j) . t - (r_i w_i + r_j w_j)          (slip of the contact point, symmetric in i, j)
-//   F_t    = -clamp(gamma_t v_s, mu F_n)                     (regularized Coulomb), or the spring model
-//   force on i: F_n n + F_t t; torque on i: -r_i F_t; on j the opposite force and torque -r_j F_t.
-// Powers: P_c = (F_n - k_n delta) d(delta)/dt (also right when F_n is clipped), P_f = -F_t v_s.
-// The velocities are the half-step ones, v(n+1/2): the same the dissipation is booked with.
+// Geometry of a pair (i, j): n is the unit vector from j to i (minimum image in x), delta = r_i + r_j - |x_i - x_j|.
+// The law's kinematics use the half-step velocities v(n+1/2); the powers are booked with v(n+1)
+// (world_impl.h, the stage list).
 //
-// Design note: the kernel runs over the flat pair list and only writes each pair's force (on the
-// row's grain i) and F_t; gatherKick sums them per body in a fixed order. So the kernel has no
-// scatter, vectorizes four pairs at a time (AVX2), and any thread count gives the same sums.
-// The regularized law has an AVX2 path; the spring model (history per pair) and non-AVX builds use
-// the scalar path, which performs the same IEEE operations in the same order.
+// Design note: the kernels run over the flat pair list, W lanes at a time (W = Double4 with AVX2, then
+// the chunk's last pairs with W = double: the same template, the same bits). contactForces only writes
+// each pair's entry of PairForces (force on the row's grain i); gatherKick sums them per body in a fixed
+// order. So no kernel scatters, and any thread count gives the same sums.
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
 
-#if defined(__AVX2__)
-#include <immintrin.h>
-#endif
-
+#include "pair_law.h"
 #include "world_impl.h"
 
 namespace furrow {
 
 namespace {
 
-struct PairKernel {
+/// What the pair kernels read and write (pointers into the state, the list and PairForces).
+struct PairArrays {
     const double* x;
     const double* y;
     const double* vx;
@@ -37,198 +30,107 @@ struct PairKernel {
     const double* invR;
     const std::int32_t* row;
     const std::int32_t* partner;
-    double* pfx;
-    double* pfy;
-    double* pft;
-    double* stretch;
+    double* forceX;
+    double* forceY;
+    double* tangentialForce;
     double* normalX;
     double* normalY;
     double* normalDamping;
-    double* springPower;  ///< null unless recording with the spring model
-    double length, invLength, fourK, quarterEta, mu, gammaT, ktRatio, dt;
+    double* stretch;      ///< spring model only
+    double* springPower;  ///< spring model only
+    double length, invLength;
+    double invDt;  ///< 1/dt when the histories advance, else 0 (no spring power)
     std::int32_t firstPlow;
+    bool advanceHistory;
 };
 
-struct PairSums {
-    double elastic = 0, springEnergyChange = 0, injected = 0, maxOverlap = 0;
-    std::int64_t contacts = 0;
+/// Lane sums of the pair stage (reduced in lane order into PairSums at the end of a run).
+template <class W>
+struct PairLaneSums {
+    W elastic = WideOps<W>::splat(0.0), injected = WideOps<W>::splat(0.0);
+    W maxOverlap = WideOps<W>::splat(0.0), contacts = WideOps<W>::splat(0.0);
+    void addTo(PairSums& sums) const {
+        sums.elastic += WideOps<W>::sumLanes(elastic);
+        sums.injectedPower += WideOps<W>::sumLanes(injected);
+        sums.maxOverlapFraction = maxOf(sums.maxOverlapFraction, WideOps<W>::maxLanes(maxOverlap));
+        sums.contacts += WideOps<W>::sumLanes(contacts);
+    }
 };
 
-template <bool Spring, bool Advance>
-void scalarPairs(const PairKernel& kernel, std::int32_t begin, std::int32_t end, PairSums& sums) {
-    const PairKernel k = kernel;  // a local copy: no store can alias its pointers
-    const double* __restrict x = k.x;
-    const double* __restrict y = k.y;
-    const double* __restrict vx = k.vx;
-    const double* __restrict vy = k.vy;
-    const double* __restrict w = k.w;
-    const double* __restrict r = k.r;
-    const double* __restrict invR = k.invR;
-    double* __restrict pfx = k.pfx;
-    double* __restrict pfy = k.pfy;
-    double* __restrict pft = k.pft;
-    for (std::int32_t p = begin; p < end; ++p) {
-        const std::int32_t i = k.row[p], j = k.partner[p];
-        double dx = x[i] - x[j];
-        dx -= k.length * std::nearbyint(dx * k.invLength);
-        const double dy = y[i] - y[j];
-        const double touch = r[i] + r[j];
-        const double distance2 = dx * dx + dy * dy;
-        if (distance2 >= touch * touch) {
-            pfx[p] = pfy[p] = pft[p] = 0;
-            k.normalDamping[p] = 0;
-            if constexpr (Spring && Advance) {
-                const double released = 0.5 * k.ktRatio * k.fourK / (invR[i] + invR[j]) * k.stretch[p] * k.stretch[p];
-                sums.springEnergyChange -= released;
-                if (k.springPower) k.springPower[p] = -released / k.dt;
-                k.stretch[p] = 0;
-            }
+/// The law on pairs [p, end) in blocks of W's lanes; returns the first pair it left (fewer than a block).
+template <class W, bool Spring>
+std::int32_t pairForcesRun(const PairArrays& a, const ContactLawConstants<W>& law, std::int32_t p,
+                           std::int32_t end, PairSums& sums) {
+    using Ops = WideOps<W>;
+    constexpr int lanes = Ops::lanes;
+    const W zero = Ops::splat(0.0), length = Ops::splat(a.length), invLength = Ops::splat(a.invLength);
+    const W quarter = Ops::splat(0.25), invDt = Ops::splat(a.invDt);
+    PairLaneSums<W> lane;
+    for (; p + lanes <= end; p += lanes) {
+        const std::int32_t* i = a.row + p;
+        const std::int32_t* j = a.partner + p;
+        W dx = Ops::gather(a.x, i) - Ops::gather(a.x, j);
+        dx = dx - length * roundToNearest(dx * invLength);
+        const W dy = Ops::gather(a.y, i) - Ops::gather(a.y, j);
+        const W ri = Ops::gather(a.r, i), rj = Ops::gather(a.r, j);
+        const W touch = ri + rj;
+        const W distance2 = dx * dx + dy * dy;
+        ContactKinematics<W> c;
+        c.inContact = distance2 < touch * touch;
+        c.stretch = Spring ? Ops::load(a.stretch + p) : zero;
+        if (!anyLane(c.inContact) && (!Spring || !anyLane(absOf(c.stretch) > zero))) {
+            // No contact and no spring to let go: what the law gives for such lanes, without it.
+            for (double* out : {a.forceX, a.forceY, a.tangentialForce, a.normalX, a.normalY, a.normalDamping})
+                Ops::store(out + p, zero);
+            if constexpr (Spring) Ops::store(a.springPower + p, zero);
             continue;
         }
-        const double distance = std::sqrt(distance2);
-        const double invDistance = 1.0 / distance;
-        const double nx = dx * invDistance, ny = dy * invDistance;
-        const double delta = touch - distance;
-        const double invReduced = invR[i] + invR[j];
-        const double kn = k.fourK / invReduced;
-        const double cn = k.quarterEta * invReduced;
-        const double dvx = vx[i] - vx[j], dvy = vy[i] - vy[j];
-        const double overlapRate = -(dvx * nx + dvy * ny);
-        const double fn = std::max(0.0, kn * delta + cn * overlapRate);
-        const double slip = (dvy * nx - dvx * ny) - (r[i] * w[i] + r[j] * w[j]);
-        const double cap = k.mu * fn;
-        double ft;
+        // Lanes out of contact get distance = touch (delta = 0), so nothing divides by zero.
+        const W distance = select(c.inContact, sqrtOf(distance2), touch);
+        const W invDistance = Ops::splat(1.0) / distance;
+        c.normalX = select(c.inContact, dx * invDistance, zero);
+        c.normalY = select(c.inContact, dy * invDistance, zero);
+        c.overlap = touch - distance;
+        const W invRi = Ops::gather(a.invR, i), invRj = Ops::gather(a.invR, j);
+        c.curvature = invRi + invRj;
+        const W vxj = Ops::gather(a.vx, j), vyj = Ops::gather(a.vy, j);
+        c.relativeVx = Ops::gather(a.vx, i) - vxj;
+        c.relativeVy = Ops::gather(a.vy, i) - vyj;
+        c.rollingSpeed = ri * Ops::gather(a.w, i) + rj * Ops::gather(a.w, j);
+        const ContactForce<W> f = contactLaw<Spring>(law, c);
+
+        Ops::store(a.forceX + p, f.forceX);
+        Ops::store(a.forceY + p, f.forceY);
+        Ops::store(a.tangentialForce + p, f.tangentialForce);
+        Ops::store(a.normalX + p, c.normalX);
+        Ops::store(a.normalY + p, c.normalY);
+        Ops::store(a.normalDamping + p, f.normalDamping);
         if constexpr (Spring) {
-            const double kt = k.ktRatio * kn;
-            const double oldStretch = k.stretch[p];
-            double stretch = Advance ? oldStretch + slip * k.dt : oldStretch;  // a dry run only measures
-            ft = -kt * stretch - k.gammaT * slip;
-            if (std::fabs(ft) > cap) {  // sliding: the spring is cut back to carry mu F_n
-                ft = std::copysign(cap, ft);
-                stretch = -ft / kt;
-            }
-            if constexpr (Advance) {
-                k.stretch[p] = stretch;
-                const double gained = 0.5 * kt * (stretch * stretch - oldStretch * oldStretch);
-                sums.springEnergyChange += gained;
-                if (k.springPower) k.springPower[p] = gained / k.dt;
-            }
-            sums.elastic += 0.5 * kt * stretch * stretch;
-        } else {
-            ft = std::min(std::max(-k.gammaT * slip, -cap), cap);
+            Ops::store(a.springPower + p, f.springEnergyGain * invDt);
+            if (a.advanceHistory) Ops::store(a.stretch + p, f.stretch);
         }
-        const double forceX = fn * nx - ft * ny;
-        const double forceY = fn * ny + ft * nx;
-        pfx[p] = forceX;
-        pfy[p] = forceY;
-        pft[p] = ft;
-        k.normalX[p] = nx;
-        k.normalY[p] = ny;
-        k.normalDamping[p] = fn - kn * delta;
-        sums.elastic += 0.5 * kn * delta * delta;
-        ++sums.contacts;
-        if (j >= k.firstPlow) {
-            // Work the plow does on the grain: its force on the grain times the blade's velocity.
-            sums.injected += forceX * vx[j] + forceY * vy[j];
-            // The blade is only 2 r_j thick: the guard's "half a radius" becomes "the grain's
-            // surface has reached the back face", delta = 2 r_j, i.e. delta / (4 r_j) = 0.5.
-            sums.maxOverlap = std::max(sums.maxOverlap, delta / std::min(r[i], 4 * r[j]));
-        } else {
-            sums.maxOverlap = std::max(sums.maxOverlap, delta / std::min(r[i], r[j]));
-        }
+        lane.elastic += f.elasticEnergy;
+        lane.contacts += Ops::count(c.inContact);
+        // Work the plow does on the grain: its force on the grain times the blade's velocity.
+        const auto plow = Ops::atLeast(j, a.firstPlow);
+        lane.injected += select(plow, f.forceX * vxj + f.forceY * vyj, zero);
+        // The guard's overlap, delta / min(r_i, r_j) = delta max(1/r_i, 1/r_j). The blade is only 2 r_j
+        // thick: for a plow disk "half a radius" becomes "the grain's surface has reached the back face",
+        // delta = 2 r_j, so the reference is min(r_i, 4 r_j).
+        const W invReference = maxOf(invRi, select(plow, quarter * invRj, invRj));
+        lane.maxOverlap = maxOf(lane.maxOverlap, c.overlap * invReference);
     }
+    lane.addTo(sums);
+    return p;
 }
 
-#if defined(__AVX2__)
-/// Four doubles base[idx[0..3]] (the masked form: GCC 12 warns about the plain one's undefined source).
-inline __m256d gather(const double* base, __m128i idx) {
-    return _mm256_mask_i32gather_pd(_mm256_setzero_pd(), base, idx, _mm256_castsi256_pd(_mm256_set1_epi64x(-1)), 8);
+template <bool Spring>
+void pairForcesChunk(const PairArrays& a, const ContactLawConstants<WideDouble>& wideLaw,
+                     const ContactLawConstants<double>& law, std::int32_t begin, std::int32_t end,
+                     PairSums& sums) {
+    std::int32_t p = pairForcesRun<WideDouble, Spring>(a, wideLaw, begin, end, sums);
+    if constexpr (!std::is_same_v<WideDouble, double>) pairForcesRun<double, Spring>(a, law, p, end, sums);
 }
-
-// Four pairs per iteration; lanes that are not in contact carry zero force. Sums are kept per lane
-// and reduced in lane order at the end of the chunk (deterministic, thread-count independent).
-void vectorPairs(const PairKernel& kernel, std::int32_t begin, std::int32_t end, PairSums& sums) {
-    const PairKernel k = kernel;  // a local copy: no store can alias its pointers
-    const __m256d zero = _mm256_setzero_pd(), half = _mm256_set1_pd(0.5), one = _mm256_set1_pd(1.0);
-    const __m256d length = _mm256_set1_pd(k.length), invLength = _mm256_set1_pd(k.invLength);
-    const __m256d fourK = _mm256_set1_pd(k.fourK), quarterEta = _mm256_set1_pd(k.quarterEta);
-    const __m256d mu = _mm256_set1_pd(k.mu), minusGamma = _mm256_set1_pd(-k.gammaT), quarter = _mm256_set1_pd(0.25);
-    const __m256d signMask = _mm256_set1_pd(-0.0);
-    const __m128i firstPlow = _mm_set1_epi32(k.firstPlow);
-    __m256d elastic = zero, injected = zero, maxOverlap = zero;
-    __m256d contacts = zero;
-    std::int32_t p = begin;
-    for (; p + 4 <= end; p += 4) {
-        const __m128i i = _mm_loadu_si128(reinterpret_cast<const __m128i*>(k.row + p));
-        const __m128i j = _mm_loadu_si128(reinterpret_cast<const __m128i*>(k.partner + p));
-        __m256d dx = _mm256_sub_pd(gather(k.x, i), gather(k.x, j));
-        dx = _mm256_sub_pd(dx, _mm256_mul_pd(length, _mm256_round_pd(_mm256_mul_pd(dx, invLength),
-                                                                     _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC)));
-        const __m256d dy = _mm256_sub_pd(gather(k.y, i), gather(k.y, j));
-        const __m256d ri = gather(k.r, i), rj = gather(k.r, j);
-        const __m256d touch = _mm256_add_pd(ri, rj);
-        const __m256d distance2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
-        const __m256d inContact = _mm256_cmp_pd(distance2, _mm256_mul_pd(touch, touch), _CMP_LT_OQ);
-        if (_mm256_movemask_pd(inContact) == 0) {
-            _mm256_storeu_pd(k.pfx + p, zero);
-            _mm256_storeu_pd(k.pfy + p, zero);
-            _mm256_storeu_pd(k.pft + p, zero);
-            _mm256_storeu_pd(k.normalDamping + p, zero);
-            continue;
-        }
-        // Lanes out of contact get distance = touch (delta = 0) so nothing divides by zero.
-        const __m256d distance = _mm256_blendv_pd(touch, _mm256_sqrt_pd(distance2), inContact);
-        const __m256d invDistance = _mm256_div_pd(one, distance);
-        const __m256d nx = _mm256_mul_pd(dx, invDistance), ny = _mm256_mul_pd(dy, invDistance);
-        const __m256d delta = _mm256_sub_pd(touch, distance);
-        const __m256d invRi = gather(k.invR, i), invRj = gather(k.invR, j);
-        const __m256d invReduced = _mm256_add_pd(invRi, invRj);
-        const __m256d kn = _mm256_div_pd(fourK, invReduced);
-        const __m256d cn = _mm256_mul_pd(quarterEta, invReduced);
-        const __m256d vxj = gather(k.vx, j), vyj = gather(k.vy, j);
-        const __m256d dvx = _mm256_sub_pd(gather(k.vx, i), vxj);
-        const __m256d dvy = _mm256_sub_pd(gather(k.vy, i), vyj);
-        const __m256d overlapRate =
-            _mm256_xor_pd(_mm256_add_pd(_mm256_mul_pd(dvx, nx), _mm256_mul_pd(dvy, ny)), signMask);
-        const __m256d fn = _mm256_and_pd(
-            inContact, _mm256_max_pd(zero, _mm256_add_pd(_mm256_mul_pd(kn, delta), _mm256_mul_pd(cn, overlapRate))));
-        const __m256d spin = _mm256_add_pd(_mm256_mul_pd(ri, gather(k.w, i)),
-                                           _mm256_mul_pd(rj, gather(k.w, j)));
-        const __m256d slip = _mm256_sub_pd(_mm256_sub_pd(_mm256_mul_pd(dvy, nx), _mm256_mul_pd(dvx, ny)), spin);
-        const __m256d cap = _mm256_mul_pd(mu, fn);
-        const __m256d minusCap = _mm256_xor_pd(cap, signMask);
-        const __m256d ft = _mm256_min_pd(_mm256_max_pd(_mm256_mul_pd(minusGamma, slip), minusCap), cap);
-        const __m256d forceX = _mm256_sub_pd(_mm256_mul_pd(fn, nx), _mm256_mul_pd(ft, ny));
-        const __m256d forceY = _mm256_add_pd(_mm256_mul_pd(fn, ny), _mm256_mul_pd(ft, nx));
-        _mm256_storeu_pd(k.pfx + p, forceX);
-        _mm256_storeu_pd(k.pfy + p, forceY);
-        _mm256_storeu_pd(k.pft + p, ft);
-        _mm256_storeu_pd(k.normalX + p, nx);
-        _mm256_storeu_pd(k.normalY + p, ny);
-        // Out-of-contact lanes: delta = 0, fn = 0, ft = 0, so every sum below gets exact zeros from them.
-        _mm256_storeu_pd(k.normalDamping + p, _mm256_sub_pd(fn, _mm256_mul_pd(kn, delta)));
-        elastic = _mm256_add_pd(elastic, _mm256_mul_pd(_mm256_mul_pd(half, kn), _mm256_mul_pd(delta, delta)));
-        contacts = _mm256_add_pd(contacts, _mm256_and_pd(inContact, one));
-        const __m256d plow = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_cmpgt_epi32(j, _mm_sub_epi32(firstPlow, _mm_set1_epi32(1)))));
-        const __m256d power = _mm256_add_pd(_mm256_mul_pd(forceX, vxj), _mm256_mul_pd(forceY, vyj));
-        injected = _mm256_add_pd(injected, _mm256_and_pd(_mm256_and_pd(plow, inContact), power));
-        // delta / min(r_i, r_j or 4 r_j) = delta * max(1/r_i, 1/r_j or 1/(4 r_j)): no division.
-        const __m256d invReference = _mm256_max_pd(invRi, _mm256_blendv_pd(invRj, _mm256_mul_pd(quarter, invRj), plow));
-        maxOverlap = _mm256_max_pd(maxOverlap, _mm256_mul_pd(delta, invReference));
-    }
-    alignas(32) double lane[4];
-    auto reduce = [&](__m256d v) {
-        _mm256_store_pd(lane, v);
-        return ((lane[0] + lane[1]) + lane[2]) + lane[3];
-    };
-    sums.elastic += reduce(elastic);
-    sums.injected += reduce(injected);
-    sums.contacts += static_cast<std::int64_t>(reduce(contacts));
-    _mm256_store_pd(lane, maxOverlap);
-    sums.maxOverlap = std::max({sums.maxOverlap, lane[0], lane[1], lane[2], lane[3]});
-    scalarPairs<false, true>(k, p, end, sums);  // the last few pairs of the chunk
-}
-#endif
 
 }  // namespace
 
@@ -236,158 +138,205 @@ void World::Impl::contactForces(bool advanceHistory) {
     const auto& scene = model.scene;
     const bool spring = scene.material.tangentialModel == TangentialModel::spring;
     const size_t pairs = list.partner.size();
-    for (auto* v : {&list.pairNormalX, &list.pairNormalY, &list.pairNormalDamping}) v->resize(pairs);
-    const bool recordSpring = spring && recordContacts && advanceHistory;
-    if (recordSpring) list.pairSpringPower.assign(pairs, 0.0);
-    PairKernel k{state.x.data(),
-                 state.y.data(),
-                 state.vx.data(),
-                 state.vy.data(),
-                 state.spin.data(),
-                 state.radius.data(),
-                 invRadius.data(),
-                 list.row.data(),
-                 list.partner.data(),
-                 list.pairFx.data(),
-                 list.pairFy.data(),
-                 list.pairTangential.data(),
-                 list.springStretch.data(),
-                 list.pairNormalX.data(),
-                 list.pairNormalY.data(),
-                 list.pairNormalDamping.data(),
-                 recordSpring ? list.pairSpringPower.data() : nullptr,
-                 scene.domain.length,
-                 1.0 / scene.domain.length,
-                 4.0 * scene.material.stiffness,  // 2 k r / R with R = 1/2
-                 0.25 * model.eta,                // eta R / (2 r) = (eta / 4) (1/r_i + 1/r_j)
-                 scene.material.friction,
-                 scene.material.tangentialDamping,
-                 scene.material.tangentialStiffnessRatio,
-                 model.timeStep,
-                 state.firstPlowDisk()};
+    auto& out = pairForces;
+    for (auto* v : {&out.forceX, &out.forceY, &out.tangentialForce, &out.normalX, &out.normalY, &out.normalDamping})
+        v->resize(pairs);
+    if (spring) {
+        out.springPower.resize(pairs);
+        list.springStretch.resize(pairs, 0.0);
+    } else {
+        out.springPower.clear();
+    }
+    const PairArrays a{state.x.data(),
+                       state.y.data(),
+                       state.vx.data(),
+                       state.vy.data(),
+                       state.spin.data(),
+                       state.radius.data(),
+                       invRadius.data(),
+                       list.row.data(),
+                       list.partner.data(),
+                       out.forceX.data(),
+                       out.forceY.data(),
+                       out.tangentialForce.data(),
+                       out.normalX.data(),
+                       out.normalY.data(),
+                       out.normalDamping.data(),
+                       spring ? list.springStretch.data() : nullptr,
+                       spring ? out.springPower.data() : nullptr,
+                       scene.domain.length,
+                       1.0 / scene.domain.length,
+                       advanceHistory ? 1.0 / model.timeStep : 0.0,
+                       state.firstPlowDisk(),
+                       advanceHistory};
+    const auto wideLaw = contactLawConstants<WideDouble>(scene.material, model.eta, model.timeStep, advanceHistory);
+    const auto law = contactLawConstants<double>(scene.material, model.eta, model.timeStep, advanceHistory);
     const int n = state.grainCount;
-    const double invDt = 1.0 / model.timeStep;
-    pool.forChunks(chunkCount(), [&, spring, advanceHistory](int chunk) {
+    pool.forChunks(chunkCount(), [&, spring](int chunk) {
         const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
         const std::int32_t begin = list.start[firstGrain], end = list.start[lastGrain];
         PairSums sums;
-        if (spring) {
-            if (advanceHistory) scalarPairs<true, true>(k, begin, end, sums);
-            else scalarPairs<true, false>(k, begin, end, sums);
-        } else {
-#if defined(__AVX2__)
-            vectorPairs(k, begin, end, sums);
-#else
-            scalarPairs<false, true>(k, begin, end, sums);
-#endif
-        }
-        ChunkSums& out = chunkSums[static_cast<size_t>(chunk)];
-        out.elastic = sums.elastic;
-        out.collisionalPower = 0;
-        // The spring model stores tangential energy: what the springs gained is not dissipated.
-        out.frictionalPower = -sums.springEnergyChange * invDt;  // bookDissipation adds -F_t v_s
-        out.injectedPower = sums.injected;
-        out.maxOverlapFraction = sums.maxOverlap;
-        out.contacts = sums.contacts;
+        if (spring) pairForcesChunk<true>(a, wideLaw, law, begin, end, sums);
+        else pairForcesChunk<false>(a, wideLaw, law, begin, end, sums);
+        chunkSums.pairs[static_cast<size_t>(chunk)] = sums;
     });
 }
 
+namespace {
+
+/// What bookDissipation reads and (when recording) writes.
+struct DissipationArrays {
+    const double* vx;
+    const double* vy;
+    const double* w;
+    const double* r;
+    const std::int32_t* row;
+    const std::int32_t* partner;
+    const double* normalX;
+    const double* normalY;
+    const double* normalDamping;
+    const double* tangentialForce;
+    const double* springPower;  ///< null without the spring model
+    double* collisionalPower;   ///< null unless recording
+    double* frictionalPower;
+};
+
+/// P_c, P_f of pairs [p, end) in blocks of W's lanes, into the lane sums; returns the first pair left.
+template <class W>
+std::int32_t pairPowersRun(const DissipationArrays& a, std::int32_t p, std::int32_t end, W& collisional,
+                           W& frictional) {
+    using Ops = WideOps<W>;
+    constexpr int lanes = Ops::lanes;
+    const W zero = Ops::splat(0.0);
+    for (; p + lanes <= end; p += lanes) {
+        const std::int32_t* i = a.row + p;
+        const std::int32_t* j = a.partner + p;
+        const W relativeVx = Ops::gather(a.vx, i) - Ops::gather(a.vx, j);
+        const W relativeVy = Ops::gather(a.vy, i) - Ops::gather(a.vy, j);
+        const W rolling = Ops::gather(a.r, i) * Ops::gather(a.w, i) + Ops::gather(a.r, j) * Ops::gather(a.w, j);
+        const ContactPowers<W> power =
+            contactPowers(Ops::load(a.normalX + p), Ops::load(a.normalY + p), relativeVx, relativeVy, rolling,
+                          Ops::load(a.normalDamping + p), Ops::load(a.tangentialForce + p),
+                          a.springPower ? Ops::load(a.springPower + p) : zero);
+        collisional += power.collisional;
+        frictional += power.frictional;
+        if (a.collisionalPower) {  // recording stores what is summed: a sample changes no total
+            Ops::store(a.collisionalPower + p, power.collisional);
+            Ops::store(a.frictionalPower + p, power.frictional);
+        }
+    }
+    return p;
+}
+
+/// What the wall's dissipation reads and (when recording) writes, per grain.
+struct WallPowerArrays {
+    const double* vx;
+    const double* vy;
+    const double* w;
+    const double* r;
+    const double* normalDamping;
+    const double* tangentialForce;
+    const double* springPower;  ///< null without the spring model
+    double* collisionalPower;   ///< null unless recording
+    double* frictionalPower;
+};
+
+/// The flat wall's P_c, P_f for grains [i, end): n = +y, so d(delta)/dt = -v_y and v_s = -v_x - r w.
+template <class W>
+int wallPowersRun(const WallPowerArrays& a, int i, int end, W& collisional, W& frictional) {
+    using Ops = WideOps<W>;
+    constexpr int lanes = Ops::lanes;
+    const W zero = Ops::splat(0.0), one = Ops::splat(1.0);
+    for (; i + lanes <= end; i += lanes) {
+        const ContactPowers<W> power =
+            contactPowers(zero, one, Ops::load(a.vx + i), Ops::load(a.vy + i), Ops::load(a.r + i) * Ops::load(a.w + i),
+                          Ops::load(a.normalDamping + i), Ops::load(a.tangentialForce + i),
+                          a.springPower ? Ops::load(a.springPower + i) : zero);
+        collisional += power.collisional;
+        frictional += power.frictional;
+        if (a.collisionalPower) {
+            Ops::store(a.collisionalPower + i, power.collisional);
+            Ops::store(a.frictionalPower + i, power.frictional);
+        }
+    }
+    return i;
+}
+
+/// Runs a kernel over [begin, end) wide, then the rest one lane at a time; the sums in lane order.
+template <class Run>
+DissipationSums wideThenScalar(int begin, int end, Run run) {
+    WideDouble collisional = WideOps<WideDouble>::splat(0.0), frictional = collisional;
+    int next = run(begin, collisional, frictional);
+    DissipationSums sums;
+    sums.collisionalPower = WideOps<WideDouble>::sumLanes(collisional);
+    sums.frictionalPower = WideOps<WideDouble>::sumLanes(frictional);
+    if constexpr (!std::is_same_v<WideDouble, double>) {
+        double tailCollisional = 0, tailFrictional = 0;
+        run(next, tailCollisional, tailFrictional);
+        sums.collisionalPower += tailCollisional;
+        sums.frictionalPower += tailFrictional;
+    }
+    (void)end;
+    return sums;
+}
+
+}  // namespace
+
 void World::Impl::bookDissipation() {
-    // P_c = sum (F_n - k_n delta) d(delta)/dt and P_f = -sum F_t v_s (minus, for the spring model, what
-    // the springs stored), with the full-step velocities: the energy the forces of this step take out
-    // of the grains over their two half kicks.
+    // P_c = sum (F_n - k_n delta) d(delta)/dt and P_f = -sum F_t v_s (minus what the springs stored),
+    // with the full-step velocities: the energy the forces of this step take out of the grains over
+    // their two half kicks. The same loops run whether or not the contacts are recorded.
     const bool record = recordContacts;
     lastStepRecorded = record;
+    const size_t pairs = list.partner.size();
     if (record) {
-        list.pairCollisionalPower.resize(list.partner.size());
-        list.pairFrictionalPower.resize(list.partner.size());
+        pairRecording.collisionalPower.resize(pairs);
+        pairRecording.frictionalPower.resize(pairs);
     }
-    const double* vx = state.vx.data();
-    const double* vy = state.vy.data();
-    const double* w = state.spin.data();
-    const double* r = state.radius.data();
-    const std::int32_t* row = list.row.data();
-    const std::int32_t* partner = list.partner.data();
-    const double* nxOf = list.pairNormalX.data();
-    const double* nyOf = list.pairNormalY.data();
-    const double* normalDamping = list.pairNormalDamping.data();
-    const double* tangentialForce = list.pairTangential.data();
-    double* pairPc = list.pairCollisionalPower.data();
-    double* pairPf = list.pairFrictionalPower.data();
-    const double* springPower = list.pairSpringPower.size() == list.partner.size() ? list.pairSpringPower.data() : nullptr;
-    const bool wall = !wallNormalDamping.empty();
+    const bool spring = pairForces.springPower.size() == pairs;
+    const DissipationArrays a{state.vx.data(),
+                              state.vy.data(),
+                              state.spin.data(),
+                              state.radius.data(),
+                              list.row.data(),
+                              list.partner.data(),
+                              pairForces.normalX.data(),
+                              pairForces.normalY.data(),
+                              pairForces.normalDamping.data(),
+                              pairForces.tangentialForce.data(),
+                              spring ? pairForces.springPower.data() : nullptr,
+                              record ? pairRecording.collisionalPower.data() : nullptr,
+                              record ? pairRecording.frictionalPower.data() : nullptr};
     const int n = state.grainCount;
-    pool.forChunks(chunkCount(), [=, this](int chunk) {
+    const bool hasWall = wall.normalDamping.size() == static_cast<size_t>(n) && n > 0;
+    if (hasWall && record) {
+        wall.collisionalPower.resize(static_cast<size_t>(n));
+        wall.frictionalPower.resize(static_cast<size_t>(n));
+    }
+    const WallPowerArrays wallArrays{state.vx.data(),
+                                     state.vy.data(),
+                                     state.spin.data(),
+                                     state.radius.data(),
+                                     wall.normalDamping.data(),
+                                     wall.tangentialForce.data(),
+                                     wall.springPower.empty() ? nullptr : wall.springPower.data(),
+                                     record ? wall.collisionalPower.data() : nullptr,
+                                     record ? wall.frictionalPower.data() : nullptr};
+    pool.forChunks(chunkCount(), [&, hasWall](int chunk) {
         const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
         const std::int32_t begin = list.start[firstGrain], end = list.start[lastGrain];
-        double collisional = 0, frictional = 0;
-        std::int32_t p = begin;
-#if defined(__AVX2__)
-        if (!record) {
-            const __m256d signMask = _mm256_set1_pd(-0.0);
-            __m256d collisionalLanes = _mm256_setzero_pd(), frictionalLanes = collisionalLanes;
-            for (; p + 4 <= end; p += 4) {
-                const __m128i i = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + p));
-                const __m128i j = _mm_loadu_si128(reinterpret_cast<const __m128i*>(partner + p));
-                const __m256d nx = _mm256_loadu_pd(nxOf + p), ny = _mm256_loadu_pd(nyOf + p);
-                const __m256d dvx = _mm256_sub_pd(gather(vx, i), gather(vx, j));
-                const __m256d dvy = _mm256_sub_pd(gather(vy, i), gather(vy, j));
-                const __m256d overlapRate =
-                    _mm256_xor_pd(_mm256_add_pd(_mm256_mul_pd(dvx, nx), _mm256_mul_pd(dvy, ny)), signMask);
-                const __m256d spin = _mm256_add_pd(_mm256_mul_pd(gather(r, i), gather(w, i)),
-                                                   _mm256_mul_pd(gather(r, j), gather(w, j)));
-                const __m256d slip = _mm256_sub_pd(_mm256_sub_pd(_mm256_mul_pd(dvy, nx), _mm256_mul_pd(dvx, ny)), spin);
-                collisionalLanes =
-                    _mm256_add_pd(collisionalLanes, _mm256_mul_pd(_mm256_loadu_pd(normalDamping + p), overlapRate));
-                frictionalLanes =
-                    _mm256_sub_pd(frictionalLanes, _mm256_mul_pd(_mm256_loadu_pd(tangentialForce + p), slip));
-            }
-            alignas(32) double lane[4];
-            _mm256_store_pd(lane, collisionalLanes);
-            collisional = ((lane[0] + lane[1]) + lane[2]) + lane[3];
-            _mm256_store_pd(lane, frictionalLanes);
-            frictional = ((lane[0] + lane[1]) + lane[2]) + lane[3];
+        DissipationSums sums = wideThenScalar(begin, end, [&](std::int32_t from, auto& collisional, auto& frictional) {
+            return pairPowersRun(a, from, end, collisional, frictional);
+        });
+        if (hasWall) {
+            const DissipationSums wallSums =
+                wideThenScalar(firstGrain, lastGrain, [&](int from, auto& collisional, auto& frictional) {
+                    return wallPowersRun(wallArrays, from, lastGrain, collisional, frictional);
+                });
+            sums.collisionalPower += wallSums.collisionalPower;
+            sums.frictionalPower += wallSums.frictionalPower;
         }
-#endif
-        for (; p < end; ++p) {
-            const std::int32_t i = row[p], j = partner[p];
-            const double dvx = vx[i] - vx[j], dvy = vy[i] - vy[j];
-            const double overlapRate = -(dvx * nxOf[p] + dvy * nyOf[p]);
-            const double slip = (dvy * nxOf[p] - dvx * nyOf[p]) - (r[i] * w[i] + r[j] * w[j]);
-            const double collisionPower = normalDamping[p] * overlapRate;
-            const double frictionPower = -tangentialForce[p] * slip;
-            collisional += collisionPower;
-            frictional += frictionPower;
-            if (record) {
-                pairPc[p] = collisionPower;
-                pairPf[p] = springPower ? frictionPower - springPower[p] : frictionPower;
-            }
-        }
-        if (wall) {
-            // Flat wall: n = +y, t = -x, so d(delta)/dt = -v_y and v_s = -v_x - r w.
-            for (int i = firstGrain; i < lastGrain; ++i) {
-                if (wallNormalDamping[i] == 0.0 && wallTangentialDamping[i] == 0.0) {
-                    // Lift-off with the spring model releases its energy: dissipated, with no force left.
-                    if (record && !wallSpringPower.empty() && wallSpringPower[i] != 0.0) {
-                        wallCollisionalPower[i] = 0.0;
-                        wallFrictionalPower[i] = -wallSpringPower[i];
-                    }
-                    continue;
-                }
-                const double collisionPower = wallNormalDamping[i] * -vy[i];
-                const double frictionPower = -wallTangentialDamping[i] * (-vx[i] - r[i] * w[i]);
-                collisional += collisionPower;
-                frictional += frictionPower;
-                if (record) {
-                    wallCollisionalPower[i] = collisionPower;
-                    wallFrictionalPower[i] =
-                        wallSpringPower.empty() ? frictionPower : frictionPower - wallSpringPower[i];
-                }
-            }
-        }
-        ChunkSums& out = chunkSums[static_cast<size_t>(chunk)];
-        out.collisionalPower += collisional;
-        out.frictionalPower += frictional;
+        chunkSums.dissipation[static_cast<size_t>(chunk)] = sums;
     });
 }
 

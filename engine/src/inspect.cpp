@@ -13,12 +13,16 @@ void World::forEachContact(const std::function<void(const ContactRecord&)>& visi
     const auto& list = impl.list;
     if (!list.hasPairs) return;
     const double length = impl.model.scene.domain.length;
-    const bool recorded = impl.lastStepRecorded && list.pairCollisionalPower.size() == list.partner.size();
+    const auto& forces = impl.pairForces;
+    const auto& recording = impl.pairRecording;
+    const auto& wall = impl.wall;
+    const bool recorded = impl.lastStepRecorded && recording.collisionalPower.size() == list.partner.size();
+    const bool wallRecorded = impl.lastStepRecorded && wall.collisionalPower.size() == static_cast<size_t>(state.grainCount);
     for (std::int32_t i = 0; i < state.grainCount; ++i) {
         for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) {
             // A contact separating with F_n clipped to zero still dissipates: keep it.
-            if (list.pairFx[p] == 0.0 && list.pairFy[p] == 0.0 && list.pairNormalDamping[p] == 0.0 &&
-                (!recorded || (list.pairCollisionalPower[p] == 0.0 && list.pairFrictionalPower[p] == 0.0)))
+            if (forces.forceX[p] == 0.0 && forces.forceY[p] == 0.0 && forces.normalDamping[p] == 0.0 &&
+                (!recorded || (recording.collisionalPower[p] == 0.0 && recording.frictionalPower[p] == 0.0)))
                 continue;
             const std::int32_t j = list.partner[p];
             double dx = state.x[i] - state.x[j];
@@ -28,8 +32,8 @@ void World::forEachContact(const std::function<void(const ContactRecord&)>& visi
             ContactRecord c;
             c.bodyA = i;
             c.bodyB = j;
-            c.forceX = list.pairFx[p];
-            c.forceY = list.pairFy[p];
+            c.forceX = forces.forceX[p];
+            c.forceY = forces.forceY[p];
             c.normalX = dx / distance;
             c.normalY = dy / distance;
             c.overlap = state.radius[i] + state.radius[j] - distance;
@@ -37,26 +41,25 @@ void World::forEachContact(const std::function<void(const ContactRecord&)>& visi
             c.contactX = state.x[i] - c.normalX * reach;
             c.contactY = state.y[i] - c.normalY * reach;
             if (recorded) {
-                c.collisionalPower = list.pairCollisionalPower[p];
-                c.frictionalPower = list.pairFrictionalPower[p];
+                c.collisionalPower = recording.collisionalPower[p];
+                c.frictionalPower = recording.frictionalPower[p];
             }
             visit(c);
         }
-        if (recorded && !impl.wallNormalForce.empty() &&
-            (impl.wallNormalForce[i] != 0.0 || impl.wallNormalDamping[i] != 0.0 ||
-             impl.wallTangentialDamping[i] != 0.0 || impl.wallFrictionalPower[i] != 0.0)) {
+        if (wallRecorded && (wall.normalForce[i] != 0.0 || wall.normalDamping[i] != 0.0 ||
+                             wall.tangentialForce[i] != 0.0 || wall.frictionalPower[i] != 0.0)) {
             ContactRecord c;
             c.bodyA = i;
             c.bodyB = -1;
             c.normalX = 0;
             c.normalY = 1;
             c.overlap = state.radius[i] - state.y[i];
-            c.forceX = -impl.wallTangentialForce[i];  // t = (-1, 0) for the wall's normal +y
-            c.forceY = impl.wallNormalForce[i];
+            c.forceX = -wall.tangentialForce[i];  // t = (-1, 0) for the wall's normal +y
+            c.forceY = wall.normalForce[i];
             c.contactX = state.x[i];
             c.contactY = state.y[i] - (state.radius[i] - 0.5 * c.overlap);
-            c.collisionalPower = impl.wallCollisionalPower[i];
-            c.frictionalPower = impl.wallFrictionalPower[i];
+            c.collisionalPower = wall.collisionalPower[i];
+            c.frictionalPower = wall.frictionalPower[i];
             visit(c);
         }
     }

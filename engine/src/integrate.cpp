@@ -1,12 +1,15 @@
-// furrow — velocity Verlet for translation and rotation, the per-body force gather, the flat wall.
+// furrow — velocity Verlet for translation and rotation, the per-body force gather, the flat wall
+// (the contact law of pair_law.h with 1/r_j = 0), and the body sums.
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
 
 #if defined(__AVX2__)
 #include <immintrin.h>
 #endif
 
 #include "furrow/contact_law.h"
+#include "pair_law.h"
 #include "world_impl.h"
 
 namespace furrow {
@@ -24,7 +27,7 @@ void World::Impl::resizeBodies(bool keepPairs) {
     else
         state.wallSpringStretch.clear();
     deriveGrainConstants();
-    chunkSums.assign(static_cast<size_t>(chunkCount()), ChunkSums{});
+    chunkSums.resize(chunkCount());
     list.valid = false;
     // Bodies appended at the end (the plow) keep the rows of the others meaningful.
     if (!keepPairs) list.hasPairs = false;
@@ -33,10 +36,8 @@ void World::Impl::resizeBodies(bool keepPairs) {
 void World::Impl::sumBodyEnergies() {
     const double g = model.scene.domain.gravity;
     for (int chunk = 0; chunk < chunkCount(); ++chunk) {
-        ChunkSums& sums = chunkSums[static_cast<size_t>(chunk)];
+        BodySums sums;  // as kickAndSumBodies, without the kick; the area mass is left at 0
         const int begin = chunk * kChunkSize, end = std::min(state.grainCount, begin + kChunkSize);
-        sums.translationalKinetic = sums.rotationalKinetic = sums.gravitational = sums.momentumX = 0;
-        sums.areaMass = 0;
         for (int i = begin; i < end; ++i) {
             const double m = mass[i], r = state.radius[i];
             sums.translationalKinetic += 0.5 * m * (state.vx[i] * state.vx[i] + state.vy[i] * state.vy[i]);
@@ -44,6 +45,7 @@ void World::Impl::sumBodyEnergies() {
             sums.gravitational += m * g * state.y[i];
             sums.momentumX += m * state.vx[i];
         }
+        chunkSums.bodies[static_cast<size_t>(chunk)] = sums;
     }
 }
 
@@ -123,7 +125,7 @@ void World::Impl::kickDrift() {
             const double dx = x[i] - rx[i], dy = y[i] - ry[i];
             maxDisplacement2 = std::max(maxDisplacement2, dx * dx + dy * dy);
         }
-        chunkSums[static_cast<size_t>(chunk)].maxDisplacement2 = maxDisplacement2;
+        chunkSums.drift[static_cast<size_t>(chunk)].maxDisplacement2 = maxDisplacement2;
     });
 }
 
@@ -159,203 +161,269 @@ void sumPairForces(const std::int32_t* __restrict rowStart, const std::int32_t* 
 
 }  // namespace
 
+namespace {
+
+/// What the flat wall's stage reads and writes, per grain.
+struct WallArrays {
+    const double* y;
+    const double* vx;
+    const double* vy;
+    const double* w;
+    const double* r;
+    const double* invR;
+    double* fx;
+    double* fy;
+    double* tq;
+    double* normalForce;
+    double* tangentialForce;
+    double* normalDamping;
+    double* springPower;  ///< spring model only
+    double* stretch;      ///< spring model only
+    double invDt;         ///< 1/dt when the springs advance, else 0
+    bool advanceHistory;
+};
+
+/// wallContacts on grains [i, end) in blocks of W's lanes: the law with n = +y, delta = r_i - y_i,
+/// 1/r = 1/r_i (the wall's radius is infinite), v_j = 0. Adds the force to the grain's; returns the
+/// first grain left.
+template <class W, bool Spring>
+int wallContactsRun(const WallArrays& a, const ContactLawConstants<W>& law, int i, int end, WallSums& sums) {
+    using Ops = WideOps<W>;
+    constexpr int lanes = Ops::lanes;
+    const W zero = Ops::splat(0.0), one = Ops::splat(1.0), invDt = Ops::splat(a.invDt);
+    W elastic = zero, maxOverlap = zero, contacts = zero;
+    for (; i + lanes <= end; i += lanes) {
+        const W yi = Ops::load(a.y + i), ri = Ops::load(a.r + i);
+        ContactKinematics<W> c;
+        c.inContact = yi < ri;
+        c.stretch = Spring ? Ops::load(a.stretch + i) : zero;
+        if (!anyLane(c.inContact) && (!Spring || !anyLane(absOf(c.stretch) > zero))) {
+            for (double* out : {a.normalForce, a.tangentialForce, a.normalDamping}) Ops::store(out + i, zero);
+            if constexpr (Spring) Ops::store(a.springPower + i, zero);
+            continue;
+        }
+        c.normalX = zero;
+        c.normalY = one;
+        c.overlap = select(c.inContact, ri - yi, zero);
+        const W invRi = Ops::load(a.invR + i);
+        c.curvature = invRi;
+        c.relativeVx = Ops::load(a.vx + i);
+        c.relativeVy = Ops::load(a.vy + i);
+        c.rollingSpeed = ri * Ops::load(a.w + i);
+        const ContactForce<W> f = contactLaw<Spring>(law, c);
+        Ops::store(a.fx + i, Ops::load(a.fx + i) + f.forceX);
+        Ops::store(a.fy + i, Ops::load(a.fy + i) + f.forceY);
+        Ops::store(a.tq + i, Ops::load(a.tq + i) - ri * f.tangentialForce);
+        Ops::store(a.normalForce + i, f.normalForce);
+        Ops::store(a.tangentialForce + i, f.tangentialForce);
+        Ops::store(a.normalDamping + i, f.normalDamping);
+        if constexpr (Spring) {
+            Ops::store(a.springPower + i, f.springEnergyGain * invDt);
+            if (a.advanceHistory) Ops::store(a.stretch + i, f.stretch);
+        }
+        elastic += f.elasticEnergy;
+        maxOverlap = maxOf(maxOverlap, c.overlap * invRi);
+        contacts += Ops::count(c.inContact);
+    }
+    sums.elastic += Ops::sumLanes(elastic);
+    sums.maxOverlapFraction = maxOf(sums.maxOverlapFraction, Ops::maxLanes(maxOverlap));
+    sums.contacts += Ops::sumLanes(contacts);
+    return i;
+}
+
+template <bool Spring>
+WallSums wallContactsChunk(const WallArrays& a, const ContactLawConstants<WideDouble>& wideLaw,
+                           const ContactLawConstants<double>& law, int begin, int end) {
+    WallSums sums;
+    const int next = wallContactsRun<WideDouble, Spring>(a, wideLaw, begin, end, sums);
+    if constexpr (!std::is_same_v<WideDouble, double>) wallContactsRun<double, Spring>(a, law, next, end, sums);
+    return sums;
+}
+
+/// What kickAndSumBodies reads and writes.
+struct KickArrays {
+    double* vx;
+    double* vy;
+    double* w;
+    const double* fx;
+    const double* fy;
+    const double* tq;
+    const double* x;
+    const double* y;
+    const double* r;
+    const double* m;
+    const double* im;
+    const double* ii;
+    double halfDt, g, tipX, tipY, toe, length;
+    bool plow;
+};
+
+/// The second half kick v(n+1) = v(n+1/2) + a(n+1) dt/2 of grains [begin, end), fused with the sums of
+/// the kicked state: energies, momentum, and the area method's plowed mass (paper Sec. III: grains
+/// between the tip and the mound's toe above the level the mound slides on).
+BodySums kickAndSumBodies(const KickArrays& a, int begin, int end) {
+    double* __restrict vx = a.vx;
+    double* __restrict vy = a.vy;
+    double* __restrict w = a.w;
+    const double* __restrict fx = a.fx;
+    const double* __restrict fy = a.fy;
+    const double* __restrict tq = a.tq;
+    const double* __restrict x = a.x;
+    const double* __restrict y = a.y;
+    const double* __restrict r = a.r;
+    const double* __restrict m = a.m;
+    const double* __restrict im = a.im;
+    const double* __restrict ii = a.ii;
+    const double halfDt = a.halfDt, g = a.g, tipX = a.tipX, tipY = a.tipY, toe = a.toe, L = a.length;
+    const bool plow = a.plow;
+    double kinetic = 0, rotational = 0, gravitational = 0, momentumX = 0, areaMass = 0;
+    int i = begin;
+#if defined(__AVX2__)
+    const __m256d h = _mm256_set1_pd(halfDt), half = _mm256_set1_pd(0.5), gravity = _mm256_set1_pd(g);
+    const __m256d tip = _mm256_set1_pd(tipX), tipHeight = _mm256_set1_pd(tipY), toeDistance = _mm256_set1_pd(toe);
+    const __m256d period = _mm256_set1_pd(L), invPeriod = _mm256_set1_pd(1.0 / L);
+    const __m256d countArea = _mm256_castsi256_pd(_mm256_set1_epi64x(plow ? -1 : 0));
+    __m256d kineticLanes = _mm256_setzero_pd(), rotationalLanes = kineticLanes, gravitationalLanes = kineticLanes;
+    __m256d momentumLanes = kineticLanes, areaLanes = kineticLanes;
+    for (; i + 4 <= end; i += 4) {
+        const __m256d mi = _mm256_loadu_pd(m + i), invM = _mm256_loadu_pd(im + i);
+        const __m256d velocityX =
+            _mm256_add_pd(_mm256_loadu_pd(vx + i), _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(fx + i)), invM));
+        const __m256d velocityY =
+            _mm256_add_pd(_mm256_loadu_pd(vy + i), _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(fy + i)), invM));
+        const __m256d spin =
+            _mm256_add_pd(_mm256_loadu_pd(w + i),
+                          _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(tq + i)), _mm256_loadu_pd(ii + i)));
+        _mm256_storeu_pd(vx + i, velocityX);
+        _mm256_storeu_pd(vy + i, velocityY);
+        _mm256_storeu_pd(w + i, spin);
+        const __m256d ri = _mm256_loadu_pd(r + i), yi = _mm256_loadu_pd(y + i);
+        kineticLanes = _mm256_add_pd(
+            kineticLanes,
+            _mm256_mul_pd(_mm256_mul_pd(half, mi),
+                          _mm256_add_pd(_mm256_mul_pd(velocityX, velocityX), _mm256_mul_pd(velocityY, velocityY))));
+        // I = m r^2 / 2
+        rotationalLanes = _mm256_add_pd(
+            rotationalLanes, _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(half, _mm256_mul_pd(spin, spin)), half),
+                                           _mm256_mul_pd(mi, _mm256_mul_pd(ri, ri))));
+        gravitationalLanes = _mm256_add_pd(gravitationalLanes, _mm256_mul_pd(_mm256_mul_pd(mi, gravity), yi));
+        momentumLanes = _mm256_add_pd(momentumLanes, _mm256_mul_pd(mi, velocityX));
+        __m256d ahead = _mm256_sub_pd(_mm256_loadu_pd(x + i), tip);
+        ahead = _mm256_sub_pd(ahead, _mm256_mul_pd(period, _mm256_floor_pd(_mm256_mul_pd(ahead, invPeriod))));
+        const __m256d inMound = _mm256_and_pd(
+            _mm256_and_pd(_mm256_cmp_pd(yi, tipHeight, _CMP_GT_OQ), _mm256_cmp_pd(ahead, toeDistance, _CMP_LE_OQ)),
+            countArea);
+        areaLanes = _mm256_add_pd(areaLanes, _mm256_and_pd(inMound, mi));
+    }
+    kinetic = WideOps<Double4>::sumLanes(kineticLanes);
+    rotational = WideOps<Double4>::sumLanes(rotationalLanes);
+    gravitational = WideOps<Double4>::sumLanes(gravitationalLanes);
+    momentumX = WideOps<Double4>::sumLanes(momentumLanes);
+    areaMass = WideOps<Double4>::sumLanes(areaLanes);
+#endif
+    for (; i < end; ++i) {
+        vx[i] += halfDt * fx[i] * im[i];
+        vy[i] += halfDt * fy[i] * im[i];
+        w[i] += halfDt * tq[i] * ii[i];
+        kinetic += 0.5 * m[i] * (vx[i] * vx[i] + vy[i] * vy[i]);
+        rotational += 0.5 * (w[i] * w[i]) * 0.5 * (m[i] * (r[i] * r[i]));
+        gravitational += m[i] * g * y[i];
+        momentumX += m[i] * vx[i];
+        if (plow && y[i] > tipY) {
+            double ahead = x[i] - tipX;
+            ahead -= L * std::floor(ahead * (1.0 / L));  // in [0, L)
+            if (ahead <= toe) areaMass += m[i];
+        }
+    }
+    BodySums sums;
+    sums.translationalKinetic = kinetic;
+    sums.rotationalKinetic = rotational;
+    sums.gravitational = gravitational;
+    sums.momentumX = momentumX;
+    sums.areaMass = areaMass;
+    return sums;
+}
+
+}  // namespace
+
 void World::Impl::gatherKick(bool kick) {
     const auto& scene = model.scene;
-    const double halfDt = kick ? 0.5 * model.timeStep : 0.0;
-    const double g = scene.domain.gravity;
-    const double k = scene.material.stiffness;
-    const double eta = model.eta;
-    const double mu = scene.material.friction;
-    const double gammaT = scene.material.tangentialDamping;
     const bool spring = scene.material.tangentialModel == TangentialModel::spring;
-    const double ktRatio = scene.material.tangentialStiffnessRatio;
-    const double dt = model.timeStep;
-    const bool wall = scene.domain.floor == FloorKind::flatWall;
-    const bool plow = state.plowDiskCount > 0;
-    const double L = scene.domain.length;
-    // Area method (paper Sec. III): grains between the tip and the mound's toe above the level the mound
-    // slides on: the plowed surface behind the tip, or the tip itself if that is lower.
-    const double tipX = state.plow.tipX, toe = state.moundToeDistance;
-    const double tipY = std::min(state.plow.tipY, state.plowedSurfaceHeight);
-
-    double* __restrict vx = state.vx.data();
-    double* __restrict vy = state.vy.data();
-    double* __restrict w = state.spin.data();
+    const bool hasWall = scene.domain.floor == FloorKind::flatWall;
+    const int n = state.grainCount;
+    const size_t grains = static_cast<size_t>(n);
+    if (hasWall) {
+        if (spring) state.wallSpringStretch.resize(grains, 0.0);  // also after a switch to the spring model
+        for (auto* v : {&wall.normalForce, &wall.tangentialForce, &wall.normalDamping}) v->resize(grains);
+        if (spring) wall.springPower.resize(grains);
+        else wall.springPower.clear();
+    } else {
+        wall = WallContacts{};
+    }
+    const WallArrays wallArrays{state.y.data(),
+                                state.vx.data(),
+                                state.vy.data(),
+                                state.spin.data(),
+                                state.radius.data(),
+                                invRadius.data(),
+                                state.fx.data(),
+                                state.fy.data(),
+                                state.torque.data(),
+                                wall.normalForce.data(),
+                                wall.tangentialForce.data(),
+                                wall.normalDamping.data(),
+                                spring && hasWall ? wall.springPower.data() : nullptr,
+                                spring && hasWall ? state.wallSpringStretch.data() : nullptr,
+                                kick ? 1.0 / model.timeStep : 0.0,
+                                kick};
+    // The wall's springs advance with the kick (a forces-only evaluation leaves them as they are).
+    const auto wideLaw = contactLawConstants<WideDouble>(scene.material, model.eta, model.timeStep, kick);
+    const auto law = contactLawConstants<double>(scene.material, model.eta, model.timeStep, kick);
+    // Area method: the mound slides on the plowed surface behind the tip, or the tip itself if lower.
+    const KickArrays kickArrays{state.vx.data(),
+                                state.vy.data(),
+                                state.spin.data(),
+                                state.fx.data(),
+                                state.fy.data(),
+                                state.torque.data(),
+                                state.x.data(),
+                                state.y.data(),
+                                state.radius.data(),
+                                mass.data(),
+                                invMass.data(),
+                                invInertia.data(),
+                                kick ? 0.5 * model.timeStep : 0.0,
+                                scene.domain.gravity,
+                                state.plow.tipX,
+                                std::min(state.plow.tipY, state.plowedSurfaceHeight),
+                                state.moundToeDistance,
+                                scene.domain.length,
+                                state.plowDiskCount > 0};
+    const double g = scene.domain.gravity;
     double* __restrict fx = state.fx.data();
     double* __restrict fy = state.fy.data();
     double* __restrict tq = state.torque.data();
-    const double* __restrict x = state.x.data();
-    const double* __restrict y = state.y.data();
     const double* __restrict r = state.radius.data();
     const double* __restrict m = mass.data();
-    const double* __restrict im = invMass.data();
-    const double* __restrict ii = invInertia.data();
     const std::int32_t* __restrict rowStart = list.start.data();
     const std::int32_t* __restrict reverseStart = list.reverseStart.data();
     const std::int32_t* __restrict reversePair = list.reversePair.data();
-    const double* __restrict pfx = list.pairFx.data();
-    const double* __restrict pfy = list.pairFy.data();
-    const double* __restrict pft = list.pairTangential.data();
-    double* wallStretch = state.wallSpringStretch.data();
-    const int n = state.grainCount;
-    const bool record = recordContacts && wall;
-    if (record) {
-        for (auto* v : {&wallNormalForce, &wallTangentialForce, &wallCollisionalPower, &wallFrictionalPower})
-            v->assign(static_cast<size_t>(n), 0.0);
-    }
-    if (wall) {
-        wallNormalDamping.resize(static_cast<size_t>(n));
-        wallTangentialDamping.resize(static_cast<size_t>(n));
-    } else {
-        wallNormalDamping.clear();
-        wallTangentialDamping.clear();
-    }
-    if (record && spring) wallSpringPower.assign(static_cast<size_t>(n), 0.0);
-    else wallSpringPower.clear();
-    double* wallSpring = wallSpringPower.data();
-    double* wallNormalPart = wallNormalDamping.data();
-    double* wallTangentialPart = wallTangentialDamping.data();
-    const double invDt = 1.0 / dt;
+    const double* __restrict pfx = pairForces.forceX.data();
+    const double* __restrict pfy = pairForces.forceY.data();
+    const double* __restrict pft = pairForces.tangentialForce.data();
 
-    pool.forChunks(chunkCount(), [=, this](int chunk) {
-        ChunkSums& sums = chunkSums[static_cast<size_t>(chunk)];
+    pool.forChunks(chunkCount(), [&, hasWall, spring, g](int chunk) {
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
-        double kinetic = 0, rotational = 0, gravitational = 0, momentumX = 0, areaMass = 0;
-        double elastic = 0, frictional = 0, maxOverlap = sums.maxOverlapFraction;
-        std::int64_t contacts = 0;
+        // 5a. gatherPairForces
         sumPairForces(rowStart, reverseStart, reversePair, pfx, pfy, pft, r, m, g, fx, fy, tq, begin, end);
-        if (wall) {
-            for (int i = begin; i < end; ++i) {
-                if (y[i] >= r[i]) {
-                    if (spring && kick && wallStretch[i] != 0.0) {  // lift-off releases the spring's energy
-                        const double kt = ktRatio * normalStiffness(k, r[i]);
-                        const double released = 0.5 * kt * wallStretch[i] * wallStretch[i];
-                        frictional += released * invDt;
-                        if (wallSpring) wallSpring[i] = -released * invDt;
-                        wallStretch[i] = 0.0;
-                    }
-                    wallNormalPart[i] = wallTangentialPart[i] = 0.0;
-                    continue;
-                }
-                double sumX = fx[i], sumY = fy[i], sumT = tq[i];
-                // Flat wall at y = 0: a contact with 1/r = 1/r_i (infinite wall radius), n = +y, t = -x.
-                const double delta = r[i] - y[i];
-                const double kn = normalStiffness(k, r[i]), cn = normalDamping(eta, r[i]);
-                const double overlapRate = -vy[i];
-                const double fn = std::max(0.0, kn * delta + cn * overlapRate);
-                const double slip = -vx[i] - r[i] * w[i];
-                const double cap = mu * fn;
-                double ft;
-                if (spring) {
-                    const double kt = ktRatio * kn;
-                    const double oldStretch = wallStretch[i];
-                    double stretch = oldStretch + slip * dt;
-                    ft = -kt * stretch - gammaT * slip;
-                    if (std::fabs(ft) > cap) {
-                        ft = std::copysign(cap, ft);
-                        stretch = -ft / kt;
-                    }
-                    if (kick) {
-                        wallStretch[i] = stretch;
-                        const double gained = 0.5 * kt * (stretch * stretch - oldStretch * oldStretch);
-                        frictional -= gained * invDt;
-                        if (wallSpring) wallSpring[i] = gained * invDt;
-                    }
-                    elastic += 0.5 * kt * stretch * stretch;
-                } else {
-                    ft = std::clamp(-gammaT * slip, -cap, cap);
-                }
-                wallNormalPart[i] = fn - kn * delta;
-                wallTangentialPart[i] = ft;
-                if (record) {
-                    wallNormalForce[i] = fn;
-                    wallTangentialForce[i] = ft;
-                }
-                sumX -= ft;
-                sumY += fn;
-                sumT -= r[i] * ft;
-                elastic += 0.5 * kn * delta * delta;
-                maxOverlap = std::max(maxOverlap, delta / r[i]);
-                ++contacts;
-                fx[i] = sumX;
-                fy[i] = sumY;
-                tq[i] = sumT;
-            }
-        }
-
-        // Second half kick and the energies, four grains at a time.
-        int i = begin;
-#if defined(__AVX2__)
-        const __m256d h = _mm256_set1_pd(halfDt), half = _mm256_set1_pd(0.5), gravity = _mm256_set1_pd(g);
-        const __m256d tip = _mm256_set1_pd(tipX), tipHeight = _mm256_set1_pd(tipY), toeDistance = _mm256_set1_pd(toe);
-        const __m256d period = _mm256_set1_pd(L), invPeriod = _mm256_set1_pd(1.0 / L);
-        const __m256d countArea = _mm256_castsi256_pd(_mm256_set1_epi64x(plow ? -1 : 0));
-        __m256d kineticLanes = _mm256_setzero_pd(), rotationalLanes = kineticLanes, gravitationalLanes = kineticLanes;
-        __m256d momentumLanes = kineticLanes, areaLanes = kineticLanes;
-        for (; i + 4 <= end; i += 4) {
-            const __m256d mi = _mm256_loadu_pd(m + i), invM = _mm256_loadu_pd(im + i);
-            const __m256d velocityX =
-                _mm256_add_pd(_mm256_loadu_pd(vx + i), _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(fx + i)), invM));
-            const __m256d velocityY =
-                _mm256_add_pd(_mm256_loadu_pd(vy + i), _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(fy + i)), invM));
-            const __m256d spin =
-                _mm256_add_pd(_mm256_loadu_pd(w + i),
-                              _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(tq + i)), _mm256_loadu_pd(ii + i)));
-            _mm256_storeu_pd(vx + i, velocityX);
-            _mm256_storeu_pd(vy + i, velocityY);
-            _mm256_storeu_pd(w + i, spin);
-            const __m256d ri = _mm256_loadu_pd(r + i), yi = _mm256_loadu_pd(y + i);
-            kineticLanes = _mm256_add_pd(
-                kineticLanes,
-                _mm256_mul_pd(_mm256_mul_pd(half, mi),
-                              _mm256_add_pd(_mm256_mul_pd(velocityX, velocityX), _mm256_mul_pd(velocityY, velocityY))));
-            // I = m r^2 / 2
-            rotationalLanes = _mm256_add_pd(
-                rotationalLanes, _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(half, _mm256_mul_pd(spin, spin)), half),
-                                               _mm256_mul_pd(mi, _mm256_mul_pd(ri, ri))));
-            gravitationalLanes = _mm256_add_pd(gravitationalLanes, _mm256_mul_pd(_mm256_mul_pd(mi, gravity), yi));
-            momentumLanes = _mm256_add_pd(momentumLanes, _mm256_mul_pd(mi, velocityX));
-            __m256d ahead = _mm256_sub_pd(_mm256_loadu_pd(x + i), tip);
-            ahead = _mm256_sub_pd(ahead, _mm256_mul_pd(period, _mm256_floor_pd(_mm256_mul_pd(ahead, invPeriod))));
-            const __m256d inMound = _mm256_and_pd(
-                _mm256_and_pd(_mm256_cmp_pd(yi, tipHeight, _CMP_GT_OQ), _mm256_cmp_pd(ahead, toeDistance, _CMP_LE_OQ)),
-                countArea);
-            areaLanes = _mm256_add_pd(areaLanes, _mm256_and_pd(inMound, mi));
-        }
-        alignas(32) double lane[4];
-        auto reduce = [&](__m256d v) {
-            _mm256_store_pd(lane, v);
-            return ((lane[0] + lane[1]) + lane[2]) + lane[3];
-        };
-        kinetic = reduce(kineticLanes);
-        rotational = reduce(rotationalLanes);
-        gravitational = reduce(gravitationalLanes);
-        momentumX = reduce(momentumLanes);
-        areaMass = reduce(areaLanes);
-#endif
-        for (; i < end; ++i) {
-            vx[i] += halfDt * fx[i] * im[i];
-            vy[i] += halfDt * fy[i] * im[i];
-            w[i] += halfDt * tq[i] * ii[i];
-            kinetic += 0.5 * m[i] * (vx[i] * vx[i] + vy[i] * vy[i]);
-            rotational += 0.5 * (w[i] * w[i]) * 0.5 * (m[i] * (r[i] * r[i]));
-            gravitational += m[i] * g * y[i];
-            momentumX += m[i] * vx[i];
-            if (plow && y[i] > tipY) {
-                double ahead = x[i] - tipX;
-                ahead -= L * std::floor(ahead * (1.0 / L));  // in [0, L)
-                if (ahead <= toe) areaMass += m[i];
-            }
-        }
-        sums.translationalKinetic = kinetic;
-        sums.rotationalKinetic = rotational;
-        sums.gravitational = gravitational;
-        sums.momentumX = momentumX;
-        sums.areaMass = areaMass;
-        sums.elastic += elastic;
-        sums.frictionalPower += frictional;
-        sums.maxOverlapFraction = maxOverlap;
-        sums.contacts += contacts;
+        // 5b. wallContacts
+        WallSums wallSums;
+        if (hasWall)
+            wallSums = spring ? wallContactsChunk<true>(wallArrays, wideLaw, law, begin, end)
+                              : wallContactsChunk<false>(wallArrays, wideLaw, law, begin, end);
+        chunkSums.wall[static_cast<size_t>(chunk)] = wallSums;
+        // 5c. kickAndSumBodies
+        chunkSums.bodies[static_cast<size_t>(chunk)] = kickAndSumBodies(kickArrays, begin, end);
     });
 }
 

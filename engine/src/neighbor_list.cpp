@@ -48,7 +48,7 @@ void World::Impl::rebuildIfNeeded() {
         return;
     }
     double maxDisplacement2 = 0;
-    for (const auto& sums : chunkSums) maxDisplacement2 = std::max(maxDisplacement2, sums.maxDisplacement2);
+    for (const auto& sums : chunkSums.drift) maxDisplacement2 = std::max(maxDisplacement2, sums.maxDisplacement2);
     const double grainShift = std::sqrt(maxDisplacement2);
     const double plowDx = state.plow.tipX - list.referencePlowX, plowDy = state.plow.tipY - list.referencePlowY;
     const double plowShift = state.plowDiskCount > 0 ? std::sqrt(plowDx * plowDx + plowDy * plowDy) : 0.0;
@@ -80,6 +80,9 @@ void World::Impl::sortGrains() {
         permute(*v);
     permute(state.grainId);
     if (!state.wallSpringStretch.empty()) permute(state.wallSpringStretch);
+    for (auto* v : {&wall.normalForce, &wall.tangentialForce, &wall.normalDamping, &wall.springPower,
+                    &wall.collisionalPower, &wall.frictionalPower})
+        if (v->size() == static_cast<size_t>(n)) permute(*v);
 
     // Carry spring histories over to the new indices: remember them by id, re-applied after the build.
     if (model.scene.material.tangentialModel == TangentialModel::spring && list.hasPairs && pendingHistory.empty()) {
@@ -203,9 +206,13 @@ void World::Impl::rebuild(bool allowSort) {
                 list.reverseRow[q] = i;
             }
     }
-    list.pairFx.assign(static_cast<size_t>(pairs), 0.0);
-    list.pairFy.assign(static_cast<size_t>(pairs), 0.0);
-    list.pairTangential.assign(static_cast<size_t>(pairs), 0.0);
+    // The per-pair forces of the old rows mean nothing for the new ones: zero until contactForces runs.
+    for (auto* v : {&pairForces.forceX, &pairForces.forceY, &pairForces.tangentialForce, &pairForces.normalX,
+                    &pairForces.normalY, &pairForces.normalDamping})
+        v->assign(static_cast<size_t>(pairs), 0.0);
+    if (!pairForces.springPower.empty()) pairForces.springPower.assign(static_cast<size_t>(pairs), 0.0);
+    pairRecording = PairRecording{};
+    lastStepRecorded = false;
 
     // Spring histories: from the previous rows (same order), or by id after a sort or a restore.
     if (spring) {
@@ -239,7 +246,7 @@ void World::Impl::rebuild(bool allowSort) {
     list.referenceY.assign(state.y.begin(), state.y.begin() + n);
     list.referencePlowX = state.plow.tipX;
     list.referencePlowY = state.plow.tipY;
-    for (auto& sums : chunkSums) sums.maxDisplacement2 = 0;
+    for (auto& sums : chunkSums.drift) sums.maxDisplacement2 = 0;
     ++list.builds;
     list.valid = true;
     list.hasPairs = true;

@@ -96,24 +96,55 @@ void World::Impl::refreshSurfaceProfile() {
     }
 }
 
+namespace {
+
+/// The step's totals over all chunks.
+struct StepTotals {
+    double elastic = 0, collisionalPower = 0, frictionalPower = 0, injectedPower = 0, maxOverlapFraction = 0;
+    double translationalKinetic = 0, rotationalKinetic = 0, gravitational = 0, momentumX = 0, areaMass = 0;
+    std::int64_t contacts = 0;
+};
+
+/// The one place the stages' per-chunk sums meet: each quantity summed over chunks in chunk order,
+/// a stage's chunk sum before the next stage's (pairs before the wall), so any thread count gives
+/// the same bits.
+StepTotals mergeChunkSums(const ChunkSums& chunks) {
+    StepTotals total;
+    double pairContacts = 0, wallContacts = 0, pairElastic = 0, wallElastic = 0;
+    for (const PairSums& s : chunks.pairs) {
+        pairElastic += s.elastic;
+        total.injectedPower += s.injectedPower;
+        total.maxOverlapFraction = std::max(total.maxOverlapFraction, s.maxOverlapFraction);
+        pairContacts += s.contacts;
+    }
+    for (const WallSums& s : chunks.wall) {
+        wallElastic += s.elastic;
+        total.maxOverlapFraction = std::max(total.maxOverlapFraction, s.maxOverlapFraction);
+        wallContacts += s.contacts;
+    }
+    for (const BodySums& s : chunks.bodies) {
+        total.translationalKinetic += s.translationalKinetic;
+        total.rotationalKinetic += s.rotationalKinetic;
+        total.gravitational += s.gravitational;
+        total.momentumX += s.momentumX;
+        total.areaMass += s.areaMass;
+    }
+    for (const DissipationSums& s : chunks.dissipation) {
+        total.collisionalPower += s.collisionalPower;
+        total.frictionalPower += s.frictionalPower;
+    }
+    total.elastic = pairElastic + wallElastic;
+    total.contacts = static_cast<std::int64_t>(pairContacts) + static_cast<std::int64_t>(wallContacts);
+    return total;
+}
+
+}  // namespace
+
 void World::Impl::measure(bool integrateLedger) {
     Observables o;
     o.time = state.time;
     o.step = state.step;
-    ChunkSums total;
-    for (const auto& sums : chunkSums) {
-        total.elastic += sums.elastic;
-        total.collisionalPower += sums.collisionalPower;
-        total.frictionalPower += sums.frictionalPower;
-        total.injectedPower += sums.injectedPower;
-        total.translationalKinetic += sums.translationalKinetic;
-        total.rotationalKinetic += sums.rotationalKinetic;
-        total.gravitational += sums.gravitational;
-        total.momentumX += sums.momentumX;
-        total.areaMass += sums.areaMass;
-        total.contacts += sums.contacts;
-        total.maxOverlapFraction = std::max(total.maxOverlapFraction, sums.maxOverlapFraction);
-    }
+    const StepTotals total = mergeChunkSums(chunkSums);
     o.translationalKinetic = total.translationalKinetic;
     o.rotationalKinetic = total.rotationalKinetic;
     o.gravitational = total.gravitational;
@@ -149,8 +180,8 @@ void World::Impl::measure(bool integrateLedger) {
             bool wetted = false;
             for (std::int32_t q = list.reverseStart[b]; q < list.reverseStart[b + 1]; ++q) {
                 const std::int32_t p = list.reversePair[q];
-                diskX -= list.pairFx[p];
-                diskY -= list.pairFy[p];
+                diskX -= pairForces.forceX[p];
+                diskY -= pairForces.forceY[p];
                 // Contact length counts grains on the front face within a tenth of a diameter of it,
                 // touching or not: the mound's extent, not the instantaneous force chains.
                 const std::int32_t i = list.reverseRow[q];

@@ -272,7 +272,7 @@ void World::restoreState(const State& state) {
     impl.pendingHistory = state.contactHistory;
     impl.state.contactHistory.clear();
     impl.deriveGrainConstants();
-    impl.chunkSums.assign(impl.chunkCount(), ChunkSums{});
+    impl.chunkSums.resize(impl.chunkCount());
     impl.list.valid = false;
     impl.list.hasPairs = false;
     auto& s = impl.state;

@@ -1,17 +1,21 @@
 // furrow — internals of World: the model, the state and the per-step scratch, and the stages.
 //
 // A step runs these stages in a fixed order (velocity Verlet, MODEL.md "Integration"):
-//   1. kickDrift      v(n+1/2) = v(n) + a(n) dt/2;  x(n+1) = x(n) + v(n+1/2) dt      (integrate.cpp)
-//   2. movePlow       imposed plow kinematics, blade disk positions                    (plow.cpp)
-//   3. rebuild        Verlet list from a cell grid when the skin is used up, sort      (neighbor_list.cpp)
-//   4. contactForces  pair forces at x(n+1) with the half-step velocities v(n+1/2)     (contacts.cpp)
-//   5. gatherKick     per-body force sums, v(n+1) = v(n+1/2) + a(n+1) dt/2, energies   (integrate.cpp)
-//   6. bookDissipation P_c, P_f of the forces F(n+1) with the full-step v(n+1)           (contacts.cpp)
-//   7. measure        lift, drag, plowed mass, ledger, blow-up guard                   (observables.cpp)
+//   1. kickDrift       v(n+1/2) = v(n) + a(n) dt/2;  x(n+1) = x(n) + v(n+1/2) dt     (integrate.cpp)
+//   2. movePlow        imposed plow kinematics, blade disk positions                   (plow.cpp)
+//   3. rebuildIfNeeded Verlet list from a cell grid when the skin is used up, sort      (neighbor_list.cpp)
+//   4. contactForces   the contact law (pair_law.h) on every listed pair at x(n+1), v(n+1/2) (contacts.cpp)
+//   5. gatherKick      three stages fused per chunk (integrate.cpp):
+//        gatherPairForces  per-body sums of the pair forces, gravity
+//        wallContacts      the flat wall's contacts (the same law, 1/r_j = 0), added to the body forces
+//        kickAndSumBodies  v(n+1) = v(n+1/2) + a(n+1) dt/2, fused with the body sums (energies, M)
+//   6. bookDissipation P_c, P_f of the forces F(n+1) with the full-step v(n+1)            (contacts.cpp)
+//   7. measure         merges the stages' sums; lift, drag, plowed mass, ledger, guard    (observables.cpp)
 // Damping and slip in the force use the half-step velocity v(n+1/2). The two half kicks around
 // t(n+1) change the kinetic energy by exactly F(n+1) . v(n+1) dt, so the ledger books the dissipated
 // powers with the full-step velocity and integrates them (and P_i) with the trapezoidal rule; what
 // is left over is the O(dt^2), bounded mismatch of the elastic energy, not a drift.
+// Who writes and who reads each buffer is said above its declaration below.
 #pragma once
 
 #include <cstdint>
@@ -25,50 +29,118 @@ namespace furrow {
 /// Grains per chunk of every parallel loop. Fixed, so chunk sums do not depend on the thread count.
 inline constexpr int kChunkSize = 256;
 
-/// Per-chunk partial sums, merged in chunk order. Padded to its own cache lines.
-struct alignas(64) ChunkSums {
-    double elastic = 0;
-    double collisionalPower = 0;
-    double frictionalPower = 0;
-    double injectedPower = 0;
-    double maxOverlapFraction = 0;
-    double translationalKinetic = 0;
-    double rotationalKinetic = 0;
-    double gravitational = 0;
-    double momentumX = 0;
-    double areaMass = 0;
-    double maxDisplacement2 = 0;
-    std::int64_t contacts = 0;
+// ---------------------------------------------------------------------------------------------
+// Per-chunk sums. Each stage owns one struct: it overwrites its chunk's entry (no stage adds to
+// another's), and measure() merges them in one place, in chunk order (observables.cpp, mergeChunkSums).
+// Each is padded to its own cache lines so neighbouring chunks do not share one.
+
+/// Written by kickDrift; read by rebuildIfNeeded (reset by rebuild).
+struct alignas(64) DriftSums {
+    double maxDisplacement2 = 0;  ///< largest squared displacement since the list's build (unit: d²)
 };
 
-/// Half Verlet list in compressed rows: grain i's partners j > i are partner[start[i] .. start[i+1]).
-/// Non-grain bodies (floor, plow) have indices above every grain, so each grain–body pair is in the
-/// grain's row. reversePair lists, for every body, the pairs in which it is the partner, in pair order:
-/// the j-side forces are gathered from there, so no two threads write one body.
+/// Written by contactForces; read by measure.
+struct alignas(64) PairSums {
+    double elastic = 0;             ///< ½ k_n delta² + ½ k_t xi² over the chunk's pairs (unit: m̄ g d)
+    double injectedPower = 0;       ///< plow force on the grains times the blade's velocity (unit: m̄ g sqrt(g d))
+    double maxOverlapFraction = 0;  ///< delta over the smaller radius (plow: see contacts.cpp)
+    double contacts = 0;            ///< pairs in contact (a double: summed in lanes like the rest)
+};
+
+/// Written by wallContacts; read by measure. Zero without a flat wall.
+struct alignas(64) WallSums {
+    double elastic = 0;             ///< (unit: m̄ g d)
+    double maxOverlapFraction = 0;  ///< delta / r_i
+    double contacts = 0;
+};
+
+/// Written by kickAndSumBodies (the second half kick fused with these sums) or sumBodyEnergies; read by measure.
+struct alignas(64) BodySums {
+    double translationalKinetic = 0;  ///< (unit: m̄ g d)
+    double rotationalKinetic = 0;     ///< (unit: m̄ g d)
+    double gravitational = 0;         ///< (unit: m̄ g d)
+    double momentumX = 0;             ///< sum m v_x (unit: m̄ sqrt(g d))
+    double areaMass = 0;              ///< area method's plowed mass (unit: m̄)
+};
+
+/// Written by bookDissipation (pairs, then the chunk's wall contacts); read by measure.
+struct alignas(64) DissipationSums {
+    double collisionalPower = 0;  ///< P_c (unit: m̄ g sqrt(g d))
+    double frictionalPower = 0;   ///< P_f (unit: m̄ g sqrt(g d))
+};
+
+/// The stages' per-chunk sums, one vector per stage, each of chunkCount() entries.
+struct ChunkSums {
+    std::vector<DriftSums> drift;
+    std::vector<PairSums> pairs;
+    std::vector<WallSums> wall;
+    std::vector<BodySums> bodies;
+    std::vector<DissipationSums> dissipation;
+    void resize(int chunks) {
+        const size_t n = static_cast<size_t>(chunks);
+        drift.assign(n, {});
+        pairs.assign(n, {});
+        wall.assign(n, {});
+        bodies.assign(n, {});
+        dissipation.assign(n, {});
+    }
+};
+
+// ---------------------------------------------------------------------------------------------
+/// The pair list's topology: a half Verlet list in compressed rows. Grain i's partners j > i are
+/// partner[start[i] .. start[i+1]). Non-grain bodies (floor, plow) have indices above every grain, so
+/// each grain–body pair is in the grain's row. reversePair lists, for every body, the pairs in which it
+/// is the partner, in pair order: the j-side forces are gathered from there, so no two threads write
+/// one body. Written by rebuild (neighbor_list.cpp); read by every pair stage.
 struct NeighborList {
     std::vector<std::int32_t> start;
     std::vector<std::int32_t> partner;
-    std::vector<std::int32_t> row;          ///< the row's grain i of each pair (the kernel runs over pairs)
+    std::vector<std::int32_t> row;          ///< the row's grain i of each pair (the kernels run over pairs)
     std::vector<std::int32_t> reverseStart;
     std::vector<std::int32_t> reversePair;
     std::vector<std::int32_t> reverseRow;   ///< the row's grain of each reversePair entry
-    std::vector<double> pairFx, pairFy, pairTangential;  ///< force on i (the row's grain), F_t along t
-    std::vector<double> springStretch;                   ///< per pair, spring model only
-    std::vector<double> pairCollisionalPower, pairFrictionalPower;  ///< per pair, when recording
-    /// For the energy ledger: the contact normal and the dissipative part of the normal force,
-    /// F_n - k_n delta. bookDissipation() multiplies it and F_t by the full-step velocities.
-    std::vector<double> pairNormalX, pairNormalY, pairNormalDamping;
-    std::vector<double> pairSpringPower;  ///< spring model, when recording: d/dt of ½ k_t xi² per pair
+    /// Spring model: the tangential history xi of each pair (unit: d). State, not scratch: written by
+    /// contactForces when it advances, carried over to the new rows by rebuild, saved by captureState.
+    std::vector<double> springStretch;
     std::vector<double> referenceX, referenceY;           ///< grain positions at the last build
     double referencePlowX = 0, referencePlowY = 0;
     std::int64_t builds = 0;
     bool valid = false;     ///< rows are up to date (else the next step rebuilds)
     bool hasPairs = false;  ///< rows (and spring stretches) refer to the current body order
 
-    // Cell grid and per-chunk build buffers, reused.
+    // Cell grid and per-chunk build buffers, reused (rebuild's scratch).
     std::vector<std::int32_t> cellStart, cellBody, bodyCell;
     std::vector<std::vector<std::int32_t>> chunkPartners;
     std::vector<std::int32_t> rowCount, fill;
+};
+
+/// Per-pair results of the contact law at this step, one entry per listed pair (same index as
+/// NeighborList::partner). Written by contactForces (sized there). Read by: gatherKick (force,
+/// tangentialForce), bookDissipation (normal, normalDamping, tangentialForce, springPower),
+/// measure (force, for the plow's lift and drag), forEachContact (force, normalDamping).
+struct PairForces {
+    std::vector<double> forceX, forceY;   ///< force on the row's grain i (unit: m̄ g)
+    std::vector<double> tangentialForce;  ///< F_t along t (unit: m̄ g)
+    std::vector<double> normalX, normalY; ///< unit normal from j to i (0 where not in contact)
+    std::vector<double> normalDamping;    ///< F_n - k_n delta (unit: m̄ g)
+    std::vector<double> springPower;      ///< spring model: d/dt of ½ k_t xi² over the step (unit: m̄ g sqrt(g d))
+};
+
+/// Per-pair dissipated powers, only while recording. Written by bookDissipation; read by forEachContact.
+struct PairRecording {
+    std::vector<double> collisionalPower, frictionalPower;  ///< (unit: m̄ g sqrt(g d))
+};
+
+/// The flat wall's contact with each grain (index: grain; zeros where a grain does not touch it).
+/// Written by wallContacts (integrate.cpp), sized with the grains and permuted by sortGrains.
+/// Read by bookDissipation (normalDamping, tangentialForce, springPower) and forEachContact (all).
+/// Empty without a flat wall.
+struct WallContacts {
+    std::vector<double> normalForce, tangentialForce;  ///< F_n and F_t, t = (-1, 0) (unit: m̄ g)
+    std::vector<double> normalDamping;                 ///< F_n - k_n delta (unit: m̄ g)
+    std::vector<double> springPower;                   ///< spring model: d/dt of ½ k_t xi² (unit: m̄ g sqrt(g d))
+    /// Only while recording; written by bookDissipation.
+    std::vector<double> collisionalPower, frictionalPower;
 };
 
 struct World::Impl {
@@ -81,17 +153,14 @@ struct World::Impl {
     // Per-grain constants derived from the radius (permuted with the grains by the sort).
     std::vector<double> mass, invMass, invInertia;
     std::vector<double> invRadius;  ///< every body, refreshed at each list build
-    std::vector<ChunkSums> chunkSums;
+    ChunkSums chunkSums;
+    PairForces pairForces;
+    PairRecording pairRecording;
+    WallContacts wall;
     std::vector<ContactHistory> pendingHistory;  ///< from restoreState, applied at the next rebuild
     bool recordContacts = false;
-    bool lastStepRecorded = false;  ///< the per-contact powers in the list are from the last step
+    bool lastStepRecorded = false;  ///< pairRecording and wall powers are from the last step
     std::vector<double> profileTop, profileScratch;  ///< surface-profile buffers, reused
-    /// Flat-wall contact of each grain at the last step, when recording: normal and tangential force, powers.
-    std::vector<double> wallNormalForce, wallTangentialForce, wallCollisionalPower, wallFrictionalPower;
-    /// Flat-wall contact of each grain: F_n - k_n delta and F_t, for the ledger (0: no contact).
-    std::vector<double> wallNormalDamping, wallTangentialDamping;
-    std::vector<double> wallSpringPower;  ///< spring model, when recording: d/dt of the wall spring's energy
-
 
     explicit Impl(const SceneParams& scene);
 
@@ -105,9 +174,16 @@ struct World::Impl {
     void rebuildIfNeeded();
     void rebuild(bool allowSort = true);
     void sortGrains();
+    /// The contact law on every listed pair: writes pairForces, chunkSums.pairs and (advancing) the
+    /// spring histories.
     void contactForces(bool advanceHistory = true);
-    void bookDissipation();  ///< P_c and P_f with the full-step velocities v(n+1) (after the kick)
-    void sumBodyEnergies();  ///< kinetic and potential energies of the state as it is (no kick)
+    /// P_c and P_f with the full-step velocities v(n+1) (after the kick): writes chunkSums.dissipation,
+    /// and pairRecording and the wall's powers while recording.
+    void bookDissipation();
+    /// Kinetic and potential energies of the state as it is (no kick): writes chunkSums.bodies.
+    void sumBodyEnergies();
+    /// Stages 5a-c, fused per chunk: writes the body forces, wall, chunkSums.wall and chunkSums.bodies,
+    /// and the velocities (when kick). advanceHistory: the wall's springs advance.
     void gatherKick(bool kick);
     void measure(bool integrateLedger);
     void computeForces();  ///< forces at the current state with no kick (after preparation)

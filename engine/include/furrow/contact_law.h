@@ -1,4 +1,5 @@
 // furrow — the contact law's pair constants and its analytic two-body solution.
+// The law itself (forces, energies, powers) is engine/src/pair_law.h; this is its public, analytic side.
 //
 // Normal force (paper Eq. 1): F_n = 2 (k r / R) delta + (eta R / (2 r)) d(delta)/dt, clipped at F_n >= 0,
 // with R = 1/2 the mean radius and 1/r = 1/r_i + 1/r_j (a wall or a frozen grain counts with its own radius;
@@ -13,10 +14,11 @@ namespace furrow {
 inline constexpr double kMeanRadius = 0.5;
 
 /// Spring constant of a pair, 2 k r / R (unit: m̄ g / d). reducedRadius is r (unit: d).
-inline double normalStiffness(double k, double reducedRadius) { return 2.0 * k * reducedRadius / kMeanRadius; }
+/// The law's own expression (engine/src/pair_law.h), evaluated for one pair.
+double normalStiffness(double k, double reducedRadius);
 
-/// Dashpot constant of a pair, eta R / (2 r) (unit: m̄ sqrt(g / d)).
-inline double normalDamping(double eta, double reducedRadius) { return eta * kMeanRadius / (2.0 * reducedRadius); }
+/// Dashpot constant of a pair, eta R / (2 r) (unit: m̄ sqrt(g / d)); the law's own expression.
+double normalDamping(double eta, double reducedRadius);
 
 /// Collision time of two mean disks, tau = pi sqrt(m̄ / (2 k)) (unit: sqrt(d / g)).
 double collisionTime(double k);
