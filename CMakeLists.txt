@@ -46,6 +46,12 @@ target_include_directories(furrow_engine PUBLIC engine/include PRIVATE engine/sr
 target_compile_options(furrow_engine PRIVATE ${FURROW_ARCH_FLAGS})
 target_link_libraries(furrow_engine PUBLIC Threads::Threads PRIVATE furrow_warnings)
 
+# The analysis of a run's time series (steady window, block errors, spectra, fits): numbers in,
+# numbers out, no files and no GL, shared by summary.json, the app's plots and sweeps.
+add_library(furrow_analysis analysis/src/spectrum.cpp analysis/src/statistics.cpp)
+target_include_directories(furrow_analysis PUBLIC analysis/include)
+target_link_libraries(furrow_analysis PRIVATE furrow_warnings)
+
 # File formats beside the engine: bed files, scene files (toml++, header-only), outputs, headless runs.
 # The default scene, version and commit are embedded at configure time (binaries run from any folder).
 find_path(FURROW_TOMLPP_INCLUDE toml++/toml.h REQUIRED)
@@ -58,11 +64,12 @@ if(NOT FURROW_GIT_COMMIT)
 endif()
 configure_file(io/build_info.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp @ONLY)
 add_library(furrow_io io/bed_file.cpp io/field_output.cpp)
-target_sources(furrow_io PRIVATE io/scene_file.cpp io/outputs.cpp io/run.cpp
+target_sources(furrow_io PRIVATE io/scene_file.cpp io/outputs.cpp io/timeseries.cpp io/json_text.cpp
+               io/command.cpp io/bed.cpp io/scene_info.cpp io/field_recorder.cpp io/summary.cpp io/run.cpp
                ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp)
 target_include_directories(furrow_io PUBLIC io)
 target_include_directories(furrow_io SYSTEM PRIVATE ${FURROW_TOMLPP_INCLUDE})
-target_link_libraries(furrow_io PUBLIC furrow_engine PRIVATE furrow_warnings)
+target_link_libraries(furrow_io PUBLIC furrow_engine furrow_analysis PRIVATE furrow_warnings)
 
 if(FURROW_BUILD_HEADLESS)
   find_package(CLI11 CONFIG REQUIRED)

@@ -18,8 +18,11 @@
 
 #include <CLI/CLI.hpp>
 
+#include "bed.h"
 #include "build_info.h"
+#include "command.h"
 #include "run.h"
+#include "scene_info.h"
 #include "scene_file.h"
 #ifdef FURROW_HAVE_RENDER
 #include "render_command.h"  // furrow render (app/headless/)

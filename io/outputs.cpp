@@ -1,4 +1,4 @@
-// furrow — run outputs: time-series columns, statistics, spectra, VTK snapshots, atomic writes.
+// furrow — run outputs: time-series columns, VTK snapshots, atomic writes.
 #include "outputs.h"
 
 #include <algorithm>
@@ -6,7 +6,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <numbers>
 #include <sstream>
 #include <stdexcept>
 
@@ -87,157 +86,6 @@ void writeFileAtomic(const std::string& path, const std::string& content) {
     ::close(fd);
     if (std::rename(partial.c_str(), path.c_str()) != 0)
         throw std::runtime_error("cannot rename " + partial + " to " + path + ": " + std::strerror(errno));
-}
-
-void fft(std::vector<std::complex<double>>& data, bool inverse) {
-    const size_t n = data.size();
-    if (n < 2) return;
-    if ((n & (n - 1)) != 0) throw std::invalid_argument("fft: size must be a power of two");
-    // Bit-reversal permutation, then iterative Cooley–Tukey butterflies.
-    for (size_t i = 1, j = 0; i < n; ++i) {
-        size_t bit = n >> 1;
-        for (; j & bit; bit >>= 1) j ^= bit;
-        j ^= bit;
-        if (i < j) std::swap(data[i], data[j]);
-    }
-    for (size_t width = 2; width <= n; width <<= 1) {
-        const double angle = (inverse ? 2 : -2) * std::numbers::pi / static_cast<double>(width);
-        for (size_t start = 0; start < n; start += width)
-            for (size_t k = 0; k < width / 2; ++k) {
-                // Twiddle computed directly (not by repeated multiplication) to keep the error at O(eps).
-                const std::complex<double> w(std::cos(angle * static_cast<double>(k)), std::sin(angle * static_cast<double>(k)));
-                const auto a = data[start + k];
-                const auto b = data[start + k + width / 2] * w;
-                data[start + k] = a + b;
-                data[start + k + width / 2] = a - b;
-            }
-    }
-}
-
-PowerSpectrum powerSpectrum(const std::vector<double>& signal, double sampleSpacing) {
-    PowerSpectrum result;
-    if (signal.size() < 16 || !(sampleSpacing > 0)) return result;
-    // Segments of the largest power of two not above a quarter of the series (at least 16 samples),
-    // so that several segments are averaged.
-    size_t length = 16;
-    while (length * 2 <= std::max<size_t>(16, signal.size() / 4)) length *= 2;
-    if (length > signal.size()) length = signal.size() & ~size_t{15};
-    while ((length & (length - 1)) != 0) length &= length - 1;
-    const size_t hop = length / 2;
-    std::vector<double> window(length);
-    double windowPower = 0;
-    for (size_t i = 0; i < length; ++i) {
-        window[i] = 0.5 - 0.5 * std::cos(2 * std::numbers::pi * static_cast<double>(i) / static_cast<double>(length));
-        windowPower += window[i] * window[i];
-    }
-    const size_t bins = length / 2 + 1;
-    result.power.assign(bins, 0.0);
-    std::vector<std::complex<double>> buffer(length);
-    for (size_t start = 0; start + length <= signal.size(); start += hop) {
-        double mean = 0;
-        for (size_t i = 0; i < length; ++i) mean += signal[start + i];
-        mean /= static_cast<double>(length);
-        for (size_t i = 0; i < length; ++i) buffer[i] = (signal[start + i] - mean) * window[i];
-        fft(buffer);
-        for (size_t k = 0; k < bins; ++k) {
-            // One-sided PSD: |X_k|² dt / sum(w²), doubled except at DC and Nyquist.
-            const double scale = (k == 0 || k == length / 2) ? 1.0 : 2.0;
-            result.power[k] += scale * std::norm(buffer[k]) * sampleSpacing / windowPower;
-        }
-        ++result.segments;
-    }
-    for (auto& p : result.power) p /= std::max(1, result.segments);
-    result.frequency.resize(bins);
-    for (size_t k = 0; k < bins; ++k) result.frequency[k] = static_cast<double>(k) / (static_cast<double>(length) * sampleSpacing);
-    result.segmentLength = static_cast<int>(length);
-    return result;
-}
-
-double spectralSlope(const PowerSpectrum& spectrum) {
-    // Average log P in log-spaced frequency bins first, so the many high-frequency points do not dominate.
-    if (spectrum.frequency.size() < 4) return 0.0;
-    const double f0 = spectrum.frequency[1];
-    std::vector<double> sumLogP, sumLogF;
-    std::vector<int> count;
-    for (size_t k = 1; k < spectrum.frequency.size(); ++k) {
-        if (!(spectrum.power[k] > 0)) continue;
-        const auto bin = static_cast<size_t>(std::floor(10.0 * std::log10(spectrum.frequency[k] / f0)));
-        if (bin >= count.size()) {
-            count.resize(bin + 1, 0);
-            sumLogP.resize(bin + 1, 0.0);
-            sumLogF.resize(bin + 1, 0.0);
-        }
-        sumLogP[bin] += std::log10(spectrum.power[k]);
-        sumLogF[bin] += std::log10(spectrum.frequency[k]);
-        ++count[bin];
-    }
-    double sx = 0, sy = 0, sxx = 0, sxy = 0;
-    int n = 0;
-    for (size_t b = 0; b < count.size(); ++b) {
-        if (count[b] == 0) continue;
-        const double x = sumLogF[b] / count[b], y = sumLogP[b] / count[b];
-        sx += x;
-        sy += y;
-        sxx += x * x;
-        sxy += x * y;
-        ++n;
-    }
-    if (n < 3) return 0.0;
-    const double denominator = n * sxx - sx * sx;
-    return denominator != 0 ? (n * sxy - sx * sy) / denominator : 0.0;
-}
-
-BlockAverage blockAverage(const std::vector<double>& values, int blocks) {
-    BlockAverage result;
-    result.samples = static_cast<std::int64_t>(values.size());
-    if (values.empty()) return result;
-    double sum = 0;
-    for (double v : values) sum += v;
-    result.mean = sum / static_cast<double>(values.size());
-    blocks = std::min<int>(blocks, static_cast<int>(values.size()));
-    if (blocks < 2) return result;
-    const size_t size = values.size() / static_cast<size_t>(blocks);
-    std::vector<double> means(static_cast<size_t>(blocks), 0.0);
-    for (int b = 0; b < blocks; ++b) {
-        for (size_t i = 0; i < size; ++i) means[b] += values[b * size + i];
-        means[b] /= static_cast<double>(size);
-    }
-    double grand = 0;
-    for (double m : means) grand += m;
-    grand /= blocks;
-    double variance = 0;
-    for (double m : means) variance += (m - grand) * (m - grand);
-    variance /= blocks - 1;
-    result.error = std::sqrt(variance / blocks);
-    result.blocks = blocks;
-    return result;
-}
-
-size_t mserTruncation(const std::vector<double>& values) {
-    // MSER-5 (White 1997): batch means of 5, choose d minimising sum_{i>=d}(x_i - mean_d)² / (n - d)².
-    const size_t batches = values.size() / 5;
-    if (batches < 10) return 0;
-    std::vector<double> means(batches, 0.0);
-    for (size_t b = 0; b < batches; ++b) {
-        for (size_t i = 0; i < 5; ++i) means[b] += values[5 * b + i];
-        means[b] /= 5.0;
-    }
-    // Suffix sums give each candidate's variance in O(1).
-    double sum = 0, sumSquares = 0, best = 1e300;
-    size_t bestStart = 0;
-    std::vector<double> statistic(batches, 0.0);
-    for (size_t d = batches; d-- > 0;) {
-        sum += means[d];
-        sumSquares += means[d] * means[d];
-        const double n = static_cast<double>(batches - d);
-        statistic[d] = std::max(0.0, sumSquares - sum * sum / n) / (n * n);
-    }
-    for (size_t d = 0; d <= batches / 2; ++d)
-        if (statistic[d] < best) {
-            best = statistic[d];
-            bestStart = d;
-        }
-    return 5 * bestStart;
 }
 
 std::vector<std::int32_t> contactCounts(const State& state, double length, bool flatWall) {

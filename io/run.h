@@ -1,4 +1,4 @@
-// furrow — headless commands: run a scene and write its outputs, describe a scene, prepare a bed.
+// furrow — the run driver: run a scene (or resume a run) and write its run folder.
 //
 // A run folder holds
 //   scene.toml        the scene as it was run (every parameter written out)
@@ -18,28 +18,12 @@
 #include <csignal>
 #include <cstdint>
 #include <functional>
-#include <stdexcept>
 #include <string>
 
+#include "command.h"
 #include "scene_file.h"
 
 namespace furrow {
-
-/// An error that ends a command with a given exit code and a one-line reason.
-class CommandError : public std::runtime_error {
-public:
-    CommandError(int exitCode, const std::string& message) : std::runtime_error(message), code(exitCode) {}
-    int code;
-};
-
-/// Exit codes of the furrow command line.
-namespace exitcode {
-inline constexpr int success = 0;
-inline constexpr int badInput = 1;     ///< scene file, options, output folder refused
-inline constexpr int blowUp = 2;       ///< the integration blew up (BlowUpError)
-inline constexpr int ioFailure = 3;    ///< an output could not be written, a state file could not be read
-inline constexpr int interrupted = 130;  ///< SIGINT/SIGTERM: checkpoint written, resumable
-}  // namespace exitcode
 
 /// Hooks for outputs written by other modules (the coarse-grained fields). Called from the run loop.
 struct RunHooks {
@@ -71,18 +55,7 @@ struct RunResult {
 /// Runs a scene (or resumes the run in options.outDir, whose scene.toml is then used).
 /// Throws CommandError with the exit code and reason.
 RunResult runScene(const Scene& scene, const RunOptions& options);
-/// The scene's [bed] file, checked against the scene (grain count, floor, width; no plow). Throws
-/// CommandError naming the file and the fix.
-State loadBed(const Scene& scene);
 /// Loads OUTDIR/scene.toml for a resume.
 Scene resumeScene(const std::string& outDir);
-
-/// What a scene implies before running it (grain count, tau, damping, restitution ranges, dt margins,
-/// run length and an estimated wall time, from timing 200 steps of the scene if calibrate).
-std::string describeScene(const Scene& scene, int threads, bool calibrate = true);
-
-/// Prepares the scene's bed and saves it with saveState; refuses an existing file unless force.
-void prepareBedFile(const Scene& scene, const std::string& path, bool force, bool quiet, bool allowUnstable,
-                    int threads, const volatile std::sig_atomic_t* stopRequested);
 
 }  // namespace furrow

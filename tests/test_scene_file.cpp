@@ -10,6 +10,8 @@
 #include <sstream>
 
 #include "build_info.h"
+#include "furrow/analysis/spectrum.h"
+#include "furrow/analysis/statistics.h"
 #include "outputs.h"
 #include "scene_file.h"
 

@@ -25,12 +25,12 @@
 #include <stb_image_write.h>
 
 #include "analysis.h"
+#include "bed.h"
 #include "build_info.h"
-#include "outputs.h"
+#include "furrow/analysis/spectrum.h"
 #include "plot.h"
 #include "recording.h"
 #include "renderer.h"
-#include "run.h"
 #include "sim_worker.h"
 
 namespace furrow::gui {

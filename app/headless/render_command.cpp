@@ -15,7 +15,7 @@
 
 #include "bed_file.h"
 #include "frame_worker.h"
-#include "run.h"
+#include "command.h"
 #include "scene_file.h"
 #include "snapshot.h"
 
@@ -86,8 +86,6 @@ bool renderCommandSelected(const RenderCommandOptions& options) { return options
 
 namespace {
 
-CommandError badInput(const std::string& message) { return CommandError(exitcode::badInput, "render: " + message); }
-
 /// "A,B" or "A,B,C" as numbers; false if malformed.
 bool parseNumbers(const std::string& text, std::vector<double>& out, size_t count) {
     out.clear();
@@ -110,11 +108,11 @@ void parseSize(const std::string& text, int& width, int& height) {
     static const std::regex pattern(R"(^([0-9]{1,5})[xX]([0-9]{1,5})$)");
     std::smatch m;
     if (!std::regex_match(text, m, pattern))
-        throw badInput("--size '" + text + "' is not WIDTHxHEIGHT (e.g. 1280x720)");
+        throw badInput("render: --size '" + text + "' is not WIDTHxHEIGHT (e.g. 1280x720)");
     width = std::stoi(m[1]);
     height = std::stoi(m[2]);
     if (width < 16 || height < 16 || width > 8192 || height > 8192)
-        throw badInput("--size " + text + ": each side must be between 16 and 8192 pixels");
+        throw badInput("render: --size " + text + ": each side must be between 16 and 8192 pixels");
 }
 
 /// Creates the folder and proves it writable with a probe file.
@@ -133,21 +131,16 @@ void prepareFolder(const fs::path& folder) {
     fs::remove(probe, ec);
 }
 
-struct Progress {
-    bool enabled;
-    bool terminal = ::isatty(STDERR_FILENO) != 0;
-    std::chrono::steady_clock::time_point last = std::chrono::steady_clock::now();
+/// The render's progress line: frames, sim time, steps/s, drawing time.
+struct RenderProgress {
+    ProgressLine line;
     void update(int frame, long long frames, double time, long long step, double stepsPerSecond, const headless::FrameTimes& t,
                 bool force = false) {
-        if (!enabled) return;
-        const auto now = std::chrono::steady_clock::now();
-        if (!force && std::chrono::duration<double>(now - last).count() < (terminal ? 0.5 : 10.0)) return;
-        last = now;
-        char line[200];
-        std::snprintf(line, sizeof line, "frame %d / %lld  t = %.2f  step %lld  %.3g steps/s  drawing %.1f ms/frame", frame, frames,
+        if (!line.due(force)) return;
+        char text[200];
+        std::snprintf(text, sizeof text, "frame %d / %lld  t = %.2f  step %lld  %.3g steps/s  drawing %.1f ms/frame", frame, frames,
                       time, step, stepsPerSecond, t.frames ? 1e3 * t.drawing / t.frames : 0.0);
-        std::fprintf(stderr, terminal ? "\r%-100s" : "%s\n", line);
-        std::fflush(stderr);
+        line.show(text);
     }
 };
 
@@ -160,7 +153,7 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
     const double aspect = static_cast<double>(width) / height;
     render::SnapshotSettings look;
     if (!render::parseGrainColoring(o.colorBy, look.coloring))
-        throw badInput("--color-by '" + o.colorBy + "': use one of " + render::grainColoringNames());
+        throw badInput("render: --color-by '" + o.colorBy + "': use one of " + render::grainColoringNames());
     std::vector<std::pair<render::FieldKind, std::string>> fieldList;  // the fields after the first, with their names
     {
         std::stringstream names(o.field);
@@ -168,47 +161,47 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
         bool first = true;
         while (std::getline(names, name, ',')) {
             render::FieldKind kind;
-            if (!render::parseFieldKind(name, kind)) throw badInput("--field '" + name + "': use one of " + render::fieldKindNames());
+            if (!render::parseFieldKind(name, kind)) throw badInput("render: --field '" + name + "': use one of " + render::fieldKindNames());
             if (first) look.field = kind;
             else fieldList.emplace_back(kind, name);
             first = false;
         }
     }
-    if (o.log && o.linear) throw badInput("give --log or --linear, not both");
+    if (o.log && o.linear) throw badInput("render: give --log or --linear, not both");
     if (o.log || o.linear) look.fieldLog = o.log;
     look.streamlines = o.streamlines;
     look.streamlineSeeds = o.seeds;
     if (!o.colormap.empty()) {
         render::ColorMap map;
-        if (!render::parseColorMap(o.colormap, map)) throw badInput("--colormap '" + o.colormap + "': use viridis, magma, inferno, plasma or coolwarm");
+        if (!render::parseColorMap(o.colormap, map)) throw badInput("render: --colormap '" + o.colormap + "': use viridis, magma, inferno, plasma or coolwarm");
         if (look.field != render::FieldKind::none) look.fieldMap = map;
         else look.grainMap = map;
     }
     std::vector<double> numbers;
     if (!o.fieldRange.empty()) {
-        if (!parseNumbers(o.fieldRange, numbers, 2) || !(numbers[1] > numbers[0])) throw badInput("--range '" + o.fieldRange + "': give LOW,HIGH with LOW < HIGH");
+        if (!parseNumbers(o.fieldRange, numbers, 2) || !(numbers[1] > numbers[0])) throw badInput("render: --range '" + o.fieldRange + "': give LOW,HIGH with LOW < HIGH");
         look.fieldLow = numbers[0];
         look.fieldHigh = numbers[1];
     }
     if (!o.grainRange.empty()) {
-        if (!parseNumbers(o.grainRange, numbers, 2) || !(numbers[1] > numbers[0])) throw badInput("--grain-range '" + o.grainRange + "': give LOW,HIGH with LOW < HIGH");
+        if (!parseNumbers(o.grainRange, numbers, 2) || !(numbers[1] > numbers[0])) throw badInput("render: --grain-range '" + o.grainRange + "': give LOW,HIGH with LOW < HIGH");
         look.grainLow = numbers[0];
         look.grainHigh = numbers[1];
     }
     std::optional<render::Camera> fixedCamera;
     if (!o.camera.empty()) {
-        if (!parseNumbers(o.camera, numbers, 3) || !(numbers[2] > 0)) throw badInput("--camera '" + o.camera + "': give X,Y,WIDTH with WIDTH > 0");
+        if (!parseNumbers(o.camera, numbers, 3) || !(numbers[2] > 0)) throw badInput("render: --camera '" + o.camera + "': give X,Y,WIDTH with WIDTH > 0");
         fixedCamera = render::Camera{numbers[0], numbers[1], numbers[2]};
     }
     double panX = 0, panY = 0;
     if (!o.pan.empty()) {
-        if (!parseNumbers(o.pan, numbers, 2)) throw badInput("--pan '" + o.pan + "': give DX,DY");
+        if (!parseNumbers(o.pan, numbers, 2)) throw badInput("render: --pan '" + o.pan + "': give DX,DY");
         panX = numbers[0];
         panY = numbers[1];
     }
-    if (o.noPng && o.movie.empty()) throw badInput("--no-png without --movie would write nothing");
-    if (o.every > 0 && o.fps > 0) throw badInput("give --every or --fps, not both");
-    if (o.frames > 0 && o.duration > 0) throw badInput("give --frames or --duration, not both");
+    if (o.noPng && o.movie.empty()) throw badInput("render: --no-png without --movie would write nothing");
+    if (o.every > 0 && o.fps > 0) throw badInput("render: give --every or --fps, not both");
+    if (o.frames > 0 && o.duration > 0) throw badInput("render: give --frames or --duration, not both");
 
     headless::FrameWorkerSettings output;
     output.width = width;
@@ -217,9 +210,10 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
     if (!o.movie.empty()) {
         output.ffmpeg = headless::findFfmpeg(o.ffmpeg);
         if (output.ffmpeg.empty())
-            throw badInput(o.ffmpeg.empty() ? "--movie needs ffmpeg, which is not on PATH (apt-get install ffmpeg, or give --ffmpeg PATH)"
-                                            : "--ffmpeg " + o.ffmpeg + " is not an executable file");
-        if (width % 2 || height % 2) throw badInput("--movie needs an even width and height (H.264 yuv420p), not " + o.size);
+            throw badInput(std::string("render: ") +
+                           (o.ffmpeg.empty() ? "--movie needs ffmpeg, which is not on PATH (apt-get install ffmpeg, or give --ffmpeg PATH)"
+                                             : "--ffmpeg " + o.ffmpeg + " is not an executable file"));
+        if (width % 2 || height % 2) throw badInput("render: --movie needs an even width and height (H.264 yuv420p), not " + o.size);
     }
 
     Scene scene;
@@ -269,7 +263,7 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
                 throw CommandError(exitcode::ioFailure, std::string("render: ") + error.what());
             }
             if (scene.params.grains.explicitGrains.empty() && saved.grainCount != scene.params.grains.count)
-                throw badInput(statePath + " has " + std::to_string(saved.grainCount) + " grains, the scene's grains.count is " +
+                throw badInput("render: " + statePath + " has " + std::to_string(saved.grainCount) + " grains, the scene's grains.count is " +
                                std::to_string(scene.params.grains.count));
             world.restoreState(saved);
             if (saved.plowDiskCount == 0) world.placePlow();
@@ -307,11 +301,11 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
     const bool needFields = look.field != render::FieldKind::none || !fieldList.empty() || look.streamlines;
     std::unique_ptr<CoarseGrainer> grainer;
     if (needFields) {
-        if (!state.plowDiskCount) throw badInput("--field and --streamlines need a scene with a plow (they are plow-frame averages)");
+        if (!state.plowDiskCount) throw badInput("render: --field and --streamlines need a scene with a plow (they are plow-frame averages)");
         try {
             grainer = std::make_unique<CoarseGrainer>(render::fieldGridFor(world, cameraNow(), aspect, o.cgCell, o.cgWidth));
         } catch (const std::invalid_argument& error) {
-            throw badInput(std::string("coarse-graining grid: ") + error.what());
+            throw badInput(std::string("render: coarse-graining grid: ") + error.what());
         }
         bool dissipation = look.field == render::FieldKind::dissipation;
         for (const auto& f : fieldList) dissipation = dissipation || f.first == render::FieldKind::dissipation;
@@ -343,7 +337,7 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
     std::fprintf(csv, "frame,step,time,plow_tip_x,plow_tip_y,camera_x,camera_y,camera_width,image_width,image_height\n");
 
     look.caption = scene.params.name;
-    Progress progress{!o.quiet};
+    RenderProgress progress{ProgressLine(!o.quiet)};
     int written = 0;
     const auto wallStart = std::chrono::steady_clock::now();
     const std::int64_t firstStep = state.step;
@@ -383,7 +377,7 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
         }
         if (interrupted || (stop && *stop)) {
             finishOutputs();
-            if (progress.enabled && progress.terminal) std::fprintf(stderr, "\n");
+            progress.line.finish();
             throw CommandError(exitcode::interrupted, "render: interrupted at step " + std::to_string(state.step) + "; " +
                                                           std::to_string(written) + " frames written" +
                                                           (o.movie.empty() ? "" : ", movie " + o.movie + " finished"));
@@ -405,7 +399,7 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
     }
     const auto t = worker->times();
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wallStart).count();
-    if (progress.enabled && progress.terminal) std::fprintf(stderr, "\n");
+    progress.line.finish();
     std::printf("furrow: %d frames (%dx%d) in %s%s%s; drawing %.1f ms/frame (%.0f frames/s), %.1f s wall (%s)\n", written, width,
                 height, out.c_str(), o.movie.empty() ? "" : ", movie ", o.movie.c_str(), t.frames ? 1e3 * t.drawing / t.frames : 0.0,
                 t.drawing > 0 ? t.frames / t.drawing : 0.0, wall, worker->glDescription().c_str());
