@@ -637,8 +637,11 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
         State checkpoint;
         try {
             checkpoint = loadState((out / "checkpoint.state").string());
+            checkStateFits(checkpoint, model);
         } catch (const StateFileError& error) {
             throw CommandError(exitcode::ioFailure, error.what());
+        } catch (const StateError& error) {
+            throw CommandError(exitcode::ioFailure, (out / "checkpoint.state").string() + ": " + error.what());
         }
         world.restoreState(checkpoint);  // rebuilds the neighbour list the checkpointed run had
         series = reloadSeries(out / "timeseries.csv", checkpoint.step);
@@ -990,6 +993,11 @@ State loadBed(const Scene& scene) {
     const double slack = s.numerics.skin + 1e-9;
     for (int b = 0; b < bed.bodyCount(); ++b)
         if (bed.x[b] < -slack || bed.x[b] > s.domain.length + slack) refuse("the bed is wider than domain.length");
+    try {
+        checkStateFits(bed, makeModel(s));
+    } catch (const StateError& error) {
+        throw CommandError(exitcode::ioFailure, "[bed] file: " + scene.run.bedFile + ": " + error.what());
+    }
     return bed;
 }
 

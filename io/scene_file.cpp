@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -175,6 +176,15 @@ void applyOverride(toml::table& root, const std::string& sourceName, const std::
     };
     if (eq == std::string::npos || trim(item.substr(0, eq)).empty())
         throw SceneFileError(sourceName + ": " + tag + ": expected KEY=VALUE, e.g. --set run.total_time=5");
+    // A control character (a newline above all) would let the value carry TOML of its own
+    // ("1\n[grains]\ncount=5"): refuse it; a tab around the '=' is only spacing.
+    for (char c : item)
+        if ((static_cast<unsigned char>(c) < 0x20 && c != '\t') || c == 0x7f) {
+            char code[8];
+            std::snprintf(code, sizeof code, "0x%02x", static_cast<unsigned char>(c));
+            throw SceneFileError(sourceName + ": --set: the value holds the control character " + std::string(code) +
+                                 (c == '\n' ? " (a newline)" : "") + "; give one KEY=VALUE per --set, on one line");
+        }
     const std::string key = trim(item.substr(0, eq)), value = trim(item.substr(eq + 1));
     if (key.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.") != std::string::npos)
         throw SceneFileError(sourceName + ": " + tag + ": KEY must be a dotted key such as plow.angle");
@@ -615,7 +625,12 @@ toml::table sceneTable(const Scene& scene) {
 std::string sceneToToml(const Scene& scene) {
     std::ostringstream out;
     out << "# furrow scene, every parameter written out (units: d, m̄, sqrt(d/g); see MODEL.md)\n";
-    out << toml::toml_formatter{sceneTable(scene)} << "\n";
+    // Strings as basic strings with escapes only: a multi-line string drops a leading newline and a
+    // literal one cannot hold three single quotes or control characters: neither would read back exactly.
+    constexpr auto flags = toml::toml_formatter::default_flags & ~(toml::format_flags::allow_literal_strings |
+                                                                   toml::format_flags::allow_multi_line_strings |
+                                                                   toml::format_flags::allow_real_tabs_in_strings);
+    out << toml::toml_formatter{sceneTable(scene), flags} << "\n";
     return out.str();
 }
 

@@ -19,6 +19,7 @@
 
 #include "bed_file.h"
 #include "process_support.h"
+#include "state_file_support.h"
 #include <unistd.h>
 
 namespace {
@@ -95,6 +96,46 @@ TEST(Cli, BedWithinTheSkinOfThePeriodLoadsAndAShorterDomainsBedIsRefused) {
     EXPECT_EQ(refused.code, 1);
     EXPECT_NE(refused.err.find("wider than domain.length"), std::string::npos) << refused.err;
     EXPECT_FALSE(fs::exists(dir / "out2"));
+}
+
+// Issue 15, item 2: a bed or checkpoint whose checksum is valid but whose content is not (a short
+// array, an empty radius array, a NaN or huge coordinate, ...) is refused with exit code 3 and a
+// message naming the problem, written in the format furrow read before (version 2, where each of
+// these crashed the engine) and in the current one.
+TEST(Cli, StateFilesWithAValidChecksumButBadContentAreRefused) {
+    const auto dir = scratch("bad_state");
+    const furrow::State bed = furrow::loadState(tinyBed());
+    // A checkpoint to spoil: a short run stopped before its end (no summary.json).
+    writeText(dir / "s.toml", tinyScene(1.0, tinyBed()));
+    const auto crashed = furrow("run '" + (dir / "s.toml").string() + "' -o '" + (dir / "run").string() + "' -q --crash-at-step 2500", dir);
+    ASSERT_EQ(crashed.code, 99) << crashed.err;
+    const furrow::State checkpoint = furrow::loadState((dir / "run" / "checkpoint.state").string());
+    ASSERT_GT(checkpoint.plowDiskCount, 0);
+    int index = 0;
+    for (const auto& defect : furrow::testing::stateDefects()) {
+        for (int version : {2, 3}) {
+            auto bytesOf = [&](furrow::State state) {
+                defect.apply(state);
+                return version == 2 ? furrow::testing::wrapStatePayload(2, furrow::testing::legacyV2Payload(state))
+                                    : furrow::stateFileBytes(state);
+            };
+            const std::string tag = std::string(defect.what) + " (version " + std::to_string(version) + ")";
+            const fs::path badBed = dir / ("bed" + std::to_string(index) + ".state");
+            furrow::testing::writeStateBytes(badBed.string(), bytesOf(bed));
+            writeText(dir / "bad.toml", tinyScene(0.2, badBed.string()));
+            const auto run = furrow("run '" + (dir / "bad.toml").string() + "' -o '" + (dir / ("out" + std::to_string(index))).string() + "' -q", dir);
+            EXPECT_EQ(run.code, 3) << tag << ": " << run.err;
+            EXPECT_NE(run.err.find(defect.named), std::string::npos) << tag << ": " << run.err;
+            EXPECT_NE(run.err.find(badBed.filename().string()), std::string::npos) << tag << ": " << run.err;
+
+            furrow::testing::writeStateBytes((dir / "run" / "checkpoint.state").string(), bytesOf(checkpoint));
+            const auto resumed = furrow("run --resume '" + (dir / "run").string() + "' -q", dir);
+            EXPECT_EQ(resumed.code, 3) << tag << ": " << resumed.err;
+            EXPECT_NE(resumed.err.find(defect.named), std::string::npos) << tag << ": " << resumed.err;
+            EXPECT_NE(resumed.err.find("checkpoint.state"), std::string::npos) << tag << ": " << resumed.err;
+            ++index;
+        }
+    }
 }
 
 TEST(Cli, HelpOnEverySubcommand) {

@@ -249,6 +249,45 @@ TEST(SceneFile, ExplicitGrainsRoundTrip) {
     EXPECT_FALSE(again.run.steadyStateStart);  // "auto" survives
 }
 
+// Issue 15, item 6: strings come back exactly, whatever they hold (newlines, quotes of both kinds,
+// three single quotes, backslashes, tabs, control characters, non-ASCII), in the name and the bed file.
+TEST(SceneFile, NastyStringsRoundTripExactly) {
+    const std::vector<std::string> nasty = {"\nx",        "a'''b\nc",      "'''",           "\"\"\"",  "x\"\"\"\n'''y",
+                                            "back\\slash", "tab\there",     "cr\r\nlf",      "\x01\x1f\x7f",
+                                            "trailing\\",  "caf\xc3\xa9 \xe2\x88\x9a", " lead and trail ", "#not a comment",
+                                            "[grains]\ncount = 5"};
+    for (const auto& text : nasty) {
+        Scene scene;
+        scene.params.name = text;
+        scene.run.bedFile = "/beds/" + text + ".state";
+        const std::string toml = sceneToToml(scene);
+        Scene again;
+        try {
+            again = parseScene(toml, "again.toml");
+        } catch (const SceneFileError& error) {
+            ADD_FAILURE() << "cannot read back the scene named " << ::testing::PrintToString(text) << ": " << error.what() << "\n" << toml;
+            continue;
+        }
+        EXPECT_EQ(again.params.name, text) << toml;
+        EXPECT_EQ(again.run.bedFile, scene.run.bedFile) << toml;
+        EXPECT_EQ(again.params.grains.count, scene.params.grains.count) << toml;
+        EXPECT_EQ(sceneToToml(again), toml);
+    }
+}
+
+// A --set value cannot carry TOML of its own: a newline (or any control character) is refused.
+TEST(SceneFile, OverridesWithControlCharactersAreRefused) {
+    for (const std::string& item : std::vector<std::string>{"run.total_time=1\n[grains]\ncount=5", "name=a\rb", std::string("name=a\0b", 8), "name=\x1b[31m"}) {
+        try {
+            const Scene scene = parseScene("", "s.toml", ".", {item});
+            ADD_FAILURE() << ::testing::PrintToString(item) << " accepted (grains.count " << scene.params.grains.count << ")";
+        } catch (const SceneFileError& error) {
+            EXPECT_NE(std::string(error.what()).find("control character"), std::string::npos) << error.what();
+        }
+    }
+    EXPECT_EQ(parseScene("", "s.toml", ".", {"run.total_time =\t5"}).run.totalTime, 5.0);
+}
+
 TEST(SceneFile, ShippedScenesParseAndCheck) {
     const std::filesystem::path dir = std::filesystem::path(FURROW_SOURCE_DIR) / "assets" / "scenes";
     int count = 0;

@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "bed_file.h"
+#include "state_file_support.h"
 #include "test_support.h"
 
 namespace furrow {
@@ -197,6 +198,132 @@ TEST_F(StateFile, CorruptFileThrows) {
     }
     EXPECT_THROW(loadState(path("missing.state")), StateFileError);
     EXPECT_THROW(saveState(world.captureState(), path("no-such-folder/bed.state")), StateFileError);
+}
+
+}  // namespace
+}  // namespace furrow
+
+namespace furrow {
+namespace {
+
+State smallPlowState() {
+    World world(plowScene(TangentialModel::spring));
+    world.prepareBed();
+    world.placePlow();
+    world.step(300);
+    return world.captureState();
+}
+
+std::string refusal(const std::string& file) {
+    try {
+        loadState(file);
+    } catch (const StateFileError& error) {
+        return error.what();
+    }
+    return "";
+}
+
+// A state file written by version 2 (the fixed layout) reads into the same state as version 3.
+TEST_F(StateFile, VersionTwoFilesStillRead) {
+    const State saved = smallPlowState();
+    testing::writeStateBytes(path("v2.state"), testing::wrapStatePayload(2, testing::legacyV2Payload(saved)));
+    const State old = loadState(path("v2.state"));
+    saveState(saved, path("v3.state"));
+    const State current = loadState(path("v3.state"));
+    EXPECT_EQ(stateHash(old), stateHash(saved));
+    EXPECT_EQ(stateHash(current), stateHash(saved));
+    EXPECT_EQ(old.contactHistory.size(), saved.contactHistory.size());
+    EXPECT_EQ(current.listReferenceX, saved.listReferenceX);
+    EXPECT_EQ(old.plow.targetTipY, saved.plow.targetTipY);
+    EXPECT_EQ(current.plow.phase, saved.plow.phase);
+    EXPECT_EQ(current.ledger.lastFrictionalPower, saved.ledger.lastFrictionalPower);
+    EXPECT_EQ(current.plowedSurfaceHeight, saved.plowedSurfaceHeight);
+}
+
+// A newer version is refused with its number; a version-3 file that lacks a field or has one this
+// furrow does not know is refused naming the field (never read shifted).
+TEST_F(StateFile, OtherVersionsAndFieldsAreNamed) {
+    const State saved = smallPlowState();
+    std::vector<char> file = stateFileBytes(saved);
+    std::vector<char> payload(file.begin() + 20, file.end() - 8);
+    testing::writeStateBytes(path("v4.state"), testing::wrapStatePayload(4, payload));
+    EXPECT_NE(refusal(path("v4.state")).find("version 4"), std::string::npos) << refusal(path("v4.state"));
+    // The last record is avalanche_angle: 1 + 15 name bytes, kind, count, one double.
+    std::vector<char> lacking(payload.begin(), payload.end() - (1 + 15 + 1 + 8 + 8));
+    testing::writeStateBytes(path("lacking.state"), testing::wrapStatePayload(3, lacking));
+    EXPECT_NE(refusal(path("lacking.state")).find("lacks the field 'avalanche_angle'"), std::string::npos)
+        << refusal(path("lacking.state"));
+    std::vector<char> extra = payload;
+    const char record[] = {5, 'o', 'm', 'e', 'g', 'a', 1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+    extra.insert(extra.end(), record, record + sizeof record);
+    testing::writeStateBytes(path("extra.state"), testing::wrapStatePayload(3, extra));
+    EXPECT_NE(refusal(path("extra.state")).find("'omega'"), std::string::npos) << refusal(path("extra.state"));
+}
+
+// Issue 15, item 2: a valid checksum is not enough. Each defect, in a version-2 file (what furrow read
+// before, where each of these crashed the engine) and in a version-3 file, is refused by loadState
+// with a message naming it.
+TEST_F(StateFile, ValidChecksumButBadContentIsRefused) {
+    const State good = smallPlowState();
+    for (const auto& defect : testing::stateDefects()) {
+        State bad = good;
+        defect.apply(bad);
+        for (int version : {2, 3}) {
+            const auto bytes = version == 2 ? testing::wrapStatePayload(2, testing::legacyV2Payload(bad)) : stateFileBytes(bad);
+            testing::writeStateBytes(path("bad.state"), bytes);
+            const std::string message = refusal(path("bad.state"));
+            EXPECT_NE(message.find(defect.named), std::string::npos)
+                << defect.what << " (version " << version << "): " << (message.empty() ? "accepted" : message);
+        }
+    }
+}
+
+// A header that declares more bytes than the file has (16 GiB here) is refused before allocating.
+TEST_F(StateFile, DeclaredSizeIsCheckedAgainstTheFile) {
+    std::vector<char> file = stateFileBytes(smallPlowState());
+    const std::vector<char> payload(file.begin() + 20, file.end() - 8);
+    testing::writeStateBytes(path("huge.state"), testing::wrapStatePayload(3, payload, std::uint64_t{1} << 34));
+    EXPECT_NE(refusal(path("huge.state")).find("declares 17179869184 bytes"), std::string::npos) << refusal(path("huge.state"));
+    // The same in a record: a count larger than the bytes left.
+    std::vector<char> record = payload;
+    const std::uint64_t count = std::uint64_t{1} << 61;
+    std::memcpy(record.data() + 1 + 11 + 1, &count, sizeof count);  // the count of grain_count
+    testing::writeStateBytes(path("count.state"), testing::wrapStatePayload(3, record));
+    EXPECT_NE(refusal(path("count.state")).find("more than the file holds"), std::string::npos) << refusal(path("count.state"));
+}
+
+// What fits the file but not the scene is refused by restoreState, which leaves the world as it was.
+TEST_F(StateFile, StateOutsideTheSceneIsRefusedByRestore) {
+    const SceneParams scene = plowScene(TangentialModel::spring);
+    const State good = smallPlowState();
+    World world(scene);
+    world.restoreState(good);
+    const std::uint64_t before = stateHash(world.state());
+    struct Case {
+        const char* named;
+        void (*apply)(State&);
+    };
+    const Case cases[] = {
+        {"outside the domain", [](State& s) { s.x[3] = 1e3; }},
+        {"outside the scene's grain radii", [](State& s) { s.radius[2] = 3.0; }},
+        {"not on the blade", [](State& s) { s.plowDiskArc.back() = 1e3; }},
+        {"array x", [](State& s) { s.x.pop_back(); }},
+    };
+    for (const auto& c : cases) {
+        State bad = good;
+        c.apply(bad);
+        try {
+            world.restoreState(bad);
+            ADD_FAILURE() << c.named << ": accepted";
+        } catch (const StateError& error) {
+            EXPECT_NE(std::string(error.what()).find(c.named), std::string::npos) << error.what();
+        }
+        EXPECT_EQ(stateHash(world.state()), before);
+    }
+    SceneParams noPlow = scene;
+    noPlow.plow.enabled = false;
+    World plain(noPlow);
+    EXPECT_THROW(plain.restoreState(good), StateError);
 }
 
 }  // namespace

@@ -271,7 +271,11 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
             if (scene.params.grains.explicitGrains.empty() && saved.grainCount != scene.params.grains.count)
                 throw badInput(statePath + " has " + std::to_string(saved.grainCount) + " grains, the scene's grains.count is " +
                                std::to_string(scene.params.grains.count));
-            world.restoreState(saved);
+            try {
+                world.restoreState(saved);
+            } catch (const StateError& error) {
+                throw CommandError(exitcode::ioFailure, "render: " + statePath + ": " + error.what());
+            }
             if (saved.plowDiskCount == 0) world.placePlow();
         } else {
             if (!o.quiet) std::fprintf(stderr, "furrow: preparing the bed (%d grains)...\n", scene.params.grains.count);

@@ -162,6 +162,39 @@ Model makeModel(const SceneParams& scene) {
     return model;
 }
 
+void checkStateFits(const State& s, const Model& model) {
+    checkStateArrays(s);
+    const SceneParams& scene = model.scene;
+    auto fail = [](const std::string& message) { throw StateError(message); };
+    const double length = scene.domain.length;
+    const double slack = scene.numerics.skin + 1e-9;
+    for (int b = 0; b < s.bodyCount(); ++b)
+        if (s.x[b] < -slack || s.x[b] > length + slack)
+            fail("x[" + std::to_string(b) + "] = " + formatValue(s.x[b]) + " is outside the domain [0, " + formatValue(length) +
+                 ") d of the scene");
+    // Grain radii within the scene's range (1e-9 relative slack for the bits of a saved radius).
+    const double low = model.minGrainRadius * (1 - 1e-9), high = model.maxGrainRadius * (1 + 1e-9);
+    for (int i = 0; i < s.grainCount; ++i)
+        if (s.radius[i] < low || s.radius[i] > high)
+            fail("radius[" + std::to_string(i) + "] = " + formatValue(s.radius[i]) + " is outside the scene's grain radii [" +
+                 formatValue(model.minGrainRadius) + ", " + formatValue(model.maxGrainRadius) + "] d");
+    const double floorHigh = std::max(model.maxGrainRadius, 0.5 * (1 + scene.grains.polydispersity)) * (1 + 1e-9);
+    for (int b = s.grainCount; b < s.firstPlowDisk(); ++b)
+        if (s.radius[b] > floorHigh)
+            fail("floor grain radius[" + std::to_string(b) + "] = " + formatValue(s.radius[b]) + " is larger than the scene's grains");
+    if (s.plowDiskCount > 0) {
+        if (!scene.plow.enabled) fail("the state has a plow of " + std::to_string(s.plowDiskCount) + " disks, the scene has no plow");
+        for (int k = 0; k < s.plowDiskCount; ++k) {
+            const double arc = s.plowDiskArc[k];
+            if (arc < -1e-9 || arc > scene.plow.bladeLength * (1 + 1e-9) + 1e-9)
+                fail("plow_disk_arc[" + std::to_string(k) + "] = " + formatValue(arc) + " is not on the blade [0, " +
+                     formatValue(scene.plow.bladeLength) + "] d");
+            if (s.radius[s.firstPlowDisk() + k] > model.maxGrainRadius * (1 + 1e-9))
+                fail("plow disk radius[" + std::to_string(s.firstPlowDisk() + k) + "] is larger than the scene's grains");
+        }
+    }
+}
+
 World::Impl::Impl(const SceneParams& scene) : model(makeModel(scene)), pool(scene.numerics.threads) {
     state.avalancheAngle = scene.measurement.defaultAvalancheAngle;
 }
@@ -268,9 +301,17 @@ State World::captureState() const {
 
 void World::restoreState(const State& state) {
     auto& impl = *impl_;
+    checkStateFits(state, impl.model);  // before anything changes: a refused state leaves the world as it was
     impl.state = state;
     impl.pendingHistory = state.contactHistory;
     impl.state.contactHistory.clear();
+    // The wall's spring stretches exist only with the spring model on a flat wall (a bed prepared with
+    // another tangential model has none; they start from zero).
+    const auto& material = impl.model.scene.material;
+    if (material.tangentialModel == TangentialModel::spring && impl.model.scene.domain.floor == FloorKind::flatWall)
+        impl.state.wallSpringStretch.resize(static_cast<size_t>(impl.state.grainCount), 0.0);
+    else
+        impl.state.wallSpringStretch.clear();
     impl.deriveGrainConstants();
     impl.chunkSums.assign(impl.chunkCount(), ChunkSums{});
     impl.list.valid = false;

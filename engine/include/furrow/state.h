@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstdint>
+#include <stdexcept>
 #include <vector>
 
 namespace furrow {
@@ -91,6 +92,28 @@ struct State {
     std::int32_t bodyCount() const { return grainCount + floorCount + plowDiskCount; }
     std::int32_t firstPlowDisk() const { return grainCount + floorCount; }
 };
+
+/// A state the engine cannot continue from (arrays of the wrong length, non-finite values, bodies
+/// outside the domain, ...): the message names the array or field, the index and the value.
+class StateError : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+/// Largest body count a state may declare (bodyCount() stays a signed 32-bit int, with room for the
+/// neighbour list's per-pair rows).
+inline constexpr std::int64_t kMaxStateBodies = std::int64_t{1} << 24;
+
+/// Throws StateError for the first structural problem of a state, whatever the scene: negative or
+/// too large counts, an array whose length is not what the counts say, a non-finite value, a radius
+/// that is not positive, grain ids that are not a permutation of 0..grainCount-1, a coordinate more
+/// than kMaxStateCoordinate d from the origin, an unknown plow phase. (World::restoreState also checks
+/// that the state fits the scene: see checkStateFits in world.h.)
+void checkStateArrays(const State& state);
+
+/// Largest |x| or |y| of a body that checkStateArrays accepts (unit: d): far beyond any bed, small
+/// enough that the neighbour grid of a state stays a few million cells.
+inline constexpr double kMaxStateCoordinate = 1e4;
 
 /// A 64-bit FNV-1a hash of every bit of the dynamic state (positions, velocities, spins, forces,
 /// time, plow, ledger), in grain-id order so that it does not depend on the spatial sort.

@@ -51,6 +51,12 @@ struct Model {
 /// Builds the model; throws ParameterError on a bad scene.
 Model makeModel(const SceneParams& scene);
 
+/// Throws StateError unless the state passes checkStateArrays and fits the model's scene: bodies inside
+/// the periodic domain (within the list skin of [0, L)), grain radii inside the scene's radius range
+/// (the neighbour cells and the stability limit are sized from it), a plow only if the scene has one,
+/// with its disks on the blade. World::restoreState calls it; readers call it to refuse a file early.
+void checkStateFits(const State& state, const Model& model);
+
 /// Everything measured at one step (MODEL.md, "Measurements").
 struct Observables {
     double time = 0;                 ///< (unit: sqrt(d / g))
