@@ -453,7 +453,7 @@ TEST(Cli, SetOverridesAreCheckedLikeTheFile) {
     ASSERT_EQ(ok.code, 0) << ok.err;
     const std::string asRun = readText(dir / "out" / "scene.toml");
     EXPECT_NE(asRun.find("total_time = 0.5"), std::string::npos) << asRun;
-    EXPECT_NE(asRun.find("frame = 'lab'"), std::string::npos) << asRun;
+    EXPECT_NE(asRun.find("frame = \"lab\""), std::string::npos) << asRun;
     EXPECT_TRUE(fs::exists(dir / "out" / "fields.vti"));
     EXPECT_EQ(furrow("run --resume '" + (dir / "out").string() + "' --set run.total_time=9", dir).code, 1);
 }
