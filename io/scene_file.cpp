@@ -7,9 +7,11 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <numbers>
 #include <sstream>
 
 #include <toml++/toml.h>
+#include <unistd.h>
 
 #include "furrow/contact_law.h"
 
@@ -31,6 +33,13 @@ int editDistance(const std::string& a, const std::string& b) {
 }
 
 namespace {
+
+/// A coarse-grained field cell: the 19 running sums of a CoarseGrainer per block of the run (about
+/// 33 blocks, io/field_recorder.h) and the 18 averaged fields (unit: bytes).
+constexpr double kFieldBytesPerCell = 8.0 * (19 * 33 + 18);
+constexpr double kMaxFieldCells = 4e6;
+
+double gibibytes(double bytes) { return std::round(bytes / (1024.0 * 1024 * 1024) * 10) / 10; }
 
 std::string nearest(const std::string& word, const std::vector<std::string>& candidates) {
     std::string best;
@@ -251,6 +260,9 @@ Scene parseScene(const std::string& text, const std::string& sourceName, const s
                         const auto* array = n.as_array();
                         if (!array)
                             p.fail(n.source(), k + " must be an array of tables ([[grains.list]]), not " + Parser::typeName(n));
+                        if (array->empty())
+                            p.fail(n.source(), k + " is empty: list at least one grain ([[grains.list]] with x and y), "
+                                               "or remove " + k + " to prepare a bed of grains.count grains");
                         for (size_t i = 0; i < array->size(); ++i) {
                             const auto& entry = *array->get(i);
                             const std::string item = k + "[" + std::to_string(i) + "]";
@@ -462,8 +474,16 @@ Scene parseScene(const std::string& text, const std::string& sourceName, const s
                                              std::to_string(cutoff) + " d) must be below domain.length / 2");
         if (f.frame == CoarseGrainFrame::plow && !s.plow.enabled)
             p.fail(at("frame").source(), "fields.frame = \"plow\" needs a plow; use frame = \"lab\" (or enable the plow)");
-        if (static_cast<double>(fieldGrid(f, 0).nx) * fieldGrid(f, 0).ny > 4e6)
-            p.fail(at("cell_size").source(), "the fields grid has more than 4 million cells; raise fields.cell_size");
+        // Counted in doubles: a tiny cell size overflows an int long before it reaches the limit.
+        const double cells = std::max(1.0, std::round((f.xMax - f.xMin) / f.cellSize)) *
+                             std::max(1.0, std::round((f.yMax - f.yMin) / f.cellSize));
+        if (!(cells <= kMaxFieldCells)) {
+            std::ostringstream message;
+            message << "fields.cell_size = " << f.cellSize << " makes a grid of " << cells << " cells (about "
+                    << gibibytes(cells * kFieldBytesPerCell) << " GiB); at most " << kMaxFieldCells
+                    << " cells: raise fields.cell_size";
+            p.fail(at("cell_size").source(), message.str());
+        }
     }
 
     // Overlapping explicit grains start with a violent force: refuse them here, with their lines.
@@ -497,6 +517,32 @@ Scene loadSceneFile(const std::string& path, const std::vector<std::string>& ove
     return parseScene(text.str(), path, base.empty() ? "." : base.string(), overrides);
 }
 
+double estimatedSceneBytes(const Scene& scene, const Model& model) {
+    const auto& s = scene.params;
+    const double grains = s.grains.explicitGrains.empty() ? s.grains.count : static_cast<double>(s.grains.explicitGrains.size());
+    // Per body: the state's arrays (12 doubles), the derived masses, the neighbour list's rows of about
+    // eight partners (index, pair forces, spring stretch, reverse index: 48 bytes each), the sort's
+    // copies and the recording buffers: about 1 KiB, rounded up.
+    const double perGrain = 1024;
+    // The neighbour grid over the bed as it is dropped (drop packing fraction, so taller than settled).
+    const double cell = 2 * model.maxGrainRadius + s.numerics.skin;
+    const double dropHeight = grains * std::numbers::pi * model.maxGrainRadius * model.maxGrainRadius /
+                              (s.preparation.dropPackingFraction * s.domain.length);
+    const double gridCells = (s.domain.length / cell + 1) * (dropHeight / cell + 2);
+    const double floorGrains = s.domain.floor == FloorKind::frozenGrains ? s.domain.length / (1 - s.grains.polydispersity) : 0;
+    double bytes = (grains + floorGrains) * perGrain + gridCells * 16 + s.domain.length * 64;
+    if (scene.run.fields.enabled) {
+        const auto& f = scene.run.fields;
+        bytes += std::max(1.0, (f.xMax - f.xMin) / f.cellSize) * std::max(1.0, (f.yMax - f.yMin) / f.cellSize) * kFieldBytesPerCell;
+    }
+    return bytes;
+}
+
+double physicalMemoryBytes() {
+    const long pages = ::sysconf(_SC_PHYS_PAGES), size = ::sysconf(_SC_PAGE_SIZE);
+    return pages > 0 && size > 0 ? static_cast<double>(pages) * static_cast<double>(size) : 0.0;
+}
+
 Model checkScene(const Scene& scene, bool allowUnstable) {
     Model model;
     try {
@@ -516,6 +562,39 @@ Model checkScene(const Scene& scene, bool allowUnstable) {
         if (line < 0) throw SceneFileError(scene.sourceName + ": --set " + field + ": " + message);
         throw SceneFileError(scene.sourceName + (line > 0 ? ":" + std::to_string(line) : "") + ": " + message +
                              (line > 0 ? "" : " (the default value; set it in the scene)"));
+    }
+    auto lineOf = [&](const std::string& key) {
+        const auto it = scene.keyLines.find(key);
+        if (it == scene.keyLines.end()) return scene.sourceName + ": ";
+        if (it->second < 0) return scene.sourceName + ": --set " + key + ": ";
+        return scene.sourceName + ":" + std::to_string(it->second) + ": ";
+    };
+    // The run's length in steps: a step counter and a time that stay exact.
+    for (const auto& [key, time] : {std::pair<std::string, double>{"run.total_time", scene.run.totalTime},
+                                    {"plow.hold_time", scene.run.holdTime.value_or(0.0)}}) {
+        const double steps = time / model.timeStep;
+        if (!(steps <= kMaxRunSteps)) {
+            std::ostringstream out;
+            out << lineOf(key) << key << " = " << time << " is " << steps << " steps of dt = " << model.timeStep
+                << "; a run has at most " << kMaxRunSteps << " steps";
+            throw SceneFileError(out.str());
+        }
+    }
+    // Memory: refuse a scene this machine cannot hold, with the estimate.
+    const double need = estimatedSceneBytes(scene, model), have = physicalMemoryBytes();
+    if (have > 0 && need > have) {
+        std::ostringstream out;
+        const bool listed = !scene.params.grains.explicitGrains.empty();
+        Scene withoutFields = scene;
+        withoutFields.run.fields.enabled = false;
+        const bool fieldsMost = estimatedSceneBytes(withoutFields, model) < 0.5 * need;
+        const std::string key = fieldsMost ? "fields.cell_size" : listed ? "grains.list" : "grains.count";
+        out << lineOf(key) << "the scene needs about " << gibibytes(need) << " GiB of memory ("
+            << (listed ? scene.params.grains.explicitGrains.size() : static_cast<size_t>(scene.params.grains.count))
+            << " grains, domain.length = " << scene.params.domain.length << " d"
+            << (scene.run.fields.enabled ? ", the fields grid" : "") << "); this machine has " << gibibytes(have)
+            << " GiB: fewer grains, a shorter domain or a coarser fields grid";
+        throw SceneFileError(out.str());
     }
     if (!allowUnstable && model.timeStep >= model.stableTimeStep) {
         std::ostringstream out;

@@ -76,7 +76,17 @@ Scene loadSceneFile(const std::string& path, const std::vector<std::string>& ove
 /// (plow frame) and is ignored in the lab frame.
 CoarseGrainSettings fieldGrid(const FieldsParams& fields, double plowTipHeldY);
 
-/// Builds the model and refuses a time step past the stability limit unless allowUnstable.
+/// Most steps a run may take (run.total_time / dt): the step counter and the time stay exact.
+inline constexpr double kMaxRunSteps = 1e12;
+
+/// A rough upper estimate of the memory a run of the scene needs (unit: bytes): the bodies (about
+/// 1 KiB each with their neighbour rows), the neighbour grid over the dropped bed, the fields grid.
+double estimatedSceneBytes(const Scene& scene, const Model& model);
+/// The machine's physical memory (unit: bytes; 0 if unknown).
+double physicalMemoryBytes();
+
+/// Builds the model and refuses a time step past the stability limit unless allowUnstable; refuses
+/// a run of more than kMaxRunSteps steps and a scene that needs more memory than the machine has.
 /// ParameterErrors become SceneFileErrors with the line of the offending key.
 Model checkScene(const Scene& scene, bool allowUnstable);
 

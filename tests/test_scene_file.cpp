@@ -290,6 +290,47 @@ TEST(SceneFile, OverridesWithControlCharactersAreRefused) {
     EXPECT_EQ(parseScene("", "s.toml", ".", {"run.total_time =\t5"}).run.totalTime, 5.0);
 }
 
+// Issue 15, item 5: values that ran 0 steps, made a 1x1 grid, died in bad_alloc or overflowed an int
+// are refused with the bound and the key's line; an empty grains.list is refused, not a default bed.
+TEST(SceneFile, ValuesBeyondWhatTheMachineHoldsAreRefused) {
+    struct Case {
+        const char* text;
+        const char* expected;
+    };
+    const Case cases[] = {
+        {"[run]\ntotal_time = 1e300\n", "test.toml:2: run.total_time = 1e+300 is"},
+        {"[plow]\nhold_time = 1e200\n", "test.toml:2: plow.hold_time = 1e+200 is"},
+        {"[fields]\ncell_size = 1e-300\n", "test.toml:2: fields.cell_size = 1e-300 makes a grid of"},
+        {"[fields]\ncell_size = 2.3e-9\n", "test.toml:2: fields.cell_size = 2.3e-09 makes a grid of"},
+        {"[grains]\ncount = 2147483647\n", "test.toml:2: grains.count = 2.14748e+09: must be in [1, 8388608]"},
+        {"[grains]\ncount = 1000000000\n", "test.toml:2: grains.count = 1e+09: must be in [1, 8388608]"},
+        {"[domain]\nlength = 1e300\n", "test.toml:2: domain.length = 1e+300"},
+        {"[grains]\nlist = []\n", "test.toml:2: grains.list is empty"},
+    };
+    for (const auto& c : cases) {
+        const auto message = errorOf(c.text);
+        EXPECT_NE(message.find(c.expected), std::string::npos) << c.text << " -> " << message;
+    }
+    EXPECT_EQ(errorOf("[run]\ntotal_time = 1e6\n"), "");  // 4.5e10 steps: long, but a run
+}
+
+// The memory estimate: a scene that needs more than the machine has is refused with the estimate.
+TEST(SceneFile, SceneLargerThanTheMachineIsRefusedWithTheEstimate) {
+    const std::string text = "[grains]\ncount = 8000000\n[domain]\nlength = 9000\n"
+                             "[fields]\nframe = \"lab\"\nx_min = 0\nx_max = 8000\ny_min = 0\ny_max = 480\ncell_size = 1\n";
+    const Scene scene = parseScene(text, "test.toml");
+    const double need = estimatedSceneBytes(scene, makeModel(scene.params)), have = physicalMemoryBytes();
+    ASSERT_GT(have, 0.0);
+    const Scene small = parseScene("[grains]\ncount = 1000\n", "small.toml");
+    EXPECT_LT(estimatedSceneBytes(small, makeModel(small.params)), 1e7);
+    EXPECT_GT(need, 8e6 * 1024);
+    if (need <= have) GTEST_SKIP() << "this machine holds " << have << " bytes, more than the largest scene (" << need << ")";
+    const auto message = errorOf(text);
+    EXPECT_NE(message.find("test.toml:"), std::string::npos) << message;
+    EXPECT_NE(message.find("the scene needs about"), std::string::npos) << message;
+    EXPECT_NE(message.find("GiB of memory"), std::string::npos) << message;
+}
+
 TEST(SceneFile, ShippedScenesParseAndCheck) {
     const std::filesystem::path dir = std::filesystem::path(FURROW_SOURCE_DIR) / "assets" / "scenes";
     int count = 0;

@@ -46,7 +46,10 @@ void validateScene(const SceneParams& s) {
     require(g.polydispersity >= 0 && g.polydispersity < 1, "grains.polydispersity", g.polydispersity,
             "must be in [0, 1): diameters are uniform in [d(1-p), d(1+p)] (the paper uses 0.2)");
     if (g.explicitGrains.empty())
-        require(g.count > 0, "grains.count", g.count, "must be at least 1 (or list grains explicitly)");
+        require(g.count > 0 && g.count <= kMaxStateBodies / 2, "grains.count", g.count,
+                "must be in [1, " + std::to_string(kMaxStateBodies / 2) + "] (or list grains explicitly)");
+    require(g.explicitGrains.size() <= static_cast<size_t>(kMaxStateBodies / 2), "grains.list",
+            static_cast<double>(g.explicitGrains.size()), "lists more grains than the " + std::to_string(kMaxStateBodies / 2) + " a scene may have");
     for (size_t i = 0; i < g.explicitGrains.size(); ++i) {
         const auto& e = g.explicitGrains[i];
         const std::string field = "grains.list[" + std::to_string(i) + "]";
@@ -57,7 +60,8 @@ void validateScene(const SceneParams& s) {
     }
 
     const auto& d = s.domain;
-    require(std::isfinite(d.length) && d.length > 0, "domain.length", d.length, "must be a positive length in d");
+    require(std::isfinite(d.length) && d.length > 0 && d.length <= kMaxStateCoordinate, "domain.length", d.length,
+            "must be a positive length of at most " + formatValue(kMaxStateCoordinate) + " d");
     require(std::isfinite(d.gravity) && d.gravity >= 0, "domain.gravity", d.gravity, "must be >= 0 (1 in these units)");
 
     const auto& n = s.numerics;
