@@ -470,9 +470,6 @@ double threadCpuSeconds() {
     return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
-}  // namespace
-
-namespace {
 /// Starts SDL's video; false (and why) without a real display. SDL falls back to its "offscreen" or
 /// "dummy" driver when there is none: those count as no display unless SDL_VIDEODRIVER asks for them.
 bool startVideo(std::string& why) {
@@ -489,6 +486,427 @@ bool startVideo(std::string& why) {
     }
     return true;
 }
+
+/// The window: SDL's video, an SDL window with an OpenGL 3.3 core context, and Dear ImGui with its
+/// SDL2 and OpenGL3 backends. The constructor sets them up in the order of the Dear ImGui examples
+/// (example_sdl_opengl3/main.cpp: SDL, GL attributes, window, context, swap interval, ImGui context,
+/// style, backends); the destructor tears them down in reverse. Knows nothing of furrow.
+class Window {
+public:
+    /// Throws NoDisplayError without a display or an OpenGL 3.3 core context. vsync: wait for the
+    /// display's refresh at each present.
+    Window(const std::string& title, int width, int height, bool vsync) {
+        if (std::string why; !startVideo(why)) throw NoDisplayError(why);
+        SDL_GL_SetAttribute(SDL_GL_CONTEXT_PROFILE_MASK, SDL_GL_CONTEXT_PROFILE_CORE);
+        SDL_GL_SetAttribute(SDL_GL_CONTEXT_MAJOR_VERSION, 3);
+        SDL_GL_SetAttribute(SDL_GL_CONTEXT_MINOR_VERSION, 3);
+        SDL_GL_SetAttribute(SDL_GL_CONTEXT_FLAGS, SDL_GL_CONTEXT_FORWARD_COMPATIBLE_FLAG);
+        SDL_GL_SetAttribute(SDL_GL_DOUBLEBUFFER, 1);
+        SDL_GL_SetAttribute(SDL_GL_DEPTH_SIZE, 0);
+        window_ = SDL_CreateWindow(title.c_str(), SDL_WINDOWPOS_CENTERED, SDL_WINDOWPOS_CENTERED, width, height,
+                                   SDL_WINDOW_OPENGL | SDL_WINDOW_RESIZABLE | SDL_WINDOW_ALLOW_HIGHDPI);
+        if (!window_) fail("no window: ");
+        context_ = SDL_GL_CreateContext(window_);
+        if (!context_) fail("no OpenGL 3.3 core context: ");
+        SDL_GL_MakeCurrent(window_, context_);
+        SDL_GL_SetSwapInterval(vsync ? 1 : 0);
+
+        IMGUI_CHECKVERSION();
+        ImGui::CreateContext();
+        ImGui::GetIO().IniFilename = nullptr;
+        ImGui::StyleColorsDark();
+        ImGui_ImplSDL2_InitForOpenGL(window_, context_);
+        ImGui_ImplOpenGL3_Init("#version 330 core");
+        imgui_ = true;
+    }
+    ~Window() { release(); }
+    Window(const Window&) = delete;
+    Window& operator=(const Window&) = delete;
+
+    /// Hands the pending events to ImGui; false once the window was asked to close.
+    bool pollEvents() {
+        bool open = true;
+        SDL_Event event;
+        while (SDL_PollEvent(&event)) {
+            ImGui_ImplSDL2_ProcessEvent(&event);
+            if (event.type == SDL_QUIT) open = false;
+            if (event.type == SDL_WINDOWEVENT && event.window.event == SDL_WINDOWEVENT_CLOSE &&
+                event.window.windowID == SDL_GetWindowID(window_))
+                open = false;
+        }
+        return open;
+    }
+    /// Starts an ImGui frame (backends first, as the examples do).
+    void newFrame() {
+        ImGui_ImplOpenGL3_NewFrame();
+        ImGui_ImplSDL2_NewFrame();
+        ImGui::NewFrame();
+    }
+    /// The framebuffer's size (pixels; larger than the window's on a high-DPI display).
+    void drawableSize(int& width, int& height) const { SDL_GL_GetDrawableSize(window_, &width, &height); }
+    /// Draws ImGui's draw data (after ImGui::Render) over what GL drew before.
+    void drawImGui() { ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData()); }
+    /// Shows the back buffer.
+    void present() { SDL_GL_SwapWindow(window_); }
+
+private:
+    [[noreturn]] void fail(const char* what) {
+        const std::string why = what + std::string(SDL_GetError());
+        release();
+        throw NoDisplayError(why);
+    }
+    void release() {
+        if (imgui_) {
+            ImGui_ImplOpenGL3_Shutdown();
+            ImGui_ImplSDL2_Shutdown();
+            ImGui::DestroyContext();
+            imgui_ = false;
+        }
+        if (context_) SDL_GL_DeleteContext(context_), context_ = nullptr;
+        if (window_) SDL_DestroyWindow(window_), window_ = nullptr;
+        SDL_Quit();
+    }
+
+    SDL_Window* window_ = nullptr;
+    SDL_GLContext context_ = nullptr;
+    bool imgui_ = false;
+};
+
+/// Where the scene goes in this frame: the picture (none before the first frame) and its rectangle.
+struct SceneDraw {
+    std::optional<render::RenderSnapshot> snapshot;
+    ImVec2 origin;             ///< top-left corner (ImGui units)
+    int pixelW = 0, pixelH = 0;
+};
+
+/// The app: the window, the renderer, the simulation worker and the UI state. frame() is one turn of
+/// the Dear ImGui examples' main loop: events, a new frame, the panels, render, present.
+class GuiApp {
+public:
+    explicit GuiApp(const GuiOptions& options)
+        : options_(options),
+          window_("furrow — " + options.sceneSource, options.width, options.height, options.frames == 0 && options.untilTime == 0),
+          renderer_(getProcAddress),
+          softwareGl_(isSoftwareGl(renderer_.glDescription())),
+          maxFramesPerSecond_(options.maxFramesPerSecond > 0 ? options.maxFramesPerSecond
+                                                             : (softwareGl_ ? kSoftwareFrameCap : kHardwareFrameCap)),
+          worker_(workerSettings(options)) {
+        // The panels' backgrounds come from the window clear (a tile clear in llvmpipe), not from ImGui's
+        // blended full-panel rectangles: the same picture, a full window of fill less per frame.
+        ImGuiStyle& style = ImGui::GetStyle();
+        panelBackground_ = style.Colors[ImGuiCol_WindowBg];
+        style.Colors[ImGuiCol_WindowBg].w = 0;
+        style.WindowRounding = 0;
+        // Software GL (Mesa llvmpipe) pays per vertex: no anti-aliased fill fringes (lines keep theirs).
+        style.AntiAliasedFill = false;
+        // On a software renderer the window is drawn on the CPU: while it draws, the simulation runs each
+        // stage on one thread and leaves the other cores to Mesa (SimWorker::setUiDrawing); two threads
+        // sharing their cores with the rasterizer would wait on each other at every stage (bench/RESULTS.md).
+        ui_.shareCores = softwareGl_;
+        ui_.view.request = options.view;
+        ui_.sceneSource = options.sceneSource;
+        sentView_ = options.view;
+    }
+
+    /// One frame; false when the app should close (the window closed, a signal, --frames or
+    /// --until-time reached, or --record refused).
+    bool frame() {
+        const auto frameStart = Clock::now();
+        if (ui_.shareCores) worker_.setUiDrawing(true);
+        const bool open = window_.pollEvents();
+        if (!open || (options_.stopRequested && *options_.stopRequested)) return false;  // SIGINT / SIGTERM
+        worker_.fetch();
+        const app::SimFrame& frame = worker_.frame();
+        if (!ui_.initialised && frame.sequence > 0 && frame.status.phase != app::SimPhase::preparing) {
+            syncFromWorker(ui_, frame);
+            if (!startRequestedRecording()) return false;
+        }
+
+        window_.newFrame();
+        const SceneDraw scene = layOut(frame);
+        handleKeys(frame);
+        sendViewChanges();
+        ImGui::Render();
+        int drawableW = 0, drawableH = 0;
+        window_.drawableSize(drawableW, drawableH);
+        draw(scene, drawableW, drawableH);
+
+        const bool last = countFrame(frame);
+        saveScreenshots(last, drawableW, drawableH);
+        window_.present();
+        if (ui_.shareCores) worker_.setUiDrawing(false);  // the cap's sleep leaves all cores to the simulation
+        measureFrameRate();
+        capFrameRate(frameStart);
+        return !last;
+    }
+
+    /// Prints the --frames / --until-time report, stops the worker (finishing a recording); returns the exit code.
+    int finish() {
+        if (testing() && framesAfterStart_ > 0) printReport();
+        worker_.stop();  // finishes a recording
+        worker_.fetch();
+        if (testing() && !worker_.frame().status.recordMessage.empty())
+            std::printf("furrow gui: %s\n", worker_.frame().status.recordMessage.c_str());
+        return exitCode_;
+    }
+
+private:
+    /// --frames or --until-time: a run that closes by itself and reports.
+    bool testing() const { return options_.frames > 0 || options_.untilTime > 0; }
+
+    static bool isSoftwareGl(const std::string& glName) {
+        return glName.find("llvmpipe") != std::string::npos || glName.find("softpipe") != std::string::npos;
+    }
+
+    static app::SimWorkerSettings workerSettings(const GuiOptions& options) {
+        app::SimWorkerSettings settings;
+        settings.scene = options.scene.params;
+        settings.bed = options.bed;
+        settings.threads = options.threads;  // the scene's (or -j)
+        settings.startPaused = options.startPaused;
+        settings.sampleInterval = options.scene.run.sampleInterval;
+        settings.view = options.view;
+        return settings;
+    }
+
+    /// --record: starts recording at the first frame; false (exit code 3) if it cannot.
+    bool startRequestedRecording() {
+        if (options_.recordFolder.empty() || recordRequested_) return true;
+        recordRequested_ = true;
+        std::snprintf(ui_.recordFolder, sizeof ui_.recordFolder, "%s", options_.recordFolder.c_str());
+        startRecording(ui_, worker_);
+        if (ui_.notice.empty()) return true;
+        std::fprintf(stderr, "furrow: %s\n", ui_.notice.c_str());
+        exitCode_ = 3;
+        return false;
+    }
+
+    /// The panels: controls on the left, the scene on the top right, the plots below it, the status bar.
+    SceneDraw layOut(const app::SimFrame& frame) {
+        ImGuiIO& io = ImGui::GetIO();
+        const ImVec2 display = io.DisplaySize;
+        const float panelWidth = std::min(360.f, display.x * 0.3f);
+        const float statusHeight = ImGui::GetFrameHeightWithSpacing() + 8;
+        const float plotsHeight = std::max(200.f, (display.y - statusHeight) * 0.36f);
+        const ImGuiWindowFlags fixed = ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse |
+                                       ImGuiWindowFlags_NoSavedSettings;
+
+        // Controls.
+        ImGui::SetNextWindowPos(ImVec2(0, 0));
+        ImGui::SetNextWindowSize(ImVec2(panelWidth, display.y - statusHeight));
+        ImGui::Begin("furrow", nullptr, fixed);
+        ImGui::TextWrapped("%s", ui_.sceneSource.c_str());
+        if (ImGui::CollapsingHeader("Plow", ImGuiTreeNodeFlags_DefaultOpen)) {
+            if (frame.status.scene.plow.enabled) plowPanel(ui_, worker_);
+            else ImGui::TextDisabled("this scene has no plow (a teaching demo; Scenes loads another)");
+        }
+        if (ImGui::CollapsingHeader("Numerics", ImGuiTreeNodeFlags_DefaultOpen)) numericsPanel(ui_, worker_, frame);
+        if (ImGui::CollapsingHeader("View", ImGuiTreeNodeFlags_DefaultOpen)) viewPanel(ui_, frame);
+        if (ImGui::CollapsingHeader("Material")) materialPanel(ui_, worker_, frame);
+        if (ImGui::CollapsingHeader("Scenes", ImGuiTreeNodeFlags_DefaultOpen)) scenesPanel(ui_, worker_, frame);
+        if (ImGui::CollapsingHeader("Record", options_.recordFolder.empty() ? 0 : ImGuiTreeNodeFlags_DefaultOpen))
+            recordPanel(ui_, worker_, frame);
+        if (!ui_.notice.empty()) ImGui::TextWrapped("%s", ui_.notice.c_str());
+        ImGui::End();
+
+        // The scene.
+        const ImVec2 scenePos(panelWidth, 0);
+        const ImVec2 sceneSize(display.x - panelWidth, display.y - statusHeight - plotsHeight);
+        ImGui::SetNextWindowPos(scenePos);
+        ImGui::SetNextWindowSize(sceneSize);
+        ImGui::PushStyleVar(ImGuiStyleVar_WindowPadding, ImVec2(0, 0));
+        ImGui::Begin("scene", nullptr, fixed | ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoScrollbar |
+                                           ImGuiWindowFlags_NoScrollWithMouse |
+                                           (frame.snapshot.grainX.empty() ? 0 : ImGuiWindowFlags_NoBackground));
+        const SceneDraw scene = sceneView(frame);
+        ImGui::End();
+        ImGui::PopStyleVar();
+
+        // Plots.
+        ImGui::SetNextWindowPos(ImVec2(panelWidth, display.y - statusHeight - plotsHeight));
+        ImGui::SetNextWindowSize(ImVec2(display.x - panelWidth, plotsHeight));
+        ImGui::Begin("plots", nullptr, fixed | ImGuiWindowFlags_NoTitleBar);
+        plotsPanel(ui_, frame, ImGui::GetContentRegionAvail());
+        ImGui::End();
+
+        // Status bar.
+        ImGui::SetNextWindowPos(ImVec2(0, display.y - statusHeight));
+        ImGui::SetNextWindowSize(ImVec2(display.x, statusHeight));
+        ImGui::Begin("status", nullptr, fixed | ImGuiWindowFlags_NoTitleBar);
+        statusBar(frame, framesPerSecond_);
+        ImGui::End();
+        return scene;
+    }
+
+    /// Inside the scene window: the UI's camera over the worker's picture (drawn after ImGui::Render,
+    /// below the panels), pan with a drag and zoom with the wheel; the preparation's progress before.
+    SceneDraw sceneView(const app::SimFrame& frame) {
+        ImGuiIO& io = ImGui::GetIO();
+        SceneDraw scene;
+        const ImVec2 imageSize = ImGui::GetContentRegionAvail();
+        scene.origin = ImGui::GetCursorScreenPos();
+        const ImVec2 scale = io.DisplayFramebufferScale;
+        scene.pixelW = std::max(16, static_cast<int>(imageSize.x * scale.x));
+        scene.pixelH = std::max(16, static_cast<int>(imageSize.y * scale.y));
+        ui_.view.request.aspect = static_cast<double>(scene.pixelW) / scene.pixelH;
+        if (frame.sequence == 0 || frame.snapshot.grainX.empty()) {
+            ImGui::SetCursorPos(ImVec2(20, 20));
+            ImGui::Text("%s ... %.0f %%  %s", phaseName(frame.status.phase), 100 * frame.status.progress,
+                        frame.status.message.c_str());
+            return scene;
+        }
+        scene.snapshot = frame.snapshot;
+        auto& camera = scene.snapshot->camera;
+        if (!ui_.view.follow) camera.centerX = ui_.view.fixedX, camera.centerY = ui_.view.fixedY;
+        camera.width *= ui_.view.zoom;
+        camera.centerX += ui_.view.panX;
+        camera.centerY += ui_.view.panY;
+        ImGui::InvisibleButton("scene view", imageSize);  // takes the mouse
+        // Pan with a drag, zoom with the wheel (about the view's centre).
+        if (ImGui::IsItemHovered() || ImGui::IsItemActive()) {
+            const double unitsPerPixel = camera.width / imageSize.x;
+            if (ImGui::IsItemActive() && ImGui::IsMouseDragging(ImGuiMouseButton_Left)) {
+                ui_.view.panX -= io.MouseDelta.x * unitsPerPixel;
+                ui_.view.panY += io.MouseDelta.y * unitsPerPixel;
+            }
+            if (io.MouseWheel != 0) ui_.view.zoom = std::clamp(ui_.view.zoom * std::pow(0.85, io.MouseWheel), 0.05, 20.0);
+        }
+        return scene;
+    }
+
+    /// Keys (when no text field has them): space runs or pauses, S steps once, R resets, F follows the plow.
+    void handleKeys(const app::SimFrame& frame) {
+        if (ImGui::GetIO().WantTextInput || frame.sequence == 0) return;
+        if (ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_Space), false))
+            worker_.send(app::command::SetPaused{frame.status.phase != app::SimPhase::paused});
+        if (ImGui::IsKeyPressed(SDL_SCANCODE_S, true)) worker_.send(app::command::Step{1});
+        if (ImGui::IsKeyPressed(SDL_SCANCODE_R, false)) worker_.send(app::command::Reset{});
+        if (ImGui::IsKeyPressed(SDL_SCANCODE_F, false)) ui_.view.zoom = 1, ui_.view.panX = ui_.view.panY = 0, ui_.view.follow = true;
+    }
+
+    /// View changes go to the worker (it builds the snapshot's colours, fields and camera).
+    void sendViewChanges() {
+        const auto& want = ui_.view.request;
+        if (want.coloring != sentView_.coloring || want.field != sentView_.field || want.streamlines != sentView_.streamlines ||
+            std::fabs(want.aspect / sentView_.aspect - 1) > 1e-3) {
+            worker_.send(app::command::SetView{want});
+            sentView_ = want;
+        }
+    }
+
+    /// The window clear (the panels' colour), the plot frames' backgrounds, the scene, then ImGui.
+    void draw(const SceneDraw& scene, int drawableW, int drawableH) {
+        const ImVec2 scale = ImGui::GetIO().DisplayFramebufferScale;
+        const ImVec4 back = panelBackground_;
+        gl::Viewport(0, 0, drawableW, drawableH);
+        gl::ClearColor(back.x, back.y, back.z, 1);
+        gl::Clear(GL_COLOR_BUFFER_BIT);
+        // The plot frames' backgrounds, as ImGui would have blended them over the panel colour.
+        gl::Enable(GL_SCISSOR_TEST);
+        for (const FillRect& r : ui_.plotBackgrounds) {
+            const int x0 = static_cast<int>(r.min.x * scale.x), x1 = static_cast<int>(r.max.x * scale.x);
+            const int y0 = drawableH - static_cast<int>(r.max.y * scale.y), y1 = drawableH - static_cast<int>(r.min.y * scale.y);
+            if (x1 <= x0 || y1 <= y0) continue;
+            const float a = r.color.w;
+            gl::Scissor(x0, y0, x1 - x0, y1 - y0);
+            gl::ClearColor(r.color.x * a + back.x * (1 - a), r.color.y * a + back.y * (1 - a), r.color.z * a + back.z * (1 - a), 1);
+            gl::Clear(GL_COLOR_BUFFER_BIT);
+        }
+        gl::Disable(GL_SCISSOR_TEST);
+        ui_.plotBackgrounds.clear();
+        if (scene.snapshot) {  // GL's rows count from the bottom
+            const int x = static_cast<int>(scene.origin.x * scale.x);
+            const int y = drawableH - static_cast<int>(scene.origin.y * scale.y) - scene.pixelH;
+            renderer_.draw(*scene.snapshot, x, y, scene.pixelW, scene.pixelH);
+        }
+        window_.drawImGui();
+    }
+
+    /// Counts the frames once the plow is placed; true at the last one: --frames drawn, or the frame
+    /// shows --until-time (or the simulation stopped before it: exit code 2).
+    bool countFrame(const app::SimFrame& frame) {
+        const bool started = frame.sequence > 0 && frame.status.phase != app::SimPhase::preparing;
+        if (started && framesAfterStart_ == 0)
+            startTime_ = Clock::now(), startStep_ = frame.snapshot.step, uiCpuStart_ = threadCpuSeconds();
+        if (started) ++framesAfterStart_;
+        if (options_.frames > 0 && framesAfterStart_ >= options_.frames) return true;
+        if (options_.untilTime > 0 && started) {
+            if (frame.snapshot.time >= options_.untilTime) return true;
+            if (frame.status.phase == app::SimPhase::failed) {
+                std::fprintf(stderr, "furrow: the simulation stopped at t = %.3f, before --until-time %g: %s\n",
+                             frame.snapshot.time, options_.untilTime, frame.status.message.c_str());
+                exitCode_ = 2;
+                return true;
+            }
+        }
+        return false;
+    }
+
+    /// The Record panel's "Save window", and --screenshot at the last frame (before the swap).
+    void saveScreenshots(bool last, int drawableW, int drawableH) {
+        if (ui_.notice == "screenshot pending") {
+            ui_.notice = saveWindowPng(ui_.shotPath, drawableW, drawableH) ? std::string("saved ") + ui_.shotPath
+                                                                            : std::string("could not write ") + ui_.shotPath;
+        }
+        if (last && !options_.screenshot.empty() && !saveWindowPng(options_.screenshot, drawableW, drawableH)) {
+            std::fprintf(stderr, "furrow: could not write %s\n", options_.screenshot.c_str());
+            exitCode_ = 3;
+        }
+    }
+
+    void measureFrameRate() {
+        ++fpsFrames_;
+        const double elapsed = std::chrono::duration<double>(Clock::now() - fpsStart_).count();
+        if (elapsed >= 0.5) {
+            framesPerSecond_ = fpsFrames_ / elapsed;
+            fpsFrames_ = 0;
+            fpsStart_ = Clock::now();
+        }
+    }
+
+    /// Leaves the cores to the simulation: no more than maxFramesPerSecond.
+    void capFrameRate(Clock::time_point frameStart) const {
+        const auto budget = std::chrono::duration<double>(1.0 / maxFramesPerSecond_);
+        const auto spent = Clock::now() - frameStart;
+        if (spent < budget) std::this_thread::sleep_for(budget - spent);
+    }
+
+    void printReport() {
+        const auto& st = worker_.frame().status;
+        const double wall = std::chrono::duration<double>(Clock::now() - startTime_).count();
+        const double steps = static_cast<double>(worker_.frame().snapshot.step - startStep_);
+        std::printf("furrow gui: %.0f steps in %.2f s with the window open: %.0f steps/s, %.3g particle-steps/s, %.1f frames/s\n",
+                    steps, wall, steps / wall, steps * st.grainCount / wall, framesAfterStart_ / wall);
+        std::printf("furrow gui: %d frames, %.1f frames/s, %.0f steps/s (%.3g particle-steps/s), t = %.2f\n", framesAfterStart_,
+                    framesPerSecond_, st.stepsPerSecond, st.particleStepsPerSecond, worker_.frame().snapshot.time);
+        std::printf("furrow gui: simulation %lld steps in %.2f s of stepping: %.3g particle-steps/s; UI thread %.1f ms CPU per frame\n",
+                    static_cast<long long>(st.stepsTaken), st.stepSeconds,
+                    st.stepSeconds > 0 ? st.stepsTaken * static_cast<double>(st.grainCount) / st.stepSeconds : 0.0,
+                    1e3 * (threadCpuSeconds() - uiCpuStart_) / std::max(1, framesAfterStart_));
+    }
+
+    // Destroyed in reverse: the worker's thread first, then the renderer's GL objects, then the window.
+    const GuiOptions& options_;
+    Window window_;
+    render::Renderer renderer_;
+    const bool softwareGl_;
+    const double maxFramesPerSecond_;
+    app::SimWorker worker_;
+    UiState ui_;
+    ImVec4 panelBackground_;
+    app::ViewRequest sentView_;
+    int exitCode_ = 0;
+    bool recordRequested_ = false;
+    // Frame rate and the --frames report.
+    double framesPerSecond_ = 0;
+    Clock::time_point fpsStart_ = Clock::now();
+    int fpsFrames_ = 0;
+    int framesAfterStart_ = 0;
+    Clock::time_point startTime_ = Clock::now();
+    std::int64_t startStep_ = 0;
+    double uiCpuStart_ = 0;  ///< the UI thread's CPU seconds when the plow was placed
+};
+
 }  // namespace
 
 bool displayAvailable(std::string& why) {
@@ -498,299 +916,14 @@ bool displayAvailable(std::string& why) {
 }
 
 int runGui(const GuiOptions& options) {
-    if (std::string why; !startVideo(why)) throw NoDisplayError(why);
     // Mesa's software rasterizer (llvmpipe) starts one raster thread per core by default; they would
     // take the simulation's cores. One is enough for the app's views (measured in bench/RESULTS.md).
     // Ignored by hardware drivers; a value set by the user wins.
     setenv("LP_NUM_THREADS", "1", 0);
-    SDL_GL_SetAttribute(SDL_GL_CONTEXT_PROFILE_MASK, SDL_GL_CONTEXT_PROFILE_CORE);
-    SDL_GL_SetAttribute(SDL_GL_CONTEXT_MAJOR_VERSION, 3);
-    SDL_GL_SetAttribute(SDL_GL_CONTEXT_MINOR_VERSION, 3);
-    SDL_GL_SetAttribute(SDL_GL_CONTEXT_FLAGS, SDL_GL_CONTEXT_FORWARD_COMPATIBLE_FLAG);
-    SDL_GL_SetAttribute(SDL_GL_DOUBLEBUFFER, 1);
-    SDL_GL_SetAttribute(SDL_GL_DEPTH_SIZE, 0);
-    const std::string title = "furrow — " + options.sceneSource;
-    SDL_Window* window = SDL_CreateWindow(title.c_str(), SDL_WINDOWPOS_CENTERED, SDL_WINDOWPOS_CENTERED, options.width,
-                                          options.height, SDL_WINDOW_OPENGL | SDL_WINDOW_RESIZABLE | SDL_WINDOW_ALLOW_HIGHDPI);
-    if (!window) {
-        const std::string why = SDL_GetError();
-        SDL_Quit();
-        throw NoDisplayError("no window: " + why);
+    GuiApp app(options);
+    while (app.frame()) {
     }
-    SDL_GLContext context = SDL_GL_CreateContext(window);
-    if (!context) {
-        const std::string why = SDL_GetError();
-        SDL_DestroyWindow(window);
-        SDL_Quit();
-        throw NoDisplayError("no OpenGL 3.3 core context: " + why);
-    }
-    SDL_GL_MakeCurrent(window, context);
-    SDL_GL_SetSwapInterval(options.frames > 0 ? 0 : 1);
-
-    int exitCode = 0;
-    {
-        render::Renderer renderer(getProcAddress);
-        // Frame-rate cap: on a software renderer every frame costs CPU the simulation could use.
-        const std::string glName = renderer.glDescription();
-        const bool softwareGl = glName.find("llvmpipe") != std::string::npos || glName.find("softpipe") != std::string::npos;
-        const double maxFramesPerSecond =
-            options.maxFramesPerSecond > 0 ? options.maxFramesPerSecond : (softwareGl ? kSoftwareFrameCap : kHardwareFrameCap);
-        IMGUI_CHECKVERSION();
-        ImGui::CreateContext();
-        ImGuiIO& io = ImGui::GetIO();
-        io.IniFilename = nullptr;
-        ImGui::StyleColorsDark();
-        // The panels' backgrounds come from the window clear (a tile clear in llvmpipe), not from ImGui's
-        // blended full-panel rectangles: the same picture, a full window of fill less per frame.
-        const ImVec4 panelBackground = ImGui::GetStyle().Colors[ImGuiCol_WindowBg];
-        ImGui::GetStyle().Colors[ImGuiCol_WindowBg].w = 0;
-        ImGui::GetStyle().WindowRounding = 0;
-        // Software GL (Mesa llvmpipe) pays per vertex: no anti-aliased fill fringes (lines keep theirs).
-        ImGui::GetStyle().AntiAliasedFill = false;
-        ImGui_ImplSDL2_InitForOpenGL(window, context);
-        ImGui_ImplOpenGL3_Init("#version 330 core");
-
-        app::SimWorkerSettings settings;
-        settings.scene = options.scene.params;
-        settings.bed = options.bed;
-        // Simulation threads: the scene's (or -j). On a software renderer the window is drawn on the
-        // CPU: while it draws, the simulation runs each stage on one thread and leaves the other cores
-        // to Mesa (SimWorker::setUiDrawing); two threads sharing their cores with the rasterizer would
-        // wait on each other at every stage (measured in bench/RESULTS.md).
-        const bool shareCores = softwareGl;
-        settings.threads = options.threads;
-        settings.startPaused = options.startPaused;
-        settings.sampleInterval = options.scene.run.sampleInterval;
-        settings.view = options.view;
-        app::SimWorker worker(settings);
-
-        UiState ui;
-        ui.view.request = settings.view;
-        ui.shareCores = shareCores;
-        ui.sceneSource = options.sceneSource;
-        int framesAfterStart = 0;
-        double framesPerSecond = 0;
-        auto fpsStart = Clock::now();
-        int fpsFrames = 0;
-        app::ViewRequest sentView = settings.view;
-        bool quit = false;
-        bool recordRequested = false;
-        auto startTime = Clock::now();
-        std::int64_t startStep = 0;
-        double uiCpuStart = 0;  // the UI thread's CPU seconds when the plow was placed
-        while (!quit) {
-            if (options.stopRequested && *options.stopRequested) break;  // SIGINT / SIGTERM
-            const auto frameStart = Clock::now();
-            if (shareCores) worker.setUiDrawing(true);
-            SDL_Event event;
-            while (SDL_PollEvent(&event)) {
-                ImGui_ImplSDL2_ProcessEvent(&event);
-                if (event.type == SDL_QUIT) quit = true;
-                if (event.type == SDL_WINDOWEVENT && event.window.event == SDL_WINDOWEVENT_CLOSE &&
-                    event.window.windowID == SDL_GetWindowID(window))
-                    quit = true;
-            }
-            worker.fetch();
-            const app::SimFrame& frame = worker.frame();
-            if (!ui.initialised && frame.sequence > 0 && frame.status.phase != app::SimPhase::preparing) {
-                syncFromWorker(ui, frame);
-                if (!options.recordFolder.empty() && !recordRequested) {  // --record: from the first frame on
-                    recordRequested = true;
-                    std::snprintf(ui.recordFolder, sizeof ui.recordFolder, "%s", options.recordFolder.c_str());
-                    startRecording(ui, worker);
-                    if (!ui.notice.empty()) {
-                        std::fprintf(stderr, "furrow: %s\n", ui.notice.c_str());
-                        exitCode = 3;
-                        break;
-                    }
-                }
-            }
-
-            ImGui_ImplOpenGL3_NewFrame();
-            ImGui_ImplSDL2_NewFrame();
-            ImGui::NewFrame();
-            const ImVec2 display = io.DisplaySize;
-            const float panelWidth = std::min(360.f, display.x * 0.3f);
-            const float statusHeight = ImGui::GetFrameHeightWithSpacing() + 8;
-            const float plotsHeight = std::max(200.f, (display.y - statusHeight) * 0.36f);
-            const ImGuiWindowFlags fixed = ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse |
-                                           ImGuiWindowFlags_NoSavedSettings;
-
-            // Controls.
-            ImGui::SetNextWindowPos(ImVec2(0, 0));
-            ImGui::SetNextWindowSize(ImVec2(panelWidth, display.y - statusHeight));
-            ImGui::Begin("furrow", nullptr, fixed);
-            ImGui::TextWrapped("%s", ui.sceneSource.c_str());
-            if (ImGui::CollapsingHeader("Plow", ImGuiTreeNodeFlags_DefaultOpen)) {
-                if (frame.status.scene.plow.enabled) plowPanel(ui, worker);
-                else ImGui::TextDisabled("this scene has no plow (a teaching demo; Scenes loads another)");
-            }
-            if (ImGui::CollapsingHeader("Numerics", ImGuiTreeNodeFlags_DefaultOpen)) numericsPanel(ui, worker, frame);
-            if (ImGui::CollapsingHeader("View", ImGuiTreeNodeFlags_DefaultOpen)) viewPanel(ui, frame);
-            if (ImGui::CollapsingHeader("Material")) materialPanel(ui, worker, frame);
-            if (ImGui::CollapsingHeader("Scenes", ImGuiTreeNodeFlags_DefaultOpen)) scenesPanel(ui, worker, frame);
-            if (ImGui::CollapsingHeader("Record", options.recordFolder.empty() ? 0 : ImGuiTreeNodeFlags_DefaultOpen))
-                recordPanel(ui, worker, frame);
-            if (!ui.notice.empty()) ImGui::TextWrapped("%s", ui.notice.c_str());
-            ImGui::End();
-
-            // The scene.
-            const ImVec2 scenePos(panelWidth, 0);
-            const ImVec2 sceneSize(display.x - panelWidth, display.y - statusHeight - plotsHeight);
-            ImGui::SetNextWindowPos(scenePos);
-            ImGui::SetNextWindowSize(sceneSize);
-            ImGui::PushStyleVar(ImGuiStyleVar_WindowPadding, ImVec2(0, 0));
-            ImGui::Begin("scene", nullptr, fixed | ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoScrollbar |
-                                               ImGuiWindowFlags_NoScrollWithMouse |
-                                               (frame.snapshot.grainX.empty() ? 0 : ImGuiWindowFlags_NoBackground));
-            const ImVec2 imageSize = ImGui::GetContentRegionAvail();
-            const ImVec2 imageOrigin = ImGui::GetCursorScreenPos();
-            const ImVec2 scale = io.DisplayFramebufferScale;
-            const int pixelW = std::max(16, static_cast<int>(imageSize.x * scale.x));
-            const int pixelH = std::max(16, static_cast<int>(imageSize.y * scale.y));
-            ui.view.request.aspect = static_cast<double>(pixelW) / pixelH;
-            std::optional<render::RenderSnapshot> sceneToDraw;
-            if (frame.sequence > 0 && !frame.snapshot.grainX.empty()) {
-                sceneToDraw = frame.snapshot;  // the UI's own camera over the worker's picture
-                auto& camera = sceneToDraw->camera;
-                if (!ui.view.follow) camera.centerX = ui.view.fixedX, camera.centerY = ui.view.fixedY;
-                camera.width *= ui.view.zoom;
-                camera.centerX += ui.view.panX;
-                camera.centerY += ui.view.panY;
-                // Drawn after ImGui::Render, below the panels; this item takes the mouse.
-                ImGui::InvisibleButton("scene view", imageSize);
-                // Pan with a drag, zoom with the wheel (about the view's centre).
-                if (ImGui::IsItemHovered() || ImGui::IsItemActive()) {
-                    const double unitsPerPixel = camera.width / imageSize.x;
-                    if (ImGui::IsItemActive() && ImGui::IsMouseDragging(ImGuiMouseButton_Left)) {
-                        ui.view.panX -= io.MouseDelta.x * unitsPerPixel;
-                        ui.view.panY += io.MouseDelta.y * unitsPerPixel;
-                    }
-                    if (io.MouseWheel != 0) ui.view.zoom = std::clamp(ui.view.zoom * std::pow(0.85, io.MouseWheel), 0.05, 20.0);
-                }
-            } else {
-                ImGui::SetCursorPos(ImVec2(20, 20));
-                ImGui::Text("%s ... %.0f %%  %s", phaseName(frame.status.phase), 100 * frame.status.progress,
-                            frame.status.message.c_str());
-            }
-            ImGui::End();
-            ImGui::PopStyleVar();
-
-            // Plots.
-            ImGui::SetNextWindowPos(ImVec2(panelWidth, display.y - statusHeight - plotsHeight));
-            ImGui::SetNextWindowSize(ImVec2(display.x - panelWidth, plotsHeight));
-            ImGui::Begin("plots", nullptr, fixed | ImGuiWindowFlags_NoTitleBar);
-            plotsPanel(ui, frame, ImGui::GetContentRegionAvail());
-            ImGui::End();
-
-            // Status bar.
-            ImGui::SetNextWindowPos(ImVec2(0, display.y - statusHeight));
-            ImGui::SetNextWindowSize(ImVec2(display.x, statusHeight));
-            ImGui::Begin("status", nullptr, fixed | ImGuiWindowFlags_NoTitleBar);
-            statusBar(frame, framesPerSecond);
-            ImGui::End();
-
-            // Keys (when no text field has them): space runs or pauses, S steps once, R resets, F follows the plow.
-            if (!io.WantTextInput && frame.sequence > 0) {
-                if (ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_Space), false))
-                    worker.send(app::command::SetPaused{frame.status.phase != app::SimPhase::paused});
-                if (ImGui::IsKeyPressed(SDL_SCANCODE_S, true)) worker.send(app::command::Step{1});
-                if (ImGui::IsKeyPressed(SDL_SCANCODE_R, false)) worker.send(app::command::Reset{});
-                if (ImGui::IsKeyPressed(SDL_SCANCODE_F, false)) ui.view.zoom = 1, ui.view.panX = ui.view.panY = 0, ui.view.follow = true;
-            }
-
-            // View changes go to the worker (it builds the snapshot's colours, fields and camera).
-            const auto& want = ui.view.request;
-            if (want.coloring != sentView.coloring || want.field != sentView.field ||
-                want.streamlines != sentView.streamlines || std::fabs(want.aspect / sentView.aspect - 1) > 1e-3) {
-                worker.send(app::command::SetView{want});
-                sentView = want;
-            }
-
-            ImGui::Render();
-            int drawableW = 0, drawableH = 0;
-            SDL_GL_GetDrawableSize(window, &drawableW, &drawableH);
-            gl::Viewport(0, 0, drawableW, drawableH);
-            gl::ClearColor(panelBackground.x, panelBackground.y, panelBackground.z, 1);
-            gl::Clear(GL_COLOR_BUFFER_BIT);
-            // The plot frames' backgrounds, as ImGui would have blended them over the panel colour.
-            gl::Enable(GL_SCISSOR_TEST);
-            for (const FillRect& r : ui.plotBackgrounds) {
-                const int x0 = static_cast<int>(r.min.x * scale.x), x1 = static_cast<int>(r.max.x * scale.x);
-                const int y0 = drawableH - static_cast<int>(r.max.y * scale.y), y1 = drawableH - static_cast<int>(r.min.y * scale.y);
-                if (x1 <= x0 || y1 <= y0) continue;
-                const float a = r.color.w;
-                gl::Scissor(x0, y0, x1 - x0, y1 - y0);
-                gl::ClearColor(r.color.x * a + panelBackground.x * (1 - a), r.color.y * a + panelBackground.y * (1 - a),
-                               r.color.z * a + panelBackground.z * (1 - a), 1);
-                gl::Clear(GL_COLOR_BUFFER_BIT);
-            }
-            gl::Disable(GL_SCISSOR_TEST);
-            ui.plotBackgrounds.clear();
-            if (sceneToDraw) {  // GL's rows count from the bottom
-                const int x = static_cast<int>(imageOrigin.x * scale.x);
-                const int y = drawableH - static_cast<int>(imageOrigin.y * scale.y) - pixelH;
-                renderer.draw(*sceneToDraw, x, y, pixelW, pixelH);
-            }
-            ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
-
-            const bool started = frame.sequence > 0 && frame.status.phase != app::SimPhase::preparing;
-            if (started && framesAfterStart == 0)
-                startTime = Clock::now(), startStep = frame.snapshot.step, uiCpuStart = threadCpuSeconds();
-            if (started) ++framesAfterStart;
-            const bool last = options.frames > 0 && framesAfterStart >= options.frames;
-            if (ui.notice == "screenshot pending") {
-                ui.notice = saveWindowPng(ui.shotPath, drawableW, drawableH) ? std::string("saved ") + ui.shotPath
-                                                                              : std::string("could not write ") + ui.shotPath;
-            }
-            if (last && !options.screenshot.empty() && !saveWindowPng(options.screenshot, drawableW, drawableH)) {
-                std::fprintf(stderr, "furrow: could not write %s\n", options.screenshot.c_str());
-                exitCode = 3;
-            }
-            SDL_GL_SwapWindow(window);
-            if (shareCores) worker.setUiDrawing(false);  // the cap's sleep leaves all cores to the simulation
-            if (last) quit = true;
-
-            ++fpsFrames;
-            const double fpsElapsed = std::chrono::duration<double>(Clock::now() - fpsStart).count();
-            if (fpsElapsed >= 0.5) {
-                framesPerSecond = fpsFrames / fpsElapsed;
-                fpsFrames = 0;
-                fpsStart = Clock::now();
-            }
-            // Leave the cores to the simulation: no more than maxFramesPerSecond.
-            {
-                const auto budget = std::chrono::duration<double>(1.0 / maxFramesPerSecond);
-                const auto spent = Clock::now() - frameStart;
-                if (spent < budget) std::this_thread::sleep_for(budget - spent);
-            }
-        }
-        if (options.frames > 0 && framesAfterStart > 0) {
-            const auto& st = worker.frame().status;
-            const double wall = std::chrono::duration<double>(Clock::now() - startTime).count();
-            const double steps = static_cast<double>(worker.frame().snapshot.step - startStep);
-            std::printf("furrow gui: %.0f steps in %.2f s with the window open: %.0f steps/s, %.3g particle-steps/s, %.1f frames/s\n",
-                        steps, wall, steps / wall, steps * st.grainCount / wall, framesAfterStart / wall);
-            std::printf("furrow gui: %d frames, %.1f frames/s, %.0f steps/s (%.3g particle-steps/s), t = %.2f\n",
-                        framesAfterStart, framesPerSecond, st.stepsPerSecond, st.particleStepsPerSecond,
-                        worker.frame().snapshot.time);
-            std::printf("furrow gui: simulation %lld steps in %.2f s of stepping: %.3g particle-steps/s; UI thread %.1f ms CPU per frame\n",
-                        static_cast<long long>(st.stepsTaken), st.stepSeconds,
-                        st.stepSeconds > 0 ? st.stepsTaken * static_cast<double>(st.grainCount) / st.stepSeconds : 0.0,
-                        1e3 * (threadCpuSeconds() - uiCpuStart) / std::max(1, framesAfterStart));
-        }
-        worker.stop();  // finishes a recording
-        worker.fetch();
-        if (options.frames > 0 && !worker.frame().status.recordMessage.empty())
-            std::printf("furrow gui: %s\n", worker.frame().status.recordMessage.c_str());
-        ImGui_ImplOpenGL3_Shutdown();
-        ImGui_ImplSDL2_Shutdown();
-        ImGui::DestroyContext();
-    }
-    SDL_GL_DeleteContext(context);
-    SDL_DestroyWindow(window);
-    SDL_Quit();
-    return exitCode;
+    return app.finish();
 }
 
 }  // namespace furrow::gui
