@@ -121,7 +121,10 @@ int main(int argc, char** argv) {
     gui->add_option("--max-fps", guiOptions.maxFramesPerSecond, "Frame-rate cap (default: 40 on a software renderer, else 60)")
         ->check(CLI::Range(1.0, 1000.0));
     gui->add_option("--frames", guiOptions.frames, "Testing: exit after N frames once the plow is placed")->check(CLI::Range(1, 1000000));
-    gui->add_option("--screenshot", guiOptions.screenshot, "Testing: write the window as a PNG at the last frame (with --frames)");
+    gui->add_option("--until-time", guiOptions.untilTime,
+                    "Testing: exit at the first frame showing simulated time T (sqrt(d/g)) or later, once the plow is placed")
+        ->check(CLI::PositiveNumber);
+    gui->add_option("--screenshot", guiOptions.screenshot, "Testing: write the window as a PNG at the last frame (with --frames or --until-time)");
     // The app; without a display, say so and name the headless commands. fallback: run the table instead.
     auto openApp = [&](const std::string& path, bool fallback) -> int {
         std::string why;

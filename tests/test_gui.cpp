@@ -1,13 +1,16 @@
-// furrow tests — the app under Xvfb (Mesa's software GL): `furrow gui --frames N --screenshot FILE`
-// opens the window on the default scene, runs N frames once the plow is placed, and saves the window.
-// The screenshot must show grains (viridis speed colours), the plow (white blade) and the plots (the
-// lift and drag line colours below the scene).
+// furrow tests — the app under Xvfb (Mesa's software GL): `furrow gui --until-time T --screenshot FILE`
+// opens the window on the default scene, runs until the window shows simulated time T, and saves the
+// window. The screenshot must show grains (viridis speed colours), the plow (white blade) and the plots
+// (the lift and drag line colours below the scene). The tests wait for a state (a simulated time), never
+// for a number of frames: what a window shows after N frames depends on how fast (and how loaded) the
+// machine is, and a loaded machine once showed too few moving grains after 40 frames.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <regex>
 #include <string>
 #include <vector>
 
@@ -55,7 +58,12 @@ TEST(GuiApp, ScreenshotUnderXvfbShowsGrainsPlowAndPlots) {
     const std::string shot = std::string(FURROW_TEST_TMP) + "/gui.png";
     std::filesystem::remove(shot);
     const std::string log = std::string(FURROW_TEST_TMP) + "/gui.log";
-    ASSERT_EQ(furrowUnderXvfb("gui --size 1280 --frames 40 --screenshot " + shot, log), 0) << "see " << log;
+    ASSERT_EQ(furrowUnderXvfb("gui --size 1280 --until-time 4 --screenshot " + shot, log), 0) << "see " << log;
+    // The report names the time shown: at least the one asked for.
+    std::smatch shown;
+    const std::string report = readFile(log);
+    ASSERT_TRUE(std::regex_search(report, shown, std::regex("t = ([0-9.]+)"))) << report;
+    EXPECT_GE(std::stod(shown[1]), 4.0) << report;
     Image image;
     int channels = 0;
     image.pixels = stbi_load(shot.c_str(), &image.width, &image.height, &channels, 3);
@@ -96,7 +104,7 @@ TEST(GuiApp, RecordsFramesAndAMovieThroughTheHeadlessRenderer) {
     const fs::path folder = fs::path(FURROW_TEST_TMP) / "gui_record";
     fs::remove_all(folder);
     const std::string log = std::string(FURROW_TEST_TMP) + "/gui_record.log";
-    ASSERT_EQ(furrowUnderXvfb("gui --size 960 --frames 60 --record " + folder.string(), log), 0) << "see " << log;
+    ASSERT_EQ(furrowUnderXvfb("gui --size 960 --until-time 1 --record " + folder.string(), log), 0) << "see " << log;
 
     // frames.csv: one row per frame, times 0.1 apart (within one step, dt = 0.01 tau ~ 2.2e-4 here).
     std::FILE* csv = std::fopen((folder / "frames.csv").c_str(), "r");
@@ -115,7 +123,7 @@ TEST(GuiApp, RecordsFramesAndAMovieThroughTheHeadlessRenderer) {
         times.push_back(time);
     }
     std::fclose(csv);
-    ASSERT_GE(times.size(), 3u) << "see " << log;
+    ASSERT_GE(times.size(), 5u) << "see " << log;  // frames at t0, t0 + 0.1, ... up to t = 1 (t0, when the first frame asked for it, is well below 0.6)
     for (std::size_t k = 1; k < times.size(); ++k) EXPECT_NEAR(times[k] - times[k - 1], 0.1, 1e-3) << "frame " << k;
     for (std::size_t k = 0; k < times.size(); ++k) {
         char name[32];

@@ -26,7 +26,11 @@ struct GuiOptions {
     std::string sceneSource;        ///< shown in the title ("default.toml (built in)" or the path)
     int width = 1600, height = 900; ///< window size (pixels)
     int frames = 0;                 ///< > 0: exit after this many frames once the plow is placed
-    std::string screenshot;         ///< PNG of the whole window written at the last frame (with frames)
+    /// > 0: exit at the first frame that shows at least this simulated time (unit: sqrt(d/g)); with
+    /// frames, at whichever comes first. Tests wait for a state this way, not for a number of frames,
+    /// since what a window shows after N frames depends on how fast the machine is.
+    double untilTime = 0;
+    std::string screenshot;         ///< PNG of the whole window written at the last frame (frames or untilTime)
     int threads = 0;                ///< simulation threads (0: the scene's)
     std::string recordFolder;       ///< record PNG frames and a movie here from the start (the Record panel's)
     app::ViewRequest view;          ///< colours, heatmap and streamlines at the start (the View panel)
@@ -38,7 +42,8 @@ struct GuiOptions {
 /// Whether a window can be opened; if not, why (SDL's message).
 bool displayAvailable(std::string& why);
 
-/// Runs the window until it is closed (or options.frames are drawn). Returns an exit code.
+/// Runs the window until it is closed (or options.frames / untilTime are reached). Returns an exit code:
+/// 0, 2 if the simulation blew up before untilTime, 3 if a file could not be written.
 /// Throws NoDisplayError without a display.
 int runGui(const GuiOptions& options);
 
