@@ -4,8 +4,16 @@ project(furrow VERSION 0.1.0 LANGUAGES CXX)
 # FURROW_BUILD_APP (the SDL2 + ImGui window) is defined below, ON when SDL2 and Dear ImGui are found.
 option(FURROW_BUILD_HEADLESS "Build the furrow command line (headless runs)" ON)
 option(FURROW_BUILD_TESTS "Build the GoogleTest suite" ON)
-option(FURROW_BUILD_BENCH "Build the Google Benchmark suite" ON)
+# Benchmarks: on when furrow is the top-level project (not when another project adds it with
+# add_subdirectory or FetchContent); skipped with a message when Google Benchmark is missing (bench/).
+option(FURROW_BUILD_BENCH "Build the benchmarks (Google Benchmark and the whole-run tools in bench/)" ${PROJECT_IS_TOP_LEVEL})
 option(FURROW_WERROR "Treat warnings as errors" OFF)
+
+# compile_commands.json in the build folder, for clangd and clang-tidy. CMake leaves the cache entry
+# empty unless the user (or the CMAKE_EXPORT_COMPILE_COMMANDS environment variable) sets it: theirs wins.
+if("${CMAKE_EXPORT_COMPILE_COMMANDS}" STREQUAL "")
+  set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+endif()
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -111,7 +119,7 @@ if(FURROW_BUILD_RENDER)
 endif()
 
 # The interactive app: the simulation worker (GL-free, tested on its own) and the SDL2 + Dear ImGui
-# window (libimgui-dev 1.86: the SDL2 and OpenGL3 backends are compiled from the package's doc folder).
+# window (libimgui-dev 1.86: the SDL2 and OpenGL3 backends are compiled from their sources, found below).
 if(TARGET furrow_render)
   add_library(furrow_sim app/sim_worker.cpp)
   target_include_directories(furrow_sim PUBLIC app)
@@ -122,8 +130,18 @@ if(PkgConfig_FOUND)
   pkg_check_modules(FURROW_SDL2 QUIET IMPORTED_TARGET sdl2)
   pkg_check_modules(FURROW_IMGUI QUIET IMPORTED_TARGET imgui stb)
 endif()
-set(FURROW_IMGUI_BACKENDS /usr/share/doc/libimgui-dev/examples/backends CACHE PATH "Dear ImGui backend sources (imgui_impl_sdl.cpp, imgui_impl_opengl3.cpp)")
-if(TARGET furrow_sim AND FURROW_SDL2_FOUND AND FURROW_IMGUI_FOUND AND EXISTS ${FURROW_IMGUI_BACKENDS}/imgui_impl_sdl.cpp)
+# The backends' sources and headers: looked for beside imgui's pkg-config prefix and include folders
+# (Debian ships the sources under share/doc/libimgui-dev/examples/backends, the headers under
+# include/imgui/backends); set FURROW_IMGUI_BACKENDS / FURROW_IMGUI_BACKEND_INCLUDE to use others.
+find_path(FURROW_IMGUI_BACKENDS imgui_impl_sdl.cpp
+          HINTS ${FURROW_IMGUI_imgui_PREFIX} ${FURROW_IMGUI_PREFIX} ${FURROW_IMGUI_INCLUDE_DIRS}
+          PATH_SUFFIXES share/doc/libimgui-dev/examples/backends examples/backends backends
+          DOC "Dear ImGui backend sources (imgui_impl_sdl.cpp, imgui_impl_opengl3.cpp)")
+find_path(FURROW_IMGUI_BACKEND_INCLUDE imgui_impl_sdl.h
+          HINTS ${FURROW_IMGUI_INCLUDE_DIRS} ${FURROW_IMGUI_BACKENDS}
+          PATH_SUFFIXES backends imgui/backends
+          DOC "Dear ImGui backend headers (imgui_impl_sdl.h, imgui_impl_opengl3.h)")
+if(TARGET furrow_sim AND FURROW_SDL2_FOUND AND FURROW_IMGUI_FOUND AND FURROW_IMGUI_BACKENDS AND FURROW_IMGUI_BACKEND_INCLUDE)
   set(FURROW_APP_DEFAULT ON)
 else()
   set(FURROW_APP_DEFAULT OFF)
@@ -131,12 +149,13 @@ endif()
 option(FURROW_BUILD_APP "Build the SDL2 + ImGui app (needs libsdl2-dev, libimgui-dev and the renderer)" ${FURROW_APP_DEFAULT})
 if(FURROW_BUILD_APP)
   if(NOT FURROW_APP_DEFAULT)
-    message(FATAL_ERROR "FURROW_BUILD_APP needs the renderer, SDL2 and Dear ImGui (bash scripts/install-deps.sh)")
+    message(FATAL_ERROR "FURROW_BUILD_APP needs the renderer, SDL2, Dear ImGui and its SDL2 and OpenGL3 backends' sources "
+                        "(found: '${FURROW_IMGUI_BACKENDS}', headers '${FURROW_IMGUI_BACKEND_INCLUDE}') (bash scripts/install-deps.sh)")
   endif()
   # The backends are third-party code: compiled without our warnings, headers included as SYSTEM.
   add_library(furrow_imgui_backends STATIC ${FURROW_IMGUI_BACKENDS}/imgui_impl_sdl.cpp
               ${FURROW_IMGUI_BACKENDS}/imgui_impl_opengl3.cpp)
-  target_include_directories(furrow_imgui_backends SYSTEM PUBLIC /usr/include/imgui/backends)
+  target_include_directories(furrow_imgui_backends SYSTEM PUBLIC ${FURROW_IMGUI_BACKEND_INCLUDE})
   target_link_libraries(furrow_imgui_backends PUBLIC PkgConfig::FURROW_IMGUI PkgConfig::FURROW_SDL2 ${CMAKE_DL_LIBS})
   add_library(furrow_gui app/gui/gui_app.cpp app/gui/plot.cpp app/gui/analysis.cpp app/gui/recording.cpp)
   target_include_directories(furrow_gui PUBLIC app/gui)

@@ -1,6 +1,12 @@
-find_package(benchmark REQUIRED)
-add_executable(furrow_bench bench_step.cpp)
-target_link_libraries(furrow_bench PRIVATE furrow_engine furrow_io furrow_warnings benchmark::benchmark)
+# The step benchmark needs Google Benchmark; without it the rest of bench/ is still built.
+find_package(benchmark QUIET)
+if(benchmark_FOUND)
+  add_executable(furrow_bench bench_step.cpp)
+  target_link_libraries(furrow_bench PRIVATE furrow_engine furrow_io furrow_warnings benchmark::benchmark)
+else()
+  message(STATUS "furrow: Google Benchmark not found, furrow_bench is not built (apt-get install libbenchmark-dev, "
+                 "or -DFURROW_BUILD_BENCH=OFF to skip bench/)")
+endif()
 add_executable(furrow_profile_run profile_run.cpp)
 target_link_libraries(furrow_profile_run PRIVATE furrow_engine furrow_io furrow_warnings)
 # LAMMPS comparison (bench/compare_lammps.sh)

@@ -60,3 +60,11 @@ if(TARGET furrow_gui AND TARGET furrow)
   target_link_libraries(furrow_analysis_tests PRIVATE furrow_gui furrow_warnings GTest::gtest_main)
   gtest_discover_tests(furrow_analysis_tests DISCOVERY_TIMEOUT 60)
 endif()
+
+# The build: furrow configures without Google Benchmark (a message, not an error) and as another
+# project's subproject (benchmarks off). Configure only; a few seconds each.
+foreach(mode no_benchmark subproject)
+  add_test(NAME CMake.Configure_${mode}
+           COMMAND ${CMAKE_COMMAND} -DMODE=${mode} -DSOURCE=${PROJECT_SOURCE_DIR} -DBINARY=${CMAKE_CURRENT_BINARY_DIR}/cmake_${mode}
+                   "-DGENERATOR=${CMAKE_GENERATOR}" -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/configure_test.cmake)
+endforeach()

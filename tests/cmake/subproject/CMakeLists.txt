@@ -1,0 +1,10 @@
+# A project that uses furrow as a subproject (tests/cmake/configure_test.cmake, MODE=subproject).
+cmake_minimum_required(VERSION 3.25)
+project(uses_furrow LANGUAGES CXX)
+add_subdirectory(${FURROW_SOURCE} furrow)
+if(NOT TARGET furrow_engine)
+  message(FATAL_ERROR "furrow_engine is missing")
+endif()
+if(TARGET furrow_bench OR TARGET furrow_profile_run)
+  message(FATAL_ERROR "furrow built its benchmarks as a subproject (FURROW_BUILD_BENCH should default to OFF)")
+endif()
