@@ -106,7 +106,7 @@ constexpr double kTurnRate = 20.0;
 constexpr double kDemoSpeedLimit = 2.0;
 }  // namespace
 
-struct SimWorker::Engine {
+struct SimWorker::Simulation {
     SimWorkerSettings settings;
     TripleBuffer<SimFrame>& frames;
     std::atomic<bool>& quit;
@@ -151,16 +151,16 @@ struct SimWorker::Engine {
 
     const std::atomic<bool>& uiDrawing;  ///< the worlds' core-sharing flag (SimWorker::setUiDrawing)
 
-    Engine(SimWorkerSettings s, TripleBuffer<SimFrame>& f, std::atomic<bool>& q, const std::atomic<bool>& drawing)
+    Simulation(SimWorkerSettings s, TripleBuffer<SimFrame>& f, std::atomic<bool>& q, const std::atomic<bool>& drawing)
         : settings(std::move(s)), frames(f), quit(q), uiDrawing(drawing) {
         paused = settings.startPaused;
         view = settings.view;
         threads = settings.threads > 0 ? settings.threads : settings.scene.numerics.threads;
     }
     /// Shutdown finishes the recording, so the movie is closed properly.
-    ~Engine() { stopRecording(); }
-    Engine(const Engine&) = delete;
-    Engine& operator=(const Engine&) = delete;
+    ~Simulation() { stopRecording(); }
+    Simulation(const Simulation&) = delete;
+    Simulation& operator=(const Simulation&) = delete;
 
     // ---- building worlds ----
 
@@ -577,28 +577,28 @@ void SimWorker::stop() {
 }
 
 void SimWorker::run() {
-    Engine engine(settings_, frames_, quit_, uiDrawing_);
-    engine.speedLimit = Engine::defaultSpeedLimit(settings_.scene);
+    Simulation simulation(settings_, frames_, quit_, uiDrawing_);
+    simulation.speedLimit = Simulation::defaultSpeedLimit(settings_.scene);
     std::vector<Command> batch;
     try {
-        engine.startScene(settings_.scene, settings_.bed);
-        engine.publishIfDue(true);
+        simulation.startScene(settings_.scene, settings_.bed);
+        simulation.publishIfDue(true);
         while (!quit_.load()) {
             commands_.drain(batch);
-            for (auto& command : batch) engine.apply(command);
+            for (auto& command : batch) simulation.apply(command);
             if (quit_.load()) break;
-            const double wait = engine.wantsToStep() ? engine.throttleWait() : 0.02;
+            const double wait = simulation.wantsToStep() ? engine.throttleWait() : 0.02;
             if (wait > 0) {
-                engine.publishIfDue(false);
+                simulation.publishIfDue(false);
                 commands_.waitFor(std::min(wait, 0.02));
                 continue;
             }
-            engine.advance();
-            engine.publishIfDue(false);
+            simulation.advance();
+            simulation.publishIfDue(false);
         }
         // Closing: finish a recording and publish its last word (the UI may read it after stop()).
-        engine.stopRecording();
-        engine.publishIfDue(true);
+        simulation.stopRecording();
+        simulation.publishIfDue(true);
     } catch (const Abandon&) {
         // The app closed during preparation.
     }

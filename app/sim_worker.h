@@ -226,7 +226,9 @@ public:
     void setUiDrawing(bool drawing) { uiDrawing_.store(drawing, std::memory_order_relaxed); }
 
 private:
-    struct Engine;
+    /// The worker thread's side: the World, the sample history, the status and the recording; lives in
+    /// run(), on the worker thread, and is touched by nothing else.
+    struct Simulation;
     void run();
 
     SimWorkerSettings settings_;
