@@ -276,6 +276,19 @@ TEST(SceneFile, ShippedScenesParseAndCheck) {
     EXPECT_TRUE(loadSceneFile((dir / "default.toml").string()).run.fields.enabled);
 }
 
+/// The default scene's first line says how many grains and how long a bed it has: it must say what the
+/// keys below it say (it said 1200 grains and L = 60 d after they had become 1500 and 100).
+TEST(SceneFile, DefaultSceneHeaderMatchesItsKeys) {
+    const std::string text = defaultSceneText();
+    const Scene scene = parseScene(text, "default.toml");
+    const std::string header = text.substr(0, text.find('\n'));
+    char grains[64], length[64];
+    std::snprintf(grains, sizeof grains, "%d grains", scene.params.grains.count);
+    std::snprintf(length, sizeof length, "L = %g d", scene.params.domain.length);
+    EXPECT_NE(header.find(grains), std::string::npos) << header;
+    EXPECT_NE(header.find(length), std::string::npos) << header;
+}
+
 TEST(SceneFile, FieldsSectionParsesChecksAndRoundTrips) {
     const std::string text = "[fields]\nframe = \"lab\"\nkernel = \"lucy\"\nwidth = 2.0\ncell_size = 0.25\nx_min = 5\n"
                              "x_max = 25\ny_min = 0\ny_max = 10\nsample_interval = 300\nstart = 12.5\n";
