@@ -587,7 +587,7 @@ void SimWorker::run() {
             commands_.drain(batch);
             for (auto& command : batch) simulation.apply(command);
             if (quit_.load()) break;
-            const double wait = simulation.wantsToStep() ? engine.throttleWait() : 0.02;
+            const double wait = simulation.wantsToStep() ? simulation.throttleWait() : 0.02;
             if (wait > 0) {
                 simulation.publishIfDue(false);
                 commands_.waitFor(std::min(wait, 0.02));

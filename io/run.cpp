@@ -762,10 +762,7 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
                 world.step(next - now);
             }
             const std::int64_t step = state.step;
-            if (step % run.sampleInterval == 0 || step == endStep) {
-                series.add(world.observables());
-                if (options.hooks.onSample) options.hooks.onSample(world);
-            }
+            if (step % run.sampleInterval == 0 || step == endStep) series.add(world.observables());
             if (tableInterval && step % tableInterval == 0) {
                 const auto& o = world.observables();
                 std::printf("%8.2f %8.2f %8.2f %8.2f %9.2f %9.2f %9.2f %7.2f\n", o.time, o.plowTipY, o.liftForce, o.dragForce,
@@ -806,9 +803,7 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
     if (files) {
         try {
             checkpoint();
-            const std::string fields = recorder              ? finishFields(*recorder, scene, series, out)
-                                       : options.hooks.onFinish ? options.hooks.onFinish(out.string())
-                                                                : std::string();
+            const std::string fields = recorder ? finishFields(*recorder, scene, series, out) : std::string();
             const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wallStart).count();
             writeFileAtomic((out / "summary.json").string(),
                             summarize(scene, model, series, out, result.stateHash, state.step, wall, fields));

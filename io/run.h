@@ -41,14 +41,6 @@ inline constexpr int ioFailure = 3;    ///< an output could not be written, a st
 inline constexpr int interrupted = 130;  ///< SIGINT/SIGTERM: checkpoint written, resumable
 }  // namespace exitcode
 
-/// Hooks for outputs written by other modules (the coarse-grained fields). Called from the run loop.
-struct RunHooks {
-    /// At every sample, after the row is recorded (the world is at the sampled step).
-    std::function<void(const World& world)> onSample;
-    /// At the end of a complete run, before summary.json; returns a JSON value for summary["fields"].
-    std::function<std::string(const std::string& outDir)> onFinish;
-};
-
 struct RunOptions {
     std::string outDir;            ///< run folder; empty: no files (the table-printing default run)
     bool force = false;            ///< reuse an existing folder (its furrow outputs are removed)
@@ -59,7 +51,6 @@ struct RunOptions {
     int threads = 0;               ///< worker threads (0: the scene's)
     std::int64_t crashAtStep = -1; ///< testing: exit abruptly (no flush, no checkpoint) at this step
     const volatile std::sig_atomic_t* stopRequested = nullptr;  ///< set by a signal handler
-    RunHooks hooks;
 };
 
 /// What a completed run ended with.
