@@ -40,6 +40,7 @@ find_package(Threads REQUIRED)
 add_library(furrow_engine
   engine/src/bed.cpp
   engine/src/coarse_grain.cpp
+  engine/src/field_table.cpp
   engine/src/contact_law.cpp
   engine/src/contacts.cpp
   engine/src/inspect.cpp
@@ -130,7 +131,7 @@ endif()
 if(TARGET furrow_render)
   add_library(furrow_sim app/sim_worker.cpp)
   target_include_directories(furrow_sim PUBLIC app)
-  target_link_libraries(furrow_sim PUBLIC furrow_render furrow_engine Threads::Threads PRIVATE furrow_warnings)
+  target_link_libraries(furrow_sim PUBLIC furrow_render furrow_engine furrow_io Threads::Threads PRIVATE furrow_warnings)
 endif()
 find_package(PkgConfig QUIET)
 if(PkgConfig_FOUND)
@@ -164,7 +165,7 @@ if(FURROW_BUILD_APP)
               ${FURROW_IMGUI_BACKENDS}/imgui_impl_opengl3.cpp)
   target_include_directories(furrow_imgui_backends SYSTEM PUBLIC ${FURROW_IMGUI_BACKEND_INCLUDE})
   target_link_libraries(furrow_imgui_backends PUBLIC PkgConfig::FURROW_IMGUI PkgConfig::FURROW_SDL2 ${CMAKE_DL_LIBS})
-  add_library(furrow_gui app/gui/gui_app.cpp app/gui/plot.cpp app/gui/analysis.cpp app/gui/recording.cpp)
+  add_library(furrow_gui app/gui/gui_app.cpp app/gui/widgets.cpp app/gui/plot.cpp app/gui/analysis.cpp app/gui/recording.cpp)
   target_include_directories(furrow_gui PUBLIC app/gui)
   target_include_directories(furrow_gui SYSTEM PRIVATE ${FURROW_STB_INCLUDE})
   target_link_libraries(furrow_gui PUBLIC furrow_sim furrow_io furrow_headless PRIVATE furrow_imgui_backends furrow_warnings)

@@ -98,7 +98,7 @@ int main(int argc, char** argv) {
             furrow::CoarseGrainer grainer(furrow::render::fieldGridFor(*world, camera, aspect, 0.5, 1.0));
             grainer.sample(*world);
             const auto fields = grainer.fields();
-            look.field = furrow::render::FieldKind::pressure;
+            look.field = furrow::findFieldOption("pressure");
             look.streamlines = true;
             cases.push_back({"pressure field + streamlines", furrow::render::makeSnapshot(*world, look, camera, &fields)});
         } else {

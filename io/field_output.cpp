@@ -10,6 +10,8 @@
 #include <utility>
 #include <vector>
 
+#include "furrow/field_table.h"
+
 namespace furrow {
 
 namespace {
@@ -37,28 +39,27 @@ void appendNumber(std::string& text, double value) {
     text.append(buffer, static_cast<size_t>(n));
 }
 
-std::vector<double> symmetricShear(const CoarseGrainFields& f) {
-    std::vector<double> out(f.stressXY.size());
-    for (size_t c = 0; c < out.size(); ++c) out[c] = 0.5 * (f.stressXY[c] + f.stressYX[c]);
-    return out;
-}
-
 }  // namespace
 
 void writeFieldsCsv(const CoarseGrainFields& f, const std::string& path) {
-    const std::vector<double> shear = symmetricShear(f);
+    // Columns: the cell centre, the field table's CSV columns in table order, the sample count.
+    std::vector<const FieldInfo*> columns;
+    for (const FieldInfo& field : fieldTable())
+        if (field.written() && field.inCsv) columns.push_back(&field);
     writeAtomically(path, [&](std::ofstream& out) {
-        out << "x,y,phi,vx,vy,shear_rate,pressure,sigma_xx,sigma_xy,sigma_yy,collisional_power,frictional_power,"
-               "samples\n";
-        std::string line;
+        std::string line = "x,y,";
+        for (const FieldInfo* field : columns) line += std::string(field->column) + ',';
+        out << line << "samples\n";
         for (int j = 0; j < f.ny(); ++j)
             for (int i = 0; i < f.nx(); ++i) {
                 const size_t c = f.index(i, j);
                 line.clear();
-                for (double v : {f.x(i), f.y(j), f.packingFraction[c], f.velocityX[c], f.velocityY[c], f.shearRate[c],
-                                 f.pressure[c], f.stressXX[c], shear[c], f.stressYY[c], f.collisionalPower[c],
-                                 f.frictionalPower[c]}) {
-                    appendNumber(line, v);
+                appendNumber(line, f.x(i));
+                line += ',';
+                appendNumber(line, f.y(j));
+                line += ',';
+                for (const FieldInfo* field : columns) {
+                    appendNumber(line, field->value(f, c));
                     line += ',';
                 }
                 line += std::to_string(f.samples);
@@ -71,7 +72,6 @@ void writeFieldsCsv(const CoarseGrainFields& f, const std::string& path) {
 void writeFieldsCsv(const CoarseGrainer& cg, const std::string& path) { writeFieldsCsv(cg.fields(), path); }
 
 void writeFieldsVti(const CoarseGrainFields& f, const std::string& path) {
-    const std::vector<double> shear = symmetricShear(f);
     const auto& s = f.settings;
     writeAtomically(path, [&](std::ofstream& out) {
         std::string text;
@@ -96,21 +96,20 @@ void writeFieldsVti(const CoarseGrainFields& f, const std::string& path) {
         text += "    <Piece Extent=\"" + extent + "\">\n";
         text += "      <PointData>\n      </PointData>\n";
         text += "      <CellData Scalars=\"phi\" Vectors=\"velocity\">\n";
-        auto array = [&](const char* name, const std::vector<double>& values) {
+        // The field table's written fields, in table order, then the velocity as a vector (for glyphs).
+        const size_t cells = f.packingFraction.size();
+        for (const FieldInfo& field : fieldTable()) {
+            if (!field.written()) continue;
             text += "        <DataArray type=\"Float64\" Name=\"";
-            text += name;
+            text += field.column;
             text += "\" format=\"ascii\">\n";
-            for (size_t c = 0; c < values.size(); ++c) {
+            for (size_t c = 0; c < cells; ++c) {
                 text += (c % 6 == 0) ? "          " : " ";
-                number(values[c]);
-                if (c % 6 == 5 || c + 1 == values.size()) text += '\n';
+                number(field.value(f, c));
+                if (c % 6 == 5 || c + 1 == cells) text += '\n';
             }
             text += "        </DataArray>\n";
-        };
-        array("phi", f.packingFraction);
-        array("density", f.density);
-        array("vx", f.velocityX);
-        array("vy", f.velocityY);
+        }
         text += "        <DataArray type=\"Float64\" Name=\"velocity\" NumberOfComponents=\"3\" format=\"ascii\">\n";
         for (size_t c = 0; c < f.velocityX.size(); ++c) {
             text += "          ";
@@ -120,13 +119,6 @@ void writeFieldsVti(const CoarseGrainFields& f, const std::string& path) {
             text += " 0\n";
         }
         text += "        </DataArray>\n";
-        array("shear_rate", f.shearRate);
-        array("pressure", f.pressure);
-        array("sigma_xx", f.stressXX);
-        array("sigma_xy", shear);
-        array("sigma_yy", f.stressYY);
-        array("collisional_power", f.collisionalPower);
-        array("frictional_power", f.frictionalPower);
         text += "      </CellData>\n";
         text += "    </Piece>\n";
         text += "  </ImageData>\n";
@@ -139,12 +131,30 @@ void writeFieldsVti(const CoarseGrainer& cg, const std::string& path) { writeFie
 
 namespace {
 
-/// The arrays of CoarseGrainFields, in file order.
+/// The arrays of CoarseGrainFields as a checkpoint stores them, in the field-block file's order, and
+/// how parts combine: `mean` arrays are time averages of per-sample fields (the parts' means weighted by
+/// their sample counts); the others are derived from them (velocity from momentum and density, the
+/// strain and shear rates from the velocity, the pressure from the stress: see combineFields).
+struct StoredArray {
+    std::vector<double> CoarseGrainFields::*array;
+    bool mean;
+};
+constexpr StoredArray kStoredArrays[] = {
+    {&CoarseGrainFields::packingFraction, true},  {&CoarseGrainFields::density, true},
+    {&CoarseGrainFields::velocityX, false},       {&CoarseGrainFields::velocityY, false},
+    {&CoarseGrainFields::strainRateXX, false},    {&CoarseGrainFields::strainRateXY, false},
+    {&CoarseGrainFields::strainRateYY, false},    {&CoarseGrainFields::shearRate, false},
+    {&CoarseGrainFields::stressXX, true},         {&CoarseGrainFields::stressXY, true},
+    {&CoarseGrainFields::stressYX, true},         {&CoarseGrainFields::stressYY, true},
+    {&CoarseGrainFields::kineticStressXX, true},  {&CoarseGrainFields::kineticStressXY, true},
+    {&CoarseGrainFields::kineticStressYY, true},  {&CoarseGrainFields::pressure, false},
+    {&CoarseGrainFields::collisionalPower, true}, {&CoarseGrainFields::frictionalPower, true},
+};
+
 std::vector<std::vector<double>*> arrays(CoarseGrainFields& f) {
-    return {&f.packingFraction, &f.density,         &f.velocityX,       &f.velocityY,       &f.strainRateXX,
-            &f.strainRateXY,    &f.strainRateYY,    &f.shearRate,       &f.stressXX,        &f.stressXY,
-            &f.stressYX,        &f.stressYY,        &f.kineticStressXX, &f.kineticStressXY, &f.kineticStressYY,
-            &f.pressure,        &f.collisionalPower, &f.frictionalPower};
+    std::vector<std::vector<double>*> out;
+    for (const auto& stored : kStoredArrays) out.push_back(&(f.*stored.array));
+    return out;
 }
 
 bool sameGrid(const CoarseGrainSettings& a, const CoarseGrainSettings& b) {
@@ -174,19 +184,14 @@ CoarseGrainFields combineFields(const std::vector<CoarseGrainFields>& parts, dou
         out.samples += part.samples;
         const double n = static_cast<double>(part.samples);
         for (size_t c = 0; c < cells; ++c) {
-            out.packingFraction[c] += n * part.packingFraction[c];
-            out.density[c] += n * part.density[c];
             momentumX[c] += n * part.density[c] * part.velocityX[c];
             momentumY[c] += n * part.density[c] * part.velocityY[c];
-            out.kineticStressXX[c] += n * part.kineticStressXX[c];
-            out.kineticStressXY[c] += n * part.kineticStressXY[c];
-            out.kineticStressYY[c] += n * part.kineticStressYY[c];
-            out.stressXX[c] += n * part.stressXX[c];
-            out.stressXY[c] += n * part.stressXY[c];
-            out.stressYX[c] += n * part.stressYX[c];
-            out.stressYY[c] += n * part.stressYY[c];
-            out.collisionalPower[c] += n * part.collisionalPower[c];
-            out.frictionalPower[c] += n * part.frictionalPower[c];
+        }
+        for (const auto& stored : kStoredArrays) {
+            if (!stored.mean) continue;
+            const std::vector<double>& from = part.*stored.array;
+            std::vector<double>& to = out.*stored.array;
+            for (size_t c = 0; c < cells; ++c) to[c] += n * from[c];
         }
     }
     if (out.samples == 0) return out;
@@ -196,10 +201,8 @@ CoarseGrainFields combineFields(const std::vector<CoarseGrainFields>& parts, dou
             out.velocityX[c] = momentumX[c] / out.density[c];
             out.velocityY[c] = momentumY[c] / out.density[c];
         }
-        for (auto* v : {&out.packingFraction, &out.density, &out.kineticStressXX, &out.kineticStressXY, &out.kineticStressYY,
-                        &out.stressXX, &out.stressXY, &out.stressYX, &out.stressYY, &out.collisionalPower,
-                        &out.frictionalPower})
-            (*v)[c] *= inverse;
+        for (const auto& stored : kStoredArrays)
+            if (stored.mean) (out.*stored.array)[c] *= inverse;
         out.pressure[c] = 0.5 * (out.stressXX[c] + out.stressYY[c]);
     }
 

@@ -16,6 +16,7 @@
 #include "field_output.h"
 #include "furrow/coarse_grain.h"
 #include "furrow/contact_law.h"
+#include "furrow/field_table.h"
 #include "furrow/world.h"
 #include "vti_reader.h"
 
@@ -488,6 +489,73 @@ TEST(CoarseGrain, RejectsAGridWiderThanTheDomain) {
     EXPECT_THROW(cg.sample(state, {}, 40.0, 0.2), std::invalid_argument);
     s.cellSize = 0.0;
     EXPECT_THROW(CoarseGrainer{s}, std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace furrow
+
+namespace furrow {
+namespace {
+
+/// The field table drives both writers: every written row is a .vti array with the row's values, the
+/// CSV has the rows marked inCsv in table order (its header as before the table), and the heatmaps
+/// are the table's options, the contact-power ones marked as needing contact recording.
+TEST(FieldTable, WritersAndOptionsFollowTheTable) {
+    const double length = 12.0, cellSize = 0.5;
+    const State state = shearedLattice(length, cellSize, 16, 0.5, 0.0);
+    CoarseGrainSettings s;
+    s.cellSize = cellSize;
+    s.nx = 24;
+    s.ny = 20;
+    s.originY = -1.0;
+    CoarseGrainer cg(s);
+    cg.sample(state, {}, length, 0.2);
+    const auto f = cg.fields();
+    const auto folder = std::filesystem::temp_directory_path() / "furrow_test_field_table";
+    std::filesystem::create_directories(folder);
+    const std::string vti = (folder / "fields.vti").string(), csv = (folder / "fields.csv").string();
+    writeFieldsVti(f, vti);
+    writeFieldsCsv(f, csv);
+
+    const auto file = testing::readVti(vti);
+    std::string header = "x,y,";
+    int written = 0;
+    for (const FieldInfo& field : fieldTable()) {
+        if (!field.written()) continue;
+        ++written;
+        if (field.inCsv) header += std::string(field.column) + ",";
+        SCOPED_TRACE(field.column);
+        ASSERT_EQ(file.cellData.count(field.column), 1u);
+        const auto& values = file.cellData.at(field.column).values;
+        ASSERT_EQ(values.size(), f.packingFraction.size());
+        for (size_t c = 0; c < values.size(); ++c) ASSERT_EQ(values[c], field.value(f, c)) << "cell " << c;
+    }
+    EXPECT_EQ(file.cellData.size(), static_cast<size_t>(written) + 1);  // + the velocity vector
+    header += "samples";
+    std::ifstream in(csv);
+    std::string line;
+    std::getline(in, line);
+    EXPECT_EQ(line, header);
+    EXPECT_EQ(line, "x,y,phi,vx,vy,shear_rate,pressure,sigma_xx,sigma_xy,sigma_yy,collisional_power,frictional_power,samples");
+
+    EXPECT_EQ(fieldOptionNames(), "none, packing, shear, pressure, dissipation");
+    for (const FieldInfo& field : fieldTable()) {
+        if (!field.heatmap()) continue;
+        EXPECT_EQ(findFieldOption(field.option), &field);
+        EXPECT_EQ(field.needsContacts, std::string(field.option) == "dissipation") << field.option;
+    }
+    EXPECT_EQ(findFieldOption("none"), nullptr);
+    EXPECT_EQ(findFieldOption("phi"), nullptr);  // a column name is not a heatmap option
+    EXPECT_EQ(findFieldOption("pressure")->caption(), "pressure [m g / d]");
+    EXPECT_EQ(findFieldOption("packing")->caption(), "packing fraction");
+
+    // combineFields of one part gives the part back, field by field.
+    const auto combined = combineFields({f}, length);
+    ASSERT_EQ(combined.packingFraction.size(), f.packingFraction.size());
+    for (const FieldInfo& field : fieldTable())
+        for (size_t c = 0; c < f.packingFraction.size(); ++c)
+            ASSERT_NEAR(field.value(combined, c), field.value(f, c), 1e-12 * (1 + std::fabs(field.value(f, c))))
+                << field.label << " cell " << c;
 }
 
 }  // namespace

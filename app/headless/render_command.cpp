@@ -53,10 +53,13 @@ std::shared_ptr<RenderCommandOptions> addRenderCommand(CLI::App& app) {
     c->add_option("--size", o->size, "Image size WIDTHxHEIGHT in pixels")->capture_default_str();
     c->add_option("--color-by", o->colorBy, "Grain colour: " + render::grainColoringNames())->capture_default_str();
     c->add_option("--field", o->field,
-                  "Coarse-grained heatmap (plow frame): " + render::fieldKindNames() +
+                  "Coarse-grained heatmap (plow frame): " + fieldOptionNames() +
                       "; several, comma separated, write frame_N_FIELD.png for all but the first (the movie shows the first)")
         ->capture_default_str();
-    c->add_flag("--log", o->log, "Logarithmic colour scale for every field (default: log for shear and dissipation)");
+    std::string logFields;  // the heatmaps drawn on a log scale by default (the field table's)
+    for (const FieldInfo& f : fieldTable())
+        if (f.heatmap() && f.logScale) logFields += (logFields.empty() ? "" : " and ") + std::string(f.option);
+    c->add_flag("--log", o->log, "Logarithmic colour scale for every field (default: log for " + logFields + ")");
     c->add_flag("--linear", o->linear, "Linear colour scale for every field");
     c->add_option("--colormap", o->colormap, "viridis, magma, inferno, plasma or coolwarm (default: per quantity)");
     c->add_option("--range", o->fieldRange, "Field colour range LOW,HIGH (default: 2% to 98% of the values)");
@@ -154,14 +157,14 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
     render::SnapshotSettings look;
     if (!render::parseGrainColoring(o.colorBy, look.coloring))
         throw badInput("render: --color-by '" + o.colorBy + "': use one of " + render::grainColoringNames());
-    std::vector<std::pair<render::FieldKind, std::string>> fieldList;  // the fields after the first, with their names
+    std::vector<std::pair<const FieldInfo*, std::string>> fieldList;  // the fields after the first, with their names
     {
         std::stringstream names(o.field);
         std::string name;
         bool first = true;
         while (std::getline(names, name, ',')) {
-            render::FieldKind kind;
-            if (!render::parseFieldKind(name, kind)) throw badInput("render: --field '" + name + "': use one of " + render::fieldKindNames());
+            const FieldInfo* kind = nullptr;
+            if (!render::parseField(name, kind)) throw badInput("render: --field '" + name + "': use one of " + fieldOptionNames());
             if (first) look.field = kind;
             else fieldList.emplace_back(kind, name);
             first = false;
@@ -174,7 +177,7 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
     if (!o.colormap.empty()) {
         render::ColorMap map;
         if (!render::parseColorMap(o.colormap, map)) throw badInput("render: --colormap '" + o.colormap + "': use viridis, magma, inferno, plasma or coolwarm");
-        if (look.field != render::FieldKind::none) look.fieldMap = map;
+        if (look.field) look.fieldMap = map;
         else look.grainMap = map;
     }
     std::vector<double> numbers;
@@ -298,7 +301,7 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
 
     // Coarse-graining for the heatmap and the streamlines: a plow-frame grid over the view, averaged
     // from the moment the plow reaches its depth (the lowering transient is dropped then).
-    const bool needFields = look.field != render::FieldKind::none || !fieldList.empty() || look.streamlines;
+    const bool needFields = look.field || !fieldList.empty() || look.streamlines;
     std::unique_ptr<CoarseGrainer> grainer;
     if (needFields) {
         if (!state.plowDiskCount) throw badInput("render: --field and --streamlines need a scene with a plow (they are plow-frame averages)");
@@ -307,9 +310,9 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
         } catch (const std::invalid_argument& error) {
             throw badInput(std::string("render: coarse-graining grid: ") + error.what());
         }
-        bool dissipation = look.field == render::FieldKind::dissipation;
-        for (const auto& f : fieldList) dissipation = dissipation || f.first == render::FieldKind::dissipation;
-        if (dissipation) world.setContactRecording(true);  // the contacts' powers
+        bool contacts = look.field && look.field->needsContacts;
+        for (const auto& f : fieldList) contacts = contacts || (f.first && f.first->needsContacts);
+        if (contacts) world.setContactRecording(true);  // the contacts' powers
     }
     bool holding = state.plow.phase == PlowPhase::holding;
     auto sampleFields = [&] {

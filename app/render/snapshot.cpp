@@ -20,11 +20,6 @@ constexpr Named kColorings[] = {{"none", static_cast<int>(GrainColoring::uniform
                                 {"force", static_cast<int>(GrainColoring::contactForce)},
                                 {"contacts", static_cast<int>(GrainColoring::contactCount)},
                                 {"size", static_cast<int>(GrainColoring::size)}};
-constexpr Named kFields[] = {{"none", static_cast<int>(FieldKind::none)},
-                             {"packing", static_cast<int>(FieldKind::packingFraction)},
-                             {"shear", static_cast<int>(FieldKind::shearRate)},
-                             {"pressure", static_cast<int>(FieldKind::pressure)},
-                             {"dissipation", static_cast<int>(FieldKind::dissipation)}};
 
 template <size_t N>
 std::string names(const Named (&table)[N]) {
@@ -90,17 +85,16 @@ bool parseGrainColoring(const std::string& name, GrainColoring& coloring) {
     return false;
 }
 
-bool parseFieldKind(const std::string& name, FieldKind& field) {
-    for (const auto& n : kFields)
-        if (name == n.name) {
-            field = static_cast<FieldKind>(n.value);
-            return true;
-        }
-    return false;
+bool parseField(const std::string& name, const FieldInfo*& field) {
+    if (name == "none") {
+        field = nullptr;
+        return true;
+    }
+    field = findFieldOption(name);
+    return field != nullptr;
 }
 
 std::string grainColoringNames() { return names(kColorings); }
-std::string fieldKindNames() { return names(kFields); }
 
 Camera defaultCamera(const World& world, double aspect) {
     const State& s = world.state();
@@ -233,7 +227,7 @@ RenderSnapshot makeSnapshot(const World& world, const SnapshotSettings& settings
     snap.plowTipY = s.plow.tipY;
 
     // Grain colours: the quantity per grain, then a robust range (1 % to 99 %) unless one is given.
-    const bool withField = settings.field != FieldKind::none && fields && fields->samples > 0;
+    const bool withField = settings.field && fields && fields->samples > 0;
     GrainColoring coloring = withField ? GrainColoring::uniform : settings.coloring;
     snap.grainsUniform = coloring == GrainColoring::uniform;
     if (!snap.grainsUniform) {
@@ -306,39 +300,14 @@ RenderSnapshot makeSnapshot(const World& world, const SnapshotSettings& settings
         image.originY = f.settings.originY;
         image.value.resize(f.packingFraction.size());
         auto& scale = image.scale;
-        scale.log = settings.fieldLog.value_or(settings.field == FieldKind::shearRate || settings.field == FieldKind::dissipation);
-        switch (settings.field) {
-            case FieldKind::packingFraction:
-                scale.map = ColorMap::viridis;
-                scale.label = "packing fraction";
-                break;
-            case FieldKind::shearRate:
-                scale.map = ColorMap::magma;
-                scale.label = "shear rate [sqrt(g/d)]";
-                break;
-            case FieldKind::pressure:
-                scale.map = ColorMap::plasma;
-                scale.label = "pressure [m g / d]";
-                break;
-            case FieldKind::dissipation:
-                scale.map = ColorMap::inferno;
-                scale.label = "dissipated power [m g sqrt(g d) / d^2]";
-                break;
-            case FieldKind::none: break;
-        }
+        const FieldInfo& field = *settings.field;
+        scale.log = settings.fieldLog.value_or(field.logScale);
+        if (!parseColorMap(field.colorMap, scale.map)) scale.map = ColorMap::viridis;
         if (settings.fieldMap) scale.map = *settings.fieldMap;
-        for (size_t k = 0; k < image.value.size(); ++k) {
-            double v = 0;
-            switch (settings.field) {
-                case FieldKind::packingFraction: v = f.packingFraction[k]; break;
-                case FieldKind::shearRate: v = f.shearRate[k]; break;
-                case FieldKind::pressure: v = f.pressure[k]; break;
-                case FieldKind::dissipation: v = f.collisionalPower[k] + f.frictionalPower[k]; break;
-                case FieldKind::none: break;
-            }
+        scale.label = field.caption();
+        for (size_t k = 0; k < image.value.size(); ++k)
             image.value[k] = f.packingFraction[k] < settings.emptyPackingFraction ? std::numeric_limits<float>::quiet_NaN()
-                                                                                  : static_cast<float>(v);
-        }
+                                                                                  : static_cast<float>(field.value(f, k));
         fitRange(scale, image.value, settings.fieldLow, settings.fieldHigh, 0.02, scale.log ? 0.995 : 0.98);
         snap.field = std::move(image);
     }

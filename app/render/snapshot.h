@@ -17,6 +17,7 @@
 
 #include "colormap.h"
 #include "furrow/coarse_grain.h"
+#include "furrow/field_table.h"
 #include "furrow/world.h"
 
 namespace furrow::render {
@@ -32,21 +33,13 @@ enum class GrainColoring {
     size,          ///< diameter (unit: d)
 };
 
-/// Which coarse-grained field is drawn as a heatmap.
-enum class FieldKind {
-    none,
-    packingFraction,  ///< phi (dimensionless)
-    shearRate,        ///< gammaDot (unit: sqrt(g / d))
-    pressure,         ///< P (unit: m̄ g / d)
-    dissipation,      ///< P_c + P_f per unit area (unit: m̄ g sqrt(g d) / d^2)
-};
-
 /// Names used on the command line ("speed", "speed-plow", ...); false if unknown.
 bool parseGrainColoring(const std::string& name, GrainColoring& coloring);
-bool parseFieldKind(const std::string& name, FieldKind& field);
 /// The accepted names, comma separated (for help texts and errors).
 std::string grainColoringNames();
-std::string fieldKindNames();
+/// A heatmap by its --field name (the field table's option, furrow/field_table.h): "none" gives nullptr.
+/// False if no field has that name.
+bool parseField(const std::string& name, const FieldInfo*& field);
 
 /// The visible part of the plane.
 struct Camera {
@@ -106,9 +99,9 @@ struct SnapshotSettings {
     GrainColoring coloring = GrainColoring::uniform;
     std::optional<ColorMap> grainMap;          ///< default: viridis (coolwarm for spin)
     std::optional<double> grainLow, grainHigh; ///< default: from the values (robust range)
-    FieldKind field = FieldKind::none;
-    std::optional<ColorMap> fieldMap;          ///< default: per field
-    std::optional<bool> fieldLog;              ///< default: log for shear rate and dissipation (heavy tailed), linear otherwise
+    const FieldInfo* field = nullptr;          ///< the heatmap, a row of fieldTable(); nullptr: none
+    std::optional<ColorMap> fieldMap;          ///< default: the field's (FieldInfo::colorMap)
+    std::optional<bool> fieldLog;              ///< default: the field's (FieldInfo::logScale: heavy-tailed ones)
     std::optional<double> fieldLow, fieldHigh;
     bool streamlines = false;
     int streamlineSeeds = 16;                  ///< seeds on a vertical line ahead of the plow, from a blade height below the tip to the surface
