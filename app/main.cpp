@@ -118,8 +118,9 @@ int main(int argc, char** argv) {
     std::string guiColorBy = "speed", guiField = "none";
     gui->add_option("--color-by", guiColorBy, "Grain colour at the start (the View panel's): " + furrow::render::grainColoringNames())
         ->capture_default_str();
-    gui->add_option("--field", guiField, "Heatmap at the start: " + furrow::render::fieldKindNames())->capture_default_str();
+    gui->add_option("--field", guiField, "Heatmap at the start: " + furrow::fieldOptionNames())->capture_default_str();
     gui->add_flag("--streamlines", guiOptions.view.streamlines, "Plow-frame streamlines at the start");
+    gui->add_flag("--help-overlay", guiOptions.showHelp, "Open with the help overlay of keys and mouse actions (F1 or ? toggles it)");
     gui->add_flag("--paused", guiOptions.startPaused, "Open with the simulation paused (Run in the Numerics panel starts it)");
     gui->add_option("--max-fps", guiOptions.maxFramesPerSecond, "Frame-rate cap (default: 40 on a software renderer, else 60)")
         ->check(CLI::Range(1.0, 1000.0));
@@ -144,8 +145,8 @@ int main(int argc, char** argv) {
         if (!furrow::render::parseGrainColoring(guiColorBy, guiOptions.view.coloring))
             throw furrow::CommandError(furrow::exitcode::badInput,
                                        "--color-by '" + guiColorBy + "': use one of " + furrow::render::grainColoringNames());
-        if (!furrow::render::parseFieldKind(guiField, guiOptions.view.field))
-            throw furrow::CommandError(furrow::exitcode::badInput, "--field '" + guiField + "': use one of " + furrow::render::fieldKindNames());
+        if (!furrow::render::parseField(guiField, guiOptions.view.field))
+            throw furrow::CommandError(furrow::exitcode::badInput, "--field '" + guiField + "': use one of " + furrow::fieldOptionNames());
         guiOptions.height = guiOptions.width * 9 / 16;
         if (!scene.run.bedFile.empty()) guiOptions.bed = furrow::loadBed(scene);  // checked against the scene
         guiOptions.scene = std::move(scene);

@@ -9,7 +9,9 @@
 #include <string>
 #include <utility>
 
+#include "command.h"  // PreparationProgress
 #include "furrow/coarse_grain.h"
+#include "outputs.h"  // timeseriesColumns: the history keeps some of timeseries.csv's columns, by name
 
 namespace furrow::app {
 
@@ -47,13 +49,50 @@ void CommandQueue::notify() {
 
 // ---- SampleHistory ------------------------------------------------------------------------------
 
+namespace {
+
+/// The timeseries.csv columns the live plots keep, by name, and the member each fills.
+struct HistoryColumn {
+    const char* name;
+    std::vector<double> SampleHistory::*values;
+};
+constexpr HistoryColumn kHistoryColumns[] = {{"time", &SampleHistory::time},
+                                             {"lift_force", &SampleHistory::lift},
+                                             {"drag_force", &SampleHistory::drag},
+                                             {"plowed_mass_area", &SampleHistory::plowedMass},
+                                             {"energy_residual", &SampleHistory::energyResidual}};
+
+/// kHistoryColumns resolved against timeseriesColumns() once: the file's own column functions.
+struct ResolvedColumn {
+    double (*value)(const Observables&);
+    std::vector<double> SampleHistory::*values;
+};
+const std::vector<ResolvedColumn>& historyColumns() {
+    static const std::vector<ResolvedColumn> resolved = [] {
+        std::vector<ResolvedColumn> out;
+        for (const HistoryColumn& wanted : kHistoryColumns) {
+            const auto& columns = timeseriesColumns();
+            const auto found = std::find_if(columns.begin(), columns.end(),
+                                            [&](const TimeseriesColumn& c) { return std::string(c.name) == wanted.name; });
+            if (found == columns.end()) throw std::logic_error(std::string("timeseries.csv has no column ") + wanted.name);
+            out.push_back({found->value, wanted.values});
+        }
+        return out;
+    }();
+    return resolved;
+}
+
+}  // namespace
+
+std::vector<std::string> SampleHistory::columnNames() {
+    std::vector<std::string> names;
+    for (const HistoryColumn& c : kHistoryColumns) names.emplace_back(c.name);
+    return names;
+}
+
 void SampleHistory::add(const Observables& o, bool plowAtDepth) {
     if (taken++ % stride != 0) return;
-    time.push_back(o.time);
-    lift.push_back(o.liftForce);
-    drag.push_back(o.dragForce);
-    plowedMass.push_back(o.plowedMassArea);
-    energyResidual.push_back(o.energyResidual);
+    for (const ResolvedColumn& c : historyColumns()) (this->*c.values).push_back(c.value(o));
     atDepth.push_back(plowAtDepth ? 1 : 0);
     if (settings.empty()) settings.emplace_back("initial");
     setting.push_back(static_cast<std::int32_t>(settings.size() - 1));
@@ -63,7 +102,8 @@ void SampleHistory::add(const Observables& o, bool plowAtDepth) {
         for (std::size_t i = 0; 2 * i < v.size(); ++i) v[i] = v[2 * i];
         v.resize((v.size() + 1) / 2);
     };
-    halve(time), halve(lift), halve(drag), halve(plowedMass), halve(energyResidual), halve(atDepth), halve(setting);
+    for (const HistoryColumn& c : kHistoryColumns) halve(this->*c.values);
+    halve(atDepth), halve(setting);
     // The last kept sample is now the one stride offers before the newest: the next one to keep comes
     // stride offers after the newest, i.e. 2 stride after the last kept one.
     taken = stride + 1;
@@ -80,7 +120,8 @@ void SampleHistory::beginSetting(std::string label) {
 }
 
 void SampleHistory::clear() {
-    time.clear(), lift.clear(), drag.clear(), plowedMass.clear(), energyResidual.clear(), atDepth.clear();
+    for (const HistoryColumn& c : kHistoryColumns) (this->*c.values).clear();
+    atDepth.clear();
     setting.clear(), settings.clear();
     stride = 1;
     taken = 0;
@@ -94,6 +135,13 @@ double secondsSince(Clock::time_point t) { return std::chrono::duration<double>(
 
 /// Thrown from the preparation progress callback to abandon a preparation when the app closes.
 struct Abandon {};
+/// What the app's user can do after a blow-up (the engine's message says what happened and which dt is stable).
+constexpr const char* kBlowUpAdvice =
+    " What to do: press R (Reset) to go back to the prepared bed and run again; lower dt/tau (Numerics) if it is"
+    " near the limit; change the plow in smaller steps (type a value and press Enter: the blade then turns at"
+    " 20 deg per unit time and moves at the lowering speed).";
+/// Thrown from the preparation's progress callback when a NewScene or Reset is waiting.
+struct PreparationCancelled {};
 
 /// "N frames" ("1 frame").
 std::string frameCount(int frames) { return std::to_string(frames) + (frames == 1 ? " frame" : " frames"); }
@@ -110,6 +158,8 @@ struct SimWorker::Simulation {
     SimWorkerSettings settings;
     TripleBuffer<SimFrame>& frames;
     std::atomic<bool>& quit;
+    std::atomic<bool>& cancelPreparation;  ///< SimWorker::cancelPreparation_
+    bool preparationCancelled = false;     ///< the last preparation was cancelled (by a waiting command)
 
     SceneParams scene;                 ///< what the world runs (live changes included; Reset starts from it)
     std::unique_ptr<World> world;
@@ -151,8 +201,9 @@ struct SimWorker::Simulation {
 
     const std::atomic<bool>& uiDrawing;  ///< the worlds' core-sharing flag (SimWorker::setUiDrawing)
 
-    Simulation(SimWorkerSettings s, TripleBuffer<SimFrame>& f, std::atomic<bool>& q, const std::atomic<bool>& drawing)
-        : settings(std::move(s)), frames(f), quit(q), uiDrawing(drawing) {
+    Simulation(SimWorkerSettings s, TripleBuffer<SimFrame>& f, std::atomic<bool>& q, std::atomic<bool>& cancel,
+               const std::atomic<bool>& drawing)
+        : settings(std::move(s)), frames(f), quit(q), cancelPreparation(cancel), uiDrawing(drawing) {
         paused = settings.startPaused;
         view = settings.view;
         threads = settings.threads > 0 ? settings.threads : settings.scene.numerics.threads;
@@ -176,6 +227,8 @@ struct SimWorker::Simulation {
         status.message.clear();
         status.phase = SimPhase::preparing;
         status.progress = 0;
+        status.preparationSecondsLeft = -1;
+        preparationCancelled = false;
         plowTarget = {scene.plow.speed, scene.plow.angleOfAttack, scene.plow.tipDepth, scene.plow.loweringSpeed};
         history.beginSetting(settingLabel());
         try {
@@ -186,9 +239,13 @@ struct SimWorker::Simulation {
                 fresh->restoreState(*bed);
             } else {
                 World* preparing = fresh.get();
+                const auto started = Clock::now();
+                PreparationProgress shown;  // monotone, with a time left
                 fresh->prepareBed([&](double done, const std::string& what) {
                     if (quit.load(std::memory_order_relaxed)) throw Abandon{};
-                    status.progress = done;
+                    if (cancelPreparation.load(std::memory_order_relaxed)) throw PreparationCancelled{};
+                    status.progress = shown.update(done, secondsSince(started));
+                    status.preparationSecondsLeft = shown.secondsLeft();
                     status.message = what;
                     publishIfDue(false, preparing);
                 });
@@ -200,6 +257,15 @@ struct SimWorker::Simulation {
             status.phase = paused ? SimPhase::paused : SimPhase::running;
         } catch (const Abandon&) {
             throw;
+        } catch (const BlowUpError& error) {
+            status.phase = SimPhase::failed;
+            status.message = std::string(error.what()) +
+                             ". It happened while the bed was prepared: lower dt/tau (numerics.dt_over_tau) or raise "
+                             "numerics.max_overlap_fraction in the scene file and load it again (R prepares it again as it is).";
+        } catch (const PreparationCancelled&) {
+            status.phase = SimPhase::failed;
+            status.message = "bed preparation cancelled (R prepares this scene's bed again)";
+            preparationCancelled = true;
         } catch (const std::exception& error) {
             status.phase = SimPhase::failed;
             status.message = error.what();
@@ -208,8 +274,14 @@ struct SimWorker::Simulation {
         dirty = true;
     }
 
+    /// Back to the prepared bed. Without one: a Reset that cancelled a preparation stops there; any
+    /// other (a failed or cancelled preparation) prepares the scene's bed again.
     void reset() {
-        if (!preparedBed) return;
+        if (!preparedBed) {
+            if (preparationCancelled) preparationCancelled = false;
+            else if (!world) startScene(scene, std::nullopt);
+            return;
+        }
         auto bed = std::move(preparedBed);
         SceneParams original = scene;
         startScene(original, bed);
@@ -313,10 +385,10 @@ struct SimWorker::Simulation {
     }
 
     void on(command::SetView& c) {
-        const bool wantFields = c.view.field != render::FieldKind::none || c.view.streamlines;
+        const bool wantFields = c.view.field || c.view.streamlines;
         if (!wantFields || c.view.aspect != view.aspect) grainer.reset(), fields.reset();
         view = c.view;
-        if (world) world->setContactRecording(view.field == render::FieldKind::dissipation);
+        if (world) world->setContactRecording(view.field && view.field->needsContacts);
     }
 
     void on(command::Reset&) { reset(); }
@@ -453,7 +525,7 @@ struct SimWorker::Simulation {
             world->step(n);
         } catch (const BlowUpError& error) {
             status.phase = SimPhase::failed;
-            status.message = std::string(error.what()) + " (Reset, or load the scene again)";
+            status.message = std::string(error.what()) + "." + kBlowUpAdvice;
             dirty = true;
             return;
         }
@@ -478,7 +550,7 @@ struct SimWorker::Simulation {
     }
 
     void sampleFields() {
-        const bool wantFields = view.field != render::FieldKind::none || view.streamlines;
+        const bool wantFields = view.field || view.streamlines;
         // Chunks end on sample (and recording) steps, not on multiples of kFieldInterval: sample once
         // kFieldInterval steps have passed since the last field sample.
         if (!wantFields || world->state().plowDiskCount == 0) return;
@@ -495,7 +567,7 @@ struct SimWorker::Simulation {
         } catch (const std::exception& error) {
             status.message = error.what();
             grainer.reset(), fields.reset();
-            view.field = render::FieldKind::none;
+            view.field = nullptr;
             view.streamlines = false;
         }
     }
@@ -529,7 +601,7 @@ struct SimWorker::Simulation {
     render::RenderSnapshot snapshotOf(const World& w, const render::Camera& camera) const {
         render::SnapshotSettings snap;
         snap.coloring = view.coloring;
-        snap.field = fields ? view.field : render::FieldKind::none;
+        snap.field = fields ? view.field : nullptr;
         snap.streamlines = fields && view.streamlines;
         snap.caption = scene.name;
         return render::makeSnapshot(w, snap, camera, fields ? &*fields : nullptr);
@@ -568,7 +640,13 @@ SimWorker::SimWorker(SimWorkerSettings settings) : settings_(std::move(settings)
 
 SimWorker::~SimWorker() { stop(); }
 
-void SimWorker::send(Command command) { commands_.push(std::move(command)); }
+void SimWorker::send(Command command) {
+    // Flag first, push second: the worker clears the flag before it drains, so a cancelling command is
+    // either drained with the flag cleared or leaves the flag set for the preparation it must stop.
+    if (std::holds_alternative<command::NewScene>(command) || std::holds_alternative<command::Reset>(command))
+        cancelPreparation_.store(true);
+    commands_.push(std::move(command));
+}
 
 void SimWorker::stop() {
     quit_.store(true);
@@ -577,13 +655,14 @@ void SimWorker::stop() {
 }
 
 void SimWorker::run() {
-    Simulation simulation(settings_, frames_, quit_, uiDrawing_);
+    Simulation simulation(settings_, frames_, quit_, cancelPreparation_, uiDrawing_);
     simulation.speedLimit = Simulation::defaultSpeedLimit(settings_.scene);
     std::vector<Command> batch;
     try {
         simulation.startScene(settings_.scene, settings_.bed);
         simulation.publishIfDue(true);
         while (!quit_.load()) {
+            cancelPreparation_.store(false);
             commands_.drain(batch);
             for (auto& command : batch) simulation.apply(command);
             if (quit_.load()) break;

@@ -74,7 +74,7 @@ struct PlowControls {
 /// What the worker draws into the published snapshot (the UI pans and zooms the camera itself).
 struct ViewRequest {
     render::GrainColoring coloring = render::GrainColoring::speedLab;
-    render::FieldKind field = render::FieldKind::none;
+    const FieldInfo* field = nullptr;  ///< the heatmap (a row of furrow::fieldTable()); nullptr: none
     bool streamlines = false;
     double aspect = 16.0 / 9.0;  ///< width / height of the scene view
 };
@@ -112,8 +112,10 @@ struct SetPaused { bool paused = false; };
 struct Step { std::int64_t steps = 1; };              ///< advance exactly this many steps, then pause
 struct SetSpeedLimit { double simTimePerSecond = 0; };  ///< simulated time per wall second; 0: as fast as possible
 struct SetView { ViewRequest view; };
-struct Reset {};                                      ///< back to the prepared bed, plow placed anew
-struct NewScene { SceneParams scene; std::optional<State> bed; };  ///< a new scene (fresh bed unless given)
+struct Reset {};                                      ///< back to the prepared bed, plow placed anew; during a
+                                                      ///< preparation, cancels it (a later Reset prepares anew)
+struct NewScene { SceneParams scene; std::optional<State> bed; };  ///< a new scene (fresh bed unless given);
+                                                                   ///< cancels a preparation under way
 struct StartRecording { RecordRequest request; };     ///< finishes the current recording first
 struct StopRecording {};                              ///< the recorder's finish(); also on Reset, NewScene and shutdown
 }  // namespace command
@@ -139,13 +141,15 @@ private:
     bool woken_ = false;
 };
 
-/// Samples of the time series for the live plots, decimated by 2 whenever full (bounded memory).
+/// Samples of the time series for the live plots, decimated by 2 whenever full (bounded memory). The
+/// value columns are timeseries.csv's, picked by name (columnNames()) and computed by the file's own
+/// column functions, so a plot shows what the file has.
 struct SampleHistory {
     static constexpr std::size_t kCapacity = 8192;
-    std::vector<double> time;        ///< (unit: sqrt(d / g))
-    std::vector<double> lift, drag;  ///< F_L, F_D (unit: m̄ g)
-    std::vector<double> plowedMass;  ///< area method (unit: m̄)
-    std::vector<double> energyResidual;  ///< (unit: m̄ g d)
+    std::vector<double> time;        ///< "time" (unit: sqrt(d / g))
+    std::vector<double> lift, drag;  ///< "lift_force", "drag_force": F_L, F_D (unit: m̄ g)
+    std::vector<double> plowedMass;  ///< "plowed_mass_area": the area method (unit: m̄)
+    std::vector<double> energyResidual;  ///< "energy_residual" (unit: m̄ g d)
     std::vector<std::uint8_t> atDepth;   ///< 1 once the plow holds its depth (steady-state candidates)
     std::vector<std::int32_t> setting;   ///< index into `settings` of the controls each sample ran with
     /// The plow and material settings visited, in order: a new one at every live change that can
@@ -155,6 +159,8 @@ struct SampleHistory {
     std::int64_t taken = 0;          ///< samples offered since the last clear
 
     void add(const Observables& o, bool plowAtDepth);
+    /// The timeseries.csv columns kept, in the order above.
+    static std::vector<std::string> columnNames();
     /// Starts a new setting (later samples carry its index), described by `label`.
     void beginSetting(std::string label);
     void clear();
@@ -166,7 +172,8 @@ enum class SimPhase { preparing, running, paused, failed };
 
 struct SimStatus {
     SimPhase phase = SimPhase::preparing;
-    double progress = 0;            ///< of bed preparation, in [0, 1]
+    double progress = 0;            ///< of bed preparation, in [0, 1]; never goes back within one preparation
+    double preparationSecondsLeft = -1;  ///< estimated wall time left of the preparation (-1: not known yet)
     std::string message;            ///< last error or notice ("" if none)
     double stepsPerSecond = 0;      ///< measured over the last half second of stepping
     double particleStepsPerSecond = 0;
@@ -236,6 +243,9 @@ private:
     TripleBuffer<SimFrame> frames_;
     std::atomic<bool> quit_{false};
     std::atomic<bool> uiDrawing_{false};
+    /// Set by send() for a NewScene or Reset: a bed preparation under way stops at its next progress
+    /// report (it would otherwise hold the commands back until it ends). Cleared before each drain.
+    std::atomic<bool> cancelPreparation_{false};
     std::thread thread_;
 };
 

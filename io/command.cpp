@@ -1,6 +1,7 @@
 // furrow — the command-line layer (see command.h).
 #include "command.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -47,16 +48,35 @@ void ProgressLine::finish() {
     printed_ = false;
 }
 
+double PreparationProgress::update(double done, double elapsedSeconds) {
+    fraction_ = std::max(fraction_, std::clamp(done, 0.0, 1.0));
+    if (fraction_ >= 0.02 && elapsedSeconds > 0.5) secondsLeft_ = elapsedSeconds * (1 - fraction_) / fraction_;
+    return fraction_;
+}
+
+std::string timeLeftText(double secondsLeft) {
+    if (secondsLeft < 0) return "";
+    char text[48];
+    if (secondsLeft < 90) std::snprintf(text, sizeof text, " (about %.0f s left)", std::max(1.0, secondsLeft));
+    else std::snprintf(text, sizeof text, " (about %.0f min left)", secondsLeft / 60);
+    return text;
+}
+
 ProgressFn preparationProgress(bool quiet, const volatile std::sig_atomic_t* stop) {
-    auto last = std::make_shared<std::chrono::steady_clock::time_point>(std::chrono::steady_clock::now());
+    const auto start = std::chrono::steady_clock::now();
+    auto last = std::make_shared<std::chrono::steady_clock::time_point>(start);
+    auto shown = std::make_shared<PreparationProgress>();
     const bool terminal = ::isatty(STDERR_FILENO) != 0;
     return [=](double done, const std::string& status) {
         checkInterrupt(stop, "while preparing the bed (nothing written)");
-        if (quiet) return;
         const auto now = std::chrono::steady_clock::now();
+        shown->update(done, std::chrono::duration<double>(now - start).count());
+        if (quiet) return;
         if (std::chrono::duration<double>(now - *last).count() < (terminal ? 0.5 : 10.0)) return;
         *last = now;
-        std::fprintf(stderr, terminal ? "\rpreparing %3.0f%%  %-80s" : "preparing %3.0f%%  %s\n", 100 * done, status.c_str());
+        const std::string left = timeLeftText(shown->secondsLeft());
+        std::fprintf(stderr, terminal ? "\rpreparing %3.0f%%%s  %-80s" : "preparing %3.0f%%%s  %s\n", 100 * shown->fraction(),
+                     left.c_str(), status.c_str());
         std::fflush(stderr);
     };
 }

@@ -56,6 +56,24 @@ private:
     std::chrono::steady_clock::time_point last_;
 };
 
+/// " (about 12 s left)", " (about 3 min left)", or "" for a negative (unknown) time.
+std::string timeLeftText(double secondsLeft);
+
+/// A bed preparation's progress as shown to a user: it never goes back (the engine's estimate does
+/// when the settling slows down), with a time left from the mean rate so far (rough: settling slows).
+class PreparationProgress {
+public:
+    /// Takes the engine's fraction done (in [0, 1]) after elapsedSeconds of wall time; returns the shown one.
+    double update(double done, double elapsedSeconds);
+    double fraction() const { return fraction_; }
+    /// Estimated wall seconds left; -1 until 2 % is done and half a second has passed.
+    double secondsLeft() const { return secondsLeft_; }
+
+private:
+    double fraction_ = 0;
+    double secondsLeft_ = -1;
+};
+
 /// The bed preparation's progress callback: a "preparing NN%" line (unless quiet) and an interrupt check.
 ProgressFn preparationProgress(bool quiet, const volatile std::sig_atomic_t* stop);
 

@@ -56,6 +56,11 @@ if(TARGET furrow_gui AND TARGET furrow)
   add_dependencies(furrow_gui_tests furrow)
   # RUN_SERIAL: concurrent `xvfb-run -a` calls can pick the same display number and fail.
   gtest_discover_tests(furrow_gui_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+  # The app's widgets in a bare ImGui context (no window): typed values, drags.
+  add_executable(furrow_widget_tests test_widgets.cpp)
+  target_link_libraries(furrow_widget_tests PRIVATE furrow_gui furrow_warnings GTest::gtest_main PkgConfig::FURROW_IMGUI)
+  target_include_directories(furrow_widget_tests PRIVATE ${PROJECT_SOURCE_DIR}/app/gui)
+  gtest_discover_tests(furrow_widget_tests DISCOVERY_TIMEOUT 60)
   add_executable(furrow_analysis_tests test_analysis.cpp)
   target_link_libraries(furrow_analysis_tests PRIVATE furrow_gui furrow_warnings GTest::gtest_main)
   gtest_discover_tests(furrow_analysis_tests DISCOVERY_TIMEOUT 60)

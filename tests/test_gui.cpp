@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include <sys/wait.h>
+
 #include <stb_image.h>
 
 namespace {
@@ -181,6 +183,22 @@ TEST(GuiApp, MismatchedBedFileIsRefused) {
     const std::string text = readFile(log);
     EXPECT_NE(text.find("the bed has 60 grains, the scene's grains.count is 1500"), std::string::npos) << text;
     EXPECT_NE(text.find("furrow prepare"), std::string::npos) << text;
+}
+
+/// A stop is shown whole and printed to the terminal with what to do (issue 14 item 1): here the bed's
+/// falling grains pass a tiny overlap guard during the preparation. With --until-time, the app exits
+/// with 2 (as `furrow run` does on a blow-up) instead of waiting for a time it cannot reach.
+TEST(GuiApp, BlowUpIsPrintedToTheTerminalWithWhatToDo) {
+    if (std::system("command -v xvfb-run >/dev/null 2>&1") != 0) GTEST_SKIP() << "xvfb-run not installed (apt-get install xvfb xauth)";
+    std::filesystem::create_directories(FURROW_TEST_TMP);
+    const std::string shot = std::string(FURROW_TEST_TMP) + "/gui_blowup.png";
+    const std::string log = std::string(FURROW_TEST_TMP) + "/gui_blowup.log";
+    const int status = furrowUnderXvfb("gui --size 960 --until-time 5 --set numerics.max_overlap_fraction=0.001 --screenshot " + shot, log);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << "status " << status << ", see " << log;
+    const std::string text = readFile(log);
+    EXPECT_NE(text.find("furrow gui: the simulation blew up"), std::string::npos) << text;
+    EXPECT_NE(text.find("lower dt/tau"), std::string::npos) << text;
+    EXPECT_TRUE(std::filesystem::exists(shot));
 }
 
 }  // namespace

@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "command.h"
 #include "sim_worker.h"
 #include "test_support.h"
 
@@ -427,6 +428,98 @@ TEST(SimWorker, ClosesDuringPreparationAndWhileRunning) {
         worker.reset();  // joins: the preparation is abandoned, or the loop ends at a step boundary
     }
     SUCCEED();
+}
+
+/// The history keeps timeseries.csv's columns by name, computed by the file's own column functions.
+TEST(SampleHistory, ColumnsAreTimeseriesColumnsByName) {
+    EXPECT_EQ(SampleHistory::columnNames(),
+              (std::vector<std::string>{"time", "lift_force", "drag_force", "plowed_mass_area", "energy_residual"}));
+    Observables o;
+    o.time = 1.5, o.liftForce = 2.5, o.dragForce = 3.5, o.plowedMassArea = 4.5, o.energyResidual = -0.25;
+    SampleHistory history;
+    history.add(o, true);
+    ASSERT_EQ(history.size(), 1u);
+    EXPECT_EQ(history.time[0], 1.5);
+    EXPECT_EQ(history.lift[0], 2.5);
+    EXPECT_EQ(history.drag[0], 3.5);
+    EXPECT_EQ(history.plowedMass[0], 4.5);
+    EXPECT_EQ(history.energyResidual[0], -0.25);
+}
+
+/// A bed that cannot settle while a test waits (its preparation only ends at max_settle_time).
+SceneParams endlessPreparation() {
+    SceneParams scene = workerScene();
+    scene.grains.count = 400;
+    scene.preparation.settledKineticEnergy = 1e-300;
+    scene.preparation.maxSettleTime = 1e7;
+    return scene;
+}
+
+/// Loading another scene during a preparation cancels it at once (it went on to the end before,
+/// issue 14 item 2): the new scene's bed is prepared and its plow placed. The progress never goes back
+/// and a time left appears.
+TEST(SimWorker, NewSceneCancelsAPreparation) {
+    SimWorkerSettings settings;
+    settings.scene = endlessPreparation();
+    SimWorker worker(settings);
+    double progress = 0;
+    bool monotone = true;
+    ASSERT_TRUE(waitForFrame(worker, [&](const SimFrame& f) {
+        if (f.status.phase != SimPhase::preparing) return false;
+        monotone = monotone && f.status.progress >= progress;
+        progress = f.status.progress;
+        return f.status.preparationSecondsLeft > 0;
+    }));
+    EXPECT_TRUE(monotone);
+    SceneParams next = workerScene();
+    next.grains.count = 120;
+    worker.send(command::SetPaused{true});
+    worker.send(command::NewScene{next, std::nullopt});
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) {
+        return f.status.phase == SimPhase::paused && f.status.grainCount == 120;
+    })) << "the first preparation was not cancelled";
+}
+
+/// Reset during a preparation cancels it and says so; a second Reset prepares the bed again.
+TEST(SimWorker, ResetCancelsAPreparationAndASecondOnePreparesAgain) {
+    SimWorkerSettings settings;
+    settings.scene = endlessPreparation();
+    SimWorker worker(settings);
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) { return f.status.phase == SimPhase::preparing && f.status.progress > 0; }));
+    worker.send(command::Reset{});
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) { return f.status.phase == SimPhase::failed; }));
+    EXPECT_NE(worker.frame().status.message.find("bed preparation cancelled"), std::string::npos) << worker.frame().status.message;
+    worker.send(command::Reset{});
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) { return f.status.phase == SimPhase::preparing; }));
+}
+
+/// A blow-up stops the run with the engine's whole message and what to do about it.
+TEST(SimWorker, BlowUpMessageSaysWhatToDo) {
+    SimWorkerSettings settings;
+    settings.scene = workerScene();
+    settings.scene.numerics.maxOverlapFraction = 1e-3;  // the falling grains' impacts pass it
+    SimWorker worker(settings);
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) { return f.status.phase == SimPhase::failed; }));
+    const std::string message = worker.frame().status.message;
+    EXPECT_NE(message.find("the simulation blew up"), std::string::npos) << message;
+    EXPECT_NE(message.find("lower dt/tau"), std::string::npos) << message;
+}
+
+/// What a user sees of a preparation: the fraction never goes back, and the time left follows the
+/// mean rate so far (unknown at first).
+TEST(PreparationProgress, NeverGoesBackAndEstimatesTimeLeft) {
+    PreparationProgress p;
+    EXPECT_EQ(p.update(0.01, 1.0), 0.01);
+    EXPECT_EQ(p.secondsLeft(), -1);  // under 2 % done
+    EXPECT_EQ(p.update(0.10, 1.0), 0.10);
+    EXPECT_NEAR(p.secondsLeft(), 9.0, 1e-12);
+    EXPECT_EQ(p.update(0.06, 2.0), 0.10);  // the engine's estimate went back (63 -> 61 % in furrow run)
+    EXPECT_NEAR(p.secondsLeft(), 18.0, 1e-12);
+    EXPECT_EQ(p.update(0.5, 4.0), 0.5);
+    EXPECT_NEAR(p.secondsLeft(), 4.0, 1e-12);
+    EXPECT_EQ(timeLeftText(-1), "");
+    EXPECT_EQ(timeLeftText(12.2), " (about 12 s left)");
+    EXPECT_EQ(timeLeftText(300), " (about 5 min left)");
 }
 
 }  // namespace

@@ -27,11 +27,13 @@
 #include "analysis.h"
 #include "bed.h"
 #include "build_info.h"
+#include "command.h"  // timeLeftText
 #include "furrow/analysis/spectrum.h"
 #include "plot.h"
 #include "recording.h"
 #include "renderer.h"
 #include "sim_worker.h"
+#include "widgets.h"
 
 namespace furrow::gui {
 namespace {
@@ -77,6 +79,7 @@ struct UiState {
     double recordRate = 10;          ///< frames per unit of simulated time
     int movieRate = 30;              ///< movie frames per second
     std::string notice;
+    bool showHelp = false;           ///< the help overlay (F1 or ?)
     int plotTab = 0;
     std::vector<FillRect> plotBackgrounds;  ///< this frame's plot frames, cleared with GL before ImGui draws
     std::string sceneSource;  ///< the scene shown (a path, or "default.toml (built in)")
@@ -179,12 +182,13 @@ void recordPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& frame
 
 void plowPanel(UiState& ui, app::SimWorker& worker) {
     bool changed = false;
-    changed |= sliderDouble("speed v", ui.plow.speed, 0.0, 10.0, "%.2f sqrt(gd)");
-    changed |= sliderDouble("angle alpha", ui.plow.angleOfAttack, 10.0, 170.0, "%.1f deg");
-    changed |= sliderDouble("tip depth", ui.plow.tipDepth, -2.0, 8.0, "%.2f d");
-    changed |= sliderDouble("lowering speed", ui.plow.loweringSpeed, 0.05, 2.0, "%.2f sqrt(gd)");
+    // Drags apply live; typed values on Enter (committedSlider), so "30" typed over 45 never sends 3.
+    changed |= committedSlider("speed v", ui.plow.speed, 0.0, 10.0, "%.2f sqrt(gd)");
+    changed |= committedSlider("angle alpha", ui.plow.angleOfAttack, 10.0, 170.0, "%.1f deg");
+    changed |= committedSlider("tip depth", ui.plow.tipDepth, -2.0, 8.0, "%.2f d");
+    changed |= committedSlider("lowering speed", ui.plow.loweringSpeed, 0.05, 2.0, "%.2f sqrt(gd)");
     if (changed) worker.send(app::command::SetPlow{ui.plow});
-    ImGui::TextDisabled("applied at the next step; the blade turns at 20 deg per unit time");
+    ImGui::TextDisabled("applied at the next step (typed values on Enter); the blade turns at 20 deg per unit time");
 }
 
 void materialPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& frame) {
@@ -215,7 +219,7 @@ void materialPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& fra
 
 void numericsPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& frame) {
     const auto& st = frame.status;
-    if (sliderDouble("dt / tau", ui.dtOverTau, 0.001, 0.2, "%.4f", true))
+    if (committedSlider("dt / tau", ui.dtOverTau, 0.001, 0.2, "%.4f", true))
         worker.send(app::command::SetTimeStepOverTau{ui.dtOverTau});
     if (st.tau > 0) {
         const double limit = st.stableTimeStep / st.tau;
@@ -227,7 +231,7 @@ void numericsPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& fra
         worker.send(app::command::SetThreads{ui.threads});
     if (ui.shareCores && ui.threads > 1)
         ImGui::TextDisabled("software GL: 1 thread while the window draws");
-    if (sliderDouble("speed limit", ui.speedLimit, 0.0, 5.0, ui.speedLimit > 0 ? "%.2f t/s" : "as fast as possible"))
+    if (committedSlider("speed limit", ui.speedLimit, 0.0, 5.0, ui.speedLimit > 0 ? "%.2f t/s" : "as fast as possible"))
         worker.send(app::command::SetSpeedLimit{ui.speedLimit});
     const bool paused = st.phase == app::SimPhase::paused;
     if (ImGui::Button(paused ? "Run" : "Pause")) worker.send(app::command::SetPaused{!paused});
@@ -244,9 +248,13 @@ void viewPanel(UiState& ui, const app::SimFrame& frame) {
     int coloring = static_cast<int>(v.request.coloring);
     ImGui::Combo("colour by", &coloring, "sand\0speed (lab)\0speed (plow frame)\0spin\0contact force\0contacts\0size\0");
     v.request.coloring = static_cast<render::GrainColoring>(coloring);
-    int field = static_cast<int>(v.request.field);
-    ImGui::Combo("heatmap", &field, "none\0packing fraction\0shear rate\0pressure\0dissipation\0");
-    v.request.field = static_cast<render::FieldKind>(field);
+    // The heatmaps of the field table, by their captions.
+    if (ImGui::BeginCombo("heatmap", v.request.field ? v.request.field->label : "none")) {
+        if (ImGui::Selectable("none", v.request.field == nullptr)) v.request.field = nullptr;
+        for (const FieldInfo& f : fieldTable())
+            if (f.heatmap() && ImGui::Selectable(f.label, v.request.field == &f)) v.request.field = &f;
+        ImGui::EndCombo();
+    }
     ImGui::Checkbox("streamlines", &v.request.streamlines);
     if (ImGui::Checkbox("follow plow", &v.follow) && !v.follow) {
         v.fixedX = frame.snapshot.camera.centerX + v.panX;
@@ -430,21 +438,58 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
     ImGui::EndGroup();
 }
 
+/// " (about 12 s left)" for a preparation, "" until an estimate exists.
+std::string timeLeft(const app::SimStatus& st) { return timeLeftText(st.preparationSecondsLeft); }
+
 void statusBar(const app::SimFrame& frame, double uiFramesPerSecond) {
     const auto& st = frame.status;
+    if (st.phase == app::SimPhase::preparing) {  // the readouts of a run mean nothing yet
+        ImGui::Text("preparing the bed | %.0f %%%s | %.0f frames/s", 100 * st.progress, timeLeft(st).c_str(), uiFramesPerSecond);
+        ImGui::SameLine();
+        ImGui::ProgressBar(static_cast<float>(st.progress), ImVec2(200, 0));
+        return;
+    }
     const auto& o = frame.observables;
     const double relative = st.energyScale > 0 ? o.energyResidual / st.energyScale : 0.0;
     ImGui::Text("%s | %.0f frames/s | %.0f steps/s | %.2e particle-steps/s | t = %.2f | dt/tau = %.4f | energy residual %.2e (%.1e of W_i) | %d grains",
                 phaseName(st.phase), uiFramesPerSecond, st.stepsPerSecond, st.particleStepsPerSecond, frame.snapshot.time,
                 st.tau > 0 ? st.timeStep / st.tau : 0.0, o.energyResidual, relative, st.grainCount);
-    if (st.phase == app::SimPhase::preparing) {
-        ImGui::SameLine();
-        ImGui::ProgressBar(static_cast<float>(st.progress), ImVec2(200, 0));
+}
+
+/// The keys and mouse actions, as MuJoCo's simulate and Box2D's samples list theirs.
+constexpr const char* kHelpRows[][2] = {
+    {"Space", "run / pause"},
+    {"S", "one step (held: repeats)"},
+    {"R", "reset to the prepared bed; during a preparation: cancel it"},
+    {"F", "back to the plow (follow it, zoom 1)"},
+    {"F1 or ?", "this help"},
+    {"drag on the scene", "pan"},
+    {"wheel on the scene", "zoom"},
+    {"drag a slider", "change it live"},
+    {"Ctrl+click / double-click a slider", "type a value; it applies on Enter or when you click elsewhere"},
+    {"Esc (typing)", "leave the field without applying"},
+};
+
+/// The help overlay: a window centred on the display, closed with its button, F1 or ?.
+void helpOverlay(UiState& ui) {
+    if (!ui.showHelp) return;
+    const ImVec2 display = ImGui::GetIO().DisplaySize;
+    ImGui::SetNextWindowPos(ImVec2(display.x / 2, display.y / 2), ImGuiCond_Always, ImVec2(0.5f, 0.5f));
+    ImGui::SetNextWindowBgAlpha(0.95f);
+    ImGui::Begin("Help: keys and mouse", &ui.showHelp, ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoCollapse |
+                                                             ImGuiWindowFlags_NoSavedSettings);
+    if (ImGui::BeginTable("keys", 2, ImGuiTableFlags_RowBg | ImGuiTableFlags_BordersInnerV)) {
+        for (const auto& row : kHelpRows) {
+            ImGui::TableNextRow();
+            ImGui::TableSetColumnIndex(0);
+            ImGui::TextUnformatted(row[0]);
+            ImGui::TableSetColumnIndex(1);
+            ImGui::TextUnformatted(row[1]);
+        }
+        ImGui::EndTable();
     }
-    if (!st.message.empty()) {
-        ImGui::SameLine();
-        ImGui::TextColored(ImVec4(1, 0.75f, 0.3f, 1), "| %s", st.message.c_str());
-    }
+    ImGui::TextDisabled("keys act when no text field has the keyboard");
+    ImGui::End();
 }
 
 /// Writes the window's back buffer as a PNG (top row first).
@@ -605,6 +650,7 @@ public:
         ui_.shareCores = softwareGl_;
         ui_.view.request = options.view;
         ui_.sceneSource = options.sceneSource;
+        ui_.showHelp = options.showHelp;
         sentView_ = options.view;
     }
 
@@ -617,6 +663,7 @@ public:
         if (!open || (options_.stopRequested && *options_.stopRequested)) return false;  // SIGINT / SIGTERM
         worker_.fetch();
         const app::SimFrame& frame = worker_.frame();
+        reportFailure(frame);
         if (!ui_.initialised && frame.sequence > 0 && frame.status.phase != app::SimPhase::preparing) {
             syncFromWorker(ui_, frame);
             if (!startRequestedRecording()) return false;
@@ -669,6 +716,17 @@ private:
         return settings;
     }
 
+    /// A stop (a blow-up, a refused scene, a cancelled preparation) is printed to the terminal too, once.
+    void reportFailure(const app::SimFrame& frame) {
+        if (frame.status.phase != app::SimPhase::failed) {
+            reported_.clear();
+            return;
+        }
+        if (frame.status.message.empty() || frame.status.message == reported_) return;
+        reported_ = frame.status.message;
+        std::fprintf(stderr, "furrow gui: %s\n", reported_.c_str());
+    }
+
     /// --record: starts recording at the first frame; false (exit code 3) if it cannot.
     bool startRequestedRecording() {
         if (options_.recordFolder.empty() || recordRequested_) return true;
@@ -695,6 +753,8 @@ private:
         ImGui::SetNextWindowPos(ImVec2(0, 0));
         ImGui::SetNextWindowSize(ImVec2(panelWidth, display.y - statusHeight));
         ImGui::Begin("furrow", nullptr, fixed);
+        ImGui::PushTextWrapPos(0.0f);  // every hint and readout wraps at the panel's edge, none is cut
+        if (ImGui::SmallButton("? help (F1)")) ui_.showHelp = !ui_.showHelp;
         ImGui::TextWrapped("%s", ui_.sceneSource.c_str());
         if (ImGui::CollapsingHeader("Plow", ImGuiTreeNodeFlags_DefaultOpen)) {
             if (frame.status.scene.plow.enabled) plowPanel(ui_, worker_);
@@ -707,6 +767,7 @@ private:
         if (ImGui::CollapsingHeader("Record", options_.recordFolder.empty() ? 0 : ImGuiTreeNodeFlags_DefaultOpen))
             recordPanel(ui_, worker_, frame);
         if (!ui_.notice.empty()) ImGui::TextWrapped("%s", ui_.notice.c_str());
+        ImGui::PopTextWrapPos();
         ImGui::End();
 
         // The scene.
@@ -735,6 +796,7 @@ private:
         ImGui::Begin("status", nullptr, fixed | ImGuiWindowFlags_NoTitleBar);
         statusBar(frame, framesPerSecond_);
         ImGui::End();
+        helpOverlay(ui_);
         return scene;
     }
 
@@ -751,8 +813,13 @@ private:
         ui_.view.request.aspect = static_cast<double>(scene.pixelW) / scene.pixelH;
         if (frame.sequence == 0 || frame.snapshot.grainX.empty()) {
             ImGui::SetCursorPos(ImVec2(20, 20));
-            ImGui::Text("%s ... %.0f %%  %s", phaseName(frame.status.phase), 100 * frame.status.progress,
-                        frame.status.message.c_str());
+            ImGui::PushTextWrapPos(ImGui::GetWindowContentRegionMax().x - 20);
+            const auto& st = frame.status;
+            if (st.phase == app::SimPhase::preparing)
+                ImGui::TextWrapped("preparing the bed: %.0f %%%s\n%s", 100 * st.progress, timeLeft(st).c_str(), st.message.c_str());
+            else
+                ImGui::TextWrapped("%s: %s", phaseName(st.phase), st.message.c_str());
+            ImGui::PopTextWrapPos();
             return scene;
         }
         scene.snapshot = frame.snapshot;
@@ -762,6 +829,14 @@ private:
         camera.centerX += ui_.view.panX;
         camera.centerY += ui_.view.panY;
         ImGui::InvisibleButton("scene view", imageSize);  // takes the mouse
+        if (!frame.status.message.empty()) {
+            // The whole message (a blow-up, a refused value), wrapped, over the scene: the status bar
+            // has room for one line only.
+            ImGui::SetCursorPos(ImVec2(16, 28));
+            ImGui::PushTextWrapPos(ImGui::GetWindowContentRegionMax().x - 16);
+            ImGui::TextColored(ImVec4(1, 0.75f, 0.3f, 1), "%s", frame.status.message.c_str());
+            ImGui::PopTextWrapPos();
+        }
         // Pan with a drag, zoom with the wheel (about the view's centre).
         if (ImGui::IsItemHovered() || ImGui::IsItemActive()) {
             const double unitsPerPixel = camera.width / imageSize.x;
@@ -776,7 +851,12 @@ private:
 
     /// Keys (when no text field has them): space runs or pauses, S steps once, R resets, F follows the plow.
     void handleKeys(const app::SimFrame& frame) {
-        if (ImGui::GetIO().WantTextInput || frame.sequence == 0) return;
+        const ImGuiIO& io = ImGui::GetIO();
+        if (io.WantTextInput) return;
+        bool question = false;
+        for (int k = 0; k < io.InputQueueCharacters.Size; ++k) question = question || io.InputQueueCharacters[k] == '?';
+        if (question || ImGui::IsKeyPressed(SDL_SCANCODE_F1, false)) ui_.showHelp = !ui_.showHelp;
+        if (frame.sequence == 0) return;
         if (ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_Space), false))
             worker_.send(app::command::SetPaused{frame.status.phase != app::SimPhase::paused});
         if (ImGui::IsKeyPressed(SDL_SCANCODE_S, true)) worker_.send(app::command::Step{1});
@@ -897,6 +977,7 @@ private:
     app::ViewRequest sentView_;
     int exitCode_ = 0;
     bool recordRequested_ = false;
+    std::string reported_;  ///< the failure last printed to the terminal
     // Frame rate and the --frames report.
     double framesPerSecond_ = 0;
     Clock::time_point fpsStart_ = Clock::now();

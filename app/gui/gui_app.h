@@ -35,6 +35,7 @@ struct GuiOptions {
     std::string recordFolder;       ///< record PNG frames and a movie here from the start (the Record panel's)
     app::ViewRequest view;          ///< colours, heatmap and streamlines at the start (the View panel)
     bool startPaused = false;       ///< open with the simulation paused (the plow placed, waiting for Run)
+    bool showHelp = false;          ///< open with the help overlay shown (F1 or ? toggles it)
     double maxFramesPerSecond = 0;  ///< the UI sleeps to stay below this (0: 40 on software GL, else 60)
     const volatile std::sig_atomic_t* stopRequested = nullptr;  ///< set by a signal handler: close the window
 };
