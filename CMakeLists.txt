@@ -48,9 +48,12 @@ target_link_libraries(furrow_engine PUBLIC Threads::Threads PRIVATE furrow_warni
 
 # The analysis of a run's time series (steady window, block errors, spectra, fits): numbers in,
 # numbers out, no files and no GL, shared by summary.json, the app's plots and sweeps.
-add_library(furrow_analysis analysis/src/spectrum.cpp analysis/src/statistics.cpp)
+# Eigen (header-only) solves the least-squares fits.
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+add_library(furrow_analysis analysis/src/spectrum.cpp analysis/src/statistics.cpp analysis/src/fit.cpp
+            analysis/src/steady.cpp analysis/src/friction.cpp)
 target_include_directories(furrow_analysis PUBLIC analysis/include)
-target_link_libraries(furrow_analysis PRIVATE furrow_warnings)
+target_link_libraries(furrow_analysis PRIVATE Eigen3::Eigen furrow_warnings)
 
 # File formats beside the engine: bed files, scene files (toml++, header-only), outputs, headless runs.
 # The default scene, version and commit are embedded at configure time (binaries run from any folder).

@@ -47,15 +47,15 @@ void CommandQueue::notify() {
 
 // ---- SampleHistory ------------------------------------------------------------------------------
 
-void SampleHistory::add(const Observables& o, bool plowAtDepth) {
+void SampleHistory::add(const Observables& o) {
     if (taken++ % stride != 0) return;
     time.push_back(o.time);
     lift.push_back(o.liftForce);
     drag.push_back(o.dragForce);
     plowedMass.push_back(o.plowedMassArea);
     energyResidual.push_back(o.energyResidual);
-    atDepth.push_back(plowAtDepth ? 1 : 0);
-    if (settings.empty()) settings.emplace_back("initial");
+    atDepth.push_back(o.plowAtDepth ? 1 : 0);
+    if (settings.empty()) beginSetting("initial", std::nan(""), 0.0);
     setting.push_back(static_cast<std::int32_t>(settings.size() - 1));
     if (time.size() < kCapacity) return;
     // Full: keep every other sample and take half as many from now on.
@@ -70,18 +70,22 @@ void SampleHistory::add(const Observables& o, bool plowAtDepth) {
     stride *= 2;
 }
 
-void SampleHistory::beginSetting(std::string label) {
+void SampleHistory::beginSetting(std::string label, double angle, double lapTime) {
     // A setting no sample ran with is replaced (several slider moves in a row make one setting).
     if (!settings.empty() && (setting.empty() || setting.back() != static_cast<std::int32_t>(settings.size() - 1))) {
         settings.back() = std::move(label);
+        settingAngle.back() = angle;
+        settingLapTime.back() = lapTime;
         return;
     }
     settings.push_back(std::move(label));
+    settingAngle.push_back(angle);
+    settingLapTime.push_back(lapTime);
 }
 
 void SampleHistory::clear() {
     time.clear(), lift.clear(), drag.clear(), plowedMass.clear(), energyResidual.clear(), atDepth.clear();
-    setting.clear(), settings.clear();
+    setting.clear(), settings.clear(), settingAngle.clear(), settingLapTime.clear();
     stride = 1;
     taken = 0;
 }
@@ -177,7 +181,7 @@ struct SimWorker::Engine {
         status.phase = SimPhase::preparing;
         status.progress = 0;
         plowTarget = {scene.plow.speed, scene.plow.angleOfAttack, scene.plow.tipDepth, scene.plow.loweringSpeed};
-        history.beginSetting(settingLabel());
+        history.beginSetting(settingLabel(), plowTarget.angleOfAttack, settingLapTime());
         try {
             auto fresh = std::make_unique<World>(scene);
             fresh->setThreads(threads);
@@ -261,7 +265,7 @@ struct SimWorker::Engine {
         const bool steadyStateChanges = requested.speed != plowTarget.speed || requested.tipDepth != plowTarget.tipDepth ||
                                         requested.angleOfAttack != plowTarget.angleOfAttack;
         plowTarget = requested;
-        if (steadyStateChanges) history.beginSetting(settingLabel());
+        if (steadyStateChanges) history.beginSetting(settingLabel(), plowTarget.angleOfAttack, settingLapTime());
         changeLive([&](World& w) {
             if (requested.speed != scene.plow.speed) w.setPlowSpeed(requested.speed);
             if (requested.loweringSpeed != scene.plow.loweringSpeed) w.setLoweringSpeed(requested.loweringSpeed);
@@ -275,12 +279,17 @@ struct SimWorker::Engine {
         // The ledger restarts: the new contact law changes the elastic energy of the contacts it keeps.
         if (changeLive([&](World& w) { w.setMaterial(c.material); })) {
             world->resetLedger();
-            history.beginSetting(settingLabel());
+            history.beginSetting(settingLabel(), plowTarget.angleOfAttack, settingLapTime());
         }
     }
 
     void on(command::SetTimeStepOverTau& c) {
-        if (changeLive([&](World& w) { w.setTimeStepOverTau(c.value); })) history.beginSetting(settingLabel());
+        if (changeLive([&](World& w) { w.setTimeStepOverTau(c.value); })) history.beginSetting(settingLabel(), plowTarget.angleOfAttack, settingLapTime());
+    }
+
+    /// One lap of the bed at the requested speed, L / |v|: the steady window waits this long after depth.
+    double settingLapTime() const {
+        return plowTarget.speed != 0 ? scene.domain.length / std::fabs(plowTarget.speed) : 0.0;
     }
 
     /// The settings a steady state depends on, for the plot of steady points ("v 4.00, alpha 45, depth 2.00, mu 0.30").
@@ -463,7 +472,7 @@ struct SimWorker::Engine {
         if (pendingSteps > 0) pendingSteps -= n;
 
         const State& s = world->state();
-        if (s.step % interval == 0) history.add(world->observables(), s.plow.phase == PlowPhase::holding);
+        if (s.step % interval == 0) history.add(world->observables());
 
         // Turn the blade towards the requested angle (World::setAngleOfAttack turns it at once).
         const double angle = scene.plow.angleOfAttack;
@@ -516,7 +525,7 @@ struct SimWorker::Engine {
         status.tau = w.model().tau;
         status.stableTimeStep = w.model().stableTimeStep;
         status.energyScale = std::fabs(w.observables().injectedWork);
-        status.plowAtDepth = w.state().plowDiskCount > 0 && w.state().plow.phase == PlowPhase::holding;
+        status.plowAtDepth = w.observables().plowAtDepth;
         status.scene = w.model().scene;  // the live values, as World's setters keep them
         status.plow = plowTarget;
         status.speedLimit = speedLimit;

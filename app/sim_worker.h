@@ -146,17 +146,19 @@ struct SampleHistory {
     std::vector<double> lift, drag;  ///< F_L, F_D (unit: m̄ g)
     std::vector<double> plowedMass;  ///< area method (unit: m̄)
     std::vector<double> energyResidual;  ///< (unit: m̄ g d)
-    std::vector<std::uint8_t> atDepth;   ///< 1 once the plow holds its depth (steady-state candidates)
+    std::vector<std::uint8_t> atDepth;   ///< Observables::plowAtDepth (steady-state candidates)
     std::vector<std::int32_t> setting;   ///< index into `settings` of the controls each sample ran with
     /// The plow and material settings visited, in order: a new one at every live change that can
     /// change the steady state (plow speed, angle, depth, material, dt/tau).
     std::vector<std::string> settings;
+    std::vector<double> settingAngle;    ///< each setting's angle of attack (unit: degrees; NaN if not known)
+    std::vector<double> settingLapTime;  ///< each setting's L / |v| (unit: sqrt(d / g); 0 if not known)
     std::int64_t stride = 1;         ///< samples taken every stride-th sample interval
     std::int64_t taken = 0;          ///< samples offered since the last clear
 
-    void add(const Observables& o, bool plowAtDepth);
+    void add(const Observables& o);
     /// Starts a new setting (later samples carry its index), described by `label`.
-    void beginSetting(std::string label);
+    void beginSetting(std::string label, double angle, double lapTime);
     void clear();
     std::size_t size() const { return time.size(); }
 };

@@ -28,12 +28,13 @@ public:
     }
 
     /// Whether the sample at the world's current state counts (start time, or the steady state).
-    bool wanted(const State& state, const RunParams& run, bool plow) const {
+    bool wanted(const World& world, const RunParams& run, bool plow) const {
+        const State& state = world.state();
         const double eps = 1e-9;
         if (params_.start) return state.time >= *params_.start - eps;
         if (run.steadyStateEnd && state.time > *run.steadyStateEnd + eps) return false;
         if (run.steadyStateStart) return state.time >= *run.steadyStateStart - eps;
-        return !plow || state.plow.phase == PlowPhase::holding;
+        return !plow || world.observables().plowAtDepth;
     }
 
     void sample(const World& world) {

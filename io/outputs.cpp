@@ -20,6 +20,7 @@ const std::vector<TimeseriesColumn>& timeseriesColumns() {
         {"step", [](const Observables& o) { return static_cast<double>(o.step); }},
         {"plow_tip_x", [](const Observables& o) { return o.plowTipX; }},
         {"plow_tip_y", [](const Observables& o) { return o.plowTipY; }},
+        {"at_depth", [](const Observables& o) { return o.plowAtDepth ? 1.0 : 0.0; }},
         {"lift_force", [](const Observables& o) { return o.liftForce; }},
         {"drag_force", [](const Observables& o) { return o.dragForce; }},
         {"plowed_mass_geometric", [](const Observables& o) { return o.plowedMassGeometric; }},
@@ -88,61 +89,9 @@ void writeFileAtomic(const std::string& path, const std::string& content) {
         throw std::runtime_error("cannot rename " + partial + " to " + path + ": " + std::strerror(errno));
 }
 
-std::vector<std::int32_t> contactCounts(const State& state, double length, bool flatWall) {
-    // A cell grid over every body (cells of the largest diameter), pairs tested once each.
+std::string vtpText(const State& state, double length, std::span<const std::int32_t> counts) {
     const int bodies = state.bodyCount();
-    std::vector<std::int32_t> counts(static_cast<size_t>(bodies), 0);
-    if (bodies == 0) return counts;
-    double maxRadius = 0, minY = 1e300, maxY = -1e300;
-    for (int b = 0; b < bodies; ++b) {
-        maxRadius = std::max(maxRadius, state.radius[b]);
-        minY = std::min(minY, state.y[b]);
-        maxY = std::max(maxY, state.y[b]);
-    }
-    const double cell = std::max(2 * maxRadius, 1e-3);
-    const int columns = std::max(1, static_cast<int>(std::floor(length / cell)));
-    const double cellX = length / columns;
-    const int rows = std::max(1, static_cast<int>(std::floor((maxY - minY) / cell)) + 1);
-    if (static_cast<double>(rows) * columns > 4e7) return counts;  // absurd extents: skip
-    std::vector<std::vector<std::int32_t>> grid(static_cast<size_t>(rows) * columns);
-    auto columnOf = [&](double x) {
-        const double wrapped = x - length * std::floor(x / length);
-        return std::min(columns - 1, static_cast<int>(wrapped / cellX));
-    };
-    auto rowOf = [&](double y) { return std::min(rows - 1, static_cast<int>((y - minY) / cell)); };
-    for (int b = 0; b < bodies; ++b) grid[static_cast<size_t>(rowOf(state.y[b])) * columns + columnOf(state.x[b])].push_back(b);
-    const int grains = state.grainCount;
-    for (int a = 0; a < bodies; ++a) {
-        const int r = rowOf(state.y[a]), c = columnOf(state.x[a]);
-        for (int dr = -1; dr <= 1; ++dr) {
-            if (r + dr < 0 || r + dr >= rows) continue;
-            for (int dc = -1; dc <= 1; ++dc) {
-                if (columns < 3 && dc != 0) continue;
-                const int cc = (c + dc + columns) % columns;
-                for (std::int32_t b : grid[static_cast<size_t>(r + dr) * columns + cc]) {
-                    if (b <= a) continue;
-                    if (a >= grains && b >= grains) continue;  // floor and plow bodies never touch each other
-                    double dx = state.x[a] - state.x[b];
-                    dx -= length * std::nearbyint(dx / length);
-                    const double dy = state.y[a] - state.y[b];
-                    const double reach = state.radius[a] + state.radius[b];
-                    if (dx * dx + dy * dy < reach * reach) {
-                        ++counts[a];
-                        ++counts[b];
-                    }
-                }
-            }
-        }
-    }
-    if (flatWall)
-        for (int i = 0; i < grains; ++i)
-            if (state.y[i] < state.radius[i]) ++counts[i];
-    return counts;
-}
-
-std::string vtpText(const State& state, double length, bool flatWall) {
-    const int bodies = state.bodyCount();
-    const auto counts = contactCounts(state, length, flatWall);
+    if (counts.size() != static_cast<size_t>(bodies)) throw std::invalid_argument("vtpText: one contact count per body");
     // Grains in id order, then floor grains, then plow disks.
     std::vector<int> order(static_cast<size_t>(bodies));
     for (int i = 0; i < state.grainCount; ++i) {

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -27,11 +28,9 @@ std::string timeseriesRow(const Observables& o);
 /// Throws std::runtime_error naming the path on failure.
 void writeFileAtomic(const std::string& path, const std::string& content);
 
-/// Contacts per body (grains, floor and plow disks, plus the flat wall) from positions and radii.
-std::vector<std::int32_t> contactCounts(const State& state, double length, bool flatWall);
-
 /// A VTK XML polydata file (ASCII) of every body, grains in id order: points, radius, velocity, spin,
 /// contact count, id and kind (0 grain, 1 floor grain, 2 plow disk).
-std::string vtpText(const State& state, double length, bool flatWall);
+/// contactCounts: one per body, as World::contactCounts gives them (the flat wall counts for its grains).
+std::string vtpText(const State& state, double length, std::span<const std::int32_t> contactCounts);
 
 }  // namespace furrow

@@ -220,8 +220,9 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
         if (!files) return;
         char name[64];
         std::snprintf(name, sizeof name, "particles_%010lld.vtp", static_cast<long long>(world.state().step));
-        writeFileAtomic((out / "snapshots" / name).string(),
-                        vtpText(world.state(), scene.params.domain.length, scene.params.domain.floor == FloorKind::flatWall));
+        std::vector<std::int32_t> counts;
+        world.contactCounts(counts);  // the contacts of the last step (the same list the forces used)
+        writeFileAtomic((out / "snapshots" / name).string(), vtpText(world.state(), scene.params.domain.length, counts));
     };
 
     if (files && !options.resume) {
@@ -269,7 +270,7 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
                 if (next - now > 1) world.step(next - now - 1);
                 world.setContactRecording(true);
                 world.step(1);
-                if (recorder->wanted(state, run, scene.params.plow.enabled)) recorder->sample(world);
+                if (recorder->wanted(world, run, scene.params.plow.enabled)) recorder->sample(world);
                 world.setContactRecording(false);
             } else {
                 world.step(next - now);
@@ -323,8 +324,10 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
                                        : options.hooks.onFinish ? options.hooks.onFinish(out.string())
                                                                 : std::string();
             const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wallStart).count();
-            writeFileAtomic((out / "summary.json").string(),
-                            summarize(scene, model, series, out, result.stateHash, state.step, wall, fields));
+            const Summary summary = summarize(scene, model, series, out, result.stateHash, state.step, wall, fields);
+            writeFileAtomic((out / "summary.json").string(), summary.json);
+            std::fputs(summary.table.c_str(), stdout);
+            std::fflush(stdout);
         } catch (const std::runtime_error& error) {
             if (dynamic_cast<const CommandError*>(&error)) throw;
             throw CommandError(exitcode::ioFailure, error.what());

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "build_info.h"
+#include "furrow/analysis/friction.h"
 #include "furrow/analysis/spectrum.h"
 #include "furrow/analysis/statistics.h"
 #include "json_text.h"
@@ -31,37 +32,26 @@ std::vector<double> slice(const std::vector<double>& v, size_t begin, size_t end
 }
 
 SteadyWindow steadyWindow(const Scene& scene, const Series& series) {
-    const auto& time = series.column("time");
-    const auto& tipY = series.column("plow_tip_y");
-    const size_t n = series.rows();
-    SteadyWindow w;
-    if (scene.params.plow.enabled && n > 0) {
-        w.holdStart = n - 1;
-        while (w.holdStart > 0 && tipY[w.holdStart - 1] == tipY[n - 1]) --w.holdStart;
+    SteadyInput input;
+    input.time = series.column("time");
+    if (scene.params.plow.enabled) {
+        input.atDepth = series.column("at_depth");
+        const double speed = std::fabs(scene.params.plow.speed);
+        input.lapTime = speed > 0 ? scene.params.domain.length / speed : 0.0;
     }
-    w.begin = w.holdStart;
-    if (scene.run.steadyStateStart) {
-        w.begin = static_cast<size_t>(std::lower_bound(time.begin(), time.end(), *scene.run.steadyStateStart) - time.begin());
-        w.method = "given";
-    } else {
-        const auto lift = slice(series.column("lift_force"), w.holdStart, n);
-        const auto drag = slice(series.column("drag_force"), w.holdStart, n);
-        w.begin = w.holdStart + std::max(mserTruncation(lift), mserTruncation(drag));
-        w.method = "auto (plow at depth, then MSER-5 on lift and drag)";
-    }
-    w.end = n;
-    if (scene.run.steadyStateEnd)
-        w.end = static_cast<size_t>(std::upper_bound(time.begin(), time.end(), *scene.run.steadyStateEnd) - time.begin());
-    w.begin = std::min(w.begin, w.end);
-    return w;
+    for (const char* name : {"lift_force", "drag_force", "plowed_mass_geometric", "plowed_mass_area", "plowed_mass_momentum"})
+        input.watched.push_back(series.column(name));
+    input.givenStart = scene.run.steadyStateStart;
+    input.givenEnd = scene.run.steadyStateEnd;
+    return findSteadyWindow(input);
 }
 
-std::string summarize(const Scene& scene, const Model& model, const Series& series, const fs::path& out,
-                      std::uint64_t hash, std::int64_t step, double wallSeconds, const std::string& fieldsJson) {
+Summary summarize(const Scene& scene, const Model& model, const Series& series, const fs::path& out,
+                  std::uint64_t hash, std::int64_t step, double wallSeconds, const std::string& fieldsJson) {
     const auto& time = series.column("time");
     const size_t n = series.rows();
     const SteadyWindow window = steadyWindow(scene, series);
-    const size_t begin = window.begin, end = window.end, holdStart = window.holdStart;
+    const size_t begin = window.begin, end = window.end, depthStart = window.depthStart;
     const std::string& startMethod = window.method;
     const bool windowOk = window.valid();
 
@@ -79,7 +69,8 @@ std::string summarize(const Scene& scene, const Model& model, const Series& seri
     json << "    \"start\": " << jsonNumber(windowOk ? time[begin] : 0.0) << ",\n";
     json << "    \"end\": " << jsonNumber(windowOk ? time[end - 1] : 0.0) << ",\n";
     json << "    \"start_method\": " << jsonString(startMethod) << ",\n";
-    json << "    \"plow_at_depth\": " << jsonNumber(n ? time[holdStart] : 0.0) << ",\n";
+    json << "    \"plow_at_depth\": " << jsonNumber(depthStart < n ? time[depthStart] : 0.0) << ",\n";
+    json << "    \"one_lap_after_depth\": " << jsonNumber(window.lapEnd < n ? time[window.lapEnd] : 0.0) << ",\n";
     json << "    \"valid\": " << (windowOk ? "true" : "false") << ",\n";
     json << "    \"means\": {\n";
     const char* averaged[] = {"lift_force", "drag_force", "plowed_mass_geometric", "plowed_mass_area",
@@ -93,22 +84,39 @@ std::string summarize(const Scene& scene, const Model& model, const Series& seri
              << (k + 1 < std::size(averaged) ? ",\n" : "\n");
     }
     json << "    },\n";
-    // Effective friction F_D / (F_L + M g) with each plowed-mass method (paper: one mu_eff for all alpha, v, y).
+    // Effective friction F_D / (F_L + M g) with each plowed-mass method (paper: one mu_eff for all alpha, v, y),
+    // by the ratio of means with its block error (furrow/analysis/friction.h).
     const double g = scene.params.domain.gravity;
-    auto muEff = [&](const char* mass) {
-        const double denominator = means["lift_force"].mean + means[mass].mean * g;
-        return denominator != 0 ? means["drag_force"].mean / denominator : 0.0;
-    };
-    json << "    \"effective_friction\": {\"geometric\": " << jsonNumber(muEff("plowed_mass_geometric"))
-         << ", \"area\": " << jsonNumber(muEff("plowed_mass_area"))
-         << ", \"momentum\": " << jsonNumber(muEff("plowed_mass_momentum")) << "},\n";
+    auto inWindow = [&](const char* name) { return windowOk ? slice(series.column(name), begin, end) : std::vector<double>{}; };
+    std::map<std::string, EffectiveFriction> mu;
+    for (const char* method : {"geometric", "area", "momentum"})
+        mu[method] = frictionRatioOfMeans(inWindow("lift_force"), inWindow("drag_force"),
+                                          inWindow((std::string("plowed_mass_") + method).c_str()), g, scene.run.errorBlocks);
+    json << "    \"effective_friction\": {\"geometric\": " << jsonNumber(mu["geometric"].value)
+         << ", \"area\": " << jsonNumber(mu["area"].value) << ", \"momentum\": " << jsonNumber(mu["momentum"].value)
+         << ", \"estimator\": \"ratio of means <F_D> / (<F_L> + g <M>)\"},\n";
+    json << "    \"effective_friction_error\": {\"geometric\": " << jsonNumber(mu["geometric"].error)
+         << ", \"area\": " << jsonNumber(mu["area"].error) << ", \"momentum\": " << jsonNumber(mu["momentum"].error)
+         << ", \"estimator\": \"first-order propagation from block means\", \"blocks\": " << mu["area"].points << "},\n";
+    // Whether the plowed mass still drifts inside the window (the mound still growing): a line through its block means.
+    const Drift drift = driftOver(inWindow("time"), inWindow("plowed_mass_area"), scene.run.errorBlocks);
+    json << "    \"plowed_mass_drift\": {\"change\": " << jsonNumber(drift.change) << ", \"error\": " << jsonNumber(drift.changeError)
+         << ", \"significant\": " << (drift.significant ? "true" : "false")
+         << ", \"method\": \"area mass: least-squares line through the block means, slope times the window's duration\"},\n";
     const double dissipated = means["collisional_power"].mean + means["frictional_power"].mean;
     const double injected = means["injected_power"].mean;
+    // P_f / P_d with P_d = P_c + P_f, a ratio of means with its block error.
+    std::vector<double> dissipatedRows = inWindow("collisional_power");
+    {
+        const auto frictional = inWindow("frictional_power");
+        for (size_t i = 0; i < dissipatedRows.size(); ++i) dissipatedRows[i] += frictional[i];
+    }
+    const RatioOfMeans frictionalFraction = ratioOfMeans(inWindow("frictional_power"), dissipatedRows, scene.run.errorBlocks);
     json << "    \"power_balance\": {\"injected\": " << jsonNumber(injected) << ", \"dissipated\": " << jsonNumber(dissipated)
          << ", \"drag_times_speed\": " << jsonNumber(means["drag_force"].mean * scene.params.plow.speed)
          << ", \"relative_mismatch\": " << jsonNumber(injected != 0 ? (dissipated - injected) / injected : 0.0)
-         << ", \"frictional_fraction\": " << jsonNumber(dissipated != 0 ? means["frictional_power"].mean / dissipated : 0.0)
-         << "}\n";
+         << ", \"frictional_fraction\": " << jsonNumber(frictionalFraction.value)
+         << ", \"frictional_fraction_error\": " << jsonNumber(frictionalFraction.error) << "}\n";
     json << "  },\n";
 
     // Energy balance over the whole run: the ledger's residual, absolute and relative to the energy moved.
@@ -144,7 +152,41 @@ std::string summarize(const Scene& scene, const Model& model, const Series& seri
     json << "  \"fields\": " << (fieldsJson.empty() ? "null" : fieldsJson) << ",\n";
     json << "  \"scene\": " << sceneToJson(scene) << "\n";
     json << "}\n";
-    return json.str();
+
+    // The table printed at the end of `furrow run`: the same numbers.
+    std::ostringstream table;
+    char line[200];
+    if (windowOk) {
+        std::snprintf(line, sizeof line, "steady window    t = %.2f to %.2f (%zu samples; %s)\n", time[begin], time[end - 1],
+                      end - begin, startMethod.c_str());
+    } else {
+        std::snprintf(line, sizeof line, "steady window    none (%s): the run is too short for a steady state\n", startMethod.c_str());
+    }
+    table << line;
+    auto row = [&](const char* label, double value, double error, const char* unit) {
+        std::snprintf(line, sizeof line, "  %-22s %12.5g +- %-10.3g %s\n", label, value, error, unit);
+        table << line;
+    };
+    if (windowOk) {
+        row("lift F_L", means["lift_force"].mean, means["lift_force"].error, "m g");
+        row("drag F_D", means["drag_force"].mean, means["drag_force"].error, "m g");
+        row("M geometric", means["plowed_mass_geometric"].mean, means["plowed_mass_geometric"].error, "m");
+        row("M area", means["plowed_mass_area"].mean, means["plowed_mass_area"].error, "m");
+        row("M momentum", means["plowed_mass_momentum"].mean, means["plowed_mass_momentum"].error, "m");
+        row("mu_eff (M geometric)", mu["geometric"].value, mu["geometric"].error, "ratio of means");
+        row("mu_eff (M area)", mu["area"].value, mu["area"].error, "ratio of means");
+        row("mu_eff (M momentum)", mu["momentum"].value, mu["momentum"].error, "ratio of means");
+        row("P_f / P_d", frictionalFraction.value, frictionalFraction.error, "");
+        if (drift.significant) {
+            std::snprintf(line, sizeof line, "  note: M (area) still changes by %.3g +- %.2g over the window; run longer\n",
+                          drift.change, drift.changeError);
+            table << line;
+        }
+        std::snprintf(line, sizeof line, "  (errors: standard errors from %d block means; summary.json has every mean)\n",
+                      means["lift_force"].blocks);
+        table << line;
+    }
+    return {json.str(), table.str()};
 }
 
 }  // namespace furrow

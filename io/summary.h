@@ -7,28 +7,26 @@
 #include <string>
 #include <vector>
 
+#include "furrow/analysis/steady.h"
 #include "furrow/world.h"
 #include "scene_file.h"
 #include "timeseries.h"
 
 namespace furrow {
 
-/// The steady-state window, rows [begin, end) of the series: from the (given or detected) start to the
-/// (given) end. Detection: after the plow reaches its depth (tip height constant from then on), MSER-5
-/// on lift and drag.
-struct SteadyWindow {
-    size_t holdStart = 0, begin = 0, end = 0;
-    std::string method;
-    bool valid() const { return end >= begin + 2; }
-};
-
+/// The run's steady-state window (furrow/analysis/steady.h) from its time series: the at_depth column,
+/// a lap of L / |v|, MSER-5 on lift, drag and the three plowed masses, or the scene's given start/end.
 SteadyWindow steadyWindow(const Scene& scene, const Series& series);
 
 /// Rows [begin, end) of a column.
 std::vector<double> slice(const std::vector<double>& v, size_t begin, size_t end);
 
 /// Statistics at the end of a run: summary.json (returned) and spectra.csv (written into out unless empty).
-std::string summarize(const Scene& scene, const Model& model, const Series& series, const std::filesystem::path& out,
-                      std::uint64_t hash, std::int64_t step, double wallSeconds, const std::string& fieldsJson);
+struct Summary {
+    std::string json;   ///< summary.json
+    std::string table;  ///< the short table `furrow run` ends with (the same numbers)
+};
+Summary summarize(const Scene& scene, const Model& model, const Series& series, const std::filesystem::path& out,
+                  std::uint64_t hash, std::int64_t step, double wallSeconds, const std::string& fieldsJson);
 
 }  // namespace furrow

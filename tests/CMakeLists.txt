@@ -20,9 +20,14 @@ target_include_directories(furrow_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine/src
 include(GoogleTest)
 gtest_discover_tests(furrow_tests DISCOVERY_TIMEOUT 60)
 
+# The analysis library on its own (no engine, no files): analytic cases, seconds.
+add_executable(furrow_analysis_library_tests test_analysis_library.cpp)
+target_link_libraries(furrow_analysis_library_tests PRIVATE furrow_analysis furrow_warnings GTest::gtest_main)
+gtest_discover_tests(furrow_analysis_library_tests DISCOVERY_TIMEOUT 60)
+
 # Scene files, outputs and the furrow command line (io/, app/); the CLI tests run the built binary.
 if(TARGET furrow)
-  add_executable(furrow_io_tests test_scene_file.cpp test_cli.cpp)
+  add_executable(furrow_io_tests test_scene_file.cpp test_cli.cpp test_steady_window.cpp)
   target_link_libraries(furrow_io_tests PRIVATE furrow_io furrow_warnings GTest::gtest_main)
   target_compile_definitions(furrow_io_tests PRIVATE FURROW_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              FURROW_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/io_tests_tmp" FURROW_BINARY="$<TARGET_FILE:furrow>")

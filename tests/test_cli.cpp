@@ -18,6 +18,9 @@
 #include <sys/wait.h>
 
 #include "bed_file.h"
+#include "furrow/analysis/friction.h"
+#include "furrow/analysis/statistics.h"
+#include "furrow/analysis/steady.h"
 #include "process_support.h"
 #include <unistd.h>
 
@@ -311,6 +314,73 @@ TEST(Cli, SigintWritesACheckpointAndTheRunResumesBitIdentically) {
 }
 
 /// The [fields] section of the tiny scene: plow frame around the tip, a sample every 50 steps.
+/// The number after "key": in summary.json (the first occurrence after `after`).
+double jsonNumberAfter(const std::string& json, const std::string& after, const std::string& key) {
+    const auto from = json.find("\"" + after + "\"");
+    EXPECT_NE(from, std::string::npos) << after;
+    const auto at = json.find("\"" + key + "\": ", from);
+    EXPECT_NE(at, std::string::npos) << key;
+    return std::strtod(json.c_str() + at + key.size() + 4, nullptr);
+}
+
+/// summary.json holds what the analysis library computes from timeseries.csv: the steady window (at
+/// depth, a lap of L / v = 3, MSER-5 on lift, drag and the masses), the block means and mu_eff; and
+/// `furrow run` prints the same numbers in its closing table.
+TEST(Cli, SummaryJsonIsTheAnalysisLibraryOnTheTimeSeries) {
+    const auto dir = scratch("summary_library");
+    writeText(dir / "s.toml", tinyScene(7.0, tinyBed()));
+    const auto result = furrow("run '" + (dir / "s.toml").string() + "' -o '" + (dir / "out").string() + "' -q", dir);
+    ASSERT_EQ(result.code, 0) << result.err;
+    std::istringstream in(readText(dir / "out" / "timeseries.csv"));
+    std::string line;
+    std::getline(in, line);
+    std::vector<std::string> names;
+    {
+        std::istringstream header(line);
+        for (std::string name; std::getline(header, name, ',');) names.push_back(name);
+    }
+    std::vector<std::vector<double>> columns(names.size());
+    while (std::getline(in, line)) {
+        std::istringstream cells(line);
+        size_t c = 0;
+        for (std::string cell; std::getline(cells, cell, ',') && c < columns.size(); ++c) columns[c].push_back(std::stod(cell));
+    }
+    auto column = [&](const std::string& name) -> const std::vector<double>& {
+        const auto at = std::find(names.begin(), names.end(), name);
+        EXPECT_NE(at, names.end()) << name;
+        return columns[static_cast<size_t>(at - names.begin())];
+    };
+    furrow::SteadyInput input;
+    input.time = column("time");
+    input.atDepth = column("at_depth");
+    input.lapTime = 12.0 / 4.0;  // L / v of the tiny scene (default speed 4)
+    for (const char* name : {"lift_force", "drag_force", "plowed_mass_geometric", "plowed_mass_area", "plowed_mass_momentum"})
+        input.watched.push_back(column(name));
+    const auto window = furrow::findSteadyWindow(input);
+    ASSERT_TRUE(window.valid());
+    const auto& time = column("time");
+    EXPECT_GE(time[window.begin], time[window.depthStart] + 3.0 - 1e-9);
+    auto rows = [&](const char* name) {
+        const auto& c = column(name);
+        return std::vector<double>(c.begin() + static_cast<std::ptrdiff_t>(window.begin), c.begin() + static_cast<std::ptrdiff_t>(window.end));
+    };
+    const std::string summary = readText(dir / "out" / "summary.json");
+    // Numbers are written with 17 digits and read back exactly; the sums may round differently.
+    EXPECT_DOUBLE_EQ(jsonNumberAfter(summary, "steady_state", "start"), time[window.begin]);
+    EXPECT_DOUBLE_EQ(jsonNumberAfter(summary, "steady_state", "plow_at_depth"), time[window.depthStart]);
+    const auto lift = furrow::blockAverage(rows("lift_force"), 10);
+    EXPECT_NEAR(jsonNumberAfter(summary, "lift_force", "mean"), lift.mean, 1e-9 * std::fabs(lift.mean));
+    EXPECT_NEAR(jsonNumberAfter(summary, "lift_force", "error"), lift.error, 1e-9 * lift.error);
+    const auto mu = furrow::frictionRatioOfMeans(rows("lift_force"), rows("drag_force"), rows("plowed_mass_area"), 1.0, 10);
+    EXPECT_NEAR(jsonNumberAfter(summary, "effective_friction", "area"), mu.value, 1e-9);
+    EXPECT_NEAR(jsonNumberAfter(summary, "effective_friction_error", "area"), mu.error, 1e-9);
+    // The closing table: the window and the same lift and mu_eff.
+    EXPECT_NE(result.out.find("steady window"), std::string::npos) << result.out;
+    char expected[64];
+    std::snprintf(expected, sizeof expected, "%12.5g", mu.value);
+    EXPECT_NE(result.out.find(std::string("mu_eff (M area)") + "        " + expected), std::string::npos) << result.out;
+}
+
 const char* kTinyFields = "[fields]\nx_min = -3.0\nx_max = 6.0\ny_min = -3.0\ny_max = 3.0\nwidth = 0.5\nsample_interval = 50\n";
 
 /// fields.csv as rows of numbers (header checked).

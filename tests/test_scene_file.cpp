@@ -408,7 +408,7 @@ TEST(Outputs, BlockAverageOfIndependentSamples) {
     EXPECT_LE(cut, 600u);
 }
 
-TEST(Outputs, VtpHasEveryBodyAndItsContacts) {
+TEST(Outputs, VtpHasEveryBodyAndTheWorldsContactCounts) {
     State state;
     state.grainCount = 3;
     state.floorCount = 0;
@@ -420,9 +420,11 @@ TEST(Outputs, VtpHasEveryBodyAndItsContacts) {
     state.spin = {0, 1, 0, 0};
     state.radius = {0.5, 0.5, 0.5, 0.05};
     state.grainId = {2, 0, 1};
-    const auto counts = contactCounts(state, 10.0, false);
-    EXPECT_EQ(counts, (std::vector<std::int32_t>{2, 1, 1, 0}));  // 0-1 touch, 0-2 touch across x = 0
-    const std::string text = vtpText(state, 10.0, false);
+    // Counts come from World::contactCounts; the file lists bodies in grain-id order (ids 2, 0, 1 here).
+    const std::vector<std::int32_t> counts = {2, 1, 1, 0};
+    const std::string text = vtpText(state, 10.0, counts);
+    EXPECT_NE(text.find("Name=\"contact_count\" format=\"ascii\">\n          1 1 2 0"), std::string::npos) << text;
+    EXPECT_THROW(vtpText(state, 10.0, std::vector<std::int32_t>{1, 2}), std::invalid_argument);
     EXPECT_NE(text.find("NumberOfPoints=\"4\""), std::string::npos);
     for (const char* name : {"radius", "velocity", "spin", "contact_count", "id", "kind"})
         EXPECT_NE(text.find(std::string("Name=\"") + name + "\""), std::string::npos) << name;

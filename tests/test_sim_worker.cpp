@@ -106,7 +106,7 @@ TEST(SampleHistory, StaysBoundedAndEvenlySpaced) {
     Observables o;
     for (int k = 0; k < 5 * static_cast<int>(SampleHistory::kCapacity); ++k) {
         o.time = k;
-        history.add(o, false);
+        history.add(o);
     }
     ASSERT_LT(history.size(), SampleHistory::kCapacity);
     ASSERT_GT(history.size(), SampleHistory::kCapacity / 4);

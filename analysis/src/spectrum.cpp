@@ -1,10 +1,13 @@
 // furrow analysis — Welch power spectra and their log-log slope (see spectrum.h).
 #include "furrow/analysis/spectrum.h"
 
+#include "furrow/analysis/fit.h"
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
+#include <vector>
 
 namespace furrow {
 
@@ -90,20 +93,14 @@ double spectralSlope(const PowerSpectrum& spectrum) {
         sumLogF[bin] += std::log10(spectrum.frequency[k]);
         ++count[bin];
     }
-    double sx = 0, sy = 0, sxx = 0, sxy = 0;
-    int n = 0;
+    std::vector<double> logF, logP;
     for (size_t b = 0; b < count.size(); ++b) {
         if (count[b] == 0) continue;
-        const double x = sumLogF[b] / count[b], y = sumLogP[b] / count[b];
-        sx += x;
-        sy += y;
-        sxx += x * x;
-        sxy += x * y;
-        ++n;
+        logF.push_back(sumLogF[b] / count[b]);
+        logP.push_back(sumLogP[b] / count[b]);
     }
-    if (n < 3) return 0.0;
-    const double denominator = n * sxx - sx * sx;
-    return denominator != 0 ? (n * sxy - sx * sy) / denominator : 0.0;
+    const LineFit fit = fitLine(logF, logP, {}, false, 3);
+    return fit.valid ? fit.slope : 0.0;
 }
 
 }  // namespace furrow

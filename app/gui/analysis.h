@@ -1,42 +1,53 @@
-// furrow — what the app's plots derive from the sample history: least-squares lines over the
-// steady-state samples (lift and drag against plowed mass, the paper's Fig. 4; drag against lift + M g,
-// whose slope through the origin is the effective friction mu_eff = F_D / (F_L + M g)).
+// furrow — what the app's plots derive from the sample history, with the analysis library that
+// summary.json uses (analysis/include/furrow/analysis/): each setting visited gets the same steady
+// window as a run (plow at depth, one lap of the bed, MSER-5 on lift, drag and M), its steady means
+// with block errors, and the steady points are grouped by angle of attack for the F-vs-M lines (the
+// paper's Fig. 7: one line per angle; Fig. 6 for speeds at one angle).
 #pragma once
 
 #include <cstdint>
 #include <span>
 #include <vector>
 
+#include "furrow/analysis/fit.h"
+#include "furrow/analysis/friction.h"
+#include "furrow/analysis/statistics.h"
+
 namespace furrow::gui {
 
-/// y = slope x + intercept by least squares.
-struct LineFit {
-    double slope = 0, intercept = 0;
-    double xLow = 0, xHigh = 0;  ///< range of the fitted x
-    int points = 0;
-    bool valid = false;          ///< at least 3 points and a non-degenerate x spread
+/// The history as the analysis sees it (spans into SampleHistory).
+struct HistoryView {
+    std::span<const double> time, lift, drag, mass;
+    std::span<const std::uint8_t> atDepth;
+    std::span<const std::int32_t> setting;
+    std::span<const double> settingAngle, settingLapTime;  ///< per setting (index as in setting)
 };
 
-/// Fits the points i with use[i] != 0 (all if use is empty). throughOrigin forces intercept = 0.
-/// Valid from minPoints points on (2 draws the line through two steady points).
-LineFit fitLine(std::span<const double> x, std::span<const double> y, std::span<const std::uint8_t> use,
-                bool throughOrigin = false, int minPoints = 3);
-
-/// The steady state of one setting visited: time averages over its samples at depth, after the
-/// first `transient` fraction of them (the mound adjusting to the new setting).
+/// The steady state of one setting visited: block averages over its steady window.
 struct SteadyPoint {
-    int setting = 0;                 ///< index into the history's settings
-    int samples = 0;                 ///< samples averaged
-    double mass = 0, lift = 0, drag = 0;                ///< means: M (unit: m̄), F_L, F_D (unit: m̄ g)
-    double massError = 0, liftError = 0, dragError = 0; ///< standard deviations of the samples
+    int setting = 0;      ///< index into the history's settings
+    double angle = 0;     ///< angle of attack (unit: degrees; NaN if not known)
+    int samples = 0;      ///< samples in the window
+    BlockAverage mass, lift, drag;  ///< M (unit: m̄), F_L, F_D (unit: m̄ g), mean and block error
+    EffectiveFriction friction;     ///< ratio of means over the window, with its block error (as summary.json)
 };
 
-/// One point per setting with at least minSamples steady samples, in the order visited.
-std::vector<SteadyPoint> steadyPoints(std::span<const std::int32_t> setting, std::span<const std::uint8_t> atDepth,
-                                      std::span<const double> mass, std::span<const double> lift,
-                                      std::span<const double> drag, double transient = 0.5, int minSamples = 20);
+/// The steady analysis of a history.
+struct HistoryAnalysis {
+    std::vector<SteadyPoint> points;   ///< settings with at least minSamples steady samples, in the order visited
+    std::vector<std::uint8_t> steady;  ///< per sample: 1 inside its setting's steady window
+};
 
-/// Steady-state samples: the plow at its depth, the first `transient` fraction of those dropped.
-std::vector<std::uint8_t> steadyMask(std::span<const std::uint8_t> atDepth, double transient = 0.2);
+/// Steady windows per setting (findSteadyWindow with the setting's lap time), block averages with
+/// errorBlocks blocks, gravity g for mu_eff.
+HistoryAnalysis analyzeHistory(const HistoryView& history, double gravity, int errorBlocks = 10, int minSamples = 20);
+
+/// The steady points grouped by angle of attack (angles equal to 0.5 degree), with a line per group.
+struct AngleGroup {
+    double angle = 0;               ///< (unit: degrees)
+    std::vector<std::size_t> points;///< indices into the points
+    LineFit lift, drag;             ///< F_L and F_D against M over the group (valid from 2 points)
+};
+std::vector<AngleGroup> groupByAngle(std::span<const SteadyPoint> points);
 
 }  // namespace furrow::gui

@@ -362,7 +362,12 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
     plot("##time", ImVec2(half, size.y), timeOptions, vsTime);
     ImGui::SameLine();
     ImGui::BeginGroup();
-    const auto steady = steadyMask(h.atDepth);
+    // One steady analysis per frame, by the library summary.json uses: the window per setting, block errors.
+    const double g = frame.status.scene.domain.gravity;
+    const HistoryAnalysis analysis = analyzeHistory({h.time, h.lift, h.drag, h.plowedMass, h.atDepth, h.setting, h.settingAngle,
+                                                     h.settingLapTime},
+                                                    g);
+    const auto& steady = analysis.steady;
     const char* tabs[] = {"vs plowed mass", "mu_eff", "spectrum"};
     for (int t = 0; t < 3; ++t) {
         if (t) ImGui::SameLine();
@@ -370,51 +375,94 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
     }
     const ImVec2 plotSize(half, size.y - ImGui::GetFrameHeightWithSpacing());
     if (ui.plotTab == 0) {
-        // The paper's Fig. 4 from the settings visited: one steady point (time average) per setting, the
-        // fitted lines through them, and the current setting's steady samples behind them.
-        const auto points = steadyPoints(h.setting, h.atDepth, h.plowedMass, h.lift, h.drag);
-        std::vector<double> mass, lift, drag, nowMass, nowLift, nowDrag;
-        for (const auto& p : points) mass.push_back(p.mass), lift.push_back(p.lift), drag.push_back(p.drag);
+        // The paper's Figs. 6 and 7 from the settings visited: one steady point (block average over the
+        // setting's steady window, with its block error) per setting, a line per angle of attack, and the
+        // current setting's samples behind them (steady ones brighter).
+        const auto& points = analysis.points;
+        const auto groups = groupByAngle(points);
         const std::int32_t current = h.setting.empty() ? -1 : h.setting.back();
-        for (std::size_t i = 0; i < h.size(); ++i)
-            if (h.setting[i] == current && h.atDepth[i] && h.plowedMass[i] > 0)
-                nowMass.push_back(h.plowedMass[i]), nowLift.push_back(h.lift[i]), nowDrag.push_back(h.drag[i]);
-        constexpr ImU32 kLiftFaint = IM_COL32(90, 170, 255, 120), kDragFaint = IM_COL32(255, 150, 60, 120);
-        PlotSeries series[] = {{"lift, this setting", nowMass.data(), nowLift.data(), nowMass.size(), kLiftFaint, Style::points, 1.0f},
-                               {"drag, this setting", nowMass.data(), nowDrag.data(), nowMass.size(), kDragFaint, Style::points, 1.0f},
-                               {"lift, steady per setting", mass.data(), lift.data(), mass.size(), kLiftColor, Style::points, 4.0f},
-                               {"drag, steady per setting", mass.data(), drag.data(), mass.size(), kDragColor, Style::points, 4.0f}};
+        std::vector<double> nowMass, nowLift, nowDrag, steadyMass, steadyLift, steadyDrag;
+        for (std::size_t i = 0; i < h.size(); ++i) {
+            if (h.setting[i] != current || !h.atDepth[i] || !(h.plowedMass[i] > 0)) continue;
+            auto& m = steady[i] ? steadyMass : nowMass;
+            auto& l = steady[i] ? steadyLift : nowLift;
+            auto& d = steady[i] ? steadyDrag : nowDrag;
+            m.push_back(h.plowedMass[i]), l.push_back(h.lift[i]), d.push_back(h.drag[i]);
+        }
+        constexpr ImU32 kLiftFaint = IM_COL32(90, 170, 255, 70), kDragFaint = IM_COL32(255, 150, 60, 70);
+        constexpr ImU32 kLiftSteady = IM_COL32(90, 170, 255, 150), kDragSteady = IM_COL32(255, 150, 60, 150);
+        // Per group: the points' means and errors (kept alive for the plot call).
+        struct GroupData {
+            std::vector<double> mass, massError, lift, liftError, drag, dragError;
+        };
+        std::vector<GroupData> data(groups.size());
+        std::vector<PlotSeries> series = {
+            {"lift, this setting", nowMass.data(), nowLift.data(), nowMass.size(), kLiftFaint, Style::points, 1.0f},
+            {"drag, this setting", nowMass.data(), nowDrag.data(), nowMass.size(), kDragFaint, Style::points, 1.0f},
+            {"lift, steady samples", steadyMass.data(), steadyLift.data(), steadyMass.size(), kLiftSteady, Style::points, 1.0f},
+            {"drag, steady samples", steadyMass.data(), steadyDrag.data(), steadyMass.size(), kDragSteady, Style::points, 1.0f}};
         std::vector<PlotLine> lines;
         char label[96];
-        const auto fl = fitLine(mass, lift, {}, false, 2), fd = fitLine(mass, drag, {}, false, 2);
-        if (fl.valid) {
-            std::snprintf(label, sizeof label, "F_L = %.3f M %+.1f", fl.slope, fl.intercept);
-            lines.push_back({label, fl.slope, fl.intercept, fl.xLow, fl.xHigh, IM_COL32(160, 210, 255, 255)});
+        for (std::size_t k = 0; k < groups.size(); ++k) {
+            const auto& group = groups[k];
+            auto& d = data[k];
+            for (std::size_t i : group.points) {
+                const auto& p = points[i];
+                d.mass.push_back(p.mass.mean), d.massError.push_back(p.mass.error);
+                d.lift.push_back(p.lift.mean), d.liftError.push_back(p.lift.error);
+                d.drag.push_back(p.drag.mean), d.dragError.push_back(p.drag.error);
+            }
+            // Groups differ in marker size; the angle is in the legend.
+            const float pointSize = 3.0f + static_cast<float>(k % 3);
+            std::snprintf(label, sizeof label, "lift, alpha %.0f", group.angle);
+            PlotSeries lift{label, d.mass.data(), d.lift.data(), d.mass.size(), kLiftColor, Style::points, pointSize};
+            lift.xError = d.massError.data(), lift.yError = d.liftError.data();
+            std::snprintf(label, sizeof label, "drag, alpha %.0f", group.angle);
+            PlotSeries drag{label, d.mass.data(), d.drag.data(), d.mass.size(), kDragColor, Style::points, pointSize};
+            drag.xError = d.massError.data(), drag.yError = d.dragError.data();
+            series.push_back(lift), series.push_back(drag);
+            if (group.lift.valid) {
+                std::snprintf(label, sizeof label, "alpha %.0f: F_L = %.3f M %+.1f", group.angle, group.lift.slope, group.lift.intercept);
+                lines.push_back({label, group.lift.slope, group.lift.intercept, group.lift.xLow, group.lift.xHigh,
+                                 IM_COL32(160, 210, 255, 255)});
+            }
+            if (group.drag.valid) {
+                std::snprintf(label, sizeof label, "alpha %.0f: F_D = %.3f M %+.1f", group.angle, group.drag.slope, group.drag.intercept);
+                lines.push_back({label, group.drag.slope, group.drag.intercept, group.drag.xLow, group.drag.xHigh,
+                                 IM_COL32(255, 200, 140, 255)});
+            }
         }
-        if (fd.valid) {
-            std::snprintf(label, sizeof label, "F_D = %.3f M %+.1f", fd.slope, fd.intercept);
-            lines.push_back({label, fd.slope, fd.intercept, fd.xLow, fd.xHigh, IM_COL32(255, 200, 140, 255)});
-        }
-        char title[96];
-        std::snprintf(title, sizeof title, "Fig. 4: F vs M, %zu steady setting%s%s", points.size(), points.size() == 1 ? "" : "s",
-                      points.size() < 2 ? " (vary depth, angle)" : "");
+        std::size_t fitted = 0;
+        for (const auto& group : groups) fitted += group.points.size() >= 2 ? 1 : 0;
+        char title[128];
+        std::snprintf(title, sizeof title, "Figs. 6-7: F vs M, %zu steady setting%s%s", points.size(), points.size() == 1 ? "" : "s",
+                      fitted == 0 ? " (a line needs 2 at one angle: vary depth or speed)" : "");
         PlotOptions options{title, "plowed mass M [m] (area method)", "F [m g]"};
         options.backgrounds = &ui.plotBackgrounds;
         plot("##mass", plotSize, options, series, lines);
     } else if (ui.plotTab == 1) {
-        const double g = frame.status.scene.domain.gravity;
+        // Two named estimators: the slope through the origin over the steady samples (the line), and the
+        // ratio of means with its block error per steady setting (summary.json's number).
         std::vector<double> load, drag;
         for (std::size_t i = 0; i < h.size(); ++i)
             if (steady[i] && h.plowedMass[i] > 0) load.push_back(h.lift[i] + h.plowedMass[i] * g), drag.push_back(h.drag[i]);
         PlotSeries series[] = {{"steady samples", load.data(), drag.data(), load.size(), kDragColor, Style::points, 1.5f}};
         std::vector<PlotLine> lines;
-        const auto fit = fitLine(load, drag, {}, true);
+        const auto fit = frictionThroughOrigin(load, drag);
         if (fit.valid) {
-            char label[64];
-            std::snprintf(label, sizeof label, "mu_eff = %.3f", fit.slope);
-            lines.push_back({label, fit.slope, 0, 0, fit.xHigh, kFitColor});
+            char label[96];
+            std::snprintf(label, sizeof label, "through the origin: mu_eff = %.3f +- %.3f", fit.value, fit.error);
+            double high = 0;
+            for (double v : load) high = std::max(high, v);
+            lines.push_back({label, fit.value, 0, 0, high, kFitColor});
         }
-        PlotOptions options{"Drag vs lift + M g", "F_L + M g [m g]", "F_D [m g]"};
+        char title[128] = "Drag vs lift + M g";
+        if (!analysis.points.empty()) {
+            const auto& last = analysis.points.back().friction;
+            std::snprintf(title, sizeof title, "Drag vs lift + M g; ratio of means %.3f +- %.3f (last steady setting)", last.value,
+                          last.error);
+        }
+        PlotOptions options{title, "F_L + M g [m g]", "F_D [m g]"};
         options.backgrounds = &ui.plotBackgrounds;
         options.includeZeroY = true;
         plot("##mu", plotSize, options, series, lines);

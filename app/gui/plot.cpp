@@ -73,7 +73,11 @@ void plot(const char* id, ImVec2 size, const PlotOptions& options, std::span<con
     Range xr, yr;
     for (const auto& s : series)
         for (std::size_t i = 0; i < s.count; ++i)
-            if (std::isfinite(s.x[i]) && std::isfinite(s.y[i])) xr.add(s.x[i]), yr.add(s.y[i]);
+            if (std::isfinite(s.x[i]) && std::isfinite(s.y[i])) {
+                xr.add(s.x[i]), yr.add(s.y[i]);
+                if (s.xError) xr.add(s.x[i] - s.xError[i]), xr.add(s.x[i] + s.xError[i]);
+                if (s.yError) yr.add(s.y[i] - s.yError[i]), yr.add(s.y[i] + s.yError[i]);
+            }
     for (const auto& l : lines) yr.add(l.slope * l.x0 + l.intercept), yr.add(l.slope * l.x1 + l.intercept);
     xr.finish(false);
     yr.finish(options.includeZeroY);
@@ -135,6 +139,10 @@ void plot(const char* id, ImVec2 size, const PlotOptions& options, std::span<con
             for (std::size_t i = 0; i < s.count; i += every)
                 if (std::isfinite(s.x[i]) && std::isfinite(s.y[i])) {
                     const ImVec2 p(toX(s.x[i]), toY(s.y[i]));
+                    if (s.yError && std::isfinite(s.yError[i]))
+                        draw->AddLine(ImVec2(p.x, toY(s.y[i] - s.yError[i])), ImVec2(p.x, toY(s.y[i] + s.yError[i])), s.color);
+                    if (s.xError && std::isfinite(s.xError[i]))
+                        draw->AddLine(ImVec2(toX(s.x[i] - s.xError[i]), p.y), ImVec2(toX(s.x[i] + s.xError[i]), p.y), s.color);
                     draw->AddRectFilled(ImVec2(p.x - s.size, p.y - s.size), ImVec2(p.x + s.size, p.y + s.size), s.color);
                 }
             continue;

@@ -23,6 +23,8 @@ struct PlotSeries {
     ImU32 color = IM_COL32(255, 255, 255, 255);
     enum class Style { line, points } style = Style::line;
     float size = 1.5f;  ///< line thickness or point half-size (pixels)
+    const double* xError = nullptr;  ///< points: half-widths of horizontal error bars (count values), or none
+    const double* yError = nullptr;  ///< points: half-heights of vertical error bars (count values), or none
 };
 
 /// A straight line y = slope x + intercept drawn over [x0, x1] (a fit), with its legend entry.

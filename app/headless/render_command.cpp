@@ -311,10 +311,10 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
         for (const auto& f : fieldList) dissipation = dissipation || f.first == render::FieldKind::dissipation;
         if (dissipation) world.setContactRecording(true);  // the contacts' powers
     }
-    bool holding = state.plow.phase == PlowPhase::holding;
+    bool holding = world.observables().plowAtDepth;
     auto sampleFields = [&] {
         if (!grainer) return;
-        if (!holding && state.plow.phase == PlowPhase::holding) {
+        if (!holding && world.observables().plowAtDepth) {
             holding = true;
             grainer->reset();
         }

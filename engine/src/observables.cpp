@@ -176,6 +176,7 @@ void World::Impl::measure(bool integrateLedger) {
         o.contactLength = lastWetted;
         o.plowTipX = state.plow.tipX;
         o.plowTipY = state.plow.tipY;
+        o.plowAtDepth = state.plow.phase == PlowPhase::holding;
         if (plowParams.speed != 0) o.plowedMassMomentum = total.momentumX / plowParams.speed;
         o.plowedMassArea = total.areaMass;
         const double theta = state.avalancheAngle * std::numbers::pi / 180.0;

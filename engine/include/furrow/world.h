@@ -56,6 +56,9 @@ struct Observables {
     double time = 0;                 ///< (unit: sqrt(d / g))
     std::int64_t step = 0;
     double plowTipX = 0, plowTipY = 0;   ///< tip position, x not wrapped (unit: d)
+    /// The plow holds its target depth (PlowPhase::holding): the samples a steady state may use. The one
+    /// "at depth" flag: timeseries.csv's at_depth column, the app's history, the fields' sampling.
+    bool plowAtDepth = false;
     double liftForce = 0;            ///< F_L, vertical force of the grains on the plow (unit: m̄ g)
     double dragForce = 0;            ///< F_D, horizontal force opposing the motion (unit: m̄ g)
     double plowedMassArea = 0;       ///< grains between tip and mound toe above the plowed surface (unit: m̄)

@@ -1,0 +1,158 @@
+// The analysis library (analysis/include/furrow/analysis/) against analytic cases: exact and noisy
+// lines, the block error of an AR(1) series, spectra of a sinusoid and of white noise, ratios of means,
+// mu_eff estimators, the steady window's rules and the drift test.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <vector>
+
+#include "furrow/analysis/fit.h"
+#include "furrow/analysis/friction.h"
+#include "furrow/analysis/spectrum.h"
+#include "furrow/analysis/statistics.h"
+#include "furrow/analysis/steady.h"
+
+namespace furrow {
+namespace {
+
+TEST(LineFit, ExactLineHasZeroErrorsAndUnitRSquared) {
+    const std::vector<double> x = {0, 1, 2, 3, 4}, y = {1, 3, 5, 7, 9};
+    const auto fit = fitLine(x, y);
+    ASSERT_TRUE(fit.valid);
+    EXPECT_NEAR(fit.slope, 2.0, 1e-12);
+    EXPECT_NEAR(fit.intercept, 1.0, 1e-12);
+    EXPECT_NEAR(fit.slopeError, 0.0, 1e-12);
+    EXPECT_NEAR(fit.interceptError, 0.0, 1e-12);
+    EXPECT_NEAR(fit.rSquared, 1.0, 1e-12);
+    EXPECT_EQ(fit.points, 5);
+    EXPECT_EQ(fit.xLow, 0);
+    EXPECT_EQ(fit.xHigh, 4);
+    const std::vector<std::uint8_t> two = {1, 0, 0, 1, 0};
+    EXPECT_FALSE(fitLine(x, y, two).valid);           // 3 points by default
+    EXPECT_TRUE(fitLine(x, y, two, false, 2).valid);  // 2 when asked
+    const std::vector<double> same = {2, 2, 2};
+    EXPECT_FALSE(fitLine(same, same).valid);           // no x spread
+    const std::vector<double> through = {0, 1.5, 3, 4.5, 6};
+    const auto origin = fitLine(x, through, {}, true);
+    ASSERT_TRUE(origin.valid);
+    EXPECT_NEAR(origin.slope, 1.5, 1e-12);
+    EXPECT_EQ(origin.intercept, 0.0);
+}
+
+// y = a x + b + N(0, s²): the slope's standard error is s / sqrt(sum (x - mean x)²).
+TEST(LineFit, NoisyLineErrorsMatchTheirAnalyticValue) {
+    std::mt19937_64 random(3);
+    std::normal_distribution<double> noise(0.0, 0.5);
+    std::vector<double> x, y;
+    for (int i = 0; i < 2000; ++i) {
+        x.push_back(0.01 * i);
+        y.push_back(-1.25 * x.back() + 4 + noise(random));
+    }
+    const auto fit = fitLine(x, y);
+    double mean = 0, spread = 0;
+    for (double v : x) mean += v / x.size();
+    for (double v : x) spread += (v - mean) * (v - mean);
+    const double expected = 0.5 / std::sqrt(spread);
+    EXPECT_NEAR(fit.slopeError, expected, 0.05 * expected);  // s estimated from 2000 residuals: ~2 %
+    EXPECT_NEAR(fit.slope, -1.25, 4 * expected);
+    EXPECT_NEAR(fit.intercept, 4, 4 * fit.interceptError);
+}
+
+// AR(1) x_t = phi x_{t-1} + e_t: Var(mean) = s_e² / (1 - phi)² / N for N >> the correlation time.
+TEST(BlockAverage, ErrorOfAnAr1SeriesMatchesItsKnownVariance) {
+    const double phi = 0.9;
+    const int n = 400000, blocks = 50;
+    std::mt19937_64 random(11);
+    std::normal_distribution<double> noise(0.0, 1.0);
+    std::vector<double> x(n);
+    double v = 0;
+    for (int i = 0; i < n; ++i) x[i] = v = phi * v + noise(random);
+    const auto average = blockAverage(x, blocks);
+    const double expected = 1.0 / (1 - phi) / std::sqrt(static_cast<double>(n));
+    EXPECT_EQ(average.blocks, blocks);
+    EXPECT_NEAR(average.error, expected, 0.3 * expected);  // 50 blocks: the error's own spread is ~10 %
+    // The naive error (independent samples) is sqrt((1 + phi) / (1 - phi)) ~ 4.4 times too small.
+    const double naive = std::sqrt(1 / (1 - phi * phi) / n);
+    EXPECT_GT(average.error, 3 * naive);
+}
+
+TEST(RatioOfMeans, ExactRatiosHaveNoErrorWhateverTheEstimator) {
+    std::vector<double> a, b;
+    for (int i = 0; i < 1000; ++i) b.push_back(10 + std::sin(0.1 * i)), a.push_back(0.4 * b.back());
+    const auto exact = ratioOfMeans(a, b, 10);
+    ASSERT_TRUE(exact.valid);
+    EXPECT_NEAR(exact.value, 0.4, 1e-12);
+    EXPECT_NEAR(exact.error, 0.0, 1e-9);  // a ∝ b: the block fluctuations cancel in the ratio
+    const auto mu = frictionRatioOfMeans(std::vector<double>(1000, 30.0), std::vector<double>(1000, 25.0),
+                                         std::vector<double>(1000, 20.0), 1.0, 10);
+    EXPECT_NEAR(mu.value, 0.5, 1e-12);
+    const std::vector<double> load = {10, 20, 30, 40}, drag = {5, 10, 15, 20};
+    const auto origin = frictionThroughOrigin(load, drag);
+    ASSERT_TRUE(origin.valid);
+    EXPECT_NEAR(origin.value, 0.5, 1e-12);
+    EXPECT_NEAR(origin.error, 0.0, 1e-12);
+}
+
+TEST(PowerSpectrum, SinusoidPeaksAtItsFrequencyAndWhiteNoiseIsFlatAtItsVariance) {
+    const double dt = 0.01, f0 = 5.0, amplitude = 2.0;
+    std::vector<double> sine(8192);
+    for (size_t i = 0; i < sine.size(); ++i) sine[i] = amplitude * std::sin(2 * std::numbers::pi * f0 * dt * i);
+    const auto s = powerSpectrum(sine, dt);
+    size_t peak = 1;
+    double integral = 0;
+    for (size_t k = 1; k < s.power.size(); ++k) {
+        if (s.power[k] > s.power[peak]) peak = k;
+        integral += s.power[k] * (s.frequency[1] - s.frequency[0]);
+    }
+    EXPECT_NEAR(s.frequency[peak], f0, s.frequency[1]);
+    EXPECT_NEAR(integral, amplitude * amplitude / 2, 0.05 * amplitude * amplitude / 2);  // Parseval
+    // White noise of variance s²: one-sided PSD 2 s² dt at every frequency, slope 0.
+    std::mt19937_64 random(5);
+    std::normal_distribution<double> noise(0.0, 1.5);
+    std::vector<double> white(16384);
+    for (double& w : white) w = noise(random);
+    const auto p = powerSpectrum(white, dt);
+    double mean = 0;
+    for (size_t k = 1; k + 1 < p.power.size(); ++k) mean += p.power[k] / (p.power.size() - 2);
+    EXPECT_NEAR(mean, 2 * 1.5 * 1.5 * dt, 0.05 * 2 * 1.5 * 1.5 * dt);
+    EXPECT_NEAR(spectralSlope(p), 0.0, 0.2);
+}
+
+TEST(SteadyWindow, GivenStartEndAndAPlowNeverAtDepth) {
+    std::vector<double> time, atDepth, flat;
+    for (int i = 0; i < 400; ++i) time.push_back(0.1 * i), atDepth.push_back(i >= 100 ? 1 : 0), flat.push_back(1.0);
+    SteadyInput input{time, atDepth, {flat}, 5.0, {}, {}};
+    const auto automatic = findSteadyWindow(input);
+    EXPECT_EQ(automatic.depthStart, 100u);
+    EXPECT_EQ(automatic.lapEnd, 150u);  // t = 10 + 5
+    EXPECT_EQ(automatic.begin, 150u);   // a constant series has no transient
+    EXPECT_EQ(automatic.end, 400u);
+    input.givenStart = 2.0, input.givenEnd = 30.0;
+    const auto given = findSteadyWindow(input);
+    EXPECT_EQ(given.begin, 20u);
+    EXPECT_EQ(given.end, 301u);
+    EXPECT_EQ(given.method, "given");
+    std::vector<double> never(400, 0.0);
+    EXPECT_FALSE(findSteadyWindow({time, never, {flat}, 5.0, {}, {}}).valid());
+    EXPECT_EQ(findSteadyWindow({time, {}, {flat}, 0.0, {}, {}}).begin, 0u);  // no plow: every row
+}
+
+TEST(Drift, AGrowingSeriesDriftsAndANoisyConstantDoesNot) {
+    std::mt19937_64 random(9);
+    std::normal_distribution<double> noise(0.0, 1.0);
+    std::vector<double> time, growing, constant;
+    for (int i = 0; i < 2000; ++i) {
+        time.push_back(0.01 * i);
+        growing.push_back(50 + 0.5 * time.back() + noise(random));
+        constant.push_back(50 + noise(random));
+    }
+    const auto up = driftOver(time, growing, 10);
+    EXPECT_TRUE(up.significant);
+    EXPECT_NEAR(up.change, 0.5 * time.back(), 4 * up.changeError);
+    EXPECT_FALSE(driftOver(time, constant, 10).significant);
+}
+
+}  // namespace
+}  // namespace furrow
