@@ -389,16 +389,17 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
             auto& d = steady[i] ? steadyDrag : nowDrag;
             m.push_back(h.plowedMass[i]), l.push_back(h.lift[i]), d.push_back(h.drag[i]);
         }
-        constexpr ImU32 kLiftFaint = IM_COL32(90, 170, 255, 70), kDragFaint = IM_COL32(255, 150, 60, 70);
-        constexpr ImU32 kLiftSteady = IM_COL32(90, 170, 255, 150), kDragSteady = IM_COL32(255, 150, 60, 150);
+        // Samples outside the steady window faint, inside it in the full colour (the points bigger).
+        constexpr ImU32 kLiftFaint = IM_COL32(90, 170, 255, 90), kDragFaint = IM_COL32(255, 150, 60, 90);
+        constexpr ImU32 kLiftSteady = kLiftColor, kDragSteady = kDragColor;
         // Per group: the points' means and errors (kept alive for the plot call).
         struct GroupData {
             std::vector<double> mass, massError, lift, liftError, drag, dragError;
         };
         std::vector<GroupData> data(groups.size());
         std::vector<PlotSeries> series = {
-            {"lift, this setting", nowMass.data(), nowLift.data(), nowMass.size(), kLiftFaint, Style::points, 1.0f},
-            {"drag, this setting", nowMass.data(), nowDrag.data(), nowMass.size(), kDragFaint, Style::points, 1.0f},
+            {"lift, this setting (not steady)", nowMass.data(), nowLift.data(), nowMass.size(), kLiftFaint, Style::points, 1.0f},
+            {"drag, this setting (not steady)", nowMass.data(), nowDrag.data(), nowMass.size(), kDragFaint, Style::points, 1.0f},
             {"lift, steady samples", steadyMass.data(), steadyLift.data(), steadyMass.size(), kLiftSteady, Style::points, 1.0f},
             {"drag, steady samples", steadyMass.data(), steadyDrag.data(), steadyMass.size(), kDragSteady, Style::points, 1.0f}};
         std::vector<PlotLine> lines;
