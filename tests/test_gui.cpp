@@ -1,15 +1,20 @@
-// furrow tests — the app under Xvfb (Mesa's software GL): `furrow gui --frames N --screenshot FILE`
-// opens the window on the default scene, runs N frames once the plow is placed, and saves the window.
-// The screenshot must show grains (viridis speed colours), the plow (white blade) and the plots (the
-// lift and drag line colours below the scene).
+// furrow tests — the app under Xvfb (Mesa's software GL): `furrow gui --until-time T --screenshot FILE`
+// opens the window on the default scene, runs until the window shows simulated time T, and saves the
+// window. The screenshot must show grains (viridis speed colours), the plow (white blade) and the plots
+// (the lift and drag line colours below the scene). The tests wait for a state (a simulated time), never
+// for a number of frames: what a window shows after N frames depends on how fast (and how loaded) the
+// machine is, and a loaded machine once showed too few moving grains after 40 frames.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <regex>
 #include <string>
 #include <vector>
+
+#include <sys/wait.h>
 
 #include <stb_image.h>
 
@@ -55,7 +60,12 @@ TEST(GuiApp, ScreenshotUnderXvfbShowsGrainsPlowAndPlots) {
     const std::string shot = std::string(FURROW_TEST_TMP) + "/gui.png";
     std::filesystem::remove(shot);
     const std::string log = std::string(FURROW_TEST_TMP) + "/gui.log";
-    ASSERT_EQ(furrowUnderXvfb("gui --size 1280 --frames 40 --screenshot " + shot, log), 0) << "see " << log;
+    ASSERT_EQ(furrowUnderXvfb("gui --size 1280 --until-time 4 --screenshot " + shot, log), 0) << "see " << log;
+    // The report names the time shown: at least the one asked for.
+    std::smatch shown;
+    const std::string report = readFile(log);
+    ASSERT_TRUE(std::regex_search(report, shown, std::regex("t = ([0-9.]+)"))) << report;
+    EXPECT_GE(std::stod(shown[1]), 4.0) << report;
     Image image;
     int channels = 0;
     image.pixels = stbi_load(shot.c_str(), &image.width, &image.height, &channels, 3);
@@ -96,7 +106,7 @@ TEST(GuiApp, RecordsFramesAndAMovieThroughTheHeadlessRenderer) {
     const fs::path folder = fs::path(FURROW_TEST_TMP) / "gui_record";
     fs::remove_all(folder);
     const std::string log = std::string(FURROW_TEST_TMP) + "/gui_record.log";
-    ASSERT_EQ(furrowUnderXvfb("gui --size 960 --frames 60 --record " + folder.string(), log), 0) << "see " << log;
+    ASSERT_EQ(furrowUnderXvfb("gui --size 960 --until-time 1 --record " + folder.string(), log), 0) << "see " << log;
 
     // frames.csv: one row per frame, times 0.1 apart (within one step, dt = 0.01 tau ~ 2.2e-4 here).
     std::FILE* csv = std::fopen((folder / "frames.csv").c_str(), "r");
@@ -115,7 +125,7 @@ TEST(GuiApp, RecordsFramesAndAMovieThroughTheHeadlessRenderer) {
         times.push_back(time);
     }
     std::fclose(csv);
-    ASSERT_GE(times.size(), 3u) << "see " << log;
+    ASSERT_GE(times.size(), 5u) << "see " << log;  // frames at t0, t0 + 0.1, ... up to t = 1 (t0, when the first frame asked for it, is well below 0.6)
     for (std::size_t k = 1; k < times.size(); ++k) EXPECT_NEAR(times[k] - times[k - 1], 0.1, 1e-3) << "frame " << k;
     for (std::size_t k = 0; k < times.size(); ++k) {
         char name[32];
@@ -173,6 +183,22 @@ TEST(GuiApp, MismatchedBedFileIsRefused) {
     const std::string text = readFile(log);
     EXPECT_NE(text.find("the bed has 60 grains, the scene's grains.count is 1500"), std::string::npos) << text;
     EXPECT_NE(text.find("furrow prepare"), std::string::npos) << text;
+}
+
+/// A stop is shown whole and printed to the terminal with what to do (issue 14 item 1): here the bed's
+/// falling grains pass a tiny overlap guard during the preparation. With --until-time, the app exits
+/// with 2 (as `furrow run` does on a blow-up) instead of waiting for a time it cannot reach.
+TEST(GuiApp, BlowUpIsPrintedToTheTerminalWithWhatToDo) {
+    if (std::system("command -v xvfb-run >/dev/null 2>&1") != 0) GTEST_SKIP() << "xvfb-run not installed (apt-get install xvfb xauth)";
+    std::filesystem::create_directories(FURROW_TEST_TMP);
+    const std::string shot = std::string(FURROW_TEST_TMP) + "/gui_blowup.png";
+    const std::string log = std::string(FURROW_TEST_TMP) + "/gui_blowup.log";
+    const int status = furrowUnderXvfb("gui --size 960 --until-time 5 --set numerics.max_overlap_fraction=0.001 --screenshot " + shot, log);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << "status " << status << ", see " << log;
+    const std::string text = readFile(log);
+    EXPECT_NE(text.find("furrow gui: the simulation blew up"), std::string::npos) << text;
+    EXPECT_NE(text.find("lower dt/tau"), std::string::npos) << text;
+    EXPECT_TRUE(std::filesystem::exists(shot));
 }
 
 }  // namespace
