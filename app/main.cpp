@@ -7,6 +7,7 @@
 //   furrow run --resume OUT         continue a stopped run
 //   furrow info SCENE.toml          what a scene implies before running it
 //   furrow prepare SCENE.toml -o bed.state   prepare and save a bed, for [bed] file = ...
+//   furrow keys                     every scene-file key as Markdown (docs/SCENE_KEYS.md)
 //
 // Exit codes: 0 success, 1 bad input, 2 blow-up, 3 I/O failure, 130 interrupted (resumable).
 #include <chrono>
@@ -24,6 +25,7 @@
 #include "run.h"
 #include "scene_info.h"
 #include "scene_file.h"
+#include "scene_keys.h"
 #ifdef FURROW_HAVE_RENDER
 #include "render_command.h"  // furrow render (app/headless/)
 #endif
@@ -92,6 +94,8 @@ int main(int argc, char** argv) {
     info->add_option("--set", overrides, setHelp)->allow_extra_args(false);
     info->add_flag("--no-calibrate", noCalibrate,
                    "Estimate the wall time from a fixed throughput instead of timing 200 steps of the scene");
+
+    auto* keys = app.add_subcommand("keys", "Print the reference of every scene-file key as Markdown (docs/SCENE_KEYS.md)");
 
     auto* prepare = app.add_subcommand("prepare", "Prepare a scene's bed (drop and settle) and save it for [bed] file = ...");
     prepare->add_option("scene", scenePath, "Scene file (TOML)")->required()->check(CLI::ExistingFile);
@@ -166,6 +170,10 @@ int main(int argc, char** argv) {
 
     installSignalHandlers();
     try {
+        if (*keys) {
+            std::fputs(furrow::sceneKeysMarkdown().c_str(), stdout);
+            return furrow::exitcode::success;
+        }
         if (*run) {
             furrow::RunOptions options;
             options.force = force;

@@ -1,5 +1,6 @@
 // furrow — scene file parsing, checking and writing (toml++).
 #include "scene_file.h"
+#include "scene_keys.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +8,10 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iomanip>
 #include <numbers>
+#include <optional>
+#include <type_traits>
 #include <sstream>
 
 #include <toml++/toml.h>
@@ -216,6 +220,479 @@ void applyOverride(toml::table& root, const std::string& sourceName, const std::
     mergeTable(root, overlay);
 }
 
+// ---------------------------------------------------------------------------------------------
+// The scene schema: one row per key. A row reads its key from TOML (type checked, line recorded),
+// writes it back, and exposes its value as a number for the range check.
+
+// Each row names only the fields it sets (designated initializers); the rest keep their defaults.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmissing-field-initializers"
+
+/// What parsing carries besides the scene: where relative paths start and the nodes that cross-key
+/// checks name.
+struct ParseContext {
+    std::string baseDir;
+    const toml::node* eta = nullptr;
+    const toml::node* restitution = nullptr;
+    const toml::node* fields = nullptr;
+    std::vector<const toml::node*> grainNodes;
+};
+
+struct Row {
+    SceneKey key;
+    std::function<void(Parser&, const toml::node&, const std::string& dotted, Scene&, ParseContext&)> read;
+    std::function<void(const Scene&, toml::table& section, const std::string& leaf)> write;
+    std::function<std::optional<double>(const Scene&)> number;  ///< the value the range applies to
+    std::function<bool(const Scene&)> applies;                  ///< whether the range is checked
+    std::function<double&(ExplicitGrain&)> grainField;          ///< grains.list[].* rows only
+};
+
+SceneKeyRange above(double min) { return {min, 1e308, true, false}; }
+SceneKeyRange atLeast(double min) { return {min, 1e308, false, false}; }
+SceneKeyRange between(double min, double max, bool minOpen, bool maxOpen) { return {min, max, minOpen, maxOpen}; }
+
+bool always(const Scene&) { return true; }
+bool plowEnabled(const Scene& s) { return s.params.plow.enabled; }
+bool springModel(const Scene& s) { return s.params.material.tangentialModel == TangentialModel::spring; }
+bool noListedGrains(const Scene& s) { return s.params.grains.explicitGrains.empty(); }
+bool fieldsEnabled(const Scene& s) { return s.run.fields.enabled; }
+
+std::string leafOf(const std::string& name) { return name.substr(name.find_last_of('.') + 1); }
+
+template <class Get>
+Row numberRow(SceneKey key, Get get, bool (*applies)(const Scene&) = always) {
+    key.type = SceneKeyType::number;
+    Row row{std::move(key)};
+    row.read = [get](Parser& p, const toml::node& n, const std::string& k, Scene& s, ParseContext&) { get(s) = p.number(n, k); };
+    row.write = [get](const Scene& s, toml::table& t, const std::string& leaf) { t.insert(leaf, get(s)); };
+    row.number = [get](const Scene& s) { return std::optional<double>(get(s)); };
+    row.applies = applies;
+    return row;
+}
+
+/// An optional number: unset unless the file gives it (written only when set).
+template <class Get>
+Row optionalRow(SceneKey key, Get get, bool (*applies)(const Scene&) = always) {
+    key.type = SceneKeyType::number;
+    Row row{std::move(key)};
+    row.read = [get](Parser& p, const toml::node& n, const std::string& k, Scene& s, ParseContext&) { get(s) = p.number(n, k); };
+    row.write = [get](const Scene& s, toml::table& t, const std::string& leaf) {
+        if (get(s)) t.insert(leaf, *get(s));
+    };
+    row.number = [get](const Scene& s) { return get(s); };
+    row.applies = applies;
+    return row;
+}
+
+/// A number or one word that means "unset" ("auto", "steady"); written as the word when unset.
+template <class Get>
+Row numberOrWordRow(SceneKey key, Get get) {
+    key.type = SceneKeyType::numberOrWord;
+    Row row{std::move(key)};
+    const std::string word = row.key.choices.at(0), what = row.key.doc;
+    row.read = [get, word](Parser& p, const toml::node& n, const std::string& k, Scene& s, ParseContext&) {
+        if (n.is_string()) {
+            if (p.string(n, k) != word) p.fail(n.source(), k + " must be a time or \"" + word + "\"");
+            get(s).reset();
+        } else {
+            get(s) = p.number(n, k);
+        }
+    };
+    row.write = [get, word](const Scene& s, toml::table& t, const std::string& leaf) {
+        if (get(s)) t.insert(leaf, *get(s));
+        else t.insert(leaf, word);
+    };
+    row.number = [get](const Scene& s) { return get(s); };
+    row.applies = always;
+    return row;
+}
+
+template <class Int, class Get>
+Row integerRow(SceneKey key, Get get, bool (*applies)(const Scene&) = always) {
+    key.type = SceneKeyType::integer;
+    Row row{std::move(key)};
+    row.read = [get](Parser& p, const toml::node& n, const std::string& k, Scene& s, ParseContext&) {
+        const std::int64_t v = p.integer(n, k);
+        if constexpr (std::is_same_v<Int, int>) {
+            if (v < -(1ll << 31) || v >= (1ll << 31)) p.fail(n.source(), k + " = " + std::to_string(v) + " is too large");
+        }
+        if constexpr (std::is_unsigned_v<Int>) {
+            if (v < 0) p.fail(n.source(), k + " = " + std::to_string(v) + ": must be >= 0");
+        }
+        get(s) = static_cast<Int>(v);
+    };
+    row.write = [get](const Scene& s, toml::table& t, const std::string& leaf) { t.insert(leaf, static_cast<std::int64_t>(get(s))); };
+    row.number = [get](const Scene& s) { return std::optional<double>(static_cast<double>(get(s))); };
+    row.applies = applies;
+    return row;
+}
+
+template <class Get>
+Row booleanRow(SceneKey key, Get get) {
+    key.type = SceneKeyType::boolean;
+    Row row{std::move(key)};
+    row.read = [get](Parser& p, const toml::node& n, const std::string& k, Scene& s, ParseContext&) { get(s) = p.boolean(n, k); };
+    row.write = [get](const Scene& s, toml::table& t, const std::string& leaf) { t.insert(leaf, get(s)); };
+    return row;
+}
+
+template <class Enum, class Get>
+Row choiceRow(SceneKey key, Get get, std::vector<std::pair<std::string, Enum>> options) {
+    key.type = SceneKeyType::choice;
+    for (const auto& [word, value] : options) key.choices.push_back(word);
+    Row row{std::move(key)};
+    row.read = [get, options](Parser& p, const toml::node& n, const std::string& k, Scene& s, ParseContext&) {
+        get(s) = p.choice<Enum>(n, k, options);
+    };
+    row.write = [get, options](const Scene& s, toml::table& t, const std::string& leaf) {
+        for (const auto& [word, value] : options)
+            if (value == get(s)) t.insert(leaf, word);
+    };
+    return row;
+}
+
+/// A number of one listed grain ([[grains.list]]), parsed by the grains.list row.
+template <class Get>
+Row grainRow(SceneKey key, Get get) {
+    key.type = SceneKeyType::number;
+    Row row{std::move(key)};
+    row.grainField = get;
+    return row;
+}
+
+const std::vector<Row>& rows() {
+    static const std::vector<Row> table = [] {
+        std::vector<Row> r;
+        // Top level.
+        {
+            Row name{SceneKey{.name = "name", .type = SceneKeyType::string, .doc = "the scene's name, in outputs and the app"}};
+            name.read = [](Parser& p, const toml::node& n, const std::string& k, Scene& s, ParseContext&) { s.params.name = p.string(n, k); };
+            name.write = [](const Scene& s, toml::table& t, const std::string& leaf) { t.insert(leaf, s.params.name); };
+            r.push_back(std::move(name));
+            Row description{SceneKey{.name = "description", .type = SceneKeyType::string, .doc = "free text about the scene (not written back)"}};
+            description.read = [](Parser& p, const toml::node& n, const std::string& k, Scene&, ParseContext&) { p.string(n, k); };
+            r.push_back(std::move(description));
+        }
+        // [grains]
+        r.push_back(integerRow<int>({.name = "grains.count", .range = between(1, static_cast<double>(kMaxStateBodies / 2), false, false),
+                                     .condition = "no grains.list", .doc = "number of grains of a prepared bed",
+                                     .hint = "or list grains explicitly"},
+                                    [](auto& s) -> auto& { return s.params.grains.count; }, noListedGrains));
+        r.push_back(numberRow({.name = "grains.polydispersity", .range = between(0, 1, false, true),
+                               .doc = "p: diameters uniform in [d(1-p), d(1+p)]; masses scale with area, mean mass 1 for this p",
+                               .hint = "the paper uses 0.2"},
+                              [](auto& s) -> auto& { return s.params.grains.polydispersity; }));
+        {
+            Row list{SceneKey{.name = "grains.list", .type = SceneKeyType::grainList,
+                              .doc = "grains given by hand ([[grains.list]] tables); if present, no bed is prepared"}};
+            list.read = [](Parser& p, const toml::node& n, const std::string& k, Scene& s, ParseContext& context) {
+                p.record(k, n);
+                const auto* array = n.as_array();
+                if (!array) p.fail(n.source(), k + " must be an array of tables ([[grains.list]]), not " + Parser::typeName(n));
+                if (array->empty())
+                    p.fail(n.source(), k + " is empty: list at least one grain ([[grains.list]] with x and y), or remove " + k +
+                                           " to prepare a bed of grains.count grains");
+                for (size_t i = 0; i < array->size(); ++i) {
+                    const auto& entry = *array->get(i);
+                    const std::string item = k + "[" + std::to_string(i) + "]";
+                    ExplicitGrain g;
+                    std::vector<std::pair<std::string, Parser::KeyParser>> keys;
+                    for (const auto& row : rows())
+                        if (row.grainField)
+                            keys.emplace_back(leafOf(row.key.name), [&p, &g, field = row.grainField](auto& m, auto& kk) {
+                                field(g) = p.number(m, kk);
+                            });
+                    p.section(p.table(entry, item), item, keys);
+                    s.params.grains.explicitGrains.push_back(g);
+                    context.grainNodes.push_back(&entry);
+                }
+            };
+            list.write = [](const Scene& s, toml::table& t, const std::string& leaf) {
+                if (s.params.grains.explicitGrains.empty()) return;
+                toml::array array;
+                for (auto g : s.params.grains.explicitGrains) {
+                    toml::table entry;
+                    for (const auto& row : rows())
+                        if (row.grainField) entry.insert(leafOf(row.key.name), row.grainField(g));
+                    array.push_back(std::move(entry));
+                }
+                t.insert(leaf, std::move(array));
+            };
+            r.push_back(std::move(list));
+        }
+        r.push_back(grainRow({.name = "grains.list[].x", .unit = "d", .doc = "centre x of a listed grain"}, [](ExplicitGrain& g) -> double& { return g.x; }));
+        r.push_back(grainRow({.name = "grains.list[].y", .unit = "d", .doc = "centre y of a listed grain"}, [](ExplicitGrain& g) -> double& { return g.y; }));
+        r.push_back(grainRow({.name = "grains.list[].radius", .unit = "d", .range = between(0.05, 5, true, true), .doc = "radius of a listed grain"},
+                             [](ExplicitGrain& g) -> double& { return g.radius; }));
+        r.push_back(grainRow({.name = "grains.list[].vx", .unit = "sqrt(g d)", .doc = "initial velocity x"}, [](ExplicitGrain& g) -> double& { return g.vx; }));
+        r.push_back(grainRow({.name = "grains.list[].vy", .unit = "sqrt(g d)", .doc = "initial velocity y"}, [](ExplicitGrain& g) -> double& { return g.vy; }));
+        r.push_back(grainRow({.name = "grains.list[].spin", .unit = "sqrt(g/d)", .doc = "initial angular velocity, counter-clockwise"},
+                             [](ExplicitGrain& g) -> double& { return g.spin; }));
+        // [material]
+        r.push_back(numberRow({.name = "material.stiffness", .unit = "m g/d", .range = above(0), .doc = "k in F_n = 2 (k r / R) delta",
+                               .hint = "the paper uses 1e4"},
+                              [](auto& s) -> auto& { return s.params.material.stiffness; }));
+        {
+            Row restitution = optionalRow({.name = "material.restitution", .range = between(0, 1, true, false),
+                                           .doc = "e of two mean disks; eta is derived from it (0.8 when neither is given)"},
+                                          [](auto& s) -> auto& { return s.params.material.restitution; });
+            auto read = restitution.read;
+            restitution.read = [read](Parser& p, const toml::node& n, const std::string& k, Scene& s, ParseContext& c) {
+                read(p, n, k, s, c);
+                c.restitution = &n;
+            };
+            r.push_back(std::move(restitution));
+            Row eta = optionalRow({.name = "material.eta", .unit = "m sqrt(g/d)", .range = atLeast(0),
+                                   .doc = "literal damping eta of F_n (7.085 is the paper's printed value); not with restitution"},
+                                  [](auto& s) -> auto& { return s.params.material.eta; });
+            read = eta.read;
+            eta.read = [read](Parser& p, const toml::node& n, const std::string& k, Scene& s, ParseContext& c) {
+                read(p, n, k, s, c);
+                c.eta = &n;
+            };
+            r.push_back(std::move(eta));
+        }
+        r.push_back(numberRow({.name = "material.friction", .range = atLeast(0), .doc = "microscopic friction coefficient mu",
+                               .hint = "the paper uses mu = 0.3"},
+                              [](auto& s) -> auto& { return s.params.material.friction; }));
+        r.push_back(numberRow({.name = "material.tangential_damping", .unit = "m sqrt(g/d)", .range = atLeast(0),
+                               .doc = "gamma_t of the regularized Coulomb law", .hint = "the paper uses gamma_t = 100"},
+                              [](auto& s) -> auto& { return s.params.material.tangentialDamping; }));
+        r.push_back(choiceRow<TangentialModel>({.name = "material.tangential_model", .doc = "how the tangential force is computed"},
+                                               [](auto& s) -> auto& { return s.params.material.tangentialModel; },
+                                               {{"regularized_coulomb", TangentialModel::regularizedCoulomb}, {"spring", TangentialModel::spring}}));
+        r.push_back(numberRow({.name = "material.tangential_stiffness_ratio", .range = between(0, 10, true, false),
+                               .condition = "material.tangential_model = \"spring\"", .doc = "k_t / k_n of the spring model",
+                               .hint = "0.5 is usual"},
+                              [](auto& s) -> auto& { return s.params.material.tangentialStiffnessRatio; }, springModel));
+        // [domain]
+        r.push_back(numberRow({.name = "domain.length", .unit = "d", .range = between(0, kMaxStateCoordinate, true, false),
+                               .doc = "periodic length L in x", .hint = "the paper uses 500"},
+                              [](auto& s) -> auto& { return s.params.domain.length; }));
+        r.push_back(numberRow({.name = "domain.gravity", .unit = "g", .range = atLeast(0), .doc = "gravity; 0 for collision scenes",
+                               .hint = "1 in these units"},
+                              [](auto& s) -> auto& { return s.params.domain.gravity; }));
+        r.push_back(choiceRow<FloorKind>({.name = "domain.floor", .doc = "what holds the bed from below"},
+                                         [](auto& s) -> auto& { return s.params.domain.floor; },
+                                         {{"frozen_grains", FloorKind::frozenGrains}, {"flat_wall", FloorKind::flatWall}, {"none", FloorKind::none}}));
+        // [numerics]
+        r.push_back(numberRow({.name = "numerics.dt_over_tau", .range = above(0), .doc = "time step over the collision time tau = pi sqrt(m/(2k))",
+                               .hint = "the paper uses about 0.01"},
+                              [](auto& s) -> auto& { return s.params.numerics.timeStepOverTau; }));
+        r.push_back(numberRow({.name = "numerics.skin", .unit = "d", .range = between(0, 1, true, false), .doc = "Verlet-list skin"},
+                              [](auto& s) -> auto& { return s.params.numerics.skin; }));
+        r.push_back(integerRow<int>({.name = "numerics.sort_interval", .range = atLeast(0), .doc = "spatial sort every this many list rebuilds",
+                                     .hint = "0 disables sorting"},
+                                    [](auto& s) -> auto& { return s.params.numerics.sortInterval; }));
+        r.push_back(integerRow<int>({.name = "numerics.threads", .range = between(1, 256, false, false),
+                                     .doc = "worker threads; results are bit-identical for any count"},
+                                    [](auto& s) -> auto& { return s.params.numerics.threads; }));
+        r.push_back(numberRow({.name = "numerics.max_overlap_fraction", .range = between(0, 1, true, false),
+                               .doc = "blow-up guard: overlap / smaller radius beyond this stops the run"},
+                              [](auto& s) -> auto& { return s.params.numerics.maxOverlapFraction; }));
+        // [preparation]
+        r.push_back(integerRow<std::uint64_t>({.name = "preparation.seed", .range = atLeast(0), .doc = "random seed; same seed, same bed"},
+                                              [](auto& s) -> auto& { return s.params.preparation.seed; }));
+        r.push_back(numberRow({.name = "preparation.drop_packing_fraction", .range = between(0.05, 0.6, true, true),
+                               .doc = "packing fraction of the loose lattice the grains are dropped from"},
+                              [](auto& s) -> auto& { return s.params.preparation.dropPackingFraction; }));
+        r.push_back(numberRow({.name = "preparation.drop_speed", .unit = "sqrt(g d)", .range = atLeast(0), .doc = "magnitude of the random initial velocities"},
+                              [](auto& s) -> auto& { return s.params.preparation.dropSpeed; }));
+        r.push_back(numberRow({.name = "preparation.settled_kinetic_energy", .unit = "m g d", .range = above(0),
+                               .doc = "settled when the mean kinetic energy per grain is below this"},
+                              [](auto& s) -> auto& { return s.params.preparation.settledKineticEnergy; }));
+        r.push_back(numberRow({.name = "preparation.max_settle_time", .unit = "sqrt(d/g)", .range = above(0), .doc = "give up settling after this"},
+                              [](auto& s) -> auto& { return s.params.preparation.maxSettleTime; }));
+        // [plow]
+        r.push_back(booleanRow({.name = "plow.enabled", .doc = "whether the scene has a plow"}, [](auto& s) -> auto& { return s.params.plow.enabled; }));
+        r.push_back(numberRow({.name = "plow.length", .unit = "d", .range = above(0), .condition = "plow.enabled",
+                               .doc = "blade length L_b, tip to upper edge (shorter than domain.length / 2)"},
+                              [](auto& s) -> auto& { return s.params.plow.bladeLength; }, plowEnabled));
+        r.push_back(numberRow({.name = "plow.angle", .unit = "degrees", .range = between(0, 180, true, true), .condition = "plow.enabled",
+                               .doc = "angle of attack alpha to the horizontal", .hint = "90 is a vertical blade"},
+                              [](auto& s) -> auto& { return s.params.plow.angleOfAttack; }, plowEnabled));
+        r.push_back(numberRow({.name = "plow.disk_diameter", .unit = "d", .range = between(0.01, 1, true, false), .condition = "plow.enabled",
+                               .doc = "diameter of the fused blade disks", .hint = "the paper uses 0.1"},
+                              [](auto& s) -> auto& { return s.params.plow.diskDiameter; }, plowEnabled));
+        r.push_back(numberRow({.name = "plow.disk_spacing", .range = between(0.1, 1, true, false), .condition = "plow.enabled",
+                               .doc = "centre spacing of the blade disks over their diameter", .hint = "fused disks overlap"},
+                              [](auto& s) -> auto& { return s.params.plow.diskSpacingFraction; }, plowEnabled));
+        r.push_back(numberRow({.name = "plow.speed", .unit = "sqrt(g d)", .range = between(-100, 100, true, true), .condition = "plow.enabled",
+                               .doc = "constant horizontal speed v"},
+                              [](auto& s) -> auto& { return s.params.plow.speed; }, plowEnabled));
+        r.push_back(numberRow({.name = "plow.tip_depth", .unit = "d", .condition = "plow.enabled",
+                               .doc = "target tip height below the measured bed surface"},
+                              [](auto& s) -> auto& { return s.params.plow.tipDepth; }, plowEnabled));
+        r.push_back(numberRow({.name = "plow.start_clearance", .unit = "d", .doc = "the tip starts this far above the surface"},
+                              [](auto& s) -> auto& { return s.params.plow.startClearance; }));
+        r.push_back(numberRow({.name = "plow.lowering_speed", .unit = "sqrt(g d)", .range = above(0), .condition = "plow.enabled",
+                               .doc = "vertical speed while lowering"},
+                              [](auto& s) -> auto& { return s.params.plow.loweringSpeed; }, plowEnabled));
+        r.push_back(numberRow({.name = "plow.start_x", .unit = "d", .doc = "initial tip x"}, [](auto& s) -> auto& { return s.params.plow.startX; }));
+        r.push_back(optionalRow({.name = "plow.hold_time", .unit = "sqrt(d/g)", .range = above(0),
+                                 .doc = "if set, stop the run this long after the tip reaches its depth"},
+                                [](auto& s) -> auto& { return s.run.holdTime; }));
+        // [measurement]
+        r.push_back(numberRow({.name = "measurement.profile_bin_width", .unit = "d", .range = above(0.2), .doc = "column width of the surface profile"},
+                              [](auto& s) -> auto& { return s.params.measurement.profileBinWidth; }));
+        r.push_back(integerRow<int>({.name = "measurement.profile_interval", .unit = "steps", .range = atLeast(1),
+                                     .doc = "refresh the surface profile every this many steps"},
+                                    [](auto& s) -> auto& { return s.params.measurement.profileInterval; }));
+        r.push_back(numberRow({.name = "measurement.avalanche_angle", .unit = "degrees", .range = between(0, 90, true, true),
+                               .doc = "slip-face angle theta used until one is measured"},
+                              [](auto& s) -> auto& { return s.params.measurement.defaultAvalancheAngle; }));
+        r.push_back(numberRow({.name = "measurement.contact_gap_tolerance", .unit = "d", .doc = "largest gap in blade contacts still counted in l"},
+                              [](auto& s) -> auto& { return s.params.measurement.contactGapTolerance; }));
+        // [run]
+        r.push_back(numberRow({.name = "run.total_time", .unit = "sqrt(d/g)", .range = above(0),
+                               .doc = "simulated time after the plow is placed (at most 1e12 steps)"},
+                              [](auto& s) -> auto& { return s.run.totalTime; }));
+        r.push_back(integerRow<std::int64_t>({.name = "run.sample_interval", .unit = "steps", .range = atLeast(1), .doc = "one timeseries row every this many steps"},
+                                             [](auto& s) -> auto& { return s.run.sampleInterval; }));
+        r.push_back(integerRow<std::int64_t>({.name = "run.checkpoint_interval", .unit = "steps", .range = atLeast(0),
+                                              .doc = "checkpoint every this many steps", .hint = "0: only at the end"},
+                                             [](auto& s) -> auto& { return s.run.checkpointInterval; }));
+        r.push_back(integerRow<std::int64_t>({.name = "run.snapshot_interval", .unit = "steps", .range = atLeast(0),
+                                              .doc = "VTP particle snapshot every this many steps", .hint = "0: none"},
+                                             [](auto& s) -> auto& { return s.run.snapshotInterval; }));
+        r.push_back(numberOrWordRow({.name = "run.steady_state_start", .unit = "sqrt(d/g)", .range = atLeast(0),
+                                     .doc = "start of the averaging window; \"auto\" detects it", .choices = {"auto"}},
+                                    [](auto& s) -> auto& { return s.run.steadyStateStart; }));
+        r.push_back(optionalRow({.name = "run.steady_state_end", .unit = "sqrt(d/g)", .range = atLeast(0),
+                                 .doc = "end of the averaging window; unset: the end of the run"},
+                                [](auto& s) -> auto& { return s.run.steadyStateEnd; }));
+        r.push_back(integerRow<int>({.name = "run.error_blocks", .range = between(2, 1000, false, false), .doc = "blocks for block-averaged error bars"},
+                                    [](auto& s) -> auto& { return s.run.errorBlocks; }));
+        // [bed]
+        {
+            Row file{SceneKey{.name = "bed.file", .type = SceneKeyType::path,
+                              .doc = "a bed saved by furrow prepare, loaded instead of preparing one (relative to the scene file)"}};
+            file.read = [](Parser& p, const toml::node& n, const std::string& k, Scene& s, ParseContext& c) {
+                std::filesystem::path path(p.string(n, k));
+                if (path.is_relative()) path = std::filesystem::path(c.baseDir) / path;
+                s.run.bedFile = path.lexically_normal().string();
+            };
+            file.write = [](const Scene& s, toml::table& t, const std::string& leaf) {
+                if (!s.run.bedFile.empty()) t.insert(leaf, std::filesystem::absolute(s.run.bedFile).lexically_normal().string());
+            };
+            r.push_back(std::move(file));
+        }
+        // [fields] (a [fields] section turns them on unless it says enabled = false)
+        auto fieldsOnly = [](Row row) {
+            auto write = row.write;
+            row.write = [write](const Scene& s, toml::table& t, const std::string& leaf) {
+                if (s.run.fields.enabled) write(s, t, leaf);
+            };
+            if (!row.applies) row.applies = fieldsEnabled;
+            else row.applies = fieldsEnabled;
+            return row;
+        };
+        r.push_back(fieldsOnly(booleanRow({.name = "fields.enabled", .doc = "write coarse-grained fields (on when [fields] is present)"},
+                                          [](auto& s) -> auto& { return s.run.fields.enabled; })));
+        r.push_back(fieldsOnly(choiceRow<CoarseGrainFrame>({.name = "fields.frame", .doc = "plow frame (relative to the tip and its velocity) or lab frame"},
+                                                           [](auto& s) -> auto& { return s.run.fields.frame; },
+                                                           {{"plow", CoarseGrainFrame::plow}, {"lab", CoarseGrainFrame::lab}})));
+        r.push_back(fieldsOnly(choiceRow<CoarseGrainKernel>({.name = "fields.kernel", .doc = "coarse-graining kernel"},
+                                                            [](auto& s) -> auto& { return s.run.fields.kernel; },
+                                                            {{"gaussian", CoarseGrainKernel::gaussian}, {"lucy", CoarseGrainKernel::lucy}})));
+        r.push_back(fieldsOnly(numberRow({.name = "fields.width", .unit = "d", .range = above(0), .doc = "Gaussian standard deviation / Lucy support radius"},
+                                         [](auto& s) -> auto& { return s.run.fields.width; })));
+        r.push_back(fieldsOnly(numberRow({.name = "fields.cell_size", .unit = "d", .range = above(0), .doc = "grid cell size (at most 4 million cells)"},
+                                         [](auto& s) -> auto& { return s.run.fields.cellSize; })));
+        r.push_back(fieldsOnly(numberRow({.name = "fields.x_min", .unit = "d", .doc = "grid's left edge (plow frame: from the tip)"},
+                                         [](auto& s) -> auto& { return s.run.fields.xMin; })));
+        r.push_back(fieldsOnly(numberRow({.name = "fields.x_max", .unit = "d", .doc = "grid's right edge"}, [](auto& s) -> auto& { return s.run.fields.xMax; })));
+        r.push_back(fieldsOnly(numberRow({.name = "fields.y_min", .unit = "d", .doc = "grid's bottom (plow frame: from the tip's held height)"},
+                                         [](auto& s) -> auto& { return s.run.fields.yMin; })));
+        r.push_back(fieldsOnly(numberRow({.name = "fields.y_max", .unit = "d", .doc = "grid's top"}, [](auto& s) -> auto& { return s.run.fields.yMax; })));
+        r.push_back(fieldsOnly(integerRow<std::int64_t>({.name = "fields.sample_interval", .unit = "steps", .range = atLeast(1), .doc = "steps between samples"},
+                                                        [](auto& s) -> auto& { return s.run.fields.sampleInterval; })));
+        r.push_back(fieldsOnly(numberOrWordRow({.name = "fields.start", .unit = "sqrt(d/g)", .range = atLeast(0),
+                                                .doc = "time of the first sample; \"steady\": the steady-state window", .choices = {"steady"}},
+                                               [](auto& s) -> auto& { return s.run.fields.start; })));
+        // Defaults, as the writer writes them (fields keys with the fields on).
+        auto valueText = [](const toml::node& node) -> std::string {
+            if (const auto* v = node.as_floating_point()) {
+                char text[32];
+                std::snprintf(text, sizeof text, "%.12g", v->get());
+                std::string out = text;
+                if (out.find_first_of(".e") == std::string::npos) out += ".0";
+                return out;
+            }
+            if (const auto* v = node.as_integer()) return std::to_string(v->get());
+            if (const auto* v = node.as_boolean()) return v->get() ? "true" : "false";
+            if (const auto* v = node.as_string()) return "\"" + v->get() + "\"";
+            return "";
+        };
+        Scene defaults;
+        for (auto& row : r) {
+            toml::table t;
+            defaults.run.fields.enabled = row.key.name.rfind("fields.", 0) == 0 && row.key.name != "fields.enabled";
+            if (row.write) row.write(defaults, t, "v");
+            if (const auto* node = t.get("v")) row.key.defaultText = valueText(*node);
+            else if (row.key.name == "fields.enabled") row.key.defaultText = "false";
+            else if (row.key.name == "material.restitution") row.key.defaultText = "unset (0.8 when eta is unset too)";
+            else if (row.key.type == SceneKeyType::grainList) row.key.defaultText = "none (a prepared bed)";
+            else if (row.key.name == "grains.list[].radius") row.key.defaultText = "0.5";
+            else if (row.key.name.rfind("grains.list[]", 0) == 0) row.key.defaultText = "0.0";
+            else if (row.key.name == "description" || row.key.name == "bed.file") row.key.defaultText = "none";
+            else row.key.defaultText = "unset";
+        }
+        return r;
+    }();
+    return table;
+}
+#pragma GCC diagnostic pop
+
+std::string formatNumber(double value, SceneKeyType type) {
+    std::ostringstream out;
+    if (type == SceneKeyType::integer && std::fabs(value) < 9e15) out << static_cast<long long>(value);
+    else out << value;
+    return out.str();
+}
+
+/// "must be in (0, 180) degrees (90 is a vertical blade)"
+std::string rangeRule(const SceneKey& key) {
+    if (key.unit == "steps" && key.range.hasMin() && !key.range.hasMax() && !key.range.minOpen)
+        return "must be at least " + formatNumber(key.range.min, SceneKeyType::integer) + (key.range.min == 1 ? " step" : " steps") +
+               (key.hint.empty() ? "" : " (" + key.hint + ")");
+    std::string rule = "must be " + key.range.text();
+    if (!key.unit.empty() && key.unit != "steps" && (key.range.hasMin() || key.range.hasMax())) rule += " " + key.unit;
+    if (key.unit == "steps") rule += " steps";
+    if (!key.hint.empty()) rule += " (" + key.hint + ")";
+    return rule;
+}
+
+/// A message at a key's line (or naming the --set that gave it, or saying it is the default).
+[[noreturn]] void failAtKey(const Scene& scene, const std::string& key, const std::string& message) {
+    const auto it = scene.keyLines.find(key);
+    if (it == scene.keyLines.end()) throw SceneFileError(scene.sourceName + ": " + message + " (the default value; set it in the scene)");
+    if (it->second < 0) throw SceneFileError(scene.sourceName + ": --set " + key + ": " + message);
+    throw SceneFileError(scene.sourceName + ":" + std::to_string(it->second) + ": " + message);
+}
+
+/// Every row's range, where it applies: the messages the engine's validateScene would give, worded
+/// from the table, with the key's line.
+void checkRanges(const Scene& scene) {
+    for (const auto& row : rows()) {
+        if (!row.number || !row.applies || !row.applies(scene)) continue;
+        const auto value = row.number(scene);
+        if (value && !row.key.range.contains(*value))
+            failAtKey(scene, row.key.name, row.key.name + " = " + formatNumber(*value, row.key.type) + ": " + rangeRule(row.key));
+    }
+    const auto& list = scene.params.grains.explicitGrains;
+    for (size_t i = 0; i < list.size(); ++i)
+        for (const auto& row : rows()) {
+            if (!row.grainField) continue;
+            ExplicitGrain g = list[i];
+            const double value = row.grainField(g);
+            const std::string key = "grains.list[" + std::to_string(i) + "]." + leafOf(row.key.name);
+            if (!row.key.range.contains(value))
+                failAtKey(scene, key, key + " = " + formatNumber(value, row.key.type) + ": " + rangeRule(row.key));
+        }
+}
+
+
 }  // namespace
 
 CoarseGrainSettings fieldGrid(const FieldsParams& f, double plowTipHeldY) {
@@ -247,207 +724,47 @@ Scene parseScene(const std::string& text, const std::string& sourceName, const s
     Parser p{scene, scene.sourceName};
     auto& s = scene.params;
     auto& run = scene.run;
-    const toml::node* etaNode = nullptr;
-    const toml::node* restitutionNode = nullptr;
-    std::vector<const toml::node*> grainNodes;
-
-    auto grains = [&](const toml::node& node, const std::string& name) {
-        p.section(p.table(node, name), name,
-                  {{"count", [&](auto& n, auto& k) { s.grains.count = p.smallInteger(n, k); }},
-                   {"polydispersity", [&](auto& n, auto& k) { s.grains.polydispersity = p.number(n, k); }},
-                   {"list", [&](auto& n, auto& k) {
-                        p.record(k, n);
-                        const auto* array = n.as_array();
-                        if (!array)
-                            p.fail(n.source(), k + " must be an array of tables ([[grains.list]]), not " + Parser::typeName(n));
-                        if (array->empty())
-                            p.fail(n.source(), k + " is empty: list at least one grain ([[grains.list]] with x and y), "
-                                               "or remove " + k + " to prepare a bed of grains.count grains");
-                        for (size_t i = 0; i < array->size(); ++i) {
-                            const auto& entry = *array->get(i);
-                            const std::string item = k + "[" + std::to_string(i) + "]";
-                            ExplicitGrain g;
-                            p.section(p.table(entry, item), item,
-                                      {{"x", [&](auto& m, auto& kk) { g.x = p.number(m, kk); }},
-                                       {"y", [&](auto& m, auto& kk) { g.y = p.number(m, kk); }},
-                                       {"radius", [&](auto& m, auto& kk) { g.radius = p.number(m, kk); }},
-                                       {"vx", [&](auto& m, auto& kk) { g.vx = p.number(m, kk); }},
-                                       {"vy", [&](auto& m, auto& kk) { g.vy = p.number(m, kk); }},
-                                       {"spin", [&](auto& m, auto& kk) { g.spin = p.number(m, kk); }}});
-                            s.grains.explicitGrains.push_back(g);
-                            grainNodes.push_back(&entry);
-                        }
-                    }}});
+    ParseContext context;
+    context.baseDir = baseDir;
+    const auto& table = rows();
+    auto rowNamed = [&](const std::string& name) -> const Row* {
+        for (const auto& row : table)
+            if (row.key.name == name && row.read) return &row;
+        return nullptr;
     };
-    auto material = [&](const toml::node& node, const std::string& name) {
-        p.section(p.table(node, name), name,
-                  {{"stiffness", [&](auto& n, auto& k) { s.material.stiffness = p.number(n, k); }},
-                   {"restitution", [&](auto& n, auto& k) { s.material.restitution = p.number(n, k); restitutionNode = &n; }},
-                   {"eta", [&](auto& n, auto& k) { s.material.eta = p.number(n, k); etaNode = &n; }},
-                   {"friction", [&](auto& n, auto& k) { s.material.friction = p.number(n, k); }},
-                   {"tangential_damping", [&](auto& n, auto& k) { s.material.tangentialDamping = p.number(n, k); }},
-                   {"tangential_model", [&](auto& n, auto& k) {
-                        s.material.tangentialModel = p.choice<TangentialModel>(
-                            n, k, {{"regularized_coulomb", TangentialModel::regularizedCoulomb},
-                                   {"spring", TangentialModel::spring}});
-                    }},
-                   {"tangential_stiffness_ratio",
-                    [&](auto& n, auto& k) { s.material.tangentialStiffnessRatio = p.number(n, k); }}});
-    };
-    auto domain = [&](const toml::node& node, const std::string& name) {
-        p.section(p.table(node, name), name,
-                  {{"length", [&](auto& n, auto& k) { s.domain.length = p.number(n, k); }},
-                   {"gravity", [&](auto& n, auto& k) { s.domain.gravity = p.number(n, k); }},
-                   {"floor", [&](auto& n, auto& k) {
-                        s.domain.floor = p.choice<FloorKind>(n, k, {{"frozen_grains", FloorKind::frozenGrains},
-                                                                    {"flat_wall", FloorKind::flatWall},
-                                                                    {"none", FloorKind::none}});
-                    }}});
-    };
-    auto numerics = [&](const toml::node& node, const std::string& name) {
-        p.section(p.table(node, name), name,
-                  {{"dt_over_tau", [&](auto& n, auto& k) { s.numerics.timeStepOverTau = p.number(n, k); }},
-                   {"skin", [&](auto& n, auto& k) { s.numerics.skin = p.number(n, k); }},
-                   {"sort_interval", [&](auto& n, auto& k) { s.numerics.sortInterval = p.smallInteger(n, k); }},
-                   {"threads", [&](auto& n, auto& k) { s.numerics.threads = p.smallInteger(n, k); }},
-                   {"max_overlap_fraction", [&](auto& n, auto& k) { s.numerics.maxOverlapFraction = p.number(n, k); }}});
-    };
-    auto preparation = [&](const toml::node& node, const std::string& name) {
-        p.section(p.table(node, name), name,
-                  {{"seed", [&](auto& n, auto& k) {
-                        const auto v = p.integer(n, k);
-                        if (v < 0) p.fail(n.source(), k + " = " + std::to_string(v) + ": must be >= 0");
-                        s.preparation.seed = static_cast<std::uint64_t>(v);
-                    }},
-                   {"drop_packing_fraction", [&](auto& n, auto& k) { s.preparation.dropPackingFraction = p.number(n, k); }},
-                   {"drop_speed", [&](auto& n, auto& k) { s.preparation.dropSpeed = p.number(n, k); }},
-                   {"settled_kinetic_energy", [&](auto& n, auto& k) { s.preparation.settledKineticEnergy = p.number(n, k); }},
-                   {"max_settle_time", [&](auto& n, auto& k) { s.preparation.maxSettleTime = p.number(n, k); }}});
-    };
-    auto plow = [&](const toml::node& node, const std::string& name) {
-        p.section(p.table(node, name), name,
-                  {{"enabled", [&](auto& n, auto& k) { s.plow.enabled = p.boolean(n, k); }},
-                   {"length", [&](auto& n, auto& k) { s.plow.bladeLength = p.number(n, k); }},
-                   {"angle", [&](auto& n, auto& k) { s.plow.angleOfAttack = p.number(n, k); }},
-                   {"disk_diameter", [&](auto& n, auto& k) { s.plow.diskDiameter = p.number(n, k); }},
-                   {"disk_spacing", [&](auto& n, auto& k) { s.plow.diskSpacingFraction = p.number(n, k); }},
-                   {"speed", [&](auto& n, auto& k) { s.plow.speed = p.number(n, k); }},
-                   {"tip_depth", [&](auto& n, auto& k) { s.plow.tipDepth = p.number(n, k); }},
-                   {"start_clearance", [&](auto& n, auto& k) { s.plow.startClearance = p.number(n, k); }},
-                   {"lowering_speed", [&](auto& n, auto& k) { s.plow.loweringSpeed = p.number(n, k); }},
-                   {"start_x", [&](auto& n, auto& k) { s.plow.startX = p.number(n, k); }},
-                   {"hold_time", [&](auto& n, auto& k) {
-                        run.holdTime = p.number(n, k);
-                        if (!(*run.holdTime > 0) || !std::isfinite(*run.holdTime))
-                            p.fail(n.source(), k + " = " + std::to_string(*run.holdTime) + ": must be > 0");
-                    }}});
-    };
-    auto measurement = [&](const toml::node& node, const std::string& name) {
-        p.section(p.table(node, name), name,
-                  {{"profile_bin_width", [&](auto& n, auto& k) { s.measurement.profileBinWidth = p.number(n, k); }},
-                   {"profile_interval", [&](auto& n, auto& k) { s.measurement.profileInterval = p.smallInteger(n, k); }},
-                   {"avalanche_angle", [&](auto& n, auto& k) { s.measurement.defaultAvalancheAngle = p.number(n, k); }},
-                   {"contact_gap_tolerance",
-                    [&](auto& n, auto& k) { s.measurement.contactGapTolerance = p.number(n, k); }}});
-    };
-    auto runSection = [&](const toml::node& node, const std::string& name) {
-        auto positiveTime = [&](const toml::node& n, const std::string& k) {
-            const double v = p.number(n, k);
-            if (!(v >= 0) || !std::isfinite(v)) p.fail(n.source(), k + " = " + std::to_string(v) + ": must be >= 0");
-            return v;
-        };
-        p.section(p.table(node, name), name,
-                  {{"total_time", [&](auto& n, auto& k) {
-                        run.totalTime = positiveTime(n, k);
-                        if (run.totalTime <= 0) p.fail(n.source(), k + ": must be > 0");
-                    }},
-                   {"sample_interval", [&](auto& n, auto& k) {
-                        run.sampleInterval = p.steps(n, k);
-                        if (run.sampleInterval < 1) p.fail(n.source(), k + " = 0: must be at least 1 step");
-                    }},
-                   {"checkpoint_interval", [&](auto& n, auto& k) { run.checkpointInterval = p.steps(n, k); }},
-                   {"snapshot_interval", [&](auto& n, auto& k) { run.snapshotInterval = p.steps(n, k); }},
-                   {"steady_state_start", [&](auto& n, auto& k) {
-                        if (n.is_string()) {
-                            if (p.string(n, k) != "auto") p.fail(n.source(), k + " must be a time or \"auto\"");
-                            run.steadyStateStart.reset();
-                        } else {
-                            run.steadyStateStart = positiveTime(n, k);
-                        }
-                    }},
-                   {"steady_state_end", [&](auto& n, auto& k) { run.steadyStateEnd = positiveTime(n, k); }},
-                   {"error_blocks", [&](auto& n, auto& k) {
-                        run.errorBlocks = p.smallInteger(n, k);
-                        if (run.errorBlocks < 2 || run.errorBlocks > 1000)
-                            p.fail(n.source(), k + " = " + std::to_string(run.errorBlocks) + ": must be in [2, 1000]");
-                    }}});
-    };
-    auto bed = [&](const toml::node& node, const std::string& name) {
-        p.section(p.table(node, name), name, {{"file", [&](auto& n, auto& k) {
-                                                   std::filesystem::path file(p.string(n, k));
-                                                   if (file.is_relative()) file = std::filesystem::path(baseDir) / file;
-                                                   run.bedFile = file.lexically_normal().string();
-                                               }}});
-    };
-    const toml::node* fieldsNode = nullptr;
-    auto fields = [&](const toml::node& node, const std::string& name) {
-        auto& f = run.fields;
-        f.enabled = true;  // a [fields] section turns them on unless it says enabled = false
-        fieldsNode = &node;
-        auto positive = [&](const toml::node& n, const std::string& k) {
-            const double v = p.number(n, k);
-            if (!(v > 0) || !std::isfinite(v)) p.fail(n.source(), k + " = " + std::to_string(v) + ": must be > 0");
-            return v;
-        };
-        auto finite = [&](const toml::node& n, const std::string& k) {
-            const double v = p.number(n, k);
-            if (!std::isfinite(v)) p.fail(n.source(), k + " must be finite");
-            return v;
-        };
-        p.section(p.table(node, name), name,
-                  {{"enabled", [&](auto& n, auto& k) { f.enabled = p.boolean(n, k); }},
-                   {"frame", [&](auto& n, auto& k) {
-                        f.frame = p.choice<CoarseGrainFrame>(n, k, {{"plow", CoarseGrainFrame::plow}, {"lab", CoarseGrainFrame::lab}});
-                    }},
-                   {"kernel", [&](auto& n, auto& k) {
-                        f.kernel = p.choice<CoarseGrainKernel>(n, k, {{"gaussian", CoarseGrainKernel::gaussian},
-                                                                      {"lucy", CoarseGrainKernel::lucy}});
-                    }},
-                   {"width", [&](auto& n, auto& k) { f.width = positive(n, k); }},
-                   {"cell_size", [&](auto& n, auto& k) { f.cellSize = positive(n, k); }},
-                   {"x_min", [&](auto& n, auto& k) { f.xMin = finite(n, k); }},
-                   {"x_max", [&](auto& n, auto& k) { f.xMax = finite(n, k); }},
-                   {"y_min", [&](auto& n, auto& k) { f.yMin = finite(n, k); }},
-                   {"y_max", [&](auto& n, auto& k) { f.yMax = finite(n, k); }},
-                   {"sample_interval", [&](auto& n, auto& k) {
-                        f.sampleInterval = p.steps(n, k);
-                        if (f.sampleInterval < 1) p.fail(n.source(), k + " = 0: must be at least 1 step");
-                    }},
-                   {"start", [&](auto& n, auto& k) {
-                        if (n.is_string()) {
-                            if (p.string(n, k) != "steady")
-                                p.fail(n.source(), k + " must be a time or \"steady\" (the steady-state window)");
-                            f.start.reset();
-                        } else {
-                            f.start = p.number(n, k);
-                            if (!(*f.start >= 0) || !std::isfinite(*f.start)) p.fail(n.source(), k + ": must be a time >= 0");
-                        }
-                    }}});
-    };
-
-    p.section(root, "",
-              {{"name", [&](auto& n, auto& k) { s.name = p.string(n, k); }},
-               {"description", [&](auto& n, auto& k) { p.string(n, k); }},
-               {"grains", grains},
-               {"material", material},
-               {"domain", domain},
-               {"numerics", numerics},
-               {"preparation", preparation},
-               {"plow", plow},
-               {"measurement", measurement},
-               {"run", runSection},
-               {"bed", bed},
-               {"fields", fields}});
+    // The top level: its keys (name, description) and the sections, in the table's order.
+    std::vector<std::string> topNames;
+    for (const auto& row : table) {
+        const std::string top = row.key.name.substr(0, row.key.name.find('.'));
+        if (std::find(topNames.begin(), topNames.end(), top) == topNames.end()) topNames.push_back(top);
+    }
+    for (auto&& [key, node] : root) {
+        const std::string k(key.str());
+        if (std::find(topNames.begin(), topNames.end(), k) == topNames.end())
+            p.fail(key.source(), "unknown key " + k + "; did you mean " + nearest(k, topNames) + "?");
+        if (const Row* row = rowNamed(k)) {
+            row->read(p, node, k, scene, context);
+            continue;
+        }
+        const toml::table& section = p.table(node, k);
+        if (k == "fields") {
+            run.fields.enabled = true;  // a [fields] section turns them on unless it says enabled = false
+            context.fields = &node;
+        }
+        std::vector<std::string> leaves;
+        for (const auto& row : table)
+            if (row.read && row.key.name.rfind(k + ".", 0) == 0) leaves.push_back(row.key.name.substr(k.size() + 1));
+        for (auto&& [subKey, subNode] : section) {
+            const std::string dotted = k + "." + std::string(subKey.str());
+            const Row* row = rowNamed(dotted);
+            if (!row) p.fail(subKey.source(), "unknown key " + dotted + "; did you mean " + k + "." + nearest(std::string(subKey.str()), leaves) + "?");
+            row->read(p, subNode, dotted, scene, context);
+        }
+    }
+    const toml::node* etaNode = context.eta;
+    const toml::node* restitutionNode = context.restitution;
+    const toml::node* fieldsNode = context.fields;
+    const auto& grainNodes = context.grainNodes;
 
     if (etaNode && restitutionNode)
         p.fail(etaNode->source(), "material.eta and material.restitution (line " +
@@ -505,6 +822,7 @@ Scene parseScene(const std::string& text, const std::string& sourceName, const s
                 }
             }
     }
+    checkRanges(scene);
     return scene;
 }
 
@@ -611,90 +929,20 @@ Model checkScene(const Scene& scene, bool allowUnstable) {
 namespace {
 
 toml::table sceneTable(const Scene& scene) {
-    const auto& s = scene.params;
-    const auto& run = scene.run;
     toml::table root;
-    root.insert("name", s.name);
-
-    toml::table grains{{"count", s.grains.count}, {"polydispersity", s.grains.polydispersity}};
-    if (!s.grains.explicitGrains.empty()) {
-        toml::array list;
-        for (const auto& g : s.grains.explicitGrains)
-            list.push_back(toml::table{{"x", g.x}, {"y", g.y}, {"radius", g.radius}, {"vx", g.vx}, {"vy", g.vy}, {"spin", g.spin}});
-        grains.insert("list", std::move(list));
-    }
-    root.insert("grains", std::move(grains));
-
-    const auto& m = s.material;
-    toml::table material{{"stiffness", m.stiffness},
-                         {"friction", m.friction},
-                         {"tangential_damping", m.tangentialDamping},
-                         {"tangential_model", m.tangentialModel == TangentialModel::spring ? "spring" : "regularized_coulomb"},
-                         {"tangential_stiffness_ratio", m.tangentialStiffnessRatio}};
-    if (m.restitution) material.insert("restitution", *m.restitution);
-    if (m.eta) material.insert("eta", *m.eta);
-    root.insert("material", std::move(material));
-
-    const char* floor = s.domain.floor == FloorKind::frozenGrains ? "frozen_grains"
-                        : s.domain.floor == FloorKind::flatWall   ? "flat_wall"
-                                                                  : "none";
-    root.insert("domain", toml::table{{"length", s.domain.length}, {"gravity", s.domain.gravity}, {"floor", floor}});
-    const auto& n = s.numerics;
-    root.insert("numerics", toml::table{{"dt_over_tau", n.timeStepOverTau},
-                                        {"skin", n.skin},
-                                        {"sort_interval", n.sortInterval},
-                                        {"threads", n.threads},
-                                        {"max_overlap_fraction", n.maxOverlapFraction}});
-    const auto& pr = s.preparation;
-    root.insert("preparation", toml::table{{"seed", static_cast<std::int64_t>(pr.seed)},
-                                           {"drop_packing_fraction", pr.dropPackingFraction},
-                                           {"drop_speed", pr.dropSpeed},
-                                           {"settled_kinetic_energy", pr.settledKineticEnergy},
-                                           {"max_settle_time", pr.maxSettleTime}});
-    const auto& b = s.plow;
-    toml::table plow{{"enabled", b.enabled},
-                     {"length", b.bladeLength},
-                     {"angle", b.angleOfAttack},
-                     {"disk_diameter", b.diskDiameter},
-                     {"disk_spacing", b.diskSpacingFraction},
-                     {"speed", b.speed},
-                     {"tip_depth", b.tipDepth},
-                     {"start_clearance", b.startClearance},
-                     {"lowering_speed", b.loweringSpeed},
-                     {"start_x", b.startX}};
-    if (run.holdTime) plow.insert("hold_time", *run.holdTime);
-    root.insert("plow", std::move(plow));
-    const auto& me = s.measurement;
-    root.insert("measurement", toml::table{{"profile_bin_width", me.profileBinWidth},
-                                           {"profile_interval", me.profileInterval},
-                                           {"avalanche_angle", me.defaultAvalancheAngle},
-                                           {"contact_gap_tolerance", me.contactGapTolerance}});
-    toml::table runTable{{"total_time", run.totalTime},
-                         {"sample_interval", run.sampleInterval},
-                         {"checkpoint_interval", run.checkpointInterval},
-                         {"snapshot_interval", run.snapshotInterval},
-                         {"error_blocks", run.errorBlocks}};
-    if (run.steadyStateStart) runTable.insert("steady_state_start", *run.steadyStateStart);
-    else runTable.insert("steady_state_start", "auto");
-    if (run.steadyStateEnd) runTable.insert("steady_state_end", *run.steadyStateEnd);
-    root.insert("run", std::move(runTable));
-    if (!run.bedFile.empty())
-        root.insert("bed", toml::table{{"file", std::filesystem::absolute(run.bedFile).lexically_normal().string()}});
-    if (run.fields.enabled) {
-        const auto& f = run.fields;
-        toml::table fields{{"enabled", true},
-                           {"frame", f.frame == CoarseGrainFrame::plow ? "plow" : "lab"},
-                           {"kernel", f.kernel == CoarseGrainKernel::gaussian ? "gaussian" : "lucy"},
-                           {"width", f.width},
-                           {"cell_size", f.cellSize},
-                           {"x_min", f.xMin},
-                           {"x_max", f.xMax},
-                           {"y_min", f.yMin},
-                           {"y_max", f.yMax},
-                           {"sample_interval", f.sampleInterval}};
-        if (f.start) fields.insert("start", *f.start);
-        else fields.insert("start", "steady");
-        root.insert("fields", std::move(fields));
+    for (const auto& row : rows()) {
+        if (!row.write) continue;
+        const auto dot = row.key.name.find('.');
+        if (dot == std::string::npos) {
+            row.write(scene, root, row.key.name);
+            continue;
+        }
+        const std::string section = row.key.name.substr(0, dot);
+        toml::table values;
+        row.write(scene, values, row.key.name.substr(dot + 1));
+        if (values.empty()) continue;  // an unset optional, an empty [bed], fields off
+        if (!root.contains(section)) root.insert(section, toml::table{});
+        for (auto&& [k, v] : values) root[section].as_table()->insert(k, v);
     }
     return root;
 }
@@ -716,6 +964,117 @@ std::string sceneToToml(const Scene& scene) {
 std::string sceneToJson(const Scene& scene) {
     std::ostringstream out;
     out << toml::json_formatter{sceneTable(scene)};
+    return out.str();
+}
+
+}  // namespace furrow
+
+namespace furrow {
+
+bool SceneKeyRange::contains(double value) const {
+    if (!std::isfinite(value)) return false;
+    if (minOpen ? !(value > min) : !(value >= min)) return false;
+    return maxOpen ? value < max : value <= max;
+}
+
+std::string SceneKeyRange::text() const {
+    auto number = [](double v) {
+        std::ostringstream out;
+        out << std::setprecision(12) << v;
+        return out.str();
+    };
+    if (hasMin() && hasMax())
+        return "in " + std::string(minOpen ? "(" : "[") + number(min) + ", " + number(max) + (maxOpen ? ")" : "]");
+    if (hasMin()) return (minOpen ? "> " : ">= ") + number(min);
+    if (hasMax()) return (maxOpen ? "< " : "<= ") + number(max);
+    return "a finite number";
+}
+
+const std::vector<SceneKey>& sceneKeys() {
+    static const std::vector<SceneKey> keys = [] {
+        std::vector<SceneKey> out;
+        for (const auto& row : rows()) out.push_back(row.key);
+        return out;
+    }();
+    return keys;
+}
+
+const SceneKey* findSceneKey(std::string_view dotted) {
+    // "grains.list[3].x" is the row "grains.list[].x".
+    std::string name(dotted);
+    if (const auto open = name.find('['); open != std::string::npos)
+        if (const auto close = name.find(']', open); close != std::string::npos) name.erase(open + 1, close - open - 1);
+    for (const auto& key : sceneKeys())
+        if (key.name == name) return &key;
+    return nullptr;
+}
+
+void setSceneNumber(Scene& scene, std::string_view dotted, double value) {
+    const std::string name(dotted);
+    for (const auto& row : rows()) {
+        if (row.key.name != name || !row.read) continue;
+        Parser p{scene, scene.sourceName};
+        ParseContext context;
+        if (row.key.type == SceneKeyType::integer) {
+            if (!(std::fabs(value) < 9.2e18) || value != std::floor(value))
+                throw SceneFileError(scene.sourceName + ": " + name + " = " + std::to_string(value) + " is not an integer");
+            row.read(p, toml::value<std::int64_t>(static_cast<std::int64_t>(value)), name, scene, context);
+        } else if (row.key.type == SceneKeyType::number || row.key.type == SceneKeyType::numberOrWord) {
+            row.read(p, toml::value<double>(value), name, scene, context);
+        } else {
+            break;
+        }
+        return;
+    }
+    throw SceneFileError(scene.sourceName + ": " + name + " is not a numeric scene key");
+}
+
+std::string sceneKeysMarkdown() {
+    std::ostringstream out;
+    out << "# Scene keys\n\n"
+        << "Every key of a furrow scene file (TOML), generated from the schema in io/scene_file.cpp by\n"
+        << "`furrow keys > docs/SCENE_KEYS.md` (a test checks that this file is up to date). Units: grain diameter d,\n"
+        << "mean grain mass m, time sqrt(d/g) (docs/MODEL.md). A range is checked when its condition holds;\n"
+        << "a value outside it is refused with the file, the line and the range. `--set KEY=VALUE` takes the\n"
+        << "same keys.\n";
+    std::string section = "-";
+    for (const auto& key : sceneKeys()) {
+        const auto dot = key.name.find('.');
+        const std::string here = dot == std::string::npos ? "" : key.name.substr(0, key.name.find_first_of(".[", 0));
+        if (here != section) {
+            section = here;
+            out << "\n## " << (section.empty() ? "Top level" : "[" + section + "]") << "\n\n"
+                << "| key | type | unit | range | default | what it is |\n|---|---|---|---|---|---|\n";
+        }
+        std::string type;
+        switch (key.type) {
+            case SceneKeyType::number: type = "number"; break;
+            case SceneKeyType::integer: type = "integer"; break;
+            case SceneKeyType::boolean: type = "boolean"; break;
+            case SceneKeyType::string: type = "string"; break;
+            case SceneKeyType::path: type = "path"; break;
+            case SceneKeyType::grainList: type = "array of tables"; break;
+            case SceneKeyType::choice:
+            case SceneKeyType::numberOrWord: {
+                type = key.type == SceneKeyType::choice ? "" : "number or ";
+                for (size_t i = 0; i < key.choices.size(); ++i) type += (i ? ", " : "") + ("`\"" + key.choices[i] + "\"`");
+                break;
+            }
+        }
+        std::string range;
+        if (key.type == SceneKeyType::number || key.type == SceneKeyType::integer || key.type == SceneKeyType::numberOrWord) {
+            range = key.range.text();
+            if (!key.condition.empty()) range += " (when " + key.condition + ")";
+        }
+        std::string doc = key.doc;
+        if (!key.hint.empty()) doc += "; " + key.hint;
+        auto cell = [](std::string text) {
+            for (size_t at = 0; (at = text.find('|', at)) != std::string::npos; at += 2) text.replace(at, 1, "\\|");
+            return text;
+        };
+        out << "| `" << key.name << "` | " << cell(type) << " | " << cell(key.unit) << " | " << cell(range) << " | `"
+            << cell(key.defaultText) << "` | " << cell(doc) << " |\n";
+    }
     return out.str();
 }
 

@@ -3,17 +3,21 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iomanip>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
 #include <random>
 #include <sstream>
 
+#include <toml++/toml.h>
+
 #include "build_info.h"
 #include "furrow/analysis/spectrum.h"
 #include "furrow/analysis/statistics.h"
 #include "outputs.h"
 #include "scene_file.h"
+#include "scene_keys.h"
 
 namespace furrow {
 namespace {
@@ -302,8 +306,8 @@ TEST(SceneFile, ValuesBeyondWhatTheMachineHoldsAreRefused) {
         {"[plow]\nhold_time = 1e200\n", "test.toml:2: plow.hold_time = 1e+200 is"},
         {"[fields]\ncell_size = 1e-300\n", "test.toml:2: fields.cell_size = 1e-300 makes a grid of"},
         {"[fields]\ncell_size = 2.3e-9\n", "test.toml:2: fields.cell_size = 2.3e-09 makes a grid of"},
-        {"[grains]\ncount = 2147483647\n", "test.toml:2: grains.count = 2.14748e+09: must be in [1, 8388608]"},
-        {"[grains]\ncount = 1000000000\n", "test.toml:2: grains.count = 1e+09: must be in [1, 8388608]"},
+        {"[grains]\ncount = 2147483647\n", "test.toml:2: grains.count = 2147483647: must be in [1, 8388608]"},
+        {"[grains]\ncount = 1000000000\n", "test.toml:2: grains.count = 1000000000: must be in [1, 8388608]"},
         {"[domain]\nlength = 1e300\n", "test.toml:2: domain.length = 1e+300"},
         {"[grains]\nlist = []\n", "test.toml:2: grains.list is empty"},
     };
@@ -329,6 +333,97 @@ TEST(SceneFile, SceneLargerThanTheMachineIsRefusedWithTheEstimate) {
     EXPECT_NE(message.find("test.toml:"), std::string::npos) << message;
     EXPECT_NE(message.find("the scene needs about"), std::string::npos) << message;
     EXPECT_NE(message.find("GiB of memory"), std::string::npos) << message;
+}
+
+// The key reference in docs/ is what the schema generates (`furrow keys > docs/SCENE_KEYS.md`).
+TEST(SceneKeys, CommittedReferenceIsTheGeneratedOne) {
+    const std::string committed = readText(std::filesystem::path(FURROW_SOURCE_DIR) / "docs" / "SCENE_KEYS.md");
+    EXPECT_TRUE(committed == sceneKeysMarkdown()) << "docs/SCENE_KEYS.md is stale: run furrow keys > docs/SCENE_KEYS.md";
+}
+
+// The schema drives parsing, writing and the lookup: every key written for a scene with every
+// section on parses back to the same text, each written key is in the table, and the lookup gives
+// the doc, unit and range the app shows.
+TEST(SceneKeys, TableCoversEveryWrittenKeyAndTheLookupWorks) {
+    Scene scene = parseScene("[material]\nrestitution = 0.7\n[plow]\nhold_time = 5\n[run]\nsteady_state_end = 50\n"
+                             "[bed]\nfile = \"/beds/b.state\"\n[fields]\nstart = 3\n",
+                             "all.toml");
+    const std::string text = sceneToToml(scene);
+    EXPECT_EQ(sceneToToml(parseScene(text, "again.toml")), text);
+    const toml::table written = toml::parse(text);
+    int keys = 0;
+    for (auto&& [section, node] : written) {
+        if (!node.is_table()) {
+            EXPECT_NE(findSceneKey(section.str()), nullptr) << section.str();
+            ++keys;
+            continue;
+        }
+        for (auto&& [key, value] : *node.as_table()) {
+            const std::string dotted = std::string(section.str()) + "." + std::string(key.str());
+            EXPECT_NE(findSceneKey(dotted), nullptr) << dotted;
+            ++keys;
+        }
+    }
+    EXPECT_GT(keys, 50);
+    const SceneKey* angle = findSceneKey("plow.angle");
+    ASSERT_NE(angle, nullptr);
+    EXPECT_EQ(angle->unit, "degrees");
+    EXPECT_EQ(angle->range.text(), "in (0, 180)");
+    EXPECT_EQ(angle->defaultText, "45.0");
+    EXPECT_FALSE(angle->doc.empty());
+    EXPECT_TRUE(angle->range.contains(90) && !angle->range.contains(180) && !angle->range.contains(std::nan("")));
+    ASSERT_NE(findSceneKey("grains.list[7].radius"), nullptr);
+    EXPECT_EQ(findSceneKey("grains.list[7].radius")->name, "grains.list[].radius");
+    EXPECT_EQ(findSceneKey("plow.angel"), nullptr);
+}
+
+// The table's ranges and the engine's own checks agree at every bound: a value just inside is
+// accepted by both, just outside refused by both (the engine keeps its checks for callers without
+// a scene file; the table words the file's messages).
+TEST(SceneKeys, TableRangesAgreeWithTheEngine) {
+    int checked = 0;
+    for (const auto& key : sceneKeys()) {
+        if (key.type != SceneKeyType::number && key.type != SceneKeyType::integer) continue;
+        if (key.name.rfind("run.", 0) == 0 || key.name.rfind("fields.", 0) == 0 || key.name.rfind("grains.list", 0) == 0 ||
+            key.name == "plow.hold_time" || key.name == "preparation.seed")
+            continue;  // not engine parameters
+        for (const bool lower : {true, false}) {
+            if (lower ? !key.range.hasMin() : !key.range.hasMax()) continue;
+            const double bound = lower ? key.range.min : key.range.max;
+            const bool open = lower ? key.range.minOpen : key.range.maxOpen;
+            const double step = key.type == SceneKeyType::integer ? 1.0 : std::max(1e-9, std::fabs(bound) * 1e-9);
+            const double outside = open ? bound : bound + (lower ? -step : step);
+            const double inside = open ? bound + (lower ? step : -step) : bound;
+            for (const auto& [value, ok] : {std::pair{inside, true}, std::pair{outside, false}}) {
+                std::vector<std::string> sets = {"plow.length=3", "domain.length=100"};
+                if (key.condition.find("spring") != std::string::npos) sets.push_back("material.tangential_model=spring");
+                Scene scene = parseScene("", "t.toml", ".", sets);
+                setSceneNumber(scene, key.name, value);
+                std::string fileError, engineError;
+                try {
+                    (void)parseScene(sceneToToml(scene), "t.toml");
+                } catch (const SceneFileError& error) {
+                    fileError = error.what();
+                }
+                try {
+                    validateScene(scene.params);
+                } catch (const ParameterError& error) {
+                    engineError = error.what();
+                }
+                const std::string what = key.name + " = " + std::to_string(value);
+                if (ok) {
+                    EXPECT_EQ(fileError, "") << what;
+                    // (another key's rule may refuse it, e.g. plow.length < domain.length / 2)
+                    EXPECT_EQ(engineError.find(key.name + " ="), std::string::npos) << what << ": " << engineError;
+                } else {
+                    EXPECT_NE(fileError.find(key.name + " = "), std::string::npos) << what << ": " << fileError;
+                    EXPECT_NE(engineError, "") << what << ": the engine accepts what the table refuses";
+                }
+                ++checked;
+            }
+        }
+    }
+    EXPECT_GT(checked, 40);
 }
 
 TEST(SceneFile, ShippedScenesParseAndCheck) {
