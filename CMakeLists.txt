@@ -6,6 +6,7 @@ option(FURROW_BUILD_HEADLESS "Build the furrow command line (headless runs)" ON)
 option(FURROW_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(FURROW_BUILD_BENCH "Build the Google Benchmark suite" ON)
 option(FURROW_WERROR "Treat warnings as errors" OFF)
+option(FURROW_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang; cmake --preset fuzz)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -58,7 +59,7 @@ if(NOT FURROW_GIT_COMMIT)
 endif()
 configure_file(io/build_info.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp @ONLY)
 add_library(furrow_io io/bed_file.cpp io/field_output.cpp)
-target_sources(furrow_io PRIVATE io/scene_file.cpp io/outputs.cpp io/run.cpp
+target_sources(furrow_io PRIVATE io/scene_file.cpp io/toml_guard.cpp io/outputs.cpp io/run.cpp
                ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp)
 target_include_directories(furrow_io PUBLIC io)
 target_include_directories(furrow_io SYSTEM PRIVATE ${FURROW_TOMLPP_INCLUDE})
@@ -155,4 +156,8 @@ endif()
 
 if(FURROW_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+
+if(FURROW_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
 endif()

@@ -11,6 +11,7 @@
 #include <toml++/toml.h>
 
 #include "furrow/contact_law.h"
+#include "toml_guard.h"
 
 namespace furrow {
 
@@ -179,9 +180,15 @@ void applyOverride(toml::table& root, const std::string& sourceName, const std::
     if (key.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.") != std::string::npos)
         throw SceneFileError(sourceName + ": " + tag + ": KEY must be a dotted key such as plow.angle");
     toml::table overlay;
+    bool parsed = false;
     try {
+        guardTomlText(key + " = " + value, tag);  // the packaged toml++'s faults (io/toml_guard.h)
         overlay = toml::parse(key + " = " + value, tag);
+        parsed = true;
     } catch (const toml::parse_error&) {
+    } catch (const SceneFileError&) {
+    }
+    if (!parsed) {
         std::string quoted = "\"";
         for (char c : value) {
             if (c == '"' || c == '\\') quoted += '\\';
@@ -217,6 +224,7 @@ Scene parseScene(const std::string& text, const std::string& sourceName, const s
     Scene scene;
     scene.sourceName = sourceName;
     toml::table root;
+    guardTomlText(text, sourceName);  // the packaged toml++'s faults (io/toml_guard.h)
     try {
         root = toml::parse(text, sourceName);
     } catch (const toml::parse_error& error) {

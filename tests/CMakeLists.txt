@@ -1,4 +1,7 @@
 find_package(GTest REQUIRED)
+# Every test (and the furrow processes it starts) gets the LeakSanitizer suppressions of tests/lsan.supp:
+# libOSMesa's own leak would otherwise fail the render and window tests under the asan preset.
+set(FURROW_TEST_ENVIRONMENT "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp:print_suppressions=0")
 # The physics suite: one file per subsystem (STYLE.md). Each test compares against an analytic result
 # or a conservation law with the tolerance stated next to it.
 add_executable(furrow_tests
@@ -18,16 +21,16 @@ add_executable(furrow_tests
 target_link_libraries(furrow_tests PRIVATE furrow_engine furrow_io furrow_warnings GTest::gtest_main)
 target_include_directories(furrow_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine/src)  # thread_pool.h
 include(GoogleTest)
-gtest_discover_tests(furrow_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(furrow_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${FURROW_TEST_ENVIRONMENT}")
 
 # Scene files, outputs and the furrow command line (io/, app/); the CLI tests run the built binary.
 if(TARGET furrow)
-  add_executable(furrow_io_tests test_scene_file.cpp test_cli.cpp)
+  add_executable(furrow_io_tests test_scene_file.cpp test_cli.cpp test_toml_guard.cpp)
   target_link_libraries(furrow_io_tests PRIVATE furrow_io furrow_warnings GTest::gtest_main)
   target_compile_definitions(furrow_io_tests PRIVATE FURROW_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              FURROW_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/io_tests_tmp" FURROW_BINARY="$<TARGET_FILE:furrow>")
   add_dependencies(furrow_io_tests furrow)
-  gtest_discover_tests(furrow_io_tests DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(furrow_io_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${FURROW_TEST_ENVIRONMENT}")
 endif()
 
 # The renderer and furrow render on OSMesa (built with FURROW_BUILD_RENDER; the CLI tests run the binary).
@@ -38,7 +41,7 @@ if(TARGET furrow_headless AND TARGET furrow)
   target_compile_definitions(furrow_render_tests PRIVATE FURROW_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/render_tests_tmp"
                              FURROW_BINARY="$<TARGET_FILE:furrow>")
   add_dependencies(furrow_render_tests furrow)
-  gtest_discover_tests(furrow_render_tests DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(furrow_render_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${FURROW_TEST_ENVIRONMENT}")
 endif()
 
 # The app's simulation worker: triple-buffer handoff, command queue, commands at step boundaries
@@ -46,7 +49,7 @@ endif()
 if(TARGET furrow_sim)
   add_executable(furrow_app_tests test_sim_worker.cpp)
   target_link_libraries(furrow_app_tests PRIVATE furrow_sim furrow_warnings GTest::gtest_main)
-  gtest_discover_tests(furrow_app_tests DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(furrow_app_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${FURROW_TEST_ENVIRONMENT}")
 endif()
 if(TARGET furrow_gui AND TARGET furrow)
   add_executable(furrow_gui_tests test_gui.cpp)
@@ -55,8 +58,9 @@ if(TARGET furrow_gui AND TARGET furrow)
                              FURROW_BINARY="$<TARGET_FILE:furrow>")
   add_dependencies(furrow_gui_tests furrow)
   # RUN_SERIAL: concurrent `xvfb-run -a` calls can pick the same display number and fail.
-  gtest_discover_tests(furrow_gui_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+  gtest_discover_tests(furrow_gui_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE
+                       ENVIRONMENT "${FURROW_TEST_ENVIRONMENT}")
   add_executable(furrow_analysis_tests test_analysis.cpp)
   target_link_libraries(furrow_analysis_tests PRIVATE furrow_gui furrow_warnings GTest::gtest_main)
-  gtest_discover_tests(furrow_analysis_tests DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(furrow_analysis_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${FURROW_TEST_ENVIRONMENT}")
 endif()
