@@ -11,6 +11,7 @@
 #include <fstream>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include <unistd.h>
@@ -22,6 +23,7 @@
 #include "field_recorder.h"
 #include "json_text.h"
 #include "outputs.h"
+#include "run_folder.h"
 #include "summary.h"
 #include "timeseries.h"
 
@@ -30,61 +32,6 @@ namespace fs = std::filesystem;
 namespace furrow {
 
 namespace {
-
-/// Files a run writes (removed by --force; nothing else in the folder is touched).
-const char* const kRunFiles[] = {"scene.toml", "run.json",   "timeseries.csv", "checkpoint.state", "spectra.csv",
-                                 "summary.json", "error.txt", "fields.csv",     "fields.vti",       "fields.state"};
-
-/// Refuses or prepares the output folder before anything is computed; does not create it.
-void checkOutputFolder(const fs::path& out, bool force) {
-    std::error_code ec;
-    if (fs::exists(out, ec)) {
-        if (!fs::is_directory(out, ec))
-            throw CommandError(exitcode::badInput, out.string() + " exists and is not a folder");
-        if (!force)
-            throw CommandError(exitcode::badInput, "output folder " + out.string() +
-                                                       " exists; pass --force to overwrite its outputs or --resume to continue it");
-        if (::access(out.c_str(), W_OK) != 0)
-            throw CommandError(exitcode::ioFailure, "output folder " + out.string() + " is not writable");
-        return;
-    }
-    fs::path parent = out.parent_path();
-    if (parent.empty()) parent = ".";
-    // The nearest existing ancestor must be a writable folder.
-    while (!fs::exists(parent, ec) && parent.has_parent_path() && parent != parent.parent_path()) parent = parent.parent_path();
-    if (!fs::is_directory(parent, ec) || ::access(parent.c_str(), W_OK) != 0)
-        throw CommandError(exitcode::ioFailure, "cannot create output folder " + out.string() + ": " + parent.string() +
-                                                    " is not a writable folder");
-}
-
-void createOutputFolder(const fs::path& out, bool force) {
-    std::error_code ec;
-    if (force && fs::exists(out, ec)) {
-        for (const char* name : kRunFiles) {
-            fs::remove(out / name, ec);
-            fs::remove(out / (std::string(name) + ".partial"), ec);
-        }
-        fs::remove_all(out / "snapshots", ec);
-    }
-    fs::create_directories(out / "snapshots", ec);
-    if (ec || !fs::is_directory(out / "snapshots"))
-        throw CommandError(exitcode::ioFailure, "cannot create output folder " + out.string() + ": " + ec.message());
-}
-
-std::string readFile(const fs::path& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw CommandError(exitcode::ioFailure, "cannot read " + path.string());
-    std::ostringstream text;
-    text << in.rdbuf();
-    return text.str();
-}
-
-/// The number after "key": in a small JSON file we wrote ourselves.
-double jsonField(const std::string& text, const std::string& key, const fs::path& path) {
-    const auto at = text.find("\"" + key + "\":");
-    if (at == std::string::npos) throw CommandError(exitcode::ioFailure, path.string() + ": no " + key + " (corrupt run folder)");
-    return std::strtod(text.c_str() + at + key.size() + 3, nullptr);
-}
 
 /// The run's progress line: sim time, steps/s, particle-steps/s, time left.
 struct RunProgress {
@@ -114,8 +61,8 @@ void setThreads(Scene& scene, int threads) {
 Scene resumeScene(const std::string& outDir) {
     const fs::path out(outDir);
     if (!fs::is_directory(out)) throw CommandError(exitcode::badInput, "--resume " + outDir + ": no such run folder");
-    if (!fs::exists(out / "scene.toml") || !fs::exists(out / "checkpoint.state"))
-        throw CommandError(exitcode::badInput, "--resume " + outDir + ": not a furrow run folder (no scene.toml and checkpoint.state)");
+    if (!fs::exists(out / "scene.toml") || !fs::exists(out / "run.json"))
+        throw CommandError(exitcode::badInput, "--resume " + outDir + ": not a furrow run folder (no scene.toml and run.json)");
     if (fs::exists(out / "summary.json"))
         throw CommandError(exitcode::badInput, "--resume " + outDir + ": the run is already complete (summary.json exists)");
     try {
@@ -136,7 +83,14 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
     }
     const fs::path out(options.outDir);
     const bool files = !out.empty();
-    if (files && !options.resume) checkOutputFolder(out, options.force);
+    // One process at a time in a run folder: the lock is taken before anything in it is read for a
+    // resume or removed by --force, and held until the run ends.
+    std::optional<RunFolderLock> lock;
+    if (files && options.resume) lock.emplace(out);
+    if (files && !options.resume) {
+        checkOutputFolder(out, options.force);
+        if (options.force && fs::is_directory(out)) lock.emplace(out);
+    }
     const auto wallStart = std::chrono::steady_clock::now();
 
     World world(scene.params);
@@ -145,31 +99,25 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
     std::int64_t endStep = 0;
     const auto stop = options.stopRequested;
     const auto& run = scene.run;
+    std::string hash;              // the scene's (run.json and every checkpoint)
+    std::int64_t generation = 0;   // the last committed checkpoint
+    SeriesDigest digest;           // timeseries.csv as committed
     if (options.resume) {
-        endStep = static_cast<std::int64_t>(jsonField(readFile(out / "run.json"), "end_step", out / "run.json"));
-        State checkpoint;
-        try {
-            checkpoint = loadState((out / "checkpoint.state").string());
-        } catch (const StateFileError& error) {
-            throw CommandError(exitcode::ioFailure, error.what());
-        }
-        world.restoreState(checkpoint);  // rebuilds the neighbour list the checkpointed run had
-        series = reloadSeries(out / "timeseries.csv", checkpoint.step);
-        if (run.fields.enabled) {
-            try {
-                const auto file = parseFieldBlocks(readFile(out / "fields.state"), (out / "fields.state").string());
-                if (file.step != checkpoint.step)
-                    throw CommandError(exitcode::ioFailure, (out / "fields.state").string() + " is from step " +
-                                                                std::to_string(file.step) + ", the checkpoint from step " +
-                                                                std::to_string(checkpoint.step) + " (torn checkpoint)");
-                recorder = std::make_unique<FieldRecorder>(run.fields, file.grid, file.samplesPerBlock, scene.params.domain.length);
-                recorder->restore(file);
-            } catch (const FieldFileError& error) {
-                throw CommandError(exitcode::ioFailure, error.what());
-            }
+        ResumePoint point = readResumePoint(out, scene, model);  // checks everything; changes nothing
+        prepareResume(out, point);
+        endStep = point.endStep;
+        hash = point.sceneHash;
+        generation = point.generation;
+        digest = point.digest;
+        series = std::move(point.series);
+        world.restoreState(point.state);  // rebuilds the neighbour list the checkpointed run had
+        if (point.fields) {
+            recorder = std::make_unique<FieldRecorder>(run.fields, point.fields->grid, point.fields->samplesPerBlock,
+                                                       scene.params.domain.length);
+            recorder->restore(*point.fields);
         }
         std::fprintf(stderr, "furrow: resuming %s at step %lld (t = %.3f) of %lld\n", out.c_str(),
-                     static_cast<long long>(checkpoint.step), checkpoint.time, static_cast<long long>(endStep));
+                     static_cast<long long>(point.state.step), point.state.time, static_cast<long long>(endStep));
     } else {
         try {
             if (!run.bedFile.empty()) world.restoreState(loadBed(scene));
@@ -203,17 +151,13 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
 
     // Checkpoint: the captured state carries where its neighbour list was built, so the resumed
     // process rebuilds the same list and continues bit-identically from any step (SIGINT included).
+    // A checkpoint is one unit (run_folder.h): a kill at any point leaves the last whole one.
+    std::optional<CheckpointWriter> checkpoints;
     auto checkpoint = [&] {
         if (!files) return;
-        appendRows(out / "timeseries.csv", series);
         const State state = world.captureState();
-        // fields.state first: a checkpoint.state always has its fields.state (same step) next to it.
-        if (recorder) writeFileAtomic((out / "fields.state").string(), recorder->checkpointBytes(state.step));
-        try {
-            saveState(state, (out / "checkpoint.state").string());
-        } catch (const StateFileError& error) {
-            throw CommandError(exitcode::ioFailure, error.what());
-        }
+        const std::string fieldsBytes = recorder ? recorder->checkpointBytes(state.step) : std::string();
+        checkpoints->write(series, state, recorder ? &fieldsBytes : nullptr);
     };
     std::vector<std::pair<double, std::string>> snapshots;
     auto snapshot = [&] {
@@ -224,14 +168,24 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
                         vtpText(world.state(), scene.params.domain.length, scene.params.domain.floor == FloorKind::flatWall));
     };
 
+    if (files && options.resume) checkpoints.emplace(out, hash, generation, digest);
     if (files && !options.resume) {
         try {
             createOutputFolder(out, options.force);
-            writeFileAtomic((out / "scene.toml").string(), sceneToToml(scene));
-            writeFileAtomic((out / "run.json").string(),
-                            "{\"end_step\": " + std::to_string(endStep) + ", \"time_step\": " + jsonNumber(model.timeStep) +
-                                ", \"furrow_version\": " + jsonString(furrowVersion()) + "}\n");
-            writeFileAtomic((out / "timeseries.csv").string(), timeseriesHeader() + "\n");
+            if (!lock) {
+                lock.emplace(out);
+                // Another run may have made the folder while this one prepared its bed.
+                if (!options.force && fs::exists(out / "scene.toml"))
+                    throw CommandError(exitcode::badInput, "output folder " + out.string() + " was filled by another run meanwhile");
+            }
+            const std::string sceneText = sceneToToml(scene);
+            hash = sceneHash(sceneText);
+            writeFileAtomic((out / "scene.toml").string(), sceneText);
+            writeFileAtomic((out / "run.json").string(), runJsonText(endStep, model.timeStep, hash));
+            const std::string header = timeseriesHeader() + "\n";
+            writeFileAtomic((out / "timeseries.csv").string(), header);
+            digest.add(header);
+            checkpoints.emplace(out, hash, generation, digest);
             if (run.snapshotInterval > 0) snapshot();
             checkpoint();
         } catch (const std::runtime_error& error) {
@@ -318,6 +272,8 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
     result.steps = state.step;
     if (files) {
         try {
+            // The final state is always snapshotted, whether or not its step is a multiple of the interval.
+            if (run.snapshotInterval > 0 && state.step % run.snapshotInterval != 0) snapshot();
             checkpoint();
             const std::string fields = recorder              ? finishFields(*recorder, scene, series, out)
                                        : options.hooks.onFinish ? options.hooks.onFinish(out.string())

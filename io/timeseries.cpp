@@ -43,34 +43,4 @@ void appendRows(const fs::path& path, Series& series) {
     series.pending.clear();
 }
 
-Series reloadSeries(const fs::path& path, std::int64_t lastStep) {
-    std::ifstream in(path);
-    if (!in) throw CommandError(exitcode::ioFailure, "cannot read " + path.string());
-    std::string line;
-    std::getline(in, line);
-    if (line != timeseriesHeader())
-        throw CommandError(exitcode::ioFailure, path.string() + ": unexpected header (written by another furrow version?)");
-    Series series;
-    std::string kept = line + "\n";
-    const size_t stepColumn = 1;
-    while (std::getline(in, line)) {
-        std::vector<double> values;
-        const char* p = line.c_str();
-        char* end = nullptr;
-        for (;;) {
-            values.push_back(std::strtod(p, &end));
-            if (end == p) break;
-            p = end;
-            if (*p != ',') break;
-            ++p;
-        }
-        if (values.size() != series.columns.size() || *end != '\0') break;  // a torn last line
-        if (values[stepColumn] > static_cast<double>(lastStep)) break;
-        for (size_t c = 0; c < values.size(); ++c) series.columns[c].push_back(values[c]);
-        kept += line + "\n";
-    }
-    writeFileAtomic(path.string(), kept);
-    return series;
-}
-
 }  // namespace furrow

@@ -1,5 +1,5 @@
 // furrow — a run's time series in memory (one column per timeseries.csv column) and its file:
-// appended at checkpoints, reloaded and cut back to the checkpoint on a resume.
+// appended at checkpoints (a resume reads it back: io/run_folder.h).
 #pragma once
 
 #include <cstdint>
@@ -25,8 +25,5 @@ struct Series {
 
 /// Appends the pending rows to the file (flushed and fsynced); throws CommandError(ioFailure).
 void appendRows(const std::filesystem::path& path, Series& series);
-
-/// Reads timeseries.csv back, keeping the rows up to lastStep, and rewrites it with exactly those.
-Series reloadSeries(const std::filesystem::path& path, std::int64_t lastStep);
 
 }  // namespace furrow

@@ -206,7 +206,7 @@ TEST(Cli, TinyRunWritesEveryOutput) {
     const auto result = furrow("run '" + (dir / "s.toml").string() + "' -o '" + (dir / "out").string() + "' -q", dir);
     ASSERT_EQ(result.code, 0) << result.err;
     const fs::path out = dir / "out";
-    for (const char* name : {"scene.toml", "timeseries.csv", "summary.json", "spectra.csv", "checkpoint.state"})
+    for (const char* name : {"scene.toml", "timeseries.csv", "summary.json", "spectra.csv", "checkpoint.json"})
         EXPECT_TRUE(fs::exists(out / name)) << name;
     for (const auto& entry : fs::recursive_directory_iterator(out))
         EXPECT_EQ(entry.path().string().find(".partial"), std::string::npos) << entry.path();
@@ -289,7 +289,7 @@ TEST(Cli, SigintWritesACheckpointAndTheRunResumesBitIdentically) {
         std::_Exit(127);
     }
     // Wait until the run has started stepping (its first checkpoint exists), then interrupt it.
-    for (int i = 0; i < 400 && !fs::exists(out / "checkpoint.state"); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    for (int i = 0; i < 400 && !fs::exists(out / "checkpoint.json"); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
     ::kill(pid, SIGINT);
     int status = 0;
     ::waitpid(pid, &status, 0);
@@ -297,7 +297,7 @@ TEST(Cli, SigintWritesACheckpointAndTheRunResumesBitIdentically) {
     if (WEXITSTATUS(status) == 0) GTEST_SKIP() << "the run finished before the signal arrived";
     EXPECT_EQ(WEXITSTATUS(status), 130);
     EXPECT_FALSE(fs::exists(out / "summary.json"));
-    EXPECT_TRUE(fs::exists(out / "checkpoint.state"));
+    EXPECT_TRUE(fs::exists(out / "checkpoint.json"));
     const std::string series = readText(out / "timeseries.csv");
     EXPECT_EQ(series.back(), '\n');  // flushed whole rows
     const auto resumed = furrow("run --resume '" + out.string() + "' -q", dir);
@@ -375,9 +375,9 @@ TEST(Cli, FieldsSurviveAResume) {
     writeText(dir / "s.toml", tinyScene(4.0, tinyBed(), kTinyFields));
     const std::string scene = "'" + (dir / "s.toml").string() + "'";
     ASSERT_EQ(furrow("run " + scene + " -o '" + (dir / "straight").string() + "' -q", dir).code, 0);
-    // Crash at step 15000: the last checkpoint (with fields.state) is at 14000, inside the field samples.
+    // Crash at step 15000: the last checkpoint (with its field blocks) is at 14000, inside the field samples.
     ASSERT_EQ(furrow("run " + scene + " -o '" + (dir / "crashed").string() + "' -q --crash-at-step 15000", dir).code, 99);
-    EXPECT_TRUE(fs::exists(dir / "crashed" / "fields.state"));
+    EXPECT_NE(readText(dir / "crashed" / "checkpoint.json").find("\"fields\": 1"), std::string::npos);
     const auto resumed = furrow("run --resume '" + (dir / "crashed").string() + "' -q", dir);
     ASSERT_EQ(resumed.code, 0) << resumed.err;
     const std::string a = readText(dir / "straight" / "summary.json"), b = readText(dir / "crashed" / "summary.json");
