@@ -19,6 +19,7 @@
 #include "build_info.h"
 #include "command.h"
 #include "json_text.h"
+#include "furrow/world.h"
 #include "outputs.h"
 
 namespace fs = std::filesystem;
@@ -248,19 +249,13 @@ void CheckpointWriter::write(Series& series, const State& state, const std::stri
     // 2. The next generation's pair, each whole and synced before the commit.
     const std::int64_t next = generation_ + 1;
     const std::string stateName = generationFile("checkpoint", next), fieldsName = generationFile("fields", next);
+    const std::vector<char> file = stateFileBytes(state);
+    const std::string stateBytes(file.begin(), file.end());
     try {
-        saveState(state, (out_ / stateName).string());
-    } catch (const StateFileError& error) {
+        writeFileAtomic((out_ / stateName).string(), stateBytes);  // NAME.partial, fsync, rename
+        if (fieldsBytes) writeFileAtomic((out_ / fieldsName).string(), *fieldsBytes);
+    } catch (const std::runtime_error& error) {
         throw CommandError(exitcode::ioFailure, error.what());
-    }
-    syncPath(out_ / stateName, false);
-    const std::string stateBytes = readBytes(out_ / stateName, "");
-    if (fieldsBytes) {
-        try {
-            writeFileAtomic((out_ / fieldsName).string(), *fieldsBytes);
-        } catch (const std::runtime_error& error) {
-            throw CommandError(exitcode::ioFailure, error.what());
-        }
     }
     // 3. The commit: checkpoint.json names the new pair.
     std::ostringstream manifest;
@@ -323,11 +318,14 @@ ResumePoint readResumePoint(const fs::path& out, const Scene& scene, const Model
 
     // The state: the committed file, of this scene's bodies, at the committed step.
     const std::string stateName = generationFile("checkpoint", point.generation);
-    checkedFile(out, stateName, manifest, "state");
+    const std::string stateBytes = checkedFile(out, stateName, manifest, "state");
     try {
-        point.state = loadState((out / stateName).string());
+        point.state = parseStateFile(std::vector<char>(stateBytes.begin(), stateBytes.end()), (out / stateName).string());
+        checkStateFits(point.state, model);
     } catch (const StateFileError& error) {
         throw CommandError(exitcode::ioFailure, error.what());
+    } catch (const StateError& error) {
+        throw CommandError(exitcode::ioFailure, (out / stateName).string() + ": " + error.what());
     }
     const auto& s = scene.params;
     const int grains = s.grains.explicitGrains.empty() ? s.grains.count : static_cast<int>(s.grains.explicitGrains.size());

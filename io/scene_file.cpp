@@ -3,12 +3,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <numbers>
 #include <sstream>
 
 #include <toml++/toml.h>
+#include <unistd.h>
 
 #include "furrow/contact_law.h"
 #include "toml_guard.h"
@@ -31,6 +34,13 @@ int editDistance(const std::string& a, const std::string& b) {
 }
 
 namespace {
+
+/// A coarse-grained field cell: the 19 running sums of a CoarseGrainer per block of the run (about
+/// 33 blocks, io/field_recorder.h) and the 18 averaged fields (unit: bytes).
+constexpr double kFieldBytesPerCell = 8.0 * (19 * 33 + 18);
+constexpr double kMaxFieldCells = 4e6;
+
+double gibibytes(double bytes) { return std::round(bytes / (1024.0 * 1024 * 1024) * 10) / 10; }
 
 std::string nearest(const std::string& word, const std::vector<std::string>& candidates) {
     std::string best;
@@ -176,6 +186,15 @@ void applyOverride(toml::table& root, const std::string& sourceName, const std::
     };
     if (eq == std::string::npos || trim(item.substr(0, eq)).empty())
         throw SceneFileError(sourceName + ": " + tag + ": expected KEY=VALUE, e.g. --set run.total_time=5");
+    // A control character (a newline above all) would let the value carry TOML of its own
+    // ("1\n[grains]\ncount=5"): refuse it; a tab around the '=' is only spacing.
+    for (char c : item)
+        if ((static_cast<unsigned char>(c) < 0x20 && c != '\t') || c == 0x7f) {
+            char code[8];
+            std::snprintf(code, sizeof code, "0x%02x", static_cast<unsigned char>(c));
+            throw SceneFileError(sourceName + ": --set: the value holds the control character " + std::string(code) +
+                                 (c == '\n' ? " (a newline)" : "") + "; give one KEY=VALUE per --set, on one line");
+        }
     const std::string key = trim(item.substr(0, eq)), value = trim(item.substr(eq + 1));
     if (key.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.") != std::string::npos)
         throw SceneFileError(sourceName + ": " + tag + ": KEY must be a dotted key such as plow.angle");
@@ -249,6 +268,9 @@ Scene parseScene(const std::string& text, const std::string& sourceName, const s
                         const auto* array = n.as_array();
                         if (!array)
                             p.fail(n.source(), k + " must be an array of tables ([[grains.list]]), not " + Parser::typeName(n));
+                        if (array->empty())
+                            p.fail(n.source(), k + " is empty: list at least one grain ([[grains.list]] with x and y), "
+                                               "or remove " + k + " to prepare a bed of grains.count grains");
                         for (size_t i = 0; i < array->size(); ++i) {
                             const auto& entry = *array->get(i);
                             const std::string item = k + "[" + std::to_string(i) + "]";
@@ -460,8 +482,16 @@ Scene parseScene(const std::string& text, const std::string& sourceName, const s
                                              std::to_string(cutoff) + " d) must be below domain.length / 2");
         if (f.frame == CoarseGrainFrame::plow && !s.plow.enabled)
             p.fail(at("frame").source(), "fields.frame = \"plow\" needs a plow; use frame = \"lab\" (or enable the plow)");
-        if (static_cast<double>(fieldGrid(f, 0).nx) * fieldGrid(f, 0).ny > 4e6)
-            p.fail(at("cell_size").source(), "the fields grid has more than 4 million cells; raise fields.cell_size");
+        // Counted in doubles: a tiny cell size overflows an int long before it reaches the limit.
+        const double cells = std::max(1.0, std::round((f.xMax - f.xMin) / f.cellSize)) *
+                             std::max(1.0, std::round((f.yMax - f.yMin) / f.cellSize));
+        if (!(cells <= kMaxFieldCells)) {
+            std::ostringstream message;
+            message << "fields.cell_size = " << f.cellSize << " makes a grid of " << cells << " cells (about "
+                    << gibibytes(cells * kFieldBytesPerCell) << " GiB); at most " << kMaxFieldCells
+                    << " cells: raise fields.cell_size";
+            p.fail(at("cell_size").source(), message.str());
+        }
     }
 
     // Overlapping explicit grains start with a violent force: refuse them here, with their lines.
@@ -495,6 +525,32 @@ Scene loadSceneFile(const std::string& path, const std::vector<std::string>& ove
     return parseScene(text.str(), path, base.empty() ? "." : base.string(), overrides);
 }
 
+double estimatedSceneBytes(const Scene& scene, const Model& model) {
+    const auto& s = scene.params;
+    const double grains = s.grains.explicitGrains.empty() ? s.grains.count : static_cast<double>(s.grains.explicitGrains.size());
+    // Per body: the state's arrays (12 doubles), the derived masses, the neighbour list's rows of about
+    // eight partners (index, pair forces, spring stretch, reverse index: 48 bytes each), the sort's
+    // copies and the recording buffers: about 1 KiB, rounded up.
+    const double perGrain = 1024;
+    // The neighbour grid over the bed as it is dropped (drop packing fraction, so taller than settled).
+    const double cell = 2 * model.maxGrainRadius + s.numerics.skin;
+    const double dropHeight = grains * std::numbers::pi * model.maxGrainRadius * model.maxGrainRadius /
+                              (s.preparation.dropPackingFraction * s.domain.length);
+    const double gridCells = (s.domain.length / cell + 1) * (dropHeight / cell + 2);
+    const double floorGrains = s.domain.floor == FloorKind::frozenGrains ? s.domain.length / (1 - s.grains.polydispersity) : 0;
+    double bytes = (grains + floorGrains) * perGrain + gridCells * 16 + s.domain.length * 64;
+    if (scene.run.fields.enabled) {
+        const auto& f = scene.run.fields;
+        bytes += std::max(1.0, (f.xMax - f.xMin) / f.cellSize) * std::max(1.0, (f.yMax - f.yMin) / f.cellSize) * kFieldBytesPerCell;
+    }
+    return bytes;
+}
+
+double physicalMemoryBytes() {
+    const long pages = ::sysconf(_SC_PHYS_PAGES), size = ::sysconf(_SC_PAGE_SIZE);
+    return pages > 0 && size > 0 ? static_cast<double>(pages) * static_cast<double>(size) : 0.0;
+}
+
 Model checkScene(const Scene& scene, bool allowUnstable) {
     Model model;
     try {
@@ -514,6 +570,39 @@ Model checkScene(const Scene& scene, bool allowUnstable) {
         if (line < 0) throw SceneFileError(scene.sourceName + ": --set " + field + ": " + message);
         throw SceneFileError(scene.sourceName + (line > 0 ? ":" + std::to_string(line) : "") + ": " + message +
                              (line > 0 ? "" : " (the default value; set it in the scene)"));
+    }
+    auto lineOf = [&](const std::string& key) {
+        const auto it = scene.keyLines.find(key);
+        if (it == scene.keyLines.end()) return scene.sourceName + ": ";
+        if (it->second < 0) return scene.sourceName + ": --set " + key + ": ";
+        return scene.sourceName + ":" + std::to_string(it->second) + ": ";
+    };
+    // The run's length in steps: a step counter and a time that stay exact.
+    for (const auto& [key, time] : {std::pair<std::string, double>{"run.total_time", scene.run.totalTime},
+                                    {"plow.hold_time", scene.run.holdTime.value_or(0.0)}}) {
+        const double steps = time / model.timeStep;
+        if (!(steps <= kMaxRunSteps)) {
+            std::ostringstream out;
+            out << lineOf(key) << key << " = " << time << " is " << steps << " steps of dt = " << model.timeStep
+                << "; a run has at most " << kMaxRunSteps << " steps";
+            throw SceneFileError(out.str());
+        }
+    }
+    // Memory: refuse a scene this machine cannot hold, with the estimate.
+    const double need = estimatedSceneBytes(scene, model), have = physicalMemoryBytes();
+    if (have > 0 && need > have) {
+        std::ostringstream out;
+        const bool listed = !scene.params.grains.explicitGrains.empty();
+        Scene withoutFields = scene;
+        withoutFields.run.fields.enabled = false;
+        const bool fieldsMost = estimatedSceneBytes(withoutFields, model) < 0.5 * need;
+        const std::string key = fieldsMost ? "fields.cell_size" : listed ? "grains.list" : "grains.count";
+        out << lineOf(key) << "the scene needs about " << gibibytes(need) << " GiB of memory ("
+            << (listed ? scene.params.grains.explicitGrains.size() : static_cast<size_t>(scene.params.grains.count))
+            << " grains, domain.length = " << scene.params.domain.length << " d"
+            << (scene.run.fields.enabled ? ", the fields grid" : "") << "); this machine has " << gibibytes(have)
+            << " GiB: fewer grains, a shorter domain or a coarser fields grid";
+        throw SceneFileError(out.str());
     }
     if (!allowUnstable && model.timeStep >= model.stableTimeStep) {
         std::ostringstream out;
@@ -623,7 +712,12 @@ toml::table sceneTable(const Scene& scene) {
 std::string sceneToToml(const Scene& scene) {
     std::ostringstream out;
     out << "# furrow scene, every parameter written out (units: d, m̄, sqrt(d/g); see MODEL.md)\n";
-    out << toml::toml_formatter{sceneTable(scene)} << "\n";
+    // Strings as basic strings with escapes only: a multi-line string drops a leading newline and a
+    // literal one cannot hold three single quotes or control characters: neither would read back exactly.
+    constexpr auto flags = toml::toml_formatter::default_flags & ~(toml::format_flags::allow_literal_strings |
+                                                                   toml::format_flags::allow_multi_line_strings |
+                                                                   toml::format_flags::allow_real_tabs_in_strings);
+    out << toml::toml_formatter{sceneTable(scene), flags} << "\n";
     return out.str();
 }
 

@@ -11,7 +11,7 @@ shift || true
 names=("$@")
 [ ${#names[@]} -gt 0 ] || names=(scene state)
 cmake --preset fuzz >/dev/null
-cmake --build build-fuzz -j2
+cmake --build build-fuzz -j2 --target "${names[@]/#/fuzz_}"
 for name in "${names[@]}"; do
   mkdir -p "build-fuzz/corpus/$name" build-fuzz/artifacts
   options=(-max_total_time="$seconds" -timeout=20 -rss_limit_mb=2048 -print_final_stats=1

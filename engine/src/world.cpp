@@ -46,7 +46,10 @@ void validateScene(const SceneParams& s) {
     require(g.polydispersity >= 0 && g.polydispersity < 1, "grains.polydispersity", g.polydispersity,
             "must be in [0, 1): diameters are uniform in [d(1-p), d(1+p)] (the paper uses 0.2)");
     if (g.explicitGrains.empty())
-        require(g.count > 0, "grains.count", g.count, "must be at least 1 (or list grains explicitly)");
+        require(g.count > 0 && g.count <= kMaxStateBodies / 2, "grains.count", g.count,
+                "must be in [1, " + std::to_string(kMaxStateBodies / 2) + "] (or list grains explicitly)");
+    require(g.explicitGrains.size() <= static_cast<size_t>(kMaxStateBodies / 2), "grains.list",
+            static_cast<double>(g.explicitGrains.size()), "lists more grains than the " + std::to_string(kMaxStateBodies / 2) + " a scene may have");
     for (size_t i = 0; i < g.explicitGrains.size(); ++i) {
         const auto& e = g.explicitGrains[i];
         const std::string field = "grains.list[" + std::to_string(i) + "]";
@@ -57,7 +60,8 @@ void validateScene(const SceneParams& s) {
     }
 
     const auto& d = s.domain;
-    require(std::isfinite(d.length) && d.length > 0, "domain.length", d.length, "must be a positive length in d");
+    require(std::isfinite(d.length) && d.length > 0 && d.length <= kMaxStateCoordinate, "domain.length", d.length,
+            "must be a positive length of at most " + formatValue(kMaxStateCoordinate) + " d");
     require(std::isfinite(d.gravity) && d.gravity >= 0, "domain.gravity", d.gravity, "must be >= 0 (1 in these units)");
 
     const auto& n = s.numerics;
@@ -160,6 +164,39 @@ Model makeModel(const SceneParams& scene) {
         }
     }
     return model;
+}
+
+void checkStateFits(const State& s, const Model& model) {
+    checkStateArrays(s);
+    const SceneParams& scene = model.scene;
+    auto fail = [](const std::string& message) { throw StateError(message); };
+    const double length = scene.domain.length;
+    const double slack = scene.numerics.skin + 1e-9;
+    for (int b = 0; b < s.bodyCount(); ++b)
+        if (s.x[b] < -slack || s.x[b] > length + slack)
+            fail("x[" + std::to_string(b) + "] = " + formatValue(s.x[b]) + " is outside the domain [0, " + formatValue(length) +
+                 ") d of the scene");
+    // Grain radii within the scene's range (1e-9 relative slack for the bits of a saved radius).
+    const double low = model.minGrainRadius * (1 - 1e-9), high = model.maxGrainRadius * (1 + 1e-9);
+    for (int i = 0; i < s.grainCount; ++i)
+        if (s.radius[i] < low || s.radius[i] > high)
+            fail("radius[" + std::to_string(i) + "] = " + formatValue(s.radius[i]) + " is outside the scene's grain radii [" +
+                 formatValue(model.minGrainRadius) + ", " + formatValue(model.maxGrainRadius) + "] d");
+    const double floorHigh = std::max(model.maxGrainRadius, 0.5 * (1 + scene.grains.polydispersity)) * (1 + 1e-9);
+    for (int b = s.grainCount; b < s.firstPlowDisk(); ++b)
+        if (s.radius[b] > floorHigh)
+            fail("floor grain radius[" + std::to_string(b) + "] = " + formatValue(s.radius[b]) + " is larger than the scene's grains");
+    if (s.plowDiskCount > 0) {
+        if (!scene.plow.enabled) fail("the state has a plow of " + std::to_string(s.plowDiskCount) + " disks, the scene has no plow");
+        for (int k = 0; k < s.plowDiskCount; ++k) {
+            const double arc = s.plowDiskArc[k];
+            if (arc < -1e-9 || arc > scene.plow.bladeLength * (1 + 1e-9) + 1e-9)
+                fail("plow_disk_arc[" + std::to_string(k) + "] = " + formatValue(arc) + " is not on the blade [0, " +
+                     formatValue(scene.plow.bladeLength) + "] d");
+            if (s.radius[s.firstPlowDisk() + k] > model.maxGrainRadius * (1 + 1e-9))
+                fail("plow disk radius[" + std::to_string(s.firstPlowDisk() + k) + "] is larger than the scene's grains");
+        }
+    }
 }
 
 World::Impl::Impl(const SceneParams& scene) : model(makeModel(scene)), pool(scene.numerics.threads) {
@@ -268,9 +305,17 @@ State World::captureState() const {
 
 void World::restoreState(const State& state) {
     auto& impl = *impl_;
+    checkStateFits(state, impl.model);  // before anything changes: a refused state leaves the world as it was
     impl.state = state;
     impl.pendingHistory = state.contactHistory;
     impl.state.contactHistory.clear();
+    // The wall's spring stretches exist only with the spring model on a flat wall (a bed prepared with
+    // another tangential model has none; they start from zero).
+    const auto& material = impl.model.scene.material;
+    if (material.tangentialModel == TangentialModel::spring && impl.model.scene.domain.floor == FloorKind::flatWall)
+        impl.state.wallSpringStretch.resize(static_cast<size_t>(impl.state.grainCount), 0.0);
+    else
+        impl.state.wallSpringStretch.clear();
     impl.deriveGrainConstants();
     impl.chunkSums.assign(impl.chunkCount(), ChunkSums{});
     impl.list.valid = false;
