@@ -18,6 +18,7 @@
 #include <sys/wait.h>
 
 #include "bed_file.h"
+#include "run_folder.h"
 #include "process_support.h"
 #include "state_file_support.h"
 #include <unistd.h>
@@ -109,7 +110,26 @@ TEST(Cli, StateFilesWithAValidChecksumButBadContentAreRefused) {
     writeText(dir / "s.toml", tinyScene(1.0, tinyBed()));
     const auto crashed = furrow("run '" + (dir / "s.toml").string() + "' -o '" + (dir / "run").string() + "' -q --crash-at-step 2500", dir);
     ASSERT_EQ(crashed.code, 99) << crashed.err;
-    const furrow::State checkpoint = furrow::loadState((dir / "run" / "checkpoint.state").string());
+    // The committed checkpoint file (checkpoint.json names its generation; io/run_folder.h).
+    const std::string manifest = readText(dir / "run" / "checkpoint.json");
+    std::smatch generation;
+    ASSERT_TRUE(std::regex_search(manifest, generation, std::regex("\"generation\": ([0-9]+)")));
+    char stateName[64];
+    std::snprintf(stateName, sizeof stateName, "checkpoint_%06d.state", std::stoi(generation[1]));
+    const fs::path checkpointPath = dir / "run" / stateName;
+    const furrow::State checkpoint = furrow::loadState(checkpointPath.string());
+    // A spoiled checkpoint committed with its own size and hash (as a furrow with a bug would write it),
+    // so that the resume gets past checkpoint.json to the state's content checks.
+    auto commit = [&](const std::vector<char>& bytes) {
+        furrow::testing::writeStateBytes(checkpointPath.string(), bytes);
+        const std::string text(bytes.begin(), bytes.end());
+        std::string updated = std::regex_replace(manifest, std::regex("\"state_bytes\": [0-9]+"),
+                                                 "\"state_bytes\": " + std::to_string(bytes.size()));
+        char hash[24];
+        std::snprintf(hash, sizeof hash, "%016llx", static_cast<unsigned long long>(furrow::fnv1a(text)));
+        updated = std::regex_replace(updated, std::regex("\"state_hash\": \"[0-9a-f]+\""), std::string("\"state_hash\": \"") + hash + "\"");
+        writeText(dir / "run" / "checkpoint.json", updated);
+    };
     ASSERT_GT(checkpoint.plowDiskCount, 0);
     int index = 0;
     for (const auto& defect : furrow::testing::stateDefects()) {
@@ -128,11 +148,11 @@ TEST(Cli, StateFilesWithAValidChecksumButBadContentAreRefused) {
             EXPECT_NE(run.err.find(defect.named), std::string::npos) << tag << ": " << run.err;
             EXPECT_NE(run.err.find(badBed.filename().string()), std::string::npos) << tag << ": " << run.err;
 
-            furrow::testing::writeStateBytes((dir / "run" / "checkpoint.state").string(), bytesOf(checkpoint));
+            commit(bytesOf(checkpoint));
             const auto resumed = furrow("run --resume '" + (dir / "run").string() + "' -q", dir);
             EXPECT_EQ(resumed.code, 3) << tag << ": " << resumed.err;
             EXPECT_NE(resumed.err.find(defect.named), std::string::npos) << tag << ": " << resumed.err;
-            EXPECT_NE(resumed.err.find("checkpoint.state"), std::string::npos) << tag << ": " << resumed.err;
+            EXPECT_NE(resumed.err.find(stateName), std::string::npos) << tag << ": " << resumed.err;
             ++index;
         }
     }
