@@ -164,8 +164,9 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
         if (!files) return;
         char name[64];
         std::snprintf(name, sizeof name, "particles_%010lld.vtp", static_cast<long long>(world.state().step));
-        writeFileAtomic((out / "snapshots" / name).string(),
-                        vtpText(world.state(), scene.params.domain.length, scene.params.domain.floor == FloorKind::flatWall));
+        std::vector<std::int32_t> counts;
+        world.contactCounts(counts);  // the contacts of the last step (the same list the forces used)
+        writeFileAtomic((out / "snapshots" / name).string(), vtpText(world.state(), scene.params.domain.length, counts));
     };
 
     if (files && options.resume) checkpoints.emplace(out, hash, generation, digest);
@@ -223,16 +224,13 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
                 if (next - now > 1) world.step(next - now - 1);
                 world.setContactRecording(true);
                 world.step(1);
-                if (recorder->wanted(state, run, scene.params.plow.enabled)) recorder->sample(world);
+                if (recorder->wanted(world, run, scene.params.plow.enabled)) recorder->sample(world);
                 world.setContactRecording(false);
             } else {
                 world.step(next - now);
             }
             const std::int64_t step = state.step;
-            if (step % run.sampleInterval == 0 || step == endStep) {
-                series.add(world.observables());
-                if (options.hooks.onSample) options.hooks.onSample(world);
-            }
+            if (step % run.sampleInterval == 0 || step == endStep) series.add(world.observables());
             if (tableInterval && step % tableInterval == 0) {
                 const auto& o = world.observables();
                 std::printf("%8.2f %8.2f %8.2f %8.2f %9.2f %9.2f %9.2f %7.2f\n", o.time, o.plowTipY, o.liftForce, o.dragForce,
@@ -275,12 +273,12 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
             // The final state is always snapshotted, whether or not its step is a multiple of the interval.
             if (run.snapshotInterval > 0 && state.step % run.snapshotInterval != 0) snapshot();
             checkpoint();
-            const std::string fields = recorder              ? finishFields(*recorder, scene, series, out)
-                                       : options.hooks.onFinish ? options.hooks.onFinish(out.string())
-                                                                : std::string();
+            const std::string fields = recorder ? finishFields(*recorder, scene, series, out) : std::string();
             const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wallStart).count();
-            writeFileAtomic((out / "summary.json").string(),
-                            summarize(scene, model, series, out, result.stateHash, state.step, wall, fields));
+            const Summary summary = summarize(scene, model, series, out, result.stateHash, state.step, wall, fields);
+            writeFileAtomic((out / "summary.json").string(), summary.json);
+            std::fputs(summary.table.c_str(), stdout);
+            std::fflush(stdout);
         } catch (const std::runtime_error& error) {
             if (dynamic_cast<const CommandError*>(&error)) throw;
             throw CommandError(exitcode::ioFailure, error.what());

@@ -23,9 +23,14 @@ target_include_directories(furrow_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine/src
 include(GoogleTest)
 gtest_discover_tests(furrow_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${FURROW_TEST_ENVIRONMENT}")
 
+# The analysis library on its own (no engine, no files): analytic cases, seconds.
+add_executable(furrow_analysis_library_tests test_analysis_library.cpp)
+target_link_libraries(furrow_analysis_library_tests PRIVATE furrow_analysis furrow_warnings GTest::gtest_main)
+gtest_discover_tests(furrow_analysis_library_tests DISCOVERY_TIMEOUT 60)
+
 # Scene files, outputs and the furrow command line (io/, app/); the CLI tests run the built binary.
 if(TARGET furrow)
-  add_executable(furrow_io_tests test_scene_file.cpp test_cli.cpp test_toml_guard.cpp test_run_folder.cpp)
+  add_executable(furrow_io_tests test_scene_file.cpp test_cli.cpp test_steady_window.cpp test_toml_guard.cpp test_run_folder.cpp)
   target_link_libraries(furrow_io_tests PRIVATE furrow_io furrow_warnings GTest::gtest_main)
   target_compile_definitions(furrow_io_tests PRIVATE FURROW_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              FURROW_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/io_tests_tmp" FURROW_BINARY="$<TARGET_FILE:furrow>")
@@ -60,7 +65,20 @@ if(TARGET furrow_gui AND TARGET furrow)
   # RUN_SERIAL: concurrent `xvfb-run -a` calls can pick the same display number and fail.
   gtest_discover_tests(furrow_gui_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE
                        ENVIRONMENT "${FURROW_TEST_ENVIRONMENT}")
+  # The app's widgets in a bare ImGui context (no window): typed values, drags.
+  add_executable(furrow_widget_tests test_widgets.cpp)
+  target_link_libraries(furrow_widget_tests PRIVATE furrow_gui furrow_warnings GTest::gtest_main PkgConfig::FURROW_IMGUI)
+  target_include_directories(furrow_widget_tests PRIVATE ${PROJECT_SOURCE_DIR}/app/gui)
+  gtest_discover_tests(furrow_widget_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${FURROW_TEST_ENVIRONMENT}")
   add_executable(furrow_analysis_tests test_analysis.cpp)
   target_link_libraries(furrow_analysis_tests PRIVATE furrow_gui furrow_warnings GTest::gtest_main)
   gtest_discover_tests(furrow_analysis_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${FURROW_TEST_ENVIRONMENT}")
 endif()
+
+# The build: furrow configures without Google Benchmark (a message, not an error) and as another
+# project's subproject (benchmarks off). Configure only; a few seconds each.
+foreach(mode no_benchmark subproject)
+  add_test(NAME CMake.Configure_${mode}
+           COMMAND ${CMAKE_COMMAND} -DMODE=${mode} -DSOURCE=${PROJECT_SOURCE_DIR} -DBINARY=${CMAKE_CURRENT_BINARY_DIR}/cmake_${mode}
+                   "-DGENERATOR=${CMAKE_GENERATOR}" -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/configure_test.cmake)
+endforeach()

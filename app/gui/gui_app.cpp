@@ -27,11 +27,13 @@
 #include "analysis.h"
 #include "bed.h"
 #include "build_info.h"
+#include "command.h"  // timeLeftText
 #include "furrow/analysis/spectrum.h"
 #include "plot.h"
 #include "recording.h"
 #include "renderer.h"
 #include "sim_worker.h"
+#include "widgets.h"
 
 namespace furrow::gui {
 namespace {
@@ -77,6 +79,7 @@ struct UiState {
     double recordRate = 10;          ///< frames per unit of simulated time
     int movieRate = 30;              ///< movie frames per second
     std::string notice;
+    bool showHelp = false;           ///< the help overlay (F1 or ?)
     int plotTab = 0;
     std::vector<FillRect> plotBackgrounds;  ///< this frame's plot frames, cleared with GL before ImGui draws
     std::string sceneSource;  ///< the scene shown (a path, or "default.toml (built in)")
@@ -179,12 +182,13 @@ void recordPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& frame
 
 void plowPanel(UiState& ui, app::SimWorker& worker) {
     bool changed = false;
-    changed |= sliderDouble("speed v", ui.plow.speed, 0.0, 10.0, "%.2f sqrt(gd)");
-    changed |= sliderDouble("angle alpha", ui.plow.angleOfAttack, 10.0, 170.0, "%.1f deg");
-    changed |= sliderDouble("tip depth", ui.plow.tipDepth, -2.0, 8.0, "%.2f d");
-    changed |= sliderDouble("lowering speed", ui.plow.loweringSpeed, 0.05, 2.0, "%.2f sqrt(gd)");
+    // Drags apply live; typed values on Enter (committedSlider), so "30" typed over 45 never sends 3.
+    changed |= committedSlider("speed v", ui.plow.speed, 0.0, 10.0, "%.2f sqrt(gd)");
+    changed |= committedSlider("angle alpha", ui.plow.angleOfAttack, 10.0, 170.0, "%.1f deg");
+    changed |= committedSlider("tip depth", ui.plow.tipDepth, -2.0, 8.0, "%.2f d");
+    changed |= committedSlider("lowering speed", ui.plow.loweringSpeed, 0.05, 2.0, "%.2f sqrt(gd)");
     if (changed) worker.send(app::command::SetPlow{ui.plow});
-    ImGui::TextDisabled("applied at the next step; the blade turns at 20 deg per unit time");
+    ImGui::TextDisabled("applied at the next step (typed values on Enter); the blade turns at 20 deg per unit time");
 }
 
 void materialPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& frame) {
@@ -215,7 +219,7 @@ void materialPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& fra
 
 void numericsPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& frame) {
     const auto& st = frame.status;
-    if (sliderDouble("dt / tau", ui.dtOverTau, 0.001, 0.2, "%.4f", true))
+    if (committedSlider("dt / tau", ui.dtOverTau, 0.001, 0.2, "%.4f", true))
         worker.send(app::command::SetTimeStepOverTau{ui.dtOverTau});
     if (st.tau > 0) {
         const double limit = st.stableTimeStep / st.tau;
@@ -227,7 +231,7 @@ void numericsPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& fra
         worker.send(app::command::SetThreads{ui.threads});
     if (ui.shareCores && ui.threads > 1)
         ImGui::TextDisabled("software GL: 1 thread while the window draws");
-    if (sliderDouble("speed limit", ui.speedLimit, 0.0, 5.0, ui.speedLimit > 0 ? "%.2f t/s" : "as fast as possible"))
+    if (committedSlider("speed limit", ui.speedLimit, 0.0, 5.0, ui.speedLimit > 0 ? "%.2f t/s" : "as fast as possible"))
         worker.send(app::command::SetSpeedLimit{ui.speedLimit});
     const bool paused = st.phase == app::SimPhase::paused;
     if (ImGui::Button(paused ? "Run" : "Pause")) worker.send(app::command::SetPaused{!paused});
@@ -244,9 +248,13 @@ void viewPanel(UiState& ui, const app::SimFrame& frame) {
     int coloring = static_cast<int>(v.request.coloring);
     ImGui::Combo("colour by", &coloring, "sand\0speed (lab)\0speed (plow frame)\0spin\0contact force\0contacts\0size\0");
     v.request.coloring = static_cast<render::GrainColoring>(coloring);
-    int field = static_cast<int>(v.request.field);
-    ImGui::Combo("heatmap", &field, "none\0packing fraction\0shear rate\0pressure\0dissipation\0");
-    v.request.field = static_cast<render::FieldKind>(field);
+    // The heatmaps of the field table, by their captions.
+    if (ImGui::BeginCombo("heatmap", v.request.field ? v.request.field->label : "none")) {
+        if (ImGui::Selectable("none", v.request.field == nullptr)) v.request.field = nullptr;
+        for (const FieldInfo& f : fieldTable())
+            if (f.heatmap() && ImGui::Selectable(f.label, v.request.field == &f)) v.request.field = &f;
+        ImGui::EndCombo();
+    }
     ImGui::Checkbox("streamlines", &v.request.streamlines);
     if (ImGui::Checkbox("follow plow", &v.follow) && !v.follow) {
         v.fixedX = frame.snapshot.camera.centerX + v.panX;
@@ -362,7 +370,12 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
     plot("##time", ImVec2(half, size.y), timeOptions, vsTime);
     ImGui::SameLine();
     ImGui::BeginGroup();
-    const auto steady = steadyMask(h.atDepth);
+    // One steady analysis per frame, by the library summary.json uses: the window per setting, block errors.
+    const double g = frame.status.scene.domain.gravity;
+    const HistoryAnalysis analysis = analyzeHistory({h.time, h.lift, h.drag, h.plowedMass, h.atDepth, h.setting, h.settingAngle,
+                                                     h.settingLapTime},
+                                                    g);
+    const auto& steady = analysis.steady;
     const char* tabs[] = {"vs plowed mass", "mu_eff", "spectrum"};
     for (int t = 0; t < 3; ++t) {
         if (t) ImGui::SameLine();
@@ -370,51 +383,95 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
     }
     const ImVec2 plotSize(half, size.y - ImGui::GetFrameHeightWithSpacing());
     if (ui.plotTab == 0) {
-        // The paper's Fig. 4 from the settings visited: one steady point (time average) per setting, the
-        // fitted lines through them, and the current setting's steady samples behind them.
-        const auto points = steadyPoints(h.setting, h.atDepth, h.plowedMass, h.lift, h.drag);
-        std::vector<double> mass, lift, drag, nowMass, nowLift, nowDrag;
-        for (const auto& p : points) mass.push_back(p.mass), lift.push_back(p.lift), drag.push_back(p.drag);
+        // The paper's Figs. 6 and 7 from the settings visited: one steady point (block average over the
+        // setting's steady window, with its block error) per setting, a line per angle of attack, and the
+        // current setting's samples behind them (steady ones brighter).
+        const auto& points = analysis.points;
+        const auto groups = groupByAngle(points);
         const std::int32_t current = h.setting.empty() ? -1 : h.setting.back();
-        for (std::size_t i = 0; i < h.size(); ++i)
-            if (h.setting[i] == current && h.atDepth[i] && h.plowedMass[i] > 0)
-                nowMass.push_back(h.plowedMass[i]), nowLift.push_back(h.lift[i]), nowDrag.push_back(h.drag[i]);
-        constexpr ImU32 kLiftFaint = IM_COL32(90, 170, 255, 120), kDragFaint = IM_COL32(255, 150, 60, 120);
-        PlotSeries series[] = {{"lift, this setting", nowMass.data(), nowLift.data(), nowMass.size(), kLiftFaint, Style::points, 1.0f},
-                               {"drag, this setting", nowMass.data(), nowDrag.data(), nowMass.size(), kDragFaint, Style::points, 1.0f},
-                               {"lift, steady per setting", mass.data(), lift.data(), mass.size(), kLiftColor, Style::points, 4.0f},
-                               {"drag, steady per setting", mass.data(), drag.data(), mass.size(), kDragColor, Style::points, 4.0f}};
+        std::vector<double> nowMass, nowLift, nowDrag, steadyMass, steadyLift, steadyDrag;
+        for (std::size_t i = 0; i < h.size(); ++i) {
+            if (h.setting[i] != current || !h.atDepth[i] || !(h.plowedMass[i] > 0)) continue;
+            auto& m = steady[i] ? steadyMass : nowMass;
+            auto& l = steady[i] ? steadyLift : nowLift;
+            auto& d = steady[i] ? steadyDrag : nowDrag;
+            m.push_back(h.plowedMass[i]), l.push_back(h.lift[i]), d.push_back(h.drag[i]);
+        }
+        // Samples outside the steady window faint, inside it in the full colour (the points bigger).
+        constexpr ImU32 kLiftFaint = IM_COL32(90, 170, 255, 90), kDragFaint = IM_COL32(255, 150, 60, 90);
+        constexpr ImU32 kLiftSteady = kLiftColor, kDragSteady = kDragColor;
+        // Per group: the points' means and errors (kept alive for the plot call).
+        struct GroupData {
+            std::vector<double> mass, massError, lift, liftError, drag, dragError;
+        };
+        std::vector<GroupData> data(groups.size());
+        std::vector<PlotSeries> series = {
+            {"lift, this setting (not steady)", nowMass.data(), nowLift.data(), nowMass.size(), kLiftFaint, Style::points, 1.0f},
+            {"drag, this setting (not steady)", nowMass.data(), nowDrag.data(), nowMass.size(), kDragFaint, Style::points, 1.0f},
+            {"lift, steady samples", steadyMass.data(), steadyLift.data(), steadyMass.size(), kLiftSteady, Style::points, 1.0f},
+            {"drag, steady samples", steadyMass.data(), steadyDrag.data(), steadyMass.size(), kDragSteady, Style::points, 1.0f}};
         std::vector<PlotLine> lines;
         char label[96];
-        const auto fl = fitLine(mass, lift, {}, false, 2), fd = fitLine(mass, drag, {}, false, 2);
-        if (fl.valid) {
-            std::snprintf(label, sizeof label, "F_L = %.3f M %+.1f", fl.slope, fl.intercept);
-            lines.push_back({label, fl.slope, fl.intercept, fl.xLow, fl.xHigh, IM_COL32(160, 210, 255, 255)});
+        for (std::size_t k = 0; k < groups.size(); ++k) {
+            const auto& group = groups[k];
+            auto& d = data[k];
+            for (std::size_t i : group.points) {
+                const auto& p = points[i];
+                d.mass.push_back(p.mass.mean), d.massError.push_back(p.mass.error);
+                d.lift.push_back(p.lift.mean), d.liftError.push_back(p.lift.error);
+                d.drag.push_back(p.drag.mean), d.dragError.push_back(p.drag.error);
+            }
+            // Groups differ in marker size; the angle is in the legend.
+            const float pointSize = 3.0f + static_cast<float>(k % 3);
+            std::snprintf(label, sizeof label, "lift, alpha %.0f", group.angle);
+            PlotSeries lift{label, d.mass.data(), d.lift.data(), d.mass.size(), kLiftColor, Style::points, pointSize};
+            lift.xError = d.massError.data(), lift.yError = d.liftError.data();
+            std::snprintf(label, sizeof label, "drag, alpha %.0f", group.angle);
+            PlotSeries drag{label, d.mass.data(), d.drag.data(), d.mass.size(), kDragColor, Style::points, pointSize};
+            drag.xError = d.massError.data(), drag.yError = d.dragError.data();
+            series.push_back(lift), series.push_back(drag);
+            if (group.lift.valid) {
+                std::snprintf(label, sizeof label, "alpha %.0f: F_L = %.3f M %+.1f", group.angle, group.lift.slope, group.lift.intercept);
+                lines.push_back({label, group.lift.slope, group.lift.intercept, group.lift.xLow, group.lift.xHigh,
+                                 IM_COL32(160, 210, 255, 255)});
+            }
+            if (group.drag.valid) {
+                std::snprintf(label, sizeof label, "alpha %.0f: F_D = %.3f M %+.1f", group.angle, group.drag.slope, group.drag.intercept);
+                lines.push_back({label, group.drag.slope, group.drag.intercept, group.drag.xLow, group.drag.xHigh,
+                                 IM_COL32(255, 200, 140, 255)});
+            }
         }
-        if (fd.valid) {
-            std::snprintf(label, sizeof label, "F_D = %.3f M %+.1f", fd.slope, fd.intercept);
-            lines.push_back({label, fd.slope, fd.intercept, fd.xLow, fd.xHigh, IM_COL32(255, 200, 140, 255)});
-        }
-        char title[96];
-        std::snprintf(title, sizeof title, "Fig. 4: F vs M, %zu steady setting%s%s", points.size(), points.size() == 1 ? "" : "s",
-                      points.size() < 2 ? " (vary depth, angle)" : "");
+        std::size_t fitted = 0;
+        for (const auto& group : groups) fitted += group.points.size() >= 2 ? 1 : 0;
+        char title[128];
+        std::snprintf(title, sizeof title, "Figs. 6-7: F vs M, %zu steady setting%s%s", points.size(), points.size() == 1 ? "" : "s",
+                      fitted == 0 ? " (a line needs 2 at one angle: vary depth or speed)" : "");
         PlotOptions options{title, "plowed mass M [m] (area method)", "F [m g]"};
         options.backgrounds = &ui.plotBackgrounds;
         plot("##mass", plotSize, options, series, lines);
     } else if (ui.plotTab == 1) {
-        const double g = frame.status.scene.domain.gravity;
+        // Two named estimators: the slope through the origin over the steady samples (the line), and the
+        // ratio of means with its block error per steady setting (summary.json's number).
         std::vector<double> load, drag;
         for (std::size_t i = 0; i < h.size(); ++i)
             if (steady[i] && h.plowedMass[i] > 0) load.push_back(h.lift[i] + h.plowedMass[i] * g), drag.push_back(h.drag[i]);
         PlotSeries series[] = {{"steady samples", load.data(), drag.data(), load.size(), kDragColor, Style::points, 1.5f}};
         std::vector<PlotLine> lines;
-        const auto fit = fitLine(load, drag, {}, true);
+        const auto fit = frictionThroughOrigin(load, drag);
         if (fit.valid) {
-            char label[64];
-            std::snprintf(label, sizeof label, "mu_eff = %.3f", fit.slope);
-            lines.push_back({label, fit.slope, 0, 0, fit.xHigh, kFitColor});
+            char label[96];
+            std::snprintf(label, sizeof label, "through the origin: mu_eff = %.3f +- %.3f", fit.value, fit.error);
+            double high = 0;
+            for (double v : load) high = std::max(high, v);
+            lines.push_back({label, fit.value, 0, 0, high, kFitColor});
         }
-        PlotOptions options{"Drag vs lift + M g", "F_L + M g [m g]", "F_D [m g]"};
+        char title[128] = "Drag vs lift + M g";
+        if (!analysis.points.empty()) {
+            const auto& last = analysis.points.back().friction;
+            std::snprintf(title, sizeof title, "Drag vs lift + M g; ratio of means %.3f +- %.3f (last steady setting)", last.value,
+                          last.error);
+        }
+        PlotOptions options{title, "F_L + M g [m g]", "F_D [m g]"};
         options.backgrounds = &ui.plotBackgrounds;
         options.includeZeroY = true;
         plot("##mu", plotSize, options, series, lines);
@@ -430,21 +487,58 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
     ImGui::EndGroup();
 }
 
+/// " (about 12 s left)" for a preparation, "" until an estimate exists.
+std::string timeLeft(const app::SimStatus& st) { return timeLeftText(st.preparationSecondsLeft); }
+
 void statusBar(const app::SimFrame& frame, double uiFramesPerSecond) {
     const auto& st = frame.status;
+    if (st.phase == app::SimPhase::preparing) {  // the readouts of a run mean nothing yet
+        ImGui::Text("preparing the bed | %.0f %%%s | %.0f frames/s", 100 * st.progress, timeLeft(st).c_str(), uiFramesPerSecond);
+        ImGui::SameLine();
+        ImGui::ProgressBar(static_cast<float>(st.progress), ImVec2(200, 0));
+        return;
+    }
     const auto& o = frame.observables;
     const double relative = st.energyScale > 0 ? o.energyResidual / st.energyScale : 0.0;
     ImGui::Text("%s | %.0f frames/s | %.0f steps/s | %.2e particle-steps/s | t = %.2f | dt/tau = %.4f | energy residual %.2e (%.1e of W_i) | %d grains",
                 phaseName(st.phase), uiFramesPerSecond, st.stepsPerSecond, st.particleStepsPerSecond, frame.snapshot.time,
                 st.tau > 0 ? st.timeStep / st.tau : 0.0, o.energyResidual, relative, st.grainCount);
-    if (st.phase == app::SimPhase::preparing) {
-        ImGui::SameLine();
-        ImGui::ProgressBar(static_cast<float>(st.progress), ImVec2(200, 0));
+}
+
+/// The keys and mouse actions, as MuJoCo's simulate and Box2D's samples list theirs.
+constexpr const char* kHelpRows[][2] = {
+    {"Space", "run / pause"},
+    {"S", "one step (held: repeats)"},
+    {"R", "reset to the prepared bed; during a preparation: cancel it"},
+    {"F", "back to the plow (follow it, zoom 1)"},
+    {"F1 or ?", "this help"},
+    {"drag on the scene", "pan"},
+    {"wheel on the scene", "zoom"},
+    {"drag a slider", "change it live"},
+    {"Ctrl+click / double-click a slider", "type a value; it applies on Enter or when you click elsewhere"},
+    {"Esc (typing)", "leave the field without applying"},
+};
+
+/// The help overlay: a window centred on the display, closed with its button, F1 or ?.
+void helpOverlay(UiState& ui) {
+    if (!ui.showHelp) return;
+    const ImVec2 display = ImGui::GetIO().DisplaySize;
+    ImGui::SetNextWindowPos(ImVec2(display.x / 2, display.y / 2), ImGuiCond_Always, ImVec2(0.5f, 0.5f));
+    ImGui::SetNextWindowBgAlpha(0.95f);
+    ImGui::Begin("Help: keys and mouse", &ui.showHelp, ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoCollapse |
+                                                             ImGuiWindowFlags_NoSavedSettings);
+    if (ImGui::BeginTable("keys", 2, ImGuiTableFlags_RowBg | ImGuiTableFlags_BordersInnerV)) {
+        for (const auto& row : kHelpRows) {
+            ImGui::TableNextRow();
+            ImGui::TableSetColumnIndex(0);
+            ImGui::TextUnformatted(row[0]);
+            ImGui::TableSetColumnIndex(1);
+            ImGui::TextUnformatted(row[1]);
+        }
+        ImGui::EndTable();
     }
-    if (!st.message.empty()) {
-        ImGui::SameLine();
-        ImGui::TextColored(ImVec4(1, 0.75f, 0.3f, 1), "| %s", st.message.c_str());
-    }
+    ImGui::TextDisabled("keys act when no text field has the keyboard");
+    ImGui::End();
 }
 
 /// Writes the window's back buffer as a PNG (top row first).
@@ -470,9 +564,6 @@ double threadCpuSeconds() {
     return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
-}  // namespace
-
-namespace {
 /// Starts SDL's video; false (and why) without a real display. SDL falls back to its "offscreen" or
 /// "dummy" driver when there is none: those count as no display unless SDL_VIDEODRIVER asks for them.
 bool startVideo(std::string& why) {
@@ -489,6 +580,463 @@ bool startVideo(std::string& why) {
     }
     return true;
 }
+
+/// The window: SDL's video, an SDL window with an OpenGL 3.3 core context, and Dear ImGui with its
+/// SDL2 and OpenGL3 backends. The constructor sets them up in the order of the Dear ImGui examples
+/// (example_sdl_opengl3/main.cpp: SDL, GL attributes, window, context, swap interval, ImGui context,
+/// style, backends); the destructor tears them down in reverse. Knows nothing of furrow.
+class Window {
+public:
+    /// Throws NoDisplayError without a display or an OpenGL 3.3 core context. vsync: wait for the
+    /// display's refresh at each present.
+    Window(const std::string& title, int width, int height, bool vsync) {
+        if (std::string why; !startVideo(why)) throw NoDisplayError(why);
+        SDL_GL_SetAttribute(SDL_GL_CONTEXT_PROFILE_MASK, SDL_GL_CONTEXT_PROFILE_CORE);
+        SDL_GL_SetAttribute(SDL_GL_CONTEXT_MAJOR_VERSION, 3);
+        SDL_GL_SetAttribute(SDL_GL_CONTEXT_MINOR_VERSION, 3);
+        SDL_GL_SetAttribute(SDL_GL_CONTEXT_FLAGS, SDL_GL_CONTEXT_FORWARD_COMPATIBLE_FLAG);
+        SDL_GL_SetAttribute(SDL_GL_DOUBLEBUFFER, 1);
+        SDL_GL_SetAttribute(SDL_GL_DEPTH_SIZE, 0);
+        window_ = SDL_CreateWindow(title.c_str(), SDL_WINDOWPOS_CENTERED, SDL_WINDOWPOS_CENTERED, width, height,
+                                   SDL_WINDOW_OPENGL | SDL_WINDOW_RESIZABLE | SDL_WINDOW_ALLOW_HIGHDPI);
+        if (!window_) fail("no window: ");
+        context_ = SDL_GL_CreateContext(window_);
+        if (!context_) fail("no OpenGL 3.3 core context: ");
+        SDL_GL_MakeCurrent(window_, context_);
+        SDL_GL_SetSwapInterval(vsync ? 1 : 0);
+
+        IMGUI_CHECKVERSION();
+        ImGui::CreateContext();
+        ImGui::GetIO().IniFilename = nullptr;
+        ImGui::StyleColorsDark();
+        ImGui_ImplSDL2_InitForOpenGL(window_, context_);
+        ImGui_ImplOpenGL3_Init("#version 330 core");
+        imgui_ = true;
+    }
+    ~Window() { release(); }
+    Window(const Window&) = delete;
+    Window& operator=(const Window&) = delete;
+
+    /// Hands the pending events to ImGui; false once the window was asked to close.
+    bool pollEvents() {
+        bool open = true;
+        SDL_Event event;
+        while (SDL_PollEvent(&event)) {
+            ImGui_ImplSDL2_ProcessEvent(&event);
+            if (event.type == SDL_QUIT) open = false;
+            if (event.type == SDL_WINDOWEVENT && event.window.event == SDL_WINDOWEVENT_CLOSE &&
+                event.window.windowID == SDL_GetWindowID(window_))
+                open = false;
+        }
+        return open;
+    }
+    /// Starts an ImGui frame (backends first, as the examples do).
+    void newFrame() {
+        ImGui_ImplOpenGL3_NewFrame();
+        ImGui_ImplSDL2_NewFrame();
+        ImGui::NewFrame();
+    }
+    /// The framebuffer's size (pixels; larger than the window's on a high-DPI display).
+    void drawableSize(int& width, int& height) const { SDL_GL_GetDrawableSize(window_, &width, &height); }
+    /// Draws ImGui's draw data (after ImGui::Render) over what GL drew before.
+    void drawImGui() { ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData()); }
+    /// Shows the back buffer.
+    void present() { SDL_GL_SwapWindow(window_); }
+
+private:
+    [[noreturn]] void fail(const char* what) {
+        const std::string why = what + std::string(SDL_GetError());
+        release();
+        throw NoDisplayError(why);
+    }
+    void release() {
+        if (imgui_) {
+            ImGui_ImplOpenGL3_Shutdown();
+            ImGui_ImplSDL2_Shutdown();
+            ImGui::DestroyContext();
+            imgui_ = false;
+        }
+        if (context_) SDL_GL_DeleteContext(context_), context_ = nullptr;
+        if (window_) SDL_DestroyWindow(window_), window_ = nullptr;
+        SDL_Quit();
+    }
+
+    SDL_Window* window_ = nullptr;
+    SDL_GLContext context_ = nullptr;
+    bool imgui_ = false;
+};
+
+/// Where the scene goes in this frame: the picture (none before the first frame) and its rectangle.
+struct SceneDraw {
+    std::optional<render::RenderSnapshot> snapshot;
+    ImVec2 origin;             ///< top-left corner (ImGui units)
+    int pixelW = 0, pixelH = 0;
+};
+
+/// The app: the window, the renderer, the simulation worker and the UI state. frame() is one turn of
+/// the Dear ImGui examples' main loop: events, a new frame, the panels, render, present.
+class GuiApp {
+public:
+    explicit GuiApp(const GuiOptions& options)
+        : options_(options),
+          window_("furrow — " + options.sceneSource, options.width, options.height, options.frames == 0 && options.untilTime == 0),
+          renderer_(getProcAddress),
+          softwareGl_(isSoftwareGl(renderer_.glDescription())),
+          maxFramesPerSecond_(options.maxFramesPerSecond > 0 ? options.maxFramesPerSecond
+                                                             : (softwareGl_ ? kSoftwareFrameCap : kHardwareFrameCap)),
+          worker_(workerSettings(options)) {
+        // The panels' backgrounds come from the window clear (a tile clear in llvmpipe), not from ImGui's
+        // blended full-panel rectangles: the same picture, a full window of fill less per frame.
+        ImGuiStyle& style = ImGui::GetStyle();
+        panelBackground_ = style.Colors[ImGuiCol_WindowBg];
+        style.Colors[ImGuiCol_WindowBg].w = 0;
+        style.WindowRounding = 0;
+        // Software GL (Mesa llvmpipe) pays per vertex: no anti-aliased fill fringes (lines keep theirs).
+        style.AntiAliasedFill = false;
+        // On a software renderer the window is drawn on the CPU: while it draws, the simulation runs each
+        // stage on one thread and leaves the other cores to Mesa (SimWorker::setUiDrawing); two threads
+        // sharing their cores with the rasterizer would wait on each other at every stage (bench/RESULTS.md).
+        ui_.shareCores = softwareGl_;
+        ui_.view.request = options.view;
+        ui_.sceneSource = options.sceneSource;
+        ui_.showHelp = options.showHelp;
+        sentView_ = options.view;
+    }
+
+    /// One frame; false when the app should close (the window closed, a signal, --frames or
+    /// --until-time reached, or --record refused).
+    bool frame() {
+        const auto frameStart = Clock::now();
+        if (ui_.shareCores) worker_.setUiDrawing(true);
+        const bool open = window_.pollEvents();
+        if (!open || (options_.stopRequested && *options_.stopRequested)) return false;  // SIGINT / SIGTERM
+        worker_.fetch();
+        const app::SimFrame& frame = worker_.frame();
+        reportFailure(frame);
+        if (!ui_.initialised && frame.sequence > 0 && frame.status.phase != app::SimPhase::preparing) {
+            syncFromWorker(ui_, frame);
+            if (!startRequestedRecording()) return false;
+        }
+
+        window_.newFrame();
+        const SceneDraw scene = layOut(frame);
+        handleKeys(frame);
+        sendViewChanges();
+        ImGui::Render();
+        int drawableW = 0, drawableH = 0;
+        window_.drawableSize(drawableW, drawableH);
+        draw(scene, drawableW, drawableH);
+
+        const bool last = countFrame(frame);
+        saveScreenshots(last, drawableW, drawableH);
+        window_.present();
+        if (ui_.shareCores) worker_.setUiDrawing(false);  // the cap's sleep leaves all cores to the simulation
+        measureFrameRate();
+        capFrameRate(frameStart);
+        return !last;
+    }
+
+    /// Prints the --frames / --until-time report, stops the worker (finishing a recording); returns the exit code.
+    int finish() {
+        if (testing() && framesAfterStart_ > 0) printReport();
+        worker_.stop();  // finishes a recording
+        worker_.fetch();
+        if (testing() && !worker_.frame().status.recordMessage.empty())
+            std::printf("furrow gui: %s\n", worker_.frame().status.recordMessage.c_str());
+        return exitCode_;
+    }
+
+private:
+    /// --frames or --until-time: a run that closes by itself and reports.
+    bool testing() const { return options_.frames > 0 || options_.untilTime > 0; }
+
+    static bool isSoftwareGl(const std::string& glName) {
+        return glName.find("llvmpipe") != std::string::npos || glName.find("softpipe") != std::string::npos;
+    }
+
+    static app::SimWorkerSettings workerSettings(const GuiOptions& options) {
+        app::SimWorkerSettings settings;
+        settings.scene = options.scene.params;
+        settings.bed = options.bed;
+        settings.threads = options.threads;  // the scene's (or -j)
+        settings.startPaused = options.startPaused;
+        settings.sampleInterval = options.scene.run.sampleInterval;
+        settings.view = options.view;
+        return settings;
+    }
+
+    /// A stop (a blow-up, a refused scene, a cancelled preparation) is printed to the terminal too, once.
+    void reportFailure(const app::SimFrame& frame) {
+        if (frame.status.phase != app::SimPhase::failed) {
+            reported_.clear();
+            return;
+        }
+        if (frame.status.message.empty() || frame.status.message == reported_) return;
+        reported_ = frame.status.message;
+        std::fprintf(stderr, "furrow gui: %s\n", reported_.c_str());
+    }
+
+    /// --record: starts recording at the first frame; false (exit code 3) if it cannot.
+    bool startRequestedRecording() {
+        if (options_.recordFolder.empty() || recordRequested_) return true;
+        recordRequested_ = true;
+        std::snprintf(ui_.recordFolder, sizeof ui_.recordFolder, "%s", options_.recordFolder.c_str());
+        startRecording(ui_, worker_);
+        if (ui_.notice.empty()) return true;
+        std::fprintf(stderr, "furrow: %s\n", ui_.notice.c_str());
+        exitCode_ = 3;
+        return false;
+    }
+
+    /// The panels: controls on the left, the scene on the top right, the plots below it, the status bar.
+    SceneDraw layOut(const app::SimFrame& frame) {
+        ImGuiIO& io = ImGui::GetIO();
+        const ImVec2 display = io.DisplaySize;
+        const float panelWidth = std::min(360.f, display.x * 0.3f);
+        const float statusHeight = ImGui::GetFrameHeightWithSpacing() + 8;
+        const float plotsHeight = std::max(200.f, (display.y - statusHeight) * 0.36f);
+        const ImGuiWindowFlags fixed = ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse |
+                                       ImGuiWindowFlags_NoSavedSettings;
+
+        // Controls.
+        ImGui::SetNextWindowPos(ImVec2(0, 0));
+        ImGui::SetNextWindowSize(ImVec2(panelWidth, display.y - statusHeight));
+        ImGui::Begin("furrow", nullptr, fixed);
+        ImGui::PushTextWrapPos(0.0f);  // every hint and readout wraps at the panel's edge, none is cut
+        if (ImGui::SmallButton("? help (F1)")) ui_.showHelp = !ui_.showHelp;
+        ImGui::TextWrapped("%s", ui_.sceneSource.c_str());
+        if (ImGui::CollapsingHeader("Plow", ImGuiTreeNodeFlags_DefaultOpen)) {
+            if (frame.status.scene.plow.enabled) plowPanel(ui_, worker_);
+            else ImGui::TextDisabled("this scene has no plow (a teaching demo; Scenes loads another)");
+        }
+        if (ImGui::CollapsingHeader("Numerics", ImGuiTreeNodeFlags_DefaultOpen)) numericsPanel(ui_, worker_, frame);
+        if (ImGui::CollapsingHeader("View", ImGuiTreeNodeFlags_DefaultOpen)) viewPanel(ui_, frame);
+        if (ImGui::CollapsingHeader("Material")) materialPanel(ui_, worker_, frame);
+        if (ImGui::CollapsingHeader("Scenes", ImGuiTreeNodeFlags_DefaultOpen)) scenesPanel(ui_, worker_, frame);
+        if (ImGui::CollapsingHeader("Record", options_.recordFolder.empty() ? 0 : ImGuiTreeNodeFlags_DefaultOpen))
+            recordPanel(ui_, worker_, frame);
+        if (!ui_.notice.empty()) ImGui::TextWrapped("%s", ui_.notice.c_str());
+        ImGui::PopTextWrapPos();
+        ImGui::End();
+
+        // The scene.
+        const ImVec2 scenePos(panelWidth, 0);
+        const ImVec2 sceneSize(display.x - panelWidth, display.y - statusHeight - plotsHeight);
+        ImGui::SetNextWindowPos(scenePos);
+        ImGui::SetNextWindowSize(sceneSize);
+        ImGui::PushStyleVar(ImGuiStyleVar_WindowPadding, ImVec2(0, 0));
+        ImGui::Begin("scene", nullptr, fixed | ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoScrollbar |
+                                           ImGuiWindowFlags_NoScrollWithMouse |
+                                           (frame.snapshot.grainX.empty() ? 0 : ImGuiWindowFlags_NoBackground));
+        const SceneDraw scene = sceneView(frame);
+        ImGui::End();
+        ImGui::PopStyleVar();
+
+        // Plots.
+        ImGui::SetNextWindowPos(ImVec2(panelWidth, display.y - statusHeight - plotsHeight));
+        ImGui::SetNextWindowSize(ImVec2(display.x - panelWidth, plotsHeight));
+        ImGui::Begin("plots", nullptr, fixed | ImGuiWindowFlags_NoTitleBar);
+        plotsPanel(ui_, frame, ImGui::GetContentRegionAvail());
+        ImGui::End();
+
+        // Status bar.
+        ImGui::SetNextWindowPos(ImVec2(0, display.y - statusHeight));
+        ImGui::SetNextWindowSize(ImVec2(display.x, statusHeight));
+        ImGui::Begin("status", nullptr, fixed | ImGuiWindowFlags_NoTitleBar);
+        statusBar(frame, framesPerSecond_);
+        ImGui::End();
+        helpOverlay(ui_);
+        return scene;
+    }
+
+    /// Inside the scene window: the UI's camera over the worker's picture (drawn after ImGui::Render,
+    /// below the panels), pan with a drag and zoom with the wheel; the preparation's progress before.
+    SceneDraw sceneView(const app::SimFrame& frame) {
+        ImGuiIO& io = ImGui::GetIO();
+        SceneDraw scene;
+        const ImVec2 imageSize = ImGui::GetContentRegionAvail();
+        scene.origin = ImGui::GetCursorScreenPos();
+        const ImVec2 scale = io.DisplayFramebufferScale;
+        scene.pixelW = std::max(16, static_cast<int>(imageSize.x * scale.x));
+        scene.pixelH = std::max(16, static_cast<int>(imageSize.y * scale.y));
+        ui_.view.request.aspect = static_cast<double>(scene.pixelW) / scene.pixelH;
+        if (frame.sequence == 0 || frame.snapshot.grainX.empty()) {
+            ImGui::SetCursorPos(ImVec2(20, 20));
+            ImGui::PushTextWrapPos(ImGui::GetWindowContentRegionMax().x - 20);
+            const auto& st = frame.status;
+            if (st.phase == app::SimPhase::preparing)
+                ImGui::TextWrapped("preparing the bed: %.0f %%%s\n%s", 100 * st.progress, timeLeft(st).c_str(), st.message.c_str());
+            else
+                ImGui::TextWrapped("%s: %s", phaseName(st.phase), st.message.c_str());
+            ImGui::PopTextWrapPos();
+            return scene;
+        }
+        scene.snapshot = frame.snapshot;
+        auto& camera = scene.snapshot->camera;
+        if (!ui_.view.follow) camera.centerX = ui_.view.fixedX, camera.centerY = ui_.view.fixedY;
+        camera.width *= ui_.view.zoom;
+        camera.centerX += ui_.view.panX;
+        camera.centerY += ui_.view.panY;
+        ImGui::InvisibleButton("scene view", imageSize);  // takes the mouse
+        if (!frame.status.message.empty()) {
+            // The whole message (a blow-up, a refused value), wrapped, over the scene: the status bar
+            // has room for one line only.
+            ImGui::SetCursorPos(ImVec2(16, 28));
+            ImGui::PushTextWrapPos(ImGui::GetWindowContentRegionMax().x - 16);
+            ImGui::TextColored(ImVec4(1, 0.75f, 0.3f, 1), "%s", frame.status.message.c_str());
+            ImGui::PopTextWrapPos();
+        }
+        // Pan with a drag, zoom with the wheel (about the view's centre).
+        if (ImGui::IsItemHovered() || ImGui::IsItemActive()) {
+            const double unitsPerPixel = camera.width / imageSize.x;
+            if (ImGui::IsItemActive() && ImGui::IsMouseDragging(ImGuiMouseButton_Left)) {
+                ui_.view.panX -= io.MouseDelta.x * unitsPerPixel;
+                ui_.view.panY += io.MouseDelta.y * unitsPerPixel;
+            }
+            if (io.MouseWheel != 0) ui_.view.zoom = std::clamp(ui_.view.zoom * std::pow(0.85, io.MouseWheel), 0.05, 20.0);
+        }
+        return scene;
+    }
+
+    /// Keys (when no text field has them): space runs or pauses, S steps once, R resets, F follows the plow.
+    void handleKeys(const app::SimFrame& frame) {
+        const ImGuiIO& io = ImGui::GetIO();
+        if (io.WantTextInput) return;
+        bool question = false;
+        for (int k = 0; k < io.InputQueueCharacters.Size; ++k) question = question || io.InputQueueCharacters[k] == '?';
+        if (question || ImGui::IsKeyPressed(SDL_SCANCODE_F1, false)) ui_.showHelp = !ui_.showHelp;
+        if (frame.sequence == 0) return;
+        if (ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_Space), false))
+            worker_.send(app::command::SetPaused{frame.status.phase != app::SimPhase::paused});
+        if (ImGui::IsKeyPressed(SDL_SCANCODE_S, true)) worker_.send(app::command::Step{1});
+        if (ImGui::IsKeyPressed(SDL_SCANCODE_R, false)) worker_.send(app::command::Reset{});
+        if (ImGui::IsKeyPressed(SDL_SCANCODE_F, false)) ui_.view.zoom = 1, ui_.view.panX = ui_.view.panY = 0, ui_.view.follow = true;
+    }
+
+    /// View changes go to the worker (it builds the snapshot's colours, fields and camera).
+    void sendViewChanges() {
+        const auto& want = ui_.view.request;
+        if (want.coloring != sentView_.coloring || want.field != sentView_.field || want.streamlines != sentView_.streamlines ||
+            std::fabs(want.aspect / sentView_.aspect - 1) > 1e-3) {
+            worker_.send(app::command::SetView{want});
+            sentView_ = want;
+        }
+    }
+
+    /// The window clear (the panels' colour), the plot frames' backgrounds, the scene, then ImGui.
+    void draw(const SceneDraw& scene, int drawableW, int drawableH) {
+        const ImVec2 scale = ImGui::GetIO().DisplayFramebufferScale;
+        const ImVec4 back = panelBackground_;
+        gl::Viewport(0, 0, drawableW, drawableH);
+        gl::ClearColor(back.x, back.y, back.z, 1);
+        gl::Clear(GL_COLOR_BUFFER_BIT);
+        // The plot frames' backgrounds, as ImGui would have blended them over the panel colour.
+        gl::Enable(GL_SCISSOR_TEST);
+        for (const FillRect& r : ui_.plotBackgrounds) {
+            const int x0 = static_cast<int>(r.min.x * scale.x), x1 = static_cast<int>(r.max.x * scale.x);
+            const int y0 = drawableH - static_cast<int>(r.max.y * scale.y), y1 = drawableH - static_cast<int>(r.min.y * scale.y);
+            if (x1 <= x0 || y1 <= y0) continue;
+            const float a = r.color.w;
+            gl::Scissor(x0, y0, x1 - x0, y1 - y0);
+            gl::ClearColor(r.color.x * a + back.x * (1 - a), r.color.y * a + back.y * (1 - a), r.color.z * a + back.z * (1 - a), 1);
+            gl::Clear(GL_COLOR_BUFFER_BIT);
+        }
+        gl::Disable(GL_SCISSOR_TEST);
+        ui_.plotBackgrounds.clear();
+        if (scene.snapshot) {  // GL's rows count from the bottom
+            const int x = static_cast<int>(scene.origin.x * scale.x);
+            const int y = drawableH - static_cast<int>(scene.origin.y * scale.y) - scene.pixelH;
+            renderer_.draw(*scene.snapshot, x, y, scene.pixelW, scene.pixelH);
+        }
+        window_.drawImGui();
+    }
+
+    /// Counts the frames once the plow is placed; true at the last one: --frames drawn, or the frame
+    /// shows --until-time (or the simulation stopped before it: exit code 2).
+    bool countFrame(const app::SimFrame& frame) {
+        const bool started = frame.sequence > 0 && frame.status.phase != app::SimPhase::preparing;
+        if (started && framesAfterStart_ == 0)
+            startTime_ = Clock::now(), startStep_ = frame.snapshot.step, uiCpuStart_ = threadCpuSeconds();
+        if (started) ++framesAfterStart_;
+        if (options_.frames > 0 && framesAfterStart_ >= options_.frames) return true;
+        if (options_.untilTime > 0 && started) {
+            if (frame.snapshot.time >= options_.untilTime) return true;
+            if (frame.status.phase == app::SimPhase::failed) {
+                std::fprintf(stderr, "furrow: the simulation stopped at t = %.3f, before --until-time %g: %s\n",
+                             frame.snapshot.time, options_.untilTime, frame.status.message.c_str());
+                exitCode_ = 2;
+                return true;
+            }
+        }
+        return false;
+    }
+
+    /// The Record panel's "Save window", and --screenshot at the last frame (before the swap).
+    void saveScreenshots(bool last, int drawableW, int drawableH) {
+        if (ui_.notice == "screenshot pending") {
+            ui_.notice = saveWindowPng(ui_.shotPath, drawableW, drawableH) ? std::string("saved ") + ui_.shotPath
+                                                                            : std::string("could not write ") + ui_.shotPath;
+        }
+        if (last && !options_.screenshot.empty() && !saveWindowPng(options_.screenshot, drawableW, drawableH)) {
+            std::fprintf(stderr, "furrow: could not write %s\n", options_.screenshot.c_str());
+            exitCode_ = 3;
+        }
+    }
+
+    void measureFrameRate() {
+        ++fpsFrames_;
+        const double elapsed = std::chrono::duration<double>(Clock::now() - fpsStart_).count();
+        if (elapsed >= 0.5) {
+            framesPerSecond_ = fpsFrames_ / elapsed;
+            fpsFrames_ = 0;
+            fpsStart_ = Clock::now();
+        }
+    }
+
+    /// Leaves the cores to the simulation: no more than maxFramesPerSecond.
+    void capFrameRate(Clock::time_point frameStart) const {
+        const auto budget = std::chrono::duration<double>(1.0 / maxFramesPerSecond_);
+        const auto spent = Clock::now() - frameStart;
+        if (spent < budget) std::this_thread::sleep_for(budget - spent);
+    }
+
+    void printReport() {
+        const auto& st = worker_.frame().status;
+        const double wall = std::chrono::duration<double>(Clock::now() - startTime_).count();
+        const double steps = static_cast<double>(worker_.frame().snapshot.step - startStep_);
+        std::printf("furrow gui: %.0f steps in %.2f s with the window open: %.0f steps/s, %.3g particle-steps/s, %.1f frames/s\n",
+                    steps, wall, steps / wall, steps * st.grainCount / wall, framesAfterStart_ / wall);
+        std::printf("furrow gui: %d frames, %.1f frames/s, %.0f steps/s (%.3g particle-steps/s), t = %.2f\n", framesAfterStart_,
+                    framesPerSecond_, st.stepsPerSecond, st.particleStepsPerSecond, worker_.frame().snapshot.time);
+        std::printf("furrow gui: simulation %lld steps in %.2f s of stepping: %.3g particle-steps/s; UI thread %.1f ms CPU per frame\n",
+                    static_cast<long long>(st.stepsTaken), st.stepSeconds,
+                    st.stepSeconds > 0 ? st.stepsTaken * static_cast<double>(st.grainCount) / st.stepSeconds : 0.0,
+                    1e3 * (threadCpuSeconds() - uiCpuStart_) / std::max(1, framesAfterStart_));
+    }
+
+    // Destroyed in reverse: the worker's thread first, then the renderer's GL objects, then the window.
+    const GuiOptions& options_;
+    Window window_;
+    render::Renderer renderer_;
+    const bool softwareGl_;
+    const double maxFramesPerSecond_;
+    app::SimWorker worker_;
+    UiState ui_;
+    ImVec4 panelBackground_;
+    app::ViewRequest sentView_;
+    int exitCode_ = 0;
+    bool recordRequested_ = false;
+    std::string reported_;  ///< the failure last printed to the terminal
+    // Frame rate and the --frames report.
+    double framesPerSecond_ = 0;
+    Clock::time_point fpsStart_ = Clock::now();
+    int fpsFrames_ = 0;
+    int framesAfterStart_ = 0;
+    Clock::time_point startTime_ = Clock::now();
+    std::int64_t startStep_ = 0;
+    double uiCpuStart_ = 0;  ///< the UI thread's CPU seconds when the plow was placed
+};
+
 }  // namespace
 
 bool displayAvailable(std::string& why) {
@@ -498,299 +1046,14 @@ bool displayAvailable(std::string& why) {
 }
 
 int runGui(const GuiOptions& options) {
-    if (std::string why; !startVideo(why)) throw NoDisplayError(why);
     // Mesa's software rasterizer (llvmpipe) starts one raster thread per core by default; they would
     // take the simulation's cores. One is enough for the app's views (measured in bench/RESULTS.md).
     // Ignored by hardware drivers; a value set by the user wins.
     setenv("LP_NUM_THREADS", "1", 0);
-    SDL_GL_SetAttribute(SDL_GL_CONTEXT_PROFILE_MASK, SDL_GL_CONTEXT_PROFILE_CORE);
-    SDL_GL_SetAttribute(SDL_GL_CONTEXT_MAJOR_VERSION, 3);
-    SDL_GL_SetAttribute(SDL_GL_CONTEXT_MINOR_VERSION, 3);
-    SDL_GL_SetAttribute(SDL_GL_CONTEXT_FLAGS, SDL_GL_CONTEXT_FORWARD_COMPATIBLE_FLAG);
-    SDL_GL_SetAttribute(SDL_GL_DOUBLEBUFFER, 1);
-    SDL_GL_SetAttribute(SDL_GL_DEPTH_SIZE, 0);
-    const std::string title = "furrow — " + options.sceneSource;
-    SDL_Window* window = SDL_CreateWindow(title.c_str(), SDL_WINDOWPOS_CENTERED, SDL_WINDOWPOS_CENTERED, options.width,
-                                          options.height, SDL_WINDOW_OPENGL | SDL_WINDOW_RESIZABLE | SDL_WINDOW_ALLOW_HIGHDPI);
-    if (!window) {
-        const std::string why = SDL_GetError();
-        SDL_Quit();
-        throw NoDisplayError("no window: " + why);
+    GuiApp app(options);
+    while (app.frame()) {
     }
-    SDL_GLContext context = SDL_GL_CreateContext(window);
-    if (!context) {
-        const std::string why = SDL_GetError();
-        SDL_DestroyWindow(window);
-        SDL_Quit();
-        throw NoDisplayError("no OpenGL 3.3 core context: " + why);
-    }
-    SDL_GL_MakeCurrent(window, context);
-    SDL_GL_SetSwapInterval(options.frames > 0 ? 0 : 1);
-
-    int exitCode = 0;
-    {
-        render::Renderer renderer(getProcAddress);
-        // Frame-rate cap: on a software renderer every frame costs CPU the simulation could use.
-        const std::string glName = renderer.glDescription();
-        const bool softwareGl = glName.find("llvmpipe") != std::string::npos || glName.find("softpipe") != std::string::npos;
-        const double maxFramesPerSecond =
-            options.maxFramesPerSecond > 0 ? options.maxFramesPerSecond : (softwareGl ? kSoftwareFrameCap : kHardwareFrameCap);
-        IMGUI_CHECKVERSION();
-        ImGui::CreateContext();
-        ImGuiIO& io = ImGui::GetIO();
-        io.IniFilename = nullptr;
-        ImGui::StyleColorsDark();
-        // The panels' backgrounds come from the window clear (a tile clear in llvmpipe), not from ImGui's
-        // blended full-panel rectangles: the same picture, a full window of fill less per frame.
-        const ImVec4 panelBackground = ImGui::GetStyle().Colors[ImGuiCol_WindowBg];
-        ImGui::GetStyle().Colors[ImGuiCol_WindowBg].w = 0;
-        ImGui::GetStyle().WindowRounding = 0;
-        // Software GL (Mesa llvmpipe) pays per vertex: no anti-aliased fill fringes (lines keep theirs).
-        ImGui::GetStyle().AntiAliasedFill = false;
-        ImGui_ImplSDL2_InitForOpenGL(window, context);
-        ImGui_ImplOpenGL3_Init("#version 330 core");
-
-        app::SimWorkerSettings settings;
-        settings.scene = options.scene.params;
-        settings.bed = options.bed;
-        // Simulation threads: the scene's (or -j). On a software renderer the window is drawn on the
-        // CPU: while it draws, the simulation runs each stage on one thread and leaves the other cores
-        // to Mesa (SimWorker::setUiDrawing); two threads sharing their cores with the rasterizer would
-        // wait on each other at every stage (measured in bench/RESULTS.md).
-        const bool shareCores = softwareGl;
-        settings.threads = options.threads;
-        settings.startPaused = options.startPaused;
-        settings.sampleInterval = options.scene.run.sampleInterval;
-        settings.view = options.view;
-        app::SimWorker worker(settings);
-
-        UiState ui;
-        ui.view.request = settings.view;
-        ui.shareCores = shareCores;
-        ui.sceneSource = options.sceneSource;
-        int framesAfterStart = 0;
-        double framesPerSecond = 0;
-        auto fpsStart = Clock::now();
-        int fpsFrames = 0;
-        app::ViewRequest sentView = settings.view;
-        bool quit = false;
-        bool recordRequested = false;
-        auto startTime = Clock::now();
-        std::int64_t startStep = 0;
-        double uiCpuStart = 0;  // the UI thread's CPU seconds when the plow was placed
-        while (!quit) {
-            if (options.stopRequested && *options.stopRequested) break;  // SIGINT / SIGTERM
-            const auto frameStart = Clock::now();
-            if (shareCores) worker.setUiDrawing(true);
-            SDL_Event event;
-            while (SDL_PollEvent(&event)) {
-                ImGui_ImplSDL2_ProcessEvent(&event);
-                if (event.type == SDL_QUIT) quit = true;
-                if (event.type == SDL_WINDOWEVENT && event.window.event == SDL_WINDOWEVENT_CLOSE &&
-                    event.window.windowID == SDL_GetWindowID(window))
-                    quit = true;
-            }
-            worker.fetch();
-            const app::SimFrame& frame = worker.frame();
-            if (!ui.initialised && frame.sequence > 0 && frame.status.phase != app::SimPhase::preparing) {
-                syncFromWorker(ui, frame);
-                if (!options.recordFolder.empty() && !recordRequested) {  // --record: from the first frame on
-                    recordRequested = true;
-                    std::snprintf(ui.recordFolder, sizeof ui.recordFolder, "%s", options.recordFolder.c_str());
-                    startRecording(ui, worker);
-                    if (!ui.notice.empty()) {
-                        std::fprintf(stderr, "furrow: %s\n", ui.notice.c_str());
-                        exitCode = 3;
-                        break;
-                    }
-                }
-            }
-
-            ImGui_ImplOpenGL3_NewFrame();
-            ImGui_ImplSDL2_NewFrame();
-            ImGui::NewFrame();
-            const ImVec2 display = io.DisplaySize;
-            const float panelWidth = std::min(360.f, display.x * 0.3f);
-            const float statusHeight = ImGui::GetFrameHeightWithSpacing() + 8;
-            const float plotsHeight = std::max(200.f, (display.y - statusHeight) * 0.36f);
-            const ImGuiWindowFlags fixed = ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse |
-                                           ImGuiWindowFlags_NoSavedSettings;
-
-            // Controls.
-            ImGui::SetNextWindowPos(ImVec2(0, 0));
-            ImGui::SetNextWindowSize(ImVec2(panelWidth, display.y - statusHeight));
-            ImGui::Begin("furrow", nullptr, fixed);
-            ImGui::TextWrapped("%s", ui.sceneSource.c_str());
-            if (ImGui::CollapsingHeader("Plow", ImGuiTreeNodeFlags_DefaultOpen)) {
-                if (frame.status.scene.plow.enabled) plowPanel(ui, worker);
-                else ImGui::TextDisabled("this scene has no plow (a teaching demo; Scenes loads another)");
-            }
-            if (ImGui::CollapsingHeader("Numerics", ImGuiTreeNodeFlags_DefaultOpen)) numericsPanel(ui, worker, frame);
-            if (ImGui::CollapsingHeader("View", ImGuiTreeNodeFlags_DefaultOpen)) viewPanel(ui, frame);
-            if (ImGui::CollapsingHeader("Material")) materialPanel(ui, worker, frame);
-            if (ImGui::CollapsingHeader("Scenes", ImGuiTreeNodeFlags_DefaultOpen)) scenesPanel(ui, worker, frame);
-            if (ImGui::CollapsingHeader("Record", options.recordFolder.empty() ? 0 : ImGuiTreeNodeFlags_DefaultOpen))
-                recordPanel(ui, worker, frame);
-            if (!ui.notice.empty()) ImGui::TextWrapped("%s", ui.notice.c_str());
-            ImGui::End();
-
-            // The scene.
-            const ImVec2 scenePos(panelWidth, 0);
-            const ImVec2 sceneSize(display.x - panelWidth, display.y - statusHeight - plotsHeight);
-            ImGui::SetNextWindowPos(scenePos);
-            ImGui::SetNextWindowSize(sceneSize);
-            ImGui::PushStyleVar(ImGuiStyleVar_WindowPadding, ImVec2(0, 0));
-            ImGui::Begin("scene", nullptr, fixed | ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoScrollbar |
-                                               ImGuiWindowFlags_NoScrollWithMouse |
-                                               (frame.snapshot.grainX.empty() ? 0 : ImGuiWindowFlags_NoBackground));
-            const ImVec2 imageSize = ImGui::GetContentRegionAvail();
-            const ImVec2 imageOrigin = ImGui::GetCursorScreenPos();
-            const ImVec2 scale = io.DisplayFramebufferScale;
-            const int pixelW = std::max(16, static_cast<int>(imageSize.x * scale.x));
-            const int pixelH = std::max(16, static_cast<int>(imageSize.y * scale.y));
-            ui.view.request.aspect = static_cast<double>(pixelW) / pixelH;
-            std::optional<render::RenderSnapshot> sceneToDraw;
-            if (frame.sequence > 0 && !frame.snapshot.grainX.empty()) {
-                sceneToDraw = frame.snapshot;  // the UI's own camera over the worker's picture
-                auto& camera = sceneToDraw->camera;
-                if (!ui.view.follow) camera.centerX = ui.view.fixedX, camera.centerY = ui.view.fixedY;
-                camera.width *= ui.view.zoom;
-                camera.centerX += ui.view.panX;
-                camera.centerY += ui.view.panY;
-                // Drawn after ImGui::Render, below the panels; this item takes the mouse.
-                ImGui::InvisibleButton("scene view", imageSize);
-                // Pan with a drag, zoom with the wheel (about the view's centre).
-                if (ImGui::IsItemHovered() || ImGui::IsItemActive()) {
-                    const double unitsPerPixel = camera.width / imageSize.x;
-                    if (ImGui::IsItemActive() && ImGui::IsMouseDragging(ImGuiMouseButton_Left)) {
-                        ui.view.panX -= io.MouseDelta.x * unitsPerPixel;
-                        ui.view.panY += io.MouseDelta.y * unitsPerPixel;
-                    }
-                    if (io.MouseWheel != 0) ui.view.zoom = std::clamp(ui.view.zoom * std::pow(0.85, io.MouseWheel), 0.05, 20.0);
-                }
-            } else {
-                ImGui::SetCursorPos(ImVec2(20, 20));
-                ImGui::Text("%s ... %.0f %%  %s", phaseName(frame.status.phase), 100 * frame.status.progress,
-                            frame.status.message.c_str());
-            }
-            ImGui::End();
-            ImGui::PopStyleVar();
-
-            // Plots.
-            ImGui::SetNextWindowPos(ImVec2(panelWidth, display.y - statusHeight - plotsHeight));
-            ImGui::SetNextWindowSize(ImVec2(display.x - panelWidth, plotsHeight));
-            ImGui::Begin("plots", nullptr, fixed | ImGuiWindowFlags_NoTitleBar);
-            plotsPanel(ui, frame, ImGui::GetContentRegionAvail());
-            ImGui::End();
-
-            // Status bar.
-            ImGui::SetNextWindowPos(ImVec2(0, display.y - statusHeight));
-            ImGui::SetNextWindowSize(ImVec2(display.x, statusHeight));
-            ImGui::Begin("status", nullptr, fixed | ImGuiWindowFlags_NoTitleBar);
-            statusBar(frame, framesPerSecond);
-            ImGui::End();
-
-            // Keys (when no text field has them): space runs or pauses, S steps once, R resets, F follows the plow.
-            if (!io.WantTextInput && frame.sequence > 0) {
-                if (ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_Space), false))
-                    worker.send(app::command::SetPaused{frame.status.phase != app::SimPhase::paused});
-                if (ImGui::IsKeyPressed(SDL_SCANCODE_S, true)) worker.send(app::command::Step{1});
-                if (ImGui::IsKeyPressed(SDL_SCANCODE_R, false)) worker.send(app::command::Reset{});
-                if (ImGui::IsKeyPressed(SDL_SCANCODE_F, false)) ui.view.zoom = 1, ui.view.panX = ui.view.panY = 0, ui.view.follow = true;
-            }
-
-            // View changes go to the worker (it builds the snapshot's colours, fields and camera).
-            const auto& want = ui.view.request;
-            if (want.coloring != sentView.coloring || want.field != sentView.field ||
-                want.streamlines != sentView.streamlines || std::fabs(want.aspect / sentView.aspect - 1) > 1e-3) {
-                worker.send(app::command::SetView{want});
-                sentView = want;
-            }
-
-            ImGui::Render();
-            int drawableW = 0, drawableH = 0;
-            SDL_GL_GetDrawableSize(window, &drawableW, &drawableH);
-            gl::Viewport(0, 0, drawableW, drawableH);
-            gl::ClearColor(panelBackground.x, panelBackground.y, panelBackground.z, 1);
-            gl::Clear(GL_COLOR_BUFFER_BIT);
-            // The plot frames' backgrounds, as ImGui would have blended them over the panel colour.
-            gl::Enable(GL_SCISSOR_TEST);
-            for (const FillRect& r : ui.plotBackgrounds) {
-                const int x0 = static_cast<int>(r.min.x * scale.x), x1 = static_cast<int>(r.max.x * scale.x);
-                const int y0 = drawableH - static_cast<int>(r.max.y * scale.y), y1 = drawableH - static_cast<int>(r.min.y * scale.y);
-                if (x1 <= x0 || y1 <= y0) continue;
-                const float a = r.color.w;
-                gl::Scissor(x0, y0, x1 - x0, y1 - y0);
-                gl::ClearColor(r.color.x * a + panelBackground.x * (1 - a), r.color.y * a + panelBackground.y * (1 - a),
-                               r.color.z * a + panelBackground.z * (1 - a), 1);
-                gl::Clear(GL_COLOR_BUFFER_BIT);
-            }
-            gl::Disable(GL_SCISSOR_TEST);
-            ui.plotBackgrounds.clear();
-            if (sceneToDraw) {  // GL's rows count from the bottom
-                const int x = static_cast<int>(imageOrigin.x * scale.x);
-                const int y = drawableH - static_cast<int>(imageOrigin.y * scale.y) - pixelH;
-                renderer.draw(*sceneToDraw, x, y, pixelW, pixelH);
-            }
-            ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
-
-            const bool started = frame.sequence > 0 && frame.status.phase != app::SimPhase::preparing;
-            if (started && framesAfterStart == 0)
-                startTime = Clock::now(), startStep = frame.snapshot.step, uiCpuStart = threadCpuSeconds();
-            if (started) ++framesAfterStart;
-            const bool last = options.frames > 0 && framesAfterStart >= options.frames;
-            if (ui.notice == "screenshot pending") {
-                ui.notice = saveWindowPng(ui.shotPath, drawableW, drawableH) ? std::string("saved ") + ui.shotPath
-                                                                              : std::string("could not write ") + ui.shotPath;
-            }
-            if (last && !options.screenshot.empty() && !saveWindowPng(options.screenshot, drawableW, drawableH)) {
-                std::fprintf(stderr, "furrow: could not write %s\n", options.screenshot.c_str());
-                exitCode = 3;
-            }
-            SDL_GL_SwapWindow(window);
-            if (shareCores) worker.setUiDrawing(false);  // the cap's sleep leaves all cores to the simulation
-            if (last) quit = true;
-
-            ++fpsFrames;
-            const double fpsElapsed = std::chrono::duration<double>(Clock::now() - fpsStart).count();
-            if (fpsElapsed >= 0.5) {
-                framesPerSecond = fpsFrames / fpsElapsed;
-                fpsFrames = 0;
-                fpsStart = Clock::now();
-            }
-            // Leave the cores to the simulation: no more than maxFramesPerSecond.
-            {
-                const auto budget = std::chrono::duration<double>(1.0 / maxFramesPerSecond);
-                const auto spent = Clock::now() - frameStart;
-                if (spent < budget) std::this_thread::sleep_for(budget - spent);
-            }
-        }
-        if (options.frames > 0 && framesAfterStart > 0) {
-            const auto& st = worker.frame().status;
-            const double wall = std::chrono::duration<double>(Clock::now() - startTime).count();
-            const double steps = static_cast<double>(worker.frame().snapshot.step - startStep);
-            std::printf("furrow gui: %.0f steps in %.2f s with the window open: %.0f steps/s, %.3g particle-steps/s, %.1f frames/s\n",
-                        steps, wall, steps / wall, steps * st.grainCount / wall, framesAfterStart / wall);
-            std::printf("furrow gui: %d frames, %.1f frames/s, %.0f steps/s (%.3g particle-steps/s), t = %.2f\n",
-                        framesAfterStart, framesPerSecond, st.stepsPerSecond, st.particleStepsPerSecond,
-                        worker.frame().snapshot.time);
-            std::printf("furrow gui: simulation %lld steps in %.2f s of stepping: %.3g particle-steps/s; UI thread %.1f ms CPU per frame\n",
-                        static_cast<long long>(st.stepsTaken), st.stepSeconds,
-                        st.stepSeconds > 0 ? st.stepsTaken * static_cast<double>(st.grainCount) / st.stepSeconds : 0.0,
-                        1e3 * (threadCpuSeconds() - uiCpuStart) / std::max(1, framesAfterStart));
-        }
-        worker.stop();  // finishes a recording
-        worker.fetch();
-        if (options.frames > 0 && !worker.frame().status.recordMessage.empty())
-            std::printf("furrow gui: %s\n", worker.frame().status.recordMessage.c_str());
-        ImGui_ImplOpenGL3_Shutdown();
-        ImGui_ImplSDL2_Shutdown();
-        ImGui::DestroyContext();
-    }
-    SDL_GL_DeleteContext(context);
-    SDL_DestroyWindow(window);
-    SDL_Quit();
-    return exitCode;
+    return app.finish();
 }
 
 }  // namespace furrow::gui
