@@ -8,6 +8,7 @@ option(FURROW_BUILD_TESTS "Build the GoogleTest suite" ON)
 # add_subdirectory or FetchContent); skipped with a message when Google Benchmark is missing (bench/).
 option(FURROW_BUILD_BENCH "Build the benchmarks (Google Benchmark and the whole-run tools in bench/)" ${PROJECT_IS_TOP_LEVEL})
 option(FURROW_WERROR "Treat warnings as errors" OFF)
+option(FURROW_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang; cmake --preset fuzz)" OFF)
 
 # compile_commands.json in the build folder, for clangd and clang-tidy. CMake leaves the cache entry
 # empty unless the user (or the CMAKE_EXPORT_COMPILE_COMMANDS environment variable) sets it: theirs wins.
@@ -80,8 +81,8 @@ if(NOT FURROW_GIT_COMMIT)
 endif()
 configure_file(io/build_info.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp @ONLY)
 add_library(furrow_io io/bed_file.cpp io/field_output.cpp)
-target_sources(furrow_io PRIVATE io/scene_file.cpp io/outputs.cpp io/timeseries.cpp io/json_text.cpp
-               io/command.cpp io/bed.cpp io/scene_info.cpp io/field_recorder.cpp io/summary.cpp io/run.cpp
+target_sources(furrow_io PRIVATE io/scene_file.cpp io/toml_guard.cpp io/outputs.cpp io/timeseries.cpp io/json_text.cpp
+               io/command.cpp io/bed.cpp io/scene_info.cpp io/field_recorder.cpp io/summary.cpp io/run_folder.cpp io/run.cpp
                ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp)
 target_include_directories(furrow_io PUBLIC io)
 target_include_directories(furrow_io SYSTEM PRIVATE ${FURROW_TOMLPP_INCLUDE})
@@ -189,4 +190,8 @@ endif()
 
 if(FURROW_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+
+if(FURROW_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
 endif()

@@ -21,6 +21,7 @@
 #include "furrow/analysis/friction.h"
 #include "furrow/analysis/statistics.h"
 #include "furrow/analysis/steady.h"
+#include "run_folder.h"
 #include "process_support.h"
 #include "state_file_support.h"
 #include <unistd.h>
@@ -112,7 +113,26 @@ TEST(Cli, StateFilesWithAValidChecksumButBadContentAreRefused) {
     writeText(dir / "s.toml", tinyScene(1.0, tinyBed()));
     const auto crashed = furrow("run '" + (dir / "s.toml").string() + "' -o '" + (dir / "run").string() + "' -q --crash-at-step 2500", dir);
     ASSERT_EQ(crashed.code, 99) << crashed.err;
-    const furrow::State checkpoint = furrow::loadState((dir / "run" / "checkpoint.state").string());
+    // The committed checkpoint file (checkpoint.json names its generation; io/run_folder.h).
+    const std::string manifest = readText(dir / "run" / "checkpoint.json");
+    std::smatch generation;
+    ASSERT_TRUE(std::regex_search(manifest, generation, std::regex("\"generation\": ([0-9]+)")));
+    char stateName[64];
+    std::snprintf(stateName, sizeof stateName, "checkpoint_%06d.state", std::stoi(generation[1]));
+    const fs::path checkpointPath = dir / "run" / stateName;
+    const furrow::State checkpoint = furrow::loadState(checkpointPath.string());
+    // A spoiled checkpoint committed with its own size and hash (as a furrow with a bug would write it),
+    // so that the resume gets past checkpoint.json to the state's content checks.
+    auto commit = [&](const std::vector<char>& bytes) {
+        furrow::testing::writeStateBytes(checkpointPath.string(), bytes);
+        const std::string text(bytes.begin(), bytes.end());
+        std::string updated = std::regex_replace(manifest, std::regex("\"state_bytes\": [0-9]+"),
+                                                 "\"state_bytes\": " + std::to_string(bytes.size()));
+        char hash[24];
+        std::snprintf(hash, sizeof hash, "%016llx", static_cast<unsigned long long>(furrow::fnv1a(text)));
+        updated = std::regex_replace(updated, std::regex("\"state_hash\": \"[0-9a-f]+\""), std::string("\"state_hash\": \"") + hash + "\"");
+        writeText(dir / "run" / "checkpoint.json", updated);
+    };
     ASSERT_GT(checkpoint.plowDiskCount, 0);
     int index = 0;
     for (const auto& defect : furrow::testing::stateDefects()) {
@@ -131,11 +151,11 @@ TEST(Cli, StateFilesWithAValidChecksumButBadContentAreRefused) {
             EXPECT_NE(run.err.find(defect.named), std::string::npos) << tag << ": " << run.err;
             EXPECT_NE(run.err.find(badBed.filename().string()), std::string::npos) << tag << ": " << run.err;
 
-            furrow::testing::writeStateBytes((dir / "run" / "checkpoint.state").string(), bytesOf(checkpoint));
+            commit(bytesOf(checkpoint));
             const auto resumed = furrow("run --resume '" + (dir / "run").string() + "' -q", dir);
             EXPECT_EQ(resumed.code, 3) << tag << ": " << resumed.err;
             EXPECT_NE(resumed.err.find(defect.named), std::string::npos) << tag << ": " << resumed.err;
-            EXPECT_NE(resumed.err.find("checkpoint.state"), std::string::npos) << tag << ": " << resumed.err;
+            EXPECT_NE(resumed.err.find(stateName), std::string::npos) << tag << ": " << resumed.err;
             ++index;
         }
     }
@@ -250,7 +270,7 @@ TEST(Cli, TinyRunWritesEveryOutput) {
     const auto result = furrow("run '" + (dir / "s.toml").string() + "' -o '" + (dir / "out").string() + "' -q", dir);
     ASSERT_EQ(result.code, 0) << result.err;
     const fs::path out = dir / "out";
-    for (const char* name : {"scene.toml", "timeseries.csv", "summary.json", "spectra.csv", "checkpoint.state"})
+    for (const char* name : {"scene.toml", "timeseries.csv", "summary.json", "spectra.csv", "checkpoint.json"})
         EXPECT_TRUE(fs::exists(out / name)) << name;
     for (const auto& entry : fs::recursive_directory_iterator(out))
         EXPECT_EQ(entry.path().string().find(".partial"), std::string::npos) << entry.path();
@@ -333,7 +353,7 @@ TEST(Cli, SigintWritesACheckpointAndTheRunResumesBitIdentically) {
         std::_Exit(127);
     }
     // Wait until the run has started stepping (its first checkpoint exists), then interrupt it.
-    for (int i = 0; i < 400 && !fs::exists(out / "checkpoint.state"); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    for (int i = 0; i < 400 && !fs::exists(out / "checkpoint.json"); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
     ::kill(pid, SIGINT);
     int status = 0;
     ::waitpid(pid, &status, 0);
@@ -341,7 +361,7 @@ TEST(Cli, SigintWritesACheckpointAndTheRunResumesBitIdentically) {
     if (WEXITSTATUS(status) == 0) GTEST_SKIP() << "the run finished before the signal arrived";
     EXPECT_EQ(WEXITSTATUS(status), 130);
     EXPECT_FALSE(fs::exists(out / "summary.json"));
-    EXPECT_TRUE(fs::exists(out / "checkpoint.state"));
+    EXPECT_TRUE(fs::exists(out / "checkpoint.json"));
     const std::string series = readText(out / "timeseries.csv");
     EXPECT_EQ(series.back(), '\n');  // flushed whole rows
     const auto resumed = furrow("run --resume '" + out.string() + "' -q", dir);
@@ -486,9 +506,9 @@ TEST(Cli, FieldsSurviveAResume) {
     writeText(dir / "s.toml", tinyScene(4.0, tinyBed(), kTinyFields));
     const std::string scene = "'" + (dir / "s.toml").string() + "'";
     ASSERT_EQ(furrow("run " + scene + " -o '" + (dir / "straight").string() + "' -q", dir).code, 0);
-    // Crash at step 15000: the last checkpoint (with fields.state) is at 14000, inside the field samples.
+    // Crash at step 15000: the last checkpoint (with its field blocks) is at 14000, inside the field samples.
     ASSERT_EQ(furrow("run " + scene + " -o '" + (dir / "crashed").string() + "' -q --crash-at-step 15000", dir).code, 99);
-    EXPECT_TRUE(fs::exists(dir / "crashed" / "fields.state"));
+    EXPECT_NE(readText(dir / "crashed" / "checkpoint.json").find("\"fields\": 1"), std::string::npos);
     const auto resumed = furrow("run --resume '" + (dir / "crashed").string() + "' -q", dir);
     ASSERT_EQ(resumed.code, 0) << resumed.err;
     const std::string a = readText(dir / "straight" / "summary.json"), b = readText(dir / "crashed" / "summary.json");
