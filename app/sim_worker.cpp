@@ -563,10 +563,12 @@ struct SimWorker::Simulation {
             }
             grainer->sample(*world);
             fields = grainer->fields();
+            status.fieldSamples = fields->samples;
             if (grainer->sampleCount() >= kFieldSamples) grainer->reset();
         } catch (const std::exception& error) {
             status.message = error.what();
             grainer.reset(), fields.reset();
+            status.fieldSamples = 0;
             view.field = nullptr;
             view.streamlines = false;
         }
@@ -603,6 +605,11 @@ struct SimWorker::Simulation {
         snap.coloring = view.coloring;
         snap.field = fields ? view.field : nullptr;
         snap.streamlines = fields && view.streamlines;
+        snap.streamlineSeeds = view.streamlineSeeds;
+        snap.fieldLog = view.fieldLog;
+        snap.fieldMap = view.fieldMap;
+        snap.fieldLow = view.fieldLow;
+        snap.fieldHigh = view.fieldHigh;
         snap.caption = scene.name;
         return render::makeSnapshot(w, snap, camera, fields ? &*fields : nullptr);
     }

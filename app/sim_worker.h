@@ -75,7 +75,11 @@ struct PlowControls {
 struct ViewRequest {
     render::GrainColoring coloring = render::GrainColoring::speedLab;
     const FieldInfo* field = nullptr;  ///< the heatmap (a row of furrow::fieldTable()); nullptr: none
+    std::optional<bool> fieldLog;              ///< log colour scale; default: the field's
+    std::optional<render::ColorMap> fieldMap;  ///< default: the field's
+    std::optional<double> fieldLow, fieldHigh; ///< a fixed colour range; default: from each frame's values
     bool streamlines = false;
+    int streamlineSeeds = 8;     ///< streamlines drawn (furrow render's default is 16; the app's view is smaller)
     double aspect = 16.0 / 9.0;  ///< width / height of the scene view
 };
 
@@ -183,6 +187,7 @@ struct SimStatus {
     double timeStep = 0, tau = 0, stableTimeStep = 0;  ///< (unit: sqrt(d / g))
     double energyScale = 0;         ///< injected work + |initial energy| for a relative residual (unit: m̄ g d)
     bool plowAtDepth = false;
+    std::int64_t fieldSamples = 0;  ///< samples averaged in the heatmap and streamlines shown (0: none)
     SceneParams scene;              ///< the scene as the world runs it now (live changes included)
     PlowControls plow;              ///< the targets last requested
     double speedLimit = 0;

@@ -1,8 +1,10 @@
 // furrow — coarse-grained fields as files: CSV (one row per cell) and VTK ImageData XML (.vti, ASCII).
+// Their columns are the field table's (furrow/field_table.h), in its order.
 //
 //   writeFieldsCsv(cg, "fields.csv");   // x,y,phi,vx,vy,shear_rate,pressure,sigma_xx,sigma_xy,sigma_yy,
 //                                       // collisional_power,frictional_power,samples
-//   writeFieldsVti(cg, "fields.vti");   // the same arrays as cell data, for ParaView
+//   writeFieldsVti(cg, "fields.vti");   // every written field (density too) as cell data, and the
+//                                       // velocity as a vector, for ParaView
 //
 // Rows and cells run with x fastest (cell (i, j) is row j * nx + i), at the cell centres. sigma_xy is the
 // symmetric part ½ (sigma_xy + sigma_yx). Numbers are written with 17 significant digits, so they read
@@ -29,9 +31,9 @@ void writeFieldsCsv(const CoarseGrainFields& fields, const std::string& path);
 /// Writes the current time averages of cg as CSV.
 void writeFieldsCsv(const CoarseGrainer& cg, const std::string& path);
 
-/// Writes the fields as a VTK ImageData XML file (ASCII) with nx x ny cells and the CSV's arrays as
-/// CellData (phi, density, vx, vy, velocity (3 components), shear_rate, pressure, sigma_xx, sigma_xy,
-/// sigma_yy, collisional_power, frictional_power) and samples as FieldData.
+/// Writes the fields as a VTK ImageData XML file (ASCII) with nx x ny cells, the field table's written
+/// fields as CellData (phi, density, vx, vy, shear_rate, pressure, sigma_xx, sigma_xy, sigma_yy,
+/// collisional_power, frictional_power), then velocity (3 components), and samples as FieldData.
 void writeFieldsVti(const CoarseGrainFields& fields, const std::string& path);
 /// Writes the current time averages of cg as .vti.
 void writeFieldsVti(const CoarseGrainer& cg, const std::string& path);

@@ -522,5 +522,32 @@ TEST(PreparationProgress, NeverGoesBackAndEstimatesTimeLeft) {
     EXPECT_EQ(timeLeftText(300), " (about 5 min left)");
 }
 
+/// The app's heatmap controls reach the picture: a held colour range, a colour map and a linear
+/// scale chosen in the View panel are the snapshot's, and the number of samples averaged is reported.
+TEST(SimWorker, HeatmapRangeMapAndScaleFollowTheView) {
+    SimWorkerSettings settings;
+    settings.scene = workerScene();
+    settings.startPaused = true;
+    SimWorker worker(settings);
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) { return f.status.phase == SimPhase::paused; }));
+    ViewRequest view;
+    view.field = findFieldOption("pressure");
+    view.fieldLog = false;
+    view.fieldMap = render::ColorMap::magma;
+    view.fieldLow = 0.0;
+    view.fieldHigh = 5.0;
+    worker.send(command::SetView{view});
+    const std::int64_t start = worker.frame().snapshot.step;
+    worker.send(command::Step{600});
+    ASSERT_TRUE(waitForFrame(worker, [&](const SimFrame& f) { return f.snapshot.step == start + 600 && f.snapshot.field; }));
+    const auto& scale = worker.frame().snapshot.field->scale;
+    EXPECT_EQ(scale.low, 0.0f);
+    EXPECT_EQ(scale.high, 5.0f);
+    EXPECT_EQ(scale.map, render::ColorMap::magma);
+    EXPECT_FALSE(scale.log);
+    EXPECT_EQ(scale.label, "pressure [m g / d]");
+    EXPECT_GE(worker.frame().status.fieldSamples, 2);
+}
+
 }  // namespace
 }  // namespace furrow::app

@@ -16,6 +16,7 @@
 #include <fstream>
 #include <memory>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include <SDL.h>
@@ -255,7 +256,34 @@ void viewPanel(UiState& ui, const app::SimFrame& frame) {
             if (f.heatmap() && ImGui::Selectable(f.label, v.request.field == &f)) v.request.field = &f;
         ImGui::EndCombo();
     }
+    if (v.request.field) {
+        // The CLI's controls (furrow render --log/--linear, --colormap, --range) for the heatmap.
+        int scale = !v.request.fieldLog ? 0 : (*v.request.fieldLog ? 2 : 1);
+        const std::string defaultScale = std::string("default (") + (v.request.field->logScale ? "log" : "linear") + ")";
+        const char* scales[] = {defaultScale.c_str(), "linear", "log"};
+        if (ImGui::Combo("scale", &scale, scales, 3))
+            v.request.fieldLog = scale == 0 ? std::nullopt : std::optional<bool>(scale == 2);
+        int map = v.request.fieldMap ? 1 + static_cast<int>(*v.request.fieldMap) : 0;
+        const std::string defaultMap = std::string("default (") + v.request.field->colorMap + ")";
+        const char* maps[] = {defaultMap.c_str(), "viridis", "magma", "inferno", "plasma", "coolwarm"};
+        if (ImGui::Combo("colour map", &map, maps, 6))
+            v.request.fieldMap = map == 0 ? std::nullopt : std::optional<render::ColorMap>(static_cast<render::ColorMap>(map - 1));
+        // A range from each frame's values moves with every sample; held, it stays where it is now.
+        bool hold = v.request.fieldLow.has_value();
+        if (ImGui::Checkbox("hold colour range", &hold)) {
+            if (hold && frame.snapshot.field) {
+                v.request.fieldLow = frame.snapshot.field->scale.low;
+                v.request.fieldHigh = frame.snapshot.field->scale.high;
+            } else {
+                v.request.fieldLow.reset(), v.request.fieldHigh.reset();
+            }
+        }
+        if (hold) ImGui::TextDisabled("range %.3g to %.3g", *v.request.fieldLow, *v.request.fieldHigh);
+        ImGui::TextDisabled("averaged over %lld samples, one every 250 steps (up to 12)",
+                            static_cast<long long>(frame.status.fieldSamples));
+    }
     ImGui::Checkbox("streamlines", &v.request.streamlines);
+    if (v.request.streamlines) ImGui::SliderInt("lines", &v.request.streamlineSeeds, 2, 32);
     if (ImGui::Checkbox("follow plow", &v.follow) && !v.follow) {
         v.fixedX = frame.snapshot.camera.centerX + v.panX;
         v.fixedY = frame.snapshot.camera.centerY + v.panY;
@@ -298,6 +326,7 @@ bool loadScenePath(UiState& ui, app::SimWorker& worker, const std::string& path)
 
 void scenesPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& frame) {
     ImGui::InputText("scene file", ui.scenePath, sizeof ui.scenePath);
+    ImGui::TextDisabled("or drop a .toml file on the window");
     if (ImGui::Button("Load")) loadScenePath(ui, worker, ui.scenePath);
     ImGui::SameLine();
     if (ImGui::Button("Default scene")) {
@@ -449,6 +478,10 @@ void statusBar(const app::SimFrame& frame, double uiFramesPerSecond) {
         ImGui::ProgressBar(static_cast<float>(st.progress), ImVec2(200, 0));
         return;
     }
+    if (st.recording) {  // recording is on: say so where the eye goes, with the frame count
+        ImGui::TextColored(ImVec4(1, 0.3f, 0.3f, 1), "REC %d", st.recordedFrames);
+        ImGui::SameLine();
+    }
     const auto& o = frame.observables;
     const double relative = st.energyScale > 0 ? o.energyResidual / st.energyScale : 0.0;
     ImGui::Text("%s | %.0f frames/s | %.0f steps/s | %.2e particle-steps/s | t = %.2f | dt/tau = %.4f | energy residual %.2e (%.1e of W_i) | %d grains",
@@ -464,7 +497,8 @@ constexpr const char* kHelpRows[][2] = {
     {"F", "back to the plow (follow it, zoom 1)"},
     {"F1 or ?", "this help"},
     {"drag on the scene", "pan"},
-    {"wheel on the scene", "zoom"},
+    {"wheel on the scene", "zoom about the cursor"},
+    {"drop a .toml file on the window", "load that scene"},
     {"drag a slider", "change it live"},
     {"Ctrl+click / double-click a slider", "type a value; it applies on Enter or when you click elsewhere"},
     {"Esc (typing)", "leave the field without applying"},
@@ -575,12 +609,18 @@ public:
         while (SDL_PollEvent(&event)) {
             ImGui_ImplSDL2_ProcessEvent(&event);
             if (event.type == SDL_QUIT) open = false;
+            if (event.type == SDL_DROPFILE && event.drop.file) {  // a file dropped on the window
+                dropped_.emplace_back(event.drop.file);
+                SDL_free(event.drop.file);
+            }
             if (event.type == SDL_WINDOWEVENT && event.window.event == SDL_WINDOWEVENT_CLOSE &&
                 event.window.windowID == SDL_GetWindowID(window_))
                 open = false;
         }
         return open;
     }
+    /// The files dropped on the window since the last call (paths), oldest first.
+    std::vector<std::string> takeDroppedFiles() { return std::exchange(dropped_, {}); }
     /// Starts an ImGui frame (backends first, as the examples do).
     void newFrame() {
         ImGui_ImplOpenGL3_NewFrame();
@@ -615,6 +655,7 @@ private:
     SDL_Window* window_ = nullptr;
     SDL_GLContext context_ = nullptr;
     bool imgui_ = false;
+    std::vector<std::string> dropped_;
 };
 
 /// Where the scene goes in this frame: the picture (none before the first frame) and its rectangle.
@@ -661,6 +702,11 @@ public:
         if (ui_.shareCores) worker_.setUiDrawing(true);
         const bool open = window_.pollEvents();
         if (!open || (options_.stopRequested && *options_.stopRequested)) return false;  // SIGINT / SIGTERM
+        // A scene file dropped on the window loads as the Scenes panel's Load does (the last one wins).
+        for (const std::string& path : window_.takeDroppedFiles()) {
+            std::snprintf(ui_.scenePath, sizeof ui_.scenePath, "%s", path.c_str());
+            loadScenePath(ui_, worker_, path);
+        }
         worker_.fetch();
         const app::SimFrame& frame = worker_.frame();
         reportFailure(frame);
@@ -754,6 +800,7 @@ private:
         ImGui::SetNextWindowSize(ImVec2(panelWidth, display.y - statusHeight));
         ImGui::Begin("furrow", nullptr, fixed);
         ImGui::PushTextWrapPos(0.0f);  // every hint and readout wraps at the panel's edge, none is cut
+        ImGui::PushItemWidth(-(ImGui::CalcTextSize("lowering speed").x + ImGui::GetStyle().ItemInnerSpacing.x));
         if (ImGui::SmallButton("? help (F1)")) ui_.showHelp = !ui_.showHelp;
         ImGui::TextWrapped("%s", ui_.sceneSource.c_str());
         if (ImGui::CollapsingHeader("Plow", ImGuiTreeNodeFlags_DefaultOpen)) {
@@ -767,6 +814,7 @@ private:
         if (ImGui::CollapsingHeader("Record", options_.recordFolder.empty() ? 0 : ImGuiTreeNodeFlags_DefaultOpen))
             recordPanel(ui_, worker_, frame);
         if (!ui_.notice.empty()) ImGui::TextWrapped("%s", ui_.notice.c_str());
+        ImGui::PopItemWidth();
         ImGui::PopTextWrapPos();
         ImGui::End();
 
@@ -837,14 +885,22 @@ private:
             ImGui::TextColored(ImVec4(1, 0.75f, 0.3f, 1), "%s", frame.status.message.c_str());
             ImGui::PopTextWrapPos();
         }
-        // Pan with a drag, zoom with the wheel (about the view's centre).
+        // Pan with a drag, zoom with the wheel about the point under the cursor (it stays where it is).
         if (ImGui::IsItemHovered() || ImGui::IsItemActive()) {
             const double unitsPerPixel = camera.width / imageSize.x;
             if (ImGui::IsItemActive() && ImGui::IsMouseDragging(ImGuiMouseButton_Left)) {
                 ui_.view.panX -= io.MouseDelta.x * unitsPerPixel;
                 ui_.view.panY += io.MouseDelta.y * unitsPerPixel;
             }
-            if (io.MouseWheel != 0) ui_.view.zoom = std::clamp(ui_.view.zoom * std::pow(0.85, io.MouseWheel), 0.05, 20.0);
+            if (io.MouseWheel != 0) {
+                const double zoom = std::clamp(ui_.view.zoom * std::pow(0.85, io.MouseWheel), 0.05, 20.0);
+                const double newUnitsPerPixel = unitsPerPixel * zoom / ui_.view.zoom;
+                const double dx = io.MousePos.x - (scene.origin.x + imageSize.x / 2);
+                const double dy = io.MousePos.y - (scene.origin.y + imageSize.y / 2);
+                ui_.view.panX += dx * (unitsPerPixel - newUnitsPerPixel);
+                ui_.view.panY -= dy * (unitsPerPixel - newUnitsPerPixel);
+                ui_.view.zoom = zoom;
+            }
         }
         return scene;
     }
@@ -868,6 +924,8 @@ private:
     void sendViewChanges() {
         const auto& want = ui_.view.request;
         if (want.coloring != sentView_.coloring || want.field != sentView_.field || want.streamlines != sentView_.streamlines ||
+            want.fieldLog != sentView_.fieldLog || want.fieldMap != sentView_.fieldMap || want.fieldLow != sentView_.fieldLow ||
+            want.fieldHigh != sentView_.fieldHigh || want.streamlineSeeds != sentView_.streamlineSeeds ||
             std::fabs(want.aspect / sentView_.aspect - 1) > 1e-3) {
             worker_.send(app::command::SetView{want});
             sentView_ = want;
