@@ -4,6 +4,7 @@
 
 #include <imgui.h>
 
+#include "scene_keys.h"
 #include "widgets.h"
 
 namespace {
@@ -117,6 +118,15 @@ TEST(Widgets, DraggedSliderValueAppliesLive) {
     EXPECT_GT(ui.applied.back(), 45.0);
     io.MouseDown[0] = false;
     ui.frame();
+}
+
+/// Every control's tooltip comes from a row of the scene schema: each key the app names exists.
+TEST(Widgets, ControlTooltipKeysAreSceneKeys) {
+    for (const char* key : furrow::gui::kControlKeys) {
+        const furrow::SceneKey* row = furrow::findSceneKey(key);
+        ASSERT_NE(row, nullptr) << key;
+        EXPECT_FALSE(row->doc.empty()) << key;
+    }
 }
 
 }  // namespace

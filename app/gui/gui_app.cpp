@@ -185,9 +185,13 @@ void plowPanel(UiState& ui, app::SimWorker& worker) {
     bool changed = false;
     // Drags apply live; typed values on Enter (committedSlider), so "30" typed over 45 never sends 3.
     changed |= committedSlider("speed v", ui.plow.speed, 0.0, 10.0, "%.2f sqrt(gd)");
+    sceneKeyTooltip("plow.speed", "slider: 0 to 10; live");
     changed |= committedSlider("angle alpha", ui.plow.angleOfAttack, 10.0, 170.0, "%.1f deg");
+    sceneKeyTooltip("plow.angle", "slider: 10 to 170; the blade turns towards it at 20 deg per unit time");
     changed |= committedSlider("tip depth", ui.plow.tipDepth, -2.0, 8.0, "%.2f d");
+    sceneKeyTooltip("plow.tip_depth", "slider: -2 to 8; reached at the lowering speed");
     changed |= committedSlider("lowering speed", ui.plow.loweringSpeed, 0.05, 2.0, "%.2f sqrt(gd)");
+    sceneKeyTooltip("plow.lowering_speed", "slider: 0.05 to 2; live");
     if (changed) worker.send(app::command::SetPlow{ui.plow});
     ImGui::TextDisabled("applied at the next step (typed values on Enter); the blade turns at 20 deg per unit time");
 }
@@ -195,14 +199,23 @@ void plowPanel(UiState& ui, app::SimWorker& worker) {
 void materialPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& frame) {
     auto& m = ui.material;
     sliderDouble("friction mu", m.friction, 0.0, 1.5, "%.3f");
+    sceneKeyTooltip("material.friction", "slider: 0 to 1.5; applied with Apply live or a fresh bed");
     ImGui::Checkbox("literal eta", &ui.useEta);
-    if (ui.useEta) sliderDouble("eta", ui.etaValue, 0.0, 60.0, "%.3f");
-    else sliderDouble("restitution e", ui.restitution, 0.05, 1.0, "%.3f");
+    if (ui.useEta) {
+        sliderDouble("eta", ui.etaValue, 0.0, 60.0, "%.3f");
+        sceneKeyTooltip("material.eta", "slider: 0 to 60");
+    } else {
+        sliderDouble("restitution e", ui.restitution, 0.05, 1.0, "%.3f");
+        sceneKeyTooltip("material.restitution", "slider: 0.05 to 1");
+    }
     sliderDouble("stiffness k", m.stiffness, 1e2, 1e6, "%.3g m g/d", true);
+    sceneKeyTooltip("material.stiffness", "slider: 100 to 1e6 (log)");
     sliderDouble("gamma_t", m.tangentialDamping, 0.0, 1000.0, "%.1f", true);
+    sceneKeyTooltip("material.tangential_damping", "slider: 0 to 1000 (log)");
     int model = m.tangentialModel == TangentialModel::spring ? 1 : 0;
     if (ImGui::Combo("tangential", &model, "regularized Coulomb\0spring (Cundall-Strack)\0"))
         m.tangentialModel = model == 1 ? TangentialModel::spring : TangentialModel::regularizedCoulomb;
+    sceneKeyTooltip("material.tangential_model");
     if (ui.useEta) m.eta = ui.etaValue, m.restitution.reset();
     else m.restitution = ui.restitution, m.eta.reset();
     if (ImGui::Button("Apply live")) worker.send(app::command::SetMaterial{m});
@@ -222,6 +235,7 @@ void numericsPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& fra
     const auto& st = frame.status;
     if (committedSlider("dt / tau", ui.dtOverTau, 0.001, 0.2, "%.4f", true))
         worker.send(app::command::SetTimeStepOverTau{ui.dtOverTau});
+    sceneKeyTooltip("numerics.dt_over_tau", "slider: 0.001 to 0.2 (log); live; the line below says where it is stable");
     if (st.tau > 0) {
         const double limit = st.stableTimeStep / st.tau;
         const double margin = st.stableTimeStep / std::max(1e-300, st.timeStep);
@@ -230,10 +244,12 @@ void numericsPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& fra
     }
     if (ImGui::SliderInt("threads", &ui.threads, 1, std::max(2, static_cast<int>(std::thread::hardware_concurrency()))))
         worker.send(app::command::SetThreads{ui.threads});
+    sceneKeyTooltip("numerics.threads", "live; results do not depend on the thread count");
     if (ui.shareCores && ui.threads > 1)
         ImGui::TextDisabled("software GL: 1 thread while the window draws");
     if (committedSlider("speed limit", ui.speedLimit, 0.0, 5.0, ui.speedLimit > 0 ? "%.2f t/s" : "as fast as possible"))
         worker.send(app::command::SetSpeedLimit{ui.speedLimit});
+    tooltip("simulated time per wall second, 0 to 5 (unit: sqrt(d/g) per s); 0: as fast as the machine goes");
     const bool paused = st.phase == app::SimPhase::paused;
     if (ImGui::Button(paused ? "Run" : "Pause")) worker.send(app::command::SetPaused{!paused});
     ImGui::SameLine();

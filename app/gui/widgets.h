@@ -10,4 +10,18 @@ namespace furrow::gui {
 /// be applied now; value shows what is being typed meanwhile.
 bool committedSlider(const char* label, double& value, double low, double high, const char* format, bool log = false);
 
+/// The scene keys behind the app's controls, in panel order: their tooltips come from the scene
+/// schema's rows (io/scene_keys.h: doc, unit, range, default).
+inline constexpr const char* kControlKeys[] = {
+    "plow.speed",        "plow.angle",         "plow.tip_depth",     "plow.lowering_speed",
+    "numerics.dt_over_tau", "numerics.threads", "material.friction", "material.eta",
+    "material.restitution", "material.stiffness", "material.tangential_damping", "material.tangential_model",
+};
+
+/// When the last item is hovered, a tooltip with the scene key's doc, unit, range and default, and
+/// `note` (the control's own range or behaviour) if given. False if the schema has no such key.
+bool sceneKeyTooltip(const char* dotted, const char* note = nullptr);
+/// When the last item is hovered, a tooltip with text.
+void tooltip(const char* text);
+
 }  // namespace furrow::gui
