@@ -318,10 +318,10 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
         for (const auto& f : fieldList) contacts = contacts || (f.first && f.first->needsContacts);
         if (contacts) world.setContactRecording(true);  // the contacts' powers
     }
-    bool holding = state.plow.phase == PlowPhase::holding;
+    bool holding = world.observables().plowAtDepth;
     auto sampleFields = [&] {
         if (!grainer) return;
-        if (!holding && state.plow.phase == PlowPhase::holding) {
+        if (!holding && world.observables().plowAtDepth) {
             holding = true;
             grainer->reset();
         }
