@@ -803,8 +803,17 @@ Scene parseScene(const std::string& text, const std::string& sourceName, const s
         }
     }
 
-    // Overlapping explicit grains start with a violent force: refuse them here, with their lines.
+    // Overlapping explicit grains start with a violent force: refuse them here, with their lines;
+    // a grain that overlaps the flat wall (y = 0) too.
     const auto& list = s.grains.explicitGrains;
+    if (s.domain.floor == FloorKind::flatWall)
+        for (size_t i = 0; i < list.size(); ++i)
+            if (list[i].y < list[i].radius * (1 - 1e-9)) {
+                std::ostringstream message;
+                message << "grains.list[" << i << "].y = " << list[i].y << ": the grain overlaps the flat wall by "
+                        << list[i].radius - list[i].y << " d; raise y to at least its radius " << list[i].radius;
+                p.fail(grainNodes[i]->source(), message.str());
+            }
     if (list.size() <= 5000) {
         const double length = s.domain.length > 0 ? s.domain.length : 1e300;
         for (size_t i = 0; i < list.size(); ++i)

@@ -118,6 +118,26 @@ TEST(SceneFile, OverlappingExplicitGrainsAreRefused) {
     EXPECT_NE(wrapped.find("overlap"), std::string::npos) << wrapped;
 }
 
+// Issue 14, item 16: a listed grain overlapping the flat wall is refused with the grain and the overlap
+// (it used to start with a kinetic energy of 212, or blame dt).
+TEST(SceneFile, ListedGrainOverlappingTheFlatWallIsRefused) {
+    const std::string wall = "[domain]\nfloor = \"flat_wall\"\n[plow]\nenabled = false\n";
+    const auto message = errorOf(wall + "[[grains.list]]\nx = 1\ny = 2\n[[grains.list]]\nx = 3\ny = 0.35\n");
+    EXPECT_NE(message.find("test.toml:8: grains.list[1].y = 0.35: the grain overlaps the flat wall by 0.15 d"), std::string::npos)
+        << message;
+    EXPECT_EQ(errorOf(wall + "[[grains.list]]\nx = 1\ny = 0.5\n"), "");  // touching is fine
+    // The engine refuses it too (for scenes built without a file).
+    Scene scene = parseScene(wall + "[[grains.list]]\nx = 1\ny = 0.5\n", "t.toml");
+    scene.params.grains.explicitGrains[0].y = 0.2;
+    World world(scene.params);
+    try {
+        world.prepareBed();
+        ADD_FAILURE() << "the engine accepted a grain 0.3 d into the wall";
+    } catch (const ParameterError& error) {
+        EXPECT_NE(std::string(error.what()).find("overlaps the flat wall by 0.3 d"), std::string::npos) << error.what();
+    }
+}
+
 TEST(SceneFile, ParsesEveryParameter) {
     const Scene scene = parseScene(R"(
 name = "all"

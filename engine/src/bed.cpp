@@ -82,6 +82,15 @@ void World::prepareBed(const ProgressFn& progress) {
                     throw ParameterError(message.str());
                 }
             }
+        // So would a grain that overlaps the flat wall (y = 0).
+        if (scene.domain.floor == FloorKind::flatWall)
+            for (int i = 0; i < state.grainCount; ++i)
+                if (state.y[i] < state.radius[i] * (1 - 1e-9)) {
+                    std::ostringstream message;
+                    message << "grains.list[" << i << "].y = " << state.y[i] << ": the grain overlaps the flat wall by "
+                            << state.radius[i] - state.y[i] << " d; raise y to at least its radius " << state.radius[i];
+                    throw ParameterError(message.str());
+                }
         impl.deriveGrainConstants();
         impl.computeForces();
         state.bedSurfaceHeight = impl.measureSurfaceHeight();
