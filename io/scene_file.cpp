@@ -808,7 +808,7 @@ Scene parseScene(const std::string& text, const std::string& sourceName, const s
     const auto& list = s.grains.explicitGrains;
     if (s.domain.floor == FloorKind::flatWall)
         for (size_t i = 0; i < list.size(); ++i)
-            if (list[i].y < list[i].radius * (1 - 1e-9)) {
+            if (list[i].y < list[i].radius * 0.99) {  // 1 %: a grain resting under its weight sinks ~1e-4 r
                 std::ostringstream message;
                 message << "grains.list[" << i << "].y = " << list[i].y << ": the grain overlaps the flat wall by "
                         << list[i].radius - list[i].y << " d; raise y to at least its radius " << list[i].radius;

@@ -82,10 +82,10 @@ void World::prepareBed(const ProgressFn& progress) {
                     throw ParameterError(message.str());
                 }
             }
-        // So would a grain that overlaps the flat wall (y = 0).
+        // So would a grain that overlaps the flat wall (y = 0) by more than it sinks resting on it.
         if (scene.domain.floor == FloorKind::flatWall)
             for (int i = 0; i < state.grainCount; ++i)
-                if (state.y[i] < state.radius[i] * (1 - 1e-9)) {
+                if (state.y[i] < state.radius[i] * 0.99) {  // 1 %: a grain resting under its weight sinks ~1e-4 r
                     std::ostringstream message;
                     message << "grains.list[" << i << "].y = " << state.y[i] << ": the grain overlaps the flat wall by "
                             << state.radius[i] - state.y[i] << " d; raise y to at least its radius " << state.radius[i];
