@@ -58,7 +58,7 @@ if(NOT FURROW_GIT_COMMIT)
 endif()
 configure_file(io/build_info.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp @ONLY)
 add_library(furrow_io io/bed_file.cpp io/field_output.cpp)
-target_sources(furrow_io PRIVATE io/scene_file.cpp io/outputs.cpp io/run.cpp
+target_sources(furrow_io PRIVATE io/scene_file.cpp io/outputs.cpp io/run.cpp io/sweep.cpp
                ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp)
 target_include_directories(furrow_io PUBLIC io)
 target_include_directories(furrow_io SYSTEM PRIVATE ${FURROW_TOMLPP_INCLUDE})

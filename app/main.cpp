@@ -7,8 +7,11 @@
 //   furrow run --resume OUT         continue a stopped run
 //   furrow info SCENE.toml          what a scene implies before running it
 //   furrow prepare SCENE.toml -o bed.state   prepare and save a bed, for [bed] file = ...
+//   furrow sweep SPEC.toml -o OUT [-j N]      many runs of a scene with keys varied (io/sweep.h)
+//   furrow sweep --collect OUT                the sweep's table from the points that have finished
 //
-// Exit codes: 0 success, 1 bad input, 2 blow-up, 3 I/O failure, 130 interrupted (resumable).
+// Exit codes: 0 success, 1 bad input, 2 blow-up, 3 I/O failure, 4 a sweep with failed points,
+// 130 interrupted (resumable).
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -21,6 +24,7 @@
 #include "build_info.h"
 #include "run.h"
 #include "scene_file.h"
+#include "sweep.h"
 #ifdef FURROW_HAVE_RENDER
 #include "render_command.h"  // furrow render (app/headless/)
 #endif
@@ -98,6 +102,32 @@ int main(int argc, char** argv) {
     prepare->add_flag("--allow-unstable", allowUnstable, "Accept a time step past the stability limit");
     prepare->add_option("-j,--threads", threads, "Worker threads")->check(CLI::Range(1, 256));
     prepare->add_option("--set", overrides, setHelp)->allow_extra_args(false);
+
+    furrow::SweepOptions sweepOptions;
+    std::string collectDir;
+    auto* sweep = app.add_subcommand("sweep", "Run a sweep: a base scene with keys varied (a grid and/or listed points), "
+                                              "each point a run folder under OUT/points/, then OUT/sweep.csv and sweep.json");
+    sweep->add_option("spec", sweepOptions.specPath, "Sweep spec (TOML; io/sweep.h and the README show one)")->check(CLI::ExistingFile);
+    sweep->add_option("-o,--output", sweepOptions.outDir, "Output folder (a rerun of the same spec into it resumes)");
+    sweep->add_option("-j,--jobs", sweepOptions.jobs, "Points run at once (child processes)")->check(CLI::Range(1, 256));
+    sweep->add_option("--threads", sweepOptions.threads, "Threads per point (default: the cores divided by -j)")->check(CLI::Range(1, 256));
+    sweep->add_option("--set", sweepOptions.overrides, "Override a key of every point's base scene: --set run.total_time=5")
+        ->allow_extra_args(false);
+    sweep->add_flag("--retry-failed", sweepOptions.retryFailed, "Run the points that failed before again, from scratch");
+    sweep->add_flag("-q,--quiet", sweepOptions.quiet, "No progress line");
+    sweep->add_flag("--allow-unstable", sweepOptions.allowUnstable, "Run time steps past the stability limit");
+    sweep->add_option("--point", sweepOptions.point, "Run only this point (0-based; what a Slurm array task runs)")
+        ->check(CLI::Range(0LL, 100000000LL));
+    sweep->add_option("--collect", collectDir, "Build OUT/sweep.csv and sweep.json from the points that have finished (no spec needed)");
+    sweep->add_flag("--slurm", sweepOptions.slurm, "Write OUT/sweep.sbatch, a Slurm job array of one task per point, instead of running");
+    sweep->add_option("--partition", sweepOptions.slurmOptions.partition, "--slurm: the partition");
+    sweep->add_option("--time", sweepOptions.slurmOptions.time, "--slurm: each task's time limit (e.g. 2:00:00)");
+    sweep->add_option("--account", sweepOptions.slurmOptions.account, "--slurm: the account to charge");
+    sweep->add_option("--mem", sweepOptions.slurmOptions.memory, "--slurm: memory per task (e.g. 2G)");
+    sweep->add_option("--cpus-per-task", sweepOptions.slurmOptions.cpusPerTask, "--slurm: cores per task (the point's threads)")
+        ->check(CLI::Range(1, 256));
+    sweep->add_option("--sbatch-option", sweepOptions.slurmOptions.extra, "--slurm: another #SBATCH line, e.g. --sbatch-option=--qos=short")
+        ->allow_extra_args(false);
 
 #ifdef FURROW_HAVE_RENDER
     const auto renderOptions = furrow::addRenderCommand(app);
@@ -194,6 +224,18 @@ int main(int argc, char** argv) {
 #ifdef FURROW_HAVE_RENDER
         if (furrow::renderCommandSelected(*renderOptions)) return furrow::runRenderCommand(*renderOptions, &stopRequested);
 #endif
+        if (*sweep) {
+            if (!collectDir.empty()) {
+                if (!sweepOptions.specPath.empty() || !sweepOptions.outDir.empty())
+                    return fail(furrow::exitcode::badInput, "sweep --collect OUT takes no spec and no -o");
+                return furrow::collectSweep(collectDir, sweepOptions.quiet);
+            }
+            if (sweepOptions.specPath.empty()) return fail(furrow::exitcode::badInput, "sweep: give a spec (or --collect OUT); see furrow sweep --help");
+            if (sweepOptions.outDir.empty()) return fail(furrow::exitcode::badInput, "sweep: give an output folder with -o OUT");
+            if (sweepOptions.slurm && sweepOptions.point >= 0) return fail(furrow::exitcode::badInput, "give either --slurm or --point");
+            sweepOptions.stopRequested = &stopRequested;
+            return furrow::runSweep(sweepOptions);
+        }
         if (*info) {
             std::fputs(furrow::describeScene(loadScene(scenePath, overrides), threads, !noCalibrate).c_str(), stdout);
             return furrow::exitcode::success;
