@@ -21,7 +21,9 @@
 
 #include <toml++/toml.h>
 
+#include "bed.h"
 #include "bed_file.h"
+#include "command.h"
 #include "outputs.h"
 
 namespace furrow {
@@ -860,14 +862,6 @@ TableCounts writeTable(const SweepPlan& plan, const fs::path& out) {
     return counts;
 }
 
-std::string duration(double seconds) {
-    char buffer[32];
-    if (seconds < 90) std::snprintf(buffer, sizeof buffer, "%.0fs", seconds);
-    else if (seconds < 5400) std::snprintf(buffer, sizeof buffer, "%.0fm%02.0fs", std::floor(seconds / 60), std::fmod(seconds, 60));
-    else std::snprintf(buffer, sizeof buffer, "%.0fh%02.0fm", std::floor(seconds / 3600), std::fmod(seconds / 60, 60));
-    return buffer;
-}
-
 std::string selfExecutable() {
     std::error_code ec;
     const auto path = fs::read_symlink("/proc/self/exe", ec);
@@ -909,9 +903,7 @@ int runLocal(const SweepPlan& plan, const SweepOptions& options) {
     std::set<std::string> bedsInPreparation;
     std::vector<double> pointSeconds;
     bool stopping = false;
-    const bool terminal = ::isatty(STDERR_FILENO) != 0;
-    auto lastProgress = std::chrono::steady_clock::now() - std::chrono::hours(1);
-    bool printedProgress = false;
+    ProgressLine progressLine(!options.quiet);
 
     auto spawn = [&](size_t index) {
         const auto& point = plan.points[index];
@@ -943,11 +935,11 @@ int runLocal(const SweepPlan& plan, const SweepOptions& options) {
         }
         running.emplace(pid, r);
     };
+    // "sweep: 3/12 done, 1 failed, 2 running, 6 waiting, left 4:10": the time left from the mean wall
+    // time of the points finished so far, shared over the -j slots.
     auto progress = [&](bool force) {
-        if (options.quiet) return;
+        if (!progressLine.due(force)) return;
         const auto now = std::chrono::steady_clock::now();
-        if (!force && now - lastProgress < std::chrono::milliseconds(terminal ? 500 : 30000)) return;
-        lastProgress = now;
         std::string left = "?";
         if (!pointSeconds.empty()) {
             double mean = 0;
@@ -961,9 +953,7 @@ int runLocal(const SweepPlan& plan, const SweepOptions& options) {
         char line[200];
         std::snprintf(line, sizeof line, "sweep: %d/%zu done, %d failed, %zu running, %zu waiting, left %s", done,
                       plan.points.size(), failed, running.size(), queue.size(), left.c_str());
-        std::fprintf(stderr, terminal ? "\r%-90s" : "%s\n", line);
-        std::fflush(stderr);
-        printedProgress = true;
+        progressLine.show(line);
     };
 
     for (;;) {
@@ -1011,13 +1001,13 @@ int runLocal(const SweepPlan& plan, const SweepOptions& options) {
                                                                           : "exit " + std::to_string(code)) +
                                                          " (see logs/" + point.name + ".log)\n");
             if (!options.quiet) {
-                if (terminal && printedProgress) std::fprintf(stderr, "\n");
+                progressLine.finish();
                 std::fprintf(stderr, "furrow: point %s failed: %s\n", point.name.c_str(), firstLine(readText(failedFile)).c_str());
             }
         }
         progress(true);
     }
-    if (!options.quiet && terminal && printedProgress) std::fprintf(stderr, "\n");
+    progressLine.finish();
     const TableCounts counts = writeTable(plan, out);
     if (!options.quiet)
         std::fprintf(stderr, "furrow: sweep %s: %d done (%d now), %d failed, %d interrupted, %d not started; table in %s\n",
