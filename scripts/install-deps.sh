@@ -6,7 +6,8 @@ core=(build-essential cmake ninja-build pkg-config git
       libgtest-dev libgmock-dev libbenchmark-dev
       libtomlplusplus-dev libcli11-dev
       libosmesa6-dev libgl-dev libstb-dev ffmpeg   # the renderer, furrow render and its tests (OSMesa, PNG, H.264)
-      libsdl2-dev libimgui-dev xvfb xauth)         # the app (SDL2 + Dear ImGui) and its test under Xvfb
+      libsdl2-dev libimgui-dev xvfb xauth          # the app (SDL2 + Dear ImGui) and its test under Xvfb
+      slurm-wlm munge)                             # furrow sweep --slurm's test: a one-node Slurm (tests/slurm_sweep.sh)
 extra=()
 pkgs=("${core[@]}")
 if [ "${1:-}" = "--all" ]; then pkgs+=("${extra[@]}"); fi

@@ -28,6 +28,10 @@ if(TARGET furrow)
                              FURROW_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/io_tests_tmp" FURROW_BINARY="$<TARGET_FILE:furrow>")
   add_dependencies(furrow_io_tests furrow)
   gtest_discover_tests(furrow_io_tests DISCOVERY_TIMEOUT 60)
+  # furrow sweep --slurm against a real one-node Slurm started by the test (slurm-wlm, munge; as root).
+  add_test(NAME SweepSlurm.JobArrayMatchesTheLocalSweep
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_sweep.sh $<TARGET_FILE:furrow> ${CMAKE_CURRENT_BINARY_DIR}/slurm_test_tmp)
+  set_tests_properties(SweepSlurm.JobArrayMatchesTheLocalSweep PROPERTIES TIMEOUT 1500)
 endif()
 
 # The renderer and furrow render on OSMesa (built with FURROW_BUILD_RENDER; the CLI tests run the binary).
