@@ -551,13 +551,14 @@ private:
     int fd_;
 };
 
-enum class PointStatus { pending, interrupted, done, failed };
+/// unfinished: a checkpoint and no summary.json (interrupted, or running now).
+enum class PointStatus { pending, unfinished, done, failed };
 
 const char* statusName(PointStatus s) {
     switch (s) {
         case PointStatus::done: return "done";
         case PointStatus::failed: return "failed";
-        case PointStatus::interrupted: return "interrupted";
+        case PointStatus::unfinished: return "unfinished";
         default: return "pending";
     }
 }
@@ -566,7 +567,7 @@ PointStatus pointStatus(const fs::path& out, const SweepPoint& point) {
     const fs::path folder = out / "points" / point.name;
     if (fs::exists(folder / "summary.json")) return PointStatus::done;
     if (fs::exists(out / "status" / (point.name + ".failed"))) return PointStatus::failed;
-    if (fs::exists(folder / "checkpoint.state")) return PointStatus::interrupted;
+    if (fs::exists(folder / "checkpoint.state")) return PointStatus::unfinished;
     return PointStatus::pending;
 }
 
@@ -777,7 +778,7 @@ std::string columnFor(const std::vector<std::string>& path) {
 }
 
 struct TableCounts {
-    int done = 0, failed = 0, interrupted = 0, pending = 0;
+    int done = 0, failed = 0, unfinished = 0, pending = 0;
 };
 
 /// Writes OUT/sweep.csv and OUT/sweep.json from the points' folders; returns the counts.
@@ -808,7 +809,7 @@ TableCounts writeTable(const SweepPlan& plan, const fs::path& out) {
         switch (row.status) {
             case PointStatus::done: ++counts.done; break;
             case PointStatus::failed: ++counts.failed; break;
-            case PointStatus::interrupted: ++counts.interrupted; break;
+            case PointStatus::unfinished: ++counts.unfinished; break;
             default: ++counts.pending;
         }
         rows.push_back(row);
@@ -881,7 +882,7 @@ int runLocal(const SweepPlan& plan, const SweepOptions& options) {
     const std::string exe = selfExecutable();
 
     std::vector<size_t> queue;
-    int done = 0, failed = 0, interrupted = 0;
+    int done = 0, failed = 0;
     for (size_t i = 0; i < plan.points.size(); ++i) {
         const PointStatus s = pointStatus(out, plan.points[i]);
         if (s == PointStatus::done) ++done;
@@ -993,7 +994,7 @@ int runLocal(const SweepPlan& plan, const SweepOptions& options) {
             ++done;
             pointSeconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - r.start).count());
         } else if (code == exitcode::interrupted || (stopping && WIFSIGNALED(status))) {
-            ++interrupted;
+            // stopped with a checkpoint: resumed by the next run of the sweep
         } else {
             ++failed;
             if (!fs::exists(failedFile))
@@ -1010,8 +1011,8 @@ int runLocal(const SweepPlan& plan, const SweepOptions& options) {
     progressLine.finish();
     const TableCounts counts = writeTable(plan, out);
     if (!options.quiet)
-        std::fprintf(stderr, "furrow: sweep %s: %d done (%d now), %d failed, %d interrupted, %d not started; table in %s\n",
-                     stopping ? "interrupted" : "finished", counts.done, counts.done - before, counts.failed, counts.interrupted,
+        std::fprintf(stderr, "furrow: sweep %s: %d done (%d now), %d failed, %d unfinished, %d not started; table in %s\n",
+                     stopping ? "interrupted" : "finished", counts.done, counts.done - before, counts.failed, counts.unfinished,
                      counts.pending, (out / "sweep.csv").c_str());
     if (stopping) {
         std::fprintf(stderr, "furrow: interrupted; rerun the same command to resume\n");
@@ -1082,8 +1083,8 @@ int collectSweep(const std::string& outDir, bool quiet) {
     const SweepPlan plan = readSweepPlan(outDir);
     const TableCounts counts = writeTable(plan, fs::path(outDir));
     if (!quiet)
-        std::fprintf(stderr, "furrow: %zu points: %d done, %d failed, %d interrupted, %d not started; table in %s\n",
-                     plan.points.size(), counts.done, counts.failed, counts.interrupted, counts.pending,
+        std::fprintf(stderr, "furrow: %zu points: %d done, %d failed, %d unfinished, %d not started; table in %s\n",
+                     plan.points.size(), counts.done, counts.failed, counts.unfinished, counts.pending,
                      (fs::path(outDir) / "sweep.csv").c_str());
     return counts.failed > 0 ? exitcode::pointsFailed : exitcode::success;
 }

@@ -270,7 +270,7 @@ TEST(Sweep, SigintLosesNothingAndTheRerunEndsWithTheUninterruptedHashes) {
     EXPECT_FALSE(fs::exists(dir / "out" / "points" / "angle=60" / "summary.json"));
     auto rows = readCsv(dir / "out" / "sweep.csv");
     ASSERT_EQ(rows.size(), 2u);
-    EXPECT_TRUE(rows[0].at("status") == "interrupted" || rows[0].at("status") == "done") << rows[0].at("status");
+    EXPECT_TRUE(rows[0].at("status") == "unfinished" || rows[0].at("status") == "done") << rows[0].at("status");
     EXPECT_NE(rows[1].at("status"), "done");
     EXPECT_FALSE(fs::exists(dir / "out" / "status" / "angle=30.failed"));
 
