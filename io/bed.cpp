@@ -67,6 +67,11 @@ State loadBed(const Scene& scene) {
     const double slack = s.numerics.skin + 1e-9;
     for (int b = 0; b < bed.bodyCount(); ++b)
         if (bed.x[b] < -slack || bed.x[b] > s.domain.length + slack) refuse("the bed is wider than domain.length");
+    try {
+        checkStateFits(bed, makeModel(s));
+    } catch (const StateError& error) {
+        throw CommandError(exitcode::ioFailure, "[bed] file: " + scene.run.bedFile + ": " + error.what());
+    }
     return bed;
 }
 

@@ -150,8 +150,11 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
         State checkpoint;
         try {
             checkpoint = loadState((out / "checkpoint.state").string());
+            checkStateFits(checkpoint, model);
         } catch (const StateFileError& error) {
             throw CommandError(exitcode::ioFailure, error.what());
+        } catch (const StateError& error) {
+            throw CommandError(exitcode::ioFailure, (out / "checkpoint.state").string() + ": " + error.what());
         }
         world.restoreState(checkpoint);  // rebuilds the neighbour list the checkpointed run had
         series = reloadSeries(out / "timeseries.csv", checkpoint.step);
