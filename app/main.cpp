@@ -9,6 +9,7 @@
 //   furrow prepare SCENE.toml -o bed.state   prepare and save a bed, for [bed] file = ...
 //   furrow sweep SPEC.toml -o OUT [-j N]      many runs of a scene with keys varied (io/sweep.h)
 //   furrow sweep --collect OUT                the sweep's table from the points that have finished
+//   furrow keys                     every scene-file key as Markdown (docs/SCENE_KEYS.md)
 //
 // Exit codes: 0 success, 1 bad input, 2 blow-up, 3 I/O failure, 4 a sweep with failed points,
 // 130 interrupted (resumable).
@@ -28,6 +29,7 @@
 #include "scene_info.h"
 #include "scene_file.h"
 #include "sweep.h"
+#include "scene_keys.h"
 #ifdef FURROW_HAVE_RENDER
 #include "render_command.h"  // furrow render (app/headless/)
 #endif
@@ -96,6 +98,8 @@ int main(int argc, char** argv) {
     info->add_option("--set", overrides, setHelp)->allow_extra_args(false);
     info->add_flag("--no-calibrate", noCalibrate,
                    "Estimate the wall time from a fixed throughput instead of timing 200 steps of the scene");
+
+    auto* keys = app.add_subcommand("keys", "Print the reference of every scene-file key as Markdown (docs/SCENE_KEYS.md)");
 
     auto* prepare = app.add_subcommand("prepare", "Prepare a scene's bed (drop and settle) and save it for [bed] file = ...");
     prepare->add_option("scene", scenePath, "Scene file (TOML)")->required()->check(CLI::ExistingFile);
@@ -200,6 +204,10 @@ int main(int argc, char** argv) {
 
     installSignalHandlers();
     try {
+        if (*keys) {
+            std::fputs(furrow::sceneKeysMarkdown().c_str(), stdout);
+            return furrow::exitcode::success;
+        }
         if (*run) {
             furrow::RunOptions options;
             options.force = force;

@@ -90,11 +90,11 @@ std::vector<std::string> SampleHistory::columnNames() {
     return names;
 }
 
-void SampleHistory::add(const Observables& o, bool plowAtDepth) {
+void SampleHistory::add(const Observables& o) {
     if (taken++ % stride != 0) return;
     for (const ResolvedColumn& c : historyColumns()) (this->*c.values).push_back(c.value(o));
-    atDepth.push_back(plowAtDepth ? 1 : 0);
-    if (settings.empty()) settings.emplace_back("initial");
+    atDepth.push_back(o.plowAtDepth ? 1 : 0);
+    if (settings.empty()) beginSetting("initial", std::nan(""), 0.0);
     setting.push_back(static_cast<std::int32_t>(settings.size() - 1));
     if (time.size() < kCapacity) return;
     // Full: keep every other sample and take half as many from now on.
@@ -110,19 +110,23 @@ void SampleHistory::add(const Observables& o, bool plowAtDepth) {
     stride *= 2;
 }
 
-void SampleHistory::beginSetting(std::string label) {
+void SampleHistory::beginSetting(std::string label, double angle, double lapTime) {
     // A setting no sample ran with is replaced (several slider moves in a row make one setting).
     if (!settings.empty() && (setting.empty() || setting.back() != static_cast<std::int32_t>(settings.size() - 1))) {
         settings.back() = std::move(label);
+        settingAngle.back() = angle;
+        settingLapTime.back() = lapTime;
         return;
     }
     settings.push_back(std::move(label));
+    settingAngle.push_back(angle);
+    settingLapTime.push_back(lapTime);
 }
 
 void SampleHistory::clear() {
     for (const HistoryColumn& c : kHistoryColumns) (this->*c.values).clear();
     atDepth.clear();
-    setting.clear(), settings.clear();
+    setting.clear(), settings.clear(), settingAngle.clear(), settingLapTime.clear();
     stride = 1;
     taken = 0;
 }
@@ -230,7 +234,7 @@ struct SimWorker::Simulation {
         status.preparationSecondsLeft = -1;
         preparationCancelled = false;
         plowTarget = {scene.plow.speed, scene.plow.angleOfAttack, scene.plow.tipDepth, scene.plow.loweringSpeed};
-        history.beginSetting(settingLabel());
+        history.beginSetting(settingLabel(), plowTarget.angleOfAttack, settingLapTime());
         try {
             auto fresh = std::make_unique<World>(scene);
             fresh->setThreads(threads);
@@ -333,7 +337,7 @@ struct SimWorker::Simulation {
         const bool steadyStateChanges = requested.speed != plowTarget.speed || requested.tipDepth != plowTarget.tipDepth ||
                                         requested.angleOfAttack != plowTarget.angleOfAttack;
         plowTarget = requested;
-        if (steadyStateChanges) history.beginSetting(settingLabel());
+        if (steadyStateChanges) history.beginSetting(settingLabel(), plowTarget.angleOfAttack, settingLapTime());
         changeLive([&](World& w) {
             if (requested.speed != scene.plow.speed) w.setPlowSpeed(requested.speed);
             if (requested.loweringSpeed != scene.plow.loweringSpeed) w.setLoweringSpeed(requested.loweringSpeed);
@@ -347,12 +351,17 @@ struct SimWorker::Simulation {
         // The ledger restarts: the new contact law changes the elastic energy of the contacts it keeps.
         if (changeLive([&](World& w) { w.setMaterial(c.material); })) {
             world->resetLedger();
-            history.beginSetting(settingLabel());
+            history.beginSetting(settingLabel(), plowTarget.angleOfAttack, settingLapTime());
         }
     }
 
     void on(command::SetTimeStepOverTau& c) {
-        if (changeLive([&](World& w) { w.setTimeStepOverTau(c.value); })) history.beginSetting(settingLabel());
+        if (changeLive([&](World& w) { w.setTimeStepOverTau(c.value); })) history.beginSetting(settingLabel(), plowTarget.angleOfAttack, settingLapTime());
+    }
+
+    /// One lap of the bed at the requested speed, L / |v|: the steady window waits this long after depth.
+    double settingLapTime() const {
+        return plowTarget.speed != 0 ? scene.domain.length / std::fabs(plowTarget.speed) : 0.0;
     }
 
     /// The settings a steady state depends on, for the plot of steady points ("v 4.00, alpha 45, depth 2.00, mu 0.30").
@@ -535,7 +544,7 @@ struct SimWorker::Simulation {
         if (pendingSteps > 0) pendingSteps -= n;
 
         const State& s = world->state();
-        if (s.step % interval == 0) history.add(world->observables(), s.plow.phase == PlowPhase::holding);
+        if (s.step % interval == 0) history.add(world->observables());
 
         // Turn the blade towards the requested angle (World::setAngleOfAttack turns it at once).
         const double angle = scene.plow.angleOfAttack;
@@ -588,7 +597,7 @@ struct SimWorker::Simulation {
         status.tau = w.model().tau;
         status.stableTimeStep = w.model().stableTimeStep;
         status.energyScale = std::fabs(w.observables().injectedWork);
-        status.plowAtDepth = w.state().plowDiskCount > 0 && w.state().plow.phase == PlowPhase::holding;
+        status.plowAtDepth = w.observables().plowAtDepth;
         status.scene = w.model().scene;  // the live values, as World's setters keep them
         status.plow = plowTarget;
         status.speedLimit = speedLimit;

@@ -107,7 +107,7 @@ TEST(SampleHistory, StaysBoundedAndEvenlySpaced) {
     Observables o;
     for (int k = 0; k < 5 * static_cast<int>(SampleHistory::kCapacity); ++k) {
         o.time = k;
-        history.add(o, false);
+        history.add(o);
     }
     ASSERT_LT(history.size(), SampleHistory::kCapacity);
     ASSERT_GT(history.size(), SampleHistory::kCapacity / 4);
@@ -436,9 +436,11 @@ TEST(SampleHistory, ColumnsAreTimeseriesColumnsByName) {
               (std::vector<std::string>{"time", "lift_force", "drag_force", "plowed_mass_area", "energy_residual"}));
     Observables o;
     o.time = 1.5, o.liftForce = 2.5, o.dragForce = 3.5, o.plowedMassArea = 4.5, o.energyResidual = -0.25;
+    o.plowAtDepth = true;
     SampleHistory history;
-    history.add(o, true);
+    history.add(o);
     ASSERT_EQ(history.size(), 1u);
+    EXPECT_EQ(history.atDepth[0], 1);
     EXPECT_EQ(history.time[0], 1.5);
     EXPECT_EQ(history.lift[0], 2.5);
     EXPECT_EQ(history.drag[0], 3.5);
