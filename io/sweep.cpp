@@ -768,7 +768,7 @@ std::string columnFor(const std::vector<std::string>& path) {
             return "";
         }
         if (path.size() == 2) return "steady_" + path[1];
-        if (path.back() == "frictional_fraction") return "frictional_fraction";
+        if (path.back().rfind("frictional_fraction", 0) == 0) return path.back();  // and frictional_fraction_error
         std::string name = join(1);
         if (path.back() == "mean") name = name.substr(0, name.size() - 5);
         return name;
