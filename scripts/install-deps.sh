@@ -8,7 +8,8 @@ core=(build-essential cmake ninja-build pkg-config git
       libosmesa6-dev libgl-dev libstb-dev ffmpeg   # the renderer, furrow render and its tests (OSMesa, PNG, H.264)
       libsdl2-dev libimgui-dev xvfb xauth          # the app (SDL2 + Dear ImGui) and its test under Xvfb
       clang libclang-rt-dev                         # the libFuzzer targets (cmake --preset fuzz, scripts/fuzz.sh)
-      strace)                                       # the kill-at-every-checkpoint-syscall test (fault injection)
+      strace                                        # the kill-at-every-checkpoint-syscall test (fault injection)
+      slurm-wlm munge)                              # furrow sweep --slurm's test: a one-node Slurm (tests/slurm_sweep.sh)
 extra=()
 pkgs=("${core[@]}")
 if [ "${1:-}" = "--all" ]; then pkgs+=("${extra[@]}"); fi

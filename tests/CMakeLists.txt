@@ -31,12 +31,17 @@ gtest_discover_tests(furrow_analysis_library_tests DISCOVERY_TIMEOUT 60)
 
 # Scene files, outputs and the furrow command line (io/, app/); the CLI tests run the built binary.
 if(TARGET furrow)
-  add_executable(furrow_io_tests test_scene_file.cpp test_cli.cpp test_steady_window.cpp test_toml_guard.cpp test_run_folder.cpp)
+  add_executable(furrow_io_tests test_scene_file.cpp test_cli.cpp test_steady_window.cpp test_toml_guard.cpp test_run_folder.cpp
+                 test_sweep.cpp)
   target_link_libraries(furrow_io_tests PRIVATE furrow_io furrow_warnings GTest::gtest_main)
   target_compile_definitions(furrow_io_tests PRIVATE FURROW_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              FURROW_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/io_tests_tmp" FURROW_BINARY="$<TARGET_FILE:furrow>")
   add_dependencies(furrow_io_tests furrow)
   gtest_discover_tests(furrow_io_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${FURROW_TEST_ENVIRONMENT}")
+  # furrow sweep --slurm against a real one-node Slurm started by the test (slurm-wlm, munge; as root).
+  add_test(NAME SweepSlurm.JobArrayMatchesTheLocalSweep
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_sweep.sh $<TARGET_FILE:furrow> ${CMAKE_CURRENT_BINARY_DIR}/slurm_test_tmp)
+  set_tests_properties(SweepSlurm.JobArrayMatchesTheLocalSweep PROPERTIES TIMEOUT 1500)
 endif()
 
 # The renderer and furrow render on OSMesa (built with FURROW_BUILD_RENDER; the CLI tests run the binary).
