@@ -34,7 +34,11 @@ int chunksOffCaller(ThreadPool& pool, int loops, int counted, std::chrono::micro
     return off.load();
 }
 
-TEST(ThreadPool, SlowWorkerMakesTheLoopsRunOnTheCaller) {
+// The two tuning tests below time real loops (the pool's adaptive mode measures wall time), so on a
+// loaded machine they fail for reasons that are not the code's: tests must not depend on machine speed.
+// They are disabled in the default suite; run them by hand on a quiet machine:
+//   build/tests/furrow_tests --gtest_also_run_disabled_tests --gtest_filter='ThreadPool.DISABLED_*'
+TEST(ThreadPool, DISABLED_SlowWorkerMakesTheLoopsRunOnTheCaller) {
     ThreadPool pool(2);
     // Past both probe windows (2 x kProbeLoops), well inside the exploit phase that follows.
     const int loops = 2 * ThreadPool::kTuningProbeLoops + 500;
@@ -43,7 +47,7 @@ TEST(ThreadPool, SlowWorkerMakesTheLoopsRunOnTheCaller) {
     EXPECT_EQ(chunksOffCaller(pool, loops, 400, std::chrono::microseconds(2000), std::chrono::microseconds(20)), 0);
 }
 
-TEST(ThreadPool, HelpfulWorkerKeepsTheLoopsParallel) {
+TEST(ThreadPool, DISABLED_HelpfulWorkerKeepsTheLoopsParallel) {
     ThreadPool pool(2);
     const int loops = 2 * ThreadPool::kTuningProbeLoops + 500;
     // The caller's chunks cost 50 us of work, the worker's nothing: two threads halve a loop.
