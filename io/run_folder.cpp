@@ -231,6 +231,8 @@ void createOutputFolder(const fs::path& out, bool force) {
                                                     (ec ? ec.message() : std::string("not a folder")));
 }
 
+bool hasCheckpoint(const fs::path& folder) { return fs::exists(folder / kManifest); }
+
 std::string sceneHash(const std::string& sceneToml) { return hex(fnv1a(sceneToml)); }
 
 std::string runJsonText(std::int64_t endStep, double timeStep, const std::string& hash) {

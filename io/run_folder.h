@@ -51,6 +51,9 @@ void checkOutputFolder(const std::filesystem::path& out, bool force);
 /// outputs (run files, checkpoint generations, snapshots/particles_*.vtp) and nothing else.
 void createOutputFolder(const std::filesystem::path& out, bool force);
 
+/// Whether the folder holds a committed checkpoint (its checkpoint.json): what --resume continues.
+bool hasCheckpoint(const std::filesystem::path& folder);
+
 /// The scene hash kept in run.json and in every checkpoint: FNV-1a of scene.toml as written, in hex.
 std::string sceneHash(const std::string& sceneToml);
 /// run.json: the run's fixed protocol.

@@ -22,6 +22,7 @@
 #include <toml++/toml.h>
 
 #include "bed.h"
+#include "run_folder.h"
 #include "bed_file.h"
 #include "command.h"
 #include "outputs.h"
@@ -34,14 +35,7 @@ namespace {
 
 // ---- small helpers ---------------------------------------------------------------------------
 
-std::uint64_t fnv1a(const std::string& text) {
-    std::uint64_t hash = 0xcbf29ce484222325ull;
-    for (unsigned char c : text) {
-        hash ^= c;
-        hash *= 0x100000001b3ull;
-    }
-    return hash;
-}
+// fnv1a: the run folder's (run_folder.h), so one hash names beds, plans and checkpoints.
 
 std::string hex16(std::uint64_t value) {
     char buffer[17];
@@ -567,7 +561,7 @@ PointStatus pointStatus(const fs::path& out, const SweepPoint& point) {
     const fs::path folder = out / "points" / point.name;
     if (fs::exists(folder / "summary.json")) return PointStatus::done;
     if (fs::exists(out / "status" / (point.name + ".failed"))) return PointStatus::failed;
-    if (fs::exists(folder / "checkpoint.state")) return PointStatus::unfinished;
+    if (hasCheckpoint(folder)) return PointStatus::unfinished;
     return PointStatus::pending;
 }
 
@@ -628,7 +622,7 @@ int runPoint(const SweepPlan& plan, size_t index, const SweepOptions& options) {
         run.allowUnstable = options.allowUnstable;
         run.threads = threads;
         run.stopRequested = options.stopRequested;
-        if (fs::exists(folder / "checkpoint.state") && fs::exists(folder / "run.json")) {
+        if (hasCheckpoint(folder) && fs::exists(folder / "run.json")) {
             run.resume = true;
             scene = resumeScene(folder.string());
         } else if (fs::exists(folder)) {

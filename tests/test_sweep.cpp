@@ -199,7 +199,7 @@ TEST(Sweep, AFailingPointIsRecordedTheOthersFinishAndTheTableIsTheSummaries) {
         EXPECT_EQ(row.at("status"), "done");
         const fs::path folder = dir / "out" / "points" / row.at("point");
         // An ordinary run folder with the point's scene.
-        for (const char* file : {"scene.toml", "run.json", "timeseries.csv", "spectra.csv", "checkpoint.state", "summary.json"})
+        for (const char* file : {"scene.toml", "run.json", "timeseries.csv", "spectra.csv", "checkpoint.json", "summary.json"})
             EXPECT_TRUE(fs::exists(folder / file)) << folder / file;
         EXPECT_NE(readText(folder / "scene.toml").find(i == 0 ? "angle = 30" : "angle = 60"), std::string::npos);
         const std::string summary = readText(folder / "summary.json");
@@ -259,7 +259,7 @@ TEST(Sweep, SigintLosesNothingAndTheRerunEndsWithTheUninterruptedHashes) {
         std::_Exit(127);
     }
     // Interrupt once the first point is stepping (its first checkpoint is written after the bed).
-    const fs::path firstCheckpoint = dir / "out" / "points" / "angle=30" / "checkpoint.state";
+    const fs::path firstCheckpoint = dir / "out" / "points" / "angle=30" / "checkpoint.json";
     for (int i = 0; i < 30000 && !fs::exists(firstCheckpoint); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(2));
     ::kill(pid, SIGINT);
     int status = 0;
