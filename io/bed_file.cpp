@@ -83,6 +83,7 @@ void stateRecords(Visit&& visit, S& s) {
     visit("torque", s.torque, 3);
     visit("plow_disk_arc", s.plowDiskArc, 3);
     visit("wall_spring_stretch", s.wallSpringStretch, 3);
+    visit("gear_history", s.gearHistory, 4);  // Gear integrator only; empty otherwise
     visit("grain_id", s.grainId, 3);
     visit("contact_history", s.contactHistory, 3);
     visit("list_reference_x", s.listReferenceX, 3);

@@ -483,6 +483,14 @@ const std::vector<Row>& rows() {
                                          [](auto& s) -> auto& { return s.params.domain.floor; },
                                          {{"frozen_grains", FloorKind::frozenGrains}, {"flat_wall", FloorKind::flatWall}, {"none", FloorKind::none}}));
         // [numerics]
+        r.push_back(choiceRow<Integrator>({.name = "numerics.integrator",
+                                           .doc = "how the motion is advanced: velocity_verlet (2nd order), symplectic_euler "
+                                                  "(1st order, cheap), gear (5-value predictor-corrector, 4th order on smooth forces)",
+                                           .hint = "gear has no spring-model path"},
+                                          [](auto& s) -> auto& { return s.params.numerics.integrator; },
+                                          {{"velocity_verlet", Integrator::velocityVerlet},
+                                           {"symplectic_euler", Integrator::symplecticEuler},
+                                           {"gear", Integrator::gear}}));
         r.push_back(numberRow({.name = "numerics.dt_over_tau", .range = above(0), .doc = "time step over the collision time tau = pi sqrt(m/(2k))",
                                .hint = "the paper uses about 0.01"},
                               [](auto& s) -> auto& { return s.params.numerics.timeStepOverTau; }));
@@ -878,6 +886,15 @@ double physicalMemoryBytes() {
     return pages > 0 && size > 0 ? static_cast<double>(pages) * static_cast<double>(size) : 0.0;
 }
 
+const char* integratorLabel(Integrator integrator) {
+    switch (integrator) {
+        case Integrator::velocityVerlet: return "velocity-Verlet";
+        case Integrator::symplecticEuler: return "symplectic-Euler";
+        case Integrator::gear: return "Gear predictor-corrector";
+    }
+    return "integrator";
+}
+
 Model checkScene(const Scene& scene, bool allowUnstable) {
     Model model;
     try {
@@ -936,7 +953,7 @@ Model checkScene(const Scene& scene, bool allowUnstable) {
         out << scene.sourceName;
         if (auto it = scene.keyLines.find("numerics.dt_over_tau"); it != scene.keyLines.end()) out << ":" << it->second;
         out << ": numerics.dt_over_tau = " << scene.params.numerics.timeStepOverTau
-            << " is past the velocity-Verlet stability limit dt/tau < " << model.stableTimeStep / model.tau
+            << " is past the " << integratorLabel(scene.params.numerics.integrator) << " stability limit dt/tau < " << model.stableTimeStep / model.tau
             << " (set by the " << model.stiffestPair << "); lower it (0.01 is the paper's) or pass --allow-unstable";
         throw SceneFileError(out.str());
     }

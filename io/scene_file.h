@@ -85,6 +85,9 @@ double estimatedSceneBytes(const Scene& scene, const Model& model);
 /// The machine's physical memory (unit: bytes; 0 if unknown).
 double physicalMemoryBytes();
 
+/// How messages name an integrator ("velocity-Verlet", "symplectic-Euler", "Gear predictor-corrector").
+const char* integratorLabel(Integrator integrator);
+
 /// Builds the model and refuses a time step past the stability limit unless allowUnstable; refuses
 /// a run of more than kMaxRunSteps steps and a scene that needs more memory than the machine has.
 /// ParameterErrors become SceneFileErrors with the line of the offending key.

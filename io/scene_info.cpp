@@ -149,29 +149,50 @@ std::string describeScene(const Scene& sceneIn, int threads, bool calibrate) {
             .restitution;
     };
     Range grainGrain, grainPlow, grainFloor;
-    const int samples = 11;
-    const double rLow = model.minGrainRadius, rHigh = model.maxGrainRadius;
-    for (int a = 0; a < samples; ++a) {
-        const double ri = rLow + (rHigh - rLow) * a / (samples - 1);
+    const double a2 = s.plow.diskDiameter / 2;
+    auto addWithBoundaries = [&](double ri) {
         const double mi = grainMass(ri, p);
-        for (int b = 0; b < samples; ++b) {
-            const double rj = rLow + (rHigh - rLow) * b / (samples - 1);
-            const double mj = grainMass(rj, p);
-            grainGrain.add(collide(ri * rj / (ri + rj), mi * mj / (mi + mj)));
-            const double rf = 0.5 * (1 - p) + p * b / (samples - 1);  // floor grains: the bed's distribution
-            if (s.domain.floor == FloorKind::frozenGrains) grainFloor.add(collide(ri * rf / (ri + rf), mi));
-        }
+        if (s.domain.floor == FloorKind::frozenGrains)
+            for (int b = 0; b < 11; ++b) {
+                const double rf = 0.5 * (1 - p) + p * b / 10;  // floor grains: the bed's distribution
+                grainFloor.add(collide(ri * rf / (ri + rf), mi));
+            }
         if (s.domain.floor == FloorKind::flatWall) grainFloor.add(collide(ri, mi));
-        const double a2 = s.plow.diskDiameter / 2;
         grainPlow.add(collide(ri * a2 / (ri + a2), mi));
+    };
+    if (explicitGrains) {
+        // Listed grains: only the radius pairs the scene has (issue 14 item 18).
+        const auto& listed = s.grains.explicitGrains;
+        for (size_t i = 0; i < listed.size(); ++i) {
+            const double ri = listed[i].radius, mi = grainMass(ri, p);
+            for (size_t j = i + 1; j < listed.size(); ++j) {
+                const double rj = listed[j].radius, mj = grainMass(rj, p);
+                grainGrain.add(collide(ri * rj / (ri + rj), mi * mj / (mi + mj)));
+            }
+            addWithBoundaries(ri);
+        }
+    } else {
+        const int samples = 11;
+        const double rLow = model.minGrainRadius, rHigh = model.maxGrainRadius;
+        for (int a = 0; a < samples; ++a) {
+            const double ri = rLow + (rHigh - rLow) * a / (samples - 1);
+            const double mi = grainMass(ri, p);
+            for (int b = 0; b < samples; ++b) {
+                const double rj = rLow + (rHigh - rLow) * b / (samples - 1);
+                grainGrain.add(collide(ri * rj / (ri + rj), mi * grainMass(rj, p) / (mi + grainMass(rj, p))));
+            }
+            addWithBoundaries(ri);
+        }
     }
-    print("  restitution      grain-grain %.3f to %.3f\n", grainGrain.low, grainGrain.high);
+    if (grains >= 2) print("  restitution      grain-grain %.3f to %.3f\n", grainGrain.low, grainGrain.high);
+    else print("  restitution      (one grain: no grain-grain contact)\n");
     if (s.plow.enabled) print("                   grain-plow  %.3f to %.3f (plow disks %g d)\n", grainPlow.low, grainPlow.high, s.plow.diskDiameter);
     if (s.domain.floor != FloorKind::none) print("                   grain-floor %.3f to %.3f\n", grainFloor.low, grainFloor.high);
 
     const double ratio = s.numerics.timeStepOverTau, limit = model.stableTimeStep / model.tau;
-    print("  dt/tau           %.4g (dt = %.4g); stability limit dt/tau < %.4g (%s)\n", ratio, model.timeStep, limit,
-          model.stiffestPair.c_str());
+    print("  integrator       %s\n", integratorName(s.numerics.integrator));
+    print("  dt/tau           %.4g (dt = %.4g); stability limit dt/tau < %.4g (%s, %s)\n", ratio, model.timeStep, limit,
+          model.stiffestPair.c_str(), integratorLabel(s.numerics.integrator));
     if (ratio < limit) print("  margin           dt is %.1f%% of the limit (x%.1f headroom)\n", 100 * ratio / limit, limit / ratio);
     else print("  margin           UNSTABLE: dt is %.0f%% of the limit; the run is refused without --allow-unstable\n", 100 * ratio / limit);
 

@@ -8,6 +8,7 @@ add_executable(furrow_tests
   test_contact_law.cpp
   test_coarse_grain.cpp
   test_collision.cpp
+  test_integrators.cpp
   test_wall_friction.cpp
   test_energy_ledger.cpp
   test_live_controls.cpp

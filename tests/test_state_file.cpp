@@ -242,12 +242,43 @@ TEST_F(StateFile, VersionTwoFilesStillRead) {
 
 // A newer version is refused with its number; a version-3 file that lacks a field or has one this
 // furrow does not know is refused naming the field (never read shifted).
+// Version 4: the Gear integrator's history (gear_history) is in the file, so a Gear run resumed from a
+// saved state continues bit-identically; a file without it (version 3, or another integrator's) restarts
+// Gear's history from the forces, and a history of the wrong length is refused with its name.
+TEST_F(StateFile, GearHistoryRoundTripsAndResumesExactly) {
+    SceneParams scene = plowScene(TangentialModel::regularizedCoulomb);
+    scene.numerics.integrator = Integrator::gear;
+    scene.numerics.timeStepOverTau = 0.005;
+    World world(scene);
+    world.prepareBed();
+    world.placePlow();
+    world.step(200);
+    const State saved = world.captureState();
+    ASSERT_FALSE(saved.gearHistory.empty());
+    saveState(saved, path("gear.state"));
+    const State loaded = loadState(path("gear.state"));
+    EXPECT_EQ(loaded.gearHistory, saved.gearHistory);
+    world.step(200);
+    World resumed(scene);
+    resumed.restoreState(loaded);
+    resumed.step(200);
+    EXPECT_EQ(stateHash(resumed.state()), stateHash(world.state()));
+
+    State wrong = saved;
+    wrong.gearHistory.pop_back();
+    saveState(wrong, path("wrong.state"));
+    EXPECT_NE(refusal(path("wrong.state")).find("gear_history"), std::string::npos) << refusal(path("wrong.state"));
+}
+
 TEST_F(StateFile, OtherVersionsAndFieldsAreNamed) {
     const State saved = smallPlowState();
     std::vector<char> file = stateFileBytes(saved);
     std::vector<char> payload(file.begin() + 20, file.end() - 8);
-    testing::writeStateBytes(path("v4.state"), testing::wrapStatePayload(4, payload));
-    EXPECT_NE(refusal(path("v4.state")).find("version 4"), std::string::npos) << refusal(path("v4.state"));
+    // A version newer than this furrow's.
+    const std::uint32_t newer = kStateFileVersion + 1;
+    testing::writeStateBytes(path("newer.state"), testing::wrapStatePayload(newer, payload));
+    EXPECT_NE(refusal(path("newer.state")).find("version " + std::to_string(newer)), std::string::npos)
+        << refusal(path("newer.state"));
     // The last record is avalanche_angle: 1 + 15 name bytes, kind, count, one double.
     std::vector<char> lacking(payload.begin(), payload.end() - (1 + 15 + 1 + 8 + 8));
     testing::writeStateBytes(path("lacking.state"), testing::wrapStatePayload(3, lacking));

@@ -3,6 +3,8 @@
 
 #include "pair_law.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 
@@ -98,6 +100,108 @@ double materialDensity(double polydispersity) {
 
 double grainMass(double radius, double polydispersity) {
     return materialDensity(polydispersity) * std::numbers::pi * radius * radius;
+}
+
+}  // namespace furrow
+
+namespace furrow {
+
+namespace {
+
+/// One step of an integrator on m x'' = -k x - c x' as a matrix on its values, in units of the step:
+/// A = k dt^2 / m, B = c dt / m. Velocity Verlet and symplectic Euler on (x, v dt) with the damper at the
+/// velocity each uses (the half step; v(n)); Gear on its five scaled values (x, v dt, a dt^2/2, ...).
+using StepMatrix = std::array<std::array<double, 5>, 5>;
+
+StepMatrix stepMatrix(Integrator integrator, double A, double B) {
+    StepMatrix m{};
+    for (int column = 0; column < 5; ++column) {
+        std::array<double, 5> r{};
+        r[column] = 1;
+        if (integrator == Integrator::gear) {
+            constexpr double c[5] = {19.0 / 120.0, 3.0 / 4.0, 1.0, 1.0 / 2.0, 1.0 / 12.0};
+            const std::array<double, 5> p = {r[0] + r[1] + r[2] + r[3] + r[4], r[1] + 2 * r[2] + 3 * r[3] + 4 * r[4],
+                                             r[2] + 3 * r[3] + 6 * r[4], r[3] + 4 * r[4], r[4]};
+            const double delta = -(A / 2) * p[0] - (B / 2) * p[1] - p[2];
+            for (int k = 0; k < 5; ++k) r[k] = p[k] + c[k] * delta;
+        } else {
+            // u = v dt. Symplectic Euler: u(n+1) = u(n) + a(x(n), v(n)) dt^2, x(n+1) = x(n) + u(n+1).
+            // Velocity Verlet with the damper at v(n+1/2) is the same map on (x(n), u(n-1/2)) (its two
+            // half kicks around x(n) add to a(x(n), v(n-1/2)) dt): the two share their limit.
+            const double u = r[1] - A * r[0] - B * r[1];
+            r = {r[0] + u, u, 0, 0, 0};
+        }
+        for (int k = 0; k < 5; ++k) m[k][column] = r[k];
+    }
+    return m;
+}
+
+StepMatrix multiply(const StepMatrix& a, const StepMatrix& b) {
+    StepMatrix out{};
+    for (int i = 0; i < 5; ++i)
+        for (int k = 0; k < 5; ++k)
+            for (int j = 0; j < 5; ++j) out[i][j] += a[i][k] * b[k][j];
+    return out;
+}
+
+/// log of the spectral radius of M, from the growth of M^(2^K) by repeated squaring: M^(2^s) =
+/// exp(logScale) M_s with M_s renormalised before each squaring.
+double logSpectralRadius(StepMatrix m) {
+    auto largest = [](const StepMatrix& a) {
+        double norm = 0;
+        for (const auto& row : a)
+            for (double v : row) norm = std::max(norm, std::fabs(v));
+        return norm;
+    };
+    constexpr int squarings = 40;
+    double logScale = 0;
+    for (int s = 0; s < squarings; ++s) {
+        const double norm = largest(m);
+        if (!(norm > 0)) return -1e30;  // nilpotent: every mode dies
+        for (auto& row : m)
+            for (double& v : row) v /= norm;
+        logScale = 2 * (logScale + std::log(norm));
+        m = multiply(m, m);
+    }
+    const double norm = largest(m);
+    if (!(norm > 0)) return -1e30;
+    return (logScale + std::log(norm)) / std::ldexp(1.0, squarings);
+}
+
+bool grows(Integrator integrator, double k, double c, double mass, double dt) {
+    return logSpectralRadius(stepMatrix(integrator, k * dt * dt / mass, c * dt / mass)) > 1e-9;
+}
+
+}  // namespace
+
+const char* integratorName(Integrator integrator) {
+    switch (integrator) {
+        case Integrator::velocityVerlet: return "velocity_verlet";
+        case Integrator::symplecticEuler: return "symplectic_euler";
+        case Integrator::gear: return "gear";
+    }
+    return "unknown";
+}
+
+double linearStableTimeStep(Integrator integrator, double k, double c, double mass) {
+    // The time scale of the problem: 1/omega_0 for a spring, m / c for a pure damper.
+    const double scale = k > 0 ? std::sqrt(mass / k) : c > 0 ? mass / c : 0;
+    if (!(scale > 0)) return 1e30;  // nothing stiff: no limit
+    // Scan up in steps of 1 % of the scale, then bisect the first interval where the step grows.
+    double low = 0, high = 0;
+    for (double h = 0.01; h < 20; h += 0.01) {
+        if (grows(integrator, k, c, mass, h * scale)) {
+            high = h * scale;
+            break;
+        }
+        low = h * scale;
+    }
+    if (high == 0) return 20 * scale;
+    for (int i = 0; i < 50; ++i) {
+        const double mid = 0.5 * (low + high);
+        (grows(integrator, k, c, mass, mid) ? high : low) = mid;
+    }
+    return low;
 }
 
 }  // namespace furrow

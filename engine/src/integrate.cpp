@@ -1,5 +1,6 @@
-// furrow — velocity Verlet for translation and rotation, the per-body force gather, the flat wall
-// (the contact law of pair_law.h with 1/r_j = 0), and the body sums.
+// furrow — the integrators (velocity Verlet, symplectic Euler, Gear's predictor-corrector) for
+// translation and rotation, the per-body force gather, the flat wall (the contact law of pair_law.h
+// with 1/r_j = 0), and the body sums.
 #include <algorithm>
 #include <cmath>
 #include <type_traits>
@@ -26,6 +27,8 @@ void World::Impl::resizeBodies(bool keepPairs) {
         state.wallSpringStretch.resize(static_cast<size_t>(state.grainCount), 0.0);
     else
         state.wallSpringStretch.clear();
+    // A Gear history of another grain count restarts from the forces (gearPredict).
+    if (state.gearHistory.size() != static_cast<size_t>(state.grainCount) * kGearHistoryRows) state.gearHistory.clear();
     deriveGrainConstants();
     chunkSums.resize(chunkCount());
     list.valid = false;
@@ -62,8 +65,18 @@ void World::Impl::deriveGrainConstants() {
     }
 }
 
+double World::Impl::firstKickTime() const {
+    // Velocity Verlet kicks half a step on each side of the drift; symplectic Euler kicks a whole step
+    // before it (with the forces of x(n), v(n)) and none after.
+    return model.scene.numerics.integrator == Integrator::symplecticEuler ? model.timeStep : 0.5 * model.timeStep;
+}
+
+double World::Impl::secondKickTime() const {
+    return model.scene.numerics.integrator == Integrator::velocityVerlet ? 0.5 * model.timeStep : 0.0;
+}
+
 void World::Impl::kickDrift() {
-    const double dt = model.timeStep, halfDt = 0.5 * dt;
+    const double dt = model.timeStep, halfDt = firstKickTime();
     double* __restrict x = state.x.data();
     double* __restrict y = state.y.data();
     double* __restrict vx = state.vx.data();
@@ -126,6 +139,125 @@ void World::Impl::kickDrift() {
             maxDisplacement2 = std::max(maxDisplacement2, dx * dx + dy * dy);
         }
         chunkSums.drift[static_cast<size_t>(chunk)].maxDisplacement2 = maxDisplacement2;
+    });
+}
+
+namespace {
+
+// Gear's corrector coefficients for a second-order equation with five values (x, x' dt, x'' dt^2/2,
+// x(3) dt^3/6, x(4) dt^4/24): Allen & Tildesley, "Computer Simulation of Liquids", Table E.1
+// (c0 = 19/120, c1 = 3/4, c2 = 1, c3 = 1/2, c4 = 1/12). Here with unscaled derivatives, so a change of
+// dt between steps keeps the history meaningful. The spin is the same scheme with the angle dropped
+// (nothing depends on it).
+constexpr double kGearC0 = 19.0 / 120.0, kGearC1 = 3.0 / 4.0, kGearC3 = 1.0 / 2.0, kGearC4 = 1.0 / 12.0;
+
+/// What gearPredict and gearCorrect read and write: the state's arrays and the history's rows.
+struct GearArrays {
+    double* x;
+    double* y;
+    double* vx;
+    double* vy;
+    double* w;
+    double* ax;
+    double* ay;
+    double* jx;  ///< da_x/dt
+    double* jy;
+    double* sx;  ///< d2a_x/dt2
+    double* sy;
+    double* alpha;      ///< dw/dt
+    double* alphaRate;  ///< d2w/dt2
+    double* alphaCurl;  ///< d3w/dt3
+    const double* fx;
+    const double* fy;
+    const double* tq;
+    const double* im;
+    const double* ii;
+    double dt;
+};
+
+GearArrays gearArrays(State& state, const std::vector<double>& invMass, const std::vector<double>& invInertia,
+                      double dt) {
+    const size_t n = static_cast<size_t>(state.grainCount);
+    double* h = state.gearHistory.data();
+    return {state.x.data(),  state.y.data(),      state.vx.data(),     state.vy.data(),  state.spin.data(),
+            h,               h + n,               h + 2 * n,           h + 3 * n,        h + 4 * n,
+            h + 5 * n,       h + 6 * n,           h + 7 * n,           h + 8 * n,        state.fx.data(),
+            state.fy.data(), state.torque.data(), invMass.data(),      invInertia.data(), dt};
+}
+
+/// The predictor (a Taylor step of every value) of grains [begin, end); returns the largest squared
+/// displacement from the list's reference positions.
+double gearPredictRun(const GearArrays& a, const double* rx, const double* ry, int begin, int end) {
+    const double dt = a.dt;
+    double farthest = 0;
+    for (int i = begin; i < end; ++i) {
+        a.x[i] += dt * (a.vx[i] + dt * (a.ax[i] / 2 + dt * (a.jx[i] / 6 + dt * a.sx[i] / 24)));
+        a.y[i] += dt * (a.vy[i] + dt * (a.ay[i] / 2 + dt * (a.jy[i] / 6 + dt * a.sy[i] / 24)));
+        a.vx[i] += dt * (a.ax[i] + dt * (a.jx[i] / 2 + dt * a.sx[i] / 6));
+        a.vy[i] += dt * (a.ay[i] + dt * (a.jy[i] / 2 + dt * a.sy[i] / 6));
+        a.ax[i] += dt * (a.jx[i] + dt * a.sx[i] / 2);
+        a.ay[i] += dt * (a.jy[i] + dt * a.sy[i] / 2);
+        a.jx[i] += dt * a.sx[i];
+        a.jy[i] += dt * a.sy[i];
+        a.w[i] += dt * (a.alpha[i] + dt * (a.alphaRate[i] / 2 + dt * a.alphaCurl[i] / 6));
+        a.alpha[i] += dt * (a.alphaRate[i] + dt * a.alphaCurl[i] / 2);
+        a.alphaRate[i] += dt * a.alphaCurl[i];
+        const double dx = a.x[i] - rx[i], dy = a.y[i] - ry[i];
+        farthest = std::max(farthest, dx * dx + dy * dy);
+    }
+    return farthest;
+}
+
+/// The corrector of grains [begin, end): the forces at the predicted state give the acceleration; its
+/// difference from the predicted one corrects every value.
+void gearCorrectRun(const GearArrays& a, int begin, int end) {
+    const double dt = a.dt, position = kGearC0 * dt * dt / 2, velocity = kGearC1 * dt / 2;
+    const double rate = 3 * kGearC3 / dt, curl = 12 * kGearC4 / (dt * dt);
+    for (int i = begin; i < end; ++i) {
+        const double dax = a.fx[i] * a.im[i] - a.ax[i], day = a.fy[i] * a.im[i] - a.ay[i];
+        const double dalpha = a.tq[i] * a.ii[i] - a.alpha[i];
+        a.x[i] += position * dax;
+        a.y[i] += position * day;
+        a.vx[i] += velocity * dax;
+        a.vy[i] += velocity * day;
+        a.ax[i] += dax;
+        a.ay[i] += day;
+        a.jx[i] += rate * dax;
+        a.jy[i] += rate * day;
+        a.sx[i] += curl * dax;
+        a.sy[i] += curl * day;
+        a.w[i] += velocity * dalpha;
+        a.alpha[i] += dalpha;
+        a.alphaRate[i] += rate * dalpha;
+        a.alphaCurl[i] += curl * dalpha;
+    }
+}
+
+}  // namespace
+
+void World::Impl::gearPredict() {
+    const int n = state.grainCount;
+    const size_t grains = static_cast<size_t>(n);
+    if (state.gearHistory.size() != grains * kGearHistoryRows) {
+        // No history (a fresh start, a bed prepared by another integrator): a = F / m from the forces of
+        // the current state, higher derivatives zero. Gear is then second order over its first steps.
+        state.gearHistory.assign(grains * kGearHistoryRows, 0.0);
+        for (size_t i = 0; i < grains; ++i) {
+            state.gearHistory[i] = state.fx[i] * invMass[i];
+            state.gearHistory[grains + i] = state.fy[i] * invMass[i];
+            state.gearHistory[6 * grains + i] = state.torque[i] * invInertia[i];
+        }
+    }
+    if (!list.valid) {  // no reference positions yet: measure displacements from here
+        list.referenceX.assign(state.x.begin(), state.x.begin() + n);
+        list.referenceY.assign(state.y.begin(), state.y.begin() + n);
+    }
+    const GearArrays a = gearArrays(state, invMass, invInertia, model.timeStep);
+    const double* rx = list.referenceX.data();
+    const double* ry = list.referenceY.data();
+    pool.forChunks(chunkCount(), [&, n](int chunk) {
+        const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
+        chunkSums.drift[static_cast<size_t>(chunk)].maxDisplacement2 = gearPredictRun(a, rx, ry, begin, end);
     });
 }
 
@@ -392,7 +524,7 @@ void World::Impl::gatherKick(bool kick) {
                                 mass.data(),
                                 invMass.data(),
                                 invInertia.data(),
-                                kick ? 0.5 * model.timeStep : 0.0,
+                                kick ? secondKickTime() : 0.0,
                                 scene.domain.gravity,
                                 state.plow.tipX,
                                 std::min(state.plow.tipY, state.plowedSurfaceHeight),
@@ -412,7 +544,9 @@ void World::Impl::gatherKick(bool kick) {
     const double* __restrict pfy = pairForces.forceY.data();
     const double* __restrict pft = pairForces.tangentialForce.data();
 
-    pool.forChunks(chunkCount(), [&, hasWall, spring, g](int chunk) {
+    const bool gearCorrector = kick && scene.numerics.integrator == Integrator::gear;
+    const GearArrays gear = gearCorrector ? gearArrays(state, invMass, invInertia, model.timeStep) : GearArrays{};
+    pool.forChunks(chunkCount(), [&, hasWall, spring, g, gearCorrector](int chunk) {
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
         // 5a. gatherPairForces
         sumPairForces(rowStart, reverseStart, reversePair, pfx, pfy, pft, r, m, g, fx, fy, tq, begin, end);
@@ -422,6 +556,8 @@ void World::Impl::gatherKick(bool kick) {
             wallSums = spring ? wallContactsChunk<true>(wallArrays, wideLaw, law, begin, end)
                               : wallContactsChunk<false>(wallArrays, wideLaw, law, begin, end);
         chunkSums.wall[static_cast<size_t>(chunk)] = wallSums;
+        // 5c'. Gear: the corrector, with the forces of the predicted state (no kick follows)
+        if (gearCorrector) gearCorrectRun(gear, begin, end);
         // 5c. kickAndSumBodies
         chunkSums.bodies[static_cast<size_t>(chunk)] = kickAndSumBodies(kickArrays, begin, end);
     });

@@ -80,6 +80,15 @@ void World::Impl::sortGrains() {
         permute(*v);
     permute(state.grainId);
     if (!state.wallSpringStretch.empty()) permute(state.wallSpringStretch);
+    if (state.gearHistory.size() == static_cast<size_t>(n) * kGearHistoryRows) {
+        // Row by row: each row is one derivative of every grain.
+        std::vector<double> sorted(static_cast<size_t>(n));
+        for (int k = 0; k < kGearHistoryRows; ++k) {
+            double* values = state.gearHistory.data() + static_cast<size_t>(k) * n;
+            for (int i = 0; i < n; ++i) sorted[i] = values[order[i]];
+            std::copy(sorted.begin(), sorted.end(), values);
+        }
+    }
     for (auto* v : {&wall.normalForce, &wall.tangentialForce, &wall.normalDamping, &wall.springPower,
                     &wall.collisionalPower, &wall.frictionalPower})
         if (v->size() == static_cast<size_t>(n)) permute(*v);

@@ -64,6 +64,9 @@ void checkStateArrays(const State& s) {
                  std::to_string(s.grainCount) + " grains (0 or one per grain)");
     };
     noneOrPerGrain("wall_spring_stretch", s.wallSpringStretch.size());
+    if (!s.gearHistory.empty() && s.gearHistory.size() != static_cast<size_t>(s.grainCount) * kGearHistoryRows)
+        fail("array gear_history has " + std::to_string(s.gearHistory.size()) + " entries for " +
+             std::to_string(s.grainCount) + " grains (0 or " + std::to_string(kGearHistoryRows) + " per grain)");
     noneOrPerGrain("list_reference_x", s.listReferenceX.size());
     noneOrPerGrain("list_reference_y", s.listReferenceY.size());
     if (s.listReferenceX.size() != s.listReferenceY.size())
@@ -78,6 +81,7 @@ void checkStateArrays(const State& s) {
     for (const auto& [name, values] : perBody) finiteArray(name, *values);
     finiteArray("plow_disk_arc", s.plowDiskArc);
     finiteArray("wall_spring_stretch", s.wallSpringStretch);
+    finiteArray("gear_history", s.gearHistory);
     finiteArray("list_reference_x", s.listReferenceX);
     finiteArray("list_reference_y", s.listReferenceY);
     for (size_t i = 0; i < s.contactHistory.size(); ++i)
@@ -151,6 +155,11 @@ std::uint64_t stateHash(const State& state) {
                               &state.radius})
             hash.add((*v)[i]);
     }
+    // The Gear history (only in Gear runs, so a velocity-Verlet state hashes as it always did).
+    if (state.gearHistory.size() == static_cast<size_t>(n) * kGearHistoryRows)
+        for (int k = 0; k < kGearHistoryRows; ++k)
+            for (int id = 0; id < n; ++id)
+                if (indexOfId[id] >= 0) hash.add(state.gearHistory[static_cast<size_t>(k) * n + indexOfId[id]]);
     hash.add(state.time);
     hash.add(state.step);
     hash.add(state.plow.tipX);

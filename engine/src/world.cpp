@@ -1,6 +1,7 @@
 // furrow — scene validation, the model's derived constants, and the World façade.
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <numbers>
 #include <sstream>
 
@@ -68,6 +69,10 @@ void validateScene(const SceneParams& s) {
     require(std::isfinite(n.timeStepOverTau) && n.timeStepOverTau > 0, "numerics.dt_over_tau", n.timeStepOverTau,
             "must be > 0 (the paper uses about 0.01)");
     require(n.skin > 0 && n.skin <= 1, "numerics.skin", n.skin, "must be in (0, 1] d");
+    if (n.integrator == Integrator::gear && m.tangentialModel == TangentialModel::spring)
+        throw ParameterError("numerics.integrator = \"gear\": the Gear predictor-corrector has no path for the spring "
+                             "model's history xi (it would advance at first order with the predicted slip); use "
+                             "material.tangential_model = \"regularized_coulomb\" or another integrator");
     require(n.threads >= 1 && n.threads <= 256, "numerics.threads", n.threads, "must be in [1, 256]");
     require(n.sortInterval >= 0, "numerics.sort_interval", n.sortInterval, "must be >= 0 (0 disables sorting)");
     require(n.maxOverlapFraction > 0 && n.maxOverlapFraction <= 1, "numerics.max_overlap_fraction",
@@ -129,37 +134,66 @@ Model makeModel(const SceneParams& scene) {
                              ": must be at least " + formatValue(3 * cellSize) +
                              " d (three neighbour cells of the largest grain pair)");
 
-    // Stability: the stiffest, lightest pair of each kind the scene has (MODEL.md, "Collision time").
+    // Stability: the stiffest, lightest pair of each kind the scene has (MODEL.md, "Collision time"),
+    // for the scene's integrator. A kind counts only if the scene can have it: grain-grain pairs need
+    // two grains (listed grains: only the radius pairs listed), the tangential law only with mu > 0.
     const double rMin = model.minGrainRadius;
     const double mMin = grainMass(rMin, p);
     struct Kind {
-        const char* name;
+        std::string name;
         double reducedRadius, mEff, tangentialMass;
     };
-    std::vector<Kind> kinds = {{"grain-grain", rMin / 2, mMin / 2, mMin / 6}};
+    std::vector<Kind> kinds;
+    const auto& listed = scene.grains.explicitGrains;
+    if (listed.empty()) {
+        if (scene.grains.count >= 2) kinds.push_back({"grain-grain", rMin / 2, mMin / 2, mMin / 6});
+    } else {
+        // Every listed pair of radii: each distinct radius with each larger one, and with itself if listed twice.
+        std::map<double, int> radii;
+        for (const auto& g : listed) ++radii[g.radius];
+        for (auto i = radii.begin(); i != radii.end(); ++i)
+            for (auto j = i; j != radii.end(); ++j) {
+                if (j == i && i->second < 2) continue;
+                const double r1 = i->first, r2 = j->first, m1 = grainMass(r1, p), m2 = grainMass(r2, p);
+                const double mEff = m1 * m2 / (m1 + m2);
+                kinds.push_back({"grain-grain", r1 * r2 / (r1 + r2), mEff, mEff / 3});
+            }
+    }
     if (scene.domain.floor == FloorKind::frozenGrains) kinds.push_back({"grain-floor grain", rMin / 2, mMin, mMin / 3});
     if (scene.domain.floor == FloorKind::flatWall) kinds.push_back({"grain-wall", rMin, mMin, mMin / 3});
     if (scene.plow.enabled) {
         const double a = scene.plow.diskDiameter / 2;
         kinds.push_back({"grain-plow", rMin * a / (rMin + a), mMin, mMin / 3});
     }
+    const Integrator integrator = scene.numerics.integrator;
+    // Velocity Verlet and symplectic Euler share the analytic limits (contact_law.h); Gear's come from
+    // its step's matrix.
+    auto springLimit = [&](double kn, double cn, double mass) {
+        return integrator == Integrator::gear ? linearStableTimeStep(integrator, kn, cn, mass)
+                                              : analyzeCollision(kn, cn, mass).stableTimeStep;
+    };
+    auto damperLimit = [&](double c, double mass) {
+        if (!(c > 0)) return 1e30;
+        return integrator == Integrator::gear ? linearStableTimeStep(integrator, 0, c, mass) : 2 * mass / c;
+    };
+    const bool tangential = m.friction > 0;  // with mu = 0 the tangential force is zero
     model.stableTimeStep = 1e30;
+    model.stiffestPair = "no contact";
     for (const auto& kind : kinds) {
         const double kn = normalStiffness(m.stiffness, kind.reducedRadius);
         const double cn = normalDamping(model.eta, kind.reducedRadius);
-        const double normalLimit = analyzeCollision(kn, cn, kind.mEff).stableTimeStep;
-        double tangentialLimit = m.tangentialDamping > 0 ? 2 * kind.tangentialMass / m.tangentialDamping : 1e30;
-        if (m.tangentialModel == TangentialModel::spring)
-            tangentialLimit = std::min(tangentialLimit,
-                                       analyzeCollision(m.tangentialStiffnessRatio * kn, m.tangentialDamping,
-                                                        kind.tangentialMass).stableTimeStep);
+        const double normalLimit = springLimit(kn, cn, kind.mEff);
+        double tangentialLimit = tangential ? damperLimit(m.tangentialDamping, kind.tangentialMass) : 1e30;
+        if (tangential && m.tangentialModel == TangentialModel::spring)
+            tangentialLimit = std::min(tangentialLimit, springLimit(m.tangentialStiffnessRatio * kn, m.tangentialDamping,
+                                                                    kind.tangentialMass));
         if (normalLimit < model.stableTimeStep) {
             model.stableTimeStep = normalLimit;
-            model.stiffestPair = std::string(kind.name) + " normal spring";
+            model.stiffestPair = kind.name + " normal spring";
         }
         if (tangentialLimit < model.stableTimeStep) {
             model.stableTimeStep = tangentialLimit;
-            model.stiffestPair = std::string(kind.name) + " tangential " +
+            model.stiffestPair = kind.name + " tangential " +
                                  (m.tangentialModel == TangentialModel::spring ? "spring" : "damping");
         }
     }
@@ -251,7 +285,8 @@ void World::step(std::int64_t n) {
 }
 
 void World::Impl::stepOnce() {
-    kickDrift();
+    if (model.scene.numerics.integrator == Integrator::gear) gearPredict();
+    else kickDrift();
     movePlow();
     rebuildIfNeeded();
     contactForces();
@@ -316,6 +351,10 @@ void World::restoreState(const State& state) {
         impl.state.wallSpringStretch.resize(static_cast<size_t>(impl.state.grainCount), 0.0);
     else
         impl.state.wallSpringStretch.clear();
+    // The Gear history only in a Gear run, and only of the state's own grains (else it restarts).
+    if (impl.model.scene.numerics.integrator != Integrator::gear ||
+        impl.state.gearHistory.size() != static_cast<size_t>(impl.state.grainCount) * kGearHistoryRows)
+        impl.state.gearHistory.clear();
     impl.deriveGrainConstants();
     impl.chunkSums.resize(impl.chunkCount());
     impl.list.valid = false;

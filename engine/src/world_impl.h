@@ -15,6 +15,13 @@
 // t(n+1) change the kinetic energy by exactly F(n+1) . v(n+1) dt, so the ledger books the dissipated
 // powers with the full-step velocity and integrates them (and P_i) with the trapezoidal rule; what
 // is left over is the O(dt^2), bounded mismatch of the elastic energy, not a drift.
+//
+// The other integrators ([numerics] integrator) reuse the stages:
+//   symplectic Euler: kickDrift kicks a whole step (v(n+1) = v(n) + a(n) dt, then x(n+1) = x(n) +
+//     v(n+1) dt) and gatherKick does not kick; the forces of stage 4 see x(n+1), v(n+1).
+//   Gear: gearPredict replaces kickDrift (a Taylor step of x, v, a, da/dt, d2a/dt2 and of the spin's
+//     derivatives, State::gearHistory); stage 4 evaluates the law at the predicted x(n+1), v(n+1);
+//     gatherKick runs the corrector (5c') in place of the kick. The spring model has no Gear path.
 // Who writes and who reads each buffer is said above its declaration below.
 #pragma once
 
@@ -169,7 +176,10 @@ struct World::Impl {
     void deriveGrainConstants();
 
     // Stages (see the note at the top).
+    double firstKickTime() const;   ///< the kick before the drift: dt/2 (Verlet), dt (symplectic Euler)
+    double secondKickTime() const;  ///< the kick after the forces: dt/2 (Verlet), else 0
     void kickDrift();
+    void gearPredict();  ///< Gear's predictor (in place of kickDrift); starts the history if it has none
     void movePlow();
     void rebuildIfNeeded();
     void rebuild(bool allowSort = true);
@@ -183,7 +193,7 @@ struct World::Impl {
     /// Kinetic and potential energies of the state as it is (no kick): writes chunkSums.bodies.
     void sumBodyEnergies();
     /// Stages 5a-c, fused per chunk: writes the body forces, wall, chunkSums.wall and chunkSums.bodies,
-    /// and the velocities (when kick). advanceHistory: the wall's springs advance.
+    /// and (when kick) the velocities, or Gear's corrected state. kick also advances the wall's springs.
     void gatherKick(bool kick);
     void measure(bool integrateLedger);
     void computeForces();  ///< forces at the current state with no kick (after preparation)

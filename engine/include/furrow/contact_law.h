@@ -34,6 +34,15 @@ struct PairCollision {
     double stableTimeStep = 0;     ///< velocity-Verlet limit 2 (sqrt(1 + zeta^2) - zeta) / omega_0 (unit: sqrt(d / g))
 };
 
+/// The scene key's word for an integrator ("velocity_verlet", "symplectic_euler", "gear").
+const char* integratorName(Integrator integrator);
+
+/// Largest time step for which the integrator keeps m x'' = -k x - c x' from growing (spectral radius
+/// of its step at most 1), found by scanning and bisecting the step's matrix: for velocity Verlet
+/// (damper at v(n+1/2)) and symplectic Euler this is 2 (sqrt(1 + zeta^2) - zeta) / omega_0, for a pure
+/// damper (k = 0) 2 m / c; for Gear a number of its own. k = c = 0 gives 1e30 (unit: that of sqrt(m/k)).
+double linearStableTimeStep(Integrator integrator, double k, double c, double mass);
+
 /// Solves the two-body collision for spring kn, dashpot cn and reduced mass mEff (any units, consistent).
 PairCollision analyzeCollision(double kn, double cn, double mEff);
 

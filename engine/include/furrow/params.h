@@ -57,8 +57,16 @@ struct DomainParams {
     FloorKind floor = FloorKind::frozenGrains;
 };
 
+/// How the equations of motion are advanced (MODEL.md, "Integration"; each for translation and rotation).
+enum class Integrator {
+    velocityVerlet,   ///< second order, symplectic; the default (damping and slip use v(n+1/2))
+    symplecticEuler,  ///< first order: v(n+1) = v(n) + a(n) dt, x(n+1) = x(n) + v(n+1) dt (the cheap baseline)
+    gear,             ///< Gear's 5-value predictor-corrector: 4th order while the forces are smooth
+};
+
 /// Time step and neighbour search.
 struct NumericsParams {
+    Integrator integrator = Integrator::velocityVerlet;
     double timeStepOverTau = 0.01;    ///< dt / tau, tau = pi sqrt(m̄ / (2 k)) (dimensionless)
     double skin = 0.15;               ///< Verlet-list skin (unit: d)
     int sortInterval = 20;            ///< spatial sort every this many list rebuilds (0: never)

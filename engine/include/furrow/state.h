@@ -68,6 +68,13 @@ struct State {
     /// Wall-contact spring stretch per grain (flat wall + spring model only) (unit: d).
     std::vector<double> wallSpringStretch;
 
+    /// Gear predictor-corrector only (else empty): the higher derivatives of each grain's motion, in
+    /// kGearHistoryRows rows of grainCount (row-major: row k * grainCount + grain): the acceleration
+    /// a_x, a_y, its first and second time derivatives (x, y), then the spin's first, second and third
+    /// time derivatives (units: sqrt(g d), or sqrt(g/d) for the spin, per power of sqrt(d/g)).
+    /// Empty in a Gear run means "start from the forces" (a = F/m, higher derivatives 0).
+    std::vector<double> gearHistory;
+
     /// Spring-model contact histories; filled by World::captureState, consumed by World::restoreState.
     std::vector<ContactHistory> contactHistory;
 
@@ -92,6 +99,9 @@ struct State {
     std::int32_t bodyCount() const { return grainCount + floorCount + plowDiskCount; }
     std::int32_t firstPlowDisk() const { return grainCount + floorCount; }
 };
+
+/// Rows of State::gearHistory per grain.
+inline constexpr int kGearHistoryRows = 9;
 
 /// A state the engine cannot continue from (arrays of the wrong length, non-finite values, bodies
 /// outside the domain, ...): the message names the array or field, the index and the value.

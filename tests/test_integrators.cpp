@@ -1,0 +1,322 @@
+// furrow tests — the integrators ([numerics] integrator): their order of convergence measured on a
+// harmonic contact and a two-disk collision, velocity Verlet's stability limit, the Gear history in the
+// state (exact resume, thread count), and refusals.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "furrow/contact_law.h"
+#include "furrow/world.h"
+#include "test_support.h"
+
+namespace furrow {
+namespace {
+
+using testing::analyticPair;
+using testing::measureCollision;
+using testing::twoDiskScene;
+
+/// One disk (r = 1/2, mass 1: polydispersity 0) on a frictionless flat wall under gravity, pressed in
+/// to `overlap` and let go at rest: a harmonic contact y'' = -g + (k_n/m)(r - y) while it stays in
+/// contact. eta sets the damping; a strong gravity makes the oscillation large against the rounding of y.
+SceneParams wallContactScene(double overlap, double eta, double gravity = 1.0) {
+    SceneParams scene;
+    scene.name = "harmonic contact";
+    scene.domain.length = 10;
+    scene.domain.gravity = gravity;
+    scene.domain.floor = FloorKind::flatWall;
+    scene.plow.enabled = false;
+    scene.material.friction = 0.0;
+    scene.material.eta = eta;
+    scene.grains.polydispersity = 0.0;
+    scene.grains.explicitGrains = {ExplicitGrain{5.0, 0.5 - overlap, 0.5, 0.0, 0.0, 0.0}};
+    return scene;
+}
+
+/// Runs the harmonic contact for `periods` periods of the undamped oscillation at dt/tau and returns the
+/// error against the exact damped oscillator (it never leaves the contact: amplitude < equilibrium overlap).
+double harmonicError(Integrator integrator, double dtOverTau, double eta, double periods = 0.7) {
+    // A strong gravity (1000 g) holds the disk in at 0.1 r; let go at rest from a small overlap (the scene
+    // refuses more than 1 % of the radius), it swings between 0.008 r and 0.19 r, always in contact.
+    const double k = 1e4, kn = normalStiffness(k, 0.5), cn = normalDamping(eta, 0.5), m = 1.0, g = 1000.0;
+    const double equilibrium = m * g / kn, start = 0.004;
+    SceneParams scene = wallContactScene(start, eta, g);
+    scene.numerics.integrator = integrator;
+    const double tau = collisionTime(k), omega = std::sqrt(kn / m);
+    // Whole steps that land on `periods` periods (dt rounded so that halving it halves the step).
+    const auto steps = static_cast<std::int64_t>(std::llround(periods * 2 * std::numbers::pi / omega / (dtOverTau * tau)));
+    scene.numerics.timeStepOverTau = periods * 2 * std::numbers::pi / omega / tau / static_cast<double>(steps);
+    World world(scene);
+    world.prepareBed();
+    world.step(steps);
+    const double t = world.state().time;
+    // x = overlap - equilibrium: x'' = -(kn x + cn x') / m, x(0) = start - equilibrium, x'(0) = 0.
+    const double zeta = cn / (2 * std::sqrt(kn * m)), wd = omega * std::sqrt(1 - zeta * zeta);
+    const double x0 = start - equilibrium, decay = std::exp(-zeta * omega * t);
+    const double x = x0 * decay * (std::cos(wd * t) + zeta * omega / wd * std::sin(wd * t));
+    const double v = -x0 * decay * (omega * omega / wd) * std::sin(wd * t);
+    const double y = 0.5 - equilibrium - x, vy = -v;
+    return std::fabs(world.state().y[0] - y) + std::fabs(world.state().vy[0] - vy) / omega;
+}
+
+struct OrderCase {
+    const char* name;
+    Integrator integrator;
+    double eta;
+    double order;  ///< expected p: the error ratio on halving dt is 2^p within 10 %
+    double dtOverTau;
+};
+
+class HarmonicContactOrder : public ::testing::TestWithParam<OrderCase> {};
+
+// Halving dt divides the error by 2^p within 10 %, twice. Undamped: symplectic Euler 1, velocity Verlet
+// 2, Gear 4. Damped (zeta ~ 0.35): velocity Verlet's damper sees v(n+1/2), half a step old, which is an
+// O(dt) error in the force: first order; Gear starts from zero higher derivatives, an O(dt^2) error
+// that stays: second order (MODEL.md, "Integration").
+TEST_P(HarmonicContactOrder, ErrorRatioOnHalvingDt) {
+    const OrderCase& c = GetParam();
+    double previous = harmonicError(c.integrator, c.dtOverTau, c.eta);
+    for (int halving = 1; halving <= 2; ++halving) {
+        const double error = harmonicError(c.integrator, c.dtOverTau / (1 << halving), c.eta);
+        const double ratio = previous / error;
+        EXPECT_NEAR(ratio / std::pow(2.0, c.order), 1.0, 0.1)
+            << c.name << ": error " << previous << " -> " << error << " (ratio " << ratio << ", order "
+            << std::log2(ratio) << ")";
+        previous = error;
+    }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Integrators, HarmonicContactOrder,
+    ::testing::Values(OrderCase{"SymplecticEuler", Integrator::symplecticEuler, 0.0, 1.0, 0.01},
+                      OrderCase{"VelocityVerlet", Integrator::velocityVerlet, 0.0, 2.0, 0.01},
+                      OrderCase{"Gear", Integrator::gear, 0.0, 4.0, 0.004},
+                      OrderCase{"DampedSymplecticEuler", Integrator::symplecticEuler, 50.0, 1.0, 0.01},
+                      OrderCase{"DampedVelocityVerlet", Integrator::velocityVerlet, 50.0, 1.0, 0.01},
+                      OrderCase{"DampedGear", Integrator::gear, 50.0, 2.0, 0.01}),
+    [](const ::testing::TestParamInfo<OrderCase>& param) { return std::string(param.param.name); });
+
+/// Restitution error of a head-on collision of two mean disks (e = 0.8) that touch at t = 0.
+double collisionError(Integrator integrator, double dtOverTau) {
+    SceneParams scene = twoDiskScene();
+    scene.grains.polydispersity = 0.0;
+    scene.material.restitution = 0.8;
+    scene.numerics.integrator = integrator;
+    scene.numerics.timeStepOverTau = dtOverTau;
+    scene.grains.explicitGrains = {ExplicitGrain{9.5, 5.0, 0.5, 1.0, 0.0, 0.0},
+                                   ExplicitGrain{10.5, 5.0, 0.5, -1.0, 0.0, 0.0}};
+    World world(scene);
+    world.prepareBed();
+    const PairCollision expected = analyticPair(world, 0.5, 0.5);
+    const auto measured = measureCollision(world);
+    return std::fabs(measured.restitution - expected.restitution);
+}
+
+class CollisionOrder : public ::testing::TestWithParam<OrderCase> {};
+
+// The damped collision is first order for every integrator: the law's damper switches on at full
+// strength at first touch (F_n jumps from 0 to c_n v), and a fixed step cannot resolve a jump to better
+// than O(dt). So a higher-order integrator buys nothing on collisions (`furrow accuracy` shows it).
+TEST_P(CollisionOrder, ErrorRatioOnHalvingDt) {
+    const OrderCase& c = GetParam();
+    double previous = collisionError(c.integrator, c.dtOverTau);
+    for (int halving = 1; halving <= 2; ++halving) {
+        const double error = collisionError(c.integrator, c.dtOverTau / (1 << halving));
+        const double ratio = previous / error;
+        EXPECT_NEAR(ratio / std::pow(2.0, c.order), 1.0, 0.1)
+            << c.name << ": error " << previous << " -> " << error << " (order " << std::log2(ratio) << ")";
+        previous = error;
+    }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Integrators, CollisionOrder,
+    ::testing::Values(OrderCase{"SymplecticEuler", Integrator::symplecticEuler, 0.0, 1.0, 0.01},
+                      OrderCase{"VelocityVerlet", Integrator::velocityVerlet, 0.0, 1.0, 0.01},
+                      OrderCase{"Gear", Integrator::gear, 0.0, 1.0, 0.01}),
+    [](const ::testing::TestParamInfo<OrderCase>& param) { return std::string(param.param.name); });
+
+/// Whether the harmonic wall contact (damped, e = 0.8 for the grain-wall pair's own constants) grows at
+/// dt/tau: its energy after `steps` steps beyond ten times the start, or the guard fired.
+bool wallContactBlowsUp(Integrator integrator, double dtOverTau, std::int64_t steps = 20000) {
+    double largest = 0;
+    const double k = 1e4, kn = normalStiffness(k, 0.5), m = 1.0;
+    SceneParams scene = wallContactScene(1.5 * m / kn, 7.085);
+    scene.numerics.integrator = integrator;
+    scene.numerics.timeStepOverTau = dtOverTau;
+    scene.numerics.maxOverlapFraction = 1.0;
+    World world(scene);
+    world.prepareBed();
+    // The oscillation's energy about the resting state (the grain leaving the wall also counts as growth).
+    auto excess = [&] {
+        const State& s = world.state();
+        const double x = (0.5 - s.y[0]) - m / kn;  // overlap beyond equilibrium
+        return 0.5 * kn * x * x + 0.5 * m * s.vy[0] * s.vy[0];
+    };
+    const double start = excess();
+    try {
+        for (std::int64_t i = 0; i < steps; ++i) {
+            world.step(1);
+            largest = std::max(largest, excess() / start);
+            if (!(largest < 2)) return true;
+        }
+    } catch (const std::exception&) {
+        return true;  // the guard
+    }
+    return false;
+}
+
+// Velocity Verlet's critical dt/tau for an isolated pair (a grain on the flat wall, damped) found by
+// bisection is the analytic omega_0 dt < 2 (sqrt(1 + zeta^2) - zeta) within 2 %.
+TEST(VelocityVerletStability, CriticalTimeStepMatchesAnalytic) {
+    const double k = 1e4, kn = normalStiffness(k, 0.5), cn = normalDamping(7.085, 0.5);
+    const double analytic = analyzeCollision(kn, cn, 1.0).stableTimeStep / collisionTime(k);
+    double low = 0.5 * analytic, high = 1.5 * analytic;
+    ASSERT_FALSE(wallContactBlowsUp(Integrator::velocityVerlet, low));
+    ASSERT_TRUE(wallContactBlowsUp(Integrator::velocityVerlet, high));
+    for (int i = 0; i < 12; ++i) {
+        const double mid = 0.5 * (low + high);
+        (wallContactBlowsUp(Integrator::velocityVerlet, mid) ? high : low) = mid;
+    }
+    EXPECT_NEAR(low / analytic, 1.0, 0.02) << "measured " << low << ", analytic " << analytic;
+    // The engine's own limit for the scene is the same number.
+    SceneParams scene = wallContactScene(1e-4, 7.085);
+    World world(scene);
+    EXPECT_NEAR(world.model().stableTimeStep / world.model().tau, analytic, 1e-12);
+}
+
+// Gear's limit from its step matrix, checked the same way (no closed form).
+TEST(GearStability, CriticalTimeStepMatchesStepMatrix) {
+    const double k = 1e4, kn = normalStiffness(k, 0.5), cn = normalDamping(7.085, 0.5);
+    const double predicted = linearStableTimeStep(Integrator::gear, kn, cn, 1.0) / collisionTime(k);
+    EXPECT_FALSE(wallContactBlowsUp(Integrator::gear, 0.98 * predicted));
+    EXPECT_TRUE(wallContactBlowsUp(Integrator::gear, 1.05 * predicted));
+}
+
+// The analytic formula and the step matrix agree for velocity Verlet and symplectic Euler.
+TEST(StabilityLimits, StepMatrixMatchesFormula) {
+    for (double zeta : {0.0, 0.05, 0.3}) {
+        const double formula = 2 * (std::sqrt(1 + zeta * zeta) - zeta);
+        for (Integrator integrator : {Integrator::velocityVerlet, Integrator::symplecticEuler})
+            EXPECT_NEAR(linearStableTimeStep(integrator, 1.0, 2 * zeta, 1.0), formula, 1e-6);
+    }
+    EXPECT_NEAR(linearStableTimeStep(Integrator::velocityVerlet, 0.0, 1.0, 1.0), 2.0, 1e-6);  // a pure damper
+}
+
+/// A small plow bed, prepared once, for the Gear runs below.
+SceneParams gearPlowScene() {
+    SceneParams scene = testing::smallPlowScene(300, 30, 4, 1.5);
+    scene.numerics.integrator = Integrator::gear;
+    return scene;
+}
+
+// Gear with the plow: a run resumed from a captured state (with its Gear history) continues
+// bit-identically, and two threads give the same bits as one.
+TEST(GearIntegrator, ResumeAndThreadsAreBitIdentical) {
+    SceneParams scene = gearPlowScene();
+    World world(scene);
+    world.prepareBed();
+    world.placePlow();
+    world.step(300);
+    const State saved = world.captureState();
+    ASSERT_EQ(saved.gearHistory.size(), static_cast<size_t>(saved.grainCount) * kGearHistoryRows);
+    world.step(300);
+    const std::uint64_t straight = stateHash(world.state());
+
+    World resumed(scene);
+    resumed.restoreState(saved);
+    resumed.step(300);
+    EXPECT_EQ(stateHash(resumed.state()), straight);
+
+    SceneParams two = scene;
+    two.numerics.threads = 2;
+    World threaded(two);
+    threaded.restoreState(saved);
+    threaded.step(300);
+    EXPECT_EQ(stateHash(threaded.state()), straight);
+}
+
+// Gear's ledger closes in a bed with the plow coming down, at dt = tau / 200. (At tau / 100 this bed's
+// tangential dampers sit at 70 % of Gear's own limit, 0.014 tau, and the ledger opens by 0.5 m g d in 20
+// time units against 4e-6 for velocity Verlet: Gear wants smaller steps than Verlet.)
+TEST(GearIntegrator, LedgerClosesInABed) {
+    SceneParams scene = gearPlowScene();
+    scene.numerics.timeStepOverTau = 0.005;
+    World world(scene);
+    world.prepareBed();
+    world.placePlow();
+    world.resetLedger();
+    world.step(2000);
+    const Observables& o = world.observables();
+    ASSERT_GT(o.frictionalDissipation + o.collisionalDissipation, 1e-3);
+    EXPECT_LT(std::fabs(o.energyResidual), 1e-4) << "residual " << o.energyResidual;
+}
+
+/// The ledger's residual over the dissipated energy after a damped collision (e = 0.5).
+double collisionLedgerError(Integrator integrator, double dtOverTau) {
+    SceneParams scene = testing::twoDiskScene();
+    scene.material.restitution = 0.5;
+    scene.numerics.integrator = integrator;
+    scene.numerics.timeStepOverTau = dtOverTau;
+    scene.grains.explicitGrains = {ExplicitGrain{9.45, 5.0, 0.5, 1.0, 0.0, 0.0}, ExplicitGrain{10.55, 5.0, 0.5, -1.0, 0.0, 0.0}};
+    World world(scene);
+    world.prepareBed();
+    measureCollision(world);
+    const Observables& o = world.observables();
+    return o.energyResidual / o.collisionalDissipation;
+}
+
+// The ledger closes for each integrator to its order on a damped collision: symplectic Euler's residual
+// halves with dt (first order: its kick uses a(n), the ledger's trapezoid books P(n) and P(n+1)); velocity
+// Verlet's stays at the bounded O(dt^2) mismatch of the elastic energy (below 1e-4); Gear's falls faster
+// than dt^2.
+TEST(Integrators, LedgerClosesToEachOrder) {
+    const double euler[] = {collisionLedgerError(Integrator::symplecticEuler, 0.01),
+                            collisionLedgerError(Integrator::symplecticEuler, 0.005),
+                            collisionLedgerError(Integrator::symplecticEuler, 0.0025)};
+    EXPECT_NEAR(euler[0] / euler[1] / 2, 1.0, 0.1) << euler[0] << " -> " << euler[1];
+    EXPECT_NEAR(euler[1] / euler[2] / 2, 1.0, 0.1) << euler[1] << " -> " << euler[2];
+    for (double dt : {0.01, 0.005, 0.0025})
+        EXPECT_LT(std::fabs(collisionLedgerError(Integrator::velocityVerlet, dt)), 1e-4) << "dt/tau = " << dt;
+    const double gear = std::fabs(collisionLedgerError(Integrator::gear, 0.005));
+    const double gearHalf = std::fabs(collisionLedgerError(Integrator::gear, 0.0025));
+    EXPECT_LT(gear, 1e-4);
+    EXPECT_LT(gearHalf, gear / 4);
+}
+
+// Issue 14 item 18: the limit comes only from contacts the scene can have. One grain on a flat wall has
+// no grain-grain pair; with mu = 0 the tangential damper does nothing; listed grains count only the
+// radius pairs listed (0.4 with 0.6, not 0.4 with itself).
+TEST(StabilityLimits, OnlyContactsTheSceneHas) {
+    SceneParams wall = wallContactScene(0.0, 7.085);
+    wall.material.friction = 0.3;
+    EXPECT_EQ(World(wall).model().stiffestPair.find("grain-grain"), std::string::npos) << World(wall).model().stiffestPair;
+    wall.material.friction = 0.0;
+    EXPECT_EQ(World(wall).model().stiffestPair, "grain-wall normal spring");
+
+    SceneParams pair = twoDiskScene();
+    pair.material.restitution = 0.8;
+    pair.grains.explicitGrains = {ExplicitGrain{5.0, 5.0, 0.4, 1.0, 0.0, 0.0}, ExplicitGrain{8.0, 5.0, 0.6, -1.0, 0.0, 0.0}};
+    World world(pair);
+    const PairCollision listed = analyticPair(world, 0.4, 0.6);
+    EXPECT_DOUBLE_EQ(world.model().stableTimeStep, listed.stableTimeStep);
+    EXPECT_EQ(world.model().stiffestPair, "grain-grain normal spring");
+}
+
+// Bad combinations are refused with the reason.
+TEST(Integrators, GearWithSpringModelIsRefused) {
+    SceneParams scene = gearPlowScene();
+    scene.material.tangentialModel = TangentialModel::spring;
+    try {
+        World world(scene);
+        FAIL() << "accepted";
+    } catch (const ParameterError& error) {
+        EXPECT_NE(std::string(error.what()).find("numerics.integrator"), std::string::npos) << error.what();
+        EXPECT_NE(std::string(error.what()).find("spring"), std::string::npos) << error.what();
+    }
+}
+
+}  // namespace
+}  // namespace furrow
+
