@@ -69,6 +69,15 @@ add_library(furrow_analysis analysis/src/spectrum.cpp analysis/src/statistics.cp
 target_include_directories(furrow_analysis PUBLIC analysis/include)
 target_link_libraries(furrow_analysis PRIVATE Eigen3::Eigen furrow_warnings)
 
+# Plots: one description and layout of a figure (ticks, legend, error bars, fitted lines, log axes) with a
+# CPU rasterizer writing PNG (stb_image_write, the 5x7 font of app/render/font.h): headless, no GL. The
+# app's ImGui widget (app/gui/plot.h) draws the same layout; furrow sweep writes its figures with it.
+find_path(FURROW_STB_INCLUDE stb_image_write.h PATH_SUFFIXES stb REQUIRED)
+add_library(furrow_plot plot/src/plot.cpp plot/src/raster.cpp)
+target_include_directories(furrow_plot PUBLIC plot/include PRIVATE app/render)
+target_include_directories(furrow_plot SYSTEM PRIVATE ${FURROW_STB_INCLUDE})
+target_link_libraries(furrow_plot PUBLIC furrow_analysis PRIVATE furrow_warnings)
+
 # File formats beside the engine: bed files, scene files (toml++, header-only), outputs, headless runs.
 # The default scene, version and commit are embedded at configure time (binaries run from any folder).
 find_path(FURROW_TOMLPP_INCLUDE toml++/toml.h REQUIRED)
@@ -86,7 +95,7 @@ target_sources(furrow_io PRIVATE io/scene_file.cpp io/toml_guard.cpp io/outputs.
                ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp)
 target_include_directories(furrow_io PUBLIC io)
 target_include_directories(furrow_io SYSTEM PRIVATE ${FURROW_TOMLPP_INCLUDE})
-target_link_libraries(furrow_io PUBLIC furrow_engine furrow_analysis PRIVATE furrow_warnings)
+target_link_libraries(furrow_io PUBLIC furrow_engine furrow_analysis furrow_plot PRIVATE furrow_warnings)
 
 if(FURROW_BUILD_HEADLESS)
   find_package(CLI11 CONFIG REQUIRED)

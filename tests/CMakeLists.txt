@@ -29,6 +29,12 @@ add_executable(furrow_analysis_library_tests test_analysis_library.cpp)
 target_link_libraries(furrow_analysis_library_tests PRIVATE furrow_analysis furrow_warnings GTest::gtest_main)
 gtest_discover_tests(furrow_analysis_library_tests DISCOVERY_TIMEOUT 60)
 
+# The figure library (plot/): layout, the CPU rasterizer's pixels, PNG files; no GL, no window.
+add_executable(furrow_plot_tests test_plot.cpp)
+target_link_libraries(furrow_plot_tests PRIVATE furrow_plot furrow_analysis furrow_warnings GTest::gtest_main)
+target_include_directories(furrow_plot_tests SYSTEM PRIVATE ${FURROW_STB_INCLUDE})
+gtest_discover_tests(furrow_plot_tests DISCOVERY_TIMEOUT 60)
+
 # Scene files, outputs and the furrow command line (io/, app/); the CLI tests run the built binary.
 if(TARGET furrow)
   add_executable(furrow_io_tests test_scene_file.cpp test_cli.cpp test_steady_window.cpp test_toml_guard.cpp test_run_folder.cpp
