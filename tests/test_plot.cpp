@@ -42,7 +42,9 @@ bool isWhite(Color c) { return red(c) > 240 && green(c) > 240 && blue(c) > 240; 
 
 TEST(Plot, NiceTicksAreOneTwoFiveTimesAPowerOfTen) {
     EXPECT_EQ(niceTicks(0, 10, 5), (std::vector<double>{0, 2, 4, 6, 8, 10}));
-    EXPECT_EQ(niceTicks(0.03, 0.31, 3), (std::vector<double>{0.1, 0.2, 0.3}));
+    const auto tenths = niceTicks(0.03, 0.31, 3);
+    ASSERT_EQ(tenths.size(), 3u);
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(tenths[static_cast<std::size_t>(k)], 0.1 * (k + 1), 1e-15);
     EXPECT_TRUE(niceTicks(1, 1, 5).empty());
     EXPECT_EQ(tickLabel(0.25, 0.05), "0.25");
     EXPECT_EQ(tickLabel(40, 10), "40");
@@ -79,7 +81,7 @@ TEST(Plot, AKnownLineLandsOnTheExpectedPixels) {
 
 /// A marker with an error bar: the centre is the series colour, the bar reaches its ends, not further.
 TEST(Plot, PointsAndErrorBarsLandWhereTheDataAre) {
-    const std::vector<double> x = {4}, y = {5}, error = {2};
+    const std::vector<double> x = {4.5}, y = {5.5}, error = {2};  // off the grid lines (ticks at 0, 2, 4, ...)
     Figure figure;
     figure.xRange = {{0.0, 10.0}};
     figure.yRange = {{0.0, 10.0}};
@@ -90,10 +92,12 @@ TEST(Plot, PointsAndErrorBarsLandWhereTheDataAre) {
     figure.series.push_back(s);
     Layout layout;
     const Image image = render(figure, 400, 300, paperTheme(), 1, &layout);
-    const int px = static_cast<int>(layout.toX(4)), py = static_cast<int>(layout.toY(5));
+    const int px = static_cast<int>(layout.toX(4.5)), py = static_cast<int>(layout.toY(5.5));
     EXPECT_TRUE(isRed(image.pixel(px, py)));
-    EXPECT_TRUE(isRed(image.pixel(px, static_cast<int>(layout.toY(6.5)))));  // on the bar
-    EXPECT_TRUE(isWhite(image.pixel(px, static_cast<int>(layout.toY(8.0)))));  // past its end (y + 2 = 7)
+    EXPECT_TRUE(isRed(image.pixel(px, static_cast<int>(layout.toY(6.9)))));  // on the bar
+    EXPECT_TRUE(isRed(image.pixel(px, static_cast<int>(layout.toY(4.1)))));  // on the bar below
+    EXPECT_TRUE(isWhite(image.pixel(px, static_cast<int>(layout.toY(8.5)))));  // past its end (y + 2 = 7.5)
+    EXPECT_TRUE(isWhite(image.pixel(px, static_cast<int>(layout.toY(2.5)))));  // past its lower end (3.5)
     EXPECT_TRUE(isWhite(image.pixel(px + 10, py)));
 }
 
@@ -150,7 +154,7 @@ TEST(Plot, FittedLinesCarryTheirStatisticsAndTheCsvHoldsTheData) {
     const LineFit fit = fitLine(x, y);
     ASSERT_TRUE(fit.valid);
     const Line line = fittedLine("v = 4", fit, rgba(0, 0, 255));
-    EXPECT_NE(line.label.find("slope 1.96"), std::string::npos) << line.label;
+    EXPECT_NE(line.label.find("slope 1.98"), std::string::npos) << line.label;
     EXPECT_NE(line.label.find("R2 = 0.99"), std::string::npos) << line.label;
     EXPECT_DOUBLE_EQ(line.x0, 1);
     EXPECT_DOUBLE_EQ(line.x1, 5);

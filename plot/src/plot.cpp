@@ -31,8 +31,8 @@ std::vector<double> niceTicks(double low, double high, int target) {
     const double magnitude = std::pow(10.0, std::floor(std::log10(raw)));
     const double fraction = raw / magnitude;
     const double step = (fraction < 1.5 ? 1 : fraction < 3.5 ? 2 : fraction < 7.5 ? 5 : 10) * magnitude;
-    for (double t = std::ceil(low / step) * step; t <= high + 1e-9 * step; t += step)
-        ticks.push_back(std::fabs(t) < 1e-12 * step ? 0.0 : t);
+    // Whole multiples of the step (no accumulated rounding from repeated additions).
+    for (double k = std::ceil(low / step - 1e-9); k * step <= high + 1e-9 * step; k += 1) ticks.push_back(k == 0 ? 0.0 : k * step);
     return ticks;
 }
 
