@@ -91,7 +91,7 @@ endif()
 configure_file(io/build_info.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp @ONLY)
 add_library(furrow_io io/bed_file.cpp io/field_output.cpp)
 target_sources(furrow_io PRIVATE io/scene_file.cpp io/toml_guard.cpp io/outputs.cpp io/timeseries.cpp io/json_text.cpp
-               io/command.cpp io/bed.cpp io/scene_info.cpp io/field_recorder.cpp io/summary.cpp io/run_folder.cpp io/run.cpp io/sweep.cpp
+               io/command.cpp io/bed.cpp io/scene_info.cpp io/field_recorder.cpp io/summary.cpp io/run_folder.cpp io/run.cpp io/sweep.cpp io/accuracy.cpp
                ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp)
 target_include_directories(furrow_io PUBLIC io)
 target_include_directories(furrow_io SYSTEM PRIVATE ${FURROW_TOMLPP_INCLUDE})

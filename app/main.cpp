@@ -30,6 +30,7 @@
 #include "scene_file.h"
 #include "sweep.h"
 #include "scene_keys.h"
+#include "accuracy.h"
 #ifdef FURROW_HAVE_RENDER
 #include "render_command.h"  // furrow render (app/headless/)
 #endif
@@ -135,6 +136,17 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(1, 256));
     sweep->add_option("--sbatch-option", sweepOptions.slurmOptions.extra, "--slurm: another #SBATCH line, e.g. --sbatch-option=--qos=short")
         ->allow_extra_args(false);
+
+    furrow::AccuracyOptions accuracyOptions;
+    auto* accuracy = app.add_subcommand("accuracy", "Speed against accuracy: reference problems over a grid of numerical settings, "
+                                                    "each run timed; OUT/pareto.csv, pareto.png, summary.txt (--stability: the stability map)");
+    accuracy->add_option("-o,--output", accuracyOptions.outDir, "Output folder (refused if it exists, unless --force)");
+    accuracy->add_flag("--quick", accuracyOptions.quick, "A subset of about 2 minutes (a small plow bed, fewer settings)");
+    accuracy->add_flag("--stability", accuracyOptions.stability,
+                       "Bisect the critical dt/tau of each integrator (pair kinds, the plow at v = 2, 4, 8, 16): OUT/stability.csv, stability.png");
+    accuracy->add_flag("--force", accuracyOptions.force, "Overwrite the outputs in an existing output folder");
+    accuracy->add_flag("-q,--quiet", accuracyOptions.quiet, "No progress line");
+    accuracy->add_option("--scale", accuracyOptions.scale, "Testing: scale every run length by this (0, 1]")->group("");
 
 #ifdef FURROW_HAVE_RENDER
     const auto renderOptions = furrow::addRenderCommand(app);
@@ -250,6 +262,10 @@ int main(int argc, char** argv) {
             if (sweepOptions.slurm && sweepOptions.point >= 0) return fail(furrow::exitcode::badInput, "give either --slurm or --point");
             sweepOptions.stopRequested = &stopRequested;
             return furrow::runSweep(sweepOptions);
+        }
+        if (*accuracy) {
+            accuracyOptions.stopRequested = &stopRequested;
+            return furrow::runAccuracy(accuracyOptions);
         }
         if (*info) {
             std::fputs(furrow::describeScene(loadScene(scenePath, overrides), threads, !noCalibrate).c_str(), stdout);

@@ -1,0 +1,817 @@
+// furrow — `furrow accuracy`: the reference problems, the grid of settings, the chart and the map
+// (accuracy.h says what each problem measures and what is written).
+#include "accuracy.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <numbers>
+#include <optional>
+#include <random>
+#include <sstream>
+
+#include "bed_file.h"
+#include "build_info.h"
+#include "command.h"
+#include "furrow/analysis/statistics.h"
+#include "furrow/contact_law.h"
+#include "furrow/plot/plot.h"
+#include "furrow/plot/raster.h"
+#include "furrow/world.h"
+#include "run_folder.h"
+#include "scene_file.h"
+
+namespace furrow {
+
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// Settings and what a run of one costs.
+
+/// One point of the grid: the numerical choices a scene makes.
+struct Setting {
+    Integrator integrator = Integrator::velocityVerlet;
+    double dtOverTau = 0.01;
+    TangentialModel tangential = TangentialModel::regularizedCoulomb;
+    double skin = 0.15;
+
+    bool isDefault() const {
+        const NumericsParams n;
+        const MaterialParams m;
+        return integrator == n.integrator && dtOverTau == n.timeStepOverTau && tangential == m.tangentialModel &&
+               skin == n.skin;
+    }
+    void applyTo(SceneParams& scene) const {
+        scene.numerics.integrator = integrator;
+        scene.numerics.timeStepOverTau = dtOverTau;
+        scene.numerics.skin = skin;
+        scene.material.tangentialModel = tangential;
+    }
+    std::string label() const {
+        std::ostringstream out;
+        out << integratorName(integrator) << " dt/tau=" << dtOverTau << " "
+            << (tangential == TangentialModel::spring ? "spring" : "regularized_coulomb") << " skin=" << skin;
+        return out.str();
+    }
+};
+
+const char* tangentialName(TangentialModel model) {
+    return model == TangentialModel::spring ? "spring" : "regularized_coulomb";
+}
+
+/// Wall time and work of the steps taken (the cost columns).
+struct Cost {
+    double wallSeconds = 0;
+    double simulatedTime = 0;
+    double particleSteps = 0;
+    double secondsPerTimeUnit() const { return simulatedTime > 0 ? wallSeconds / simulatedTime : 0; }
+    double particleStepsPerSecond() const { return wallSeconds > 0 ? particleSteps / wallSeconds : 0; }
+};
+
+/// Steps the world n steps, adding the wall time to cost.
+void timedStep(World& world, std::int64_t n, Cost& cost) {
+    const auto start = std::chrono::steady_clock::now();
+    world.step(n);
+    cost.wallSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    cost.simulatedTime += static_cast<double>(n) * world.model().timeStep;
+    cost.particleSteps += static_cast<double>(n) * world.state().grainCount;
+}
+
+/// One row of pareto.csv.
+struct Row {
+    Setting setting;
+    std::string problem, metric;
+    double error = 0;  ///< relative error (dimensionless); infinity if the run blew up
+    double noise = 0;  ///< the statistical error of the comparison (plow), 0 for deterministic problems
+    Cost cost;
+    std::string note;  ///< why a run has no error (blew up ...)
+};
+
+std::string number(double value) {
+    if (std::isinf(value)) return "inf";
+    if (std::isnan(value)) return "nan";
+    char text[32];
+    std::snprintf(text, sizeof text, "%.6g", value);
+    return text;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The problems with exact answers.
+
+/// Relative speed along the line of centres of grains 0 and 1, and their overlap.
+struct PairGeometry {
+    double overlap = 0, normalSpeed = 0;
+};
+
+PairGeometry pairGeometry(const World& world) {
+    const State& s = world.state();
+    int a = 0, b = 1;
+    if (s.grainId[0] != 0) std::swap(a, b);
+    const double length = world.model().scene.domain.length;
+    double dx = s.x[a] - s.x[b];
+    dx -= length * std::nearbyint(dx / length);
+    const double dy = s.y[a] - s.y[b], distance = std::hypot(dx, dy);
+    return {s.radius[a] + s.radius[b] - distance, ((s.vx[a] - s.vx[b]) * dx + (s.vy[a] - s.vy[b]) * dy) / distance};
+}
+
+SceneParams twoDisks(double r1, double r2) {
+    SceneParams scene;
+    scene.name = "two-disk collision";
+    scene.domain.length = 20;
+    scene.domain.gravity = 0;
+    scene.domain.floor = FloorKind::none;
+    scene.plow.enabled = false;
+    const double gap = 0.05;
+    scene.grains.explicitGrains = {ExplicitGrain{10 - r1 - gap / 2, 5, r1, 1, 0, 0}, ExplicitGrain{10 + r2 + gap / 2, 5, r2, -1, 0, 0}};
+    return scene;
+}
+
+struct CollisionResult {
+    double restitution = 0, contactTime = 0;
+};
+
+/// A head-on collision stepped until the disks have separated; crossing times interpolated linearly.
+CollisionResult collide(World& world, Cost& cost) {
+    PairGeometry before = pairGeometry(world);
+    const double approach = -before.normalSpeed;
+    double touch = -1, release = -1, time = world.state().time;
+    for (int n = 0; n < 200000 && release < 0; ++n) {
+        timedStep(world, 1, cost);
+        const PairGeometry now = pairGeometry(world);
+        const double t = world.state().time;
+        if (touch < 0 && before.overlap <= 0 && now.overlap > 0)
+            touch = time + (t - time) * (-before.overlap) / (now.overlap - before.overlap);
+        if (touch >= 0 && before.overlap > 0 && now.overlap <= 0)
+            release = time + (t - time) * before.overlap / (before.overlap - now.overlap);
+        before = now;
+        time = t;
+    }
+    if (release < 0) throw std::runtime_error("the disks did not separate");
+    timedStep(world, 2, cost);
+    return {pairGeometry(world).normalSpeed / approach, release - touch};
+}
+
+void collisionProblem(const Setting& setting, std::vector<Row>& rows) {
+    const double p = GrainParams{}.polydispersity, rMin = 0.5 * (1 - p), rMax = 0.5 * (1 + p);
+    Row restitution{setting, "two_disk_collision", "restitution", 0, 0, {}, {}};
+    Row contact{setting, "two_disk_collision", "contact_time", 0, 0, {}, {}};
+    try {
+        for (const auto& [r1, r2] : {std::pair{rMin, rMin}, std::pair{0.5, 0.5}, std::pair{rMax, rMax}, std::pair{rMin, rMax}}) {
+            SceneParams scene = twoDisks(r1, r2);
+            setting.applyTo(scene);
+            World world(scene);
+            world.prepareBed();
+            const double m1 = grainMass(r1, p), m2 = grainMass(r2, p), reduced = r1 * r2 / (r1 + r2);
+            const PairCollision exact = analyzeCollision(normalStiffness(scene.material.stiffness, reduced),
+                                                         normalDamping(world.model().eta, reduced), m1 * m2 / (m1 + m2));
+            const CollisionResult measured = collide(world, restitution.cost);
+            restitution.error = std::max(restitution.error, std::fabs(measured.restitution / exact.restitution - 1));
+            contact.error = std::max(contact.error, std::fabs(measured.contactTime / exact.contactDuration - 1));
+        }
+    } catch (const std::exception& error) {
+        restitution.error = contact.error = INFINITY;
+        restitution.note = contact.note = error.what();
+    }
+    contact.cost = restitution.cost;
+    rows.push_back(restitution);
+    rows.push_back(contact);
+}
+
+void slidingDiskProblem(const Setting& setting, double scale, std::vector<Row>& rows) {
+    SceneParams scene;
+    scene.name = "sliding disk";
+    scene.domain.length = 40;
+    scene.domain.floor = FloorKind::flatWall;
+    scene.plow.enabled = false;
+    const double v0 = 3.0;
+    scene.grains.explicitGrains = {ExplicitGrain{2, 0.5, 0.5, v0, 0, 0}};
+    setting.applyTo(scene);
+    Row speed{setting, "sliding_disk", "final_speed", 0, 0, {}, {}};
+    Row dissipation{setting, "sliding_disk", "frictional_dissipation", 0, 0, {}, {}};
+    try {
+        World world(scene);
+        world.prepareBed();
+        world.resetLedger();
+        // Slipping ends after v0 / (3 mu g) = 3.3 time units; run 4 (the scene file's total time).
+        const auto steps = static_cast<std::int64_t>(std::ceil(std::max(3.6, 4.0 * scale) / world.model().timeStep));
+        timedStep(world, steps, speed.cost);
+        const double m = grainMass(0.5, scene.grains.polydispersity);
+        speed.error = std::fabs(world.state().vx[0] / (2.0 / 3.0 * v0) - 1);
+        dissipation.error = std::fabs(world.state().ledger.frictionalDissipation / (m * v0 * v0 / 6) - 1);
+    } catch (const std::exception& error) {
+        speed.error = dissipation.error = INFINITY;
+        speed.note = dissipation.note = error.what();
+    }
+    dissipation.cost = speed.cost;
+    rows.push_back(speed);
+    rows.push_back(dissipation);
+}
+
+void elasticGasProblem(const Setting& setting, double scale, std::vector<Row>& rows) {
+    SceneParams scene;
+    scene.name = "elastic gas";
+    scene.domain.length = 24;
+    scene.domain.floor = FloorKind::flatWall;
+    scene.plow.enabled = false;
+    scene.material.eta = 0.0;
+    scene.material.friction = 0.0;
+    // 120 disks of the default size range on a loose lattice, random velocities of speed 2 (fixed seed).
+    std::mt19937_64 random(7);
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    const double p = scene.grains.polydispersity;
+    for (int row = 0; row < 8; ++row)
+        for (int column = 0; column < 15; ++column) {
+            const double r = 0.5 * (1 - p) + p * unit(random), angle = 2 * std::numbers::pi * unit(random);
+            scene.grains.explicitGrains.push_back(
+                ExplicitGrain{0.8 + 1.6 * column, 1.0 + 1.6 * row, r, 2 * std::cos(angle), 2 * std::sin(angle), 0});
+        }
+    setting.applyTo(scene);
+    Row drift{setting, "elastic_gas", "energy_drift", 0, 0, {}, {}};
+    try {
+        World world(scene);
+        world.prepareBed();
+        const double e0 = world.observables().totalEnergy();
+        const double kinetic0 = world.observables().translationalKinetic + world.observables().rotationalKinetic;
+        const double duration = std::max(0.5, 10.0 * scale);
+        const auto steps = static_cast<std::int64_t>(std::ceil(duration / world.model().timeStep));
+        double largest = 0;
+        for (std::int64_t n = 0; n < steps; n += 10) {
+            timedStep(world, 10, drift.cost);
+            largest = std::max(largest, std::fabs(world.observables().totalEnergy() - e0));
+        }
+        drift.error = largest / kinetic0;
+    } catch (const std::exception& error) {
+        drift.error = INFINITY;
+        drift.note = error.what();
+    }
+    rows.push_back(drift);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The plow from one saved mound state.
+
+/// The plow scene of the chart: the default scene (full), or a small bed of the same law (quick).
+SceneParams plowScene(bool quick, double scale) {
+    SceneParams scene = parseScene(defaultSceneText(), "default.toml (built in)").params;
+    if (quick || scale < 1) {
+        scene.name = "small plow (accuracy --quick)";
+        scene.grains.count = std::max(150, static_cast<int>(500 * std::min(1.0, scale)));
+        scene.domain.length = 40;
+        scene.plow.bladeLength = 5;
+        scene.plow.tipDepth = 1.5;
+        scene.preparation.settledKineticEnergy = 1e-3;
+    }
+    scene.plow.loweringSpeed = 1.0;  // reach the depth quickly; the window starts from a built mound
+    scene.numerics.threads = 1;
+    return scene;
+}
+
+/// Means and block errors of drag, lift and plowed mass over a window.
+struct PlowWindow {
+    BlockAverage drag, lift, mass;
+};
+
+PlowWindow plowWindow(World& world, double duration, Cost& cost) {
+    const auto steps = static_cast<std::int64_t>(std::ceil(duration / world.model().timeStep));
+    const std::int64_t every = std::max<std::int64_t>(1, steps / 400);
+    std::vector<double> drag, lift, mass;
+    for (std::int64_t n = 0; n < steps; n += every) {
+        timedStep(world, every, cost);
+        const Observables& o = world.observables();
+        drag.push_back(o.dragForce);
+        lift.push_back(o.liftForce);
+        mass.push_back(o.plowedMassArea);
+    }
+    return {blockAverage(drag, 10), blockAverage(lift, 10), blockAverage(mass, 10)};
+}
+
+struct MoundStart {
+    SceneParams scene;
+    State state;
+    double window = 0;
+};
+
+MoundStart prepareMound(bool quick, double scale, const std::filesystem::path& out, ProgressLine& progress) {
+    MoundStart start;
+    start.scene = plowScene(quick, scale);
+    World world(start.scene);
+    if (progress.due(true)) progress.show("accuracy: preparing the plow's bed (" + std::to_string(start.scene.grains.count) + " grains)");
+    world.prepareBed();
+    world.placePlow();
+    // Lower the blade, then let the mound build for a while at the default settings.
+    const double lowering = (start.scene.plow.startClearance + start.scene.plow.tipDepth) / start.scene.plow.loweringSpeed;
+    const double build = (quick ? 6.0 : 15.0) * std::min(1.0, scale * 2);
+    const auto steps = static_cast<std::int64_t>(std::ceil((lowering + build) / world.model().timeStep));
+    for (std::int64_t n = 0; n < steps; n += 1000) {
+        world.step(std::min<std::int64_t>(1000, steps - n));
+        if (progress.due()) progress.show("accuracy: building the mound " + std::to_string(100 * n / steps) + "%");
+    }
+    start.state = world.captureState();
+    saveState(start.state, (out / "mound.state").string());
+    start.window = (quick ? 3.0 : 10.0) * std::min(1.0, scale * 2);
+    return start;
+}
+
+void plowProblem(const Setting& setting, const MoundStart& start, const std::map<TangentialModel, PlowWindow>& reference,
+                 std::vector<Row>& rows) {
+    SceneParams scene = start.scene;
+    setting.applyTo(scene);
+    Row drag{setting, "plow", "drag", 0, 0, {}, {}}, lift{setting, "plow", "lift", 0, 0, {}, {}},
+        mass{setting, "plow", "plowed_mass", 0, 0, {}, {}};
+    try {
+        World world(scene);
+        world.restoreState(start.state);
+        const PlowWindow w = plowWindow(world, start.window, drag.cost);
+        const PlowWindow& ref = reference.at(setting.tangential);
+        auto compare = [](Row& row, const BlockAverage& value, const BlockAverage& exact) {
+            row.error = std::fabs(value.mean / exact.mean - 1);
+            row.noise = std::hypot(value.error, exact.error) / std::fabs(exact.mean);
+        };
+        compare(drag, w.drag, ref.drag);
+        compare(lift, w.lift, ref.lift);
+        compare(mass, w.mass, ref.mass);
+    } catch (const std::exception& error) {
+        drag.error = lift.error = mass.error = INFINITY;
+        drag.note = lift.note = mass.note = error.what();
+    }
+    lift.cost = mass.cost = drag.cost;
+    rows.push_back(drag);
+    rows.push_back(lift);
+    rows.push_back(mass);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Outputs.
+
+void writeText(const std::filesystem::path& path, const std::string& text) {
+    const std::filesystem::path partial = path.string() + ".partial";
+    {
+        std::ofstream out(partial, std::ios::binary | std::ios::trunc);
+        if (!out) throw CommandError(exitcode::ioFailure, "cannot write " + partial.string());
+        out << text;
+        if (!out.flush()) throw CommandError(exitcode::ioFailure, "cannot write " + partial.string());
+    }
+    std::filesystem::rename(partial, path);
+}
+
+std::string paretoCsv(const std::vector<Row>& rows) {
+    std::ostringstream out;
+    out << "method,precision,dt_over_tau,tangential_model,skin,problem,error_metric,error,noise,"
+           "wall_seconds_per_time_unit,particle_steps_per_second\n";
+    for (const Row& r : rows)
+        out << integratorName(r.setting.integrator) << ",double," << number(r.setting.dtOverTau) << ","
+            << tangentialName(r.setting.tangential) << "," << number(r.setting.skin) << "," << r.problem << "," << r.metric
+            << "," << number(r.error) << "," << number(r.noise) << "," << number(r.cost.secondsPerTimeUnit()) << ","
+            << number(r.cost.particleStepsPerSecond()) << "\n";
+    return out.str();
+}
+
+/// The rows of one (problem, metric) that finished, cheapest first.
+std::vector<const Row*> rowsOf(const std::vector<Row>& rows, const std::string& problem, const std::string& metric) {
+    std::vector<const Row*> out;
+    for (const Row& r : rows)
+        if (r.problem == problem && r.metric == metric) out.push_back(&r);
+    std::stable_sort(out.begin(), out.end(),
+                     [](const Row* a, const Row* b) { return a->cost.secondsPerTimeUnit() < b->cost.secondsPerTimeUnit(); });
+    return out;
+}
+
+/// The Pareto front: going up in cost, each setting more accurate than every cheaper one.
+std::vector<const Row*> paretoFront(const std::vector<const Row*>& byCost) {
+    std::vector<const Row*> front;
+    double best = INFINITY;
+    for (const Row* r : byCost)
+        if (std::isfinite(r->error) && r->error < best) {
+            front.push_back(r);
+            best = r->error;
+        }
+    return front;
+}
+
+/// Smallest error a log axis shows (an exact zero is drawn there).
+constexpr double kErrorFloor = 1e-12;
+
+void writeParetoPng(const std::filesystem::path& path, const std::vector<Row>& rows, const std::string& problem,
+                    const std::string& metric) {
+    const auto byCost = rowsOf(rows, problem, metric);
+    plot::Figure figure;
+    figure.title = problem + ": " + metric + " error against cost";
+    figure.xLabel = "wall seconds per unit of simulated time (log)";
+    figure.yLabel = metric + " relative error (log)";
+    figure.logX = figure.logY = true;
+    // Series hold pointers: keep every series' data alive until the figure is rendered.
+    std::map<std::string, std::pair<std::vector<double>, std::vector<double>>> bySeries;
+    std::vector<double> defaultX, defaultY, frontX, frontY, noiseX, noiseY;
+    for (const Row* r : byCost) {
+        if (!std::isfinite(r->error) || !(r->cost.secondsPerTimeUnit() > 0)) continue;
+        const double x = std::log10(r->cost.secondsPerTimeUnit()), y = std::log10(std::max(r->error, kErrorFloor));
+        auto& series = bySeries[std::string(integratorName(r->setting.integrator)) + " double"];
+        series.first.push_back(x);
+        series.second.push_back(y);
+        if (r->setting.isDefault()) {
+            defaultX.push_back(x);
+            defaultY.push_back(y);
+        }
+        if (r->noise > 0) {
+            noiseX.push_back(x);
+            noiseY.push_back(std::log10(std::max(r->noise, kErrorFloor)));
+        }
+    }
+    for (const Row* r : paretoFront(byCost)) {
+        frontX.push_back(std::log10(r->cost.secondsPerTimeUnit()));
+        frontY.push_back(std::log10(std::max(r->error, kErrorFloor)));
+    }
+    std::size_t k = 0;
+    for (auto& [name, data] : bySeries) {
+        plot::Series s{name, data.first.data(), data.second.data(), data.first.size(), plot::palette(k++),
+                       plot::Series::Style::points, 4.f};
+        s.marker = static_cast<plot::Series::Marker>(k % 4);
+        figure.series.push_back(s);
+    }
+    if (!frontX.empty())
+        figure.series.push_back({"Pareto front", frontX.data(), frontY.data(), frontX.size(), plot::rgba(40, 40, 40),
+                                 plot::Series::Style::line, 1.5f});
+    if (!noiseX.empty()) {
+        plot::Series s{"statistical noise of the comparison", noiseX.data(), noiseY.data(), noiseX.size(),
+                       plot::rgba(150, 150, 150), plot::Series::Style::points, 2.f};
+        s.marker = plot::Series::Marker::circle;
+        figure.series.push_back(s);
+    }
+    if (!defaultX.empty()) {
+        plot::Series s{"default (velocity_verlet, dt = tau/100)", defaultX.data(), defaultY.data(), defaultX.size(),
+                       plot::rgba(220, 30, 30), plot::Series::Style::points, 8.f};
+        s.marker = plot::Series::Marker::circle;
+        figure.series.push_back(s);
+    }
+    if (figure.series.empty()) return;  // every run blew up
+    plot::writePng(path.string(), plot::render(figure, 1280, 860));
+}
+
+std::string percent(double fraction) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.3g %%", 100 * fraction);
+    return text;
+}
+
+std::string summaryText(const std::vector<Row>& rows, const std::vector<std::pair<std::string, std::string>>& metrics,
+                        const std::string& preface) {
+    std::ostringstream out;
+    out << preface;
+    for (const auto& [problem, metric] : metrics) {
+        const auto byCost = rowsOf(rows, problem, metric);
+        const Row* base = nullptr;
+        for (const Row* r : byCost)
+            if (r->setting.isDefault()) base = r;
+        out << "\n" << problem << " / " << metric << ":\n";
+        if (base)
+            out << "  default (" << base->setting.label() << "): error " << percent(base->error)
+                << (base->noise > 0 ? " (noise " + percent(base->noise) + (base->error < 2 * base->noise ? ", within noise)" : ")") : "")
+                << ", " << number(base->cost.secondsPerTimeUnit()) << " s per time unit\n";
+        for (double tolerance : {0.01, 0.05}) {
+            const Row* cheapest = nullptr;
+            for (const Row* r : byCost)
+                if (r->error <= tolerance) {
+                    cheapest = r;
+                    break;
+                }
+            out << "  cheapest within " << percent(tolerance) << ": ";
+            if (!cheapest) {
+                out << "none of the settings\n";
+                continue;
+            }
+            out << cheapest->setting.label() << ", error " << percent(cheapest->error);
+            if (cheapest->noise > 0 && cheapest->error < 2 * cheapest->noise) out << " (within noise " << percent(cheapest->noise) << ")";
+            if (base && cheapest->cost.secondsPerTimeUnit() > 0)
+                out << ", " << number(base->cost.secondsPerTimeUnit() / cheapest->cost.secondsPerTimeUnit())
+                    << "x the default's speed";
+            out << "\n";
+        }
+        int failed = 0;
+        for (const Row* r : byCost) failed += !std::isfinite(r->error);
+        if (failed > 0) {
+            out << "  blew up or failed: " << failed << " setting(s):";
+            for (const Row* r : byCost)
+                if (!std::isfinite(r->error)) out << " [" << r->setting.label() << "]";
+            out << "\n";
+        }
+    }
+    return out.str();
+}
+
+// ---------------------------------------------------------------------------------------------
+// The grid.
+
+std::vector<Setting> settingsGrid(bool quick, bool withTangential, bool withSkin) {
+    const std::vector<double> dts = quick ? std::vector<double>{0.005, 0.01, 0.02, 0.04}
+                                          : std::vector<double>{0.0025, 0.005, 0.01, 0.02, 0.04, 0.08};
+    std::vector<TangentialModel> models = {TangentialModel::regularizedCoulomb};
+    if (withTangential) models.push_back(TangentialModel::spring);
+    std::vector<double> skins = {0.15};
+    if (withSkin && !quick) skins = {0.05, 0.15, 0.4};
+    std::vector<Setting> grid;
+    for (Integrator integrator : {Integrator::velocityVerlet, Integrator::symplecticEuler, Integrator::gear})
+        for (double dt : dts)
+            for (TangentialModel model : models)
+                for (double skin : skins) {
+                    if (integrator == Integrator::gear && model == TangentialModel::spring) continue;  // refused (no Gear path)
+                    // Other skins only for the default method and step (a skin changes the cost, not the answer).
+                    if (skin != 0.15 && !(integrator == Integrator::velocityVerlet && dt == 0.01)) continue;
+                    grid.push_back({integrator, dt, model, skin});
+                }
+    return grid;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The stability map.
+
+struct StabilityRow {
+    Integrator integrator;
+    std::string caseName;
+    double measured = 0, analytic = -1;  ///< analytic < 0: no closed form
+};
+
+/// Bisection of the first dt/tau at which blowsUp is true: scan up by factors of 1.25 from `from`, then
+/// bisect `iterations` times. Returns the largest dt/tau found stable.
+double criticalRatio(const std::function<bool(double)>& blowsUp, double from, int iterations) {
+    double low = from, high = -1;
+    if (blowsUp(low)) return 0;
+    for (double r = from * 1.25; r < 4; r *= 1.25) {
+        if (blowsUp(r)) {
+            high = r;
+            break;
+        }
+        low = r;
+    }
+    if (high < 0) return low;
+    for (int i = 0; i < iterations; ++i) {
+        const double mid = 0.5 * (low + high);
+        (blowsUp(mid) ? high : low) = mid;
+    }
+    return low;
+}
+
+/// Blow-up of a collision scene: the guard fires, or the energy after the contact exceeds the energy
+/// before by more than 1 % (no work is injected).
+bool collisionBlowsUp(const SceneParams& base, Integrator integrator, double dtOverTau) {
+    SceneParams scene = base;
+    scene.numerics.integrator = integrator;
+    scene.numerics.timeStepOverTau = dtOverTau;
+    try {
+        World world(scene);
+        world.prepareBed();
+        const double before = world.observables().totalEnergy();
+        // Long enough for the approach (0.05 d at relative speed 2) and any contact, at any dt.
+        const auto steps = static_cast<std::int64_t>(std::ceil(0.2 / world.model().timeStep)) + 20;
+        world.step(steps);
+        return !(world.observables().totalEnergy() <= 1.01 * before);
+    } catch (const BlowUpError&) {
+        return true;
+    }
+}
+
+/// Blow-up of a resting contact (a grain on the flat wall, pressed by gravity, let go slightly off its
+/// rest): the largest oscillation energy of the last 1000 of 4000 steps is more than twice that of the
+/// first 1000 (a stable step near its limit swings the measured energy by a constant factor: growth,
+/// not the swing, is the test).
+bool restingBlowsUp(double radius, Integrator integrator, double dtOverTau) {
+    SceneParams scene;
+    scene.domain.length = 10;
+    scene.domain.floor = FloorKind::flatWall;
+    scene.plow.enabled = false;
+    scene.material.friction = 0;
+    scene.numerics.maxOverlapFraction = 1.0;
+    scene.numerics.integrator = integrator;
+    scene.numerics.timeStepOverTau = dtOverTau;
+    // Let go at 1.5 times its resting overlap: it swings by half of it and never leaves the wall.
+    const double m = grainMass(radius, scene.grains.polydispersity);
+    const double kn = normalStiffness(scene.material.stiffness, radius), rest = m / kn;
+    scene.grains.explicitGrains = {ExplicitGrain{5, radius - 1.5 * rest, radius, 0, 0, 0}};
+    try {
+        World world(scene);
+        world.prepareBed();
+        auto energy = [&] {
+            const double x = (radius - world.state().y[0]) - rest;
+            return 0.5 * kn * x * x + 0.5 * m * world.state().vy[0] * world.state().vy[0];
+        };
+        double first = 0, last = 0;
+        for (int n = 0; n < 4000; ++n) {
+            world.step(1);
+            const double e = energy();
+            if (!std::isfinite(e)) return true;
+            if (n < 1000) first = std::max(first, e);
+            if (n >= 3000) last = std::max(last, e);
+        }
+        return !(last <= 2 * first);
+    } catch (const BlowUpError&) {
+        return true;
+    }
+}
+
+std::vector<StabilityRow> stabilityMap(bool quick, double scale, const MoundStart* mound, ProgressLine& progress) {
+    const double p = GrainParams{}.polydispersity, rMin = 0.5 * (1 - p);
+    const MaterialParams material;
+    const double eta = resolvedEta(material), tau = collisionTime(material.stiffness), mMin = grainMass(rMin, p);
+    const int iterations = quick ? 5 : 8;
+    std::vector<StabilityRow> rows;
+    auto analyticOf = [&](Integrator integrator, double reducedRadius, double mEff) {
+        const double kn = normalStiffness(material.stiffness, reducedRadius), cn = normalDamping(eta, reducedRadius);
+        return linearStableTimeStep(integrator, kn, cn, mEff) / tau;
+    };
+    for (Integrator integrator : {Integrator::velocityVerlet, Integrator::symplecticEuler, Integrator::gear}) {
+        if (progress.due(true)) progress.show(std::string("accuracy --stability: ") + integratorName(integrator));
+        // Smallest grain pair, head on, frictionless.
+        SceneParams pair = twoDisks(rMin, rMin);
+        pair.material.friction = 0;
+        pair.numerics.maxOverlapFraction = 1.0;
+        rows.push_back({integrator, "grain-grain collision (smallest pair)",
+                        criticalRatio([&](double r) { return collisionBlowsUp(pair, integrator, r); }, 0.02, iterations),
+                        analyticOf(integrator, rMin / 2, mMin / 2)});
+        // The smallest grain into the flat wall.
+        SceneParams wall = pair;
+        wall.domain.floor = FloorKind::flatWall;
+        wall.grains.explicitGrains = {ExplicitGrain{5, rMin + 0.05, rMin, 0, -1, 0}};
+        rows.push_back({integrator, "grain-wall collision (smallest grain)",
+                        criticalRatio([&](double r) { return collisionBlowsUp(wall, integrator, r); }, 0.02, iterations),
+                        analyticOf(integrator, rMin, mMin)});
+        rows.push_back({integrator, "grain-wall resting contact (smallest grain)",
+                        criticalRatio([&](double r) { return restingBlowsUp(rMin, integrator, r); }, 0.02, iterations),
+                        analyticOf(integrator, rMin, mMin)});
+        if (!mound) continue;
+        for (double speed : {2.0, 4.0, 8.0, 16.0}) {
+            if (progress.due()) progress.show(std::string("accuracy --stability: ") + integratorName(integrator) + " plow v = " + number(speed));
+            auto blowsUp = [&](double ratio) {
+                SceneParams scene = mound->scene;
+                scene.numerics.integrator = integrator;
+                scene.numerics.timeStepOverTau = ratio;
+                try {
+                    World world(scene);
+                    world.restoreState(mound->state);
+                    world.setPlowSpeed(speed);
+                    world.resetLedger();
+                    const auto steps = static_cast<std::int64_t>(std::ceil(std::max(0.2, 1.0 * scale) / world.model().timeStep));
+                    world.step(steps);
+                    // No guard: the ledger stays closed within 5 % of the work done (and 1 m g d).
+                    const double work = std::fabs(world.state().ledger.injectedWork);
+                    return !(std::fabs(world.observables().energyResidual) < 0.05 * work + 1.0);
+                } catch (const BlowUpError&) {
+                    return true;
+                }
+            };
+            SceneParams scene = mound->scene;
+            scene.numerics.integrator = integrator;
+            const Model model = World(scene).model();
+            rows.push_back({integrator, "plow v = " + number(speed), criticalRatio(blowsUp, 0.005, iterations),
+                            model.stableTimeStep / model.tau});
+        }
+    }
+    return rows;
+}
+
+void writeStabilityPng(const std::filesystem::path& path, const std::vector<StabilityRow>& rows) {
+    plot::Figure figure;
+    figure.title = "critical dt/tau of each integrator";
+    figure.xLabel = "case (see the notes)";
+    figure.yLabel = "critical dt/tau (log)";
+    figure.logY = true;
+    std::vector<std::string> cases;
+    for (const auto& r : rows)
+        if (std::find(cases.begin(), cases.end(), r.caseName) == cases.end()) cases.push_back(r.caseName);
+    for (size_t c = 0; c < cases.size(); ++c) figure.notes.push_back(std::to_string(c + 1) + ": " + cases[c]);
+    std::map<int, std::pair<std::vector<double>, std::vector<double>>> measured, analytic;
+    for (const auto& r : rows) {
+        const double x = 1 + static_cast<double>(std::find(cases.begin(), cases.end(), r.caseName) - cases.begin());
+        const double shift = 0.12 * (static_cast<int>(r.integrator) - 1);
+        if (r.measured > 0) {
+            measured[static_cast<int>(r.integrator)].first.push_back(x + shift);
+            measured[static_cast<int>(r.integrator)].second.push_back(std::log10(r.measured));
+        }
+        if (r.analytic > 0) {
+            analytic[static_cast<int>(r.integrator)].first.push_back(x + shift);
+            analytic[static_cast<int>(r.integrator)].second.push_back(std::log10(r.analytic));
+        }
+    }
+    for (auto& [k, data] : measured) {
+        plot::Series s{std::string(integratorName(static_cast<Integrator>(k))) + " measured", data.first.data(),
+                       data.second.data(), data.first.size(), plot::palette(static_cast<size_t>(k)), plot::Series::Style::points, 5.f};
+        figure.series.push_back(s);
+    }
+    for (auto& [k, data] : analytic) {
+        plot::Series s{std::string(integratorName(static_cast<Integrator>(k))) + " linear limit", data.first.data(),
+                       data.second.data(), data.first.size(), plot::palette(static_cast<size_t>(k)), plot::Series::Style::points, 3.f};
+        s.marker = plot::Series::Marker::diamond;
+        figure.series.push_back(s);
+    }
+    if (figure.series.empty()) return;
+    plot::writePng(path.string(), plot::render(figure, 1280, 860));
+}
+
+}  // namespace
+
+int runAccuracy(const AccuracyOptions& options) {
+    if (options.outDir.empty()) throw badInput("accuracy: give an output folder with -o OUT");
+    if (!(options.scale > 0 && options.scale <= 1)) throw badInput("accuracy: --scale must be in (0, 1]");
+    const std::filesystem::path out = options.outDir;
+    checkOutputFolder(out, options.force);
+    createOutputFolder(out, options.force);
+    std::error_code ignored;
+    std::filesystem::remove(out / "snapshots", ignored);  // a run folder's, empty here
+    ProgressLine progress(!options.quiet);
+    const auto started = std::chrono::steady_clock::now();
+    std::ostringstream preface;
+    preface << "furrow accuracy" << (options.stability ? " --stability" : "") << (options.quick ? " --quick" : "")
+            << (options.scale < 1 ? " (scale " + number(options.scale) + ")" : "") << ": precision double only (float is not built yet)\n";
+
+    if (options.stability) {
+        std::optional<MoundStart> mound;
+        if (options.scale >= 0.5 || !options.quick) mound = prepareMound(options.quick, options.scale, out, progress);
+        const auto rows = stabilityMap(options.quick, options.scale, mound ? &*mound : nullptr, progress);
+        std::ostringstream csv, text;
+        csv << "method,precision,case,measured_critical_dt_over_tau,analytic_critical_dt_over_tau\n";
+        text << preface.str()
+             << "critical dt/tau by bisection (blow-up: the guard fires, a collision gains more than 1 % energy, a resting\n"
+                "contact's oscillation doubles, or the plow's ledger opens by more than 5 % of the work); the analytic\n"
+                "column is the linear limit of the integrator's step for that pair (velocity Verlet and symplectic Euler:\n"
+                "omega0 dt < 2 (sqrt(1 + zeta^2) - zeta)), for the plow the scene's own limit (furrow info)\n\n";
+        for (const auto& r : rows) {
+            csv << integratorName(r.integrator) << ",double,\"" << r.caseName << "\"," << number(r.measured) << ","
+                << (r.analytic > 0 ? number(r.analytic) : "") << "\n";
+            char line[200];
+            std::snprintf(line, sizeof line, "  %-17s %-44s measured %-9s linear %s\n", integratorName(r.integrator),
+                          r.caseName.c_str(), number(r.measured).c_str(), r.analytic > 0 ? number(r.analytic).c_str() : "-");
+            text << line;
+        }
+        writeText(out / "stability.csv", csv.str());
+        writeStabilityPng(out / "stability.png", rows);
+        writeText(out / "stability.txt", text.str());
+        progress.finish();
+        std::fputs(text.str().c_str(), stdout);
+        return exitcode::success;
+    }
+
+    std::vector<Row> rows;
+    const auto collisionGrid = settingsGrid(options.quick, false, false);
+    const auto fullGrid = settingsGrid(options.quick, true, true);
+    size_t done = 0;
+    const size_t total = collisionGrid.size() * 3 + fullGrid.size();
+    auto show = [&](const std::string& what, const Setting& setting) {
+        checkInterrupt(options.stopRequested, "accuracy");
+        if (progress.due())
+            progress.show("accuracy: " + std::to_string(done) + "/" + std::to_string(total) + " " + what + " " + setting.label());
+        ++done;
+    };
+    for (const Setting& setting : collisionGrid) {
+        show("two_disk_collision", setting);
+        collisionProblem(setting, rows);
+    }
+    for (const Setting& setting : collisionGrid) {
+        show("sliding_disk", setting);
+        slidingDiskProblem(setting, options.scale, rows);
+    }
+    for (const Setting& setting : collisionGrid) {
+        show("elastic_gas", setting);
+        elasticGasProblem(setting, options.scale, rows);
+    }
+    // The plow: one mound state, one reference per tangential model (velocity Verlet, dt = tau/400).
+    const MoundStart mound = prepareMound(options.quick, options.scale, out, progress);
+    std::map<TangentialModel, PlowWindow> reference;
+    for (TangentialModel model : {TangentialModel::regularizedCoulomb, TangentialModel::spring}) {
+        if (progress.due(true)) progress.show(std::string("accuracy: plow reference (dt = tau/400, ") + tangentialName(model) + ")");
+        SceneParams scene = mound.scene;
+        Setting{Integrator::velocityVerlet, 0.0025, model, 0.15}.applyTo(scene);
+        World world(scene);
+        world.restoreState(mound.state);
+        Cost cost;
+        reference[model] = plowWindow(world, mound.window, cost);
+    }
+    for (const Setting& setting : fullGrid) {
+        show("plow", setting);
+        plowProblem(setting, mound, reference, rows);
+    }
+    progress.finish();
+
+    const std::vector<std::pair<std::string, std::string>> metrics = {
+        {"two_disk_collision", "restitution"}, {"two_disk_collision", "contact_time"}, {"sliding_disk", "final_speed"},
+        {"sliding_disk", "frictional_dissipation"}, {"elastic_gas", "energy_drift"}, {"plow", "drag"},
+        {"plow", "lift"}, {"plow", "plowed_mass"}};
+    writeText(out / "pareto.csv", paretoCsv(rows));
+    for (const auto& [problem, metric] : metrics) {
+        const bool main = problem == "plow" && metric == "drag";
+        writeParetoPng(out / (main ? std::string("pareto.png") : "pareto_" + problem + "_" + metric + ".png"), rows, problem, metric);
+    }
+    preface << "plow: " << mound.scene.grains.count << " grains, L = " << mound.scene.domain.length << " d, v = "
+            << mound.scene.plow.speed << ", window " << mound.window << " time units from OUT/mound.state; reference "
+            << "velocity_verlet at dt = tau/400 per tangential model; 'within noise' = error below twice the block error\n"
+            << "wall time of this invocation: "
+            << duration(std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count()) << "\n";
+    const std::string summary = summaryText(rows, metrics, preface.str());
+    writeText(out / "summary.txt", summary);
+    std::fputs(summary.c_str(), stdout);
+    return exitcode::success;
+}
+
+}  // namespace furrow

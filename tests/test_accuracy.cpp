@@ -1,0 +1,135 @@
+// furrow tests — `furrow accuracy`: the chart's files exist and parse (a scaled-down --quick run), the
+// stability map's columns, and refusals for bad settings and options.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "process_support.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using furrow::testing::furrow;
+using furrow::testing::readText;
+
+std::vector<std::string> splitCsvLine(const std::string& line) {
+    std::vector<std::string> fields;
+    std::string field;
+    bool quoted = false;
+    for (char c : line) {
+        if (c == '"') quoted = !quoted;
+        else if (c == ',' && !quoted) {
+            fields.push_back(field);
+            field.clear();
+        } else field += c;
+    }
+    fields.push_back(field);
+    return fields;
+}
+
+std::vector<std::string> lines(const std::string& text) {
+    std::vector<std::string> out;
+    std::istringstream in(text);
+    for (std::string line; std::getline(in, line);)
+        if (!line.empty()) out.push_back(line);
+    return out;
+}
+
+bool isPng(const fs::path& path) {
+    const std::string bytes = readText(path);
+    return bytes.size() > 8 && bytes.compare(1, 3, "PNG") == 0;
+}
+
+// The quick chart at a tenth of its run lengths (a 150-grain plow): every file, the CSV's columns,
+// every problem and metric for every setting, numbers that parse, the summary's lines.
+TEST(Accuracy, QuickChartFilesExistAndParse) {
+    const fs::path dir = furrow::testing::scratch("accuracy", "quick");
+    const fs::path out = dir / "chart";
+    const auto result = furrow("accuracy --quick --scale 0.1 -q -o '" + out.string() + "'", dir);
+    ASSERT_EQ(result.code, 0) << result.err;
+    const auto csv = lines(readText(out / "pareto.csv"));
+    ASSERT_GT(csv.size(), 20u);
+    EXPECT_EQ(csv[0], "method,precision,dt_over_tau,tangential_model,skin,problem,error_metric,error,noise,"
+                      "wall_seconds_per_time_unit,particle_steps_per_second");
+    std::set<std::string> metrics, methods;
+    int defaults = 0;
+    for (size_t i = 1; i < csv.size(); ++i) {
+        const auto f = splitCsvLine(csv[i]);
+        ASSERT_EQ(f.size(), 11u) << csv[i];
+        methods.insert(f[0]);
+        metrics.insert(f[5] + "/" + f[6]);
+        for (int k : {2, 4, 7, 8, 9, 10}) {
+            if (f[k] == "inf") continue;  // a run that blew up
+            size_t used = 0;
+            std::stod(f[k], &used);
+            EXPECT_EQ(used, f[k].size()) << csv[i];
+        }
+        if (f[0] == "velocity_verlet" && f[2] == "0.01" && f[3] == "regularized_coulomb" && f[4] == "0.15") ++defaults;
+        if (f[5] == "two_disk_collision" && f[0] == "velocity_verlet" && f[2] == "0.01") {
+            EXPECT_LT(std::stod(f[7]), 0.01) << "the default collision is within 1 % of the analytic one";
+        }
+    }
+    EXPECT_EQ(methods, (std::set<std::string>{"velocity_verlet", "symplectic_euler", "gear"}));
+    EXPECT_EQ(metrics, (std::set<std::string>{"two_disk_collision/restitution", "two_disk_collision/contact_time",
+                                              "sliding_disk/final_speed", "sliding_disk/frictional_dissipation",
+                                              "elastic_gas/energy_drift", "plow/drag", "plow/lift", "plow/plowed_mass"}));
+    EXPECT_EQ(defaults, 8);  // the default setting has a row for every metric
+    EXPECT_TRUE(isPng(out / "pareto.png"));
+    EXPECT_TRUE(isPng(out / "pareto_two_disk_collision_restitution.png"));
+    EXPECT_TRUE(fs::exists(out / "mound.state"));
+    const std::string summary = readText(out / "summary.txt");
+    EXPECT_NE(summary.find("cheapest within 1 %"), std::string::npos) << summary;
+    EXPECT_NE(summary.find("plow / drag"), std::string::npos) << summary;
+    EXPECT_EQ(result.out, summary);
+
+    // The folder exists now: refused without --force, with the reason.
+    const auto again = furrow("accuracy --quick --scale 0.1 -q -o '" + out.string() + "'", dir);
+    EXPECT_EQ(again.code, 1);
+    EXPECT_NE(again.err.find("exists"), std::string::npos) << again.err;
+}
+
+TEST(Accuracy, StabilityMapColumns) {
+    const fs::path dir = furrow::testing::scratch("accuracy", "stability");
+    const fs::path out = dir / "map";
+    const auto result = furrow("accuracy --stability --quick --scale 0.1 -q -o '" + out.string() + "'", dir);
+    ASSERT_EQ(result.code, 0) << result.err;
+    const auto csv = lines(readText(out / "stability.csv"));
+    ASSERT_GE(csv.size(), 10u);
+    EXPECT_EQ(csv[0], "method,precision,case,measured_critical_dt_over_tau,analytic_critical_dt_over_tau");
+    for (size_t i = 1; i < csv.size(); ++i) {
+        const auto f = splitCsvLine(csv[i]);
+        ASSERT_EQ(f.size(), 5u) << csv[i];
+        const double measured = std::stod(f[3]);
+        EXPECT_GT(measured, 0) << csv[i];
+        // A resting contact is the linear problem: velocity Verlet's bisection lands on its analytic limit.
+        if (f[0] == "velocity_verlet" && f[2].find("resting") != std::string::npos) {
+            EXPECT_NEAR(measured / std::stod(f[4]), 1.0, 0.05) << csv[i];
+        }
+    }
+    EXPECT_TRUE(isPng(out / "stability.png"));
+}
+
+// Bad settings: Gear with the spring model (no Gear path for the history), an unknown integrator.
+TEST(Accuracy, BadIntegratorSettingsAreRefused) {
+    const fs::path dir = furrow::testing::scratch("accuracy", "refusals");
+    const std::string scene = std::string(FURROW_SOURCE_DIR) + "/assets/scenes/default.toml";
+    auto gear = furrow("info '" + scene + "' --no-calibrate --set numerics.integrator='\"gear\"' --set material.tangential_model='\"spring\"'", dir);
+    EXPECT_EQ(gear.code, 1);
+    EXPECT_NE(gear.err.find("no path for the spring"), std::string::npos) << gear.err;
+    auto unknown = furrow("info '" + scene + "' --no-calibrate --set numerics.integrator='\"rk4\"'", dir);
+    EXPECT_EQ(unknown.code, 1);
+    EXPECT_NE(unknown.err.find("numerics.integrator"), std::string::npos) << unknown.err;
+    auto info = furrow("info '" + scene + "' --no-calibrate --set numerics.integrator='\"gear\"'", dir);
+    EXPECT_EQ(info.code, 0) << info.err;
+    EXPECT_NE(info.out.find("Gear predictor-corrector"), std::string::npos) << info.out;
+    auto scale = furrow("accuracy --scale 2 -o '" + (dir / "x").string() + "'", dir);
+    EXPECT_EQ(scale.code, 1);
+    EXPECT_NE(scale.err.find("--scale"), std::string::npos) << scale.err;
+}
+
+}  // namespace
