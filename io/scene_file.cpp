@@ -957,6 +957,16 @@ Model checkScene(const Scene& scene, bool allowUnstable) {
             << " (set by the " << model.stiffestPair << "); lower it (0.01 is the paper's) or pass --allow-unstable";
         throw SceneFileError(out.str());
     }
+    if (!allowUnstable && model.timeStep >= model.energyBoundedTimeStep) {
+        std::ostringstream out;
+        out << scene.sourceName;
+        if (auto it = scene.keyLines.find("numerics.dt_over_tau"); it != scene.keyLines.end()) out << ":" << it->second;
+        out << ": numerics.dt_over_tau = " << scene.params.numerics.timeStepOverTau
+            << " lets a collision gain energy: with " << integratorLabel(scene.params.numerics.integrator)
+            << " a " << model.energyBoundedPair << " stays energy-bounded only for dt/tau < "
+            << model.energyBoundedTimeStep / model.tau << "; lower it (0.01 is the paper's) or pass --allow-unstable";
+        throw SceneFileError(out.str());
+    }
     return model;
 }
 

@@ -193,7 +193,14 @@ std::string describeScene(const Scene& sceneIn, int threads, bool calibrate) {
     print("  integrator       %s\n", integratorName(s.numerics.integrator));
     print("  dt/tau           %.4g (dt = %.4g); stability limit dt/tau < %.4g (%s, %s)\n", ratio, model.timeStep, limit,
           model.stiffestPair.c_str(), integratorLabel(s.numerics.integrator));
-    if (ratio < limit) print("  margin           dt is %.1f%% of the limit (x%.1f headroom)\n", 100 * ratio / limit, limit / ratio);
+    const double bounded = model.energyBoundedTimeStep / model.tau;
+    if (bounded < 1e20)
+        print("  energy-bounded   collisions gain no energy for dt/tau < %.4g (%s, any phase of first touch)\n", bounded,
+              model.energyBoundedPair.c_str());
+    if (ratio >= bounded && ratio < limit)
+        print("  margin           ENERGY GAIN: dt is %.0f%% of the energy-bounded limit; refused without --allow-unstable\n",
+              100 * ratio / bounded);
+    else if (ratio < limit) print("  margin           dt is %.1f%% of the limit (x%.1f headroom)\n", 100 * ratio / limit, limit / ratio);
     else print("  margin           UNSTABLE: dt is %.0f%% of the limit; the run is refused without --allow-unstable\n", 100 * ratio / limit);
 
     // Run length and an estimate of the wall time.

@@ -304,6 +304,36 @@ TEST(StabilityLimits, OnlyContactsTheSceneHas) {
     EXPECT_EQ(world.model().stiffestPair, "grain-grain normal spring");
 }
 
+// Issue 14 item 17: with gamma_t = 0 a collision gains energy below the linear limit (onset and release
+// fall between steps). The model states the energy-bounded limit; the engine's own collisions agree: at
+// 0.9 of it no phase of first touch gains energy, at 1.15 of it one does.
+TEST(StabilityLimits, EnergyBoundedCollisionLimit) {
+    auto scene = [](double gap, double dtOverTau) {
+        SceneParams s = twoDiskScene();
+        s.grains.polydispersity = 0.0;
+        s.material.tangentialDamping = 0.0;
+        s.numerics.timeStepOverTau = dtOverTau;
+        s.grains.explicitGrains = {ExplicitGrain{9.5 - gap / 2, 5.0, 0.5, 1.0, 0.0, 0.0},
+                                   ExplicitGrain{10.5 + gap / 2, 5.0, 0.5, -1.0, 0.0, 0.0}};
+        return s;
+    };
+    const Model model = World(scene(0.05, 0.01)).model();
+    const double bounded = model.energyBoundedTimeStep / model.tau, linear = model.stableTimeStep / model.tau;
+    EXPECT_LT(bounded, 0.9 * linear) << "bounded " << bounded << ", linear " << linear;
+    auto largestRestitution = [&](double dtOverTau) {
+        double largest = 0;
+        for (int k = 0; k < 16; ++k) {
+            const double dt = dtOverTau * model.tau, gap = 2.0 * dt * (k + 0.5) / 16;  // closing speed 2
+            World world(scene(gap, dtOverTau));
+            world.prepareBed();
+            largest = std::max(largest, measureCollision(world).restitution);
+        }
+        return largest;
+    };
+    EXPECT_LE(largestRestitution(0.9 * bounded), 1.0);
+    EXPECT_GT(largestRestitution(1.15 * bounded), 1.0);
+}
+
 // Bad combinations are refused with the reason.
 TEST(Integrators, GearWithSpringModelIsRefused) {
     SceneParams scene = gearPlowScene();

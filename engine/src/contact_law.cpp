@@ -205,3 +205,69 @@ double linearStableTimeStep(Integrator integrator, double k, double c, double ma
 }
 
 }  // namespace furrow
+
+namespace furrow {
+
+namespace {
+
+/// One head-on collision of the law on the relative coordinate (overlap delta, approach speed 1) with
+/// the integrator's step, first touch a fraction `phase` of a step after t = 0: the restitution.
+double steppedRestitution(Integrator integrator, double kn, double cn, double mass, double dt, double phase) {
+    auto acceleration = [&](double overlap, double rate) {
+        return overlap > 0 ? -std::max(0.0, kn * overlap + cn * rate) / mass : 0.0;
+    };
+    double overlap = -phase * dt, rate = 1.0, a = 0.0;
+    double r[5] = {overlap, rate * dt, 0, 0, 0};  // Gear's scaled values
+    constexpr double c[5] = {19.0 / 120.0, 3.0 / 4.0, 1.0, 1.0 / 2.0, 1.0 / 12.0};
+    for (int n = 0; n < 100000; ++n) {
+        if (integrator == Integrator::velocityVerlet) {
+            const double half = rate + 0.5 * dt * a;
+            overlap += dt * half;
+            a = acceleration(overlap, half);
+            rate = half + 0.5 * dt * a;
+        } else if (integrator == Integrator::symplecticEuler) {
+            rate += dt * a;
+            overlap += dt * rate;
+            a = acceleration(overlap, rate);
+        } else {
+            const double p[5] = {r[0] + r[1] + r[2] + r[3] + r[4], r[1] + 2 * r[2] + 3 * r[3] + 4 * r[4],
+                                 r[2] + 3 * r[3] + 6 * r[4], r[3] + 4 * r[4], r[4]};
+            const double delta = acceleration(p[0], p[1] / dt) * dt * dt / 2 - p[2];
+            for (int k = 0; k < 5; ++k) r[k] = p[k] + c[k] * delta;
+            overlap = r[0];
+            rate = r[1] / dt;
+        }
+        if (overlap < 0 && rate < 0 && n > 0) return -rate;
+    }
+    return 1e30;  // never separated: count as unbounded
+}
+
+}  // namespace
+
+double collisionEnergyBoundedTimeStep(Integrator integrator, double kn, double cn, double mass) {
+    if (!(kn > 0)) return 1e30;
+    const double scale = std::sqrt(mass / kn);
+    constexpr int phases = 16;
+    auto gains = [&](double dt) {
+        for (int k = 0; k < phases; ++k)
+            if (steppedRestitution(integrator, kn, cn, mass, dt, (k + 0.5) / phases) > 1.0) return true;
+        return false;
+    };
+    // Up in steps of 1 % of 1/omega_0 to the first step that gains energy, then bisect.
+    double low = 0, high = 0;
+    for (double h = 0.01; h < 4; h += 0.01) {
+        if (gains(h * scale)) {
+            high = h * scale;
+            break;
+        }
+        low = h * scale;
+    }
+    if (high == 0) return 4 * scale;
+    for (int i = 0; i < 30; ++i) {
+        const double mid = 0.5 * (low + high);
+        (gains(mid) ? high : low) = mid;
+    }
+    return low;
+}
+
+}  // namespace furrow

@@ -179,10 +179,17 @@ Model makeModel(const SceneParams& scene) {
     const bool tangential = m.friction > 0;  // with mu = 0 the tangential force is zero
     model.stableTimeStep = 1e30;
     model.stiffestPair = "no contact";
+    model.energyBoundedTimeStep = 1e30;
+    model.energyBoundedPair = "no contact";
     for (const auto& kind : kinds) {
         const double kn = normalStiffness(m.stiffness, kind.reducedRadius);
         const double cn = normalDamping(model.eta, kind.reducedRadius);
         const double normalLimit = springLimit(kn, cn, kind.mEff);
+        const double bounded = collisionEnergyBoundedTimeStep(integrator, kn, cn, kind.mEff);
+        if (bounded < model.energyBoundedTimeStep) {
+            model.energyBoundedTimeStep = bounded;
+            model.energyBoundedPair = kind.name + " collision";
+        }
         double tangentialLimit = tangential ? damperLimit(m.tangentialDamping, kind.tangentialMass) : 1e30;
         if (tangential && m.tangentialModel == TangentialModel::spring)
             tangentialLimit = std::min(tangentialLimit, springLimit(m.tangentialStiffnessRatio * kn, m.tangentialDamping,

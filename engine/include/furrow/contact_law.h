@@ -43,6 +43,12 @@ const char* integratorName(Integrator integrator);
 /// damper (k = 0) 2 m / c; for Gear a number of its own. k = c = 0 gives 1e30 (unit: that of sqrt(m/k)).
 double linearStableTimeStep(Integrator integrator, double k, double c, double mass);
 
+/// Largest time step at which no head-on collision of the law (spring kn, dashpot cn, reduced mass,
+/// force clipped at 0) gains energy with the integrator, whatever the phase of first touch within a
+/// step (16 phases): below the linear limit, since onset and release fall between steps (issue 14 item
+/// 17: with gamma_t = 0 a mean pair gains energy from dt/tau of about 0.37 against a limit of 0.50).
+double collisionEnergyBoundedTimeStep(Integrator integrator, double kn, double cn, double mass);
+
 /// Solves the two-body collision for spring kn, dashpot cn and reduced mass mEff (any units, consistent).
 PairCollision analyzeCollision(double kn, double cn, double mEff);
 

@@ -44,6 +44,10 @@ struct Model {
     double density = 0;        ///< areal density of grain material (unit: m̄ / d^2)
     double stableTimeStep = 0; ///< smallest velocity-Verlet limit over the scene's pair kinds (unit: sqrt(d / g))
     std::string stiffestPair;  ///< which pair kind sets stableTimeStep
+    /// Smallest dt over the scene's pair kinds at which a collision can gain energy (normal law, any
+    /// phase of first touch; collisionEnergyBoundedTimeStep) (unit: sqrt(d / g))
+    double energyBoundedTimeStep = 0;
+    std::string energyBoundedPair;  ///< which pair kind sets energyBoundedTimeStep
     double maxGrainRadius = 0; ///< (unit: d)
     double minGrainRadius = 0; ///< (unit: d)
 };
