@@ -5,6 +5,7 @@
 
 #include "command.h"
 #include "json_text.h"
+#include "rheology.h"
 #include "summary.h"
 
 namespace fs = std::filesystem;
@@ -51,12 +52,14 @@ std::string finishFields(const FieldRecorder& recorder, const Scene& scene, cons
     try {
         writeFieldsCsv(fields, (out / "fields.csv").string());
         writeFieldsVti(fields, (out / "fields.vti").string());
+        // The local rheology (mu, I per cell) beside them: io/rheology.h.
+        writeRheologyCsv(fields, scene.params.grains.polydispersity, RheologyThresholds{}, (out / "rheology.csv").string());
     } catch (const FieldFileError& error) {
         throw CommandError(exitcode::ioFailure, error.what());
     }
     const auto& g = recorder.grid();
     std::ostringstream json;
-    json << "{\"csv\": \"fields.csv\", \"vti\": \"fields.vti\", \"samples\": " << fields.samples
+    json << "{\"csv\": \"fields.csv\", \"vti\": \"fields.vti\", \"rheology_csv\": \"rheology.csv\", \"samples\": " << fields.samples
          << ", \"blocks_used\": " << used << ", \"blocks\": " << blocks.size()
          << ", \"first_sample_time\": " << jsonNumber(first) << ", \"last_sample_time\": " << jsonNumber(last)
          << ", \"selection\": " << jsonString(selection) << ", \"frame\": \"" << frameName(g.frame) << "\""

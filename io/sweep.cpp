@@ -26,6 +26,7 @@
 #include "bed_file.h"
 #include "command.h"
 #include "outputs.h"
+#include "sweep_figures.h"
 
 namespace furrow {
 
@@ -781,6 +782,7 @@ TableCounts writeTable(const SweepPlan& plan, const fs::path& out) {
         PointStatus status;
         std::string reason;
         std::map<std::string, std::pair<std::string, bool>> cells;  // column -> (text, is a string)
+        double gravity = 1, polydispersity = 0.2;                   // the point's scene, for the figures
     };
     std::vector<Row> rows;
     std::vector<std::string> grouped, top;
@@ -794,6 +796,10 @@ TableCounts writeTable(const SweepPlan& plan, const fs::path& out) {
         if (row.status == PointStatus::done) {
             const std::string text = readText(folder / "summary.json");
             for (const auto& leaf : JsonLeaves(text, (folder / "summary.json").string()).leaves) {
+                if (leaf.path.size() == 3 && leaf.path[0] == "scene" && leaf.path[1] == "domain" && leaf.path[2] == "gravity")
+                    row.gravity = std::strtod(leaf.text.c_str(), nullptr);
+                if (leaf.path.size() == 3 && leaf.path[0] == "scene" && leaf.path[1] == "grains" && leaf.path[2] == "polydispersity")
+                    row.polydispersity = std::strtod(leaf.text.c_str(), nullptr);
                 const std::string column = columnFor(leaf.path);
                 if (column.empty() || (leaf.isString && leaf.path[0] == "spectra")) continue;
                 row.cells[column] = {leaf.text, leaf.isString};
@@ -854,6 +860,24 @@ TableCounts writeTable(const SweepPlan& plan, const fs::path& out) {
     } catch (const std::exception& error) {
         throw CommandError(exitcode::ioFailure, error.what());
     }
+    // The figures from the same numbers (OUT/figures, sweep_figures.h).
+    std::vector<SweepTableRow> table;
+    for (size_t i = 0; i < plan.points.size(); ++i) {
+        SweepTableRow t;
+        t.point = plan.points[i].name;
+        t.values = plan.points[i].values;
+        t.values.resize(plan.keys.size());
+        t.done = rows[i].status == PointStatus::done;
+        t.gravity = rows[i].gravity, t.polydispersity = rows[i].polydispersity;
+        for (const auto& [column, cell] : rows[i].cells) {
+            if (cell.second) continue;
+            char* end = nullptr;
+            const double x = std::strtod(cell.first.c_str(), &end);
+            if (end && *end == '\0' && end != cell.first.c_str()) t.numbers[column] = x;
+        }
+        table.push_back(std::move(t));
+    }
+    writeSweepFigures(plan, table, out.string());
     return counts;
 }
 

@@ -10,6 +10,7 @@
 
 #include "furrow/analysis/fit.h"
 #include "furrow/analysis/friction.h"
+#include "furrow/analysis/rheology.h"
 #include "furrow/analysis/spectrum.h"
 #include "furrow/analysis/statistics.h"
 #include "furrow/analysis/steady.h"
@@ -155,4 +156,48 @@ TEST(Drift, AGrowingSeriesDriftsAndANoisyConstantDoesNot) {
 }
 
 }  // namespace
+// The local rheology's tensor algebra against a tensor worked by hand: sigma = [[3, 1], [1, 1]] has
+// P = tr / 2 = 2, deviator [[1, 1], [1, -1]], s:s = 4, |tau| = sqrt(s:s / 2) = sqrt(2) (= half the
+// difference of the principal stresses 2 + sqrt(2) and 2 - sqrt(2)), mu = sqrt(2) / 2, and the major
+// axis along (1, sqrt(2) - 1), at 22.5 degrees from x.
+TEST(Rheology, StressInvariantsOfAHandWorkedTensor) {
+    const furrow::StressInvariants s = furrow::stressInvariants(3, 1, 1, 1);
+    ASSERT_TRUE(s.valid);
+    EXPECT_NEAR(s.pressure, 2.0, 1e-14);
+    EXPECT_NEAR(s.shearStress, std::sqrt(2.0), 1e-14);
+    EXPECT_NEAR(s.friction, std::sqrt(2.0) / 2, 1e-14);
+    EXPECT_NEAR(s.principalAngle, M_PI / 8, 1e-12);
+    // An asymmetric tensor with the same symmetric part: the same invariants (the couple is not shear).
+    const furrow::StressInvariants a = furrow::stressInvariants(3, 0.5, 1.5, 1);
+    EXPECT_NEAR(a.shearStress, std::sqrt(2.0), 1e-14);
+    EXPECT_NEAR(a.pressure, 2.0, 1e-14);
+    // Isotropic compression: no shear, mu = 0; tension (P < 0): not valid, mu reported 0.
+    const furrow::StressInvariants iso = furrow::stressInvariants(5, 0, 0, 5);
+    EXPECT_NEAR(iso.shearStress, 0.0, 1e-14);
+    EXPECT_NEAR(iso.friction, 0.0, 1e-14);
+    EXPECT_FALSE(furrow::stressInvariants(-1, 0, 0, -1).valid);
+    // Pure shear sigma_xy = 1 on P = 1: |tau| = 1, mu = 1, the major axis at 45 degrees.
+    const furrow::StressInvariants shear = furrow::stressInvariants(1, 1, 1, 1);
+    EXPECT_NEAR(shear.friction, 1.0, 1e-14);
+    EXPECT_NEAR(shear.principalAngle, M_PI / 4, 1e-12);
+}
+
+/// I = shear rate d / sqrt(P / rho_p): 2 * 1 / sqrt(4 / 1) = 1; and 0.5 * 1 / sqrt(2 / 0.5) = 0.25.
+TEST(Rheology, InertialNumberAndTheMuOfIFit) {
+    EXPECT_NEAR(furrow::inertialNumber(2, 4, 1, 1), 1.0, 1e-15);
+    EXPECT_NEAR(furrow::inertialNumber(0.5, 2, 1, 0.5), 0.25, 1e-15);
+    EXPECT_EQ(furrow::inertialNumber(1, 0, 1, 1), 0.0);
+    // Cells on mu = 0.3 + 0.5 I with a symmetric scatter of +-0.01: mu_s = 0.3, b = 0.5.
+    std::vector<double> inertial, friction;
+    for (int k = 0; k < 40; ++k) {
+        const double i = 0.01 * k;
+        inertial.push_back(i), friction.push_back(0.3 + 0.5 * i + (k % 2 ? 0.01 : -0.01));
+    }
+    const furrow::MuOfIFit fit = furrow::fitMuOfI(inertial, friction);
+    ASSERT_TRUE(fit.line.valid);
+    EXPECT_NEAR(fit.muS(), 0.3, 2e-3);
+    EXPECT_NEAR(fit.b(), 0.5, 1e-2);
+    EXPECT_GT(fit.line.slopeError, 0);
+}
+
 }  // namespace furrow

@@ -4,7 +4,9 @@
 // and SIGINT during a sweep (a rerun resumes and ends with the uninterrupted sweep's state hashes).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
@@ -223,6 +225,31 @@ TEST(Sweep, AFailingPointIsRecordedTheOthersFinishAndTheTableIsTheSummaries) {
     EXPECT_NE(json.find("\"plow.angle\": 30"), std::string::npos);
     EXPECT_NE(json.find("\"state_hash\": \"" + rows[0].at("state_hash") + "\""), std::string::npos);
 
+    // The figures the points allow (an angle sweep: Fig. 7's two, Fig. 10, the spectra), as PNG of the
+    // figure size with their data as CSV beside them; Fig. 10's points are the table's numbers.
+    for (const char* figure : {"fig7_lift_vs_mass", "fig7_drag_vs_mass", "fig10_drag_vs_load", "fig4_spectra"}) {
+        const fs::path png = dir / "out" / "figures" / (std::string(figure) + ".png");
+        const std::string bytes = readText(png);
+        ASSERT_GE(bytes.size(), 24u) << png;
+        EXPECT_EQ(bytes.substr(1, 3), "PNG") << png;
+        auto be32 = [&](size_t at) {
+            return (static_cast<unsigned>(static_cast<unsigned char>(bytes[at])) << 24) | (static_cast<unsigned char>(bytes[at + 1]) << 16) |
+                   (static_cast<unsigned char>(bytes[at + 2]) << 8) | static_cast<unsigned char>(bytes[at + 3]);
+        };
+        EXPECT_EQ(be32(16), 1280u) << png;  // IHDR width
+        EXPECT_EQ(be32(20), 860u) << png;   // IHDR height
+        EXPECT_TRUE(fs::exists(dir / "out" / "figures" / (std::string(figure) + ".csv"))) << figure;
+    }
+    const auto figure10 = readCsv(dir / "out" / "figures" / "fig10_drag_vs_load.csv");
+    std::vector<double> plottedDrag, tableDrag;
+    for (const auto& r : figure10)
+        if (r.at("kind") == "point") plottedDrag.push_back(std::stod(r.at("y")));
+    for (int i = 0; i < 2; ++i) tableDrag.push_back(std::stod(rows[i].at("drag_force")));
+    ASSERT_EQ(plottedDrag.size(), 2u);
+    std::sort(plottedDrag.begin(), plottedDrag.end()), std::sort(tableDrag.begin(), tableDrag.end());
+    for (int i = 0; i < 2; ++i) EXPECT_NEAR(plottedDrag[i], tableDrag[i], 1e-8 * std::fabs(tableDrag[i]));
+    EXPECT_FALSE(fs::exists(dir / "out" / "figures" / "fig9_frictional_fraction.png"));  // mu was not swept
+
     // A rerun skips what is done and what failed; --collect rebuilds the same table.
     const std::string table = readText(dir / "out" / "sweep.csv");
     const auto again = furrow("sweep '" + (dir / "spec.toml").string() + "' -o '" + out + "' -j 2 --allow-unstable", dir);
@@ -242,6 +269,31 @@ TEST(Sweep, AFailingPointIsRecordedTheOthersFinishAndTheTableIsTheSummaries) {
     EXPECT_EQ(otherSet.code, 1);
     EXPECT_NE(otherSet.err.find("holds a different sweep"), std::string::npos) << otherSet.err;
     EXPECT_FALSE(fs::exists(dir / "out" / "points" / "speed=2"));
+}
+
+/// Every bundled spec parses against its base scene; each figure's spec comes in a reduced and a paper size,
+/// and the paper-scale ones run the paper's bed (20 000 grains, L = 500 d).
+TEST(SweepSpec, EveryBundledSpecParses) {
+    const fs::path dir = fs::path(FURROW_SOURCE_DIR) / "assets" / "sweeps";
+    int specs = 0;
+    for (const auto& entry : fs::directory_iterator(dir)) {
+        if (entry.path().extension() != ".toml") continue;
+        ++specs;
+        SCOPED_TRACE(entry.path().string());
+        furrow::SweepPlan plan;
+        ASSERT_NO_THROW(plan = furrow::loadSweepSpec(entry.path().string(), {}));
+        EXPECT_FALSE(plan.points.empty());
+        const std::string name = entry.path().stem().string();
+        if (name.size() > 6 && name.substr(name.size() - 6) == "_paper") {
+            const furrow::Scene scene = furrow::loadSceneFile(plan.baseScenePath, plan.baseOverrides);
+            EXPECT_EQ(scene.params.grains.count, 20000);
+            EXPECT_DOUBLE_EQ(scene.params.domain.length, 500.0);
+        }
+    }
+    for (const char* figure : {"fig6", "fig7", "fig9", "fig10"})
+        for (const char* size : {"_reduced", "_paper"})
+            EXPECT_TRUE(fs::exists(dir / (std::string(figure) + size + ".toml"))) << figure << size;
+    EXPECT_GE(specs, 8);
 }
 
 TEST(Sweep, SigintLosesNothingAndTheRerunEndsWithTheUninterruptedHashes) {

@@ -132,7 +132,20 @@ std::string number(double value) {
 
 }  // namespace
 
+namespace {
+Layout layoutWith(const Figure& figure, Rect area, const TextMetrics& metrics, const Theme& theme, bool legendAbove);
+}  // namespace
+
 Layout layoutFigure(const Figure& figure, Rect area, const TextMetrics& metrics, const Theme& theme) {
+    // An automatic legend goes in the frame's emptiest corner; if every corner would hide data, above the frame.
+    Layout inside = layoutWith(figure, area, metrics, theme, false);
+    if (figure.legend != LegendPlace::automatic || inside.legendCovers == 0) return inside;
+    Layout above = layoutWith(figure, area, metrics, theme, true);
+    return above.valid ? above : inside;
+}
+
+namespace {
+Layout layoutWith(const Figure& figure, Rect area, const TextMetrics& metrics, const Theme& theme, bool legendAbove) {
     using Kind = Primitive::Kind;
     Layout layout;
     auto& out = layout.primitives;
@@ -168,11 +181,30 @@ Layout layoutFigure(const Figure& figure, Rect area, const TextMetrics& metrics,
     float widestY = width("-0.000");
     for (double t : yTicks) widestY = std::max(widestY, width(yLabelOf(t)));
 
+    // The legend's entries and size (it may take a band above the frame).
+    struct Entry {
+        std::string label;
+        Color color;
+        const Series* series;  // null for a line
+        const Line* line;
+    };
+    std::vector<Entry> entries;
+    for (const auto& s : figure.series)
+        if (!s.label.empty()) entries.push_back({s.label, s.color, &s, nullptr});
+    for (const auto& l : figure.lines)
+        if (!l.label.empty()) entries.push_back({l.label, l.color, nullptr, &l});
+    const std::size_t rows = entries.size() + figure.notes.size();
+    float widest = 0;
+    for (const auto& e : entries) widest = std::max(widest, width(e.label) + 24.f);
+    for (const auto& n : figure.notes) widest = std::max(widest, width(n));
+    const float boxWidth = widest + 10.f, boxHeight = static_cast<float>(rows) * fontHeight * 1.15f + 6.f;
+
     // Layout: title on top; y label along the axis (rotating back ends) or above it; ticks and x label below.
     const float pad = std::max(4.f, 0.4f * fontHeight);
     const bool rotateY = metrics.canRotate && !figure.yLabel.empty();
     const float left = area.min.x + pad + widestY + 6.f + (rotateY ? fontHeight + pad : 0.f);
-    const float top = area.min.y + fontHeight * (figure.title.empty() && rotateY ? 0.8f : 1.5f) + (rotateY ? 0.f : fontHeight * 0.6f);
+    const float titleBottom = area.min.y + fontHeight * (figure.title.empty() && rotateY ? 0.8f : 1.5f) + (rotateY ? 0.f : fontHeight * 0.6f);
+    const float top = titleBottom + (legendAbove && rows > 0 ? boxHeight + pad : 0.f);
     const float right = area.max.x - std::max(8.f, pad);
     const float bottom = area.max.y - fontHeight * 2.6f - pad;
     if (right - left < 20 || bottom - top < 20) return layout;
@@ -290,32 +322,17 @@ Layout layoutFigure(const Figure& figure, Rect area, const TextMetrics& metrics,
     }
     out.push_back(make(Kind::unclip, {}, 0));
 
-    // Legend (and notes) in a corner inside the frame: the one covering the fewest data points.
-    struct Entry {
-        std::string label;
-        Color color;
-        const Series* series;  // null for a line
-        const Line* line;
-    };
-    std::vector<Entry> entries;
-    for (const auto& s : figure.series)
-        if (!s.label.empty()) entries.push_back({s.label, s.color, &s, nullptr});
-    for (const auto& l : figure.lines)
-        if (!l.label.empty()) entries.push_back({l.label, l.color, nullptr, &l});
-    const std::size_t rows = entries.size() + figure.notes.size();
+    // Legend (and notes) in a corner inside the frame: the one covering the fewest data points; or above it.
     if (rows == 0 || figure.legend == LegendPlace::none) return layout;
-    float widest = 0;
-    for (const auto& e : entries) widest = std::max(widest, width(e.label) + 24.f);
-    for (const auto& n : figure.notes) widest = std::max(widest, width(n));
-    const float boxWidth = widest + 10.f, boxHeight = static_cast<float>(rows) * fontHeight * 1.15f + 6.f;
     auto corner = [&](LegendPlace place) {
+        if (legendAbove) return Rect{{left, titleBottom}, {left + boxWidth, titleBottom + boxHeight}};
         const bool atLeft = place == LegendPlace::topLeft || place == LegendPlace::bottomLeft;
         const bool atTop = place == LegendPlace::topLeft || place == LegendPlace::topRight;
         const float x0 = atLeft ? left + 4 : right - 4 - boxWidth, y0 = atTop ? top + 4 : bottom - 4 - boxHeight;
         return Rect{{x0, y0}, {x0 + boxWidth, y0 + boxHeight}};
     };
     LegendPlace place = figure.legend;
-    if (place == LegendPlace::automatic) {
+    if (place == LegendPlace::automatic && !legendAbove) {
         std::size_t fewest = std::numeric_limits<std::size_t>::max();
         for (LegendPlace candidate : {LegendPlace::topRight, LegendPlace::topLeft, LegendPlace::bottomRight, LegendPlace::bottomLeft}) {
             const Rect box = corner(candidate);
@@ -332,6 +349,7 @@ Layout layoutFigure(const Figure& figure, Rect area, const TextMetrics& metrics,
                 }
             if (covered < fewest) fewest = covered, place = candidate;
         }
+        layout.legendCovers = fewest;
     }
     const Rect box = corner(place);
     out.push_back(make(Kind::fillRect, {box.min, box.max}, theme.legendBox));
@@ -347,6 +365,11 @@ Layout layoutFigure(const Figure& figure, Rect area, const TextMetrics& metrics,
         } else {
             const float thickness = e.line ? e.line->thickness : std::max(2.f, e.series->size);
             out.push_back(make(Kind::line, {{lx, cy}, {lx + 16, cy}}, e.color, thickness));
+            if (e.line && e.line->legendMarker) {
+                const float s = std::min(e.line->legendMarkerSize, fontHeight / 2.5f);
+                if (*e.line->legendMarker == Series::Marker::square) out.push_back(make(Kind::fillRect, {{lx + 8 - s, cy - s}, {lx + 8 + s, cy + s}}, e.color));
+                else out.push_back(make(Kind::fillConvex, markerPolygon(*e.line->legendMarker, lx + 8, cy, s), e.color));
+            }
         }
         text(lx + 22, ly, e.label);
         ly += fontHeight * 1.15f;
@@ -357,6 +380,8 @@ Layout layoutFigure(const Figure& figure, Rect area, const TextMetrics& metrics,
     }
     return layout;
 }
+
+}  // namespace
 
 std::string figureCsv(const Figure& figure) {
     std::ostringstream csv;

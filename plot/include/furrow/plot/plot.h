@@ -79,6 +79,10 @@ struct Line {
     bool dashed = false;
     double slopeError = -1, interceptError = -1, rSquared = -2;  ///< a fit's statistics (negative: not a fit), for the CSV
     int points = 0;         ///< points fitted (0: not a fit)
+    /// If set, the legend draws this marker on the line's sample (one entry for a series and its fit:
+    /// give the series an empty label and the line the series' marker).
+    std::optional<Series::Marker> legendMarker = std::nullopt;
+    float legendMarkerSize = 5.f;  ///< (pixels)
 };
 
 /// The fitted line over the fit's x range, labelled "NAME: slope S +- E, R2 = R" (with the intercept
@@ -96,7 +100,7 @@ struct Figure {
     bool logX = false, logY = false;    ///< the data are log10 values: ticks are labelled 1e<k>
     bool includeZeroX = false, includeZeroY = false;  ///< the range reaches 0
     std::optional<std::pair<double, double>> xRange, yRange;  ///< fixed ranges instead of the data's (padded) ones
-    LegendPlace legend = LegendPlace::automatic;  ///< automatic: the corner covering the fewest data points
+    LegendPlace legend = LegendPlace::automatic;  ///< automatic: the emptiest corner, or above the frame if every corner hides data
 };
 
 /// Tick positions at 1, 2 or 5 times a power of ten inside [low, high], about target of them.
@@ -158,6 +162,7 @@ struct Layout {
     double xLow = 0, xHigh = 1, yLow = 0, yHigh = 1;  ///< the data range the frame shows
     std::vector<Primitive> primitives;
     bool valid = false;               ///< false if the area is too small for a frame
+    std::size_t legendCovers = 0;     ///< data marks under an automatic legend inside the frame (0: none hidden)
     float toX(double x) const { return frame.min.x + static_cast<float>((x - xLow) / (xHigh - xLow)) * (frame.max.x - frame.min.x); }
     float toY(double y) const { return frame.max.y - static_cast<float>((y - yLow) / (yHigh - yLow)) * (frame.max.y - frame.min.y); }
 };
