@@ -20,15 +20,15 @@ bed.file = "$work/bed.state"
 [grid]
 plow.angle = [30, 45, 60, 75]
 EOF
-rate() {  # jobs -> points per hour
-    local start end
+rate() {  # jobs -> points per hour (wall), and the CPU seconds (user + sys of the sweep and its points) per point
+    local start end cpu
     start=$(date +%s.%N)
-    "$furrow" sweep "$work/spec.toml" -o "$work/j$1" -j "$1" -q
+    cpu=$( { TIMEFORMAT='%U %S'; time "$furrow" sweep "$work/spec.toml" -o "$work/j$1" -j "$1" -q; } 2>&1 | tail -1)
     end=$(date +%s.%N)
-    python3 -c "print(f'{4 * 3600 / ($end - $start):.1f} points/h ({$end - $start:.1f} s for 4 points)')"
+    python3 -c "u, s = map(float, '$cpu'.split()); print(f'{4 * 3600 / ($end - $start):.1f} points/h ({$end - $start:.1f} s for 4 points), CPU {(u + s) / 4:.1f} s per point')"
 }
 echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), load $(cut -d' ' -f1-3 /proc/loadavg)"
-echo "commit: $(git -C "$here" rev-parse --short=12 HEAD)"
+echo "commit: $(git -C "$here" rev-parse --short=12 HEAD) (binary: $("$furrow" --version 2>&1 | head -1))"
 echo "-j 1: $(rate 1)"
 echo "-j 2: $(rate 2)"
 echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)"
