@@ -219,7 +219,9 @@ double steppedRestitution(Integrator integrator, double kn, double cn, double ma
     double overlap = -phase * dt, rate = 1.0, a = 0.0;
     double r[5] = {overlap, rate * dt, 0, 0, 0};  // Gear's scaled values
     constexpr double c[5] = {19.0 / 120.0, 3.0 / 4.0, 1.0, 1.0 / 2.0, 1.0 / 12.0};
-    for (int n = 0; n < 100000; ++n) {
+    // A collision lasts about pi / omega_0; a step that has not let go after ten times that has failed.
+    const int steps = 20 + static_cast<int>(10 * std::numbers::pi * std::sqrt(mass / kn) / dt);
+    for (int n = 0; n < steps; ++n) {
         if (integrator == Integrator::velocityVerlet) {
             const double half = rate + 0.5 * dt * a;
             overlap += dt * half;
@@ -247,23 +249,27 @@ double steppedRestitution(Integrator integrator, double kn, double cn, double ma
 double collisionEnergyBoundedTimeStep(Integrator integrator, double kn, double cn, double mass) {
     if (!(kn > 0)) return 1e30;
     const double scale = std::sqrt(mass / kn);
+    // Past 1.2 times the linear limit the step itself grows: that limit governs, no need to look further.
+    const double linear = integrator == Integrator::gear ? linearStableTimeStep(integrator, kn, cn, mass)
+                                                         : analyzeCollision(kn, cn, mass).stableTimeStep;
+    const double ceiling = 1.2 * linear / scale;
     constexpr int phases = 16;
     auto gains = [&](double dt) {
         for (int k = 0; k < phases; ++k)
             if (steppedRestitution(integrator, kn, cn, mass, dt, (k + 0.5) / phases) > 1.0) return true;
         return false;
     };
-    // Up in steps of 1 % of 1/omega_0 to the first step that gains energy, then bisect.
+    // Up in steps of 2 % of 1/omega_0 to the first step that gains energy, then bisect.
     double low = 0, high = 0;
-    for (double h = 0.01; h < 4; h += 0.01) {
+    for (double h = 0.02; h < ceiling; h += 0.02) {
         if (gains(h * scale)) {
             high = h * scale;
             break;
         }
         low = h * scale;
     }
-    if (high == 0) return 4 * scale;
-    for (int i = 0; i < 30; ++i) {
+    if (high == 0) return ceiling * scale;
+    for (int i = 0; i < 20; ++i) {
         const double mid = 0.5 * (low + high);
         (gains(mid) ? high : low) = mid;
     }
