@@ -34,7 +34,7 @@ endif()
 add_compile_options(-ffp-contract=off)
 
 add_library(furrow_warnings INTERFACE)
-target_compile_options(furrow_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow=local)
+target_compile_options(furrow_warnings INTERFACE -Wall -Wextra -Wpedantic $<$<CXX_COMPILER_ID:GNU>:-Wshadow=local>)
 if(FURROW_WERROR)
   target_compile_options(furrow_warnings INTERFACE -Werror)
 endif()
