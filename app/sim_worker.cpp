@@ -10,6 +10,7 @@
 #include <utility>
 
 #include "command.h"  // PreparationProgress
+#include "scene_keys.h"  // sceneMessage
 #include "furrow/coarse_grain.h"
 #include "outputs.h"  // timeseriesColumns: the history keeps some of timeseries.csv's columns, by name
 
@@ -331,7 +332,7 @@ struct SimWorker::Simulation {
         try {
             validateScene(next);
         } catch (const ParameterError& error) {
-            status.message = error.what();
+            status.message = sceneMessage(error, next);
             return;
         }
         const bool steadyStateChanges = requested.speed != plowTarget.speed || requested.tipDepth != plowTarget.tipDepth ||

@@ -30,7 +30,7 @@ void prepareBedFile(const Scene& sceneIn, const std::string& path, bool force, b
     try {
         world.prepareBed(preparationProgress(quiet, stopRequested));
     } catch (const ParameterError& error) {
-        throw CommandError(exitcode::badInput, scene.sourceName + ": " + error.what());
+        throw CommandError(exitcode::badInput, sceneErrorText(scene, error));
     } catch (const BlowUpError& error) {
         throw CommandError(exitcode::blowUp, error.what());
     }

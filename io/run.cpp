@@ -125,7 +125,7 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
             if (!options.quiet && ::isatty(STDERR_FILENO)) std::fprintf(stderr, "\n");
             world.placePlow();
         } catch (const ParameterError& error) {
-            throw CommandError(exitcode::badInput, scene.sourceName + ": " + error.what());
+            throw CommandError(exitcode::badInput, sceneErrorText(scene, error));
         } catch (const BlowUpError& error) {
             throw CommandError(exitcode::blowUp, std::string("while preparing the bed: ") + error.what());
         }

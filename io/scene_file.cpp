@@ -252,11 +252,24 @@ struct Row {
     std::function<std::optional<double>(const Scene&)> number;  ///< the value the range applies to
     std::function<bool(const Scene&)> applies;                  ///< whether the range is checked
     std::function<double&(ExplicitGrain&)> grainField;          ///< grains.list[].* rows only
+    std::ptrdiff_t paramOffset = -1;  ///< the member's ParamField offset in SceneParams (-1: not an engine parameter)
+    std::ptrdiff_t grainOffset = -1;  ///< grains.list[].* rows: the member's offset in ExplicitGrain
 };
 
-SceneKeyRange above(double min) { return {min, 1e308, true, false}; }
-SceneKeyRange atLeast(double min) { return {min, 1e308, false, false}; }
-SceneKeyRange between(double min, double max, bool minOpen, bool maxOpen) { return {min, max, minOpen, maxOpen}; }
+/// The ParamField offset of the member a row's accessor reaches, or -1 when it is not in SceneParams
+/// (run.*, fields.*: furrow's own settings).
+template <class Get>
+std::ptrdiff_t paramOffsetOf(Get get) {
+    static Scene probe;
+    const char* member = reinterpret_cast<const char*>(&get(probe));
+    const std::ptrdiff_t offset = member - reinterpret_cast<const char*>(&probe.params);
+    return offset >= 0 && offset < static_cast<std::ptrdiff_t>(sizeof(SceneParams)) ? offset : -1;
+}
+
+// Ranges of furrow's own settings (run.*, fields.*); the engine's come from furrow/params.h.
+constexpr auto above = ParamRange::above;
+constexpr auto atLeast = ParamRange::atLeast;
+constexpr auto between = ParamRange::between;
 
 bool always(const Scene&) { return true; }
 bool plowEnabled(const Scene& s) { return s.params.plow.enabled; }
@@ -270,6 +283,7 @@ template <class Get>
 Row numberRow(SceneKey key, Get get, bool (*applies)(const Scene&) = always) {
     key.type = SceneKeyType::number;
     Row row{std::move(key)};
+    row.paramOffset = paramOffsetOf(get);
     row.read = [get](Parser& p, const toml::node& n, const std::string& k, Scene& s, ParseContext&) { get(s) = p.number(n, k); };
     row.write = [get](const Scene& s, toml::table& t, const std::string& leaf) { t.insert(leaf, get(s)); };
     row.number = [get](const Scene& s) { return std::optional<double>(get(s)); };
@@ -282,6 +296,7 @@ template <class Get>
 Row optionalRow(SceneKey key, Get get, bool (*applies)(const Scene&) = always) {
     key.type = SceneKeyType::number;
     Row row{std::move(key)};
+    row.paramOffset = paramOffsetOf(get);
     row.read = [get](Parser& p, const toml::node& n, const std::string& k, Scene& s, ParseContext&) { get(s) = p.number(n, k); };
     row.write = [get](const Scene& s, toml::table& t, const std::string& leaf) {
         if (get(s)) t.insert(leaf, *get(s));
@@ -296,6 +311,7 @@ template <class Get>
 Row numberOrWordRow(SceneKey key, Get get) {
     key.type = SceneKeyType::numberOrWord;
     Row row{std::move(key)};
+    row.paramOffset = paramOffsetOf(get);
     const std::string word = row.key.choices.at(0), what = row.key.doc;
     row.read = [get, word](Parser& p, const toml::node& n, const std::string& k, Scene& s, ParseContext&) {
         if (n.is_string()) {
@@ -318,6 +334,7 @@ template <class Int, class Get>
 Row integerRow(SceneKey key, Get get, bool (*applies)(const Scene&) = always) {
     key.type = SceneKeyType::integer;
     Row row{std::move(key)};
+    row.paramOffset = paramOffsetOf(get);
     row.read = [get](Parser& p, const toml::node& n, const std::string& k, Scene& s, ParseContext&) {
         const std::int64_t v = p.integer(n, k);
         if constexpr (std::is_same_v<Int, int>) {
@@ -338,6 +355,7 @@ template <class Get>
 Row booleanRow(SceneKey key, Get get) {
     key.type = SceneKeyType::boolean;
     Row row{std::move(key)};
+    row.paramOffset = paramOffsetOf(get);
     row.read = [get](Parser& p, const toml::node& n, const std::string& k, Scene& s, ParseContext&) { get(s) = p.boolean(n, k); };
     row.write = [get](const Scene& s, toml::table& t, const std::string& leaf) { t.insert(leaf, get(s)); };
     return row;
@@ -348,6 +366,7 @@ Row choiceRow(SceneKey key, Get get, std::vector<std::pair<std::string, Enum>> o
     key.type = SceneKeyType::choice;
     for (const auto& [word, value] : options) key.choices.push_back(word);
     Row row{std::move(key)};
+    row.paramOffset = paramOffsetOf(get);
     row.read = [get, options](Parser& p, const toml::node& n, const std::string& k, Scene& s, ParseContext&) {
         get(s) = p.choice<Enum>(n, k, options);
     };
@@ -364,6 +383,8 @@ Row grainRow(SceneKey key, Get get) {
     key.type = SceneKeyType::number;
     Row row{std::move(key)};
     row.grainField = get;
+    static ExplicitGrain probe;
+    row.grainOffset = reinterpret_cast<const char*>(&get(probe)) - reinterpret_cast<const char*>(&probe);
     return row;
 }
 
@@ -381,11 +402,11 @@ const std::vector<Row>& rows() {
             r.push_back(std::move(description));
         }
         // [grains]
-        r.push_back(integerRow<int>({.name = "grains.count", .range = between(1, static_cast<double>(kMaxStateBodies / 2), false, false),
+        r.push_back(integerRow<int>({.name = "grains.count", .range = GrainParams::countRange,
                                      .condition = "no grains.list", .doc = "number of grains of a prepared bed",
                                      .hint = "or list grains explicitly"},
                                     [](auto& s) -> auto& { return s.params.grains.count; }, noListedGrains));
-        r.push_back(numberRow({.name = "grains.polydispersity", .range = between(0, 1, false, true),
+        r.push_back(numberRow({.name = "grains.polydispersity", .range = GrainParams::polydispersityRange,
                                .doc = "p: diameters uniform in [d(1-p), d(1+p)]; masses scale with area, mean mass 1 for this p",
                                .hint = "the paper uses 0.2"},
                               [](auto& s) -> auto& { return s.params.grains.polydispersity; }));
@@ -425,22 +446,23 @@ const std::vector<Row>& rows() {
                 }
                 t.insert(leaf, std::move(array));
             };
+            list.paramOffset = paramOffsetOf([](auto& s) -> auto& { return s.params.grains.explicitGrains; });
             r.push_back(std::move(list));
         }
         r.push_back(grainRow({.name = "grains.list[].x", .unit = "d", .doc = "centre x of a listed grain"}, [](ExplicitGrain& g) -> double& { return g.x; }));
         r.push_back(grainRow({.name = "grains.list[].y", .unit = "d", .doc = "centre y of a listed grain"}, [](ExplicitGrain& g) -> double& { return g.y; }));
-        r.push_back(grainRow({.name = "grains.list[].radius", .unit = "d", .range = between(0.05, 5, true, true), .doc = "radius of a listed grain"},
+        r.push_back(grainRow({.name = "grains.list[].radius", .unit = "d", .range = ExplicitGrain::radiusRange, .doc = "radius of a listed grain"},
                              [](ExplicitGrain& g) -> double& { return g.radius; }));
         r.push_back(grainRow({.name = "grains.list[].vx", .unit = "sqrt(g d)", .doc = "initial velocity x"}, [](ExplicitGrain& g) -> double& { return g.vx; }));
         r.push_back(grainRow({.name = "grains.list[].vy", .unit = "sqrt(g d)", .doc = "initial velocity y"}, [](ExplicitGrain& g) -> double& { return g.vy; }));
         r.push_back(grainRow({.name = "grains.list[].spin", .unit = "sqrt(g/d)", .doc = "initial angular velocity, counter-clockwise"},
                              [](ExplicitGrain& g) -> double& { return g.spin; }));
         // [material]
-        r.push_back(numberRow({.name = "material.stiffness", .unit = "m g/d", .range = above(0), .doc = "k in F_n = 2 (k r / R) delta",
+        r.push_back(numberRow({.name = "material.stiffness", .unit = "m g/d", .range = MaterialParams::stiffnessRange, .doc = "k in F_n = 2 (k r / R) delta",
                                .hint = "the paper uses 1e4"},
                               [](auto& s) -> auto& { return s.params.material.stiffness; }));
         {
-            Row restitution = optionalRow({.name = "material.restitution", .range = between(0, 1, true, false),
+            Row restitution = optionalRow({.name = "material.restitution", .range = MaterialParams::restitutionRange,
                                            .doc = "e of two mean disks; eta is derived from it (0.8 when neither is given)"},
                                           [](auto& s) -> auto& { return s.params.material.restitution; });
             auto read = restitution.read;
@@ -449,7 +471,7 @@ const std::vector<Row>& rows() {
                 c.restitution = &n;
             };
             r.push_back(std::move(restitution));
-            Row eta = optionalRow({.name = "material.eta", .unit = "m sqrt(g/d)", .range = atLeast(0),
+            Row eta = optionalRow({.name = "material.eta", .unit = "m sqrt(g/d)", .range = MaterialParams::etaRange,
                                    .doc = "literal damping eta of F_n (7.085 is the paper's printed value); not with restitution"},
                                   [](auto& s) -> auto& { return s.params.material.eta; });
             read = eta.read;
@@ -459,80 +481,80 @@ const std::vector<Row>& rows() {
             };
             r.push_back(std::move(eta));
         }
-        r.push_back(numberRow({.name = "material.friction", .range = atLeast(0), .doc = "microscopic friction coefficient mu",
+        r.push_back(numberRow({.name = "material.friction", .range = MaterialParams::frictionRange, .doc = "microscopic friction coefficient mu",
                                .hint = "the paper uses mu = 0.3"},
                               [](auto& s) -> auto& { return s.params.material.friction; }));
-        r.push_back(numberRow({.name = "material.tangential_damping", .unit = "m sqrt(g/d)", .range = atLeast(0),
+        r.push_back(numberRow({.name = "material.tangential_damping", .unit = "m sqrt(g/d)", .range = MaterialParams::tangentialDampingRange,
                                .doc = "gamma_t of the regularized Coulomb law", .hint = "the paper uses gamma_t = 100"},
                               [](auto& s) -> auto& { return s.params.material.tangentialDamping; }));
         r.push_back(choiceRow<TangentialModel>({.name = "material.tangential_model", .doc = "how the tangential force is computed"},
                                                [](auto& s) -> auto& { return s.params.material.tangentialModel; },
                                                {{"regularized_coulomb", TangentialModel::regularizedCoulomb}, {"spring", TangentialModel::spring}}));
-        r.push_back(numberRow({.name = "material.tangential_stiffness_ratio", .range = between(0, 10, true, false),
+        r.push_back(numberRow({.name = "material.tangential_stiffness_ratio", .range = MaterialParams::tangentialStiffnessRatioRange,
                                .condition = "material.tangential_model = \"spring\"", .doc = "k_t / k_n of the spring model",
                                .hint = "0.5 is usual"},
                               [](auto& s) -> auto& { return s.params.material.tangentialStiffnessRatio; }, springModel));
         // [domain]
-        r.push_back(numberRow({.name = "domain.length", .unit = "d", .range = between(0, kMaxStateCoordinate, true, false),
+        r.push_back(numberRow({.name = "domain.length", .unit = "d", .range = DomainParams::lengthRange,
                                .doc = "periodic length L in x", .hint = "the paper uses 500"},
                               [](auto& s) -> auto& { return s.params.domain.length; }));
-        r.push_back(numberRow({.name = "domain.gravity", .unit = "g", .range = atLeast(0), .doc = "gravity; 0 for collision scenes",
+        r.push_back(numberRow({.name = "domain.gravity", .unit = "g", .range = DomainParams::gravityRange, .doc = "gravity; 0 for collision scenes",
                                .hint = "1 in these units"},
                               [](auto& s) -> auto& { return s.params.domain.gravity; }));
         r.push_back(choiceRow<FloorKind>({.name = "domain.floor", .doc = "what holds the bed from below"},
                                          [](auto& s) -> auto& { return s.params.domain.floor; },
                                          {{"frozen_grains", FloorKind::frozenGrains}, {"flat_wall", FloorKind::flatWall}, {"none", FloorKind::none}}));
         // [numerics]
-        r.push_back(numberRow({.name = "numerics.dt_over_tau", .range = above(0), .doc = "time step over the collision time tau = pi sqrt(m/(2k))",
+        r.push_back(numberRow({.name = "numerics.dt_over_tau", .range = NumericsParams::timeStepOverTauRange, .doc = "time step over the collision time tau = pi sqrt(m/(2k))",
                                .hint = "the paper uses about 0.01"},
                               [](auto& s) -> auto& { return s.params.numerics.timeStepOverTau; }));
-        r.push_back(numberRow({.name = "numerics.skin", .unit = "d", .range = between(0, 1, true, false), .doc = "Verlet-list skin"},
+        r.push_back(numberRow({.name = "numerics.skin", .unit = "d", .range = NumericsParams::skinRange, .doc = "Verlet-list skin"},
                               [](auto& s) -> auto& { return s.params.numerics.skin; }));
-        r.push_back(integerRow<int>({.name = "numerics.sort_interval", .range = atLeast(0), .doc = "spatial sort every this many list rebuilds",
+        r.push_back(integerRow<int>({.name = "numerics.sort_interval", .range = NumericsParams::sortIntervalRange, .doc = "spatial sort every this many list rebuilds",
                                      .hint = "0 disables sorting"},
                                     [](auto& s) -> auto& { return s.params.numerics.sortInterval; }));
-        r.push_back(integerRow<int>({.name = "numerics.threads", .range = between(1, 256, false, false),
+        r.push_back(integerRow<int>({.name = "numerics.threads", .range = NumericsParams::threadsRange,
                                      .doc = "worker threads; results are bit-identical for any count"},
                                     [](auto& s) -> auto& { return s.params.numerics.threads; }));
-        r.push_back(numberRow({.name = "numerics.max_overlap_fraction", .range = between(0, 1, true, false),
+        r.push_back(numberRow({.name = "numerics.max_overlap_fraction", .range = NumericsParams::maxOverlapFractionRange,
                                .doc = "blow-up guard: overlap / smaller radius beyond this stops the run"},
                               [](auto& s) -> auto& { return s.params.numerics.maxOverlapFraction; }));
         // [preparation]
         r.push_back(integerRow<std::uint64_t>({.name = "preparation.seed", .range = atLeast(0), .doc = "random seed; same seed, same bed"},
                                               [](auto& s) -> auto& { return s.params.preparation.seed; }));
-        r.push_back(numberRow({.name = "preparation.drop_packing_fraction", .range = between(0.05, 0.6, true, true),
+        r.push_back(numberRow({.name = "preparation.drop_packing_fraction", .range = PreparationParams::dropPackingFractionRange,
                                .doc = "packing fraction of the loose lattice the grains are dropped from"},
                               [](auto& s) -> auto& { return s.params.preparation.dropPackingFraction; }));
-        r.push_back(numberRow({.name = "preparation.drop_speed", .unit = "sqrt(g d)", .range = atLeast(0), .doc = "magnitude of the random initial velocities"},
+        r.push_back(numberRow({.name = "preparation.drop_speed", .unit = "sqrt(g d)", .range = PreparationParams::dropSpeedRange, .doc = "magnitude of the random initial velocities"},
                               [](auto& s) -> auto& { return s.params.preparation.dropSpeed; }));
-        r.push_back(numberRow({.name = "preparation.settled_kinetic_energy", .unit = "m g d", .range = above(0),
+        r.push_back(numberRow({.name = "preparation.settled_kinetic_energy", .unit = "m g d", .range = PreparationParams::settledKineticEnergyRange,
                                .doc = "settled when the mean kinetic energy per grain is below this"},
                               [](auto& s) -> auto& { return s.params.preparation.settledKineticEnergy; }));
-        r.push_back(numberRow({.name = "preparation.max_settle_time", .unit = "sqrt(d/g)", .range = above(0), .doc = "give up settling after this"},
+        r.push_back(numberRow({.name = "preparation.max_settle_time", .unit = "sqrt(d/g)", .range = PreparationParams::maxSettleTimeRange, .doc = "give up settling after this"},
                               [](auto& s) -> auto& { return s.params.preparation.maxSettleTime; }));
         // [plow]
         r.push_back(booleanRow({.name = "plow.enabled", .doc = "whether the scene has a plow"}, [](auto& s) -> auto& { return s.params.plow.enabled; }));
-        r.push_back(numberRow({.name = "plow.length", .unit = "d", .range = above(0), .condition = "plow.enabled",
+        r.push_back(numberRow({.name = "plow.length", .unit = "d", .range = PlowParams::bladeLengthRange, .condition = "plow.enabled",
                                .doc = "blade length L_b, tip to upper edge (shorter than domain.length / 2)"},
                               [](auto& s) -> auto& { return s.params.plow.bladeLength; }, plowEnabled));
-        r.push_back(numberRow({.name = "plow.angle", .unit = "degrees", .range = between(0, 180, true, true), .condition = "plow.enabled",
+        r.push_back(numberRow({.name = "plow.angle", .unit = "degrees", .range = PlowParams::angleOfAttackRange, .condition = "plow.enabled",
                                .doc = "angle of attack alpha to the horizontal", .hint = "90 is a vertical blade"},
                               [](auto& s) -> auto& { return s.params.plow.angleOfAttack; }, plowEnabled));
-        r.push_back(numberRow({.name = "plow.disk_diameter", .unit = "d", .range = between(0.01, 1, true, false), .condition = "plow.enabled",
+        r.push_back(numberRow({.name = "plow.disk_diameter", .unit = "d", .range = PlowParams::diskDiameterRange, .condition = "plow.enabled",
                                .doc = "diameter of the fused blade disks", .hint = "the paper uses 0.1"},
                               [](auto& s) -> auto& { return s.params.plow.diskDiameter; }, plowEnabled));
-        r.push_back(numberRow({.name = "plow.disk_spacing", .range = between(0.1, 1, true, false), .condition = "plow.enabled",
+        r.push_back(numberRow({.name = "plow.disk_spacing", .range = PlowParams::diskSpacingFractionRange, .condition = "plow.enabled",
                                .doc = "centre spacing of the blade disks over their diameter", .hint = "fused disks overlap"},
                               [](auto& s) -> auto& { return s.params.plow.diskSpacingFraction; }, plowEnabled));
-        r.push_back(numberRow({.name = "plow.speed", .unit = "sqrt(g d)", .range = between(-100, 100, true, true), .condition = "plow.enabled",
+        r.push_back(numberRow({.name = "plow.speed", .unit = "sqrt(g d)", .range = PlowParams::speedRange, .condition = "plow.enabled",
                                .doc = "constant horizontal speed v"},
                               [](auto& s) -> auto& { return s.params.plow.speed; }, plowEnabled));
-        r.push_back(numberRow({.name = "plow.tip_depth", .unit = "d", .condition = "plow.enabled",
+        r.push_back(numberRow({.name = "plow.tip_depth", .unit = "d", .range = PlowParams::tipDepthRange, .condition = "plow.enabled",
                                .doc = "target tip height below the measured bed surface"},
                               [](auto& s) -> auto& { return s.params.plow.tipDepth; }, plowEnabled));
         r.push_back(numberRow({.name = "plow.start_clearance", .unit = "d", .doc = "the tip starts this far above the surface"},
                               [](auto& s) -> auto& { return s.params.plow.startClearance; }));
-        r.push_back(numberRow({.name = "plow.lowering_speed", .unit = "sqrt(g d)", .range = above(0), .condition = "plow.enabled",
+        r.push_back(numberRow({.name = "plow.lowering_speed", .unit = "sqrt(g d)", .range = PlowParams::loweringSpeedRange, .condition = "plow.enabled",
                                .doc = "vertical speed while lowering"},
                               [](auto& s) -> auto& { return s.params.plow.loweringSpeed; }, plowEnabled));
         r.push_back(numberRow({.name = "plow.start_x", .unit = "d", .doc = "initial tip x"}, [](auto& s) -> auto& { return s.params.plow.startX; }));
@@ -540,12 +562,12 @@ const std::vector<Row>& rows() {
                                  .doc = "if set, stop the run this long after the tip reaches its depth"},
                                 [](auto& s) -> auto& { return s.run.holdTime; }));
         // [measurement]
-        r.push_back(numberRow({.name = "measurement.profile_bin_width", .unit = "d", .range = above(0.2), .doc = "column width of the surface profile"},
+        r.push_back(numberRow({.name = "measurement.profile_bin_width", .unit = "d", .range = MeasurementParams::profileBinWidthRange, .doc = "column width of the surface profile"},
                               [](auto& s) -> auto& { return s.params.measurement.profileBinWidth; }));
-        r.push_back(integerRow<int>({.name = "measurement.profile_interval", .unit = "steps", .range = atLeast(1),
+        r.push_back(integerRow<int>({.name = "measurement.profile_interval", .unit = "steps", .range = MeasurementParams::profileIntervalRange,
                                      .doc = "refresh the surface profile every this many steps"},
                                     [](auto& s) -> auto& { return s.params.measurement.profileInterval; }));
-        r.push_back(numberRow({.name = "measurement.avalanche_angle", .unit = "degrees", .range = between(0, 90, true, true),
+        r.push_back(numberRow({.name = "measurement.avalanche_angle", .unit = "degrees", .range = MeasurementParams::defaultAvalancheAngleRange,
                                .doc = "slip-face angle theta used until one is measured"},
                               [](auto& s) -> auto& { return s.params.measurement.defaultAvalancheAngle; }));
         r.push_back(numberRow({.name = "measurement.contact_gap_tolerance", .unit = "d", .doc = "largest gap in blade contacts still counted in l"},
@@ -878,25 +900,31 @@ double physicalMemoryBytes() {
     return pages > 0 && size > 0 ? static_cast<double>(pages) * static_cast<double>(size) : 0.0;
 }
 
+std::string sceneErrorText(const Scene& scene, const ParameterError& error) {
+    // The error names an engine parameter: say it by its key, at the key's line (or the listed
+    // grain's, or the list's).
+    const std::string field = sceneKeyOf(error.field());
+    if (field.empty()) return scene.sourceName + ": " + error.what();
+    const std::string message = sceneMessage(error, scene.params);
+    int line = 0;
+    for (std::string key = field; !key.empty(); key = key.substr(0, std::min(key.find_last_of(".["), key.size()))) {
+        if (auto it = scene.keyLines.find(key); it != scene.keyLines.end()) {
+            line = it->second;
+            break;
+        }
+        if (key.find_last_of(".[") == std::string::npos) break;
+    }
+    if (line < 0) return scene.sourceName + ": --set " + field + ": " + message;
+    return scene.sourceName + (line > 0 ? ":" + std::to_string(line) : "") + ": " + message +
+           (line > 0 ? "" : " (the default value; set it in the scene)");
+}
+
 Model checkScene(const Scene& scene, bool allowUnstable) {
     Model model;
     try {
         model = makeModel(scene.params);
     } catch (const ParameterError& error) {
-        // Messages start with the field name ("plow.angle = ..." or "grains.list[3].x = ..."): add its line.
-        const std::string message = error.what();
-        std::string field = message.substr(0, message.find_first_of(" :"));
-        int line = 0;
-        for (std::string key = field; !key.empty(); key = key.substr(0, std::min(key.find_last_of(".["), key.size()))) {
-            if (auto it = scene.keyLines.find(key); it != scene.keyLines.end()) {
-                line = it->second;
-                break;
-            }
-            if (key.find_last_of(".[") == std::string::npos) break;
-        }
-        if (line < 0) throw SceneFileError(scene.sourceName + ": --set " + field + ": " + message);
-        throw SceneFileError(scene.sourceName + (line > 0 ? ":" + std::to_string(line) : "") + ": " + message +
-                             (line > 0 ? "" : " (the default value; set it in the scene)"));
+        throw SceneFileError(sceneErrorText(scene, error));
     }
     auto lineOf = [&](const std::string& key) {
         const auto it = scene.keyLines.find(key);
@@ -988,23 +1016,33 @@ std::string sceneToJson(const Scene& scene) {
 
 namespace furrow {
 
-bool SceneKeyRange::contains(double value) const {
-    if (!std::isfinite(value)) return false;
-    if (minOpen ? !(value > min) : !(value >= min)) return false;
-    return maxOpen ? value < max : value <= max;
+std::string sceneKeyOf(const ParamField& field) {
+    if (!field.known()) return "";
+    for (const auto& row : rows()) {
+        if (field.grain >= 0 && row.grainField && row.grainOffset == field.offset)
+            return "grains.list[" + std::to_string(field.grain) + "]." + leafOf(row.key.name);
+        if (field.grain < 0 && row.paramOffset == field.offset) return row.key.name;
+    }
+    return field.grain >= 0 ? "grains.list[" + std::to_string(field.grain) + "]" : "";
 }
 
-std::string SceneKeyRange::text() const {
-    auto number = [](double v) {
-        std::ostringstream out;
-        out << std::setprecision(12) << v;
-        return out.str();
-    };
-    if (hasMin() && hasMax())
-        return "in " + std::string(minOpen ? "(" : "[") + number(min) + ", " + number(max) + (maxOpen ? ")" : "]");
-    if (hasMin()) return (minOpen ? "> " : ">= ") + number(min);
-    if (hasMax()) return (maxOpen ? "< " : "<= ") + number(max);
-    return "a finite number";
+std::string sceneMessage(const ParameterError& error, const SceneParams& params) {
+    const ParamField field = error.field();
+    const std::string key = sceneKeyOf(field);
+    if (key.empty()) return error.what();
+    std::string value;
+    for (const auto& row : rows()) {
+        if (field.grain >= 0 && row.grainField && row.grainOffset == field.offset &&
+            static_cast<size_t>(field.grain) < params.grains.explicitGrains.size()) {
+            ExplicitGrain grain = params.grains.explicitGrains[static_cast<size_t>(field.grain)];
+            value = formatNumber(row.grainField(grain), row.key.type);
+        } else if (field.grain < 0 && row.paramOffset == field.offset && row.number) {
+            Scene scene;
+            scene.params = params;
+            if (const auto number = row.number(scene)) value = formatNumber(*number, row.key.type);
+        }
+    }
+    return key + (value.empty() ? "" : " = " + value) + ": " + error.rule();
 }
 
 const std::vector<SceneKey>& sceneKeys() {

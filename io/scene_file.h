@@ -85,6 +85,11 @@ double estimatedSceneBytes(const Scene& scene, const Model& model);
 /// The machine's physical memory (unit: bytes; 0 if unknown).
 double physicalMemoryBytes();
 
+/// A ParameterError of the engine about this scene, as the file's words: "FILE:LINE: plow.angle = 200:
+/// must be in (0, 180)" (the key's line, the --set that gave it, or "the default value").
+class ParameterError;
+std::string sceneErrorText(const Scene& scene, const ParameterError& error);
+
 /// Builds the model and refuses a time step past the stability limit unless allowUnstable; refuses
 /// a run of more than kMaxRunSteps steps and a scene that needs more memory than the machine has.
 /// ParameterErrors become SceneFileErrors with the line of the offending key.

@@ -8,6 +8,8 @@
 #include <string_view>
 #include <vector>
 
+#include "furrow/params.h"
+
 namespace furrow {
 
 /// What a key holds in the scene file.
@@ -22,16 +24,9 @@ enum class SceneKeyType {
     grainList,    ///< an array of tables ([[grains.list]])
 };
 
-/// Bounds of a number or integer key; the range a value must lie in (finite numbers only).
-struct SceneKeyRange {
-    double min = -1e308, max = 1e308;
-    bool minOpen = false, maxOpen = false;
-    bool hasMin() const { return min > -1e308; }
-    bool hasMax() const { return max < 1e308; }
-    bool contains(double value) const;
-    /// "in (0, 180)", "> 0", ">= 0", "any finite value".
-    std::string text() const;
-};
+/// Bounds of a number or integer key (finite numbers only): for the engine's parameters the very
+/// ParamRange object declared beside the field in furrow/params.h.
+using SceneKeyRange = ParamRange;
 
 /// One key of the scene file.
 struct SceneKey {
@@ -55,6 +50,15 @@ const SceneKey* findSceneKey(std::string_view dotted);
 /// controls and for tests. Throws SceneFileError for an unknown or non-numeric key.
 struct Scene;
 void setSceneNumber(Scene& scene, std::string_view dotted, double value);
+
+/// The scene key a ParameterError is about ("plow.angle", "grains.list[3].y"), or "" when the error
+/// names no parameter or one the file cannot set.
+struct ParamField;
+std::string sceneKeyOf(const ParamField& field);
+/// A ParameterError in the scene file's words: "plow.angle = 200: must be in (0, 180)" (its what()
+/// spells the engine's C++ member instead). The value is read from params.
+class ParameterError;
+std::string sceneMessage(const ParameterError& error, const SceneParams& params);
 
 /// The reference of every key as Markdown (docs/SCENE_KEYS.md is this text).
 std::string sceneKeysMarkdown();

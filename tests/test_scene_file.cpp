@@ -397,6 +397,41 @@ TEST(SceneKeys, TableCoversEveryWrittenKeyAndTheLookupWorks) {
     EXPECT_EQ(findSceneKey("plow.angel"), nullptr);
 }
 
+// The engine names a parameter by its C++ member; the file's message names its key, at its line, with
+// the same rule (the range object of furrow/params.h, one for both).
+TEST(SceneFile, EngineErrorsNameTheKey) {
+    Scene scene = parseScene("[plow]\nangle = 45\nlength = 3\n[domain]\nlength = 20\n", "t.toml");
+    scene.params.plow.angleOfAttack = 200;
+    try {
+        validateScene(scene.params);
+        ADD_FAILURE() << "an angle of 200 degrees was accepted";
+    } catch (const ParameterError& error) {
+        EXPECT_EQ(std::string(error.what()), "plow.angleOfAttack = 200: must be in (0, 180)");
+        EXPECT_EQ(sceneKeyOf(error.field()), "plow.angle");
+        EXPECT_EQ(sceneErrorText(scene, error), "t.toml:2: plow.angle = 200: must be in (0, 180)");
+    }
+    scene.params.plow.angleOfAttack = 45;
+    scene.params.plow.bladeLength = 15;  // longer than half the domain: a rule across two keys
+    try {
+        validateScene(scene.params);
+        ADD_FAILURE() << "a blade longer than half the domain was accepted";
+    } catch (const ParameterError& error) {
+        EXPECT_EQ(sceneErrorText(scene, error), "t.toml:3: plow.length = 15: must be shorter than half the domain length (10 d)");
+    }
+    // A listed grain: its index and member.
+    Scene listed = parseScene("[domain]\nfloor = \"flat_wall\"\nlength = 20\n[plow]\nenabled = false\n[[grains.list]]\nx = 1\ny = 2\n"
+                              "[[grains.list]]\nx = 3\ny = 2\n", "t.toml");
+    listed.params.grains.explicitGrains[1].radius = 7;
+    try {
+        validateScene(listed.params);
+        ADD_FAILURE() << "a radius of 7 d was accepted";
+    } catch (const ParameterError& error) {
+        EXPECT_EQ(sceneKeyOf(error.field()), "grains.list[1].radius");
+        EXPECT_NE(sceneErrorText(listed, error).find("grains.list[1].radius = 7: must be in (0.05, 5) d"), std::string::npos)
+            << sceneErrorText(listed, error);
+    }
+}
+
 // The table's ranges and the engine's own checks agree at every bound: a value just inside is
 // accepted by both, just outside refused by both (the engine keeps its checks for callers without
 // a scene file; the table words the file's messages).
@@ -419,7 +454,7 @@ TEST(SceneKeys, TableRangesAgreeWithTheEngine) {
                 if (key.condition.find("spring") != std::string::npos) sets.push_back("material.tangential_model=spring");
                 Scene scene = parseScene("", "t.toml", ".", sets);
                 setSceneNumber(scene, key.name, value);
-                std::string fileError, engineError;
+                std::string fileError, engineError, engineKey;
                 try {
                     (void)parseScene(sceneToToml(scene), "t.toml");
                 } catch (const SceneFileError& error) {
@@ -429,15 +464,17 @@ TEST(SceneKeys, TableRangesAgreeWithTheEngine) {
                     validateScene(scene.params);
                 } catch (const ParameterError& error) {
                     engineError = error.what();
+                    engineKey = sceneKeyOf(error.field());
                 }
                 const std::string what = key.name + " = " + std::to_string(value);
                 if (ok) {
                     EXPECT_EQ(fileError, "") << what;
                     // (another key's rule may refuse it, e.g. plow.length < domain.length / 2)
-                    EXPECT_EQ(engineError.find(key.name + " ="), std::string::npos) << what << ": " << engineError;
+                    EXPECT_NE(engineKey, key.name) << what << ": " << engineError;
                 } else {
                     EXPECT_NE(fileError.find(key.name + " = "), std::string::npos) << what << ": " << fileError;
                     EXPECT_NE(engineError, "") << what << ": the engine accepts what the table refuses";
+                    EXPECT_EQ(engineKey, key.name) << what << ": the engine's error names another parameter: " << engineError;
                 }
                 ++checked;
             }

@@ -1,4 +1,5 @@
-// furrow tests — scene validation: out-of-range parameters throw ParameterError naming the field.
+// furrow tests — scene validation: out-of-range parameters throw ParameterError naming the field by its
+// C++ member (the scene file's key names are io's: see SceneFile.EngineErrorsNameTheKey).
 #include <gtest/gtest.h>
 
 #include <functional>
@@ -38,9 +39,9 @@ INSTANTIATE_TEST_SUITE_P(
         BadScene{"NegativeStiffness", "material.stiffness", [](SceneParams& s) { s.material.stiffness = -1e4; }},
         BadScene{"ZeroStiffness", "material.stiffness", [](SceneParams& s) { s.material.stiffness = 0.0; }},
         BadScene{"NegativeFriction", "material.friction", [](SceneParams& s) { s.material.friction = -0.1; }},
-        BadScene{"ZeroAngle", "plow.angle", [](SceneParams& s) { s.plow.angleOfAttack = 0.0; }},
-        BadScene{"StraightAngle", "plow.angle", [](SceneParams& s) { s.plow.angleOfAttack = 180.0; }},
-        BadScene{"NegativeAngle", "plow.angle", [](SceneParams& s) { s.plow.angleOfAttack = -30.0; }},
+        BadScene{"ZeroAngle", "plow.angleOfAttack", [](SceneParams& s) { s.plow.angleOfAttack = 0.0; }},
+        BadScene{"StraightAngle", "plow.angleOfAttack", [](SceneParams& s) { s.plow.angleOfAttack = 180.0; }},
+        BadScene{"NegativeAngle", "plow.angleOfAttack", [](SceneParams& s) { s.plow.angleOfAttack = -30.0; }},
         BadScene{"ZeroGrains", "grains.count", [](SceneParams& s) { s.grains.count = 0; }},
         BadScene{"PolydispersityOne", "grains.polydispersity", [](SceneParams& s) { s.grains.polydispersity = 1.0; }},
         BadScene{"PolydispersityAboveOne", "grains.polydispersity",
@@ -52,7 +53,7 @@ INSTANTIATE_TEST_SUITE_P(
                  }},
         BadScene{"RestitutionAboveOne", "material.restitution", [](SceneParams& s) { s.material.restitution = 1.2; }},
         BadScene{"NegativeEta", "material.eta", [](SceneParams& s) { s.material.eta = -1.0; }},
-        BadScene{"ZeroTimeStep", "numerics.dt_over_tau", [](SceneParams& s) { s.numerics.timeStepOverTau = 0.0; }},
+        BadScene{"ZeroTimeStep", "numerics.timeStepOverTau", [](SceneParams& s) { s.numerics.timeStepOverTau = 0.0; }},
         BadScene{"NaNFriction", "material.friction", [](SceneParams& s) { s.material.friction = std::nan(""); }}),
     [](const ::testing::TestParamInfo<BadScene>& param) { return std::string(param.param.name); });
 

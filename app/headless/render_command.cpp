@@ -282,7 +282,7 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
             world.placePlow();
         }
     } catch (const ParameterError& error) {
-        throw CommandError(exitcode::badInput, scene.sourceName + ": " + error.what());
+        throw CommandError(exitcode::badInput, sceneErrorText(scene, error));
     } catch (const BlowUpError& error) {
         throw CommandError(exitcode::blowUp, std::string("render: while preparing the bed: ") + error.what());
     }

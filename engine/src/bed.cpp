@@ -76,20 +76,24 @@ void World::prepareBed(const ProgressFn& progress) {
                 const double dy = state.y[i] - state.y[j];
                 const double reach = state.radius[i] + state.radius[j];
                 if (dx * dx + dy * dy < reach * reach * (1 - 1e-9)) {
-                    std::ostringstream message;
-                    message << "grains.list[" << i << "] and grains.list[" << j << "] overlap by "
-                            << reach - std::sqrt(dx * dx + dy * dy) << " d: move them apart";
-                    throw ParameterError(message.str());
+                    const auto& grain = scene.grains.explicitGrains[static_cast<size_t>(j)];
+                    std::ostringstream subject, rule;
+                    subject << "grains.explicitGrains[" << j << "].x = " << grain.x;
+                    rule << "listed grain " << j << " overlaps listed grain " << i << " by "
+                         << reach - std::sqrt(dx * dx + dy * dy) << " d: move them apart";
+                    throw ParameterError(ParamField::ofGrain(scene, j, grain.x), subject.str(), rule.str());
                 }
             }
         // So would a grain that overlaps the flat wall (y = 0) by more than it sinks resting on it.
         if (scene.domain.floor == FloorKind::flatWall)
             for (int i = 0; i < state.grainCount; ++i)
                 if (state.y[i] < state.radius[i] * 0.99) {  // 1 %: a grain resting under its weight sinks ~1e-4 r
-                    std::ostringstream message;
-                    message << "grains.list[" << i << "].y = " << state.y[i] << ": the grain overlaps the flat wall by "
-                            << state.radius[i] - state.y[i] << " d; raise y to at least its radius " << state.radius[i];
-                    throw ParameterError(message.str());
+                    std::ostringstream subject, rule;
+                    subject << "grains.explicitGrains[" << i << "].y = " << state.y[i];
+                    rule << "the grain overlaps the flat wall by " << state.radius[i] - state.y[i]
+                         << " d; raise y to at least its radius " << state.radius[i];
+                    throw ParameterError(ParamField::ofGrain(scene, i, scene.grains.explicitGrains[static_cast<size_t>(i)].y),
+                                         subject.str(), rule.str());
                 }
         impl.deriveGrainConstants();
         impl.computeForces();
@@ -140,17 +144,16 @@ void World::prepareBed(const ProgressFn& progress) {
         }
         if (fallen && perGrain < threshold) break;
         if (state.time > scene.preparation.maxSettleTime) {
-            std::ostringstream message;
+            const ParamField field = ParamField::of(scene, scene.preparation.maxSettleTime);
+            std::ostringstream subject, rule;
+            subject << "preparation.maxSettleTime = " << scene.preparation.maxSettleTime;
             if (!fallen) {
-                message << "preparation.max_settle_time = " << scene.preparation.maxSettleTime
-                        << " is shorter than the time the grains take to fall onto the bed (" << fallTime
-                        << "): raise it";
-                throw ParameterError(message.str());
+                rule << "is shorter than the time the grains take to fall onto the bed (" << fallTime << "): raise it";
+                throw ParameterError(field, subject.str(), rule.str());
             }
-            message << "the bed did not settle within preparation.max_settle_time = " << scene.preparation.maxSettleTime
-                    << " (kinetic energy per grain " << perGrain << " > " << threshold
-                    << "): raise max_settle_time or settled_kinetic_energy";
-            throw ParameterError(message.str());
+            rule << "the bed did not settle within this time (kinetic energy per grain " << perGrain << " > " << threshold
+                 << "): raise it, or the settled kinetic energy";
+            throw ParameterError(field, subject.str(), rule.str());
         }
     }
     // The prepared bed is the new origin of time.

@@ -1,6 +1,7 @@
 // furrow — scene validation, the model's derived constants, and the World façade.
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <numbers>
 #include <sstream>
 
@@ -17,90 +18,106 @@ std::string formatValue(double value) {
     return out.str();
 }
 
-void require(bool ok, const std::string& field, double value, const std::string& rule) {
-    if (!ok) throw ParameterError(field + " = " + formatValue(value) + ": " + rule);
+/// Checks one parameter against its range; `name` is the member's C++ path ("plow.angleOfAttack").
+template <class T>
+void require(const SceneParams& scene, const T& member, const ParamRange& range, const char* name) {
+    const double value = static_cast<double>(member);
+    if (!range.contains(value))
+        throw ParameterError(ParamField::of(scene, member), std::string(name) + " = " + formatValue(value),
+                             "must be " + range.text());
+}
+
+/// An optional parameter: checked when set (the field is the optional itself).
+void require(const SceneParams& scene, const std::optional<double>& member, const ParamRange& range, const char* name) {
+    if (member && !range.contains(*member))
+        throw ParameterError(ParamField::of(scene, member), std::string(name) + " = " + formatValue(*member),
+                             "must be " + range.text());
 }
 
 }  // namespace
 
+std::string ParamRange::text() const {
+    auto number = [](double v) {
+        std::ostringstream out;
+        out << std::setprecision(12) << v;
+        return out.str();
+    };
+    if (hasMin() && hasMax())
+        return "in " + std::string(minOpen ? "(" : "[") + number(min) + ", " + number(max) + (maxOpen ? ")" : "]");
+    if (hasMin()) return (minOpen ? "> " : ">= ") + number(min);
+    if (hasMax()) return (maxOpen ? "< " : "<= ") + number(max);
+    return "a finite number";
+}
+
 void validateScene(const SceneParams& s) {
     const auto& m = s.material;
-    require(std::isfinite(m.stiffness) && m.stiffness > 0, "material.stiffness", m.stiffness,
-            "must be a positive spring constant k (the paper uses 1e4)");
-    require(std::isfinite(m.friction) && m.friction >= 0, "material.friction", m.friction,
-            "must be >= 0 (the paper uses mu = 0.3)");
-    require(std::isfinite(m.tangentialDamping) && m.tangentialDamping >= 0, "material.tangential_damping",
-            m.tangentialDamping, "must be >= 0 (the paper uses gamma_t = 100)");
+    require(s, m.stiffness, MaterialParams::stiffnessRange, "material.stiffness");
+    require(s, m.friction, MaterialParams::frictionRange, "material.friction");
+    require(s, m.tangentialDamping, MaterialParams::tangentialDampingRange, "material.tangentialDamping");
     if (m.eta && m.restitution)
-        throw ParameterError("material: both eta and restitution are given; give one (restitution = 0.8 "
-                             "derives eta for two mean disks, eta = 7.085 is the paper's literal value)");
-    if (m.restitution)
-        require(*m.restitution > 0 && *m.restitution <= 1, "material.restitution", *m.restitution,
-                "must be in (0, 1]");
-    if (m.eta) require(std::isfinite(*m.eta) && *m.eta >= 0, "material.eta", *m.eta, "must be >= 0");
+        throw ParameterError(ParamField::of(s, m.eta), "material.eta and material.restitution",
+                             "both are given; give one (restitution = 0.8 derives eta for two mean disks, eta = 7.085 "
+                             "is the paper's literal value)");
+    require(s, m.restitution, MaterialParams::restitutionRange, "material.restitution");
+    require(s, m.eta, MaterialParams::etaRange, "material.eta");
     if (m.tangentialModel == TangentialModel::spring)
-        require(m.tangentialStiffnessRatio > 0 && m.tangentialStiffnessRatio <= 10, "material.tangential_stiffness_ratio",
-                m.tangentialStiffnessRatio, "must be in (0, 10] (k_t / k_n; 0.5 is usual)");
+        require(s, m.tangentialStiffnessRatio, MaterialParams::tangentialStiffnessRatioRange,
+                "material.tangentialStiffnessRatio");
 
     const auto& g = s.grains;
-    require(g.polydispersity >= 0 && g.polydispersity < 1, "grains.polydispersity", g.polydispersity,
-            "must be in [0, 1): diameters are uniform in [d(1-p), d(1+p)] (the paper uses 0.2)");
-    if (g.explicitGrains.empty())
-        require(g.count > 0 && g.count <= kMaxStateBodies / 2, "grains.count", g.count,
-                "must be in [1, " + std::to_string(kMaxStateBodies / 2) + "] (or list grains explicitly)");
-    require(g.explicitGrains.size() <= static_cast<size_t>(kMaxStateBodies / 2), "grains.list",
-            static_cast<double>(g.explicitGrains.size()), "lists more grains than the " + std::to_string(kMaxStateBodies / 2) + " a scene may have");
+    require(s, g.polydispersity, GrainParams::polydispersityRange, "grains.polydispersity");
+    if (g.explicitGrains.empty()) require(s, g.count, GrainParams::countRange, "grains.count");
+    if (g.explicitGrains.size() > static_cast<size_t>(GrainParams::countRange.max))
+        throw ParameterError(ParamField::of(s, g.explicitGrains), "grains.explicitGrains",
+                             "lists " + std::to_string(g.explicitGrains.size()) + " grains, more than the " +
+                                 formatValue(GrainParams::countRange.max) + " a scene may have");
     for (size_t i = 0; i < g.explicitGrains.size(); ++i) {
         const auto& e = g.explicitGrains[i];
-        const std::string field = "grains.list[" + std::to_string(i) + "]";
-        require(std::isfinite(e.x) && std::isfinite(e.y) && std::isfinite(e.vx) && std::isfinite(e.vy) &&
-                    std::isfinite(e.spin),
-                field + ".x", e.x, "position, velocity and spin must be finite numbers");
-        require(e.radius > 0.05 && e.radius < 5, field + ".radius", e.radius, "must be in (0.05, 5) d");
+        const std::string name = "grains.explicitGrains[" + std::to_string(i) + "]";
+        const int index = static_cast<int>(i);
+        for (const double* value : {&e.x, &e.y, &e.vx, &e.vy, &e.spin})
+            if (!std::isfinite(*value))
+                throw ParameterError(ParamField::ofGrain(s, index, *value), name + " = " + formatValue(*value),
+                                     "position, velocity and spin must be finite numbers");
+        if (!ExplicitGrain::radiusRange.contains(e.radius))
+            throw ParameterError(ParamField::ofGrain(s, index, e.radius), name + ".radius = " + formatValue(e.radius),
+                                 "must be " + ExplicitGrain::radiusRange.text() + " d");
     }
 
     const auto& d = s.domain;
-    require(std::isfinite(d.length) && d.length > 0 && d.length <= kMaxStateCoordinate, "domain.length", d.length,
-            "must be a positive length of at most " + formatValue(kMaxStateCoordinate) + " d");
-    require(std::isfinite(d.gravity) && d.gravity >= 0, "domain.gravity", d.gravity, "must be >= 0 (1 in these units)");
+    require(s, d.length, DomainParams::lengthRange, "domain.length");
+    require(s, d.gravity, DomainParams::gravityRange, "domain.gravity");
 
     const auto& n = s.numerics;
-    require(std::isfinite(n.timeStepOverTau) && n.timeStepOverTau > 0, "numerics.dt_over_tau", n.timeStepOverTau,
-            "must be > 0 (the paper uses about 0.01)");
-    require(n.skin > 0 && n.skin <= 1, "numerics.skin", n.skin, "must be in (0, 1] d");
-    require(n.threads >= 1 && n.threads <= 256, "numerics.threads", n.threads, "must be in [1, 256]");
-    require(n.sortInterval >= 0, "numerics.sort_interval", n.sortInterval, "must be >= 0 (0 disables sorting)");
-    require(n.maxOverlapFraction > 0 && n.maxOverlapFraction <= 1, "numerics.max_overlap_fraction",
-            n.maxOverlapFraction, "must be in (0, 1]");
+    require(s, n.timeStepOverTau, NumericsParams::timeStepOverTauRange, "numerics.timeStepOverTau");
+    require(s, n.skin, NumericsParams::skinRange, "numerics.skin");
+    require(s, n.threads, NumericsParams::threadsRange, "numerics.threads");
+    require(s, n.sortInterval, NumericsParams::sortIntervalRange, "numerics.sortInterval");
+    require(s, n.maxOverlapFraction, NumericsParams::maxOverlapFractionRange, "numerics.maxOverlapFraction");
 
     const auto& p = s.preparation;
-    require(p.dropPackingFraction > 0.05 && p.dropPackingFraction < 0.6, "preparation.drop_packing_fraction",
-            p.dropPackingFraction, "must be in (0.05, 0.6)");
-    require(p.dropSpeed >= 0, "preparation.drop_speed", p.dropSpeed, "must be >= 0");
-    require(p.settledKineticEnergy > 0, "preparation.settled_kinetic_energy", p.settledKineticEnergy, "must be > 0");
-    require(p.maxSettleTime > 0, "preparation.max_settle_time", p.maxSettleTime, "must be > 0");
+    require(s, p.dropPackingFraction, PreparationParams::dropPackingFractionRange, "preparation.dropPackingFraction");
+    require(s, p.dropSpeed, PreparationParams::dropSpeedRange, "preparation.dropSpeed");
+    require(s, p.settledKineticEnergy, PreparationParams::settledKineticEnergyRange, "preparation.settledKineticEnergy");
+    require(s, p.maxSettleTime, PreparationParams::maxSettleTimeRange, "preparation.maxSettleTime");
 
     const auto& b = s.plow;
     if (b.enabled) {
-        require(b.angleOfAttack > 0 && b.angleOfAttack < 180, "plow.angle", b.angleOfAttack,
-                "must be in (0, 180) degrees (90 is a vertical blade)");
-        require(b.bladeLength > 0 && b.bladeLength < d.length / 2, "plow.length", b.bladeLength,
-                "must be positive and shorter than half the domain length");
-        require(b.diskDiameter > 0.01 && b.diskDiameter <= 1, "plow.disk_diameter", b.diskDiameter,
-                "must be in (0.01, 1] d (the paper uses 0.1)");
-        require(b.diskSpacingFraction > 0.1 && b.diskSpacingFraction <= 1, "plow.disk_spacing", b.diskSpacingFraction,
-                "must be in (0.1, 1] disk diameters (fused disks overlap)");
-        require(std::isfinite(b.speed) && std::fabs(b.speed) < 100, "plow.speed", b.speed,
-                "must be a finite speed below 100 sqrt(gd)");
-        require(b.loweringSpeed > 0, "plow.lowering_speed", b.loweringSpeed, "must be > 0");
-        require(std::isfinite(b.tipDepth), "plow.tip_depth", b.tipDepth, "must be finite");
+        require(s, b.angleOfAttack, PlowParams::angleOfAttackRange, "plow.angleOfAttack");
+        require(s, b.bladeLength, PlowParams::bladeLengthRange, "plow.bladeLength");
+        if (!(b.bladeLength < d.length / 2))
+            throw ParameterError(ParamField::of(s, b.bladeLength), "plow.bladeLength = " + formatValue(b.bladeLength),
+                                 "must be shorter than half the domain length (" + formatValue(d.length / 2) + " d)");
+        require(s, b.diskDiameter, PlowParams::diskDiameterRange, "plow.diskDiameter");
+        require(s, b.diskSpacingFraction, PlowParams::diskSpacingFractionRange, "plow.diskSpacingFraction");
+        require(s, b.speed, PlowParams::speedRange, "plow.speed");
+        require(s, b.loweringSpeed, PlowParams::loweringSpeedRange, "plow.loweringSpeed");
+        require(s, b.tipDepth, PlowParams::tipDepthRange, "plow.tipDepth");
     }
-    require(s.measurement.profileBinWidth > 0.2, "measurement.profile_bin_width", s.measurement.profileBinWidth,
-            "must be > 0.2 d");
-    require(s.measurement.profileInterval >= 1, "measurement.profile_interval", s.measurement.profileInterval,
-            "must be >= 1 step");
-    require(s.measurement.defaultAvalancheAngle > 0 && s.measurement.defaultAvalancheAngle < 90,
-            "measurement.avalanche_angle", s.measurement.defaultAvalancheAngle, "must be in (0, 90) degrees");
+    const auto& meas = s.measurement;
+    require(s, meas.profileBinWidth, MeasurementParams::profileBinWidthRange, "measurement.profileBinWidth");
+    require(s, meas.profileInterval, MeasurementParams::profileIntervalRange, "measurement.profileInterval");
+    require(s, meas.defaultAvalancheAngle, MeasurementParams::defaultAvalancheAngleRange, "measurement.defaultAvalancheAngle");
 }
 
 Model makeModel(const SceneParams& scene) {
@@ -125,8 +142,8 @@ Model makeModel(const SceneParams& scene) {
     }
     const double cellSize = 2 * model.maxGrainRadius + scene.numerics.skin;
     if (scene.domain.length < 3 * cellSize)
-        throw ParameterError("domain.length = " + formatValue(scene.domain.length) +
-                             ": must be at least " + formatValue(3 * cellSize) +
+        throw ParameterError(ParamField::of(scene, scene.domain.length), "domain.length = " + formatValue(scene.domain.length),
+                             "must be at least " + formatValue(3 * cellSize) +
                              " d (three neighbour cells of the largest grain pair)");
 
     // Stability: the stiffest, lightest pair of each kind the scene has (MODEL.md, "Collision time").

@@ -4,12 +4,40 @@
 // So g = 1, d = 1, m̄ = 1 and speeds are in sqrt(g d).
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "furrow/state.h"
+
 namespace furrow {
+
+/// The range a scene parameter must lie in (finite numbers only), written once, beside the field it
+/// bounds (`static constexpr ParamRange stiffnessRange`): validateScene checks it, and the scene file's
+/// key table (io/scene_file.cpp) checks and documents the same object under the key's name.
+struct ParamRange {
+    double min = -1e308, max = 1e308;
+    bool minOpen = false, maxOpen = false;
+
+    static constexpr ParamRange above(double low) { return {low, 1e308, true, false}; }
+    static constexpr ParamRange atLeast(double low) { return {low, 1e308, false, false}; }
+    static constexpr ParamRange between(double low, double high, bool lowOpen, bool highOpen) {
+        return {low, high, lowOpen, highOpen};
+    }
+    static constexpr ParamRange finite() { return {}; }
+
+    constexpr bool hasMin() const { return min > -1e308; }
+    constexpr bool hasMax() const { return max < 1e308; }
+    bool contains(double value) const {
+        if (!std::isfinite(value)) return false;
+        if (minOpen ? !(value > min) : !(value >= min)) return false;
+        return maxOpen ? value < max : value <= max;
+    }
+    /// "in (0, 180)", "> 0", ">= 0", "a finite number".
+    std::string text() const;
+};
 
 /// How the tangential contact force is computed (MODEL.md, "Contact law").
 enum class TangentialModel {
@@ -33,6 +61,13 @@ struct MaterialParams {
     double tangentialDamping = 100.0;    ///< gamma_t of the regularized Coulomb law (unit: m̄ sqrt(g / d))
     TangentialModel tangentialModel = TangentialModel::regularizedCoulomb;
     double tangentialStiffnessRatio = 0.5;  ///< spring model only: k_t / k_n (dimensionless)
+
+    static constexpr ParamRange stiffnessRange = ParamRange::above(0);
+    static constexpr ParamRange restitutionRange = ParamRange::between(0, 1, true, false);
+    static constexpr ParamRange etaRange = ParamRange::atLeast(0);
+    static constexpr ParamRange frictionRange = ParamRange::atLeast(0);
+    static constexpr ParamRange tangentialDampingRange = ParamRange::atLeast(0);
+    static constexpr ParamRange tangentialStiffnessRatioRange = ParamRange::between(0, 10, true, false);
 };
 
 /// One grain given by hand (teaching and test scenes).
@@ -41,6 +76,8 @@ struct ExplicitGrain {
     double radius = 0.5;       ///< (unit: d)
     double vx = 0, vy = 0;     ///< velocity (unit: sqrt(g d))
     double spin = 0;           ///< angular velocity, counter-clockwise positive (unit: sqrt(g / d))
+
+    static constexpr ParamRange radiusRange = ParamRange::between(0.05, 5, true, true);
 };
 
 /// The grains: either a random polydisperse bed or an explicit list.
@@ -48,6 +85,9 @@ struct GrainParams {
     int count = 2000;                 ///< number of grains of a prepared bed
     double polydispersity = 0.2;      ///< p: diameters uniform in [d(1-p), d(1+p)] (dimensionless, 0 <= p < 1)
     std::vector<ExplicitGrain> explicitGrains;  ///< if not empty, these grains and no preparation
+
+    static constexpr ParamRange countRange = ParamRange::between(1, static_cast<double>(kMaxStateBodies / 2), false, false);
+    static constexpr ParamRange polydispersityRange = ParamRange::between(0, 1, false, true);
 };
 
 /// Periodic domain and floor.
@@ -55,6 +95,9 @@ struct DomainParams {
     double length = 60.0;             ///< periodic length L in x (unit: d)
     double gravity = 1.0;             ///< g (unit: g); 0 for collision tests
     FloorKind floor = FloorKind::frozenGrains;
+
+    static constexpr ParamRange lengthRange = ParamRange::between(0, kMaxStateCoordinate, true, false);
+    static constexpr ParamRange gravityRange = ParamRange::atLeast(0);
 };
 
 /// Time step and neighbour search.
@@ -64,6 +107,12 @@ struct NumericsParams {
     int sortInterval = 20;            ///< spatial sort every this many list rebuilds (0: never)
     int threads = 1;                  ///< worker threads; results are bit-identical for any count
     double maxOverlapFraction = 0.5;  ///< blow-up guard: overlap / smaller radius beyond this stops the run (blade contacts: overlap / twice the blade thickness)
+
+    static constexpr ParamRange timeStepOverTauRange = ParamRange::above(0);
+    static constexpr ParamRange skinRange = ParamRange::between(0, 1, true, false);
+    static constexpr ParamRange sortIntervalRange = ParamRange::atLeast(0);
+    static constexpr ParamRange threadsRange = ParamRange::between(1, 256, false, false);
+    static constexpr ParamRange maxOverlapFractionRange = ParamRange::between(0, 1, true, false);
 };
 
 /// Bed preparation: grains dropped from random positions and velocities, settled under gravity.
@@ -73,6 +122,11 @@ struct PreparationParams {
     double dropSpeed = 0.5;           ///< magnitude of the random initial velocities (unit: sqrt(g d))
     double settledKineticEnergy = 1e-4;  ///< stop when mean kinetic energy per grain is below (unit: m̄ g d)
     double maxSettleTime = 200.0;     ///< give up settling after this (unit: sqrt(d / g))
+
+    static constexpr ParamRange dropPackingFractionRange = ParamRange::between(0.05, 0.6, true, true);
+    static constexpr ParamRange dropSpeedRange = ParamRange::atLeast(0);
+    static constexpr ParamRange settledKineticEnergyRange = ParamRange::above(0);
+    static constexpr ParamRange maxSettleTimeRange = ParamRange::above(0);
 };
 
 /// The plow: a rigid blade of small fused disks, leaning forward (MODEL.md, "The plow").
@@ -87,6 +141,14 @@ struct PlowParams {
     double startClearance = 1.0;      ///< tip starts this far above the surface (unit: d)
     double loweringSpeed = 0.25;      ///< vertical speed while lowering (unit: sqrt(g d))
     double startX = 0.0;              ///< initial tip x (unit: d)
+
+    static constexpr ParamRange bladeLengthRange = ParamRange::above(0);  ///< and shorter than half the domain
+    static constexpr ParamRange angleOfAttackRange = ParamRange::between(0, 180, true, true);
+    static constexpr ParamRange diskDiameterRange = ParamRange::between(0.01, 1, true, false);
+    static constexpr ParamRange diskSpacingFractionRange = ParamRange::between(0.1, 1, true, false);
+    static constexpr ParamRange speedRange = ParamRange::between(-100, 100, true, true);
+    static constexpr ParamRange tipDepthRange = ParamRange::finite();
+    static constexpr ParamRange loweringSpeedRange = ParamRange::above(0);
 };
 
 /// How plowed mass and the avalanche angle are measured (MODEL.md, "Measurements").
@@ -95,6 +157,10 @@ struct MeasurementParams {
     int profileInterval = 50;         ///< refresh the surface profile every this many steps
     double defaultAvalancheAngle = 25.0;  ///< theta used until a slip face is measured (unit: degrees)
     double contactGapTolerance = 2.0; ///< largest gap in blade contacts still counted in l (unit: d)
+
+    static constexpr ParamRange profileBinWidthRange = ParamRange::above(0.2);
+    static constexpr ParamRange profileIntervalRange = ParamRange::atLeast(1);
+    static constexpr ParamRange defaultAvalancheAngleRange = ParamRange::between(0, 90, true, true);
 };
 
 /// Everything a simulation needs.

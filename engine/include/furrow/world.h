@@ -9,6 +9,7 @@
 
 #include <atomic>
 
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -20,10 +21,39 @@
 
 namespace furrow {
 
-/// A scene parameter out of range: the message names the field, the value and the fix.
+/// Which scene parameter an error is about, whatever SceneParams object held it: the byte offset of the
+/// member in SceneParams, or for a listed grain its index and the member's offset in ExplicitGrain.
+/// The engine names parameters by their C++ members; the scene file's key table maps a ParamField to
+/// its key ("plow.angle", "grains.list[3].y") and line (io/scene_file.h, sceneKeyOf).
+struct ParamField {
+    std::ptrdiff_t offset = -1;  ///< into SceneParams, or into ExplicitGrain when grain >= 0; -1: none
+    int grain = -1;              ///< index into grains.explicitGrains, or -1
+
+    template <class Member>
+    static ParamField of(const SceneParams& scene, const Member& member) {
+        return {reinterpret_cast<const char*>(&member) - reinterpret_cast<const char*>(&scene), -1};
+    }
+    template <class Member>
+    static ParamField ofGrain(const SceneParams& scene, int index, const Member& member) {
+        const auto& grain = scene.grains.explicitGrains[static_cast<size_t>(index)];
+        return {reinterpret_cast<const char*>(&member) - reinterpret_cast<const char*>(&grain), index};
+    }
+    bool known() const { return offset >= 0; }
+};
+
+/// A scene parameter out of range or inconsistent: what() names the member (C++ spelling), the value
+/// and the rule with its fix; field() says which parameter it is, rule() is the message without the name.
 class ParameterError : public std::runtime_error {
 public:
-    using std::runtime_error::runtime_error;
+    explicit ParameterError(const std::string& message) : std::runtime_error(message), rule_(message) {}
+    ParameterError(ParamField field, const std::string& subject, std::string rule)
+        : std::runtime_error(subject + ": " + rule), field_(field), rule_(std::move(rule)) {}
+    ParamField field() const { return field_; }
+    const std::string& rule() const { return rule_; }
+
+private:
+    ParamField field_;
+    std::string rule_;
 };
 
 /// The integration blew up (non-finite values or overlaps past the guard). Names step, dt/tau, limit.
