@@ -89,6 +89,8 @@ double physicalMemoryBytes();
 /// must be in (0, 180)" (the key's line, the --set that gave it, or "the default value").
 class ParameterError;
 std::string sceneErrorText(const Scene& scene, const ParameterError& error);
+/// How messages name an integrator ("velocity-Verlet", "symplectic-Euler", "Gear predictor-corrector").
+const char* integratorLabel(Integrator integrator);
 
 /// Builds the model and refuses a time step past the stability limit unless allowUnstable; refuses
 /// a run of more than kMaxRunSteps steps and a scene that needs more memory than the machine has.
