@@ -43,6 +43,7 @@ find_package(Threads REQUIRED)
 
 # The physics library: no OpenGL, SDL, ImGui or file formats in it.
 add_library(furrow_engine
+  engine/src/activity.cpp
   engine/src/bed.cpp
   engine/src/coarse_grain.cpp
   engine/src/field_table.cpp

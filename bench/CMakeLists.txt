@@ -7,6 +7,8 @@ else()
   message(STATUS "furrow: Google Benchmark not found, furrow_bench is not built (apt-get install libbenchmark-dev, "
                  "or -DFURROW_BUILD_BENCH=OFF to skip bench/)")
 endif()
+add_executable(furrow_activity_accuracy activity_accuracy.cpp)
+target_link_libraries(furrow_activity_accuracy PRIVATE furrow_engine furrow_io furrow_analysis furrow_warnings)
 add_executable(furrow_profile_run profile_run.cpp)
 target_link_libraries(furrow_profile_run PRIVATE furrow_engine furrow_io furrow_warnings)
 # LAMMPS comparison (bench/compare_lammps.sh)

@@ -6,6 +6,7 @@
 // takes minutes: delete the folder to rebuild them. Reports particle-steps per second.
 #include <benchmark/benchmark.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -86,9 +87,45 @@ void stepBenchmark(benchmark::State& bench, bool withPlow) {
 void BM_StepPaperPlow(benchmark::State& bench) { stepBenchmark(bench, true); }
 void BM_StepBedOnly(benchmark::State& bench) { stepBenchmark(bench, false); }
 
+/// The mound state run with numerics.activity = "adaptive" for three hold times, so the still part of
+/// the bed has fallen asleep (made once per process, from the same cached mound state).
+const furrow::State& adaptiveMoundState() {
+    static const furrow::State state = [] {
+        furrow::SceneParams scene = paperScene();
+        scene.numerics.activity = furrow::ActivityMode::adaptive;
+        furrow::World world(scene);
+        world.restoreState(preparedState(true));
+        const auto steps = static_cast<std::int64_t>(std::ceil(3 * scene.numerics.sleepTime / world.model().timeStep));
+        std::fprintf(stderr, "bench: %lld adaptive steps from the mound state (the still bed falls asleep)\n",
+                     static_cast<long long>(steps));
+        world.step(steps);
+        std::fprintf(stderr, "bench: awake fraction %.3f\n", world.observables().awakeFraction);
+        return world.captureState();
+    }();
+    return state;
+}
+
+/// BM_StepPaperPlow with adaptive activity: items are all 20 000 grains times the steps, as there, so
+/// the ratio of the two is the speed-up a user sees.
+void BM_StepPaperPlowAdaptive(benchmark::State& bench) {
+    const furrow::State& start = adaptiveMoundState();
+    furrow::SceneParams scene = paperScene();
+    scene.numerics.activity = furrow::ActivityMode::adaptive;
+    scene.numerics.threads = static_cast<int>(bench.range(0));
+    furrow::World world(scene);
+    world.restoreState(start);
+    world.step(200);
+    for (auto _ : bench) world.step(100);
+    const double grains = world.state().grainCount;
+    bench.SetItemsProcessed(static_cast<std::int64_t>(bench.iterations() * 100 * grains));
+    bench.counters["grains"] = grains;
+    bench.counters["awake_fraction"] = world.observables().awakeFraction;
+}
+
 }  // namespace
 
 BENCHMARK(BM_StepPaperPlow)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
+BENCHMARK(BM_StepPaperPlowAdaptive)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
 BENCHMARK(BM_StepBedOnly)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
 
 BENCHMARK_MAIN();

@@ -105,6 +105,7 @@ void stateRecords(Visit&& visit, S& s) {
     visit("ledger.last_injected_power", s.ledger.lastInjectedPower, 3);
     visit("ledger.last_collisional_power", s.ledger.lastCollisionalPower, 3);
     visit("ledger.last_frictional_power", s.ledger.lastFrictionalPower, 3);
+    visit("ledger.sleep_dissipation", s.ledger.sleepDissipation, 4);  // adaptive activity
     visit("time", s.time, 3);
     visit("step", s.step, 3);
     visit("bed_surface_height", s.bedSurfaceHeight, 3);
@@ -112,6 +113,8 @@ void stateRecords(Visit&& visit, S& s) {
     visit("mound_toe_distance", s.moundToeDistance, 3);
     visit("plowed_surface_height", s.plowedSurfaceHeight, 3);
     visit("avalanche_angle", s.avalancheAngle, 3);
+    // Version 4: adaptive activity's sleep state (empty: every grain awake).
+    visit("quiet_steps", s.quietSteps, 4);
 }
 static_assert(sizeof(PlowPhase) == sizeof(std::int32_t));
 

@@ -28,7 +28,7 @@ public:
 };
 
 /// The format version saveState writes.
-inline constexpr std::uint32_t kStateFileVersion = 3;
+inline constexpr std::uint32_t kStateFileVersion = 4;  // 4: adaptive activity (quiet_steps, ledger.sleep_dissipation)
 /// Largest state file loadState reads (unit: bytes); kMaxStateBodies bodies fit well below it.
 inline constexpr std::uint64_t kMaxStateFileBytes = std::uint64_t{1} << 32;
 

@@ -44,6 +44,8 @@ const std::vector<TimeseriesColumn>& timeseriesColumns() {
         {"energy_residual", [](const Observables& o) { return o.energyResidual; }},
         {"contact_count", [](const Observables& o) { return static_cast<double>(o.contactCount); }},
         {"max_overlap_fraction", [](const Observables& o) { return o.maxOverlapFraction; }},
+        {"sleep_dissipation", [](const Observables& o) { return o.sleepDissipation; }},
+        {"awake_fraction", [](const Observables& o) { return o.awakeFraction; }},
     };
     return columns;
 }

@@ -261,6 +261,7 @@ SceneKeyRange between(double min, double max, bool minOpen, bool maxOpen) { retu
 bool always(const Scene&) { return true; }
 bool plowEnabled(const Scene& s) { return s.params.plow.enabled; }
 bool springModel(const Scene& s) { return s.params.material.tangentialModel == TangentialModel::spring; }
+bool adaptiveActivity(const Scene& s) { return s.params.numerics.activity == ActivityMode::adaptive; }
 bool noListedGrains(const Scene& s) { return s.params.grains.explicitGrains.empty(); }
 bool fieldsEnabled(const Scene& s) { return s.run.fields.enabled; }
 
@@ -497,6 +498,31 @@ const std::vector<Row>& rows() {
         r.push_back(numberRow({.name = "numerics.max_overlap_fraction", .range = between(0, 1, true, false),
                                .doc = "blow-up guard: overlap / smaller radius beyond this stops the run"},
                               [](auto& s) -> auto& { return s.params.numerics.maxOverlapFraction; }));
+        r.push_back(choiceRow<ActivityMode>({.name = "numerics.activity",
+                                             .doc = "which grains are integrated: all, or adaptive (still grains fall asleep; "
+                                                    "faster, stops the regularized-Coulomb creep of a static bed)"},
+                                            [](auto& s) -> auto& { return s.params.numerics.activity; },
+                                            {{"all", ActivityMode::all}, {"adaptive", ActivityMode::adaptive}}));
+        r.push_back(numberRow({.name = "numerics.sleep_speed", .unit = "sqrt(g d)", .range = above(0),
+                               .condition = "numerics.activity = \"adaptive\"",
+                               .doc = "a grain is quiet while sqrt(v^2 + (r w)^2) is below this"},
+                              [](auto& s) -> auto& { return s.params.numerics.sleepSpeed; }, adaptiveActivity));
+        r.push_back(numberRow({.name = "numerics.sleep_time", .unit = "sqrt(d/g)", .range = above(0),
+                               .condition = "numerics.activity = \"adaptive\"",
+                               .doc = "a grain falls asleep once it and its neighbours have been quiet this long"},
+                              [](auto& s) -> auto& { return s.params.numerics.sleepTime; }, adaptiveActivity));
+        r.push_back(numberRow({.name = "numerics.wake_speed", .unit = "sqrt(g d)", .range = above(0),
+                               .condition = "numerics.activity = \"adaptive\"",
+                               .doc = "an awake grain touching a sleeping one faster than this wakes it (at least sleep_speed)"},
+                              [](auto& s) -> auto& { return s.params.numerics.wakeSpeed; }, adaptiveActivity));
+        r.push_back(numberRow({.name = "numerics.wake_acceleration", .unit = "g", .range = above(0),
+                               .condition = "numerics.activity = \"adaptive\"",
+                               .doc = "so does an awake grain whose net force per mass is above this"},
+                              [](auto& s) -> auto& { return s.params.numerics.wakeAcceleration; }, adaptiveActivity));
+        r.push_back(numberRow({.name = "numerics.wake_distance", .unit = "d", .range = atLeast(0),
+                               .condition = "numerics.activity = \"adaptive\"",
+                               .doc = "the blade wakes every grain whose surface comes this close to its own"},
+                              [](auto& s) -> auto& { return s.params.numerics.wakeDistance; }, adaptiveActivity));
         // [preparation]
         r.push_back(integerRow<std::uint64_t>({.name = "preparation.seed", .range = atLeast(0), .doc = "random seed; same seed, same bed"},
                                               [](auto& s) -> auto& { return s.params.preparation.seed; }));

@@ -65,6 +65,15 @@ Summary summarize(const Scene& scene, const Model& model, const Series& series, 
     json << "  \"time_step\": " << jsonNumber(model.timeStep) << ",\n";
     json << "  \"wall_seconds\": " << jsonNumber(wallSeconds) << ",\n";
     json << "  \"samples\": " << n << ",\n";
+    // Adaptive activity: the mode and the run's mean awake fraction (1 with activity = "all").
+    {
+        const auto& awake = series.column("awake_fraction");
+        double sum = 0;
+        for (double value : awake) sum += value;
+        json << "  \"activity\": " << jsonString(scene.params.numerics.activity == ActivityMode::adaptive ? "adaptive" : "all")
+             << ",\n";
+        json << "  \"awake_fraction\": " << jsonNumber(awake.empty() ? 1.0 : sum / static_cast<double>(awake.size())) << ",\n";
+    }
     json << "  \"steady_state\": {\n";
     json << "    \"start\": " << jsonNumber(windowOk ? time[begin] : 0.0) << ",\n";
     json << "    \"end\": " << jsonNumber(windowOk ? time[end - 1] : 0.0) << ",\n";
@@ -75,7 +84,7 @@ Summary summarize(const Scene& scene, const Model& model, const Series& series, 
     json << "    \"means\": {\n";
     const char* averaged[] = {"lift_force", "drag_force", "plowed_mass_geometric", "plowed_mass_area",
                               "plowed_mass_momentum", "contact_length", "avalanche_angle", "injected_power",
-                              "collisional_power", "frictional_power", "translational_kinetic", "contact_count"};
+                              "collisional_power", "frictional_power", "translational_kinetic", "contact_count", "awake_fraction"};
     std::map<std::string, BlockAverage> means;
     for (size_t k = 0; k < std::size(averaged); ++k) {
         means[averaged[k]] = blockAverage(windowOk ? slice(series.column(averaged[k]), begin, end) : std::vector<double>{},

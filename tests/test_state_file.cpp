@@ -240,16 +240,26 @@ TEST_F(StateFile, VersionTwoFilesStillRead) {
     EXPECT_EQ(current.plowedSurfaceHeight, saved.plowedSurfaceHeight);
 }
 
-// A newer version is refused with its number; a version-3 file that lacks a field or has one this
-// furrow does not know is refused naming the field (never read shifted).
+// A newer version is refused with its number; a file that lacks a field of its version or has one this
+// furrow does not know is refused naming the field (never read shifted). A field added in version 4
+// (quiet_steps) may be missing from a version-3 file: it is read with the field's default.
 TEST_F(StateFile, OtherVersionsAndFieldsAreNamed) {
     const State saved = smallPlowState();
     std::vector<char> file = stateFileBytes(saved);
     std::vector<char> payload(file.begin() + 20, file.end() - 8);
-    testing::writeStateBytes(path("v4.state"), testing::wrapStatePayload(4, payload));
-    EXPECT_NE(refusal(path("v4.state")).find("version 4"), std::string::npos) << refusal(path("v4.state"));
-    // The last record is avalanche_angle: 1 + 15 name bytes, kind, count, one double.
-    std::vector<char> lacking(payload.begin(), payload.end() - (1 + 15 + 1 + 8 + 8));
+    testing::writeStateBytes(path("v5.state"), testing::wrapStatePayload(5, payload));
+    EXPECT_NE(refusal(path("v5.state")).find("version 5"), std::string::npos) << refusal(path("v5.state"));
+    // The last record is quiet_steps (empty here): 1 + 11 name bytes, kind, count.
+    ASSERT_TRUE(saved.quietSteps.empty());
+    std::vector<char> withoutQuiet(payload.begin(), payload.end() - (1 + 11 + 1 + 8));
+    testing::writeStateBytes(path("v4-lacking.state"), testing::wrapStatePayload(4, withoutQuiet));
+    EXPECT_NE(refusal(path("v4-lacking.state")).find("lacks the field 'quiet_steps'"), std::string::npos)
+        << refusal(path("v4-lacking.state"));
+    testing::writeStateBytes(path("v3.state"), testing::wrapStatePayload(3, withoutQuiet));
+    EXPECT_EQ(refusal(path("v3.state")), "");
+    EXPECT_EQ(stateHash(loadState(path("v3.state"))), stateHash(saved));
+    // Before it, avalanche_angle: 1 + 15 name bytes, kind, count, one double.
+    std::vector<char> lacking(withoutQuiet.begin(), withoutQuiet.end() - (1 + 15 + 1 + 8 + 8));
     testing::writeStateBytes(path("lacking.state"), testing::wrapStatePayload(3, lacking));
     EXPECT_NE(refusal(path("lacking.state")).find("lacks the field 'avalanche_angle'"), std::string::npos)
         << refusal(path("lacking.state"));

@@ -263,7 +263,7 @@ void numericsPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& fra
 void viewPanel(UiState& ui, const app::SimFrame& frame) {
     auto& v = ui.view;
     int coloring = static_cast<int>(v.request.coloring);
-    ImGui::Combo("colour by", &coloring, "sand\0speed (lab)\0speed (plow frame)\0spin\0contact force\0contacts\0size\0");
+    ImGui::Combo("colour by", &coloring, "sand\0speed (lab)\0speed (plow frame)\0spin\0contact force\0contacts\0size\0awake\0");
     v.request.coloring = static_cast<render::GrainColoring>(coloring);
     // The heatmaps of the field table, by their captions.
     if (ImGui::BeginCombo("heatmap", v.request.field ? v.request.field->label : "none")) {
@@ -552,6 +552,10 @@ void statusBar(const app::SimFrame& frame, double uiFramesPerSecond) {
     ImGui::Text("%s | %.0f frames/s | %.0f steps/s | %.2e particle-steps/s | t = %.2f | dt/tau = %.4f | energy residual %.2e (%.1e of W_i) | %d grains",
                 phaseName(st.phase), uiFramesPerSecond, st.stepsPerSecond, st.particleStepsPerSecond, frame.snapshot.time,
                 st.tau > 0 ? st.timeStep / st.tau : 0.0, o.energyResidual, relative, st.grainCount);
+    if (st.scene.numerics.activity == ActivityMode::adaptive) {  // adaptive activity: what is integrated
+        ImGui::SameLine();
+        ImGui::Text("| %.1f %% awake", 100 * o.awakeFraction);
+    }
 }
 
 /// The keys and mouse actions, as MuJoCo's simulate and Box2D's samples list theirs.

@@ -19,7 +19,8 @@ constexpr Named kColorings[] = {{"none", static_cast<int>(GrainColoring::uniform
                                 {"spin", static_cast<int>(GrainColoring::spin)},
                                 {"force", static_cast<int>(GrainColoring::contactForce)},
                                 {"contacts", static_cast<int>(GrainColoring::contactCount)},
-                                {"size", static_cast<int>(GrainColoring::size)}};
+                                {"size", static_cast<int>(GrainColoring::size)},
+                                {"awake", static_cast<int>(GrainColoring::awake)}};
 
 template <size_t N>
 std::string names(const Named (&table)[N]) {
@@ -283,6 +284,14 @@ RenderSnapshot makeSnapshot(const World& world, const SnapshotSettings& settings
                 scale.label = "diameter [d]";
                 lowQ = 0;
                 highQ = 1;
+                break;
+            case GrainColoring::awake:
+                // numerics.activity = "adaptive": asleep grains are not integrated (quiet_steps = -1).
+                for (size_t i = 0; i < grains; ++i)
+                    value[i] = i < s.quietSteps.size() && s.quietSteps[i] == kAsleep ? 0.f : 1.f;
+                scale.label = "awake (1) or asleep (0)";
+                low = 0.0;
+                high = 1.0;
                 break;
             case GrainColoring::uniform: break;
         }

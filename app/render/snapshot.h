@@ -31,6 +31,7 @@ enum class GrainColoring {
     contactForce,  ///< sum of |F| over the grain's contacts (unit: m̄ g)
     contactCount,  ///< number of contacts
     size,          ///< diameter (unit: d)
+    awake,         ///< adaptive activity: 1 awake (integrated), 0 asleep
 };
 
 /// Names used on the command line ("speed", "speed-plow", ...); false if unknown.

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <type_traits>
 
+#include "activity.h"
 #include "pair_law.h"
 #include "world_impl.h"
 
@@ -42,6 +43,9 @@ struct PairArrays {
     double invDt;  ///< 1/dt when the histories advance, else 0 (no spring power)
     std::int32_t firstPlow;
     bool advanceHistory;
+    /// Adaptive activity: the bodies' flags (null: every pair), and whether every pair is evaluated.
+    const std::uint8_t* activityFlags = nullptr;
+    bool fullPass = false;
 };
 
 /// Lane sums of the pair stage (reduced in lane order into PairSums at the end of a run).
@@ -58,7 +62,11 @@ struct PairLaneSums {
 };
 
 /// The law on pairs [p, end) in blocks of W's lanes; returns the first pair it left (fewer than a block).
-template <class W, bool Spring>
+/// Adaptive: a block whose pairs all join two sleeping bodies is skipped (they hold their static
+/// forces); in the others every lane is evaluated (a sleeping pair, at rest, gives its static force
+/// again) and only the lanes with an awake end are summed (the chunk's sleeping pairs are summed in
+/// Activity::frozenPairs).
+template <class W, bool Spring, bool Adaptive = false>
 std::int32_t pairForcesRun(const PairArrays& a, const ContactLawConstants<W>& law, std::int32_t p,
                            std::int32_t end, PairSums& sums) {
     using Ops = WideOps<W>;
@@ -69,6 +77,10 @@ std::int32_t pairForcesRun(const PairArrays& a, const ContactLawConstants<W>& la
     for (; p + lanes <= end; p += lanes) {
         const std::int32_t* i = a.row + p;
         const std::int32_t* j = a.partner + p;
+        typename Ops::Mask summed{};
+        if constexpr (Adaptive) {
+            if (!pairActivityLanes<W>(a.activityFlags, i, j, summed) && !a.fullPass) continue;
+        }
         W dx = Ops::gather(a.x, i) - Ops::gather(a.x, j);
         dx = dx - length * roundToNearest(dx * invLength);
         const W dy = Ops::gather(a.y, i) - Ops::gather(a.y, j);
@@ -109,32 +121,43 @@ std::int32_t pairForcesRun(const PairArrays& a, const ContactLawConstants<W>& la
             Ops::store(a.springPower + p, f.springEnergyGain * invDt);
             if (a.advanceHistory) Ops::store(a.stretch + p, f.stretch);
         }
-        lane.elastic += f.elasticEnergy;
-        lane.contacts += Ops::count(c.inContact);
-        // Work the plow does on the grain: its force on the grain times the blade's velocity.
         const auto plow = Ops::atLeast(j, a.firstPlow);
-        lane.injected += select(plow, f.forceX * vxj + f.forceY * vyj, zero);
         // The guard's overlap, delta / min(r_i, r_j) = delta max(1/r_i, 1/r_j). The blade is only 2 r_j
         // thick: for a plow disk "half a radius" becomes "the grain's surface has reached the back face",
         // delta = 2 r_j, so the reference is min(r_i, 4 r_j).
         const W invReference = maxOf(invRi, select(plow, quarter * invRj, invRj));
-        lane.maxOverlap = maxOf(lane.maxOverlap, c.overlap * invReference);
+        if constexpr (Adaptive) {
+            lane.elastic += select(summed, f.elasticEnergy, zero);
+            lane.contacts += Ops::count(c.inContact && summed);
+            lane.injected += select(plow && summed, f.forceX * vxj + f.forceY * vyj, zero);
+            lane.maxOverlap = maxOf(lane.maxOverlap, select(summed, c.overlap * invReference, zero));
+        } else {
+            lane.elastic += f.elasticEnergy;
+            lane.contacts += Ops::count(c.inContact);
+            // Work the plow does on the grain: its force on the grain times the blade's velocity.
+            lane.injected += select(plow, f.forceX * vxj + f.forceY * vyj, zero);
+            lane.maxOverlap = maxOf(lane.maxOverlap, c.overlap * invReference);
+        }
     }
     lane.addTo(sums);
     return p;
 }
 
-template <bool Spring>
+template <bool Spring, bool Adaptive = false>
 void pairForcesChunk(const PairArrays& a, const ContactLawConstants<WideDouble>& wideLaw,
                      const ContactLawConstants<double>& law, std::int32_t begin, std::int32_t end,
                      PairSums& sums) {
-    std::int32_t p = pairForcesRun<WideDouble, Spring>(a, wideLaw, begin, end, sums);
-    if constexpr (!std::is_same_v<WideDouble, double>) pairForcesRun<double, Spring>(a, law, p, end, sums);
+    std::int32_t p = pairForcesRun<WideDouble, Spring, Adaptive>(a, wideLaw, begin, end, sums);
+    if constexpr (!std::is_same_v<WideDouble, double>) pairForcesRun<double, Spring, Adaptive>(a, law, p, end, sums);
 }
 
 }  // namespace
 
 void World::Impl::contactForces(bool advanceHistory) {
+    if (activity.enabled) {
+        contactForcesAdaptive(advanceHistory);
+        return;
+    }
     const auto& scene = model.scene;
     const bool spring = scene.material.tangentialModel == TangentialModel::spring;
     const size_t pairs = list.partner.size();
@@ -182,6 +205,59 @@ void World::Impl::contactForces(bool advanceHistory) {
     });
 }
 
+void World::Impl::contactForcesAdaptive(bool advanceHistory) {
+    // The touched chunks' pairs (regularized Coulomb only: validateScene refuses the spring model with
+    // activity); a chunk's sums are its awake pairs' plus its cached sleeping pairs'.
+    refreshChangedChunks();
+    buildTouched();
+    const auto& scene = model.scene;
+    const size_t pairs = list.partner.size();
+    auto& out = pairForces;
+    for (auto* v : {&out.forceX, &out.forceY, &out.tangentialForce, &out.normalX, &out.normalY, &out.normalDamping})
+        v->resize(pairs);
+    out.springPower.clear();
+    PairArrays a{state.x.data(),
+                 state.y.data(),
+                 state.vx.data(),
+                 state.vy.data(),
+                 state.spin.data(),
+                 state.radius.data(),
+                 invRadius.data(),
+                 list.row.data(),
+                 list.partner.data(),
+                 out.forceX.data(),
+                 out.forceY.data(),
+                 out.tangentialForce.data(),
+                 out.normalX.data(),
+                 out.normalY.data(),
+                 out.normalDamping.data(),
+                 nullptr,
+                 nullptr,
+                 scene.domain.length,
+                 1.0 / scene.domain.length,
+                 0.0,
+                 state.firstPlowDisk(),
+                 advanceHistory};
+    a.activityFlags = activity.bodyFlags.data();
+    a.fullPass = activity.fullPass;
+    const auto wideLaw = contactLawConstants<WideDouble>(scene.material, model.eta, model.timeStep, advanceHistory);
+    const auto law = contactLawConstants<double>(scene.material, model.eta, model.timeStep, advanceHistory);
+    const int n = state.grainCount;
+    pool.forChunks(chunkCount(), [&](int chunk) {
+        const size_t c = static_cast<size_t>(chunk);
+        const PairSums& frozen = activity.frozenPairs[c];
+        PairSums sums;
+        if (activity.chunkTouched[c]) {
+            const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
+            pairForcesChunk<false, true>(a, wideLaw, law, list.start[firstGrain], list.start[lastGrain], sums);
+        }
+        sums.elastic = sums.elastic + frozen.elastic;
+        sums.contacts = sums.contacts + frozen.contacts;
+        sums.maxOverlapFraction = maxOf(sums.maxOverlapFraction, frozen.maxOverlapFraction);
+        chunkSums.pairs[c] = sums;
+    });
+}
+
 namespace {
 
 /// What bookDissipation reads and (when recording) writes.
@@ -199,6 +275,7 @@ struct DissipationArrays {
     const double* springPower;  ///< null without the spring model
     double* collisionalPower;   ///< null unless recording
     double* frictionalPower;
+    const std::uint8_t* activityFlags = nullptr;  ///< adaptive: only pairs with an awake end dissipate
 };
 
 /// P_c, P_f of pairs [p, end) in blocks of W's lanes, into the lane sums; returns the first pair left.
@@ -211,6 +288,25 @@ std::int32_t pairPowersRun(const DissipationArrays& a, std::int32_t p, std::int3
     for (; p + lanes <= end; p += lanes) {
         const std::int32_t* i = a.row + p;
         const std::int32_t* j = a.partner + p;
+        if (a.activityFlags) {  // (recorded powers were zeroed for the whole list: see bookDissipation)
+            typename Ops::Mask summed{};
+            pairActivityLanes<W>(a.activityFlags, i, j, summed);
+            if (!anyLane(summed)) continue;
+            const W relativeVx = Ops::gather(a.vx, i) - Ops::gather(a.vx, j);
+            const W relativeVy = Ops::gather(a.vy, i) - Ops::gather(a.vy, j);
+            const W rolling = Ops::gather(a.r, i) * Ops::gather(a.w, i) + Ops::gather(a.r, j) * Ops::gather(a.w, j);
+            const ContactPowers<W> power =
+                contactPowers(Ops::load(a.normalX + p), Ops::load(a.normalY + p), relativeVx, relativeVy, rolling,
+                              Ops::load(a.normalDamping + p), Ops::load(a.tangentialForce + p), zero);
+            const W c = select(summed, power.collisional, zero), f = select(summed, power.frictional, zero);
+            collisional += c;
+            frictional += f;
+            if (a.collisionalPower) {
+                Ops::store(a.collisionalPower + p, c);
+                Ops::store(a.frictionalPower + p, f);
+            }
+            continue;
+        }
         const W relativeVx = Ops::gather(a.vx, i) - Ops::gather(a.vx, j);
         const W relativeVy = Ops::gather(a.vy, i) - Ops::gather(a.vy, j);
         const W rolling = Ops::gather(a.r, i) * Ops::gather(a.w, i) + Ops::gather(a.r, j) * Ops::gather(a.w, j);
@@ -239,6 +335,7 @@ struct WallPowerArrays {
     const double* springPower;  ///< null without the spring model
     double* collisionalPower;   ///< null unless recording
     double* frictionalPower;
+    const std::uint8_t* activityFlags = nullptr;  ///< adaptive: only awake grains dissipate
 };
 
 /// The flat wall's P_c, P_f for grains [i, end): n = +y, so d(delta)/dt = -v_y and v_s = -v_x - r w.
@@ -248,10 +345,15 @@ int wallPowersRun(const WallPowerArrays& a, int i, int end, W& collisional, W& f
     constexpr int lanes = Ops::lanes;
     const W zero = Ops::splat(0.0), one = Ops::splat(1.0);
     for (; i + lanes <= end; i += lanes) {
-        const ContactPowers<W> power =
+        ContactPowers<W> power =
             contactPowers(zero, one, Ops::load(a.vx + i), Ops::load(a.vy + i), Ops::load(a.r + i) * Ops::load(a.w + i),
                           Ops::load(a.normalDamping + i), Ops::load(a.tangentialForce + i),
                           a.springPower ? Ops::load(a.springPower + i) : zero);
+        if (a.activityFlags) {
+            const auto awake = awakeLanes<W>(a.activityFlags, i);
+            power.collisional = select(awake, power.collisional, zero);
+            power.frictional = select(awake, power.frictional, zero);
+        }
         collisional += power.collisional;
         frictional += power.frictional;
         if (a.collisionalPower) {
@@ -289,12 +391,17 @@ void World::Impl::bookDissipation() {
     const bool record = recordContacts;
     lastStepRecorded = record;
     const size_t pairs = list.partner.size();
+    const bool adaptive = activity.enabled;
     if (record) {
         pairRecording.collisionalPower.resize(pairs);
         pairRecording.frictionalPower.resize(pairs);
+        if (adaptive) {  // the chunks and blocks an adaptive step skips dissipate nothing
+            std::fill(pairRecording.collisionalPower.begin(), pairRecording.collisionalPower.end(), 0.0);
+            std::fill(pairRecording.frictionalPower.begin(), pairRecording.frictionalPower.end(), 0.0);
+        }
     }
     const bool spring = pairForces.springPower.size() == pairs;
-    const DissipationArrays a{state.vx.data(),
+    DissipationArrays a{state.vx.data(),
                               state.vy.data(),
                               state.spin.data(),
                               state.radius.data(),
@@ -312,8 +419,12 @@ void World::Impl::bookDissipation() {
     if (hasWall && record) {
         wall.collisionalPower.resize(static_cast<size_t>(n));
         wall.frictionalPower.resize(static_cast<size_t>(n));
+        if (adaptive) {
+            std::fill(wall.collisionalPower.begin(), wall.collisionalPower.end(), 0.0);
+            std::fill(wall.frictionalPower.begin(), wall.frictionalPower.end(), 0.0);
+        }
     }
-    const WallPowerArrays wallArrays{state.vx.data(),
+    WallPowerArrays wallArrays{state.vx.data(),
                                      state.vy.data(),
                                      state.spin.data(),
                                      state.radius.data(),
@@ -322,7 +433,15 @@ void World::Impl::bookDissipation() {
                                      wall.springPower.empty() ? nullptr : wall.springPower.data(),
                                      record ? wall.collisionalPower.data() : nullptr,
                                      record ? wall.frictionalPower.data() : nullptr};
+    if (adaptive) {
+        a.activityFlags = activity.bodyFlags.data();
+        wallArrays.activityFlags = activity.bodyFlags.data();
+    }
     pool.forChunks(chunkCount(), [&, hasWall](int chunk) {
+        if (adaptive && !activity.chunkTouched[static_cast<size_t>(chunk)]) {
+            chunkSums.dissipation[static_cast<size_t>(chunk)] = {};
+            return;
+        }
         const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
         const std::int32_t begin = list.start[firstGrain], end = list.start[lastGrain];
         DissipationSums sums = wideThenScalar(begin, end, [&](std::int32_t from, auto& collisional, auto& frictional) {

@@ -8,6 +8,7 @@
 #include <immintrin.h>
 #endif
 
+#include "activity.h"
 #include "furrow/contact_law.h"
 #include "pair_law.h"
 #include "world_impl.h"
@@ -28,12 +29,18 @@ void World::Impl::resizeBodies(bool keepPairs) {
         state.wallSpringStretch.clear();
     deriveGrainConstants();
     chunkSums.resize(chunkCount());
+    resetActivity();
     list.valid = false;
     // Bodies appended at the end (the plow) keep the rows of the others meaningful.
     if (!keepPairs) list.hasPairs = false;
 }
 
 void World::Impl::sumBodyEnergies() {
+    if (activity.enabled) {
+        refreshChangedChunks();
+        for (int chunk = 0; chunk < chunkCount(); ++chunk) chunkSums.bodies[static_cast<size_t>(chunk)] = adaptiveBodySums(chunk, false);
+        return;
+    }
     const double g = model.scene.domain.gravity;
     for (int chunk = 0; chunk < chunkCount(); ++chunk) {
         BodySums sums;  // as kickAndSumBodies, without the kick; the area mass is left at 0
@@ -129,6 +136,49 @@ void World::Impl::kickDrift() {
     });
 }
 
+void World::Impl::kickDriftAdaptive() {
+    // kickDrift over the awake grains only (the scalar form of its loop, the same formulas); a
+    // chunk's largest displacement includes its sleeping grains', cached (they do not move).
+    const double dt = model.timeStep, halfDt = 0.5 * dt;
+    if (!list.valid) {
+        list.referenceX.assign(state.x.begin(), state.x.begin() + state.grainCount);
+        list.referenceY.assign(state.y.begin(), state.y.begin() + state.grainCount);
+    }
+    auto& a = activity;
+    for (int chunk = 0; chunk < chunkCount(); ++chunk)
+        chunkSums.drift[static_cast<size_t>(chunk)].maxDisplacement2 = a.sleepingDisplacement2[static_cast<size_t>(chunk)];
+    auto& chunks = a.scratchChunks;
+    chunks.clear();
+    for (int c = 0; c < chunkCount(); ++c)
+        if (!a.chunkAwake[static_cast<size_t>(c)].empty()) chunks.push_back(c);
+    pool.forChunks(static_cast<int>(chunks.size()), [&, dt, halfDt](int k) {
+        const size_t chunk = static_cast<size_t>(chunks[static_cast<size_t>(k)]);
+        double* __restrict x = state.x.data();
+        double* __restrict y = state.y.data();
+        double* __restrict vx = state.vx.data();
+        double* __restrict vy = state.vy.data();
+        double* __restrict w = state.spin.data();
+        const double* __restrict fx = state.fx.data();
+        const double* __restrict fy = state.fy.data();
+        const double* __restrict tq = state.torque.data();
+        const double* __restrict im = invMass.data();
+        const double* __restrict ii = invInertia.data();
+        const double* __restrict rx = list.referenceX.data();
+        const double* __restrict ry = list.referenceY.data();
+        double maxDisplacement2 = chunkSums.drift[chunk].maxDisplacement2;
+        for (std::int32_t i : a.chunkAwake[chunk]) {
+            vx[i] += halfDt * fx[i] * im[i];
+            vy[i] += halfDt * fy[i] * im[i];
+            w[i] += halfDt * tq[i] * ii[i];
+            x[i] += vx[i] * dt;
+            y[i] += vy[i] * dt;
+            const double dx = x[i] - rx[i], dy = y[i] - ry[i];
+            maxDisplacement2 = std::max(maxDisplacement2, dx * dx + dy * dy);
+        }
+        chunkSums.drift[chunk].maxDisplacement2 = maxDisplacement2;
+    });
+}
+
 namespace {
 
 /// Per-grain sum of the pair forces in a fixed order: i's own row (force on i), then the pairs where
@@ -181,6 +231,7 @@ struct WallArrays {
     double* stretch;      ///< spring model only
     double invDt;         ///< 1/dt when the springs advance, else 0
     bool advanceHistory;
+    const std::uint8_t* activityFlags = nullptr;  ///< adaptive activity: the force goes to awake grains only
 };
 
 /// wallContacts on grains [i, end) in blocks of W's lanes: the law with n = +y, delta = r_i - y_i,
@@ -211,9 +262,17 @@ int wallContactsRun(const WallArrays& a, const ContactLawConstants<W>& law, int 
         c.relativeVy = Ops::load(a.vy + i);
         c.rollingSpeed = ri * Ops::load(a.w + i);
         const ContactForce<W> f = contactLaw<Spring>(law, c);
-        Ops::store(a.fx + i, Ops::load(a.fx + i) + f.forceX);
-        Ops::store(a.fy + i, Ops::load(a.fy + i) + f.forceY);
-        Ops::store(a.tq + i, Ops::load(a.tq + i) - ri * f.tangentialForce);
+        if (a.activityFlags) {  // a sleeping grain keeps its force (and is evaluated at rest: v = 0)
+            const auto awake = awakeLanes<W>(a.activityFlags, i);
+            const W fx = Ops::load(a.fx + i), fy = Ops::load(a.fy + i), tq = Ops::load(a.tq + i);
+            Ops::store(a.fx + i, select(awake, fx + f.forceX, fx));
+            Ops::store(a.fy + i, select(awake, fy + f.forceY, fy));
+            Ops::store(a.tq + i, select(awake, tq - ri * f.tangentialForce, tq));
+        } else {
+            Ops::store(a.fx + i, Ops::load(a.fx + i) + f.forceX);
+            Ops::store(a.fy + i, Ops::load(a.fy + i) + f.forceY);
+            Ops::store(a.tq + i, Ops::load(a.tq + i) - ri * f.tangentialForce);
+        }
         Ops::store(a.normalForce + i, f.normalForce);
         Ops::store(a.tangentialForce + i, f.tangentialForce);
         Ops::store(a.normalDamping + i, f.normalDamping);
@@ -347,6 +406,10 @@ BodySums kickAndSumBodies(const KickArrays& a, int begin, int end) {
 }  // namespace
 
 void World::Impl::gatherKick(bool kick) {
+    if (activity.enabled) {
+        gatherKickAdaptive(kick);
+        return;
+    }
     const auto& scene = model.scene;
     const bool spring = scene.material.tangentialModel == TangentialModel::spring;
     const bool hasWall = scene.domain.floor == FloorKind::flatWall;
@@ -424,6 +487,54 @@ void World::Impl::gatherKick(bool kick) {
         chunkSums.wall[static_cast<size_t>(chunk)] = wallSums;
         // 5c. kickAndSumBodies
         chunkSums.bodies[static_cast<size_t>(chunk)] = kickAndSumBodies(kickArrays, begin, end);
+    });
+}
+
+void World::Impl::gatherKickAdaptive(bool kick) {
+    // gatherKick for the awake grains of the touched chunks: their pair forces and the wall's, then the
+    // second half kick. The wall is evaluated for every grain of a touched chunk (a sleeping grain at
+    // rest: its entries hold its static contact), its force added to the awake ones.
+    const auto& scene = model.scene;
+    const bool hasWall = scene.domain.floor == FloorKind::flatWall;
+    const int n = state.grainCount;
+    const size_t grains = static_cast<size_t>(n);
+    if (hasWall) {
+        for (auto* v : {&wall.normalForce, &wall.tangentialForce, &wall.normalDamping}) v->resize(grains);
+        wall.springPower.clear();
+    } else {
+        wall = WallContacts{};
+    }
+    WallArrays wallArrays{state.y.data(),
+                          state.vx.data(),
+                          state.vy.data(),
+                          state.spin.data(),
+                          state.radius.data(),
+                          invRadius.data(),
+                          state.fx.data(),
+                          state.fy.data(),
+                          state.torque.data(),
+                          wall.normalForce.data(),
+                          wall.tangentialForce.data(),
+                          wall.normalDamping.data(),
+                          nullptr,
+                          nullptr,
+                          0.0,
+                          kick};
+    wallArrays.activityFlags = activity.bodyFlags.data();
+    const auto wideLaw = contactLawConstants<WideDouble>(scene.material, model.eta, model.timeStep, kick);
+    const auto law = contactLawConstants<double>(scene.material, model.eta, model.timeStep, kick);
+    const double g = scene.domain.gravity;
+    pool.forChunks(chunkCount(), [&, hasWall, g](int chunk) {
+        const size_t c = static_cast<size_t>(chunk);
+        if (activity.chunkTouched[c]) {
+            const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
+            for (std::int32_t i : activity.chunkAwake[c])
+                sumPairForces(list.start.data(), list.reverseStart.data(), list.reversePair.data(), pairForces.forceX.data(),
+                              pairForces.forceY.data(), pairForces.tangentialForce.data(), state.radius.data(), mass.data(),
+                              g, state.fx.data(), state.fy.data(), state.torque.data(), i, i + 1);
+            chunkSums.wall[c] = hasWall ? wallContactsChunk<false>(wallArrays, wideLaw, law, begin, end) : WallSums{};
+        }
+        chunkSums.bodies[c] = adaptiveBodySums(chunk, kick);
     });
 }
 

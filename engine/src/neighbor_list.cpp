@@ -65,6 +65,10 @@ void World::Impl::sortGrains() {
     std::vector<std::int32_t>& cell = list.bodyCell;
     cell.resize(static_cast<size_t>(n));
     for (int i = 0; i < n; ++i) cell[i] = cellOf(grid, state.x[i], state.y[i]);
+    // Adaptive activity sorts by column (x, then y): a chunk is then a narrow vertical strip, so the
+    // few awake grains around the blade fill few chunks and the sleeping ones are skipped chunk by chunk.
+    if (activity.enabled)
+        for (int i = 0; i < n; ++i) cell[i] = (cell[i] % grid.nx) * grid.ny + cell[i] / grid.nx;
     std::vector<std::int32_t> order(static_cast<size_t>(n));
     std::iota(order.begin(), order.end(), 0);
     std::stable_sort(order.begin(), order.end(), [&](std::int32_t a, std::int32_t b) { return cell[a] < cell[b]; });
@@ -80,6 +84,7 @@ void World::Impl::sortGrains() {
         permute(*v);
     permute(state.grainId);
     if (!state.wallSpringStretch.empty()) permute(state.wallSpringStretch);
+    if (state.quietSteps.size() == static_cast<size_t>(n)) permute(state.quietSteps);
     for (auto* v : {&wall.normalForce, &wall.tangentialForce, &wall.normalDamping, &wall.springPower,
                     &wall.collisionalPower, &wall.frictionalPower})
         if (v->size() == static_cast<size_t>(n)) permute(*v);
@@ -124,6 +129,11 @@ void World::Impl::rebuild(bool allowSort) {
     // Cell grid by counting sort: cellBody lists bodies cell by cell, in index order within a cell.
     const Grid grid = makeGrid(state, length, 2 * model.maxGrainRadius + skin);
     const int cells = grid.nx * grid.ny;
+    list.gridNx = grid.nx;
+    list.gridNy = grid.ny;
+    list.gridCellWidth = grid.cellWidth;
+    list.gridCellHeight = grid.cellHeight;
+    list.gridYMin = grid.yMin;
     list.cellStart.assign(static_cast<size_t>(cells) + 1, 0);
     list.bodyCell.resize(static_cast<size_t>(bodies));
     for (int i = 0; i < bodies; ++i) {
@@ -250,6 +260,14 @@ void World::Impl::rebuild(bool allowSort) {
     ++list.builds;
     list.valid = true;
     list.hasPairs = true;
+    if (activity.enabled) {
+        // New rows (and maybe a new grain order): every pair is evaluated again at the next contact
+        // stage and every chunk's caches are remade; the flags follow the (permuted) quiet counters.
+        for (int i = 0; i < n; ++i) activity.bodyFlags[i] = state.quietSteps[i] == kAsleep ? 0 : Activity::kAwake;
+        activity.freshGrains.clear();
+        std::fill(activity.chunkChanged.begin(), activity.chunkChanged.end(), std::uint8_t{1});
+        activity.fullPass = true;
+    }
 }
 
 }  // namespace furrow

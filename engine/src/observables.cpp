@@ -230,8 +230,12 @@ void World::Impl::measure(bool integrateLedger) {
     o.injectedWork = ledger.injectedWork;
     o.collisionalDissipation = ledger.collisionalDissipation;
     o.frictionalDissipation = ledger.frictionalDissipation;
+    o.sleepDissipation = ledger.sleepDissipation;
     o.energyResidual = (o.totalEnergy() - ledger.initialEnergy) -
-                       (ledger.injectedWork - ledger.collisionalDissipation - ledger.frictionalDissipation);
+                       (ledger.injectedWork - ledger.collisionalDissipation - ledger.frictionalDissipation -
+                        ledger.sleepDissipation);
+    if (activity.enabled && state.grainCount > 0)
+        o.awakeFraction = static_cast<double>(activity.awakeCount) / state.grainCount;
     observables = o;
     // Only real steps refresh the profile (its running mean is state): a measurement of a restored
     // state must not update it a second time.

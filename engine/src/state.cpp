@@ -66,6 +66,7 @@ void checkStateArrays(const State& s) {
     noneOrPerGrain("wall_spring_stretch", s.wallSpringStretch.size());
     noneOrPerGrain("list_reference_x", s.listReferenceX.size());
     noneOrPerGrain("list_reference_y", s.listReferenceY.size());
+    noneOrPerGrain("quiet_steps", s.quietSteps.size());
     if (s.listReferenceX.size() != s.listReferenceY.size())
         fail("arrays list_reference_x and list_reference_y differ in length");
     if (s.listBuilds < 0) fail("list_builds = " + std::to_string(s.listBuilds) + " is negative");
@@ -95,6 +96,16 @@ void checkStateArrays(const State& s) {
     bounded("list_reference_y", s.listReferenceY);
     for (size_t i = 0; i < s.radius.size(); ++i)
         if (!(s.radius[i] > 0)) fail("radius[" + std::to_string(i) + "] = " + number(s.radius[i]) + " is not positive");
+
+    // A sleeping grain does not move: its velocity and spin are exactly zero.
+    for (size_t i = 0; i < s.quietSteps.size(); ++i) {
+        if (s.quietSteps[i] < kAsleep)
+            fail("quiet_steps[" + std::to_string(i) + "] = " + std::to_string(s.quietSteps[i]) +
+                 " is not a step count (>= 0) or asleep (-1)");
+        if (s.quietSteps[i] == kAsleep && (s.vx[i] != 0.0 || s.vy[i] != 0.0 || s.spin[i] != 0.0))
+            fail("grain " + std::to_string(i) + " is asleep (quiet_steps = -1) but moves (vx = " + number(s.vx[i]) +
+                 ", vy = " + number(s.vy[i]) + ", spin = " + number(s.spin[i]) + "); a sleeping grain's velocity is 0");
+    }
 
     // Grain ids: a permutation of 0..grainCount-1 (outputs and the state hash are in id order).
     std::vector<char> seen(static_cast<size_t>(s.grainCount), 0);
@@ -159,6 +170,12 @@ std::uint64_t stateHash(const State& state) {
     hash.add(state.ledger.injectedWork);
     hash.add(state.ledger.collisionalDissipation);
     hash.add(state.ledger.frictionalDissipation);
+    // Adaptive activity (absent from "all" states, whose hashes stay as they were).
+    if (state.quietSteps.size() == static_cast<size_t>(n) && n > 0) {
+        for (int id = 0; id < n; ++id)
+            if (indexOfId[id] >= 0) hash.add(state.quietSteps[indexOfId[id]]);
+        hash.add(state.ledger.sleepDissipation);
+    }
     return hash.value;
 }
 

@@ -72,6 +72,20 @@ void validateScene(const SceneParams& s) {
     require(n.sortInterval >= 0, "numerics.sort_interval", n.sortInterval, "must be >= 0 (0 disables sorting)");
     require(n.maxOverlapFraction > 0 && n.maxOverlapFraction <= 1, "numerics.max_overlap_fraction",
             n.maxOverlapFraction, "must be in (0, 1]");
+    require(std::isfinite(n.sleepSpeed) && n.sleepSpeed > 0, "numerics.sleep_speed", n.sleepSpeed,
+            "must be a positive speed (sqrt(g d))");
+    require(std::isfinite(n.sleepTime) && n.sleepTime > 0, "numerics.sleep_time", n.sleepTime,
+            "must be a positive time (sqrt(d/g))");
+    require(std::isfinite(n.wakeSpeed) && n.wakeSpeed >= n.sleepSpeed, "numerics.wake_speed", n.wakeSpeed,
+            "must be at least numerics.sleep_speed = " + formatValue(n.sleepSpeed) +
+                " (else a grain that may sleep would wake its neighbours)");
+    require(std::isfinite(n.wakeAcceleration) && n.wakeAcceleration > 0, "numerics.wake_acceleration",
+            n.wakeAcceleration, "must be > 0 (g)");
+    require(std::isfinite(n.wakeDistance) && n.wakeDistance >= 0, "numerics.wake_distance", n.wakeDistance,
+            "must be >= 0 d");
+    if (n.activity == ActivityMode::adaptive && m.tangentialModel == TangentialModel::spring)
+        throw ParameterError("numerics.activity = \"adaptive\" needs material.tangential_model = \"regularized_coulomb\": a "
+                             "sleeping spring contact would have to keep its history; use activity = \"all\" with the spring model");
 
     const auto& p = s.preparation;
     require(p.dropPackingFraction > 0.05 && p.dropPackingFraction < 0.6, "preparation.drop_packing_fraction",
@@ -251,12 +265,22 @@ void World::step(std::int64_t n) {
 }
 
 void World::Impl::stepOnce() {
-    kickDrift();
+    // Adaptive activity: who sleeps is decided from v(n) before the drift, who wakes from x(n+1) and
+    // the blade after the list (activity.cpp); the stages then visit only what is awake.
+    const bool adaptive = activity.enabled;
+    if (adaptive) {
+        sleepStage();
+        kickDriftAdaptive();
+    } else {
+        kickDrift();
+    }
     movePlow();
     rebuildIfNeeded();
+    if (adaptive) wakeStage();
     contactForces();
     gatherKick(true);
     bookDissipation();
+    activity.fullPass = false;
     state.time += model.timeStep;
     state.step += 1;
     measure(true);
@@ -318,6 +342,7 @@ void World::restoreState(const State& state) {
         impl.state.wallSpringStretch.clear();
     impl.deriveGrainConstants();
     impl.chunkSums.resize(impl.chunkCount());
+    impl.resetActivity();  // the sleep state from quiet_steps (all awake with activity = "all")
     impl.list.valid = false;
     impl.list.hasPairs = false;
     auto& s = impl.state;

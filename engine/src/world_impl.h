@@ -108,8 +108,11 @@ struct NeighborList {
     bool valid = false;     ///< rows are up to date (else the next step rebuilds)
     bool hasPairs = false;  ///< rows (and spring stretches) refer to the current body order
 
-    // Cell grid and per-chunk build buffers, reused (rebuild's scratch).
+    // Cell grid and per-chunk build buffers, reused (rebuild's scratch). The grid of the last build
+    // stays valid for bodies that have not moved since (adaptive activity's blade query).
     std::vector<std::int32_t> cellStart, cellBody, bodyCell;
+    int gridNx = 0, gridNy = 0;
+    double gridCellWidth = 0, gridCellHeight = 0, gridYMin = 0;
     std::vector<std::vector<std::int32_t>> chunkPartners;
     std::vector<std::int32_t> rowCount, fill;
 };
@@ -143,6 +146,39 @@ struct WallContacts {
     std::vector<double> collisionalPower, frictionalPower;
 };
 
+// ---------------------------------------------------------------------------------------------
+/// Adaptive activity (numerics.activity = "adaptive", MODEL.md "Adaptive activity"): a small layer
+/// the stages consult, kept apart from them. Per body, flags say who is awake (a plow disk always is,
+/// a floor grain never) and who fell asleep at this step (its pairs are evaluated once more, at zero
+/// velocity, so every pair of two sleeping grains holds its static force). Per chunk, the awake grains
+/// in index order (what the integrator loops over), whether the pair stage visits the chunk (a pair
+/// in its rows has an awake or fresh end) and caches of what does not change while a chunk sleeps
+/// (the sums of its pairs of two sleeping grains, its gravitational energy, its extent, the largest
+/// displacement of its sleeping grains). Every cache is a function of the state, recomputed when an
+/// event (sleep, wake, list build, restore) touches its chunk, so a resumed run continues bit-identically.
+/// Written by activity.cpp (sleepStage, wakeStage) and by rebuild; read by every stage.
+struct Activity {
+    static constexpr std::uint8_t kAwake = 1;  ///< integrated this step
+    static constexpr std::uint8_t kFresh = 2;  ///< fell asleep at the start of this step
+    bool enabled = false;
+    bool fullPass = true;                 ///< every chunk and pair this step (after a build or a restore)
+    std::vector<std::uint8_t> bodyFlags;  ///< per body
+    std::vector<std::vector<std::int32_t>> chunkAwake;  ///< per chunk: its awake grains, ascending
+    std::vector<std::uint8_t> chunkChanged;  ///< per chunk: an event since its lists and caches were made
+    std::vector<std::uint8_t> chunkTouched;  ///< per chunk: the pair and wall stages visit it this step
+    std::vector<std::int32_t> touchedChunks; ///< the touched chunks, ascending
+    std::vector<std::int32_t> awakeChunks;   ///< chunks with awake grains, ascending
+    std::vector<std::int32_t> freshGrains;   ///< grains that fell asleep at the start of this step
+    // Caches per chunk (of its sleeping grains / its pairs of two sleeping bodies).
+    std::vector<PairSums> frozenPairs;
+    std::vector<double> gravitational;                 ///< sum m g y over the chunk's grains (unit: m̄ g d)
+    std::vector<double> sleepingDisplacement2;         ///< largest squared displacement since the list's build (unit: d²)
+    std::vector<double> extentXMin, extentXMax, extentYMax;  ///< the chunk's grains' centres (unit: d)
+    std::vector<std::vector<std::int32_t>> chunkCandidates;  ///< per chunk: sleep or wake candidates (scratch)
+    std::vector<std::int32_t> scratchChunks, woken;    ///< the stages' scratch lists
+    std::int32_t awakeCount = 0;
+};
+
 struct World::Impl {
     Model model;
     State state;
@@ -161,6 +197,7 @@ struct World::Impl {
     bool recordContacts = false;
     bool lastStepRecorded = false;  ///< pairRecording and wall powers are from the last step
     std::vector<double> profileTop, profileScratch;  ///< surface-profile buffers, reused
+    Activity activity;
 
     explicit Impl(const SceneParams& scene);
 
@@ -195,6 +232,31 @@ struct World::Impl {
     double measurePackingFraction(double surface) const;
     std::string blowUpMessage(const std::string& what) const;
     void stepOnce();
+
+    // Adaptive activity (activity.cpp).
+    /// Sizes the flags and caches for the state's bodies from state.quietSteps; next step is a full pass.
+    void resetActivity();
+    /// Step start: quiet counters from v(n), then grains quiet for the hold time with quiet neighbours
+    /// fall asleep (velocity set to zero, its kinetic energy booked in the ledger).
+    void sleepStage();
+    /// After the list: sleeping grains touched by fast or pushed awake grains, or near the blade, wake.
+    /// Then the chunk lists and the touched chunks of this step.
+    void wakeStage();
+    /// The caches and awake list of a changed chunk (after sleep/wake events and list builds).
+    void refreshChunkCaches(int chunk);
+    void refreshChangedChunks();
+    /// Marks a grain's chunk and the chunks whose rows hold its pairs as changed.
+    void markChanged(int grain);
+    /// This step's touched chunks (and the awake count), from the flags, after the wake stage.
+    void buildTouched();
+    /// Body sums of the adaptive step (kinetic over awake grains; cached potential; area mass).
+    BodySums adaptiveBodySums(int chunk, bool kick);
+    /// Pair, wall and body stages of an adaptive step (contacts.cpp, integrate.cpp).
+    void contactForcesAdaptive(bool advanceHistory);
+    void gatherKickAdaptive(bool kick);
+    void kickDriftAdaptive();
+    double bladeGap(int grain) const;  ///< grain surface to the blade surface (unit: d); 1e300 without a plow
+    std::int32_t holdSteps() const;
 };
 
 }  // namespace furrow

@@ -40,6 +40,9 @@ struct EnergyLedger {
     double lastInjectedPower = 0;        ///< P_i at the last step, for the trapezoidal rule (unit: m̄ g sqrt(g d))
     double lastCollisionalPower = 0;     ///< P_c at the last step
     double lastFrictionalPower = 0;      ///< P_f at the last step
+    /// Adaptive activity: kinetic energy the grains had when they fell asleep (their velocities are set
+    /// to zero then), booked as dissipated (unit: m̄ g d)
+    double sleepDissipation = 0;
 };
 
 /// Tangential-spring history of one contact, keyed by the grains' ids (spring model only).
@@ -68,6 +71,11 @@ struct State {
     /// Wall-contact spring stretch per grain (flat wall + spring model only) (unit: d).
     std::vector<double> wallSpringStretch;
 
+    /// Adaptive activity, per grain: steps the grain has been quiet (below numerics.sleep_speed), up to
+    /// the hold time's steps; kAsleep for a sleeping grain (not integrated, velocity and spin exactly 0).
+    /// Empty: every grain awake (activity = "all", or a state file from before version 4).
+    std::vector<std::int32_t> quietSteps;
+
     /// Spring-model contact histories; filled by World::captureState, consumed by World::restoreState.
     std::vector<ContactHistory> contactHistory;
 
@@ -92,6 +100,9 @@ struct State {
     std::int32_t bodyCount() const { return grainCount + floorCount + plowDiskCount; }
     std::int32_t firstPlowDisk() const { return grainCount + floorCount; }
 };
+
+/// quietSteps of a sleeping grain.
+inline constexpr std::int32_t kAsleep = -1;
 
 /// A state the engine cannot continue from (arrays of the wrong length, non-finite values, bodies
 /// outside the domain, ...): the message names the array or field, the index and the value.

@@ -84,7 +84,9 @@ struct Observables {
     double injectedWork = 0;         ///< integral of P_i since the ledger started (unit: m̄ g d)
     double collisionalDissipation = 0;
     double frictionalDissipation = 0;
-    double energyResidual = 0;       ///< (E - E_0) - (W_i - D_c - D_f) (unit: m̄ g d)
+    double sleepDissipation = 0;     ///< kinetic energy removed when grains fell asleep (adaptive activity) (unit: m̄ g d)
+    double energyResidual = 0;       ///< (E - E_0) - (W_i - D_c - D_f - D_sleep) (unit: m̄ g d)
+    double awakeFraction = 1;        ///< grains integrated at this step over all grains (1 with activity = "all")
     std::int64_t contactCount = 0;
     double maxOverlapFraction = 0;   ///< max over contacts of delta / smaller radius
 

@@ -1,0 +1,408 @@
+// furrow — adaptive activity (numerics.activity = "adaptive"; MODEL.md, "Adaptive activity"): which
+// grains sleep, when they wake, and the per-chunk lists and caches the stages consult.
+//
+// A step with activity runs sleepStage before kickDrift and wakeStage after the list (world.cpp).
+//   sleepStage  quiet counters from v(n); a grain quiet for the hold time whose listed neighbours are
+//               quiet or asleep, and that is farther than the wake distance from the blade, falls
+//               asleep: v = w = 0, its kinetic energy booked as ledger.sleepDissipation.
+//   wakeStage   a sleeping grain wakes when an awake grain touching it moves faster than wake_speed or
+//               is pushed harder than wake_acceleration, or when its surface comes within wake_distance
+//               of the blade's. A woken grain starts at rest (it missed this step's drift) and wakes its
+//               own sleeping contacts once it moves: waking spreads as far as the disturbance does.
+// Every decision reads the state only, in a fixed order, so it is the same for any thread count and
+// for a run resumed from a state file (which keeps quiet_steps).
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "pair_law.h"
+#include "world_impl.h"
+
+namespace furrow {
+
+namespace {
+
+/// The blade as a segment from the tip, and what a gap to it needs.
+struct Blade {
+    bool present = false;
+    double tipX = 0, tipY = 0, cosAlpha = 0, sinAlpha = 0, length = 0, diskRadius = 0, period = 0;
+};
+
+Blade bladeOf(const Model& model, const State& state) {
+    Blade b;
+    if (state.plowDiskCount == 0) return b;
+    b.present = true;
+    b.tipX = state.plow.tipX;
+    b.tipY = state.plow.tipY;
+    const double alpha = model.scene.plow.angleOfAttack * std::numbers::pi / 180.0;
+    b.cosAlpha = std::cos(alpha);
+    b.sinAlpha = std::sin(alpha);
+    b.length = model.scene.plow.bladeLength;
+    b.diskRadius = state.radius[static_cast<size_t>(state.firstPlowDisk())];
+    b.period = model.scene.domain.length;
+    return b;
+}
+
+/// Gap between a disk's surface and the blade's (the fused disks' envelope) (unit: d).
+double bladeGapOf(const Blade& b, double x, double y, double r) {
+    if (!b.present) return 1e300;
+    const double half = 0.5 * b.length * b.cosAlpha;
+    double dx = x - (b.tipX + half);
+    dx -= b.period * std::nearbyint(dx / b.period);
+    dx += half;
+    const double dy = y - b.tipY;
+    const double along = std::clamp(dx * b.cosAlpha + dy * b.sinAlpha, 0.0, b.length);
+    const double px = dx - along * b.cosAlpha, py = dy - along * b.sinAlpha;
+    return std::sqrt(px * px + py * py) - r - b.diskRadius;
+}
+
+}  // namespace
+
+std::int32_t World::Impl::holdSteps() const {
+    const double steps = std::ceil(model.scene.numerics.sleepTime / model.timeStep);
+    return static_cast<std::int32_t>(std::clamp(steps, 1.0, 1e9));
+}
+
+double World::Impl::bladeGap(int grain) const {
+    return bladeGapOf(bladeOf(model, state), state.x[grain], state.y[grain], state.radius[grain]);
+}
+
+void World::Impl::resetActivity() {
+    auto& a = activity;
+    const int n = state.grainCount;
+    const int chunks = chunkCount();
+    a.enabled = model.scene.numerics.activity == ActivityMode::adaptive;
+    if (!a.enabled) {
+        state.quietSteps.clear();
+        a = Activity{};
+        return;
+    }
+    if (state.quietSteps.size() != static_cast<size_t>(n)) state.quietSteps.assign(static_cast<size_t>(n), 0);
+    a.bodyFlags.assign(static_cast<size_t>(state.bodyCount()), 0);
+    for (int i = 0; i < n; ++i)
+        if (state.quietSteps[i] != kAsleep) a.bodyFlags[i] = Activity::kAwake;
+    for (int b = state.firstPlowDisk(); b < state.bodyCount(); ++b) a.bodyFlags[b] = Activity::kAwake;
+    const size_t c = static_cast<size_t>(chunks);
+    a.chunkAwake.resize(c);
+    a.chunkCandidates.resize(c);
+    a.chunkChanged.assign(c, 1);
+    a.chunkTouched.assign(c, 1);
+    a.frozenPairs.assign(c, {});
+    a.gravitational.assign(c, 0.0);
+    a.sleepingDisplacement2.assign(c, 0.0);
+    a.extentXMin.assign(c, 0.0);
+    a.extentXMax.assign(c, 0.0);
+    a.extentYMax.assign(c, 0.0);
+    a.freshGrains.clear();
+    a.fullPass = true;
+}
+
+void World::Impl::markChanged(int grain) {
+    auto& a = activity;
+    a.chunkChanged[static_cast<size_t>(grain / kChunkSize)] = 1;
+    if (!list.hasPairs) return;
+    for (std::int32_t q = list.reverseStart[grain]; q < list.reverseStart[grain + 1]; ++q)
+        a.chunkChanged[static_cast<size_t>(list.reverseRow[q] / kChunkSize)] = 1;
+}
+
+void World::Impl::refreshChunkCaches(int chunk) {
+    auto& a = activity;
+    const size_t c = static_cast<size_t>(chunk);
+    const int begin = chunk * kChunkSize, end = std::min(state.grainCount, begin + kChunkSize);
+    const double g = model.scene.domain.gravity;
+    auto& awake = a.chunkAwake[c];
+    awake.clear();
+    double gravitational = 0, displacement2 = 0;
+    double xMin = 1e300, xMax = -1e300, yMax = -1e300;
+    const bool references = list.referenceX.size() == static_cast<size_t>(state.grainCount);
+    for (int i = begin; i < end; ++i) {
+        if (a.bodyFlags[i] & Activity::kAwake) awake.push_back(i);
+        else if (references) {
+            const double dx = state.x[i] - list.referenceX[i], dy = state.y[i] - list.referenceY[i];
+            displacement2 = std::max(displacement2, dx * dx + dy * dy);
+        }
+        gravitational += mass[i] * g * state.y[i];
+        xMin = std::min(xMin, state.x[i]);
+        xMax = std::max(xMax, state.x[i]);
+        yMax = std::max(yMax, state.y[i]);
+    }
+    a.gravitational[c] = gravitational;
+    a.sleepingDisplacement2[c] = displacement2;
+    a.extentXMin[c] = xMin;
+    a.extentXMax[c] = xMax;
+    a.extentYMax[c] = yMax;
+
+    // Pairs of two bodies that are not awake (sleeping grains, floor grains): their energy and overlap
+    // depend on positions only, which do not change while they sleep.
+    PairSums frozen;
+    if (list.hasPairs && list.start.size() == static_cast<size_t>(state.grainCount) + 1) {
+        const auto law = contactLawConstants<double>(model.scene.material, model.eta, model.timeStep, false);
+        const double length = model.scene.domain.length, invLength = 1.0 / length;
+        for (int i = begin; i < end; ++i) {
+            if (a.bodyFlags[i] & Activity::kAwake) continue;
+            for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) {
+                const std::int32_t j = list.partner[p];
+                if (a.bodyFlags[j] & Activity::kAwake) continue;
+                double dx = state.x[i] - state.x[j];
+                dx = dx - length * roundToNearest(dx * invLength);
+                const double dy = state.y[i] - state.y[j];
+                const double touch = state.radius[i] + state.radius[j];
+                const double distance2 = dx * dx + dy * dy;
+                if (!(distance2 < touch * touch)) continue;
+                const double overlap = touch - sqrtOf(distance2);
+                const double kn = pairStiffness(law, invRadius[i] + invRadius[j]);
+                frozen.elastic += 0.5 * kn * (overlap * overlap);
+                frozen.contacts += 1.0;
+                frozen.maxOverlapFraction =
+                    maxOf(frozen.maxOverlapFraction, overlap * maxOf(invRadius[i], invRadius[j]));
+            }
+        }
+    }
+    a.frozenPairs[c] = frozen;
+    a.chunkChanged[c] = 0;
+}
+
+void World::Impl::refreshChangedChunks() {
+    auto& a = activity;
+    auto& changed = a.scratchChunks;
+    changed.clear();
+    for (int c = 0; c < chunkCount(); ++c)
+        if (a.chunkChanged[static_cast<size_t>(c)]) changed.push_back(c);
+    if (changed.empty()) return;
+    pool.forChunks(static_cast<int>(changed.size()), [&](int k) { refreshChunkCaches(changed[static_cast<size_t>(k)]); });
+}
+
+void World::Impl::buildTouched() {
+    auto& a = activity;
+    const int chunks = chunkCount();
+    a.awakeChunks.clear();
+    a.touchedChunks.clear();
+    a.awakeCount = 0;
+    for (int c = 0; c < chunks; ++c) {
+        const auto& awake = a.chunkAwake[static_cast<size_t>(c)];
+        a.awakeCount += static_cast<std::int32_t>(awake.size());
+        if (!awake.empty()) a.awakeChunks.push_back(c);
+    }
+    if (a.fullPass || !list.hasPairs) {
+        a.chunkTouched.assign(static_cast<size_t>(chunks), 1);
+        for (int c = 0; c < chunks; ++c) a.touchedChunks.push_back(c);
+        return;
+    }
+    a.chunkTouched.assign(static_cast<size_t>(chunks), 0);
+    auto touch = [&](std::int32_t body) {
+        if (body < state.grainCount) a.chunkTouched[static_cast<size_t>(body / kChunkSize)] = 1;
+        for (std::int32_t q = list.reverseStart[body]; q < list.reverseStart[body + 1]; ++q)
+            a.chunkTouched[static_cast<size_t>(list.reverseRow[q] / kChunkSize)] = 1;
+    };
+    for (int c : a.awakeChunks)
+        for (std::int32_t i : a.chunkAwake[static_cast<size_t>(c)]) touch(i);
+    for (std::int32_t i : a.freshGrains) touch(i);
+    for (int b = state.firstPlowDisk(); b < state.bodyCount(); ++b) touch(b);
+    for (int c = 0; c < chunks; ++c)
+        if (a.chunkTouched[static_cast<size_t>(c)]) a.touchedChunks.push_back(c);
+}
+
+void World::Impl::sleepStage() {
+    auto& a = activity;
+    for (std::int32_t i : a.freshGrains) a.bodyFlags[i] &= static_cast<std::uint8_t>(~Activity::kFresh);
+    a.freshGrains.clear();
+    refreshChangedChunks();
+    if (!list.hasPairs) return;  // the neighbour condition needs the rows
+    const auto& numerics = model.scene.numerics;
+    const std::int32_t hold = holdSteps();
+    const double quietSpeed2 = numerics.sleepSpeed * numerics.sleepSpeed;
+    const int n = state.grainCount;
+    const int firstPlow = state.firstPlowDisk();
+    std::int32_t* quiet = state.quietSteps.data();
+    auto& chunksNow = a.scratchChunks;  // the chunks with awake grains now
+    chunksNow.clear();
+    for (int c = 0; c < chunkCount(); ++c)
+        if (!a.chunkAwake[static_cast<size_t>(c)].empty()) chunksNow.push_back(c);
+    // 1. Quiet counters, from v(n).
+    pool.forChunks(static_cast<int>(chunksNow.size()), [&](int k) {
+        for (std::int32_t i : a.chunkAwake[static_cast<size_t>(chunksNow[static_cast<size_t>(k)])]) {
+            const double rolling = state.radius[i] * state.spin[i];
+            const double speed2 = state.vx[i] * state.vx[i] + state.vy[i] * state.vy[i] + rolling * rolling;
+            quiet[i] = speed2 < quietSpeed2 ? std::min(quiet[i] + 1, hold) : 0;
+        }
+    });
+    // 2. Candidates: quiet for the hold time, every listed neighbour quiet or asleep, no blade disk
+    //    among them, and farther than the wake distance from the blade.
+    const Blade blade = bladeOf(model, state);
+    auto settled = [&](std::int32_t body) {
+        if (body >= firstPlow) return false;
+        if (body >= n) return true;  // floor grain
+        return quiet[body] == kAsleep || quiet[body] >= hold;
+    };
+    pool.forChunks(static_cast<int>(chunksNow.size()), [&](int k) {
+        const size_t c = static_cast<size_t>(chunksNow[static_cast<size_t>(k)]);
+        auto& candidates = a.chunkCandidates[c];
+        candidates.clear();
+        for (std::int32_t i : a.chunkAwake[c]) {
+            if (quiet[i] < hold) continue;
+            bool ok = true;
+            for (std::int32_t p = list.start[i]; ok && p < list.start[i + 1]; ++p) ok = settled(list.partner[p]);
+            for (std::int32_t q = list.reverseStart[i]; ok && q < list.reverseStart[i + 1]; ++q) ok = settled(list.reverseRow[q]);
+            if (ok && bladeGapOf(blade, state.x[i], state.y[i], state.radius[i]) > numerics.wakeDistance)
+                candidates.push_back(i);
+        }
+    });
+    // 3. Fall asleep, in chunk order: the kinetic energy taken away is booked.
+    double removed = 0;
+    for (int c : chunksNow) {
+        double kinetic = 0;
+        for (std::int32_t i : a.chunkCandidates[static_cast<size_t>(c)]) {
+            const double m = mass[i], r = state.radius[i];
+            kinetic += 0.5 * m * (state.vx[i] * state.vx[i] + state.vy[i] * state.vy[i]) +
+                       0.5 * (state.spin[i] * state.spin[i]) * 0.5 * (m * (r * r));
+            state.vx[i] = state.vy[i] = state.spin[i] = 0.0;
+            quiet[i] = kAsleep;
+            a.bodyFlags[i] = Activity::kFresh;
+            a.freshGrains.push_back(i);
+            markChanged(i);
+        }
+        removed += kinetic;
+        a.chunkCandidates[static_cast<size_t>(c)].clear();
+    }
+    state.ledger.sleepDissipation += removed;
+    refreshChangedChunks();  // (reuses scratchChunks: chunksNow is done with)
+}
+
+void World::Impl::wakeStage() {
+    auto& a = activity;
+    if (!list.hasPairs) return;
+    const auto& numerics = model.scene.numerics;
+    const double wakeSpeed2 = numerics.wakeSpeed * numerics.wakeSpeed;
+    const double quietSpeed2 = numerics.sleepSpeed * numerics.sleepSpeed;
+    const double wakeForce = numerics.wakeAcceleration * std::max(model.scene.domain.gravity, 1e-300);
+    const double wakeForce2 = wakeForce * wakeForce;
+    const int n = state.grainCount;
+    const double length = model.scene.domain.length;
+    auto& chunksNow = a.scratchChunks;
+    chunksNow.clear();
+    for (int c = 0; c < chunkCount(); ++c)
+        if (!a.chunkAwake[static_cast<size_t>(c)].empty()) chunksNow.push_back(c);
+    // 1. Sleeping grains touched by an awake grain that moves fast or is pushed hard (x(n+1), v(n+1/2), F(n)).
+    pool.forChunks(static_cast<int>(chunksNow.size()), [&](int k) {
+        const size_t c = static_cast<size_t>(chunksNow[static_cast<size_t>(k)]);
+        auto& candidates = a.chunkCandidates[c];
+        candidates.clear();
+        for (std::int32_t i : a.chunkAwake[c]) {
+            const double rolling = state.radius[i] * state.spin[i];
+            const double speed2 = state.vx[i] * state.vx[i] + state.vy[i] * state.vy[i] + rolling * rolling;
+            const double force2 = state.fx[i] * state.fx[i] + state.fy[i] * state.fy[i];
+            const double m = mass[i];
+            // Pushed: a net force above the threshold on a grain that moves (faster than sleep_speed). A
+            // grain just woken carries its contacts' static load without the friction that held it
+            // (regularized Coulomb has none at rest): at rest, its force alone must not wake the bed.
+            const bool pushed = speed2 > quietSpeed2 && force2 > wakeForce2 * m * m;
+            if (!(speed2 > wakeSpeed2) && !pushed) continue;
+            auto visit = [&](std::int32_t j) {
+                if (j >= n || (a.bodyFlags[j] & Activity::kAwake)) return;
+                double dx = state.x[i] - state.x[j];
+                dx -= length * std::nearbyint(dx / length);
+                const double dy = state.y[i] - state.y[j];
+                const double touch = state.radius[i] + state.radius[j];
+                if (dx * dx + dy * dy < touch * touch) candidates.push_back(j);
+            };
+            for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) visit(list.partner[p]);
+            for (std::int32_t q = list.reverseStart[i]; q < list.reverseStart[i + 1]; ++q) visit(list.reverseRow[q]);
+        }
+    });
+    auto& woken = a.woken;
+    woken.clear();
+    for (int c : chunksNow) {
+        auto& candidates = a.chunkCandidates[static_cast<size_t>(c)];
+        woken.insert(woken.end(), candidates.begin(), candidates.end());
+        candidates.clear();
+    }
+    // 2. Sleeping grains near the blade, from the cells of the last build (a sleeping grain has moved
+    //    less than half the skin since).
+    const Blade blade = bladeOf(model, state);
+    if (blade.present && list.gridNx > 0) {
+        const double margin = numerics.wakeDistance + model.maxGrainRadius + blade.diskRadius + model.scene.numerics.skin;
+        const double spanX = blade.length * blade.cosAlpha;
+        const double xLow = blade.tipX + std::min(0.0, spanX) - margin, xHigh = blade.tipX + std::max(0.0, spanX) + margin;
+        const double yLow = blade.tipY - margin, yHigh = blade.tipY + blade.length * blade.sinAlpha + margin;
+        const int nx = list.gridNx, ny = list.gridNy;
+        const int columnLow = static_cast<int>(std::floor(xLow / list.gridCellWidth));
+        const int columnHigh = static_cast<int>(std::floor(xHigh / list.gridCellWidth));
+        const int columns = std::min(nx, columnHigh - columnLow + 1);
+        const int rowLow = std::clamp(static_cast<int>(std::floor((yLow - list.gridYMin) / list.gridCellHeight)), 0, ny - 1);
+        const int rowHigh = std::clamp(static_cast<int>(std::floor((yHigh - list.gridYMin) / list.gridCellHeight)), 0, ny - 1);
+        for (int row = rowLow; row <= rowHigh; ++row)
+            for (int k = 0; k < columns; ++k) {
+                const int column = ((columnLow + k) % nx + nx) % nx;
+                const int cell = row * nx + column;
+                for (int q = list.cellStart[cell]; q < list.cellStart[cell + 1]; ++q) {
+                    const int j = list.cellBody[q];
+                    if (j >= n || (a.bodyFlags[j] & Activity::kAwake)) continue;
+                    if (bladeGapOf(blade, state.x[j], state.y[j], state.radius[j]) <= numerics.wakeDistance)
+                        woken.push_back(j);
+                }
+            }
+    }
+    // 3. Wake (a grain named twice wakes once); a woken grain starts at rest, quiet from 0.
+    for (std::int32_t j : woken) {
+        if (a.bodyFlags[j] & Activity::kAwake) continue;
+        a.bodyFlags[j] = Activity::kAwake;
+        state.quietSteps[j] = 0;
+        markChanged(j);
+    }
+}
+
+BodySums World::Impl::adaptiveBodySums(int chunk, bool kick) {
+    auto& a = activity;
+    const size_t c = static_cast<size_t>(chunk);
+    const int begin = chunk * kChunkSize, end = std::min(state.grainCount, begin + kChunkSize);
+    const double g = model.scene.domain.gravity, halfDt = kick ? 0.5 * model.timeStep : 0.0;
+    const auto& awake = a.chunkAwake[c];
+    BodySums sums;
+    // The second half kick of the awake grains, and the sums a sleeping grain adds nothing to.
+    double* vx = state.vx.data();
+    double* vy = state.vy.data();
+    double* w = state.spin.data();
+    for (std::int32_t i : awake) {
+        if (kick) {
+            vx[i] += halfDt * state.fx[i] * invMass[i];
+            vy[i] += halfDt * state.fy[i] * invMass[i];
+            w[i] += halfDt * state.torque[i] * invInertia[i];
+        }
+        const double m = mass[i], r = state.radius[i];
+        sums.translationalKinetic += 0.5 * m * (vx[i] * vx[i] + vy[i] * vy[i]);
+        sums.rotationalKinetic += 0.5 * (w[i] * w[i]) * 0.5 * (m * (r * r));
+        sums.momentumX += m * vx[i];
+    }
+    // Potential energy: every grain, cached while the chunk sleeps.
+    if (awake.empty()) {
+        sums.gravitational = a.gravitational[c];
+    } else {
+        double gravitational = 0;
+        for (int i = begin; i < end; ++i) gravitational += mass[i] * g * state.y[i];
+        sums.gravitational = gravitational;
+    }
+    // Area method (as kickAndSumBodies): a sleeping chunk's extent says when it cannot count.
+    if (state.plowDiskCount > 0) {
+        const double tipX = state.plow.tipX, tipY = std::min(state.plow.tipY, state.plowedSurfaceHeight);
+        const double toe = state.moundToeDistance, L = model.scene.domain.length;
+        bool inWindow = !awake.empty();
+        if (!inWindow && a.extentYMax[c] > tipY) {
+            double ahead = a.extentXMin[c] - tipX;
+            ahead -= L * std::floor(ahead * (1.0 / L));
+            inWindow = ahead <= toe || ahead + (a.extentXMax[c] - a.extentXMin[c]) >= L;
+        }
+        if (inWindow) {
+            double areaMass = 0;
+            for (int i = begin; i < end; ++i) {
+                if (!(state.y[i] > tipY)) continue;
+                double ahead = state.x[i] - tipX;
+                ahead -= L * std::floor(ahead * (1.0 / L));
+                if (ahead <= toe) areaMass += mass[i];
+            }
+            sums.areaMass = areaMass;
+        }
+    }
+    return sums;
+}
+
+}  // namespace furrow

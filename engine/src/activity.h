@@ -1,0 +1,53 @@
+// furrow — adaptive activity's helpers shared by the stages (the layer itself: world_impl.h, Activity).
+#pragma once
+
+#include <cstdint>
+
+#include "wide.h"
+#include "world_impl.h"
+
+namespace furrow {
+
+/// A lane mask from one bool per lane.
+template <class W>
+typename WideOps<W>::Mask laneMask(const bool* lane);
+
+template <>
+inline bool laneMask<double>(const bool* lane) {
+    return lane[0];
+}
+
+#if defined(__AVX2__)
+template <>
+inline Double4Mask laneMask<Double4>(const bool* lane) {
+    return {_mm256_castsi256_pd(_mm256_set_epi64x(lane[3] ? -1 : 0, lane[2] ? -1 : 0, lane[1] ? -1 : 0, lane[0] ? -1 : 0))};
+}
+#endif
+
+/// The lanes of pairs [p, p + lanes) whose law is evaluated (an awake or fresh end) and whose results
+/// are summed (an awake end). Returns whether any lane is evaluated.
+template <class W>
+bool pairActivityLanes(const std::uint8_t* flags, const std::int32_t* row, const std::int32_t* partner,
+                       typename WideOps<W>::Mask& summed) {
+    constexpr int lanes = WideOps<W>::lanes;
+    bool sum[lanes];
+    bool any = false;
+    for (int k = 0; k < lanes; ++k) {
+        const std::uint8_t either = flags[row[k]] | flags[partner[k]];
+        sum[k] = (either & Activity::kAwake) != 0;
+        any = any || either != 0;
+    }
+    summed = laneMask<W>(sum);
+    return any;
+}
+
+/// The lanes of grains [i, i + lanes) that are awake.
+template <class W>
+typename WideOps<W>::Mask awakeLanes(const std::uint8_t* flags, int i) {
+    constexpr int lanes = WideOps<W>::lanes;
+    bool awake[lanes];
+    for (int k = 0; k < lanes; ++k) awake[k] = (flags[i + k] & Activity::kAwake) != 0;
+    return laneMask<W>(awake);
+}
+
+}  // namespace furrow

@@ -1,0 +1,289 @@
+// furrow tests — adaptive activity (numerics.activity = "adaptive"): grains that stay still fall
+// asleep, a disturbance wakes them, and the run stays deterministic, resumable and energy-conserving.
+// Every test is driven by simulated steps; the hold time is shortened so the small beds sleep fast.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+
+#include "bed_file.h"
+#include "test_support.h"
+
+namespace furrow {
+namespace {
+
+constexpr double kHoldTime = 0.25;  // sqrt(d/g): ~1100 steps at dt = tau / 100
+
+SceneParams adaptive(SceneParams scene) {
+    scene.numerics.activity = ActivityMode::adaptive;
+    scene.numerics.sleepTime = kHoldTime;
+    return scene;
+}
+
+/// A 600-grain bed (three chunks of 256, so two threads split the work), prepared with every grain
+/// awake, once for the whole file.
+SceneParams bedScene() {
+    SceneParams scene = testing::smallPlowScene(600, 30.0, 6.0, 1.5);
+    scene.plow.loweringSpeed = 2.0;
+    scene.plow.startClearance = 0.2;
+    scene.preparation.seed = 3;
+    return scene;
+}
+
+const State& preparedBed() {
+    static const State bed = [] {
+        SceneParams scene = bedScene();
+        scene.plow.enabled = false;
+        scene.preparation.settledKineticEnergy = 1e-5;  // still: no grain left rolling on the surface
+        World world(scene);
+        world.prepareBed();
+        return world.captureState();
+    }();
+    return bed;
+}
+
+int sleepingCount(const State& s) {
+    return static_cast<int>(std::count(s.quietSteps.begin(), s.quietSteps.end(), kAsleep));
+}
+
+/// The prepared bed run with activity until every grain sleeps (or maxSteps).
+State asleepBed(std::int64_t maxSteps = 20000) {
+    SceneParams scene = adaptive(bedScene());
+    scene.plow.enabled = false;
+    World world(scene);
+    world.restoreState(preparedBed());
+    for (std::int64_t done = 0; done < maxSteps && sleepingCount(world.state()) < world.state().grainCount; done += 500)
+        world.step(500);
+    return world.captureState();
+}
+
+// A settled bed falls asleep within a few hold times, and once asleep it no longer creeps: positions
+// stay exactly where they are (regularized Coulomb lets the same bed creep with activity = "all").
+TEST(Activity, SettledBedFallsAsleepAndStopsCreeping) {
+    SceneParams scene = adaptive(bedScene());
+    scene.plow.enabled = false;
+    World world(scene);
+    world.restoreState(preparedBed());
+    EXPECT_EQ(sleepingCount(world.state()), 0);
+    EXPECT_EQ(world.observables().awakeFraction, 1.0);
+    std::int64_t steps = 0;
+    while (sleepingCount(world.state()) < world.state().grainCount && steps < 20000) {
+        world.step(100);
+        steps += 100;
+    }
+    const int hold = static_cast<int>(std::ceil(kHoldTime / world.model().timeStep));
+    EXPECT_EQ(sleepingCount(world.state()), world.state().grainCount) << "after " << steps << " steps";
+    EXPECT_GE(steps, hold) << "nothing may sleep before the hold time";
+    EXPECT_LT(steps, 8 * hold);
+    world.step(10);
+    EXPECT_EQ(world.observables().awakeFraction, 0.0);
+    const State before = world.captureState();
+    world.step(2000);
+    const State& after = world.state();
+    for (int i = 0; i < after.grainCount; ++i) {
+        ASSERT_EQ(after.x[i], before.x[i]) << "grain " << i;
+        ASSERT_EQ(after.y[i], before.y[i]) << "grain " << i;
+    }
+    // The same bed with every grain integrated keeps moving (creep), so the check above can fail.
+    SceneParams all = bedScene();
+    all.plow.enabled = false;
+    World reference(all);
+    reference.restoreState(preparedBed());
+    reference.step(steps);
+    const State creepFrom = reference.captureState();
+    reference.step(2000);
+    double largest = 0;
+    for (int i = 0; i < creepFrom.grainCount; ++i)
+        largest = std::max(largest, std::hypot(reference.state().x[i] - creepFrom.x[i], reference.state().y[i] - creepFrom.y[i]));
+    EXPECT_GT(largest, 0.0);
+}
+
+// A grain dropped onto the sleeping bed wakes the grains it lands on; the disturbance dies out and
+// the bed falls asleep again. The energy ledger stays closed through it.
+TEST(Activity, DroppedGrainWakesWhatItHits) {
+    State s = asleepBed();
+    ASSERT_EQ(sleepingCount(s), s.grainCount);
+    // The highest grain, lifted 4 d and thrown down at 2 sqrt(g d), awake.
+    int top = 0;
+    for (int i = 1; i < s.grainCount; ++i)
+        if (s.y[i] > s.y[top]) top = i;
+    s.y[top] += 4.0;
+    s.vy[top] = -2.0;
+    s.quietSteps[top] = 0;
+    s.listReferenceX.clear();  // it moved: a fresh neighbour list
+    s.listReferenceY.clear();
+    SceneParams scene = adaptive(bedScene());
+    scene.plow.enabled = false;
+    World world(scene);
+    world.restoreState(s);
+    world.resetLedger();
+    world.step(1);
+    EXPECT_EQ(sleepingCount(world.state()), s.grainCount - 1);
+    int mostAwake = 0;
+    for (int k = 0; k < 60; ++k) {  // it lands after about 1.5 time units (6700 steps)
+        world.step(200);
+        mostAwake = std::max(mostAwake, world.state().grainCount - sleepingCount(world.state()));
+    }
+    EXPECT_GT(mostAwake, 3) << "the impact woke no grain";
+    EXPECT_LT(mostAwake, world.state().grainCount) << "a single grain woke the whole bed";
+    for (int k = 0; k < 100 && sleepingCount(world.state()) < world.state().grainCount; ++k) world.step(500);
+    EXPECT_EQ(sleepingCount(world.state()), world.state().grainCount) << "the bed did not fall asleep again";
+    const Observables& o = world.observables();
+    EXPECT_GT(o.sleepDissipation, 0.0);
+    // The drop brings in m g h + ½ m v² ~ 6 m̄ g d; the residual is a small part of what was dissipated.
+    const double dissipated = o.collisionalDissipation + o.frictionalDissipation + o.sleepDissipation;
+    EXPECT_GT(dissipated, 1.0);
+    EXPECT_LT(std::fabs(o.energyResidual), 0.01 * dissipated) << "residual " << o.energyResidual;
+}
+
+// The blade, lowered onto a sleeping bed, wakes what comes within the wake distance of it, and leaves
+// the far side of the bed asleep.
+TEST(Activity, BladeWakesWhatItApproaches) {
+    const State bed = asleepBed();
+    ASSERT_EQ(sleepingCount(bed), bed.grainCount);
+    SceneParams scene = adaptive(bedScene());
+    World world(scene);
+    world.restoreState(bed);
+    world.placePlow();
+    world.step(50);
+    const State& s = world.state();
+    const double wake = scene.numerics.wakeDistance;
+    ASSERT_GT(s.plowDiskCount, 0);
+    // Distance of a grain's surface to the nearest blade disk's surface.
+    auto gap = [&](int i) {
+        double best = 1e300;
+        for (int b = s.firstPlowDisk(); b < s.bodyCount(); ++b) {
+            double dx = s.x[i] - s.x[b];
+            dx -= scene.domain.length * std::nearbyint(dx / scene.domain.length);
+            best = std::min(best, std::hypot(dx, s.y[i] - s.y[b]) - s.radius[i] - s.radius[b]);
+        }
+        return best;
+    };
+    int near = 0, farAwake = 0, far = 0;
+    for (int i = 0; i < s.grainCount; ++i) {
+        const double g = gap(i);
+        if (g < wake - 0.05) {
+            ++near;
+            EXPECT_NE(s.quietSteps[i], kAsleep) << "grain " << i << " is " << g << " d from the blade and sleeps";
+        } else if (g > wake + 6.0) {
+            ++far;
+            if (s.quietSteps[i] != kAsleep) ++farAwake;
+        }
+    }
+    EXPECT_GT(near, 0);
+    EXPECT_GT(far, 100);
+    EXPECT_EQ(farAwake, 0) << "grains far from the blade woke before any disturbance reached them";
+}
+
+/// A plowing run with activity: the bed sleeps first, then the blade comes down and plows. In this
+/// small bed the blade's impact soon sets every grain moving (as with activity = "all": more than 500
+/// of the 600 grains faster than wake_speed); sleeping counts the grains asleep while the blade works.
+struct PlowRun {
+    std::uint64_t hash;
+    Observables observables;
+    int sleeping;
+};
+
+PlowRun plowRun(int threads, std::int64_t steps, bool switchMidway) {
+    static const State bed = asleepBed();
+    SceneParams scene = adaptive(bedScene());
+    World world(scene);
+    world.restoreState(bed);
+    world.placePlow();
+    world.setThreads(threads);
+    int sleepingWhileWorking = 0;
+    for (std::int64_t done = 0; done < steps; done += 250) {
+        if (switchMidway && done == steps / 2) world.setThreads(threads == 1 ? 2 : 1);
+        world.step(std::min<std::int64_t>(250, steps - done));
+        if (world.observables().injectedWork > 0)
+            sleepingWhileWorking = std::max(sleepingWhileWorking, sleepingCount(world.state()));
+    }
+    return {stateHash(world.state()), world.observables(), sleepingWhileWorking};
+}
+
+// Sleeping grains change nothing about determinism: 1 and 2 threads, and a switch midway, give one hash.
+TEST(Activity, ThreadCountDoesNotChangeHash) {
+    const PlowRun one = plowRun(1, 6000, false);
+    const PlowRun two = plowRun(2, 6000, false);
+    const PlowRun switched = plowRun(2, 6000, true);
+    EXPECT_EQ(one.hash, two.hash);
+    EXPECT_EQ(one.hash, switched.hash);
+    EXPECT_GT(one.observables.injectedWork, 0.0) << "the plow never touched the bed";
+    EXPECT_GT(one.sleeping, 100) << "nothing slept while plowing: the test would not test sleeping";
+}
+
+// A state saved mid-run (through the state file's bytes, sleep state and all) continues bit-identically.
+TEST(Activity, ResumeThroughStateFileIsBitIdentical) {
+    static const State bed = asleepBed();
+    SceneParams scene = adaptive(bedScene());
+    World straight(scene);
+    straight.restoreState(bed);
+    straight.placePlow();
+    straight.step(1000);  // the blade is in the bed, most of it still asleep
+    const std::vector<char> bytes = stateFileBytes(straight.captureState());
+    straight.step(3000);
+    const State saved = parseStateFile(bytes, "checkpoint");
+    EXPECT_GT(sleepingCount(saved), 0);
+    EXPECT_LT(sleepingCount(saved), saved.grainCount);
+    World resumed(scene);
+    resumed.restoreState(saved);
+    resumed.setThreads(2);
+    resumed.step(3000);
+    EXPECT_EQ(stateHash(resumed.state()), stateHash(straight.state()));
+    EXPECT_EQ(resumed.observables().liftForce, straight.observables().liftForce);
+    EXPECT_EQ(resumed.observables().elastic, straight.observables().elastic);
+    EXPECT_EQ(resumed.observables().energyResidual, straight.observables().energyResidual);
+    EXPECT_EQ(resumed.observables().plowedMassArea, straight.observables().plowedMassArea);
+}
+
+// The ledger closes with sleeping grains while plowing: W_i = (E - E0) + D_c + D_f + D_sleep within
+// 0.5 % of W_i (as tests/test_energy_ledger.cpp for activity = "all").
+TEST(Activity, LedgerClosesWithSleepingGrains) {
+    const PlowRun run = plowRun(1, 8000, false);
+    const Observables& o = run.observables;
+    EXPECT_GT(run.sleeping, 100);
+    EXPECT_GT(o.injectedWork, 400.0);
+    EXPECT_LT(std::fabs(o.energyResidual), 0.005 * o.injectedWork)
+        << "residual " << o.energyResidual << " of injected work " << o.injectedWork << " (sleep " << o.sleepDissipation << ")";
+}
+
+// A state with sleeping grains restored with activity = "all" wakes every grain (they are at rest).
+TEST(Activity, AllWakesASleepingState) {
+    const State bed = asleepBed();
+    SceneParams scene = bedScene();
+    scene.plow.enabled = false;
+    World world(scene);
+    world.restoreState(bed);
+    EXPECT_TRUE(world.state().quietSteps.empty());
+    EXPECT_EQ(world.observables().awakeFraction, 1.0);
+    world.step(10);
+}
+
+// Bad thresholds and the spring model are refused, naming the key.
+TEST(Activity, BadSettingsAreRefused) {
+    SceneParams scene = adaptive(bedScene());
+    scene.numerics.wakeSpeed = 0.5 * scene.numerics.sleepSpeed;
+    EXPECT_THROW(
+        {
+            try {
+                World world(scene);
+            } catch (const ParameterError& e) {
+                EXPECT_NE(std::string(e.what()).find("numerics.wake_speed"), std::string::npos) << e.what();
+                throw;
+            }
+        },
+        ParameterError);
+    scene = adaptive(bedScene());
+    scene.material.tangentialModel = TangentialModel::spring;
+    EXPECT_THROW(World{scene}, ParameterError);
+    // A state claiming a sleeping grain that moves is refused.
+    State bad = preparedBed();
+    bad.quietSteps.assign(static_cast<size_t>(bad.grainCount), 0);
+    bad.quietSteps[5] = kAsleep;
+    bad.vx[5] = 0.1;
+    EXPECT_THROW(checkStateArrays(bad), StateError);
+}
+
+}  // namespace
+}  // namespace furrow
