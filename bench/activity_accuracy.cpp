@@ -5,6 +5,7 @@
 // the wall time.   furrow_activity_accuracy STATE_FILE TIME THREADS all|adaptive [blocks]
 // Run both modes from the same state; bench/RESULTS.md ("Adaptive activity") records the comparison.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -32,6 +33,14 @@ int main(int argc, char** argv) {
     scene.numerics.threads = std::atoi(argv[3]);
     scene.numerics.activity = mode == "adaptive" ? furrow::ActivityMode::adaptive : furrow::ActivityMode::all;
     scene.plow.enabled = start.plowDiskCount > 0;
+    // Thresholds other than the defaults (for measuring them): FURROW_SLEEP_SPEED, _SLEEP_TIME, _WAKE_SPEED, _WAKE_DISTANCE.
+    auto setting = [](const char* name, double& value) {
+        if (const char* text = std::getenv(name)) value = std::atof(text);
+    };
+    setting("FURROW_SLEEP_SPEED", scene.numerics.sleepSpeed);
+    setting("FURROW_SLEEP_TIME", scene.numerics.sleepTime);
+    setting("FURROW_WAKE_SPEED", scene.numerics.wakeSpeed);
+    setting("FURROW_WAKE_DISTANCE", scene.numerics.wakeDistance);
     furrow::World world(scene);
     world.restoreState(start);
     const auto steps = static_cast<long>(duration / world.model().timeStep);
@@ -48,18 +57,39 @@ int main(int argc, char** argv) {
         awake.push_back(o.awakeFraction);
     }
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+    if (std::getenv("FURROW_AWAKE_HISTOGRAM")) {  // where the awake grains are: 10 d columns from the tip
+        const auto& s = world.state();
+        std::vector<int> awakeIn(50, 0), all(50, 0), fast1(50, 0), fast2(50, 0), fast3(50, 0);
+        for (int i = 0; i < s.grainCount; ++i) {
+            double ahead = s.x[i] - s.plow.tipX;
+            ahead -= 500.0 * std::floor(ahead / 500.0);
+            const int bin = std::min(49, static_cast<int>(ahead / 10.0));
+            ++all[bin];
+            if (!s.quietSteps.empty() && s.quietSteps[i] != furrow::kAsleep) ++awakeIn[bin];
+            const double v = std::sqrt(s.vx[i] * s.vx[i] + s.vy[i] * s.vy[i] + s.radius[i] * s.spin[i] * s.radius[i] * s.spin[i]);
+            fast1[bin] += v > 0.02;
+            fast2[bin] += v > 0.05;
+            fast3[bin] += v > 0.1;
+        }
+        for (int b = 0; b < 50; ++b)
+            std::fprintf(stderr, "%4d awake %5d/%5d  v>0.02 %5d v>0.05 %5d v>0.1 %5d\n", b * 10, awakeIn[b], all[b], fast1[b], fast2[b], fast3[b]);
+    }
     auto print = [&](const char* name, const std::vector<double>& values, bool last) {
         const auto b = furrow::blockAverage(values, blocks);
         std::printf("\"%s\": {\"mean\": %.6g, \"error\": %.3g}%s", name, b.mean, b.error, last ? "" : ", ");
     };
     const auto& o = world.observables();
-    std::printf("{\"mode\": \"%s\", \"time\": %.1f, \"steps\": %ld, \"threads\": %d, \"wall_seconds\": %.1f, ", mode.c_str(),
-                duration, steps, scene.numerics.threads, seconds);
+    std::printf("{\"mode\": \"%s\", \"sleep_speed\": %g, \"sleep_time\": %g, \"wake_speed\": %g, \"wake_distance\": %g, ",
+                mode.c_str(), scene.numerics.sleepSpeed, scene.numerics.sleepTime, scene.numerics.wakeSpeed,
+                scene.numerics.wakeDistance);
+    std::printf("\"time\": %.1f, \"steps\": %ld, \"threads\": %d, \"wall_seconds\": %.1f, ", duration, steps,
+                scene.numerics.threads, seconds);
     print("lift_force", lift, false);
     print("drag_force", drag, false);
     print("plowed_mass_area", massArea, false);
     print("plowed_mass_momentum", massMomentum, false);
     print("awake_fraction", awake, false);
+    std::printf("\"awake_fraction_last\": %.4g, ", o.awakeFraction);
     std::printf("\"energy_residual\": %.4g, \"injected_work\": %.4g, \"sleep_dissipation\": %.4g}\n", o.energyResidual,
                 o.injectedWork, o.sleepDissipation);
     return 0;
