@@ -75,6 +75,12 @@ struct State {
     /// the hold time's steps; kAsleep for a sleeping grain (not integrated, velocity and spin exactly 0).
     /// Empty: every grain awake (activity = "all", or a state file from before version 4).
     std::vector<std::int32_t> quietSteps;
+    /// Gear predictor-corrector only (else empty): the higher derivatives of each grain's motion, in
+    /// kGearHistoryRows rows of grainCount (row-major: row k * grainCount + grain): the acceleration
+    /// a_x, a_y, its first and second time derivatives (x, y), then the spin's first, second and third
+    /// time derivatives (units: sqrt(g d), or sqrt(g/d) for the spin, per power of sqrt(d/g)).
+    /// Empty in a Gear run means "start from the forces" (a = F/m, higher derivatives 0).
+    std::vector<double> gearHistory;
 
     /// Spring-model contact histories; filled by World::captureState, consumed by World::restoreState.
     std::vector<ContactHistory> contactHistory;
@@ -103,6 +109,8 @@ struct State {
 
 /// quietSteps of a sleeping grain.
 inline constexpr std::int32_t kAsleep = -1;
+/// Rows of State::gearHistory per grain.
+inline constexpr int kGearHistoryRows = 9;
 
 /// A state the engine cannot continue from (arrays of the wrong length, non-finite values, bodies
 /// outside the domain, ...): the message names the array or field, the index and the value.
