@@ -270,6 +270,7 @@ TEST(Activity, BadSettingsAreRefused) {
                 World world(scene);
             } catch (const ParameterError& e) {
                 EXPECT_NE(std::string(e.what()).find("numerics.wake_speed"), std::string::npos) << e.what();
+                EXPECT_NE(std::string(e.what()).find("numerics.sleep_speed"), std::string::npos) << e.what();
                 throw;
             }
         },

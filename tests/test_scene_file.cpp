@@ -417,6 +417,7 @@ TEST(SceneKeys, TableRangesAgreeWithTheEngine) {
             for (const auto& [value, ok] : {std::pair{inside, true}, std::pair{outside, false}}) {
                 std::vector<std::string> sets = {"plow.length=3", "domain.length=100"};
                 if (key.condition.find("spring") != std::string::npos) sets.push_back("material.tangential_model=spring");
+                if (key.condition.find("adaptive") != std::string::npos) sets.push_back("numerics.activity=adaptive");
                 Scene scene = parseScene("", "t.toml", ".", sets);
                 setSceneNumber(scene, key.name, value);
                 std::string fileError, engineError;

@@ -81,9 +81,10 @@ void validateScene(const SceneParams& s) {
             "must be a positive speed (sqrt(g d))");
     require(std::isfinite(n.sleepTime) && n.sleepTime > 0, "numerics.sleep_time", n.sleepTime,
             "must be a positive time (sqrt(d/g))");
-    require(std::isfinite(n.wakeSpeed) && n.wakeSpeed >= n.sleepSpeed, "numerics.wake_speed", n.wakeSpeed,
-            "must be at least numerics.sleep_speed = " + formatValue(n.sleepSpeed) +
-                " (else a grain that may sleep would wake its neighbours)");
+    require(std::isfinite(n.wakeSpeed) && n.wakeSpeed > 0, "numerics.wake_speed", n.wakeSpeed, "must be a positive speed (sqrt(g d))");
+    require(n.sleepSpeed <= n.wakeSpeed, "numerics.sleep_speed", n.sleepSpeed,
+            "must not exceed numerics.wake_speed (" + formatValue(n.wakeSpeed) +
+                "), else a grain that may sleep would wake its neighbours");
     require(std::isfinite(n.wakeAcceleration) && n.wakeAcceleration > 0, "numerics.wake_acceleration",
             n.wakeAcceleration, "must be > 0 (g)");
     require(std::isfinite(n.wakeDistance) && n.wakeDistance >= 0, "numerics.wake_distance", n.wakeDistance,
