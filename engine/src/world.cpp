@@ -100,6 +100,23 @@ void validateScene(const SceneParams& s) {
     require(s, n.threads, NumericsParams::threadsRange, "numerics.threads");
     require(s, n.sortInterval, NumericsParams::sortIntervalRange, "numerics.sortInterval");
     require(s, n.maxOverlapFraction, NumericsParams::maxOverlapFractionRange, "numerics.maxOverlapFraction");
+    require(s, n.sleepSpeed, NumericsParams::sleepSpeedRange, "numerics.sleepSpeed");
+    require(s, n.sleepTime, NumericsParams::sleepTimeRange, "numerics.sleepTime");
+    require(s, n.wakeSpeed, NumericsParams::wakeSpeedRange, "numerics.wakeSpeed");
+    if (!(n.sleepSpeed <= n.wakeSpeed))
+        throw ParameterError(ParamField::of(s, n.sleepSpeed), "numerics.sleepSpeed = " + formatValue(n.sleepSpeed),
+                             "must not exceed the wake speed (" + formatValue(n.wakeSpeed) +
+                                 "), else a grain that may sleep would wake its neighbours");
+    require(s, n.wakeAcceleration, NumericsParams::wakeAccelerationRange, "numerics.wakeAcceleration");
+    require(s, n.wakeDistance, NumericsParams::wakeDistanceRange, "numerics.wakeDistance");
+    if (n.activity == ActivityMode::adaptive && n.integrator != Integrator::velocityVerlet)
+        throw ParameterError(ParamField::of(s, n.activity), "numerics.activity = adaptive",
+                             "needs the velocity-Verlet integrator (the sleeping grains' layer is written for its "
+                             "kick-drift-kick); use activity = \"all\" with another integrator");
+    if (n.activity == ActivityMode::adaptive && m.tangentialModel == TangentialModel::spring)
+        throw ParameterError(ParamField::of(s, n.activity), "numerics.activity = adaptive",
+                             "needs the regularized Coulomb tangential model: a sleeping spring contact would have to "
+                             "keep its history; use activity = \"all\" with the spring model");
 
     const auto& p = s.preparation;
     require(s, p.dropPackingFraction, PreparationParams::dropPackingFractionRange, "preparation.dropPackingFraction");
@@ -303,13 +320,25 @@ void World::step(std::int64_t n) {
 }
 
 void World::Impl::stepOnce() {
-    if (model.scene.numerics.integrator == Integrator::gear) gearPredict();
-    else kickDrift();
+    // Adaptive activity: who sleeps is decided from v(n) before the drift, who wakes from x(n+1) and
+    // the blade after the list (activity.cpp); the stages then visit only what is awake (velocity
+    // Verlet only: validateScene refuses the other integrators with it).
+    const bool adaptive = activity.enabled;
+    if (adaptive) {
+        sleepStage();
+        kickDriftAdaptive();
+    } else if (model.scene.numerics.integrator == Integrator::gear) {
+        gearPredict();
+    } else {
+        kickDrift();
+    }
     movePlow();
     rebuildIfNeeded();
+    if (adaptive) wakeStage();
     contactForces();
     gatherKick(true);
     bookDissipation();
+    activity.fullPass = false;
     state.time += model.timeStep;
     state.step += 1;
     measure(true);
@@ -375,6 +404,7 @@ void World::restoreState(const State& state) {
         impl.state.gearHistory.clear();
     impl.deriveGrainConstants();
     impl.chunkSums.resize(impl.chunkCount());
+    impl.resetActivity();  // the sleep state from quiet_steps (all awake with activity = "all")
     impl.list.valid = false;
     impl.list.hasPairs = false;
     auto& s = impl.state;

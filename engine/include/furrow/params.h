@@ -100,6 +100,12 @@ struct DomainParams {
     static constexpr ParamRange gravityRange = ParamRange::atLeast(0);
 };
 
+/// Which grains the step integrates (MODEL.md, "Adaptive activity").
+enum class ActivityMode {
+    all,       ///< every grain, every step (the reference)
+    adaptive,  ///< grains that stay still fall asleep: not integrated, and a pair of two sleeping grains is not evaluated
+};
+
 /// How the equations of motion are advanced (MODEL.md, "Integration"; each for translation and rotation).
 enum class Integrator {
     velocityVerlet,   ///< second order, symplectic; the default (damping and slip use v(n+1/2))
@@ -115,12 +121,24 @@ struct NumericsParams {
     int sortInterval = 20;            ///< spatial sort every this many list rebuilds (0: never)
     int threads = 1;                  ///< worker threads; results are bit-identical for any count
     double maxOverlapFraction = 0.5;  ///< blow-up guard: overlap / smaller radius beyond this stops the run (blade contacts: overlap / twice the blade thickness)
+    ActivityMode activity = ActivityMode::all;  ///< which grains the step integrates
+    // Adaptive activity's thresholds (defaults measured on the paper scene: bench/RESULTS.md, "Adaptive activity").
+    double sleepSpeed = 0.1;           ///< a grain is quiet while sqrt(v² + (r w)²) is below this (unit: sqrt(g d))
+    double sleepTime = 0.5;            ///< it falls asleep after it and its listed neighbours were quiet this long (unit: sqrt(d / g))
+    double wakeSpeed = 0.2;            ///< an awake grain touching a sleeping one faster than this wakes it (unit: sqrt(g d))
+    double wakeAcceleration = 0.5;     ///< so does an awake grain whose net force per mass exceeds this (unit: g)
+    double wakeDistance = 2.0;         ///< the blade wakes every grain whose surface comes this close (unit: d)
 
     static constexpr ParamRange timeStepOverTauRange = ParamRange::above(0);
     static constexpr ParamRange skinRange = ParamRange::between(0, 1, true, false);
     static constexpr ParamRange sortIntervalRange = ParamRange::atLeast(0);
     static constexpr ParamRange threadsRange = ParamRange::between(1, 256, false, false);
     static constexpr ParamRange maxOverlapFractionRange = ParamRange::between(0, 1, true, false);
+    static constexpr ParamRange sleepSpeedRange = ParamRange::above(0);      ///< and at most wakeSpeed
+    static constexpr ParamRange sleepTimeRange = ParamRange::above(0);
+    static constexpr ParamRange wakeSpeedRange = ParamRange::above(0);
+    static constexpr ParamRange wakeAccelerationRange = ParamRange::above(0);
+    static constexpr ParamRange wakeDistanceRange = ParamRange::atLeast(0);
 };
 
 /// Bed preparation: grains dropped from random positions and velocities, settled under gravity.
