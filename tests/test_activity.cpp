@@ -3,13 +3,12 @@
 // Every test is driven by simulated steps; the hold time is shortened so the small beds sleep fast.
 #include <gtest/gtest.h>
 
-#include "scene_keys.h"
-
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
 
 #include "bed_file.h"
+#include "scene_keys.h"
 #include "test_support.h"
 
 namespace furrow {
