@@ -386,12 +386,12 @@ const std::vector<Row>& rows() {
                                      .hint = "or list grains explicitly"},
                                     [](auto& s) -> auto& { return s.params.grains.count; }, noListedGrains));
         r.push_back(numberRow({.name = "grains.polydispersity", .range = between(0, 1, false, true),
-                               .doc = "p: diameters uniform in [d(1-p), d(1+p)]; masses scale with area, mean mass 1 for this p",
+                               .doc = "p: diameters uniform in [d(1-p), d(1+p)] for a prepared bed; masses scale with area, mean mass 1 (listed grains: mean 1 over the list)",
                                .hint = "the paper uses 0.2"},
                               [](auto& s) -> auto& { return s.params.grains.polydispersity; }));
         {
             Row list{SceneKey{.name = "grains.list", .type = SceneKeyType::grainList,
-                              .doc = "grains given by hand ([[grains.list]] tables); if present, no bed is prepared"}};
+                              .doc = "grains given by hand ([[grains.list]] tables); if present, no bed is prepared; masses scale with area, mean mass 1 over the listed grains"}};
             list.read = [](Parser& p, const toml::node& n, const std::string& k, Scene& s, ParseContext& context) {
                 p.record(k, n);
                 const auto* array = n.as_array();

@@ -65,8 +65,7 @@ TEST(TwoDiskCollision, ConservesMomentum) {
     scene.material.restitution = 0.8;
     World world(scene);
     world.prepareBed();
-    const double p = scene.grains.polydispersity;
-    const double m0 = grainMass(0.4, p), m1 = grainMass(0.6, p);
+    const double m0 = world.model().density * std::numbers::pi * 0.16, m1 = world.model().density * std::numbers::pi * 0.36;
     const double before = m0 * 1.0 + m1 * -1.0;
     const auto measured = measureCollision(world);
     // Tolerance: a few ulps of the momenta involved.
@@ -94,6 +93,30 @@ TEST(TwoDiskCollision, ElasticConservesEnergy) {
         EXPECT_EQ(world.observables().collisionalDissipation, 0.0);
         EXPECT_EQ(world.observables().frictionalDissipation, 0.0);
     }
+}
+
+// Listed grains weigh m̄ on average over the list, whatever grains.polydispersity (which describes a
+// prepared bed's diameters) says: two r = 0.5 disks with the default p = 0.2 weigh 1 each (they weighed
+// 1 / (1 + p^2 / 3) = 0.987 when the bed's rule was used), so the two-disk scene bounces at exactly the
+// restitution it asks for (issue 14 item 19). Masses ∝ area: a 0.4 and a 0.6 disk keep their ratio.
+TEST(TwoDiskCollision, ListedGrainsHaveTheMeanMassAndTheRequestedRestitution) {
+    SceneParams scene = headOn(0.5, 0.5);
+    ASSERT_EQ(scene.grains.polydispersity, 0.2);
+    scene.material.restitution = 0.8;
+    World world(scene);
+    world.prepareBed();
+    EXPECT_NEAR(world.model().density * std::numbers::pi * 0.25, 1.0, 1e-15);
+    EXPECT_NEAR(analyticPair(world, 0.5, 0.5).restitution, 0.8, 1e-9);
+    const auto measured = measureCollision(world);
+    EXPECT_LT(relativeError(measured.restitution, 0.8), 0.005) << "measured e = " << measured.restitution;
+
+    const World unequal(headOn(0.4, 0.6));
+    const double m0 = unequal.model().density * std::numbers::pi * 0.16, m1 = unequal.model().density * std::numbers::pi * 0.36;
+    EXPECT_NEAR(0.5 * (m0 + m1), 1.0, 1e-15);
+    EXPECT_NEAR(m1 / m0, 0.36 / 0.16, 1e-12);
+    // A prepared bed keeps the mean over its diameter distribution.
+    SceneParams bed = twoDiskScene();
+    EXPECT_EQ(grainDensity(bed.grains), materialDensity(bed.grains.polydispersity));
 }
 
 // restitution = 0.8 means: two mean disks collide with e = 0.8, clipping of F_n at zero included

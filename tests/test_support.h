@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <numbers>
 #include <stdexcept>
 #include <vector>
 
@@ -36,11 +37,10 @@ inline SceneParams twoDiskScene(double length = 20.0) {
     return scene;
 }
 
-/// The analytic collision of grains r1 and r2 in a scene (masses from the scene's polydispersity).
+/// The analytic collision of grains r1 and r2 in a scene (masses as the world has them: Model::density).
 inline PairCollision analyticPair(const World& world, double r1, double r2) {
     const auto& scene = world.model().scene;
-    const double p = scene.grains.polydispersity;
-    const double m1 = grainMass(r1, p), m2 = grainMass(r2, p);
+    const double m1 = world.model().density * std::numbers::pi * r1 * r1, m2 = world.model().density * std::numbers::pi * r2 * r2;
     const double reduced = r1 * r2 / (r1 + r2);
     return analyzeCollision(normalStiffness(scene.material.stiffness, reduced), normalDamping(world.model().eta, reduced),
                             m1 * m2 / (m1 + m2));

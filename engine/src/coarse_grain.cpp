@@ -236,12 +236,17 @@ void CoarseGrainer::gatherBranchWeights(double startX, double startY, double bra
 void CoarseGrainer::sample(const World& world) {
     contacts_.clear();
     world.forEachContact([this](const ContactRecord& c) { contacts_.push_back(c); });
-    const auto& scene = world.model().scene;
-    sample(world.state(), contacts_, scene.domain.length, scene.grains.polydispersity);
+    // The world's own density (grainDensity): listed grains weigh m̄ on average, as in the step.
+    sampleWithDensity(world.state(), contacts_, world.model().scene.domain.length, world.model().density);
 }
 
 void CoarseGrainer::sample(const State& state, std::span<const ContactRecord> contacts, double domainLength,
                            double polydispersity) {
+    sampleWithDensity(state, contacts, domainLength, materialDensity(polydispersity));
+}
+
+void CoarseGrainer::sampleWithDensity(const State& state, std::span<const ContactRecord> contacts, double domainLength,
+                                      double density) {
     const auto& s = settings_;
     if (!(domainLength > 0) || s.nx * s.cellSize > domainLength * (1.0 + 1e-12) || !(cutoff_ < 0.5 * domainLength)) {
         std::ostringstream message;
@@ -260,7 +265,7 @@ void CoarseGrainer::sample(const State& state, std::span<const ContactRecord> co
     // second moment sum m v v W, from which the kinetic stress follows per cell.
     for (std::int32_t i = 0; i < state.grainCount; ++i) {
         const double r = state.radius[i];
-        const double m = grainMass(r, polydispersity), area = std::numbers::pi * r * r;
+        const double m = density * std::numbers::pi * r * r, area = std::numbers::pi * r * r;
         const double vx = state.vx[i] - frameVx, vy = state.vy[i] - frameVy;
         gatherWeights(state.x[i] - frameX, state.y[i]);
         for (const auto& f : footprint_) {

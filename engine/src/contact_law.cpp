@@ -100,4 +100,15 @@ double grainMass(double radius, double polydispersity) {
     return materialDensity(polydispersity) * std::numbers::pi * radius * radius;
 }
 
+double grainDensity(const GrainParams& grains) {
+    if (grains.explicitGrains.empty()) return materialDensity(grains.polydispersity);
+    double area = 0;
+    for (const auto& g : grains.explicitGrains) area += std::numbers::pi * g.radius * g.radius;
+    return static_cast<double>(grains.explicitGrains.size()) / area;
+}
+
+double rollingSpeed(double initialSpeed, double initialSpin, double radius) {
+    return (initialSpeed - kDiskInertiaFactor * radius * initialSpin) / (1.0 + kDiskInertiaFactor);
+}
+
 }  // namespace furrow

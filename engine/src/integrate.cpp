@@ -2,6 +2,7 @@
 // (the contact law of pair_law.h with 1/r_j = 0), and the body sums.
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <type_traits>
 
 #if defined(__AVX2__)
@@ -56,9 +57,9 @@ void World::Impl::deriveGrainConstants() {
     invInertia.resize(n);
     for (size_t i = 0; i < n; ++i) {
         const double r = state.radius[i];
-        mass[i] = grainMass(r, model.scene.grains.polydispersity);
+        mass[i] = model.density * std::numbers::pi * r * r;  // grainDensity: mean mass m̄ over the scene's grains
         invMass[i] = 1.0 / mass[i];
-        invInertia[i] = 2.0 / (mass[i] * r * r);  // disk: I = m r^2 / 2 (not the sphere's 2/5)
+        invInertia[i] = 1.0 / (kDiskInertiaFactor * mass[i] * r * r);  // disk: I = m r^2 / 2 (not the sphere's 2/5)
     }
 }
 

@@ -112,7 +112,7 @@ Model makeModel(const SceneParams& scene) {
     model.eta = resolvedEta(m);
     model.tau = collisionTime(m.stiffness);
     model.timeStep = scene.numerics.timeStepOverTau * model.tau;
-    model.density = materialDensity(p);
+    model.density = grainDensity(scene.grains);  // mean mass m̄ over the scene's own grains
     if (scene.grains.explicitGrains.empty()) {
         model.minGrainRadius = 0.5 * (1 - p);
         model.maxGrainRadius = 0.5 * (1 + p);
@@ -131,7 +131,7 @@ Model makeModel(const SceneParams& scene) {
 
     // Stability: the stiffest, lightest pair of each kind the scene has (MODEL.md, "Collision time").
     const double rMin = model.minGrainRadius;
-    const double mMin = grainMass(rMin, p);
+    const double mMin = model.density * std::numbers::pi * rMin * rMin;
     struct Kind {
         const char* name;
         double reducedRadius, mEff, tangentialMass;

@@ -111,7 +111,8 @@ public:
     void sample(const World& world);
     /// Adds one sample from a state and its contacts (as World::forEachContact reports them: bodyA a
     /// grain, bodyB a grain, a floor grain, a plow disk or -1 for the flat wall). domainLength is L
-    /// (unit: d), polydispersity sets the grain masses (furrow::grainMass). Throws std::invalid_argument
+    /// (unit: d), polydispersity sets the grain masses (furrow::grainMass, a bed's;
+    /// sample(world) uses the world's own Model::density, which also covers listed grains). Throws std::invalid_argument
     /// if the grid is wider than L or the kernel's cutoff is not below L / 2.
     void sample(const State& state, std::span<const ContactRecord> contacts, double domainLength, double polydispersity);
 
@@ -129,6 +130,8 @@ public:
     double kernel(double r) const;
 
 private:
+    /// sample() with the grains' areal density (Model::density, unit: m̄ / d^2) instead of a bed's p.
+    void sampleWithDensity(const State& state, std::span<const ContactRecord> contacts, double domainLength, double density);
     struct Footprint {
         std::int32_t cell;
         double weight;

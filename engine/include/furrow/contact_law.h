@@ -47,7 +47,25 @@ double resolvedEta(const MaterialParams& material);
 /// Mass of a grain of radius r in a bed of polydispersity p: mass ∝ area, mean mass 1 (unit: m̄).
 double grainMass(double radius, double polydispersity);
 
-/// Areal density of grain material, mass per unit area (unit: m̄ / d^2).
+/// Areal density of grain material, mass per unit area, for a bed whose diameters are uniform in
+/// [1-p, 1+p]: the mean mass over that distribution is m̄ (unit: m̄ / d^2).
 double materialDensity(double polydispersity);
+
+/// Areal density of a scene's grains (unit: m̄ / d^2): mass ∝ area, scaled so the mean mass of the
+/// scene's grains is m̄. A prepared bed: materialDensity(p), the mean over the diameter distribution.
+/// Listed grains (grains.list): N / sum of pi r_i^2, the mean over the listed grains themselves, so two
+/// disks of radius 0.5 weigh m̄ each whatever grains.polydispersity says (it only describes beds).
+/// Model::density holds it; every grain mass in the engine is density * pi r^2.
+double grainDensity(const GrainParams& grains);
+
+/// The disk's moment of inertia over m r^2 (I = m r^2 / 2, not the sphere's 2/5; MODEL.md, "Grains").
+inline constexpr double kDiskInertiaFactor = 0.5;
+
+/// Speed of a disk on a flat frictional floor once friction has made it roll without slipping, from
+/// its initial speed v0 and spin omega0 (counter-clockwise): the angular momentum about the contact
+/// point, I omega - m r v, is conserved (friction acts at that point), so
+/// v = (v0 - (I / (m r)) omega0) / (1 + I / (m r^2)); for a disk thrown without spin, 2/3 v0.
+/// (unit: sqrt(g d); radius in d, spin in sqrt(g / d))
+double rollingSpeed(double initialSpeed, double initialSpin, double radius);
 
 }  // namespace furrow
