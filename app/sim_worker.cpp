@@ -6,10 +6,12 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <numbers>
 #include <string>
 #include <utility>
 
 #include "command.h"  // PreparationProgress
+#include "furrow/contact_law.h"
 #include "furrow/coarse_grain.h"
 #include "outputs.h"  // timeseriesColumns: the history keeps some of timeseries.csv's columns, by name
 
@@ -143,7 +145,7 @@ struct Abandon {};
 constexpr const char* kBlowUpAdvice =
     " What to do: press R (Reset) to go back to the prepared bed and run again; lower dt/tau (Numerics) if it is"
     " near the limit; change the plow in smaller steps (type a value and press Enter: the blade then turns at"
-    " 20 deg per unit time and moves at the lowering speed).";
+    " up to 20 deg per unit time, slower for a long blade, and moves at the lowering speed).";
 /// Thrown from the preparation's progress callback when a NewScene or Reset is waiting.
 struct PreparationCancelled {};
 
@@ -152,10 +154,31 @@ std::string frameCount(int frames) { return std::to_string(frames) + (frames == 
 
 /// Largest blade rotation per step chunk: the blade turns gradually so the grains it sweeps are
 /// pushed aside by the contact law instead of being overlapped at once (unit: degrees per sqrt(d / g)).
+/// A long blade turns slower (safeBladeSpeed).
 constexpr double kTurnRate = 20.0;
 
-/// Simulated time per wall second for scenes without a plow (unit: sqrt(d / g) per second).
-constexpr double kDemoSpeedLimit = 2.0;
+/// The fastest a point of the blade may move into resting grains through a live turn or depth change
+/// (unit: sqrt(g d)): half the speed at which the heaviest grain, hit by a blade disk, would reach the
+/// overlap guard in an undamped impact, delta_max = v sqrt(m / k_n) with the law's own k_n (contact_law.h;
+/// damping only lowers delta_max). The guard measures a blade contact's overlap against min(r, 4 a), a the
+/// blade disk's radius (engine/src/contacts.cpp, invReference). Turns and depth changes at this speed
+/// never reach the guard on their own, at any dt the guard allows.
+double safeBladeSpeed(const Model& model) {
+    const auto& s = model.scene;
+    const double a = 0.5 * s.plow.diskDiameter, r = model.maxGrainRadius;
+    const double kn = normalStiffness(s.material.stiffness, r * a / (r + a));
+    const double m = model.density * std::numbers::pi * r * r;
+    const double allowedOverlap = s.numerics.maxOverlapFraction * std::min(r, 4 * a);
+    return 0.5 * allowedOverlap * std::sqrt(kn / m);
+}
+
+/// The blade's turn rate: kTurnRate, or slower so its far end moves at most safeBladeSpeed (unit: degrees
+/// per sqrt(d / g)).
+double bladeTurnRate(const Model& model) {
+    const double length = std::max(1e-9, model.scene.plow.bladeLength);
+    return std::min(kTurnRate, safeBladeSpeed(model) / length * 180.0 / std::numbers::pi);
+}
+
 }  // namespace
 
 struct SimWorker::Simulation {
@@ -169,6 +192,8 @@ struct SimWorker::Simulation {
     std::unique_ptr<World> world;
     std::optional<State> preparedBed;  ///< the bed before the plow was placed (Reset)
     SampleHistory history;
+    std::optional<DemoTracker> demo;   ///< a scene without a plow: its readouts, measured at every step
+    double appliedSpeedLimit = 0;      ///< the limit the throttle keeps to now (a demo's slow motion lowers it)
     SimStatus status;
     ViewRequest view;
     std::uint64_t sequence = 0;
@@ -208,7 +233,7 @@ struct SimWorker::Simulation {
     Simulation(SimWorkerSettings s, TripleBuffer<SimFrame>& f, std::atomic<bool>& q, std::atomic<bool>& cancel,
                const std::atomic<bool>& drawing)
         : settings(std::move(s)), frames(f), quit(q), cancelPreparation(cancel), uiDrawing(drawing) {
-        paused = settings.startPaused;
+        paused = settings.startPaused || (settings.demosOpenPaused && demoKindOf(settings.scene) != DemoKind::none);
         view = settings.view;
         threads = settings.threads > 0 ? settings.threads : settings.scene.numerics.threads;
     }
@@ -226,6 +251,7 @@ struct SimWorker::Simulation {
         preparedBed.reset();
         history.clear();
         grainer.reset(), fields.reset();
+        demo.reset();
         lastFieldStep = -1;
         pendingSteps = 0;  // a Step still under way does not carry over to the new world
         status.message.clear();
@@ -257,6 +283,7 @@ struct SimWorker::Simulation {
             }
             preparedBed = fresh->captureState();
             fresh->placePlow();
+            if (demoKindOf(scene) != DemoKind::none) demo.emplace(*fresh);
             world = std::move(fresh);
             status.phase = paused ? SimPhase::paused : SimPhase::running;
         } catch (const Abandon&) {
@@ -316,7 +343,13 @@ struct SimWorker::Simulation {
     }
 
     void on(command::SetPlow& c) {
-        const PlowControls requested = c.plow;
+        PlowControls requested = c.plow;
+        // Depth changes move the whole blade at the lowering speed: held to the speed the guard allows.
+        if (world && requested.loweringSpeed > safeBladeSpeed(world->model())) {
+            requested.loweringSpeed = safeBladeSpeed(world->model());
+            status.message = "lowering speed held at " + std::to_string(requested.loweringSpeed).substr(0, 5) +
+                             " sqrt(gd): faster, the blade would press grains past the overlap guard";
+        }
         if (!world) {
             plowTarget = requested;
             return;
@@ -403,12 +436,14 @@ struct SimWorker::Simulation {
     void on(command::Reset&) { reset(); }
 
     /// Scenes without a plow are the teaching demos (a collision, a sliding disk, a pyramid): a few grains
-    /// that would run thousands of time units a second; they play at kDemoSpeedLimit. Plow scenes run
-    /// as fast as they can. The Numerics panel changes it.
-    static double defaultSpeedLimit(const SceneParams& s) { return s.plow.enabled ? 0.0 : kDemoSpeedLimit; }
+    /// that would run thousands of time units a second; they play in slow motion (demoSpeedLimit). Plow
+    /// scenes run as fast as they can. The Numerics panel changes it.
+    static double defaultSpeedLimit(const SceneParams& s) { return demoSpeedLimit(demoKindOf(s)); }
 
     void on(command::NewScene& c) {
         speedLimit = defaultSpeedLimit(c.scene);
+        // A demo opens paused, to be started when the user looks; a plow scene runs.
+        paused = demoKindOf(c.scene) != DemoKind::none ? settings.demosOpenPaused : false;
         threads = c.scene.numerics.threads;
         startScene(c.scene, c.bed);
     }
@@ -509,12 +544,19 @@ struct SimWorker::Simulation {
     void resetThrottle() {
         throttleStart = Clock::now();
         throttleSimStart = world ? world->state().time : 0.0;
+        appliedSpeedLimit = wantedSpeedLimit();
+    }
+
+    /// The speed limit, lowered by a demo's slow motion (a collision's contact); 0: none.
+    double wantedSpeedLimit() const {
+        if (speedLimit <= 0 || !demo) return speedLimit;
+        return std::min(speedLimit, demo->slowMotionLimit());
     }
 
     /// Seconds to wait before the next chunk to keep to the speed limit (0: step now).
     double throttleWait() const {
-        if (speedLimit <= 0 || pendingSteps > 0 || !world) return 0;
-        const double ahead = (world->state().time - throttleSimStart) / speedLimit - secondsSince(throttleStart);
+        if (appliedSpeedLimit <= 0 || pendingSteps > 0 || !world) return 0;
+        const double ahead = (world->state().time - throttleSimStart) / appliedSpeedLimit - secondsSince(throttleStart);
         return std::max(0.0, ahead);
     }
 
@@ -526,12 +568,26 @@ struct SimWorker::Simulation {
         const std::int64_t step = world->state().step;
         std::int64_t n = interval - step % interval;
         if (pendingSteps > 0) n = std::min(n, pendingSteps);
+        // Under a speed limit, a chunk is at most one published frame's worth of simulated time, so a slow
+        // motion moves smoothly instead of in jumps of a sample interval.
+        if (appliedSpeedLimit > 0) {
+            const double perFrame = appliedSpeedLimit / std::max(1.0, settings.publishRate) / world->model().timeStep;
+            n = std::clamp<std::int64_t>(static_cast<std::int64_t>(perFrame), 1, n);
+        }
         // End the chunk on the next frame's step.
         const std::int64_t frameStep = recording ? nextFrameStep() : 0;
         if (recording) n = std::min(n, frameStep - step);
         const auto start = Clock::now();
         try {
-            world->step(n);
+            if (demo) {
+                // A demo measures at every step (a collision's contact lasts about 100 steps); a few grains.
+                for (std::int64_t k = 0; k < n; ++k) {
+                    world->step(1);
+                    demo->observe(*world, k + 1 == n);
+                }
+            } else {
+                world->step(n);
+            }
         } catch (const BlowUpError& error) {
             status.phase = SimPhase::failed;
             status.message = std::string(error.what()) + "." + kBlowUpAdvice;
@@ -549,12 +605,13 @@ struct SimWorker::Simulation {
         // Turn the blade towards the requested angle (World::setAngleOfAttack turns it at once).
         const double angle = scene.plow.angleOfAttack;
         if (angle != plowTarget.angleOfAttack && world->state().plowDiskCount > 0) {
-            const double most = kTurnRate * n * world->model().timeStep;
+            const double most = bladeTurnRate(world->model()) * n * world->model().timeStep;
             const double next = angle + std::clamp(plowTarget.angleOfAttack - angle, -most, most);
             if (!changeLive([&](World& w) { w.setAngleOfAttack(next); })) plowTarget.angleOfAttack = angle;
         }
         sampleFields();
         if (recording && world->state().step >= frameStep) recordFrame();
+        if (demo && wantedSpeedLimit() != appliedSpeedLimit) resetThrottle();  // into or out of a slow motion
         dirty = true;
     }
 
@@ -603,6 +660,9 @@ struct SimWorker::Simulation {
         status.scene = w.model().scene;  // the live values, as World's setters keep them
         status.plow = plowTarget;
         status.speedLimit = speedLimit;
+        status.slowMotion = appliedSpeedLimit > 0 && appliedSpeedLimit < speedLimit;
+        status.bladeTurnRate = w.model().scene.plow.enabled ? bladeTurnRate(w.model()) : 0.0;
+        status.safeBladeSpeed = w.model().scene.plow.enabled ? safeBladeSpeed(w.model()) : 0.0;
         status.threads = threads;
         if (status.phase != SimPhase::failed && status.phase != SimPhase::preparing)
             status.phase = (paused && pendingSteps == 0) ? SimPhase::paused : SimPhase::running;
@@ -641,6 +701,7 @@ struct SimWorker::Simulation {
         }
         if (preparing) status.phase = SimPhase::preparing;
         frame.history = history;
+        frame.demo = demo ? demo->readout() : DemoReadout{};
         frame.status = status;
         frames.publish();
         lastPublish = Clock::now();

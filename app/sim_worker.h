@@ -27,6 +27,7 @@
 
 #include "furrow/params.h"
 #include "furrow/state.h"
+#include "demo.h"
 #include "furrow/world.h"
 #include "snapshot.h"
 
@@ -192,7 +193,10 @@ struct SimStatus {
     std::int64_t fieldSamples = 0;  ///< samples averaged in the heatmap and streamlines shown (0: none)
     SceneParams scene;              ///< the scene as the world runs it now (live changes included)
     PlowControls plow;              ///< the targets last requested
-    double speedLimit = 0;
+    double speedLimit = 0;          ///< simulated time per wall second asked for (0: as fast as possible)
+    double bladeTurnRate = 0;       ///< how fast the blade turns to a new angle (unit: degrees per sqrt(d / g))
+    double safeBladeSpeed = 0;      ///< fastest blade point speed of a turn or depth change (unit: sqrt(g d))
+    bool slowMotion = false;        ///< a demo's slow motion holds the speed below speedLimit now (a collision's contact)
     int threads = 1;
     bool recording = false;         ///< a recording is running
     int recordedFrames = 0;         ///< frames submitted by the current (or the last) recording
@@ -205,6 +209,7 @@ struct SimFrame {
     render::RenderSnapshot snapshot;
     Observables observables;
     SampleHistory history;
+    DemoReadout demo;               ///< a scene without a plow: its own readouts (kind none for a plow scene)
     SimStatus status;
 };
 
@@ -214,6 +219,9 @@ struct SimWorkerSettings {
     std::int64_t sampleInterval = 20;   ///< steps between history samples (and between command checks)
     double publishRate = 60;        ///< frames per wall second at most
     bool startPaused = false;
+    /// A teaching demo (a scene without a plow, DemoKind) opens paused at its slow-motion speed
+    /// (demoSpeedLimit), the first scene and every one loaded later; false: demos start running.
+    bool demosOpenPaused = true;
     int threads = 0;                ///< 0: the scene's numerics.threads
     ViewRequest view;
 };

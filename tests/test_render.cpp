@@ -146,6 +146,34 @@ TEST(RenderCommand, KnownSceneHasGrainsBackgroundAndPlowWhereExpected) {
     EXPECT_FALSE(plowNear(tipX + 3, tipY - 2)) << "blade pixels below the tip";
 }
 
+// A flat wall is drawn (issue 14 item 6: the demos' disks floated over nothing): a band in the floor colour
+// below y = 0, a light surface line at y = 0, background above, the disk on it.
+TEST(RenderCommand, FlatWallIsDrawnUnderTheGrains) {
+    const fs::path dir = scratch("flat_wall");
+    std::ofstream(dir / "wall.toml") << "name = \"wall\"\n[domain]\nlength = 20.0\nfloor = \"flat_wall\"\n[plow]\nenabled = false\n"
+                                     << "[run]\ntotal_time = 1.0\n[[grains.list]]\nx = 10.0\ny = 0.5\nradius = 0.5\n";
+    // 16 d wide centred on (10, 2), 320 x 180 pixels: 20 pixels per d.
+    const auto r = furrow("render '" + (dir / "wall.toml").string() + "' -o '" + (dir / "frames").string() +
+                              "' --frames 1 --size 320x180 --color-by none --camera 10,2,16 -q",
+                          dir);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const Image image = loadPng(dir / "frames" / "frame_000000.png");
+    ASSERT_EQ(image.width, 320);
+    const double pixelsPerD = 20;
+    auto px = [&](double x) { return static_cast<int>(std::floor((x - 10) * pixelsPerD + 160)); };
+    auto py = [&](double y) { return static_cast<int>(std::floor(90 - (y - 2) * pixelsPerD)); };
+    const furrow::render::Style style;
+    for (double x : {4.0, 7.0, 15.0}) {
+        EXPECT_TRUE(near(image.at(px(x), py(-1.0)), style.floor, 3)) << "no wall below y = 0 at x = " << x;
+        EXPECT_TRUE(near(image.at(px(x), py(-2.5)), style.floor, 3)) << "no wall at the bottom at x = " << x;
+        EXPECT_TRUE(near(image.at(px(x), py(1.5)), style.background, 3)) << "not background above the wall at x = " << x;
+    }
+    int surface = 0;
+    for (int y = py(0.2); y <= py(-0.2); ++y) surface += near(image.at(px(4.0), y), style.wallSurface, 3) ? 1 : 0;
+    EXPECT_GE(surface, 1) << "no surface line at y = 0";
+    EXPECT_TRUE(near(image.at(px(10.0), py(0.5)), style.sand, 3)) << "the disk on the wall";
+}
+
 TEST(RenderCommand, MovieHasRequestedFramesSizeAndCodec) {
     const fs::path dir = scratch("movie");
     std::ofstream(dir / "known.toml") << knownScene();

@@ -553,3 +553,40 @@ TEST(SimWorker, HeatmapRangeMapAndScaleFollowTheView) {
 
 }  // namespace
 }  // namespace furrow::app
+
+namespace furrow::app {
+namespace {
+
+/// A live turn and a depth change never press grains past the overlap guard (issue 14 item 1): a long blade
+/// (12 d) laid from 45 to 10 degrees into the bed and lowered 2 d deeper at the slider's largest lowering
+/// speed, at the engine's default guard (0.5 of the smaller radius), runs through. The blade's far end
+/// then moves at most at safeBladeSpeed (turn rate times length), and the lowering speed is held to it.
+TEST(SimWorker, TurnsAndDepthChangesStayInsideTheOverlapGuard) {
+    SimWorkerSettings settings;
+    settings.scene = testing::smallPlowScene(300, 25.0, 12.0, 1.0);
+    settings.scene.numerics.maxOverlapFraction = 0.5;
+    settings.scene.plow.speed = 1.0;
+    settings.scene.plow.loweringSpeed = 2.0;
+    SimWorker worker(settings);
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) {
+        return f.status.phase == SimPhase::failed || (f.status.phase == SimPhase::running && f.status.plowAtDepth);
+    }));
+    ASSERT_NE(worker.frame().status.phase, SimPhase::failed) << worker.frame().status.message;
+    const SimStatus& st = worker.frame().status;
+    EXPECT_LE(st.bladeTurnRate * std::numbers::pi / 180 * 12.0, st.safeBladeSpeed * (1 + 1e-12));
+    EXPECT_GT(st.bladeTurnRate, 0.0);
+    PlowControls plow = st.plow;
+    plow.angleOfAttack = 10.0;
+    plow.tipDepth = 3.0;
+    plow.loweringSpeed = 2.0;
+    worker.send(command::SetPlow{plow});
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) {
+        return f.status.phase == SimPhase::failed ||
+               (f.status.scene.plow.angleOfAttack == 10.0 && f.status.scene.plow.tipDepth == 3.0 && f.status.plowAtDepth);
+    }, 600s));
+    EXPECT_NE(worker.frame().status.phase, SimPhase::failed) << worker.frame().status.message;
+    EXPECT_LE(worker.frame().status.scene.plow.loweringSpeed, worker.frame().status.safeBladeSpeed * (1 + 1e-12));
+}
+
+}  // namespace
+}  // namespace furrow::app

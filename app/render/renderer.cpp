@@ -509,6 +509,22 @@ void Renderer::draw(const RenderSnapshot& snap, int x, int y, int width, int hei
     gl::Enable(GL_BLEND);
     gl::BlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
 
+    if (snap.flatWall) {
+        // The flat wall (y <= 0) as a solid band in the floor colour with a light surface line: a scissored
+        // clear, the cheapest fill there is on a software rasterizer. Rows count from the bottom.
+        const double surfaceRow = (0.0 - (centerY_ - halfHeight_)) / pixel_;
+        const int rows = std::clamp(static_cast<int>(std::lround(surfaceRow)), 0, height);
+        if (rows > 0) {
+            gl::Scissor(x, y, width, rows);
+            gl::ClearColor(style.floor.r, style.floor.g, style.floor.b, 1);
+            gl::Clear(GL_COLOR_BUFFER_BIT);
+            const int line = std::max(1, static_cast<int>(std::lround(overlayScale(height))));
+            gl::Scissor(x, y + std::max(0, rows - line), width, std::min(line, rows));
+            gl::ClearColor(style.wallSurface.r, style.wallSurface.g, style.wallSurface.b, 1);
+            gl::Clear(GL_COLOR_BUFFER_BIT);
+            gl::Scissor(x, y, width, height);
+        }
+    }
     const float rim = static_cast<float>(std::max(1.0, overlayScale(height)));
     if (snap.field) {
         // Only the grains the heatmap does not cover (in blank cells or off the grid): the software

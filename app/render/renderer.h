@@ -4,7 +4,7 @@
 //   furrow::render::Renderer renderer(getProcAddress);   // a current GL 3.3 core context is needed
 //   renderer.draw(snapshot, 1280, 720);
 //
-// Layers, back to front: background, field heatmap, grains (or grains outside the field), floor,
+// Layers, back to front: background, the flat wall (a band below y = 0), field heatmap, grains (or grains outside the field), floor,
 // streamlines, plow blade, overlay (time stamp, scale bar in grain diameters, colour bar).
 #pragma once
 
@@ -25,7 +25,8 @@ struct Style {
     Rgb background{0.102f, 0.110f, 0.137f};
     Rgb sand{0.871f, 0.757f, 0.553f};         ///< uniformly coloured grains
     Rgb grainUnderField{0.42f, 0.40f, 0.37f}; ///< grains when a field is drawn
-    Rgb floor{0.30f, 0.30f, 0.33f};
+    Rgb floor{0.30f, 0.30f, 0.33f};        ///< frozen floor grains, and the flat wall's band below y = 0
+    Rgb wallSurface{0.62f, 0.62f, 0.66f};  ///< the flat wall's surface line at y = 0
     Rgb plow{1.0f, 1.0f, 1.0f};
     Rgb plowOutline{0.0f, 0.0f, 0.0f};
     Rgb streamline{1.0f, 1.0f, 1.0f};

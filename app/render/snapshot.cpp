@@ -123,6 +123,28 @@ Camera defaultCamera(const World& world, double aspect) {
         camera.centerX = 0.5 * (s.plow.tipX + topX) + direction * 0.12 * camera.width;
         return camera;
     }
+    if (!world.model().scene.grains.explicitGrains.empty() && s.grainCount > 0) {
+        // Listed grains (the teaching demos): frame the grains themselves, with a margin, and the floor
+        // under them, so a sliding disk or a bouncing pair stays in view. x across the period from grain 0.
+        double left = 1e300, right = -1e300, low = 1e300, high = -1e300;
+        for (int b = 0; b < s.grainCount; ++b) {
+            const auto k = static_cast<size_t>(b);
+            double dx = s.x[k] - s.x[0];
+            dx -= length * std::nearbyint(dx / length);
+            left = std::min(left, s.x[0] + dx - s.radius[k]);
+            right = std::max(right, s.x[0] + dx + s.radius[k]);
+            low = std::min(low, s.y[k] - s.radius[k]);
+            high = std::max(high, s.y[k] + s.radius[k]);
+        }
+        const bool floor = world.model().scene.domain.floor != FloorKind::none;
+        if (floor) low = std::min(low, bottom);  // a strip of the floor (grains or flat wall) in view
+        const double margin = 2.0, minimumHeight = 4.0;
+        const double height = std::max({high - low + (floor ? margin : 2 * margin), (right - left + 2 * margin) / aspect, minimumHeight});
+        camera.width = height * aspect;
+        camera.centerX = 0.5 * (left + right);
+        camera.centerY = floor ? low + 0.5 * height : 0.5 * (low + high);
+        return camera;
+    }
     // No plow: the whole period, from the floor to above the highest grain.
     double top = 1.0;
     for (int b = 0; b < s.grainCount; ++b)
