@@ -1,5 +1,7 @@
 #include "field_output.h"
 
+#include "vtk_xml.h"
+
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
@@ -79,7 +81,7 @@ void writeFieldsVti(const CoarseGrainFields& f, const std::string& path) {
         // Cells are the grid's cells: nx x ny cells need (nx + 1) x (ny + 1) points from the grid corner.
         const std::string extent = "0 " + std::to_string(s.nx) + " 0 " + std::to_string(s.ny) + " 0 0";
         text += "<?xml version=\"1.0\"?>\n";
-        text += "<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n";
+        text += vtkFileTag("ImageData");
         text += "  <ImageData WholeExtent=\"" + extent + "\" Origin=\"";
         number(s.originX);
         text += ' ';
@@ -96,32 +98,23 @@ void writeFieldsVti(const CoarseGrainFields& f, const std::string& path) {
         text += "    <Piece Extent=\"" + extent + "\">\n";
         text += "      <PointData>\n      </PointData>\n";
         text += "      <CellData Scalars=\"phi\" Vectors=\"velocity\">\n";
-        // The field table's written fields, in table order, then the velocity as a vector (for glyphs).
+        // The field table's written fields, in table order, then the velocity as a vector (for glyphs), as
+        // binary arrays appended after the XML (vtk_xml.h).
+        VtkAppendedArrays arrays;
         const size_t cells = f.packingFraction.size();
+        std::vector<double> values(cells);
         for (const FieldInfo& field : fieldTable()) {
             if (!field.written()) continue;
-            text += "        <DataArray type=\"Float64\" Name=\"";
-            text += field.column;
-            text += "\" format=\"ascii\">\n";
-            for (size_t c = 0; c < cells; ++c) {
-                text += (c % 6 == 0) ? "          " : " ";
-                number(field.value(f, c));
-                if (c % 6 == 5 || c + 1 == cells) text += '\n';
-            }
-            text += "        </DataArray>\n";
+            for (size_t c = 0; c < cells; ++c) values[c] = field.value(f, c);
+            text += "        " + arrays.array(field.column, values);
         }
-        text += "        <DataArray type=\"Float64\" Name=\"velocity\" NumberOfComponents=\"3\" format=\"ascii\">\n";
-        for (size_t c = 0; c < f.velocityX.size(); ++c) {
-            text += "          ";
-            number(f.velocityX[c]);
-            text += ' ';
-            number(f.velocityY[c]);
-            text += " 0\n";
-        }
-        text += "        </DataArray>\n";
+        std::vector<double> velocity(3 * f.velocityX.size(), 0.0);
+        for (size_t c = 0; c < f.velocityX.size(); ++c) velocity[3 * c] = f.velocityX[c], velocity[3 * c + 1] = f.velocityY[c];
+        text += "        " + arrays.array("velocity", velocity, 3);
         text += "      </CellData>\n";
         text += "    </Piece>\n";
         text += "  </ImageData>\n";
+        text += arrays.appendedData();
         text += "</VTKFile>\n";
         out << text;
     });

@@ -1,4 +1,4 @@
-// furrow — coarse-grained fields as files: CSV (one row per cell) and VTK ImageData XML (.vti, ASCII).
+// furrow — coarse-grained fields as files: CSV (one row per cell) and VTK ImageData XML (.vti, binary: appended raw arrays, io/vtk_xml.h).
 // Their columns are the field table's (furrow/field_table.h), in its order.
 //
 //   writeFieldsCsv(cg, "fields.csv");   // x,y,phi,vx,vy,shear_rate,pressure,sigma_xx,sigma_xy,sigma_yy,
@@ -8,7 +8,7 @@
 //
 // Rows and cells run with x fastest (cell (i, j) is row j * nx + i), at the cell centres. sigma_xy is the
 // symmetric part ½ (sigma_xy + sigma_yx). Numbers are written with 17 significant digits, so they read
-// back exactly. Files are written to NAME.partial and renamed, so a crash never leaves a complete-looking
+// back exactly (the .vti holds the doubles themselves). Files are written to NAME.partial and renamed, so a crash never leaves a complete-looking
 // bad file. Units as in CoarseGrainFields (MODEL.md units: d, m̄, sqrt(d / g)).
 #pragma once
 

@@ -1,6 +1,8 @@
 // furrow — run outputs: time-series columns, VTK snapshots, atomic writes.
 #include "outputs.h"
 
+#include "vtk_xml.h"
+
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
@@ -99,10 +101,29 @@ std::string vtpText(const State& state, double length, std::span<const std::int3
         order[(id >= 0 && id < state.grainCount) ? id : i] = i;
     }
     for (int b = state.grainCount; b < bodies; ++b) order[b] = b;
+    const auto n = static_cast<size_t>(bodies);
+    // The arrays, binary (appended raw, io/vtk_xml.h): a 20 000-grain snapshot is a quarter of its ASCII size.
+    std::vector<double> radius(n), velocity(3 * n, 0.0), spin(n), points(3 * n, 0.0);
+    std::vector<std::int32_t> contacts(n), id(n), kind(n);
+    std::vector<std::int64_t> connectivity(n), offsets(n);
+    for (size_t k = 0; k < n; ++k) {
+        const int b = order[k];
+        radius[k] = state.radius[b];
+        velocity[3 * k] = state.vx[b], velocity[3 * k + 1] = state.vy[b];
+        spin[k] = state.spin[b];
+        contacts[k] = counts[b];
+        id[k] = b < state.grainCount ? state.grainId[b] : -1;
+        kind[k] = b < state.grainCount ? 0 : b < state.firstPlowDisk() ? 1 : 2;
+        points[3 * k] = state.x[b] - length * std::floor(state.x[b] / length);
+        points[3 * k + 1] = state.y[b];
+        connectivity[k] = static_cast<std::int64_t>(k);
+        offsets[k] = static_cast<std::int64_t>(k) + 1;
+    }
+    VtkAppendedArrays arrays;
     std::ostringstream out;
-    out.precision(9);
+    out.precision(17);
     out << "<?xml version=\"1.0\"?>\n"
-        << "<VTKFile type=\"PolyData\" version=\"0.1\" byte_order=\"LittleEndian\">\n"
+        << vtkFileTag("PolyData")
         << "  <PolyData>\n"
         << "    <Piece NumberOfPoints=\"" << bodies << "\" NumberOfVerts=\"" << bodies
         << "\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">\n"
@@ -110,40 +131,24 @@ std::string vtpText(const State& state, double length, std::span<const std::int3
         << "        <DataArray type=\"Float64\" Name=\"TIME\" NumberOfTuples=\"1\" format=\"ascii\">" << state.time
         << "</DataArray>\n"
         << "      </FieldData>\n"
-        << "      <PointData Scalars=\"radius\" Vectors=\"velocity\">\n";
-    auto scalarArray = [&](const char* name, const char* type, auto value) {
-        out << "        <DataArray type=\"" << type << "\" Name=\"" << name << "\" format=\"ascii\">\n";
-        for (int k = 0; k < bodies; ++k) out << (k % 8 == 0 ? "          " : " ") << value(order[k]) << (k % 8 == 7 ? "\n" : "");
-        out << "\n        </DataArray>\n";
-    };
-    scalarArray("radius", "Float64", [&](int b) { return state.radius[b]; });
-    out << "        <DataArray type=\"Float64\" Name=\"velocity\" NumberOfComponents=\"3\" format=\"ascii\">\n";
-    for (int k = 0; k < bodies; ++k) out << "          " << state.vx[order[k]] << " " << state.vy[order[k]] << " 0\n";
-    out << "        </DataArray>\n";
-    scalarArray("spin", "Float64", [&](int b) { return state.spin[b]; });
-    scalarArray("contact_count", "Int32", [&](int b) { return counts[b]; });
-    scalarArray("id", "Int32", [&](int b) { return b < state.grainCount ? state.grainId[b] : -1; });
-    scalarArray("kind", "Int32", [&](int b) { return b < state.grainCount ? 0 : b < state.firstPlowDisk() ? 1 : 2; });
-    out << "      </PointData>\n"
+        << "      <PointData Scalars=\"radius\" Vectors=\"velocity\">\n"
+        << "        " << arrays.array("radius", radius)
+        << "        " << arrays.array("velocity", velocity, 3)
+        << "        " << arrays.array("spin", spin)
+        << "        " << arrays.array("contact_count", contacts)
+        << "        " << arrays.array("id", id)
+        << "        " << arrays.array("kind", kind)
+        << "      </PointData>\n"
         << "      <Points>\n"
-        << "        <DataArray type=\"Float64\" Name=\"Points\" NumberOfComponents=\"3\" format=\"ascii\">\n";
-    for (int k = 0; k < bodies; ++k) {
-        const int b = order[k];
-        const double x = state.x[b] - length * std::floor(state.x[b] / length);
-        out << "          " << x << " " << state.y[b] << " 0\n";
-    }
-    out << "        </DataArray>\n"
+        << "        " << arrays.array("Points", points, 3)
         << "      </Points>\n"
         << "      <Verts>\n"
-        << "        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n";
-    for (int k = 0; k < bodies; ++k) out << (k % 16 == 0 ? "          " : " ") << k << (k % 16 == 15 ? "\n" : "");
-    out << "\n        </DataArray>\n"
-        << "        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n";
-    for (int k = 0; k < bodies; ++k) out << (k % 16 == 0 ? "          " : " ") << k + 1 << (k % 16 == 15 ? "\n" : "");
-    out << "\n        </DataArray>\n"
+        << "        " << arrays.array("connectivity", connectivity)
+        << "        " << arrays.array("offsets", offsets)
         << "      </Verts>\n"
         << "    </Piece>\n"
         << "  </PolyData>\n"
+        << arrays.appendedData()
         << "</VTKFile>\n";
     return out.str();
 }

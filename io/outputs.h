@@ -28,7 +28,7 @@ std::string timeseriesRow(const Observables& o);
 /// Throws std::runtime_error naming the path on failure.
 void writeFileAtomic(const std::string& path, const std::string& content);
 
-/// A VTK XML polydata file (ASCII) of every body, grains in id order: points, radius, velocity, spin,
+/// A VTK XML polydata file (binary: appended raw arrays, io/vtk_xml.h; the time as field data TIME) of every body, grains in id order: points, radius, velocity, spin,
 /// contact count, id and kind (0 grain, 1 floor grain, 2 plow disk).
 /// contactCounts: one per body, as World::contactCounts gives them (the flat wall counts for its grains).
 std::string vtpText(const State& state, double length, std::span<const std::int32_t> contactCounts);

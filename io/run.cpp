@@ -10,8 +10,10 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <memory>
 #include <optional>
+#include <regex>
 #include <sstream>
 
 #include <unistd.h>
@@ -26,6 +28,7 @@
 #include "run_folder.h"
 #include "summary.h"
 #include "timeseries.h"
+#include "vtk_xml.h"
 
 namespace fs = std::filesystem;
 
@@ -159,14 +162,35 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
         const std::string fieldsBytes = recorder ? recorder->checkpointBytes(state.step) : std::string();
         checkpoints->write(series, state, recorder ? &fieldsBytes : nullptr);
     };
-    std::vector<std::pair<double, std::string>> snapshots;
+    // snapshots/particles.pvd lists the snapshots as one time series for ParaView, rewritten (atomically)
+    // with each. A resumed run starts from the snapshots already there, up to its own step (its time from
+    // the step: dt is fixed in a run); later ones are written again as the run passes them.
+    std::map<std::int64_t, PvdEntry> snapshots;
+    bool snapshotsListed = false;
     auto snapshot = [&] {
         if (!files) return;
+        const std::int64_t step = world.state().step;
+        if (!snapshotsListed && options.resume) {
+            static const std::regex written(R"(particles_([0-9]+)\.vtp)");
+            std::error_code ec;
+            for (const auto& entry : fs::directory_iterator(out / "snapshots", ec)) {
+                std::smatch match;
+                const std::string file = entry.path().filename().string();
+                if (!std::regex_match(file, match, written)) continue;
+                const std::int64_t earlier = std::stoll(match[1]);
+                if (earlier < step) snapshots[earlier] = {static_cast<double>(earlier) * model.timeStep, file};
+            }
+        }
+        snapshotsListed = true;
         char name[64];
-        std::snprintf(name, sizeof name, "particles_%010lld.vtp", static_cast<long long>(world.state().step));
+        std::snprintf(name, sizeof name, "particles_%010lld.vtp", static_cast<long long>(step));
         std::vector<std::int32_t> counts;
         world.contactCounts(counts);  // the contacts of the last step (the same list the forces used)
         writeFileAtomic((out / "snapshots" / name).string(), vtpText(world.state(), scene.params.domain.length, counts));
+        snapshots[step] = {world.state().time, name};
+        std::vector<PvdEntry> listed;
+        for (const auto& [ignored, entry] : snapshots) listed.push_back(entry);
+        writeFileAtomic((out / "snapshots" / "particles.pvd").string(), pvdText(listed));
     };
 
     if (files && options.resume) checkpoints.emplace(out, hash, generation, digest);

@@ -9,7 +9,8 @@ core=(build-essential cmake ninja-build pkg-config git
       libsdl2-dev libimgui-dev xvfb xauth          # the app (SDL2 + Dear ImGui) and its test under Xvfb
       clang libclang-rt-dev                         # the libFuzzer targets (cmake --preset fuzz, scripts/fuzz.sh)
       strace                                        # the kill-at-every-checkpoint-syscall test (fault injection)
-      slurm-wlm munge)                              # furrow sweep --slurm's test: a one-node Slurm (tests/slurm_sweep.sh)
+      slurm-wlm munge                               # furrow sweep --slurm's test: a one-node Slurm (tests/slurm_sweep.sh)
+      python3-vtk9)                                 # ParaView's readers (VTK's) read the .vti/.vtp/.pvd in a test
 extra=()
 pkgs=("${core[@]}")
 if [ "${1:-}" = "--all" ]; then pkgs+=("${extra[@]}"); fi

@@ -431,6 +431,7 @@ TEST(CoarseGrain, VtiAndCsvReadBack) {
     EXPECT_FALSE(std::filesystem::exists(csv + ".partial"));
 
     const auto file = testing::readVti(vti);
+    EXPECT_EQ(file.format, "appended") << "binary arrays (appended raw), not ASCII (issue 14 item 12)";
     EXPECT_EQ(file.wholeExtent, (std::vector<int>{0, s.nx, 0, s.ny, 0, 0}));
     ASSERT_EQ(file.origin.size(), 3u);
     EXPECT_EQ(file.origin[0], s.originX);

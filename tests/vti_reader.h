@@ -1,8 +1,11 @@
-// furrow tests — a minimal XML reader, enough to parse a .vti written by writeFieldsVti back.
+// furrow tests — a minimal XML reader, enough to read back the .vti (writeFieldsVti) and .vtp (vtpText)
+// furrow writes, with their binary arrays (appended raw data, io/vtk_xml.h).
 // Handles the prolog, comments, start, end and empty-element tags, attributes and the five
 // predefined entities; no DTDs, CDATA or namespaces. Throws std::runtime_error on malformed input.
 #pragma once
 
+#include <cstdint>
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -164,47 +167,139 @@ inline std::vector<double> numbers(const std::string& text) {
 
 inline XmlElement parseXml(const std::string& text) { return detail::XmlParser{text}.document(); }
 
-/// A .vti read back: extent, origin, spacing and the arrays of CellData, PointData and FieldData.
-struct VtiFile {
-    std::vector<int> wholeExtent;       ///< x0 x1 y0 y1 z0 z1
-    std::vector<double> origin, spacing;
-    struct Array {
-        int components = 1;
-        std::vector<double> values;
-    };
-    std::map<std::string, Array> cellData, pointData, fieldData;
+/// A VTK XML file as written: the XML tree, and the raw bytes of its <AppendedData encoding="raw"> block
+/// (after the "_" marker; empty if it has none). The block is binary, so it is cut off before parsing.
+struct VtkXmlFile {
+    XmlElement root;
+    std::string appended;
 };
 
-inline VtiFile readVti(const std::string& path) {
+inline VtkXmlFile readVtkXml(const std::string& path) {
     std::ifstream in(path, std::ios::binary);
     if (!in) throw std::runtime_error(path + ": cannot open");
     std::stringstream buffer;
     buffer << in.rdbuf();
-    const XmlElement root = parseXml(buffer.str());
-    if (root.name != "VTKFile" || root.attribute("type") != "ImageData")
-        throw std::runtime_error(path + ": not a VTK ImageData file");
-    const XmlElement& image = root.child("ImageData");
+    std::string text = buffer.str();
+    VtkXmlFile file;
+    const size_t block = text.find("<AppendedData");
+    if (block != std::string::npos) {
+        const size_t tagEnd = text.find('>', block);
+        if (tagEnd == std::string::npos || text.find("encoding=\"raw\"", block) > tagEnd)
+            throw std::runtime_error(path + ": only raw appended data is read");
+        const size_t marker = text.find('_', tagEnd);
+        if (marker == std::string::npos) throw std::runtime_error(path + ": appended data without its '_' marker");
+        file.appended = text.substr(marker + 1);
+        text = text.substr(0, block) + "</VTKFile>\n";
+    }
+    file.root = parseXml(text);
+    if (file.root.name != "VTKFile") throw std::runtime_error(path + ": not a VTK XML file");
+    return file;
+}
+
+/// The values of a <DataArray> (ascii, or appended raw with a UInt64 byte count before each array) as doubles.
+inline std::vector<double> dataArrayValues(const XmlElement& a, const VtkXmlFile& file) {
+    const std::string& format = a.attribute("format");
+    if (format == "ascii") return detail::numbers(a.text);
+    if (format != "appended") throw std::runtime_error("DataArray " + a.attribute("Name") + ": format " + format + " is not read");
+    if (file.root.attribute("header_type") != "UInt64" || file.root.attribute("byte_order") != "LittleEndian")
+        throw std::runtime_error("appended data must have header_type UInt64, little endian");
+    const size_t offset = std::stoull(a.attribute("offset"));
+    std::uint64_t bytes = 0;
+    if (offset + sizeof bytes > file.appended.size()) throw std::runtime_error("DataArray " + a.attribute("Name") + ": offset past the data");
+    std::memcpy(&bytes, file.appended.data() + offset, sizeof bytes);
+    if (offset + sizeof bytes + bytes > file.appended.size()) throw std::runtime_error("DataArray " + a.attribute("Name") + ": runs past the data");
+    const char* data = file.appended.data() + offset + sizeof bytes;
+    const std::string& type = a.attribute("type");
+    std::vector<double> out;
+    auto decode = [&](auto sample) {
+        using T = decltype(sample);
+        if (bytes % sizeof(T) != 0) throw std::runtime_error("DataArray " + a.attribute("Name") + ": not whole values");
+        for (size_t k = 0; k < bytes / sizeof(T); ++k) {
+            T value;
+            std::memcpy(&value, data + k * sizeof(T), sizeof(T));
+            out.push_back(static_cast<double>(value));
+        }
+    };
+    if (type == "Float64") decode(double{});
+    else if (type == "Float32") decode(float{});
+    else if (type == "Int64") decode(std::int64_t{});
+    else if (type == "Int32") decode(std::int32_t{});
+    else throw std::runtime_error("DataArray type " + type + " is not read");
+    return out;
+}
+
+/// One array of a VTK file read back.
+struct VtkArray {
+    int components = 1;
+    std::vector<double> values;
+};
+
+/// Every <DataArray> directly inside holder, by name.
+inline void readArrays(const XmlElement& holder, const VtkXmlFile& file, std::map<std::string, VtkArray>& into) {
+    for (const auto& a : holder.children) {
+        if (a.name != "DataArray") continue;
+        VtkArray array;
+        const auto it = a.attributes.find("NumberOfComponents");
+        if (it != a.attributes.end()) array.components = std::stoi(it->second);
+        array.values = dataArrayValues(a, file);
+        into[a.attribute("Name")] = std::move(array);
+    }
+}
+
+/// A .vti read back: extent, origin, spacing and the arrays of CellData, PointData and FieldData.
+struct VtiFile {
+    std::vector<int> wholeExtent;       ///< x0 x1 y0 y1 z0 z1
+    std::vector<double> origin, spacing;
+    using Array = VtkArray;
+    std::map<std::string, Array> cellData, pointData, fieldData;
+    std::string format;  ///< the format of the cell data arrays ("appended" or "ascii")
+};
+
+inline VtiFile readVti(const std::string& path) {
+    const VtkXmlFile file = readVtkXml(path);
+    if (file.root.attribute("type") != "ImageData") throw std::runtime_error(path + ": not a VTK ImageData file");
+    const XmlElement& image = file.root.child("ImageData");
     VtiFile out;
     for (double v : detail::numbers(image.attribute("WholeExtent"))) out.wholeExtent.push_back(static_cast<int>(v));
     out.origin = detail::numbers(image.attribute("Origin"));
     out.spacing = detail::numbers(image.attribute("Spacing"));
-    auto arrays = [](const XmlElement& holder, std::map<std::string, VtiFile::Array>& into) {
-        for (const auto& a : holder.children) {
-            if (a.name != "DataArray") continue;
-            if (a.attribute("format") != "ascii") throw std::runtime_error("only ascii DataArrays are read");
-            VtiFile::Array array;
-            const auto it = a.attributes.find("NumberOfComponents");
-            if (it != a.attributes.end()) array.components = std::stoi(it->second);
-            array.values = detail::numbers(a.text);
-            into[a.attribute("Name")] = std::move(array);
-        }
-    };
     for (const auto& c : image.children) {
-        if (c.name == "FieldData") arrays(c, out.fieldData);
+        if (c.name == "FieldData") readArrays(c, file, out.fieldData);
         if (c.name != "Piece") continue;
         for (const auto& d : c.children) {
-            if (d.name == "CellData") arrays(d, out.cellData);
-            if (d.name == "PointData") arrays(d, out.pointData);
+            if (d.name == "CellData") {
+                readArrays(d, file, out.cellData);
+                for (const auto& a : d.children)
+                    if (a.name == "DataArray") out.format = a.attribute("format");
+            }
+            if (d.name == "PointData") readArrays(d, file, out.pointData);
+        }
+    }
+    return out;
+}
+
+/// A .vtp read back: the point count, the points, the point data and the field data.
+struct VtpFile {
+    int points = 0, verts = 0;
+    std::map<std::string, VtkArray> pointData, fieldData, pointsArray, verts_;
+    std::string format;  ///< the format of the point data arrays
+};
+
+inline VtpFile readVtp(const std::string& path) {
+    const VtkXmlFile file = readVtkXml(path);
+    if (file.root.attribute("type") != "PolyData") throw std::runtime_error(path + ": not a VTK PolyData file");
+    const XmlElement& piece = file.root.child("PolyData").child("Piece");
+    VtpFile out;
+    out.points = std::stoi(piece.attribute("NumberOfPoints"));
+    out.verts = std::stoi(piece.attribute("NumberOfVerts"));
+    for (const auto& c : piece.children) {
+        if (c.name == "FieldData") readArrays(c, file, out.fieldData);
+        if (c.name == "Points") readArrays(c, file, out.pointsArray);
+        if (c.name == "Verts") readArrays(c, file, out.verts_);
+        if (c.name == "PointData") {
+            readArrays(c, file, out.pointData);
+            for (const auto& a : c.children)
+                if (a.name == "DataArray") out.format = a.attribute("format");
         }
     }
     return out;

@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# furrow tests — `furrow run` on a tiny plow scene with fields and snapshots, then ParaView's readers
+# (VTK's, Debian's python3-vtk9) read the files back (tests/paraview_readers.py).
+# Usage: paraview_readers.sh FURROW_BINARY SCRATCH_FOLDER. Exit 77 (ctest: skipped) only when python3-vtk9
+# is not installed; installed but not importable is a failure.
+set -euo pipefail
+furrow=$1
+scratch=$2
+python=/usr/bin/python3   # Debian's python, the one python3-vtk9 installs into
+here=$(cd "$(dirname "$0")" && pwd)
+if ! "$python" -c "import vtkmodules.vtkIOXML" 2>/dev/null; then
+  if dpkg -s python3-vtk9 >/dev/null 2>&1; then
+    echo "FAIL: python3-vtk9 is installed but $python cannot import vtkmodules.vtkIOXML:"
+    "$python" -c "import vtkmodules.vtkIOXML" || true
+    exit 1
+  fi
+  echo "SKIPPED: python3-vtk9 is not installed (apt-get install python3-vtk9, or bash scripts/install-deps.sh)"
+  exit 77
+fi
+rm -rf "$scratch"
+mkdir -p "$scratch"
+cat > "$scratch/tiny.toml" <<'TOML'
+name = "paraview"
+[grains]
+count = 100
+[domain]
+length = 12.0
+[numerics]
+threads = 1
+max_overlap_fraction = 1.0
+[preparation]
+settled_kinetic_energy = 1e-2
+max_settle_time = 60.0
+[plow]
+length = 3.0
+tip_depth = 1.0
+lowering_speed = 1.0
+start_clearance = 0.5
+[run]
+total_time = 2.0
+sample_interval = 10
+snapshot_interval = 3000
+[fields]
+enabled = true
+frame = "plow"
+cell_size = 0.5
+x_min = -4.0
+x_max = 5.0
+y_min = -4.0
+y_max = 4.0
+sample_interval = 500
+start = 0.0
+TOML
+"$furrow" run "$scratch/tiny.toml" -o "$scratch/run" -q
+"$python" "$here/paraview_readers.py" "$scratch/run"
