@@ -80,7 +80,7 @@ if(NOT FURROW_GIT_COMMIT)
   set(FURROW_GIT_COMMIT unknown)
 endif()
 configure_file(io/build_info.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp @ONLY)
-add_library(furrow_io io/bed_file.cpp io/field_output.cpp)
+add_library(furrow_io io/bed_file.cpp io/field_output.cpp io/vtk_xml.cpp)
 target_sources(furrow_io PRIVATE io/scene_file.cpp io/toml_guard.cpp io/outputs.cpp io/timeseries.cpp io/json_text.cpp
                io/command.cpp io/bed.cpp io/scene_info.cpp io/field_recorder.cpp io/summary.cpp io/run_folder.cpp io/run.cpp io/sweep.cpp
                ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp)
@@ -137,7 +137,7 @@ endif()
 # The interactive app: the simulation worker (GL-free, tested on its own) and the SDL2 + Dear ImGui
 # window (libimgui-dev 1.86: the SDL2 and OpenGL3 backends are compiled from their sources, found below).
 if(TARGET furrow_render)
-  add_library(furrow_sim app/sim_worker.cpp)
+  add_library(furrow_sim app/sim_worker.cpp app/demo.cpp)
   target_include_directories(furrow_sim PUBLIC app)
   target_link_libraries(furrow_sim PUBLIC furrow_render furrow_engine furrow_io Threads::Threads PRIVATE furrow_warnings)
 endif()

@@ -10,6 +10,7 @@
 
 #include "bed.h"
 #include "command.h"
+#include "furrow/coarse_grain.h"
 #include "furrow/contact_law.h"
 
 namespace furrow {
@@ -80,21 +81,37 @@ State latticeBed(const SceneParams& s) {
     return state;
 }
 
+/// How much longer than the calibrated estimate a plowing run may take (the factor printed as the
+/// estimate's upper end): on a stand-in bed (grains in rows, fewer contacts than a settled bed, no mound
+/// yet), and on the scene's own bed (the mound grows and contacts with it). Measured in bench/RESULTS.md
+/// ("furrow info's estimate against the run"), rounded up.
+constexpr double kStandInRoughness = 2.0;
+constexpr double kOwnBedRoughness = 1.4;
+
+/// What calibrateRate measured.
+struct Calibration {
+    double rate = 0;                ///< particle-steps per second on the scene's threads
+    std::string on;                 ///< what the steps ran on
+    bool standIn = false;           ///< on latticeBed, not the scene's own bed
+    double fieldSampleSeconds = 0;  ///< wall time of one [fields] sample (0 without [fields])
+};
+
 /// Particle-steps per second of the scene on its threads: 200 steps timed after 20 warm-up steps, on
 /// the scene's own bed if it has one (a [bed] file or listed grains), else on latticeBed. The plow is
-/// placed as a run places it. Returns the rate and what it was measured on.
-std::pair<double, std::string> calibrateRate(const Scene& scene) {
+/// placed as a run places it. With [fields], one coarse-grained sample of the scene's grid is timed too.
+Calibration calibrateRate(const Scene& scene) {
     World world(scene.params);
-    std::string on;
+    Calibration out;
     if (!scene.run.bedFile.empty()) {
         world.restoreState(loadBed(scene));
-        on = "the [bed] file";
+        out.on = "the [bed] file";
     } else if (!scene.params.grains.explicitGrains.empty()) {
         world.prepareBed();
-        on = "the listed grains";
+        out.on = "the listed grains";
     } else {
         world.restoreState(latticeBed(scene.params));
-        on = "a stand-in bed (grains in rows; the settled bed has more contacts)";
+        out.on = "a stand-in bed (grains in rows; the settled bed has more contacts)";
+        out.standIn = true;
     }
     if (scene.params.plow.enabled) world.placePlow();
     world.step(20);
@@ -104,7 +121,17 @@ std::pair<double, std::string> calibrateRate(const Scene& scene) {
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const auto& st = world.state();
     const double bodies = st.grainCount + st.floorCount + st.plowDiskCount;
-    return {seconds > 0 ? steps * bodies / seconds : 0.0, on};
+    out.rate = seconds > 0 ? steps * bodies / seconds : 0.0;
+    if (scene.run.fields.enabled) {
+        // One sample of the run's own grid, on a step with contact recording on (as the run samples).
+        world.setContactRecording(true);
+        world.step(1);
+        CoarseGrainer grainer(fieldGrid(scene.run.fields, st.plow.targetTipY));
+        const auto sampleStart = std::chrono::steady_clock::now();
+        grainer.sample(world);
+        out.fieldSampleSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - sampleStart).count();
+    }
+    return out;
 }
 
 }  // namespace
@@ -153,10 +180,10 @@ std::string describeScene(const Scene& sceneIn, int threads, bool calibrate) {
     const double rLow = model.minGrainRadius, rHigh = model.maxGrainRadius;
     for (int a = 0; a < samples; ++a) {
         const double ri = rLow + (rHigh - rLow) * a / (samples - 1);
-        const double mi = grainMass(ri, p);
+        const double mi = model.density * std::numbers::pi * ri * ri;  // the scene's own masses (grainDensity)
         for (int b = 0; b < samples; ++b) {
             const double rj = rLow + (rHigh - rLow) * b / (samples - 1);
-            const double mj = grainMass(rj, p);
+            const double mj = model.density * std::numbers::pi * rj * rj;
             grainGrain.add(collide(ri * rj / (ri + rj), mi * mj / (mi + mj)));
             const double rf = 0.5 * (1 - p) + p * b / (samples - 1);  // floor grains: the bed's distribution
             if (s.domain.floor == FloorKind::frozenGrains) grainFloor.add(collide(ri * rf / (ri + rf), mi));
@@ -189,13 +216,17 @@ std::string describeScene(const Scene& sceneIn, int threads, bool calibrate) {
     const double bodies = grains + floorGrains + plowDisks;
     double rate = kParticleStepsPerSecondPerThread * std::max(1, s.numerics.threads);
     std::string rateSource = "assumed (--no-calibrate)";
+    double roughness = kStandInRoughness, fieldSeconds = 0;
     if (calibrate) {
         try {
-            const auto [measured, on] = calibrateRate(scene);
-            if (measured > 0) {
-                rate = measured;
-                rateSource = "measured: 200 steps on " + on;
+            const Calibration measured = calibrateRate(scene);
+            if (measured.rate > 0) {
+                rate = measured.rate;
+                rateSource = "measured: 200 steps on " + measured.on;
+                roughness = measured.standIn ? kStandInRoughness : kOwnBedRoughness;
             }
+            if (scene.run.fields.enabled && scene.run.fields.sampleInterval > 0)
+                fieldSeconds = measured.fieldSampleSeconds * static_cast<double>(steps / scene.run.fields.sampleInterval);
         } catch (const std::exception& error) {
             rateSource = std::string("assumed (calibration failed: ") + error.what() + ")";
         }
@@ -205,10 +236,17 @@ std::string describeScene(const Scene& sceneIn, int threads, bool calibrate) {
           static_cast<long long>(steps / scene.run.sampleInterval + 1),
           scene.run.snapshotInterval > 0 ? std::to_string(steps / scene.run.snapshotInterval + 1).c_str() : "no",
           static_cast<long long>(scene.run.checkpointInterval));
-    print("  wall time        about %s for the run (%.3g particle-steps at ~%.2g per second on %d thread%s,\n",
-          duration(static_cast<double>(steps) * bodies / rate).c_str(), static_cast<double>(steps) * bodies, rate,
+    const double estimate = static_cast<double>(steps) * bodies / rate + fieldSeconds;
+    print("  wall time        about %s to %s for the run (%.3g particle-steps at ~%.2g per second on %d thread%s,\n",
+          duration(estimate).c_str(), duration(roughness * estimate).c_str(), static_cast<double>(steps) * bodies, rate,
           s.numerics.threads, s.numerics.threads > 1 ? "s" : "");
-    out << "                   " << rateSource << ")\n";
+    out << "                   " << rateSource;
+    if (fieldSeconds > 0) out << "; fields: " << duration(fieldSeconds) << " of samples";
+    out << ")\n";
+    print("                   rough: the upper end is %.1fx, what runs have taken at most against this estimate%s;\n"
+          "                   the machine's other load counts too (bench/RESULTS.md)\n",
+          roughness, roughness == kStandInRoughness ? " (a settled bed has more contacts than the stand-in; the mound adds more)"
+                                                    : " (the mound grows and adds contacts)");
     if (!explicitGrains && scene.run.bedFile.empty())
         print("  preparation      up to %s more (settling for at most %g sqrt(d/g)); cache it with furrow prepare\n",
               duration(s.preparation.maxSettleTime / dt * bodies / rate).c_str(), s.preparation.maxSettleTime);

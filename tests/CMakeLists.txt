@@ -42,6 +42,11 @@ if(TARGET furrow)
   add_test(NAME SweepSlurm.JobArrayMatchesTheLocalSweep
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_sweep.sh $<TARGET_FILE:furrow> ${CMAKE_CURRENT_BINARY_DIR}/slurm_test_tmp)
   set_tests_properties(SweepSlurm.JobArrayMatchesTheLocalSweep PROPERTIES TIMEOUT 1500)
+  # ParaView's readers (VTK's own, Debian's python3-vtk9) read furrow run's .vti, .vtp and .pvd; skipped
+  # (exit 77) only when python3-vtk9 is not installed.
+  add_test(NAME ParaView.ReadersReadRunOutputs
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/paraview_readers.sh $<TARGET_FILE:furrow> ${CMAKE_CURRENT_BINARY_DIR}/paraview_test_tmp)
+  set_tests_properties(ParaView.ReadersReadRunOutputs PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()
 
 # The renderer and furrow render on OSMesa (built with FURROW_BUILD_RENDER; the CLI tests run the binary).
@@ -58,8 +63,9 @@ endif()
 # The app's simulation worker: triple-buffer handoff, command queue, commands at step boundaries
 # (also under ThreadSanitizer: cmake --preset tsan). The window test runs the binary under Xvfb.
 if(TARGET furrow_sim)
-  add_executable(furrow_app_tests test_sim_worker.cpp)
+  add_executable(furrow_app_tests test_sim_worker.cpp test_demo.cpp)
   target_link_libraries(furrow_app_tests PRIVATE furrow_sim furrow_warnings GTest::gtest_main)
+  target_compile_definitions(furrow_app_tests PRIVATE FURROW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(furrow_app_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${FURROW_TEST_ENVIRONMENT}")
 endif()
 if(TARGET furrow_gui AND TARGET furrow)

@@ -23,6 +23,7 @@
 #include "furrow/analysis/steady.h"
 #include "run_folder.h"
 #include "process_support.h"
+#include "vti_reader.h"
 #include "state_file_support.h"
 #include <unistd.h>
 
@@ -257,8 +258,11 @@ TEST(Cli, InfoDescribesTheScene) {
     const auto result = furrow(std::string("info '") + FURROW_SOURCE_DIR + "/assets/scenes/paper.toml'", dir);
     ASSERT_EQ(result.code, 0) << result.err;
     for (const char* expected : {"20000", "tau", "eta", "grain-grain", "grain-plow", "grain-floor", "dt/tau", "margin",
-                                 "steps", "wall time", "measured: 200 steps", "fields", "100 x 60 cells"})
+                                 "steps", "wall time", "measured: 200 steps", "fields", "100 x 60 cells",
+                                 "of samples", "rough: the upper end is 2.0x"})
         EXPECT_NE(result.out.find(expected), std::string::npos) << expected << "\n" << result.out;
+    // The estimate is a range (issue 14 item 15: 14 s predicted, 22 s taken): "about A to B", B = 2 A here.
+    EXPECT_TRUE(std::regex_search(result.out, std::regex("wall time +about .+ to .+ for the run"))) << result.out;
     const auto fixed = furrow(std::string("info --no-calibrate '") + FURROW_SOURCE_DIR + "/assets/scenes/paper.toml'", dir);
     ASSERT_EQ(fixed.code, 0) << fixed.err;
     EXPECT_NE(fixed.out.find("assumed (--no-calibrate)"), std::string::npos) << fixed.out;
@@ -295,23 +299,32 @@ TEST(Cli, TinyRunWritesEveryOutput) {
     writeText(dir / "again.toml", readText(out / "scene.toml"));
     EXPECT_EQ(furrow("info '" + (dir / "again.toml").string() + "'", dir).code, 0);
 
-    // Snapshots at steps 0, 3000, 6000 (and 9000 if the run reaches it): parse one back.
+    // Snapshots at steps 0, 3000, 6000 (and 9000 if the run reaches it), binary (appended raw): parse one
+    // back; particles.pvd lists them all with their times (issue 14 item 12).
     std::vector<fs::path> snapshots;
-    for (const auto& entry : fs::directory_iterator(out / "snapshots")) snapshots.push_back(entry.path());
+    for (const auto& entry : fs::directory_iterator(out / "snapshots"))
+        if (entry.path().extension() == ".vtp") snapshots.push_back(entry.path());
     std::sort(snapshots.begin(), snapshots.end());
     ASSERT_GE(snapshots.size(), 3u);
-    const std::string vtp = readText(snapshots[1]);
-    std::smatch match;
-    ASSERT_TRUE(std::regex_search(vtp, match, std::regex("NumberOfPoints=\"([0-9]+)\"")));
-    const int points = std::stoi(match[1]);
-    EXPECT_GT(points, 100);  // grains + floor + plow disks
-    const auto radiusStart = vtp.find("Name=\"radius\" format=\"ascii\">");
-    ASSERT_NE(radiusStart, std::string::npos);
-    std::istringstream radii(vtp.substr(vtp.find('>', radiusStart) + 1));
-    int count = 0;
-    for (double r; radii >> r; ++count) EXPECT_GT(r, 0.0);
-    EXPECT_EQ(count, points);
-    for (const char* name : {"velocity", "spin", "contact_count", "</VTKFile>"}) EXPECT_NE(vtp.find(name), std::string::npos);
+    const auto vtp = furrow::testing::readVtp(snapshots[1].string());
+    EXPECT_EQ(vtp.format, "appended");
+    EXPECT_GT(vtp.points, 100);  // grains + floor + plow disks
+    ASSERT_EQ(vtp.pointData.count("radius"), 1u);
+    EXPECT_EQ(vtp.pointData.at("radius").values.size(), static_cast<size_t>(vtp.points));
+    for (double r : vtp.pointData.at("radius").values) EXPECT_GT(r, 0.0);
+    for (const char* name : {"velocity", "spin", "contact_count", "id", "kind"}) EXPECT_EQ(vtp.pointData.count(name), 1u) << name;
+    EXPECT_EQ(vtp.pointData.at("velocity").values.size(), 3u * vtp.points);
+    ASSERT_EQ(vtp.pointsArray.count("Points"), 1u);
+    EXPECT_EQ(vtp.pointsArray.at("Points").values.size(), 3u * vtp.points);
+    ASSERT_EQ(vtp.fieldData.count("TIME"), 1u);
+    const auto pvd = furrow::testing::readVtkXml((out / "snapshots" / "particles.pvd").string());
+    EXPECT_EQ(pvd.root.attribute("type"), "Collection");
+    const auto& sets = pvd.root.child("Collection").children;
+    ASSERT_EQ(sets.size(), snapshots.size());
+    for (size_t k = 0; k < sets.size(); ++k) {
+        EXPECT_EQ(sets[k].attribute("file"), snapshots[k].filename().string());
+        EXPECT_DOUBLE_EQ(std::stod(sets[k].attribute("timestep")), furrow::testing::readVtp(snapshots[k].string()).fieldData.at("TIME").values.at(0));
+    }
 }
 
 TEST(Cli, ResumeAfterACrashIsBitIdentical) {

@@ -181,19 +181,22 @@ void recordPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& frame
     if (ImGui::Button("Save window")) ui.notice = "screenshot pending";
 }
 
-void plowPanel(UiState& ui, app::SimWorker& worker) {
+void plowPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& frame) {
     bool changed = false;
     // Drags apply live; typed values on Enter (committedSlider), so "30" typed over 45 never sends 3.
     changed |= committedSlider("speed v", ui.plow.speed, 0.0, 10.0, "%.2f sqrt(gd)");
     sceneKeyTooltip("plow.speed", "slider: 0 to 10; live");
     changed |= committedSlider("angle alpha", ui.plow.angleOfAttack, 10.0, 170.0, "%.1f deg");
-    sceneKeyTooltip("plow.angle", "slider: 10 to 170; the blade turns towards it at 20 deg per unit time");
+    sceneKeyTooltip("plow.angle", "slider: 10 to 170; the blade turns towards it at up to 20 deg per unit time, slower for a "
+                                  "long blade (its far end moves at most at the speed the overlap guard allows)");
     changed |= committedSlider("tip depth", ui.plow.tipDepth, -2.0, 8.0, "%.2f d");
     sceneKeyTooltip("plow.tip_depth", "slider: -2 to 8; reached at the lowering speed");
     changed |= committedSlider("lowering speed", ui.plow.loweringSpeed, 0.05, 2.0, "%.2f sqrt(gd)");
     sceneKeyTooltip("plow.lowering_speed", "slider: 0.05 to 2; live");
     if (changed) worker.send(app::command::SetPlow{ui.plow});
-    ImGui::TextDisabled("applied at the next step (typed values on Enter); the blade turns at 20 deg per unit time");
+    ImGui::TextDisabled("applied at the next step (typed values on Enter); the blade turns at %.1f deg per unit time and "
+                        "moves at most %.2f sqrt(gd) when it turns or changes depth (the overlap guard's limit)",
+                        frame.status.bladeTurnRate, frame.status.safeBladeSpeed);
 }
 
 void materialPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& frame) {
@@ -208,7 +211,7 @@ void materialPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& fra
         sliderDouble("restitution e", ui.restitution, 0.05, 1.0, "%.3f");
         sceneKeyTooltip("material.restitution", "slider: 0.05 to 1");
     }
-    sliderDouble("stiffness k", m.stiffness, 1e2, 1e6, "%.3g m g/d", true);
+    sliderDouble("stiffness k", m.stiffness, 1e2, 1e6, "%.3g m̄ g/d", true);
     sceneKeyTooltip("material.stiffness", "slider: 100 to 1e6 (log)");
     sliderDouble("gamma_t", m.tangentialDamping, 0.0, 1000.0, "%.1f", true);
     sceneKeyTooltip("material.tangential_damping", "slider: 0 to 1000 (log)");
@@ -250,6 +253,9 @@ void numericsPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& fra
     if (committedSlider("speed limit", ui.speedLimit, 0.0, 5.0, ui.speedLimit > 0 ? "%.2f t/s" : "as fast as possible"))
         worker.send(app::command::SetSpeedLimit{ui.speedLimit});
     tooltip("simulated time per wall second, 0 to 5 (unit: sqrt(d/g) per s); 0: as fast as the machine goes");
+    if (frame.demo.kind != app::DemoKind::none)
+        ImGui::TextDisabled(st.slowMotion ? "slow motion around the contact (the contact lasts about 2 s)"
+                                          : "a demo opens paused, in slow motion; Run or Space starts it");
     const bool paused = st.phase == app::SimPhase::paused;
     if (ImGui::Button(paused ? "Run" : "Pause")) worker.send(app::command::SetPaused{!paused});
     ImGui::SameLine();
@@ -265,6 +271,15 @@ void viewPanel(UiState& ui, const app::SimFrame& frame) {
     int coloring = static_cast<int>(v.request.coloring);
     ImGui::Combo("colour by", &coloring, "sand\0speed (lab)\0speed (plow frame)\0spin\0contact force\0contacts\0size\0");
     v.request.coloring = static_cast<render::GrainColoring>(coloring);
+    if (!frame.status.scene.plow.enabled) {
+        // Heatmaps and streamlines are sampled in the plow's frame, and there is no plow to follow: a demo
+        // shows only what does something.
+        v.request.field = nullptr, v.request.streamlines = false, v.follow = true;
+        if (ImGui::Button("Reset view")) v.zoom = 1, v.panX = v.panY = 0;
+        ImGui::TextDisabled("the view frames the grains; drag: pan, wheel: zoom, F: frame them again\n"
+                            "heatmaps and streamlines are for plow scenes");
+        return;
+    }
     // The heatmaps of the field table, by their captions.
     if (ImGui::BeginCombo("heatmap", v.request.field ? v.request.field->label : "none")) {
         if (ImGui::Selectable("none", v.request.field == nullptr)) v.request.field = nullptr;
@@ -404,13 +419,122 @@ void updateSpectrum(UiState& ui, const app::SimFrame& frame, std::span<const std
         }
 }
 
+/// A "quantity | measured | analytic" row of a demo's readout table (a NaN shows as "-").
+void readoutRow(const char* quantity, double measured, double analytic, const char* format, const char* unit) {
+    ImGui::TableNextRow();
+    ImGui::TableSetColumnIndex(0);
+    ImGui::TextUnformatted(quantity);
+    char text[64];
+    for (int column = 1; column <= 2; ++column) {
+        const double value = column == 1 ? measured : analytic;
+        ImGui::TableSetColumnIndex(column);
+        if (std::isnan(value)) std::snprintf(text, sizeof text, "-");
+        else std::snprintf(text, sizeof text, format, value);
+        ImGui::Text("%s %s", text, std::isnan(value) ? "" : unit);
+    }
+}
+
+/// A teaching demo's plots and readouts instead of the plow's (app/demo.h): the measured numbers beside the
+/// engine's analytic ones.
+void demoPlots(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
+    const app::DemoReadout& d = frame.demo;
+    const float half = (size.x - ImGui::GetStyle().ItemSpacing.x) / 2;
+    using Style = PlotSeries::Style;
+    const double t0 = d.time.empty() ? 0.0 : d.time.front(), t1 = d.time.empty() ? 1.0 : d.time.back();
+    std::vector<PlotSeries> series;
+    std::vector<PlotLine> lines;
+    PlotOptions options;
+    options.backgrounds = &ui.plotBackgrounds;
+    char label[96];
+    if (d.kind == app::DemoKind::collision) {
+        series.push_back({"relative normal speed v_n", d.time.data(), d.first.data(), d.time.size(), kLiftColor});
+        if (!std::isnan(d.approachSpeed)) {
+            lines.push_back({"approach: -v_in", 0, -d.approachSpeed, t0, t1, IM_COL32(160, 160, 160, 200)});
+            std::snprintf(label, sizeof label, "analytic e v_in = %.3f", d.analyticRestitution * d.approachSpeed);
+            lines.push_back({label, 0, d.analyticRestitution * d.approachSpeed, t0, t1, kFitColor});
+        }
+        options.title = "Two disks: normal speed (negative: closing)";
+        options.yLabel = "v_n [sqrt(gd)]";
+        options.includeZeroY = true;
+    } else if (d.kind == app::DemoKind::rolling) {
+        series.push_back({"speed v", d.time.data(), d.first.data(), d.time.size(), kLiftColor});
+        series.push_back({"rim speed -omega r", d.time.data(), d.second.data(), d.time.size(), kDragColor});
+        std::snprintf(label, sizeof label, "predicted rolling speed %.4f", d.predictedRollingSpeed);
+        lines.push_back({label, 0, d.predictedRollingSpeed, t0, t1, kFitColor});
+        options.title = "Sliding to rolling: v and -omega r meet at the predicted speed";
+        options.yLabel = "speed [sqrt(gd)]";
+        options.includeZeroY = true;
+    } else {
+        series.push_back({"top height", d.time.data(), d.first.data(), d.time.size(), kLiftColor});
+        if (!std::isnan(d.initialWidth)) series.push_back({"base width", d.time.data(), d.second.data(), d.time.size(), kDragColor});
+        options.title = "Pile: height and spreading";
+        options.yLabel = "length [d]";
+        options.includeZeroY = true;
+    }
+    options.xLabel = "time t [sqrt(d/g)]";
+    for (auto& one : series) one.style = Style::line;
+    plot("##demo", ImVec2(half, size.y), options, series, lines);
+    ImGui::SameLine();
+    ImGui::BeginChild("demo readouts", ImVec2(half, size.y));
+    ImGui::PushTextWrapPos(0.0f);
+    ImGui::Text("Teaching demo: %s", app::demoTitle(d.kind));
+    const auto table = [](const char* id) {
+        if (!ImGui::BeginTable(id, 3, ImGuiTableFlags_RowBg | ImGuiTableFlags_BordersInnerV)) return false;
+        ImGui::TableSetupColumn("");
+        ImGui::TableSetupColumn("measured");
+        ImGui::TableSetupColumn("analytic");
+        ImGui::TableHeadersRow();
+        return true;
+    };
+    if (d.kind == app::DemoKind::collision) {
+        if (table("collision")) {
+            readoutRow("restitution e", d.measuredRestitution, d.analyticRestitution, "%.4f", "");
+            readoutRow("contact time", d.measuredContactTime, d.analyticContactTime, "%.5f", "sqrt(d/g)");
+            readoutRow("approach speed", d.approachSpeed, std::nan(""), "%.4f", "sqrt(gd)");
+            readoutRow("separation speed", d.separationSpeed, d.analyticRestitution * d.approachSpeed, "%.4f", "sqrt(gd)");
+            ImGui::EndTable();
+        }
+        if (d.inContact) ImGui::TextColored(ImVec4(1, 0.8f, 0.3f, 1), "in contact: overlap %.3g d", d.overlap);
+        if (frame.status.slowMotion) ImGui::TextColored(ImVec4(0.6f, 0.9f, 1, 1), "slow motion around the contact");
+        ImGui::TextDisabled("analytic: the engine's spring-dashpot pair for these radii and masses (analyzeCollision), the "
+                            "force clipped at zero; e = separation / approach speed; contact time: overlap > 0");
+    } else if (d.kind == app::DemoKind::rolling) {
+        if (table("rolling")) {
+            readoutRow("speed v", d.speed, d.predictedRollingSpeed, "%.4f", "sqrt(gd)");
+            readoutRow("rim speed -omega r", d.rimSpeed, d.predictedRollingSpeed, "%.4f", "sqrt(gd)");
+            readoutRow("initial speed v0", d.initialSpeed, std::nan(""), "%.4f", "sqrt(gd)");
+            readoutRow("rolling from t", d.rollingTime, std::nan(""), "%.3f", "sqrt(d/g)");
+            ImGui::EndTable();
+        }
+        ImGui::TextDisabled("analytic: angular momentum about the contact point is conserved, so a disk (I = m r^2/2) "
+                            "thrown without spin rolls at 2/3 v0 (rollingSpeed); the disk rolls once v = -omega r");
+    } else {
+        if (table("pile")) {
+            readoutRow("top height", d.height, d.initialHeight, "%.4f", "d");
+            if (!std::isnan(d.initialWidth)) readoutRow("base width", d.width, d.initialWidth, "%.4f", "d");
+            readoutRow("kinetic energy", d.kineticEnergy, std::nan(""), "%.3g", "m̄ g d");
+            ImGui::EndTable();
+        }
+        if (!std::isnan(d.initialWidth))
+            ImGui::Text("spread by %.4f d, sunk by %.4f d since the start", d.width - d.initialWidth, d.initialHeight - d.height);
+        ImGui::TextDisabled("the analytic column is the start: under regularized Coulomb friction a contact creeps at "
+                            "F_t / gamma_t, so a pile spreads; the tangential spring holds it (MODEL.md, Known limits)");
+    }
+    ImGui::PopTextWrapPos();
+    ImGui::EndChild();
+}
+
 void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
+    if (frame.demo.kind != app::DemoKind::none) {
+        demoPlots(ui, frame, size);
+        return;
+    }
     const auto& h = frame.history;
     const float half = (size.x - ImGui::GetStyle().ItemSpacing.x) / 2;
     using Style = PlotSeries::Style;
     PlotSeries vsTime[] = {{"lift F_L", h.time.data(), h.lift.data(), h.size(), kLiftColor},
                            {"drag F_D", h.time.data(), h.drag.data(), h.size(), kDragColor}};
-    PlotOptions timeOptions{"Forces on the plow", "time t [sqrt(d/g)]", "F [m g]"};
+    PlotOptions timeOptions{"Forces on the plow", "time t [sqrt(d/g)]", "F [m̄ g]"};
     timeOptions.backgrounds = &ui.plotBackgrounds;
     plot("##time", ImVec2(half, size.y), timeOptions, vsTime);
     ImGui::SameLine();
@@ -491,7 +615,7 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
         char title[128];
         std::snprintf(title, sizeof title, "Figs. 6-7: F vs M, %zu steady setting%s%s", points.size(), points.size() == 1 ? "" : "s",
                       fitted == 0 ? " (a line needs 2 at one angle: vary depth or speed)" : "");
-        PlotOptions options{title, "plowed mass M [m] (area method)", "F [m g]"};
+        PlotOptions options{title, "plowed mass M [m̄] (area method)", "F [m̄ g]"};
         options.backgrounds = &ui.plotBackgrounds;
         plot("##mass", plotSize, options, series, lines);
     } else if (ui.plotTab == 1) {
@@ -516,7 +640,7 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
             std::snprintf(title, sizeof title, "Drag vs lift + M g; ratio of means %.3f +- %.3f (last steady setting)", last.value,
                           last.error);
         }
-        PlotOptions options{title, "F_L + M g [m g]", "F_D [m g]"};
+        PlotOptions options{title, "F_L + M g [m̄ g]", "F_D [m̄ g]"};
         options.backgrounds = &ui.plotBackgrounds;
         options.includeZeroY = true;
         plot("##mu", plotSize, options, series, lines);
@@ -535,23 +659,52 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
 /// " (about 12 s left)" for a preparation, "" until an estimate exists.
 std::string timeLeft(const app::SimStatus& st) { return timeLeftText(st.preparationSecondsLeft); }
 
-void statusBar(const app::SimFrame& frame, double uiFramesPerSecond) {
+/// The status bar's words: preparation's own progress, or the run's readouts.
+std::string statusText(const app::SimFrame& frame, double uiFramesPerSecond) {
     const auto& st = frame.status;
+    char text[512];
     if (st.phase == app::SimPhase::preparing) {  // the readouts of a run mean nothing yet
-        ImGui::Text("preparing the bed | %.0f %%%s | %.0f frames/s", 100 * st.progress, timeLeft(st).c_str(), uiFramesPerSecond);
-        ImGui::SameLine();
-        ImGui::ProgressBar(static_cast<float>(st.progress), ImVec2(200, 0));
-        return;
-    }
-    if (st.recording) {  // recording is on: say so where the eye goes, with the frame count
-        ImGui::TextColored(ImVec4(1, 0.3f, 0.3f, 1), "REC %d", st.recordedFrames);
-        ImGui::SameLine();
+        std::snprintf(text, sizeof text, "preparing the bed | %.0f %%%s | %.0f frames/s", 100 * st.progress, timeLeft(st).c_str(),
+                      uiFramesPerSecond);
+        return text;
     }
     const auto& o = frame.observables;
     const double relative = st.energyScale > 0 ? o.energyResidual / st.energyScale : 0.0;
-    ImGui::Text("%s | %.0f frames/s | %.0f steps/s | %.2e particle-steps/s | t = %.2f | dt/tau = %.4f | energy residual %.2e (%.1e of W_i) | %d grains",
-                phaseName(st.phase), uiFramesPerSecond, st.stepsPerSecond, st.particleStepsPerSecond, frame.snapshot.time,
-                st.tau > 0 ? st.timeStep / st.tau : 0.0, o.energyResidual, relative, st.grainCount);
+    std::snprintf(text, sizeof text,
+                  "%s | %.0f frames/s | %.0f steps/s | %.2e particle-steps/s | t = %.2f | dt/tau = %.4f | energy residual %.2e "
+                  "(%.1e of W_i) | %d grains",
+                  phaseName(st.phase), uiFramesPerSecond, st.stepsPerSecond, st.particleStepsPerSecond, frame.snapshot.time,
+                  st.tau > 0 ? st.timeStep / st.tau : 0.0, o.energyResidual, relative, st.grainCount);
+    return text;
+}
+
+/// "REC N" while recording (where the eye goes, with the frame count); "" otherwise.
+std::string recordMark(const app::SimStatus& st) { return st.recording ? "REC " + std::to_string(st.recordedFrames) : std::string(); }
+
+/// The status bar's height for a window width: its words wrap instead of running off the edge.
+float statusBarHeight(const app::SimFrame& frame, double uiFramesPerSecond, float width) {
+    const ImGuiStyle& style = ImGui::GetStyle();
+    const std::string mark = recordMark(frame.status);
+    float wrap = width - 2 * style.WindowPadding.x;
+    if (!mark.empty()) wrap -= ImGui::CalcTextSize(mark.c_str()).x + style.ItemSpacing.x;
+    if (frame.status.phase == app::SimPhase::preparing) wrap -= 200 + style.ItemSpacing.x;  // the progress bar
+    const float text = ImGui::CalcTextSize(statusText(frame, uiFramesPerSecond).c_str(), nullptr, false, std::max(50.f, wrap)).y;
+    return std::max(text, ImGui::GetFrameHeight()) + 2 * style.WindowPadding.y;
+}
+
+void statusBar(const app::SimFrame& frame, double uiFramesPerSecond) {
+    const auto& st = frame.status;
+    if (const std::string mark = recordMark(st); !mark.empty()) {
+        ImGui::TextColored(ImVec4(1, 0.3f, 0.3f, 1), "%s", mark.c_str());
+        ImGui::SameLine();
+    }
+    if (st.phase == app::SimPhase::preparing) {
+        ImGui::ProgressBar(static_cast<float>(st.progress), ImVec2(200, 0));
+        ImGui::SameLine();
+    }
+    ImGui::PushTextWrapPos(0.0f);  // wrap at the window's edge
+    ImGui::TextUnformatted(statusText(frame, uiFramesPerSecond).c_str());
+    ImGui::PopTextWrapPos();
 }
 
 /// The keys and mouse actions, as MuJoCo's simulate and Box2D's samples list theirs.
@@ -607,6 +760,23 @@ bool saveWindowPng(const std::string& path, int width, int height) {
 
 void* getProcAddress(const char* name) { return SDL_GL_GetProcAddress(name); }
 
+/// Dear ImGui's default font (ProggyClean: ASCII and Latin-1) and one glyph more, U+0304, the combining
+/// macron, drawn as a bar over the letter before it (no advance): "m̄", the mean grain mass (MODEL.md's
+/// unit, also in the scene schema's units the tooltips show), then reads as m̄ and not as metres "m".
+void addDefaultFontWithMacron() {
+    ImGuiIO& io = ImGui::GetIO();
+    ImFont* font = io.Fonts->AddFontDefault();
+    // ProggyClean at 13 px: letters 7 px apart, the x-height from row 5; the bar spans an "m" on row 3.
+    const int bar = io.Fonts->AddCustomRectFontGlyph(font, 0x0304, 5, 1, 0.0f, ImVec2(-6.0f, 3.0f));
+    unsigned char* pixels = nullptr;
+    int width = 0, height = 0;
+    io.Fonts->GetTexDataAsRGBA32(&pixels, &width, &height);  // builds the atlas; the backend uploads it later
+    if (const ImFontAtlasCustomRect* rect = io.Fonts->GetCustomRectByIndex(bar); rect && rect->IsPacked())
+        for (int y = 0; y < rect->Height; ++y)
+            for (int x = 0; x < rect->Width; ++x)
+                reinterpret_cast<ImU32*>(pixels)[(rect->Y + y) * width + rect->X + x] = IM_COL32_WHITE;
+}
+
 /// CPU time of the calling thread (seconds): what the UI costs, apart from Mesa's raster threads.
 double threadCpuSeconds() {
     timespec t{};
@@ -658,6 +828,7 @@ public:
         IMGUI_CHECKVERSION();
         ImGui::CreateContext();
         ImGui::GetIO().IniFilename = nullptr;
+        addDefaultFontWithMacron();
         ImGui::StyleColorsDark();
         ImGui_ImplSDL2_InitForOpenGL(window_, context_);
         ImGui_ImplOpenGL3_Init("#version 330 core");
@@ -822,6 +993,7 @@ private:
         settings.bed = options.bed;
         settings.threads = options.threads;  // the scene's (or -j)
         settings.startPaused = options.startPaused;
+        settings.demosOpenPaused = !(options.frames > 0 || options.untilTime > 0);  // a test run must run
         settings.sampleInterval = options.scene.run.sampleInterval;
         settings.view = options.view;
         return settings;
@@ -854,22 +1026,28 @@ private:
     SceneDraw layOut(const app::SimFrame& frame) {
         ImGuiIO& io = ImGui::GetIO();
         const ImVec2 display = io.DisplaySize;
-        const float panelWidth = std::min(360.f, display.x * 0.3f);
-        const float statusHeight = ImGui::GetFrameHeightWithSpacing() + 8;
+        // The controls panel: 30 % of the window (at most 360 px) at first, then as wide as its right edge is
+        // dragged (between 240 px and 60 % of the window).
+        if (panelWidth_ <= 0) panelWidth_ = std::min(360.f, display.x * 0.3f);
+        float panelWidth = std::clamp(panelWidth_, std::min(240.f, display.x * 0.3f), display.x * 0.6f);
+        const float statusHeight = statusBarHeight(frame, framesPerSecond_, display.x);
         const float plotsHeight = std::max(200.f, (display.y - statusHeight) * 0.36f);
         const ImGuiWindowFlags fixed = ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse |
                                        ImGuiWindowFlags_NoSavedSettings;
 
-        // Controls.
+        // Controls: resizable by their right edge only (the constraints hold the height to the window's).
         ImGui::SetNextWindowPos(ImVec2(0, 0));
-        ImGui::SetNextWindowSize(ImVec2(panelWidth, display.y - statusHeight));
-        ImGui::Begin("furrow", nullptr, fixed);
+        ImGui::SetNextWindowSize(ImVec2(panelWidth, display.y - statusHeight), ImGuiCond_Appearing);
+        ImGui::SetNextWindowSizeConstraints(ImVec2(std::min(240.f, display.x * 0.3f), display.y - statusHeight),
+                                            ImVec2(display.x * 0.6f, display.y - statusHeight));
+        ImGui::Begin("furrow", nullptr, fixed & ~ImGuiWindowFlags_NoResize);
+        panelWidth = panelWidth_ = ImGui::GetWindowWidth();  // as the user left it
         ImGui::PushTextWrapPos(0.0f);  // every hint and readout wraps at the panel's edge, none is cut
         ImGui::PushItemWidth(-(ImGui::CalcTextSize("lowering speed").x + ImGui::GetStyle().ItemInnerSpacing.x));
         if (ImGui::SmallButton("? help (F1)")) ui_.showHelp = !ui_.showHelp;
         ImGui::TextWrapped("%s", ui_.sceneSource.c_str());
         if (ImGui::CollapsingHeader("Plow", ImGuiTreeNodeFlags_DefaultOpen)) {
-            if (frame.status.scene.plow.enabled) plowPanel(ui_, worker_);
+            if (frame.status.scene.plow.enabled) plowPanel(ui_, worker_, frame);
             else ImGui::TextDisabled("this scene has no plow (a teaching demo; Scenes loads another)");
         }
         if (ImGui::CollapsingHeader("Numerics", ImGuiTreeNodeFlags_DefaultOpen)) numericsPanel(ui_, worker_, frame);
@@ -942,6 +1120,10 @@ private:
         camera.centerX += ui_.view.panX;
         camera.centerY += ui_.view.panY;
         ImGui::InvisibleButton("scene view", imageSize);  // takes the mouse
+        if (frame.demo.kind != app::DemoKind::none && frame.status.phase == app::SimPhase::paused) {
+            ImGui::SetCursorPos(ImVec2(16, imageSize.y - 2 * ImGui::GetTextLineHeightWithSpacing()));
+            ImGui::TextColored(ImVec4(0.6f, 0.9f, 1, 1), "paused: Space (or Run) starts the %s, in slow motion", app::demoTitle(frame.demo.kind));
+        }
         if (!frame.status.message.empty()) {
             // The whole message (a blow-up, a refused value), wrapped, over the scene: the status bar
             // has room for one line only.
@@ -1101,6 +1283,7 @@ private:
     int exitCode_ = 0;
     bool recordRequested_ = false;
     std::string reported_;  ///< the failure last printed to the terminal
+    float panelWidth_ = 0;  ///< the controls panel's width (0: not laid out yet); its right edge resizes it
     // Frame rate and the --frames report.
     double framesPerSecond_ = 0;
     Clock::time_point fpsStart_ = Clock::now();
