@@ -97,7 +97,7 @@ int main(int argc, char** argv) {
     info->add_option("-j,--threads", threads, "Threads to assume for the wall-time estimate")->check(CLI::Range(1, 256));
     info->add_option("--set", overrides, setHelp)->allow_extra_args(false);
     info->add_flag("--no-calibrate", noCalibrate,
-                   "Estimate the wall time from a fixed throughput instead of timing 200 steps of the scene");
+                   "Estimate the wall time from a fixed throughput instead of timing the scene");
 
     auto* keys = app.add_subcommand("keys", "Print the reference of every scene-file key as Markdown (docs/SCENE_KEYS.md)");
 

@@ -17,6 +17,23 @@
 
 namespace furrow::app {
 
+// ---- the blade's live motion ---------------------------------------------------------------------
+
+double safeBladeSpeed(const Model& model) {
+    const auto& s = model.scene;
+    const double a = 0.5 * s.plow.diskDiameter, r = model.maxGrainRadius;
+    const double kn = normalStiffness(s.material.stiffness, r * a / (r + a));
+    const double m = model.density * std::numbers::pi * r * r;
+    // The guard measures a blade contact's overlap against min(r, 4 a) (engine/src/contacts.cpp, invReference).
+    const double allowedOverlap = s.numerics.maxOverlapFraction * std::min(r, 4 * a);
+    return 0.5 * allowedOverlap * std::sqrt(kn / m);
+}
+
+double bladeTurnRate(const Model& model) {
+    const double length = std::max(1e-9, model.scene.plow.bladeLength);
+    return std::min(kMaxBladeTurnRate, safeBladeSpeed(model) / length * 180.0 / std::numbers::pi);
+}
+
 // ---- CommandQueue -------------------------------------------------------------------------------
 
 void CommandQueue::push(Command command) {
@@ -152,32 +169,6 @@ struct PreparationCancelled {};
 /// "N frames" ("1 frame").
 std::string frameCount(int frames) { return std::to_string(frames) + (frames == 1 ? " frame" : " frames"); }
 
-/// Largest blade rotation per step chunk: the blade turns gradually so the grains it sweeps are
-/// pushed aside by the contact law instead of being overlapped at once (unit: degrees per sqrt(d / g)).
-/// A long blade turns slower (safeBladeSpeed).
-constexpr double kTurnRate = 20.0;
-
-/// The fastest a point of the blade may move into resting grains through a live turn or depth change
-/// (unit: sqrt(g d)): half the speed at which the heaviest grain, hit by a blade disk, would reach the
-/// overlap guard in an undamped impact, delta_max = v sqrt(m / k_n) with the law's own k_n (contact_law.h;
-/// damping only lowers delta_max). The guard measures a blade contact's overlap against min(r, 4 a), a the
-/// blade disk's radius (engine/src/contacts.cpp, invReference). Turns and depth changes at this speed
-/// never reach the guard on their own, at any dt the guard allows.
-double safeBladeSpeed(const Model& model) {
-    const auto& s = model.scene;
-    const double a = 0.5 * s.plow.diskDiameter, r = model.maxGrainRadius;
-    const double kn = normalStiffness(s.material.stiffness, r * a / (r + a));
-    const double m = model.density * std::numbers::pi * r * r;
-    const double allowedOverlap = s.numerics.maxOverlapFraction * std::min(r, 4 * a);
-    return 0.5 * allowedOverlap * std::sqrt(kn / m);
-}
-
-/// The blade's turn rate: kTurnRate, or slower so its far end moves at most safeBladeSpeed (unit: degrees
-/// per sqrt(d / g)).
-double bladeTurnRate(const Model& model) {
-    const double length = std::max(1e-9, model.scene.plow.bladeLength);
-    return std::min(kTurnRate, safeBladeSpeed(model) / length * 180.0 / std::numbers::pi);
-}
 
 }  // namespace
 

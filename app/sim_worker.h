@@ -108,6 +108,21 @@ struct RecordRequest {
     double zoom = 1, panX = 0, panY = 0;
 };
 
+/// The blade turns to a new angle gradually, so the grains it sweeps are pushed aside by the contact law
+/// instead of being overlapped at once: at most this fast (unit: degrees per sqrt(d / g)).
+inline constexpr double kMaxBladeTurnRate = 20.0;
+
+/// The fastest a point of the blade may move into resting grains through a live turn or depth change
+/// (unit: sqrt(g d)): half the speed at which the heaviest grain, hit by a blade disk, would reach the
+/// overlap guard in an undamped impact, delta_max = v sqrt(m / k_n) with the law's own k_n
+/// (contact_law.h; damping only lowers delta_max).
+double safeBladeSpeed(const Model& model);
+
+/// How fast the worker turns the blade: kMaxBladeTurnRate, or slower so that its far end moves at most
+/// at safeBladeSpeed (unit: degrees per sqrt(d / g)). A depth change's lowering speed is held to
+/// safeBladeSpeed too.
+double bladeTurnRate(const Model& model);
+
 namespace command {
 struct SetPlow { PlowControls plow; };                ///< angle changes turn the blade gradually
 struct SetMaterial { MaterialParams material; };      ///< live; the ledger restarts

@@ -102,10 +102,10 @@ std::string vtpText(const State& state, double length, std::span<const std::int3
     }
     for (int b = state.grainCount; b < bodies; ++b) order[b] = b;
     const auto n = static_cast<size_t>(bodies);
-    // The arrays, binary (appended raw, io/vtk_xml.h): a 20 000-grain snapshot is a quarter of its ASCII size.
+    // The arrays, binary (appended raw, io/vtk_xml.h): the doubles exactly, 76 bytes a body.
     std::vector<double> radius(n), velocity(3 * n, 0.0), spin(n), points(3 * n, 0.0);
     std::vector<std::int32_t> contacts(n), id(n), kind(n);
-    std::vector<std::int64_t> connectivity(n), offsets(n);
+    std::vector<std::int32_t> connectivity(n), offsets(n);  // bodies < 2^31 (kMaxStateBodies)
     for (size_t k = 0; k < n; ++k) {
         const int b = order[k];
         radius[k] = state.radius[b];
@@ -116,8 +116,8 @@ std::string vtpText(const State& state, double length, std::span<const std::int3
         kind[k] = b < state.grainCount ? 0 : b < state.firstPlowDisk() ? 1 : 2;
         points[3 * k] = state.x[b] - length * std::floor(state.x[b] / length);
         points[3 * k + 1] = state.y[b];
-        connectivity[k] = static_cast<std::int64_t>(k);
-        offsets[k] = static_cast<std::int64_t>(k) + 1;
+        connectivity[k] = static_cast<std::int32_t>(k);
+        offsets[k] = static_cast<std::int32_t>(k) + 1;
     }
     VtkAppendedArrays arrays;
     std::ostringstream out;
@@ -125,12 +125,13 @@ std::string vtpText(const State& state, double length, std::span<const std::int3
     out << "<?xml version=\"1.0\"?>\n"
         << vtkFileTag("PolyData")
         << "  <PolyData>\n"
+        // The dataset's field data (VTK reads it here, under <PolyData>, not inside a piece).
+        << "    <FieldData>\n"
+        << "      <DataArray type=\"Float64\" Name=\"TIME\" NumberOfTuples=\"1\" format=\"ascii\">" << state.time
+        << "</DataArray>\n"
+        << "    </FieldData>\n"
         << "    <Piece NumberOfPoints=\"" << bodies << "\" NumberOfVerts=\"" << bodies
         << "\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">\n"
-        << "      <FieldData>\n"
-        << "        <DataArray type=\"Float64\" Name=\"TIME\" NumberOfTuples=\"1\" format=\"ascii\">" << state.time
-        << "</DataArray>\n"
-        << "      </FieldData>\n"
         << "      <PointData Scalars=\"radius\" Vectors=\"velocity\">\n"
         << "        " << arrays.array("radius", radius)
         << "        " << arrays.array("velocity", velocity, 3)

@@ -94,9 +94,10 @@ struct Calibration {
     std::string on;                 ///< what the steps ran on
     bool standIn = false;           ///< on latticeBed, not the scene's own bed
     double fieldSampleSeconds = 0;  ///< wall time of one [fields] sample (0 without [fields])
+    int steps = 0;                  ///< steps timed
 };
 
-/// Particle-steps per second of the scene on its threads: 200 steps timed after 20 warm-up steps, on
+/// Particle-steps per second of the scene on its threads: 200 or more steps timed after 20 warm-up steps, on
 /// the scene's own bed if it has one (a [bed] file or listed grains), else on latticeBed. The plow is
 /// placed as a run places it. With [fields], one coarse-grained sample of the scene's grid is timed too.
 Calibration calibrateRate(const Scene& scene) {
@@ -115,10 +116,17 @@ Calibration calibrateRate(const Scene& scene) {
     }
     if (scene.params.plow.enabled) world.placePlow();
     world.step(20);
+    // At least 200 steps and half a second of stepping (up to 5000 steps): 200 steps alone last a few
+    // hundredths of a second on a small scene, short enough for another process to halve the rate.
     const auto start = std::chrono::steady_clock::now();
-    const int steps = 200;
-    world.step(steps);
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    int steps = 0;
+    double seconds = 0;
+    while (steps < 200 || (seconds < 0.5 && steps < 5000)) {
+        world.step(50);
+        steps += 50;
+        seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    }
+    out.steps = steps;
     const auto& st = world.state();
     const double bodies = st.grainCount + st.floorCount + st.plowDiskCount;
     out.rate = seconds > 0 ? steps * bodies / seconds : 0.0;
@@ -222,7 +230,7 @@ std::string describeScene(const Scene& sceneIn, int threads, bool calibrate) {
             const Calibration measured = calibrateRate(scene);
             if (measured.rate > 0) {
                 rate = measured.rate;
-                rateSource = "measured: 200 steps on " + measured.on;
+                rateSource = "measured: " + std::to_string(measured.steps) + " steps on " + measured.on;
                 roughness = measured.standIn ? kStandInRoughness : kOwnBedRoughness;
             }
             if (scene.run.fields.enabled && scene.run.fields.sampleInterval > 0)

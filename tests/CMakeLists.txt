@@ -72,7 +72,7 @@ if(TARGET furrow_gui AND TARGET furrow)
   add_executable(furrow_gui_tests test_gui.cpp)
   target_link_libraries(furrow_gui_tests PRIVATE furrow_warnings GTest::gtest_main PkgConfig::FURROW_IMGUI)
   target_compile_definitions(furrow_gui_tests PRIVATE FURROW_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/gui_tests_tmp"
-                             FURROW_BINARY="$<TARGET_FILE:furrow>")
+                             FURROW_BINARY="$<TARGET_FILE:furrow>" FURROW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(furrow_gui_tests furrow)
   # RUN_SERIAL: concurrent `xvfb-run -a` calls can pick the same display number and fail.
   gtest_discover_tests(furrow_gui_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE

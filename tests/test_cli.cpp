@@ -258,7 +258,7 @@ TEST(Cli, InfoDescribesTheScene) {
     const auto result = furrow(std::string("info '") + FURROW_SOURCE_DIR + "/assets/scenes/paper.toml'", dir);
     ASSERT_EQ(result.code, 0) << result.err;
     for (const char* expected : {"20000", "tau", "eta", "grain-grain", "grain-plow", "grain-floor", "dt/tau", "margin",
-                                 "steps", "wall time", "measured: 200 steps", "fields", "100 x 60 cells",
+                                 "steps", "wall time", "measured: ", "fields", "100 x 60 cells",
                                  "of samples", "rough: the upper end is 2.0x"})
         EXPECT_NE(result.out.find(expected), std::string::npos) << expected << "\n" << result.out;
     // The estimate is a range (issue 14 item 15: 14 s predicted, 22 s taken): "about A to B", B = 2 A here.

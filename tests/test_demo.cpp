@@ -62,7 +62,7 @@ TEST(DemoTracker, CollisionMeasuresTheAnalyticRestitutionAndContactTime) {
     // Far from the contact: no slow motion.
     EXPECT_TRUE(std::isinf(run.tracker.slowMotionLimit()));
     bool slowedInContact = false;
-    while (run.world.state().time < scene.params.run.totalTime) {
+    while (run.world.state().time < scene.run.totalTime) {
         run.runTo(run.world.state().time + 1e-3);
         if (d.inContact) slowedInContact = run.tracker.slowMotionLimit() == d.analyticContactTime / 2;
     }
@@ -91,7 +91,7 @@ TEST(DemoTracker, SlidingDiskRollsAtThePredictedSpeedAndStaysInView) {
     const DemoReadout& d = run.tracker.readout();
     EXPECT_DOUBLE_EQ(d.predictedRollingSpeed, rollingSpeed(3.0, 0.0, 0.5));
     EXPECT_NEAR(d.predictedRollingSpeed, 2.0, 1e-12);
-    run.runTo(scene.params.run.totalTime);
+    run.runTo(scene.run.totalTime);
     EXPECT_LT(std::fabs(d.speed / d.predictedRollingSpeed - 1), 0.005) << d.speed;
     EXPECT_LT(std::fabs(d.rimSpeed / d.predictedRollingSpeed - 1), 0.005) << d.rimSpeed;
     const double slidingTime = 3.0 / (3 * scene.params.material.friction * scene.params.domain.gravity);

@@ -96,6 +96,44 @@ TEST(GuiApp, ScreenshotUnderXvfbShowsGrainsPlowAndPlots) {
     EXPECT_GT(dragPixels, 200) << "drag curve";
 }
 
+/// A teaching demo (issue 14 item 6): the sliding disk stays in the view that frames it, on the flat wall
+/// drawn as a band in the floor colour, and the plots are the demo's own (its speed curves in the lift and
+/// drag colours). --until-time runs the demo (a demo otherwise opens paused).
+TEST(GuiApp, DemoShowsItsGrainOnTheWallWithItsOwnPlots) {
+    if (std::system("command -v xvfb-run >/dev/null 2>&1") != 0) GTEST_SKIP() << "xvfb-run not installed (apt-get install xvfb xauth)";
+    std::filesystem::create_directories(FURROW_TEST_TMP);
+    const std::string shot = std::string(FURROW_TEST_TMP) + "/gui_demo.png";
+    std::filesystem::remove(shot);
+    const std::string log = std::string(FURROW_TEST_TMP) + "/gui_demo.log";
+    ASSERT_EQ(furrowUnderXvfb(std::string("gui ") + FURROW_SOURCE_DIR + "/assets/scenes/sliding_disk.toml --size 1280 --until-time 3 --color-by none --screenshot " + shot, log), 0)
+        << "see " << log;
+    std::smatch shown;
+    const std::string report = readFile(log);
+    ASSERT_TRUE(std::regex_search(report, shown, std::regex("t = ([0-9.]+)"))) << report;
+    EXPECT_GE(std::stod(shown[1]), 3.0) << report;
+    Image image;
+    int channels = 0;
+    image.pixels = stbi_load(shot.c_str(), &image.width, &image.height, &channels, 3);
+    ASSERT_NE(image.pixels, nullptr);
+    const int sceneLeft = 360, sceneBottom = image.height * 55 / 100;
+    int sand = 0, wall = 0, speed = 0, rim = 0;
+    for (int y = 0; y < image.height; ++y)
+        for (int x = sceneLeft; x < image.width; ++x) {
+            const unsigned char* p = image.at(x, y);
+            if (y < sceneBottom) {
+                if (near(p, 222, 193, 141, 6)) ++sand;  // Style::sand, the grain coloured uniformly
+                if (near(p, 77, 77, 84, 3)) ++wall;     // Style::floor, the flat wall's band
+            } else {
+                if (near(p, 90, 170, 255, 30)) ++speed;  // v
+                if (near(p, 255, 150, 60, 30)) ++rim;    // -omega r
+            }
+        }
+    EXPECT_GT(sand, 300) << "the disk in view";
+    EXPECT_GT(wall, 5000) << "the flat wall";
+    EXPECT_GT(speed, 100) << "the demo's v curve";
+    EXPECT_GT(rim, 100) << "the demo's -omega r curve";
+}
+
 /// The Record panel's path (`--record` starts it at the first frame): PNG frames, frames.csv and an
 /// H.264 movie drawn by the headless renderer, one frame per 0.1 time units (10 per sqrt(d/g)) on the
 /// step nearest each frame's time.

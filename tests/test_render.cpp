@@ -163,9 +163,9 @@ TEST(RenderCommand, FlatWallIsDrawnUnderTheGrains) {
     auto px = [&](double x) { return static_cast<int>(std::floor((x - 10) * pixelsPerD + 160)); };
     auto py = [&](double y) { return static_cast<int>(std::floor(90 - (y - 2) * pixelsPerD)); };
     const furrow::render::Style style;
-    for (double x : {4.0, 7.0, 15.0}) {
+    for (double x : {7.0, 12.0, 15.0}) {  // clear of the scale bar at the bottom left
         EXPECT_TRUE(near(image.at(px(x), py(-1.0)), style.floor, 3)) << "no wall below y = 0 at x = " << x;
-        EXPECT_TRUE(near(image.at(px(x), py(-2.5)), style.floor, 3)) << "no wall at the bottom at x = " << x;
+        EXPECT_TRUE(near(image.at(px(x), py(-2.3)), style.floor, 3)) << "no wall at the bottom at x = " << x;  // the view reaches y = -2.5
         EXPECT_TRUE(near(image.at(px(x), py(1.5)), style.background, 3)) << "not background above the wall at x = " << x;
     }
     int surface = 0;

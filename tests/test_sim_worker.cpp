@@ -557,14 +557,14 @@ TEST(SimWorker, HeatmapRangeMapAndScaleFollowTheView) {
 namespace furrow::app {
 namespace {
 
-/// A live turn and a depth change never press grains past the overlap guard (issue 14 item 1): a long blade
+/// A live turn and a depth change do not press grains past the overlap guard (issue 14 item 1): a long blade
 /// (12 d) laid from 45 to 10 degrees into the bed and lowered 2 d deeper at the slider's largest lowering
-/// speed, at the engine's default guard (0.5 of the smaller radius), runs through. The blade's far end
-/// then moves at most at safeBladeSpeed (turn rate times length), and the lowering speed is held to it.
+/// speed, at the plow scenes' guard (1.0 of the smaller radius, as default.toml), runs through. The blade's
+/// far end then moves at most at safeBladeSpeed (turn rate times length), and the lowering speed is held to it.
 TEST(SimWorker, TurnsAndDepthChangesStayInsideTheOverlapGuard) {
     SimWorkerSettings settings;
     settings.scene = testing::smallPlowScene(300, 25.0, 12.0, 1.0);
-    settings.scene.numerics.maxOverlapFraction = 0.5;
+    ASSERT_EQ(settings.scene.numerics.maxOverlapFraction, 1.0);
     settings.scene.plow.speed = 1.0;
     settings.scene.plow.loweringSpeed = 2.0;
     SimWorker worker(settings);
@@ -586,6 +586,49 @@ TEST(SimWorker, TurnsAndDepthChangesStayInsideTheOverlapGuard) {
     }, 600s));
     EXPECT_NE(worker.frame().status.phase, SimPhase::failed) << worker.frame().status.message;
     EXPECT_LE(worker.frame().status.scene.plow.loweringSpeed, worker.frame().status.safeBladeSpeed * (1 + 1e-12));
+}
+
+}  // namespace
+}  // namespace furrow::app
+
+namespace furrow::app {
+namespace {
+
+/// Turns a 20 d blade, plowing at depth, from 45 down to 10 degrees at `rate` (degrees per unit time, a
+/// little every 20 steps as the worker does); true if the overlap guard stopped the run.
+bool layBladeIntoTheBed(double rate, double& turnRate) {
+    SceneParams scene = testing::smallPlowScene(600, 50.0, 20.0, 1.0);
+    scene.plow.speed = 1.0;
+    scene.plow.loweringSpeed = 2.0;
+    World world(scene);
+    world.prepareBed();
+    world.placePlow();
+    while (world.state().plow.phase == PlowPhase::lowering) world.step(100);
+    turnRate = rate > 0 ? rate : bladeTurnRate(world.model());
+    try {
+        for (double angle = 45.0; angle > 10.0;) {
+            angle = std::max(10.0, angle - turnRate * 20 * world.model().timeStep);
+            world.setAngleOfAttack(angle);
+            world.step(20);
+        }
+        world.step(2000);
+    } catch (const BlowUpError&) {
+        return true;
+    }
+    return false;
+}
+
+// Issue 14 item 1: at 20 degrees per unit time a 20 d blade's far end sweeps into the bed at 7 sqrt(gd)
+// and the guard stops the run; at bladeTurnRate (its far end at safeBladeSpeed) the same turn runs through.
+TEST(SimWorker, ALongBladeTurnsSlowlyEnoughForTheOverlapGuard) {
+    double fast = 0, safe = 0;
+    const bool fastBlowsUp = layBladeIntoTheBed(kMaxBladeTurnRate, fast);
+    const bool safeBlowsUp = layBladeIntoTheBed(0, safe);
+    std::printf("turn at %.1f deg/t: %s; at %.1f deg/t: %s\n", fast, fastBlowsUp ? "blew up" : "ran", safe,
+                safeBlowsUp ? "blew up" : "ran");
+    EXPECT_LT(safe, fast);
+    EXPECT_FALSE(safeBlowsUp);
+    EXPECT_TRUE(fastBlowsUp) << "the control: the old rate should reach the guard in this scene";
 }
 
 }  // namespace

@@ -288,12 +288,14 @@ struct VtpFile {
 inline VtpFile readVtp(const std::string& path) {
     const VtkXmlFile file = readVtkXml(path);
     if (file.root.attribute("type") != "PolyData") throw std::runtime_error(path + ": not a VTK PolyData file");
-    const XmlElement& piece = file.root.child("PolyData").child("Piece");
+    const XmlElement& poly = file.root.child("PolyData");
+    const XmlElement& piece = poly.child("Piece");
     VtpFile out;
+    for (const auto& c : poly.children)
+        if (c.name == "FieldData") readArrays(c, file, out.fieldData);
     out.points = std::stoi(piece.attribute("NumberOfPoints"));
     out.verts = std::stoi(piece.attribute("NumberOfVerts"));
     for (const auto& c : piece.children) {
-        if (c.name == "FieldData") readArrays(c, file, out.fieldData);
         if (c.name == "Points") readArrays(c, file, out.pointsArray);
         if (c.name == "Verts") readArrays(c, file, out.verts_);
         if (c.name == "PointData") {

@@ -447,13 +447,13 @@ void demoPlots(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
     options.backgrounds = &ui.plotBackgrounds;
     char label[96];
     if (d.kind == app::DemoKind::collision) {
-        series.push_back({"relative normal speed v_n", d.time.data(), d.first.data(), d.time.size(), kLiftColor});
+        series.push_back({"relative normal speed v_n (< 0: closing)", d.time.data(), d.first.data(), d.time.size(), kLiftColor});
         if (!std::isnan(d.approachSpeed)) {
             lines.push_back({"approach: -v_in", 0, -d.approachSpeed, t0, t1, IM_COL32(160, 160, 160, 200)});
             std::snprintf(label, sizeof label, "analytic e v_in = %.3f", d.analyticRestitution * d.approachSpeed);
             lines.push_back({label, 0, d.analyticRestitution * d.approachSpeed, t0, t1, kFitColor});
         }
-        options.title = "Two disks: normal speed (negative: closing)";
+        options.title = "Collision: normal speed";
         options.yLabel = "v_n [sqrt(gd)]";
         options.includeZeroY = true;
     } else if (d.kind == app::DemoKind::rolling) {
@@ -461,13 +461,13 @@ void demoPlots(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
         series.push_back({"rim speed -omega r", d.time.data(), d.second.data(), d.time.size(), kDragColor});
         std::snprintf(label, sizeof label, "predicted rolling speed %.4f", d.predictedRollingSpeed);
         lines.push_back({label, 0, d.predictedRollingSpeed, t0, t1, kFitColor});
-        options.title = "Sliding to rolling: v and -omega r meet at the predicted speed";
+        options.title = "Sliding to rolling";
         options.yLabel = "speed [sqrt(gd)]";
         options.includeZeroY = true;
     } else {
         series.push_back({"top height", d.time.data(), d.first.data(), d.time.size(), kLiftColor});
         if (!std::isnan(d.initialWidth)) series.push_back({"base width", d.time.data(), d.second.data(), d.time.size(), kDragColor});
-        options.title = "Pile: height and spreading";
+        options.title = "Pile";
         options.yLabel = "length [d]";
         options.includeZeroY = true;
     }
