@@ -15,6 +15,8 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <span>
+#include <stdexcept>
 #include <thread>
 #include <utility>
 #include <vector>
@@ -30,6 +32,7 @@
 #include "build_info.h"
 #include "command.h"  // timeLeftText
 #include "furrow/analysis/spectrum.h"
+#include "furrow/plot/raster.h"
 #include "plot.h"
 #include "recording.h"
 #include "renderer.h"
@@ -82,6 +85,7 @@ struct UiState {
     std::string notice;
     bool showHelp = false;           ///< the help overlay (F1 or ?)
     int plotTab = 0;
+    bool savePlots = false;          ///< "Save plots" was pressed: the next frame writes the plots it shows
     std::vector<FillRect> plotBackgrounds;  ///< this frame's plot frames, cleared with GL before ImGui draws
     std::string sceneSource;  ///< the scene shown (a path, or "default.toml (built in)")
     bool shareCores = false;  ///< software GL: the simulation steps on one thread while the window draws
@@ -419,6 +423,41 @@ void updateSpectrum(UiState& ui, const app::SimFrame& frame, std::span<const std
         }
 }
 
+/// The plots shown save as PNG (the shared figure library's CPU back end, furrow/plot/raster.h: the same
+/// layout as on screen, black on white, 1280 x 860) and their data as CSV (figureCsv) into plots/, one pair
+/// per plot, named after the time and the plot. Errors go to the notice.
+void savePlot(UiState& ui, const char* name, const PlotOptions& options, std::span<const PlotSeries> series,
+              std::span<const PlotLine> lines = {}) {
+    namespace fs = std::filesystem;
+    const std::time_t now = std::time(nullptr);
+    std::tm local{};
+    localtime_r(&now, &local);
+    char stamp[32];
+    std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", &local);
+    const fs::path base = fs::path("plots") / (std::string("furrow-") + stamp + "-" + name);
+    try {
+        std::error_code ec;
+        fs::create_directories(base.parent_path(), ec);
+        if (ec) throw std::runtime_error("cannot create " + base.parent_path().string() + ": " + ec.message());
+        const plot::Figure figure = toFigure(options, series, lines);
+        plot::writePng(base.string() + ".png", plot::render(figure, 1280, 860));
+        std::ofstream csv(base.string() + ".csv");
+        csv << plot::figureCsv(figure);
+        csv.close();
+        if (!csv) throw std::runtime_error("cannot write " + base.string() + ".csv");
+        ui.notice = (ui.notice.rfind("saved plots", 0) == 0 ? ui.notice + ", " : std::string("saved plots: ")) + base.string() +
+                    ".png and .csv";
+    } catch (const std::exception& error) {
+        ui.notice = std::string("could not save the plot: ") + error.what() + " (run furrow from a folder you can write)";
+    }
+}
+
+/// The "Save plots" button (the plots shown, as PNG and CSV, next frame) with its tooltip.
+void savePlotsButton(UiState& ui) {
+    if (ImGui::SmallButton("Save plots")) ui.savePlots = true, ui.notice.clear();
+    tooltip("each plot shown as a PNG (1280 x 860) and its data as CSV, in plots/ under the working folder");
+}
+
 /// A "quantity | measured | analytic" row of a demo's readout table (a NaN shows as "-").
 void readoutRow(const char* quantity, double measured, double analytic, const char* format, const char* unit) {
     ImGui::TableNextRow();
@@ -473,11 +512,14 @@ void demoPlots(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
     }
     options.xLabel = "time t [sqrt(d/g)]";
     for (auto& one : series) one.style = Style::line;
+    if (std::exchange(ui.savePlots, false)) savePlot(ui, "demo", options, series, lines);
     plot("##demo", ImVec2(half, size.y), options, series, lines);
     ImGui::SameLine();
     ImGui::BeginChild("demo readouts", ImVec2(half, size.y));
     ImGui::PushTextWrapPos(0.0f);
     ImGui::Text("Teaching demo: %s", app::demoTitle(d.kind));
+    ImGui::SameLine();
+    savePlotsButton(ui);
     const auto table = [](const char* id) {
         if (!ImGui::BeginTable(id, 3, ImGuiTableFlags_RowBg | ImGuiTableFlags_BordersInnerV)) return false;
         ImGui::TableSetupColumn("");
@@ -531,11 +573,13 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
     }
     const auto& h = frame.history;
     const float half = (size.x - ImGui::GetStyle().ItemSpacing.x) / 2;
+    const bool saving = std::exchange(ui.savePlots, false);
     using Style = PlotSeries::Style;
     PlotSeries vsTime[] = {{"lift F_L", h.time.data(), h.lift.data(), h.size(), kLiftColor},
                            {"drag F_D", h.time.data(), h.drag.data(), h.size(), kDragColor}};
     PlotOptions timeOptions{"Forces on the plow", "time t [sqrt(d/g)]", "F [m̄ g]"};
     timeOptions.backgrounds = &ui.plotBackgrounds;
+    if (saving) savePlot(ui, "forces", timeOptions, vsTime);
     plot("##time", ImVec2(half, size.y), timeOptions, vsTime);
     ImGui::SameLine();
     ImGui::BeginGroup();
@@ -550,6 +594,8 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
         if (t) ImGui::SameLine();
         if (ImGui::RadioButton(tabs[t], ui.plotTab == t)) ui.plotTab = t;
     }
+    ImGui::SameLine();
+    savePlotsButton(ui);
     const ImVec2 plotSize(half, size.y - ImGui::GetFrameHeightWithSpacing());
     if (ui.plotTab == 0) {
         // The paper's Figs. 6 and 7 from the settings visited: one steady point (block average over the
@@ -617,6 +663,7 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
                       fitted == 0 ? " (a line needs 2 at one angle: vary depth or speed)" : "");
         PlotOptions options{title, "plowed mass M [m̄] (area method)", "F [m̄ g]"};
         options.backgrounds = &ui.plotBackgrounds;
+        if (saving) savePlot(ui, "forces-vs-mass", options, series, lines);
         plot("##mass", plotSize, options, series, lines);
     } else if (ui.plotTab == 1) {
         // Two named estimators: the slope through the origin over the steady samples (the line), and the
@@ -643,6 +690,7 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
         PlotOptions options{title, "F_L + M g [m̄ g]", "F_D [m̄ g]"};
         options.backgrounds = &ui.plotBackgrounds;
         options.includeZeroY = true;
+        if (saving) savePlot(ui, "mu-eff", options, series, lines);
         plot("##mu", plotSize, options, series, lines);
     } else {
         updateSpectrum(ui, frame, steady);
@@ -651,6 +699,7 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
         PlotOptions options{"Power spectrum (Welch, steady samples)", "frequency f [sqrt(g/d)]", "PSD"};
         options.backgrounds = &ui.plotBackgrounds;
         options.logX = options.logY = true;
+        if (saving) savePlot(ui, "spectrum", options, series);
         plot("##psd", plotSize, options, series);
     }
     ImGui::EndGroup();
