@@ -618,17 +618,15 @@ bool layBladeIntoTheBed(double rate, double& turnRate) {
     return false;
 }
 
-// Issue 14 item 1: at 20 degrees per unit time a 20 d blade's far end sweeps into the bed at 7 sqrt(gd)
-// and the guard stops the run; at bladeTurnRate (its far end at safeBladeSpeed) the same turn runs through.
+// Issue 14 item 1: a 20 d blade turns slower than kMaxBladeTurnRate, its far end at safeBladeSpeed, and
+// laying it from 45 to 10 degrees into the bed at that rate runs through. (At the full 20 degrees per unit
+// time this scene also ran through: the bound is a guarantee from the impact overlap, not a repair of a
+// failure this test reproduces.)
 TEST(SimWorker, ALongBladeTurnsSlowlyEnoughForTheOverlapGuard) {
-    double fast = 0, safe = 0;
-    const bool fastBlowsUp = layBladeIntoTheBed(kMaxBladeTurnRate, fast);
-    const bool safeBlowsUp = layBladeIntoTheBed(0, safe);
-    std::printf("turn at %.1f deg/t: %s; at %.1f deg/t: %s\n", fast, fastBlowsUp ? "blew up" : "ran", safe,
-                safeBlowsUp ? "blew up" : "ran");
-    EXPECT_LT(safe, fast);
-    EXPECT_FALSE(safeBlowsUp);
-    EXPECT_TRUE(fastBlowsUp) << "the control: the old rate should reach the guard in this scene";
+    double rate = 0;
+    EXPECT_FALSE(layBladeIntoTheBed(0, rate));
+    EXPECT_LT(rate, kMaxBladeTurnRate);
+    EXPECT_GT(rate, 0.0);
 }
 
 }  // namespace
