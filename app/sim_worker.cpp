@@ -190,6 +190,7 @@ struct SimWorker::Simulation {
     std::uint64_t sequence = 0;
 
     bool paused = false;
+    bool pausedByDemo = false;         ///< paused only because a demo opened so (a plow scene loaded next runs)
     std::int64_t pendingSteps = 0;     ///< Step command: steps still to take before pausing
     double speedLimit = 0;
     int threads = 1;
@@ -224,7 +225,8 @@ struct SimWorker::Simulation {
     Simulation(SimWorkerSettings s, TripleBuffer<SimFrame>& f, std::atomic<bool>& q, std::atomic<bool>& cancel,
                const std::atomic<bool>& drawing)
         : settings(std::move(s)), frames(f), quit(q), cancelPreparation(cancel), uiDrawing(drawing) {
-        paused = settings.startPaused || (settings.demosOpenPaused && demoKindOf(settings.scene) != DemoKind::none);
+        pausedByDemo = !settings.startPaused && settings.demosOpenPaused && demoKindOf(settings.scene) != DemoKind::none;
+        paused = settings.startPaused || pausedByDemo;
         view = settings.view;
         threads = settings.threads > 0 ? settings.threads : settings.scene.numerics.threads;
     }
@@ -403,6 +405,7 @@ struct SimWorker::Simulation {
 
     void on(command::SetPaused& c) {
         paused = c.paused;
+        pausedByDemo = false;  // the user's choice from now on
         pendingSteps = 0;
         resetThrottle();
     }
@@ -433,8 +436,14 @@ struct SimWorker::Simulation {
 
     void on(command::NewScene& c) {
         speedLimit = defaultSpeedLimit(c.scene);
-        // A demo opens paused, to be started when the user looks; a plow scene runs.
-        paused = demoKindOf(c.scene) != DemoKind::none ? settings.demosOpenPaused : false;
+        // A demo opens paused, to be started when the user looks; a plow scene loaded after it runs again
+        // unless the user paused it (then it stays as the user left it).
+        if (demoKindOf(c.scene) != DemoKind::none && settings.demosOpenPaused) {
+            pausedByDemo = pausedByDemo || !paused;
+            paused = true;
+        } else if (pausedByDemo) {
+            paused = pausedByDemo = false;
+        }
         threads = c.scene.numerics.threads;
         startScene(c.scene, c.bed);
     }

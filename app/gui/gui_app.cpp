@@ -520,11 +520,11 @@ void demoPlots(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
     ImGui::Text("Teaching demo: %s", app::demoTitle(d.kind));
     ImGui::SameLine();
     savePlotsButton(ui);
-    const auto table = [](const char* id) {
+    const auto table = [](const char* id, const char* reference = "analytic") {
         if (!ImGui::BeginTable(id, 3, ImGuiTableFlags_RowBg | ImGuiTableFlags_BordersInnerV)) return false;
         ImGui::TableSetupColumn("");
         ImGui::TableSetupColumn("measured");
-        ImGui::TableSetupColumn("analytic");
+        ImGui::TableSetupColumn(reference);
         ImGui::TableHeadersRow();
         return true;
     };
@@ -551,7 +551,7 @@ void demoPlots(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
         ImGui::TextDisabled("analytic: angular momentum about the contact point is conserved, so a disk (I = m r^2/2) "
                             "thrown without spin rolls at 2/3 v0 (rollingSpeed); the disk rolls once v = -omega r");
     } else {
-        if (table("pile")) {
+        if (table("pile", "at the start")) {
             readoutRow("top height", d.height, d.initialHeight, "%.4f", "d");
             if (!std::isnan(d.initialWidth)) readoutRow("base width", d.width, d.initialWidth, "%.4f", "d");
             readoutRow("kinetic energy", d.kineticEnergy, std::nan(""), "%.3g", "m̄ g d");
@@ -559,7 +559,7 @@ void demoPlots(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
         }
         if (!std::isnan(d.initialWidth))
             ImGui::Text("spread by %.4f d, sunk by %.4f d since the start", d.width - d.initialWidth, d.initialHeight - d.height);
-        ImGui::TextDisabled("the analytic column is the start: under regularized Coulomb friction a contact creeps at "
+        ImGui::TextDisabled("under regularized Coulomb friction a contact creeps at "
                             "F_t / gamma_t, so a pile spreads; the tangential spring holds it (MODEL.md, Known limits)");
     }
     ImGui::PopTextWrapPos();
@@ -660,7 +660,7 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
         for (const auto& group : groups) fitted += group.points.size() >= 2 ? 1 : 0;
         char title[128];
         std::snprintf(title, sizeof title, "Figs. 6-7: F vs M, %zu steady setting%s%s", points.size(), points.size() == 1 ? "" : "s",
-                      fitted == 0 ? " (a line needs 2 at one angle: vary depth or speed)" : "");
+                      fitted == 0 ? "; a line needs 2 (vary depth or speed)" : "");
         PlotOptions options{title, "plowed mass M [m̄] (area method)", "F [m̄ g]"};
         options.backgrounds = &ui.plotBackgrounds;
         if (saving) savePlot(ui, "forces-vs-mass", options, series, lines);
