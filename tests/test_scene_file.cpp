@@ -12,6 +12,7 @@
 
 #include <toml++/toml.h>
 
+#include "vti_reader.h"
 #include "build_info.h"
 #include "furrow/analysis/spectrum.h"
 #include "furrow/analysis/statistics.h"
@@ -631,11 +632,19 @@ TEST(Outputs, VtpHasEveryBodyAndTheWorldsContactCounts) {
     // Counts come from World::contactCounts; the file lists bodies in grain-id order (ids 2, 0, 1 here).
     const std::vector<std::int32_t> counts = {2, 1, 1, 0};
     const std::string text = vtpText(state, 10.0, counts);
-    EXPECT_NE(text.find("Name=\"contact_count\" format=\"ascii\">\n          1 1 2 0"), std::string::npos) << text;
     EXPECT_THROW(vtpText(state, 10.0, std::vector<std::int32_t>{1, 2}), std::invalid_argument);
-    EXPECT_NE(text.find("NumberOfPoints=\"4\""), std::string::npos);
+    // Binary (appended raw): read back with the tests' reader.
+    const std::string path = (std::filesystem::temp_directory_path() / "furrow_outputs_test.vtp").string();
+    std::ofstream(path, std::ios::binary) << text;
+    const auto vtp = furrow::testing::readVtp(path);
+    EXPECT_EQ(vtp.format, "appended");
+    EXPECT_EQ(vtp.points, 4);
+    ASSERT_EQ(vtp.pointData.count("contact_count"), 1u);
+    EXPECT_EQ(vtp.pointData.at("contact_count").values, (std::vector<double>{1, 1, 2, 0}));
+    EXPECT_EQ(vtp.pointData.at("id").values, (std::vector<double>{0, 1, 2, -1}));
+    EXPECT_EQ(vtp.pointData.at("kind").values, (std::vector<double>{0, 0, 0, 2}));
     for (const char* name : {"radius", "velocity", "spin", "contact_count", "id", "kind"})
-        EXPECT_NE(text.find(std::string("Name=\"") + name + "\""), std::string::npos) << name;
+        EXPECT_EQ(vtp.pointData.count(name), 1u) << name;
 }
 
 }  // namespace

@@ -154,7 +154,8 @@ Model makeModel(const SceneParams& scene) {
         for (auto i = radii.begin(); i != radii.end(); ++i)
             for (auto j = i; j != radii.end(); ++j) {
                 if (j == i && i->second < 2) continue;
-                const double r1 = i->first, r2 = j->first, m1 = grainMass(r1, p), m2 = grainMass(r2, p);
+                const double r1 = i->first, r2 = j->first, m1 = model.density * std::numbers::pi * r1 * r1,
+                             m2 = model.density * std::numbers::pi * r2 * r2;  // the engine's masses (grainDensity)
                 const double mEff = m1 * m2 / (m1 + m2);
                 kinds.push_back({"grain-grain", r1 * r2 / (r1 + r2), mEff, mEff / 3});
             }
