@@ -10,6 +10,7 @@
 
 #include "bed.h"
 #include "command.h"
+#include "furrow/coarse_grain.h"
 #include "furrow/contact_law.h"
 
 namespace furrow {
@@ -80,31 +81,65 @@ State latticeBed(const SceneParams& s) {
     return state;
 }
 
-/// Particle-steps per second of the scene on its threads: 200 steps timed after 20 warm-up steps, on
+/// How much longer than the calibrated estimate a plowing run may take (the factor printed as the
+/// estimate's upper end): on a stand-in bed (grains in rows, fewer contacts than a settled bed, no mound
+/// yet), and on the scene's own bed (the mound grows and contacts with it). Measured in bench/RESULTS.md
+/// ("furrow info's estimate against the run"), rounded up.
+constexpr double kStandInRoughness = 2.0;
+constexpr double kOwnBedRoughness = 1.4;
+
+/// What calibrateRate measured.
+struct Calibration {
+    double rate = 0;                ///< particle-steps per second on the scene's threads
+    std::string on;                 ///< what the steps ran on
+    bool standIn = false;           ///< on latticeBed, not the scene's own bed
+    double fieldSampleSeconds = 0;  ///< wall time of one [fields] sample (0 without [fields])
+    int steps = 0;                  ///< steps timed
+};
+
+/// Particle-steps per second of the scene on its threads: 200 or more steps timed after 20 warm-up steps, on
 /// the scene's own bed if it has one (a [bed] file or listed grains), else on latticeBed. The plow is
-/// placed as a run places it. Returns the rate and what it was measured on.
-std::pair<double, std::string> calibrateRate(const Scene& scene) {
+/// placed as a run places it. With [fields], one coarse-grained sample of the scene's grid is timed too.
+Calibration calibrateRate(const Scene& scene) {
     World world(scene.params);
-    std::string on;
+    Calibration out;
     if (!scene.run.bedFile.empty()) {
         world.restoreState(loadBed(scene));
-        on = "the [bed] file";
+        out.on = "the [bed] file";
     } else if (!scene.params.grains.explicitGrains.empty()) {
         world.prepareBed();
-        on = "the listed grains";
+        out.on = "the listed grains";
     } else {
         world.restoreState(latticeBed(scene.params));
-        on = "a stand-in bed (grains in rows; the settled bed has more contacts)";
+        out.on = "a stand-in bed (grains in rows; the settled bed has more contacts)";
+        out.standIn = true;
     }
     if (scene.params.plow.enabled) world.placePlow();
     world.step(20);
+    // At least 200 steps and half a second of stepping (up to 5000 steps): 200 steps alone last a few
+    // hundredths of a second on a small scene, short enough for another process to halve the rate.
     const auto start = std::chrono::steady_clock::now();
-    const int steps = 200;
-    world.step(steps);
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    int steps = 0;
+    double seconds = 0;
+    while (steps < 200 || (seconds < 0.5 && steps < 5000)) {
+        world.step(50);
+        steps += 50;
+        seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    }
+    out.steps = steps;
     const auto& st = world.state();
     const double bodies = st.grainCount + st.floorCount + st.plowDiskCount;
-    return {seconds > 0 ? steps * bodies / seconds : 0.0, on};
+    out.rate = seconds > 0 ? steps * bodies / seconds : 0.0;
+    if (scene.run.fields.enabled) {
+        // One sample of the run's own grid, on a step with contact recording on (as the run samples).
+        world.setContactRecording(true);
+        world.step(1);
+        CoarseGrainer grainer(fieldGrid(scene.run.fields, st.plow.targetTipY));
+        const auto sampleStart = std::chrono::steady_clock::now();
+        grainer.sample(world);
+        out.fieldSampleSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - sampleStart).count();
+    }
+    return out;
 }
 
 }  // namespace
@@ -149,9 +184,11 @@ std::string describeScene(const Scene& sceneIn, int threads, bool calibrate) {
             .restitution;
     };
     Range grainGrain, grainPlow, grainFloor;
+    // The scene's own masses (grainDensity: listed grains weigh m̄ on average over the list).
+    auto massOf = [&](double r) { return model.density * std::numbers::pi * r * r; };
     const double a2 = s.plow.diskDiameter / 2;
     auto addWithBoundaries = [&](double ri) {
-        const double mi = grainMass(ri, p);
+        const double mi = massOf(ri);
         if (s.domain.floor == FloorKind::frozenGrains)
             for (int b = 0; b < 11; ++b) {
                 const double rf = 0.5 * (1 - p) + p * b / 10;  // floor grains: the bed's distribution
@@ -164,9 +201,9 @@ std::string describeScene(const Scene& sceneIn, int threads, bool calibrate) {
         // Listed grains: only the radius pairs the scene has (issue 14 item 18).
         const auto& listed = s.grains.explicitGrains;
         for (size_t i = 0; i < listed.size(); ++i) {
-            const double ri = listed[i].radius, mi = grainMass(ri, p);
+            const double ri = listed[i].radius, mi = massOf(ri);
             for (size_t j = i + 1; j < listed.size(); ++j) {
-                const double rj = listed[j].radius, mj = grainMass(rj, p);
+                const double rj = listed[j].radius, mj = massOf(rj);
                 grainGrain.add(collide(ri * rj / (ri + rj), mi * mj / (mi + mj)));
             }
             addWithBoundaries(ri);
@@ -176,10 +213,10 @@ std::string describeScene(const Scene& sceneIn, int threads, bool calibrate) {
         const double rLow = model.minGrainRadius, rHigh = model.maxGrainRadius;
         for (int a = 0; a < samples; ++a) {
             const double ri = rLow + (rHigh - rLow) * a / (samples - 1);
-            const double mi = grainMass(ri, p);
+            const double mi = massOf(ri);
             for (int b = 0; b < samples; ++b) {
                 const double rj = rLow + (rHigh - rLow) * b / (samples - 1);
-                grainGrain.add(collide(ri * rj / (ri + rj), mi * grainMass(rj, p) / (mi + grainMass(rj, p))));
+                grainGrain.add(collide(ri * rj / (ri + rj), mi * massOf(rj) / (mi + massOf(rj))));
             }
             addWithBoundaries(ri);
         }
@@ -210,13 +247,17 @@ std::string describeScene(const Scene& sceneIn, int threads, bool calibrate) {
     const double bodies = grains + floorGrains + plowDisks;
     double rate = kParticleStepsPerSecondPerThread * std::max(1, s.numerics.threads);
     std::string rateSource = "assumed (--no-calibrate)";
+    double roughness = kStandInRoughness, fieldSeconds = 0;
     if (calibrate) {
         try {
-            const auto [measured, on] = calibrateRate(scene);
-            if (measured > 0) {
-                rate = measured;
-                rateSource = "measured: 200 steps on " + on;
+            const Calibration measured = calibrateRate(scene);
+            if (measured.rate > 0) {
+                rate = measured.rate;
+                rateSource = "measured: " + std::to_string(measured.steps) + " steps on " + measured.on;
+                roughness = measured.standIn ? kStandInRoughness : kOwnBedRoughness;
             }
+            if (scene.run.fields.enabled && scene.run.fields.sampleInterval > 0)
+                fieldSeconds = measured.fieldSampleSeconds * static_cast<double>(steps / scene.run.fields.sampleInterval);
         } catch (const std::exception& error) {
             rateSource = std::string("assumed (calibration failed: ") + error.what() + ")";
         }
@@ -226,10 +267,17 @@ std::string describeScene(const Scene& sceneIn, int threads, bool calibrate) {
           static_cast<long long>(steps / scene.run.sampleInterval + 1),
           scene.run.snapshotInterval > 0 ? std::to_string(steps / scene.run.snapshotInterval + 1).c_str() : "no",
           static_cast<long long>(scene.run.checkpointInterval));
-    print("  wall time        about %s for the run (%.3g particle-steps at ~%.2g per second on %d thread%s,\n",
-          duration(static_cast<double>(steps) * bodies / rate).c_str(), static_cast<double>(steps) * bodies, rate,
+    const double estimate = static_cast<double>(steps) * bodies / rate + fieldSeconds;
+    print("  wall time        about %s to %s for the run (%.3g particle-steps at ~%.2g per second on %d thread%s,\n",
+          duration(estimate).c_str(), duration(roughness * estimate).c_str(), static_cast<double>(steps) * bodies, rate,
           s.numerics.threads, s.numerics.threads > 1 ? "s" : "");
-    out << "                   " << rateSource << ")\n";
+    out << "                   " << rateSource;
+    if (fieldSeconds > 0) out << "; fields: " << duration(fieldSeconds) << " of samples";
+    out << ")\n";
+    print("                   rough: the upper end is %.1fx, what runs have taken at most against this estimate%s;\n"
+          "                   the machine's other load counts too (bench/RESULTS.md)\n",
+          roughness, roughness == kStandInRoughness ? " (a settled bed has more contacts than the stand-in; the mound adds more)"
+                                                    : " (the mound grows and adds contacts)");
     if (!explicitGrains && scene.run.bedFile.empty())
         print("  preparation      up to %s more (settling for at most %g sqrt(d/g)); cache it with furrow prepare\n",
               duration(s.preparation.maxSettleTime / dt * bodies / rate).c_str(), s.preparation.maxSettleTime);

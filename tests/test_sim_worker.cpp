@@ -553,3 +553,81 @@ TEST(SimWorker, HeatmapRangeMapAndScaleFollowTheView) {
 
 }  // namespace
 }  // namespace furrow::app
+
+namespace furrow::app {
+namespace {
+
+/// A live turn and a depth change do not press grains past the overlap guard (issue 14 item 1): a long blade
+/// (12 d) laid from 45 to 10 degrees into the bed and lowered 2 d deeper at the slider's largest lowering
+/// speed, at the plow scenes' guard (1.0 of the smaller radius, as default.toml), runs through. The blade's
+/// far end then moves at most at safeBladeSpeed (turn rate times length), and the lowering speed is held to it.
+TEST(SimWorker, TurnsAndDepthChangesStayInsideTheOverlapGuard) {
+    SimWorkerSettings settings;
+    settings.scene = testing::smallPlowScene(300, 25.0, 12.0, 1.0);
+    ASSERT_EQ(settings.scene.numerics.maxOverlapFraction, 1.0);
+    settings.scene.plow.speed = 1.0;
+    settings.scene.plow.loweringSpeed = 2.0;
+    SimWorker worker(settings);
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) {
+        return f.status.phase == SimPhase::failed || (f.status.phase == SimPhase::running && f.status.plowAtDepth);
+    }));
+    ASSERT_NE(worker.frame().status.phase, SimPhase::failed) << worker.frame().status.message;
+    const SimStatus& st = worker.frame().status;
+    EXPECT_LE(st.bladeTurnRate * std::numbers::pi / 180 * 12.0, st.safeBladeSpeed * (1 + 1e-12));
+    EXPECT_GT(st.bladeTurnRate, 0.0);
+    PlowControls plow = st.plow;
+    plow.angleOfAttack = 10.0;
+    plow.tipDepth = 3.0;
+    plow.loweringSpeed = 2.0;
+    worker.send(command::SetPlow{plow});
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) {
+        return f.status.phase == SimPhase::failed ||
+               (f.status.scene.plow.angleOfAttack == 10.0 && f.status.scene.plow.tipDepth == 3.0 && f.status.plowAtDepth);
+    }, 600s));
+    EXPECT_NE(worker.frame().status.phase, SimPhase::failed) << worker.frame().status.message;
+    EXPECT_LE(worker.frame().status.scene.plow.loweringSpeed, worker.frame().status.safeBladeSpeed * (1 + 1e-12));
+}
+
+}  // namespace
+}  // namespace furrow::app
+
+namespace furrow::app {
+namespace {
+
+/// Turns a 20 d blade, plowing at depth, from 45 down to 10 degrees at `rate` (degrees per unit time, a
+/// little every 20 steps as the worker does); true if the overlap guard stopped the run.
+bool layBladeIntoTheBed(double rate, double& turnRate) {
+    SceneParams scene = testing::smallPlowScene(600, 50.0, 20.0, 1.0);
+    scene.plow.speed = 1.0;
+    scene.plow.loweringSpeed = 2.0;
+    World world(scene);
+    world.prepareBed();
+    world.placePlow();
+    while (world.state().plow.phase == PlowPhase::lowering) world.step(100);
+    turnRate = rate > 0 ? rate : bladeTurnRate(world.model());
+    try {
+        for (double angle = 45.0; angle > 10.0;) {
+            angle = std::max(10.0, angle - turnRate * 20 * world.model().timeStep);
+            world.setAngleOfAttack(angle);
+            world.step(20);
+        }
+        world.step(2000);
+    } catch (const BlowUpError&) {
+        return true;
+    }
+    return false;
+}
+
+// Issue 14 item 1: a 20 d blade turns slower than kMaxBladeTurnRate, its far end at safeBladeSpeed, and
+// laying it from 45 to 10 degrees into the bed at that rate runs through. (At the full 20 degrees per unit
+// time this scene also ran through: the bound is a guarantee from the impact overlap, not a repair of a
+// failure this test reproduces.)
+TEST(SimWorker, ALongBladeTurnsSlowlyEnoughForTheOverlapGuard) {
+    double rate = 0;
+    EXPECT_FALSE(layBladeIntoTheBed(0, rate));
+    EXPECT_LT(rate, kMaxBladeTurnRate);
+    EXPECT_GT(rate, 0.0);
+}
+
+}  // namespace
+}  // namespace furrow::app

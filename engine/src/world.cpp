@@ -152,7 +152,7 @@ Model makeModel(const SceneParams& scene) {
     model.eta = resolvedEta(m);
     model.tau = collisionTime(m.stiffness);
     model.timeStep = scene.numerics.timeStepOverTau * model.tau;
-    model.density = materialDensity(p);
+    model.density = grainDensity(scene.grains);  // mean mass m̄ over the scene's own grains
     if (scene.grains.explicitGrains.empty()) {
         model.minGrainRadius = 0.5 * (1 - p);
         model.maxGrainRadius = 0.5 * (1 + p);
@@ -173,7 +173,7 @@ Model makeModel(const SceneParams& scene) {
     // for the scene's integrator. A kind counts only if the scene can have it: grain-grain pairs need
     // two grains (listed grains: only the radius pairs listed), the tangential law only with mu > 0.
     const double rMin = model.minGrainRadius;
-    const double mMin = grainMass(rMin, p);
+    const double mMin = model.density * std::numbers::pi * rMin * rMin;
     struct Kind {
         std::string name;
         double reducedRadius, mEff, tangentialMass;
@@ -189,7 +189,8 @@ Model makeModel(const SceneParams& scene) {
         for (auto i = radii.begin(); i != radii.end(); ++i)
             for (auto j = i; j != radii.end(); ++j) {
                 if (j == i && i->second < 2) continue;
-                const double r1 = i->first, r2 = j->first, m1 = grainMass(r1, p), m2 = grainMass(r2, p);
+                const double r1 = i->first, r2 = j->first, m1 = model.density * std::numbers::pi * r1 * r1,
+                             m2 = model.density * std::numbers::pi * r2 * r2;  // the engine's masses (grainDensity)
                 const double mEff = m1 * m2 / (m1 + m2);
                 kinds.push_back({"grain-grain", r1 * r2 / (r1 + r2), mEff, mEff / 3});
             }
