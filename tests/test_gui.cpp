@@ -144,7 +144,7 @@ TEST(GuiApp, RecordsFramesAndAMovieThroughTheHeadlessRenderer) {
     const fs::path folder = fs::path(FURROW_TEST_TMP) / "gui_record";
     fs::remove_all(folder);
     const std::string log = std::string(FURROW_TEST_TMP) + "/gui_record.log";
-    ASSERT_EQ(furrowUnderXvfb("gui --size 960 --until-time 1 --record " + folder.string(), log), 0) << "see " << log;
+    ASSERT_EQ(furrowUnderXvfb("gui --size 960 --until-time 2 --record " + folder.string(), log), 0) << "see " << log;
 
     // frames.csv: one row per frame, times 0.1 apart (within one step, dt = 0.01 tau ~ 2.2e-4 here).
     std::FILE* csv = std::fopen((folder / "frames.csv").c_str(), "r");
@@ -163,7 +163,10 @@ TEST(GuiApp, RecordsFramesAndAMovieThroughTheHeadlessRenderer) {
         times.push_back(time);
     }
     std::fclose(csv);
-    ASSERT_GE(times.size(), 5u) << "see " << log;  // frames at t0, t0 + 0.1, ... up to t = 1 (t0, when the first frame asked for it, is well below 0.6)
+    // Frames at t0, t0 + 0.1, ... up to t = 2; t0 is when the app's first frame asked for recording, which
+    // depends on how loaded the machine is: only the spacing and the end are checked.
+    ASSERT_GE(times.size(), 2u) << "see " << log;
+    EXPECT_GT(times.back(), 2 - 0.1 - 1e-3) << "see " << log;
     for (std::size_t k = 1; k < times.size(); ++k) EXPECT_NEAR(times[k] - times[k - 1], 0.1, 1e-3) << "frame " << k;
     for (std::size_t k = 0; k < times.size(); ++k) {
         char name[32];
