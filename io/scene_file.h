@@ -85,6 +85,10 @@ double estimatedSceneBytes(const Scene& scene, const Model& model);
 /// The machine's physical memory (unit: bytes; 0 if unknown).
 double physicalMemoryBytes();
 
+/// A ParameterError of the engine about this scene, as the file's words: "FILE:LINE: plow.angle = 200:
+/// must be in (0, 180)" (the key's line, the --set that gave it, or "the default value").
+class ParameterError;
+std::string sceneErrorText(const Scene& scene, const ParameterError& error);
 /// How messages name an integrator ("velocity-Verlet", "symplectic-Euler", "Gear predictor-corrector").
 const char* integratorLabel(Integrator integrator);
 

@@ -12,6 +12,7 @@
 
 #include <toml++/toml.h>
 
+#include "vti_reader.h"
 #include "build_info.h"
 #include "furrow/analysis/spectrum.h"
 #include "furrow/analysis/statistics.h"
@@ -397,6 +398,41 @@ TEST(SceneKeys, TableCoversEveryWrittenKeyAndTheLookupWorks) {
     EXPECT_EQ(findSceneKey("plow.angel"), nullptr);
 }
 
+// The engine names a parameter by its C++ member; the file's message names its key, at its line, with
+// the same rule (the range object of furrow/params.h, one for both).
+TEST(SceneFile, EngineErrorsNameTheKey) {
+    Scene scene = parseScene("[plow]\nangle = 45\nlength = 3\n[domain]\nlength = 20\n", "t.toml");
+    scene.params.plow.angleOfAttack = 200;
+    try {
+        validateScene(scene.params);
+        ADD_FAILURE() << "an angle of 200 degrees was accepted";
+    } catch (const ParameterError& error) {
+        EXPECT_EQ(std::string(error.what()), "plow.angleOfAttack = 200: must be in (0, 180)");
+        EXPECT_EQ(sceneKeyOf(error.field()), "plow.angle");
+        EXPECT_EQ(sceneErrorText(scene, error), "t.toml:2: plow.angle = 200: must be in (0, 180)");
+    }
+    scene.params.plow.angleOfAttack = 45;
+    scene.params.plow.bladeLength = 15;  // longer than half the domain: a rule across two keys
+    try {
+        validateScene(scene.params);
+        ADD_FAILURE() << "a blade longer than half the domain was accepted";
+    } catch (const ParameterError& error) {
+        EXPECT_EQ(sceneErrorText(scene, error), "t.toml:3: plow.length = 15: must be shorter than half the domain length (10 d)");
+    }
+    // A listed grain: its index and member.
+    Scene listed = parseScene("[domain]\nfloor = \"flat_wall\"\nlength = 20\n[plow]\nenabled = false\n[[grains.list]]\nx = 1\ny = 2\n"
+                              "[[grains.list]]\nx = 3\ny = 2\n", "t.toml");
+    listed.params.grains.explicitGrains[1].radius = 7;
+    try {
+        validateScene(listed.params);
+        ADD_FAILURE() << "a radius of 7 d was accepted";
+    } catch (const ParameterError& error) {
+        EXPECT_EQ(sceneKeyOf(error.field()), "grains.list[1].radius");
+        EXPECT_NE(sceneErrorText(listed, error).find("grains.list[1].radius = 7: must be in (0.05, 5) d"), std::string::npos)
+            << sceneErrorText(listed, error);
+    }
+}
+
 // The table's ranges and the engine's own checks agree at every bound: a value just inside is
 // accepted by both, just outside refused by both (the engine keeps its checks for callers without
 // a scene file; the table words the file's messages).
@@ -417,9 +453,10 @@ TEST(SceneKeys, TableRangesAgreeWithTheEngine) {
             for (const auto& [value, ok] : {std::pair{inside, true}, std::pair{outside, false}}) {
                 std::vector<std::string> sets = {"plow.length=3", "domain.length=100"};
                 if (key.condition.find("spring") != std::string::npos) sets.push_back("material.tangential_model=spring");
+                if (key.condition.find("adaptive") != std::string::npos) sets.push_back("numerics.activity=adaptive");
                 Scene scene = parseScene("", "t.toml", ".", sets);
                 setSceneNumber(scene, key.name, value);
-                std::string fileError, engineError;
+                std::string fileError, engineError, engineKey;
                 try {
                     (void)parseScene(sceneToToml(scene), "t.toml");
                 } catch (const SceneFileError& error) {
@@ -429,15 +466,17 @@ TEST(SceneKeys, TableRangesAgreeWithTheEngine) {
                     validateScene(scene.params);
                 } catch (const ParameterError& error) {
                     engineError = error.what();
+                    engineKey = sceneKeyOf(error.field());
                 }
                 const std::string what = key.name + " = " + std::to_string(value);
                 if (ok) {
                     EXPECT_EQ(fileError, "") << what;
                     // (another key's rule may refuse it, e.g. plow.length < domain.length / 2)
-                    EXPECT_EQ(engineError.find(key.name + " ="), std::string::npos) << what << ": " << engineError;
+                    EXPECT_NE(engineKey, key.name) << what << ": " << engineError;
                 } else {
                     EXPECT_NE(fileError.find(key.name + " = "), std::string::npos) << what << ": " << fileError;
                     EXPECT_NE(engineError, "") << what << ": the engine accepts what the table refuses";
+                    EXPECT_EQ(engineKey, key.name) << what << ": the engine's error names another parameter: " << engineError;
                 }
                 ++checked;
             }
@@ -631,11 +670,19 @@ TEST(Outputs, VtpHasEveryBodyAndTheWorldsContactCounts) {
     // Counts come from World::contactCounts; the file lists bodies in grain-id order (ids 2, 0, 1 here).
     const std::vector<std::int32_t> counts = {2, 1, 1, 0};
     const std::string text = vtpText(state, 10.0, counts);
-    EXPECT_NE(text.find("Name=\"contact_count\" format=\"ascii\">\n          1 1 2 0"), std::string::npos) << text;
     EXPECT_THROW(vtpText(state, 10.0, std::vector<std::int32_t>{1, 2}), std::invalid_argument);
-    EXPECT_NE(text.find("NumberOfPoints=\"4\""), std::string::npos);
+    // Binary (appended raw): read back with the tests' reader.
+    const std::string path = (std::filesystem::temp_directory_path() / "furrow_outputs_test.vtp").string();
+    std::ofstream(path, std::ios::binary) << text;
+    const auto vtp = furrow::testing::readVtp(path);
+    EXPECT_EQ(vtp.format, "appended");
+    EXPECT_EQ(vtp.points, 4);
+    ASSERT_EQ(vtp.pointData.count("contact_count"), 1u);
+    EXPECT_EQ(vtp.pointData.at("contact_count").values, (std::vector<double>{1, 1, 2, 0}));
+    EXPECT_EQ(vtp.pointData.at("id").values, (std::vector<double>{0, 1, 2, -1}));
+    EXPECT_EQ(vtp.pointData.at("kind").values, (std::vector<double>{0, 0, 0, 2}));
     for (const char* name : {"radius", "velocity", "spin", "contact_count", "id", "kind"})
-        EXPECT_NE(text.find(std::string("Name=\"") + name + "\""), std::string::npos) << name;
+        EXPECT_EQ(vtp.pointData.count(name), 1u) << name;
 }
 
 }  // namespace

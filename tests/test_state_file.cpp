@@ -240,8 +240,6 @@ TEST_F(StateFile, VersionTwoFilesStillRead) {
     EXPECT_EQ(current.plowedSurfaceHeight, saved.plowedSurfaceHeight);
 }
 
-// A newer version is refused with its number; a version-3 file that lacks a field or has one this
-// furrow does not know is refused naming the field (never read shifted).
 // Version 4: the Gear integrator's history (gear_history) is in the file, so a Gear run resumed from a
 // saved state continues bit-identically; a file without it (version 3, or another integrator's) restarts
 // Gear's history from the forces, and a history of the wrong length is refused with its name.
@@ -270,6 +268,9 @@ TEST_F(StateFile, GearHistoryRoundTripsAndResumesExactly) {
     EXPECT_NE(refusal(path("wrong.state")).find("gear_history"), std::string::npos) << refusal(path("wrong.state"));
 }
 
+// A newer version is refused with its number; a file that lacks a field of its version or has one this
+// furrow does not know is refused naming the field (never read shifted). A field added in version 5
+// (quiet_steps) may be missing from a version-4 file: it is read with the field's default.
 TEST_F(StateFile, OtherVersionsAndFieldsAreNamed) {
     const State saved = smallPlowState();
     std::vector<char> file = stateFileBytes(saved);
@@ -279,8 +280,17 @@ TEST_F(StateFile, OtherVersionsAndFieldsAreNamed) {
     testing::writeStateBytes(path("newer.state"), testing::wrapStatePayload(newer, payload));
     EXPECT_NE(refusal(path("newer.state")).find("version " + std::to_string(newer)), std::string::npos)
         << refusal(path("newer.state"));
-    // The last record is avalanche_angle: 1 + 15 name bytes, kind, count, one double.
-    std::vector<char> lacking(payload.begin(), payload.end() - (1 + 15 + 1 + 8 + 8));
+    // The last record is quiet_steps (version 5; empty here): 1 + 11 name bytes, kind, count.
+    ASSERT_TRUE(saved.quietSteps.empty());
+    std::vector<char> withoutQuiet(payload.begin(), payload.end() - (1 + 11 + 1 + 8));
+    testing::writeStateBytes(path("v5-lacking.state"), testing::wrapStatePayload(5, withoutQuiet));
+    EXPECT_NE(refusal(path("v5-lacking.state")).find("lacks the field 'quiet_steps'"), std::string::npos)
+        << refusal(path("v5-lacking.state"));
+    testing::writeStateBytes(path("v4.state"), testing::wrapStatePayload(4, withoutQuiet));
+    EXPECT_EQ(refusal(path("v4.state")), "");
+    EXPECT_EQ(stateHash(loadState(path("v4.state"))), stateHash(saved));
+    // Before it, avalanche_angle: 1 + 15 name bytes, kind, count, one double.
+    std::vector<char> lacking(withoutQuiet.begin(), withoutQuiet.end() - (1 + 15 + 1 + 8 + 8));
     testing::writeStateBytes(path("lacking.state"), testing::wrapStatePayload(3, lacking));
     EXPECT_NE(refusal(path("lacking.state")).find("lacks the field 'avalanche_angle'"), std::string::npos)
         << refusal(path("lacking.state"));

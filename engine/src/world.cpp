@@ -1,6 +1,7 @@
 // furrow — scene validation, the model's derived constants, and the World façade.
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <map>
 #include <numbers>
 #include <sstream>
@@ -18,94 +19,128 @@ std::string formatValue(double value) {
     return out.str();
 }
 
-void require(bool ok, const std::string& field, double value, const std::string& rule) {
-    if (!ok) throw ParameterError(field + " = " + formatValue(value) + ": " + rule);
+/// Checks one parameter against its range; `name` is the member's C++ path ("plow.angleOfAttack").
+template <class T>
+void require(const SceneParams& scene, const T& member, const ParamRange& range, const char* name) {
+    const double value = static_cast<double>(member);
+    if (!range.contains(value))
+        throw ParameterError(ParamField::of(scene, member), std::string(name) + " = " + formatValue(value),
+                             "must be " + range.text());
+}
+
+/// An optional parameter: checked when set (the field is the optional itself).
+void require(const SceneParams& scene, const std::optional<double>& member, const ParamRange& range, const char* name) {
+    if (member && !range.contains(*member))
+        throw ParameterError(ParamField::of(scene, member), std::string(name) + " = " + formatValue(*member),
+                             "must be " + range.text());
 }
 
 }  // namespace
 
+std::string ParamRange::text() const {
+    auto number = [](double v) {
+        std::ostringstream out;
+        out << std::setprecision(12) << v;
+        return out.str();
+    };
+    if (hasMin() && hasMax())
+        return "in " + std::string(minOpen ? "(" : "[") + number(min) + ", " + number(max) + (maxOpen ? ")" : "]");
+    if (hasMin()) return (minOpen ? "> " : ">= ") + number(min);
+    if (hasMax()) return (maxOpen ? "< " : "<= ") + number(max);
+    return "a finite number";
+}
+
 void validateScene(const SceneParams& s) {
     const auto& m = s.material;
-    require(std::isfinite(m.stiffness) && m.stiffness > 0, "material.stiffness", m.stiffness,
-            "must be a positive spring constant k (the paper uses 1e4)");
-    require(std::isfinite(m.friction) && m.friction >= 0, "material.friction", m.friction,
-            "must be >= 0 (the paper uses mu = 0.3)");
-    require(std::isfinite(m.tangentialDamping) && m.tangentialDamping >= 0, "material.tangential_damping",
-            m.tangentialDamping, "must be >= 0 (the paper uses gamma_t = 100)");
+    require(s, m.stiffness, MaterialParams::stiffnessRange, "material.stiffness");
+    require(s, m.friction, MaterialParams::frictionRange, "material.friction");
+    require(s, m.tangentialDamping, MaterialParams::tangentialDampingRange, "material.tangentialDamping");
     if (m.eta && m.restitution)
-        throw ParameterError("material: both eta and restitution are given; give one (restitution = 0.8 "
-                             "derives eta for two mean disks, eta = 7.085 is the paper's literal value)");
-    if (m.restitution)
-        require(*m.restitution > 0 && *m.restitution <= 1, "material.restitution", *m.restitution,
-                "must be in (0, 1]");
-    if (m.eta) require(std::isfinite(*m.eta) && *m.eta >= 0, "material.eta", *m.eta, "must be >= 0");
+        throw ParameterError(ParamField::of(s, m.eta), "material.eta and material.restitution",
+                             "both are given; give one (restitution = 0.8 derives eta for two mean disks, eta = 7.085 "
+                             "is the paper's literal value)");
+    require(s, m.restitution, MaterialParams::restitutionRange, "material.restitution");
+    require(s, m.eta, MaterialParams::etaRange, "material.eta");
     if (m.tangentialModel == TangentialModel::spring)
-        require(m.tangentialStiffnessRatio > 0 && m.tangentialStiffnessRatio <= 10, "material.tangential_stiffness_ratio",
-                m.tangentialStiffnessRatio, "must be in (0, 10] (k_t / k_n; 0.5 is usual)");
+        require(s, m.tangentialStiffnessRatio, MaterialParams::tangentialStiffnessRatioRange,
+                "material.tangentialStiffnessRatio");
 
     const auto& g = s.grains;
-    require(g.polydispersity >= 0 && g.polydispersity < 1, "grains.polydispersity", g.polydispersity,
-            "must be in [0, 1): diameters are uniform in [d(1-p), d(1+p)] (the paper uses 0.2)");
-    if (g.explicitGrains.empty())
-        require(g.count > 0 && g.count <= kMaxStateBodies / 2, "grains.count", g.count,
-                "must be in [1, " + std::to_string(kMaxStateBodies / 2) + "] (or list grains explicitly)");
-    require(g.explicitGrains.size() <= static_cast<size_t>(kMaxStateBodies / 2), "grains.list",
-            static_cast<double>(g.explicitGrains.size()), "lists more grains than the " + std::to_string(kMaxStateBodies / 2) + " a scene may have");
+    require(s, g.polydispersity, GrainParams::polydispersityRange, "grains.polydispersity");
+    if (g.explicitGrains.empty()) require(s, g.count, GrainParams::countRange, "grains.count");
+    if (g.explicitGrains.size() > static_cast<size_t>(GrainParams::countRange.max))
+        throw ParameterError(ParamField::of(s, g.explicitGrains), "grains.explicitGrains",
+                             "lists " + std::to_string(g.explicitGrains.size()) + " grains, more than the " +
+                                 formatValue(GrainParams::countRange.max) + " a scene may have");
     for (size_t i = 0; i < g.explicitGrains.size(); ++i) {
         const auto& e = g.explicitGrains[i];
-        const std::string field = "grains.list[" + std::to_string(i) + "]";
-        require(std::isfinite(e.x) && std::isfinite(e.y) && std::isfinite(e.vx) && std::isfinite(e.vy) &&
-                    std::isfinite(e.spin),
-                field + ".x", e.x, "position, velocity and spin must be finite numbers");
-        require(e.radius > 0.05 && e.radius < 5, field + ".radius", e.radius, "must be in (0.05, 5) d");
+        const std::string name = "grains.explicitGrains[" + std::to_string(i) + "]";
+        const int index = static_cast<int>(i);
+        for (const double* value : {&e.x, &e.y, &e.vx, &e.vy, &e.spin})
+            if (!std::isfinite(*value))
+                throw ParameterError(ParamField::ofGrain(s, index, *value), name + " = " + formatValue(*value),
+                                     "position, velocity and spin must be finite numbers");
+        if (!ExplicitGrain::radiusRange.contains(e.radius))
+            throw ParameterError(ParamField::ofGrain(s, index, e.radius), name + ".radius = " + formatValue(e.radius),
+                                 "must be " + ExplicitGrain::radiusRange.text() + " d");
     }
 
     const auto& d = s.domain;
-    require(std::isfinite(d.length) && d.length > 0 && d.length <= kMaxStateCoordinate, "domain.length", d.length,
-            "must be a positive length of at most " + formatValue(kMaxStateCoordinate) + " d");
-    require(std::isfinite(d.gravity) && d.gravity >= 0, "domain.gravity", d.gravity, "must be >= 0 (1 in these units)");
+    require(s, d.length, DomainParams::lengthRange, "domain.length");
+    require(s, d.gravity, DomainParams::gravityRange, "domain.gravity");
 
     const auto& n = s.numerics;
-    require(std::isfinite(n.timeStepOverTau) && n.timeStepOverTau > 0, "numerics.dt_over_tau", n.timeStepOverTau,
-            "must be > 0 (the paper uses about 0.01)");
-    require(n.skin > 0 && n.skin <= 1, "numerics.skin", n.skin, "must be in (0, 1] d");
-    if (n.integrator == Integrator::gear && m.tangentialModel == TangentialModel::spring)
-        throw ParameterError("numerics.integrator = \"gear\": the Gear predictor-corrector has no path for the spring "
-                             "model's history xi (it would advance at first order with the predicted slip); use "
-                             "material.tangential_model = \"regularized_coulomb\" or another integrator");
-    require(n.threads >= 1 && n.threads <= 256, "numerics.threads", n.threads, "must be in [1, 256]");
-    require(n.sortInterval >= 0, "numerics.sort_interval", n.sortInterval, "must be >= 0 (0 disables sorting)");
-    require(n.maxOverlapFraction > 0 && n.maxOverlapFraction <= 1, "numerics.max_overlap_fraction",
-            n.maxOverlapFraction, "must be in (0, 1]");
+    require(s, n.timeStepOverTau, NumericsParams::timeStepOverTauRange, "numerics.timeStepOverTau");
+    require(s, n.skin, NumericsParams::skinRange, "numerics.skin");
+    if (n.integrator == Integrator::gear && s.material.tangentialModel == TangentialModel::spring)
+        throw ParameterError(ParamField::of(s, n.integrator), "numerics.integrator = gear",
+                             "the Gear predictor-corrector has no path for the spring model's history xi (it would "
+                             "advance at first order with the predicted slip); use the regularized Coulomb tangential "
+                             "model or another integrator");
+    require(s, n.threads, NumericsParams::threadsRange, "numerics.threads");
+    require(s, n.sortInterval, NumericsParams::sortIntervalRange, "numerics.sortInterval");
+    require(s, n.maxOverlapFraction, NumericsParams::maxOverlapFractionRange, "numerics.maxOverlapFraction");
+    require(s, n.sleepSpeed, NumericsParams::sleepSpeedRange, "numerics.sleepSpeed");
+    require(s, n.sleepTime, NumericsParams::sleepTimeRange, "numerics.sleepTime");
+    require(s, n.wakeSpeed, NumericsParams::wakeSpeedRange, "numerics.wakeSpeed");
+    if (!(n.sleepSpeed <= n.wakeSpeed))
+        throw ParameterError(ParamField::of(s, n.sleepSpeed), "numerics.sleepSpeed = " + formatValue(n.sleepSpeed),
+                             "must not exceed the wake speed (" + formatValue(n.wakeSpeed) +
+                                 "), else a grain that may sleep would wake its neighbours");
+    require(s, n.wakeAcceleration, NumericsParams::wakeAccelerationRange, "numerics.wakeAcceleration");
+    require(s, n.wakeDistance, NumericsParams::wakeDistanceRange, "numerics.wakeDistance");
+    if (n.activity == ActivityMode::adaptive && n.integrator != Integrator::velocityVerlet)
+        throw ParameterError(ParamField::of(s, n.activity), "numerics.activity = adaptive",
+                             "needs the velocity-Verlet integrator (the sleeping grains' layer is written for its "
+                             "kick-drift-kick); use activity = \"all\" with another integrator");
+    if (n.activity == ActivityMode::adaptive && m.tangentialModel == TangentialModel::spring)
+        throw ParameterError(ParamField::of(s, n.activity), "numerics.activity = adaptive",
+                             "needs the regularized Coulomb tangential model: a sleeping spring contact would have to "
+                             "keep its history; use activity = \"all\" with the spring model");
 
     const auto& p = s.preparation;
-    require(p.dropPackingFraction > 0.05 && p.dropPackingFraction < 0.6, "preparation.drop_packing_fraction",
-            p.dropPackingFraction, "must be in (0.05, 0.6)");
-    require(p.dropSpeed >= 0, "preparation.drop_speed", p.dropSpeed, "must be >= 0");
-    require(p.settledKineticEnergy > 0, "preparation.settled_kinetic_energy", p.settledKineticEnergy, "must be > 0");
-    require(p.maxSettleTime > 0, "preparation.max_settle_time", p.maxSettleTime, "must be > 0");
+    require(s, p.dropPackingFraction, PreparationParams::dropPackingFractionRange, "preparation.dropPackingFraction");
+    require(s, p.dropSpeed, PreparationParams::dropSpeedRange, "preparation.dropSpeed");
+    require(s, p.settledKineticEnergy, PreparationParams::settledKineticEnergyRange, "preparation.settledKineticEnergy");
+    require(s, p.maxSettleTime, PreparationParams::maxSettleTimeRange, "preparation.maxSettleTime");
 
     const auto& b = s.plow;
     if (b.enabled) {
-        require(b.angleOfAttack > 0 && b.angleOfAttack < 180, "plow.angle", b.angleOfAttack,
-                "must be in (0, 180) degrees (90 is a vertical blade)");
-        require(b.bladeLength > 0 && b.bladeLength < d.length / 2, "plow.length", b.bladeLength,
-                "must be positive and shorter than half the domain length");
-        require(b.diskDiameter > 0.01 && b.diskDiameter <= 1, "plow.disk_diameter", b.diskDiameter,
-                "must be in (0.01, 1] d (the paper uses 0.1)");
-        require(b.diskSpacingFraction > 0.1 && b.diskSpacingFraction <= 1, "plow.disk_spacing", b.diskSpacingFraction,
-                "must be in (0.1, 1] disk diameters (fused disks overlap)");
-        require(std::isfinite(b.speed) && std::fabs(b.speed) < 100, "plow.speed", b.speed,
-                "must be a finite speed below 100 sqrt(gd)");
-        require(b.loweringSpeed > 0, "plow.lowering_speed", b.loweringSpeed, "must be > 0");
-        require(std::isfinite(b.tipDepth), "plow.tip_depth", b.tipDepth, "must be finite");
+        require(s, b.angleOfAttack, PlowParams::angleOfAttackRange, "plow.angleOfAttack");
+        require(s, b.bladeLength, PlowParams::bladeLengthRange, "plow.bladeLength");
+        if (!(b.bladeLength < d.length / 2))
+            throw ParameterError(ParamField::of(s, b.bladeLength), "plow.bladeLength = " + formatValue(b.bladeLength),
+                                 "must be shorter than half the domain length (" + formatValue(d.length / 2) + " d)");
+        require(s, b.diskDiameter, PlowParams::diskDiameterRange, "plow.diskDiameter");
+        require(s, b.diskSpacingFraction, PlowParams::diskSpacingFractionRange, "plow.diskSpacingFraction");
+        require(s, b.speed, PlowParams::speedRange, "plow.speed");
+        require(s, b.loweringSpeed, PlowParams::loweringSpeedRange, "plow.loweringSpeed");
+        require(s, b.tipDepth, PlowParams::tipDepthRange, "plow.tipDepth");
     }
-    require(s.measurement.profileBinWidth > 0.2, "measurement.profile_bin_width", s.measurement.profileBinWidth,
-            "must be > 0.2 d");
-    require(s.measurement.profileInterval >= 1, "measurement.profile_interval", s.measurement.profileInterval,
-            "must be >= 1 step");
-    require(s.measurement.defaultAvalancheAngle > 0 && s.measurement.defaultAvalancheAngle < 90,
-            "measurement.avalanche_angle", s.measurement.defaultAvalancheAngle, "must be in (0, 90) degrees");
+    const auto& meas = s.measurement;
+    require(s, meas.profileBinWidth, MeasurementParams::profileBinWidthRange, "measurement.profileBinWidth");
+    require(s, meas.profileInterval, MeasurementParams::profileIntervalRange, "measurement.profileInterval");
+    require(s, meas.defaultAvalancheAngle, MeasurementParams::defaultAvalancheAngleRange, "measurement.defaultAvalancheAngle");
 }
 
 Model makeModel(const SceneParams& scene) {
@@ -117,7 +152,7 @@ Model makeModel(const SceneParams& scene) {
     model.eta = resolvedEta(m);
     model.tau = collisionTime(m.stiffness);
     model.timeStep = scene.numerics.timeStepOverTau * model.tau;
-    model.density = materialDensity(p);
+    model.density = grainDensity(scene.grains);  // mean mass m̄ over the scene's own grains
     if (scene.grains.explicitGrains.empty()) {
         model.minGrainRadius = 0.5 * (1 - p);
         model.maxGrainRadius = 0.5 * (1 + p);
@@ -130,15 +165,15 @@ Model makeModel(const SceneParams& scene) {
     }
     const double cellSize = 2 * model.maxGrainRadius + scene.numerics.skin;
     if (scene.domain.length < 3 * cellSize)
-        throw ParameterError("domain.length = " + formatValue(scene.domain.length) +
-                             ": must be at least " + formatValue(3 * cellSize) +
+        throw ParameterError(ParamField::of(scene, scene.domain.length), "domain.length = " + formatValue(scene.domain.length),
+                             "must be at least " + formatValue(3 * cellSize) +
                              " d (three neighbour cells of the largest grain pair)");
 
     // Stability: the stiffest, lightest pair of each kind the scene has (MODEL.md, "Collision time"),
     // for the scene's integrator. A kind counts only if the scene can have it: grain-grain pairs need
     // two grains (listed grains: only the radius pairs listed), the tangential law only with mu > 0.
     const double rMin = model.minGrainRadius;
-    const double mMin = grainMass(rMin, p);
+    const double mMin = model.density * std::numbers::pi * rMin * rMin;
     struct Kind {
         std::string name;
         double reducedRadius, mEff, tangentialMass;
@@ -154,7 +189,8 @@ Model makeModel(const SceneParams& scene) {
         for (auto i = radii.begin(); i != radii.end(); ++i)
             for (auto j = i; j != radii.end(); ++j) {
                 if (j == i && i->second < 2) continue;
-                const double r1 = i->first, r2 = j->first, m1 = grainMass(r1, p), m2 = grainMass(r2, p);
+                const double r1 = i->first, r2 = j->first, m1 = model.density * std::numbers::pi * r1 * r1,
+                             m2 = model.density * std::numbers::pi * r2 * r2;  // the engine's masses (grainDensity)
                 const double mEff = m1 * m2 / (m1 + m2);
                 kinds.push_back({"grain-grain", r1 * r2 / (r1 + r2), mEff, mEff / 3});
             }
@@ -292,13 +328,25 @@ void World::step(std::int64_t n) {
 }
 
 void World::Impl::stepOnce() {
-    if (model.scene.numerics.integrator == Integrator::gear) gearPredict();
-    else kickDrift();
+    // Adaptive activity: who sleeps is decided from v(n) before the drift, who wakes from x(n+1) and
+    // the blade after the list (activity.cpp); the stages then visit only what is awake (velocity
+    // Verlet only: validateScene refuses the other integrators with it).
+    const bool adaptive = activity.enabled;
+    if (adaptive) {
+        sleepStage();
+        kickDriftAdaptive();
+    } else if (model.scene.numerics.integrator == Integrator::gear) {
+        gearPredict();
+    } else {
+        kickDrift();
+    }
     movePlow();
     rebuildIfNeeded();
+    if (adaptive) wakeStage();
     contactForces();
     gatherKick(true);
     bookDissipation();
+    activity.fullPass = false;
     state.time += model.timeStep;
     state.step += 1;
     measure(true);
@@ -364,6 +412,7 @@ void World::restoreState(const State& state) {
         impl.state.gearHistory.clear();
     impl.deriveGrainConstants();
     impl.chunkSums.resize(impl.chunkCount());
+    impl.resetActivity();  // the sleep state from quiet_steps (all awake with activity = "all")
     impl.list.valid = false;
     impl.list.hasPairs = false;
     auto& s = impl.state;
