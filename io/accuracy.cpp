@@ -166,7 +166,9 @@ void collisionProblem(const Setting& setting, std::vector<Row>& rows) {
             setting.applyTo(scene);
             World world(scene);
             world.prepareBed();
-            const double m1 = grainMass(r1, p), m2 = grainMass(r2, p), reduced = r1 * r2 / (r1 + r2);
+            // The engine's masses: listed grains weigh m̄ on average over the listed grains (Model::density).
+            const double density = world.model().density, m1 = density * std::numbers::pi * r1 * r1,
+                         m2 = density * std::numbers::pi * r2 * r2, reduced = r1 * r2 / (r1 + r2);
             const PairCollision exact = analyzeCollision(normalStiffness(scene.material.stiffness, reduced),
                                                          normalDamping(world.model().eta, reduced), m1 * m2 / (m1 + m2));
             const CollisionResult measured = collide(world, restitution.cost);
@@ -200,7 +202,7 @@ void slidingDiskProblem(const Setting& setting, double scale, std::vector<Row>& 
         // Slipping ends after v0 / (3 mu g) = 3.3 time units; run 4 (the scene file's total time).
         const auto steps = static_cast<std::int64_t>(std::ceil(std::max(3.6, 4.0 * scale) / world.model().timeStep));
         timedStep(world, steps, speed.cost);
-        const double m = grainMass(0.5, scene.grains.polydispersity);
+        const double m = world.model().density * std::numbers::pi * 0.25;  // the engine's mass (m̄: one listed grain)
         speed.error = std::fabs(world.state().vx[0] / (2.0 / 3.0 * v0) - 1);
         dissipation.error = std::fabs(world.state().ledger.frictionalDissipation / (m * v0 * v0 / 6) - 1);
     } catch (const std::exception& error) {
@@ -220,13 +222,15 @@ void elasticGasProblem(const Setting& setting, double scale, std::vector<Row>& r
     scene.plow.enabled = false;
     scene.material.eta = 0.0;
     scene.material.friction = 0.0;
-    // 120 disks of the default size range on a loose lattice, random velocities of speed 2 (fixed seed).
+    // 120 disks of five radii across the default size range on a loose lattice, random velocities of
+    // speed 2 (fixed seed). Five radii, not 120: the model states a limit for every listed radius pair.
     std::mt19937_64 random(7);
     std::uniform_real_distribution<double> unit(0.0, 1.0);
     const double p = scene.grains.polydispersity;
     for (int row = 0; row < 8; ++row)
         for (int column = 0; column < 15; ++column) {
-            const double r = 0.5 * (1 - p) + p * unit(random), angle = 2 * std::numbers::pi * unit(random);
+            const double r = 0.5 * (1 - p) + p * 0.25 * std::floor(5 * unit(random)),
+                         angle = 2 * std::numbers::pi * unit(random);
             scene.grains.explicitGrains.push_back(
                 ExplicitGrain{0.8 + 1.6 * column, 1.0 + 1.6 * row, r, 2 * std::cos(angle), 2 * std::sin(angle), 0});
         }
@@ -535,6 +539,24 @@ struct StabilityRow {
     double measured = 0, analytic = -1;  ///< analytic < 0: no closed form
 };
 
+/// Listed grains weigh m̄ on average over the list (grainDensity), so a lone r = 0.4 grain would weigh
+/// m̄, not the 0.63 m̄ the smallest grain of a bed weighs. A ballast grain at rest, far from the others
+/// (and on the wall at its resting overlap when there is gravity and a wall), gives the listed grains the
+/// bed's masses, materialDensity(p) pi r^2: its radius solves (N + 1) / (pi (sum r^2 + r_b^2)) = that
+/// density. It is softer than the grains under test, so it never sets a limit.
+void giveBedMasses(SceneParams& scene, double x) {
+    const double p = scene.grains.polydispersity;
+    double sumSquares = 0;
+    for (const auto& g : scene.grains.explicitGrains) sumSquares += g.radius * g.radius;
+    const double n = static_cast<double>(scene.grains.explicitGrains.size());
+    const double ballast = std::sqrt((n + 1) / (std::numbers::pi * materialDensity(p)) - sumSquares);
+    double y = scene.domain.floor == FloorKind::flatWall ? ballast : 5;
+    if (scene.domain.floor == FloorKind::flatWall && scene.domain.gravity > 0)
+        y -= grainMass(ballast, p) * scene.domain.gravity / normalStiffness(scene.material.stiffness, ballast);
+    else if (scene.domain.floor == FloorKind::flatWall) y += 1;
+    scene.grains.explicitGrains.push_back(ExplicitGrain{x, y, ballast, 0, 0, 0});
+}
+
 /// Bisection of the first dt/tau at which blowsUp is true: scan up by factors of 1.25 from `from`, then
 /// bisect `iterations` times. Returns the largest dt/tau found stable.
 double criticalRatio(const std::function<bool(double)>& blowsUp, double from, int iterations) {
@@ -577,7 +599,7 @@ bool collisionBlowsUp(const SceneParams& base, Integrator integrator, double dtO
 /// Blow-up of a resting contact (a grain on the flat wall, pressed by gravity, let go slightly off its
 /// rest): the largest oscillation energy of the last 1000 of 4000 steps is more than twice that of the
 /// first 1000 (a stable step near its limit swings the measured energy by a constant factor: growth,
-/// not the swing, is the test).
+/// not the swing, is the test), or any step's is 10^4 times the initial one (thrown off the wall).
 bool restingBlowsUp(double radius, Integrator integrator, double dtOverTau) {
     SceneParams scene;
     scene.domain.length = 10;
@@ -591,6 +613,7 @@ bool restingBlowsUp(double radius, Integrator integrator, double dtOverTau) {
     const double m = grainMass(radius, scene.grains.polydispersity);
     const double kn = normalStiffness(scene.material.stiffness, radius), rest = m / kn;
     scene.grains.explicitGrains = {ExplicitGrain{5, radius - 1.5 * rest, radius, 0, 0, 0}};
+    giveBedMasses(scene, 8.5);
     try {
         World world(scene);
         world.prepareBed();
@@ -599,10 +622,13 @@ bool restingBlowsUp(double radius, Integrator integrator, double dtOverTau) {
             return 0.5 * kn * x * x + 0.5 * m * world.state().vy[0] * world.state().vy[0];
         };
         double first = 0, last = 0;
+        const double initial = energy();
         for (int n = 0; n < 4000; ++n) {
             world.step(1);
             const double e = energy();
-            if (!std::isfinite(e)) return true;
+            // Past the limit the grain is thrown off the wall within the first thousand steps, and then
+            // bounces with a bounded energy: a swing 10^4 times the initial energy is growth too.
+            if (!std::isfinite(e) || e > 1e4 * initial) return true;
             if (n < 1000) first = std::max(first, e);
             if (n >= 3000) last = std::max(last, e);
         }
@@ -628,13 +654,15 @@ std::vector<StabilityRow> stabilityMap(bool quick, double scale, const MoundStar
         SceneParams pair = twoDisks(rMin, rMin);
         pair.material.friction = 0;
         pair.numerics.maxOverlapFraction = 1.0;
+        SceneParams wall = pair;
+        giveBedMasses(pair, 16);
         rows.push_back({integrator, "grain-grain collision (smallest pair)",
                         criticalRatio([&](double r) { return collisionBlowsUp(pair, integrator, r); }, 0.02, iterations),
                         analyticOf(integrator, rMin / 2, mMin / 2)});
         // The smallest grain into the flat wall.
-        SceneParams wall = pair;
         wall.domain.floor = FloorKind::flatWall;
         wall.grains.explicitGrains = {ExplicitGrain{5, rMin + 0.05, rMin, 0, -1, 0}};
+        giveBedMasses(wall, 12);
         rows.push_back({integrator, "grain-wall collision (smallest grain)",
                         criticalRatio([&](double r) { return collisionBlowsUp(wall, integrator, r); }, 0.02, iterations),
                         analyticOf(integrator, rMin, mMin)});

@@ -232,7 +232,7 @@ std::string describeScene(const Scene& sceneIn, int threads, bool calibrate) {
           model.stiffestPair.c_str(), integratorLabel(s.numerics.integrator));
     const double bounded = model.energyBoundedTimeStep / model.tau;
     if (bounded < 1e20)
-        print("  energy-bounded   collisions gain no energy for dt/tau < %.4g (%s, any phase of first touch)\n", bounded,
+        print("  energy-bounded   no collision gains 1%% energy for dt/tau < %.4g (%s, any phase of first touch)\n", bounded,
               model.energyBoundedPair.c_str());
     if (ratio >= bounded && ratio < limit)
         print("  margin           ENERGY GAIN: dt is %.0f%% of the energy-bounded limit; refused without --allow-unstable\n",

@@ -2,8 +2,10 @@
 // stability map's columns, and refusals for bad settings and options.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 #include <string>
@@ -57,6 +59,7 @@ TEST(Accuracy, QuickChartFilesExistAndParse) {
     EXPECT_EQ(csv[0], "method,precision,dt_over_tau,tangential_model,skin,problem,error_metric,error,noise,"
                       "wall_seconds_per_time_unit,particle_steps_per_second");
     std::set<std::string> metrics, methods;
+    std::map<std::string, double> errorOf;  // "method problem metric dt_over_tau" -> error
     int defaults = 0;
     for (size_t i = 1; i < csv.size(); ++i) {
         const auto f = splitCsvLine(csv[i]);
@@ -70,6 +73,7 @@ TEST(Accuracy, QuickChartFilesExistAndParse) {
             EXPECT_EQ(used, f[k].size()) << csv[i];
         }
         if (f[0] == "velocity_verlet" && f[2] == "0.01" && f[3] == "regularized_coulomb" && f[4] == "0.15") ++defaults;
+        if (f[3] == "regularized_coulomb" && f[4] == "0.15") errorOf[f[0] + " " + f[5] + " " + f[6] + " " + f[2]] = std::stod(f[7]);
         if (f[5] == "two_disk_collision" && f[0] == "velocity_verlet" && f[2] == "0.01") {
             EXPECT_LT(std::stod(f[7]), 0.01) << "the default collision is within 1 % of the analytic one";
         }
@@ -79,6 +83,16 @@ TEST(Accuracy, QuickChartFilesExistAndParse) {
                                               "sliding_disk/final_speed", "sliding_disk/frictional_dissipation",
                                               "elastic_gas/energy_drift", "plow/drag", "plow/lift", "plow/plowed_mass"}));
     EXPECT_EQ(defaults, 8);  // the default setting has a row for every metric
+    // The observed order of convergence, log2 of the error ratio from dt/tau = 0.02 to 0.04: velocity
+    // Verlet's restitution is second order (2 within 0.3), symplectic Euler's frictional dissipation of the
+    // sliding disk first order (1 within 0.15). At smaller steps the restitution error is set by where the
+    // first touch falls within a step, not by the order.
+    auto order = [&](const std::string& method, const std::string& problemMetric) {
+        const double coarse = errorOf.at(method + " " + problemMetric + " 0.04"), fine = errorOf.at(method + " " + problemMetric + " 0.02");
+        return std::log2(coarse / fine);
+    };
+    EXPECT_NEAR(order("velocity_verlet", "two_disk_collision restitution"), 2.0, 0.3);
+    EXPECT_NEAR(order("symplectic_euler", "sliding_disk frictional_dissipation"), 1.0, 0.15);
     EXPECT_TRUE(isPng(out / "pareto.png"));
     EXPECT_TRUE(isPng(out / "pareto_two_disk_collision_restitution.png"));
     EXPECT_TRUE(fs::exists(out / "mound.state"));
@@ -101,16 +115,20 @@ TEST(Accuracy, StabilityMapColumns) {
     const auto csv = lines(readText(out / "stability.csv"));
     ASSERT_GE(csv.size(), 10u);
     EXPECT_EQ(csv[0], "method,precision,case,measured_critical_dt_over_tau,analytic_critical_dt_over_tau");
+    int resting = 0;
     for (size_t i = 1; i < csv.size(); ++i) {
         const auto f = splitCsvLine(csv[i]);
         ASSERT_EQ(f.size(), 5u) << csv[i];
         const double measured = std::stod(f[3]);
         EXPECT_GT(measured, 0) << csv[i];
-        // A resting contact is the linear problem: velocity Verlet's bisection lands on its analytic limit.
+        // A resting contact is the linear problem: velocity Verlet's bisection lands on its analytic limit
+        // within 2 % (the test for an isolated pair; the map's grains weigh what a bed's do).
         if (f[0] == "velocity_verlet" && f[2].find("resting") != std::string::npos) {
-            EXPECT_NEAR(measured / std::stod(f[4]), 1.0, 0.05) << csv[i];
+            EXPECT_NEAR(measured / std::stod(f[4]), 1.0, 0.02) << csv[i];
+            ++resting;
         }
     }
+    EXPECT_EQ(resting, 1);
     EXPECT_TRUE(isPng(out / "stability.png"));
 }
 

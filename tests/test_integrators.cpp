@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <optional>
 
 #include "furrow/contact_law.h"
 #include "furrow/world.h"
@@ -305,12 +306,15 @@ TEST(StabilityLimits, OnlyContactsTheSceneHas) {
 }
 
 // Issue 14 item 17: with gamma_t = 0 a collision gains energy below the linear limit (onset and release
-// fall between steps). The model states the energy-bounded limit; the engine's own collisions agree: at
-// 0.9 of it no phase of first touch gains energy, at 1.15 of it one does.
-TEST(StabilityLimits, EnergyBoundedCollisionLimit) {
-    auto scene = [](double gap, double dtOverTau) {
+// fall between steps). The model states the energy-bounded limit (a gain of more than 1 % of the
+// energy, e > sqrt(1.01)); the engine's own collisions agree: at 0.9 of it no phase of first touch gains
+// that much, at 1.15 of it one does. The same for an elastic pair (restitution 1), whose stepped
+// restitution is 1 + O(dt^2) of either sign: its limit is finite and positive, not a search to dt = 0.
+void expectEnergyBoundedLimitHolds(std::optional<double> restitution) {
+    auto scene = [restitution](double gap, double dtOverTau) {
         SceneParams s = twoDiskScene();
         s.grains.polydispersity = 0.0;
+        s.material.restitution = restitution;
         s.material.tangentialDamping = 0.0;
         s.numerics.timeStepOverTau = dtOverTau;
         s.grains.explicitGrains = {ExplicitGrain{9.5 - gap / 2, 5.0, 0.5, 1.0, 0.0, 0.0},
@@ -330,9 +334,14 @@ TEST(StabilityLimits, EnergyBoundedCollisionLimit) {
         }
         return largest;
     };
-    EXPECT_LE(largestRestitution(0.9 * bounded), 1.0);
-    EXPECT_GT(largestRestitution(1.15 * bounded), 1.0);
+    const double gained = std::sqrt(1.01);
+    EXPECT_LE(largestRestitution(0.9 * bounded), gained) << "bounded " << bounded;
+    EXPECT_GT(largestRestitution(1.15 * bounded), gained) << "bounded " << bounded;
 }
+
+TEST(StabilityLimits, EnergyBoundedCollisionLimit) { expectEnergyBoundedLimitHolds(SceneParams{}.material.restitution); }
+
+TEST(StabilityLimits, EnergyBoundedLimitOfAnElasticPair) { expectEnergyBoundedLimitHolds(1.0); }
 
 // Bad combinations are refused with the reason.
 TEST(Integrators, GearWithSpringModelIsRefused) {

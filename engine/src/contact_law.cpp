@@ -265,12 +265,17 @@ double collisionEnergyBoundedTimeStep(Integrator integrator, double kn, double c
                                                          : analyzeCollision(kn, cn, mass).stableTimeStep;
     const double ceiling = 1.2 * linear / scale;
     constexpr int phases = 16;
+    // A collision gains energy when it gives back more than 1 % above the kinetic energy it was brought
+    // (e^2 > 1.01). Not e > 1: an elastic pair's stepped restitution is 1 + O(dt^2) of either sign with
+    // the phase, so "no gain at all" would hold for no step and the search would never end.
+    constexpr double gainedRestitution = 1.004987562112089;  // sqrt(1.01)
     auto gains = [&](double dt) {
         for (int k = 0; k < phases; ++k)
-            if (steppedRestitution(integrator, kn, cn, mass, dt, (k + 0.5) / phases) > 1.0) return true;
+            if (steppedRestitution(integrator, kn, cn, mass, dt, (k + 0.5) / phases) > gainedRestitution) return true;
         return false;
     };
-    // Up in steps of 2 % of 1/omega_0 to the first step that gains energy, then bisect.
+    // Up in steps of 2 % of 1/omega_0 to the first step that gains energy, then bisect (no further down
+    // than 0.1 % of 1/omega_0: a stepped collision costs 1/h steps).
     double low = 0, high = 0;
     for (double h = 0.02; h < ceiling; h += 0.02) {
         if (gains(h * scale)) {
@@ -280,6 +285,7 @@ double collisionEnergyBoundedTimeStep(Integrator integrator, double kn, double c
         low = h * scale;
     }
     if (high == 0) return ceiling * scale;
+    if (low == 0) low = 0.001 * scale;
     for (int i = 0; i < 20; ++i) {
         const double mid = 0.5 * (low + high);
         (gains(mid) ? high : low) = mid;

@@ -44,9 +44,11 @@ const char* integratorName(Integrator integrator);
 double linearStableTimeStep(Integrator integrator, double k, double c, double mass);
 
 /// Largest time step at which no head-on collision of the law (spring kn, dashpot cn, reduced mass,
-/// force clipped at 0) gains energy with the integrator, whatever the phase of first touch within a
-/// step (16 phases): below the linear limit, since onset and release fall between steps (issue 14 item
-/// 17: with gamma_t = 0 a mean pair gains energy from dt/tau of about 0.37 against a limit of 0.50).
+/// force clipped at 0) gains energy with the integrator (gives back more than 1 % above the kinetic
+/// energy it was brought, e^2 > 1.01), whatever the phase of first touch within a step (16 phases):
+/// below the linear limit, since onset and release fall between steps (issue 14 item 17: with
+/// gamma_t = 0 a mean pair gains energy from dt/tau of about 0.37 against a limit of 0.50). An elastic
+/// pair (cn = 0) has a limit too: its stepped restitution is 1 + O(dt^2), of either sign.
 double collisionEnergyBoundedTimeStep(Integrator integrator, double kn, double cn, double mass);
 
 /// Solves the two-body collision for spring kn, dashpot cn and reduced mass mEff (any units, consistent).
