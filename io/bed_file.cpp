@@ -116,6 +116,13 @@ void stateRecords(Visit&& visit, S& s) {
     visit("avalanche_angle", s.avalancheAngle, 3);
     // Version 5: adaptive activity's sleep state (empty: every grain awake).
     visit("quiet_steps", s.quietSteps, 5);
+    // Version 6: the plow modes. Oscillating: the sine's time origin; free: the blade's force F(n) for the
+    // next first kick (its vertical velocity v(n) is plow.velocity_y, in every version) and the damper's
+    // ledger.
+    visit("plow.hold_start_time", s.plow.holdStartTime, 6);
+    visit("plow.blade_force_y", s.plow.bladeForceY, 6);
+    visit("ledger.blade_damping_dissipation", s.ledger.bladeDampingDissipation, 6);
+    visit("ledger.last_blade_damping_power", s.ledger.lastBladeDampingPower, 6);
 }
 static_assert(sizeof(PlowPhase) == sizeof(std::int32_t));
 

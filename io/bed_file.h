@@ -28,7 +28,7 @@ public:
 };
 
 /// The format version saveState writes.
-inline constexpr std::uint32_t kStateFileVersion = 5;  // 4: Gear history; 5: adaptive activity (quiet_steps, ledger.sleep_dissipation)
+inline constexpr std::uint32_t kStateFileVersion = 6;  // 4: Gear history; 5: adaptive activity (quiet_steps, ledger.sleep_dissipation); 6: plow modes (hold start, free blade's force, damper ledger)
 /// Largest state file loadState reads (unit: bytes); kMaxStateBodies bodies fit well below it.
 inline constexpr std::uint64_t kMaxStateFileBytes = std::uint64_t{1} << 32;
 

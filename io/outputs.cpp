@@ -48,6 +48,10 @@ const std::vector<TimeseriesColumn>& timeseriesColumns() {
         {"max_overlap_fraction", [](const Observables& o) { return o.maxOverlapFraction; }},
         {"sleep_dissipation", [](const Observables& o) { return o.sleepDissipation; }},
         {"awake_fraction", [](const Observables& o) { return o.awakeFraction; }},
+        {"blade_velocity_y", [](const Observables& o) { return o.bladeVelocityY; }},
+        {"blade_kinetic", [](const Observables& o) { return o.bladeKinetic; }},
+        {"blade_potential", [](const Observables& o) { return o.bladePotential; }},
+        {"blade_damping_dissipation", [](const Observables& o) { return o.bladeDampingDissipation; }},
     };
     return columns;
 }

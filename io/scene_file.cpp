@@ -273,6 +273,8 @@ constexpr auto between = ParamRange::between;
 
 bool always(const Scene&) { return true; }
 bool plowEnabled(const Scene& s) { return s.params.plow.enabled; }
+bool oscillatingPlow(const Scene& s) { return s.params.plow.enabled && s.params.plow.mode == PlowMode::oscillating; }
+bool freePlow(const Scene& s) { return s.params.plow.enabled && s.params.plow.mode == PlowMode::free; }
 bool springModel(const Scene& s) { return s.params.material.tangentialModel == TangentialModel::spring; }
 bool adaptiveActivity(const Scene& s) { return s.params.numerics.activity == ActivityMode::adaptive; }
 bool noListedGrains(const Scene& s) { return s.params.grains.explicitGrains.empty(); }
@@ -592,6 +594,25 @@ const std::vector<Row>& rows() {
                                .doc = "vertical speed while lowering"},
                               [](auto& s) -> auto& { return s.params.plow.loweringSpeed; }, plowEnabled));
         r.push_back(numberRow({.name = "plow.start_x", .unit = "d", .doc = "initial tip x"}, [](auto& s) -> auto& { return s.params.plow.startX; }));
+        r.push_back(choiceRow<PlowMode>({.name = "plow.mode",
+                                         .doc = "the vertical motion at depth: fixed (held), oscillating (imposed sine), free (a blade of mass M_p under gravity and the grains' lift)"},
+                                        [](auto& s) -> auto& { return s.params.plow.mode; },
+                                        {{"fixed", PlowMode::fixed}, {"oscillating", PlowMode::oscillating}, {"free", PlowMode::free}}));
+        r.push_back(numberRow({.name = "plow.amplitude", .unit = "d", .range = PlowParams::amplitudeRange, .condition = "plow.mode = \"oscillating\"",
+                               .doc = "A of the tip height y_hold + A sin(2 pi f t) after reaching the depth"},
+                              [](auto& s) -> auto& { return s.params.plow.amplitude; }, oscillatingPlow));
+        r.push_back(numberRow({.name = "plow.frequency", .unit = "sqrt(g/d)", .range = PlowParams::frequencyRange, .condition = "plow.mode = \"oscillating\"",
+                               .doc = "f of the oscillation, cycles per unit time sqrt(d/g)"},
+                              [](auto& s) -> auto& { return s.params.plow.frequency; }, oscillatingPlow));
+        r.push_back(numberRow({.name = "plow.blade_mass", .unit = "m", .range = PlowParams::bladeMassRange, .condition = "plow.mode = \"free\"",
+                               .doc = "M_p, the free blade's mass in its vertical motion, in mean grain masses"},
+                              [](auto& s) -> auto& { return s.params.plow.bladeMass; }, freePlow));
+        r.push_back(numberRow({.name = "plow.spring_stiffness", .unit = "m g/d", .range = PlowParams::springStiffnessRange, .condition = "plow.mode = \"free\"",
+                               .doc = "k_p of a spring pulling the free blade's tip to the hold height (0: none)"},
+                              [](auto& s) -> auto& { return s.params.plow.springStiffness; }, freePlow));
+        r.push_back(numberRow({.name = "plow.spring_damping", .unit = "m sqrt(g/d)", .range = PlowParams::springDampingRange, .condition = "plow.mode = \"free\"",
+                               .doc = "c_p of a damper on the free blade's vertical velocity (0: none)"},
+                              [](auto& s) -> auto& { return s.params.plow.springDamping; }, freePlow));
         r.push_back(optionalRow({.name = "plow.hold_time", .unit = "sqrt(d/g)", .range = above(0),
                                  .doc = "if set, stop the run this long after the tip reaches its depth"},
                                 [](auto& s) -> auto& { return s.run.holdTime; }));

@@ -123,6 +123,25 @@ TEST_F(StateFile, SpringModelResumeWithFreshListMatchesRequestRebuild) {
     expectBitIdenticalResume(plowScene(TangentialModel::spring), path("spring-fresh.state"), 1500, 1500, true);
 }
 
+// The plow modes: a free blade (its force F(n) and velocity travel in the state file) and an
+// oscillating plow (the sine's time origin) resume bit-identically once at depth.
+TEST_F(StateFile, FreeBladeResumeIsBitIdentical) {
+    SceneParams scene = plowScene(TangentialModel::regularizedCoulomb);
+    scene.plow.mode = PlowMode::free;
+    scene.plow.bladeMass = 20.0;
+    scene.plow.springStiffness = 10.0;
+    scene.plow.springDamping = 2.0;
+    expectBitIdenticalResume(scene, path("free.state"), 5000, 1500, false);
+}
+
+TEST_F(StateFile, OscillatingPlowResumeIsBitIdentical) {
+    SceneParams scene = plowScene(TangentialModel::regularizedCoulomb);
+    scene.plow.mode = PlowMode::oscillating;
+    scene.plow.amplitude = 0.3;
+    scene.plow.frequency = 1.0;
+    expectBitIdenticalResume(scene, path("oscillating.state"), 5000, 1500, false);
+}
+
 // Only the rebuild: a spring-model run with requestRebuild() must follow the run without it to rounding
 // of the neighbour order at most; dropping the spring stretches changes the forces at once. The check
 // compares the total tangential elastic energy just after the rebuild, which the springs carry.
@@ -280,9 +299,22 @@ TEST_F(StateFile, OtherVersionsAndFieldsAreNamed) {
     testing::writeStateBytes(path("newer.state"), testing::wrapStatePayload(newer, payload));
     EXPECT_NE(refusal(path("newer.state")).find("version " + std::to_string(newer)), std::string::npos)
         << refusal(path("newer.state"));
-    // The last record is quiet_steps (version 5; empty here): 1 + 11 name bytes, kind, count.
+    // The last four records are version 6's scalars (the plow modes): 1 + name bytes, kind, count, a double.
+    const std::vector<std::string> versionSix = {"plow.hold_start_time", "plow.blade_force_y",
+                                                 "ledger.blade_damping_dissipation", "ledger.last_blade_damping_power"};
+    size_t sixBytes = 0;
+    for (const auto& name : versionSix) sixBytes += 1 + name.size() + 1 + 8 + 8;
+    std::vector<char> fivePayload(payload.begin(), payload.end() - static_cast<std::ptrdiff_t>(sixBytes));
+    std::vector<char> sixLacking(payload.begin(), payload.end() - (1 + 31 + 1 + 8 + 8));
+    testing::writeStateBytes(path("v6-lacking.state"), testing::wrapStatePayload(6, sixLacking));
+    EXPECT_NE(refusal(path("v6-lacking.state")).find("lacks the field 'ledger.last_blade_damping_power'"), std::string::npos)
+        << refusal(path("v6-lacking.state"));
+    testing::writeStateBytes(path("v5.state"), testing::wrapStatePayload(5, fivePayload));
+    EXPECT_EQ(refusal(path("v5.state")), "");
+    EXPECT_EQ(stateHash(loadState(path("v5.state"))), stateHash(saved));  // a fixed plow: the v6 fields are 0
+    // Before them, quiet_steps (version 5; empty here): 1 + 11 name bytes, kind, count.
     ASSERT_TRUE(saved.quietSteps.empty());
-    std::vector<char> withoutQuiet(payload.begin(), payload.end() - (1 + 11 + 1 + 8));
+    std::vector<char> withoutQuiet(fivePayload.begin(), fivePayload.end() - (1 + 11 + 1 + 8));
     testing::writeStateBytes(path("v5-lacking.state"), testing::wrapStatePayload(5, withoutQuiet));
     EXPECT_NE(refusal(path("v5-lacking.state")).find("lacks the field 'quiet_steps'"), std::string::npos)
         << refusal(path("v5-lacking.state"));

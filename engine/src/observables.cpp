@@ -156,7 +156,8 @@ void World::Impl::measure(bool integrateLedger) {
     o.maxOverlapFraction = total.maxOverlapFraction;
 
     // Blow-up guard: never publish non-finite values or let grains pass through each other.
-    if (!std::isfinite(o.totalEnergy()) || !std::isfinite(total.momentumX) || !std::isfinite(o.injectedPower))
+    if (!std::isfinite(o.totalEnergy()) || !std::isfinite(total.momentumX) || !std::isfinite(o.injectedPower) ||
+        !std::isfinite(state.plow.tipY) || !std::isfinite(state.plow.velocityY))
         throw BlowUpError(blowUpMessage("positions or velocities became non-finite"));
     if (o.maxOverlapFraction > model.scene.numerics.maxOverlapFraction) {
         std::ostringstream what;
@@ -204,6 +205,13 @@ void World::Impl::measure(bool integrateLedger) {
         }
         o.liftForce = forceY;
         o.dragForce = plowParams.speed >= 0 ? -forceX : forceX;
+        o.bladeVelocityY = state.plow.velocityY;
+        if (bladeIsFree()) {
+            // A free blade is part of the system: the grains' work on it (vertical) is an internal exchange,
+            // booked by its energies; only the imposed horizontal motion injects work.
+            o.injectedPower = -forceX * state.plow.velocityX;
+            bladeEnergies(o.bladeKinetic, o.bladePotential);
+        }
         o.contactLength = lastWetted;
         o.plowTipX = state.plow.tipX;
         o.plowTipY = state.plow.tipY;
@@ -226,14 +234,18 @@ void World::Impl::measure(bool integrateLedger) {
         ledger.lastInjectedPower = o.injectedPower;
         ledger.lastCollisionalPower = o.collisionalPower;
         ledger.lastFrictionalPower = o.frictionalPower;
+        const double dampingPower = bladeIsFree() ? bladeDampingPower : 0.0;
+        ledger.bladeDampingDissipation += halfDt * (ledger.lastBladeDampingPower + dampingPower);
+        ledger.lastBladeDampingPower = dampingPower;
     }
     o.injectedWork = ledger.injectedWork;
     o.collisionalDissipation = ledger.collisionalDissipation;
     o.frictionalDissipation = ledger.frictionalDissipation;
     o.sleepDissipation = ledger.sleepDissipation;
+    o.bladeDampingDissipation = ledger.bladeDampingDissipation;
     o.energyResidual = (o.totalEnergy() - ledger.initialEnergy) -
                        (ledger.injectedWork - ledger.collisionalDissipation - ledger.frictionalDissipation -
-                        ledger.sleepDissipation);
+                        ledger.sleepDissipation - ledger.bladeDampingDissipation);
     if (activity.enabled && state.grainCount > 0)
         o.awakeFraction = static_cast<double>(activity.awakeCount) / state.grainCount;
     observables = o;

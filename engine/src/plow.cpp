@@ -1,4 +1,5 @@
-// furrow — the plow: a rigid blade of fused small disks with imposed motion (MODEL.md, "The plow").
+// furrow — the plow: a rigid blade of fused small disks (MODEL.md, "The plow"): imposed motion, or at
+// depth (plow.mode) an imposed vertical oscillation or a free vertical degree of freedom.
 //
 // Geometry: the tip is the blade's lower edge; disk k sits at arc s_k from the tip along
 // (cos alpha, sin alpha). For alpha < 90° the upper edge is ahead of the tip (the plow moves to +x):
@@ -32,17 +33,85 @@ void World::Impl::updatePlowDisks() {
 void World::Impl::movePlow() {
     if (state.plowDiskCount == 0) return;
     auto& plow = state.plow;
+    const auto& params = model.scene.plow;
     const double dt = model.timeStep;
+    releasedThisStep = false;
+    const double newTime = state.time + dt;  // the time of x(n+1)
     plow.tipX += plow.velocityX * dt;
-    plow.tipY += plow.velocityY * dt;
+    const bool atDepth = plow.phase == PlowPhase::holding;
+    if (atDepth && params.mode == PlowMode::oscillating) {
+        // Imposed: y = y_hold + A sin(2 pi f (t - t_hold)), its velocity the exact derivative.
+        const double omega = 2 * std::numbers::pi * params.frequency;
+        const double phase = omega * (newTime - plow.holdStartTime);
+        plow.tipY = plow.targetTipY + params.amplitude * std::sin(phase);
+        plow.velocityY = params.amplitude * omega * std::cos(phase);
+    } else if (atDepth && params.mode == PlowMode::free) {
+        // The free blade's first kick and drift, as the grains' (kickDrift): v(n+1/2) = v(n) + a(n) dt/2,
+        // y(n+1) = y(n) + v(n+1/2) dt (symplectic Euler: a whole kick, then the drift).
+        plow.velocityY += plow.bladeForceY / params.bladeMass * firstKickTime();
+        plow.tipY += plow.velocityY * dt;
+    } else {
+        plow.tipY += plow.velocityY * dt;
+    }
     // Moving towards the target height (down while lowering, up after a shallower target was set).
     const bool arrived = plow.velocityY < 0 ? plow.tipY <= plow.targetTipY : plow.tipY >= plow.targetTipY;
     if (plow.phase == PlowPhase::lowering && arrived) {
         plow.tipY = plow.targetTipY;
         plow.velocityY = 0.0;
         plow.phase = PlowPhase::holding;
+        plow.holdStartTime = newTime;
+        plow.bladeForceY = 0.0;  // the free blade is released at rest; its force is summed after the contacts
+        releasedThisStep = true;
     }
     updatePlowDisks();
+}
+
+double World::Impl::bladeLift() const {
+    // The grains' vertical force on the blade, summed per disk then over disks (measure's order, so the
+    // lift the blade feels is the lift reported).
+    double lift = 0;
+    const int first = state.firstPlowDisk();
+    for (int k = 0; k < state.plowDiskCount; ++k) {
+        const int b = first + k;
+        double diskY = 0;
+        for (std::int32_t q = list.reverseStart[b]; q < list.reverseStart[b + 1]; ++q) diskY -= pairForces.forceY[list.reversePair[q]];
+        lift += diskY;
+    }
+    return lift;
+}
+
+bool World::Impl::bladeIsFree() const {
+    return state.plowDiskCount > 0 && model.scene.plow.mode == PlowMode::free && state.plow.phase == PlowPhase::holding;
+}
+
+void World::Impl::kickBlade() {
+    if (!bladeIsFree()) return;
+    // F(n+1) = lift + weight + spring + damper; the damper acts on the velocity the force sees (v(n+1/2),
+    // as the contacts' damping does), then the second half kick v(n+1) = v(n+1/2) + a(n+1) dt/2.
+    auto& plow = state.plow;
+    const auto& params = model.scene.plow;
+    const double forceVelocity = plow.velocityY;
+    const double damperForce = -params.springDamping * forceVelocity;
+    plow.bladeForceY = bladeLift() - params.bladeMass * model.scene.domain.gravity -
+                       params.springStiffness * (plow.tipY - plow.targetTipY) + damperForce;
+    // Released at this step: the state at t(n+1) is the blade at rest at the hold height with its force,
+    // so the next step starts velocity Verlet from there (no half kick before the first drift).
+    if (!releasedThisStep) plow.velocityY += plow.bladeForceY / params.bladeMass * secondKickTime();
+    releasedThisStep = false;
+    // The damper's power with the full-step velocity, as P_c is booked (bookDissipation).
+    bladeDampingPower = -damperForce * plow.velocityY;
+    // The disks carry v(n+1) for bookDissipation's full-step relative velocities.
+    const int first = state.firstPlowDisk();
+    for (int k = 0; k < state.plowDiskCount; ++k) state.vy[first + k] = plow.velocityY;
+}
+
+void World::Impl::bladeEnergies(double& kinetic, double& potential) const {
+    kinetic = potential = 0;
+    if (!bladeIsFree()) return;
+    const auto& params = model.scene.plow;
+    const double v = state.plow.velocityY, rise = state.plow.tipY - state.plow.targetTipY;
+    kinetic = 0.5 * params.bladeMass * v * v;
+    potential = params.bladeMass * model.scene.domain.gravity * rise + 0.5 * params.springStiffness * rise * rise;
 }
 
 namespace {
@@ -71,12 +140,29 @@ void World::setTipDepth(double depth) {
     editPlowParams(impl.model, [&](PlowParams& plow) { plow.tipDepth = depth; });
     auto& plow = impl.state.plow;
     plow.targetTipY = impl.state.bedSurfaceHeight - depth;
+    if (impl.bladeIsFree()) {
+        // The free blade stays free: its spring's reference (and the zero of its potential energy) moves.
+        resetLedger();
+        return;
+    }
     if (impl.state.plowDiskCount == 0 || plow.tipY == plow.targetTipY) return;
     // Move there at the lowering speed, down or up, then hold.
     const double speed = impl.model.scene.plow.loweringSpeed;
     plow.phase = PlowPhase::lowering;
     plow.velocityY = plow.targetTipY < plow.tipY ? -speed : speed;
     impl.updatePlowDisks();
+}
+
+void World::setPlowMotion(double amplitude, double frequency, double bladeMass, double springStiffness, double springDamping) {
+    auto& impl = *impl_;
+    editPlowParams(impl.model, [&](PlowParams& plow) {
+        plow.amplitude = amplitude;
+        plow.frequency = frequency;
+        plow.bladeMass = bladeMass;
+        plow.springStiffness = springStiffness;
+        plow.springDamping = springDamping;
+    });
+    if (impl.bladeIsFree()) resetLedger();  // the blade's energies are measured with the new M_p and k_p
 }
 
 void World::setLoweringSpeed(double speed) {
@@ -127,6 +213,8 @@ void World::placePlow() {
     plow.velocityX = params.speed;
     plow.velocityY = -params.loweringSpeed;
     plow.phase = PlowPhase::lowering;
+    plow.holdStartTime = 0;
+    plow.bladeForceY = 0;
     const double length = impl.model.scene.domain.length;
     for (bool touching = true; touching;) {
         impl.updatePlowDisks();
@@ -145,8 +233,11 @@ void World::placePlow() {
         if (touching) plow.tipY += 0.5;
     }
     if (plow.tipY <= plow.targetTipY) {
+        // Already below the target (a negative depth): hold where it is.
         plow.velocityY = 0.0;
         plow.phase = PlowPhase::holding;
+        plow.holdStartTime = state.time;
+        if (params.mode != PlowMode::fixed) plow.targetTipY = plow.tipY;  // oscillate about / release from here
     }
     // The blade touches nothing yet, so the grains' forces stay as they are (computed with the
     // half-step velocities); only the list (now with the blade) and the energies are refreshed.

@@ -125,7 +125,9 @@ void checkStateArrays(const State& s) {
                                                          {"plow.tip_y", plow.tipY},
                                                          {"plow.velocity_x", plow.velocityX},
                                                          {"plow.velocity_y", plow.velocityY},
-                                                         {"plow.target_tip_y", plow.targetTipY}};
+                                                         {"plow.target_tip_y", plow.targetTipY},
+                                                         {"plow.hold_start_time", plow.holdStartTime},
+                                                         {"plow.blade_force_y", plow.bladeForceY}};
     for (const auto& [name, value] : plowValues)
         if (!std::isfinite(value)) fail(std::string(name) + " = " + number(value) + " is not finite");
     if (plow.phase != PlowPhase::lowering && plow.phase != PlowPhase::holding)
@@ -138,6 +140,8 @@ void checkStateArrays(const State& s) {
                                                       {"ledger.last_injected_power", l.lastInjectedPower},
                                                       {"ledger.last_collisional_power", l.lastCollisionalPower},
                                                       {"ledger.last_frictional_power", l.lastFrictionalPower},
+                                                      {"ledger.blade_damping_dissipation", l.bladeDampingDissipation},
+                                                      {"ledger.last_blade_damping_power", l.lastBladeDampingPower},
                                                       {"time", s.time},
                                                       {"bed_surface_height", s.bedSurfaceHeight},
                                                       {"bed_packing_fraction", s.bedPackingFraction},
@@ -176,9 +180,12 @@ std::uint64_t stateHash(const State& state) {
     hash.add(state.plow.tipX);
     hash.add(state.plow.tipY);
     hash.add(state.plow.velocityY);
+    hash.add(state.plow.holdStartTime);
+    hash.add(state.plow.bladeForceY);
     hash.add(state.ledger.injectedWork);
     hash.add(state.ledger.collisionalDissipation);
     hash.add(state.ledger.frictionalDissipation);
+    hash.add(state.ledger.bladeDampingDissipation);
     // Adaptive activity (absent from "all" states, whose hashes stay as they were).
     if (state.quietSteps.size() == static_cast<size_t>(n) && n > 0) {
         for (int id = 0; id < n; ++id)

@@ -136,6 +136,20 @@ void validateScene(const SceneParams& s) {
         require(s, b.speed, PlowParams::speedRange, "plow.speed");
         require(s, b.loweringSpeed, PlowParams::loweringSpeedRange, "plow.loweringSpeed");
         require(s, b.tipDepth, PlowParams::tipDepthRange, "plow.tipDepth");
+        if (b.mode == PlowMode::oscillating) {
+            require(s, b.amplitude, PlowParams::amplitudeRange, "plow.amplitude");
+            require(s, b.frequency, PlowParams::frequencyRange, "plow.frequency");
+        }
+        if (b.mode == PlowMode::free) {
+            require(s, b.bladeMass, PlowParams::bladeMassRange, "plow.bladeMass");
+            require(s, b.springStiffness, PlowParams::springStiffnessRange, "plow.springStiffness");
+            require(s, b.springDamping, PlowParams::springDampingRange, "plow.springDamping");
+            if (n.integrator == Integrator::gear)
+                throw ParameterError(ParamField::of(s, b.mode), "plow.mode = free",
+                                     "the free blade is integrated like the grains with velocity Verlet or symplectic "
+                                     "Euler; Gear's predictor-corrector has no path for it: use integrator = "
+                                     "\"velocity_verlet\" or \"symplectic_euler\", or another plow mode");
+        }
     }
     const auto& meas = s.measurement;
     require(s, meas.profileBinWidth, MeasurementParams::profileBinWidthRange, "measurement.profileBinWidth");
@@ -338,6 +352,7 @@ void World::Impl::stepOnce() {
     if (adaptive) wakeStage();
     contactForces();
     gatherKick(true);
+    kickBlade();
     bookDissipation();
     activity.fullPass = false;
     state.time += model.timeStep;
@@ -354,6 +369,7 @@ void World::resetLedger() {
     ledger.lastInjectedPower = impl.observables.injectedPower;
     ledger.lastCollisionalPower = impl.observables.collisionalPower;
     ledger.lastFrictionalPower = impl.observables.frictionalPower;
+    ledger.lastBladeDampingPower = impl.bladeIsFree() ? impl.bladeDampingPower : 0.0;
     impl.measure(false);
 }
 
@@ -390,6 +406,7 @@ void World::restoreState(const State& state) {
     auto& impl = *impl_;
     checkStateFits(state, impl.model);  // before anything changes: a refused state leaves the world as it was
     impl.state = state;
+    impl.bladeDampingPower = state.ledger.lastBladeDampingPower;
     impl.pendingHistory = state.contactHistory;
     impl.state.contactHistory.clear();
     // The wall's spring stretches exist only with the spring model on a flat wall (a bed prepared with

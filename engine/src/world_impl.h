@@ -2,13 +2,15 @@
 //
 // A step runs these stages in a fixed order (velocity Verlet, MODEL.md "Integration"):
 //   1. kickDrift       v(n+1/2) = v(n) + a(n) dt/2;  x(n+1) = x(n) + v(n+1/2) dt     (integrate.cpp)
-//   2. movePlow        imposed plow kinematics, blade disk positions                   (plow.cpp)
+//   2. movePlow        plow kinematics (imposed; a free blade's kick and drift), disk positions (plow.cpp)
 //   3. rebuildIfNeeded Verlet list from a cell grid when the skin is used up, sort      (neighbor_list.cpp)
 //   4. contactForces   the contact law (pair_law.h) on every listed pair at x(n+1), v(n+1/2) (contacts.cpp)
 //   5. gatherKick      three stages fused per chunk (integrate.cpp):
 //        gatherPairForces  per-body sums of the pair forces, gravity
 //        wallContacts      the flat wall's contacts (the same law, 1/r_j = 0), added to the body forces
 //        kickAndSumBodies  v(n+1) = v(n+1/2) + a(n+1) dt/2, fused with the body sums (energies, M)
+//   5'. kickBlade      a free blade (plow.mode = "free"): its force F(n+1) (lift, weight, spring,
+//                      damper) and second half kick; the disks then carry v(n+1)          (plow.cpp)
 //   6. bookDissipation P_c, P_f of the forces F(n+1) with the full-step v(n+1)            (contacts.cpp)
 //   7. measure         merges the stages' sums; lift, drag, plowed mass, ledger, guard    (observables.cpp)
 // Damping and slip in the force use the half-step velocity v(n+1/2). The two half kicks around
@@ -237,6 +239,19 @@ struct World::Impl {
 
     // Plow and measurements.
     void updatePlowDisks();
+    /// The plow is free and at depth (plow.mode = "free", PlowPhase::holding): its height is integrated.
+    bool bladeIsFree() const;
+    /// The grains' vertical force on the blade from this step's pair forces (unit: m̄ g).
+    double bladeLift() const;
+    /// Stage 5' (see the note at the top): writes plow.bladeForceY, plow.velocityY, the disks' vy and
+    /// bladeDampingPower; nothing unless the blade is free.
+    void kickBlade();
+    /// The free blade's kinetic and potential energy (0 unless free) (unit: m̄ g d).
+    void bladeEnergies(double& kinetic, double& potential) const;
+    /// The free blade's damper power with v(n+1); written by kickBlade, read by measure (unit: m̄ g sqrt(g d)).
+    double bladeDampingPower = 0;
+    /// movePlow released the free blade at this step (kickBlade then only sums its force).
+    bool releasedThisStep = false;
     void refreshSurfaceProfile();
     double measureSurfaceHeight() const;
     double measurePackingFraction(double surface) const;

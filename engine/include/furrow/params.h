@@ -155,9 +155,17 @@ struct PreparationParams {
     static constexpr ParamRange maxSettleTimeRange = ParamRange::above(0);
 };
 
+/// How the plow moves vertically once it has reached its depth (MODEL.md, "Plow modes").
+enum class PlowMode {
+    fixed,        ///< held at the target tip height (the paper's plow)
+    oscillating,  ///< tip height y_hold + A sin(2 pi f (t - t_hold)), imposed
+    free,         ///< the vertical position is a degree of freedom of a blade of mass M_p (washboard)
+};
+
 /// The plow: a rigid blade of small fused disks, leaning forward (MODEL.md, "The plow").
 struct PlowParams {
     bool enabled = true;
+    PlowMode mode = PlowMode::fixed;
     double bladeLength = 12.0;        ///< L_b, tip to upper edge (unit: d)
     double angleOfAttack = 45.0;      ///< alpha to the horizontal (unit: degrees, 0 < alpha < 180)
     double diskDiameter = 0.1;        ///< diameter of the fused blade disks (unit: d)
@@ -167,6 +175,11 @@ struct PlowParams {
     double startClearance = 1.0;      ///< tip starts this far above the surface (unit: d)
     double loweringSpeed = 0.25;      ///< vertical speed while lowering (unit: sqrt(g d))
     double startX = 0.0;              ///< initial tip x (unit: d)
+    double amplitude = 0.5;           ///< oscillating: A of the tip height's oscillation (unit: d)
+    double frequency = 0.05;          ///< oscillating: f (unit: sqrt(g / d)), cycles per unit time
+    double bladeMass = 20.0;          ///< free: M_p, the blade's mass in its vertical motion (unit: m̄)
+    double springStiffness = 0.0;     ///< free: k_p of the spring to the hold height; 0: none (unit: m̄ g / d)
+    double springDamping = 0.0;       ///< free: c_p of the damper on the vertical velocity; 0: none (unit: m̄ sqrt(g / d))
 
     static constexpr ParamRange bladeLengthRange = ParamRange::above(0);  ///< and shorter than half the domain
     static constexpr ParamRange angleOfAttackRange = ParamRange::between(0, 180, true, true);
@@ -175,6 +188,11 @@ struct PlowParams {
     static constexpr ParamRange speedRange = ParamRange::between(-100, 100, true, true);
     static constexpr ParamRange tipDepthRange = ParamRange::finite();
     static constexpr ParamRange loweringSpeedRange = ParamRange::above(0);
+    static constexpr ParamRange amplitudeRange = ParamRange::atLeast(0);
+    static constexpr ParamRange frequencyRange = ParamRange::atLeast(0);
+    static constexpr ParamRange bladeMassRange = ParamRange::above(0);
+    static constexpr ParamRange springStiffnessRange = ParamRange::atLeast(0);
+    static constexpr ParamRange springDampingRange = ParamRange::atLeast(0);
 };
 
 /// How plowed mass and the avalanche angle are measured (MODEL.md, "Measurements").

@@ -18,7 +18,7 @@ namespace furrow {
 /// Phase of the plow's imposed motion.
 enum class PlowPhase : std::int32_t {
     lowering = 0,  ///< moving at the lowering speed towards the target tip height (down; up after setTipDepth)
-    holding = 1,   ///< at the target tip height
+    holding = 1,   ///< at depth: held at the target tip height (fixed), oscillating about it, or free (plow.mode)
 };
 
 /// The plow's imposed kinematics (a rigid body with prescribed velocity, no rotation).
@@ -27,8 +27,13 @@ struct PlowState {
     double tipY = 0;          ///< tip height (unit: d)
     double velocityX = 0;     ///< (unit: sqrt(g d))
     double velocityY = 0;     ///< (unit: sqrt(g d))
-    double targetTipY = 0;    ///< tip height held after lowering (unit: d)
+    double targetTipY = 0;    ///< tip height held after lowering; the oscillation's centre and the free blade's reference (unit: d)
     PlowPhase phase = PlowPhase::lowering;
+    /// When the hold began (oscillating: the sine's time origin; free: when the blade was released) (unit: sqrt(d / g))
+    double holdStartTime = 0;
+    /// Free blade: the vertical force on it at the current state, grains' lift + weight + spring + damper
+    /// (the next step's first kick uses it, as a grain's uses fy) (unit: m̄ g)
+    double bladeForceY = 0;
 };
 
 /// Running integrals of the energy budget (MODEL.md, "Energy").
@@ -40,6 +45,9 @@ struct EnergyLedger {
     double lastInjectedPower = 0;        ///< P_i at the last step, for the trapezoidal rule (unit: m̄ g sqrt(g d))
     double lastCollisionalPower = 0;     ///< P_c at the last step
     double lastFrictionalPower = 0;      ///< P_f at the last step
+    /// Free blade: integral of the damper's dissipated power c_p v² (unit: m̄ g d)
+    double bladeDampingDissipation = 0;
+    double lastBladeDampingPower = 0;    ///< the damper's power at the last step (unit: m̄ g sqrt(g d))
     /// Adaptive activity: kinetic energy the grains had when they fell asleep (their velocities are set
     /// to zero then), booked as dissipated (unit: m̄ g d)
     double sleepDissipation = 0;

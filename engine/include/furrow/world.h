@@ -92,6 +92,7 @@ struct Observables {
     double time = 0;                 ///< (unit: sqrt(d / g))
     std::int64_t step = 0;
     double plowTipX = 0, plowTipY = 0;   ///< tip position, x not wrapped (unit: d)
+    double bladeVelocityY = 0;       ///< the blade's vertical velocity (unit: sqrt(g d))
     /// The plow holds its target depth (PlowPhase::holding): the samples a steady state may use. The one
     /// "at depth" flag: timeseries.csv's at_depth column, the app's history, the fields' sampling.
     bool plowAtDepth = false;
@@ -108,19 +109,24 @@ struct Observables {
     double rotationalKinetic = 0;    ///< (unit: m̄ g d)
     double gravitational = 0;        ///< sum m g y (unit: m̄ g d)
     double elastic = 0;              ///< sum ½ k_n delta² (+ ½ k_t xi²) (unit: m̄ g d)
-    double injectedPower = 0;        ///< P_i, plow force times plow velocity (unit: m̄ g sqrt(g d))
+    /// Free blade only (else 0): ½ M_p v², and M_p g (y - y_hold) + ½ k_p (y - y_hold)², zero when released (unit: m̄ g d)
+    double bladeKinetic = 0, bladePotential = 0;
+    double injectedPower = 0;        ///< P_i, plow force times plow velocity; a free blade: its horizontal part only (unit: m̄ g sqrt(g d))
     double collisionalPower = 0;     ///< P_c (unit: m̄ g sqrt(g d))
     double frictionalPower = 0;      ///< P_f (unit: m̄ g sqrt(g d))
     double injectedWork = 0;         ///< integral of P_i since the ledger started (unit: m̄ g d)
     double collisionalDissipation = 0;
     double frictionalDissipation = 0;
     double sleepDissipation = 0;     ///< kinetic energy removed when grains fell asleep (adaptive activity) (unit: m̄ g d)
-    double energyResidual = 0;       ///< (E - E_0) - (W_i - D_c - D_f - D_sleep) (unit: m̄ g d)
+    double bladeDampingDissipation = 0;  ///< free blade: integral of the damper's power c_p v² (unit: m̄ g d)
+    double energyResidual = 0;       ///< (E - E_0) - (W_i - D_c - D_f - D_sleep - D_blade) (unit: m̄ g d)
     double awakeFraction = 1;        ///< grains integrated at this step over all grains (1 with activity = "all")
     std::int64_t contactCount = 0;
     double maxOverlapFraction = 0;   ///< max over contacts of delta / smaller radius
 
-    double totalEnergy() const { return translationalKinetic + rotationalKinetic + gravitational + elastic; }
+    double totalEnergy() const {
+        return translationalKinetic + rotationalKinetic + gravitational + elastic + bladeKinetic + bladePotential;
+    }
 };
 
 /// One contact of the last step (for coarse-graining and drawing).
@@ -181,8 +187,14 @@ public:
     // file and throws ParameterError on a bad value, leaving everything as it was.
     /// Horizontal plow speed v (unit: sqrt(g d)).
     void setPlowSpeed(double speed);
-    /// Target tip depth below the bed surface (unit: d); the plow moves there at the lowering speed.
+    /// Target tip depth below the bed surface (unit: d); the plow moves there at the lowering speed (a
+    /// free blade at depth keeps moving freely: only its spring's reference height changes, and the
+    /// energy ledger restarts).
     void setTipDepth(double depth);
+    /// Oscillating plow: amplitude A (unit: d) and frequency f (unit: sqrt(g / d)), from the next step
+    /// (the sine keeps its time origin). Free blade: mass M_p (unit: m̄), spring k_p (unit: m̄ g / d)
+    /// and damper c_p (unit: m̄ sqrt(g / d)); the ledger restarts.
+    void setPlowMotion(double amplitude, double frequency, double bladeMass, double springStiffness, double springDamping);
     /// Vertical speed of the moves setTipDepth starts, and of one under way (unit: sqrt(g d)).
     void setLoweringSpeed(double speed);
     /// Angle of attack (unit: degrees, 0 < alpha < 180); the blade turns about its tip at once.
