@@ -454,6 +454,8 @@ TEST(SceneKeys, TableRangesAgreeWithTheEngine) {
                 std::vector<std::string> sets = {"plow.length=3", "domain.length=100"};
                 if (key.condition.find("spring") != std::string::npos) sets.push_back("material.tangential_model=spring");
                 if (key.condition.find("adaptive") != std::string::npos) sets.push_back("numerics.activity=adaptive");
+                if (key.condition.find("oscillating") != std::string::npos) sets.push_back("plow.mode=oscillating");
+                if (key.condition.find("\"free\"") != std::string::npos) sets.push_back("plow.mode=free");
                 Scene scene = parseScene("", "t.toml", ".", sets);
                 setSceneNumber(scene, key.name, value);
                 std::string fileError, engineError, engineKey;
