@@ -163,6 +163,8 @@ int main(int argc, char** argv) {
                     "Testing: exit at the first frame showing simulated time T (sqrt(d/g)) or later, once the plow is placed")
         ->check(CLI::PositiveNumber);
     gui->add_option("--screenshot", guiOptions.screenshot, "Testing: write the window as a PNG at the last frame (with --frames or --until-time)");
+    gui->add_option("--save-plots", guiOptions.savePlotsFolder,
+                    "Write the plots shown at the last frame (with --frames or --until-time) into this folder, as PNG and CSV, as the Save plots button does");
     // The app; without a display, say so and name the headless commands. fallback: run the table instead.
     auto openApp = [&](const std::string& path, bool fallback) -> int {
         std::string why;

@@ -2,8 +2,9 @@
 // state (bench-cache/paper_plow.state, bench/paper_scene.h) for T time units with numerics.activity =
 // MODE and prints the means of F_L, F_D and the plowed mass (area and momentum methods) over the run,
 // with block-average errors (the analysis library), the mean awake fraction, the ledger's residual and
-// the wall time.   furrow_activity_accuracy STATE_FILE TIME THREADS all|adaptive [blocks]
-// Run both modes from the same state; bench/RESULTS.md ("Adaptive activity") records the comparison.
+// the wall time.   furrow_activity_accuracy STATE_FILE TIME THREADS all|adaptive [blocks] [SCENE.toml]
+// With SCENE.toml the state is that scene's (a run folder's checkpoint_G.state) instead of the paper
+// scene's. Run both modes from the same state; bench/RESULTS.md ("Adaptive activity") records the comparison.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -15,10 +16,11 @@
 #include "furrow/analysis/statistics.h"
 #include "furrow/world.h"
 #include "paper_scene.h"
+#include "scene_file.h"
 
 int main(int argc, char** argv) {
     if (argc < 5) {
-        std::fprintf(stderr, "usage: %s STATE_FILE TIME THREADS all|adaptive [blocks]\n", argv[0]);
+        std::fprintf(stderr, "usage: %s STATE_FILE TIME THREADS all|adaptive [blocks] [SCENE.toml]\n", argv[0]);
         return 2;
     }
     const furrow::State start = furrow::loadState(argv[1]);
@@ -30,6 +32,12 @@ int main(int argc, char** argv) {
         return 2;
     }
     furrow::SceneParams scene = furrow::bench::paperScene();
+    int every = 50;  // as paper.toml's run.sample_interval
+    if (argc > 6) {
+        const furrow::Scene file = furrow::loadSceneFile(argv[6]);
+        scene = file.params;
+        every = static_cast<int>(file.run.sampleInterval);
+    }
     scene.numerics.threads = std::atoi(argv[3]);
     scene.numerics.activity = mode == "adaptive" ? furrow::ActivityMode::adaptive : furrow::ActivityMode::all;
     scene.plow.enabled = start.plowDiskCount > 0;
@@ -44,7 +52,6 @@ int main(int argc, char** argv) {
     furrow::World world(scene);
     world.restoreState(start);
     const auto steps = static_cast<long>(duration / world.model().timeStep);
-    const int every = 50;  // as paper.toml's run.sample_interval
     std::vector<double> lift, drag, massArea, massMomentum, awake;
     const auto begin = std::chrono::steady_clock::now();
     for (long done = 0; done < steps; done += every) {

@@ -7,10 +7,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <regex>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -132,6 +134,66 @@ TEST(GuiApp, DemoShowsItsGrainOnTheWallWithItsOwnPlots) {
     EXPECT_GT(wall, 5000) << "the flat wall";
     EXPECT_GT(speed, 100) << "the demo's v curve";
     EXPECT_GT(rim, 100) << "the demo's -omega r curve";
+}
+
+/// "Save plots" (issue 14 item 9), through --save-plots, which presses it at the last frame: the sliding-disk
+/// demo's plot is written as a 1280 x 860 PNG and a CSV of its curves and lines. The CSV holds what the plot
+/// showed: both speed curves up to the time shown, ending (the disk rolls from t = v0 / (3 mu g) = 3.33) on
+/// the predicted rolling speed 2/3 v0 = 2 within 2 %, which is also the line the plot draws.
+TEST(GuiApp, SavePlotsWritesThePlotShownAsPngAndCsv) {
+    if (std::system("command -v xvfb-run >/dev/null 2>&1") != 0) GTEST_SKIP() << "xvfb-run not installed (apt-get install xvfb xauth)";
+    const std::filesystem::path folder = std::filesystem::path(FURROW_TEST_TMP) / "gui_plots";
+    std::filesystem::remove_all(folder);
+    const std::string log = std::string(FURROW_TEST_TMP) + "/gui_plots.log";
+    ASSERT_EQ(furrowUnderXvfb(std::string("gui ") + FURROW_SOURCE_DIR + "/assets/scenes/sliding_disk.toml --size 960 --until-time 3.5 --save-plots " +
+                                  folder.string(),
+                              log),
+              0)
+        << "see " << log;
+    std::string png, csv;
+    for (const auto& entry : std::filesystem::directory_iterator(folder)) {
+        const std::string name = entry.path().string();
+        if (name.ends_with("-demo.png")) png = name;
+        if (name.ends_with("-demo.csv")) csv = name;
+    }
+    ASSERT_FALSE(png.empty()) << "no *-demo.png in " << folder;
+    ASSERT_FALSE(csv.empty()) << "no *-demo.csv in " << folder;
+    Image image;
+    int channels = 0;
+    image.pixels = stbi_load(png.c_str(), &image.width, &image.height, &channels, 3);
+    ASSERT_NE(image.pixels, nullptr);
+    EXPECT_EQ(image.width, 1280);
+    EXPECT_EQ(image.height, 860);
+
+    // kind,label,x,y,...,intercept (column 8),...
+    std::istringstream rows(readFile(csv));
+    std::string row;
+    std::getline(rows, row);
+    ASSERT_EQ(row.rfind("kind,label,x,y,", 0), 0u) << row;
+    double lastTime = 0, lastSpeed = NAN, lastRim = NAN, predicted = NAN;
+    int speedRows = 0;
+    while (std::getline(rows, row)) {
+        std::vector<std::string> cells;
+        std::string cell;
+        for (std::istringstream fields(row); std::getline(fields, cell, ',');) cells.push_back(cell);
+        ASSERT_GE(cells.size(), 4u) << row;
+        if (cells[0] == "curve" && cells[1] == "speed v") {
+            ++speedRows;
+            EXPECT_GE(std::stod(cells[2]), lastTime) << "time goes forward";
+            lastTime = std::stod(cells[2]);
+            lastSpeed = std::stod(cells[3]);
+        } else if (cells[0] == "curve" && cells[1].rfind("rim speed", 0) == 0) {
+            lastRim = std::stod(cells[3]);
+        } else if (cells[0] == "line" && cells[1].rfind("predicted rolling speed", 0) == 0) {
+            ASSERT_GE(cells.size(), 9u) << row;
+            predicted = std::stod(cells[8]);
+        }
+    }
+    EXPECT_GT(speedRows, 10);
+    EXPECT_GE(lastTime, 3.0);
+    EXPECT_NEAR(predicted, 2.0, 1e-9);
+    EXPECT_NEAR(lastSpeed, 2.0, 0.04);
+    EXPECT_NEAR(lastRim, 2.0, 0.04);
 }
 
 /// The Record panel's path (`--record` starts it at the first frame): PNG frames, frames.csv and an

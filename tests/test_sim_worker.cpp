@@ -624,6 +624,10 @@ bool layBladeIntoTheBed(double rate, double& turnRate) {
 // failure this test reproduces.)
 TEST(SimWorker, ALongBladeTurnsSlowlyEnoughForTheOverlapGuard) {
     double rate = 0;
+    // What the app did before the fix: a typed angle applied at once (the blade jumps from 45 to 10 degrees
+    // in one step, laid into the bed). The guard stops that run.
+    double instant = 0;
+    EXPECT_TRUE(layBladeIntoTheBed(1e12, instant));
     EXPECT_FALSE(layBladeIntoTheBed(0, rate));
     EXPECT_LT(rate, kMaxBladeTurnRate);
     EXPECT_GT(rate, 0.0);

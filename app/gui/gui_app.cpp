@@ -86,6 +86,7 @@ struct UiState {
     bool showHelp = false;           ///< the help overlay (F1 or ?)
     int plotTab = 0;
     bool savePlots = false;          ///< "Save plots" was pressed: the next frame writes the plots it shows
+    std::string plotsFolder = "plots";  ///< where "Save plots" writes (--save-plots names another)
     std::vector<FillRect> plotBackgrounds;  ///< this frame's plot frames, cleared with GL before ImGui draws
     std::string sceneSource;  ///< the scene shown (a path, or "default.toml (built in)")
     bool shareCores = false;  ///< software GL: the simulation steps on one thread while the window draws
@@ -434,7 +435,7 @@ void savePlot(UiState& ui, const char* name, const PlotOptions& options, std::sp
     localtime_r(&now, &local);
     char stamp[32];
     std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", &local);
-    const fs::path base = fs::path("plots") / (std::string("furrow-") + stamp + "-" + name);
+    const fs::path base = fs::path(ui.plotsFolder) / (std::string("furrow-") + stamp + "-" + name);
     try {
         std::error_code ec;
         fs::create_directories(base.parent_path(), ec);
@@ -1014,7 +1015,18 @@ public:
         window_.drawableSize(drawableW, drawableH);
         draw(scene, drawableW, drawableH);
 
-        const bool last = countFrame(frame);
+        bool last = countFrame(frame);
+        if (last && !options_.savePlotsFolder.empty() && !plotsRequested_) {
+            // --save-plots: the plots are written while they are drawn, so ask for them and draw one frame more.
+            plotsRequested_ = true;
+            ui_.plotsFolder = options_.savePlotsFolder;
+            ui_.savePlots = true;
+            last = false;
+        }
+        if (last && plotsRequested_ && ui_.notice.rfind("saved plots", 0) != 0) {
+            std::fprintf(stderr, "furrow: --save-plots: %s\n", ui_.notice.c_str());
+            exitCode_ = 3;
+        }
         saveScreenshots(last, drawableW, drawableH);
         window_.present();
         if (ui_.shareCores) worker_.setUiDrawing(false);  // the cap's sleep leaves all cores to the simulation
@@ -1343,6 +1355,7 @@ private:
     Clock::time_point fpsStart_ = Clock::now();
     int fpsFrames_ = 0;
     int framesAfterStart_ = 0;
+    bool plotsRequested_ = false;  ///< --save-plots asked for at the last frame (drawn one frame later)
     Clock::time_point startTime_ = Clock::now();
     std::int64_t startStep_ = 0;
     double uiCpuStart_ = 0;  ///< the UI thread's CPU seconds when the plow was placed

@@ -31,6 +31,7 @@ struct GuiOptions {
     /// since what a window shows after N frames depends on how fast the machine is.
     double untilTime = 0;
     std::string screenshot;         ///< PNG of the whole window written at the last frame (frames or untilTime)
+    std::string savePlotsFolder;    ///< the plots shown at the last frame saved here as "Save plots" does (PNG + CSV)
     int threads = 0;                ///< simulation threads (0: the scene's)
     std::string recordFolder;       ///< record PNG frames and a movie here from the start (the Record panel's)
     app::ViewRequest view;          ///< colours, heatmap and streamlines at the start (the View panel)
