@@ -77,7 +77,8 @@ find_path(FURROW_STB_INCLUDE stb_image_write.h PATH_SUFFIXES stb REQUIRED)
 add_library(furrow_plot plot/src/plot.cpp plot/src/raster.cpp)
 target_include_directories(furrow_plot PUBLIC plot/include PRIVATE app/render)
 target_include_directories(furrow_plot SYSTEM PRIVATE ${FURROW_STB_INCLUDE})
-target_link_libraries(furrow_plot PUBLIC furrow_analysis PRIVATE furrow_warnings)
+find_package(ZLIB REQUIRED)  # the PNG encoder's deflate (plot/src/raster.cpp)
+target_link_libraries(furrow_plot PUBLIC furrow_analysis PRIVATE ZLIB::ZLIB furrow_warnings)
 
 # File formats beside the engine: bed files, scene files (toml++, header-only), outputs, headless runs.
 # The default scene, version and commit are embedded at configure time (binaries run from any folder).

@@ -25,7 +25,6 @@
 #include <imgui.h>
 #include <imgui_impl_opengl3.h>
 #include <imgui_impl_sdl.h>
-#include <stb_image_write.h>
 
 #include "analysis.h"
 #include "bed.h"
@@ -810,7 +809,12 @@ bool saveWindowPng(const std::string& path, int width, int height) {
             for (int c = 0; c < 3; ++c)
                 rgb[(static_cast<std::size_t>(y) * width + x) * 3 + c] =
                     rgba[(static_cast<std::size_t>(height - 1 - y) * width + x) * 4 + c];
-    return stbi_write_png(path.c_str(), width, height, 3, rgb.data(), width * 3) != 0;
+    try {
+        plot::writePng(path, width, height, 3, rgb.data());
+        return true;
+    } catch (const plot::PlotError&) {
+        return false;
+    }
 }
 
 void* getProcAddress(const char* name) { return SDL_GL_GetProcAddress(name); }

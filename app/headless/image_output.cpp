@@ -13,16 +13,20 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#define STB_IMAGE_WRITE_IMPLEMENTATION
-#include <stb_image_write.h>
+#include "furrow/plot/raster.h"  // the one PNG encoder
 
 extern char** environ;
 
 namespace furrow::headless {
 
 void writePng(const std::string& path, int width, int height, const std::vector<std::uint8_t>& rgb) {
-    if (!stbi_write_png(path.c_str(), width, height, 3, rgb.data(), width * 3))
-        throw OutputError("cannot write " + path + ": " + std::strerror(errno));
+    if (rgb.size() != static_cast<std::size_t>(width) * static_cast<std::size_t>(height) * 3)
+        throw OutputError("cannot write " + path + ": the frame is not " + std::to_string(width) + "x" + std::to_string(height) + " RGB");
+    try {
+        plot::writePng(path, width, height, 3, rgb.data());
+    } catch (const plot::PlotError& error) {
+        throw OutputError(error.what());
+    }
 }
 
 std::string findFfmpeg(const std::string& given) {

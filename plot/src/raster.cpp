@@ -5,14 +5,37 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 
 #include "font.h"  // app/render/font.h: the 5x7 bitmap font of the renderer's overlay
 
-// The PNG encoder, compiled here with internal linkage (the headless renderer has its own copy).
+#include <zlib.h>
+
+namespace {
+
+/// stb_image_write's deflate replaced by zlib's at level 1 (stb calls it with its quality 8; level 1 is
+/// about three times faster and, with the rows unfiltered, as small on these pictures). malloc'd, as stb
+/// frees it with STBIW_FREE.
+unsigned char* zlibCompress(unsigned char* data, int length, int* outLength, int /*quality*/) {
+    uLongf size = compressBound(static_cast<uLong>(length));
+    auto* out = static_cast<unsigned char*>(std::malloc(size));
+    if (!out) return nullptr;
+    if (compress2(out, &size, data, static_cast<uLong>(length), 1) != Z_OK) {
+        std::free(out);
+        return nullptr;
+    }
+    *outLength = static_cast<int>(size);
+    return out;
+}
+
+}  // namespace
+
+// furrow's one PNG encoder, compiled here with internal linkage.
 #define STB_IMAGE_WRITE_STATIC
 #define STB_IMAGE_WRITE_IMPLEMENTATION
+#define STBIW_ZLIB_COMPRESS zlibCompress
 #if defined(__GNUC__)
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmissing-field-initializers"
@@ -192,8 +215,16 @@ Image render(const Figure& figure, int width, int height, const Theme& theme, in
 void writePng(const std::string& path, const Image& image) {
     if (image.width <= 0 || image.height <= 0 || image.rgba.size() != static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height) * 4)
         throw PlotError(path + ": cannot write an empty or malformed image");
+    writePng(path, image.width, image.height, 4, image.rgba.data());
+}
+
+void writePng(const std::string& path, int width, int height, int channels, const std::uint8_t* pixels) {
+    if (width <= 0 || height <= 0 || (channels != 3 && channels != 4) || !pixels)
+        throw PlotError(path + ": cannot write an empty or malformed image");
+    stbi_write_force_png_filter = 0;  // no row filter: see zlibCompress
     const std::string partial = path + ".partial";
-    if (!stbi_write_png(partial.c_str(), image.width, image.height, 4, image.rgba.data(), image.width * 4)) {
+    errno = 0;
+    if (!stbi_write_png(partial.c_str(), width, height, channels, pixels, width * channels)) {
         const int error = errno;
         std::error_code ignored;
         std::filesystem::remove(partial, ignored);
