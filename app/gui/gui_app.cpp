@@ -659,8 +659,8 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
         std::size_t fitted = 0;
         for (const auto& group : groups) fitted += group.points.size() >= 2 ? 1 : 0;
         char title[128];
-        std::snprintf(title, sizeof title, "Figs. 6-7: F vs M, %zu steady setting%s%s", points.size(), points.size() == 1 ? "" : "s",
-                      fitted == 0 ? "; a line needs 2 (vary depth or speed)" : "");
+        std::snprintf(title, sizeof title, "Figs. 6-7: %zu steady setting%s%s", points.size(), points.size() == 1 ? "" : "s",
+                      fitted == 0 ? "; vary depth/speed for a line" : "");  // short: the title is not wrapped
         PlotOptions options{title, "plowed mass M [m̄] (area method)", "F [m̄ g]"};
         options.backgrounds = &ui.plotBackgrounds;
         if (saving) savePlot(ui, "forces-vs-mass", options, series, lines);
