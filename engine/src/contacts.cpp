@@ -151,6 +151,45 @@ void pairForcesChunk(const PairArrays& a, const ContactLawConstants<WideDouble>&
     if constexpr (!std::is_same_v<WideDouble, double>) pairForcesRun<double, Spring, Adaptive>(a, law, p, end, sums);
 }
 
+/// The pair kernels' arrays for contactForces and contactForcesAdaptive, with PairForces sized for the
+/// list's pairs (the spring's outputs only with the spring model).
+PairArrays pairArrays(State& state, const std::vector<double>& invRadius, NeighborList& list, PairForces& out,
+                      const Model& model, bool spring, bool advanceHistory) {
+    const size_t pairs = list.partner.size();
+    for (auto* v : {&out.forceX, &out.forceY, &out.tangentialForce, &out.normalX, &out.normalY, &out.normalDamping})
+        v->resize(pairs);
+    if (spring) {
+        out.springPower.resize(pairs);
+        list.springStretch.resize(pairs, 0.0);
+    } else {
+        out.springPower.clear();
+    }
+    const auto& scene = model.scene;
+    PairArrays a{state.x.data(),
+                 state.y.data(),
+                 state.vx.data(),
+                 state.vy.data(),
+                 state.spin.data(),
+                 state.radius.data(),
+                 invRadius.data(),
+                 list.row.data(),
+                 list.partner.data(),
+                 out.forceX.data(),
+                 out.forceY.data(),
+                 out.tangentialForce.data(),
+                 out.normalX.data(),
+                 out.normalY.data(),
+                 out.normalDamping.data(),
+                 spring ? list.springStretch.data() : nullptr,
+                 spring ? out.springPower.data() : nullptr,
+                 scene.domain.length,
+                 1.0 / scene.domain.length,
+                 advanceHistory ? 1.0 / model.timeStep : 0.0,
+                 state.firstPlowDisk(),
+                 advanceHistory};
+    return a;
+}
+
 }  // namespace
 
 void World::Impl::contactForces(bool advanceHistory) {
@@ -160,38 +199,7 @@ void World::Impl::contactForces(bool advanceHistory) {
     }
     const auto& scene = model.scene;
     const bool spring = scene.material.tangentialModel == TangentialModel::spring;
-    const size_t pairs = list.partner.size();
-    auto& out = pairForces;
-    for (auto* v : {&out.forceX, &out.forceY, &out.tangentialForce, &out.normalX, &out.normalY, &out.normalDamping})
-        v->resize(pairs);
-    if (spring) {
-        out.springPower.resize(pairs);
-        list.springStretch.resize(pairs, 0.0);
-    } else {
-        out.springPower.clear();
-    }
-    const PairArrays a{state.x.data(),
-                       state.y.data(),
-                       state.vx.data(),
-                       state.vy.data(),
-                       state.spin.data(),
-                       state.radius.data(),
-                       invRadius.data(),
-                       list.row.data(),
-                       list.partner.data(),
-                       out.forceX.data(),
-                       out.forceY.data(),
-                       out.tangentialForce.data(),
-                       out.normalX.data(),
-                       out.normalY.data(),
-                       out.normalDamping.data(),
-                       spring ? list.springStretch.data() : nullptr,
-                       spring ? out.springPower.data() : nullptr,
-                       scene.domain.length,
-                       1.0 / scene.domain.length,
-                       advanceHistory ? 1.0 / model.timeStep : 0.0,
-                       state.firstPlowDisk(),
-                       advanceHistory};
+    const PairArrays a = pairArrays(state, invRadius, list, pairForces, model, spring, advanceHistory);
     const auto wideLaw = contactLawConstants<WideDouble>(scene.material, model.eta, model.timeStep, advanceHistory);
     const auto law = contactLawConstants<double>(scene.material, model.eta, model.timeStep, advanceHistory);
     const int n = state.grainCount;
@@ -211,33 +219,7 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
     refreshChangedChunks();
     buildTouched();
     const auto& scene = model.scene;
-    const size_t pairs = list.partner.size();
-    auto& out = pairForces;
-    for (auto* v : {&out.forceX, &out.forceY, &out.tangentialForce, &out.normalX, &out.normalY, &out.normalDamping})
-        v->resize(pairs);
-    out.springPower.clear();
-    PairArrays a{state.x.data(),
-                 state.y.data(),
-                 state.vx.data(),
-                 state.vy.data(),
-                 state.spin.data(),
-                 state.radius.data(),
-                 invRadius.data(),
-                 list.row.data(),
-                 list.partner.data(),
-                 out.forceX.data(),
-                 out.forceY.data(),
-                 out.tangentialForce.data(),
-                 out.normalX.data(),
-                 out.normalY.data(),
-                 out.normalDamping.data(),
-                 nullptr,
-                 nullptr,
-                 scene.domain.length,
-                 1.0 / scene.domain.length,
-                 0.0,
-                 state.firstPlowDisk(),
-                 advanceHistory};
+    PairArrays a = pairArrays(state, invRadius, list, pairForces, model, false, advanceHistory);
     a.activityFlags = activity.bodyFlags.data();
     a.fullPass = activity.fullPass;
     const auto wideLaw = contactLawConstants<WideDouble>(scene.material, model.eta, model.timeStep, advanceHistory);

@@ -83,112 +83,113 @@ double World::Impl::secondKickTime() const {
     return model.scene.numerics.integrator == Integrator::velocityVerlet ? 0.5 * model.timeStep : 0.0;
 }
 
-void World::Impl::kickDrift() {
-    const double dt = model.timeStep, halfDt = firstKickTime();
-    double* __restrict x = state.x.data();
-    double* __restrict y = state.y.data();
-    double* __restrict vx = state.vx.data();
-    double* __restrict vy = state.vy.data();
-    double* __restrict w = state.spin.data();
-    const double* __restrict fx = state.fx.data();
-    const double* __restrict fy = state.fy.data();
-    const double* __restrict tq = state.torque.data();
-    const double* __restrict im = invMass.data();
-    const double* __restrict ii = invInertia.data();
-    const double* __restrict rx = list.referenceX.data();
-    const double* __restrict ry = list.referenceY.data();
+namespace {
 
-    if (!list.valid) {  // no reference positions yet: measure displacements from here
-        list.referenceX.assign(state.x.begin(), state.x.begin() + state.grainCount);
-        list.referenceY.assign(state.y.begin(), state.y.begin() + state.grainCount);
-        rx = list.referenceX.data();
-        ry = list.referenceY.data();
-    }
+/// What the first half kick and the drift read and write: the state's arrays, the grains' inverse
+/// masses and the list's reference positions (for the displacement that triggers a rebuild).
+struct DriftArrays {
+    double* __restrict x;
+    double* __restrict y;
+    double* __restrict vx;
+    double* __restrict vy;
+    double* __restrict w;
+    const double* __restrict fx;
+    const double* __restrict fy;
+    const double* __restrict tq;
+    const double* __restrict im;
+    const double* __restrict ii;
+    const double* __restrict rx;
+    const double* __restrict ry;
+    double halfDt;  ///< the first kick's time (firstKickTime)
+    double dt;
+};
+
+/// The first half kick and the drift of grain i, v(n+1/2) = v(n) + a(n) halfDt, x(n+1) = x(n) + v(n+1/2) dt;
+/// returns its squared displacement from the reference position. The one scalar form: kickDrift's
+/// tail after the AVX2 blocks (the same operations, lane by lane) and kickDriftAdaptive's awake grains.
+inline double kickDriftGrain(const DriftArrays& a, int i) {
+    a.vx[i] += a.halfDt * a.fx[i] * a.im[i];
+    a.vy[i] += a.halfDt * a.fy[i] * a.im[i];
+    a.w[i] += a.halfDt * a.tq[i] * a.ii[i];
+    a.x[i] += a.dt * a.vx[i];
+    a.y[i] += a.dt * a.vy[i];
+    const double dx = a.x[i] - a.rx[i], dy = a.y[i] - a.ry[i];
+    return dx * dx + dy * dy;
+}
+
+DriftArrays driftArrays(State& state, const std::vector<double>& invMass, const std::vector<double>& invInertia,
+                        const NeighborList& list, double halfDt, double dt) {
+    return {state.x.data(),  state.y.data(),      state.vx.data(),    state.vy.data(),        state.spin.data(),
+            state.fx.data(), state.fy.data(),     state.torque.data(), invMass.data(),        invInertia.data(),
+            list.referenceX.data(), list.referenceY.data(), halfDt, dt};
+}
+
+}  // namespace
+
+void World::Impl::ensureReferencePositions() {
+    if (list.valid) return;  // no reference positions yet: measure displacements from here
+    list.referenceX.assign(state.x.begin(), state.x.begin() + state.grainCount);
+    list.referenceY.assign(state.y.begin(), state.y.begin() + state.grainCount);
+}
+
+void World::Impl::kickDrift() {
+    ensureReferencePositions();
+    const DriftArrays a = driftArrays(state, invMass, invInertia, list, firstKickTime(), model.timeStep);
     const int n = state.grainCount;
-    pool.forChunks(chunkCount(), [=, this](int chunk) {
+    pool.forChunks(chunkCount(), [&a, n, this](int chunk) {
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
         double maxDisplacement2 = 0;
         int i = begin;
 #if defined(__AVX2__)
-        const __m256d h = _mm256_set1_pd(halfDt), step = _mm256_set1_pd(dt);
+        // kickDriftGrain four grains at a time.
+        const __m256d h = _mm256_set1_pd(a.halfDt), step = _mm256_set1_pd(a.dt);
         __m256d farthest = _mm256_setzero_pd();
         for (; i + 4 <= end; i += 4) {
             const __m256d velocityX =
-                _mm256_add_pd(_mm256_loadu_pd(vx + i),
-                              _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(fx + i)), _mm256_loadu_pd(im + i)));
+                _mm256_add_pd(_mm256_loadu_pd(a.vx + i),
+                              _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(a.fx + i)), _mm256_loadu_pd(a.im + i)));
             const __m256d velocityY =
-                _mm256_add_pd(_mm256_loadu_pd(vy + i),
-                              _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(fy + i)), _mm256_loadu_pd(im + i)));
+                _mm256_add_pd(_mm256_loadu_pd(a.vy + i),
+                              _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(a.fy + i)), _mm256_loadu_pd(a.im + i)));
             const __m256d spin =
-                _mm256_add_pd(_mm256_loadu_pd(w + i),
-                              _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(tq + i)), _mm256_loadu_pd(ii + i)));
-            const __m256d px = _mm256_add_pd(_mm256_loadu_pd(x + i), _mm256_mul_pd(step, velocityX));
-            const __m256d py = _mm256_add_pd(_mm256_loadu_pd(y + i), _mm256_mul_pd(step, velocityY));
-            _mm256_storeu_pd(vx + i, velocityX);
-            _mm256_storeu_pd(vy + i, velocityY);
-            _mm256_storeu_pd(w + i, spin);
-            _mm256_storeu_pd(x + i, px);
-            _mm256_storeu_pd(y + i, py);
-            const __m256d dx = _mm256_sub_pd(px, _mm256_loadu_pd(rx + i));
-            const __m256d dy = _mm256_sub_pd(py, _mm256_loadu_pd(ry + i));
+                _mm256_add_pd(_mm256_loadu_pd(a.w + i),
+                              _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(a.tq + i)), _mm256_loadu_pd(a.ii + i)));
+            const __m256d px = _mm256_add_pd(_mm256_loadu_pd(a.x + i), _mm256_mul_pd(step, velocityX));
+            const __m256d py = _mm256_add_pd(_mm256_loadu_pd(a.y + i), _mm256_mul_pd(step, velocityY));
+            _mm256_storeu_pd(a.vx + i, velocityX);
+            _mm256_storeu_pd(a.vy + i, velocityY);
+            _mm256_storeu_pd(a.w + i, spin);
+            _mm256_storeu_pd(a.x + i, px);
+            _mm256_storeu_pd(a.y + i, py);
+            const __m256d dx = _mm256_sub_pd(px, _mm256_loadu_pd(a.rx + i));
+            const __m256d dy = _mm256_sub_pd(py, _mm256_loadu_pd(a.ry + i));
             farthest = _mm256_max_pd(farthest, _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)));
         }
         alignas(32) double lane[4];
         _mm256_store_pd(lane, farthest);
         maxDisplacement2 = std::max({lane[0], lane[1], lane[2], lane[3]});
 #endif
-        for (; i < end; ++i) {
-            vx[i] += halfDt * fx[i] * im[i];
-            vy[i] += halfDt * fy[i] * im[i];
-            w[i] += halfDt * tq[i] * ii[i];
-            x[i] += dt * vx[i];
-            y[i] += dt * vy[i];
-            const double dx = x[i] - rx[i], dy = y[i] - ry[i];
-            maxDisplacement2 = std::max(maxDisplacement2, dx * dx + dy * dy);
-        }
+        for (; i < end; ++i) maxDisplacement2 = std::max(maxDisplacement2, kickDriftGrain(a, i));
         chunkSums.drift[static_cast<size_t>(chunk)].maxDisplacement2 = maxDisplacement2;
     });
 }
 
 void World::Impl::kickDriftAdaptive() {
-    // kickDrift over the awake grains only (the scalar form of its loop, the same formulas); a
-    // chunk's largest displacement includes its sleeping grains', cached (they do not move).
-    const double dt = model.timeStep, halfDt = 0.5 * dt;
-    if (!list.valid) {
-        list.referenceX.assign(state.x.begin(), state.x.begin() + state.grainCount);
-        list.referenceY.assign(state.y.begin(), state.y.begin() + state.grainCount);
-    }
-    auto& a = activity;
+    // kickDrift over the awake grains only (kickDriftGrain, the scalar form of its loop); a chunk's
+    // largest displacement includes its sleeping grains', cached (they do not move).
+    ensureReferencePositions();
+    auto& act = activity;
     for (int chunk = 0; chunk < chunkCount(); ++chunk)
-        chunkSums.drift[static_cast<size_t>(chunk)].maxDisplacement2 = a.sleepingDisplacement2[static_cast<size_t>(chunk)];
-    auto& chunks = a.scratchChunks;
+        chunkSums.drift[static_cast<size_t>(chunk)].maxDisplacement2 = act.sleepingDisplacement2[static_cast<size_t>(chunk)];
+    auto& chunks = act.scratchChunks;
     chunks.clear();
     for (int c = 0; c < chunkCount(); ++c)
-        if (!a.chunkAwake[static_cast<size_t>(c)].empty()) chunks.push_back(c);
-    pool.forChunks(static_cast<int>(chunks.size()), [&, dt, halfDt](int k) {
+        if (!act.chunkAwake[static_cast<size_t>(c)].empty()) chunks.push_back(c);
+    const DriftArrays a = driftArrays(state, invMass, invInertia, list, firstKickTime(), model.timeStep);
+    pool.forChunks(static_cast<int>(chunks.size()), [&](int k) {
         const size_t chunk = static_cast<size_t>(chunks[static_cast<size_t>(k)]);
-        double* __restrict x = state.x.data();
-        double* __restrict y = state.y.data();
-        double* __restrict vx = state.vx.data();
-        double* __restrict vy = state.vy.data();
-        double* __restrict w = state.spin.data();
-        const double* __restrict fx = state.fx.data();
-        const double* __restrict fy = state.fy.data();
-        const double* __restrict tq = state.torque.data();
-        const double* __restrict im = invMass.data();
-        const double* __restrict ii = invInertia.data();
-        const double* __restrict rx = list.referenceX.data();
-        const double* __restrict ry = list.referenceY.data();
         double maxDisplacement2 = chunkSums.drift[chunk].maxDisplacement2;
-        for (std::int32_t i : a.chunkAwake[chunk]) {
-            vx[i] += halfDt * fx[i] * im[i];
-            vy[i] += halfDt * fy[i] * im[i];
-            w[i] += halfDt * tq[i] * ii[i];
-            x[i] += vx[i] * dt;
-            y[i] += vy[i] * dt;
-            const double dx = x[i] - rx[i], dy = y[i] - ry[i];
-            maxDisplacement2 = std::max(maxDisplacement2, dx * dx + dy * dy);
-        }
+        for (std::int32_t i : act.chunkAwake[chunk]) maxDisplacement2 = std::max(maxDisplacement2, kickDriftGrain(a, i));
         chunkSums.drift[chunk].maxDisplacement2 = maxDisplacement2;
     });
 }
@@ -299,10 +300,7 @@ void World::Impl::gearPredict() {
             state.gearHistory[6 * grains + i] = state.torque[i] * invInertia[i];
         }
     }
-    if (!list.valid) {  // no reference positions yet: measure displacements from here
-        list.referenceX.assign(state.x.begin(), state.x.begin() + n);
-        list.referenceY.assign(state.y.begin(), state.y.begin() + n);
-    }
+    ensureReferencePositions();
     const GearArrays a = gearArrays(state, invMass, invInertia, model.timeStep);
     const double* rx = list.referenceX.data();
     const double* ry = list.referenceY.data();

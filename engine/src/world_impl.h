@@ -203,7 +203,7 @@ struct World::Impl {
     std::vector<ContactHistory> pendingHistory;  ///< from restoreState, applied at the next rebuild
     bool recordContacts = false;
     bool lastStepRecorded = false;  ///< pairRecording and wall powers are from the last step
-    std::vector<double> profileTop, profileScratch;  ///< surface-profile buffers, reused
+    std::vector<double> profileTop, profileScratch, profileFitTop;  ///< surface-profile buffers, reused
     Activity activity;
 
     explicit Impl(const SceneParams& scene);
@@ -216,6 +216,7 @@ struct World::Impl {
     double firstKickTime() const;   ///< the kick before the drift: dt/2 (Verlet), dt (symplectic Euler)
     double secondKickTime() const;  ///< the kick after the forces: dt/2 (Verlet), else 0
     void kickDrift();
+    void ensureReferencePositions();  ///< the list's reference positions, from the current ones if the list is not valid
     void gearPredict();  ///< Gear's predictor (in place of kickDrift); starts the history if it has none
     void movePlow();
     void rebuildIfNeeded();
