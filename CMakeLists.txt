@@ -59,7 +59,8 @@ add_library(furrow_engine
   engine/src/world.cpp)
 target_include_directories(furrow_engine PUBLIC engine/include PRIVATE engine/src)
 target_compile_options(furrow_engine PRIVATE ${FURROW_ARCH_FLAGS})
-target_link_libraries(furrow_engine PUBLIC Threads::Threads PRIVATE furrow_warnings)
+# The slip face is fitted with the analysis library's least squares (no I/O in either).
+target_link_libraries(furrow_engine PUBLIC Threads::Threads PRIVATE furrow_analysis furrow_warnings)
 
 # The analysis of a run's time series (steady window, block errors, spectra, fits): numbers in,
 # numbers out, no files and no GL, shared by summary.json, the app's plots and sweeps.

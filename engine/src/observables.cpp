@@ -5,6 +5,7 @@
 #include <numbers>
 #include <sstream>
 
+#include "furrow/analysis/fit.h"
 #include "world_impl.h"
 
 namespace furrow {
@@ -76,20 +77,18 @@ void World::Impl::refreshSurfaceProfile() {
         }
     state.moundToeDistance = toeBin * width;
 
-    // Slip face: least-squares slope of the tops between the contact top and the toe.
-    double sx = 0, sy = 0, sxx = 0, sxy = 0;
-    int count = 0;
+    // Slip face: the least-squares line (analysis/fit.h) through the tops between the contact top and the toe.
+    std::vector<double>& binX = profileScratch;
+    std::vector<double>& binTop = profileFitTop;
+    binX.clear();
+    binTop.clear();
     for (int b = firstBin; b < toeBin; ++b) {
-        if (top[b] < -1e299) continue;
-        const double xc = (b + 0.5) * width;
-        sx += xc;
-        sy += top[b];
-        sxx += xc * xc;
-        sxy += xc * top[b];
-        ++count;
+        if (top[b] < -1e299) continue;  // an empty column
+        binX.push_back((b + 0.5) * width);
+        binTop.push_back(top[b]);
     }
-    if (count >= 3) {
-        const double slope = (count * sxy - sx * sy) / (count * sxx - sx * sx);
+    if (const LineFit face = fitLine(binX, binTop, {}, false, 3); face.valid) {
+        const double slope = face.slope;
         const double theta = std::atan(-slope) * 180.0 / std::numbers::pi;
         if (theta > 2.0 && theta < 80.0 && state.plow.phase == PlowPhase::holding)
             state.avalancheAngle += 0.05 * (theta - state.avalancheAngle);  // running mean over ~20 profiles
