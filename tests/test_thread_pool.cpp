@@ -1,10 +1,13 @@
-// furrow tests — the thread pool's adaptive mode (engine/src/thread_pool.h): on a machine where a
-// worker is held up (here: its chunks sleep, as if its core were given to another program), the pool
-// finds the caller alone faster and runs the loops there; where the workers help, it keeps them.
+// furrow tests — the thread pool's adaptive mode (engine/src/thread_pool.h): where a worker is held up
+// (its core given to another program), the pool finds the caller alone faster and runs the loops there;
+// where the workers help, it keeps them; solo must win by the margin; a later probe undoes a choice the
+// machine no longer supports. The pool's clock is injected: each loop costs what the test says its mode
+// costs (a parallel loop with a held-up worker, a solo loop of the caller's work), so the decisions do
+// not depend on this machine's speed or load.
 #include <gtest/gtest.h>
 
 #include <atomic>
-#include <chrono>
+#include <cstdint>
 #include <thread>
 
 #include "thread_pool.h"
@@ -12,46 +15,73 @@
 namespace furrow {
 namespace {
 
-/// Runs `loops` loops of 4 chunks; a chunk run off the calling thread sleeps `workerDelay`. Returns how
-/// many chunks of the last `counted` loops ran off the calling thread.
-int chunksOffCaller(ThreadPool& pool, int loops, int counted, std::chrono::microseconds workerDelay,
-                    std::chrono::microseconds callerWork) {
+/// The injected clock: simulated nanoseconds, advanced by the loops' tasks.
+std::atomic<std::int64_t> simulatedNanoseconds{0};
+double simulatedSeconds() { return 1e-9 * static_cast<double>(simulatedNanoseconds.load()); }
+
+/// What the loops of a run did: how many ran on the caller alone, how many chunks ran off it.
+struct LoopCount {
+    int soloLoops = 0, parallelLoops = 0, chunksOffCaller = 0;
+};
+
+/// Runs `loops` loops of 4 chunks on the simulated clock; a loop costs soloCost on the caller alone and
+/// parallelCost with the workers (unit: microseconds). Counts the last `counted` loops.
+LoopCount runLoops(ThreadPool& pool, int loops, int counted, std::int64_t soloCost, std::int64_t parallelCost) {
     const auto caller = std::this_thread::get_id();
+    LoopCount count;
     std::atomic<int> off{0};
     for (int loop = 0; loop < loops; ++loop) {
-        const bool count = loop >= loops - counted;
-        pool.forChunks(4, [&](int) {
-            if (std::this_thread::get_id() != caller) {
-                std::this_thread::sleep_for(workerDelay);
-                if (count) off.fetch_add(1);
-            } else {
-                const auto end = std::chrono::steady_clock::now() + callerWork;
-                while (std::chrono::steady_clock::now() < end) {
-                }
+        const bool counting = loop >= loops - counted;
+        bool solo = false;
+        pool.forChunks(4, [&](int chunk) {
+            if (chunk == 0) {  // once per loop, on whichever thread runs it
+                solo = pool.loopSolo();
+                simulatedNanoseconds.fetch_add(1000 * (solo ? soloCost : parallelCost));
             }
+            if (counting && std::this_thread::get_id() != caller) off.fetch_add(1);
         });
+        if (counting) ++(solo ? count.soloLoops : count.parallelLoops);
     }
-    return off.load();
+    count.chunksOffCaller = off.load();
+    return count;
 }
 
-// The two tuning tests below time real loops (the pool's adaptive mode measures wall time), so on a
-// loaded machine they fail for reasons that are not the code's: tests must not depend on machine speed.
-// They are disabled in the default suite; run them by hand on a quiet machine:
-//   build/tests/furrow_tests --gtest_also_run_disabled_tests --gtest_filter='ThreadPool.DISABLED_*'
-TEST(ThreadPool, DISABLED_SlowWorkerMakesTheLoopsRunOnTheCaller) {
+/// Loops past both probe windows, well inside the exploit phase that follows.
+constexpr int kPastTheProbes = 2 * ThreadPool::kTuningProbeLoops + 500;
+
+TEST(ThreadPool, SlowWorkerMakesTheLoopsRunOnTheCaller) {
     ThreadPool pool(2);
-    // Past both probe windows (2 x kProbeLoops), well inside the exploit phase that follows.
-    const int loops = 2 * ThreadPool::kTuningProbeLoops + 500;
-    // The caller's chunks take 20 us, long enough for the worker to claim one of its own, which then
-    // holds the loop up for 2 ms: alone, the caller needs 80 us.
-    EXPECT_EQ(chunksOffCaller(pool, loops, 400, std::chrono::microseconds(2000), std::chrono::microseconds(20)), 0);
+    pool.setClock(simulatedSeconds);
+    // The caller's four chunks take 80 us alone; with the worker, a chunk it holds keeps the loop 2 ms.
+    const LoopCount count = runLoops(pool, kPastTheProbes, 400, 80, 2000);
+    EXPECT_EQ(count.soloLoops, 400);
+    EXPECT_EQ(count.chunksOffCaller, 0);
 }
 
-TEST(ThreadPool, DISABLED_HelpfulWorkerKeepsTheLoopsParallel) {
+TEST(ThreadPool, HelpfulWorkerKeepsTheLoopsParallel) {
     ThreadPool pool(2);
-    const int loops = 2 * ThreadPool::kTuningProbeLoops + 500;
-    // The caller's chunks cost 50 us of work, the worker's nothing: two threads halve a loop.
-    EXPECT_GT(chunksOffCaller(pool, loops, 400, std::chrono::microseconds(0), std::chrono::microseconds(50)), 0);
+    pool.setClock(simulatedSeconds);
+    // 200 us of work: two threads halve it.
+    const LoopCount count = runLoops(pool, kPastTheProbes, 400, 200, 100);
+    EXPECT_EQ(count.parallelLoops, 400);
+}
+
+TEST(ThreadPool, SoloMustBeFivePercentFasterToBeChosen) {
+    ThreadPool a(2), b(2);
+    a.setClock(simulatedSeconds);
+    b.setClock(simulatedSeconds);
+    EXPECT_EQ(runLoops(a, kPastTheProbes, 100, 960, 1000).parallelLoops, 100) << "4 % faster alone: kept parallel";
+    EXPECT_EQ(runLoops(b, kPastTheProbes, 100, 940, 1000).soloLoops, 100) << "6 % faster alone: solo";
+}
+
+TEST(ThreadPool, ALaterProbeGivesTheWorkersBackWhenTheyHelpAgain) {
+    ThreadPool pool(2);
+    pool.setClock(simulatedSeconds);
+    ASSERT_EQ(runLoops(pool, kPastTheProbes, 100, 80, 2000).soloLoops, 100);
+    // The other program is gone: the next probe windows (after the exploit phase) find two threads faster.
+    const int untilNextProbes = ThreadPool::kTuningExploitLoops - (kPastTheProbes - 2 * ThreadPool::kTuningProbeLoops);
+    const LoopCount count = runLoops(pool, untilNextProbes + kPastTheProbes, 400, 200, 100);
+    EXPECT_EQ(count.parallelLoops, 400);
 }
 
 }  // namespace

@@ -12,13 +12,24 @@
 
 namespace furrow {
 
-ThreadPool::ThreadPool(int threads) { start(threads); }
+namespace {
+double steadySeconds() {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+}  // namespace
+
+ThreadPool::ThreadPool(int threads) : clock_(steadySeconds) { start(threads); }
 ThreadPool::~ThreadPool() { stop(); }
 
 void ThreadPool::resize(int threads) {
     if (threads == this->threads()) return;
     stop();
     start(threads);
+}
+
+void ThreadPool::setClock(Clock clock) {
+    clock_ = clock ? clock : steadySeconds;
+    tuning_ = Tuning{};  // times from another clock do not compare with the old ones
 }
 
 void ThreadPool::start(int threads) {
@@ -92,12 +103,6 @@ void ThreadPool::workerLoop(int self) {
     }
 }
 
-namespace {
-double secondsNow() {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-}  // namespace
-
 bool ThreadPool::tunedSolo(bool& timed) {
     auto& t = tuning_;
     if (t.left <= 0) {  // next phase
@@ -126,19 +131,21 @@ void ThreadPool::tuningDone(double seconds) {
 void ThreadPool::run(int chunkCount, TaskFn function, void* context) {
     const bool shared = soloFlag_ && soloFlag_->load(std::memory_order_relaxed);
     if (workers_.empty() || chunkCount <= 1 || shared) {
+        loopSolo_ = true;
         for (int chunk = 0; chunk < chunkCount; ++chunk) function(context, chunk);
         return;
     }
     bool timed = false;
     const bool solo = tunedSolo(timed);
-    const double start = timed ? secondsNow() : 0.0;
+    loopSolo_ = solo;
+    const double start = timed ? clock_() : 0.0;
     if (solo) {
         for (int chunk = 0; chunk < chunkCount; ++chunk) function(context, chunk);
-        if (timed) tuningDone(secondsNow() - start);
+        if (timed) tuningDone(clock_() - start);
         return;
     }
     runParallel(chunkCount, function, context);
-    if (timed) tuningDone(secondsNow() - start);
+    if (timed) tuningDone(clock_() - start);
 }
 
 void ThreadPool::runParallel(int chunkCount, TaskFn function, void* context) {

@@ -41,7 +41,14 @@ public:
     void setSoloFlag(const std::atomic<bool>* flag) { soloFlag_ = flag; }
     /// Loops per probe window of the adaptive mode (see Tuning).
     static constexpr int kTuningProbeLoops = 600;
-
+    /// Loops of the exploit phase between two pairs of probe windows.
+    static constexpr int kTuningExploitLoops = 60 * kTuningProbeLoops;
+    /// The clock the adaptive mode times its probe windows with (unit: seconds, any origin). The default
+    /// is std::chrono::steady_clock; a test injects its own to decide what each loop costs.
+    using Clock = double (*)();
+    void setClock(Clock clock);
+    /// Whether the loop now running (or, between loops, the last one) runs on the calling thread alone.
+    bool loopSolo() const { return loopSolo_; }
 
     /// Runs task(chunk) for chunk in [0, chunkCount), on all threads; returns when all are done.
     /// The task is called through a plain function pointer: nothing is allocated per loop.
@@ -81,13 +88,15 @@ private:
     void* taskContext_ = nullptr;
     bool quit_ = false;
     const std::atomic<bool>* soloFlag_ = nullptr;
+    Clock clock_;
+    bool loopSolo_ = true;  ///< written by run before the loop's tasks start (published to the workers with job_)
 
     /// Adaptive mode for shared machines: a worker descheduled by another program holds up every loop
     /// it has a chunk in, and two threads can then be slower than one. The pool times a window of loops
     /// in each mode now and then and uses the faster one in between (results are the same either way).
     struct Tuning {
         static constexpr int kProbeLoops = kTuningProbeLoops;  ///< loops per probe window (about 100 steps)
-        static constexpr int kExploitLoops = 60 * kProbeLoops; ///< loops between probes
+        static constexpr int kExploitLoops = kTuningExploitLoops;  ///< loops between probes
         static constexpr double kSoloMargin = 0.95;            ///< solo must be 5 % faster to be chosen
         enum class Phase { probeParallel, probeSolo, exploit } phase = Phase::probeParallel;
         int left = kProbeLoops;       ///< loops left in this phase
