@@ -19,26 +19,10 @@ if ! "$python" -c "import vtkmodules.vtkIOXML" 2>/dev/null; then
 fi
 rm -rf "$scratch"
 mkdir -p "$scratch"
-cat > "$scratch/tiny.toml" <<'TOML'
-name = "paraview"
-[grains]
-count = 100
-[domain]
-length = 12.0
-[numerics]
-threads = 1
-max_overlap_fraction = 1.0
-[preparation]
-settled_kinetic_energy = 1e-2
-max_settle_time = 60.0
-[plow]
-length = 3.0
-tip_depth = 1.0
-lowering_speed = 1.0
-start_clearance = 0.5
-[run]
-total_time = 2.0
-sample_interval = 10
+. "$here/tiny_scene.sh"
+{
+  tiny_scene paraview 2.0
+  cat <<'TOML'
 snapshot_interval = 3000
 [fields]
 enabled = true
@@ -51,5 +35,6 @@ y_max = 4.0
 sample_interval = 500
 start = 0.0
 TOML
+} > "$scratch/tiny.toml"
 "$furrow" run "$scratch/tiny.toml" -o "$scratch/run" -q
 "$python" "$here/paraview_readers.py" "$scratch/run"

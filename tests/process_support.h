@@ -1,5 +1,5 @@
 // furrow tests — running the furrow binary (FURROW_BINARY) as a user would, in scratch folders
-// under FURROW_TEST_TMP. Shared by the command-line and render tests.
+// under FURROW_TEST_TMP, and the beds they share. Used by the command-line, run-folder and render tests.
 #pragma once
 
 #include <cstdlib>
@@ -8,7 +8,10 @@
 #include <sstream>
 #include <string>
 
+#include <gtest/gtest.h>
+
 #include <sys/wait.h>
+#include <unistd.h>
 
 namespace furrow::testing {
 
@@ -50,5 +53,22 @@ inline Result shell(const std::string& commandLine, const fs::path& dir) {
 
 /// Runs furrow with these arguments.
 inline Result furrow(const std::string& arguments, const fs::path& dir) { return shell("\"$F\" " + arguments, dir); }
+
+/// The bed `furrow prepare` makes of this scene text, prepared once for the test binary and kept as
+/// FURROW_TEST_TMP/NAME.state (published by a rename, so tests running at the same time see a whole
+/// file or none); returns its path.
+inline std::string preparedBed(const std::string& name, const std::string& sceneText) {
+    const fs::path bed = fs::path(FURROW_TEST_TMP) / (name + ".state");
+    if (fs::exists(bed)) return bed.string();
+    const fs::path dir = fs::path(FURROW_TEST_TMP) / (name + "_" + std::to_string(::getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    std::ofstream(dir / "scene.toml", std::ios::binary) << sceneText;
+    const auto result = furrow("prepare '" + (dir / "scene.toml").string() + "' -o '" + (dir / "bed.state").string() + "' -q", dir);
+    EXPECT_EQ(result.code, 0) << result.err;
+    fs::rename(dir / "bed.state", bed);
+    fs::remove_all(dir);
+    return bed.string();
+}
 
 }  // namespace furrow::testing

@@ -11,6 +11,7 @@ set -u
 furrow=$1
 work=$2
 pids=()
+. "$(dirname "$0")/tiny_scene.sh"
 
 cleanup() {
     for pid in "${pids[@]}"; do kill "$pid" 2>/dev/null; done
@@ -119,28 +120,7 @@ until sinfo -h -N -o '%t' 2>/dev/null | grep -q '^idle'; do
 done
 
 # A two-point sweep of a tiny scene.
-cat >"$work/tiny.toml" <<'EOF'
-name = "tiny"
-[grains]
-count = 100
-[domain]
-length = 12.0
-[numerics]
-threads = 1
-max_overlap_fraction = 1.0
-[preparation]
-settled_kinetic_energy = 1e-2
-max_settle_time = 60.0
-[plow]
-length = 3.0
-tip_depth = 1.0
-lowering_speed = 1.0
-start_clearance = 0.5
-[run]
-total_time = 3
-sample_interval = 10
-checkpoint_interval = 2000
-EOF
+{ tiny_scene tiny 3; echo "checkpoint_interval = 2000"; } >"$work/tiny.toml"
 cat >"$work/spec.toml" <<'EOF'
 scene = "tiny.toml"
 [grid]

@@ -58,19 +58,7 @@ std::string tinyScene(double totalTime, const std::string& bed, const std::strin
 }
 
 /// A prepared tiny bed, shared by the tests (prepared once, atomically published).
-std::string tinyBed() {
-    const fs::path bed = fs::path(FURROW_TEST_TMP) / "cli_tiny_bed.state";
-    if (fs::exists(bed)) return bed.string();
-    const fs::path dir = fs::path(FURROW_TEST_TMP) / ("cli_bed_" + std::to_string(::getpid()));
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-    writeText(dir / "tiny.toml", tinyScene(1, ""));
-    const auto result = furrow("prepare '" + (dir / "tiny.toml").string() + "' -o '" + (dir / "bed.state").string() + "' -q", dir);
-    EXPECT_EQ(result.code, 0) << result.err;
-    fs::rename(dir / "bed.state", bed);  // atomic: concurrent tests see a whole file or none
-    fs::remove_all(dir);
-    return bed.string();
-}
+std::string tinyBed() { return furrow::testing::preparedBed("cli_tiny_bed", tinyScene(1, "")); }
 
 std::string jsonString(const std::string& json, const std::string& key) {
     std::smatch match;

@@ -14,6 +14,7 @@
 #include "furrow/contact_law.h"
 #include "scene_file.h"
 #include "sim_worker.h"
+#include "sim_worker_support.h"
 #include "snapshot.h"
 #include "test_support.h"
 
@@ -134,15 +135,7 @@ TEST(DemoKind, ComesFromTheSceneShape) {
     EXPECT_EQ(kindOf("heap.toml"), DemoKind::pile);
 }
 
-template <class Pred>
-bool waitForFrame(SimWorker& worker, Pred pred, std::chrono::seconds timeout = 120s) {
-    const auto end = std::chrono::steady_clock::now() + timeout;
-    while (std::chrono::steady_clock::now() < end) {
-        if (worker.fetch() && pred(worker.frame())) return true;
-        std::this_thread::sleep_for(2ms);
-    }
-    return false;
-}
+using testing::waitForFrame;
 
 // A demo opens paused at its slow-motion speed with its own readouts; a plow scene loaded next runs as
 // fast as it can; a demo loaded after it opens paused again.

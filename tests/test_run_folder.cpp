@@ -58,19 +58,7 @@ std::string smallScene(double totalTime, const std::string& bed, const std::stri
 }
 
 /// The small scene's bed, prepared once for the tests of this file (atomically published).
-std::string smallBed() {
-    const fs::path bed = fs::path(FURROW_TEST_TMP) / "folder_small_bed.state";
-    if (fs::exists(bed)) return bed.string();
-    const fs::path dir = fs::path(FURROW_TEST_TMP) / ("folder_bed_" + std::to_string(::getpid()));
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-    writeText(dir / "s.toml", smallScene(1, ""));
-    const auto result = furrow("prepare " + quote(dir / "s.toml") + " -o " + quote(dir / "bed.state") + " -q", dir);
-    EXPECT_EQ(result.code, 0) << result.err;
-    fs::rename(dir / "bed.state", bed);
-    fs::remove_all(dir);
-    return bed.string();
-}
+std::string smallBed() { return furrow::testing::preparedBed("folder_small_bed", smallScene(1, "")); }
 
 std::string jsonString(const std::string& json, const std::string& key) {
     std::smatch match;

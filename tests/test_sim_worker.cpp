@@ -16,6 +16,7 @@
 
 #include "command.h"
 #include "sim_worker.h"
+#include "sim_worker_support.h"
 #include "test_support.h"
 
 namespace furrow::app {
@@ -123,16 +124,7 @@ SceneParams workerScene() {
     return scene;
 }
 
-/// Waits (the test thread is the UI) until pred holds for a fetched frame; fails after a timeout.
-template <class Pred>
-bool waitForFrame(SimWorker& worker, Pred pred, std::chrono::seconds timeout = 120s) {
-    const auto end = std::chrono::steady_clock::now() + timeout;
-    while (std::chrono::steady_clock::now() < end) {
-        if (worker.fetch() && pred(worker.frame())) return true;
-        std::this_thread::sleep_for(2ms);
-    }
-    return false;
-}
+using testing::waitForFrame;
 
 TEST(SimWorker, StepCommandAdvancesExactlyThatManySteps) {
     SimWorkerSettings settings;
