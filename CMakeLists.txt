@@ -54,6 +54,7 @@ add_library(furrow_engine
   engine/src/neighbor_list.cpp
   engine/src/observables.cpp
   engine/src/plow.cpp
+  engine/src/stability.cpp
   engine/src/state.cpp
   engine/src/thread_pool.cpp
   engine/src/world.cpp)

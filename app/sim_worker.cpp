@@ -655,7 +655,7 @@ struct SimWorker::Simulation {
         status.particleStepsPerSecond = status.stepsPerSecond * status.grainCount;
         status.timeStep = w.model().timeStep;
         status.tau = w.model().tau;
-        status.stableTimeStep = w.model().stableTimeStep;
+        status.stability = w.model().stability;
         status.energyScale = std::fabs(w.observables().injectedWork);
         status.plowAtDepth = w.observables().plowAtDepth;
         status.scene = w.model().scene;  // the live values, as World's setters keep them

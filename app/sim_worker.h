@@ -202,7 +202,8 @@ struct SimStatus {
     double stepSeconds = 0;         ///< wall time spent inside World::step since the start
     std::int64_t stepsTaken = 0;    ///< steps since the start (all worlds)
     int grainCount = 0;
-    double timeStep = 0, tau = 0, stableTimeStep = 0;  ///< (unit: sqrt(d / g))
+    double timeStep = 0, tau = 0;   ///< (unit: sqrt(d / g))
+    StabilityLimits stability;      ///< the model's time-step limits (Model::stability)
     double energyScale = 0;         ///< injected work + |initial energy| for a relative residual (unit: m̄ g d)
     bool plowAtDepth = false;
     std::int64_t fieldSamples = 0;  ///< samples averaged in the heatmap and streamlines shown (0: none)

@@ -1002,13 +1002,13 @@ Model checkScene(const Scene& scene, bool allowUnstable) {
             << " GiB: fewer grains, a shorter domain or a coarser fields grid";
         throw SceneFileError(out.str());
     }
-    if (!allowUnstable && model.timeStep >= model.stableTimeStep) {
+    if (!allowUnstable && model.timeStep >= model.stability.stableTimeStep) {
         std::ostringstream out;
         out << scene.sourceName;
         if (auto it = scene.keyLines.find("numerics.dt_over_tau"); it != scene.keyLines.end()) out << ":" << it->second;
         out << ": numerics.dt_over_tau = " << scene.params.numerics.timeStepOverTau
-            << " is past the " << integratorLabel(scene.params.numerics.integrator) << " stability limit dt/tau < " << model.stableTimeStep / model.tau
-            << " (set by the " << model.stiffestPair << "); lower it (0.01 is the paper's) or pass --allow-unstable";
+            << " is past the " << integratorLabel(scene.params.numerics.integrator) << " stability limit dt/tau < " << model.stability.stableTimeStep / model.tau
+            << " (set by the " << model.stability.stiffestPair << "); lower it (0.01 is the paper's) or pass --allow-unstable";
         throw SceneFileError(out.str());
     }
     return model;

@@ -226,10 +226,10 @@ std::string describeScene(const Scene& sceneIn, int threads, bool calibrate) {
     if (s.plow.enabled) print("                   grain-plow  %.3f to %.3f (plow disks %g d)\n", grainPlow.low, grainPlow.high, s.plow.diskDiameter);
     if (s.domain.floor != FloorKind::none) print("                   grain-floor %.3f to %.3f\n", grainFloor.low, grainFloor.high);
 
-    const double ratio = s.numerics.timeStepOverTau, limit = model.stableTimeStep / model.tau;
+    const double ratio = s.numerics.timeStepOverTau, limit = model.stability.stableTimeStep / model.tau;
     print("  integrator       %s\n", integratorName(s.numerics.integrator));
     print("  dt/tau           %.4g (dt = %.4g); stability limit dt/tau < %.4g (%s, %s)\n", ratio, model.timeStep, limit,
-          model.stiffestPair.c_str(), integratorLabel(s.numerics.integrator));
+          model.stability.stiffestPair.c_str(), integratorLabel(s.numerics.integrator));
     if (ratio < limit) print("  margin           dt is %.1f%% of the limit (x%.1f headroom)\n", 100 * ratio / limit, limit / ratio);
     else print("  margin           UNSTABLE: dt is %.0f%% of the limit; the run is refused without --allow-unstable\n", 100 * ratio / limit);
 

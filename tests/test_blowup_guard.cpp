@@ -42,7 +42,7 @@ TEST(BlowUpGuard, UnstableTimeStepThrowsWithClearMessage) {
     const State bed = settledBed();
     World world(bedScene(2.0));
     world.restoreState(bed);
-    const double limit = world.model().stableTimeStep / world.model().tau;
+    const double limit = world.model().stability.stableTimeStep / world.model().tau;
     ASSERT_LT(limit, 0.5);
     const std::int64_t firstStep = bed.step;
     std::int64_t calls = 0;

@@ -183,7 +183,7 @@ TEST(VelocityVerletStability, CriticalTimeStepMatchesAnalytic) {
     // The engine's own limit for the scene is the same number.
     SceneParams scene = wallContactScene(1e-4, 7.085);
     World world(scene);
-    EXPECT_NEAR(world.model().stableTimeStep / world.model().tau, analytic, 1e-12);
+    EXPECT_NEAR(world.model().stability.stableTimeStep / world.model().tau, analytic, 1e-12);
 }
 
 // Gear's limit from its step matrix, checked the same way (no closed form).
@@ -291,17 +291,17 @@ TEST(Integrators, LedgerClosesToEachOrder) {
 TEST(StabilityLimits, OnlyContactsTheSceneHas) {
     SceneParams wall = wallContactScene(0.0, 7.085);
     wall.material.friction = 0.3;
-    EXPECT_EQ(World(wall).model().stiffestPair.find("grain-grain"), std::string::npos) << World(wall).model().stiffestPair;
+    EXPECT_EQ(World(wall).model().stability.stiffestPair.find("grain-grain"), std::string::npos) << World(wall).model().stability.stiffestPair;
     wall.material.friction = 0.0;
-    EXPECT_EQ(World(wall).model().stiffestPair, "grain-wall normal spring");
+    EXPECT_EQ(World(wall).model().stability.stiffestPair, "grain-wall normal spring");
 
     SceneParams pair = twoDiskScene();
     pair.material.restitution = 0.8;
     pair.grains.explicitGrains = {ExplicitGrain{5.0, 5.0, 0.4, 1.0, 0.0, 0.0}, ExplicitGrain{8.0, 5.0, 0.6, -1.0, 0.0, 0.0}};
     World world(pair);
     const PairCollision listed = analyticPair(world, 0.4, 0.6);
-    EXPECT_DOUBLE_EQ(world.model().stableTimeStep, listed.stableTimeStep);
-    EXPECT_EQ(world.model().stiffestPair, "grain-grain normal spring");
+    EXPECT_DOUBLE_EQ(world.model().stability.stableTimeStep, listed.stableTimeStep);
+    EXPECT_EQ(world.model().stability.stiffestPair, "grain-grain normal spring");
 }
 
 // Bad combinations are refused with the reason.

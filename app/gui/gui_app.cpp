@@ -244,10 +244,10 @@ void numericsPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& fra
         worker.send(app::command::SetTimeStepOverTau{ui.dtOverTau});
     sceneKeyTooltip("numerics.dt_over_tau", "slider: 0.001 to 0.2 (log); live; the line below says where it is stable");
     if (st.tau > 0) {
-        const double limit = st.stableTimeStep / st.tau;
-        const double margin = st.stableTimeStep / std::max(1e-300, st.timeStep);
+        const double limit = st.stability.stableTimeStep / st.tau;
+        const double margin = st.stability.stableTimeStep / std::max(1e-300, st.timeStep);
         ImGui::TextColored(margin > 1.5 ? ImVec4(0.6f, 1, 0.6f, 1) : ImVec4(1, 0.5f, 0.4f, 1),
-                           "stable below dt/tau = %.4f (%s): margin x%.1f", limit, "limit", margin);
+                           "stable below dt/tau = %.4f (%s): margin x%.1f", limit, st.stability.stiffestPair.c_str(), margin);
     }
     if (ImGui::SliderInt("threads", &ui.threads, 1, std::max(2, static_cast<int>(std::thread::hardware_concurrency()))))
         worker.send(app::command::SetThreads{ui.threads});

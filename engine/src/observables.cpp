@@ -12,10 +12,10 @@ namespace furrow {
 
 std::string World::Impl::blowUpMessage(const std::string& what) const {
     std::ostringstream message;
-    const double limit = model.stableTimeStep / model.tau;
+    const double limit = model.stability.stableTimeStep / model.tau;
     message << "the simulation blew up at step " << state.step << " (t = " << state.time << "): " << what
             << ". dt/tau = " << model.scene.numerics.timeStepOverTau << "; this scene is stable only for dt/tau < "
-            << limit << " (set by the " << model.stiffestPair << "). Lower numerics.dt_over_tau to "
+            << limit << " (set by the " << model.stability.stiffestPair << "). Lower numerics.dt_over_tau to "
             << std::min(0.01, 0.5 * limit) << " or less";
     if (model.scene.numerics.timeStepOverTau < limit)
         message << ", or slow the plow / soften the impact (an overlap past the guard at a stable dt means the "

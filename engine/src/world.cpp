@@ -2,11 +2,10 @@
 #include <algorithm>
 #include <cmath>
 #include <iomanip>
-#include <map>
-#include <numbers>
 #include <sstream>
 
 #include "furrow/contact_law.h"
+#include "furrow/stability.h"
 #include "world_impl.h"
 
 namespace furrow {
@@ -169,70 +168,8 @@ Model makeModel(const SceneParams& scene) {
                              "must be at least " + formatValue(3 * cellSize) +
                              " d (three neighbour cells of the largest grain pair)");
 
-    // Stability: the stiffest, lightest pair of each kind the scene has (MODEL.md, "Collision time"),
-    // for the scene's integrator. A kind counts only if the scene can have it: grain-grain pairs need
-    // two grains (listed grains: only the radius pairs listed), the tangential law only with mu > 0.
-    const double rMin = model.minGrainRadius;
-    const double mMin = model.density * std::numbers::pi * rMin * rMin;
-    struct Kind {
-        std::string name;
-        double reducedRadius, mEff, tangentialMass;
-    };
-    std::vector<Kind> kinds;
-    const auto& listed = scene.grains.explicitGrains;
-    if (listed.empty()) {
-        if (scene.grains.count >= 2) kinds.push_back({"grain-grain", rMin / 2, mMin / 2, mMin / 6});
-    } else {
-        // Every listed pair of radii: each distinct radius with each larger one, and with itself if listed twice.
-        std::map<double, int> radii;
-        for (const auto& g : listed) ++radii[g.radius];
-        for (auto i = radii.begin(); i != radii.end(); ++i)
-            for (auto j = i; j != radii.end(); ++j) {
-                if (j == i && i->second < 2) continue;
-                const double r1 = i->first, r2 = j->first, m1 = model.density * std::numbers::pi * r1 * r1,
-                             m2 = model.density * std::numbers::pi * r2 * r2;  // the engine's masses (grainDensity)
-                const double mEff = m1 * m2 / (m1 + m2);
-                kinds.push_back({"grain-grain", r1 * r2 / (r1 + r2), mEff, mEff / 3});
-            }
-    }
-    if (scene.domain.floor == FloorKind::frozenGrains) kinds.push_back({"grain-floor grain", rMin / 2, mMin, mMin / 3});
-    if (scene.domain.floor == FloorKind::flatWall) kinds.push_back({"grain-wall", rMin, mMin, mMin / 3});
-    if (scene.plow.enabled) {
-        const double a = scene.plow.diskDiameter / 2;
-        kinds.push_back({"grain-plow", rMin * a / (rMin + a), mMin, mMin / 3});
-    }
-    const Integrator integrator = scene.numerics.integrator;
-    // Velocity Verlet and symplectic Euler share the analytic limits (contact_law.h); Gear's come from
-    // its step's matrix.
-    auto springLimit = [&](double kn, double cn, double mass) {
-        return integrator == Integrator::gear ? linearStableTimeStep(integrator, kn, cn, mass)
-                                              : analyzeCollision(kn, cn, mass).stableTimeStep;
-    };
-    auto damperLimit = [&](double c, double mass) {
-        if (!(c > 0)) return 1e30;
-        return integrator == Integrator::gear ? linearStableTimeStep(integrator, 0, c, mass) : 2 * mass / c;
-    };
-    const bool tangential = m.friction > 0;  // with mu = 0 the tangential force is zero
-    model.stableTimeStep = 1e30;
-    model.stiffestPair = "no contact";
-    for (const auto& kind : kinds) {
-        const double kn = normalStiffness(m.stiffness, kind.reducedRadius);
-        const double cn = normalDamping(model.eta, kind.reducedRadius);
-        const double normalLimit = springLimit(kn, cn, kind.mEff);
-        double tangentialLimit = tangential ? damperLimit(m.tangentialDamping, kind.tangentialMass) : 1e30;
-        if (tangential && m.tangentialModel == TangentialModel::spring)
-            tangentialLimit = std::min(tangentialLimit, springLimit(m.tangentialStiffnessRatio * kn, m.tangentialDamping,
-                                                                    kind.tangentialMass));
-        if (normalLimit < model.stableTimeStep) {
-            model.stableTimeStep = normalLimit;
-            model.stiffestPair = kind.name + " normal spring";
-        }
-        if (tangentialLimit < model.stableTimeStep) {
-            model.stableTimeStep = tangentialLimit;
-            model.stiffestPair = kind.name + " tangential " +
-                                 (m.tangentialModel == TangentialModel::spring ? "spring" : "damping");
-        }
-    }
+    // The stability limits of the scene's contacts (furrow/stability.h).
+    model.stability = stabilityLimits(scene, model.eta, model.density, model.minGrainRadius);
     return model;
 }
 

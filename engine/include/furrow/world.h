@@ -17,6 +17,7 @@
 #include <string>
 
 #include "furrow/params.h"
+#include "furrow/stability.h"
 #include "furrow/state.h"
 
 namespace furrow {
@@ -72,8 +73,7 @@ struct Model {
     double tau = 0;            ///< collision time of two mean disks (unit: sqrt(d / g))
     double timeStep = 0;       ///< dt (unit: sqrt(d / g))
     double density = 0;        ///< areal density of grain material (unit: m̄ / d^2)
-    double stableTimeStep = 0; ///< smallest velocity-Verlet limit over the scene's pair kinds (unit: sqrt(d / g))
-    std::string stiffestPair;  ///< which pair kind sets stableTimeStep
+    StabilityLimits stability; ///< the time-step limits of the scene's contacts with its integrator (stabilityLimits)
     double maxGrainRadius = 0; ///< (unit: d)
     double minGrainRadius = 0; ///< (unit: d)
 };

@@ -1,0 +1,77 @@
+// furrow — a scene's time-step limits (see furrow/stability.h).
+#include "furrow/stability.h"
+
+#include <algorithm>
+#include <map>
+#include <numbers>
+
+#include "furrow/contact_law.h"
+
+namespace furrow {
+
+std::vector<ContactKind> contactKinds(const SceneParams& scene, double density, double minGrainRadius) {
+    const double rMin = minGrainRadius;
+    const double mMin = density * std::numbers::pi * rMin * rMin;
+    std::vector<ContactKind> kinds;
+    const auto& listed = scene.grains.explicitGrains;
+    if (listed.empty()) {
+        if (scene.grains.count >= 2) kinds.push_back({"grain-grain", rMin / 2, mMin / 2, mMin / 6});
+    } else {
+        // Every listed pair of radii: each distinct radius with each larger one, and with itself if listed twice.
+        std::map<double, int> radii;
+        for (const auto& g : listed) ++radii[g.radius];
+        for (auto i = radii.begin(); i != radii.end(); ++i)
+            for (auto j = i; j != radii.end(); ++j) {
+                if (j == i && i->second < 2) continue;
+                const double r1 = i->first, r2 = j->first, m1 = density * std::numbers::pi * r1 * r1,
+                             m2 = density * std::numbers::pi * r2 * r2;  // the engine's masses (grainDensity)
+                const double mEff = m1 * m2 / (m1 + m2);
+                kinds.push_back({"grain-grain", r1 * r2 / (r1 + r2), mEff, mEff / 3});
+            }
+    }
+    if (scene.domain.floor == FloorKind::frozenGrains) kinds.push_back({"grain-floor grain", rMin / 2, mMin, mMin / 3});
+    if (scene.domain.floor == FloorKind::flatWall) kinds.push_back({"grain-wall", rMin, mMin, mMin / 3});
+    if (scene.plow.enabled) {
+        const double a = scene.plow.diskDiameter / 2;
+        kinds.push_back({"grain-plow", rMin * a / (rMin + a), mMin, mMin / 3});
+    }
+    return kinds;
+}
+
+StabilityLimits stabilityLimits(const SceneParams& scene, double eta, double density, double minGrainRadius) {
+    const auto& m = scene.material;
+    const Integrator integrator = scene.numerics.integrator;
+    // Velocity Verlet and symplectic Euler share the analytic limits (contact_law.h); Gear's come from
+    // its step's matrix.
+    auto springLimit = [&](double kn, double cn, double mass) {
+        return integrator == Integrator::gear ? linearStableTimeStep(integrator, kn, cn, mass)
+                                              : analyzeCollision(kn, cn, mass).stableTimeStep;
+    };
+    auto damperLimit = [&](double c, double mass) {
+        if (!(c > 0)) return 1e30;
+        return integrator == Integrator::gear ? linearStableTimeStep(integrator, 0, c, mass) : 2 * mass / c;
+    };
+    const bool tangential = m.friction > 0;  // with mu = 0 the tangential force is zero
+    StabilityLimits limits;
+    for (const auto& kind : contactKinds(scene, density, minGrainRadius)) {
+        const double kn = normalStiffness(m.stiffness, kind.reducedRadius);
+        const double cn = normalDamping(eta, kind.reducedRadius);
+        const double normalLimit = springLimit(kn, cn, kind.reducedMass);
+        double tangentialLimit = tangential ? damperLimit(m.tangentialDamping, kind.tangentialMass) : 1e30;
+        if (tangential && m.tangentialModel == TangentialModel::spring)
+            tangentialLimit = std::min(tangentialLimit, springLimit(m.tangentialStiffnessRatio * kn, m.tangentialDamping,
+                                                                    kind.tangentialMass));
+        if (normalLimit < limits.stableTimeStep) {
+            limits.stableTimeStep = normalLimit;
+            limits.stiffestPair = kind.name + " normal spring";
+        }
+        if (tangentialLimit < limits.stableTimeStep) {
+            limits.stableTimeStep = tangentialLimit;
+            limits.stiffestPair = kind.name + " tangential " +
+                                  (m.tangentialModel == TangentialModel::spring ? "spring" : "damping");
+        }
+    }
+    return limits;
+}
+
+}  // namespace furrow
