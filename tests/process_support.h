@@ -31,6 +31,16 @@ inline fs::path scratch(const std::string& prefix, const std::string& name) {
     return dir;
 }
 
+inline void writeText(const fs::path& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
+
+/// The path in single quotes, for a shell command line.
+inline std::string quote(const fs::path& path) {
+    std::string quoted = path.string();  // (not "'" + ...: GCC 12 warns a false -Wrestrict on it)
+    quoted.insert(quoted.begin(), '\'');
+    quoted += '\'';
+    return quoted;
+}
+
 inline std::string readText(const fs::path& path) {
     std::ifstream in(path, std::ios::binary);
     std::ostringstream text;
@@ -63,8 +73,8 @@ inline std::string preparedBed(const std::string& name, const std::string& scene
     const fs::path dir = fs::path(FURROW_TEST_TMP) / (name + "_" + std::to_string(::getpid()));
     fs::remove_all(dir);
     fs::create_directories(dir);
-    std::ofstream(dir / "scene.toml", std::ios::binary) << sceneText;
-    const auto result = furrow("prepare '" + (dir / "scene.toml").string() + "' -o '" + (dir / "bed.state").string() + "' -q", dir);
+    writeText(dir / "scene.toml", sceneText);
+    const auto result = furrow("prepare " + quote(dir / "scene.toml") + " -o " + quote(dir / "bed.state") + " -q", dir);
     EXPECT_EQ(result.code, 0) << result.err;
     fs::rename(dir / "bed.state", bed);
     fs::remove_all(dir);

@@ -34,12 +34,9 @@ using furrow::testing::furrow;
 using furrow::testing::readText;
 using furrow::testing::Result;
 using furrow::testing::shell;
+using furrow::testing::writeText;
 
 fs::path scratch(const std::string& name) { return furrow::testing::scratch("cli", name); }
-
-void writeText(const fs::path& path, const std::string& text) {
-    std::ofstream(path, std::ios::binary) << text;
-}
 
 /// A small bed (100 grains, L = 12 d) and a short plow run; total time and intervals are arguments.
 std::string tinyScene(double totalTime, const std::string& bed, const std::string& extra = "") {

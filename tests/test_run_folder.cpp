@@ -27,20 +27,13 @@ namespace {
 
 namespace fs = std::filesystem;
 using furrow::testing::furrow;
+using furrow::testing::quote;
 using furrow::testing::readText;
 using furrow::testing::Result;
 using furrow::testing::shell;
+using furrow::testing::writeText;
 
 fs::path scratch(const std::string& name) { return furrow::testing::scratch("folder", name); }
-
-void writeText(const fs::path& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
-
-std::string quote(const fs::path& path) {
-    std::string quoted = path.string();  // (not "'" + ...: GCC 12 warns a false -Wrestrict on it)
-    quoted.insert(quoted.begin(), '\'');
-    quoted += '\'';
-    return quoted;
-}
 
 /// A small plow run (100 grains, L = 12 d, one thread) with coarse-grained fields from t = 0, a
 /// checkpoint every 500 steps and a snapshot every 1000; `extra` is appended (more sections).

@@ -26,10 +26,9 @@ namespace {
 namespace fs = std::filesystem;
 using furrow::testing::furrow;
 using furrow::testing::readText;
+using furrow::testing::writeText;
 
 fs::path scratch(const std::string& name) { return furrow::testing::scratch("sweep", name); }
-
-void writeText(const fs::path& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
 
 /// A small bed (100 grains, L = 12 d) and a short plow run.
 std::string tinyScene(double totalTime) {

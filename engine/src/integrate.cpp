@@ -430,6 +430,37 @@ WallSums wallContactsChunk(const WallArrays& a, const ContactLawConstants<WideDo
     return sums;
 }
 
+/// The wall stage's arrays for gatherKick and gatherKickAdaptive, with WallContacts sized for the grains
+/// (cleared without a flat wall; the spring's outputs only with the spring model).
+WallArrays wallContactArrays(State& state, const std::vector<double>& invRadius, WallContacts& wall, const Model& model,
+                             bool spring, bool hasWall, bool kick) {
+    const size_t grains = static_cast<size_t>(state.grainCount);
+    if (hasWall) {
+        if (spring) state.wallSpringStretch.resize(grains, 0.0);  // also after a switch to the spring model
+        for (auto* v : {&wall.normalForce, &wall.tangentialForce, &wall.normalDamping}) v->resize(grains);
+        if (spring) wall.springPower.resize(grains);
+        else wall.springPower.clear();
+    } else {
+        wall = WallContacts{};
+    }
+    return {state.y.data(),
+            state.vx.data(),
+            state.vy.data(),
+            state.spin.data(),
+            state.radius.data(),
+            invRadius.data(),
+            state.fx.data(),
+            state.fy.data(),
+            state.torque.data(),
+            wall.normalForce.data(),
+            wall.tangentialForce.data(),
+            wall.normalDamping.data(),
+            spring && hasWall ? wall.springPower.data() : nullptr,
+            spring && hasWall ? state.wallSpringStretch.data() : nullptr,
+            kick ? 1.0 / model.timeStep : 0.0,
+            kick};
+}
+
 /// What kickAndSumBodies reads and writes.
 struct KickArrays {
     double* vx;
@@ -545,31 +576,7 @@ void World::Impl::gatherKick(bool kick) {
     const bool spring = scene.material.tangentialModel == TangentialModel::spring;
     const bool hasWall = scene.domain.floor == FloorKind::flatWall;
     const int n = state.grainCount;
-    const size_t grains = static_cast<size_t>(n);
-    if (hasWall) {
-        if (spring) state.wallSpringStretch.resize(grains, 0.0);  // also after a switch to the spring model
-        for (auto* v : {&wall.normalForce, &wall.tangentialForce, &wall.normalDamping}) v->resize(grains);
-        if (spring) wall.springPower.resize(grains);
-        else wall.springPower.clear();
-    } else {
-        wall = WallContacts{};
-    }
-    const WallArrays wallArrays{state.y.data(),
-                                state.vx.data(),
-                                state.vy.data(),
-                                state.spin.data(),
-                                state.radius.data(),
-                                invRadius.data(),
-                                state.fx.data(),
-                                state.fy.data(),
-                                state.torque.data(),
-                                wall.normalForce.data(),
-                                wall.tangentialForce.data(),
-                                wall.normalDamping.data(),
-                                spring && hasWall ? wall.springPower.data() : nullptr,
-                                spring && hasWall ? state.wallSpringStretch.data() : nullptr,
-                                kick ? 1.0 / model.timeStep : 0.0,
-                                kick};
+    const WallArrays wallArrays = wallContactArrays(state, invRadius, wall, model, spring, hasWall, kick);
     // The wall's springs advance with the kick (a forces-only evaluation leaves them as they are).
     const auto wideLaw = contactLawConstants<WideDouble>(scene.material, model.eta, model.timeStep, kick);
     const auto law = contactLawConstants<double>(scene.material, model.eta, model.timeStep, kick);
@@ -632,29 +639,7 @@ void World::Impl::gatherKickAdaptive(bool kick) {
     const auto& scene = model.scene;
     const bool hasWall = scene.domain.floor == FloorKind::flatWall;
     const int n = state.grainCount;
-    const size_t grains = static_cast<size_t>(n);
-    if (hasWall) {
-        for (auto* v : {&wall.normalForce, &wall.tangentialForce, &wall.normalDamping}) v->resize(grains);
-        wall.springPower.clear();
-    } else {
-        wall = WallContacts{};
-    }
-    WallArrays wallArrays{state.y.data(),
-                          state.vx.data(),
-                          state.vy.data(),
-                          state.spin.data(),
-                          state.radius.data(),
-                          invRadius.data(),
-                          state.fx.data(),
-                          state.fy.data(),
-                          state.torque.data(),
-                          wall.normalForce.data(),
-                          wall.tangentialForce.data(),
-                          wall.normalDamping.data(),
-                          nullptr,
-                          nullptr,
-                          0.0,
-                          kick};
+    WallArrays wallArrays = wallContactArrays(state, invRadius, wall, model, false, hasWall, kick);
     wallArrays.activityFlags = activity.bodyFlags.data();
     const auto wideLaw = contactLawConstants<WideDouble>(scene.material, model.eta, model.timeStep, kick);
     const auto law = contactLawConstants<double>(scene.material, model.eta, model.timeStep, kick);
