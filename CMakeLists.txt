@@ -66,7 +66,7 @@ target_link_libraries(furrow_engine PUBLIC Threads::Threads PRIVATE furrow_warni
 # Eigen (header-only) solves the least-squares fits.
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 add_library(furrow_analysis analysis/src/spectrum.cpp analysis/src/statistics.cpp analysis/src/fit.cpp
-            analysis/src/steady.cpp analysis/src/friction.cpp analysis/src/rheology.cpp)
+            analysis/src/steady.cpp analysis/src/friction.cpp analysis/src/rheology.cpp analysis/src/ripples.cpp)
 target_include_directories(furrow_analysis PUBLIC analysis/include)
 target_link_libraries(furrow_analysis PRIVATE Eigen3::Eigen furrow_warnings)
 
@@ -92,7 +92,7 @@ endif()
 configure_file(io/build_info.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp @ONLY)
 add_library(furrow_io io/bed_file.cpp io/field_output.cpp io/vtk_xml.cpp)
 target_sources(furrow_io PRIVATE io/scene_file.cpp io/toml_guard.cpp io/outputs.cpp io/timeseries.cpp io/json_text.cpp
-               io/command.cpp io/bed.cpp io/scene_info.cpp io/field_recorder.cpp io/summary.cpp io/run_folder.cpp io/run.cpp io/sweep.cpp io/sweep_figures.cpp io/rheology.cpp
+               io/command.cpp io/bed.cpp io/scene_info.cpp io/field_recorder.cpp io/summary.cpp io/run_folder.cpp io/run.cpp io/sweep.cpp io/sweep_figures.cpp io/rheology.cpp io/surface.cpp
                ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp)
 target_include_directories(furrow_io PUBLIC io)
 target_include_directories(furrow_io SYSTEM PRIVATE ${FURROW_TOMLPP_INCLUDE})

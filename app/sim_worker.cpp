@@ -80,7 +80,8 @@ constexpr HistoryColumn kHistoryColumns[] = {{"time", &SampleHistory::time},
                                              {"lift_force", &SampleHistory::lift},
                                              {"drag_force", &SampleHistory::drag},
                                              {"plowed_mass_area", &SampleHistory::plowedMass},
-                                             {"energy_residual", &SampleHistory::energyResidual}};
+                                             {"energy_residual", &SampleHistory::energyResidual},
+                                             {"plow_tip_y", &SampleHistory::bladeHeight}};
 
 /// kHistoryColumns resolved against timeseriesColumns() once: the file's own column functions.
 struct ResolvedColumn {
@@ -253,7 +254,9 @@ struct SimWorker::Simulation {
         status.progress = 0;
         status.preparationSecondsLeft = -1;
         preparationCancelled = false;
-        plowTarget = {scene.plow.speed, scene.plow.angleOfAttack, scene.plow.tipDepth, scene.plow.loweringSpeed};
+        plowTarget = {scene.plow.speed,     scene.plow.angleOfAttack, scene.plow.tipDepth,        scene.plow.loweringSpeed,
+                      scene.plow.amplitude, scene.plow.frequency,     scene.plow.bladeMass,       scene.plow.springStiffness,
+                      scene.plow.springDamping};
         history.beginSetting(settingLabel(), plowTarget.angleOfAttack, settingLapTime());
         try {
             auto fresh = std::make_unique<World>(scene);
@@ -355,6 +358,11 @@ struct SimWorker::Simulation {
         next.plow.tipDepth = requested.tipDepth;
         next.plow.angleOfAttack = requested.angleOfAttack;
         next.plow.loweringSpeed = requested.loweringSpeed;
+        next.plow.amplitude = requested.amplitude;
+        next.plow.frequency = requested.frequency;
+        next.plow.bladeMass = requested.bladeMass;
+        next.plow.springStiffness = requested.springStiffness;
+        next.plow.springDamping = requested.springDamping;
         try {
             validateScene(next);
         } catch (const ParameterError& error) {
@@ -370,6 +378,12 @@ struct SimWorker::Simulation {
             if (requested.loweringSpeed != scene.plow.loweringSpeed) w.setLoweringSpeed(requested.loweringSpeed);
             // Moves the tip to the new depth at the lowering speed (up for a shallower one) and holds it there.
             if (requested.tipDepth != scene.plow.tipDepth) w.setTipDepth(requested.tipDepth);
+            // The mode's parameters (an oscillating plow's sine, a free blade's mass, spring and damper).
+            const auto& p = w.model().scene.plow;
+            if (requested.amplitude != p.amplitude || requested.frequency != p.frequency || requested.bladeMass != p.bladeMass ||
+                requested.springStiffness != p.springStiffness || requested.springDamping != p.springDamping)
+                w.setPlowMotion(requested.amplitude, requested.frequency, requested.bladeMass, requested.springStiffness,
+                                requested.springDamping);
         });
         // The angle follows in advance(), a little per chunk.
     }

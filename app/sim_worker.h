@@ -70,6 +70,12 @@ struct PlowControls {
     double angleOfAttack = 45.0; ///< alpha, reached gradually (unit: degrees)
     double tipDepth = 3.0;       ///< target tip height below the bed surface, reached at the lowering speed (unit: d)
     double loweringSpeed = 0.25; ///< vertical speed towards a new tip height, live (unit: sqrt(g d))
+    // The mode's parameters (plow.mode, fixed by the scene), live.
+    double amplitude = 0.5;      ///< oscillating: A (unit: d)
+    double frequency = 0.05;     ///< oscillating: f (unit: sqrt(g / d))
+    double bladeMass = 20.0;     ///< free: M_p (unit: m̄)
+    double springStiffness = 0;  ///< free: k_p (unit: m̄ g / d)
+    double springDamping = 0;    ///< free: c_p (unit: m̄ sqrt(g / d))
 };
 
 /// What the worker draws into the published snapshot (the UI pans and zooms the camera itself).
@@ -170,6 +176,7 @@ struct SampleHistory {
     std::vector<double> lift, drag;  ///< "lift_force", "drag_force": F_L, F_D (unit: m̄ g)
     std::vector<double> plowedMass;  ///< "plowed_mass_area": the area method (unit: m̄)
     std::vector<double> energyResidual;  ///< "energy_residual" (unit: m̄ g d)
+    std::vector<double> bladeHeight;     ///< "plow_tip_y": the blade's tip height (unit: d)
     std::vector<std::uint8_t> atDepth;   ///< Observables::plowAtDepth (steady-state candidates)
     std::vector<std::int32_t> setting;   ///< index into `settings` of the controls each sample ran with
     /// The plow and material settings visited, in order: a new one at every live change that can

@@ -27,6 +27,7 @@
 #include "outputs.h"
 #include "run_folder.h"
 #include "summary.h"
+#include "surface.h"
 #include "timeseries.h"
 #include "vtk_xml.h"
 
@@ -152,6 +153,7 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
     }
     const double endTime = static_cast<double>(endStep) * model.timeStep;
 
+
     // Checkpoint: the captured state carries where its neighbour list was built, so the resumed
     // process rebuilds the same list and continues bit-identically from any step (SIGINT included).
     // A checkpoint is one unit (run_folder.h): a kill at any point leaves the last whole one.
@@ -219,6 +221,43 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
         }
     }
 
+    // surface.csv: the bed's profile when the plow is placed (lap 0) and each time its tip has travelled
+    // one more period L (io/surface.h), rewritten whole at each lap. A resumed run keeps the laps up to
+    // its checkpoint and goes on from there (a lap's profile is a function of the state of its step).
+    const bool recordSurface = files && scene.params.plow.enabled && scene.params.plow.speed != 0;
+    SurfaceRecord surface;
+    surface.length = scene.params.domain.length;
+    surface.columns = surfaceColumns(scene.params);
+    int lastLap = lapOf(world.state(), scene.params);
+    auto writeSurface = [&] { writeFileAtomic((out / "surface.csv").string(), surfaceCsv(surface)); };
+    if (recordSurface) {
+        if (options.resume) {
+            std::error_code missing;
+            if (fs::exists(out / "surface.csv", missing)) {
+                try {
+                    SurfaceRecord written = readSurfaceCsv(out / "surface.csv");
+                    if (written.columns == surface.columns)
+                        for (auto& lap : written.laps)
+                            if (lap.time <= world.state().time) surface.laps.push_back(std::move(lap));
+                } catch (const std::runtime_error& error) {
+                    throw CommandError(exitcode::ioFailure, std::string("resume: ") + error.what());
+                }
+            }
+        } else {
+            surface.laps.push_back(measureLap(world.state(), scene.params, 0, surface.columns));
+            writeSurface();
+        }
+    }
+    // Steps to the next whole lap (the loop stops there; a rounding short is caught one step later).
+    auto nextLapStep = [&](std::int64_t now) -> std::int64_t {
+        if (!recordSurface) return std::numeric_limits<std::int64_t>::max();
+        const auto& plow = world.state().plow;
+        const double travelled = (plow.tipX - scene.params.plow.startX) * (scene.params.plow.speed > 0 ? 1.0 : -1.0);
+        const double left = (lastLap + 1) * scene.params.domain.length - travelled;
+        const double perStep = std::fabs(scene.params.plow.speed) * model.timeStep;
+        return now + std::max<std::int64_t>(1, static_cast<std::int64_t>(std::ceil(left / perStep - 1e-6)));
+    };
+
     const auto& state = world.state();
     const std::int64_t bodies = state.grainCount + state.floorCount + state.plowDiskCount;
     RunProgress progress{ProgressLine(!options.quiet && files)};
@@ -239,7 +278,7 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
             const std::int64_t now = state.step;
             std::int64_t next = std::min({endStep, nextMultiple(now, run.sampleInterval), nextMultiple(now, run.checkpointInterval),
                                           nextMultiple(now, run.snapshotInterval), nextMultiple(now, tableInterval),
-                                          nextMultiple(now, recorder ? run.fields.sampleInterval : 0), now + 1000});
+                                          nextMultiple(now, recorder ? run.fields.sampleInterval : 0), now + 1000, nextLapStep(now)});
             if (options.crashAtStep > now) next = std::min(next, options.crashAtStep);
             // A field sample needs the contacts' powers of its step: record them for that step only (the
             // world reports them only while recording is on, so it goes off after the sample).
@@ -255,6 +294,11 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
             }
             const std::int64_t step = state.step;
             if (step % run.sampleInterval == 0 || step == endStep) series.add(world.observables());
+            if (recordSurface && lapOf(state, scene.params) > lastLap) {
+                lastLap = lapOf(state, scene.params);
+                surface.laps.push_back(measureLap(state, scene.params, lastLap, surface.columns));
+                writeSurface();
+            }
             if (tableInterval && step % tableInterval == 0) {
                 const auto& o = world.observables();
                 std::printf("%8.2f %8.2f %8.2f %8.2f %9.2f %9.2f %9.2f %7.2f\n", o.time, o.plowTipY, o.liftForce, o.dragForce,
@@ -299,7 +343,12 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
             checkpoint();
             const std::string fields = recorder ? finishFields(*recorder, scene, series, out) : std::string();
             const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wallStart).count();
-            const Summary summary = summarize(scene, model, series, out, result.stateHash, state.step, wall, fields);
+            std::string ripples;
+            if (recordSurface) {
+                ripples = ripplesJson(analyzeSurface(surface, scene.params.domain.length / std::fabs(scene.params.plow.speed)));
+                if (surface.laps.size() >= 2) writeSurfacePicture(surface, (out / "surface.png").string());
+            }
+            const Summary summary = summarize(scene, model, series, out, result.stateHash, state.step, wall, fields, ripples);
             writeFileAtomic((out / "summary.json").string(), summary.json);
             std::fputs(summary.table.c_str(), stdout);
             std::fflush(stdout);

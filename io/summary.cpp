@@ -47,7 +47,8 @@ SteadyWindow steadyWindow(const Scene& scene, const Series& series) {
 }
 
 Summary summarize(const Scene& scene, const Model& model, const Series& series, const fs::path& out,
-                  std::uint64_t hash, std::int64_t step, double wallSeconds, const std::string& fieldsJson) {
+                  std::uint64_t hash, std::int64_t step, double wallSeconds, const std::string& fieldsJson,
+                  const std::string& ripplesJson) {
     const auto& time = series.column("time");
     const size_t n = series.rows();
     const SteadyWindow window = steadyWindow(scene, series);
@@ -159,6 +160,13 @@ Summary summarize(const Scene& scene, const Model& model, const Series& series, 
          << ", \"from_time\": " << jsonNumber(n ? time[std::min(specBegin, n - 1)] : 0.0)
          << ", \"method\": \"Welch, Hann window, log-log least squares over 10 bins per decade\"},\n";
     json << "  \"fields\": " << (fieldsJson.empty() ? "null" : fieldsJson) << ",\n";
+    // The plow modes and the washboard's ripples (surface.csv; io/surface.h), null for a plow that does not move.
+    {
+        const auto& plow = scene.params.plow;
+        const char* mode = plow.mode == PlowMode::fixed ? "fixed" : plow.mode == PlowMode::oscillating ? "oscillating" : "free";
+        json << "  \"plow_mode\": " << jsonString(mode) << ",\n";
+        json << "  \"ripples\": " << (ripplesJson.empty() ? "null" : ripplesJson) << ",\n";
+    }
     json << "  \"scene\": " << sceneToJson(scene) << "\n";
     json << "}\n";
 

@@ -27,6 +27,7 @@ struct Summary {
     std::string table;  ///< the short table `furrow run` ends with (the same numbers)
 };
 Summary summarize(const Scene& scene, const Model& model, const Series& series, const std::filesystem::path& out,
-                  std::uint64_t hash, std::int64_t step, double wallSeconds, const std::string& fieldsJson);
+                  std::uint64_t hash, std::int64_t step, double wallSeconds, const std::string& fieldsJson,
+                  const std::string& ripplesJson = "");
 
 }  // namespace furrow

@@ -769,6 +769,12 @@ std::string columnFor(const std::vector<std::string>& path) {
         return name;
     }
     if (group == "spectra" || group == "energy_balance") return join(0);
+    // The washboard's scalars (surface.csv's analysis; the per-lap lists stay in each point's summary).
+    if (group == "ripples" && path.size() == 2) {
+        static const std::set<std::string> scalars = {"laps", "growth_rate_per_lap", "growth_rate_per_lap_error", "growth_rate",
+                                                      "growth_r_squared", "final_amplitude", "final_wavelength", "initial_amplitude"};
+        return scalars.count(path[1]) ? "ripples_" + path[1] : "";
+    }
     return "";
 }
 

@@ -388,6 +388,14 @@ std::vector<std::string> writeSweepFigures(const SweepPlan& plan, const std::vec
         meanVsKey(out, plan, rows, "fig9_frictional_fraction", "material.friction", "material.restitution", "frictional_fraction",
                   "Fig. 9: frictional part of the dissipation against grain friction", "grain friction mu",
                   "P_f / (P_c + P_f)", false);
+    // The washboard's onset (plow.mode = "free"): the ripples' growth rate per lap against the speed, a
+    // series per blade mass; above zero the ripples grow, below they decay.
+    bool ripples = false;
+    for (const auto& row : rows) ripples = ripples || (row.done && row.numbers.count("ripples_growth_rate_per_lap"));
+    if (speed && ripples)
+        meanVsKey(out, plan, rows, "washboard_growth_vs_speed", "plow.speed", "plow.blade_mass", "ripples_growth_rate_per_lap",
+                  "washboard onset: ripple growth rate against plow speed", "plow speed v [sqrt(g d)]",
+                  "growth rate of the ripple amplitude [1 / lap]", true);
     dragVsLoad(out, plan, rows);
     spectra(out, rows, fs::path(outDir));
     rheologyFigure(out, rows, fs::path(outDir));

@@ -8,6 +8,8 @@
 //   fig9_frictional_fraction                 material.friction swept: P_f / P_d against mu, a series per e
 //   fig10_drag_vs_load                       two or more points: F_D against F_L + M g, mu_eff through the
 //                                            origin, and the per-point ratios' mean, scatter and range
+//   washboard_growth_vs_speed                plow.speed swept with a free blade: the ripples' growth rate per lap
+//                                            (summary.json's ripples) against v, a series per plow.blade_mass
 //   fig4_spectra                             the first finished point's lift and drag spectra (log-log)
 //   rheology_mu_vs_inertial_number           points with fields: local mu against I over the flowing cells,
 //                                            with mu = mu_s + b I (io/rheology.h)

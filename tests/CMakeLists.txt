@@ -41,7 +41,7 @@ gtest_discover_tests(furrow_plot_tests DISCOVERY_TIMEOUT 60)
 # Scene files, outputs and the furrow command line (io/, app/); the CLI tests run the built binary.
 if(TARGET furrow)
   add_executable(furrow_io_tests test_scene_file.cpp test_cli.cpp test_steady_window.cpp test_toml_guard.cpp test_run_folder.cpp
-                 test_sweep.cpp)
+                 test_sweep.cpp test_surface.cpp)
   target_link_libraries(furrow_io_tests PRIVATE furrow_io furrow_warnings GTest::gtest_main)
   target_compile_definitions(furrow_io_tests PRIVATE FURROW_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              FURROW_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/io_tests_tmp" FURROW_BINARY="$<TARGET_FILE:furrow>")

@@ -11,6 +11,7 @@
 #include "furrow/analysis/fit.h"
 #include "furrow/analysis/friction.h"
 #include "furrow/analysis/rheology.h"
+#include "furrow/analysis/ripples.h"
 #include "furrow/analysis/spectrum.h"
 #include "furrow/analysis/statistics.h"
 #include "furrow/analysis/steady.h"
@@ -199,5 +200,69 @@ TEST(Rheology, InertialNumberAndTheMuOfIFit) {
     EXPECT_NEAR(fit.b(), 0.5, 1e-2);
     EXPECT_GT(fit.line.slopeError, 0);
 }
+
+namespace {
+
+// A synthetic washboard: h = 5 + A sin(2 pi k x / L + phase) on N columns (power of two, so through the FFT,
+// and not, through the direct transform): rms A / sqrt 2, wavelength L / k, mode amplitude A, to rounding.
+TEST(Ripples, SinusoidalProfileGivesItsAmplitudeAndWavelength) {
+    for (const int columns : {128, 100}) {
+        const double length = 160.0, amplitude = 0.7;
+        const int k = 5;
+        std::vector<double> h(static_cast<size_t>(columns));
+        for (int i = 0; i < columns; ++i)
+            h[static_cast<size_t>(i)] = 5.0 + amplitude * std::sin(2 * std::numbers::pi * k * (i + 0.5) / columns + 0.3);
+        const RippleMeasure m = measureRipples(h, length);
+        EXPECT_NEAR(m.mean, 5.0, 1e-12) << columns;
+        EXPECT_NEAR(m.amplitude, amplitude / std::sqrt(2.0), 1e-12) << columns;
+        EXPECT_EQ(m.dominantMode, k) << columns;
+        EXPECT_NEAR(m.dominantWavelength, length / k, 1e-12) << columns;
+        EXPECT_NEAR(m.modeAmplitude, amplitude, 1e-10) << columns;
+    }
+}
+
+// Left-out columns (the blade's window) count in neither mean nor rms; with noise added the dominant mode
+// is still the sinusoid's; a flat profile has no ripple.
+TEST(Ripples, MaskedNoisyAndFlatProfiles) {
+    const int columns = 64;
+    const double length = 64.0;
+    std::vector<double> h(columns), flat(columns, 3.0);
+    std::vector<std::uint8_t> use(columns, 1);
+    std::mt19937 random(7);
+    std::normal_distribution<double> noise(0.0, 0.05);
+    for (int i = 0; i < columns; ++i) h[i] = 2.0 + 0.5 * std::cos(2 * std::numbers::pi * 4 * i / columns) + noise(random);
+    for (int i = 10; i < 16; ++i) {
+        h[i] = 100.0;  // a mound under the blade
+        use[i] = 0;
+    }
+    const RippleMeasure m = measureRipples(h, length, use);
+    EXPECT_EQ(m.columns, columns - 6);
+    EXPECT_EQ(m.dominantMode, 4);
+    EXPECT_NEAR(m.dominantWavelength, 16.0, 1e-12);
+    EXPECT_NEAR(m.amplitude, 0.5 / std::sqrt(2.0), 0.03);
+    const RippleMeasure none = measureRipples(flat, length);
+    EXPECT_EQ(none.amplitude, 0.0);
+    EXPECT_EQ(none.modeAmplitude, 0.0);
+}
+
+// An amplitude A_0 e^(sigma lap): the fit returns sigma (per lap and per unit time); lap 0 is left out.
+TEST(Ripples, GrowthRateOfAnExponential) {
+    std::vector<double> lap, amplitude;
+    for (int k = 0; k <= 8; ++k) {
+        lap.push_back(k);
+        amplitude.push_back(k == 0 ? 5.0 : 0.01 * std::exp(0.35 * k));
+    }
+    const RippleGrowth growth = rippleGrowth(lap, amplitude, 20.0);
+    ASSERT_TRUE(growth.valid);
+    EXPECT_EQ(growth.laps, 8);
+    EXPECT_NEAR(growth.ratePerLap, 0.35, 1e-12);
+    EXPECT_NEAR(growth.ratePerTime, 0.35 / 20.0, 1e-12);
+    EXPECT_NEAR(growth.rSquared, 1.0, 1e-12);
+    const RippleGrowth decay = rippleGrowth(std::vector<double>{1, 2, 3, 4}, std::vector<double>{0.4, 0.2, 0.1, 0.05}, 1.0);
+    EXPECT_NEAR(decay.ratePerLap, std::log(0.5), 1e-12);
+    EXPECT_FALSE(rippleGrowth(std::vector<double>{1, 2}, std::vector<double>{0.1, 0.2}, 1.0).valid);
+}
+
+}  // namespace
 
 }  // namespace furrow

@@ -352,6 +352,34 @@ TEST(Cli, ResumeAfterACrashIsBitIdentical) {
     EXPECT_EQ(furrow("run --resume '" + (dir / "crashed").string() + "' -q", dir).code, 1);
 }
 
+// A free blade on the tiny bed (L = 12 d, v = 4: a lap every 3 time units): surface.csv holds lap 0 and a
+// profile per lap on power-of-two columns, summary.json the ripples' per-lap lists and growth, surface.png
+// the space-time picture; a run crashed between laps resumes to the same surface.csv.
+TEST(Cli, FreeBladeRunWritesTheSurfaceOncePerLapAndResumesIt) {
+    const auto dir = scratch("washboard");
+    writeText(dir / "s.toml", tinyScene(10.0, tinyBed()));
+    const std::string scene = "'" + (dir / "s.toml").string() + "' --set plow.mode='\"free\"' --set plow.blade_mass=10";
+    const auto straight = furrow("run " + scene + " -o '" + (dir / "straight").string() + "' -q", dir);
+    ASSERT_EQ(straight.code, 0) << straight.err;
+    const std::string csv = readText(dir / "straight" / "surface.csv");
+    ASSERT_EQ(csv.rfind("lap,time,x,h,road\n", 0), 0u) << csv.substr(0, 80);
+    // 16 columns of 0.75 d (the first power of two no wider than 1 d), laps 0..3.
+    EXPECT_EQ(countLines(csv), 1 + 4 * 16);
+    EXPECT_NE(csv.find("\n3,"), std::string::npos);
+    const std::string summary = readText(dir / "straight" / "summary.json");
+    EXPECT_NE(summary.find("\"plow_mode\": \"free\""), std::string::npos);
+    EXPECT_NE(summary.find("\"growth_rate_per_lap\""), std::string::npos);
+    EXPECT_NE(summary.find("\"dominant_wavelength\": ["), std::string::npos);
+    EXPECT_TRUE(fs::exists(dir / "straight" / "surface.png"));
+
+    const auto crashed = furrow("run " + scene + " -o '" + (dir / "crashed").string() + "' -q --crash-at-step 30000", dir);
+    ASSERT_EQ(crashed.code, 99) << crashed.err;
+    const auto resumed = furrow("run --resume '" + (dir / "crashed").string() + "' -q", dir);
+    ASSERT_EQ(resumed.code, 0) << resumed.err;
+    EXPECT_TRUE(readText(dir / "crashed" / "surface.csv") == csv);
+    EXPECT_EQ(jsonString(readText(dir / "crashed" / "summary.json"), "state_hash"), jsonString(summary, "state_hash"));
+}
+
 TEST(Cli, SigintWritesACheckpointAndTheRunResumesBitIdentically) {
     const auto dir = scratch("sigint");
     writeText(dir / "s.toml", tinyScene(6.0, tinyBed()));

@@ -197,6 +197,24 @@ void plowPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& frame) 
     sceneKeyTooltip("plow.tip_depth", "slider: -2 to 8; reached at the lowering speed");
     changed |= committedSlider("lowering speed", ui.plow.loweringSpeed, 0.05, 2.0, "%.2f sqrt(gd)");
     sceneKeyTooltip("plow.lowering_speed", "slider: 0.05 to 2; live");
+    // The mode (the scene's plow.mode) and its parameters, live; the blade height is the plots' "blade height" tab.
+    const auto mode = frame.status.scene.plow.mode;
+    ImGui::Text("mode: %s", mode == PlowMode::fixed ? "fixed (held at depth)" : mode == PlowMode::oscillating ? "oscillating" : "free blade");
+    sceneKeyTooltip("plow.mode", "set in the scene file");
+    if (mode == PlowMode::oscillating) {
+        changed |= committedSlider("amplitude A", ui.plow.amplitude, 0.0, 3.0, "%.2f d");
+        sceneKeyTooltip("plow.amplitude", "slider: 0 to 3; live");
+        changed |= committedSlider("frequency f", ui.plow.frequency, 0.0, 2.0, "%.3f sqrt(g/d)");
+        sceneKeyTooltip("plow.frequency", "slider: 0 to 2; live, the sine keeps its time origin");
+    } else if (mode == PlowMode::free) {
+        changed |= committedSlider("blade mass M_p", ui.plow.bladeMass, 1.0, 1000.0, "%.1f m", true);
+        sceneKeyTooltip("plow.blade_mass", "slider: 1 to 1000 (log); live, the energy ledger restarts");
+        changed |= committedSlider("spring k_p", ui.plow.springStiffness, 0.0, 200.0, "%.1f m g/d");
+        sceneKeyTooltip("plow.spring_stiffness", "slider: 0 to 200; live, the energy ledger restarts");
+        changed |= committedSlider("damper c_p", ui.plow.springDamping, 0.0, 200.0, "%.1f m sqrt(g/d)");
+        sceneKeyTooltip("plow.spring_damping", "slider: 0 to 200; live, the energy ledger restarts");
+        ImGui::Text("blade height %.2f d, vertical speed %.2f sqrt(gd)", frame.observables.plowTipY, frame.observables.bladeVelocityY);
+    }
     if (changed) worker.send(app::command::SetPlow{ui.plow});
     ImGui::TextDisabled("applied at the next step (typed values on Enter); the blade turns at %.1f deg per unit time and "
                         "moves at most %.2f sqrt(gd) when it turns or changes depth (the overlap guard's limit)",
@@ -589,8 +607,8 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
                                                      h.settingLapTime},
                                                     g);
     const auto& steady = analysis.steady;
-    const char* tabs[] = {"vs plowed mass", "mu_eff", "spectrum"};
-    for (int t = 0; t < 3; ++t) {
+    const char* tabs[] = {"vs plowed mass", "mu_eff", "spectrum", "blade height"};
+    for (int t = 0; t < 4; ++t) {
         if (t) ImGui::SameLine();
         if (ImGui::RadioButton(tabs[t], ui.plotTab == t)) ui.plotTab = t;
     }
@@ -692,6 +710,13 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
         options.includeZeroY = true;
         if (saving) savePlot(ui, "mu-eff", options, series, lines);
         plot("##mu", plotSize, options, series, lines);
+    } else if (ui.plotTab == 3) {
+        // The blade's tip height against time (the oscillating plow's sine, the free blade's bounces).
+        PlotSeries series[] = {{"tip height", h.time.data(), h.bladeHeight.data(), h.size(), kLiftColor}};
+        PlotOptions options{"Blade height", "time t [sqrt(d/g)]", "tip height y [d]"};
+        options.backgrounds = &ui.plotBackgrounds;
+        if (saving) savePlot(ui, "blade-height", options, series);
+        plot("##blade", plotSize, options, series);
     } else {
         updateSpectrum(ui, frame, steady);
         PlotSeries series[] = {{"lift", ui.spectrumFrequency.data(), ui.spectrumLift.data(), ui.spectrumFrequency.size(), kLiftColor},

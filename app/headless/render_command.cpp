@@ -18,6 +18,7 @@
 #include "command.h"
 #include "scene_file.h"
 #include "snapshot.h"
+#include "surface.h"
 
 namespace fs = std::filesystem;
 
@@ -26,7 +27,7 @@ namespace furrow {
 struct RenderCommandOptions {
     CLI::App* command = nullptr;
     std::string scenePath, outDir, from, size = "1280x720", colorBy = "speed", field = "none", colormap;
-    std::string movie, ffmpeg, camera, pan, grainRange, fieldRange;
+    std::string movie, ffmpeg, camera, pan, grainRange, fieldRange, surfaceRun;
     std::vector<std::string> overrides;  ///< --set KEY=VALUE
     long long every = 0, frames = 0, cgEvery = 0;
     double fps = 0, duration = 0, start = 0, zoom = 1, movieRate = 30, cgCell = 0.5, cgWidth = 1.0;
@@ -38,7 +39,11 @@ std::shared_ptr<RenderCommandOptions> addRenderCommand(CLI::App& app) {
     auto o = std::make_shared<RenderCommandOptions>();
     auto* c = app.add_subcommand("render", "Simulate a scene and draw it without a display: PNG frames and an H.264 movie");
     o->command = c;
-    c->add_option("scene", o->scenePath, "Scene file (TOML)")->required()->check(CLI::ExistingFile);
+    c->add_option("scene", o->scenePath, "Scene file (TOML); not needed with --surface")->check(CLI::ExistingFile);
+    c->add_option("--surface", o->surfaceRun,
+                  "Draw the space-time picture of a run's surface.csv (lap against x, colour h - mean) into OUTDIR/surface.png "
+                  "instead of simulating")
+        ->check(CLI::ExistingDirectory);
     c->add_option("--set", o->overrides,
                   "Override a scene key: --set plow.angle=30 --set 'bed.file=\"bed.state\"' (TOML values; checked like the file)")
         ->allow_extra_args(false);
@@ -153,6 +158,23 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
     // Everything that can be refused is checked before the (possibly long) simulation starts.
     int width = 0, height = 0;
     parseSize(o.size, width, height);
+    if (!o.surfaceRun.empty()) {
+        // The washboard's space-time picture from a finished (or running) run folder: no simulation, no GL.
+        const fs::path csv = fs::path(o.surfaceRun) / "surface.csv";
+        if (!fs::exists(csv))
+            throw badInput("render: --surface " + o.surfaceRun + " has no surface.csv (a run with a moving plow writes one)");
+        try {
+            const SurfaceRecord record = readSurfaceCsv(csv);
+            fs::create_directories(o.outDir);
+            const fs::path picture = fs::path(o.outDir) / "surface.png";
+            writeSurfacePicture(record, picture.string(), width, height);
+            if (!o.quiet) std::printf("%s: %zu laps, %d columns\n", picture.c_str(), record.laps.size(), record.columns);
+        } catch (const std::exception& error) {
+            throw CommandError(exitcode::ioFailure, std::string("render --surface: ") + error.what());
+        }
+        return 0;
+    }
+    if (o.scenePath.empty()) throw badInput("render: give a scene file to simulate (or --surface RUN_DIR for a run's surface picture)");
     const double aspect = static_cast<double>(width) / height;
     render::SnapshotSettings look;
     if (!render::parseGrainColoring(o.colorBy, look.coloring))

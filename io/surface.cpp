@@ -1,0 +1,219 @@
+// furrow — surface.csv and the ripples of summary.json (see surface.h).
+#include "surface.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+
+#include "furrow/plot/plot.h"
+#include "furrow/plot/raster.h"
+#include "json_text.h"
+
+namespace furrow {
+
+int surfaceColumns(const SceneParams& scene) {
+    const double wanted = scene.domain.length / scene.measurement.profileBinWidth;
+    int columns = 8;
+    while (columns < wanted) columns *= 2;
+    return columns;
+}
+
+int lapOf(const State& state, const SceneParams& scene) {
+    if (state.plowDiskCount == 0 || scene.plow.speed == 0) return 0;
+    const double travelled = (state.plow.tipX - scene.plow.startX) * (scene.plow.speed > 0 ? 1.0 : -1.0);
+    // A hair of slack: the tip's x is a sum of v dt steps, so a whole lap may land a rounding short.
+    return static_cast<int>(std::floor(travelled / scene.domain.length + 1e-9));
+}
+
+LapProfile measureLap(const State& state, const SceneParams& scene, int lap, int columns) {
+    LapProfile profile;
+    profile.lap = lap;
+    profile.time = state.time;
+    const double length = scene.domain.length, width = length / columns;
+    profile.height.assign(static_cast<size_t>(columns), -1e300);
+    for (int i = 0; i < state.grainCount; ++i) {
+        double x = state.x[i];
+        x -= length * std::floor(x / length);
+        const int c = std::min(columns - 1, static_cast<int>(x / width));
+        profile.height[static_cast<size_t>(c)] = std::max(profile.height[static_cast<size_t>(c)], state.y[i] + state.radius[i]);
+    }
+    // An empty column (a hole to the floor) is at the floor: 0.
+    for (double& h : profile.height)
+        if (h < -1e299) h = 0.0;
+    profile.road.assign(static_cast<size_t>(columns), 1);
+    if (state.plowDiskCount > 0) {
+        const double alpha = scene.plow.angleOfAttack * std::numbers::pi / 180.0;
+        const double reach = scene.plow.bladeLength * std::cos(alpha);  // the upper edge ahead of the tip (< 0: behind)
+        const double sign = scene.plow.speed >= 0 ? 1.0 : -1.0;
+        // The free blade's small heap sits under its front face; a fixed margin covers it (the fixed plow's
+        // mound reaches further: its road is then only the bed far from the blade).
+        const double behind = 3.0 + std::max(0.0, -reach * sign), ahead = std::max(0.0, reach * sign) + 5.0;
+        for (int c = 0; c < columns; ++c) {
+            double offset = (c + 0.5) * width - state.plow.tipX;  // column centre from the tip, along the motion
+            offset -= length * std::nearbyint(offset / length);
+            offset *= sign;
+            if (offset > -behind && offset < ahead) profile.road[static_cast<size_t>(c)] = 0;
+        }
+    }
+    return profile;
+}
+
+std::string surfaceCsv(const SurfaceRecord& record) {
+    std::string text = "lap,time,x,h,road\n";
+    char line[128];
+    for (const auto& lap : record.laps)
+        for (int c = 0; c < record.columns; ++c) {
+            std::snprintf(line, sizeof line, "%d,%.17g,%.17g,%.17g,%d\n", lap.lap, lap.time, record.columnX(c),
+                          lap.height[static_cast<size_t>(c)], lap.road[static_cast<size_t>(c)]);
+            text += line;
+        }
+    return text;
+}
+
+SurfaceRecord readSurfaceCsv(const std::filesystem::path& path) {
+    std::ifstream in(path);
+    if (!in) throw std::runtime_error("cannot read " + path.string());
+    std::string line;
+    std::getline(in, line);
+    if (line != "lap,time,x,h,road") throw std::runtime_error(path.string() + ": line 1 is not the header lap,time,x,h,road");
+    SurfaceRecord record;
+    double lastX = 0;
+    int lineNumber = 1;
+    while (std::getline(in, line)) {
+        ++lineNumber;
+        if (line.empty()) continue;
+        int lap = 0, road = 0;
+        double time = 0, x = 0, h = 0;
+        if (std::sscanf(line.c_str(), "%d,%lf,%lf,%lf,%d", &lap, &time, &x, &h, &road) != 5)
+            throw std::runtime_error(path.string() + ": line " + std::to_string(lineNumber) + " is not lap,time,x,h,road");
+        if (record.laps.empty() || record.laps.back().lap != lap) record.laps.push_back({lap, time, {}, {}});
+        record.laps.back().height.push_back(h);
+        record.laps.back().road.push_back(static_cast<std::uint8_t>(road != 0));
+        lastX = x;
+    }
+    if (record.laps.empty()) return record;
+    record.columns = static_cast<int>(record.laps.front().height.size());
+    for (const auto& lap : record.laps)
+        if (static_cast<int>(lap.height.size()) != record.columns)
+            throw std::runtime_error(path.string() + ": lap " + std::to_string(lap.lap) + " has " + std::to_string(lap.height.size()) +
+                                     " columns, lap " + std::to_string(record.laps.front().lap) + " has " + std::to_string(record.columns));
+    // The last column's centre is at (N - ½) L / N.
+    record.length = lastX * record.columns / (record.columns - 0.5);
+    return record;
+}
+
+SurfaceRipples analyzeSurface(const SurfaceRecord& record, double lapTime) {
+    SurfaceRipples out;
+    std::vector<double> amplitudes;
+    for (const auto& lap : record.laps) {
+        out.lap.push_back(lap.lap);
+        out.time.push_back(lap.time);
+        out.measures.push_back(measureRipples(lap.height, record.length, lap.road));
+        amplitudes.push_back(out.measures.back().amplitude);
+    }
+    // From lap 0: the prepared bed's roughness is the perturbation the laps amplify or smooth out.
+    out.growth = rippleGrowth(out.lap, amplitudes, lapTime, 0);
+    return out;
+}
+
+std::string ripplesJson(const SurfaceRipples& r) {
+    std::ostringstream json;
+    auto list = [&](const char* name, auto value) {
+        json << "    " << jsonString(name) << ": [";
+        for (size_t i = 0; i < r.measures.size(); ++i) json << (i ? ", " : "") << jsonNumber(value(i));
+        json << "],\n";
+    };
+    json << "{\n";
+    json << "    \"laps\": " << r.measures.size() << ",\n";
+    list("lap", [&](size_t i) { return r.lap[i]; });
+    list("time", [&](size_t i) { return r.time[i]; });
+    list("amplitude", [&](size_t i) { return r.measures[i].amplitude; });
+    list("dominant_wavelength", [&](size_t i) { return r.measures[i].dominantWavelength; });
+    list("mode_amplitude", [&](size_t i) { return r.measures[i].modeAmplitude; });
+    const auto& g = r.growth;
+    const size_t last = r.measures.size();
+    json << "    \"initial_amplitude\": " << jsonNumber(last >= 2 ? r.measures[1].amplitude : 0.0) << ",\n";
+    json << "    \"final_amplitude\": " << jsonNumber(last ? r.measures[last - 1].amplitude : 0.0) << ",\n";
+    json << "    \"final_wavelength\": " << jsonNumber(last ? r.measures[last - 1].dominantWavelength : 0.0) << ",\n";
+    json << "    \"growth_rate_per_lap\": " << jsonNumber(g.ratePerLap) << ",\n";
+    json << "    \"growth_rate_per_lap_error\": " << jsonNumber(g.rateError) << ",\n";
+    json << "    \"growth_rate\": " << jsonNumber(g.ratePerTime) << ",\n";
+    json << "    \"growth_r_squared\": " << jsonNumber(g.rSquared) << ",\n";
+    json << "    \"growth_laps\": " << g.laps << ",\n";
+    json << "    \"growth_valid\": " << (g.valid ? "true" : "false") << ",\n";
+    json << "    \"method\": \"amplitude: rms of h - mean over the road columns (the blade's window left out); wavelength: "
+            "L / k of the strongest Fourier mode of the lap's profile; growth: least-squares slope of ln amplitude "
+            "against lap over every recorded lap from lap 0 (the prepared bed)\"\n";
+    json << "  }";
+    return json.str();
+}
+
+void writeSurfacePicture(const SurfaceRecord& record, const std::string& path, int width, int height) {
+    if (record.laps.empty() || record.columns == 0) throw plot::PlotError(path + ": no laps recorded (surface.csv is empty)");
+    // The colour range: the largest deviation from its lap's road mean.
+    std::vector<double> means;
+    double range = 0;
+    for (const auto& lap : record.laps) {
+        const RippleMeasure m = measureRipples(lap.height, record.length, lap.road);
+        means.push_back(m.mean);
+        for (int c = 0; c < record.columns; ++c)
+            if (lap.road[static_cast<size_t>(c)]) range = std::max(range, std::fabs(lap.height[static_cast<size_t>(c)] - m.mean));
+    }
+    if (!(range > 0)) range = 1.0;
+    const double firstLap = record.laps.front().lap, lastLap = record.laps.back().lap;
+    // Axes from the plot library; the corners as an invisible series give the layout its data range.
+    const double cornerX[2] = {0.0, record.length}, cornerY[2] = {firstLap - 0.5, lastLap + 0.5};
+    plot::Figure figure;
+    figure.title = "washboard: bed surface h - mean, once per lap";
+    figure.xLabel = "x [d]";
+    figure.yLabel = "lap";
+    figure.xRange = {0.0, record.length};
+    figure.yRange = {firstLap - 0.5, lastLap + 0.5};
+    figure.series.push_back(plot::Series{"", cornerX, cornerY, 2, plot::rgba(0, 0, 0, 0), plot::Series::Style::points, 0.f});
+    char note[160];
+    std::snprintf(note, sizeof note, "colour: h - mean, blue -%.2f d to red +%.2f d; grey: blade window", range, range);
+    figure.notes.push_back(note);
+    figure.legend = plot::LegendPlace::none;
+    const int textScale = width < 900 ? 1 : 2;
+    plot::Layout layout = plot::layoutFigure(figure, {{0, 0}, {static_cast<float>(width), static_cast<float>(height)}},
+                                             plot::bitmapTextMetrics(textScale), plot::paperTheme());
+    if (!layout.valid) throw plot::PlotError(path + ": the picture is too small");
+    // Cells after the frame's fill, under the grid and axes.
+    std::vector<plot::Primitive> cells;
+    auto colour = [](double t) {  // t in [-1, 1]: blue, white, red
+        t = std::clamp(t, -1.0, 1.0);
+        const double low[3] = {59, 76, 192}, mid[3] = {240, 240, 240}, high[3] = {180, 4, 38};
+        const double* end = t < 0 ? low : high;
+        const double u = std::fabs(t);
+        return plot::rgba(static_cast<unsigned>(mid[0] + u * (end[0] - mid[0])), static_cast<unsigned>(mid[1] + u * (end[1] - mid[1])),
+                          static_cast<unsigned>(mid[2] + u * (end[2] - mid[2])));
+    };
+    for (size_t l = 0; l < record.laps.size(); ++l) {
+        const auto& lap = record.laps[l];
+        const float top = layout.toY(lap.lap + 0.5), bottom = layout.toY(lap.lap - 0.5);
+        for (int c = 0; c < record.columns; ++c) {
+            plot::Primitive cell;
+            cell.kind = plot::Primitive::Kind::fillRect;
+            const float left = layout.toX(c * record.length / record.columns), right = layout.toX((c + 1) * record.length / record.columns);
+            cell.points = {{left, top}, {right + 0.5f, bottom + 0.5f}};
+            cell.color = lap.road[static_cast<size_t>(c)] ? colour((lap.height[static_cast<size_t>(c)] - means[l]) / range)
+                                                           : plot::rgba(150, 150, 150);
+            cells.push_back(cell);
+        }
+    }
+    auto frame = std::find_if(layout.primitives.begin(), layout.primitives.end(), [](const plot::Primitive& p) { return p.background; });
+    const auto at = frame == layout.primitives.end() ? layout.primitives.begin() : frame + 1;
+    layout.primitives.insert(at, cells.begin(), cells.end());
+    plot::Image image;
+    image.width = width;
+    image.height = height;
+    image.rgba.assign(static_cast<size_t>(width) * height * 4, 255);
+    plot::rasterize(layout.primitives, image, textScale);
+    plot::writePng(path, image);
+}
+
+}  // namespace furrow
