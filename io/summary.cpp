@@ -166,6 +166,21 @@ Summary summarize(const Scene& scene, const Model& model, const Series& series, 
         const char* mode = plow.mode == PlowMode::fixed ? "fixed" : plow.mode == PlowMode::oscillating ? "oscillating" : "free";
         json << "  \"plow_mode\": " << jsonString(mode) << ",\n";
         json << "  \"ripples\": " << (ripplesJson.empty() ? "null" : ripplesJson) << ",\n";
+        // The oscillating plow: the lift's response at the forcing frequency, Fourier projections of the lift
+        // and of the tip height over the last whole periods at depth (furrow/analysis/spectrum.h).
+        if (plow.enabled && plow.mode == PlowMode::oscillating) {
+            std::vector<std::uint8_t> atDepth;
+            for (double flag : series.column("at_depth")) atDepth.push_back(flag != 0 ? 1 : 0);
+            const ForcedResponse r = forcedResponse(series.column("time"), series.column("lift_force"), series.column("plow_tip_y"),
+                                                    plow.frequency, atDepth);
+            json << "  \"oscillation\": {\"frequency\": " << jsonNumber(r.frequency) << ", \"periods\": " << r.periods
+                 << ", \"lift_amplitude\": " << jsonNumber(r.signalAmplitude) << ", \"height_amplitude\": " << jsonNumber(r.referenceAmplitude)
+                 << ", \"gain\": " << jsonNumber(r.gain) << ", \"phase\": " << jsonNumber(r.phase)
+                 << ", \"method\": \"Fourier projections of lift_force and plow_tip_y at plow.frequency over the last whole periods "
+                    "at depth; gain in m g / d, phase of the lift against the height in degrees (> 0: the lift leads)\"},\n";
+        } else {
+            json << "  \"oscillation\": null,\n";
+        }
     }
     json << "  \"scene\": " << sceneToJson(scene) << "\n";
     json << "}\n";

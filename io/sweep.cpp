@@ -775,6 +775,7 @@ std::string columnFor(const std::vector<std::string>& path) {
                                                       "growth_r_squared", "final_amplitude", "final_wavelength", "initial_amplitude"};
         return scalars.count(path[1]) ? "ripples_" + path[1] : "";
     }
+    if (group == "oscillation" && path.size() == 2 && path[1] != "method") return "oscillation_" + path[1];
     return "";
 }
 

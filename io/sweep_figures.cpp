@@ -396,6 +396,17 @@ std::vector<std::string> writeSweepFigures(const SweepPlan& plan, const std::vec
         meanVsKey(out, plan, rows, "washboard_growth_vs_speed", "plow.speed", "plow.blade_mass", "ripples_growth_rate_per_lap",
                   "washboard onset: ripple growth rate against plow speed", "plow speed v [sqrt(g d)]",
                   "growth rate of the ripple amplitude [1 / lap]", true);
+    // The oscillating plow's lift response against the forcing frequency: gain and phase (summary.json's oscillation).
+    bool oscillation = false;
+    for (const auto& row : rows) oscillation = oscillation || (row.done && row.numbers.count("oscillation_gain"));
+    if (keyIndex(plan, "plow.frequency") >= 0 && oscillation) {
+        meanVsKey(out, plan, rows, "oscillation_lift_gain", "plow.frequency", "plow.amplitude", "oscillation_gain",
+                  "oscillating plow: lift response at the forcing frequency", "forcing frequency f [sqrt(g/d)]",
+                  "|F_L| / |y| at f [m g / d]", true);
+        meanVsKey(out, plan, rows, "oscillation_lift_phase", "plow.frequency", "plow.amplitude", "oscillation_phase",
+                  "oscillating plow: phase of the lift against the tip height", "forcing frequency f [sqrt(g/d)]",
+                  "phase [degrees] (> 0: the lift leads)", false);
+    }
     dragVsLoad(out, plan, rows);
     spectra(out, rows, fs::path(outDir));
     rheologyFigure(out, rows, fs::path(outDir));

@@ -10,6 +10,8 @@
 //                                            origin, and the per-point ratios' mean, scatter and range
 //   washboard_growth_vs_speed                plow.speed swept with a free blade: the ripples' growth rate per lap
 //                                            (summary.json's ripples) against v, a series per plow.blade_mass
+//   oscillation_lift_gain, _phase            plow.frequency swept with an oscillating plow: the lift's Fourier
+//                                            response |F_L| / |y| and its phase against f, a series per amplitude
 //   fig4_spectra                             the first finished point's lift and drag spectra (log-log)
 //   rheology_mu_vs_inertial_number           points with fields: local mu against I over the flowing cells,
 //                                            with mu = mu_s + b I (io/rheology.h)

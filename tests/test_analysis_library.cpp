@@ -245,6 +245,29 @@ TEST(Ripples, MaskedNoisyAndFlatProfiles) {
     EXPECT_EQ(none.modeAmplitude, 0.0);
 }
 
+// A response B sin(2 pi f t + phi) to a forcing A sin(2 pi f t), plus noise and a constant, sampled unevenly
+// after a start: gain B / A and phase phi, over the whole periods at the end.
+TEST(ForcedResponse, GainAndPhaseOfALaggingSinusoid) {
+    const double f = 0.37, a = 0.5, b = 3.0, phi = -40.0 * std::numbers::pi / 180;
+    std::vector<double> t, s, y;
+    std::vector<std::uint8_t> use;
+    std::mt19937 random(3);
+    std::uniform_real_distribution<double> jitter(0.0, 0.004);
+    for (double time = 0; time < 60; time += 0.02 + jitter(random)) {
+        t.push_back(time);
+        y.push_back(7.0 + a * std::sin(2 * std::numbers::pi * f * time));
+        s.push_back(12.0 + b * std::sin(2 * std::numbers::pi * f * time + phi) + 0.05 * std::sin(2 * std::numbers::pi * 2.9 * time));
+        use.push_back(time > 5.0 ? 1 : 0);
+    }
+    const ForcedResponse r = forcedResponse(t, s, y, f, use);
+    EXPECT_EQ(r.periods, static_cast<int>(std::floor((t.back() - 5.0) * f)));
+    EXPECT_NEAR(r.referenceAmplitude, a, 2e-3 * a);
+    EXPECT_NEAR(r.signalAmplitude, b, 5e-3 * b);
+    EXPECT_NEAR(r.gain, b / a, 1e-2 * b / a);
+    EXPECT_NEAR(r.phase, -40.0, 0.5);
+    EXPECT_EQ(forcedResponse(t, s, y, 0.001, use).periods, 0);
+}
+
 // An amplitude A_0 e^(sigma lap): the fit returns sigma (per lap and per unit time); lap 0 is left out.
 TEST(Ripples, GrowthRateOfAnExponential) {
     std::vector<double> lap, amplitude;

@@ -75,6 +75,49 @@ PowerSpectrum powerSpectrum(const std::vector<double>& signal, double sampleSpac
     return result;
 }
 
+ForcedResponse forcedResponse(const std::vector<double>& time, const std::vector<double>& signal,
+                              const std::vector<double>& reference, double frequency, const std::vector<std::uint8_t>& use) {
+    ForcedResponse r;
+    r.frequency = frequency;
+    const size_t n = std::min({time.size(), signal.size(), reference.size()});
+    if (!(frequency > 0) || n < 3) return r;
+    size_t first = n;
+    for (size_t i = 0; i < n; ++i)
+        if (use.empty() || use[i]) {
+            first = i;
+            break;
+        }
+    if (first >= n) return r;
+    const double end = time[n - 1], period = 1.0 / frequency;
+    r.periods = static_cast<int>(std::floor((end - time[first]) / period + 1e-9));
+    if (r.periods < 1) return r;
+    const double start = end - r.periods * period;
+    // Trapezoidal projections over [start, end] (the window's first sample weighs from itself on).
+    const double omega = 2 * std::numbers::pi * frequency;
+    std::complex<double> s(0, 0), ref(0, 0);
+    for (size_t i = first; i + 1 < n; ++i) {
+        if (time[i + 1] <= start) continue;
+        const double t0 = std::max(time[i], start), t1 = time[i + 1], h = t1 - t0;
+        const double weight = time[i] >= start ? 1.0 : (t1 - start) / (time[i + 1] - time[i]);
+        const double s0 = time[i] >= start ? signal[i] : signal[i] + (1 - weight) * (signal[i + 1] - signal[i]);
+        const double r0 = time[i] >= start ? reference[i] : reference[i] + (1 - weight) * (reference[i + 1] - reference[i]);
+        const std::complex<double> e0 = std::polar(1.0, -omega * t0), e1 = std::polar(1.0, -omega * t1);
+        s += 0.5 * h * (s0 * e0 + signal[i + 1] * e1);
+        ref += 0.5 * h * (r0 * e0 + reference[i + 1] * e1);
+    }
+    const double scale = 2.0 / (r.periods * period);
+    s *= scale;
+    ref *= scale;
+    r.signalAmplitude = std::abs(s);
+    r.referenceAmplitude = std::abs(ref);
+    r.gain = r.referenceAmplitude > 0 ? r.signalAmplitude / r.referenceAmplitude : 0.0;
+    double phase = (std::arg(s) - std::arg(ref)) * 180.0 / std::numbers::pi;
+    while (phase > 180) phase -= 360;
+    while (phase <= -180) phase += 360;
+    r.phase = phase;
+    return r;
+}
+
 double spectralSlope(const PowerSpectrum& spectrum) {
     // Average log P in log-spaced frequency bins first, so the many high-frequency points do not dominate.
     if (spectrum.frequency.size() < 4) return 0.0;
