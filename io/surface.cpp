@@ -132,7 +132,7 @@ std::string ripplesJson(const SurfaceRipples& r) {
     list("lap", [&](size_t i) { return r.lap[i]; });
     list("time", [&](size_t i) { return r.time[i]; });
     list("amplitude", [&](size_t i) { return r.measures[i].amplitude; });
-    list("dominant_wavelength", [&](size_t i) { return r.measures[i].dominantWavelength; });
+    list("wavelength", [&](size_t i) { return r.measures[i].dominantWavelength; });
     list("mode_amplitude", [&](size_t i) { return r.measures[i].modeAmplitude; });
     const auto& g = r.growth;
     const size_t last = r.measures.size();

@@ -433,9 +433,9 @@ TEST(SimWorker, ClosesDuringPreparationAndWhileRunning) {
 /// The history keeps timeseries.csv's columns by name, computed by the file's own column functions.
 TEST(SampleHistory, ColumnsAreTimeseriesColumnsByName) {
     EXPECT_EQ(SampleHistory::columnNames(),
-              (std::vector<std::string>{"time", "lift_force", "drag_force", "plowed_mass_area", "energy_residual"}));
+              (std::vector<std::string>{"time", "lift_force", "drag_force", "plowed_mass_area", "energy_residual", "plow_tip_y"}));
     Observables o;
-    o.time = 1.5, o.liftForce = 2.5, o.dragForce = 3.5, o.plowedMassArea = 4.5, o.energyResidual = -0.25;
+    o.time = 1.5, o.liftForce = 2.5, o.dragForce = 3.5, o.plowedMassArea = 4.5, o.energyResidual = -0.25, o.plowTipY = 6.5;
     o.plowAtDepth = true;
     SampleHistory history;
     history.add(o);
@@ -446,6 +446,7 @@ TEST(SampleHistory, ColumnsAreTimeseriesColumnsByName) {
     EXPECT_EQ(history.drag[0], 3.5);
     EXPECT_EQ(history.plowedMass[0], 4.5);
     EXPECT_EQ(history.energyResidual[0], -0.25);
+    EXPECT_EQ(history.bladeHeight[0], 6.5);
 }
 
 /// A bed that cannot settle while a test waits (its preparation only ends at max_settle_time).
