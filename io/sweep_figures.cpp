@@ -163,7 +163,7 @@ void forceVsMass(FigureWriter& out, const SweepPlan& plan, const std::vector<Swe
 /// A steady mean against a swept key, a series per value of another key (Figs. 5 and 9).
 void meanVsKey(FigureWriter& out, const SweepPlan& plan, const std::vector<SweepTableRow>& rows, const std::string& name,
                const std::string& xKey, const std::string& groupKey, const std::string& column, const std::string& title,
-               const std::string& xLabel, const std::string& yLabel, bool includeZero) {
+               const std::string& xLabel, const std::string& yLabel, bool includeZero, const std::string& errorNote = "") {
     const auto groups = groupBy(plan, rows, groupKey);
     const int k = keyIndex(plan, xKey);
     std::vector<Columns> data(groups.size());
@@ -191,7 +191,8 @@ void meanVsKey(FigureWriter& out, const SweepPlan& plan, const std::vector<Sweep
         plot::Series joined{"", d.x.data(), d.y.data(), d.x.size(), plot::palette(g), plot::Series::Style::line, 1.f};
         figure.series.push_back(joined);
     }
-    figure.notes.push_back("error bars: block errors of the steady means; " + sweptWords(plan));
+    figure.notes.push_back((errorNote.empty() ? std::string("error bars: block errors of the steady means; ") : errorNote + "; ") +
+                           sweptWords(plan));
     out.write(name, figure);
 }
 
@@ -395,17 +396,18 @@ std::vector<std::string> writeSweepFigures(const SweepPlan& plan, const std::vec
     if (speed && ripples)
         meanVsKey(out, plan, rows, "washboard_growth_vs_speed", "plow.speed", "plow.blade_mass", "ripples_growth_rate_per_lap",
                   "washboard onset: ripple growth rate against plow speed", "plow speed v [sqrt(g d)]",
-                  "growth rate of the ripple amplitude [1 / lap]", true);
+                  "growth rate of the ripple amplitude [1 / lap]", true,
+                  "error bars: standard errors of the fitted slope of ln amplitude against lap");
     // The oscillating plow's lift response against the forcing frequency: gain and phase (summary.json's oscillation).
     bool oscillation = false;
     for (const auto& row : rows) oscillation = oscillation || (row.done && row.numbers.count("oscillation_gain"));
     if (keyIndex(plan, "plow.frequency") >= 0 && oscillation) {
         meanVsKey(out, plan, rows, "oscillation_lift_gain", "plow.frequency", "plow.amplitude", "oscillation_gain",
                   "oscillating plow: lift response at the forcing frequency", "forcing frequency f [sqrt(g/d)]",
-                  "|F_L| / |y| at f [m g / d]", true);
+                  "|F_L| / |y| at f [m g / d]", true, "one Fourier projection per point (no error bar)");
         meanVsKey(out, plan, rows, "oscillation_lift_phase", "plow.frequency", "plow.amplitude", "oscillation_phase",
                   "oscillating plow: phase of the lift against the tip height", "forcing frequency f [sqrt(g/d)]",
-                  "phase [degrees] (> 0: the lift leads)", false);
+                  "phase [degrees] (> 0: the lift leads)", false, "one Fourier projection per point (no error bar)");
     }
     dragVsLoad(out, plan, rows);
     spectra(out, rows, fs::path(outDir));
