@@ -25,7 +25,6 @@
 #include <imgui.h>
 #include <imgui_impl_opengl3.h>
 #include <imgui_impl_sdl.h>
-#include <stb_image_write.h>
 
 #include "analysis.h"
 #include "bed.h"
@@ -86,6 +85,7 @@ struct UiState {
     bool showHelp = false;           ///< the help overlay (F1 or ?)
     int plotTab = 0;
     bool savePlots = false;          ///< "Save plots" was pressed: the next frame writes the plots it shows
+    std::string plotsFolder = "plots";  ///< where "Save plots" writes (--save-plots names another)
     std::vector<FillRect> plotBackgrounds;  ///< this frame's plot frames, cleared with GL before ImGui draws
     std::string sceneSource;  ///< the scene shown (a path, or "default.toml (built in)")
     bool shareCores = false;  ///< software GL: the simulation steps on one thread while the window draws
@@ -452,7 +452,7 @@ void savePlot(UiState& ui, const char* name, const PlotOptions& options, std::sp
     localtime_r(&now, &local);
     char stamp[32];
     std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", &local);
-    const fs::path base = fs::path("plots") / (std::string("furrow-") + stamp + "-" + name);
+    const fs::path base = fs::path(ui.plotsFolder) / (std::string("furrow-") + stamp + "-" + name);
     try {
         std::error_code ec;
         fs::create_directories(base.parent_path(), ec);
@@ -677,8 +677,8 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
         std::size_t fitted = 0;
         for (const auto& group : groups) fitted += group.points.size() >= 2 ? 1 : 0;
         char title[128];
-        std::snprintf(title, sizeof title, "Figs. 6-7: F vs M, %zu steady setting%s%s", points.size(), points.size() == 1 ? "" : "s",
-                      fitted == 0 ? "; a line needs 2 (vary depth or speed)" : "");
+        std::snprintf(title, sizeof title, "Figs. 6-7: %zu steady setting%s%s", points.size(), points.size() == 1 ? "" : "s",
+                      fitted == 0 ? "; vary depth/speed for a line" : "");  // short: the title is not wrapped
         PlotOptions options{title, "plowed mass M [m̄] (area method)", "F [m̄ g]"};
         options.backgrounds = &ui.plotBackgrounds;
         if (saving) savePlot(ui, "forces-vs-mass", options, series, lines);
@@ -834,7 +834,12 @@ bool saveWindowPng(const std::string& path, int width, int height) {
             for (int c = 0; c < 3; ++c)
                 rgb[(static_cast<std::size_t>(y) * width + x) * 3 + c] =
                     rgba[(static_cast<std::size_t>(height - 1 - y) * width + x) * 4 + c];
-    return stbi_write_png(path.c_str(), width, height, 3, rgb.data(), width * 3) != 0;
+    try {
+        plot::writePng(path, width, height, 3, rgb.data());
+        return true;
+    } catch (const plot::PlotError&) {
+        return false;
+    }
 }
 
 void* getProcAddress(const char* name) { return SDL_GL_GetProcAddress(name); }
@@ -1039,7 +1044,18 @@ public:
         window_.drawableSize(drawableW, drawableH);
         draw(scene, drawableW, drawableH);
 
-        const bool last = countFrame(frame);
+        bool last = countFrame(frame);
+        if (last && !options_.savePlotsFolder.empty() && !plotsRequested_) {
+            // --save-plots: the plots are written while they are drawn, so ask for them and draw one frame more.
+            plotsRequested_ = true;
+            ui_.plotsFolder = options_.savePlotsFolder;
+            ui_.savePlots = true;
+            last = false;
+        }
+        if (last && plotsRequested_ && ui_.notice.rfind("saved plots", 0) != 0) {
+            std::fprintf(stderr, "furrow: --save-plots: %s\n", ui_.notice.c_str());
+            exitCode_ = 3;
+        }
         saveScreenshots(last, drawableW, drawableH);
         window_.present();
         if (ui_.shareCores) worker_.setUiDrawing(false);  // the cap's sleep leaves all cores to the simulation
@@ -1368,6 +1384,7 @@ private:
     Clock::time_point fpsStart_ = Clock::now();
     int fpsFrames_ = 0;
     int framesAfterStart_ = 0;
+    bool plotsRequested_ = false;  ///< --save-plots asked for at the last frame (drawn one frame later)
     Clock::time_point startTime_ = Clock::now();
     std::int64_t startStep_ = 0;
     double uiCpuStart_ = 0;  ///< the UI thread's CPU seconds when the plow was placed
