@@ -54,19 +54,21 @@ add_library(furrow_engine
   engine/src/neighbor_list.cpp
   engine/src/observables.cpp
   engine/src/plow.cpp
+  engine/src/stability.cpp
   engine/src/state.cpp
   engine/src/thread_pool.cpp
   engine/src/world.cpp)
 target_include_directories(furrow_engine PUBLIC engine/include PRIVATE engine/src)
 target_compile_options(furrow_engine PRIVATE ${FURROW_ARCH_FLAGS})
-target_link_libraries(furrow_engine PUBLIC Threads::Threads PRIVATE furrow_warnings)
+# The slip face is fitted with the analysis library's least squares (no I/O in either).
+target_link_libraries(furrow_engine PUBLIC Threads::Threads PRIVATE furrow_analysis furrow_warnings)
 
 # The analysis of a run's time series (steady window, block errors, spectra, fits): numbers in,
 # numbers out, no files and no GL, shared by summary.json, the app's plots and sweeps.
 # Eigen (header-only) solves the least-squares fits.
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 add_library(furrow_analysis analysis/src/spectrum.cpp analysis/src/statistics.cpp analysis/src/fit.cpp
-            analysis/src/steady.cpp analysis/src/friction.cpp analysis/src/rheology.cpp)
+            analysis/src/steady.cpp analysis/src/friction.cpp analysis/src/rheology.cpp analysis/src/ripples.cpp)
 target_include_directories(furrow_analysis PUBLIC analysis/include)
 target_link_libraries(furrow_analysis PRIVATE Eigen3::Eigen furrow_warnings)
 
@@ -77,7 +79,8 @@ find_path(FURROW_STB_INCLUDE stb_image_write.h PATH_SUFFIXES stb REQUIRED)
 add_library(furrow_plot plot/src/plot.cpp plot/src/raster.cpp)
 target_include_directories(furrow_plot PUBLIC plot/include PRIVATE app/render)
 target_include_directories(furrow_plot SYSTEM PRIVATE ${FURROW_STB_INCLUDE})
-target_link_libraries(furrow_plot PUBLIC furrow_analysis PRIVATE furrow_warnings)
+find_package(ZLIB REQUIRED)  # the PNG encoder's deflate (plot/src/raster.cpp)
+target_link_libraries(furrow_plot PUBLIC furrow_analysis PRIVATE ZLIB::ZLIB furrow_warnings)
 
 # File formats beside the engine: bed files, scene files (toml++, header-only), outputs, headless runs.
 # The default scene, version and commit are embedded at configure time (binaries run from any folder).
@@ -92,7 +95,7 @@ endif()
 configure_file(io/build_info.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp @ONLY)
 add_library(furrow_io io/bed_file.cpp io/field_output.cpp io/vtk_xml.cpp)
 target_sources(furrow_io PRIVATE io/scene_file.cpp io/toml_guard.cpp io/outputs.cpp io/timeseries.cpp io/json_text.cpp
-               io/command.cpp io/bed.cpp io/scene_info.cpp io/field_recorder.cpp io/summary.cpp io/run_folder.cpp io/run.cpp io/sweep.cpp io/sweep_figures.cpp io/rheology.cpp
+               io/command.cpp io/bed.cpp io/scene_info.cpp io/field_recorder.cpp io/summary.cpp io/run_folder.cpp io/run.cpp io/sweep.cpp io/sweep_figures.cpp io/rheology.cpp io/surface.cpp
                io/accuracy.cpp
                ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp)
 target_include_directories(furrow_io PUBLIC io)

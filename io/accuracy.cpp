@@ -694,7 +694,7 @@ std::vector<StabilityRow> stabilityMap(bool quick, double scale, const MoundStar
             scene.numerics.integrator = integrator;
             const Model model = World(scene).model();
             rows.push_back({integrator, "plow v = " + number(speed), criticalRatio(blowsUp, 0.005, iterations),
-                            model.stableTimeStep / model.tau});
+                            model.stability.stableTimeStep / model.tau});
         }
     }
     return rows;

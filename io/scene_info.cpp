@@ -226,14 +226,14 @@ std::string describeScene(const Scene& sceneIn, int threads, bool calibrate) {
     if (s.plow.enabled) print("                   grain-plow  %.3f to %.3f (plow disks %g d)\n", grainPlow.low, grainPlow.high, s.plow.diskDiameter);
     if (s.domain.floor != FloorKind::none) print("                   grain-floor %.3f to %.3f\n", grainFloor.low, grainFloor.high);
 
-    const double ratio = s.numerics.timeStepOverTau, limit = model.stableTimeStep / model.tau;
+    const double ratio = s.numerics.timeStepOverTau, limit = model.stability.stableTimeStep / model.tau;
     print("  integrator       %s\n", integratorName(s.numerics.integrator));
     print("  dt/tau           %.4g (dt = %.4g); stability limit dt/tau < %.4g (%s, %s)\n", ratio, model.timeStep, limit,
-          model.stiffestPair.c_str(), integratorLabel(s.numerics.integrator));
-    const double bounded = model.energyBoundedTimeStep / model.tau;
+          model.stability.stiffestPair.c_str(), integratorLabel(s.numerics.integrator));
+    const double bounded = model.stability.energyBoundedTimeStep / model.tau;
     if (bounded < 1e20)
         print("  energy-bounded   no collision gains 1%% energy for dt/tau < %.4g (%s, any phase of first touch)\n", bounded,
-              model.energyBoundedPair.c_str());
+              model.stability.energyBoundedPair.c_str());
     if (ratio >= bounded && ratio < limit)
         print("  margin           ENERGY GAIN: dt is %.0f%% of the energy-bounded limit; refused without --allow-unstable\n",
               100 * ratio / bounded);

@@ -34,12 +34,9 @@ using furrow::testing::furrow;
 using furrow::testing::readText;
 using furrow::testing::Result;
 using furrow::testing::shell;
+using furrow::testing::writeText;
 
 fs::path scratch(const std::string& name) { return furrow::testing::scratch("cli", name); }
-
-void writeText(const fs::path& path, const std::string& text) {
-    std::ofstream(path, std::ios::binary) << text;
-}
 
 /// A small bed (100 grains, L = 12 d) and a short plow run; total time and intervals are arguments.
 std::string tinyScene(double totalTime, const std::string& bed, const std::string& extra = "") {
@@ -58,19 +55,7 @@ std::string tinyScene(double totalTime, const std::string& bed, const std::strin
 }
 
 /// A prepared tiny bed, shared by the tests (prepared once, atomically published).
-std::string tinyBed() {
-    const fs::path bed = fs::path(FURROW_TEST_TMP) / "cli_tiny_bed.state";
-    if (fs::exists(bed)) return bed.string();
-    const fs::path dir = fs::path(FURROW_TEST_TMP) / ("cli_bed_" + std::to_string(::getpid()));
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-    writeText(dir / "tiny.toml", tinyScene(1, ""));
-    const auto result = furrow("prepare '" + (dir / "tiny.toml").string() + "' -o '" + (dir / "bed.state").string() + "' -q", dir);
-    EXPECT_EQ(result.code, 0) << result.err;
-    fs::rename(dir / "bed.state", bed);  // atomic: concurrent tests see a whole file or none
-    fs::remove_all(dir);
-    return bed.string();
-}
+std::string tinyBed() { return furrow::testing::preparedBed("cli_tiny_bed", tinyScene(1, "")); }
 
 std::string jsonString(const std::string& json, const std::string& key) {
     std::smatch match;
@@ -350,6 +335,34 @@ TEST(Cli, ResumeAfterACrashIsBitIdentical) {
     EXPECT_TRUE(readText(dir / "straight" / "spectra.csv") == readText(dir / "crashed" / "spectra.csv"));
     // A complete run is not resumed again.
     EXPECT_EQ(furrow("run --resume '" + (dir / "crashed").string() + "' -q", dir).code, 1);
+}
+
+// A free blade on the tiny bed (L = 12 d, v = 4: a lap every 3 time units): surface.csv holds lap 0 and a
+// profile per lap on power-of-two columns, summary.json the ripples' per-lap lists and growth, surface.png
+// the space-time picture; a run crashed between laps resumes to the same surface.csv.
+TEST(Cli, FreeBladeRunWritesTheSurfaceOncePerLapAndResumesIt) {
+    const auto dir = scratch("washboard");
+    writeText(dir / "s.toml", tinyScene(10.0, tinyBed()));
+    const std::string scene = "'" + (dir / "s.toml").string() + "' --set plow.mode='\"free\"' --set plow.blade_mass=10";
+    const auto straight = furrow("run " + scene + " -o '" + (dir / "straight").string() + "' -q", dir);
+    ASSERT_EQ(straight.code, 0) << straight.err;
+    const std::string csv = readText(dir / "straight" / "surface.csv");
+    ASSERT_EQ(csv.rfind("lap,time,x,h,road\n", 0), 0u) << csv.substr(0, 80);
+    // 16 columns of 0.75 d (the first power of two no wider than 1 d), laps 0..3.
+    EXPECT_EQ(countLines(csv), 1 + 4 * 16);
+    EXPECT_NE(csv.find("\n3,"), std::string::npos);
+    const std::string summary = readText(dir / "straight" / "summary.json");
+    EXPECT_NE(summary.find("\"plow_mode\": \"free\""), std::string::npos);
+    EXPECT_NE(summary.find("\"growth_rate_per_lap\""), std::string::npos);
+    EXPECT_NE(summary.find("\"wavelength\": ["), std::string::npos);
+    EXPECT_TRUE(fs::exists(dir / "straight" / "surface.png"));
+
+    const auto crashed = furrow("run " + scene + " -o '" + (dir / "crashed").string() + "' -q --crash-at-step 30000", dir);
+    ASSERT_EQ(crashed.code, 99) << crashed.err;
+    const auto resumed = furrow("run --resume '" + (dir / "crashed").string() + "' -q", dir);
+    ASSERT_EQ(resumed.code, 0) << resumed.err;
+    EXPECT_TRUE(readText(dir / "crashed" / "surface.csv") == csv);
+    EXPECT_EQ(jsonString(readText(dir / "crashed" / "summary.json"), "state_hash"), jsonString(summary, "state_hash"));
 }
 
 TEST(Cli, SigintWritesACheckpointAndTheRunResumesBitIdentically) {

@@ -27,20 +27,13 @@ namespace {
 
 namespace fs = std::filesystem;
 using furrow::testing::furrow;
+using furrow::testing::quote;
 using furrow::testing::readText;
 using furrow::testing::Result;
 using furrow::testing::shell;
+using furrow::testing::writeText;
 
 fs::path scratch(const std::string& name) { return furrow::testing::scratch("folder", name); }
-
-void writeText(const fs::path& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
-
-std::string quote(const fs::path& path) {
-    std::string quoted = path.string();  // (not "'" + ...: GCC 12 warns a false -Wrestrict on it)
-    quoted.insert(quoted.begin(), '\'');
-    quoted += '\'';
-    return quoted;
-}
 
 /// A small plow run (100 grains, L = 12 d, one thread) with coarse-grained fields from t = 0, a
 /// checkpoint every 500 steps and a snapshot every 1000; `extra` is appended (more sections).
@@ -58,19 +51,7 @@ std::string smallScene(double totalTime, const std::string& bed, const std::stri
 }
 
 /// The small scene's bed, prepared once for the tests of this file (atomically published).
-std::string smallBed() {
-    const fs::path bed = fs::path(FURROW_TEST_TMP) / "folder_small_bed.state";
-    if (fs::exists(bed)) return bed.string();
-    const fs::path dir = fs::path(FURROW_TEST_TMP) / ("folder_bed_" + std::to_string(::getpid()));
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-    writeText(dir / "s.toml", smallScene(1, ""));
-    const auto result = furrow("prepare " + quote(dir / "s.toml") + " -o " + quote(dir / "bed.state") + " -q", dir);
-    EXPECT_EQ(result.code, 0) << result.err;
-    fs::rename(dir / "bed.state", bed);
-    fs::remove_all(dir);
-    return bed.string();
-}
+std::string smallBed() { return furrow::testing::preparedBed("folder_small_bed", smallScene(1, "")); }
 
 std::string jsonString(const std::string& json, const std::string& key) {
     std::smatch match;

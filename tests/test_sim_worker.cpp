@@ -16,6 +16,7 @@
 
 #include "command.h"
 #include "sim_worker.h"
+#include "sim_worker_support.h"
 #include "test_support.h"
 
 namespace furrow::app {
@@ -123,16 +124,7 @@ SceneParams workerScene() {
     return scene;
 }
 
-/// Waits (the test thread is the UI) until pred holds for a fetched frame; fails after a timeout.
-template <class Pred>
-bool waitForFrame(SimWorker& worker, Pred pred, std::chrono::seconds timeout = 120s) {
-    const auto end = std::chrono::steady_clock::now() + timeout;
-    while (std::chrono::steady_clock::now() < end) {
-        if (worker.fetch() && pred(worker.frame())) return true;
-        std::this_thread::sleep_for(2ms);
-    }
-    return false;
-}
+using testing::waitForFrame;
 
 TEST(SimWorker, StepCommandAdvancesExactlyThatManySteps) {
     SimWorkerSettings settings;
@@ -433,9 +425,9 @@ TEST(SimWorker, ClosesDuringPreparationAndWhileRunning) {
 /// The history keeps timeseries.csv's columns by name, computed by the file's own column functions.
 TEST(SampleHistory, ColumnsAreTimeseriesColumnsByName) {
     EXPECT_EQ(SampleHistory::columnNames(),
-              (std::vector<std::string>{"time", "lift_force", "drag_force", "plowed_mass_area", "energy_residual"}));
+              (std::vector<std::string>{"time", "lift_force", "drag_force", "plowed_mass_area", "energy_residual", "plow_tip_y"}));
     Observables o;
-    o.time = 1.5, o.liftForce = 2.5, o.dragForce = 3.5, o.plowedMassArea = 4.5, o.energyResidual = -0.25;
+    o.time = 1.5, o.liftForce = 2.5, o.dragForce = 3.5, o.plowedMassArea = 4.5, o.energyResidual = -0.25, o.plowTipY = 6.5;
     o.plowAtDepth = true;
     SampleHistory history;
     history.add(o);
@@ -446,6 +438,7 @@ TEST(SampleHistory, ColumnsAreTimeseriesColumnsByName) {
     EXPECT_EQ(history.drag[0], 3.5);
     EXPECT_EQ(history.plowedMass[0], 4.5);
     EXPECT_EQ(history.energyResidual[0], -0.25);
+    EXPECT_EQ(history.bladeHeight[0], 6.5);
 }
 
 /// A bed that cannot settle while a test waits (its preparation only ends at max_settle_time).
@@ -624,6 +617,10 @@ bool layBladeIntoTheBed(double rate, double& turnRate) {
 // failure this test reproduces.)
 TEST(SimWorker, ALongBladeTurnsSlowlyEnoughForTheOverlapGuard) {
     double rate = 0;
+    // What the app did before the fix: a typed angle applied at once (the blade jumps from 45 to 10 degrees
+    // in one step, laid into the bed). The guard stops that run.
+    double instant = 0;
+    EXPECT_TRUE(layBladeIntoTheBed(1e12, instant));
     EXPECT_FALSE(layBladeIntoTheBed(0, rate));
     EXPECT_LT(rate, kMaxBladeTurnRate);
     EXPECT_GT(rate, 0.0);

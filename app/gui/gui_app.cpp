@@ -25,7 +25,6 @@
 #include <imgui.h>
 #include <imgui_impl_opengl3.h>
 #include <imgui_impl_sdl.h>
-#include <stb_image_write.h>
 
 #include "analysis.h"
 #include "bed.h"
@@ -86,6 +85,7 @@ struct UiState {
     bool showHelp = false;           ///< the help overlay (F1 or ?)
     int plotTab = 0;
     bool savePlots = false;          ///< "Save plots" was pressed: the next frame writes the plots it shows
+    std::string plotsFolder = "plots";  ///< where "Save plots" writes (--save-plots names another)
     std::vector<FillRect> plotBackgrounds;  ///< this frame's plot frames, cleared with GL before ImGui draws
     std::string sceneSource;  ///< the scene shown (a path, or "default.toml (built in)")
     bool shareCores = false;  ///< software GL: the simulation steps on one thread while the window draws
@@ -197,6 +197,24 @@ void plowPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& frame) 
     sceneKeyTooltip("plow.tip_depth", "slider: -2 to 8; reached at the lowering speed");
     changed |= committedSlider("lowering speed", ui.plow.loweringSpeed, 0.05, 2.0, "%.2f sqrt(gd)");
     sceneKeyTooltip("plow.lowering_speed", "slider: 0.05 to 2; live");
+    // The mode (the scene's plow.mode) and its parameters, live; the blade height is the plots' "blade height" tab.
+    const auto mode = frame.status.scene.plow.mode;
+    ImGui::Text("mode: %s", mode == PlowMode::fixed ? "fixed (held at depth)" : mode == PlowMode::oscillating ? "oscillating" : "free blade");
+    sceneKeyTooltip("plow.mode", "set in the scene file");
+    if (mode == PlowMode::oscillating) {
+        changed |= committedSlider("amplitude A", ui.plow.amplitude, 0.0, 3.0, "%.2f d");
+        sceneKeyTooltip("plow.amplitude", "slider: 0 to 3; live");
+        changed |= committedSlider("frequency f", ui.plow.frequency, 0.0, 2.0, "%.3f sqrt(g/d)");
+        sceneKeyTooltip("plow.frequency", "slider: 0 to 2; live, the sine keeps its time origin");
+    } else if (mode == PlowMode::free) {
+        changed |= committedSlider("blade mass M_p", ui.plow.bladeMass, 1.0, 1000.0, "%.1f m", true);
+        sceneKeyTooltip("plow.blade_mass", "slider: 1 to 1000 (log); live, the energy ledger restarts");
+        changed |= committedSlider("spring k_p", ui.plow.springStiffness, 0.0, 200.0, "%.1f m g/d");
+        sceneKeyTooltip("plow.spring_stiffness", "slider: 0 to 200; live, the energy ledger restarts");
+        changed |= committedSlider("damper c_p", ui.plow.springDamping, 0.0, 200.0, "%.1f m sqrt(g/d)");
+        sceneKeyTooltip("plow.spring_damping", "slider: 0 to 200; live, the energy ledger restarts");
+        ImGui::Text("blade height %.2f d, vertical speed %.2f sqrt(gd)", frame.observables.plowTipY, frame.observables.bladeVelocityY);
+    }
     if (changed) worker.send(app::command::SetPlow{ui.plow});
     ImGui::TextDisabled("applied at the next step (typed values on Enter); the blade turns at %.1f deg per unit time and "
                         "moves at most %.2f sqrt(gd) when it turns or changes depth (the overlap guard's limit)",
@@ -244,10 +262,10 @@ void numericsPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& fra
         worker.send(app::command::SetTimeStepOverTau{ui.dtOverTau});
     sceneKeyTooltip("numerics.dt_over_tau", "slider: 0.001 to 0.2 (log); live; the line below says where it is stable");
     if (st.tau > 0) {
-        const double limit = st.stableTimeStep / st.tau;
-        const double margin = st.stableTimeStep / std::max(1e-300, st.timeStep);
+        const double limit = st.stability.stableTimeStep / st.tau;
+        const double margin = st.stability.stableTimeStep / std::max(1e-300, st.timeStep);
         ImGui::TextColored(margin > 1.5 ? ImVec4(0.6f, 1, 0.6f, 1) : ImVec4(1, 0.5f, 0.4f, 1),
-                           "stable below dt/tau = %.4f (%s): margin x%.1f", limit, "limit", margin);
+                           "stable below dt/tau = %.4f (%s): margin x%.1f", limit, st.stability.stiffestPair.c_str(), margin);
     }
     if (ImGui::SliderInt("threads", &ui.threads, 1, std::max(2, static_cast<int>(std::thread::hardware_concurrency()))))
         worker.send(app::command::SetThreads{ui.threads});
@@ -434,7 +452,7 @@ void savePlot(UiState& ui, const char* name, const PlotOptions& options, std::sp
     localtime_r(&now, &local);
     char stamp[32];
     std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", &local);
-    const fs::path base = fs::path("plots") / (std::string("furrow-") + stamp + "-" + name);
+    const fs::path base = fs::path(ui.plotsFolder) / (std::string("furrow-") + stamp + "-" + name);
     try {
         std::error_code ec;
         fs::create_directories(base.parent_path(), ec);
@@ -589,8 +607,8 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
                                                      h.settingLapTime},
                                                     g);
     const auto& steady = analysis.steady;
-    const char* tabs[] = {"vs plowed mass", "mu_eff", "spectrum"};
-    for (int t = 0; t < 3; ++t) {
+    const char* tabs[] = {"vs plowed mass", "mu_eff", "spectrum", "blade height"};
+    for (int t = 0; t < 4; ++t) {
         if (t) ImGui::SameLine();
         if (ImGui::RadioButton(tabs[t], ui.plotTab == t)) ui.plotTab = t;
     }
@@ -659,8 +677,8 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
         std::size_t fitted = 0;
         for (const auto& group : groups) fitted += group.points.size() >= 2 ? 1 : 0;
         char title[128];
-        std::snprintf(title, sizeof title, "Figs. 6-7: F vs M, %zu steady setting%s%s", points.size(), points.size() == 1 ? "" : "s",
-                      fitted == 0 ? "; a line needs 2 (vary depth or speed)" : "");
+        std::snprintf(title, sizeof title, "Figs. 6-7: %zu steady setting%s%s", points.size(), points.size() == 1 ? "" : "s",
+                      fitted == 0 ? "; vary depth/speed for a line" : "");  // short: the title is not wrapped
         PlotOptions options{title, "plowed mass M [m̄] (area method)", "F [m̄ g]"};
         options.backgrounds = &ui.plotBackgrounds;
         if (saving) savePlot(ui, "forces-vs-mass", options, series, lines);
@@ -692,6 +710,13 @@ void plotsPanel(UiState& ui, const app::SimFrame& frame, ImVec2 size) {
         options.includeZeroY = true;
         if (saving) savePlot(ui, "mu-eff", options, series, lines);
         plot("##mu", plotSize, options, series, lines);
+    } else if (ui.plotTab == 3) {
+        // The blade's tip height against time (the oscillating plow's sine, the free blade's bounces).
+        PlotSeries series[] = {{"tip height", h.time.data(), h.bladeHeight.data(), h.size(), kLiftColor}};
+        PlotOptions options{"Blade height", "time t [sqrt(d/g)]", "tip height y [d]"};
+        options.backgrounds = &ui.plotBackgrounds;
+        if (saving) savePlot(ui, "blade-height", options, series);
+        plot("##blade", plotSize, options, series);
     } else {
         updateSpectrum(ui, frame, steady);
         PlotSeries series[] = {{"lift", ui.spectrumFrequency.data(), ui.spectrumLift.data(), ui.spectrumFrequency.size(), kLiftColor},
@@ -809,7 +834,12 @@ bool saveWindowPng(const std::string& path, int width, int height) {
             for (int c = 0; c < 3; ++c)
                 rgb[(static_cast<std::size_t>(y) * width + x) * 3 + c] =
                     rgba[(static_cast<std::size_t>(height - 1 - y) * width + x) * 4 + c];
-    return stbi_write_png(path.c_str(), width, height, 3, rgb.data(), width * 3) != 0;
+    try {
+        plot::writePng(path, width, height, 3, rgb.data());
+        return true;
+    } catch (const plot::PlotError&) {
+        return false;
+    }
 }
 
 void* getProcAddress(const char* name) { return SDL_GL_GetProcAddress(name); }
@@ -1014,7 +1044,18 @@ public:
         window_.drawableSize(drawableW, drawableH);
         draw(scene, drawableW, drawableH);
 
-        const bool last = countFrame(frame);
+        bool last = countFrame(frame);
+        if (last && !options_.savePlotsFolder.empty() && !plotsRequested_) {
+            // --save-plots: the plots are written while they are drawn, so ask for them and draw one frame more.
+            plotsRequested_ = true;
+            ui_.plotsFolder = options_.savePlotsFolder;
+            ui_.savePlots = true;
+            last = false;
+        }
+        if (last && plotsRequested_ && ui_.notice.rfind("saved plots", 0) != 0) {
+            std::fprintf(stderr, "furrow: --save-plots: %s\n", ui_.notice.c_str());
+            exitCode_ = 3;
+        }
         saveScreenshots(last, drawableW, drawableH);
         window_.present();
         if (ui_.shareCores) worker_.setUiDrawing(false);  // the cap's sleep leaves all cores to the simulation
@@ -1343,6 +1384,7 @@ private:
     Clock::time_point fpsStart_ = Clock::now();
     int fpsFrames_ = 0;
     int framesAfterStart_ = 0;
+    bool plotsRequested_ = false;  ///< --save-plots asked for at the last frame (drawn one frame later)
     Clock::time_point startTime_ = Clock::now();
     std::int64_t startStep_ = 0;
     double uiCpuStart_ = 0;  ///< the UI thread's CPU seconds when the plow was placed

@@ -5,16 +5,17 @@
 #include <numbers>
 #include <sstream>
 
+#include "furrow/analysis/fit.h"
 #include "world_impl.h"
 
 namespace furrow {
 
 std::string World::Impl::blowUpMessage(const std::string& what) const {
     std::ostringstream message;
-    const double limit = model.stableTimeStep / model.tau;
+    const double limit = model.stability.stableTimeStep / model.tau;
     message << "the simulation blew up at step " << state.step << " (t = " << state.time << "): " << what
             << ". dt/tau = " << model.scene.numerics.timeStepOverTau << "; this scene is stable only for dt/tau < "
-            << limit << " (set by the " << model.stiffestPair << "). Lower numerics.dt_over_tau to "
+            << limit << " (set by the " << model.stability.stiffestPair << "). Lower numerics.dt_over_tau to "
             << std::min(0.01, 0.5 * limit) << " or less";
     if (model.scene.numerics.timeStepOverTau < limit)
         message << ", or slow the plow / soften the impact (an overlap past the guard at a stable dt means the "
@@ -76,20 +77,18 @@ void World::Impl::refreshSurfaceProfile() {
         }
     state.moundToeDistance = toeBin * width;
 
-    // Slip face: least-squares slope of the tops between the contact top and the toe.
-    double sx = 0, sy = 0, sxx = 0, sxy = 0;
-    int count = 0;
+    // Slip face: the least-squares line (analysis/fit.h) through the tops between the contact top and the toe.
+    std::vector<double>& binX = profileScratch;
+    std::vector<double>& binTop = profileFitTop;
+    binX.clear();
+    binTop.clear();
     for (int b = firstBin; b < toeBin; ++b) {
-        if (top[b] < -1e299) continue;
-        const double xc = (b + 0.5) * width;
-        sx += xc;
-        sy += top[b];
-        sxx += xc * xc;
-        sxy += xc * top[b];
-        ++count;
+        if (top[b] < -1e299) continue;  // an empty column
+        binX.push_back((b + 0.5) * width);
+        binTop.push_back(top[b]);
     }
-    if (count >= 3) {
-        const double slope = (count * sxy - sx * sy) / (count * sxx - sx * sx);
+    if (const LineFit face = fitLine(binX, binTop, {}, false, 3); face.valid) {
+        const double slope = face.slope;
         const double theta = std::atan(-slope) * 180.0 / std::numbers::pi;
         if (theta > 2.0 && theta < 80.0 && state.plow.phase == PlowPhase::holding)
             state.avalancheAngle += 0.05 * (theta - state.avalancheAngle);  // running mean over ~20 profiles
