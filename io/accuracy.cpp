@@ -638,6 +638,58 @@ bool restingBlowsUp(double radius, Integrator integrator, double dtOverTau) {
     }
 }
 
+/// Blow-up of a grain of radius r dropped at speed 1 onto the upper end of a still, vertical blade, along
+/// its axis: it touches the end disk only (the next one is a spacing, d/20, further down, more than the
+/// overlap reaches at this speed), so the pair is contactKinds' grain-plow kind (reduced radius
+/// r a / (r + a), the grain's mass against a rigid blade) and has the pair's analytic limit. Blow-up: the
+/// guard fires, or the grain leaves with more than 1 % above the kinetic energy it came with (e^2 > 1.01).
+bool bladeCollisionBlowsUp(double radius, Integrator integrator, double dtOverTau) {
+    SceneParams scene;
+    scene.name = "grain on the blade's end";
+    scene.domain.length = 20;
+    scene.domain.gravity = 0;
+    scene.domain.floor = FloorKind::none;
+    scene.material.friction = 0;
+    scene.numerics.maxOverlapFraction = 1.0;
+    scene.numerics.integrator = integrator;
+    scene.numerics.timeStepOverTau = dtOverTau;
+    scene.plow.angleOfAttack = 90;
+    scene.plow.speed = 0;
+    scene.plow.tipDepth = -5;  // above the "surface": the blade holds still where it is placed
+    scene.plow.startX = 2;
+    scene.grains.explicitGrains = {ExplicitGrain{10, 5, radius, 0, 0, 0}};
+    giveBedMasses(scene, 16);
+    try {
+        World world(scene);
+        world.prepareBed();
+        world.placePlow();
+        State state = world.captureState();
+        // The grain just above the blade's upper end disk, falling onto it; a fresh neighbour list.
+        int top = state.firstPlowDisk();
+        for (int k = state.firstPlowDisk(); k < state.bodyCount(); ++k)
+            if (state.y[k] > state.y[top]) top = k;
+        const double gap = 0.05;
+        int grain = 0;  // the listed grain under test (the list may have been sorted)
+        while (state.grainId[grain] != 0) ++grain;
+        state.x[grain] = state.x[top];
+        state.y[grain] = state.y[top] + state.radius[top] + radius + gap;
+        state.vx[grain] = 0;
+        state.vy[grain] = -1;
+        state.listReferenceX.clear();
+        state.listReferenceY.clear();
+        world.restoreState(state);
+        const auto steps = static_cast<std::int64_t>(std::ceil(0.2 / world.model().timeStep)) + 20;
+        world.step(steps);
+        const State& after = world.state();
+        int leaving = 0;
+        while (after.grainId[leaving] != 0) ++leaving;
+        const double speed2 = after.vx[leaving] * after.vx[leaving] + after.vy[leaving] * after.vy[leaving];
+        return !(speed2 <= 1.01);
+    } catch (const BlowUpError&) {
+        return true;
+    }
+}
+
 std::vector<StabilityRow> stabilityMap(bool quick, double scale, const MoundStart* mound, ProgressLine& progress) {
     const double p = GrainParams{}.polydispersity, rMin = 0.5 * (1 - p);
     const MaterialParams material;
@@ -669,6 +721,10 @@ std::vector<StabilityRow> stabilityMap(bool quick, double scale, const MoundStar
         rows.push_back({integrator, "grain-wall resting contact (smallest grain)",
                         criticalRatio([&](double r) { return restingBlowsUp(rMin, integrator, r); }, 0.02, iterations),
                         analyticOf(integrator, rMin, mMin)});
+        const double bladeDisk = PlowParams{}.diskDiameter / 2;
+        rows.push_back({integrator, "grain-blade collision (smallest grain, end disk)",
+                        criticalRatio([&](double r) { return bladeCollisionBlowsUp(rMin, integrator, r); }, 0.02, iterations),
+                        analyticOf(integrator, rMin * bladeDisk / (rMin + bladeDisk), mMin)});
         if (!mound) continue;
         for (double speed : {2.0, 4.0, 8.0, 16.0}) {
             if (progress.due()) progress.show(std::string("accuracy --stability: ") + integratorName(integrator) + " plow v = " + number(speed));

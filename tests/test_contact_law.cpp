@@ -29,6 +29,7 @@ TEST(ContactLaw, PairConstantsAreTheModelsOnes) {
 struct RandomContact {
     bool inContact;
     double normalX, normalY, overlap, curvature, relativeVx, relativeVy, rollingSpeed, stretch;
+    double dampingSlip;  ///< the slip the spring's damper sees: v_s a little ahead of the half step's
 };
 
 RandomContact randomContact(std::mt19937_64& rng) {
@@ -49,6 +50,8 @@ RandomContact randomContact(std::mt19937_64& rng) {
     c.relativeVy = scale * centred(rng);
     c.rollingSpeed = scale * centred(rng);
     c.stretch = unit(rng) < 0.3 ? 0.0 : 1e-3 * centred(rng);
+    const double slip = (c.relativeVy * c.normalX - c.relativeVx * c.normalY) - c.rollingSpeed;
+    c.dampingSlip = slip * (1 + 0.1 * centred(rng));
     return c;
 }
 
@@ -82,15 +85,16 @@ void expectScalarEqualsWide(bool advance) {
     std::vector<RandomContact> contacts(n);
     for (auto& c : contacts) c = randomContact(rng);
 
-    int clipped = 0, sliding = 0, sticking = 0, released = 0;
+    int clipped = 0, sliding = 0, sticking = 0, released = 0, firstTouches = 0;
     for (int first = 0; first + lanes <= n; first += lanes) {
         // The wide input, lane by lane from the same contacts.
         alignas(32) double nx[lanes], ny[lanes], overlap[lanes], curvature[lanes], vx[lanes], vy[lanes], roll[lanes],
-            stretch[lanes], touching[lanes];
+            stretch[lanes], touching[lanes], dampingSlip[lanes];
         for (int l = 0; l < lanes; ++l) {
             const RandomContact& c = contacts[first + l];
             nx[l] = c.normalX, ny[l] = c.normalY, overlap[l] = c.overlap, curvature[l] = c.curvature;
             vx[l] = c.relativeVx, vy[l] = c.relativeVy, roll[l] = c.rollingSpeed, stretch[l] = c.stretch;
+            dampingSlip[l] = c.dampingSlip;
             touching[l] = c.inContact ? 1.0 : 0.0;
         }
         using Ops = WideOps<WideDouble>;
@@ -98,7 +102,7 @@ void expectScalarEqualsWide(bool advance) {
         wide.inContact = Ops::load(touching) > Ops::splat(0.5);
         wide.normalX = Ops::load(nx), wide.normalY = Ops::load(ny), wide.overlap = Ops::load(overlap);
         wide.curvature = Ops::load(curvature), wide.relativeVx = Ops::load(vx), wide.relativeVy = Ops::load(vy);
-        wide.rollingSpeed = Ops::load(roll), wide.stretch = Ops::load(stretch);
+        wide.rollingSpeed = Ops::load(roll), wide.stretch = Ops::load(stretch), wide.dampingSlip = Ops::load(dampingSlip);
         const ContactForce<WideDouble> wideForce = contactLaw<Spring>(wideLaw, wide);
         const ContactPowers<WideDouble> widePower =
             contactPowers(wide.normalX, wide.normalY, wide.relativeVx, wide.relativeVy, wide.rollingSpeed,
@@ -113,7 +117,8 @@ void expectScalarEqualsWide(bool advance) {
         for (int l = 0; l < lanes; ++l) {
             const RandomContact& c = contacts[first + l];
             const ContactKinematics<double> one{c.inContact,  c.normalX,    c.normalY,      c.overlap,  c.curvature,
-                                                c.relativeVx, c.relativeVy, c.rollingSpeed, c.stretch};
+                                                c.relativeVx, c.relativeVy, c.rollingSpeed, c.stretch,
+                                                c.dampingSlip};
             const ContactForce<double> force = contactLaw<Spring>(scalarLaw, one);
             const ContactPowers<double> power =
                 contactPowers(one.normalX, one.normalY, one.relativeVx, one.relativeVy, one.rollingSpeed,
@@ -130,6 +135,7 @@ void expectScalarEqualsWide(bool advance) {
                 released += Spring && c.stretch != 0.0;
                 continue;
             }
+            firstTouches += Spring && c.stretch == 0.0 && -(c.relativeVx * c.normalX + c.relativeVy * c.normalY) > 0;
             const double kn = normalStiffness(material.stiffness, 1 / c.curvature);
             if (force.normalForce == 0.0 && kn * c.overlap > 0) ++clipped;
             else if (std::fabs(force.tangentialForce) == material.friction * force.normalForce) ++sliding;
@@ -142,6 +148,7 @@ void expectScalarEqualsWide(bool advance) {
     EXPECT_GT(sticking, 200);
     if (Spring) {
         EXPECT_GT(released, 200);
+        EXPECT_GT(firstTouches, 200);  // the history's first step, from the touch (pair_law.h)
     }
 }
 

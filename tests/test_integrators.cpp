@@ -3,6 +3,8 @@
 // state (exact resume, thread count), and refusals.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <optional>
@@ -137,6 +139,256 @@ INSTANTIATE_TEST_SUITE_P(
                       OrderCase{"VelocityVerlet", Integrator::velocityVerlet, 0.0, 1.0, 0.01},
                       OrderCase{"Gear", Integrator::gear, 0.0, 1.0, 0.01}),
     [](const ::testing::TestParamInfo<OrderCase>& param) { return std::string(param.param.name); });
+
+// ---------------------------------------------------------------------------------------------
+// The spring model's tangential history (issue 14 item 20): a disk meeting the flat wall obliquely, its
+// contact sliding at first touch (F_n = 0 there), then sticking, then sliding again as F_n falls, against
+// an independent integration of the same law. The normal law is elastic (e = 1, eta = 0), whose force
+// starts from zero at first touch, so only the tangential law's discretisation is measured.
+
+/// The law of pair_law.h for one disk (radius r, mass m, I = m r^2 / 2) on the flat wall (n = +y, t = -x),
+/// in continuous time: F_n = k_n delta; v_s = -v_x - r w. Sticking: xi' = v_s, F_t = -k_t xi - gamma v_s.
+/// Sliding with sign s: F_t = s mu F_n (the spring is held at xi = -(F_t + gamma v_s) / k_t), which goes on
+/// while the sticking force would keep pushing past the cap, s d/dt(-k_t xi - gamma v_s) > d/dt(mu F_n).
+struct WallSpringLaw {
+    double kn, kt, gamma, mu, mass, radius, gravity;
+};
+
+/// {y, v_x, v_y, w, xi}
+using WallDisk = std::array<double, 5>;
+
+struct WallDiskForces {
+    double normal, tangential, slip;
+};
+
+/// phase: 0 sticking, +1 / -1 sliding with F_t = +- mu F_n.
+WallDiskForces wallForces(const WallSpringLaw& law, const WallDisk& u, int phase) {
+    const double overlap = law.radius - u[0];
+    const double fn = std::max(0.0, law.kn * overlap);
+    const double slip = -u[1] - law.radius * u[3];
+    const double ft = phase == 0 ? -law.kt * u[4] - law.gamma * slip : phase * law.mu * fn;
+    return {fn, ft, slip};
+}
+
+WallDisk wallDerivative(const WallSpringLaw& law, const WallDisk& u, int phase) {
+    const WallDiskForces f = wallForces(law, u, phase);
+    const double inertia = 0.5 * law.mass * law.radius * law.radius;
+    // force on the disk F_n n + F_t t = (-F_t, F_n), torque -r F_t
+    return {u[2], -f.tangential / law.mass, f.normal / law.mass - law.gravity, -law.radius * f.tangential / inertia,
+            phase == 0 ? f.slip : 0.0};
+}
+
+WallDisk rk4Step(const WallSpringLaw& law, const WallDisk& u, int phase, double h) {
+    auto add = [](const WallDisk& a, const WallDisk& b, double scale) {
+        WallDisk out;
+        for (size_t k = 0; k < a.size(); ++k) out[k] = a[k] + scale * b[k];
+        return out;
+    };
+    const WallDisk k1 = wallDerivative(law, u, phase);
+    const WallDisk k2 = wallDerivative(law, add(u, k1, h / 2), phase);
+    const WallDisk k3 = wallDerivative(law, add(u, k2, h / 2), phase);
+    const WallDisk k4 = wallDerivative(law, add(u, k3, h), phase);
+    WallDisk out;
+    for (size_t k = 0; k < u.size(); ++k) out[k] = u[k] + h / 6 * (k1[k] + 2 * k2[k] + 2 * k3[k] + k4[k]);
+    return out;
+}
+
+/// The event that ends a phase (or the contact) has happened in state u.
+bool phaseEnds(const WallSpringLaw& law, const WallDisk& u, int phase) {
+    if (u[0] >= law.radius) return true;  // released
+    const WallDiskForces f = wallForces(law, u, phase);
+    const double cap = law.mu * f.normal;
+    if (phase == 0) return std::fabs(f.tangential) > cap;
+    // Sliding: the rate of the sticking force against the cap's rate (d(delta)/dt = -v_y).
+    const WallDisk du = wallDerivative(law, u, phase);
+    const double slipRate = -du[1] - law.radius * du[3];
+    const double stickingForceRate = -law.kt * f.slip - law.gamma * slipRate;
+    const double capRate = law.mu * law.kn * -u[2];
+    return phase * stickingForceRate - capRate <= 0;
+}
+
+struct ReferenceCollision {
+    double vx = 0, spin = 0;  ///< after the contact (unit: sqrt(g d), sqrt(g / d))
+    double stuckTime = 0;     ///< time the contact stuck (unit: sqrt(d / g))
+};
+
+/// Final v_x and spin of a disk released at height y0 with velocity (vx0, vy0): flight to first touch in
+/// closed form, then RK4 with steps h through the phases, each switch located by bisection.
+ReferenceCollision referenceWallCollision(const WallSpringLaw& law, double y0, double vx0, double vy0, double h) {
+    const double g = law.gravity, drop = y0 - law.radius;
+    const double toTouch = (vy0 + std::sqrt(vy0 * vy0 + 2 * g * drop)) / g;
+    WallDisk u = {law.radius, vx0, vy0 - g * toTouch, 0.0, 0.0};
+    // At first touch F_n = 0: a slipping contact slides (F_t = 0 = mu F_n), against the slip; the
+    // first step of the phase logic decides whether it sticks at once.
+    const double slip0 = -u[1] - law.radius * u[3];
+    int phase = slip0 > 0 ? -1 : 1;
+    u[0] = law.radius - 1e-15;
+    ReferenceCollision out;
+    for (int steps = 0; steps < 10000000; ++steps) {
+        WallDisk next = rk4Step(law, u, phase, h);
+        if (!phaseEnds(law, next, phase)) {
+            u = next;
+            if (phase == 0) out.stuckTime += h;
+            continue;
+        }
+        double low = 0, high = h;  // the event lies in (low, high]
+        for (int i = 0; i < 80; ++i) {
+            const double mid = 0.5 * (low + high);
+            (phaseEnds(law, rk4Step(law, u, phase, mid), phase) ? high : low) = mid;
+        }
+        u = rk4Step(law, u, phase, high);
+        if (phase == 0) out.stuckTime += high;
+        if (u[0] >= law.radius) {
+            out.vx = u[1];
+            out.spin = u[3];
+            return out;
+        }
+        if (phase == 0) {
+            phase = wallForces(law, u, 0).tangential > 0 ? 1 : -1;
+        } else {
+            const WallDiskForces f = wallForces(law, u, phase);
+            u[4] = -(f.tangential + law.gamma * f.slip) / law.kt;  // the spring as the law holds it
+            phase = 0;
+        }
+    }
+    ADD_FAILURE() << "the reference collision did not end";
+    return out;
+}
+
+struct SpringCollision {
+    double vx, spin;
+    double vxReference, spinReference;
+};
+
+/// The engine's oblique collision with the wall at dt/tau, first touch a fraction `phase` of a step after
+/// t = 0.
+SpringCollision springWallCollision(double dtOverTau, double tangentialDamping, double phase) {
+    const double r = 0.5, vx0 = 0.1, vy0 = -1.0;
+    SceneParams scene = wallContactScene(0.0, 0.0);
+    scene.material.friction = 0.3;
+    scene.material.tangentialModel = TangentialModel::spring;
+    scene.material.tangentialDamping = tangentialDamping;
+    scene.numerics.timeStepOverTau = dtOverTau;
+    const double tau = collisionTime(scene.material.stiffness), dt = dtOverTau * tau;
+    const double y0 = r + phase * dt * -vy0;
+    scene.grains.explicitGrains = {ExplicitGrain{5.0, y0, r, vx0, vy0, 0.0}};
+    World world(scene);
+    world.prepareBed();
+    // The contact lasts about tau; then it flies (v_x and w constant).
+    world.step(static_cast<std::int64_t>(std::llround(2.5 / dtOverTau)));
+    const State& s = world.state();
+    EXPECT_GT(s.y[0], r + 0.01) << "still on the wall";
+    const WallSpringLaw law{normalStiffness(scene.material.stiffness, r),
+                            scene.material.tangentialStiffnessRatio * normalStiffness(scene.material.stiffness, r),
+                            tangentialDamping, scene.material.friction, 1.0, r, scene.domain.gravity};
+    const ReferenceCollision reference = referenceWallCollision(law, y0, vx0, vy0, tau / 4000);
+    return {s.vx[0], s.spin[0], reference.vx, reference.spin};
+}
+
+/// The error of the final v_x and r w, each averaged (with its sign) over 16 phases of first touch
+/// within a step. A contact's events (first touch, the switches between sticking and sliding, release)
+/// fall between steps, each at a phase that changes with dt; each leaves an O(dt^2) error whose
+/// coefficient depends on that phase, so one collision's error is O(dt^2) but not smooth in dt. Over
+/// the phases of first touch, every event's phase is sampled evenly, and the mean error is C dt^2.
+double springCollisionError(double dtOverTau, double tangentialDamping) {
+    constexpr int phases = 16;
+    double vx = 0, spin = 0;
+    for (int k = 0; k < phases; ++k) {
+        const SpringCollision c = springWallCollision(dtOverTau, tangentialDamping, (k + 0.5) / phases);
+        vx += (c.vx - c.vxReference) / phases;
+        spin += (c.spin - c.spinReference) / phases;
+    }
+    return std::fabs(vx) + 0.5 * std::fabs(spin);
+}
+
+// The reference is converged: halving its step changes it by far less than the engine's smallest error.
+TEST(SpringModel, ReferenceCollisionIsConverged) {
+    const double k = 1e4, kn = normalStiffness(k, 0.5), tau = collisionTime(k);
+    const WallSpringLaw law{kn, 0.5 * kn, 100.0, 0.3, 1.0, 0.5, 1.0};
+    const ReferenceCollision coarse = referenceWallCollision(law, 0.5 + 1e-4, 0.1, -1.0, tau / 2000);
+    const ReferenceCollision fine = referenceWallCollision(law, 0.5 + 1e-4, 0.1, -1.0, tau / 4000);
+    EXPECT_LT(std::fabs(coarse.vx - fine.vx) + 0.5 * std::fabs(coarse.spin - fine.spin), 1e-10);
+    // It is a sticking collision: stuck for most of the contact (which lasts about tau).
+    EXPECT_GT(fine.stuckTime, 0.5 * tau) << fine.stuckTime / tau;
+}
+
+struct SpringOrderCase {
+    const char* name;
+    double tangentialDamping;
+    double dtOverTau;  ///< the first of three steps, each half the last
+};
+
+class SpringCollisionOrder : public ::testing::TestWithParam<SpringOrderCase> {};
+
+// Velocity Verlet with the spring model is second order on a collision that slides at first touch,
+// sticks, and slides again as F_n falls: halving dt divides the error of the final v_x and spin by 4
+// within 10 %, twice. With the default damper from dt = tau/100; without it from tau/200 (at tau/100
+// its first halving gives 4.6: not yet asymptotic). Before issue 14 item 20 this was first order (one
+// phase: 7.6e-4 of the speed 0.1 at tau/100, 4.0e-4 at tau/200): the history's first step counted a
+// whole dt and held the cap's force as a spring offset, and the damper saw the half step's slip.
+TEST_P(SpringCollisionOrder, ErrorRatioOnHalvingDtIsFour) {
+    const SpringOrderCase& c = GetParam();
+    double previous = springCollisionError(c.dtOverTau, c.tangentialDamping);
+    for (int halving = 1; halving <= 2; ++halving) {
+        const double error = springCollisionError(c.dtOverTau / (1 << halving), c.tangentialDamping);
+        const double ratio = previous / error;
+        EXPECT_NEAR(ratio / 4, 1.0, 0.1) << c.name << ": error " << previous << " -> " << error << " (order "
+                                         << std::log2(ratio) << ")";
+        previous = error;
+    }
+}
+
+INSTANTIATE_TEST_SUITE_P(SpringModel, SpringCollisionOrder,
+                         ::testing::Values(SpringOrderCase{"SpringAndDamper", 100.0, 0.01},
+                                           SpringOrderCase{"SpringOnly", 0.0, 0.005}),
+                         [](const ::testing::TestParamInfo<SpringOrderCase>& param) { return std::string(param.param.name); });
+
+/// A disk held on the flat wall by a strong gravity (1000 g; F_n stays above 80 while the tangential force
+/// stays below 8, so mu F_n is never reached), thrown sideways at v_x0 = 0.05 without spin: its contact
+/// sticks and swings, m_t xi'' = -k_t xi - gamma xi' with 1/m_t = 1/m + r^2/I = 3/m, whatever the normal
+/// oscillation does. Error of v_x and spin after one natural time 1/omega_t, against that damped
+/// oscillator in closed form (v_x = v_x0 - (v_s - v_s0)/3, w = -2 (v_s - v_s0) / (3 r)).
+double stickingContactError(double dtOverTau, double gamma) {
+    const double k = 1e4, r = 0.5, m = 1.0, g = 1000.0, vx0 = 0.05;
+    const double kt = 0.5 * normalStiffness(k, r), tau = collisionTime(k);
+    SceneParams scene = wallContactScene(0.004, 0.0, g);
+    scene.material.friction = 0.3;
+    scene.material.tangentialModel = TangentialModel::spring;
+    scene.material.tangentialDamping = gamma;
+    scene.grains.explicitGrains[0].vx = vx0;
+    const double omega = std::sqrt(3 * kt / m), beta = 1.5 * gamma / m, omegaD = std::sqrt(omega * omega - beta * beta);
+    const double duration = 1 / omega;
+    const auto steps = static_cast<std::int64_t>(std::llround(duration / (dtOverTau * tau)));
+    scene.numerics.timeStepOverTau = duration / tau / static_cast<double>(steps);
+    World world(scene);
+    world.prepareBed();
+    world.step(steps);
+    const double t = world.state().time, slip0 = -vx0;
+    const double slip = slip0 * std::exp(-beta * t) * (std::cos(omegaD * t) - beta / omegaD * std::sin(omegaD * t));
+    const double vx = vx0 - (slip - slip0) / 3, spin = -2 * (slip - slip0) / (3 * r);
+    return std::fabs(world.state().vx[0] - vx) + r * std::fabs(world.state().spin[0] - spin);
+}
+
+class StickingContactOrder : public ::testing::TestWithParam<double> {};
+
+// A sticking contact is second order with the spring model, damped or not: halving dt divides the error
+// by 4 within 10 %, twice. (With the damper at the half step's slip it was first order when damped.)
+TEST_P(StickingContactOrder, ErrorRatioOnHalvingDtIsFour) {
+    const double gamma = GetParam();
+    double previous = stickingContactError(0.01, gamma);
+    for (int halving = 1; halving <= 2; ++halving) {
+        const double error = stickingContactError(0.01 / (1 << halving), gamma);
+        const double ratio = previous / error;
+        EXPECT_NEAR(ratio / 4, 1.0, 0.1) << "gamma_t " << gamma << ": error " << previous << " -> " << error
+                                         << " (order " << std::log2(ratio) << ")";
+        previous = error;
+    }
+}
+
+INSTANTIATE_TEST_SUITE_P(SpringModel, StickingContactOrder, ::testing::Values(0.0, 100.0),
+                         [](const ::testing::TestParamInfo<double>& param) {
+                             return param.param == 0 ? std::string("SpringOnly") : std::string("SpringAndDamper");
+                         });
 
 /// Whether the harmonic wall contact (damped, e = 0.8 for the grain-wall pair's own constants) grows at
 /// dt/tau: its energy after `steps` steps beyond ten times the start, or the guard fired.

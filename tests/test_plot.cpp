@@ -5,10 +5,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "furrow/analysis/fit.h"
@@ -146,6 +148,46 @@ TEST(Plot, LogAxesAreLabelledByPowersOfTen) {
     for (const char* want : {"1e-1", "1e0", "1e1", "1e2", "1e-3", "1e3"})
         EXPECT_NE(std::find(labels.begin(), labels.end(), want), labels.end()) << want;
     for (const auto& l : labels) EXPECT_EQ(l.find('.'), std::string::npos) << l;
+}
+
+/// The labels of a layout's ticks on one axis: text primitives below the frame (x) or left of it (y).
+std::vector<std::pair<std::string, float>> axisLabels(const Layout& layout, bool xAxis) {
+    std::vector<std::pair<std::string, float>> labels;
+    for (const auto& p : layout.primitives) {
+        if (p.kind != Primitive::Kind::text || p.points.empty() || p.text.empty()) continue;
+        const Point at = p.points[0];
+        if (xAxis && at.y > layout.frame.max.y && at.y < layout.frame.max.y + 12) labels.push_back({p.text, at.x});
+        if (!xAxis && at.x < layout.frame.min.x && at.y > layout.frame.min.y - 8 && at.y < layout.frame.max.y)
+            labels.push_back({p.text, at.y});
+    }
+    return labels;
+}
+
+// Issue 10: a log axis over less than a decade (docs/images/accuracy_collision.png had no y labels) is
+// labelled at 1-2-5 times the powers, or finer, and each label's value lies where the axis puts it.
+TEST(Plot, LogAxesUnderADecadeStillHaveLabelledTicks) {
+    struct Case {
+        double low, high;  // log10 of the data
+    };
+    for (const Case c : {Case{-2.6, -2.1}, Case{-2.5, -1.7}, Case{0.31, 0.45}, Case{-3.02, -3.0}}) {
+        const std::vector<double> x = {0, 1}, y = {c.low, c.high};
+        Figure figure;
+        figure.logY = true;
+        figure.series.push_back({"error", x.data(), y.data(), x.size(), rgba(0, 0, 255)});
+        const auto metrics = bitmapTextMetrics(1);
+        const Layout layout = layoutFigure(figure, {{0, 0}, {500, 400}}, metrics, paperTheme());
+        ASSERT_TRUE(layout.valid);
+        const auto labels = axisLabels(layout, false);
+        ASSERT_GE(labels.size(), 2u) << "range 1e" << c.low << " .. 1e" << c.high;
+        for (const auto& [text, top] : labels) {
+            const double value = std::strtod(text.c_str(), nullptr);
+            ASSERT_GT(value, 0) << text;
+            // The label is centred on its tick: the tick's pixel is the value's.
+            EXPECT_NEAR(top + metrics.lineHeight / 2, layout.toY(std::log10(value)), 1.5) << text;
+            EXPECT_GE(std::log10(value), layout.yLow - 1e-9) << text;
+            EXPECT_LE(std::log10(value), layout.yHigh + 1e-9) << text;
+        }
+    }
 }
 
 /// A fit's line carries its slope and R² into the legend and the CSV; the legend avoids the data.

@@ -124,12 +124,19 @@ namespace {
 /// velocity each uses (the half step; v(n)); Gear on its five scaled values (x, v dt, a dt^2/2, ...).
 using StepMatrix = std::array<std::array<double, 5>, 5>;
 
-StepMatrix stepMatrix(Integrator integrator, double A, double B) {
+StepMatrix stepMatrix(Integrator integrator, double A, double B, bool predictedDamper = false) {
     StepMatrix m{};
     for (int column = 0; column < 5; ++column) {
         std::array<double, 5> r{};
         r[column] = 1;
-        if (integrator == Integrator::gear) {
+        if (predictedDamper) {
+            // Velocity Verlet with the damper at v(n+1) predicted as v(n+1/2) + dt/2 a(n) (the spring
+            // model's tangential law, pair_law.h), on (x(n-1), u(n-1/2), a(n-1) dt^2): the drift, the
+            // acceleration from x(n) and the predicted velocity, the kick.
+            const double x = r[0] + r[1];
+            const double acceleration = -A * x - B * r[1] - (B / 2) * r[2];
+            r = {x, r[1] + acceleration, acceleration, 0, 0};
+        } else if (integrator == Integrator::gear) {
             constexpr double c[5] = {19.0 / 120.0, 3.0 / 4.0, 1.0, 1.0 / 2.0, 1.0 / 12.0};
             const std::array<double, 5> p = {r[0] + r[1] + r[2] + r[3] + r[4], r[1] + 2 * r[2] + 3 * r[3] + 4 * r[4],
                                              r[2] + 3 * r[3] + 6 * r[4], r[3] + 4 * r[4], r[4]};
@@ -179,9 +186,11 @@ double logSpectralRadius(StepMatrix m) {
     return (logScale + std::log(norm)) / std::ldexp(1.0, squarings);
 }
 
-bool grows(Integrator integrator, double k, double c, double mass, double dt) {
-    return logSpectralRadius(stepMatrix(integrator, k * dt * dt / mass, c * dt / mass)) > 1e-9;
+bool grows(Integrator integrator, double k, double c, double mass, double dt, bool predictedDamper = false) {
+    return logSpectralRadius(stepMatrix(integrator, k * dt * dt / mass, c * dt / mass, predictedDamper)) > 1e-9;
 }
+
+double scanStableTimeStep(Integrator integrator, double k, double c, double mass, bool predictedDamper);
 
 }  // namespace
 
@@ -194,14 +203,16 @@ const char* integratorName(Integrator integrator) {
     return "unknown";
 }
 
-double linearStableTimeStep(Integrator integrator, double k, double c, double mass) {
+namespace {
+
+double scanStableTimeStep(Integrator integrator, double k, double c, double mass, bool predictedDamper) {
     // The time scale of the problem: 1/omega_0 for a spring, m / c for a pure damper.
     const double scale = k > 0 ? std::sqrt(mass / k) : c > 0 ? mass / c : 0;
     if (!(scale > 0)) return 1e30;  // nothing stiff: no limit
     // Scan up in steps of 1 % of the scale, then bisect the first interval where the step grows.
     double low = 0, high = 0;
     for (double h = 0.01; h < 20; h += 0.01) {
-        if (grows(integrator, k, c, mass, h * scale)) {
+        if (grows(integrator, k, c, mass, h * scale, predictedDamper)) {
             high = h * scale;
             break;
         }
@@ -210,9 +221,27 @@ double linearStableTimeStep(Integrator integrator, double k, double c, double ma
     if (high == 0) return 20 * scale;
     for (int i = 0; i < 50; ++i) {
         const double mid = 0.5 * (low + high);
-        (grows(integrator, k, c, mass, mid) ? high : low) = mid;
+        (grows(integrator, k, c, mass, mid, predictedDamper) ? high : low) = mid;
     }
     return low;
+}
+
+}  // namespace
+
+double linearStableTimeStep(Integrator integrator, double k, double c, double mass) {
+    return scanStableTimeStep(integrator, k, c, mass, false);
+}
+
+double springModelTangentialStableTimeStep(Integrator integrator, double kt, double gamma, double mass) {
+    if (integrator == Integrator::velocityVerlet) {
+        // The damper at the predicted v(n+1): the spring with the damper, and the damper alone (a
+        // sliding contact's spring is cut back, so the damper alone is a case too).
+        return std::min(scanStableTimeStep(integrator, kt, gamma, mass, true),
+                        scanStableTimeStep(integrator, 0, gamma, mass, true));
+    }
+    const double spring = integrator == Integrator::gear ? linearStableTimeStep(integrator, kt, gamma, mass)
+                                                         : analyzeCollision(kt, gamma, mass).stableTimeStep;
+    return std::min(spring, gamma > 0 ? linearStableTimeStep(integrator, 0, gamma, mass) : 1e30);
 }
 
 }  // namespace furrow

@@ -39,6 +39,10 @@ struct PairArrays {
     double* normalDamping;
     double* stretch;      ///< spring model only
     double* springPower;  ///< spring model only
+    /// Spring model: the velocities the tangential damper sees (World::Impl::dampingVelocities).
+    const double* dampingVx;
+    const double* dampingVy;
+    const double* dampingW;
     double length, invLength;
     double invDt;  ///< 1/dt when the histories advance, else 0 (no spring power)
     std::int32_t firstPlow;
@@ -109,6 +113,13 @@ std::int32_t pairForcesRun(const PairArrays& a, const ContactLawConstants<W>& la
         c.relativeVx = Ops::gather(a.vx, i) - vxj;
         c.relativeVy = Ops::gather(a.vy, i) - vyj;
         c.rollingSpeed = ri * Ops::gather(a.w, i) + rj * Ops::gather(a.w, j);
+        if constexpr (Spring) {
+            c.dampingSlip = slipVelocity(c.normalX, c.normalY, Ops::gather(a.dampingVx, i) - Ops::gather(a.dampingVx, j),
+                                         Ops::gather(a.dampingVy, i) - Ops::gather(a.dampingVy, j),
+                                         ri * Ops::gather(a.dampingW, i) + rj * Ops::gather(a.dampingW, j));
+        } else {
+            c.dampingSlip = zero;
+        }
         const ContactForce<W> f = contactLaw<Spring>(law, c);
 
         Ops::store(a.forceX + p, f.forceX);
@@ -154,7 +165,7 @@ void pairForcesChunk(const PairArrays& a, const ContactLawConstants<WideDouble>&
 /// The pair kernels' arrays for contactForces and contactForcesAdaptive, with PairForces sized for the
 /// list's pairs (the spring's outputs only with the spring model).
 PairArrays pairArrays(State& state, const std::vector<double>& invRadius, NeighborList& list, PairForces& out,
-                      const Model& model, bool spring, bool advanceHistory) {
+                      const Model& model, bool spring, bool advanceHistory, const DampingVelocities& damping) {
     const size_t pairs = list.partner.size();
     for (auto* v : {&out.forceX, &out.forceY, &out.tangentialForce, &out.normalX, &out.normalY, &out.normalDamping})
         v->resize(pairs);
@@ -182,6 +193,9 @@ PairArrays pairArrays(State& state, const std::vector<double>& invRadius, Neighb
                  out.normalDamping.data(),
                  spring ? list.springStretch.data() : nullptr,
                  spring ? out.springPower.data() : nullptr,
+                 damping.vx(state),
+                 damping.vy(state),
+                 damping.spin(state),
                  scene.domain.length,
                  1.0 / scene.domain.length,
                  advanceHistory ? 1.0 / model.timeStep : 0.0,
@@ -199,7 +213,7 @@ void World::Impl::contactForces(bool advanceHistory) {
     }
     const auto& scene = model.scene;
     const bool spring = scene.material.tangentialModel == TangentialModel::spring;
-    const PairArrays a = pairArrays(state, invRadius, list, pairForces, model, spring, advanceHistory);
+    const PairArrays a = pairArrays(state, invRadius, list, pairForces, model, spring, advanceHistory, damping);
     const auto wideLaw = contactLawConstants<WideDouble>(scene.material, model.eta, model.timeStep, advanceHistory);
     const auto law = contactLawConstants<double>(scene.material, model.eta, model.timeStep, advanceHistory);
     const int n = state.grainCount;
@@ -219,7 +233,7 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
     refreshChangedChunks();
     buildTouched();
     const auto& scene = model.scene;
-    PairArrays a = pairArrays(state, invRadius, list, pairForces, model, false, advanceHistory);
+    PairArrays a = pairArrays(state, invRadius, list, pairForces, model, false, advanceHistory, damping);
     a.activityFlags = activity.bodyFlags.data();
     a.fullPass = activity.fullPass;
     const auto wideLaw = contactLawConstants<WideDouble>(scene.material, model.eta, model.timeStep, advanceHistory);

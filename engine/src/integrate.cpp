@@ -360,6 +360,8 @@ struct WallArrays {
     double* normalDamping;
     double* springPower;  ///< spring model only
     double* stretch;      ///< spring model only
+    const double* dampingVx;  ///< spring model: the velocities the tangential damper sees (DampingVelocities)
+    const double* dampingW;
     double invDt;         ///< 1/dt when the springs advance, else 0
     bool advanceHistory;
     const std::uint8_t* activityFlags = nullptr;  ///< adaptive activity: the force goes to awake grains only
@@ -392,6 +394,8 @@ int wallContactsRun(const WallArrays& a, const ContactLawConstants<W>& law, int 
         c.relativeVx = Ops::load(a.vx + i);
         c.relativeVy = Ops::load(a.vy + i);
         c.rollingSpeed = ri * Ops::load(a.w + i);
+        // n = +y, v_j = 0: v_s = -v_x - r w.
+        c.dampingSlip = Spring ? -Ops::load(a.dampingVx + i) - ri * Ops::load(a.dampingW + i) : zero;
         const ContactForce<W> f = contactLaw<Spring>(law, c);
         if (a.activityFlags) {  // a sleeping grain keeps its force (and is evaluated at rest: v = 0)
             const auto awake = awakeLanes<W>(a.activityFlags, i);
@@ -433,7 +437,7 @@ WallSums wallContactsChunk(const WallArrays& a, const ContactLawConstants<WideDo
 /// The wall stage's arrays for gatherKick and gatherKickAdaptive, with WallContacts sized for the grains
 /// (cleared without a flat wall; the spring's outputs only with the spring model).
 WallArrays wallContactArrays(State& state, const std::vector<double>& invRadius, WallContacts& wall, const Model& model,
-                             bool spring, bool hasWall, bool kick) {
+                             const DampingVelocities& damping, bool spring, bool hasWall, bool kick) {
     const size_t grains = static_cast<size_t>(state.grainCount);
     if (hasWall) {
         if (spring) state.wallSpringStretch.resize(grains, 0.0);  // also after a switch to the spring model
@@ -457,6 +461,8 @@ WallArrays wallContactArrays(State& state, const std::vector<double>& invRadius,
             wall.normalDamping.data(),
             spring && hasWall ? wall.springPower.data() : nullptr,
             spring && hasWall ? state.wallSpringStretch.data() : nullptr,
+            damping.vx(state),
+            damping.spin(state),
             kick ? 1.0 / model.timeStep : 0.0,
             kick};
 }
@@ -576,7 +582,7 @@ void World::Impl::gatherKick(bool kick) {
     const bool spring = scene.material.tangentialModel == TangentialModel::spring;
     const bool hasWall = scene.domain.floor == FloorKind::flatWall;
     const int n = state.grainCount;
-    const WallArrays wallArrays = wallContactArrays(state, invRadius, wall, model, spring, hasWall, kick);
+    const WallArrays wallArrays = wallContactArrays(state, invRadius, wall, model, damping, spring, hasWall, kick);
     // The wall's springs advance with the kick (a forces-only evaluation leaves them as they are).
     const auto wideLaw = contactLawConstants<WideDouble>(scene.material, model.eta, model.timeStep, kick);
     const auto law = contactLawConstants<double>(scene.material, model.eta, model.timeStep, kick);
@@ -639,7 +645,7 @@ void World::Impl::gatherKickAdaptive(bool kick) {
     const auto& scene = model.scene;
     const bool hasWall = scene.domain.floor == FloorKind::flatWall;
     const int n = state.grainCount;
-    WallArrays wallArrays = wallContactArrays(state, invRadius, wall, model, false, hasWall, kick);
+    WallArrays wallArrays = wallContactArrays(state, invRadius, wall, model, damping, false, hasWall, kick);
     wallArrays.activityFlags = activity.bodyFlags.data();
     const auto wideLaw = contactLawConstants<WideDouble>(scene.material, model.eta, model.timeStep, kick);
     const auto law = contactLawConstants<double>(scene.material, model.eta, model.timeStep, kick);
@@ -656,6 +662,31 @@ void World::Impl::gatherKickAdaptive(bool kick) {
         }
         chunkSums.bodies[c] = adaptiveBodySums(chunk, kick);
     });
+}
+
+void World::Impl::predictDampingVelocities() {
+    // v(n+1) ~ v(n+1/2) + dt/2 F(n)/m: the state's forces are still those of step n here (the first
+    // half kick used them; gatherKick overwrites them after the contact stage).
+    const size_t bodies = static_cast<size_t>(state.bodyCount());
+    damping.velocityX.resize(bodies);
+    damping.velocityY.resize(bodies);
+    damping.spinRate.resize(bodies);
+    const double halfDt = 0.5 * model.timeStep;
+    const int n = state.grainCount;
+    pool.forChunks(chunkCount(), [&, n, halfDt](int chunk) {
+        const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
+        for (int i = begin; i < end; ++i) {
+            damping.velocityX[i] = state.vx[i] + halfDt * state.fx[i] * invMass[i];
+            damping.velocityY[i] = state.vy[i] + halfDt * state.fy[i] * invMass[i];
+            damping.spinRate[i] = state.spin[i] + halfDt * state.torque[i] * invInertia[i];
+        }
+    });
+    for (size_t i = static_cast<size_t>(n); i < bodies; ++i) {  // floor and plow: imposed
+        damping.velocityX[i] = state.vx[i];
+        damping.velocityY[i] = state.vy[i];
+        damping.spinRate[i] = state.spin[i];
+    }
+    damping.predicted = true;
 }
 
 void World::Impl::computeForces() {

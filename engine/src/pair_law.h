@@ -11,8 +11,17 @@
 //   d(delta)/dt = -(v_i - v_j) . n,  v_s = (v_i - v_j) . t - (r_i w_i + r_j w_j)
 //   F_n = max(0, k_n delta + c_n d(delta)/dt)
 //   regularized Coulomb:  F_t = -clamp(gamma_t v_s, mu F_n)
-//   spring (Cundall-Strack): xi += v_s dt; F_t = -k_t xi - gamma_t v_s; if |F_t| > mu F_n the spring is
-//                            cut back so that F_t = +-mu F_n (xi = -F_t / k_t); k_t = ratio k_n
+//   spring (Cundall-Strack): xi += v_s h; F_t = -k_t xi - gamma_t v_s*; if |F_t| > mu F_n the spring is
+//                            cut back so that spring and damper together give F_t = +-mu F_n
+//                            (xi = -(F_t + gamma_t v_s*) / k_t, Luding 2008; LAMMPS gran/hooke/history);
+//                            k_t = ratio k_n. The history is second order (MODEL.md, "Integration"):
+//                            h = dt with v_s of the half step (the midpoint rule), except on the step of
+//                            first touch (xi = 0 before), where the spring has only been stretched since
+//                            the touch: h = delta / d(delta)/dt (< dt), from the stretch the law leaves
+//                            at the touch, -gamma_t v_s(touch) / k_t (F_n = 0 there: an instant of
+//                            sliding). The damper sees v_s* = the slip
+//                            at t(n+1), predicted from the forces of step n (velocity Verlet; the kernels
+//                            pass it), not the half step's: a half-step-old slip is an O(dt) error.
 //   force on i: F_n n + F_t t (j feels the opposite); torque on i -r_i F_t, on j -r_j F_t
 //   elastic energy ½ k_n delta² + ½ k_t xi²
 //   P_c = (F_n - k_n delta) d(delta)/dt   (also right when F_n is clipped)
@@ -83,6 +92,9 @@ struct ContactKinematics {
     W relativeVx, relativeVy;  ///< v_i - v_j (unit: sqrt(g d))
     W rollingSpeed;      ///< r_i w_i + r_j w_j (unit: sqrt(g d))
     W stretch;           ///< spring model: xi before this evaluation (unit: d)
+    /// Spring model: the slip velocity v_s* the tangential damper sees, from the predicted velocities
+    /// v(n+1/2) + dt/2 F(n)/m (velocity Verlet), or v_s itself (unit: sqrt(g d)). Unused otherwise.
+    W dampingSlip;
 };
 
 /// What the law gives back (per lane).
@@ -111,11 +123,30 @@ ContactForce<W> contactLaw(const ContactLawConstants<W>& law, const ContactKinem
     W tangentialElastic = zero;
     if constexpr (Spring) {
         const W kt = law.tangentialStiffnessRatio * kn;
-        W stretch = c.stretch + slip * law.historyStep;
-        W ft = -(kt * stretch) - law.tangentialDamping * slip;
-        const auto sliding = absOf(ft) > cap;  // the spring is cut back to carry mu F_n
+        // The step the history advances by: dt, or on the step of first touch the time since the touch,
+        // delta / d(delta)/dt (exact to O(dt^2); a full dt there would be an O(dt) error in xi that
+        // lasts the whole contact: first order).
+        // First touch: no stretch yet, and the overlap is younger than a step (delta < d(delta)/dt dt). A
+        // contact a scene starts with has no touch to go back to: it starts from xi = 0 as it is.
+        const W one = WideOps<W>::splat(1.0);
+        const auto firstTouch = !(absOf(c.stretch) > zero) && rate > zero && c.overlap < rate * law.historyStep;
+        const W sinceTouch = c.overlap / select(firstTouch, rate, one);
+        const W historyStep = select(firstTouch, sinceTouch, law.historyStep);
+        // At the touch F_n = 0, so the law slides there for an instant and leaves the spring holding the
+        // damper's force, xi = -gamma_t v_s(touch) / k_t (the cut below, with mu F_n = 0); v_s(touch) is
+        // the slip at that time, between the half step's and the predicted one.
+        const W touchFraction = one - (historyStep + historyStep) / select(firstTouch, law.historyStep, one);
+        const W touchSlip = slip + touchFraction * (c.dampingSlip - slip);
+        const W start = select(firstTouch, -(law.tangentialDamping * touchSlip) / kt, c.stretch);
+        W stretch = start + slip * historyStep;
+        const W damping = law.tangentialDamping * c.dampingSlip;
+        W ft = -(kt * stretch) - damping;
+        // Sliding: the spring is cut back so that spring and damper together carry mu F_n. (Cutting it
+        // to -F_t / k_t instead makes the next step's trial differ by the damper's force: it sticks
+        // again, the force jumps by gamma_t v_s, and it chatters between the two with no limit in dt.)
+        const auto sliding = absOf(ft) > cap;
         ft = select(sliding, copySign(cap, ft), ft);
-        stretch = select(sliding, -ft / kt, stretch);
+        stretch = select(sliding, -(ft + damping) / kt, stretch);
         out.tangentialForce = select(c.inContact, ft, zero);
         out.stretch = select(c.inContact, stretch, zero);
         tangentialElastic = half * kt * (out.stretch * out.stretch);

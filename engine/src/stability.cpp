@@ -64,8 +64,8 @@ StabilityLimits stabilityLimits(const SceneParams& scene, double eta, double den
         }
         double tangentialLimit = tangential ? damperLimit(m.tangentialDamping, kind.tangentialMass) : 1e30;
         if (tangential && m.tangentialModel == TangentialModel::spring)
-            tangentialLimit = std::min(tangentialLimit, springLimit(m.tangentialStiffnessRatio * kn, m.tangentialDamping,
-                                                                    kind.tangentialMass));
+            tangentialLimit = springModelTangentialStableTimeStep(integrator, m.tangentialStiffnessRatio * kn,
+                                                                  m.tangentialDamping, kind.tangentialMass);
         if (normalLimit < limits.stableTimeStep) {
             limits.stableTimeStep = normalLimit;
             limits.stiffestPair = kind.name + " normal spring";

@@ -287,8 +287,12 @@ void World::Impl::stepOnce() {
     movePlow();
     rebuildIfNeeded();
     if (adaptive) wakeStage();
+    const bool predictDamping = model.scene.material.tangentialModel == TangentialModel::spring &&
+                                model.scene.numerics.integrator == Integrator::velocityVerlet;
+    if (predictDamping) predictDampingVelocities();
     contactForces();
     gatherKick(true);
+    damping.predicted = false;
     kickBlade();
     bookDissipation();
     activity.fullPass = false;

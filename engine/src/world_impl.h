@@ -4,7 +4,8 @@
 //   1. kickDrift       v(n+1/2) = v(n) + a(n) dt/2;  x(n+1) = x(n) + v(n+1/2) dt     (integrate.cpp)
 //   2. movePlow        plow kinematics (imposed; a free blade's kick and drift), disk positions (plow.cpp)
 //   3. rebuildIfNeeded Verlet list from a cell grid when the skin is used up, sort      (neighbor_list.cpp)
-//   4. contactForces   the contact law (pair_law.h) on every listed pair at x(n+1), v(n+1/2) (contacts.cpp)
+//   4. contactForces   the contact law (pair_law.h) on every listed pair at x(n+1), v(n+1/2) (contacts.cpp);
+//                      with the spring model its tangential damper sees v(n+1) predicted (DampingVelocities)
 //   5. gatherKick      three stages fused per chunk (integrate.cpp):
 //        gatherPairForces  per-body sums of the pair forces, gravity
 //        wallContacts      the flat wall's contacts (the same law, 1/r_j = 0), added to the body forces
@@ -155,6 +156,21 @@ struct WallContacts {
     std::vector<double> collisionalPower, frictionalPower;
 };
 
+/// Spring model with velocity Verlet: the velocities the tangential damper sees at t(n+1), predicted
+/// from the half step and the forces of step n, v(n+1/2) + dt/2 F(n)/m (the same for the spin); the
+/// floor's and the plow's bodies keep their own (imposed) velocities. The damper then sees its
+/// velocity to O(dt^2) instead of the half step's O(dt) lag (MODEL.md, "Integration"). Written by
+/// predictDampingVelocities just before a step's contact stage; read by contactForces and wallContacts
+/// of that step. When not predicted (other integrators, evaluations outside a step) the kernels read
+/// the state's velocities.
+struct DampingVelocities {
+    bool predicted = false;
+    std::vector<double> velocityX, velocityY, spinRate;  ///< per body (unit: sqrt(g d), sqrt(g / d))
+    const double* vx(const State& s) const { return predicted ? velocityX.data() : s.vx.data(); }
+    const double* vy(const State& s) const { return predicted ? velocityY.data() : s.vy.data(); }
+    const double* spin(const State& s) const { return predicted ? spinRate.data() : s.spin.data(); }
+};
+
 // ---------------------------------------------------------------------------------------------
 /// Adaptive activity (numerics.activity = "adaptive", MODEL.md "Adaptive activity"): a small layer
 /// the stages consult, kept apart from them. Per body, flags say who is awake (a plow disk always is,
@@ -202,6 +218,7 @@ struct World::Impl {
     PairForces pairForces;
     PairRecording pairRecording;
     WallContacts wall;
+    DampingVelocities damping;
     std::vector<ContactHistory> pendingHistory;  ///< from restoreState, applied at the next rebuild
     bool recordContacts = false;
     bool lastStepRecorded = false;  ///< pairRecording and wall powers are from the last step
@@ -227,6 +244,9 @@ struct World::Impl {
     /// The contact law on every listed pair: writes pairForces, chunkSums.pairs and (advancing) the
     /// spring histories.
     void contactForces(bool advanceHistory = true);
+    /// Fills `damping` with the predicted velocities and marks them predicted (velocity Verlet with the
+    /// spring model; stepOnce clears the mark after the step's wall contacts).
+    void predictDampingVelocities();
     /// P_c and P_f with the full-step velocities v(n+1) (after the kick): writes chunkSums.dissipation,
     /// and pairRecording and the wall's powers while recording.
     void bookDissipation();

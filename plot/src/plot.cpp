@@ -90,6 +90,40 @@ std::string powerLabel(double exponent) {
     return text;
 }
 
+/// A log axis' tick at log10 value t, labelled m e<k> (2e-3, 1e0, 2.5e1): the powers' style for the others.
+std::string logTickLabel(double t) {
+    const double exponent = std::floor(t + 1e-9);
+    const double mantissa = std::pow(10.0, t - exponent);
+    char text[40];
+    std::snprintf(text, sizeof text, "%.3ge%g", mantissa, exponent);
+    return text;
+}
+
+/// Ticks of a log axis over log10 values [low, high]: the powers of ten when two or more fall inside (a
+/// 1-2-5 subset of them when there are many); else 1, 2 and 5 times the powers, else every integer
+/// multiple; and for a range too short for any of these (within one multiple), 1-2-5 ticks of the values
+/// themselves. At least two ticks whenever the range is not empty.
+std::vector<double> logTicks(double low, double high, int target) {
+    std::vector<double> ticks;
+    if (!(high > low) || !std::isfinite(low) || !std::isfinite(high)) return ticks;
+    for (double t : niceTicks(std::ceil(low - 1e-9), std::floor(high + 1e-9), target))
+        if (t == std::round(t)) ticks.push_back(t);
+    if (ticks.size() >= 2) return ticks;
+    for (const std::vector<int>& multiples : {std::vector<int>{1, 2, 5}, std::vector<int>{1, 2, 3, 4, 5, 6, 7, 8, 9}}) {
+        ticks.clear();
+        for (double decade = std::floor(low); decade <= high; decade += 1)
+            for (int m : multiples) {
+                const double t = decade + std::log10(static_cast<double>(m));
+                if (t >= low - 1e-9 && t <= high + 1e-9) ticks.push_back(t);
+            }
+        if (ticks.size() >= 2) return ticks;
+    }
+    ticks.clear();
+    for (double v : niceTicks(std::pow(10.0, low), std::pow(10.0, high), target))
+        if (v > 0) ticks.push_back(std::log10(v));
+    return ticks;
+}
+
 Primitive make(Primitive::Kind kind, std::vector<Point> points, Color color, float thickness = 1.f) {
     Primitive p;
     p.kind = kind;
@@ -173,11 +207,12 @@ Layout layoutWith(const Figure& figure, Rect area, const TextMetrics& metrics, c
     layout.xLow = xr.low, layout.xHigh = xr.high, layout.yLow = yr.low, layout.yHigh = yr.high;
 
     // Ticks first: the left margin fits the widest y tick label.
-    const auto xTicks = figure.logX ? niceTicks(std::ceil(xr.low), std::floor(xr.high), 6) : niceTicks(xr.low, xr.high, 6);
-    const auto yTicks = figure.logY ? niceTicks(std::ceil(yr.low), std::floor(yr.high), 5) : niceTicks(yr.low, yr.high, 5);
+    const auto xTicks = figure.logX ? logTicks(xr.low, xr.high, 6) : niceTicks(xr.low, xr.high, 6);
+    const auto yTicks = figure.logY ? logTicks(yr.low, yr.high, 5) : niceTicks(yr.low, yr.high, 5);
     const double xStep = xTicks.size() > 1 ? xTicks[1] - xTicks[0] : 1, yStep = yTicks.size() > 1 ? yTicks[1] - yTicks[0] : 1;
-    auto xLabelOf = [&](double t) { return figure.logX ? powerLabel(t) : tickLabel(t, xStep); };
-    auto yLabelOf = [&](double t) { return figure.logY ? powerLabel(t) : tickLabel(t, yStep); };
+    auto logLabel = [](double t) { return t == std::round(t) ? powerLabel(t) : logTickLabel(t); };
+    auto xLabelOf = [&](double t) { return figure.logX ? logLabel(t) : tickLabel(t, xStep); };
+    auto yLabelOf = [&](double t) { return figure.logY ? logLabel(t) : tickLabel(t, yStep); };
     float widestY = width("-0.000");
     for (double t : yTicks) widestY = std::max(widestY, width(yLabelOf(t)));
 
@@ -215,7 +250,6 @@ Layout layoutWith(const Figure& figure, Rect area, const TextMetrics& metrics, c
     out.push_back(frame);
 
     for (double t : xTicks) {
-        if (figure.logX && t != std::round(t)) continue;
         const float px = layout.toX(t);
         out.push_back(make(Kind::line, {{px, top}, {px, bottom}}, theme.grid));
         out.push_back(make(Kind::line, {{px, bottom}, {px, bottom + 4}}, theme.axis));
@@ -224,7 +258,6 @@ Layout layoutWith(const Figure& figure, Rect area, const TextMetrics& metrics, c
         out.push_back(label);
     }
     for (double t : yTicks) {
-        if (figure.logY && t != std::round(t)) continue;
         const float py = layout.toY(t);
         out.push_back(make(Kind::line, {{left, py}, {right, py}}, theme.grid));
         out.push_back(make(Kind::line, {{left - 4, py}, {left, py}}, theme.axis));

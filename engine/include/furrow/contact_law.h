@@ -43,6 +43,14 @@ const char* integratorName(Integrator integrator);
 /// damper (k = 0) 2 m / c; for Gear a number of its own. k = c = 0 gives 1e30 (unit: that of sqrt(m/k)).
 double linearStableTimeStep(Integrator integrator, double k, double c, double mass);
 
+/// Largest time step that keeps the spring model's tangential law (spring kt, damper gamma, the contact
+/// point's effective mass) from growing, sticking or sliding (damper alone). Velocity Verlet: the damper
+/// sees v(n+1) predicted from the half step and the last step's acceleration (pair_law.h), so its step
+/// matrix is its own; a pure damper's limit is then m / gamma (half the 2 m / gamma of a half-step
+/// damper). Symplectic Euler and Gear: their linear limits of the spring with the damper and of the
+/// damper alone. (unit: that of sqrt(m/k))
+double springModelTangentialStableTimeStep(Integrator integrator, double kt, double gamma, double mass);
+
 /// Largest time step at which no head-on collision of the law (spring kn, dashpot cn, reduced mass,
 /// force clipped at 0) gains energy with the integrator (gives back more than 1 % above the kinetic
 /// energy it was brought, e^2 > 1.01), whatever the phase of first touch within a step (16 phases):

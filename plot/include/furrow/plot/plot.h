@@ -26,7 +26,8 @@
 // while the figure is drawn), so the app builds a Figure every frame without copying its history.
 //
 // Log axes: give log10 of the data and set logX / logY; ticks are labelled 1e<k>, with minor ticks
-// at 2..9 times each power of ten. Colours are RGBA packed as Dear ImGui's IM_COL32 (red in the low byte).
+// at 2..9 times each power of ten; a range with fewer than two powers inside is labelled at 1, 2 and 5
+// times the powers (2e-3), or finer, so every log axis has at least two labelled ticks. Colours are RGBA packed as Dear ImGui's IM_COL32 (red in the low byte).
 #pragma once
 
 #include <cstddef>
@@ -97,7 +98,7 @@ struct Figure {
     std::vector<Series> series;
     std::vector<Line> lines;
     std::vector<std::string> notes;     ///< extra lines of text under the legend (e.g. "mu_eff = 0.41 +- 0.03")
-    bool logX = false, logY = false;    ///< the data are log10 values: ticks are labelled 1e<k>
+    bool logX = false, logY = false;    ///< the data are log10 values: ticks are labelled 1e<k> (or m e<k>)
     bool includeZeroX = false, includeZeroY = false;  ///< the range reaches 0
     std::optional<std::pair<double, double>> xRange, yRange;  ///< fixed ranges instead of the data's (padded) ones
     LegendPlace legend = LegendPlace::automatic;  ///< automatic: the emptiest corner, or above the frame if every corner hides data
