@@ -323,9 +323,10 @@ class SpringCollisionOrder : public ::testing::TestWithParam<SpringOrderCase> {}
 // Velocity Verlet with the spring model is second order on a collision that slides at first touch,
 // sticks, and slides again as F_n falls: halving dt divides the error of the final v_x and spin by 4
 // within 10 %, twice. With the default damper from dt = tau/100; without it from tau/200 (at tau/100
-// its first halving gives 4.6: not yet asymptotic). Before issue 14 item 20 this was first order (one
-// phase: 7.6e-4 of the speed 0.1 at tau/100, 4.0e-4 at tau/200): the history's first step counted a
-// whole dt and held the cap's force as a spring offset, and the damper saw the half step's slip.
+// its first halving gives 4.6: not yet asymptotic). Measured here: 6.1e-6, 1.65e-6, 3.9e-7 from tau/100
+// (the speeds are 0.1). Before issue 14 item 20 it was first order: the same formulas as the old code,
+// converging on themselves over the same phases, 3.2e-3 at tau/100, 1.6e-3 at tau/200, 8.1e-4 at
+// tau/400 (the history's first step counted a whole dt, and the damper saw the half step's slip).
 TEST_P(SpringCollisionOrder, ErrorRatioOnHalvingDtIsFour) {
     const SpringOrderCase& c = GetParam();
     double previous = springCollisionError(c.dtOverTau, c.tangentialDamping);

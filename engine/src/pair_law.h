@@ -141,9 +141,9 @@ ContactForce<W> contactLaw(const ContactLawConstants<W>& law, const ContactKinem
         W stretch = start + slip * historyStep;
         const W damping = law.tangentialDamping * c.dampingSlip;
         W ft = -(kt * stretch) - damping;
-        // Sliding: the spring is cut back so that spring and damper together carry mu F_n. (Cutting it
-        // to -F_t / k_t instead makes the next step's trial differ by the damper's force: it sticks
-        // again, the force jumps by gamma_t v_s, and it chatters between the two with no limit in dt.)
+        // Sliding: the spring is cut back so that spring and damper together carry mu F_n. (Cut to
+        // -F_t / k_t, the next step's trial lacks the damper's force: a contact leaving sliding with its
+        // slip along F_t drops its force by gamma_t |v_s| at once and can flicker; MODEL.md.)
         const auto sliding = absOf(ft) > cap;
         ft = select(sliding, copySign(cap, ft), ft);
         stretch = select(sliding, -(ft + damping) / kt, stretch);
