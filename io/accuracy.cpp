@@ -654,6 +654,7 @@ bool bladeCollisionBlowsUp(double radius, Integrator integrator, double dtOverTa
     scene.numerics.integrator = integrator;
     scene.numerics.timeStepOverTau = dtOverTau;
     scene.plow.angleOfAttack = 90;
+    scene.plow.bladeLength = 2;
     scene.plow.speed = 0;
     scene.plow.tipDepth = -5;  // above the "surface": the blade holds still where it is placed
     scene.plow.startX = 2;
@@ -825,7 +826,7 @@ int runAccuracy(const AccuracyOptions& options) {
             csv << integratorName(r.integrator) << ",double,\"" << r.caseName << "\"," << number(r.measured) << ","
                 << (r.analytic > 0 ? number(r.analytic) : "") << "\n";
             char line[200];
-            std::snprintf(line, sizeof line, "  %-17s %-44s measured %-9s linear %s\n", integratorName(r.integrator),
+            std::snprintf(line, sizeof line, "  %-17s %-50s measured %-9s linear %s\n", integratorName(r.integrator),
                           r.caseName.c_str(), number(r.measured).c_str(), r.analytic > 0 ? number(r.analytic).c_str() : "-");
             text << line;
         }
