@@ -68,7 +68,8 @@ target_link_libraries(furrow_engine PUBLIC Threads::Threads PRIVATE furrow_analy
 # Eigen (header-only) solves the least-squares fits.
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 add_library(furrow_analysis analysis/src/spectrum.cpp analysis/src/statistics.cpp analysis/src/fit.cpp
-            analysis/src/steady.cpp analysis/src/friction.cpp analysis/src/rheology.cpp analysis/src/ripples.cpp)
+            analysis/src/steady.cpp analysis/src/friction.cpp analysis/src/rheology.cpp analysis/src/ripples.cpp
+            analysis/src/shear_band.cpp)
 target_include_directories(furrow_analysis PUBLIC analysis/include)
 target_link_libraries(furrow_analysis PRIVATE Eigen3::Eigen furrow_warnings)
 

@@ -49,11 +49,14 @@ std::string finishFields(const FieldRecorder& recorder, const Scene& scene, cons
     const size_t used = picked.size();
     const CoarseGrainFields fields = chosen.empty() ? CoarseGrainer(recorder.grid()).fields()
                                                     : combineFields(chosen, scene.params.domain.length);
+    const ShearBand band = fieldsShearBand(fields, scene.params.plow.enabled ? scene.params.plow.speed : 0.0);
     try {
         writeFieldsCsv(fields, (out / "fields.csv").string());
         writeFieldsVti(fields, (out / "fields.vti").string());
         // The local rheology (mu, I per cell) beside them: io/rheology.h.
         writeRheologyCsv(fields, scene.params.grains.polydispersity, RheologyThresholds{}, (out / "rheology.csv").string());
+        // The shear band under the mound (plow frame only): io/rheology.h.
+        if (!band.columns.empty()) writeShearBandCsv(band, (out / "shear_band.csv").string());
     } catch (const FieldFileError& error) {
         throw CommandError(exitcode::ioFailure, error.what());
     }
@@ -67,7 +70,19 @@ std::string finishFields(const FieldRecorder& recorder, const Scene& scene, cons
          << ", \"width\": " << jsonNumber(g.width) << ", \"sample_interval\": " << f.sampleInterval
          << ", \"grid\": {\"origin_x\": " << jsonNumber(g.originX) << ", \"origin_y\": " << jsonNumber(g.originY)
          << ", \"cell_size\": " << jsonNumber(g.cellSize) << ", \"nx\": " << g.nx << ", \"ny\": " << g.ny
-         << ", \"x_relative_to\": \"" << (g.frame == CoarseGrainFrame::plow ? "plow tip" : "lab origin") << "\"}}";
+         << ", \"x_relative_to\": \"" << (g.frame == CoarseGrainFrame::plow ? "plow tip" : "lab origin") << "\"}";
+    if (!band.columns.empty()) {
+        // The band's width is read through the kernel: a step reads as kernelWidthFloor(w) wide.
+        json << ", \"shear_band\": {\"csv\": \"shear_band.csv\", \"columns\": " << band.validColumns;
+        if (band.valid())
+            json << ", \"mean_width\": " << jsonNumber(band.meanWidth) << ", \"width_spread\": " << jsonNumber(band.widthSpread)
+                 << ", \"min_width\": " << jsonNumber(band.minWidth) << ", \"max_width\": " << jsonNumber(band.maxWidth)
+                 << ", \"x_low\": " << jsonNumber(band.xLow) << ", \"x_high\": " << jsonNumber(band.xHigh)
+                 << ", \"centre_slope\": " << (band.centreLine.valid ? jsonNumber(band.centreLine.slope) : "null");
+        json << ", \"kernel_width_floor\": "
+             << (g.kernel == CoarseGrainKernel::gaussian ? jsonNumber(kernelWidthFloor(g.width)) : "null") << "}";
+    }
+    json << "}";
     return json.str();
 }
 

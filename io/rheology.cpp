@@ -102,4 +102,25 @@ void writeRheologyCsv(const CoarseGrainFields& fields, double polydispersity, co
     }
 }
 
+ShearBand fieldsShearBand(const CoarseGrainFields& fields, double plowSpeed) {
+    if (fields.settings.frame != CoarseGrainFrame::plow || plowSpeed == 0.0) return {};
+    const auto& s = fields.settings;
+    const BandGrid grid{.originX = s.originX, .originY = s.originY, .cellSize = s.cellSize, .nx = s.nx, .ny = s.ny};
+    return shearBand(grid, fields.velocityX, fields.packingFraction, plowSpeed);
+}
+
+void writeShearBandCsv(const ShearBand& band, const std::string& path) {
+    std::ostringstream csv;
+    csv << "x,surface,carried_top,upper,centre,lower,width,valid\n";
+    const auto cell = [](double value) { return std::isfinite(value) ? number(value) : std::string(); };
+    for (const ShearBandColumn& c : band.columns)
+        csv << number(c.x) << "," << cell(c.surface) << "," << cell(c.carriedTop) << "," << cell(c.upper) << "," << cell(c.centre)
+            << "," << cell(c.lower) << "," << (c.valid ? number(c.width) : std::string()) << "," << (c.valid ? 1 : 0) << "\n";
+    try {
+        writeFileAtomic(path, csv.str());
+    } catch (const std::exception& error) {
+        throw FieldFileError(path + ": " + error.what());
+    }
+}
+
 }  // namespace furrow

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "furrow/analysis/shear_band.h"
 #include "furrow/coarse_grain.h"
 
 namespace furrow {
@@ -38,5 +39,14 @@ RheologyCells flowingCells(const std::string& fieldsCsv, const RheologyThreshold
 /// Throws FieldFileError if the file cannot be written.
 void writeRheologyCsv(const CoarseGrainFields& fields, double polydispersity, const RheologyThresholds& thresholds,
                       const std::string& path);
+
+/// The shear band under the mound (furrow/analysis/shear_band.h) of fields in the plow frame, for a
+/// blade moving at plowSpeed; an empty band (no columns) for fields in the lab frame.
+ShearBand fieldsShearBand(const CoarseGrainFields& fields, double plowSpeed);
+
+/// shear_band.csv: x, surface, carried_top, upper, centre, lower, width, valid (one row per column; the
+/// crossings of the carried fraction c = 0.9, 0.5, 0.1, empty where a column has none). Throws
+/// FieldFileError if the file cannot be written.
+void writeShearBandCsv(const ShearBand& band, const std::string& path);
 
 }  // namespace furrow

@@ -210,7 +210,7 @@ void createOutputFolder(const fs::path& out, bool force) {
     std::error_code ec;
     if (force && fs::exists(out, ec)) {
         static const char* const runFiles[] = {"scene.toml",  "run.json",   "timeseries.csv", kManifest,    "spectra.csv",
-                                               "summary.json", "error.txt", "fields.csv",     "fields.vti",     "rheology.csv",
+                                               "summary.json", "error.txt", "fields.csv",     "fields.vti",     "rheology.csv", "shear_band.csv",
                                                "surface.csv", "surface.png", "checkpoint.state", "fields.state"};  // (the last two: older furrow)
         for (const char* name : runFiles) {
             fs::remove(out / name, ec);

@@ -776,6 +776,8 @@ std::string columnFor(const std::vector<std::string>& path) {
         return scalars.count(path[1]) ? "ripples_" + path[1] : "";
     }
     if (group == "oscillation" && path.size() == 2 && path[1] != "method") return "oscillation_" + path[1];
+    // The shear band under the mound (fields.shear_band): its width and slope per point.
+    if (group == "fields" && path.size() == 3 && path[1] == "shear_band" && path[2] != "csv") return "shear_band_" + path[2];
     return "";
 }
 

@@ -3,6 +3,7 @@
 // mu_eff estimators, the steady window's rules and the drift test.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -12,6 +13,7 @@
 #include "furrow/analysis/friction.h"
 #include "furrow/analysis/rheology.h"
 #include "furrow/analysis/ripples.h"
+#include "furrow/analysis/shear_band.h"
 #include "furrow/analysis/spectrum.h"
 #include "furrow/analysis/statistics.h"
 #include "furrow/analysis/steady.h"
@@ -289,3 +291,61 @@ TEST(Ripples, GrowthRateOfAnExponential) {
 }  // namespace
 
 }  // namespace furrow
+
+// A mound carried over a bed at rest, the carried fraction a linear ramp between y = 4 and y = 9 under
+// every column (cells of 0.25 d): linear interpolation is exact there, so
+// the 10-90 width is 0.8 x 5 = 4 d and the centre 6.5 d, to rounding. Above the surface (y > 12) no
+// material; at x < 1 the surface is at rest (not a mound column).
+TEST(ShearBand, LinearRampGivesItsWidthAndCentreExactly) {
+    furrow::BandGrid grid{.originX = -2.0, .originY = 0.0, .cellSize = 0.25, .nx = 24, .ny = 60};
+    const double v = 4.0;
+    std::vector<double> vx(static_cast<size_t>(grid.nx * grid.ny)), phi(vx.size());
+    for (int j = 0; j < grid.ny; ++j)
+        for (int i = 0; i < grid.nx; ++i) {
+            const double y = grid.y(j), x = grid.x(i);
+            const double carried = x < 1.0 ? 0.0 : std::clamp((y - 4.0) / 5.0, 0.0, 1.0);
+            const size_t c = static_cast<size_t>(j * grid.nx + i);
+            vx[c] = carried * v - v;  // plow frame: the bed at rest moves at -v
+            phi[c] = y < 12.0 ? 0.8 : 0.0;
+        }
+    const furrow::ShearBand band = furrow::shearBand(grid, vx, phi, v);
+    ASSERT_TRUE(band.valid());
+    EXPECT_EQ(band.validColumns, 12);  // x = 1.125 ... 3.875
+    EXPECT_NEAR(band.meanWidth, 4.0, 1e-12);
+    EXPECT_NEAR(band.widthSpread, 0.0, 1e-12);
+    EXPECT_NEAR(band.xLow, 1.125, 1e-12);
+    for (const auto& column : band.columns)
+        if (column.valid) {
+            EXPECT_NEAR(column.centre, 6.5, 1e-12);
+            EXPECT_NEAR(column.upper, 8.5, 1e-12);
+            EXPECT_NEAR(column.lower, 4.5, 1e-12);
+            EXPECT_NEAR(column.surface, 11.875, 1e-12);
+        }
+    EXPECT_NEAR(band.centreLine.slope, 0.0, 1e-12);
+}
+
+// A sharp step seen through a Gaussian kernel (an erf profile of standard deviation s) on a fine grid
+// reads as kernelWidthFloor(s) = 2.563 s wide, within the interpolation error (< 0.5 % at h = s / 20);
+// an inclined band (centre y = 3 + 0.5 x) gives its slope; a column of air gives no band.
+TEST(ShearBand, ErfProfileReadsAsTheKernelFloorAndTheSlopeOfAnInclinedBand) {
+    const double s = 1.0, v = 2.0;
+    furrow::BandGrid grid{.originX = 0.0, .originY = -10.0, .cellSize = s / 20.0, .nx = 10, .ny = 600};
+    std::vector<double> vx(static_cast<size_t>(grid.nx * grid.ny)), phi(vx.size(), 0.6);
+    for (int j = 0; j < grid.ny; ++j)
+        for (int i = 0; i < grid.nx; ++i) {
+            const double centre = 3.0 + 0.5 * grid.x(i);
+            const double carried = 0.5 * (1.0 + std::erf((grid.y(j) - centre) / (s * std::numbers::sqrt2)));
+            vx[static_cast<size_t>(j * grid.nx + i)] = carried * v - v;
+        }
+    for (int j = 0; j < grid.ny; ++j) phi[static_cast<size_t>(j * grid.nx + 9)] = 0.0;  // column 9: air
+    const furrow::ShearBand band = furrow::shearBand(grid, vx, phi, v);
+    ASSERT_EQ(band.validColumns, 9);
+    EXPECT_FALSE(band.columns[9].valid);
+    EXPECT_NEAR(furrow::kernelWidthFloor(1.0), 2.5631, 1e-4);
+    EXPECT_NEAR(band.meanWidth / furrow::kernelWidthFloor(s), 1.0, 0.005);
+    EXPECT_NEAR(band.centreLine.slope, 0.5, 1e-3);
+    EXPECT_NEAR(band.centreLine.intercept, 3.0, 1e-3);
+    // Bad input is refused.
+    EXPECT_THROW(furrow::shearBand(grid, vx, phi, 0.0), std::invalid_argument);
+    EXPECT_THROW(furrow::shearBand(grid, std::span<const double>(vx).first(10), phi, v), std::invalid_argument);
+}

@@ -19,6 +19,7 @@
 
 #include "bed_file.h"
 #include "furrow/analysis/friction.h"
+#include "furrow/analysis/shear_band.h"
 #include "furrow/analysis/statistics.h"
 #include "furrow/analysis/steady.h"
 #include "run_folder.h"
@@ -525,6 +526,47 @@ TEST(Cli, FieldsAreWrittenAndDoNotChangeTheRun) {
     for (const char* name : {"WholeExtent=\"0 18 0 12 0 0\"", "Name=\"phi\"", "Name=\"velocity\"", "Name=\"shear_rate\"",
                              "Name=\"pressure\"", "Name=\"frictional_power\"", "</VTKFile>"})
         EXPECT_NE(vti.find(name), std::string::npos) << name;
+
+    // shear_band.csv is the analysis library's band of the written fields (plow frame, v = the scene's).
+    std::vector<double> vx, phi;
+    for (const auto& row : rows) {
+        vx.push_back(row[3]);
+        phi.push_back(row[2]);
+    }
+    const furrow::BandGrid grid{.originX = rows[0][0] - 0.25, .originY = rows[0][1] - 0.25, .cellSize = 0.5, .nx = 18, .ny = 12};
+    const furrow::ShearBand band = furrow::shearBand(grid, vx, phi, 4.0);
+    std::istringstream bandCsv(readText(dir / "with" / "shear_band.csv"));
+    std::string line;
+    std::getline(bandCsv, line);
+    EXPECT_EQ(line, "x,surface,carried_top,upper,centre,lower,width,valid");
+    int columns = 0, valid = 0, centres = 0;
+    for (; std::getline(bandCsv, line); ++columns) {
+        ASSERT_LT(columns, 18);
+        const auto& expected = band.columns[static_cast<size_t>(columns)];
+        const bool isValid = line.back() == '1';
+        EXPECT_EQ(isValid, expected.valid) << line;
+        valid += isValid;
+        // The centre (c = 1/2) where the column has one: the tiny grid (3 d below the tip) holds the
+        // carried top and the centre but not the bed at rest, so no column is a whole band here.
+        std::vector<std::string> cells;
+        std::istringstream split(line);
+        for (std::string cell; std::getline(split, cell, ',');) cells.push_back(cell);
+        ASSERT_GE(cells.size(), 5u) << line;
+        EXPECT_EQ(cells[4].empty(), std::isnan(expected.centre)) << line;
+        if (!cells[4].empty()) {
+            EXPECT_NEAR(std::stod(cells[4]), expected.centre, 1e-6 * (1 + std::abs(expected.centre))) << line;
+            ++centres;
+        }
+        if (isValid) {
+            const std::string width = line.substr(0, line.rfind(','));
+            EXPECT_NEAR(std::stod(width.substr(width.rfind(',') + 1)), expected.width, 1e-6 * (1 + expected.width)) << line;
+        }
+    }
+    EXPECT_EQ(columns, 18);
+    EXPECT_GT(centres, 5);
+    EXPECT_EQ(valid, band.validColumns);
+    EXPECT_NE(summary.find("\"shear_band\": {\"csv\": \"shear_band.csv\", \"columns\": " + std::to_string(valid)), std::string::npos)
+        << summary;
 }
 
 TEST(Cli, FieldsSurviveAResume) {
