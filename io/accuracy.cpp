@@ -214,7 +214,8 @@ void slidingDiskProblem(const Setting& setting, double scale, std::vector<Row>& 
     rows.push_back(dissipation);
 }
 
-void elasticGasProblem(const Setting& setting, double scale, std::vector<Row>& rows) {
+/// The elastic, frictionless gas of the chart's energy-drift problem (120 disks on the flat wall).
+SceneParams elasticGasScene() {
     SceneParams scene;
     scene.name = "elastic gas";
     scene.domain.length = 24;
@@ -234,6 +235,11 @@ void elasticGasProblem(const Setting& setting, double scale, std::vector<Row>& r
             scene.grains.explicitGrains.push_back(
                 ExplicitGrain{0.8 + 1.6 * column, 1.0 + 1.6 * row, r, 2 * std::cos(angle), 2 * std::sin(angle), 0});
         }
+    return scene;
+}
+
+void elasticGasProblem(const Setting& setting, double scale, std::vector<Row>& rows) {
+    SceneParams scene = elasticGasScene();
     setting.applyTo(scene);
     Row drift{setting, "elastic_gas", "energy_drift", 0, 0, {}, {}};
     try {
@@ -600,8 +606,22 @@ bool collisionBlowsUp(const SceneParams& base, Integrator integrator, double dtO
 /// rest): the largest oscillation energy of the last 1000 of 4000 steps is more than twice that of the
 /// first 1000 (a stable step near its limit swings the measured energy by a constant factor: growth,
 /// not the swing, is the test), or any step's is 10^4 times the initial one (thrown off the wall).
-bool restingBlowsUp(double radius, Integrator integrator, double dtOverTau) {
+struct RestingContact {
     SceneParams scene;
+    double mass = 0, stiffness = 0, rest = 0;  ///< the grain's m, k_n and resting overlap m g / k_n
+    /// The oscillation's energy about the rest, ½ k_n x² + ½ m v_y² (x: overlap beyond the rest).
+    double energy(const State& s) const {
+        const double x = (scene.grains.explicitGrains[0].radius - s.y[0]) - rest;
+        return 0.5 * stiffness * x * x + 0.5 * mass * s.vy[0] * s.vy[0];
+    }
+};
+
+/// A grain of radius r pressed on the flat wall by gravity and let go at 1.5 times its resting overlap
+/// (it swings by half of it and never leaves the wall), given a bed's mass (giveBedMasses). The grain is
+/// body 0 in every sort of the list: it is lower and to the left of the ballast.
+RestingContact restingContact(double radius, Integrator integrator, double dtOverTau) {
+    RestingContact c;
+    SceneParams& scene = c.scene;
     scene.domain.length = 10;
     scene.domain.floor = FloorKind::flatWall;
     scene.plow.enabled = false;
@@ -610,17 +630,20 @@ bool restingBlowsUp(double radius, Integrator integrator, double dtOverTau) {
     scene.numerics.integrator = integrator;
     scene.numerics.timeStepOverTau = dtOverTau;
     // Let go at 1.5 times its resting overlap: it swings by half of it and never leaves the wall.
-    const double m = grainMass(radius, scene.grains.polydispersity);
-    const double kn = normalStiffness(scene.material.stiffness, radius), rest = m / kn;
-    scene.grains.explicitGrains = {ExplicitGrain{5, radius - 1.5 * rest, radius, 0, 0, 0}};
+    c.mass = grainMass(radius, scene.grains.polydispersity);
+    c.stiffness = normalStiffness(scene.material.stiffness, radius);
+    c.rest = c.mass * scene.domain.gravity / c.stiffness;
+    scene.grains.explicitGrains = {ExplicitGrain{5, radius - 1.5 * c.rest, radius, 0, 0, 0}};
     giveBedMasses(scene, 8.5);
+    return c;
+}
+
+bool restingBlowsUp(double radius, Integrator integrator, double dtOverTau) {
+    const RestingContact contact = restingContact(radius, integrator, dtOverTau);
     try {
-        World world(scene);
+        World world(contact.scene);
         world.prepareBed();
-        auto energy = [&] {
-            const double x = (radius - world.state().y[0]) - rest;
-            return 0.5 * kn * x * x + 0.5 * m * world.state().vy[0] * world.state().vy[0];
-        };
+        auto energy = [&] { return contact.energy(world.state()); };
         double first = 0, last = 0;
         const double initial = energy();
         for (int n = 0; n < 4000; ++n) {
@@ -795,6 +818,174 @@ void writeStabilityPng(const std::filesystem::path& path, const std::vector<Stab
     plot::writePng(path.string(), plot::render(figure, 1280, 860));
 }
 
+// ---------------------------------------------------------------------------------------------
+// Failure modes (issue 10, "Stability where methods fail"): a figure each, from runs of this invocation.
+
+/// Writes NAME.png and NAME.csv (the figure's data) in out.
+void writeFigure(const std::filesystem::path& out, const std::string& name, const plot::Figure& figure) {
+    plot::writePng((out / (name + ".png")).string(), plot::render(figure, 1280, 860));
+    writeText(out / (name + ".csv"), plot::figureCsv(figure));
+}
+
+/// Velocity Verlet past its limit: the resting contact of the map (smallest grain on the wall) just below
+/// and just above the analytic omega_0 dt = 2 (sqrt(1 + zeta^2) - zeta); its oscillation energy over the
+/// start, until the guard stops the one above.
+void verletLimitFigure(const std::filesystem::path& out, double rMin, std::string& notes) {
+    const MaterialParams material;
+    const double tau = collisionTime(material.stiffness);
+    const RestingContact probe = restingContact(rMin, Integrator::velocityVerlet, 0.01);
+    const double limit = analyzeCollision(probe.stiffness, normalDamping(resolvedEta(material), rMin), probe.mass)
+                             .stableTimeStep / tau;
+    std::vector<std::vector<double>> times(2), energies(2);
+    const double factors[2] = {0.95, 1.05};
+    for (int k = 0; k < 2; ++k) {
+        const RestingContact contact = restingContact(rMin, Integrator::velocityVerlet, factors[k] * limit);
+        World world(contact.scene);
+        world.prepareBed();
+        const double initial = contact.energy(world.state());
+        try {
+            for (int n = 0; n < 400; ++n) {
+                world.step(1);
+                times[k].push_back(world.state().time / tau);
+                energies[k].push_back(std::log10(std::max(1e-300, contact.energy(world.state()) / initial)));
+            }
+        } catch (const BlowUpError&) {
+        }
+        notes += "velocity Verlet at " + number(factors[k]) + " of its limit (dt/tau " + number(factors[k] * limit) +
+                 "): oscillation energy x" + number(std::pow(10.0, energies[k].empty() ? 0.0 : energies[k].back())) +
+                 " after " + std::to_string(energies[k].size()) + " steps" +
+                 (energies[k].size() < 400 ? " (then the guard stopped it)" : "") + "\n";
+    }
+    plot::Figure figure;
+    figure.title = "velocity Verlet past its limit: a resting contact (smallest grain on the wall)";
+    figure.xLabel = "t / tau";
+    figure.yLabel = "oscillation energy / initial (log)";
+    figure.logY = true;
+    for (int k = 0; k < 2; ++k)
+        figure.series.push_back({"dt/tau = " + number(factors[k]) + " x limit " + number(limit), times[k].data(),
+                                 energies[k].data(), times[k].size(), plot::palette(static_cast<size_t>(k))});
+    writeFigure(out, "failure_verlet_limit", figure);
+}
+
+/// Symplectic Euler's energy error: the chart's elastic gas at dt = tau/100 with velocity Verlet and with
+/// symplectic Euler, |E - E_0| over the initial kinetic energy against time.
+void symplecticEulerFigure(const std::filesystem::path& out, double scale, std::string& notes) {
+    const Integrator methods[2] = {Integrator::velocityVerlet, Integrator::symplecticEuler};
+    std::vector<std::vector<double>> times(2), errors(2);
+    for (int k = 0; k < 2; ++k) {
+        SceneParams scene = elasticGasScene();
+        scene.numerics.integrator = methods[k];
+        World world(scene);
+        world.prepareBed();
+        const double e0 = world.observables().totalEnergy();
+        const double kinetic0 = world.observables().translationalKinetic + world.observables().rotationalKinetic;
+        const auto steps = static_cast<std::int64_t>(std::ceil(std::max(0.5, 5.0 * scale) / world.model().timeStep));
+        double largest = 0;
+        for (std::int64_t n = 0; n < steps; n += 10) {
+            world.step(10);
+            const double error = std::fabs(world.observables().totalEnergy() - e0) / kinetic0;
+            largest = std::max(largest, error);
+            times[k].push_back(world.state().time);
+            errors[k].push_back(std::log10(std::max(error, 1e-16)));
+        }
+        notes += std::string(integratorName(methods[k])) + " elastic gas at dt/tau 0.01: largest |E - E0| / K0 " +
+                 number(largest) + " over t = " + number(times[k].empty() ? 0.0 : times[k].back()) + "\n";
+    }
+    plot::Figure figure;
+    figure.title = "energy error of an elastic gas at dt = tau/100 (120 disks on the wall)";
+    figure.xLabel = "t [sqrt(d/g)]";
+    figure.yLabel = "|E - E0| / K0 (log)";
+    figure.logY = true;
+    for (int k = 0; k < 2; ++k)
+        figure.series.push_back({integratorName(methods[k]), times[k].data(), errors[k].data(), times[k].size(),
+                                 plot::palette(static_cast<size_t>(k))});
+    writeFigure(out, "failure_symplectic_euler", figure);
+}
+
+/// Regularized Coulomb friction's creep against the tangential spring: the three-disk pyramid of
+/// assets/scenes/pyramid.toml and pyramid_spring.toml (mu = 0.3, gamma_t = 10), the top disk's height.
+void creepFigure(const std::filesystem::path& out, std::string& notes) {
+    const TangentialModel models[2] = {TangentialModel::regularizedCoulomb, TangentialModel::spring};
+    std::vector<std::vector<double>> times(2), heights(2);
+    for (int k = 0; k < 2; ++k) {
+        SceneParams scene;
+        scene.name = "pyramid";
+        scene.domain.length = 20.0;
+        scene.domain.floor = FloorKind::flatWall;
+        scene.plow.enabled = false;
+        scene.grains.polydispersity = 0.0;
+        scene.material.friction = 0.3;
+        scene.material.tangentialDamping = 10.0;
+        scene.material.tangentialModel = models[k];
+        scene.grains.explicitGrains = {ExplicitGrain{10.0, 0.5, 0.5}, ExplicitGrain{11.0, 0.5, 0.5},
+                                       ExplicitGrain{10.5, 0.5 + std::sqrt(0.75), 0.5}};
+        World world(scene);
+        world.prepareBed();
+        const auto every = static_cast<std::int64_t>(std::ceil(0.1 / world.model().timeStep));
+        for (double t = 0; t < 20.0; t += 0.1) {
+            world.step(every);
+            const State& st = world.state();
+            times[k].push_back(st.time);
+            heights[k].push_back(std::max({st.y[0], st.y[1], st.y[2]}));
+        }
+        notes += std::string(k == 0 ? "regularized Coulomb" : "spring") + " pyramid: top disk at y = " +
+                 number(heights[k].back()) + " d after t = " + number(times[k].back()) + " (built at " +
+                 number(0.5 + std::sqrt(0.75)) + ")\n";
+    }
+    plot::Figure figure;
+    figure.title = "three-disk pyramid on the wall (mu = 0.3): creep without static friction";
+    figure.xLabel = "t [sqrt(d/g)]";
+    figure.yLabel = "top disk height [d]";
+    figure.includeZeroY = true;
+    figure.series.push_back({"regularized Coulomb (pyramid.toml)", times[0].data(), heights[0].data(), times[0].size(), plot::palette(0)});
+    figure.series.push_back({"tangential spring (pyramid_spring.toml)", times[1].data(), heights[1].data(), times[1].size(), plot::palette(1)});
+    writeFigure(out, "failure_creep", figure);
+}
+
+/// The plow's critical dt/tau against its speed (the map's plow rows), with dt = tau/100: where the
+/// default stops being enough. Nothing without plow rows.
+void plowSpeedFigure(const std::filesystem::path& out, const std::vector<StabilityRow>& rows, std::string& notes) {
+    std::map<int, std::pair<std::vector<double>, std::vector<double>>> series;
+    for (const auto& r : rows) {
+        if (r.caseName.rfind("plow v = ", 0) != 0 || !(r.measured > 0)) continue;
+        const double speed = std::stod(r.caseName.substr(9));
+        series[static_cast<int>(r.integrator)].first.push_back(std::log10(speed));
+        series[static_cast<int>(r.integrator)].second.push_back(std::log10(r.measured));
+    }
+    if (series.empty()) return;
+    plot::Figure figure;
+    figure.title = "plow: critical dt/tau against the plow's speed";
+    figure.xLabel = "plow speed v [sqrt(g d)] (log)";
+    figure.yLabel = "critical dt/tau (log)";
+    figure.logX = figure.logY = true;
+    double low = 1e30, high = -1e30;
+    for (auto& [k, data] : series) {
+        plot::Series s{integratorName(static_cast<Integrator>(k)), data.first.data(), data.second.data(),
+                       data.first.size(), plot::palette(static_cast<size_t>(k)), plot::Series::Style::points, 5.f};
+        figure.series.push_back(s);
+        low = std::min(low, data.first.front());
+        high = std::max(high, data.first.back());
+        // The speed at which the critical step falls to tau/100 (log-linear between the speeds measured).
+        std::string where = "above every speed run";
+        for (size_t i = 0; i + 1 < data.first.size(); ++i) {
+            const double a = data.second[i] + 2, b = data.second[i + 1] + 2;  // log10(critical / 0.01)
+            if (a > 0 && b <= 0) {
+                where = "at v = " + number(std::pow(10.0, data.first[i] + (data.first[i + 1] - data.first[i]) * a / (a - b)));
+                break;
+            }
+        }
+        if (!data.second.empty() && data.second.front() <= -2) where = "below every speed run";
+        notes += std::string(integratorName(static_cast<Integrator>(k))) + ": dt = tau/100 stops being enough " + where + "\n";
+    }
+    plot::Line defaultStep;
+    defaultStep.label = "dt = tau/100 (the default)";
+    defaultStep.slope = 0, defaultStep.intercept = -2, defaultStep.x0 = low, defaultStep.x1 = high;
+    defaultStep.color = plot::rgba(200, 30, 30);
+    defaultStep.dashed = true;
+    figure.lines.push_back(defaultStep);
+    writeFigure(out, "stability_plow_speed", figure);
+}
+
 }  // namespace
 
 int runAccuracy(const AccuracyOptions& options) {
@@ -832,6 +1023,13 @@ int runAccuracy(const AccuracyOptions& options) {
         }
         writeText(out / "stability.csv", csv.str());
         writeStabilityPng(out / "stability.png", rows);
+        // Failure modes, each with a figure (and its data beside it).
+        std::string failures;
+        plowSpeedFigure(out, rows, failures);
+        verletLimitFigure(out, 0.5 * (1 - GrainParams{}.polydispersity), failures);
+        symplecticEulerFigure(out, options.scale, failures);
+        creepFigure(out, failures);
+        text << "\nfailure modes (failure_*.png, stability_plow_speed.png; the data in the .csv beside each):\n" << failures;
         writeText(out / "stability.txt", text.str());
         progress.finish();
         std::fputs(text.str().c_str(), stdout);

@@ -130,6 +130,27 @@ TEST(Accuracy, StabilityMapColumns) {
     }
     EXPECT_EQ(resting, 1);
     EXPECT_TRUE(isPng(out / "stability.png"));
+
+    // The failure modes, a figure each, and what they show (from the text summary's lines): velocity
+    // Verlet's resting contact decays just below its limit and grows just above it; symplectic Euler's
+    // energy error on the elastic gas is many times velocity Verlet's; the pyramid falls under regularized
+    // Coulomb friction and stands on the spring.
+    for (const char* name : {"failure_verlet_limit", "failure_symplectic_euler", "failure_creep"}) {
+        EXPECT_TRUE(isPng(out / (std::string(name) + ".png"))) << name;
+        EXPECT_GE(lines(readText(out / (std::string(name) + ".csv"))).size(), 10u) << name;
+    }
+    const std::string summary = readText(out / "stability.txt");
+    auto after = [&](const std::string& key, const std::string& marker) {
+        const size_t line = summary.find(key);
+        if (line == std::string::npos) return std::nan("");
+        const size_t at = summary.find(marker, line);
+        return at == std::string::npos ? std::nan("") : std::stod(summary.substr(at + marker.size()));
+    };
+    EXPECT_LT(after("at 0.95 of its limit", "energy x"), 1.0) << summary;
+    EXPECT_GT(after("at 1.05 of its limit", "energy x"), 1e3) << summary;
+    EXPECT_GT(after("symplectic_euler elastic gas", "K0 "), 10 * after("velocity_verlet elastic gas", "K0 ")) << summary;
+    EXPECT_LT(after("regularized Coulomb pyramid", "y = "), 1.0) << summary;
+    EXPECT_NEAR(after("spring pyramid", "y = "), 1.366, 1e-3) << summary;
 }
 
 // Bad settings: Gear with the spring model (no Gear path for the history), an unknown integrator.
