@@ -49,6 +49,7 @@ int main(int argc, char** argv) {
     setting("FURROW_SLEEP_TIME", scene.numerics.sleepTime);
     setting("FURROW_WAKE_SPEED", scene.numerics.wakeSpeed);
     setting("FURROW_WAKE_DISTANCE", scene.numerics.wakeDistance);
+    setting("FURROW_WAKE_ACCELERATION", scene.numerics.wakeAcceleration);
     furrow::World world(scene);
     world.restoreState(start);
     const auto steps = static_cast<long>(duration / world.model().timeStep);
@@ -89,6 +90,7 @@ int main(int argc, char** argv) {
     std::printf("{\"mode\": \"%s\", \"sleep_speed\": %g, \"sleep_time\": %g, \"wake_speed\": %g, \"wake_distance\": %g, ",
                 mode.c_str(), scene.numerics.sleepSpeed, scene.numerics.sleepTime, scene.numerics.wakeSpeed,
                 scene.numerics.wakeDistance);
+    std::printf("\"wake_acceleration\": %g, ", scene.numerics.wakeAcceleration);
     std::printf("\"time\": %.1f, \"steps\": %ld, \"threads\": %d, \"wall_seconds\": %.1f, ", duration, steps,
                 scene.numerics.threads, seconds);
     print("lift_force", lift, false);

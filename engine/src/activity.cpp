@@ -85,6 +85,7 @@ void World::Impl::resetActivity() {
     const size_t c = static_cast<size_t>(chunks);
     a.chunkAwake.resize(c);
     a.chunkCandidates.resize(c);
+    a.chunkTouches.assign(c, {});
     a.chunkChanged.assign(c, 1);
     a.chunkTouched.assign(c, 1);
     a.frozenPairs.assign(c, {});
@@ -194,8 +195,24 @@ void World::Impl::buildTouched() {
         for (std::int32_t q = list.reverseStart[body]; q < list.reverseStart[body + 1]; ++q)
             a.chunkTouched[static_cast<size_t>(list.reverseRow[q] / kChunkSize)] = 1;
     };
+    // The chunks an awake chunk's grains touch (its own, and those whose rows hold their pairs), per
+    // awake chunk in parallel, then marked in chunk order.
+    a.chunkTouches.resize(static_cast<size_t>(chunks));
+    pool.forChunks(static_cast<int>(a.awakeChunks.size()), [&](int k) {
+        const size_t c = static_cast<size_t>(a.awakeChunks[static_cast<size_t>(k)]);
+        auto& touches = a.chunkTouches[c];
+        touches.clear();
+        touches.push_back(static_cast<std::int32_t>(c));
+        for (std::int32_t i : a.chunkAwake[c])
+            for (std::int32_t q = list.reverseStart[i]; q < list.reverseStart[i + 1]; ++q) {
+                const std::int32_t other = list.reverseRow[q] / kChunkSize;
+                if (other != touches.back()) touches.push_back(other);
+            }
+        std::sort(touches.begin(), touches.end());
+        touches.erase(std::unique(touches.begin(), touches.end()), touches.end());
+    });
     for (int c : a.awakeChunks)
-        for (std::int32_t i : a.chunkAwake[static_cast<size_t>(c)]) touch(i);
+        for (std::int32_t other : a.chunkTouches[static_cast<size_t>(c)]) a.chunkTouched[static_cast<size_t>(other)] = 1;
     for (std::int32_t i : a.freshGrains) touch(i);
     for (int b = state.firstPlowDisk(); b < state.bodyCount(); ++b) touch(b);
     for (int c = 0; c < chunks; ++c)

@@ -225,18 +225,25 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
     const auto wideLaw = contactLawConstants<WideDouble>(scene.material, model.eta, model.timeStep, advanceHistory);
     const auto law = contactLawConstants<double>(scene.material, model.eta, model.timeStep, advanceHistory);
     const int n = state.grainCount;
-    pool.forChunks(chunkCount(), [&](int chunk) {
-        const size_t c = static_cast<size_t>(chunk);
+    auto withFrozen = [&](size_t c, PairSums sums) {
         const PairSums& frozen = activity.frozenPairs[c];
-        PairSums sums;
-        if (activity.chunkTouched[c]) {
-            const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
-            pairForcesChunk<false, true>(a, wideLaw, law, list.start[firstGrain], list.start[lastGrain], sums);
-        }
         sums.elastic = sums.elastic + frozen.elastic;
         sums.contacts = sums.contacts + frozen.contacts;
         sums.maxOverlapFraction = maxOf(sums.maxOverlapFraction, frozen.maxOverlapFraction);
-        chunkSums.pairs[c] = sums;
+        return sums;
+    };
+    // The untouched chunks hold their cached sums (no work: not worth a parallel loop's claims); the
+    // pool runs over the touched ones only.
+    for (int chunk = 0; chunk < chunkCount(); ++chunk)
+        if (!activity.chunkTouched[static_cast<size_t>(chunk)])
+            chunkSums.pairs[static_cast<size_t>(chunk)] = withFrozen(static_cast<size_t>(chunk), PairSums{});
+    const auto& touched = activity.touchedChunks;
+    pool.forChunks(static_cast<int>(touched.size()), [&](int k) {
+        const int chunk = touched[static_cast<size_t>(k)];
+        const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
+        PairSums sums;
+        pairForcesChunk<false, true>(a, wideLaw, law, list.start[firstGrain], list.start[lastGrain], sums);
+        chunkSums.pairs[static_cast<size_t>(chunk)] = withFrozen(static_cast<size_t>(chunk), sums);
     });
 }
 
@@ -419,11 +426,13 @@ void World::Impl::bookDissipation() {
         a.activityFlags = activity.bodyFlags.data();
         wallArrays.activityFlags = activity.bodyFlags.data();
     }
-    pool.forChunks(chunkCount(), [&, hasWall](int chunk) {
-        if (adaptive && !activity.chunkTouched[static_cast<size_t>(chunk)]) {
-            chunkSums.dissipation[static_cast<size_t>(chunk)] = {};
-            return;
-        }
+    // Adaptive: the untouched chunks dissipate nothing, and the pool runs over the touched ones only.
+    const int loopChunks = adaptive ? static_cast<int>(activity.touchedChunks.size()) : chunkCount();
+    if (adaptive)
+        for (int chunk = 0; chunk < chunkCount(); ++chunk)
+            if (!activity.chunkTouched[static_cast<size_t>(chunk)]) chunkSums.dissipation[static_cast<size_t>(chunk)] = {};
+    pool.forChunks(loopChunks, [&, hasWall](int k) {
+        const int chunk = adaptive ? activity.touchedChunks[static_cast<size_t>(k)] : k;
         const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
         const std::int32_t begin = list.start[firstGrain], end = list.start[lastGrain];
         DissipationSums sums = wideThenScalar(begin, end, [&](std::int32_t from, auto& collisional, auto& frictional) {

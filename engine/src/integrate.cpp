@@ -644,18 +644,22 @@ void World::Impl::gatherKickAdaptive(bool kick) {
     const auto wideLaw = contactLawConstants<WideDouble>(scene.material, model.eta, model.timeStep, kick);
     const auto law = contactLawConstants<double>(scene.material, model.eta, model.timeStep, kick);
     const double g = scene.domain.gravity;
-    pool.forChunks(chunkCount(), [&, hasWall, g](int chunk) {
+    // The pool runs over the touched chunks (every chunk with an awake grain is one); the others only
+    // add their cached sums, on the calling thread (a parallel loop's claims would cost more).
+    const auto& touched = activity.touchedChunks;
+    pool.forChunks(static_cast<int>(touched.size()), [&, hasWall, g](int k) {
+        const int chunk = touched[static_cast<size_t>(k)];
         const size_t c = static_cast<size_t>(chunk);
-        if (activity.chunkTouched[c]) {
-            const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
-            for (std::int32_t i : activity.chunkAwake[c])
-                sumPairForces(list.start.data(), list.reverseStart.data(), list.reversePair.data(), pairForces.forceX.data(),
-                              pairForces.forceY.data(), pairForces.tangentialForce.data(), state.radius.data(), mass.data(),
-                              g, state.fx.data(), state.fy.data(), state.torque.data(), i, i + 1);
-            chunkSums.wall[c] = hasWall ? wallContactsChunk<false>(wallArrays, wideLaw, law, begin, end) : WallSums{};
-        }
+        const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
+        for (std::int32_t i : activity.chunkAwake[c])
+            sumPairForces(list.start.data(), list.reverseStart.data(), list.reversePair.data(), pairForces.forceX.data(),
+                          pairForces.forceY.data(), pairForces.tangentialForce.data(), state.radius.data(), mass.data(),
+                          g, state.fx.data(), state.fy.data(), state.torque.data(), i, i + 1);
+        chunkSums.wall[c] = hasWall ? wallContactsChunk<false>(wallArrays, wideLaw, law, begin, end) : WallSums{};
         chunkSums.bodies[c] = adaptiveBodySums(chunk, kick);
     });
+    for (int chunk = 0; chunk < chunkCount(); ++chunk)
+        if (!activity.chunkTouched[static_cast<size_t>(chunk)]) chunkSums.bodies[static_cast<size_t>(chunk)] = adaptiveBodySums(chunk, kick);
 }
 
 void World::Impl::computeForces() {

@@ -184,6 +184,7 @@ struct Activity {
     std::vector<double> sleepingDisplacement2;         ///< largest squared displacement since the list's build (unit: d²)
     std::vector<double> extentXMin, extentXMax, extentYMax;  ///< the chunk's grains' centres (unit: d)
     std::vector<std::vector<std::int32_t>> chunkCandidates;  ///< per chunk: sleep or wake candidates (scratch)
+    std::vector<std::vector<std::int32_t>> chunkTouches;     ///< per awake chunk: the chunks it touches (buildTouched's scratch)
     std::vector<std::int32_t> scratchChunks, woken;    ///< the stages' scratch lists
     std::int32_t awakeCount = 0;
 };
