@@ -345,7 +345,8 @@ RunResult runScene(const Scene& sceneIn, const RunOptions& options) {
             const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wallStart).count();
             std::string ripples;
             if (recordSurface) {
-                ripples = ripplesJson(analyzeSurface(surface, scene.params.domain.length / std::fabs(scene.params.plow.speed)));
+                ripples = ripplesJson(analyzeSurface(surface, scene.params.domain.length / std::fabs(scene.params.plow.speed),
+                                                     run.rippleSmoothing, scene.params.plow.speed < 0 ? -1.0 : 1.0));
                 if (surface.laps.size() >= 2) writeSurfacePicture(surface, (out / "surface.png").string());
             }
             const Summary summary = summarize(scene, model, series, out, result.stateHash, state.step, wall, fields, ripples);

@@ -647,6 +647,9 @@ const std::vector<Row>& rows() {
                                 [](auto& s) -> auto& { return s.run.steadyStateEnd; }));
         r.push_back(integerRow<int>({.name = "run.error_blocks", .range = between(2, 1000, false, false), .doc = "blocks for block-averaged error bars"},
                                     [](auto& s) -> auto& { return s.run.errorBlocks; }));
+        r.push_back(numberRow({.name = "run.ripple_smoothing", .unit = "d", .range = atLeast(0),
+                               .doc = "Gaussian width the lap profiles (surface.csv) are smoothed with before summary.json's ripples; 0: raw column tops"},
+                              [](auto& s) -> auto& { return s.run.rippleSmoothing; }));
         // [bed]
         {
             Row file{SceneKey{.name = "bed.file", .type = SceneKeyType::path,

@@ -50,6 +50,7 @@ struct RunParams {
     std::optional<double> steadyStateStart;  ///< start of the averaging window; unset = detected ("auto") (unit: sqrt(d / g))
     std::optional<double> steadyStateEnd;    ///< end of the window; unset = end of the run (unit: sqrt(d / g))
     int errorBlocks = 10;                  ///< blocks for block-averaged error bars
+    double rippleSmoothing = 0.0;          ///< Gaussian width the lap profiles are smoothed with before the ripple analysis; 0: the column tops as they are (unit: d)
     std::string bedFile;                   ///< saved bed to load instead of preparing (resolved path; empty: prepare)
     FieldsParams fields;                   ///< [fields]
 };

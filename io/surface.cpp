@@ -106,17 +106,49 @@ SurfaceRecord readSurfaceCsv(const std::filesystem::path& path) {
     return record;
 }
 
-SurfaceRipples analyzeSurface(const SurfaceRecord& record, double lapTime) {
+SurfaceRipples analyzeSurface(const SurfaceRecord& record, double lapTime, double smoothing, double direction) {
     SurfaceRipples out;
-    std::vector<double> amplitudes;
+    out.smoothing = smoothing;
+    out.lapTime = lapTime;
+    std::vector<double> amplitudes, previous;
+    const std::vector<std::uint8_t>* previousRoad = nullptr;
     for (const auto& lap : record.laps) {
+        const std::vector<double> smoothed = smoothProfile(lap.height, record.length, smoothing, lap.road);
         out.lap.push_back(lap.lap);
         out.time.push_back(lap.time);
-        out.measures.push_back(measureRipples(lap.height, record.length, lap.road));
+        out.measures.push_back(measureRipples(smoothed, record.length, lap.road));
         amplitudes.push_back(out.measures.back().amplitude);
+        RippleDrift drift;
+        if (previousRoad) {
+            drift = rippleDrift(previous, smoothed, record.length, *previousRoad, lap.road);
+            drift.shift *= direction < 0 ? -1.0 : 1.0;
+        }
+        out.drifts.push_back(drift);
+        previous = smoothed;
+        previousRoad = &lap.road;
     }
-    // From lap 0: the prepared bed's roughness is the perturbation the laps amplify or smooth out.
-    out.growth = rippleGrowth(out.lap, amplitudes, lapTime, 0);
+    // From lap 1: the first pass takes the bed from its preparation to the blade's own roughness, a jump that
+    // is there below the onset as above it; the laps after it amplify that pattern or smooth it out.
+    out.growth = rippleGrowth(out.lap, amplitudes, lapTime, 1);
+    // The mean drift per lap over consecutive laps from lap 1 -> 2 on.
+    std::vector<double> shifts, correlations;
+    for (size_t i = 1; i < out.drifts.size(); ++i)
+        if (out.drifts[i].valid && out.lap[i - 1] >= 1 && out.lap[i] == out.lap[i - 1] + 1) {
+            shifts.push_back(out.drifts[i].shift);
+            correlations.push_back(out.drifts[i].correlation);
+        }
+    out.driftPairs = static_cast<int>(shifts.size());
+    if (!shifts.empty()) {
+        double sum = 0, correlationSum = 0;
+        for (size_t i = 0; i < shifts.size(); ++i) sum += shifts[i], correlationSum += correlations[i];
+        out.driftPerLap = sum / static_cast<double>(shifts.size());
+        out.driftCorrelation = correlationSum / static_cast<double>(shifts.size());
+        if (shifts.size() >= 2) {
+            double squares = 0;
+            for (double s : shifts) squares += (s - out.driftPerLap) * (s - out.driftPerLap);
+            out.driftPerLapError = std::sqrt(squares / static_cast<double>(shifts.size() - 1) / static_cast<double>(shifts.size()));
+        }
+    }
     return out;
 }
 
@@ -127,13 +159,17 @@ std::string ripplesJson(const SurfaceRipples& r) {
         for (size_t i = 0; i < r.measures.size(); ++i) json << (i ? ", " : "") << jsonNumber(value(i));
         json << "],\n";
     };
+    const double nan = std::nan("");
     json << "{\n";
     json << "    \"laps\": " << r.measures.size() << ",\n";
+    json << "    \"smoothing\": " << jsonNumber(r.smoothing) << ",\n";
     list("lap", [&](size_t i) { return r.lap[i]; });
     list("time", [&](size_t i) { return r.time[i]; });
     list("amplitude", [&](size_t i) { return r.measures[i].amplitude; });
     list("wavelength", [&](size_t i) { return r.measures[i].dominantWavelength; });
     list("mode_amplitude", [&](size_t i) { return r.measures[i].modeAmplitude; });
+    list("drift", [&](size_t i) { return r.drifts[i].valid ? r.drifts[i].shift : nan; });
+    list("drift_correlation", [&](size_t i) { return r.drifts[i].valid ? r.drifts[i].correlation : nan; });
     const auto& g = r.growth;
     const size_t last = r.measures.size();
     json << "    \"initial_amplitude\": " << jsonNumber(last >= 2 ? r.measures[1].amplitude : 0.0) << ",\n";
@@ -145,9 +181,20 @@ std::string ripplesJson(const SurfaceRipples& r) {
     json << "    \"growth_r_squared\": " << jsonNumber(g.rSquared) << ",\n";
     json << "    \"growth_laps\": " << g.laps << ",\n";
     json << "    \"growth_valid\": " << (g.valid ? "true" : "false") << ",\n";
-    json << "    \"method\": \"amplitude: rms of h - mean over the road columns (the blade's window left out); wavelength: "
-            "L / k of the strongest Fourier mode of the lap's profile; growth: least-squares slope of ln amplitude "
-            "against lap over every recorded lap from lap 0 (the prepared bed)\"\n";
+    const bool drift = r.driftPairs > 0;
+    json << "    \"drift_per_lap\": " << jsonNumber(drift ? r.driftPerLap : nan) << ",\n";
+    json << "    \"drift_per_lap_error\": " << jsonNumber(r.driftPairs >= 2 ? r.driftPerLapError : nan) << ",\n";
+    json << "    \"drift_speed\": " << jsonNumber(drift && r.lapTime > 0 ? r.driftPerLap / r.lapTime : nan) << ",\n";
+    json << "    \"drift_speed_error\": " << jsonNumber(r.driftPairs >= 2 && r.lapTime > 0 ? r.driftPerLapError / r.lapTime : nan) << ",\n";
+    json << "    \"drift_correlation_mean\": " << jsonNumber(drift ? r.driftCorrelation : nan) << ",\n";
+    json << "    \"drift_pairs\": " << r.driftPairs << ",\n";
+    json << "    \"method\": \"profiles: column tops smoothed by a Gaussian of the stated width (0: none) over the road; amplitude: rms "
+            "of h - mean over the road columns (the blade's window left out); wavelength: L / k of the strongest Fourier mode of "
+            "the lap's profile; growth: least-squares slope of ln amplitude against lap over the recorded laps from lap 1 (lap 0, "
+            "the prepared bed, is listed but not fitted: the first pass rewrites it); drift: the shift along the plow's motion maximising the circular cross-correlation of consecutive "
+            "laps' profiles (off the column grid, on the profiles' Fourier modes), mean and standard error over the pairs from "
+            "lap 1 -> 2 on, drift speed = drift per lap / lap time (a shift is known modulo the wavelength: the one nearest to "
+            "zero)\"\n";
     json << "  }";
     return json.str();
 }

@@ -44,15 +44,26 @@ std::string surfaceCsv(const SurfaceRecord& record);
 /// Reads surface.csv (throws std::runtime_error naming the file and line on a malformed one).
 SurfaceRecord readSurfaceCsv(const std::filesystem::path& path);
 
-/// Per lap: the ripple measure of its road; over every lap from lap 0 (the prepared bed, the initial
-/// perturbation) the growth of the amplitude. A run long enough to saturate the ripples averages growth
-/// and saturation: the onset sweep records a few laps only.
+/// Per lap: the ripple measure of its road (after smoothing by run.ripple_smoothing) and the drift of the
+/// pattern since the lap before (rippleDrift of the two smoothed profiles, signed along the plow's motion);
+/// over the laps the growth of the amplitude and the mean drift, both from lap 1 on: the first pass rewrites
+/// the prepared bed (lap 0), a jump in roughness below the onset as above it, and lap 0 and lap 1 are not
+/// one pattern moved. A run long enough to saturate the ripples averages growth and saturation.
 struct SurfaceRipples {
     std::vector<double> lap, time;
     std::vector<RippleMeasure> measures;
+    std::vector<RippleDrift> drifts;   ///< drifts[i]: from lap i - 1 to lap i (drifts[0] invalid); shift along the motion
     RippleGrowth growth;
+    double smoothing = 0;              ///< the Gaussian width used (unit: d)
+    double lapTime = 0;                ///< L / |v| (unit: sqrt(d / g))
+    double driftPerLap = 0;            ///< mean shift per lap over the pairs from lap 1 -> 2 on (unit: d / lap)
+    double driftPerLapError = 0;       ///< its standard error (the pairs' scatter / sqrt(pairs)); 0 with one pair
+    double driftCorrelation = 0;       ///< mean normalised correlation of those pairs (near 1: one pattern moving)
+    int driftPairs = 0;                ///< pairs averaged
 };
-SurfaceRipples analyzeSurface(const SurfaceRecord& record, double lapTime);
+/// lapTime = L / |v|; smoothing: run.ripple_smoothing (unit: d); direction: the sign of the plow's speed
+/// (drifts are positive along the plow's motion).
+SurfaceRipples analyzeSurface(const SurfaceRecord& record, double lapTime, double smoothing = 0, double direction = 1);
 /// summary.json's "ripples" object.
 std::string ripplesJson(const SurfaceRipples& ripples);
 

@@ -772,7 +772,9 @@ std::string columnFor(const std::vector<std::string>& path) {
     // The washboard's scalars (surface.csv's analysis; the per-lap lists stay in each point's summary).
     if (group == "ripples" && path.size() == 2) {
         static const std::set<std::string> scalars = {"laps", "growth_rate_per_lap", "growth_rate_per_lap_error", "growth_rate",
-                                                      "growth_r_squared", "final_amplitude", "final_wavelength", "initial_amplitude"};
+                                                      "growth_r_squared", "final_amplitude", "final_wavelength", "initial_amplitude",
+                                                      "drift_per_lap", "drift_per_lap_error", "drift_speed", "drift_speed_error",
+                                                      "drift_correlation_mean", "drift_pairs"};
         return scalars.count(path[1]) ? "ripples_" + path[1] : "";
     }
     if (group == "oscillation" && path.size() == 2 && path[1] != "method") return "oscillation_" + path[1];

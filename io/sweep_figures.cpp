@@ -166,7 +166,10 @@ void meanVsKey(FigureWriter& out, const SweepPlan& plan, const std::vector<Sweep
                const std::string& xLabel, const std::string& yLabel, bool includeZero, const std::string& errorNote = "") {
     const auto groups = groupBy(plan, rows, groupKey);
     const int k = keyIndex(plan, xKey);
-    std::vector<Columns> data(groups.size());
+    // Points that differ only in preparation.seed (replicates) are one x: their mean, with the standard error
+    // of the mean over the seeds (one seed: the point's own error), and each seed as a small marker.
+    std::vector<Columns> data(groups.size()), seeds(groups.size());
+    bool replicated = false;
     plot::Figure figure;
     figure.title = title, figure.xLabel = xLabel, figure.yLabel = yLabel;
     figure.includeZeroY = includeZero;
@@ -174,12 +177,34 @@ void meanVsKey(FigureWriter& out, const SweepPlan& plan, const std::vector<Sweep
         auto& d = data[g];
         // In increasing x, so the connecting line reads left to right.
         std::vector<const SweepTableRow*> sorted = groups[g].rows;
-        std::stable_sort(sorted.begin(), sorted.end(), [&](auto* a, auto* b) {
-            return std::strtod(a->values[static_cast<std::size_t>(k)].c_str(), nullptr) < std::strtod(b->values[static_cast<std::size_t>(k)].c_str(), nullptr);
-        });
-        for (const auto* row : sorted) {
-            d.x.push_back(std::strtod(row->values[static_cast<std::size_t>(k)].c_str(), nullptr));
-            d.y.push_back(numberOf(*row, column)), d.yError.push_back(numberOf(*row, column + "_error"));
+        auto xOf = [&](const SweepTableRow* row) { return std::strtod(row->values[static_cast<std::size_t>(k)].c_str(), nullptr); };
+        std::stable_sort(sorted.begin(), sorted.end(), [&](auto* a, auto* b) { return xOf(a) < xOf(b); });
+        for (std::size_t i = 0; i < sorted.size();) {
+            std::size_t j = i;
+            std::vector<double> values;
+            double ownError = std::nan("");
+            for (; j < sorted.size() && xOf(sorted[j]) == xOf(sorted[i]); ++j) {
+                const double y = numberOf(*sorted[j], column);
+                if (!std::isfinite(y)) continue;
+                values.push_back(y);
+                ownError = numberOf(*sorted[j], column + "_error");
+                seeds[g].x.push_back(xOf(sorted[j])), seeds[g].y.push_back(y);
+            }
+            if (!values.empty()) {
+                d.x.push_back(xOf(sorted[i]));
+                if (values.size() == 1) {
+                    d.y.push_back(values[0]), d.yError.push_back(ownError);
+                } else {
+                    replicated = true;
+                    double mean = 0, squares = 0;
+                    for (double v : values) mean += v;
+                    mean /= static_cast<double>(values.size());
+                    for (double v : values) squares += (v - mean) * (v - mean);
+                    const double n = static_cast<double>(values.size());
+                    d.y.push_back(mean), d.yError.push_back(std::sqrt(squares / (n - 1) / n));
+                }
+            }
+            i = j;
         }
     }
     for (std::size_t g = 0; g < groups.size(); ++g) {
@@ -191,8 +216,19 @@ void meanVsKey(FigureWriter& out, const SweepPlan& plan, const std::vector<Sweep
         plot::Series joined{"", d.x.data(), d.y.data(), d.x.size(), plot::palette(g), plot::Series::Style::line, 1.f};
         figure.series.push_back(joined);
     }
-    figure.notes.push_back((errorNote.empty() ? std::string("error bars: block errors of the steady means; ") : errorNote + "; ") +
-                           sweptWords(plan));
+    if (replicated)
+        for (std::size_t g = 0; g < groups.size(); ++g) {
+            plot::Series each{"", seeds[g].x.data(), seeds[g].y.data(), seeds[g].x.size(), plot::palette(g), plot::Series::Style::points, 2.f};
+            each.marker = markerFor(g);
+            figure.series.push_back(each);
+        }
+    std::string note = errorNote.empty() ? std::string("error bars: block errors of the steady means") : errorNote;
+    if (replicated) {
+        const auto colon = note.find(": ");
+        note = "mean over the seeds, error bars: its standard error (one seed: " + (colon == std::string::npos ? note : note.substr(colon + 2)) +
+               "); small markers: each seed";
+    }
+    figure.notes.push_back(note + "; " + sweptWords(plan));
     out.write(name, figure);
 }
 

@@ -245,6 +245,85 @@ TEST(Ripples, MaskedNoisyAndFlatProfiles) {
     EXPECT_EQ(none.modeAmplitude, 0.0);
 }
 
+// A synthetic drifting washboard: lap k is h(x - k c), h two sinusoids (modes 3 and 7 of the period, so a
+// band-limited profile); the drift between laps is c off the column grid, to rounding, on power-of-two
+// columns (the FFT) and not (the direct transform), forward and backward, and the correlation is 1.
+TEST(Ripples, DriftOfATranslatedSinusoidIsExact) {
+    for (const int columns : {128, 100})
+        for (const double c : {1.37, -4.21, 0.0}) {
+            const double length = 96.0;
+            auto profile = [&](int lap) {
+                std::vector<double> h(static_cast<size_t>(columns));
+                for (int i = 0; i < columns; ++i) {
+                    const double x = (i + 0.5) * length / columns - lap * c;
+                    h[static_cast<size_t>(i)] = 6.0 + 0.8 * std::sin(2 * std::numbers::pi * 3 * x / length + 0.4) +
+                                                0.3 * std::cos(2 * std::numbers::pi * 7 * x / length);
+                }
+                return h;
+            };
+            const RippleDrift drift = rippleDrift(profile(2), profile(3), length);
+            ASSERT_TRUE(drift.valid);
+            EXPECT_NEAR(drift.shift, c, 1e-9) << columns << " columns, c = " << c;
+            EXPECT_NEAR(drift.correlation, 1.0, 1e-9) << columns << " columns, c = " << c;
+        }
+    // A flat profile has no pattern to follow.
+    const std::vector<double> flat(64, 2.0), wavy = [] {
+        std::vector<double> h(64);
+        for (int i = 0; i < 64; ++i) h[static_cast<size_t>(i)] = std::sin(2 * std::numbers::pi * i / 16.0);
+        return h;
+    }();
+    EXPECT_FALSE(rippleDrift(flat, wavy, 64.0).valid);
+}
+
+// With grain-scale noise and the blade's window left out of both laps (the same columns: the profile is taken
+// when the tip is back at its start), the drift of a ripple of wavelength 25 d is still found to a few
+// tenths of a column (the phase of the mode against the noise: about 0.06 d here); unrelated profiles
+// correlate weakly.
+TEST(Ripples, DriftThroughNoiseAndTheBladeWindow) {
+    const int columns = 128;
+    const double length = 100.0, c = 2.6;
+    std::mt19937 random(11);
+    std::normal_distribution<double> noise(0.0, 0.05);
+    std::vector<std::uint8_t> use(columns, 1);
+    for (int i = 40; i < 52; ++i) use[static_cast<size_t>(i)] = 0;
+    auto profile = [&](int lap) {
+        std::vector<double> h(columns);
+        for (int i = 0; i < columns; ++i) {
+            const double x = (i + 0.5) * length / columns - lap * c;
+            h[static_cast<size_t>(i)] = use[static_cast<size_t>(i)] ? 5.0 + 0.6 * std::sin(2 * std::numbers::pi * 4 * x / length) + noise(random) : 50.0;
+        }
+        return h;
+    };
+    const auto first = profile(0), second = profile(1);
+    const RippleDrift drift = rippleDrift(first, second, length, use, use);
+    ASSERT_TRUE(drift.valid);
+    EXPECT_NEAR(drift.shift, c, 0.2);
+    EXPECT_GT(drift.correlation, 0.8);
+    std::vector<double> other(columns);
+    for (double& h : other) h = noise(random);
+    EXPECT_LT(std::fabs(rippleDrift(first, other, length).correlation), 0.4);
+}
+
+// Smoothing: a sinusoid of wavelength lambda keeps exp(-(2 pi w / lambda)^2 / 2) of its amplitude (columns
+// much narrower than w: the sampled Gaussian filters as the continuous one; the cut at 4 w changes it by
+// less than the 6e-5 of the tails); a left-out column keeps its
+// height and is not averaged in; width 0 changes nothing.
+TEST(Ripples, SmoothingFiltersAsAGaussian) {
+    const int columns = 256;
+    const double length = 128.0, lambda = 16.0, width = 1.5;
+    std::vector<double> h(columns);
+    for (int i = 0; i < columns; ++i) h[static_cast<size_t>(i)] = 4.0 + std::sin(2 * std::numbers::pi * (i + 0.5) * length / columns / lambda);
+    const auto smoothed = smoothProfile(h, length, width);
+    const double kept = std::exp(-0.5 * std::pow(2 * std::numbers::pi * width / lambda, 2));
+    EXPECT_NEAR(measureRipples(smoothed, length).modeAmplitude, kept, 1e-4);
+    EXPECT_EQ(smoothProfile(h, length, 0.0), h);
+    std::vector<std::uint8_t> use(columns, 1);
+    std::vector<double> step(columns, 1.0);
+    for (int i = 100; i < 110; ++i) use[static_cast<size_t>(i)] = 0, step[static_cast<size_t>(i)] = 80.0;
+    const auto masked = smoothProfile(step, length, width, use);
+    for (int i = 0; i < columns; ++i) EXPECT_NEAR(masked[static_cast<size_t>(i)], use[static_cast<size_t>(i)] ? 1.0 : 80.0, 1e-12) << i;
+}
+
 // A response B sin(2 pi f t + phi) to a forcing A sin(2 pi f t), plus noise and a constant, sampled unevenly
 // after a start: gain B / A and phase phi, over the whole periods at the end.
 TEST(ForcedResponse, GainAndPhaseOfALaggingSinusoid) {

@@ -93,6 +93,46 @@ TEST(PlowModes, SpringBladeOscillatesAtItsNaturalFrequency) {
     }
 }
 
+// The free blade's spring and damper add their own time-step limit (furrow/stability.h): velocity Verlet on
+// M y'' = -k y - c y' is stable only for dt below linearStableTimeStep(k, c, M) (2 (sqrt(1 + zeta^2) - zeta)
+// / omega_0; a pure damper 2 M / c). A stiff arm on a light blade sets the scene's limit; the blade in empty
+// space stays bounded at 0.9 of it and runs away at 1.1 of it. The limit follows a live change of the arm.
+TEST(PlowModes, FreeBladeArmSetsItsTimeStepLimit) {
+    const double mass = 0.5, stiffness = 4e6, damping = 200.0;
+    const double limit = linearStableTimeStep(Integrator::velocityVerlet, stiffness, damping, mass);
+    const double omega = std::sqrt(stiffness / mass), zeta = damping / (2 * std::sqrt(stiffness * mass));
+    EXPECT_NEAR(limit, 2 * (std::sqrt(1 + zeta * zeta) - zeta) / omega, 1e-9 * limit);
+    SceneParams scene = emptyFreeBladeScene(mass, stiffness, damping);
+    const Model model = World(scene).model();
+    ASSERT_LT(limit, 0.5 * World(emptyFreeBladeScene(mass, 0.0, 0.0)).model().stability.stableTimeStep);  // below the contacts' limit
+    EXPECT_DOUBLE_EQ(model.stability.stableTimeStep, limit);
+    EXPECT_EQ(model.stability.stiffestPair, "free blade's spring and damper");
+    for (const double fraction : {0.9, 1.1}) {
+        scene.numerics.timeStepOverTau = fraction * limit / model.tau;
+        World world(scene);
+        world.prepareBed();
+        world.placePlow();
+        stepToRelease(world);
+        const double offset = mass / stiffness;  // the static sag under its weight: the swing's amplitude
+        double worst = 0;
+        for (int i = 0; i < 400; ++i) {
+            world.step(1);
+            worst = std::max(worst, std::fabs(world.state().plow.tipY - world.state().plow.targetTipY));
+        }
+        if (fraction < 1) {
+            EXPECT_LT(worst, 2.5 * offset) << "dt = " << fraction << " of the limit";
+        } else {
+            EXPECT_GT(worst, 1e6 * offset) << "dt = " << fraction << " of the limit";
+        }
+    }
+    // A pure damper: 2 M / c; no arm: the blade adds no limit of its own.
+    World damped(emptyFreeBladeScene(mass, 0.0, 1e4));
+    EXPECT_DOUBLE_EQ(damped.model().stability.stableTimeStep, 2 * mass / 1e4);
+    EXPECT_EQ(damped.model().stability.stiffestPair, "free blade's damper");
+    damped.setPlowMotion(0, 0, mass, 0.0, 0.0);
+    EXPECT_EQ(damped.model().stability.stiffestPair.find("free blade's"), std::string::npos) << damped.model().stability.stiffestPair;
+}
+
 // The imposed oscillation: after reaching its depth the tip is at y_hold + A sin(2 pi f (t - t_hold)) at
 // every step, bit for bit, whatever the grains push, and the disks move with it.
 TEST(PlowModes, OscillatingPlowFollowsItsHeightExactly) {

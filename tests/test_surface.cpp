@@ -99,5 +99,40 @@ TEST(Surface, CsvReadsBackExactlyAndThePictureIsWritten) {
     fs::remove_all(dir);
 }
 
+// summary.json's drift: laps of one pattern moved by c per lap (a band-limited profile, the blade's window
+// the same columns each lap, as the run records it): every pair from lap 1 -> 2 on gives c, signed along the
+// plow's motion (a plow moving to -x sees -c), the drift speed is c / lap time; smoothing leaves the
+// shift as it is (it filters every lap alike).
+TEST(Surface, DriftOfATravellingPatternIsItsShiftPerLap) {
+    const double length = 64.0, c = 1.85, lapTime = 16.0;
+    SurfaceRecord record;
+    record.length = length;
+    record.columns = 64;
+    for (int l = 0; l < 6; ++l) {
+        LapProfile lap;
+        lap.lap = l;
+        lap.time = lapTime * l;
+        for (int i = 0; i < record.columns; ++i) {
+            const double x = record.columnX(i) - c * l;
+            lap.height.push_back(5.0 + 0.5 * std::sin(2 * std::numbers::pi * 2 * x / length) + 0.2 * std::sin(2 * std::numbers::pi * 5 * x / length + 1.0));
+            lap.road.push_back(1);
+        }
+        record.laps.push_back(lap);
+    }
+    for (const double smoothing : {0.0, 1.5}) {
+        const SurfaceRipples r = analyzeSurface(record, lapTime, smoothing, 1.0);
+        ASSERT_EQ(r.driftPairs, 4) << smoothing;
+        EXPECT_FALSE(r.drifts[0].valid);
+        EXPECT_NEAR(r.drifts[1].shift, c, 1e-9) << smoothing;  // lap 0 -> 1 is listed, not averaged
+        EXPECT_NEAR(r.driftPerLap, c, 1e-9) << smoothing;
+        EXPECT_NEAR(r.driftPerLapError, 0.0, 1e-9) << smoothing;
+        EXPECT_NEAR(r.driftCorrelation, 1.0, 1e-9) << smoothing;
+        const std::string json = ripplesJson(r);
+        EXPECT_NE(json.find("\"drift_pairs\": 4"), std::string::npos) << json;
+        EXPECT_NE(json.find("\"drift\": [null, "), std::string::npos) << json;
+    }
+    EXPECT_NEAR(analyzeSurface(record, lapTime, 0.0, -1.0).driftPerLap, -c, 1e-9);
+}
+
 }  // namespace
 }  // namespace furrow

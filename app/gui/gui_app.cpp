@@ -207,11 +207,11 @@ void plowPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& frame) 
         changed |= committedSlider("frequency f", ui.plow.frequency, 0.0, 2.0, "%.3f sqrt(g/d)");
         sceneKeyTooltip("plow.frequency", "slider: 0 to 2; live, the sine keeps its time origin");
     } else if (mode == PlowMode::free) {
-        changed |= committedSlider("blade mass M_p", ui.plow.bladeMass, 1.0, 1000.0, "%.1f m", true);
+        changed |= committedSlider("blade mass M_p", ui.plow.bladeMass, 1.0, 1000.0, "%.1f m̄", true);
         sceneKeyTooltip("plow.blade_mass", "slider: 1 to 1000 (log); live, the energy ledger restarts");
-        changed |= committedSlider("spring k_p", ui.plow.springStiffness, 0.0, 200.0, "%.1f m g/d");
+        changed |= committedSlider("spring k_p", ui.plow.springStiffness, 0.0, 200.0, "%.1f m̄ g/d");
         sceneKeyTooltip("plow.spring_stiffness", "slider: 0 to 200; live, the energy ledger restarts");
-        changed |= committedSlider("damper c_p", ui.plow.springDamping, 0.0, 200.0, "%.1f m sqrt(g/d)");
+        changed |= committedSlider("damper c_p", ui.plow.springDamping, 0.0, 200.0, "%.1f m̄ sqrt(g/d)");
         sceneKeyTooltip("plow.spring_damping", "slider: 0 to 200; live, the energy ledger restarts");
         ImGui::Text("blade height %.2f d, vertical speed %.2f sqrt(gd)", frame.observables.plowTipY, frame.observables.bladeVelocityY);
     }

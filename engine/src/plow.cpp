@@ -8,6 +8,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "furrow/stability.h"
 #include "world_impl.h"
 
 namespace furrow {
@@ -117,13 +118,15 @@ void World::Impl::bladeEnergies(double& kinetic, double& potential) const {
 namespace {
 
 /// Applies edit to a copy of the plow's parameters, validates the scene with it, then keeps it:
-/// a refused value leaves everything as it was.
+/// a refused value leaves everything as it was. The stability limits follow (a free blade's mass, spring
+/// and damper are among them).
 template <class Edit>
 void editPlowParams(Model& model, Edit edit) {
     SceneParams scene = model.scene;
     edit(scene.plow);
     validateScene(scene);
     model.scene.plow = scene.plow;
+    model.stability = stabilityLimits(model.scene, model.eta, model.density, model.minGrainRadius);
 }
 
 }  // namespace

@@ -33,7 +33,14 @@ std::vector<ContactKind> contactKinds(const SceneParams& scene, double density, 
     if (scene.domain.floor == FloorKind::flatWall) kinds.push_back({"grain-wall", rMin, mMin, mMin / 3});
     if (scene.plow.enabled) {
         const double a = scene.plow.diskDiameter / 2;
-        kinds.push_back({"grain-plow", rMin * a / (rMin + a), mMin, mMin / 3});
+        if (scene.plow.mode == PlowMode::free) {
+            // The free blade recoils: its vertical motion shares the contact's normal one, so the pair's mass
+            // is at most the grain's and the blade's in series (a blade lighter than a grain lowers the limit).
+            const double M = scene.plow.bladeMass;
+            kinds.push_back({"grain-plow (free blade)", rMin * a / (rMin + a), 1 / (1 / mMin + 1 / M), 1 / (3 / mMin + 1 / M)});
+        } else {
+            kinds.push_back({"grain-plow", rMin * a / (rMin + a), mMin, mMin / 3});
+        }
     }
     return kinds;
 }
@@ -74,6 +81,16 @@ StabilityLimits stabilityLimits(const SceneParams& scene, double eta, double den
             limits.stableTimeStep = tangentialLimit;
             limits.stiffestPair = kind.name + " tangential " +
                                   (m.tangentialModel == TangentialModel::spring ? "spring" : "damping");
+        }
+    }
+    // The free blade's own law: its spring and damper to the hold height act on the blade's mass M_p with the
+    // grains' integrator (kickBlade: the damper at v(n+1/2), as the contacts' damping).
+    const auto& plow = scene.plow;
+    if (plow.enabled && plow.mode == PlowMode::free && (plow.springStiffness > 0 || plow.springDamping > 0)) {
+        const double bladeLimit = linearStableTimeStep(integrator, plow.springStiffness, plow.springDamping, plow.bladeMass);
+        if (bladeLimit < limits.stableTimeStep) {
+            limits.stableTimeStep = bladeLimit;
+            limits.stiffestPair = std::string("free blade's ") + (plow.springStiffness > 0 ? "spring and damper" : "damper");
         }
     }
     return limits;

@@ -24,6 +24,32 @@ struct RippleMeasure {
 /// period: the FFT of spectrum.h when N is a power of two, else the direct transform.
 RippleMeasure measureRipples(std::span<const double> height, double length, std::span<const std::uint8_t> use = {});
 
+/// The profile smoothed by a Gaussian of standard deviation `width` (unit: d) on the periodic bed, over the
+/// used columns only (normalised convolution: a left-out column neither contributes nor is filled in; it
+/// keeps its own height). width <= 0: the profile as it is. The column-top profile of a grain bed has
+/// grain-scale noise (about half a grain at every column) that a width of one or two grains removes while a
+/// ripple of wavelength lambda keeps exp(-(2 pi width / lambda)^2 / 2) of its amplitude.
+std::vector<double> smoothProfile(std::span<const double> height, double length, double width,
+                                  std::span<const std::uint8_t> use = {});
+
+/// How far the pattern moved between two profiles of the same periodic bed (the ripples' drift).
+struct RippleDrift {
+    double shift = 0;        ///< s in (-L/2, L/2]: `next` is best matched by `previous` moved by s along +x (unit: d)
+    double correlation = 0;  ///< the normalised cross-correlation at s: 1, the same pattern moved; near 0, unrelated
+    bool valid = false;      ///< both profiles vary over their used columns
+};
+
+/// The shift s that best matches `next` with `previous` moved by s: the maximum over s of the normalised
+/// correlation, over the columns used in both profiles, of previous(x) with next(x + s), next read between
+/// its columns by its trigonometric interpolant (modes 1 .. N/2 - 1: the Nyquist mode has no phase to
+/// follow; its left-out columns filled in linearly first). The compared columns stay the same for every s,
+/// so the blade's window draws no match to s = 0. Found off the column grid: from the best column, golden
+/// section, then the root of the match's derivative. A band-limited profile moved as a whole, no column
+/// left out, gives s to rounding. Shifts that differ by a whole wavelength are the same match: a pattern of
+/// one wavelength lambda reads its drift modulo lambda, the nearest to zero.
+RippleDrift rippleDrift(std::span<const double> previous, std::span<const double> next, double length,
+                        std::span<const std::uint8_t> usePrevious = {}, std::span<const std::uint8_t> useNext = {});
+
 /// Exponential growth of the ripple amplitude over laps: ln A = ln A_0 + sigma * lap by least squares.
 struct RippleGrowth {
     double ratePerLap = 0;     ///< sigma (unit: 1 / lap); > 0 grows, < 0 decays
