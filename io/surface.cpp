@@ -110,44 +110,52 @@ SurfaceRipples analyzeSurface(const SurfaceRecord& record, double lapTime, doubl
     SurfaceRipples out;
     out.smoothing = smoothing;
     out.lapTime = lapTime;
-    std::vector<double> amplitudes, previous;
-    const std::vector<std::uint8_t>* previousRoad = nullptr;
-    for (const auto& lap : record.laps) {
-        const std::vector<double> smoothed = smoothProfile(lap.height, record.length, smoothing, lap.road);
+    std::vector<double> amplitudes;
+    std::vector<std::vector<double>> smoothed;
+    for (size_t i = 0; i < record.laps.size(); ++i) {
+        const auto& lap = record.laps[i];
+        smoothed.push_back(smoothProfile(lap.height, record.length, smoothing, lap.road));
         out.lap.push_back(lap.lap);
         out.time.push_back(lap.time);
-        out.measures.push_back(measureRipples(smoothed, record.length, lap.road));
+        out.measures.push_back(measureRipples(smoothed[i], record.length, lap.road));
         amplitudes.push_back(out.measures.back().amplitude);
         RippleDrift drift;
-        if (previousRoad) {
-            drift = rippleDrift(previous, smoothed, record.length, *previousRoad, lap.road);
+        if (i > 0) {
+            drift = rippleDrift(smoothed[i - 1], smoothed[i], record.length, record.laps[i - 1].road, lap.road);
             drift.shift *= direction < 0 ? -1.0 : 1.0;
         }
         out.drifts.push_back(drift);
-        previous = smoothed;
-        previousRoad = &lap.road;
     }
     // From lap 1: the first pass takes the bed from its preparation to the blade's own roughness, a jump that
     // is there below the onset as above it; the laps after it amplify that pattern or smooth it out.
     out.growth = rippleGrowth(out.lap, amplitudes, lapTime, 1);
-    // The mean drift per lap over consecutive laps from lap 1 -> 2 on.
-    std::vector<double> shifts, correlations;
-    for (size_t i = 1; i < out.drifts.size(); ++i)
-        if (out.drifts[i].valid && out.lap[i - 1] >= 1 && out.lap[i] == out.lap[i - 1] + 1) {
-            shifts.push_back(out.drifts[i].shift);
-            correlations.push_back(out.drifts[i].correlation);
-        }
-    out.driftPairs = static_cast<int>(shifts.size());
-    if (!shifts.empty()) {
-        double sum = 0, correlationSum = 0;
-        for (size_t i = 0; i < shifts.size(); ++i) sum += shifts[i], correlationSum += correlations[i];
-        out.driftPerLap = sum / static_cast<double>(shifts.size());
-        out.driftCorrelation = correlationSum / static_cast<double>(shifts.size());
-        if (shifts.size() >= 2) {
+    // The drift per lap: the stacked correlation of the consecutive laps from lap 1 -> 2 on, its error by
+    // the jackknife over those pairs (each left out in turn).
+    std::vector<ProfilePair> pairs;
+    for (size_t i = 1; i < record.laps.size(); ++i)
+        if (out.drifts[i].valid && record.laps[i - 1].lap >= 1 && record.laps[i].lap == record.laps[i - 1].lap + 1)
+            pairs.push_back({smoothed[i - 1], smoothed[i], record.laps[i - 1].road, record.laps[i].road});
+    out.driftPairs = static_cast<int>(pairs.size());
+    const double sign = direction < 0 ? -1.0 : 1.0;
+    const RippleDrift stacked = stackedDrift(pairs, record.length);
+    if (stacked.valid) {
+        out.driftPerLap = sign * stacked.shift;
+        out.driftCorrelation = stacked.correlation;
+        if (pairs.size() >= 3) {
+            const double n = static_cast<double>(pairs.size());
             double squares = 0;
-            for (double s : shifts) squares += (s - out.driftPerLap) * (s - out.driftPerLap);
-            out.driftPerLapError = std::sqrt(squares / static_cast<double>(shifts.size() - 1) / static_cast<double>(shifts.size()));
+            for (size_t leave = 0; leave < pairs.size(); ++leave) {
+                std::vector<ProfilePair> others;
+                for (size_t j = 0; j < pairs.size(); ++j)
+                    if (j != leave) others.push_back(pairs[j]);
+                double shift = stackedDrift(others, record.length).shift - stacked.shift;
+                shift -= record.length * std::round(shift / record.length);  // the same branch of the period
+                squares += shift * shift;
+            }
+            out.driftPerLapError = std::sqrt((n - 1) / n * squares);
         }
+    } else {
+        out.driftPairs = 0;
     }
     return out;
 }
@@ -183,18 +191,19 @@ std::string ripplesJson(const SurfaceRipples& r) {
     json << "    \"growth_valid\": " << (g.valid ? "true" : "false") << ",\n";
     const bool drift = r.driftPairs > 0;
     json << "    \"drift_per_lap\": " << jsonNumber(drift ? r.driftPerLap : nan) << ",\n";
-    json << "    \"drift_per_lap_error\": " << jsonNumber(r.driftPairs >= 2 ? r.driftPerLapError : nan) << ",\n";
+    json << "    \"drift_per_lap_error\": " << jsonNumber(r.driftPairs >= 3 ? r.driftPerLapError : nan) << ",\n";
     json << "    \"drift_speed\": " << jsonNumber(drift && r.lapTime > 0 ? r.driftPerLap / r.lapTime : nan) << ",\n";
-    json << "    \"drift_speed_error\": " << jsonNumber(r.driftPairs >= 2 && r.lapTime > 0 ? r.driftPerLapError / r.lapTime : nan) << ",\n";
+    json << "    \"drift_speed_error\": " << jsonNumber(r.driftPairs >= 3 && r.lapTime > 0 ? r.driftPerLapError / r.lapTime : nan) << ",\n";
     json << "    \"drift_correlation_mean\": " << jsonNumber(drift ? r.driftCorrelation : nan) << ",\n";
     json << "    \"drift_pairs\": " << r.driftPairs << ",\n";
     json << "    \"method\": \"profiles: column tops smoothed by a Gaussian of the stated width (0: none) over the road; amplitude: rms "
             "of h - mean over the road columns (the blade's window left out); wavelength: L / k of the strongest Fourier mode of "
             "the lap's profile; growth: least-squares slope of ln amplitude against lap over the recorded laps from lap 1 (lap 0, "
-            "the prepared bed, is listed but not fitted: the first pass rewrites it); drift: the shift along the plow's motion maximising the circular cross-correlation of consecutive "
-            "laps' profiles (off the column grid, on the profiles' Fourier modes), mean and standard error over the pairs from "
-            "lap 1 -> 2 on, drift speed = drift per lap / lap time (a shift is known modulo the wavelength: the one nearest to "
-            "zero)\"\n";
+            "the prepared bed, is listed but not fitted: the first pass rewrites it); drift: per pair of consecutive laps the shift along the plow's motion maximising the normalised "
+            "cross-correlation of their profiles over the columns road in both (off the column grid, on the profiles' Fourier "
+            "modes); drift_per_lap maximises the mean correlation of the pairs from lap 1 -> 2 on (stacked), its error the "
+            "jackknife over those pairs; drift speed = drift per lap / lap time (a shift is known modulo the wavelength: the "
+            "match nearest to the best)\"\n";
     json << "  }";
     return json.str();
 }

@@ -56,9 +56,9 @@ struct SurfaceRipples {
     RippleGrowth growth;
     double smoothing = 0;              ///< the Gaussian width used (unit: d)
     double lapTime = 0;                ///< L / |v| (unit: sqrt(d / g))
-    double driftPerLap = 0;            ///< mean shift per lap over the pairs from lap 1 -> 2 on (unit: d / lap)
-    double driftPerLapError = 0;       ///< its standard error (the pairs' scatter / sqrt(pairs)); 0 with one pair
-    double driftCorrelation = 0;       ///< mean normalised correlation of those pairs (near 1: one pattern moving)
+    double driftPerLap = 0;            ///< shift per lap of the stacked correlation of the pairs from lap 1 -> 2 on (stackedDrift) (unit: d / lap)
+    double driftPerLapError = 0;       ///< its jackknife error over the pairs (three or more pairs; else 0)
+    double driftCorrelation = 0;       ///< the pairs' mean normalised correlation at that shift (near 1: one pattern moving)
     int driftPairs = 0;                ///< pairs averaged
 };
 /// lapTime = L / |v|; smoothing: run.ripple_smoothing (unit: d); direction: the sign of the plow's speed

@@ -304,6 +304,38 @@ TEST(Ripples, DriftThroughNoiseAndTheBladeWindow) {
     EXPECT_LT(std::fabs(rippleDrift(first, other, length).correlation), 0.4);
 }
 
+// Stacked pairs: five pairs of a pattern moving by c (two modes, so one best match per period) and one pair
+// where the pattern was replaced by another (a pair whose own best match is anywhere): the stack keeps c, closer than the mean of the pairs' own shifts.
+TEST(Ripples, StackedDriftOutweighsAPairThatLostThePattern) {
+    const int columns = 128;
+    const double length = 100.0, c = 0.9;
+    std::mt19937 random(5);
+    std::normal_distribution<double> noise(0.0, 0.05);
+    auto pattern = [&](double shift, double phase) {
+        std::vector<double> h(columns);
+        for (int i = 0; i < columns; ++i) {
+            const double x = (i + 0.5) * length / columns - shift;
+            h[static_cast<size_t>(i)] = 0.5 * std::sin(2 * std::numbers::pi * 3 * x / length + phase) +
+                                        0.3 * std::sin(2 * std::numbers::pi * 4 * x / length - phase) + noise(random);
+        }
+        return h;
+    };
+    std::vector<std::vector<double>> laps;
+    for (int l = 0; l <= 5; ++l) laps.push_back(pattern(c * l, 0.0));
+    laps.push_back(pattern(0.0, 2.0));  // a new pattern: this last pair's own match is far off
+    std::vector<ProfilePair> pairs;
+    double meanOfOwn = 0;
+    for (size_t l = 1; l < laps.size(); ++l) {
+        pairs.push_back({laps[l - 1], laps[l], {}, {}});
+        meanOfOwn += rippleDrift(laps[l - 1], laps[l], length).shift / 6.0;
+    }
+    const RippleDrift stacked = stackedDrift(pairs, length);
+    ASSERT_TRUE(stacked.valid);
+    EXPECT_NEAR(stacked.shift, c, 0.5);
+    EXPECT_LT(std::fabs(stacked.shift - c), std::fabs(meanOfOwn - c));
+    EXPECT_NEAR(rippleDrift(laps[0], laps[1], length).shift, c, 0.2);  // one pair, noise 0.05: about 0.1
+}
+
 // Smoothing: a sinusoid of wavelength lambda keeps exp(-(2 pi w / lambda)^2 / 2) of its amplitude (columns
 // much narrower than w: the sampled Gaussian filters as the continuous one; the cut at 4 w changes it by
 // less than the 6e-5 of the tails); a left-out column keeps its

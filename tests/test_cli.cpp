@@ -355,6 +355,8 @@ TEST(Cli, FreeBladeRunWritesTheSurfaceOncePerLapAndResumesIt) {
     EXPECT_NE(summary.find("\"plow_mode\": \"free\""), std::string::npos);
     EXPECT_NE(summary.find("\"growth_rate_per_lap\""), std::string::npos);
     EXPECT_NE(summary.find("\"wavelength\": ["), std::string::npos);
+    EXPECT_NE(summary.find("\"drift_per_lap\""), std::string::npos);
+    EXPECT_NE(summary.find("\"drift\": [null, "), std::string::npos);
     EXPECT_TRUE(fs::exists(dir / "straight" / "surface.png"));
 
     const auto crashed = furrow("run " + scene + " -o '" + (dir / "crashed").string() + "' -q --crash-at-step 30000", dir);

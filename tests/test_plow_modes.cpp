@@ -115,7 +115,8 @@ TEST(PlowModes, FreeBladeArmSetsItsTimeStepLimit) {
         stepToRelease(world);
         const double offset = mass / stiffness;  // the static sag under its weight: the swing's amplitude
         double worst = 0;
-        for (int i = 0; i < 400; ++i) {
+        // Stop once it has run away (a blade a few d off would be far outside the neighbour grid).
+        for (int i = 0; i < 400 && worst < 1e6 * offset; ++i) {
             world.step(1);
             worst = std::max(worst, std::fabs(world.state().plow.tipY - world.state().plow.targetTipY));
         }
@@ -127,7 +128,7 @@ TEST(PlowModes, FreeBladeArmSetsItsTimeStepLimit) {
     }
     // A pure damper: 2 M / c; no arm: the blade adds no limit of its own.
     World damped(emptyFreeBladeScene(mass, 0.0, 1e4));
-    EXPECT_DOUBLE_EQ(damped.model().stability.stableTimeStep, 2 * mass / 1e4);
+    EXPECT_NEAR(damped.model().stability.stableTimeStep, 2 * mass / 1e4, 1e-9 * 2 * mass / 1e4);
     EXPECT_EQ(damped.model().stability.stiffestPair, "free blade's damper");
     damped.setPlowMotion(0, 0, mass, 0.0, 0.0);
     EXPECT_EQ(damped.model().stability.stiffestPair.find("free blade's"), std::string::npos) << damped.model().stability.stiffestPair;

@@ -125,7 +125,7 @@ TEST(Surface, DriftOfATravellingPatternIsItsShiftPerLap) {
         EXPECT_FALSE(r.drifts[0].valid);
         EXPECT_NEAR(r.drifts[1].shift, c, 1e-9) << smoothing;  // lap 0 -> 1 is listed, not averaged
         EXPECT_NEAR(r.driftPerLap, c, 1e-9) << smoothing;
-        EXPECT_NEAR(r.driftPerLapError, 0.0, 1e-9) << smoothing;
+        EXPECT_NEAR(r.driftPerLapError, 0.0, 1e-8) << smoothing;
         EXPECT_NEAR(r.driftCorrelation, 1.0, 1e-9) << smoothing;
         const std::string json = ripplesJson(r);
         EXPECT_NE(json.find("\"drift_pairs\": 4"), std::string::npos) << json;

@@ -1,6 +1,7 @@
 // furrow analysis — ripple amplitude, dominant wavelength and growth rate (see ripples.h).
 #include "furrow/analysis/ripples.h"
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <numbers>
@@ -55,121 +56,152 @@ std::vector<double> smoothProfile(std::span<const double> height, double length,
     return out;
 }
 
-RippleDrift rippleDrift(std::span<const double> previous, std::span<const double> next, double length,
-                        std::span<const std::uint8_t> usePrevious, std::span<const std::uint8_t> useNext) {
-    RippleDrift drift;
-    const size_t n = previous.size();
-    if (n < 4 || next.size() != n || !(length > 0)) return drift;
-    auto usedIn = [](std::span<const double> h, std::span<const std::uint8_t> use, size_t i) {
-        return (use.empty() || use[i] != 0) && std::isfinite(h[i]);
-    };
-    // The columns compared: road in both laps (the blade's window is left out; in a run it is the same
-    // columns each lap, so a fixed set: the overlap does not change with s and draws no match to s = 0).
-    std::vector<size_t> common;
-    for (size_t i = 0; i < n; ++i)
-        if (usedIn(previous, usePrevious, i) && usedIn(next, useNext, i)) common.push_back(i);
-    if (common.size() < 4) return drift;
-    double previousMean = 0;
-    for (size_t i : common) previousMean += previous[i];
-    previousMean /= static_cast<double>(common.size());
-    double previousSquares = 0;
-    for (size_t i : common) previousSquares += (previous[i] - previousMean) * (previous[i] - previousMean);
-    // `next` as a function of x: its left-out columns filled in linearly between the used ones around them
-    // (periodic), then the trigonometric interpolant of modes 1 .. N/2 - 1 (the Nyquist mode has no phase).
-    std::vector<double> filled(next.begin(), next.end());
-    std::vector<size_t> used;
-    for (size_t i = 0; i < n; ++i)
-        if (usedIn(next, useNext, i)) used.push_back(i);
-    for (size_t u = 0; u < used.size(); ++u) {
-        const size_t from = used[u], to = used[(u + 1) % used.size()];
-        const size_t gap = (to + n - from) % n;
-        for (size_t j = 1; j < gap; ++j)
-            filled[(from + j) % n] = next[from] + (next[to] - next[from]) * static_cast<double>(j) / static_cast<double>(gap);
+namespace {
+
+/// The match of one pair of profiles as a function of the shift s: r(s), the normalised correlation over
+/// the columns used in both of previous(x) with next(x + s), next read between its columns by its
+/// trigonometric interpolant (see rippleDrift), and r'(s).
+class ProfileMatch {
+public:
+    ProfileMatch(const ProfilePair& pair, double length) {
+        const size_t n = pair.previous.size();
+        if (n < 4 || pair.next.size() != n || !(length > 0)) return;
+        auto usedIn = [](std::span<const double> h, std::span<const std::uint8_t> use, size_t i) {
+            return (use.empty() || use[i] != 0) && std::isfinite(h[i]);
+        };
+        // The columns compared: road in both laps (in a run the blade's window is the same columns each lap,
+        // so a fixed set: the overlap does not change with s and draws no match to s = 0).
+        std::vector<size_t> common;
+        for (size_t i = 0; i < n; ++i)
+            if (usedIn(pair.previous, pair.usePrevious, i) && usedIn(pair.next, pair.useNext, i)) common.push_back(i);
+        if (common.size() < 4) return;
+        double mean = 0;
+        for (size_t i : common) mean += pair.previous[i];
+        mean /= static_cast<double>(common.size());
+        for (size_t i : common) {
+            previous_.push_back(pair.previous[i] - mean);
+            previousSquares_ += previous_.back() * previous_.back();
+        }
+        if (!(previousSquares_ > 0)) return;
+        // `next` as a function of x: its left-out columns filled in linearly between the used ones around
+        // them (periodic), then the interpolant of modes 1 .. N/2 - 1 (the Nyquist mode has no phase).
+        std::vector<double> filled(pair.next.begin(), pair.next.end());
+        std::vector<size_t> used;
+        for (size_t i = 0; i < n; ++i)
+            if (usedIn(pair.next, pair.useNext, i)) used.push_back(i);
+        for (size_t u = 0; u < used.size(); ++u) {
+            const size_t from = used[u], to = used[(u + 1) % used.size()];
+            const size_t gap = (to + n - from) % n;
+            for (size_t j = 1; j < gap; ++j)
+                filled[(from + j) % n] = pair.next[from] + (pair.next[to] - pair.next[from]) * static_cast<double>(j) / static_cast<double>(gap);
+        }
+        std::vector<std::complex<double>> values(n);
+        for (size_t i = 0; i < n; ++i) values[i] = filled[i];
+        const auto q = fourierModes(std::move(values));
+        modes_ = (n - 1) / 2;
+        wavenumber_ = 2 * std::numbers::pi / length;
+        coefficient_.assign(modes_ + 1, 0.0);
+        shifted_.assign(modes_ + 1, 0.0);
+        for (size_t k = 1; k <= modes_; ++k) coefficient_[k] = q[k] * (2.0 / static_cast<double>(n));
+        // Each compared column's phase factors e^(i w_k x_i), once (the transform's phase origin: column 0).
+        phase_.resize(common.size() * (modes_ + 1));
+        for (size_t c = 0; c < common.size(); ++c)
+            for (size_t k = 1; k <= modes_; ++k)
+                phase_[c * (modes_ + 1) + k] = std::polar(1.0, 2 * std::numbers::pi * static_cast<double>(k * common[c] % n) / static_cast<double>(n));
+        value_.resize(common.size());
+        slope_.resize(common.size());
+        valid_ = true;
     }
-    std::vector<std::complex<double>> values(n);
-    for (size_t i = 0; i < n; ++i) values[i] = filled[i];
-    const auto q = fourierModes(std::move(values));
-    const size_t modes = (n - 1) / 2;
-    const double wavenumber = 2 * std::numbers::pi / length, spacing = length / static_cast<double>(n);
-    // The interpolant's coefficients and each compared column's phase factors e^(i w_k x_i), once.
-    std::vector<std::complex<double>> coefficient(modes + 1), shifted(modes + 1), phase(common.size() * (modes + 1));
-    for (size_t k = 1; k <= modes; ++k) coefficient[k] = q[k] * (2.0 / static_cast<double>(n));
-    for (size_t c = 0; c < common.size(); ++c)
-        for (size_t k = 1; k <= modes; ++k)  // the transform's phase origin: column 0
-            phase[c * (modes + 1) + k] = std::polar(1.0, 2 * std::numbers::pi * static_cast<double>(k * common[c] % n) / static_cast<double>(n));
-    // For shift s: numerator N = sum p_i q(x_i + s), the variance V of q(x_i + s) over the columns, and their
-    // derivatives; the match is r(s) = N / sqrt(P V), maximal where 2 N' V - N V' = 0.
-    struct Match {
-        double numerator = 0, variance = 0, numeratorSlope = 0, varianceSlope = 0;
-    };
-    std::vector<double> value(common.size()), slope(common.size());
-    auto evaluate = [&](double s) {
-        Match m;
+    bool valid() const { return valid_; }
+
+    /// r(s) and r'(s): r = N / sqrt(P V) with N = sum p_i q(x_i + s), V the variance sum of q(x_i + s).
+    double match(double s, double& derivative) {
+        derivative = 0;
+        for (size_t k = 1; k <= modes_; ++k) shifted_[k] = coefficient_[k] * std::polar(1.0, wavenumber_ * static_cast<double>(k) * s);
+        const size_t columns = previous_.size();
         double mean = 0, meanSlope = 0;
-        for (size_t k = 1; k <= modes; ++k) shifted[k] = coefficient[k] * std::polar(1.0, wavenumber * static_cast<double>(k) * s);
-        for (size_t c = 0; c < common.size(); ++c) {
-            const std::complex<double>* at = &phase[c * (modes + 1)];
+        for (size_t c = 0; c < columns; ++c) {
+            const std::complex<double>* at = &phase_[c * (modes_ + 1)];
             double v = 0, dv = 0;
-            for (size_t k = 1; k <= modes; ++k) {
-                const std::complex<double> term = shifted[k] * at[k];
+            for (size_t k = 1; k <= modes_; ++k) {
+                const std::complex<double> term = shifted_[k] * at[k];
                 v += term.real();
-                dv -= wavenumber * static_cast<double>(k) * term.imag();
+                dv -= wavenumber_ * static_cast<double>(k) * term.imag();
             }
-            value[c] = v, slope[c] = dv;
+            value_[c] = v, slope_[c] = dv;
             mean += v, meanSlope += dv;
         }
-        mean /= static_cast<double>(common.size()), meanSlope /= static_cast<double>(common.size());
-        for (size_t c = 0; c < common.size(); ++c) {
-            const double p = previous[common[c]] - previousMean;
-            m.numerator += p * value[c];
-            m.numeratorSlope += p * slope[c];
-            m.variance += (value[c] - mean) * (value[c] - mean);
-            m.varianceSlope += 2 * (value[c] - mean) * (slope[c] - meanSlope);
+        mean /= static_cast<double>(columns), meanSlope /= static_cast<double>(columns);
+        double numerator = 0, numeratorSlope = 0, variance = 0, varianceSlope = 0;
+        for (size_t c = 0; c < columns; ++c) {
+            numerator += previous_[c] * value_[c];
+            numeratorSlope += previous_[c] * slope_[c];
+            variance += (value_[c] - mean) * (value_[c] - mean);
+            varianceSlope += 2 * (value_[c] - mean) * (slope_[c] - meanSlope);
         }
-        return m;
+        if (!(variance > 0)) return 0.0;
+        const double root = std::sqrt(previousSquares_ * variance);
+        derivative = (numeratorSlope - 0.5 * numerator * varianceSlope / variance) / root;
+        return numerator / root;
+    }
+
+private:
+    bool valid_ = false;
+    std::vector<double> previous_;  // previous - its mean, on the compared columns
+    double previousSquares_ = 0;
+    size_t modes_ = 0;
+    double wavenumber_ = 0;
+    std::vector<std::complex<double>> coefficient_, shifted_, phase_;
+    std::vector<double> value_, slope_;
+};
+
+/// The shift maximising the mean match of the pairs (all valid, same columns and length).
+RippleDrift maximizeMatch(std::vector<ProfileMatch>& matches, size_t columns, double length) {
+    RippleDrift drift;
+    if (matches.empty()) return drift;
+    auto mean = [&](double s, double& derivative) {
+        double sum = 0, slopes = 0, slope = 0;
+        for (auto& m : matches) sum += m.match(s, slope), slopes += slope;
+        derivative = slopes / static_cast<double>(matches.size());
+        return sum / static_cast<double>(matches.size());
     };
-    auto match = [&](const Match& m) { return m.variance > 0 ? m.numerator / std::sqrt(previousSquares * m.variance) : -2.0; };
-    if (!(previousSquares > 0)) return drift;
-    // The best column shift, then the maximum of r within one column of it: golden section, then the root of
-    // 2 N' V - N V' by secant steps (the golden section leaves the shift at the square root of the rounding).
+    double slope = 0;
+    // The best column shift, then the maximum within one column of it: golden section to a thousandth of a
+    // column (the match is flat at its top: finer, rounding picks the side), then the root of r' by
+    // regula falsi (Illinois) to rounding.
+    const double spacing = length / static_cast<double>(columns);
     double best = -1e300, bestShift = 0;
-    for (size_t j = 0; j < n; ++j) {
-        const double s = static_cast<double>(j) * spacing, r = match(evaluate(s));
+    for (size_t j = 0; j < columns; ++j) {
+        const double s = static_cast<double>(j) * spacing, r = mean(s, slope);
         if (r > best) best = r, bestShift = s;
     }
-    if (!(best > -2.0)) return drift;
     double low = bestShift - spacing, high = bestShift + spacing;
     const double golden = (std::sqrt(5.0) - 1) / 2;
     double a = high - golden * (high - low), b = low + golden * (high - low);
-    double ra = match(evaluate(a)), rb = match(evaluate(b));
+    double ra = mean(a, slope), rb = mean(b, slope);
     for (int iteration = 0; iteration < 80 && high - low > 1e-3 * spacing; ++iteration) {
         if (ra > rb) {
             high = b, b = a, rb = ra;
-            a = high - golden * (high - low), ra = match(evaluate(a));
+            a = high - golden * (high - low), ra = mean(a, slope);
         } else {
             low = a, a = b, ra = rb;
-            b = low + golden * (high - low), rb = match(evaluate(b));
+            b = low + golden * (high - low), rb = mean(b, slope);
         }
     }
-    auto stationarity = [&](double s) {
-        const Match m = evaluate(s);
-        return 2 * m.numeratorSlope * m.variance - m.numerator * m.varianceSlope;
-    };
     double shift = 0.5 * (low + high);
-    double s0 = low, s1 = high, h0 = stationarity(s0), h1 = stationarity(s1);
-    // The golden section stops at a thousandth of a column (the match is flat at its top: finer, rounding
-    // picks the side); widen until the derivative changes sign across the bracket.
+    double s0 = low, s1 = high, h0 = 0, h1 = 0;
+    mean(s0, h0), mean(s1, h1);
     for (int widen = 0; widen < 12 && !(h0 > 0 && h1 < 0); ++widen) {
-        const double half = high - low;
+        const double half = s1 - s0;
         s0 = std::max(bestShift - spacing, s0 - half), s1 = std::min(bestShift + spacing, s1 + half);
-        h0 = stationarity(s0), h1 = stationarity(s1);
-        low = s0, high = s1;
+        mean(s0, h0), mean(s1, h1);
     }
     if (h0 > 0 && h1 < 0) {
-        // A sign change brackets the maximum: secant steps kept inside the bracket (regula falsi, Illinois).
         int side = 0;
         for (int iteration = 0; iteration < 60 && s1 - s0 > 1e-15 * length; ++iteration) {
-            const double s = (s0 * h1 - s1 * h0) / (h1 - h0), hs = stationarity(s);
+            const double s = (s0 * h1 - s1 * h0) / (h1 - h0);
+            double hs = 0;
+            mean(s, hs);
             if (hs == 0) {
                 s0 = s1 = s;
                 break;
@@ -186,13 +218,30 @@ RippleDrift rippleDrift(std::span<const double> previous, std::span<const double
         }
         shift = 0.5 * (s0 + s1);
     }
-    const double peak = match(evaluate(shift));
+    drift.correlation = mean(shift, slope);
     shift -= length * std::round(shift / length);
     if (shift <= -0.5 * length) shift += length;
     drift.shift = shift;
-    drift.correlation = peak;
     drift.valid = true;
     return drift;
+}
+
+}  // namespace
+
+RippleDrift stackedDrift(std::span<const ProfilePair> pairs, double length) {
+    std::vector<ProfileMatch> matches;
+    for (const auto& pair : pairs) {
+        ProfileMatch match(pair, length);
+        if (!match.valid()) return {};
+        matches.push_back(std::move(match));
+    }
+    return maximizeMatch(matches, pairs.empty() ? 0 : pairs.front().previous.size(), length);
+}
+
+RippleDrift rippleDrift(std::span<const double> previous, std::span<const double> next, double length,
+                        std::span<const std::uint8_t> usePrevious, std::span<const std::uint8_t> useNext) {
+    const ProfilePair pair{previous, next, usePrevious, useNext};
+    return stackedDrift(std::span<const ProfilePair>(&pair, 1), length);
 }
 
 RippleMeasure measureRipples(std::span<const double> height, double length, std::span<const std::uint8_t> use) {

@@ -42,7 +42,7 @@ std::shared_ptr<RenderCommandOptions> addRenderCommand(CLI::App& app) {
     c->add_option("scene", o->scenePath, "Scene file (TOML); not needed with --surface")->check(CLI::ExistingFile);
     c->add_option("--surface", o->surfaceRun,
                   "Draw the space-time picture of a run's surface.csv (lap against x, colour h - mean) into OUTDIR/surface.png "
-                  "instead of simulating")
+                  "and analyse its ripples again (OUTDIR/ripples.json, with the run's scene.toml) instead of simulating")
         ->check(CLI::ExistingDirectory);
     c->add_option("--set", o->overrides,
                   "Override a scene key: --set plow.angle=30 --set 'bed.file=\"bed.state\"' (TOML values; checked like the file)")
@@ -169,6 +169,20 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
             const fs::path picture = fs::path(o.outDir) / "surface.png";
             writeSurfacePicture(record, picture.string(), width, height);
             if (!o.quiet) std::printf("%s: %zu laps, %d columns\n", picture.c_str(), record.laps.size(), record.columns);
+            // The ripple analysis again, with this build's code and the run's own scene (its speed, smoothing):
+            // summary.json's "ripples" as of now, for a run analysed by an older build.
+            const fs::path sceneFile = fs::path(o.surfaceRun) / "scene.toml";
+            if (fs::exists(sceneFile)) {
+                const Scene scene = loadSceneFile(sceneFile.string());
+                const double speed = scene.params.plow.speed;
+                if (speed != 0) {
+                    const fs::path json = fs::path(o.outDir) / "ripples.json";
+                    std::ofstream(json) << ripplesJson(analyzeSurface(record, scene.params.domain.length / std::fabs(speed),
+                                                                      scene.run.rippleSmoothing, speed < 0 ? -1.0 : 1.0))
+                                        << "\n";
+                    if (!o.quiet) std::printf("%s: the ripples of summary.json, analysed again\n", json.c_str());
+                }
+            }
         } catch (const std::exception& error) {
             throw CommandError(exitcode::ioFailure, std::string("render --surface: ") + error.what());
         }

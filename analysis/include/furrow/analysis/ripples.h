@@ -50,6 +50,19 @@ struct RippleDrift {
 RippleDrift rippleDrift(std::span<const double> previous, std::span<const double> next, double length,
                         std::span<const std::uint8_t> usePrevious = {}, std::span<const std::uint8_t> useNext = {});
 
+/// Two consecutive profiles (and the columns used in each: empty, all).
+struct ProfilePair {
+    std::span<const double> previous, next;
+    std::span<const std::uint8_t> usePrevious, useNext;
+};
+
+/// One drift for several pairs of profiles (consecutive laps): the shift s maximising the mean over the
+/// pairs of their match r(s) (rippleDrift's), with that mean as the correlation. A stacked correlation: a
+/// pair whose own best match jumps to a neighbouring ripple (the pattern changed between the laps) moves
+/// the stack's maximum much less than it moves the mean of the pairs' own shifts. Every pair on the same
+/// columns and period; invalid if any pair is (a flat profile).
+RippleDrift stackedDrift(std::span<const ProfilePair> pairs, double length);
+
 /// Exponential growth of the ripple amplitude over laps: ln A = ln A_0 + sigma * lap by least squares.
 struct RippleGrowth {
     double ratePerLap = 0;     ///< sigma (unit: 1 / lap); > 0 grows, < 0 decays
