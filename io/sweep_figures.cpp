@@ -223,12 +223,9 @@ void meanVsKey(FigureWriter& out, const SweepPlan& plan, const std::vector<Sweep
             figure.series.push_back(each);
         }
     std::string note = errorNote.empty() ? std::string("error bars: block errors of the steady means") : errorNote;
-    if (replicated) {
-        const auto colon = note.find(": ");
-        note = "mean over the seeds, error bars: its standard error (one seed: " + (colon == std::string::npos ? note : note.substr(colon + 2)) +
-               "); small markers: each seed";
-    }
-    figure.notes.push_back(note + "; " + sweptWords(plan));
+    // Replicates: a short note (the figure's width holds one line; the seeds' key is in the folder names).
+    if (replicated) note = "mean over the seeds, error bars its standard error; small markers: each seed";
+    figure.notes.push_back(replicated ? note : note + "; " + sweptWords(plan));
     out.write(name, figure);
 }
 
