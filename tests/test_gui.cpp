@@ -51,7 +51,11 @@ int furrowUnderXvfb(const std::string& args, const std::string& log) {
     int status = 0;
     for (int attempt = 0; attempt < 3; ++attempt) {
         status = std::system(command.c_str());
-        if (readFile(log).find("no X11 or Wayland display") == std::string::npos) break;
+        // Two xvfb-run -a started at once can pick the same display: one of them finds no display, or its
+        // Xvfb exits at once; both are the test machine's, not the app's, so try again.
+        const std::string text = readFile(log);
+        if (text.find("no X11 or Wayland display") == std::string::npos && text.find("Xvfb failed to start") == std::string::npos)
+            break;
     }
     return status;
 }
