@@ -188,6 +188,11 @@ if(FURROW_BUILD_APP)
               ${FURROW_IMGUI_BACKENDS}/imgui_impl_opengl3.cpp)
   target_include_directories(furrow_imgui_backends SYSTEM PUBLIC ${FURROW_IMGUI_BACKEND_INCLUDE})
   target_link_libraries(furrow_imgui_backends PUBLIC PkgConfig::FURROW_IMGUI PkgConfig::FURROW_SDL2 ${CMAKE_DL_LIBS})
+  # Dear ImGui 1.86's GL loader (imgui_impl_opengl3_loader.h, as Debian ships it) lists 54 GL functions but
+  # declares GL3WProcs::ptr[53]: its load loop writes the 54th through ptr[53], inside the union (whose
+  # struct has 54 members) but past the array, which UBSan's bounds check stops (the asan preset). The
+  # write is the library's; we do not patch it, only exempt these two files from that one check.
+  target_compile_options(furrow_imgui_backends PRIVATE -fno-sanitize=bounds)
   add_library(furrow_gui app/gui/gui_app.cpp app/gui/widgets.cpp app/gui/plot.cpp app/gui/analysis.cpp app/gui/recording.cpp)
   target_include_directories(furrow_gui PUBLIC app/gui)
   target_include_directories(furrow_gui SYSTEM PRIVATE ${FURROW_STB_INCLUDE})

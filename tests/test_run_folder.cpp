@@ -61,6 +61,10 @@ std::string jsonString(const std::string& json, const std::string& key) {
 
 bool haveStrace() { return std::system("strace -V > /dev/null 2>&1") == 0; }
 
+/// LeakSanitizer cannot run under ptrace (the asan preset's furrow would die at exit under strace): the
+/// traced runs go without it; the rest of ASan and UBSan stay on (no effect in other builds).
+constexpr const char* kUntracedLeaks = "ASAN_OPTIONS=detect_leaks=0 ";
+
 /// One traced system call of the run's main thread: its name, its number among the main thread's calls
 /// of that name (strace counts injections per system call and per thread), and the file it touched.
 struct Call {
@@ -125,7 +129,7 @@ TEST(RunFolder, KillAtEveryCheckpointSystemCallResumesBitIdentically) {
     ASSERT_FALSE(jsonString(straightSummary, "state_hash").empty());
 
     // The run's calls, once, to learn where each checkpoint's writes and renames fall.
-    const auto traced = shell("strace -f -qq -y -o " + quote(dir / "trace.log") + " -e trace=" + kTraced + " \"$F\" run " +
+    const auto traced = shell(std::string(kUntracedLeaks) + "strace -f -qq -y -o " + quote(dir / "trace.log") + " -e trace=" + kTraced + " \"$F\" run " +
                                   scene + " -o " + quote(dir / "traced") + " -q",
                               dir);
     ASSERT_EQ(traced.code, 0) << traced.err;
@@ -149,7 +153,7 @@ TEST(RunFolder, KillAtEveryCheckpointSystemCallResumesBitIdentically) {
         SCOPED_TRACE(point.line.substr(0, 160));
         const std::string name = point.name + "_" + std::to_string(point.ordinal);
         const fs::path out = dir / ("k_" + name);
-        const auto run = shell("strace -f -qq -o /dev/null -e trace=" + point.name + " -e inject=" + point.name +
+        const auto run = shell(std::string(kUntracedLeaks) + "strace -f -qq -o /dev/null -e trace=" + point.name + " -e inject=" + point.name +
                                    ":signal=KILL:when=" + std::to_string(point.ordinal) + " \"$F\" run " + scene + " -o " +
                                    quote(out) + " -q",
                                dir);
