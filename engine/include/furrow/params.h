@@ -123,7 +123,7 @@ struct NumericsParams {
     double maxOverlapFraction = 0.5;  ///< blow-up guard: overlap / smaller radius beyond this stops the run (blade contacts: overlap / twice the blade thickness)
     ActivityMode activity = ActivityMode::all;  ///< which grains the step integrates
     // Adaptive activity's thresholds (defaults measured on the paper scene: bench/RESULTS.md, "Adaptive activity").
-    double sleepSpeed = 0.1;           ///< a grain is quiet while sqrt(v² + (r w)²) is below this (unit: sqrt(g d))
+    double sleepSpeed = 0.05;          ///< a grain is quiet while sqrt(v² + (r w)²) is below this (unit: sqrt(g d))
     double sleepTime = 0.5;            ///< it falls asleep after it and its listed neighbours were quiet this long (unit: sqrt(d / g))
     double wakeSpeed = 0.2;            ///< an awake grain touching a sleeping one faster than this wakes it (unit: sqrt(g d))
     double wakeAcceleration = 0.5;     ///< so does an awake grain whose net force per mass exceeds this (unit: g)
