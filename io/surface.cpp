@@ -106,17 +106,57 @@ SurfaceRecord readSurfaceCsv(const std::filesystem::path& path) {
     return record;
 }
 
-SurfaceRipples analyzeSurface(const SurfaceRecord& record, double lapTime) {
+SurfaceRipples analyzeSurface(const SurfaceRecord& record, double lapTime, double smoothing, double direction) {
     SurfaceRipples out;
+    out.smoothing = smoothing;
+    out.lapTime = lapTime;
     std::vector<double> amplitudes;
-    for (const auto& lap : record.laps) {
+    std::vector<std::vector<double>> smoothed;
+    for (size_t i = 0; i < record.laps.size(); ++i) {
+        const auto& lap = record.laps[i];
+        smoothed.push_back(smoothProfile(lap.height, record.length, smoothing, lap.road));
         out.lap.push_back(lap.lap);
         out.time.push_back(lap.time);
-        out.measures.push_back(measureRipples(lap.height, record.length, lap.road));
+        out.measures.push_back(measureRipples(smoothed[i], record.length, lap.road));
         amplitudes.push_back(out.measures.back().amplitude);
+        RippleDrift drift;
+        if (i > 0) {
+            drift = rippleDrift(smoothed[i - 1], smoothed[i], record.length, record.laps[i - 1].road, lap.road);
+            drift.shift *= direction < 0 ? -1.0 : 1.0;
+        }
+        out.drifts.push_back(drift);
     }
-    // From lap 0: the prepared bed's roughness is the perturbation the laps amplify or smooth out.
-    out.growth = rippleGrowth(out.lap, amplitudes, lapTime, 0);
+    // From lap 1: the first pass takes the bed from its preparation to the blade's own roughness, a jump that
+    // is there below the onset as above it; the laps after it amplify that pattern or smooth it out.
+    out.growth = rippleGrowth(out.lap, amplitudes, lapTime, 1);
+    // The drift per lap: the stacked correlation of the consecutive laps from lap 1 -> 2 on, its error by
+    // the jackknife over those pairs (each left out in turn).
+    std::vector<ProfilePair> pairs;
+    for (size_t i = 1; i < record.laps.size(); ++i)
+        if (out.drifts[i].valid && record.laps[i - 1].lap >= 1 && record.laps[i].lap == record.laps[i - 1].lap + 1)
+            pairs.push_back({smoothed[i - 1], smoothed[i], record.laps[i - 1].road, record.laps[i].road});
+    out.driftPairs = static_cast<int>(pairs.size());
+    const double sign = direction < 0 ? -1.0 : 1.0;
+    const RippleDrift stacked = stackedDrift(pairs, record.length);
+    if (stacked.valid) {
+        out.driftPerLap = sign * stacked.shift;
+        out.driftCorrelation = stacked.correlation;
+        if (pairs.size() >= 3) {
+            const double n = static_cast<double>(pairs.size());
+            double squares = 0;
+            for (size_t leave = 0; leave < pairs.size(); ++leave) {
+                std::vector<ProfilePair> others;
+                for (size_t j = 0; j < pairs.size(); ++j)
+                    if (j != leave) others.push_back(pairs[j]);
+                double shift = stackedDrift(others, record.length).shift - stacked.shift;
+                shift -= record.length * std::round(shift / record.length);  // the same branch of the period
+                squares += shift * shift;
+            }
+            out.driftPerLapError = std::sqrt((n - 1) / n * squares);
+        }
+    } else {
+        out.driftPairs = 0;
+    }
     return out;
 }
 
@@ -127,13 +167,17 @@ std::string ripplesJson(const SurfaceRipples& r) {
         for (size_t i = 0; i < r.measures.size(); ++i) json << (i ? ", " : "") << jsonNumber(value(i));
         json << "],\n";
     };
+    const double nan = std::nan("");
     json << "{\n";
     json << "    \"laps\": " << r.measures.size() << ",\n";
+    json << "    \"smoothing\": " << jsonNumber(r.smoothing) << ",\n";
     list("lap", [&](size_t i) { return r.lap[i]; });
     list("time", [&](size_t i) { return r.time[i]; });
     list("amplitude", [&](size_t i) { return r.measures[i].amplitude; });
     list("wavelength", [&](size_t i) { return r.measures[i].dominantWavelength; });
     list("mode_amplitude", [&](size_t i) { return r.measures[i].modeAmplitude; });
+    list("drift", [&](size_t i) { return r.drifts[i].valid ? r.drifts[i].shift : nan; });
+    list("drift_correlation", [&](size_t i) { return r.drifts[i].valid ? r.drifts[i].correlation : nan; });
     const auto& g = r.growth;
     const size_t last = r.measures.size();
     json << "    \"initial_amplitude\": " << jsonNumber(last >= 2 ? r.measures[1].amplitude : 0.0) << ",\n";
@@ -145,9 +189,21 @@ std::string ripplesJson(const SurfaceRipples& r) {
     json << "    \"growth_r_squared\": " << jsonNumber(g.rSquared) << ",\n";
     json << "    \"growth_laps\": " << g.laps << ",\n";
     json << "    \"growth_valid\": " << (g.valid ? "true" : "false") << ",\n";
-    json << "    \"method\": \"amplitude: rms of h - mean over the road columns (the blade's window left out); wavelength: "
-            "L / k of the strongest Fourier mode of the lap's profile; growth: least-squares slope of ln amplitude "
-            "against lap over every recorded lap from lap 0 (the prepared bed)\"\n";
+    const bool drift = r.driftPairs > 0;
+    json << "    \"drift_per_lap\": " << jsonNumber(drift ? r.driftPerLap : nan) << ",\n";
+    json << "    \"drift_per_lap_error\": " << jsonNumber(r.driftPairs >= 3 ? r.driftPerLapError : nan) << ",\n";
+    json << "    \"drift_speed\": " << jsonNumber(drift && r.lapTime > 0 ? r.driftPerLap / r.lapTime : nan) << ",\n";
+    json << "    \"drift_speed_error\": " << jsonNumber(r.driftPairs >= 3 && r.lapTime > 0 ? r.driftPerLapError / r.lapTime : nan) << ",\n";
+    json << "    \"drift_correlation_mean\": " << jsonNumber(drift ? r.driftCorrelation : nan) << ",\n";
+    json << "    \"drift_pairs\": " << r.driftPairs << ",\n";
+    json << "    \"method\": \"profiles: column tops smoothed by a Gaussian of the stated width (0: none) over the road; amplitude: rms "
+            "of h - mean over the road columns (the blade's window left out); wavelength: L / k of the strongest Fourier mode of "
+            "the lap's profile; growth: least-squares slope of ln amplitude against lap over the recorded laps from lap 1 (lap 0, "
+            "the prepared bed, is listed but not fitted: the first pass rewrites it); drift: per pair of consecutive laps the shift along the plow's motion maximising the normalised "
+            "cross-correlation of their profiles over the columns road in both (off the column grid, on the profiles' Fourier "
+            "modes); drift_per_lap maximises the mean correlation of the pairs from lap 1 -> 2 on (stacked), its error the "
+            "jackknife over those pairs; drift speed = drift per lap / lap time (a shift is known modulo the wavelength: the "
+            "match nearest to the best)\"\n";
     json << "  }";
     return json.str();
 }
