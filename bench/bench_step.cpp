@@ -68,11 +68,13 @@ furrow::State preparedState(bool withPlow) {
     return furrow::loadState(plowPath);
 }
 
-void stepBenchmark(benchmark::State& bench, bool withPlow) {
+void stepBenchmark(benchmark::State& bench, bool withPlow,
+                   furrow::Precision precision = furrow::Precision::doublePrecision) {
     static std::map<bool, furrow::State> cache;
     if (!cache.count(withPlow)) cache[withPlow] = preparedState(withPlow);
     furrow::SceneParams scene = paperScene();
     scene.plow.enabled = withPlow;
+    scene.numerics.precision = precision;
     scene.numerics.threads = static_cast<int>(bench.range(0));
     furrow::World world(scene);
     world.restoreState(cache[withPlow]);
@@ -85,6 +87,8 @@ void stepBenchmark(benchmark::State& bench, bool withPlow) {
 }
 
 void BM_StepPaperPlow(benchmark::State& bench) { stepBenchmark(bench, true); }
+/// The same run with [numerics] precision = "float": the pair kernel eight pairs per AVX2 instruction.
+void BM_StepPaperPlowFloat(benchmark::State& bench) { stepBenchmark(bench, true, furrow::Precision::singlePrecision); }
 void BM_StepBedOnly(benchmark::State& bench) { stepBenchmark(bench, false); }
 
 /// The mound state run with numerics.activity = "adaptive" for three hold times, so the still part of
@@ -125,6 +129,7 @@ void BM_StepPaperPlowAdaptive(benchmark::State& bench) {
 }  // namespace
 
 BENCHMARK(BM_StepPaperPlow)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
+BENCHMARK(BM_StepPaperPlowFloat)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
 BENCHMARK(BM_StepPaperPlowAdaptive)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
 BENCHMARK(BM_StepBedOnly)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
 

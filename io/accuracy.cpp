@@ -33,29 +33,35 @@ namespace {
 // ---------------------------------------------------------------------------------------------
 // Settings and what a run of one costs.
 
+const char* precisionName(Precision precision) {
+    return precision == Precision::singlePrecision ? "float" : "double";
+}
+
 /// One point of the grid: the numerical choices a scene makes.
 struct Setting {
     Integrator integrator = Integrator::velocityVerlet;
     double dtOverTau = 0.01;
     TangentialModel tangential = TangentialModel::regularizedCoulomb;
     double skin = 0.15;
+    Precision precision = Precision::doublePrecision;
 
     bool isDefault() const {
         const NumericsParams n;
         const MaterialParams m;
         return integrator == n.integrator && dtOverTau == n.timeStepOverTau && tangential == m.tangentialModel &&
-               skin == n.skin;
+               skin == n.skin && precision == n.precision;
     }
     void applyTo(SceneParams& scene) const {
         scene.numerics.integrator = integrator;
+        scene.numerics.precision = precision;
         scene.numerics.timeStepOverTau = dtOverTau;
         scene.numerics.skin = skin;
         scene.material.tangentialModel = tangential;
     }
     std::string label() const {
         std::ostringstream out;
-        out << integratorName(integrator) << " dt/tau=" << dtOverTau << " "
-            << (tangential == TangentialModel::spring ? "spring" : "regularized_coulomb") << " skin=" << skin;
+        out << integratorName(integrator) << (precision == Precision::singlePrecision ? " float" : "") << " dt/tau=" << dtOverTau
+            << " " << (tangential == TangentialModel::spring ? "spring" : "regularized_coulomb") << " skin=" << skin;
         return out.str();
     }
 };
@@ -256,6 +262,44 @@ void elasticGasProblem(const Setting& setting, double scale, std::vector<Row>& r
     rows.push_back(drift);
 }
 
+/// A column of three grains at rest on the flat wall, at x = 499.5 of the paper's 500 d period
+/// (frictionless and exactly aligned, so only the normal law holds it): the grain-grain overlaps against
+/// their exact static values n m g / k_n (n: the grains above). Each is about 1e-4 d, the difference of
+/// two numbers near r_i + r_j = 1 d: where the float pair kernel's rounding shows (docs/MODEL.md, "Precision").
+void restingColumnProblem(const Setting& setting, double scale, std::vector<Row>& rows) {
+    SceneParams scene;
+    scene.name = "resting column";
+    scene.domain.length = 500;
+    scene.domain.floor = FloorKind::flatWall;
+    scene.plow.enabled = false;
+    scene.material.friction = 0;
+    const double x = 499.5, r = 0.5;
+    for (int k = 0; k < 3; ++k) scene.grains.explicitGrains.push_back(ExplicitGrain{x, r + 2 * r * k, r, 0, 0, 0});
+    setting.applyTo(scene);
+    Row overlap{setting, "resting_column", "overlap", 0, 0, {}, {}};
+    try {
+        World world(scene);
+        world.prepareBed();
+        // Damped to rest: the contacts' oscillations decay as exp(-zeta omega t), zeta omega ~ 7 per unit time.
+        const double duration = std::max(3.0, 10.0 * scale);
+        timedStep(world, static_cast<std::int64_t>(std::ceil(duration / world.model().timeStep)), overlap.cost);
+        const State& s = world.state();
+        double height[3] = {0, 0, 0};
+        for (int i = 0; i < 3; ++i) height[s.grainId[static_cast<size_t>(i)]] = s.y[static_cast<size_t>(i)];
+        const double mass = world.model().density * std::numbers::pi * r * r,
+                     kn = normalStiffness(scene.material.stiffness, r / 2);
+        for (int k = 0; k < 2; ++k) {
+            const double measured = 2 * r - (height[k + 1] - height[k]);
+            const double exact = (2 - k) * mass * scene.domain.gravity / kn;
+            overlap.error = std::max(overlap.error, std::fabs(measured / exact - 1));
+        }
+    } catch (const std::exception& error) {
+        overlap.error = INFINITY;
+        overlap.note = error.what();
+    }
+    rows.push_back(overlap);
+}
+
 // ---------------------------------------------------------------------------------------------
 // The plow from one saved mound state.
 
@@ -368,7 +412,7 @@ std::string paretoCsv(const std::vector<Row>& rows) {
     out << "method,precision,dt_over_tau,tangential_model,skin,problem,error_metric,error,noise,"
            "wall_seconds_per_time_unit,particle_steps_per_second\n";
     for (const Row& r : rows)
-        out << integratorName(r.setting.integrator) << ",double," << number(r.setting.dtOverTau) << ","
+        out << integratorName(r.setting.integrator) << "," << precisionName(r.setting.precision) << "," << number(r.setting.dtOverTau) << ","
             << tangentialName(r.setting.tangential) << "," << number(r.setting.skin) << "," << r.problem << "," << r.metric
             << "," << number(r.error) << "," << number(r.noise) << "," << number(r.cost.secondsPerTimeUnit()) << ","
             << number(r.cost.particleStepsPerSecond()) << "\n";
@@ -414,7 +458,7 @@ void writeParetoPng(const std::filesystem::path& path, const std::vector<Row>& r
     for (const Row* r : byCost) {
         if (!std::isfinite(r->error) || !(r->cost.secondsPerTimeUnit() > 0)) continue;
         const double x = std::log10(r->cost.secondsPerTimeUnit()), y = std::log10(std::max(r->error, kErrorFloor));
-        auto& series = bySeries[std::string(integratorName(r->setting.integrator)) + " double"];
+        auto& series = bySeries[std::string(integratorName(r->setting.integrator)) + " " + precisionName(r->setting.precision)];
         series.first.push_back(x);
         series.second.push_back(y);
         if (r->setting.isDefault()) {
@@ -527,6 +571,12 @@ std::vector<Setting> settingsGrid(bool quick, bool withTangential, bool withSkin
                     if (skin != 0.15 && !(integrator == Integrator::velocityVerlet && dt == 0.01)) continue;
                     grid.push_back({integrator, dt, model, skin});
                 }
+    // The float pair kernel with the default method and every tangential model: at every step in the
+    // full chart, at the default step in the quick one.
+    for (double dt : dts)
+        for (TangentialModel model : models)
+            if (!quick || dt == NumericsParams{}.timeStepOverTau)
+                grid.push_back({Integrator::velocityVerlet, dt, model, 0.15, Precision::singlePrecision});
     return grid;
 }
 
@@ -752,7 +802,7 @@ int runAccuracy(const AccuracyOptions& options) {
     const auto started = std::chrono::steady_clock::now();
     std::ostringstream preface;
     preface << "furrow accuracy" << (options.stability ? " --stability" : "") << (options.quick ? " --quick" : "")
-            << (options.scale < 1 ? " (scale " + number(options.scale) + ")" : "") << ": precision double only (float is not built yet)\n";
+            << (options.scale < 1 ? " (scale " + number(options.scale) + ")" : "") << "\n";
 
     if (options.stability) {
         std::optional<MoundStart> mound;
@@ -785,7 +835,7 @@ int runAccuracy(const AccuracyOptions& options) {
     const auto collisionGrid = settingsGrid(options.quick, false, false);
     const auto fullGrid = settingsGrid(options.quick, true, true);
     size_t done = 0;
-    const size_t total = collisionGrid.size() * 3 + fullGrid.size();
+    const size_t total = collisionGrid.size() * 4 + fullGrid.size();
     auto show = [&](const std::string& what, const Setting& setting) {
         checkInterrupt(options.stopRequested, "accuracy");
         if (progress.due())
@@ -803,6 +853,10 @@ int runAccuracy(const AccuracyOptions& options) {
     for (const Setting& setting : collisionGrid) {
         show("elastic_gas", setting);
         elasticGasProblem(setting, options.scale, rows);
+    }
+    for (const Setting& setting : collisionGrid) {
+        show("resting_column", setting);
+        restingColumnProblem(setting, options.scale, rows);
     }
     // The plow: one mound state, one reference per tangential model (velocity Verlet, dt = tau/400).
     const MoundStart mound = prepareMound(options.quick, options.scale, out, progress);
@@ -824,7 +878,7 @@ int runAccuracy(const AccuracyOptions& options) {
 
     const std::vector<std::pair<std::string, std::string>> metrics = {
         {"two_disk_collision", "restitution"}, {"two_disk_collision", "contact_time"}, {"sliding_disk", "final_speed"},
-        {"sliding_disk", "frictional_dissipation"}, {"elastic_gas", "energy_drift"}, {"plow", "drag"},
+        {"sliding_disk", "frictional_dissipation"}, {"elastic_gas", "energy_drift"}, {"resting_column", "overlap"}, {"plow", "drag"},
         {"plow", "lift"}, {"plow", "plowed_mass"}};
     writeText(out / "pareto.csv", paretoCsv(rows));
     for (const auto& [problem, metric] : metrics) {

@@ -1,13 +1,16 @@
 // furrow — `furrow accuracy`: speed against accuracy of the numerical settings (issue 10).
 //
 // Reference problems, each run over a grid of settings ([numerics] integrator, dt_over_tau, skin,
-// [material] tangential_model), every run timed in the same invocation:
+// precision, [material] tangential_model; precision = float with velocity Verlet only), every run timed
+// in the same invocation:
 //   two_disk_collision  head-on pairs across the size range (smallest, mean, largest, smallest with
 //                       largest) against the analytic clipped spring-dashpot: restitution, contact time
 //   sliding_disk        a disk thrown without spin on the flat wall: final speed against 2/3 v0 and the
 //                       frictional dissipation against m v0^2 / 6 (disk, I = m r^2 / 2)
 //   elastic_gas         frictionless, elastic disks bouncing on the flat wall under gravity: the largest
 //                       drift of the total energy over the run, over the initial kinetic energy
+//   resting_column      three grains at rest on the flat wall at x = 499.5 of a 500 d period: the
+//                       grain-grain overlaps (~1e-4 d) against their static n m g / k_n (float's weak spot)
 //   plow                the plow scene from one saved mound state: mean drag, lift and plowed mass over
 //                       a fixed window against a reference run (velocity Verlet, dt = tau/400, same state
 //                       and tangential model), with the window's block-averaged statistical error

@@ -516,6 +516,12 @@ const std::vector<Row>& rows() {
                                           {{"velocity_verlet", Integrator::velocityVerlet},
                                            {"symplectic_euler", Integrator::symplecticEuler},
                                            {"gear", Integrator::gear}}));
+        r.push_back(choiceRow<Precision>({.name = "numerics.precision",
+                                          .doc = "arithmetic of the pair kernel: double, or float (eight pairs per AVX2 "
+                                                 "instruction; positions, sums and the ledger stay double)",
+                                          .hint = "furrow accuracy measures what float costs in accuracy"},
+                                         [](auto& s) -> auto& { return s.params.numerics.precision; },
+                                         {{"double", Precision::doublePrecision}, {"float", Precision::singlePrecision}}));
         r.push_back(numberRow({.name = "numerics.dt_over_tau", .range = NumericsParams::timeStepOverTauRange, .doc = "time step over the collision time tau = pi sqrt(m/(2k))",
                                .hint = "the paper uses about 0.01"},
                               [](auto& s) -> auto& { return s.params.numerics.timeStepOverTau; }));

@@ -12,6 +12,7 @@
 #include "command.h"
 #include "furrow/coarse_grain.h"
 #include "furrow/contact_law.h"
+#include "furrow/stability.h"
 
 namespace furrow {
 
@@ -228,6 +229,13 @@ std::string describeScene(const Scene& sceneIn, int threads, bool calibrate) {
 
     const double ratio = s.numerics.timeStepOverTau, limit = model.stability.stableTimeStep / model.tau;
     print("  integrator       %s\n", integratorName(s.numerics.integrator));
+    if (s.numerics.precision == Precision::singlePrecision) {
+        const FloatResolution r = floatResolution(s, model.density, model.minGrainRadius);
+        print("  pair kernel      float: overlaps to %.2g d, a force step of %.2g%% of the lightest grain's weight (%s)\n",
+              r.overlapStep, 100 * r.weightFraction, r.pair.c_str());
+    } else {
+        print("  pair kernel      double\n");
+    }
     print("  dt/tau           %.4g (dt = %.4g); stability limit dt/tau < %.4g (%s, %s)\n", ratio, model.timeStep, limit,
           model.stability.stiffestPair.c_str(), integratorLabel(s.numerics.integrator));
     const double bounded = model.stability.energyBoundedTimeStep / model.tau;

@@ -58,13 +58,15 @@ TEST(Accuracy, QuickChartFilesExistAndParse) {
     ASSERT_GT(csv.size(), 20u);
     EXPECT_EQ(csv[0], "method,precision,dt_over_tau,tangential_model,skin,problem,error_metric,error,noise,"
                       "wall_seconds_per_time_unit,particle_steps_per_second");
-    std::set<std::string> metrics, methods;
-    std::map<std::string, double> errorOf;  // "method problem metric dt_over_tau" -> error
+    std::set<std::string> metrics, methods, precisions;
+    std::map<std::string, double> errorOf;  // "method problem metric dt_over_tau" -> error (double kernel)
+    std::map<std::string, double> floatErrorOf;  // "problem metric" -> error at the default setting in float
     int defaults = 0;
     for (size_t i = 1; i < csv.size(); ++i) {
         const auto f = splitCsvLine(csv[i]);
         ASSERT_EQ(f.size(), 11u) << csv[i];
         methods.insert(f[0]);
+        precisions.insert(f[1]);
         metrics.insert(f[5] + "/" + f[6]);
         for (int k : {2, 4, 7, 8, 9, 10}) {
             if (f[k] == "inf") continue;  // a run that blew up
@@ -72,7 +74,12 @@ TEST(Accuracy, QuickChartFilesExistAndParse) {
             std::stod(f[k], &used);
             EXPECT_EQ(used, f[k].size()) << csv[i];
         }
-        if (f[0] == "velocity_verlet" && f[2] == "0.01" && f[3] == "regularized_coulomb" && f[4] == "0.15") ++defaults;
+        const bool atDefault = f[0] == "velocity_verlet" && f[2] == "0.01" && f[3] == "regularized_coulomb" && f[4] == "0.15";
+        if (f[1] == "float") {
+            if (atDefault) floatErrorOf[f[5] + " " + f[6]] = std::stod(f[7]);
+            continue;
+        }
+        if (atDefault) ++defaults;
         if (f[3] == "regularized_coulomb" && f[4] == "0.15") errorOf[f[0] + " " + f[5] + " " + f[6] + " " + f[2]] = std::stod(f[7]);
         if (f[5] == "two_disk_collision" && f[0] == "velocity_verlet" && f[2] == "0.01") {
             EXPECT_LT(std::stod(f[7]), 0.01) << "the default collision is within 1 % of the analytic one";
@@ -81,8 +88,21 @@ TEST(Accuracy, QuickChartFilesExistAndParse) {
     EXPECT_EQ(methods, (std::set<std::string>{"velocity_verlet", "symplectic_euler", "gear"}));
     EXPECT_EQ(metrics, (std::set<std::string>{"two_disk_collision/restitution", "two_disk_collision/contact_time",
                                               "sliding_disk/final_speed", "sliding_disk/frictional_dissipation",
-                                              "elastic_gas/energy_drift", "plow/drag", "plow/lift", "plow/plowed_mass"}));
-    EXPECT_EQ(defaults, 8);  // the default setting has a row for every metric
+                                              "elastic_gas/energy_drift", "resting_column/overlap", "plow/drag", "plow/lift",
+                                              "plow/plowed_mass"}));
+    EXPECT_EQ(defaults, 9);  // the default setting has a row for every metric
+    // The float pair kernel at the default setting: a row for every metric; on the collision within the
+    // float tolerance of the double kernel's error (tests/test_precision.cpp); the sliding disk touches
+    // only the wall (double in either precision): the same error; the resting column shows float's
+    // rounding (above 1e-6 where double's is below 1e-9) yet stays below 1e-2.
+    EXPECT_EQ(precisions, (std::set<std::string>{"double", "float"}));
+    EXPECT_EQ(floatErrorOf.size(), 9u);
+    for (const char* metric : {"two_disk_collision restitution", "two_disk_collision contact_time"})
+        EXPECT_LT(floatErrorOf.at(metric), errorOf.at(std::string("velocity_verlet ") + metric + " 0.01") + 3e-5) << metric;
+    EXPECT_EQ(floatErrorOf.at("sliding_disk final_speed"), errorOf.at("velocity_verlet sliding_disk final_speed 0.01"));
+    EXPECT_LT(errorOf.at("velocity_verlet resting_column overlap 0.01"), 1e-9);
+    EXPECT_GT(floatErrorOf.at("resting_column overlap"), 1e-6);
+    EXPECT_LT(floatErrorOf.at("resting_column overlap"), 1e-2);
     // The observed order of convergence, log2 of the error ratio from dt/tau = 0.02 to 0.04: velocity
     // Verlet's restitution is second order (2 within 0.3), symplectic Euler's frictional dissipation of the
     // sliding disk first order (1 within 0.15). At smaller steps the restitution error is set by where the

@@ -68,15 +68,17 @@ MaterialParams testMaterial(TangentialModel model) {
     return material;
 }
 
-/// Evaluates the law on contacts [0, n) one lane at a time and WideDouble's lanes at a time; every
+/// Evaluates the law on contacts [0, n) one lane at a time (Scalar) and Wide's lanes at a time; every
 /// output must agree bit for bit. Counts the branches taken so the test cannot pass on one branch.
-template <bool Spring>
+/// Scalar = double with Wide = WideDouble; Scalar = float with Wide = WideFloat (the inputs rounded to
+/// float in both as the kernel rounds them, the outputs widened to double exactly).
+template <bool Spring, class Scalar = double, class Wide = WideDouble>
 void expectScalarEqualsWide(bool advance) {
     const MaterialParams material = testMaterial(Spring ? TangentialModel::spring : TangentialModel::regularizedCoulomb);
     const double eta = 10.02, dt = 2.2e-4;
-    const auto scalarLaw = contactLawConstants<double>(material, eta, dt, advance);
-    const auto wideLaw = contactLawConstants<WideDouble>(material, eta, dt, advance);
-    constexpr int lanes = WideOps<WideDouble>::lanes;
+    const auto scalarLaw = contactLawConstants<Scalar>(material, eta, dt, advance);
+    const auto wideLaw = contactLawConstants<Wide>(material, eta, dt, advance);
+    constexpr int lanes = WideOps<Wide>::lanes;
     const int n = 40000;
     std::mt19937_64 rng(Spring ? 11 : 7);
     std::vector<RandomContact> contacts(n);
@@ -93,18 +95,18 @@ void expectScalarEqualsWide(bool advance) {
             vx[l] = c.relativeVx, vy[l] = c.relativeVy, roll[l] = c.rollingSpeed, stretch[l] = c.stretch;
             touching[l] = c.inContact ? 1.0 : 0.0;
         }
-        using Ops = WideOps<WideDouble>;
-        ContactKinematics<WideDouble> wide;
+        using Ops = WideOps<Wide>;
+        ContactKinematics<Wide> wide;
         wide.inContact = Ops::load(touching) > Ops::splat(0.5);
         wide.normalX = Ops::load(nx), wide.normalY = Ops::load(ny), wide.overlap = Ops::load(overlap);
         wide.curvature = Ops::load(curvature), wide.relativeVx = Ops::load(vx), wide.relativeVy = Ops::load(vy);
         wide.rollingSpeed = Ops::load(roll), wide.stretch = Ops::load(stretch);
-        const ContactForce<WideDouble> wideForce = contactLaw<Spring>(wideLaw, wide);
-        const ContactPowers<WideDouble> widePower =
+        const ContactForce<Wide> wideForce = contactLaw<Spring>(wideLaw, wide);
+        const ContactPowers<Wide> widePower =
             contactPowers(wide.normalX, wide.normalY, wide.relativeVx, wide.relativeVy, wide.rollingSpeed,
                           wideForce.normalDamping, wideForce.tangentialForce, wideForce.springEnergyGain);
         alignas(32) double out[12][lanes];
-        const WideDouble* fields[12] = {&wideForce.normalForce, &wideForce.tangentialForce, &wideForce.forceX,
+        const Wide* fields[12] = {&wideForce.normalForce, &wideForce.tangentialForce, &wideForce.forceX,
                                         &wideForce.forceY,      &wideForce.normalDamping,   &wideForce.elasticEnergy,
                                         &wideForce.stretch,     &wideForce.springEnergyGain, &widePower.collisional,
                                         &widePower.frictional,  &wide.normalX,               &wide.overlap};
@@ -112,10 +114,12 @@ void expectScalarEqualsWide(bool advance) {
 
         for (int l = 0; l < lanes; ++l) {
             const RandomContact& c = contacts[first + l];
-            const ContactKinematics<double> one{c.inContact,  c.normalX,    c.normalY,      c.overlap,  c.curvature,
-                                                c.relativeVx, c.relativeVy, c.rollingSpeed, c.stretch};
-            const ContactForce<double> force = contactLaw<Spring>(scalarLaw, one);
-            const ContactPowers<double> power =
+            auto in = [](double value) { return static_cast<Scalar>(value); };
+            const ContactKinematics<Scalar> one{c.inContact,      in(c.normalX),    in(c.normalY),
+                                                in(c.overlap),    in(c.curvature),  in(c.relativeVx),
+                                                in(c.relativeVy), in(c.rollingSpeed), in(c.stretch)};
+            const ContactForce<Scalar> force = contactLaw<Spring>(scalarLaw, one);
+            const ContactPowers<Scalar> power =
                 contactPowers(one.normalX, one.normalY, one.relativeVx, one.relativeVy, one.rollingSpeed,
                               force.normalDamping, force.tangentialForce, force.springEnergyGain);
             const double expected[12] = {force.normalForce,   force.tangentialForce, force.forceX,
@@ -131,8 +135,8 @@ void expectScalarEqualsWide(bool advance) {
                 continue;
             }
             const double kn = normalStiffness(material.stiffness, 1 / c.curvature);
-            if (force.normalForce == 0.0 && kn * c.overlap > 0) ++clipped;
-            else if (std::fabs(force.tangentialForce) == material.friction * force.normalForce) ++sliding;
+            if (force.normalForce == 0 && kn * c.overlap > 0) ++clipped;
+            else if (std::fabs(force.tangentialForce) == scalarLaw.friction * force.normalForce) ++sliding;
             else ++sticking;
         }
     }
@@ -148,11 +152,15 @@ void expectScalarEqualsWide(bool advance) {
 TEST(ContactLaw, ScalarEqualsWideBitForBitRegularized) { expectScalarEqualsWide<false>(true); }
 TEST(ContactLaw, ScalarEqualsWideBitForBitSpring) { expectScalarEqualsWide<true>(true); }
 TEST(ContactLaw, ScalarEqualsWideBitForBitSpringMeasurement) { expectScalarEqualsWide<true>(false); }
+// The float back ends ([numerics] precision = "float"): float and Float8 give the same bits too.
+TEST(ContactLaw, FloatScalarEqualsWideBitForBitRegularized) { expectScalarEqualsWide<false, float, WideFloat>(true); }
+TEST(ContactLaw, FloatScalarEqualsWideBitForBitSpring) { expectScalarEqualsWide<true, float, WideFloat>(true); }
 
 // The wide type really is wide in an AVX2 build (else the test above compares the scalar path with itself).
 TEST(ContactLaw, WideBackEndIsAvx2WhereBuilt) {
 #if defined(__AVX2__)
     EXPECT_EQ(WideOps<WideDouble>::lanes, 4);
+    EXPECT_EQ(WideOps<WideFloat>::lanes, 8);
 #else
     GTEST_SKIP() << "built without AVX2: the law has only its scalar back end here";
 #endif

@@ -267,6 +267,10 @@ void numericsPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& fra
         ImGui::TextColored(margin > 1.5 ? ImVec4(0.6f, 1, 0.6f, 1) : ImVec4(1, 0.5f, 0.4f, 1),
                            "stable below dt/tau = %.4f (%s): margin x%.1f", limit, st.stability.stiffestPair.c_str(), margin);
     }
+    ImGui::TextDisabled("pair kernel: %s", st.scene.numerics.precision == Precision::singlePrecision
+                                               ? "float (eight pairs per AVX2 instruction)"
+                                               : "double");
+    sceneKeyTooltip("numerics.precision", "set in the scene file; furrow accuracy shows what float costs");
     if (ImGui::SliderInt("threads", &ui.threads, 1, std::max(2, static_cast<int>(std::thread::hardware_concurrency()))))
         worker.send(app::command::SetThreads{ui.threads});
     sceneKeyTooltip("numerics.threads", "live; results do not depend on the thread count");

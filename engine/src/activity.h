@@ -17,10 +17,21 @@ inline bool laneMask<double>(const bool* lane) {
     return lane[0];
 }
 
+template <>
+inline bool laneMask<float>(const bool* lane) {
+    return lane[0];
+}
+
 #if defined(__AVX2__)
 template <>
 inline Double4Mask laneMask<Double4>(const bool* lane) {
     return {_mm256_castsi256_pd(_mm256_set_epi64x(lane[3] ? -1 : 0, lane[2] ? -1 : 0, lane[1] ? -1 : 0, lane[0] ? -1 : 0))};
+}
+
+template <>
+inline Float8Mask laneMask<Float8>(const bool* lane) {
+    return {_mm256_castsi256_ps(_mm256_set_epi32(lane[7] ? -1 : 0, lane[6] ? -1 : 0, lane[5] ? -1 : 0, lane[4] ? -1 : 0,
+                                                 lane[3] ? -1 : 0, lane[2] ? -1 : 0, lane[1] ? -1 : 0, lane[0] ? -1 : 0))};
 }
 #endif
 

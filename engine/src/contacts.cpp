@@ -5,7 +5,9 @@
 // (world_impl.h, the stage list).
 //
 // Design note: the kernels run over the flat pair list, W lanes at a time (W = Double4 with AVX2, then
-// the chunk's last pairs with W = double: the same template, the same bits). contactForces only writes
+// the chunk's last pairs with W = double: the same template, the same bits). [numerics] precision =
+// "float" runs the law with W = Float8 and float instead (wide.h says what is float and why); the
+// powers below stay double (they read the stored, widened results). contactForces only writes
 // each pair's entry of PairForces (force on the row's grain i); gatherKick sums them per body in a fixed
 // order. So no kernel scatters, and any thread count gives the same sums.
 #include <algorithm>
@@ -48,11 +50,14 @@ struct PairArrays {
     bool fullPass = false;
 };
 
-/// Lane sums of the pair stage (reduced in lane order into PairSums at the end of a run).
+/// Lane sums of the pair stage (reduced in lane order into PairSums at the end of a run). The sums
+/// accumulate in WideOps<W>::Sum: W itself for double, double lanes for float.
 template <class W>
 struct PairLaneSums {
-    W elastic = WideOps<W>::splat(0.0), injected = WideOps<W>::splat(0.0);
-    W maxOverlap = WideOps<W>::splat(0.0), contacts = WideOps<W>::splat(0.0);
+    using Sum = typename WideOps<W>::Sum;
+    Sum elastic = Sum(0.0), injected = Sum(0.0), contacts = Sum(0.0);
+    W maxOverlap = WideOps<W>::splat(0.0);
+    void add(Sum& sum, W value) { WideOps<W>::accumulate(sum, value); }
     void addTo(PairSums& sums) const {
         sums.elastic += WideOps<W>::sumLanes(elastic);
         sums.injectedPower += WideOps<W>::sumLanes(injected);
@@ -71,7 +76,7 @@ std::int32_t pairForcesRun(const PairArrays& a, const ContactLawConstants<W>& la
                            std::int32_t end, PairSums& sums) {
     using Ops = WideOps<W>;
     constexpr int lanes = Ops::lanes;
-    const W zero = Ops::splat(0.0), length = Ops::splat(a.length), invLength = Ops::splat(a.invLength);
+    const W zero = Ops::splat(0.0);
     const W quarter = Ops::splat(0.25), invDt = Ops::splat(a.invDt);
     PairLaneSums<W> lane;
     for (; p + lanes <= end; p += lanes) {
@@ -81,9 +86,9 @@ std::int32_t pairForcesRun(const PairArrays& a, const ContactLawConstants<W>& la
         if constexpr (Adaptive) {
             if (!pairActivityLanes<W>(a.activityFlags, i, j, summed) && !a.fullPass) continue;
         }
-        W dx = Ops::gather(a.x, i) - Ops::gather(a.x, j);
-        dx = dx - length * roundToNearest(dx * invLength);
-        const W dy = Ops::gather(a.y, i) - Ops::gather(a.y, j);
+        // The centres' difference in double (the minimum image in x), whatever W's precision.
+        const W dx = Ops::difference(a.x, i, j, a.length, a.invLength);
+        const W dy = Ops::difference(a.y, i, j, 0.0, 0.0);
         const W ri = Ops::gather(a.r, i), rj = Ops::gather(a.r, j);
         const W touch = ri + rj;
         const W distance2 = dx * dx + dy * dy;
@@ -127,15 +132,15 @@ std::int32_t pairForcesRun(const PairArrays& a, const ContactLawConstants<W>& la
         // delta = 2 r_j, so the reference is min(r_i, 4 r_j).
         const W invReference = maxOf(invRi, select(plow, quarter * invRj, invRj));
         if constexpr (Adaptive) {
-            lane.elastic += select(summed, f.elasticEnergy, zero);
-            lane.contacts += Ops::count(c.inContact && summed);
-            lane.injected += select(plow && summed, f.forceX * vxj + f.forceY * vyj, zero);
+            lane.add(lane.elastic, select(summed, f.elasticEnergy, zero));
+            lane.add(lane.contacts, Ops::count(c.inContact && summed));
+            lane.add(lane.injected, select(plow && summed, f.forceX * vxj + f.forceY * vyj, zero));
             lane.maxOverlap = maxOf(lane.maxOverlap, select(summed, c.overlap * invReference, zero));
         } else {
-            lane.elastic += f.elasticEnergy;
-            lane.contacts += Ops::count(c.inContact);
+            lane.add(lane.elastic, f.elasticEnergy);
+            lane.add(lane.contacts, Ops::count(c.inContact));
             // Work the plow does on the grain: its force on the grain times the blade's velocity.
-            lane.injected += select(plow, f.forceX * vxj + f.forceY * vyj, zero);
+            lane.add(lane.injected, select(plow, f.forceX * vxj + f.forceY * vyj, zero));
             lane.maxOverlap = maxOf(lane.maxOverlap, c.overlap * invReference);
         }
     }
@@ -143,12 +148,24 @@ std::int32_t pairForcesRun(const PairArrays& a, const ContactLawConstants<W>& la
     return p;
 }
 
-template <bool Spring, bool Adaptive = false>
-void pairForcesChunk(const PairArrays& a, const ContactLawConstants<WideDouble>& wideLaw,
-                     const ContactLawConstants<double>& law, std::int32_t begin, std::int32_t end,
+/// The law's constants for both widths of one precision ([numerics] precision).
+template <class Wide, class Scalar>
+struct PairLaw {
+    ContactLawConstants<Wide> wide;
+    ContactLawConstants<Scalar> scalar;
+    PairLaw(const MaterialParams& material, double eta, double timeStep, bool advanceHistory)
+        : wide(contactLawConstants<Wide>(material, eta, timeStep, advanceHistory)),
+          scalar(contactLawConstants<Scalar>(material, eta, timeStep, advanceHistory)) {}
+};
+using DoubleLaw = PairLaw<WideDouble, double>;
+using FloatLaw = PairLaw<WideFloat, float>;
+
+/// A chunk's pairs: the wide back end of the precision, then the last pairs one lane at a time.
+template <bool Spring, bool Adaptive = false, class Wide, class Scalar>
+void pairForcesChunk(const PairArrays& a, const PairLaw<Wide, Scalar>& law, std::int32_t begin, std::int32_t end,
                      PairSums& sums) {
-    std::int32_t p = pairForcesRun<WideDouble, Spring, Adaptive>(a, wideLaw, begin, end, sums);
-    if constexpr (!std::is_same_v<WideDouble, double>) pairForcesRun<double, Spring, Adaptive>(a, law, p, end, sums);
+    std::int32_t p = pairForcesRun<Wide, Spring, Adaptive>(a, law.wide, begin, end, sums);
+    if constexpr (!std::is_same_v<Wide, Scalar>) pairForcesRun<Scalar, Spring, Adaptive>(a, law.scalar, p, end, sums);
 }
 
 /// The pair kernels' arrays for contactForces and contactForcesAdaptive, with PairForces sized for the
@@ -200,15 +217,21 @@ void World::Impl::contactForces(bool advanceHistory) {
     const auto& scene = model.scene;
     const bool spring = scene.material.tangentialModel == TangentialModel::spring;
     const PairArrays a = pairArrays(state, invRadius, list, pairForces, model, spring, advanceHistory);
-    const auto wideLaw = contactLawConstants<WideDouble>(scene.material, model.eta, model.timeStep, advanceHistory);
-    const auto law = contactLawConstants<double>(scene.material, model.eta, model.timeStep, advanceHistory);
+    const DoubleLaw doubleLaw(scene.material, model.eta, model.timeStep, advanceHistory);
+    const FloatLaw floatLaw(scene.material, model.eta, model.timeStep, advanceHistory);
+    const bool single = scene.numerics.precision == Precision::singlePrecision;
     const int n = state.grainCount;
-    pool.forChunks(chunkCount(), [&, spring](int chunk) {
+    pool.forChunks(chunkCount(), [&, spring, single](int chunk) {
         const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
         const std::int32_t begin = list.start[firstGrain], end = list.start[lastGrain];
         PairSums sums;
-        if (spring) pairForcesChunk<true>(a, wideLaw, law, begin, end, sums);
-        else pairForcesChunk<false>(a, wideLaw, law, begin, end, sums);
+        if (single) {
+            if (spring) pairForcesChunk<true>(a, floatLaw, begin, end, sums);
+            else pairForcesChunk<false>(a, floatLaw, begin, end, sums);
+        } else {
+            if (spring) pairForcesChunk<true>(a, doubleLaw, begin, end, sums);
+            else pairForcesChunk<false>(a, doubleLaw, begin, end, sums);
+        }
         chunkSums.pairs[static_cast<size_t>(chunk)] = sums;
     });
 }
@@ -222,8 +245,9 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
     PairArrays a = pairArrays(state, invRadius, list, pairForces, model, false, advanceHistory);
     a.activityFlags = activity.bodyFlags.data();
     a.fullPass = activity.fullPass;
-    const auto wideLaw = contactLawConstants<WideDouble>(scene.material, model.eta, model.timeStep, advanceHistory);
-    const auto law = contactLawConstants<double>(scene.material, model.eta, model.timeStep, advanceHistory);
+    const DoubleLaw doubleLaw(scene.material, model.eta, model.timeStep, advanceHistory);
+    const FloatLaw floatLaw(scene.material, model.eta, model.timeStep, advanceHistory);
+    const bool single = scene.numerics.precision == Precision::singlePrecision;
     const int n = state.grainCount;
     pool.forChunks(chunkCount(), [&](int chunk) {
         const size_t c = static_cast<size_t>(chunk);
@@ -231,7 +255,8 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
         PairSums sums;
         if (activity.chunkTouched[c]) {
             const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
-            pairForcesChunk<false, true>(a, wideLaw, law, list.start[firstGrain], list.start[lastGrain], sums);
+            if (single) pairForcesChunk<false, true>(a, floatLaw, list.start[firstGrain], list.start[lastGrain], sums);
+            else pairForcesChunk<false, true>(a, doubleLaw, list.start[firstGrain], list.start[lastGrain], sums);
         }
         sums.elastic = sums.elastic + frozen.elastic;
         sums.contacts = sums.contacts + frozen.contacts;

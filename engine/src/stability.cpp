@@ -15,7 +15,7 @@ std::vector<ContactKind> contactKinds(const SceneParams& scene, double density, 
     std::vector<ContactKind> kinds;
     const auto& listed = scene.grains.explicitGrains;
     if (listed.empty()) {
-        if (scene.grains.count >= 2) kinds.push_back({"grain-grain", rMin / 2, mMin / 2, mMin / 6});
+        if (scene.grains.count >= 2) kinds.push_back({"grain-grain", rMin / 2, mMin / 2, mMin / 6, 2 * rMin});
     } else {
         // Every listed pair of radii: each distinct radius with each larger one, and with itself if listed twice.
         std::map<double, int> radii;
@@ -26,14 +26,14 @@ std::vector<ContactKind> contactKinds(const SceneParams& scene, double density, 
                 const double r1 = i->first, r2 = j->first, m1 = density * std::numbers::pi * r1 * r1,
                              m2 = density * std::numbers::pi * r2 * r2;  // the engine's masses (grainDensity)
                 const double mEff = m1 * m2 / (m1 + m2);
-                kinds.push_back({"grain-grain", r1 * r2 / (r1 + r2), mEff, mEff / 3});
+                kinds.push_back({"grain-grain", r1 * r2 / (r1 + r2), mEff, mEff / 3, r1 + r2});
             }
     }
-    if (scene.domain.floor == FloorKind::frozenGrains) kinds.push_back({"grain-floor grain", rMin / 2, mMin, mMin / 3});
-    if (scene.domain.floor == FloorKind::flatWall) kinds.push_back({"grain-wall", rMin, mMin, mMin / 3});
+    if (scene.domain.floor == FloorKind::frozenGrains) kinds.push_back({"grain-floor grain", rMin / 2, mMin, mMin / 3, 2 * rMin});
+    if (scene.domain.floor == FloorKind::flatWall) kinds.push_back({"grain-wall", rMin, mMin, mMin / 3, rMin});
     if (scene.plow.enabled) {
         const double a = scene.plow.diskDiameter / 2;
-        kinds.push_back({"grain-plow", rMin * a / (rMin + a), mMin, mMin / 3});
+        kinds.push_back({"grain-plow", rMin * a / (rMin + a), mMin, mMin / 3, rMin + a});
     }
     return kinds;
 }
@@ -77,6 +77,22 @@ StabilityLimits stabilityLimits(const SceneParams& scene, double eta, double den
         }
     }
     return limits;
+}
+
+FloatResolution floatResolution(const SceneParams& scene, double density, double minGrainRadius) {
+    FloatResolution resolution;
+    const double weight = density * std::numbers::pi * minGrainRadius * minGrainRadius * scene.domain.gravity;
+    for (const auto& kind : contactKinds(scene, density, minGrainRadius)) {
+        if (kind.name == "grain-wall") continue;  // the wall's law is double in either precision
+        const double step = FloatResolution::unitRoundoff * kind.contactDistance;
+        const double fraction = weight > 0 ? normalStiffness(scene.material.stiffness, kind.reducedRadius) * step / weight : 0;
+        if (fraction > resolution.weightFraction || resolution.pair == "no pair") {
+            resolution.weightFraction = fraction;
+            resolution.overlapStep = step;
+            resolution.pair = kind.name;
+        }
+    }
+    return resolution;
 }
 
 }  // namespace furrow

@@ -8,8 +8,11 @@
 // Back ends:
 //   double   one lane, the plain type (its mask is bool)
 //   Double4  four doubles in an AVX2 register (its mask is Double4Mask)
-// A float back end (float, and an eight-lane Float8 on __m256) needs the same set of functions:
-// minOf/maxOf with the x86 rule, select, absOf, copySign, sqrtOf, roundToNearest, anyLane, and the WideOps loads.
+//   float    one lane in single precision ([numerics] precision = "float"; below)
+//   Float8   eight floats in an AVX2 register: twice the pairs per instruction
+// Every back end has the same set: minOf/maxOf with the x86 rule, select, absOf, copySign, sqrtOf,
+// roundToNearest, anyLane, and WideOps (loads from and stores to double arrays, gathers, the position
+// difference, lane sums accumulated in WideOps<W>::Sum).
 //
 // minOf/maxOf follow the x86 instructions (minpd/maxpd), not std::min/std::max: maxOf(a, b) is
 // (a > b ? a : b), so a NaN or a signed zero gives the same lane in every back end.
@@ -45,12 +48,22 @@ struct WideOps;
 template <>
 struct WideOps<double> {
     using Mask = bool;
+    using Sum = double;  ///< what a run's lane sums accumulate in
     static constexpr int lanes = 1;
     static double splat(double value) { return value; }
     static double load(const double* p) { return *p; }
     static void store(double* p, double value) { *p = value; }
     /// base[index[0]]: the lane's value of a per-body array.
     static double gather(const double* base, const std::int32_t* index) { return base[*index]; }
+    /// base[i] - base[j], minus `length` times the nearest integer of that over length (the periodic
+    /// image; length 0: none).
+    static double difference(const double* base, const std::int32_t* i, const std::int32_t* j, double length,
+                             double invLength) {
+        double d = base[*i] - base[*j];
+        if (length > 0) d = d - length * roundToNearest(d * invLength);
+        return d;
+    }
+    static void accumulate(double& sum, double value) { sum += value; }
     /// 1.0 where mask is set, else 0.0 (a contact count that sums like the rest).
     static double count(bool mask) { return mask ? 1.0 : 0.0; }
     /// Lanes whose index is at least first (e.g. the partner is a plow disk).
@@ -110,6 +123,7 @@ inline Double4 roundToNearest(Double4 a) { return _mm256_round_pd(a.v, _MM_FROUN
 template <>
 struct WideOps<Double4> {
     using Mask = Double4Mask;
+    using Sum = Double4;
     static constexpr int lanes = 4;
     static Double4 splat(double value) { return _mm256_set1_pd(value); }
     static Double4 load(const double* p) { return _mm256_loadu_pd(p); }
@@ -120,6 +134,13 @@ struct WideOps<Double4> {
         return _mm256_mask_i32gather_pd(_mm256_setzero_pd(), base, lanes4,
                                         _mm256_castsi256_pd(_mm256_set1_epi64x(-1)), 8);
     }
+    static Double4 difference(const double* base, const std::int32_t* i, const std::int32_t* j, double length,
+                              double invLength) {
+        Double4 d = gather(base, i) - gather(base, j);
+        if (length > 0) d = d - Double4(length) * roundToNearest(d * Double4(invLength));
+        return d;
+    }
+    static void accumulate(Double4& sum, Double4 value) { sum += value; }
     static Double4 count(Double4Mask mask) { return _mm256_and_pd(mask.bits, _mm256_set1_pd(1.0)); }
     static Double4Mask atLeast(const std::int32_t* index, std::int32_t first) {
         const __m128i lanes4 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(index));
@@ -142,6 +163,149 @@ struct WideOps<Double4> {
 using WideDouble = Double4;
 #else
 using WideDouble = double;
+#endif
+
+// ---------------------------------------------------------------------------------------------
+// The float back ends ([numerics] precision = "float"): the law's arithmetic in single precision.
+// What is float and what is not (docs/MODEL.md, "Precision"):
+//   float   the law itself (distance, normal, overlap, normal and tangential forces, elastic energy),
+//           evaluated eight pairs per instruction; its inputs (radii, velocities, spins, the spring's
+//           stretch) are read from the double arrays and rounded to float lane by lane.
+//   double  the positions and their differences: x_i - x_j is formed (and wrapped into the periodic
+//           image) in double and only then rounded, because a float position near x = 500 d is good
+//           only to ulp(500)/2 = 1.5e-5 d, a fifth of a resting overlap (~8e-5 d). The results are
+//           widened back to double when stored (the pair buffers, the per-body sums, the powers and the
+//           ledger are double; the stretch is stored in double but was last computed in float), and the
+//           lane sums of a run (elastic energy, injected power, contacts) add up in double
+//           (WideOps<W>::Sum). The flat wall's law (integrate.cpp) stays double: it is one per grain.
+
+inline float minOf(float a, float b) { return a < b ? a : b; }
+inline float maxOf(float a, float b) { return a > b ? a : b; }
+inline float select(bool mask, float ifTrue, float ifFalse) { return mask ? ifTrue : ifFalse; }
+inline float absOf(float a) { return std::fabs(a); }
+inline float copySign(float magnitude, float sign) { return std::copysign(magnitude, sign); }
+inline float sqrtOf(float a) { return std::sqrt(a); }
+inline float roundToNearest(float a) { return std::nearbyint(a); }
+
+template <>
+struct WideOps<float> {
+    using Mask = bool;
+    using Sum = double;
+    static constexpr int lanes = 1;
+    static float splat(double value) { return static_cast<float>(value); }
+    static float load(const double* p) { return static_cast<float>(*p); }
+    static void store(double* p, float value) { *p = value; }
+    static float gather(const double* base, const std::int32_t* index) { return static_cast<float>(base[*index]); }
+    /// base[i] - base[j] formed in double, minus `length` times the nearest integer of that over length
+    /// (length 0: no periodic image), then rounded to float.
+    static float difference(const double* base, const std::int32_t* i, const std::int32_t* j, double length,
+                            double invLength) {
+        double d = base[*i] - base[*j];
+        if (length > 0) d = d - length * std::nearbyint(d * invLength);
+        return static_cast<float>(d);
+    }
+    static float count(bool mask) { return mask ? 1.0f : 0.0f; }
+    static bool atLeast(const std::int32_t* index, std::int32_t first) { return *index >= first; }
+    static void accumulate(double& sum, float value) { sum += static_cast<double>(value); }
+    static double sumLanes(double value) { return value; }
+    static double maxLanes(float value) { return value; }
+};
+
+#if defined(__AVX2__)
+/// A lane mask of eight floats: all bits set where true.
+struct Float8Mask {
+    __m256 bits;
+};
+
+struct Float8 {
+    __m256 v;
+    Float8() = default;
+    Float8(__m256 value) : v(value) {}  // NOLINT: implicit from the register
+    Float8(float value) : v(_mm256_set1_ps(value)) {}  // NOLINT: broadcast, as a scalar literal
+};
+
+inline Float8 operator+(Float8 a, Float8 b) { return _mm256_add_ps(a.v, b.v); }
+inline Float8 operator-(Float8 a, Float8 b) { return _mm256_sub_ps(a.v, b.v); }
+inline Float8 operator*(Float8 a, Float8 b) { return _mm256_mul_ps(a.v, b.v); }
+inline Float8 operator/(Float8 a, Float8 b) { return _mm256_div_ps(a.v, b.v); }
+inline Float8 operator-(Float8 a) { return _mm256_xor_ps(a.v, _mm256_set1_ps(-0.0f)); }
+inline Float8& operator+=(Float8& a, Float8 b) { return a = a + b; }
+inline Float8& operator-=(Float8& a, Float8 b) { return a = a - b; }
+inline Float8Mask operator<(Float8 a, Float8 b) { return {_mm256_cmp_ps(a.v, b.v, _CMP_LT_OQ)}; }
+inline Float8Mask operator>(Float8 a, Float8 b) { return {_mm256_cmp_ps(a.v, b.v, _CMP_GT_OQ)}; }
+inline Float8Mask operator<=(Float8 a, Float8 b) { return {_mm256_cmp_ps(a.v, b.v, _CMP_LE_OQ)}; }
+inline Float8Mask operator>=(Float8 a, Float8 b) { return {_mm256_cmp_ps(a.v, b.v, _CMP_GE_OQ)}; }
+inline Float8Mask operator&&(Float8Mask a, Float8Mask b) { return {_mm256_and_ps(a.bits, b.bits)}; }
+inline Float8Mask operator||(Float8Mask a, Float8Mask b) { return {_mm256_or_ps(a.bits, b.bits)}; }
+inline Float8Mask operator!(Float8Mask a) {
+    return {_mm256_xor_ps(a.bits, _mm256_castsi256_ps(_mm256_set1_epi32(-1)))};
+}
+
+inline Float8 minOf(Float8 a, Float8 b) { return _mm256_min_ps(a.v, b.v); }
+inline Float8 maxOf(Float8 a, Float8 b) { return _mm256_max_ps(a.v, b.v); }
+inline Float8 select(Float8Mask mask, Float8 ifTrue, Float8 ifFalse) {
+    return _mm256_blendv_ps(ifFalse.v, ifTrue.v, mask.bits);
+}
+inline Float8 absOf(Float8 a) { return _mm256_andnot_ps(_mm256_set1_ps(-0.0f), a.v); }
+inline Float8 copySign(Float8 magnitude, Float8 sign) {
+    const __m256 signBit = _mm256_set1_ps(-0.0f);
+    return _mm256_or_ps(_mm256_andnot_ps(signBit, magnitude.v), _mm256_and_ps(signBit, sign.v));
+}
+inline Float8 sqrtOf(Float8 a) { return _mm256_sqrt_ps(a.v); }
+inline bool anyLane(Float8Mask mask) { return _mm256_movemask_ps(mask.bits) != 0; }
+inline Float8 roundToNearest(Float8 a) { return _mm256_round_ps(a.v, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC); }
+
+/// Two Double4 halves (lanes 0-3, 4-7) rounded to one Float8, and back.
+inline Float8 narrow(Double4 low, Double4 high) {
+    return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm256_cvtpd_ps(low.v)), _mm256_cvtpd_ps(high.v), 1);
+}
+inline Double4 widenLow(Float8 a) { return _mm256_cvtps_pd(_mm256_castps256_ps128(a.v)); }
+inline Double4 widenHigh(Float8 a) { return _mm256_cvtps_pd(_mm256_extractf128_ps(a.v, 1)); }
+
+template <>
+struct WideOps<Float8> {
+    using Mask = Float8Mask;
+    using Sum = Double4;
+    static constexpr int lanes = 8;
+    static Float8 splat(double value) { return _mm256_set1_ps(static_cast<float>(value)); }
+    static Float8 load(const double* p) { return narrow(WideOps<Double4>::load(p), WideOps<Double4>::load(p + 4)); }
+    static void store(double* p, Float8 value) {
+        WideOps<Double4>::store(p, widenLow(value));
+        WideOps<Double4>::store(p + 4, widenHigh(value));
+    }
+    static Float8 gather(const double* base, const std::int32_t* index) {
+        return narrow(WideOps<Double4>::gather(base, index), WideOps<Double4>::gather(base, index + 4));
+    }
+    static Float8 difference(const double* base, const std::int32_t* i, const std::int32_t* j, double length,
+                             double invLength) {
+        auto half = [&](int k) {
+            Double4 d = WideOps<Double4>::gather(base, i + k) - WideOps<Double4>::gather(base, j + k);
+            if (length > 0) d = d - Double4(length) * roundToNearest(d * Double4(invLength));
+            return d;
+        };
+        return narrow(half(0), half(4));
+    }
+    static Float8 count(Float8Mask mask) { return _mm256_and_ps(mask.bits, _mm256_set1_ps(1.0f)); }
+    static Float8Mask atLeast(const std::int32_t* index, std::int32_t first) {
+        const __m256i lanes8 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(index));
+        const __m256i below = _mm256_cmpgt_epi32(_mm256_set1_epi32(first), lanes8);
+        return !Float8Mask{_mm256_castsi256_ps(below)};
+    }
+    static void accumulate(Double4& sum, Float8 value) { sum = (sum + widenLow(value)) + widenHigh(value); }
+    static double sumLanes(Double4 value) { return WideOps<Double4>::sumLanes(value); }
+    static double maxLanes(Float8 value) {
+        alignas(32) float lane[8];
+        _mm256_store_ps(lane, value.v);
+        float largest = lane[0];
+        for (int k = 1; k < 8; ++k) largest = maxOf(largest, lane[k]);
+        return largest;
+    }
+};
+
+/// The widest back end this build has for float.
+using WideFloat = Float8;
+#else
+using WideFloat = float;
 #endif
 
 }  // namespace furrow

@@ -184,6 +184,18 @@ Model makeModel(const SceneParams& scene) {
 
     // The stability limits of the scene's contacts (furrow/stability.h).
     model.stability = stabilityLimits(scene, model.eta, model.density, model.minGrainRadius);
+    if (scene.numerics.precision == Precision::singlePrecision) {
+        // The float kernel's force step against the lightest grain's weight (furrow/stability.h).
+        const FloatResolution r = floatResolution(scene, model.density, model.minGrainRadius);
+        if (r.weightFraction > FloatResolution::weightFractionLimit)
+            throw ParameterError(
+                ParamField::of(scene, scene.numerics.precision), "numerics.precision = float",
+                "resolves a " + r.pair + " overlap only to " + formatValue(r.overlapStep) +
+                    " d (float's 2^-24 of r_i + r_j), a force step of " + formatValue(100 * r.weightFraction) +
+                    " % of the lightest grain's weight (at most " + formatValue(100 * FloatResolution::weightFractionLimit) +
+                    " %): resting contacts would carry that error. Use precision = \"double\", or material.stiffness at most " +
+                    formatValue(scene.material.stiffness * FloatResolution::weightFractionLimit / r.weightFraction));
+    }
     return model;
 }
 

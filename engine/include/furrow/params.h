@@ -113,9 +113,16 @@ enum class Integrator {
     gear,             ///< Gear's 5-value predictor-corrector: 4th order while the forces are smooth
 };
 
+/// Arithmetic of the pair kernel (the contact law over the Verlet list; MODEL.md, "Precision").
+enum class Precision {
+    doublePrecision,  ///< double, four pairs per AVX2 instruction (the default, the reference)
+    singlePrecision,  ///< float, eight pairs per AVX2 instruction; positions, their differences, the per-body sums and the ledger stay double
+};
+
 /// Time step and neighbour search.
 struct NumericsParams {
     Integrator integrator = Integrator::velocityVerlet;
+    Precision precision = Precision::doublePrecision;  ///< the pair kernel's arithmetic
     double timeStepOverTau = 0.01;    ///< dt / tau, tau = pi sqrt(m̄ / (2 k)) (dimensionless)
     double skin = 0.15;               ///< Verlet-list skin (unit: d)
     int sortInterval = 20;            ///< spatial sort every this many list rebuilds (0: never)

@@ -17,6 +17,7 @@ struct ContactKind {
     double reducedRadius = 0;  ///< r, 1/r = 1/r_i + 1/r_j (unit: d)
     double reducedMass = 0;    ///< m_eff of the normal motion (unit: m̄)
     double tangentialMass = 0; ///< effective mass of the contact point's sliding, spin included (unit: m̄)
+    double contactDistance = 0; ///< centre to centre at first touch, r_i + r_j (a wall: r_i) (unit: d)
 };
 
 /// The contact kinds the scene can have: grain-grain pairs need two grains (listed grains: only the
@@ -39,5 +40,22 @@ struct StabilityLimits {
 /// Verlet and symplectic Euler from the analytic collision (analyzeCollision), Gear from its step's
 /// matrix (linearStableTimeStep); the tangential law counts only with friction > 0.
 StabilityLimits stabilityLimits(const SceneParams& scene, double eta, double density, double minGrainRadius);
+
+/// What the float pair kernel ([numerics] precision = "float") can resolve. It forms an overlap
+/// delta = (r_i + r_j) - |x_i - x_j| from two numbers near r_i + r_j rounded to float, so delta is known
+/// only to about u (r_i + r_j) (u = 2^-24, float's unit roundoff), and the normal force only to
+/// k_n u (r_i + r_j). A resting grain's whole overlap is m g / k_n, so that step is a fraction of its
+/// weight: the resting forces are that coarse (docs/MODEL.md, "Precision").
+struct FloatResolution {
+    static constexpr double unitRoundoff = 0x1p-24;  ///< float's u (dimensionless)
+    static constexpr double weightFractionLimit = 0.01;  ///< makeModel refuses float above this
+    double overlapStep = 0;     ///< u (r_i + r_j) of the coarsest pair kind (unit: d)
+    double weightFraction = 0;  ///< k_n u (r_i + r_j) / (m_min g), largest over the pair kinds; 0 without gravity
+    std::string pair = "no pair";  ///< which kind sets weightFraction
+};
+
+/// The float kernel's resolution for a scene's pair kinds (contactKinds, except the flat wall, whose law
+/// runs in double in either precision), against the lightest grain's weight m_min g.
+FloatResolution floatResolution(const SceneParams& scene, double density, double minGrainRadius);
 
 }  // namespace furrow
