@@ -1,10 +1,12 @@
 // furrow — a plain driver for profilers (perf, callgrind): prepares a bed of N grains with the plow,
 // runs until the mound forms, then times S steps.   profile_run [grains] [steps] [threads]
 // or continues a saved bed without a plow:           profile_run STATE_FILE [steps] [threads]
+// A fourth argument "float" runs the pair kernel in float ([numerics] precision).
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
+#include <string>
 
 #include "bed_file.h"
 #include "paper_scene.h"
@@ -29,6 +31,7 @@ int main(int argc, char** argv) {
         scene.plow.enabled = bed.plowDiskCount > 0;
         grains = bed.grainCount;
     }
+    if (argc > 4 && std::string(argv[4]) == "float") scene.numerics.precision = furrow::Precision::singlePrecision;
     furrow::World world(scene);
     if (fromFile) {
         world.restoreState(furrow::loadState(argv[1]));

@@ -517,8 +517,10 @@ const std::vector<Row>& rows() {
                                            {"symplectic_euler", Integrator::symplecticEuler},
                                            {"gear", Integrator::gear}}));
         r.push_back(choiceRow<Precision>({.name = "numerics.precision",
-                                          .doc = "arithmetic of the pair kernel: double, or float (eight pairs per AVX2 "
-                                                 "instruction; positions, sums and the ledger stay double)",
+                                          .doc = "arithmetic of the pair kernel: double, or float (the contact law eight pairs "
+                                                 "per AVX2 instruction; positions, pair buffers, sums and the ledger stay "
+                                                 "double; refused where a resting force would be coarser than 1 % of the "
+                                                 "lightest grain's weight)",
                                           .hint = "furrow accuracy measures what float costs in accuracy"},
                                          [](auto& s) -> auto& { return s.params.numerics.precision; },
                                          {{"double", Precision::doublePrecision}, {"float", Precision::singlePrecision}}));

@@ -1,6 +1,7 @@
 // furrow — scene validation, the model's derived constants, and the World façade.
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <iomanip>
 #include <sstream>
 
@@ -187,14 +188,19 @@ Model makeModel(const SceneParams& scene) {
     if (scene.numerics.precision == Precision::singlePrecision) {
         // The float kernel's force step against the lightest grain's weight (furrow/stability.h).
         const FloatResolution r = floatResolution(scene, model.density, model.minGrainRadius);
+        auto brief = [](double value) {
+            char text[32];
+            std::snprintf(text, sizeof text, "%.3g", value);
+            return std::string(text);
+        };
         if (r.weightFraction > FloatResolution::weightFractionLimit)
             throw ParameterError(
                 ParamField::of(scene, scene.numerics.precision), "numerics.precision = float",
-                "resolves a " + r.pair + " overlap only to " + formatValue(r.overlapStep) +
-                    " d (float's 2^-24 of r_i + r_j), a force step of " + formatValue(100 * r.weightFraction) +
-                    " % of the lightest grain's weight (at most " + formatValue(100 * FloatResolution::weightFractionLimit) +
+                "resolves a " + r.pair + " overlap only to " + brief(r.overlapStep) +
+                    " d (float's 2^-24 of r_i + r_j), a force step of " + brief(100 * r.weightFraction) +
+                    " % of the lightest grain's weight (at most " + brief(100 * FloatResolution::weightFractionLimit) +
                     " %): resting contacts would carry that error. Use precision = \"double\", or material.stiffness at most " +
-                    formatValue(scene.material.stiffness * FloatResolution::weightFractionLimit / r.weightFraction));
+                    brief(scene.material.stiffness * FloatResolution::weightFractionLimit / r.weightFraction));
     }
     return model;
 }
