@@ -266,7 +266,7 @@ void elasticGasProblem(const Setting& setting, double scale, std::vector<Row>& r
 /// (frictionless and exactly aligned, so only the normal law holds it): the grain-grain overlaps against
 /// their exact static values n m g / k_n (n: the grains above). Each is about 1e-4 d, the difference of
 /// two numbers near r_i + r_j = 1 d: where the float pair kernel's rounding shows (docs/MODEL.md, "Precision").
-void restingColumnProblem(const Setting& setting, double scale, std::vector<Row>& rows) {
+void restingColumnProblem(const Setting& setting, std::vector<Row>& rows) {
     SceneParams scene;
     scene.name = "resting column";
     scene.domain.length = 500;
@@ -280,8 +280,9 @@ void restingColumnProblem(const Setting& setting, double scale, std::vector<Row>
     try {
         World world(scene);
         world.prepareBed();
-        // Damped to rest: the contacts' oscillations decay as exp(-zeta omega t), zeta omega ~ 7 per unit time.
-        const double duration = std::max(3.0, 10.0 * scale);
+        // Damped to rest (double: speeds below 1e-10, overlaps to 1e-9) in 30 time units, at any --scale:
+        // the answer is the state at rest.
+        const double duration = 30.0;
         timedStep(world, static_cast<std::int64_t>(std::ceil(duration / world.model().timeStep)), overlap.cost);
         const State& s = world.state();
         double height[3] = {0, 0, 0};
@@ -856,7 +857,7 @@ int runAccuracy(const AccuracyOptions& options) {
     }
     for (const Setting& setting : collisionGrid) {
         show("resting_column", setting);
-        restingColumnProblem(setting, options.scale, rows);
+        restingColumnProblem(setting, rows);
     }
     // The plow: one mound state, one reference per tangential model (velocity Verlet, dt = tau/400).
     const MoundStart mound = prepareMound(options.quick, options.scale, out, progress);

@@ -6,8 +6,9 @@
 //
 // Design note: the kernels run over the flat pair list, W lanes at a time (W = Double4 with AVX2, then
 // the chunk's last pairs with W = double: the same template, the same bits). [numerics] precision =
-// "float" runs the law with W = Float8 and float instead (wide.h says what is float and why); the
-// powers below stay double (they read the stored, widened results). contactForces only writes
+// "float" runs the law with W = Float8 and float instead (wide.h says what is float and why), reading
+// r, 1/r, v and spin from float copies made at the start of the stage (roundPairInputs); the powers
+// below stay double (they read the stored, widened results). contactForces only writes
 // each pair's entry of PairForces (force on the row's grain i); gatherKick sums them per body in a fixed
 // order. So no kernel scatters, and any thread count gives the same sums.
 #include <algorithm>
@@ -48,6 +49,12 @@ struct PairArrays {
     /// Adaptive activity: the bodies' flags (null: every pair), and whether every pair is evaluated.
     const std::uint8_t* activityFlags = nullptr;
     bool fullPass = false;
+    /// The float kernel with activity = "all": float copies of r, 1/r, v and spin (FloatPairInputs).
+    const float* radiusFloat = nullptr;
+    const float* invRadiusFloat = nullptr;
+    const float* vxFloat = nullptr;
+    const float* vyFloat = nullptr;
+    const float* spinFloat = nullptr;
 };
 
 /// Lane sums of the pair stage (reduced in lane order into PairSums at the end of a run). The sums
@@ -78,6 +85,13 @@ std::int32_t pairForcesRun(const PairArrays& a, const ContactLawConstants<W>& la
     constexpr int lanes = Ops::lanes;
     const W zero = Ops::splat(0.0);
     const W quarter = Ops::splat(0.25), invDt = Ops::splat(a.invDt);
+    // The float kernel reads r, 1/r, v and spin from their float copies (one eight-lane gather each),
+    // except with adaptive activity, which gathers the doubles and rounds them (the same values).
+    constexpr bool floatInputs = std::is_same_v<typename Ops::Lane, float> && !Adaptive;
+    auto body = [](const double* values, [[maybe_unused]] const float* floatValues, const std::int32_t* index) {
+        if constexpr (floatInputs) return Ops::gather(floatValues, index);
+        else return Ops::gather(values, index);
+    };
     PairLaneSums<W> lane;
     for (; p + lanes <= end; p += lanes) {
         const std::int32_t* i = a.row + p;
@@ -89,7 +103,7 @@ std::int32_t pairForcesRun(const PairArrays& a, const ContactLawConstants<W>& la
         // The centres' difference in double (the minimum image in x), whatever W's precision.
         const W dx = Ops::difference(a.x, i, j, a.length, a.invLength);
         const W dy = Ops::difference(a.y, i, j, 0.0, 0.0);
-        const W ri = Ops::gather(a.r, i), rj = Ops::gather(a.r, j);
+        const W ri = body(a.r, a.radiusFloat, i), rj = body(a.r, a.radiusFloat, j);
         const W touch = ri + rj;
         const W distance2 = dx * dx + dy * dy;
         ContactKinematics<W> c;
@@ -108,12 +122,12 @@ std::int32_t pairForcesRun(const PairArrays& a, const ContactLawConstants<W>& la
         c.normalX = select(c.inContact, dx * invDistance, zero);
         c.normalY = select(c.inContact, dy * invDistance, zero);
         c.overlap = touch - distance;
-        const W invRi = Ops::gather(a.invR, i), invRj = Ops::gather(a.invR, j);
+        const W invRi = body(a.invR, a.invRadiusFloat, i), invRj = body(a.invR, a.invRadiusFloat, j);
         c.curvature = invRi + invRj;
-        const W vxj = Ops::gather(a.vx, j), vyj = Ops::gather(a.vy, j);
-        c.relativeVx = Ops::gather(a.vx, i) - vxj;
-        c.relativeVy = Ops::gather(a.vy, i) - vyj;
-        c.rollingSpeed = ri * Ops::gather(a.w, i) + rj * Ops::gather(a.w, j);
+        const W vxj = body(a.vx, a.vxFloat, j), vyj = body(a.vy, a.vyFloat, j);
+        c.relativeVx = body(a.vx, a.vxFloat, i) - vxj;
+        c.relativeVy = body(a.vy, a.vyFloat, i) - vyj;
+        c.rollingSpeed = ri * body(a.w, a.spinFloat, i) + rj * body(a.w, a.spinFloat, j);
         const ContactForce<W> f = contactLaw<Spring>(law, c);
 
         Ops::store(a.forceX + p, f.forceX);
@@ -207,6 +221,31 @@ PairArrays pairArrays(State& state, const std::vector<double>& invRadius, Neighb
     return a;
 }
 
+/// The float kernel's per-body inputs rounded from the state's doubles (FloatPairInputs), split over the
+/// pool in blocks of kChunkSize bodies (every body, floor grains and plow disks included: any pair may
+/// read any of them, so this pass ends before the pairs start).
+void roundPairInputs(ThreadPool& pool, const State& state, const std::vector<double>& invRadius, FloatPairInputs& out,
+                     PairArrays& a) {
+    const size_t bodies = state.x.size();
+    for (auto* v : {&out.radius, &out.invRadius, &out.vx, &out.vy, &out.spin}) v->resize(bodies);
+    const int blocks = static_cast<int>((bodies + kChunkSize - 1) / kChunkSize);
+    pool.forChunks(blocks, [&](int block) {
+        const size_t first = static_cast<size_t>(block) * kChunkSize, last = std::min(bodies, first + kChunkSize);
+        for (size_t b = first; b < last; ++b) {
+            out.radius[b] = static_cast<float>(state.radius[b]);
+            out.invRadius[b] = static_cast<float>(invRadius[b]);
+            out.vx[b] = static_cast<float>(state.vx[b]);
+            out.vy[b] = static_cast<float>(state.vy[b]);
+            out.spin[b] = static_cast<float>(state.spin[b]);
+        }
+    });
+    a.radiusFloat = out.radius.data();
+    a.invRadiusFloat = out.invRadius.data();
+    a.vxFloat = out.vx.data();
+    a.vyFloat = out.vy.data();
+    a.spinFloat = out.spin.data();
+}
+
 }  // namespace
 
 void World::Impl::contactForces(bool advanceHistory) {
@@ -216,10 +255,11 @@ void World::Impl::contactForces(bool advanceHistory) {
     }
     const auto& scene = model.scene;
     const bool spring = scene.material.tangentialModel == TangentialModel::spring;
-    const PairArrays a = pairArrays(state, invRadius, list, pairForces, model, spring, advanceHistory);
+    PairArrays a = pairArrays(state, invRadius, list, pairForces, model, spring, advanceHistory);
     const DoubleLaw doubleLaw(scene.material, model.eta, model.timeStep, advanceHistory);
     const FloatLaw floatLaw(scene.material, model.eta, model.timeStep, advanceHistory);
     const bool single = scene.numerics.precision == Precision::singlePrecision;
+    if (single) roundPairInputs(pool, state, invRadius, floatInputs, a);
     const int n = state.grainCount;
     pool.forChunks(chunkCount(), [&, spring, single](int chunk) {
         const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);

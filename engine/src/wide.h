@@ -48,6 +48,7 @@ struct WideOps;
 template <>
 struct WideOps<double> {
     using Mask = bool;
+    using Lane = double;  ///< one lane's type
     using Sum = double;  ///< what a run's lane sums accumulate in
     static constexpr int lanes = 1;
     static double splat(double value) { return value; }
@@ -123,6 +124,7 @@ inline Double4 roundToNearest(Double4 a) { return _mm256_round_pd(a.v, _MM_FROUN
 template <>
 struct WideOps<Double4> {
     using Mask = Double4Mask;
+    using Lane = double;
     using Sum = Double4;
     static constexpr int lanes = 4;
     static Double4 splat(double value) { return _mm256_set1_pd(value); }
@@ -169,8 +171,10 @@ using WideDouble = double;
 // The float back ends ([numerics] precision = "float"): the law's arithmetic in single precision.
 // What is float and what is not (docs/MODEL.md, "Precision"):
 //   float   the law itself (distance, normal, overlap, normal and tangential forces, elastic energy),
-//           evaluated eight pairs per instruction; its inputs (radii, velocities, spins, the spring's
-//           stretch) are read from the double arrays and rounded to float lane by lane.
+//           evaluated eight pairs per instruction; its inputs (radii, velocities, spins) are rounded to
+//           float once per evaluation into per-body copies (FloatPairInputs, world_impl.h) and gathered
+//           eight at a time (adaptive activity gathers the doubles and rounds them: the same values),
+//           the spring's stretch is loaded from double and rounded.
 //   double  the positions and their differences: x_i - x_j is formed (and wrapped into the periodic
 //           image) in double and only then rounded, because a float position near x = 500 d is good
 //           only to ulp(500)/2 = 1.5e-5 d, a fifth of a resting overlap (~8e-5 d). The results are
@@ -190,12 +194,15 @@ inline float roundToNearest(float a) { return std::nearbyint(a); }
 template <>
 struct WideOps<float> {
     using Mask = bool;
+    using Lane = float;
     using Sum = double;
     static constexpr int lanes = 1;
     static float splat(double value) { return static_cast<float>(value); }
     static float load(const double* p) { return static_cast<float>(*p); }
     static void store(double* p, float value) { *p = value; }
     static float gather(const double* base, const std::int32_t* index) { return static_cast<float>(base[*index]); }
+    /// base[index[0]] of a float copy (FloatPairInputs).
+    static float gather(const float* base, const std::int32_t* index) { return base[*index]; }
     /// base[i] - base[j] formed in double, minus `length` times the nearest integer of that over length
     /// (length 0: no periodic image), then rounded to float.
     static float difference(const double* base, const std::int32_t* i, const std::int32_t* j, double length,
@@ -265,6 +272,7 @@ inline Double4 widenHigh(Float8 a) { return _mm256_cvtps_pd(_mm256_extractf128_p
 template <>
 struct WideOps<Float8> {
     using Mask = Float8Mask;
+    using Lane = float;
     using Sum = Double4;
     static constexpr int lanes = 8;
     static Float8 splat(double value) { return _mm256_set1_ps(static_cast<float>(value)); }
@@ -275,6 +283,11 @@ struct WideOps<Float8> {
     }
     static Float8 gather(const double* base, const std::int32_t* index) {
         return narrow(WideOps<Double4>::gather(base, index), WideOps<Double4>::gather(base, index + 4));
+    }
+    /// Eight lanes of a float copy (FloatPairInputs) in one gather.
+    static Float8 gather(const float* base, const std::int32_t* index) {
+        const __m256i lanes8 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(index));
+        return _mm256_mask_i32gather_ps(_mm256_setzero_ps(), base, lanes8, _mm256_castsi256_ps(_mm256_set1_epi32(-1)), 4);
     }
     static Float8 difference(const double* base, const std::int32_t* i, const std::int32_t* j, double length,
                              double invLength) {

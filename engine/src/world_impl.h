@@ -138,6 +138,14 @@ struct PairForces {
     std::vector<double> springPower;      ///< spring model: d/dt of ½ k_t xi² over the step (unit: m̄ g sqrt(g d))
 };
 
+/// The float pair kernel's per-body inputs ([numerics] precision = "float", activity = "all"): radius,
+/// 1/radius, velocity and spin rounded to float, one entry per body, so the kernel gathers eight lanes per
+/// instruction instead of two gathers of four doubles and a rounding. Written by contactForces at every
+/// evaluation, read only by its kernel. Positions are not here: their differences are formed in double.
+struct FloatPairInputs {
+    std::vector<float> radius, invRadius, vx, vy, spin;
+};
+
 /// Per-pair dissipated powers, only while recording. Written by bookDissipation; read by forEachContact.
 struct PairRecording {
     std::vector<double> collisionalPower, frictionalPower;  ///< (unit: m̄ g sqrt(g d))
@@ -200,6 +208,7 @@ struct World::Impl {
     std::vector<double> invRadius;  ///< every body, refreshed at each list build
     ChunkSums chunkSums;
     PairForces pairForces;
+    FloatPairInputs floatInputs;
     PairRecording pairRecording;
     WallContacts wall;
     std::vector<ContactHistory> pendingHistory;  ///< from restoreState, applied at the next rebuild
