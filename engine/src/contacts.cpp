@@ -5,7 +5,10 @@
 // (world_impl.h, the stage list).
 //
 // Design note: the kernels run over the flat pair list, W lanes at a time (W = Double4 with AVX2, then
-// the chunk's last pairs with W = double: the same template, the same bits). contactForces only writes
+// the chunk's last pairs with W = double: the same template, the same bits). [numerics] precision =
+// "float" runs the law with W = Float8 and float instead (wide.h says what is float and why), reading
+// r, 1/r, v and spin from float copies made at the start of the stage (roundPairInputs); the powers
+// below stay double (they read the stored, widened results). contactForces only writes
 // each pair's entry of PairForces (force on the row's grain i); gatherKick sums them per body in a fixed
 // order. So no kernel scatters, and any thread count gives the same sums.
 #include <algorithm>
@@ -50,13 +53,22 @@ struct PairArrays {
     /// Adaptive activity: the bodies' flags (null: every pair), and whether every pair is evaluated.
     const std::uint8_t* activityFlags = nullptr;
     bool fullPass = false;
+    /// The float kernel with activity = "all": float copies of r, 1/r, v and spin (FloatPairInputs).
+    const float* radiusFloat = nullptr;
+    const float* invRadiusFloat = nullptr;
+    const float* vxFloat = nullptr;
+    const float* vyFloat = nullptr;
+    const float* spinFloat = nullptr;
 };
 
-/// Lane sums of the pair stage (reduced in lane order into PairSums at the end of a run).
+/// Lane sums of the pair stage (reduced in lane order into PairSums at the end of a run). The sums
+/// accumulate in WideOps<W>::Sum: W itself for double, double lanes for float.
 template <class W>
 struct PairLaneSums {
-    W elastic = WideOps<W>::splat(0.0), injected = WideOps<W>::splat(0.0);
-    W maxOverlap = WideOps<W>::splat(0.0), contacts = WideOps<W>::splat(0.0);
+    using Sum = typename WideOps<W>::Sum;
+    Sum elastic = Sum(0.0), injected = Sum(0.0), contacts = Sum(0.0);
+    W maxOverlap = WideOps<W>::splat(0.0);
+    void add(Sum& sum, W value) { WideOps<W>::accumulate(sum, value); }
     void addTo(PairSums& sums) const {
         sums.elastic += WideOps<W>::sumLanes(elastic);
         sums.injectedPower += WideOps<W>::sumLanes(injected);
@@ -75,8 +87,15 @@ std::int32_t pairForcesRun(const PairArrays& a, const ContactLawConstants<W>& la
                            std::int32_t end, PairSums& sums) {
     using Ops = WideOps<W>;
     constexpr int lanes = Ops::lanes;
-    const W zero = Ops::splat(0.0), length = Ops::splat(a.length), invLength = Ops::splat(a.invLength);
+    const W zero = Ops::splat(0.0);
     const W quarter = Ops::splat(0.25), invDt = Ops::splat(a.invDt);
+    // The float kernel reads r, 1/r, v and spin from their float copies (one eight-lane gather each),
+    // except with adaptive activity, which gathers the doubles and rounds them (the same values).
+    constexpr bool floatInputs = std::is_same_v<typename Ops::Lane, float> && !Adaptive;
+    auto body = [](const double* values, [[maybe_unused]] const float* floatValues, const std::int32_t* index) {
+        if constexpr (floatInputs) return Ops::gather(floatValues, index);
+        else return Ops::gather(values, index);
+    };
     PairLaneSums<W> lane;
     for (; p + lanes <= end; p += lanes) {
         const std::int32_t* i = a.row + p;
@@ -85,10 +104,10 @@ std::int32_t pairForcesRun(const PairArrays& a, const ContactLawConstants<W>& la
         if constexpr (Adaptive) {
             if (!pairActivityLanes<W>(a.activityFlags, i, j, summed) && !a.fullPass) continue;
         }
-        W dx = Ops::gather(a.x, i) - Ops::gather(a.x, j);
-        dx = dx - length * roundToNearest(dx * invLength);
-        const W dy = Ops::gather(a.y, i) - Ops::gather(a.y, j);
-        const W ri = Ops::gather(a.r, i), rj = Ops::gather(a.r, j);
+        // The centres' difference in double (the minimum image in x), whatever W's precision.
+        const W dx = Ops::difference(a.x, i, j, a.length, a.invLength);
+        const W dy = Ops::difference(a.y, i, j, 0.0, 0.0);
+        const W ri = body(a.r, a.radiusFloat, i), rj = body(a.r, a.radiusFloat, j);
         const W touch = ri + rj;
         const W distance2 = dx * dx + dy * dy;
         ContactKinematics<W> c;
@@ -107,12 +126,12 @@ std::int32_t pairForcesRun(const PairArrays& a, const ContactLawConstants<W>& la
         c.normalX = select(c.inContact, dx * invDistance, zero);
         c.normalY = select(c.inContact, dy * invDistance, zero);
         c.overlap = touch - distance;
-        const W invRi = Ops::gather(a.invR, i), invRj = Ops::gather(a.invR, j);
+        const W invRi = body(a.invR, a.invRadiusFloat, i), invRj = body(a.invR, a.invRadiusFloat, j);
         c.curvature = invRi + invRj;
-        const W vxj = Ops::gather(a.vx, j), vyj = Ops::gather(a.vy, j);
-        c.relativeVx = Ops::gather(a.vx, i) - vxj;
-        c.relativeVy = Ops::gather(a.vy, i) - vyj;
-        c.rollingSpeed = ri * Ops::gather(a.w, i) + rj * Ops::gather(a.w, j);
+        const W vxj = body(a.vx, a.vxFloat, j), vyj = body(a.vy, a.vyFloat, j);
+        c.relativeVx = body(a.vx, a.vxFloat, i) - vxj;
+        c.relativeVy = body(a.vy, a.vyFloat, i) - vyj;
+        c.rollingSpeed = ri * body(a.w, a.spinFloat, i) + rj * body(a.w, a.spinFloat, j);
         if constexpr (Spring) {
             c.dampingSlip = slipVelocity(c.normalX, c.normalY, Ops::gather(a.dampingVx, i) - Ops::gather(a.dampingVx, j),
                                          Ops::gather(a.dampingVy, i) - Ops::gather(a.dampingVy, j),
@@ -138,15 +157,15 @@ std::int32_t pairForcesRun(const PairArrays& a, const ContactLawConstants<W>& la
         // delta = 2 r_j, so the reference is min(r_i, 4 r_j).
         const W invReference = maxOf(invRi, select(plow, quarter * invRj, invRj));
         if constexpr (Adaptive) {
-            lane.elastic += select(summed, f.elasticEnergy, zero);
-            lane.contacts += Ops::count(c.inContact && summed);
-            lane.injected += select(plow && summed, f.forceX * vxj + f.forceY * vyj, zero);
+            lane.add(lane.elastic, select(summed, f.elasticEnergy, zero));
+            lane.add(lane.contacts, Ops::count(c.inContact && summed));
+            lane.add(lane.injected, select(plow && summed, f.forceX * vxj + f.forceY * vyj, zero));
             lane.maxOverlap = maxOf(lane.maxOverlap, select(summed, c.overlap * invReference, zero));
         } else {
-            lane.elastic += f.elasticEnergy;
-            lane.contacts += Ops::count(c.inContact);
+            lane.add(lane.elastic, f.elasticEnergy);
+            lane.add(lane.contacts, Ops::count(c.inContact));
             // Work the plow does on the grain: its force on the grain times the blade's velocity.
-            lane.injected += select(plow, f.forceX * vxj + f.forceY * vyj, zero);
+            lane.add(lane.injected, select(plow, f.forceX * vxj + f.forceY * vyj, zero));
             lane.maxOverlap = maxOf(lane.maxOverlap, c.overlap * invReference);
         }
     }
@@ -154,12 +173,24 @@ std::int32_t pairForcesRun(const PairArrays& a, const ContactLawConstants<W>& la
     return p;
 }
 
-template <bool Spring, bool Adaptive = false>
-void pairForcesChunk(const PairArrays& a, const ContactLawConstants<WideDouble>& wideLaw,
-                     const ContactLawConstants<double>& law, std::int32_t begin, std::int32_t end,
+/// The law's constants for both widths of one precision ([numerics] precision).
+template <class Wide, class Scalar>
+struct PairLaw {
+    ContactLawConstants<Wide> wide;
+    ContactLawConstants<Scalar> scalar;
+    PairLaw(const MaterialParams& material, double eta, double timeStep, bool advanceHistory)
+        : wide(contactLawConstants<Wide>(material, eta, timeStep, advanceHistory)),
+          scalar(contactLawConstants<Scalar>(material, eta, timeStep, advanceHistory)) {}
+};
+using DoubleLaw = PairLaw<WideDouble, double>;
+using FloatLaw = PairLaw<WideFloat, float>;
+
+/// A chunk's pairs: the wide back end of the precision, then the last pairs one lane at a time.
+template <bool Spring, bool Adaptive = false, class Wide, class Scalar>
+void pairForcesChunk(const PairArrays& a, const PairLaw<Wide, Scalar>& law, std::int32_t begin, std::int32_t end,
                      PairSums& sums) {
-    std::int32_t p = pairForcesRun<WideDouble, Spring, Adaptive>(a, wideLaw, begin, end, sums);
-    if constexpr (!std::is_same_v<WideDouble, double>) pairForcesRun<double, Spring, Adaptive>(a, law, p, end, sums);
+    std::int32_t p = pairForcesRun<Wide, Spring, Adaptive>(a, law.wide, begin, end, sums);
+    if constexpr (!std::is_same_v<Wide, Scalar>) pairForcesRun<Scalar, Spring, Adaptive>(a, law.scalar, p, end, sums);
 }
 
 /// The pair kernels' arrays for contactForces and contactForcesAdaptive, with PairForces sized for the
@@ -204,6 +235,31 @@ PairArrays pairArrays(State& state, const std::vector<double>& invRadius, Neighb
     return a;
 }
 
+/// The float kernel's per-body inputs rounded from the state's doubles (FloatPairInputs), split over the
+/// pool in blocks of kChunkSize bodies (every body, floor grains and plow disks included: any pair may
+/// read any of them, so this pass ends before the pairs start).
+void roundPairInputs(ThreadPool& pool, const State& state, const std::vector<double>& invRadius, FloatPairInputs& out,
+                     PairArrays& a) {
+    const size_t bodies = state.x.size();
+    for (auto* v : {&out.radius, &out.invRadius, &out.vx, &out.vy, &out.spin}) v->resize(bodies);
+    const int blocks = static_cast<int>((bodies + kChunkSize - 1) / kChunkSize);
+    pool.forChunks(blocks, [&](int block) {
+        const size_t first = static_cast<size_t>(block) * kChunkSize, last = std::min(bodies, first + kChunkSize);
+        for (size_t b = first; b < last; ++b) {
+            out.radius[b] = static_cast<float>(state.radius[b]);
+            out.invRadius[b] = static_cast<float>(invRadius[b]);
+            out.vx[b] = static_cast<float>(state.vx[b]);
+            out.vy[b] = static_cast<float>(state.vy[b]);
+            out.spin[b] = static_cast<float>(state.spin[b]);
+        }
+    });
+    a.radiusFloat = out.radius.data();
+    a.invRadiusFloat = out.invRadius.data();
+    a.vxFloat = out.vx.data();
+    a.vyFloat = out.vy.data();
+    a.spinFloat = out.spin.data();
+}
+
 }  // namespace
 
 void World::Impl::contactForces(bool advanceHistory) {
@@ -213,16 +269,23 @@ void World::Impl::contactForces(bool advanceHistory) {
     }
     const auto& scene = model.scene;
     const bool spring = scene.material.tangentialModel == TangentialModel::spring;
-    const PairArrays a = pairArrays(state, invRadius, list, pairForces, model, spring, advanceHistory, damping);
-    const auto wideLaw = contactLawConstants<WideDouble>(scene.material, model.eta, model.timeStep, advanceHistory);
-    const auto law = contactLawConstants<double>(scene.material, model.eta, model.timeStep, advanceHistory);
+    PairArrays a = pairArrays(state, invRadius, list, pairForces, model, spring, advanceHistory, damping);
+    const DoubleLaw doubleLaw(scene.material, model.eta, model.timeStep, advanceHistory);
+    const FloatLaw floatLaw(scene.material, model.eta, model.timeStep, advanceHistory);
+    const bool single = scene.numerics.precision == Precision::singlePrecision;
+    if (single) roundPairInputs(pool, state, invRadius, floatInputs, a);
     const int n = state.grainCount;
-    pool.forChunks(chunkCount(), [&, spring](int chunk) {
+    pool.forChunks(chunkCount(), [&, spring, single](int chunk) {
         const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
         const std::int32_t begin = list.start[firstGrain], end = list.start[lastGrain];
         PairSums sums;
-        if (spring) pairForcesChunk<true>(a, wideLaw, law, begin, end, sums);
-        else pairForcesChunk<false>(a, wideLaw, law, begin, end, sums);
+        if (single) {
+            if (spring) pairForcesChunk<true>(a, floatLaw, begin, end, sums);
+            else pairForcesChunk<false>(a, floatLaw, begin, end, sums);
+        } else {
+            if (spring) pairForcesChunk<true>(a, doubleLaw, begin, end, sums);
+            else pairForcesChunk<false>(a, doubleLaw, begin, end, sums);
+        }
         chunkSums.pairs[static_cast<size_t>(chunk)] = sums;
     });
 }
@@ -236,8 +299,9 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
     PairArrays a = pairArrays(state, invRadius, list, pairForces, model, false, advanceHistory, damping);
     a.activityFlags = activity.bodyFlags.data();
     a.fullPass = activity.fullPass;
-    const auto wideLaw = contactLawConstants<WideDouble>(scene.material, model.eta, model.timeStep, advanceHistory);
-    const auto law = contactLawConstants<double>(scene.material, model.eta, model.timeStep, advanceHistory);
+    const DoubleLaw doubleLaw(scene.material, model.eta, model.timeStep, advanceHistory);
+    const FloatLaw floatLaw(scene.material, model.eta, model.timeStep, advanceHistory);
+    const bool single = scene.numerics.precision == Precision::singlePrecision;
     const int n = state.grainCount;
     auto withFrozen = [&](size_t c, PairSums sums) {
         const PairSums& frozen = activity.frozenPairs[c];
@@ -256,7 +320,8 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
         const int chunk = touched[static_cast<size_t>(k)];
         const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
         PairSums sums;
-        pairForcesChunk<false, true>(a, wideLaw, law, list.start[firstGrain], list.start[lastGrain], sums);
+        if (single) pairForcesChunk<false, true>(a, floatLaw, list.start[firstGrain], list.start[lastGrain], sums);
+        else pairForcesChunk<false, true>(a, doubleLaw, list.start[firstGrain], list.start[lastGrain], sums);
         chunkSums.pairs[static_cast<size_t>(chunk)] = withFrozen(static_cast<size_t>(chunk), sums);
     });
 }

@@ -113,9 +113,16 @@ enum class Integrator {
     gear,             ///< Gear's 5-value predictor-corrector: 4th order while the forces are smooth
 };
 
+/// Arithmetic of the pair kernel (the contact law over the Verlet list; MODEL.md, "Precision").
+enum class Precision {
+    doublePrecision,  ///< double, four pairs per AVX2 instruction (the default, the reference)
+    singlePrecision,  ///< float, eight pairs per AVX2 instruction; positions, their differences, the per-body sums and the ledger stay double
+};
+
 /// Time step and neighbour search.
 struct NumericsParams {
     Integrator integrator = Integrator::velocityVerlet;
+    Precision precision = Precision::doublePrecision;  ///< the pair kernel's arithmetic
     double timeStepOverTau = 0.01;    ///< dt / tau, tau = pi sqrt(m̄ / (2 k)) (dimensionless)
     double skin = 0.15;               ///< Verlet-list skin (unit: d)
     int sortInterval = 20;            ///< spatial sort every this many list rebuilds (0: never)
@@ -123,7 +130,7 @@ struct NumericsParams {
     double maxOverlapFraction = 0.5;  ///< blow-up guard: overlap / smaller radius beyond this stops the run (blade contacts: overlap / twice the blade thickness)
     ActivityMode activity = ActivityMode::all;  ///< which grains the step integrates
     // Adaptive activity's thresholds (defaults measured on the paper scene: bench/RESULTS.md, "Adaptive activity").
-    double sleepSpeed = 0.1;           ///< a grain is quiet while sqrt(v² + (r w)²) is below this (unit: sqrt(g d))
+    double sleepSpeed = 0.05;          ///< a grain is quiet while sqrt(v² + (r w)²) is below this (unit: sqrt(g d))
     double sleepTime = 0.5;            ///< it falls asleep after it and its listed neighbours were quiet this long (unit: sqrt(d / g))
     double wakeSpeed = 0.2;            ///< an awake grain touching a sleeping one faster than this wakes it (unit: sqrt(g d))
     double wakeAcceleration = 0.5;     ///< so does an awake grain whose net force per mass exceeds this (unit: g)
