@@ -560,10 +560,25 @@ TEST(SimWorker, TurnsAndDepthChangesStayInsideTheOverlapGuard) {
     ASSERT_EQ(settings.scene.numerics.maxOverlapFraction, 1.0);
     settings.scene.plow.speed = 1.0;
     settings.scene.plow.loweringSpeed = 2.0;
+    // Driven by exact steps from a paused start, so the turn begins at the same step on any machine (a
+    // free-running worker would take the command at a step that depends on the machine's load).
+    settings.startPaused = true;
     SimWorker worker(settings);
-    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) {
-        return f.status.phase == SimPhase::failed || (f.status.phase == SimPhase::running && f.status.plowAtDepth);
-    }));
+    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) { return f.status.phase == SimPhase::paused; }));
+    // Advances in chunks of exact steps until done(frame) or a failure; false if it never gets there.
+    const auto stepUntil = [&worker](auto done) {
+        for (int chunk = 0; chunk < 2000; ++chunk) {
+            if (worker.frame().status.phase == SimPhase::failed || done(worker.frame())) return true;
+            const std::int64_t target = worker.frame().snapshot.step + 500;
+            worker.send(command::Step{500});
+            if (!waitForFrame(worker, [target](const SimFrame& f) {
+                    return f.status.phase == SimPhase::failed || (f.snapshot.step == target && f.status.phase == SimPhase::paused);
+                }))
+                return false;
+        }
+        return false;
+    };
+    ASSERT_TRUE(stepUntil([](const SimFrame& f) { return f.status.plowAtDepth; }));
     ASSERT_NE(worker.frame().status.phase, SimPhase::failed) << worker.frame().status.message;
     const SimStatus& st = worker.frame().status;
     EXPECT_LE(st.bladeTurnRate * std::numbers::pi / 180 * 12.0, st.safeBladeSpeed * (1 + 1e-12));
@@ -573,10 +588,9 @@ TEST(SimWorker, TurnsAndDepthChangesStayInsideTheOverlapGuard) {
     plow.tipDepth = 3.0;
     plow.loweringSpeed = 2.0;
     worker.send(command::SetPlow{plow});
-    ASSERT_TRUE(waitForFrame(worker, [](const SimFrame& f) {
-        return f.status.phase == SimPhase::failed ||
-               (f.status.scene.plow.angleOfAttack == 10.0 && f.status.scene.plow.tipDepth == 3.0 && f.status.plowAtDepth);
-    }, 600s));
+    ASSERT_TRUE(stepUntil([](const SimFrame& f) {
+        return f.status.scene.plow.angleOfAttack == 10.0 && f.status.scene.plow.tipDepth == 3.0 && f.status.plowAtDepth;
+    }));
     EXPECT_NE(worker.frame().status.phase, SimPhase::failed) << worker.frame().status.message;
     EXPECT_LE(worker.frame().status.scene.plow.loweringSpeed, worker.frame().status.safeBladeSpeed * (1 + 1e-12));
 }
