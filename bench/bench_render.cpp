@@ -2,10 +2,17 @@
 // encoding) at 1280x720 with the paper's 20 000 grains, and how much recording a movie slows the
 // simulation down. Plain timing, run on purpose; figures go to bench/RESULTS.md ("Rendering").
 //
-//   furrow_bench_render [STATE] [--frames N] [--steps N] [--every N]
+//   furrow_bench_render [STATE] [--frames N] [--steps N] [--every N] [--repeat N]
+//
+// The slowdown part runs "no frames", "movie" and "movie + PNG" in turn --repeat times (default 3) and
+// reports the medians of the rates and of the slowdowns paired within each round (same run, so the
+// machine's load moves all three alike). Each rate counts the whole recording, ffmpeg's start and the
+// end of the movie (its last frames are encoded when it is finished) included; that end is also timed
+// apart ("finish"), since it is a one-off cost that a longer run spreads thinner.
 //
 // STATE: a saved paper-scene state (default build/bench-cache/paper_plow.state, the mound formed);
 // without one, a synthetic 20 000-grain bed (a jittered lattice) is drawn and the movie part is skipped.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -13,6 +20,7 @@
 #include <filesystem>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "bed_file.h"
 #include "frame_worker.h"
@@ -53,11 +61,13 @@ furrow::render::RenderSnapshot syntheticSnapshot() {
 int main(int argc, char** argv) {
     std::string statePath = "build/bench-cache/paper_plow.state";
     int frames = 60;
-    long long steps = 4500, every = 450;
+    long long steps = 18000, every = 450;
+    int repeat = 3;
     for (int a = 1; a < argc; ++a) {
         if (!std::strcmp(argv[a], "--frames") && a + 1 < argc) frames = std::atoi(argv[++a]);
         else if (!std::strcmp(argv[a], "--steps") && a + 1 < argc) steps = std::atoll(argv[++a]);
         else if (!std::strcmp(argv[a], "--every") && a + 1 < argc) every = std::atoll(argv[++a]);
+        else if (!std::strcmp(argv[a], "--repeat") && a + 1 < argc) repeat = std::max(1, std::atoi(argv[++a]));
         else statePath = argv[a];
     }
     const int width = 1280, height = 720;
@@ -130,7 +140,7 @@ int main(int argc, char** argv) {
         }
         if (world) std::printf("makeSnapshot (grains by speed): %.2f ms\n", snapshotMs);
     }
-    if (!world) return 0;
+    if (!world || steps <= 0 || every <= 0) return 0;
 
     // 2. Simulation slowdown: the same steps with and without a movie recorded every `every` steps.
     const std::string ffmpeg = furrow::headless::findFfmpeg("");
@@ -139,6 +149,10 @@ int main(int argc, char** argv) {
         return 0;
     }
     const furrow::State start = world->captureState();
+    struct Timing {
+        double stepsPerSecond = 0;
+        double finishSeconds = 0;  // the movie's end: the frames still queued in ffmpeg encoded
+    };
     auto run = [&](bool movie, bool png) {
         world->restoreState(start);
         std::unique_ptr<furrow::headless::FrameWorker> worker;
@@ -154,20 +168,45 @@ int main(int argc, char** argv) {
         }
         furrow::render::SnapshotSettings look;
         look.coloring = furrow::render::GrainColoring::speedLab;
+        Timing timing;
         const auto t0 = clock_type::now();
         for (long long done = 0; done < steps; done += every) {
             world->step(every);
             if (worker) worker->submit(furrow::render::makeSnapshot(*world, look, furrow::render::defaultCamera(*world, aspect)),
                                        "furrow_bench_render_frame.png");
         }
+        const auto stepped = clock_type::now();
         if (worker) worker->finish();
-        return static_cast<double>(steps) / seconds(t0, clock_type::now());
+        const auto t1 = clock_type::now();
+        timing.stepsPerSecond = static_cast<double>(steps) / seconds(t0, t1);
+        timing.finishSeconds = seconds(stepped, t1);
+        return timing;
     };
-    const double plain = run(false, false), movie = run(true, false), both = run(true, true), plainAgain = run(false, false);
-    const double baseline = 0.5 * (plain + plainAgain);
-    std::printf("simulation, %lld steps, a frame every %lld steps, %d threads:\n", steps, every, scene.params.numerics.threads);
-    std::printf("  no frames        %.1f steps/s (%.1f and %.1f)\n", baseline, plain, plainAgain);
-    std::printf("  movie            %.1f steps/s (slowdown %.1f %%)\n", movie, 100 * (1 - movie / baseline));
-    std::printf("  movie + PNG      %.1f steps/s (slowdown %.1f %%)\n", both, 100 * (1 - both / baseline));
+    auto median = [](std::vector<double> v) {
+        std::sort(v.begin(), v.end());
+        const size_t n = v.size();
+        return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+    };
+    std::vector<double> plain, movie, both, movieSlowdown, bothSlowdown, movieFinish, bothFinish;
+    for (int r = 0; r < repeat; ++r) {
+        const Timing p = run(false, false), m = run(true, false), b = run(true, true);
+        plain.push_back(p.stepsPerSecond);
+        movie.push_back(m.stepsPerSecond);
+        both.push_back(b.stepsPerSecond);
+        movieSlowdown.push_back(100 * (1 - m.stepsPerSecond / p.stepsPerSecond));
+        bothSlowdown.push_back(100 * (1 - b.stepsPerSecond / p.stepsPerSecond));
+        movieFinish.push_back(m.finishSeconds);
+        bothFinish.push_back(b.finishSeconds);
+        std::printf("  round %d: no frames %.1f, movie %.1f (%.1f %%, finish %.2f s), movie + PNG %.1f steps/s (%.1f %%, finish %.2f s)\n",
+                    r + 1, p.stepsPerSecond, m.stepsPerSecond, movieSlowdown.back(), m.finishSeconds, b.stepsPerSecond,
+                    bothSlowdown.back(), b.finishSeconds);
+    }
+    std::printf("simulation, %lld steps, a frame every %lld steps (%lld frames), %d threads, medians of %d rounds:\n", steps,
+                every, (steps + every - 1) / every, scene.params.numerics.threads, repeat);
+    std::printf("  no frames        %.1f steps/s\n", median(plain));
+    std::printf("  movie            %.1f steps/s (slowdown %.1f %%; finishing the movie %.2f s)\n", median(movie),
+                median(movieSlowdown), median(movieFinish));
+    std::printf("  movie + PNG      %.1f steps/s (slowdown %.1f %%; finishing the movie %.2f s)\n", median(both),
+                median(bothSlowdown), median(bothFinish));
     return 0;
 }
