@@ -1,14 +1,29 @@
 // furrow — rendering benchmark: frames per second of the drawing itself (draw + read back, no PNG
 // encoding) at 1280x720 with the paper's 20 000 grains, and how much recording a movie slows the
-// simulation down. Plain timing, run on purpose; figures go to bench/RESULTS.md ("Rendering").
+// simulation down. Plain timing, run on purpose; figures go to bench/RESULTS.md ("Rendering",
+// "Simulation slowdown when recording").
 //
-//   furrow_bench_render [STATE] [--frames N] [--steps N] [--every N] [--repeat N]
+//   furrow_bench_render [STATE] [--frames N] [--steps N] [--every N] [--repeat N] [--no-before]
+//                       [--nice N] [--x264-threads N] [--preset P] [--compact] [--png-inline]
 //
-// The slowdown part runs "no frames", "movie" and "movie + PNG" in turn --repeat times (default 3) and
-// reports the medians of the rates and of the slowdowns paired within each round (same run, so the
-// machine's load moves all three alike). Each rate counts the whole recording, ffmpeg's start and the
-// end of the movie (its last frames are encoded when it is finished) included; that end is also timed
-// apart ("finish"), since it is a one-off cost that a longer run spreads thinner.
+// The slowdown part runs "no frames", "movie", "movie + PNG" and "movie + PNG, before" (the recording as
+// it was before issue 11's changes: niceness 0, x264's own thread count and lookahead, PNG on the drawing
+// thread; its PNG filter and deflate strategy are today's, the encoder is one for all) in
+// turn --repeat times (default 3) and reports the medians of the rates and of the slowdowns paired
+// within each round (same run, so the machine's load moves all of them alike). Each rate counts the
+// whole recording, the worker's start (context, ffmpeg) and the end of the movie (its last frames are
+// encoded when it is finished) included; that end is also timed apart ("finish"), since it is a
+// one-off cost that a longer run spreads thinner.
+//
+// On a shared machine the wall-time slowdown of a few per cent is below the noise of a few runs, so
+// each run also books CPU time: the simulation's threads (this one and the pool's, from
+// /proc/self/task/*/schedstat), the recording's (the process's CPU beyond the simulation's threads,
+// i.e. the drawing thread, the PNG thread, llvmpipe's raster threads, plus ffmpeg's from wait4), per
+// frame and as a share of the machine (CPU over wall time x cores), and the other programs' share of
+// the machine during the run (/proc/stat). --nice, --x264-threads, --preset, --compact (B-frames and
+// lookahead instead of zerolatency) and --png-inline change
+// the recording of the first three rows (FrameWorkerSettings); LP_NUM_THREADS in the environment sets
+// llvmpipe's raster threads (read once, at the first context).
 //
 // STATE: a saved paper-scene state (default build/bench-cache/paper_plow.state, the mound formed);
 // without one, a synthetic 20 000-grain bed (a jittered lattice) is drawn and the movie part is skipped.
@@ -18,9 +33,13 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <random>
 #include <string>
 #include <vector>
+
+#include <sys/resource.h>
+#include <unistd.h>
 
 #include "bed_file.h"
 #include "frame_worker.h"
@@ -34,6 +53,71 @@ namespace {
 
 using clock_type = std::chrono::steady_clock;
 double seconds(clock_type::time_point a, clock_type::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+/// The outcome of one run of the slowdown part.
+struct Timing {
+    double stepsPerSecond = 0;
+    double finishSeconds = 0;         ///< the movie's end: the frames still queued in ffmpeg encoded
+    double simulationCpuPerStep = 0;  ///< CPU seconds of the stepping thread and the pool's workers per step
+    double recordingCpu = 0;          ///< CPU seconds of the process beyond the simulation's threads, plus ffmpeg's
+    double drawingCpu = 0, pngCpu = 0, ffmpegCpu = 0;  ///< its parts the FrameWorker measures (s)
+    double restCpu = 0;               ///< the remainder: llvmpipe's raster threads, starting and stopping the worker, Mesa's shader cache
+    double recordingShare = 0;        ///< recordingCpu over (wall time x cores)
+    double othersShare = 0;           ///< other programs' CPU over (wall time x cores), from /proc/stat
+    int frames = 0;
+};
+
+/// A thread of this process, from /proc/self/task: its id, name and CPU time so far.
+struct ProcessThread {
+    int id = 0;
+    std::string name;
+    double cpuSeconds = 0;
+};
+
+std::vector<ProcessThread> processThreads() {
+    std::vector<ProcessThread> threads;
+    for (const auto& entry : std::filesystem::directory_iterator("/proc/self/task")) {
+        ProcessThread t;
+        t.id = std::atoi(entry.path().filename().c_str());
+        std::ifstream comm(entry.path() / "comm");
+        std::getline(comm, t.name);
+        // schedstat's first field: nanoseconds on a CPU (finer than stat's clock ticks).
+        std::ifstream schedstat(entry.path() / "schedstat");
+        double nanoseconds = 0;
+        if (schedstat >> nanoseconds) t.cpuSeconds = 1e-9 * nanoseconds;
+        threads.push_back(t);
+    }
+    return threads;
+}
+
+double usageSeconds(int who) {
+    rusage usage{};
+    ::getrusage(who, &usage);
+    return static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+           1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+}
+
+/// The machine's CPU time from /proc/stat's first line (clock ticks, all cores): busy and in total.
+struct MachineTicks {
+    double busy = 0, total = 0;
+};
+MachineTicks machineTicks() {
+    std::ifstream stat("/proc/stat");
+    std::string cpu;
+    double user = 0, nice = 0, system = 0, idle = 0, iowait = 0, irq = 0, softirq = 0, steal = 0;
+    stat >> cpu >> user >> nice >> system >> idle >> iowait >> irq >> softirq >> steal;
+    MachineTicks t;
+    t.total = user + nice + system + idle + iowait + irq + softirq + steal;
+    t.busy = t.total - idle - iowait;
+    return t;
+}
+
+std::string loadAverage() {
+    std::ifstream file("/proc/loadavg");
+    std::string line;
+    std::getline(file, line);
+    return line + "\n";
+}
 
 /// A 20 000-grain bed 500 d long, 40 d deep, with random speeds (for a colour range).
 furrow::render::RenderSnapshot syntheticSnapshot() {
@@ -63,8 +147,17 @@ int main(int argc, char** argv) {
     int frames = 60;
     long long steps = 18000, every = 450;
     int repeat = 3;
+    int niceness = -1, encoderThreads = -1;  // -1: the FrameWorker's defaults
+    std::string preset;
+    bool pngInline = false, baseline = true, compact = false;
     for (int a = 1; a < argc; ++a) {
         if (!std::strcmp(argv[a], "--frames") && a + 1 < argc) frames = std::atoi(argv[++a]);
+        else if (!std::strcmp(argv[a], "--nice") && a + 1 < argc) niceness = std::max(0, std::atoi(argv[++a]));
+        else if (!std::strcmp(argv[a], "--x264-threads") && a + 1 < argc) encoderThreads = std::max(0, std::atoi(argv[++a]));
+        else if (!std::strcmp(argv[a], "--preset") && a + 1 < argc) preset = argv[++a];
+        else if (!std::strcmp(argv[a], "--png-inline")) pngInline = true;
+        else if (!std::strcmp(argv[a], "--compact")) compact = true;
+        else if (!std::strcmp(argv[a], "--no-before")) baseline = false;
         else if (!std::strcmp(argv[a], "--steps") && a + 1 < argc) steps = std::atoll(argv[++a]);
         else if (!std::strcmp(argv[a], "--every") && a + 1 < argc) every = std::atoll(argv[++a]);
         else if (!std::strcmp(argv[a], "--repeat") && a + 1 < argc) repeat = std::max(1, std::atoi(argv[++a]));
@@ -142,44 +235,93 @@ int main(int argc, char** argv) {
     }
     if (!world || steps <= 0 || every <= 0) return 0;
 
-    // 2. Simulation slowdown: the same steps with and without a movie recorded every `every` steps.
+    // 2. Simulation slowdown: the same steps with and without frames recorded every `every` steps.
     const std::string ffmpeg = furrow::headless::findFfmpeg("");
     if (ffmpeg.empty()) {
         std::printf("no ffmpeg on PATH: movie part skipped\n");
         return 0;
     }
     const furrow::State start = world->captureState();
-    struct Timing {
-        double stepsPerSecond = 0;
-        double finishSeconds = 0;  // the movie's end: the frames still queued in ffmpeg encoded
+    struct Mode {
+        const char* name;
+        bool movie = false, png = false;
+        furrow::headless::FrameWorkerSettings settings;
     };
-    auto run = [&](bool movie, bool png) {
+    furrow::headless::FrameWorkerSettings now;  // the recording as the app and furrow render do it (defaults)
+    now.width = width;
+    now.height = height;
+    now.ffmpeg = ffmpeg;
+    now.ffmpegLog = "/tmp/furrow_bench_render_ffmpeg.log";
+    if (niceness >= 0) now.niceness = niceness;
+    if (encoderThreads >= 0) now.movieEncoding.threads = encoderThreads;
+    if (!preset.empty()) now.movieEncoding.preset = preset;
+    if (pngInline) now.pngThread = false;
+    if (compact) now.movieEncoding.lowLatency = false;
+    furrow::headless::FrameWorkerSettings before = now;  // the recording before the changes of issue 11
+    before.niceness = 0;
+    before.movieEncoding.threads = 0;
+    before.movieEncoding.lowLatency = false;
+    before.pngThread = false;
+    std::vector<Mode> modes = {{"no frames", false, false, now}, {"movie", true, false, now}, {"movie + PNG", true, true, now}};
+    if (baseline) modes.push_back({"movie + PNG, before", true, true, before});
+    const int processors = static_cast<int>(::sysconf(_SC_NPROCESSORS_ONLN));
+    const double tick = 1.0 / static_cast<double>(::sysconf(_SC_CLK_TCK));
+
+    auto run = [&](const Mode& mode) {
         world->restoreState(start);
+        // The simulation's threads: this one and the pool's workers, which carry this thread's name
+        // (llvmpipe's, Mesa's shader cache thread and the FrameWorker's have names of their own).
+        std::vector<int> simulation;
+        const auto threads = processThreads();
+        const auto self = std::find_if(threads.begin(), threads.end(), [](const ProcessThread& t) { return t.id == ::gettid(); });
+        for (const auto& t : threads)
+            if (self != threads.end() && t.name == self->name) simulation.push_back(t.id);
+        auto simulationCpu = [&] {
+            double sum = 0;
+            for (const auto& t : processThreads())
+                if (std::find(simulation.begin(), simulation.end(), t.id) != simulation.end()) sum += t.cpuSeconds;
+            return sum;
+        };
+        const MachineTicks machine0 = machineTicks();
+        const double process0 = usageSeconds(RUSAGE_SELF), children0 = usageSeconds(RUSAGE_CHILDREN), simulation0 = simulationCpu();
+        const auto t0 = clock_type::now();
         std::unique_ptr<furrow::headless::FrameWorker> worker;
-        if (movie) {
-            furrow::headless::FrameWorkerSettings settings;
-            settings.width = width;
-            settings.height = height;
-            settings.moviePath = "/tmp/furrow_bench_render.mp4";
-            settings.ffmpeg = ffmpeg;
-            settings.ffmpegLog = "/tmp/furrow_bench_render_ffmpeg.log";
-            if (png) settings.pngFolder = "/tmp";
+        if (mode.movie || mode.png) {
+            furrow::headless::FrameWorkerSettings settings = mode.settings;
+            if (mode.movie) settings.moviePath = "/tmp/furrow_bench_render.mp4";
+            if (mode.png) settings.pngFolder = "/tmp";
             worker = std::make_unique<furrow::headless::FrameWorker>(settings);
         }
         furrow::render::SnapshotSettings look;
         look.coloring = furrow::render::GrainColoring::speedLab;
         Timing timing;
-        const auto t0 = clock_type::now();
         for (long long done = 0; done < steps; done += every) {
             world->step(every);
             if (worker) worker->submit(furrow::render::makeSnapshot(*world, look, furrow::render::defaultCamera(*world, aspect)),
-                                       "furrow_bench_render_frame.png");
+                                       "furrow_bench_render_frame.png", mode.movie);
         }
         const auto stepped = clock_type::now();
         if (worker) worker->finish();
         const auto t1 = clock_type::now();
-        timing.stepsPerSecond = static_cast<double>(steps) / seconds(t0, t1);
+        const double simulationSeconds = simulationCpu() - simulation0;
+        const double process = usageSeconds(RUSAGE_SELF) - process0, children = usageSeconds(RUSAGE_CHILDREN) - children0;
+        const MachineTicks machine1 = machineTicks();
+        const double wall = seconds(t0, t1);
+        timing.stepsPerSecond = static_cast<double>(steps) / wall;
         timing.finishSeconds = seconds(stepped, t1);
+        timing.simulationCpuPerStep = simulationSeconds / static_cast<double>(steps);
+        timing.recordingCpu = process - simulationSeconds + children;
+        if (worker) {
+            const auto t = worker->times();
+            timing.frames = t.frames;
+            timing.drawingCpu = t.drawingThreadCpu;
+            timing.pngCpu = t.pngCpu;
+            timing.ffmpegCpu = worker->movieCpuSeconds();
+            timing.restCpu = timing.recordingCpu - t.drawingThreadCpu - t.pngCpu - timing.ffmpegCpu;
+        }
+        timing.recordingShare = timing.recordingCpu / (wall * processors);
+        const double busy = (machine1.busy - machine0.busy) * tick, total = (machine1.total - machine0.total) * tick;
+        timing.othersShare = total > 0 ? std::max(0.0, busy - process - children) / total : 0;
         return timing;
     };
     auto median = [](std::vector<double> v) {
@@ -187,26 +329,55 @@ int main(int argc, char** argv) {
         const size_t n = v.size();
         return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
     };
-    std::vector<double> plain, movie, both, movieSlowdown, bothSlowdown, movieFinish, bothFinish;
+    std::printf("load average before: %s", loadAverage().c_str());
+    std::vector<std::vector<Timing>> results(modes.size());
+    std::vector<std::vector<double>> slowdowns(modes.size());
     for (int r = 0; r < repeat; ++r) {
-        const Timing p = run(false, false), m = run(true, false), b = run(true, true);
-        plain.push_back(p.stepsPerSecond);
-        movie.push_back(m.stepsPerSecond);
-        both.push_back(b.stepsPerSecond);
-        movieSlowdown.push_back(100 * (1 - m.stepsPerSecond / p.stepsPerSecond));
-        bothSlowdown.push_back(100 * (1 - b.stepsPerSecond / p.stepsPerSecond));
-        movieFinish.push_back(m.finishSeconds);
-        bothFinish.push_back(b.finishSeconds);
-        std::printf("  round %d: no frames %.1f, movie %.1f (%.1f %%, finish %.2f s), movie + PNG %.1f steps/s (%.1f %%, finish %.2f s)\n",
-                    r + 1, p.stepsPerSecond, m.stepsPerSecond, movieSlowdown.back(), m.finishSeconds, b.stepsPerSecond,
-                    bothSlowdown.back(), b.finishSeconds);
+        std::printf("  round %d:", r + 1);
+        for (size_t m = 0; m < modes.size(); ++m) {
+            results[m].push_back(run(modes[m]));
+            const Timing& t = results[m].back();
+            slowdowns[m].push_back(100 * (1 - t.stepsPerSecond / results[0].back().stepsPerSecond));
+            if (m == 0)
+                std::printf(" %s %.0f steps/s (others %.0f %%)", modes[m].name, t.stepsPerSecond, 100 * t.othersShare);
+            else
+                std::printf(" | %s %.0f (%.1f %%, recording %.1f %% of the cores)", modes[m].name, t.stepsPerSecond, slowdowns[m].back(),
+                            100 * t.recordingShare);
+        }
+        std::printf("\n");
     }
-    std::printf("simulation, %lld steps, a frame every %lld steps (%lld frames), %d threads, medians of %d rounds:\n", steps,
-                every, (steps + every - 1) / every, scene.params.numerics.threads, repeat);
-    std::printf("  no frames        %.1f steps/s\n", median(plain));
-    std::printf("  movie            %.1f steps/s (slowdown %.1f %%; finishing the movie %.2f s)\n", median(movie),
-                median(movieSlowdown), median(movieFinish));
-    std::printf("  movie + PNG      %.1f steps/s (slowdown %.1f %%; finishing the movie %.2f s)\n", median(both),
-                median(bothSlowdown), median(bothFinish));
+    std::printf("load average after: %s", loadAverage().c_str());
+    std::printf("simulation, %lld steps, a frame every %lld steps (%lld frames), %d threads on %d cores, 1280x720, medians of %d "
+                "interleaved rounds; recording at niceness +%d, x264 %s%s, %d thread(s), PNG %s\n",
+                steps, every, (steps + every - 1) / every, scene.params.numerics.threads, processors, repeat, now.niceness,
+                now.movieEncoding.preset.c_str(), now.movieEncoding.lowLatency ? " zerolatency" : "", now.movieEncoding.threads, now.pngThread ? "on its own thread" : "on the drawing thread");
+    std::printf("  %-22s %8s %9s %7s %11s %33s %10s %11s %7s\n", "", "steps/s", "slowdown", "finish", "recording", "CPU per frame, ms: drawing/llvmpipe+rest/PNG/ffmpeg",
+                "of cores", "sim CPU", "others");
+    for (size_t m = 0; m < modes.size(); ++m) {
+        std::vector<double> rate, finish, perFrame, drawing, rest, png, encoder, share, simCpu, others;
+        for (const Timing& t : results[m]) {
+            const double frameCount = std::max(1, t.frames);
+            rate.push_back(t.stepsPerSecond);
+            finish.push_back(t.finishSeconds);
+            perFrame.push_back(1e3 * t.recordingCpu / frameCount);
+            drawing.push_back(1e3 * t.drawingCpu / frameCount);
+            rest.push_back(1e3 * t.restCpu / frameCount);
+            png.push_back(1e3 * t.pngCpu / frameCount);
+            encoder.push_back(1e3 * t.ffmpegCpu / frameCount);
+            share.push_back(100 * t.recordingShare);
+            simCpu.push_back(1e6 * t.simulationCpuPerStep);
+            others.push_back(100 * t.othersShare);
+        }
+        if (m == 0)
+            std::printf("  %-22s %8.0f %9s %7s %11s %33s %10s %8.0f us %6.0f %%\n", modes[m].name, median(rate), "", "", "", "", "", median(simCpu),
+                        median(others));
+        else
+            std::printf("  %-22s %8.0f %7.1f %% %5.2f s %6.1f ms/f %12.1f / %4.1f / %4.1f / %4.1f %8.1f %% %8.0f us %6.0f %%\n", modes[m].name,
+                        median(rate), median(slowdowns[m]), median(finish), median(perFrame), median(drawing), median(rest), median(png),
+                        median(encoder), median(share), median(simCpu), median(others));
+    }
+    std::printf("  (slowdown: median of the rounds' own ratios to \"no frames\"; recording: CPU of the process beyond the simulation's\n"
+                "   threads plus ffmpeg's, per frame; of cores: that CPU over wall time x cores; sim CPU: the stepping and pool threads'\n"
+                "   CPU per step; others: CPU of other programs on the machine over the run, from /proc/stat)\n");
     return 0;
 }

@@ -62,7 +62,7 @@ endif()
 # The renderer and furrow render on OSMesa (built with FURROW_BUILD_RENDER; the CLI tests run the binary).
 if(TARGET furrow_headless AND TARGET furrow)
   add_executable(furrow_render_tests test_render.cpp)
-  target_link_libraries(furrow_render_tests PRIVATE furrow_render furrow_warnings GTest::gtest_main)
+  target_link_libraries(furrow_render_tests PRIVATE furrow_render furrow_headless furrow_warnings GTest::gtest_main)
   target_include_directories(furrow_render_tests SYSTEM PRIVATE ${FURROW_STB_INCLUDE})
   target_compile_definitions(furrow_render_tests PRIVATE FURROW_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/render_tests_tmp"
                              FURROW_BINARY="$<TARGET_FILE:furrow>")

@@ -2,8 +2,12 @@
 // small known scene has the requested size, grain pixels in the grain colour at the grains' centres,
 // background elsewhere and the blade where it was placed; a short movie has the requested frames,
 // size and codec (ffprobe); a missing ffmpeg, an unwritable folder and a bad size fail clearly.
+// The FrameWorker's recording runs nicer than the simulation (its threads and ffmpeg), and its PNG
+// thread writes the same pixels as the drawing thread would, each frame whole.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -12,7 +16,9 @@
 #include <sstream>
 #include <vector>
 
+#include <sys/resource.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include "process_support.h"
 
@@ -20,6 +26,8 @@
 #include <stb_image.h>
 
 #include "colormap.h"
+#include "frame_worker.h"
+#include "image_output.h"
 #include "renderer.h"
 
 namespace {
@@ -236,6 +244,128 @@ TEST(RenderCommand, RefusesMissingFfmpegUnwritableFolderAndBadSize) {
     EXPECT_EQ(r.code, 1);
     EXPECT_NE(r.err.find("did you mean plow.angle"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(dir / "e"));
+}
+
+/// A row of grains coloured by a value, seen by a camera shifted by `shift` (so each frame differs).
+furrow::render::RenderSnapshot rowOfGrains(double shift) {
+    furrow::render::RenderSnapshot snap;
+    snap.domainLength = 40;
+    for (int i = 0; i < 30; ++i) {
+        snap.grainX.push_back(static_cast<float>(i) + 0.5f);
+        snap.grainY.push_back(1.0f + 0.3f * static_cast<float>(i % 3));
+        snap.grainRadius.push_back(0.45f);
+        snap.grainValue.push_back(static_cast<float>(i % 7));
+    }
+    snap.grainsUniform = false;
+    snap.grainScale.low = 0;
+    snap.grainScale.high = 6;
+    snap.camera = {10 + shift, 4, 24};
+    return snap;
+}
+
+/// Niceness (field 19 of stat) and name of a thread or process, from its /proc folder.
+struct Scheduled {
+    std::string name;
+    int niceness = 0;
+    int parent = 0;
+};
+Scheduled scheduled(const fs::path& folder) {
+    Scheduled s;
+    std::string stat = readText(folder / "stat");
+    const auto open = stat.find('('), close = stat.rfind(')');
+    if (open == std::string::npos || close == std::string::npos) return s;
+    s.name = stat.substr(open + 1, close - open - 1);
+    std::stringstream rest(stat.substr(close + 2));
+    std::string field;
+    for (int k = 3; k <= 19 && rest >> field; ++k) {
+        if (k == 4) s.parent = std::stoi(field);
+        if (k == 19) s.niceness = std::stoi(field);
+    }
+    return s;
+}
+
+TEST(FrameWorker, RecordingThreadsAndFfmpegRunNicerThanTheCaller) {
+    const std::string ffmpeg = furrow::headless::findFfmpeg("");
+    if (ffmpeg.empty()) GTEST_SKIP() << "no ffmpeg on PATH";
+    const fs::path dir = scratch("nicer");
+    errno = 0;
+    const int caller = getpriority(PRIO_PROCESS, static_cast<id_t>(gettid()));
+    ASSERT_EQ(errno, 0);
+    if (caller > 12) GTEST_SKIP() << "the test runs at niceness " << caller << ": no room for +7";
+    furrow::headless::FrameWorkerSettings settings;
+    settings.width = 160;
+    settings.height = 120;
+    settings.pngFolder = dir.string();
+    settings.moviePath = (dir / "m.mp4").string();
+    settings.ffmpeg = ffmpeg;
+    settings.ffmpegLog = (dir / "ffmpeg.log").string();
+    settings.niceness = 7;  // not the default, so that the setting is what is seen
+    std::vector<std::string> before;  // the threads of the caller's side: left as they are
+    for (const auto& task : fs::directory_iterator("/proc/self/task")) before.push_back(task.path().filename().string());
+    furrow::headless::FrameWorker worker(settings);
+    EXPECT_EQ(worker.recordingNiceness(), caller + 7);
+    worker.submit(rowOfGrains(0), "frame_000000.png");
+    worker.submit(rowOfGrains(1), "frame_000001.png");  // waits until the first is taken: both recording threads are up
+
+    std::map<std::string, int> seen;  // thread name -> niceness
+    for (const auto& task : fs::directory_iterator("/proc/self/task")) {
+        const Scheduled t = scheduled(task.path());
+        if (t.name == furrow::headless::FrameWorker::kDrawingThreadName || t.name == furrow::headless::FrameWorker::kPngThreadName ||
+            t.name.rfind("llvmpipe", 0) == 0) {
+            seen[t.name] = t.niceness;
+        } else if (std::find(before.begin(), before.end(), task.path().filename().string()) != before.end()) {
+            EXPECT_EQ(t.niceness, caller) << t.name << ": a thread of the caller's side was made nicer";
+        }
+    }
+    EXPECT_EQ(seen.count(furrow::headless::FrameWorker::kDrawingThreadName), 1u);
+    EXPECT_EQ(seen.count(furrow::headless::FrameWorker::kPngThreadName), 1u);
+    for (const auto& [name, niceness] : seen) EXPECT_EQ(niceness, caller + 7) << name;
+    int ffmpegs = 0;
+    for (const auto& process : fs::directory_iterator("/proc")) {
+        const std::string name = process.path().filename().string();
+        if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) continue;
+        const Scheduled p = scheduled(process.path());
+        if (p.parent != getpid()) continue;
+        ++ffmpegs;
+        EXPECT_EQ(p.niceness, caller + 7) << p.name << " (a child of the test)";
+    }
+    EXPECT_EQ(ffmpegs, 1);
+    worker.finish();
+    EXPECT_GT(worker.movieCpuSeconds(), 0.0);
+    EXPECT_EQ(worker.movieFrames(), 2);
+}
+
+TEST(FrameWorker, PngThreadWritesTheFramesTheDrawingThreadWould) {
+    const fs::path dir = scratch("png_thread");
+    std::vector<std::string> folders;
+    for (bool own : {true, false}) {
+        furrow::headless::FrameWorkerSettings settings;
+        settings.width = 320;
+        settings.height = 180;
+        settings.pngFolder = (dir / (own ? "own" : "inline")).string();
+        settings.pngThread = own;
+        fs::create_directories(settings.pngFolder);
+        furrow::headless::FrameWorker worker(settings);
+        // Submitted back to back: the drawing thread fills its buffer with the next frame while the PNG
+        // thread still encodes the one before, which must stay whole.
+        for (int k = 0; k < 6; ++k) worker.submit(rowOfGrains(2.0 * k), "frame_" + std::to_string(k) + ".png");
+        worker.finish();
+        const auto t = worker.times();
+        EXPECT_EQ(t.frames, 6);
+        EXPECT_GT(t.pngCpu, 0.0);
+        folders.push_back(settings.pngFolder);
+    }
+    for (int k = 0; k < 6; ++k) {
+        const std::string name = "frame_" + std::to_string(k) + ".png";
+        const Image own = loadPng(fs::path(folders[0]) / name), drawn = loadPng(fs::path(folders[1]) / name);
+        ASSERT_EQ(own.width, 320) << name;
+        ASSERT_EQ(own.height, 180) << name;
+        EXPECT_TRUE(own.rgb == drawn.rgb) << name << " differs between the PNG thread and the drawing thread";
+        if (k > 0) {
+            const Image before = loadPng(fs::path(folders[0]) / ("frame_" + std::to_string(k - 1) + ".png"));
+            EXPECT_FALSE(own.rgb == before.rgb) << name << " repeats the frame before it";
+        }
+    }
 }
 
 }  // namespace

@@ -1,18 +1,46 @@
 // furrow — the drawing thread (see frame_worker.h).
 #include "frame_worker.h"
 
+#include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
+#include <stdexcept>
 #include <vector>
+
+#include <pthread.h>
+#include <sys/resource.h>
+#include <unistd.h>
 
 #include "offscreen_context.h"
 
 namespace furrow::headless {
 
+namespace {
+
+double threadCpuSeconds() {
+    timespec t{};
+    ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+/// Makes the calling thread `more` nicer (capped at 19) and returns its niceness. On Linux niceness
+/// belongs to a thread, and the threads and processes it starts inherit it. Raising it needs no
+/// privilege; if it fails anyway, the thread keeps its niceness (the recording is then only slower).
+int makeThreadNicer(int more) {
+    const pid_t self = ::gettid();
+    errno = 0;
+    const int now = ::getpriority(PRIO_PROCESS, static_cast<id_t>(self));
+    if (now == -1 && errno != 0) return 0;
+    if (more <= 0) return now;
+    const int wanted = std::min(19, now + more);
+    return ::setpriority(PRIO_PROCESS, static_cast<id_t>(self), wanted) == 0 ? wanted : now;
+}
+
+}  // namespace
+
 FrameWorker::FrameWorker(const FrameWorkerSettings& settings) : settings_(settings) {
-    if (!settings_.moviePath.empty())
-        movie_ = std::make_unique<MoviePipe>(settings_.ffmpeg, settings_.moviePath, settings_.width, settings_.height,
-                                             settings_.movieFramesPerSecond, settings_.ffmpegLog);
     thread_ = std::thread([this] { run(); });
     std::unique_lock lock(mutex_);
     changed_.wait(lock, [this] { return ready_; });
@@ -31,9 +59,67 @@ FrameWorker::~FrameWorker() {
     }
 }
 
+void FrameWorker::fail(std::exception_ptr error) {
+    {
+        std::lock_guard lock(mutex_);
+        if (!error_) error_ = error;  // the first failure is the one to report
+        failed_ = true;
+        ready_ = true;
+        pending_.reset();
+    }
+    changed_.notify_all();
+}
+
+void FrameWorker::queuePng(std::string path, const std::vector<std::uint8_t>& rgb) {
+    std::unique_lock lock(mutex_);
+    changed_.wait(lock, [this] { return !pngPending_.has_value() || failed_; });
+    if (failed_) throw std::runtime_error("the PNG encoder failed");  // error_ holds its own message
+    pngPending_.emplace(PngJob{std::move(path), rgb});
+    lock.unlock();
+    changed_.notify_all();
+}
+
+void FrameWorker::runPngEncoder() {
+    ::pthread_setname_np(::pthread_self(), kPngThreadName);
+    for (;;) {
+        PngJob job;
+        {
+            std::unique_lock lock(mutex_);
+            changed_.wait(lock, [this] { return pngPending_.has_value() || pngQuit_; });
+            if (!pngPending_) break;  // told to stop, and nothing left
+            job = std::move(*pngPending_);
+            pngPending_.reset();
+        }
+        changed_.notify_all();
+        try {
+            const double cpu = threadCpuSeconds();
+            writePng(job.path, settings_.width, settings_.height, job.rgb);
+            std::lock_guard lock(mutex_);
+            times_.pngCpu += threadCpuSeconds() - cpu;
+        } catch (...) {
+            fail(std::current_exception());
+            return;
+        }
+    }
+}
+
 void FrameWorker::run() {
     using clock = std::chrono::steady_clock;
+    ::pthread_setname_np(::pthread_self(), kDrawingThreadName);
+    std::thread png;
     try {
+        // Nicer first: ffmpeg, the PNG thread and llvmpipe's raster threads (started with the
+        // context) inherit this thread's niceness.
+        const int niceness = makeThreadNicer(settings_.niceness);
+        {
+            std::lock_guard lock(mutex_);
+            niceness_ = niceness;
+        }
+        if (!settings_.moviePath.empty())
+            movie_ = std::make_unique<MoviePipe>(settings_.ffmpeg, settings_.moviePath, settings_.width, settings_.height,
+                                                 settings_.movieFramesPerSecond, settings_.ffmpegLog, settings_.movieEncoding);
+        const bool pngs = !settings_.pngFolder.empty();
+        if (pngs && settings_.pngThread) png = std::thread([this] { runPngEncoder(); });
         OffscreenContext context(settings_.width, settings_.height);
         render::Renderer renderer(&OffscreenContext::getProcAddress);
         {
@@ -53,6 +139,7 @@ void FrameWorker::run() {
                 pending_.reset();
             }
             changed_.notify_all();
+            const double cpuStart = threadCpuSeconds();
             const auto start = clock::now();
             renderer.draw(job.snapshot, settings_.width, settings_.height);
             renderer.readPixels(settings_.width, settings_.height, rgba);
@@ -63,22 +150,37 @@ void FrameWorker::run() {
                 rgb[3 * p + 1] = rgba[4 * p + 1];
                 rgb[3 * p + 2] = rgba[4 * p + 2];
             }
-            if (!settings_.pngFolder.empty() && !job.pngName.empty())
-                writePng(settings_.pngFolder + "/" + job.pngName, settings_.width, settings_.height, rgb);
+            double inlinePngCpu = 0;
+            if (pngs && !job.pngName.empty()) {
+                std::string path = settings_.pngFolder + "/" + job.pngName;
+                if (png.joinable()) {
+                    queuePng(std::move(path), rgb);
+                } else {
+                    const double pngStart = threadCpuSeconds();
+                    writePng(path, settings_.width, settings_.height, rgb);
+                    inlinePngCpu = threadCpuSeconds() - pngStart;
+                }
+            }
             if (movie_ && job.toMovie) movie_->write(rgb);
             const auto written = clock::now();
+            const double cpu = threadCpuSeconds() - cpuStart;
             std::lock_guard lock(mutex_);
             ++times_.frames;
             times_.drawing += std::chrono::duration<double>(drawn - start).count();
             times_.encoding += std::chrono::duration<double>(written - drawn).count();
+            times_.drawingThreadCpu += cpu - inlinePngCpu;
+            times_.pngCpu += inlinePngCpu;
         }
     } catch (...) {
-        std::lock_guard lock(mutex_);
-        error_ = std::current_exception();
-        failed_ = true;
-        ready_ = true;
-        pending_.reset();
+        fail(std::current_exception());
     }
+    // The PNG thread writes what it still holds, then stops.
+    {
+        std::lock_guard lock(mutex_);
+        pngQuit_ = true;
+    }
+    changed_.notify_all();
+    if (png.joinable()) png.join();
     changed_.notify_all();
 }
 
@@ -117,6 +219,7 @@ void FrameWorker::finish() {
         } catch (...) {
             if (!error) error = std::current_exception();
         }
+        movieCpu_ = movie_->cpuSeconds();
     }
     if (error) std::rethrow_exception(error);
 }

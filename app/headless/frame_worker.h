@@ -1,6 +1,15 @@
 // furrow — a worker thread that owns the offscreen GL context: it draws the snapshots it is handed,
 // reads each frame back and writes it (PNG and/or movie), while the caller keeps simulating.
 // One frame is drawn while the next one waits; submit() blocks only when both slots are full.
+//
+// The recording shares the cores with the simulation's threads, which run in step (a stage waits for
+// its slowest thread): a recording thread that preempts one of them stalls both. So the recording
+// runs at a lower scheduling priority (niceness): the drawing thread, the llvmpipe raster threads it
+// starts with its context, the PNG thread and ffmpeg, which all inherit the drawing thread's
+// niceness; they take what the simulation leaves idle and whatever they need once it waits for them
+// in submit(). PNG files are encoded on a thread of their own, so that drawing the next frame and
+// the movie do not wait for the PNG encoder (28 ms a 1280x720 frame). Figures: bench/RESULTS.md,
+// "Simulation slowdown when recording".
 #pragma once
 
 #include <condition_variable>
@@ -10,6 +19,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "image_output.h"
 #include "renderer.h"
@@ -24,13 +34,21 @@ struct FrameWorkerSettings {
     std::string ffmpeg;           ///< the ffmpeg executable (findFfmpeg)
     std::string ffmpegLog;        ///< ffmpeg's messages
     double movieFramesPerSecond = 30;
+    MovieEncoding movieEncoding;  ///< x264 preset, quality and threads
+    /// How much the recording yields the cores: its threads and ffmpeg run this much nicer than the
+    /// thread that creates the worker (added to its niceness, capped at 19); 0 keeps the caller's.
+    int niceness = 10;
+    /// PNG files encoded on their own thread (true) or on the drawing thread between drawing and the movie.
+    bool pngThread = true;
 };
 
 /// Time spent per frame, summed (seconds).
 struct FrameTimes {
     int frames = 0;
-    double drawing = 0;   ///< draw + read back (glReadPixels waits for the rasterizer)
-    double encoding = 0;  ///< PNG encoding and the movie pipe
+    double drawing = 0;   ///< draw + read back (glReadPixels waits for the rasterizer), wall time
+    double encoding = 0;  ///< what follows on the drawing thread: PNG encoding (unless on its own thread) and the movie pipe, wall time
+    double drawingThreadCpu = 0;  ///< CPU time of the drawing thread (llvmpipe's raster threads not included)
+    double pngCpu = 0;            ///< CPU time of the PNG encoding, on whichever thread it runs
 };
 
 class FrameWorker {
@@ -51,9 +69,21 @@ public:
     FrameTimes times() const;
     std::string glDescription() const;
     int movieFrames() const { return movieFrames_; }
+    /// ffmpeg's CPU time (seconds), known after finish(); 0 without a movie.
+    double movieCpuSeconds() const { return movieCpu_; }
+    /// The niceness the recording's threads and ffmpeg run at (known once the constructor returns).
+    int recordingNiceness() const { return niceness_; }
+
+    /// The drawing thread's name (in /proc/self/task/*/comm), and the PNG thread's.
+    static constexpr const char* kDrawingThreadName = "furrow-frames";
+    static constexpr const char* kPngThreadName = "furrow-png";
 
 private:
     void run();
+    void runPngEncoder();
+    /// Hands a frame to the PNG thread (waits while it still encodes the one before).
+    void queuePng(std::string path, const std::vector<std::uint8_t>& rgb);
+    void fail(std::exception_ptr error);
 
     FrameWorkerSettings settings_;
     std::unique_ptr<MoviePipe> movie_;
@@ -70,6 +100,15 @@ private:
     FrameTimes times_;
     std::string glDescription_;
     int movieFrames_ = 0;
+    double movieCpu_ = 0;
+    int niceness_ = 0;
+    /// The PNG thread's one slot (guarded by mutex_): a file name and its pixels.
+    struct PngJob {
+        std::string path;
+        std::vector<std::uint8_t> rgb;
+    };
+    std::optional<PngJob> pngPending_;
+    bool pngQuit_ = false;
     std::thread thread_;
 };
 

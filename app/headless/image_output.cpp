@@ -9,6 +9,7 @@
 
 #include <fcntl.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -47,7 +48,7 @@ std::string findFfmpeg(const std::string& given) {
 }
 
 MoviePipe::MoviePipe(const std::string& ffmpeg, const std::string& path, int width, int height, double framesPerSecond,
-                     const std::string& logPath)
+                     const std::string& logPath, const MovieEncoding& encoding)
     : path_(path), logPath_(logPath), width_(width), height_(height) {
     if (width % 2 || height % 2)
         throw OutputError("a movie needs an even width and height (yuv420p), not " + std::to_string(width) + "x" +
@@ -61,8 +62,11 @@ MoviePipe::MoviePipe(const std::string& ffmpeg, const std::string& path, int wid
     std::snprintf(size, sizeof size, "%dx%d", width, height);
     std::snprintf(rate, sizeof rate, "%.6g", framesPerSecond);
     std::vector<std::string> args = {ffmpeg, "-hide_banner", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24",
-                                     "-s", size, "-framerate", rate, "-i", "-", "-an", "-c:v", "libx264", "-preset", "veryfast",
-                                     "-crf", "20", "-pix_fmt", "yuv420p", "-movflags", "+faststart", path};
+                                     "-s", size, "-framerate", rate, "-i", "-", "-an", "-c:v", "libx264", "-preset", encoding.preset,
+                                     "-crf", std::to_string(encoding.crf), "-threads", std::to_string(encoding.threads),
+                                     "-pix_fmt", "yuv420p", "-movflags", "+faststart"};
+    if (encoding.lowLatency) args.insert(args.end(), {"-tune", "zerolatency"});
+    args.push_back(path);
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);
@@ -121,9 +125,12 @@ void MoviePipe::finish() {
     ::close(fd_);
     fd_ = -1;
     int status = 0;
-    while (::waitpid(pid_, &status, 0) < 0 && errno == EINTR) {
+    struct rusage usage {};
+    while (::wait4(pid_, &status, 0, &usage) < 0 && errno == EINTR) {
     }
     pid_ = -1;
+    cpuSeconds_ = static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+                  1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
     if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
         std::ifstream log(logPath_);
         std::string first;

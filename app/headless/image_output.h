@@ -20,14 +20,29 @@ void writePng(const std::string& path, int width, int height, const std::vector<
 /// The ffmpeg executable: the given path if it is executable, else "ffmpeg" on PATH; empty if none.
 std::string findFfmpeg(const std::string& given);
 
+/// How ffmpeg's libx264 encodes a movie.
+struct MovieEncoding {
+    std::string preset = "veryfast";  ///< x264 preset, ultrafast ... veryslow: faster ones spend less CPU for a larger file
+    int crf = 20;                     ///< constant rate factor, 0 (lossless) ... 51: lower is better and larger
+    /// x264's threads; 0: x264's choice (1.5 per core, frame-parallel). One thread spends the least CPU per
+    /// frame (measured in bench/RESULTS.md, "Simulation slowdown when recording") and leaves the cores to the
+    /// simulation; a movie frame arrives only every few hundred steps, so one thread keeps up.
+    int threads = 1;
+    /// x264's zerolatency tuning: no B-frames and no lookahead, so each frame is encoded as it arrives (no
+    /// burst when the movie ends) for 23 % less CPU and an 11 % larger file at the same quality (PSNR
+    /// 44.1 dB against 44.0 on the paper scene's frames). false: B-frames and lookahead (the smaller file).
+    bool lowLatency = true;
+};
+
 /// An ffmpeg process encoding raw RGB frames from a pipe into H.264 (yuv420p, so common players
 /// open it). ffmpeg runs in its own process group: a Ctrl-C reaches furrow only, which then closes
-/// the pipe so that ffmpeg finishes the file properly.
+/// the pipe so that ffmpeg finishes the file properly. ffmpeg inherits the scheduling niceness of
+/// the thread that constructs the pipe (FrameWorker lowers its own first).
 class MoviePipe {
 public:
     /// Starts ffmpeg; width and height must be even (yuv420p). logPath receives ffmpeg's messages.
     MoviePipe(const std::string& ffmpeg, const std::string& path, int width, int height, double framesPerSecond,
-              const std::string& logPath);
+              const std::string& logPath, const MovieEncoding& encoding = {});
     ~MoviePipe();
     MoviePipe(const MoviePipe&) = delete;
     MoviePipe& operator=(const MoviePipe&) = delete;
@@ -37,6 +52,10 @@ public:
     /// Closes the pipe and waits for ffmpeg; throws OutputError if it failed. Called by the destructor too.
     void finish();
     int frames() const { return frames_; }
+    /// ffmpeg's process id while it runs (-1 before the start and after finish()).
+    int processId() const { return pid_; }
+    /// CPU time (user + system, seconds) ffmpeg used, known once finish() has waited for it; 0 before.
+    double cpuSeconds() const { return cpuSeconds_; }
 
 private:
     std::string path_, logPath_;
@@ -44,6 +63,7 @@ private:
     int fd_ = -1;
     int pid_ = -1;
     int frames_ = 0;
+    double cpuSeconds_ = 0;
 };
 
 }  // namespace furrow::headless

@@ -15,18 +15,32 @@
 
 namespace {
 
-/// stb_image_write's deflate replaced by zlib's at level 1 (stb calls it with its quality 8; level 1 is
-/// about three times faster and, with the rows unfiltered, as small on these pictures). malloc'd, as stb
+/// stb_image_write's deflate replaced by zlib's at level 1 with run-length matches only (Z_RLE), the rows
+/// filtered "up" (each byte minus the one above: flat areas and vertical edges become runs of zeros).
+/// On the recorded frames (1280x720, 20 000 anti-aliased grains) deflate takes 15 ms instead of 26 ms
+/// (level 1, unfiltered) for 7 % smaller files; on the plots it is as fast and a half smaller; the app
+/// window's PNG is 17 % larger and 20 % faster (bench/RESULTS.md, "PNG encoding"). malloc'd, as stb
 /// frees it with STBIW_FREE.
 unsigned char* zlibCompress(unsigned char* data, int length, int* outLength, int /*quality*/) {
-    uLongf size = compressBound(static_cast<uLong>(length));
-    auto* out = static_cast<unsigned char*>(std::malloc(size));
-    if (!out) return nullptr;
-    if (compress2(out, &size, data, static_cast<uLong>(length), 1) != Z_OK) {
+    z_stream stream{};
+    if (deflateInit2(&stream, 1, Z_DEFLATED, 15, 8, Z_RLE) != Z_OK) return nullptr;
+    const uLong bound = deflateBound(&stream, static_cast<uLong>(length));
+    auto* out = static_cast<unsigned char*>(std::malloc(bound));
+    if (!out) {
+        deflateEnd(&stream);
+        return nullptr;
+    }
+    stream.next_in = data;
+    stream.avail_in = static_cast<uInt>(length);
+    stream.next_out = out;
+    stream.avail_out = static_cast<uInt>(bound);
+    const int status = deflate(&stream, Z_FINISH);
+    *outLength = static_cast<int>(stream.total_out);
+    deflateEnd(&stream);
+    if (status != Z_STREAM_END) {
         std::free(out);
         return nullptr;
     }
-    *outLength = static_cast<int>(size);
     return out;
 }
 
@@ -221,7 +235,7 @@ void writePng(const std::string& path, const Image& image) {
 void writePng(const std::string& path, int width, int height, int channels, const std::uint8_t* pixels) {
     if (width <= 0 || height <= 0 || (channels != 3 && channels != 4) || !pixels)
         throw PlotError(path + ": cannot write an empty or malformed image");
-    stbi_write_force_png_filter = 0;  // no row filter: see zlibCompress
+    stbi_write_force_png_filter = 2;  // the "up" filter on every row: see zlibCompress
     const std::string partial = path + ".partial";
     errno = 0;
     if (!stbi_write_png(partial.c_str(), width, height, channels, pixels, width * channels)) {
