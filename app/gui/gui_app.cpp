@@ -21,6 +21,11 @@
 #include <utility>
 #include <vector>
 
+#if defined(__SANITIZE_ADDRESS__)
+#include <dlfcn.h>
+#include <link.h>
+#endif
+
 #include <SDL.h>
 #include <imgui.h>
 #include <imgui_impl_opengl3.h>
@@ -889,6 +894,25 @@ bool startVideo(std::string& why) {
     return true;
 }
 
+#if defined(__SANITIZE_ADDRESS__)
+/// Under AddressSanitizer only: marks the GL driver SDL loaded (Mesa's dri/*_dri.so; swrast_dri.so under
+/// Xvfb) as never unloaded. The driver keeps two 56-byte blocks to the end that only its own data points
+/// at; SDL_Quit unloads it, so at exit LeakSanitizer finds the blocks unreachable, held by an
+/// "<unknown module>" that no suppression can name. Kept loaded, its data still points at them and they
+/// are not leaks (measured: the GUI tests pass under the asan preset with no suppression for the driver).
+void keepGlDriverLoaded() {
+    dl_iterate_phdr(
+        [](dl_phdr_info* info, size_t, void*) {
+            const std::string name = info->dlpi_name ? info->dlpi_name : "";
+            if (name.find("/dri/") != std::string::npos) dlopen(name.c_str(), RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
+            return 0;
+        },
+        nullptr);
+}
+#else
+void keepGlDriverLoaded() {}
+#endif
+
 /// The window: SDL's video, an SDL window with an OpenGL 3.3 core context, and Dear ImGui with its
 /// SDL2 and OpenGL3 backends. The constructor sets them up in the order of the Dear ImGui examples
 /// (example_sdl_opengl3/main.cpp: SDL, GL attributes, window, context, swap interval, ImGui context,
@@ -910,6 +934,7 @@ public:
         if (!window_) fail("no window: ");
         context_ = SDL_GL_CreateContext(window_);
         if (!context_) fail("no OpenGL 3.3 core context: ");
+        keepGlDriverLoaded();
         SDL_GL_MakeCurrent(window_, context_);
         SDL_GL_SetSwapInterval(vsync ? 1 : 0);
 
