@@ -307,19 +307,20 @@ TEST(FrameWorker, RecordingThreadsAndFfmpegRunNicerThanTheCaller) {
     worker.submit(rowOfGrains(0), "frame_000000.png");
     worker.submit(rowOfGrains(1), "frame_000001.png");  // waits until the first is taken: both recording threads are up
 
-    std::map<std::string, int> seen;  // thread name -> niceness
+    // The recording's threads: the drawing thread and those Mesa started from it (which keep its name
+    // unless they name themselves llvmpipe-N; Mesa's shader cache thread sets itself to 19), the PNG thread.
+    std::map<std::string, int> seen;  // thread name -> how many
     for (const auto& task : fs::directory_iterator("/proc/self/task")) {
         const Scheduled t = scheduled(task.path());
-        if (t.name == furrow::headless::FrameWorker::kDrawingThreadName || t.name == furrow::headless::FrameWorker::kPngThreadName ||
-            t.name.rfind("llvmpipe", 0) == 0) {
-            seen[t.name] = t.niceness;
-        } else if (std::find(before.begin(), before.end(), task.path().filename().string()) != before.end()) {
+        if (std::find(before.begin(), before.end(), task.path().filename().string()) != before.end()) {
             EXPECT_EQ(t.niceness, caller) << t.name << ": a thread of the caller's side was made nicer";
+        } else if (t.name.find(":disk$") == std::string::npos) {
+            ++seen[t.name];
+            EXPECT_EQ(t.niceness, caller + 7) << t.name << " (a thread the recording started)";
         }
     }
-    EXPECT_EQ(seen.count(furrow::headless::FrameWorker::kDrawingThreadName), 1u);
-    EXPECT_EQ(seen.count(furrow::headless::FrameWorker::kPngThreadName), 1u);
-    for (const auto& [name, niceness] : seen) EXPECT_EQ(niceness, caller + 7) << name;
+    EXPECT_GE(seen[furrow::headless::FrameWorker::kDrawingThreadName], 1);
+    EXPECT_EQ(seen[furrow::headless::FrameWorker::kPngThreadName], 1);
     int ffmpegs = 0;
     for (const auto& process : fs::directory_iterator("/proc")) {
         const std::string name = process.path().filename().string();

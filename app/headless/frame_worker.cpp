@@ -6,7 +6,11 @@
 #include <chrono>
 #include <cstdio>
 #include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <set>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include <pthread.h>
@@ -36,6 +40,28 @@ int makeThreadNicer(int more) {
     if (more <= 0) return now;
     const int wanted = std::min(19, now + more);
     return ::setpriority(PRIO_PROCESS, static_cast<id_t>(self), wanted) == 0 ? wanted : now;
+}
+
+/// The ids of this process's threads that the drawing thread may have started: Mesa's raster threads
+/// (llvmpipe-N) and those that kept the name they inherited (llvmpipe's compute-shader pool).
+std::set<std::string> mesaThreads() {
+    std::set<std::string> ids;
+    std::error_code error;
+    for (const auto& task : std::filesystem::directory_iterator("/proc/self/task", error)) {
+        std::ifstream comm(task.path() / "comm");
+        std::string name;
+        if (std::getline(comm, name) && (name.rfind("llvmpipe", 0) == 0 || name == FrameWorker::kDrawingThreadName))
+            ids.insert(task.path().filename().string());
+    }
+    return ids;
+}
+
+/// Makes a thread at least `niceness` nice (Mesa's shader cache thread is already at 19: left so).
+void makeAtLeastThisNice(const std::string& id, int niceness) {
+    const auto thread = static_cast<id_t>(std::stoi(id));
+    errno = 0;
+    const int now = ::getpriority(PRIO_PROCESS, thread);
+    if (errno == 0 && now < niceness) ::setpriority(PRIO_PROCESS, thread, niceness);
 }
 
 }  // namespace
@@ -108,23 +134,25 @@ void FrameWorker::run() {
     ::pthread_setname_np(::pthread_self(), kDrawingThreadName);
     std::thread png;
     try {
-        // Nicer first: ffmpeg, the PNG thread and llvmpipe's raster threads (started with the
-        // context) inherit this thread's niceness.
+        // The context and the shaders at the caller's priority, so that the recording starts as fast as
+        // before (on a loaded machine a nicer thread would take seconds over the shader compilation).
+        const std::set<std::string> before = mesaThreads();
+        OffscreenContext context(settings_.width, settings_.height);
+        render::Renderer renderer(&OffscreenContext::getProcAddress);
+        // Then nicer: this thread, the threads llvmpipe started with the context, and what starts from
+        // here on (ffmpeg, the PNG thread), which inherits this thread's niceness.
         const int niceness = makeThreadNicer(settings_.niceness);
-        {
-            std::lock_guard lock(mutex_);
-            niceness_ = niceness;
-        }
+        for (const std::string& id : mesaThreads())
+            if (!before.count(id)) makeAtLeastThisNice(id, niceness);
         if (!settings_.moviePath.empty())
             movie_ = std::make_unique<MoviePipe>(settings_.ffmpeg, settings_.moviePath, settings_.width, settings_.height,
                                                  settings_.movieFramesPerSecond, settings_.ffmpegLog, settings_.movieEncoding);
         const bool pngs = !settings_.pngFolder.empty();
         if (pngs && settings_.pngThread) png = std::thread([this] { runPngEncoder(); });
-        OffscreenContext context(settings_.width, settings_.height);
-        render::Renderer renderer(&OffscreenContext::getProcAddress);
         {
             std::lock_guard lock(mutex_);
             glDescription_ = renderer.glDescription();
+            niceness_ = niceness;
             ready_ = true;
         }
         changed_.notify_all();

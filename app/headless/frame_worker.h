@@ -4,10 +4,10 @@
 //
 // The recording shares the cores with the simulation's threads, which run in step (a stage waits for
 // its slowest thread): a recording thread that preempts one of them stalls both. So the recording
-// runs at a lower scheduling priority (niceness): the drawing thread, the llvmpipe raster threads it
-// starts with its context, the PNG thread and ffmpeg, which all inherit the drawing thread's
-// niceness; they take what the simulation leaves idle and whatever they need once it waits for them
-// in submit(). PNG files are encoded on a thread of their own, so that drawing the next frame and
+// runs at a lower scheduling priority (niceness) once it has started (the context and the shaders
+// are made at the caller's): the drawing thread, the llvmpipe raster threads its context started,
+// the PNG thread and ffmpeg (both started after, so they inherit it); they take what the simulation
+// leaves idle and whatever they need once it waits for them in submit(). PNG files are encoded on a thread of their own, so that drawing the next frame and
 // the movie do not wait for the PNG encoder (28 ms a 1280x720 frame). Figures: bench/RESULTS.md,
 // "Simulation slowdown when recording".
 #pragma once
