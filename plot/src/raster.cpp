@@ -17,10 +17,10 @@ namespace {
 
 /// stb_image_write's deflate replaced by zlib's at level 1 with run-length matches only (Z_RLE), the rows
 /// filtered "up" (each byte minus the one above: flat areas and vertical edges become runs of zeros).
-/// On the recorded frames (1280x720, 20 000 anti-aliased grains) deflate takes 15 ms instead of 26 ms
-/// (level 1, unfiltered) for 7 % smaller files; on the plots it is as fast and a half smaller; the app
-/// window's PNG is 17 % larger and 20 % faster (bench/RESULTS.md, "PNG encoding"). malloc'd, as stb
-/// frees it with STBIW_FREE.
+/// On a recorded frame (1280x720, 20 000 anti-aliased grains) deflate takes 14 ms instead of 20 ms
+/// (level 1, unfiltered) for a 22 % larger file; on the plots it is as fast and half the size; the app
+/// window's PNG is 17 % larger and 20 % faster (bench/RESULTS.md, "Simulation slowdown when recording").
+/// malloc'd, as stb frees it with STBIW_FREE.
 unsigned char* zlibCompress(unsigned char* data, int length, int* outLength, int /*quality*/) {
     z_stream stream{};
     if (deflateInit2(&stream, 1, Z_DEFLATED, 15, 8, Z_RLE) != Z_OK) return nullptr;
