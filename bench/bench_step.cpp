@@ -1,6 +1,7 @@
 // furrow — step throughput on the paper's scene (Percier et al. 2011, Sec. III):
 // 20 000 disks, L = 500 d, y0 ≈ 40 d, plow at alpha = 45°, v = 4 sqrt(gd), tip 3 d below the surface,
-// measured after the mound has formed; and the same bed without the plow.
+// measured after the mound has formed; the same bed without the plow; and the pair kernel alone on the
+// mound state (BM_PairKernelDouble / BM_PairKernelFloat: items are listed pairs).
 //
 // The prepared states are cached (FURROW_BENCH_CACHE, default ./bench-cache) because preparing them
 // takes minutes: delete the folder to rebuild them. Reports particle-steps per second.
@@ -91,6 +92,28 @@ void BM_StepPaperPlow(benchmark::State& bench) { stepBenchmark(bench, true); }
 void BM_StepPaperPlowFloat(benchmark::State& bench) { stepBenchmark(bench, true, furrow::Precision::singlePrecision); }
 void BM_StepBedOnly(benchmark::State& bench) { stepBenchmark(bench, false); }
 
+/// The pair kernel alone (World::evaluatePairForces: the contact law over the Verlet list, as a step's
+/// pair stage runs it) on the paper-plow mound state, one thread: items are listed pairs (in contact or
+/// not), so the two rows give the law's pairs per second four doubles wide (Double4) and eight floats
+/// wide (Float8, with its pass rounding r, 1/r, v and spin to float).
+void pairKernelBenchmark(benchmark::State& bench, furrow::Precision precision) {
+    static const furrow::State start = preparedState(true);
+    furrow::SceneParams scene = paperScene();
+    scene.numerics.precision = precision;
+    scene.numerics.threads = 1;
+    furrow::World world(scene);
+    world.restoreState(start);
+    world.step(200);  // the list built, as in the step rows
+    std::int64_t pairs = 0;
+    for (auto _ : bench) pairs = world.evaluatePairForces();
+    bench.SetItemsProcessed(bench.iterations() * pairs);
+    bench.counters["pairs"] = static_cast<double>(pairs);
+    bench.counters["contacts"] = static_cast<double>(world.observables().contactCount);
+}
+
+void BM_PairKernelDouble(benchmark::State& bench) { pairKernelBenchmark(bench, furrow::Precision::doublePrecision); }
+void BM_PairKernelFloat(benchmark::State& bench) { pairKernelBenchmark(bench, furrow::Precision::singlePrecision); }
+
 /// The mound state run with numerics.activity = "adaptive" for three hold times, so the still part of
 /// the bed has fallen asleep (made once per process, from the same cached mound state).
 const furrow::State& adaptiveMoundState() {
@@ -132,5 +155,7 @@ BENCHMARK(BM_StepPaperPlow)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark:
 BENCHMARK(BM_StepPaperPlowFloat)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
 BENCHMARK(BM_StepPaperPlowAdaptive)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
 BENCHMARK(BM_StepBedOnly)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
+BENCHMARK(BM_PairKernelDouble)->Unit(benchmark::kMicrosecond)->MinTime(2.0);
+BENCHMARK(BM_PairKernelFloat)->Unit(benchmark::kMicrosecond)->MinTime(2.0);
 
 BENCHMARK_MAIN();

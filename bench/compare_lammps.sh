@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # furrow vs LAMMPS on the same plowed paper bed, one core each, measured alternately in one run.
 #
-#   bench/compare_lammps.sh            (env: BUILD, STATE, STEPS, WARMUP, REPEATS, LMP, WORK)
+#   bench/compare_lammps.sh            (env: BUILD, STATE, STEPS, WARMUP, REPEATS, LMP, WORK, PRECISION)
 #
 # Builds nothing. Expects in $BUILD (default ./build): bench/furrow_export_lammps and
 # bench/furrow_lammps_compare, e.g.
@@ -15,6 +15,7 @@
 #   apt-get install -y lammps        # binary: lmp, needs the GRANULAR package (lmp -h)
 # STATE is a furrow state of the paper scene with the plow (furrow_bench writes one to
 # bench-cache/paper_plow.state). Both codes start from it; see bench/RESULTS.md, "LAMMPS comparison".
+# PRECISION=float runs furrow's float kernel ([numerics] precision) against LAMMPS's double one.
 set -euo pipefail
 
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
@@ -25,6 +26,7 @@ WARMUP=${WARMUP:-200}
 REPEATS=${REPEATS:-3}
 LMP=${LMP:-lmp}
 WORK=${WORK:-$BUILD/lammps-compare}
+PRECISION=${PRECISION:-double}
 export OMP_NUM_THREADS=1
 
 for tool in furrow_export_lammps furrow_lammps_compare; do
@@ -54,7 +56,7 @@ fi
 echo "furrow:  built from $source"
 echo "lammps:  $("$LMP" -h | sed -n 's/^Large-scale Atomic\/Molecular Massively Parallel Simulator - //p') ($(dpkg-query -W -f '${Version}' lammps 2>/dev/null || echo '?'))"
 echo "load before: $(uptime | sed 's/.*load average: //')"
-echo "steps: $STEPS timed after $WARMUP warm-up, $GRAINS grains counted, $REPEATS x (LAMMPS, furrow)"
+echo "steps: $STEPS timed after $WARMUP warm-up, $GRAINS grains counted, $REPEATS x (LAMMPS, furrow $PRECISION)"
 
 lmpRates=() lmpCpuRates=() furRates=() furCpuRates=()
 for ((i = 1; i <= REPEATS; i++)); do
@@ -68,7 +70,7 @@ for ((i = 1; i <= REPEATS; i++)); do
     lmpCpuRates+=("$(awk -v g="$GRAINS" -v n="$nsteps" -v t="$loop" -v c="$cpuUse" 'BEGIN { printf "%.6g", g * n / (t * c / 100) }')")
     echo "  LAMMPS run $i: loop time $loop s, ${cpuUse}% CPU, ${lmpRates[-1]} particle-steps/s, ${lmpCpuRates[-1]} per cpu-second, $builds list builds, $blade"
 
-    line=$("$BUILD/bench/furrow_lammps_compare" "$STATE" "$STEPS" "$WARMUP" 1)
+    line=$("$BUILD/bench/furrow_lammps_compare" "$STATE" "$STEPS" "$WARMUP" 1 "$PRECISION")
     furRates+=("$(sed -n 's/.* s cpu, \([^ ]*\) particle-steps\/s.*/\1/p' <<<"$line")")
     furCpuRates+=("$(sed -n 's/.* particle-steps\/s, \([^ ]*\) per cpu-second.*/\1/p' <<<"$line")")
     echo "  furrow run $i: ${line#furrow: }"

@@ -1,8 +1,10 @@
 // furrow — the furrow half of bench/compare_lammps.sh: continues a saved paper-scene state (with the
 // plow, as in BM_StepPaperPlow) on one thread and times S steps after W warm-up steps.
 //
-//   lammps_compare STATE_FILE [steps = 2000] [warmup = 200] [threads = 1]
+//   lammps_compare STATE_FILE [steps = 2000] [warmup = 200] [threads = 1] [double | float]
 //
+// The fifth argument is furrow's [numerics] precision (compare_lammps.sh: PRECISION=float); LAMMPS
+// gran/hooke is double, so "float" compares furrow's float kernel with it, not like with like.
 // Prints one line starting "furrow:" with the particle-steps per second of wall-clock and of process
 // CPU time (dynamic grains only, as LAMMPS is counted by compare_lammps.sh).
 #include <chrono>
@@ -11,6 +13,7 @@
 #include <cstdlib>
 #include <ctime>
 #include <exception>
+#include <string>
 
 #include "bed_file.h"
 #include "furrow/world.h"
@@ -18,7 +21,7 @@
 
 int main(int argc, char** argv) {
     if (argc < 2) {
-        std::fprintf(stderr, "usage: lammps_compare STATE_FILE [steps] [warmup] [threads]\n");
+        std::fprintf(stderr, "usage: lammps_compare STATE_FILE [steps] [warmup] [threads] [double|float]\n");
         return 2;
     }
     try {
@@ -26,6 +29,12 @@ int main(int argc, char** argv) {
         const long warmup = argc > 3 ? std::atol(argv[3]) : 200;
         furrow::SceneParams scene = furrow::bench::paperScene();
         scene.numerics.threads = argc > 4 ? std::atoi(argv[4]) : 1;
+        const std::string precision = argc > 5 ? argv[5] : "double";
+        if (precision != "double" && precision != "float") {
+            std::fprintf(stderr, "lammps_compare: precision '%s' is neither double nor float\n", precision.c_str());
+            return 2;
+        }
+        if (precision == "float") scene.numerics.precision = furrow::Precision::singlePrecision;
         const furrow::State saved = furrow::loadState(argv[1]);
         scene.plow.enabled = saved.plowDiskCount > 0;
         furrow::World world(scene);
@@ -45,9 +54,9 @@ int main(int argc, char** argv) {
         const std::int64_t builds = world.captureState().listBuilds - builds0;
         const auto& o = world.observables();
         const double grains = world.state().grainCount;
-        std::printf("furrow: %.0f grains, %ld steps, %d threads, %.4f s wall, %.4f s cpu, %.6g particle-steps/s, "
+        std::printf("furrow: %s, %.0f grains, %ld steps, %d threads, %.4f s wall, %.4f s cpu, %.6g particle-steps/s, "
                     "%.6g per cpu-second, %lld list builds, %lld contacts, drag %.2f lift %.2f\n",
-                    grains, steps, scene.numerics.threads, seconds, cpuSeconds,
+                    precision.c_str(), grains, steps, scene.numerics.threads, seconds, cpuSeconds,
                     grains * static_cast<double>(steps) / seconds, grains * static_cast<double>(steps) / cpuSeconds,
                     static_cast<long long>(builds), static_cast<long long>(o.contactCount), o.dragForce, o.liftForce);
     } catch (const std::exception& error) {

@@ -1,6 +1,9 @@
 // furrow tests — the energy ledger: injected work = energy change + collisional + frictional loss.
 #include <gtest/gtest.h>
 
+#include <string>
+#include <tuple>
+
 #include "test_support.h"
 
 namespace furrow {
@@ -77,11 +80,15 @@ TEST(EnergyLedger, DampedCollisionClosesToSecondOrder) {
 // P_f one pair at a time while the plain path summed four lanes at a time, so the sums differed in
 // the last bits on the recorded rows. Both tangential models, on a bed with a flat wall (so the
 // wall's powers are covered too).
-class RecordingDoesNotChangePowers : public ::testing::TestWithParam<TangentialModel> {};
+// The step books P_c and P_f per body (the gather's per-grain terms, then the blade's and floor's side);
+// a recording adds each pair's powers by the pairwise formula: the two are the same sums regrouped, so
+// they agree to rounding, in either precision (float only rounds the stored pair results both read).
+class RecordingDoesNotChangePowers : public ::testing::TestWithParam<std::tuple<TangentialModel, Precision>> {};
 
 TEST_P(RecordingDoesNotChangePowers, EveryStepTheSameBits) {
     SceneParams scene = testing::smallPlowScene(300, 20.0, 5.0, 1.0);
-    scene.material.tangentialModel = GetParam();
+    scene.material.tangentialModel = std::get<0>(GetParam());
+    scene.numerics.precision = std::get<1>(GetParam());
     scene.domain.floor = FloorKind::flatWall;
     scene.plow.loweringSpeed = 3.0;
     scene.plow.startClearance = 0.2;
@@ -122,9 +129,12 @@ TEST_P(RecordingDoesNotChangePowers, EveryStepTheSameBits) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Models, RecordingDoesNotChangePowers,
-                         ::testing::Values(TangentialModel::regularizedCoulomb, TangentialModel::spring),
+                         ::testing::Combine(::testing::Values(TangentialModel::regularizedCoulomb, TangentialModel::spring),
+                                            ::testing::Values(Precision::doublePrecision, Precision::singlePrecision)),
                          [](const auto& param) {
-                             return param.param == TangentialModel::spring ? "Spring" : "RegularizedCoulomb";
+                             return std::string(std::get<0>(param.param) == TangentialModel::spring ? "Spring"
+                                                                                                   : "RegularizedCoulomb") +
+                                    (std::get<1>(param.param) == Precision::singlePrecision ? "Float" : "Double");
                          });
 
 }  // namespace

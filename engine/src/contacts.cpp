@@ -7,10 +7,16 @@
 // Design note: the kernels run over the flat pair list, W lanes at a time (W = Double4 with AVX2, then
 // the chunk's last pairs with W = double: the same template, the same bits). [numerics] precision =
 // "float" runs the law with W = Float8 and float instead (wide.h says what is float and why), reading
-// r, 1/r, v and spin from float copies made at the start of the stage (roundPairInputs); the powers
-// below stay double (they read the stored, widened results). contactForces only writes
-// each pair's entry of PairForces (force on the row's grain i); gatherKick sums them per body in a fixed
-// order. So no kernel scatters, and any thread count gives the same sums.
+// r, 1/r, v and spin from float copies made at the start of the stage (roundPairInputs), and stores its
+// results in float (PairResults<float>); the powers below are double arithmetic on the widened results.
+// contactForces only writes each pair's entry of PairForces (force on the row's grain i); gatherKick sums
+// them per body in a fixed order. So no kernel scatters, and any thread count gives the same sums.
+//
+// The dissipated powers (MODEL.md, "Energy"): with activity = "all" the gather sums their per-grain
+// terms in the same pass as the forces (GrainPowerTerms) and bookGrainPowers books each grain's after
+// its kick; bookDissipation then adds the boundary bodies' side (boundaryPowers) and, recording, each
+// pair's own powers (pairPowersRun). Adaptive activity, and an evaluation without a gather, book over
+// the pair list with pairPowersRun.
 #include <algorithm>
 #include <cmath>
 #include <type_traits>
@@ -23,7 +29,9 @@ namespace furrow {
 
 namespace {
 
-/// What the pair kernels read and write (pointers into the state, the list and PairForces).
+/// What the pair kernels read and write (pointers into the state, the list and PairForces' buffers of
+/// the law's precision, T = double or float).
+template <class T>
 struct PairArrays {
     const double* x;
     const double* y;
@@ -34,14 +42,14 @@ struct PairArrays {
     const double* invR;
     const std::int32_t* row;
     const std::int32_t* partner;
-    double* forceX;
-    double* forceY;
-    double* tangentialForce;
-    double* normalX;
-    double* normalY;
-    double* normalDamping;
-    double* stretch;      ///< spring model only
-    double* springPower;  ///< spring model only
+    T* forceX;
+    T* forceY;
+    T* tangentialForce;
+    T* normalX;
+    T* normalY;
+    T* normalDamping;
+    double* stretch;  ///< spring model only (state: double in either precision)
+    T* springPower;   ///< spring model only
     /// Spring model: the velocities the tangential damper sees (World::Impl::dampingVelocities).
     const double* dampingVx;
     const double* dampingVy;
@@ -83,7 +91,7 @@ struct PairLaneSums {
 /// again) and only the lanes with an awake end are summed (the chunk's sleeping pairs are summed in
 /// Activity::frozenPairs).
 template <class W, bool Spring, bool Adaptive = false>
-std::int32_t pairForcesRun(const PairArrays& a, const ContactLawConstants<W>& law, std::int32_t p,
+std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const ContactLawConstants<W>& law, std::int32_t p,
                            std::int32_t end, PairSums& sums) {
     using Ops = WideOps<W>;
     constexpr int lanes = Ops::lanes;
@@ -115,7 +123,7 @@ std::int32_t pairForcesRun(const PairArrays& a, const ContactLawConstants<W>& la
         c.stretch = Spring ? Ops::load(a.stretch + p) : zero;
         if (!anyLane(c.inContact) && (!Spring || !anyLane(absOf(c.stretch) > zero))) {
             // No contact and no spring to let go: what the law gives for such lanes, without it.
-            for (double* out : {a.forceX, a.forceY, a.tangentialForce, a.normalX, a.normalY, a.normalDamping})
+            for (auto* out : {a.forceX, a.forceY, a.tangentialForce, a.normalX, a.normalY, a.normalDamping})
                 Ops::store(out + p, zero);
             if constexpr (Spring) Ops::store(a.springPower + p, zero);
             continue;
@@ -187,17 +195,26 @@ using FloatLaw = PairLaw<WideFloat, float>;
 
 /// A chunk's pairs: the wide back end of the precision, then the last pairs one lane at a time.
 template <bool Spring, bool Adaptive = false, class Wide, class Scalar>
-void pairForcesChunk(const PairArrays& a, const PairLaw<Wide, Scalar>& law, std::int32_t begin, std::int32_t end,
+void pairForcesChunk(const PairArrays<typename WideOps<Scalar>::Lane>& a, const PairLaw<Wide, Scalar>& law, std::int32_t begin, std::int32_t end,
                      PairSums& sums) {
     std::int32_t p = pairForcesRun<Wide, Spring, Adaptive>(a, law.wide, begin, end, sums);
     if constexpr (!std::is_same_v<Wide, Scalar>) pairForcesRun<Scalar, Spring, Adaptive>(a, law.scalar, p, end, sums);
 }
 
-/// The pair kernels' arrays for contactForces and contactForcesAdaptive, with PairForces sized for the
-/// list's pairs (the spring's outputs only with the spring model).
-PairArrays pairArrays(State& state, const std::vector<double>& invRadius, NeighborList& list, PairForces& out,
-                      const Model& model, bool spring, bool advanceHistory, const DampingVelocities& damping) {
+/// The pair kernels' arrays for contactForces and contactForcesAdaptive, with the results of precision T
+/// sized for the list's pairs (the spring's outputs only with the spring model) and the other cleared.
+template <class T>
+PairArrays<T> pairArrays(State& state, const std::vector<double>& invRadius, NeighborList& list, PairForces& forces,
+                         const Model& model, bool spring, bool advanceHistory, const DampingVelocities& damping) {
     const size_t pairs = list.partner.size();
+    constexpr bool single = std::is_same_v<T, float>;
+    forces.single = single;
+    PairResults<T>& out = [&]() -> PairResults<T>& {
+        if constexpr (single) return forces.inFloat;
+        else return forces.inDouble;
+    }();
+    if constexpr (single) forces.inDouble = {};
+    else forces.inFloat = {};
     for (auto* v : {&out.forceX, &out.forceY, &out.tangentialForce, &out.normalX, &out.normalY, &out.normalDamping})
         v->resize(pairs);
     if (spring) {
@@ -207,31 +224,31 @@ PairArrays pairArrays(State& state, const std::vector<double>& invRadius, Neighb
         out.springPower.clear();
     }
     const auto& scene = model.scene;
-    PairArrays a{state.x.data(),
-                 state.y.data(),
-                 state.vx.data(),
-                 state.vy.data(),
-                 state.spin.data(),
-                 state.radius.data(),
-                 invRadius.data(),
-                 list.row.data(),
-                 list.partner.data(),
-                 out.forceX.data(),
-                 out.forceY.data(),
-                 out.tangentialForce.data(),
-                 out.normalX.data(),
-                 out.normalY.data(),
-                 out.normalDamping.data(),
-                 spring ? list.springStretch.data() : nullptr,
-                 spring ? out.springPower.data() : nullptr,
-                 damping.vx(state),
-                 damping.vy(state),
-                 damping.spin(state),
-                 scene.domain.length,
-                 1.0 / scene.domain.length,
-                 advanceHistory ? 1.0 / model.timeStep : 0.0,
-                 state.firstPlowDisk(),
-                 advanceHistory};
+    PairArrays<T> a{state.x.data(),
+                    state.y.data(),
+                    state.vx.data(),
+                    state.vy.data(),
+                    state.spin.data(),
+                    state.radius.data(),
+                    invRadius.data(),
+                    list.row.data(),
+                    list.partner.data(),
+                    out.forceX.data(),
+                    out.forceY.data(),
+                    out.tangentialForce.data(),
+                    out.normalX.data(),
+                    out.normalY.data(),
+                    out.normalDamping.data(),
+                    spring ? list.springStretch.data() : nullptr,
+                    spring ? out.springPower.data() : nullptr,
+                    damping.vx(state),
+                    damping.vy(state),
+                    damping.spin(state),
+                    scene.domain.length,
+                    1.0 / scene.domain.length,
+                    advanceHistory ? 1.0 / model.timeStep : 0.0,
+                    state.firstPlowDisk(),
+                    advanceHistory};
     return a;
 }
 
@@ -239,7 +256,7 @@ PairArrays pairArrays(State& state, const std::vector<double>& invRadius, Neighb
 /// pool in blocks of kChunkSize bodies (every body, floor grains and plow disks included: any pair may
 /// read any of them, so this pass ends before the pairs start).
 void roundPairInputs(ThreadPool& pool, const State& state, const std::vector<double>& invRadius, FloatPairInputs& out,
-                     PairArrays& a) {
+                     PairArrays<float>& a) {
     const size_t bodies = state.x.size();
     for (auto* v : {&out.radius, &out.invRadius, &out.vx, &out.vy, &out.spin}) v->resize(bodies);
     const int blocks = static_cast<int>((bodies + kChunkSize - 1) / kChunkSize);
@@ -263,31 +280,34 @@ void roundPairInputs(ThreadPool& pool, const State& state, const std::vector<dou
 }  // namespace
 
 void World::Impl::contactForces(bool advanceHistory) {
+    grainPowersBooked = false;  // the next gatherKick books these results' powers
     if (activity.enabled) {
         contactForcesAdaptive(advanceHistory);
         return;
     }
     const auto& scene = model.scene;
     const bool spring = scene.material.tangentialModel == TangentialModel::spring;
-    PairArrays a = pairArrays(state, invRadius, list, pairForces, model, spring, advanceHistory, damping);
-    const DoubleLaw doubleLaw(scene.material, model.eta, model.timeStep, advanceHistory);
-    const FloatLaw floatLaw(scene.material, model.eta, model.timeStep, advanceHistory);
-    const bool single = scene.numerics.precision == Precision::singlePrecision;
-    if (single) roundPairInputs(pool, state, invRadius, floatInputs, a);
     const int n = state.grainCount;
-    pool.forChunks(chunkCount(), [&, spring, single](int chunk) {
-        const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
-        const std::int32_t begin = list.start[firstGrain], end = list.start[lastGrain];
-        PairSums sums;
-        if (single) {
-            if (spring) pairForcesChunk<true>(a, floatLaw, begin, end, sums);
-            else pairForcesChunk<false>(a, floatLaw, begin, end, sums);
-        } else {
-            if (spring) pairForcesChunk<true>(a, doubleLaw, begin, end, sums);
-            else pairForcesChunk<false>(a, doubleLaw, begin, end, sums);
-        }
-        chunkSums.pairs[static_cast<size_t>(chunk)] = sums;
-    });
+    auto run = [&](auto& a, const auto& law) {
+        pool.forChunks(chunkCount(), [&, spring](int chunk) {
+            const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
+            const std::int32_t begin = list.start[firstGrain], end = list.start[lastGrain];
+            PairSums sums;
+            if (spring) pairForcesChunk<true>(a, law, begin, end, sums);
+            else pairForcesChunk<false>(a, law, begin, end, sums);
+            chunkSums.pairs[static_cast<size_t>(chunk)] = sums;
+        });
+    };
+    if (scene.numerics.precision == Precision::singlePrecision) {
+        PairArrays<float> a =
+            pairArrays<float>(state, invRadius, list, pairForces, model, spring, advanceHistory, damping);
+        roundPairInputs(pool, state, invRadius, floatInputs, a);
+        run(a, FloatLaw(scene.material, model.eta, model.timeStep, advanceHistory));
+    } else {
+        PairArrays<double> a =
+            pairArrays<double>(state, invRadius, list, pairForces, model, spring, advanceHistory, damping);
+        run(a, DoubleLaw(scene.material, model.eta, model.timeStep, advanceHistory));
+    }
 }
 
 void World::Impl::contactForcesAdaptive(bool advanceHistory) {
@@ -296,12 +316,16 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
     refreshChangedChunks();
     buildTouched();
     const auto& scene = model.scene;
-    PairArrays a = pairArrays(state, invRadius, list, pairForces, model, false, advanceHistory, damping);
-    a.activityFlags = activity.bodyFlags.data();
-    a.fullPass = activity.fullPass;
+    const bool single = scene.numerics.precision == Precision::singlePrecision;
+    // The results of the scene's precision (the other buffers stay empty).
+    PairArrays<double> doubleArrays{};
+    PairArrays<float> floatArrays{};
+    if (single) floatArrays = pairArrays<float>(state, invRadius, list, pairForces, model, false, advanceHistory, damping);
+    else doubleArrays = pairArrays<double>(state, invRadius, list, pairForces, model, false, advanceHistory, damping);
+    doubleArrays.activityFlags = floatArrays.activityFlags = activity.bodyFlags.data();
+    doubleArrays.fullPass = floatArrays.fullPass = activity.fullPass;
     const DoubleLaw doubleLaw(scene.material, model.eta, model.timeStep, advanceHistory);
     const FloatLaw floatLaw(scene.material, model.eta, model.timeStep, advanceHistory);
-    const bool single = scene.numerics.precision == Precision::singlePrecision;
     const int n = state.grainCount;
     auto withFrozen = [&](size_t c, PairSums sums) {
         const PairSums& frozen = activity.frozenPairs[c];
@@ -320,15 +344,16 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
         const int chunk = touched[static_cast<size_t>(k)];
         const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
         PairSums sums;
-        if (single) pairForcesChunk<false, true>(a, floatLaw, list.start[firstGrain], list.start[lastGrain], sums);
-        else pairForcesChunk<false, true>(a, doubleLaw, list.start[firstGrain], list.start[lastGrain], sums);
+        if (single) pairForcesChunk<false, true>(floatArrays, floatLaw, list.start[firstGrain], list.start[lastGrain], sums);
+        else pairForcesChunk<false, true>(doubleArrays, doubleLaw, list.start[firstGrain], list.start[lastGrain], sums);
         chunkSums.pairs[static_cast<size_t>(chunk)] = withFrozen(static_cast<size_t>(chunk), sums);
     });
 }
 
 namespace {
 
-/// What bookDissipation reads and (when recording) writes.
+/// What the pairwise booking reads (the pair results of precision T) and (when recording) writes.
+template <class T>
 struct DissipationArrays {
     const double* vx;
     const double* vy;
@@ -336,19 +361,20 @@ struct DissipationArrays {
     const double* r;
     const std::int32_t* row;
     const std::int32_t* partner;
-    const double* normalX;
-    const double* normalY;
-    const double* normalDamping;
-    const double* tangentialForce;
-    const double* springPower;  ///< null without the spring model
+    const T* normalX;
+    const T* normalY;
+    const T* normalDamping;
+    const T* tangentialForce;
+    const T* springPower;       ///< null without the spring model
     double* collisionalPower;   ///< null unless recording
     double* frictionalPower;
     const std::uint8_t* activityFlags = nullptr;  ///< adaptive: only pairs with an awake end dissipate
 };
 
 /// P_c, P_f of pairs [p, end) in blocks of W's lanes, into the lane sums; returns the first pair left.
-template <class W>
-std::int32_t pairPowersRun(const DissipationArrays& a, std::int32_t p, std::int32_t end, W& collisional,
+/// W is a double type in either precision (float results are widened as they are loaded).
+template <class W, class T>
+std::int32_t pairPowersRun(const DissipationArrays<T>& a, std::int32_t p, std::int32_t end, W& collisional,
                            W& frictional) {
     using Ops = WideOps<W>;
     constexpr int lanes = Ops::lanes;
@@ -450,7 +476,144 @@ DissipationSums wideThenScalar(int begin, int end, Run run) {
     return sums;
 }
 
+/// What the per-grain booking reads: GrainPowerTerms and the kicked velocities v(n+1).
+struct GrainPowerArrays {
+    const double* vx;
+    const double* vy;
+    const double* w;
+    const double* dampingForceX;
+    const double* dampingForceY;
+    const double* slidingForceX;
+    const double* slidingForceY;
+    const double* pairTorque;
+};
+
+/// The grains' side of P_c and P_f for grains [i, end) in blocks of W's lanes (GrainPowerTerms):
+/// P_c -= v . dampingForce, P_f -= v . slidingForce + w pairTorque. Returns the first grain left.
+template <class W>
+int grainPowersRun(const GrainPowerArrays& a, int i, int end, W& collisional, W& frictional) {
+    using Ops = WideOps<W>;
+    constexpr int lanes = Ops::lanes;
+    for (; i + lanes <= end; i += lanes) {
+        const W vx = Ops::load(a.vx + i), vy = Ops::load(a.vy + i);
+        collisional -= vx * Ops::load(a.dampingForceX + i) + vy * Ops::load(a.dampingForceY + i);
+        frictional -= (vx * Ops::load(a.slidingForceX + i) + vy * Ops::load(a.slidingForceY + i)) +
+                      Ops::load(a.w + i) * Ops::load(a.pairTorque + i);
+    }
+    return i;
+}
+
+/// The boundary bodies' (floor grains', plow disks') side of their pairs, with their v(n+1): the same
+/// per-body terms as GrainPowerTerms, summed over each body's reverse pairs (every one of its pairs is
+/// in a grain's row, so it is the partner, and the pair acts on it with the opposite sign). A body at
+/// rest (the floor) takes no power and is skipped.
+template <class T>
+DissipationSums boundaryPowers(const State& state, const NeighborList& list, const PairResults<T>& f) {
+    DissipationSums sums;
+    for (int b = state.grainCount; b < state.bodyCount(); ++b) {
+        const double vx = state.vx[b], vy = state.vy[b], w = state.spin[b];
+        if (vx == 0.0 && vy == 0.0 && w == 0.0) continue;
+        double dampingX = 0, dampingY = 0, slidingX = 0, slidingY = 0, tangentialSum = 0;
+        for (std::int32_t q = list.reverseStart[b]; q < list.reverseStart[b + 1]; ++q) {
+            const std::int32_t p = list.reversePair[q];
+            const double nx = f.normalX[p], ny = f.normalY[p], damping = f.normalDamping[p];
+            const double tangential = f.tangentialForce[p];
+            dampingX -= damping * nx;
+            dampingY -= damping * ny;
+            slidingX += tangential * ny;  // -F_t t, t = (-n_y, n_x)
+            slidingY -= tangential * nx;
+            tangentialSum += tangential;
+        }
+        sums.collisionalPower -= vx * dampingX + vy * dampingY;
+        sums.frictionalPower -= (vx * slidingX + vy * slidingY) + w * (-state.radius[b] * tangentialSum);
+    }
+    return sums;
+}
+
+/// The pairwise booking's arrays over the pair results of precision T (recording pointers if record).
+template <class T>
+DissipationArrays<T> dissipationArrays(const State& state, const NeighborList& list, const PairResults<T>& f,
+                                       PairRecording& recording, bool record) {
+    const bool spring = f.springPower.size() == list.partner.size() && !f.springPower.empty();
+    return {state.vx.data(),
+            state.vy.data(),
+            state.spin.data(),
+            state.radius.data(),
+            list.row.data(),
+            list.partner.data(),
+            f.normalX.data(),
+            f.normalY.data(),
+            f.normalDamping.data(),
+            f.tangentialForce.data(),
+            spring ? f.springPower.data() : nullptr,
+            record ? recording.collisionalPower.data() : nullptr,
+            record ? recording.frictionalPower.data() : nullptr};
+}
+
+bool hasWallContacts(const State& state, const WallContacts& wall) {
+    return wall.normalDamping.size() == static_cast<size_t>(state.grainCount) && state.grainCount > 0;
+}
+
+/// Recording: the wall's per-grain powers sized (and zeroed for adaptive activity, whose skipped chunks
+/// dissipate nothing), before the chunks write them.
+void sizeWallRecording(const State& state, WallContacts& wall, bool adaptive) {
+    const size_t n = static_cast<size_t>(state.grainCount);
+    if (!hasWallContacts(state, wall)) return;
+    wall.collisionalPower.resize(n);
+    wall.frictionalPower.resize(n);
+    if (adaptive) {
+        std::fill(wall.collisionalPower.begin(), wall.collisionalPower.end(), 0.0);
+        std::fill(wall.frictionalPower.begin(), wall.frictionalPower.end(), 0.0);
+    }
+}
+
+/// The wall's power arrays (recording: its per-grain powers, sized by sizeWallRecording).
+WallPowerArrays wallPowerArrays(const State& state, WallContacts& wall, bool record) {
+    const bool hasWall = hasWallContacts(state, wall);
+    return {state.vx.data(),
+            state.vy.data(),
+            state.spin.data(),
+            state.radius.data(),
+            wall.normalDamping.data(),
+            wall.tangentialForce.data(),
+            wall.springPower.empty() ? nullptr : wall.springPower.data(),
+            record && hasWall ? wall.collisionalPower.data() : nullptr,
+            record && hasWall ? wall.frictionalPower.data() : nullptr};
+}
+
 }  // namespace
+
+void World::Impl::prepareGrainPowers() {
+    const size_t n = static_cast<size_t>(state.grainCount);
+    for (auto* v : {&grainPowers.dampingForceX, &grainPowers.dampingForceY, &grainPowers.slidingForceX,
+                    &grainPowers.slidingForceY, &grainPowers.pairTorque})
+        v->resize(n);
+    if (recordContacts) sizeWallRecording(state, wall, false);
+}
+
+DissipationSums World::Impl::bookGrainPowers(int begin, int end, double springPower) {
+    const GrainPowerArrays a{state.vx.data(),
+                             state.vy.data(),
+                             state.spin.data(),
+                             grainPowers.dampingForceX.data(),
+                             grainPowers.dampingForceY.data(),
+                             grainPowers.slidingForceX.data(),
+                             grainPowers.slidingForceY.data(),
+                             grainPowers.pairTorque.data()};
+    DissipationSums sums = wideThenScalar(begin, end, [&](int from, auto& collisional, auto& frictional) {
+        return grainPowersRun(a, from, end, collisional, frictional);
+    });
+    sums.frictionalPower -= springPower;  // what the springs stored is not dissipated
+    if (hasWallContacts(state, wall)) {
+        const WallPowerArrays wallArrays = wallPowerArrays(state, wall, recordContacts);
+        const DissipationSums wallSums = wideThenScalar(begin, end, [&](int from, auto& collisional, auto& frictional) {
+            return wallPowersRun(wallArrays, from, end, collisional, frictional);
+        });
+        sums.collisionalPower += wallSums.collisionalPower;
+        sums.frictionalPower += wallSums.frictionalPower;
+    }
+    return sums;
+}
 
 void World::Impl::bookDissipation() {
     // P_c = sum (F_n - k_n delta) d(delta)/dt and P_f = -sum F_t v_s (minus what the springs stored),
@@ -460,6 +623,8 @@ void World::Impl::bookDissipation() {
     lastStepRecorded = record;
     const size_t pairs = list.partner.size();
     const bool adaptive = activity.enabled;
+    const bool perBody = grainPowersBooked;
+    grainPowersBooked = false;
     if (record) {
         pairRecording.collisionalPower.resize(pairs);
         pairRecording.frictionalPower.resize(pairs);
@@ -468,64 +633,56 @@ void World::Impl::bookDissipation() {
             std::fill(pairRecording.frictionalPower.begin(), pairRecording.frictionalPower.end(), 0.0);
         }
     }
-    const bool spring = pairForces.springPower.size() == pairs;
-    DissipationArrays a{state.vx.data(),
-                              state.vy.data(),
-                              state.spin.data(),
-                              state.radius.data(),
-                              list.row.data(),
-                              list.partner.data(),
-                              pairForces.normalX.data(),
-                              pairForces.normalY.data(),
-                              pairForces.normalDamping.data(),
-                              pairForces.tangentialForce.data(),
-                              spring ? pairForces.springPower.data() : nullptr,
-                              record ? pairRecording.collisionalPower.data() : nullptr,
-                              record ? pairRecording.frictionalPower.data() : nullptr};
     const int n = state.grainCount;
-    const bool hasWall = wall.normalDamping.size() == static_cast<size_t>(n) && n > 0;
-    if (hasWall && record) {
-        wall.collisionalPower.resize(static_cast<size_t>(n));
-        wall.frictionalPower.resize(static_cast<size_t>(n));
-        if (adaptive) {
-            std::fill(wall.collisionalPower.begin(), wall.collisionalPower.end(), 0.0);
-            std::fill(wall.frictionalPower.begin(), wall.frictionalPower.end(), 0.0);
-        }
+    const auto boundary = static_cast<size_t>(chunkCount());
+    if (perBody) {
+        // gatherKick booked the grains' side (and the wall); the floor's and the blade's side is left,
+        // with their v(n+1) (a free blade's after kickBlade). Recording: each pair's own powers, by the
+        // pairwise formula (their sum is the total to rounding; the total does not depend on recording).
+        chunkSums.dissipation[boundary] = pairForces.visit([&](const auto& f) { return boundaryPowers(state, list, f); });
+        if (!record) return;
+        pairForces.visit([&](const auto& f) {
+            const auto a = dissipationArrays(state, list, f, pairRecording, true);
+            pool.forChunks(chunkCount(), [&](int chunk) {
+                const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
+                const std::int32_t end = list.start[lastGrain];
+                wideThenScalar(list.start[firstGrain], end, [&](std::int32_t from, auto& collisional, auto& frictional) {
+                    return pairPowersRun(a, from, end, collisional, frictional);
+                });
+            });
+        });
+        return;
     }
-    WallPowerArrays wallArrays{state.vx.data(),
-                                     state.vy.data(),
-                                     state.spin.data(),
-                                     state.radius.data(),
-                                     wall.normalDamping.data(),
-                                     wall.tangentialForce.data(),
-                                     wall.springPower.empty() ? nullptr : wall.springPower.data(),
-                                     record ? wall.collisionalPower.data() : nullptr,
-                                     record ? wall.frictionalPower.data() : nullptr};
-    if (adaptive) {
-        a.activityFlags = activity.bodyFlags.data();
-        wallArrays.activityFlags = activity.bodyFlags.data();
-    }
+    chunkSums.dissipation[boundary] = {};
+    const bool hasWall = hasWallContacts(state, wall);
+    if (record) sizeWallRecording(state, wall, adaptive);
+    WallPowerArrays wallArrays = wallPowerArrays(state, wall, record);
+    if (adaptive) wallArrays.activityFlags = activity.bodyFlags.data();
     // Adaptive: the untouched chunks dissipate nothing, and the pool runs over the touched ones only.
     const int loopChunks = adaptive ? static_cast<int>(activity.touchedChunks.size()) : chunkCount();
     if (adaptive)
         for (int chunk = 0; chunk < chunkCount(); ++chunk)
             if (!activity.chunkTouched[static_cast<size_t>(chunk)]) chunkSums.dissipation[static_cast<size_t>(chunk)] = {};
-    pool.forChunks(loopChunks, [&, hasWall](int k) {
-        const int chunk = adaptive ? activity.touchedChunks[static_cast<size_t>(k)] : k;
-        const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
-        const std::int32_t begin = list.start[firstGrain], end = list.start[lastGrain];
-        DissipationSums sums = wideThenScalar(begin, end, [&](std::int32_t from, auto& collisional, auto& frictional) {
-            return pairPowersRun(a, from, end, collisional, frictional);
+    pairForces.visit([&](const auto& f) {
+        auto a = dissipationArrays(state, list, f, pairRecording, record);
+        if (adaptive) a.activityFlags = activity.bodyFlags.data();
+        pool.forChunks(loopChunks, [&, hasWall](int k) {
+            const int chunk = adaptive ? activity.touchedChunks[static_cast<size_t>(k)] : k;
+            const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
+            const std::int32_t begin = list.start[firstGrain], end = list.start[lastGrain];
+            DissipationSums sums = wideThenScalar(begin, end, [&](std::int32_t from, auto& collisional, auto& frictional) {
+                return pairPowersRun(a, from, end, collisional, frictional);
+            });
+            if (hasWall) {
+                const DissipationSums wallSums =
+                    wideThenScalar(firstGrain, lastGrain, [&](int from, auto& collisional, auto& frictional) {
+                        return wallPowersRun(wallArrays, from, lastGrain, collisional, frictional);
+                    });
+                sums.collisionalPower += wallSums.collisionalPower;
+                sums.frictionalPower += wallSums.frictionalPower;
+            }
+            chunkSums.dissipation[static_cast<size_t>(chunk)] = sums;
         });
-        if (hasWall) {
-            const DissipationSums wallSums =
-                wideThenScalar(firstGrain, lastGrain, [&](int from, auto& collisional, auto& frictional) {
-                    return wallPowersRun(wallArrays, from, lastGrain, collisional, frictional);
-                });
-            sums.collisionalPower += wallSums.collisionalPower;
-            sums.frictionalPower += wallSums.frictionalPower;
-        }
-        chunkSums.dissipation[static_cast<size_t>(chunk)] = sums;
     });
 }
 

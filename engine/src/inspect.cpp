@@ -21,7 +21,8 @@ void World::forEachContact(const std::function<void(const ContactRecord&)>& visi
     for (std::int32_t i = 0; i < state.grainCount; ++i) {
         for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) {
             // A contact separating with F_n clipped to zero still dissipates: keep it.
-            if (forces.forceX[p] == 0.0 && forces.forceY[p] == 0.0 && forces.normalDamping[p] == 0.0 &&
+            const auto pair = static_cast<size_t>(p);
+            if (forces.forceX(pair) == 0.0 && forces.forceY(pair) == 0.0 && forces.normalDamping(pair) == 0.0 &&
                 (!recorded || (recording.collisionalPower[p] == 0.0 && recording.frictionalPower[p] == 0.0)))
                 continue;
             const std::int32_t j = list.partner[p];
@@ -32,8 +33,8 @@ void World::forEachContact(const std::function<void(const ContactRecord&)>& visi
             ContactRecord c;
             c.bodyA = i;
             c.bodyB = j;
-            c.forceX = forces.forceX[p];
-            c.forceY = forces.forceY[p];
+            c.forceX = forces.forceX(pair);
+            c.forceY = forces.forceY(pair);
             c.normalX = dx / distance;
             c.normalY = dy / distance;
             c.overlap = state.radius[i] + state.radius[j] - distance;

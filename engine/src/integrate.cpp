@@ -312,32 +312,126 @@ void World::Impl::gearPredict() {
 
 namespace {
 
+/// What gatherPairForces reads and writes: the list's rows and reverse rows, the pair results (of the
+/// law's precision T, widened as they are read), the grains' radius and mass, their forces, and the
+/// dissipated powers' per-grain terms (GrainPowerTerms; only when booked).
+template <class T>
+struct GatherArrays {
+    const std::int32_t* rowStart;
+    const std::int32_t* reverseStart;
+    const std::int32_t* reversePair;
+    const T* forceX;
+    const T* forceY;
+    const T* tangentialForce;
+    const T* normalX;
+    const T* normalY;
+    const T* normalDamping;
+    const T* springPower;  ///< spring model only
+    const double* r;
+    const double* m;
+    double g;
+    double* fx;
+    double* fy;
+    double* tq;
+    double* dampingForceX;  ///< GrainPowerTerms, when booked
+    double* dampingForceY;
+    double* slidingForceX;
+    double* slidingForceY;
+    double* pairTorque;
+};
+
+template <class T>
+GatherArrays<T> gatherArrays(const NeighborList& list, const PairResults<T>& f, State& state,
+                             const std::vector<double>& mass, double g, GrainPowerTerms* powers) {
+    return {list.start.data(),
+            list.reverseStart.data(),
+            list.reversePair.data(),
+            f.forceX.data(),
+            f.forceY.data(),
+            f.tangentialForce.data(),
+            f.normalX.data(),
+            f.normalY.data(),
+            f.normalDamping.data(),
+            f.springPower.empty() ? nullptr : f.springPower.data(),
+            state.radius.data(),
+            mass.data(),
+            g,
+            state.fx.data(),
+            state.fy.data(),
+            state.torque.data(),
+            powers ? powers->dampingForceX.data() : nullptr,
+            powers ? powers->dampingForceY.data() : nullptr,
+            powers ? powers->slidingForceX.data() : nullptr,
+            powers ? powers->slidingForceY.data() : nullptr,
+            powers ? powers->pairTorque.data() : nullptr};
+}
+
 /// Per-grain sum of the pair forces in a fixed order: i's own row (force on i), then the pairs where
 /// i is the partner (minus the stored force); torque -r_i F_t from both sides; then gravity.
-void sumPairForces(const std::int32_t* __restrict rowStart, const std::int32_t* __restrict reverseStart,
-                   const std::int32_t* __restrict reversePair, const double* __restrict pfx,
-                   const double* __restrict pfy, const double* __restrict pft, const double* __restrict r,
-                   const double* __restrict m, double g, double* __restrict fx, double* __restrict fy,
-                   double* __restrict tq, int begin, int end) {
+/// Book: in the same pass over the same entries, the powers' per-grain terms (GrainPowerTerms): the
+/// damping part (F_n - k_n delta) n and the sliding part F_t t, t = (-n_y, n_x), with the sign the
+/// pair acts on i. Returns (Spring and Book) the spring power of the rows' pairs (each pair once).
+template <bool Book, bool Spring, class T>
+double gatherPairForces(const GatherArrays<T>& a, int begin, int end) {
+    const std::int32_t* __restrict rowStart = a.rowStart;
+    const std::int32_t* __restrict reverseStart = a.reverseStart;
+    const std::int32_t* __restrict reversePair = a.reversePair;
+    const T* __restrict pfx = a.forceX;
+    const T* __restrict pfy = a.forceY;
+    const T* __restrict pft = a.tangentialForce;
+    [[maybe_unused]] const T* __restrict pnx = a.normalX;
+    [[maybe_unused]] const T* __restrict pny = a.normalY;
+    [[maybe_unused]] const T* __restrict pnd = a.normalDamping;
+    double* __restrict fx = a.fx;
+    double* __restrict fy = a.fy;
+    double* __restrict tq = a.tq;
+    double springPower = 0;
     for (int i = begin; i < end; ++i) {
         double sumX = 0, sumY = 0, tangentialSum = 0;
+        [[maybe_unused]] double dampingX = 0, dampingY = 0, slidingX = 0, slidingY = 0;
         const std::int32_t rowEnd = rowStart[i + 1];
         for (std::int32_t p = rowStart[i]; p < rowEnd; ++p) {
-            sumX += pfx[p];
-            sumY += pfy[p];
-            tangentialSum += pft[p];
+            const double tangential = pft[p];
+            sumX += static_cast<double>(pfx[p]);
+            sumY += static_cast<double>(pfy[p]);
+            tangentialSum += tangential;
+            if constexpr (Book) {
+                const double nx = pnx[p], ny = pny[p], damping = pnd[p];
+                dampingX += damping * nx;
+                dampingY += damping * ny;
+                slidingX -= tangential * ny;
+                slidingY += tangential * nx;
+                if constexpr (Spring) springPower += static_cast<double>(a.springPower[p]);
+            }
         }
         const std::int32_t reverseEnd = reverseStart[i + 1];
         for (std::int32_t q = reverseStart[i]; q < reverseEnd; ++q) {
             const std::int32_t p = reversePair[q];
-            sumX -= pfx[p];
-            sumY -= pfy[p];
-            tangentialSum += pft[p];
+            const double tangential = pft[p];
+            sumX -= static_cast<double>(pfx[p]);
+            sumY -= static_cast<double>(pfy[p]);
+            tangentialSum += tangential;
+            if constexpr (Book) {
+                const double nx = pnx[p], ny = pny[p], damping = pnd[p];
+                dampingX -= damping * nx;
+                dampingY -= damping * ny;
+                slidingX += tangential * ny;
+                slidingY -= tangential * nx;
+            }
         }
         fx[i] = sumX;
-        fy[i] = sumY - m[i] * g;
-        tq[i] = -r[i] * tangentialSum;
+        fy[i] = sumY - a.m[i] * a.g;
+        const double torque = -a.r[i] * tangentialSum;
+        tq[i] = torque;
+        if constexpr (Book) {
+            a.dampingForceX[i] = dampingX;
+            a.dampingForceY[i] = dampingY;
+            a.slidingForceX[i] = slidingX;
+            a.slidingForceY[i] = slidingY;
+            a.pairTorque[i] = torque;
+        }
     }
+    return springPower;
 }
 
 }  // namespace
@@ -607,35 +701,31 @@ void World::Impl::gatherKick(bool kick) {
                                 scene.domain.length,
                                 state.plowDiskCount > 0};
     const double g = scene.domain.gravity;
-    double* __restrict fx = state.fx.data();
-    double* __restrict fy = state.fy.data();
-    double* __restrict tq = state.torque.data();
-    const double* __restrict r = state.radius.data();
-    const double* __restrict m = mass.data();
-    const std::int32_t* __restrict rowStart = list.start.data();
-    const std::int32_t* __restrict reverseStart = list.reverseStart.data();
-    const std::int32_t* __restrict reversePair = list.reversePair.data();
-    const double* __restrict pfx = pairForces.forceX.data();
-    const double* __restrict pfy = pairForces.forceY.data();
-    const double* __restrict pft = pairForces.tangentialForce.data();
-
+    prepareGrainPowers();
     const bool gearCorrector = kick && scene.numerics.integrator == Integrator::gear;
     const GearArrays gear = gearCorrector ? gearArrays(state, invMass, invInertia, model.timeStep) : GearArrays{};
-    pool.forChunks(chunkCount(), [&, hasWall, spring, g, gearCorrector](int chunk) {
-        const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
-        // 5a. gatherPairForces
-        sumPairForces(rowStart, reverseStart, reversePair, pfx, pfy, pft, r, m, g, fx, fy, tq, begin, end);
-        // 5b. wallContacts
-        WallSums wallSums;
-        if (hasWall)
-            wallSums = spring ? wallContactsChunk<true>(wallArrays, wideLaw, law, begin, end)
-                              : wallContactsChunk<false>(wallArrays, wideLaw, law, begin, end);
-        chunkSums.wall[static_cast<size_t>(chunk)] = wallSums;
-        // 5c'. Gear: the corrector, with the forces of the predicted state (no kick follows)
-        if (gearCorrector) gearCorrectRun(gear, begin, end);
-        // 5c. kickAndSumBodies
-        chunkSums.bodies[static_cast<size_t>(chunk)] = kickAndSumBodies(kickArrays, begin, end);
+    pairForces.visit([&](const auto& results) {
+        const auto gather = gatherArrays(list, results, state, mass, g, &grainPowers);
+        pool.forChunks(chunkCount(), [&, hasWall, spring, gearCorrector](int chunk) {
+            const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
+            // 5a. gatherPairForces, with the powers' per-grain terms
+            const double springPower = spring ? gatherPairForces<true, true>(gather, begin, end)
+                                              : gatherPairForces<true, false>(gather, begin, end);
+            // 5b. wallContacts
+            WallSums wallSums;
+            if (hasWall)
+                wallSums = spring ? wallContactsChunk<true>(wallArrays, wideLaw, law, begin, end)
+                                  : wallContactsChunk<false>(wallArrays, wideLaw, law, begin, end);
+            chunkSums.wall[static_cast<size_t>(chunk)] = wallSums;
+            // 5c'. Gear: the corrector, with the forces of the predicted state (no kick follows)
+            if (gearCorrector) gearCorrectRun(gear, begin, end);
+            // 5c. kickAndSumBodies
+            chunkSums.bodies[static_cast<size_t>(chunk)] = kickAndSumBodies(kickArrays, begin, end);
+            // 5d. bookGrainPowers: the grains' velocities are v(n+1) now (or Gear's corrected ones)
+            chunkSums.dissipation[static_cast<size_t>(chunk)] = bookGrainPowers(begin, end, springPower);
+        });
     });
+    grainPowersBooked = true;
 }
 
 void World::Impl::gatherKickAdaptive(bool kick) {
@@ -657,10 +747,10 @@ void World::Impl::gatherKickAdaptive(bool kick) {
         const int chunk = touched[static_cast<size_t>(k)];
         const size_t c = static_cast<size_t>(chunk);
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
-        for (std::int32_t i : activity.chunkAwake[c])
-            sumPairForces(list.start.data(), list.reverseStart.data(), list.reversePair.data(), pairForces.forceX.data(),
-                          pairForces.forceY.data(), pairForces.tangentialForce.data(), state.radius.data(), mass.data(),
-                          g, state.fx.data(), state.fy.data(), state.torque.data(), i, i + 1);
+        pairForces.visit([&](const auto& results) {
+            const auto gather = gatherArrays(list, results, state, mass, g, nullptr);
+            for (std::int32_t i : activity.chunkAwake[c]) gatherPairForces<false, false>(gather, i, i + 1);
+        });
         chunkSums.wall[c] = hasWall ? wallContactsChunk<false>(wallArrays, wideLaw, law, begin, end) : WallSums{};
         chunkSums.bodies[c] = adaptiveBodySums(chunk, kick);
     });

@@ -226,10 +226,7 @@ void World::Impl::rebuild(bool allowSort) {
             }
     }
     // The per-pair forces of the old rows mean nothing for the new ones: zero until contactForces runs.
-    for (auto* v : {&pairForces.forceX, &pairForces.forceY, &pairForces.tangentialForce, &pairForces.normalX,
-                    &pairForces.normalY, &pairForces.normalDamping})
-        v->assign(static_cast<size_t>(pairs), 0.0);
-    if (!pairForces.springPower.empty()) pairForces.springPower.assign(static_cast<size_t>(pairs), 0.0);
+    pairForces.zero(static_cast<size_t>(pairs));
     pairRecording = PairRecording{};
     lastStepRecorded = false;
 

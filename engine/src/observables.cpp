@@ -180,8 +180,8 @@ void World::Impl::measure(bool integrateLedger) {
             bool wetted = false;
             for (std::int32_t q = list.reverseStart[b]; q < list.reverseStart[b + 1]; ++q) {
                 const std::int32_t p = list.reversePair[q];
-                diskX -= pairForces.forceX[p];
-                diskY -= pairForces.forceY[p];
+                diskX -= pairForces.forceX(static_cast<size_t>(p));
+                diskY -= pairForces.forceY(static_cast<size_t>(p));
                 // Contact length counts grains on the front face within a tenth of a diameter of it,
                 // touching or not: the mound's extent, not the instantaneous force chains.
                 const std::int32_t i = list.reverseRow[q];

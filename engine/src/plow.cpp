@@ -75,7 +75,7 @@ double World::Impl::bladeLift() const {
     for (int k = 0; k < state.plowDiskCount; ++k) {
         const int b = first + k;
         double diskY = 0;
-        for (std::int32_t q = list.reverseStart[b]; q < list.reverseStart[b + 1]; ++q) diskY -= pairForces.forceY[list.reversePair[q]];
+        for (std::int32_t q = list.reverseStart[b]; q < list.reverseStart[b + 1]; ++q) diskY -= pairForces.forceY(static_cast<size_t>(list.reversePair[q]));
         lift += diskY;
     }
     return lift;

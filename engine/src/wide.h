@@ -53,6 +53,8 @@ struct WideOps<double> {
     static constexpr int lanes = 1;
     static double splat(double value) { return value; }
     static double load(const double* p) { return *p; }
+    /// A float buffer's value, widened (exactly).
+    static double load(const float* p) { return static_cast<double>(*p); }
     static void store(double* p, double value) { *p = value; }
     /// base[index[0]]: the lane's value of a per-body array.
     static double gather(const double* base, const std::int32_t* index) { return base[*index]; }
@@ -129,6 +131,8 @@ struct WideOps<Double4> {
     static constexpr int lanes = 4;
     static Double4 splat(double value) { return _mm256_set1_pd(value); }
     static Double4 load(const double* p) { return _mm256_loadu_pd(p); }
+    /// Four values of a float buffer, widened (exactly).
+    static Double4 load(const float* p) { return _mm256_cvtps_pd(_mm_loadu_ps(p)); }
     static void store(double* p, Double4 value) { _mm256_storeu_pd(p, value.v); }
     static Double4 gather(const double* base, const std::int32_t* index) {
         const __m128i lanes4 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(index));
@@ -177,9 +181,10 @@ using WideDouble = double;
 //           the spring's stretch is loaded from double and rounded.
 //   double  the positions and their differences: x_i - x_j is formed (and wrapped into the periodic
 //           image) in double and only then rounded, because a float position near x = 500 d is good
-//           only to ulp(500)/2 = 1.5e-5 d, a fifth of a resting overlap (~8e-5 d). The results are
-//           widened back to double when stored (the pair buffers, the per-body sums, the powers and the
-//           ledger are double; the stretch is stored in double but was last computed in float), and the
+//           only to ulp(500)/2 = 1.5e-5 d, a fifth of a resting overlap (~8e-5 d). The pair buffers hold
+//           the float results (PairResults<float>, world_impl.h: store(float*, W)); their readers widen
+//           them (load(const float*), exact), so the per-body sums, the powers and the ledger are double
+//           arithmetic on them (the stretch is stored in double but was last computed in float), and the
 //           lane sums of a run (elastic energy, injected power, contacts) add up in double
 //           (WideOps<W>::Sum). The flat wall's law (integrate.cpp) stays double: it is one per grain.
 
@@ -200,6 +205,7 @@ struct WideOps<float> {
     static float splat(double value) { return static_cast<float>(value); }
     static float load(const double* p) { return static_cast<float>(*p); }
     static void store(double* p, float value) { *p = value; }
+    static void store(float* p, float value) { *p = value; }
     static float gather(const double* base, const std::int32_t* index) { return static_cast<float>(base[*index]); }
     /// base[index[0]] of a float copy (FloatPairInputs).
     static float gather(const float* base, const std::int32_t* index) { return base[*index]; }
@@ -281,6 +287,7 @@ struct WideOps<Float8> {
         WideOps<Double4>::store(p, widenLow(value));
         WideOps<Double4>::store(p + 4, widenHigh(value));
     }
+    static void store(float* p, Float8 value) { _mm256_storeu_ps(p, value.v); }
     static Float8 gather(const double* base, const std::int32_t* index) {
         return narrow(WideOps<Double4>::gather(base, index), WideOps<Double4>::gather(base, index + 4));
     }

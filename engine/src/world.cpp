@@ -285,6 +285,13 @@ void World::setThreads(int threads) {
 }
 double World::measureSurfaceHeight() const { return impl_->measureSurfaceHeight(); }
 
+std::int64_t World::evaluatePairForces() {
+    auto& impl = *impl_;
+    if (!impl.list.valid || !impl.list.hasPairs) return 0;  // no list before the first step or force evaluation
+    impl.contactForces(false);
+    return static_cast<std::int64_t>(impl.list.partner.size());
+}
+
 void World::step(std::int64_t n) {
     for (std::int64_t i = 0; i < n; ++i) impl_->stepOnce();
 }

@@ -6,13 +6,17 @@
 //   3. rebuildIfNeeded Verlet list from a cell grid when the skin is used up, sort      (neighbor_list.cpp)
 //   4. contactForces   the contact law (pair_law.h) on every listed pair at x(n+1), v(n+1/2) (contacts.cpp);
 //                      with the spring model its tangential damper sees v(n+1) predicted (DampingVelocities)
-//   5. gatherKick      three stages fused per chunk (integrate.cpp):
-//        gatherPairForces  per-body sums of the pair forces, gravity
+//   5. gatherKick      four stages fused per chunk (integrate.cpp):
+//        gatherPairForces  per-body sums of the pair forces, gravity; with activity = "all" in the same
+//                          pass the dissipated powers' per-grain terms (GrainPowerTerms)
 //        wallContacts      the flat wall's contacts (the same law, 1/r_j = 0), added to the body forces
 //        kickAndSumBodies  v(n+1) = v(n+1/2) + a(n+1) dt/2, fused with the body sums (energies, M)
+//        bookGrainPowers   activity = "all": the grains' P_c, P_f with their v(n+1), and the wall's (contacts.cpp)
 //   5'. kickBlade      a free blade (plow.mode = "free"): its force F(n+1) (lift, weight, spring,
 //                      damper) and second half kick; the disks then carry v(n+1)          (plow.cpp)
-//   6. bookDissipation P_c, P_f of the forces F(n+1) with the full-step v(n+1)            (contacts.cpp)
+//   6. bookDissipation P_c, P_f of the forces F(n+1) with the full-step v(n+1): with activity = "all"
+//                      the boundary bodies' side of their pairs (5 booked the grains'); adaptive:
+//                      over the pair list                                                  (contacts.cpp)
 //   7. measure         merges the stages' sums; lift, drag, plowed mass, ledger, guard    (observables.cpp)
 // Damping and slip in the force use the half-step velocity v(n+1/2). The two half kicks around
 // t(n+1) change the kinetic energy by exactly F(n+1) . v(n+1) dt, so the ledger books the dissipated
@@ -73,7 +77,9 @@ struct alignas(64) BodySums {
     double areaMass = 0;              ///< area method's plowed mass (unit: m̄)
 };
 
-/// Written by bookDissipation (pairs, then the chunk's wall contacts); read by measure.
+/// Written by bookDissipation (pairs, then the chunk's wall contacts) or, with activity = "all", by
+/// gatherKick's bookGrainPowers (the chunk's grains' side of their pairs and their wall contacts) and
+/// bookDissipation (the boundary bodies' side); read by measure.
 struct alignas(64) DissipationSums {
     double collisionalPower = 0;  ///< P_c (unit: m̄ g sqrt(g d))
     double frictionalPower = 0;   ///< P_f (unit: m̄ g sqrt(g d))
@@ -85,6 +91,8 @@ struct ChunkSums {
     std::vector<PairSums> pairs;
     std::vector<WallSums> wall;
     std::vector<BodySums> bodies;
+    /// One entry per chunk, then one more: the boundary bodies' (floor grains', plow disks') side of their
+    /// pairs when the powers are booked per body (GrainPowerTerms), else zero.
     std::vector<DissipationSums> dissipation;
     void resize(int chunks) {
         const size_t n = static_cast<size_t>(chunks);
@@ -92,7 +100,7 @@ struct ChunkSums {
         pairs.assign(n, {});
         wall.assign(n, {});
         bodies.assign(n, {});
-        dissipation.assign(n, {});
+        dissipation.assign(n + 1, {});
     }
 };
 
@@ -128,15 +136,67 @@ struct NeighborList {
 };
 
 /// Per-pair results of the contact law at this step, one entry per listed pair (same index as
-/// NeighborList::partner). Written by contactForces (sized there). Read by: gatherKick (force,
-/// tangentialForce), bookDissipation (normal, normalDamping, tangentialForce, springPower),
-/// measure (force, for the plow's lift and drag), forEachContact (force, normalDamping).
+/// NeighborList::partner), in the law's precision ([numerics] precision): T = double, or T = float with
+/// precision = "float" (each result stored as the float law computed it: the readers widen it, exactly,
+/// so storing float loses nothing the double buffers kept and halves what the gather reads).
+template <class T>
+struct PairResults {
+    std::vector<T> forceX, forceY;   ///< force on the row's grain i (unit: m̄ g)
+    std::vector<T> tangentialForce;  ///< F_t along t (unit: m̄ g)
+    std::vector<T> normalX, normalY; ///< unit normal from j to i (0 where not in contact)
+    std::vector<T> normalDamping;    ///< F_n - k_n delta (unit: m̄ g)
+    std::vector<T> springPower;      ///< spring model: d/dt of ½ k_t xi² over the step (unit: m̄ g sqrt(g d))
+    /// Sized for `pairs`, all zero (springPower only with the spring model, else empty).
+    void zero(size_t pairs, bool spring) {
+        for (auto* v : {&forceX, &forceY, &tangentialForce, &normalX, &normalY, &normalDamping}) v->assign(pairs, T(0));
+        if (spring) springPower.assign(pairs, T(0));
+        else springPower.clear();
+    }
+};
+
+/// The pair results of this step, in one of the two precisions. Written by contactForces (sized there,
+/// `single` set from the scene). Read by: gatherKick (all: the forces per body, and the dissipated
+/// powers' per-body terms, GrainPowerTerms), bookDissipation (normal, normalDamping, tangentialForce,
+/// springPower: the boundary bodies' side, adaptive activity's and a recording's per-pair powers),
+/// measure and kickBlade (force, for the plow's lift and drag), forEachContact (force, normalDamping).
 struct PairForces {
-    std::vector<double> forceX, forceY;   ///< force on the row's grain i (unit: m̄ g)
-    std::vector<double> tangentialForce;  ///< F_t along t (unit: m̄ g)
-    std::vector<double> normalX, normalY; ///< unit normal from j to i (0 where not in contact)
-    std::vector<double> normalDamping;    ///< F_n - k_n delta (unit: m̄ g)
-    std::vector<double> springPower;      ///< spring model: d/dt of ½ k_t xi² over the step (unit: m̄ g sqrt(g d))
+    bool single = false;  ///< inFloat holds the results (else inDouble); the other is empty
+    PairResults<double> inDouble;
+    PairResults<float> inFloat;
+    double forceX(size_t p) const { return single ? inFloat.forceX[p] : inDouble.forceX[p]; }
+    double forceY(size_t p) const { return single ? inFloat.forceY[p] : inDouble.forceY[p]; }
+    double normalDamping(size_t p) const { return single ? inFloat.normalDamping[p] : inDouble.normalDamping[p]; }
+    bool hasSpringPower(size_t pairs) const {
+        return (single ? inFloat.springPower.size() : inDouble.springPower.size()) == pairs && pairs > 0;
+    }
+    /// The list was rebuilt: every entry zero until contactForces runs (the spring's only if it had one).
+    void zero(size_t pairs) {
+        const bool spring = single ? !inFloat.springPower.empty() : !inDouble.springPower.empty();
+        if (single) inFloat.zero(pairs, spring);
+        else inDouble.zero(pairs, spring);
+    }
+    /// Calls f(results) with the buffers of this step's precision (a PairResults<double> or <float>).
+    template <class Visit>
+    decltype(auto) visit(Visit&& f) const {
+        return single ? f(inFloat) : f(inDouble);
+    }
+    template <class Visit>
+    decltype(auto) visit(Visit&& f) {
+        return single ? f(inFloat) : f(inDouble);
+    }
+};
+
+/// The dissipated powers' per-grain terms (activity = "all"), summed by the force gather from the same
+/// pair entries as the forces, with the sign each pair acts on the grain (+ in its row, - as partner):
+/// with them P_c = -sum_i v_i . dampingForce_i and P_f = -sum_i (v_i . slidingForce_i + w_i pairTorque_i)
+/// - sum spring power, the pair sums of MODEL.md's P_c = (F_n - k_n delta) d(delta)/dt and
+/// P_f = -F_t v_s regrouped by body (d(delta)/dt and v_s are linear in the two bodies' velocities), so
+/// the powers need v(n+1) of each grain only and are booked right after its kick. Written by gatherKick
+/// (gatherPairForces), read by the same chunk's bookGrainPowers; index: grain.
+struct GrainPowerTerms {
+    std::vector<double> dampingForceX, dampingForceY;  ///< sum of (F_n - k_n delta) n (unit: m̄ g)
+    std::vector<double> slidingForceX, slidingForceY;  ///< sum of F_t t (unit: m̄ g)
+    std::vector<double> pairTorque;                    ///< -r_i sum F_t (unit: m̄ g d)
 };
 
 /// The float pair kernel's per-body inputs ([numerics] precision = "float", activity = "all"): radius,
@@ -154,13 +214,13 @@ struct PairRecording {
 
 /// The flat wall's contact with each grain (index: grain; zeros where a grain does not touch it).
 /// Written by wallContacts (integrate.cpp), sized with the grains and permuted by sortGrains.
-/// Read by bookDissipation (normalDamping, tangentialForce, springPower) and forEachContact (all).
+/// Read by bookDissipation or bookGrainPowers (normalDamping, tangentialForce, springPower) and forEachContact (all).
 /// Empty without a flat wall.
 struct WallContacts {
     std::vector<double> normalForce, tangentialForce;  ///< F_n and F_t, t = (-1, 0) (unit: m̄ g)
     std::vector<double> normalDamping;                 ///< F_n - k_n delta (unit: m̄ g)
     std::vector<double> springPower;                   ///< spring model: d/dt of ½ k_t xi² (unit: m̄ g sqrt(g d))
-    /// Only while recording; written by bookDissipation.
+    /// Only while recording; written by bookDissipation (activity = "all": bookGrainPowers).
     std::vector<double> collisionalPower, frictionalPower;
 };
 
@@ -225,6 +285,10 @@ struct World::Impl {
     std::vector<double> invRadius;  ///< every body, refreshed at each list build
     ChunkSums chunkSums;
     PairForces pairForces;
+    GrainPowerTerms grainPowers;
+    /// gatherKick booked the grains' side of this evaluation's powers (set there, cleared by
+    /// contactForces): bookDissipation then adds only the boundary bodies' side.
+    bool grainPowersBooked = false;
     FloatPairInputs floatInputs;
     PairRecording pairRecording;
     WallContacts wall;
@@ -258,8 +322,16 @@ struct World::Impl {
     /// spring model; stepOnce clears the mark after the step's wall contacts).
     void predictDampingVelocities();
     /// P_c and P_f with the full-step velocities v(n+1) (after the kick): writes chunkSums.dissipation,
-    /// and pairRecording and the wall's powers while recording.
+    /// and pairRecording and the wall's powers while recording. After gatherKick's per-grain booking
+    /// (grainPowersBooked) only the boundary bodies' side and the recording; else every pair and wall
+    /// contact (adaptive activity, an evaluation without a gather).
     void bookDissipation();
+    /// The powers of the grains [begin, end) of one chunk from GrainPowerTerms and their v(n+1), plus
+    /// their wall contacts' (and, recording, the wall's per-grain powers); springPower: the chunk's
+    /// pairs' sum. Called by gatherKick after the chunk's kick.
+    DissipationSums bookGrainPowers(int begin, int end, double springPower);
+    /// Sizes GrainPowerTerms and, recording, the wall's per-grain powers (gatherKick, before its chunks).
+    void prepareGrainPowers();
     /// Kinetic and potential energies of the state as it is (no kick): writes chunkSums.bodies.
     void sumBodyEnergies();
     /// Stages 5a-c, fused per chunk: writes the body forces, wall, chunkSums.wall and chunkSums.bodies,

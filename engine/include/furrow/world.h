@@ -217,6 +217,13 @@ public:
     /// Measured bed surface: median over columns of the highest grain top (unit: d).
     double measureSurfaceHeight() const;
 
+    /// The pair stage alone, as a step runs it (the contact law on every listed pair at the current
+    /// positions and velocities, in the scene's precision; spring histories not advanced); returns the
+    /// listed pairs (0, doing nothing, while there is no list: before the first step). For the kernel's
+    /// benchmark (bench/bench_step.cpp): the state and its trajectory do not change, but forEachContact
+    /// reports these forces until the next step.
+    std::int64_t evaluatePairForces();
+
 private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
