@@ -84,10 +84,12 @@ find_package(ZLIB REQUIRED)  # the PNG encoder's deflate (plot/src/raster.cpp)
 target_link_libraries(furrow_plot PUBLIC furrow_analysis PRIVATE ZLIB::ZLIB furrow_warnings)
 
 # File formats beside the engine: bed files, scene files (toml++, header-only), outputs, headless runs.
-# The default scene, version and commit are embedded at configure time (binaries run from any folder).
+# The default scene, the pyramid demo (furrow accuracy --stability's creep figure), version and commit are
+# embedded at configure time (binaries run from any folder).
 find_path(FURROW_TOMLPP_INCLUDE toml++/toml.h REQUIRED)
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/assets/scenes/default.toml FURROW_DEFAULT_SCENE_TEXT)
-set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS assets/scenes/default.toml)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/assets/scenes/pyramid.toml FURROW_PYRAMID_SCENE_TEXT)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS assets/scenes/default.toml assets/scenes/pyramid.toml)
 execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
                 OUTPUT_VARIABLE FURROW_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
 if(NOT FURROW_GIT_COMMIT)

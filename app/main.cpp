@@ -143,7 +143,8 @@ int main(int argc, char** argv) {
     accuracy->add_option("-o,--output", accuracyOptions.outDir, "Output folder (refused if it exists, unless --force)");
     accuracy->add_flag("--quick", accuracyOptions.quick, "A subset of about 2 minutes (a small plow bed, fewer settings)");
     accuracy->add_flag("--stability", accuracyOptions.stability,
-                       "Bisect the critical dt/tau of each integrator (pair kinds, the plow at v = 2, 4, 8, 16): OUT/stability.csv, stability.png");
+                       "Bisect the critical dt/tau of each integrator in double and float (pair kinds, the plow at v = 2, 4, 8, 16): "
+                       "OUT/stability.csv, stability.png");
     accuracy->add_flag("--force", accuracyOptions.force, "Overwrite the outputs in an existing output folder");
     accuracy->add_flag("-q,--quiet", accuracyOptions.quiet, "No progress line");
     accuracy->add_option("--scale", accuracyOptions.scale, "Testing: scale every run length by this (0, 1]")->group("");

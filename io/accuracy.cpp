@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -37,6 +38,14 @@ const char* precisionName(Precision precision) {
     return precision == Precision::singlePrecision ? "float" : "double";
 }
 
+std::string number(double value) {
+    if (std::isinf(value)) return "inf";
+    if (std::isnan(value)) return "nan";
+    char text[32];
+    std::snprintf(text, sizeof text, "%.6g", value);
+    return text;
+}
+
 /// One point of the grid: the numerical choices a scene makes.
 struct Setting {
     Integrator integrator = Integrator::velocityVerlet;
@@ -44,16 +53,20 @@ struct Setting {
     TangentialModel tangential = TangentialModel::regularizedCoulomb;
     double skin = 0.15;
     Precision precision = Precision::doublePrecision;
+    ActivityMode activity = ActivityMode::all;  ///< adaptive: the default thresholds but sleepSpeed (MODEL.md, "Adaptive activity")
+    double sleepSpeed = NumericsParams{}.sleepSpeed;  ///< adaptive activity's numerics.sleep_speed (unit: sqrt(g d))
 
     bool isDefault() const {
         const NumericsParams n;
         const MaterialParams m;
         return integrator == n.integrator && dtOverTau == n.timeStepOverTau && tangential == m.tangentialModel &&
-               skin == n.skin && precision == n.precision;
+               skin == n.skin && precision == n.precision && activity == n.activity && sleepSpeed == n.sleepSpeed;
     }
     void applyTo(SceneParams& scene) const {
         scene.numerics.integrator = integrator;
         scene.numerics.precision = precision;
+        scene.numerics.activity = activity;
+        scene.numerics.sleepSpeed = sleepSpeed;
         scene.numerics.timeStepOverTau = dtOverTau;
         scene.numerics.skin = skin;
         scene.material.tangentialModel = tangential;
@@ -61,7 +74,8 @@ struct Setting {
     std::string label() const {
         std::ostringstream out;
         out << integratorName(integrator) << (precision == Precision::singlePrecision ? " float" : "") << " dt/tau=" << dtOverTau
-            << " " << (tangential == TangentialModel::spring ? "spring" : "regularized_coulomb") << " skin=" << skin;
+            << " " << (tangential == TangentialModel::spring ? "spring" : "regularized_coulomb") << " skin=" << skin
+            << (activity == ActivityMode::adaptive ? " adaptive sleep_speed=" + number(sleepSpeed) : "");
         return out.str();
     }
 };
@@ -70,19 +84,42 @@ const char* tangentialName(TangentialModel model) {
     return model == TangentialModel::spring ? "spring" : "regularized_coulomb";
 }
 
-/// Wall time and work of the steps taken (the cost columns).
+const char* activityName(ActivityMode mode) { return mode == ActivityMode::adaptive ? "adaptive" : "all"; }
+
+/// Wall and CPU time and work of the steps taken (the cost columns). The CPU time is the process's: every
+/// run here has one thread (the plow scene sets threads = 1), so it is the run's work, and on a loaded
+/// machine it does not count the time other programs held the core, which the wall time does. The chart's
+/// cost axis and the summary's speed-ups use it.
 struct Cost {
     double wallSeconds = 0;
+    double cpuSeconds = 0;
     double simulatedTime = 0;
     double particleSteps = 0;
     double secondsPerTimeUnit() const { return simulatedTime > 0 ? wallSeconds / simulatedTime : 0; }
+    double cpuSecondsPerTimeUnit() const { return simulatedTime > 0 ? cpuSeconds / simulatedTime : 0; }
     double particleStepsPerSecond() const { return wallSeconds > 0 ? particleSteps / wallSeconds : 0; }
 };
 
-/// Steps the world n steps, adding the wall time to cost.
+/// CPU time the process has used (unit: s).
+double processCpuSeconds() {
+    timespec t{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+/// The machine's 1-minute load average (/proc/loadavg), "unknown" where there is none.
+std::string loadAverage() {
+    std::ifstream in("/proc/loadavg");
+    std::string value;
+    return in >> value ? value : "unknown";
+}
+
+/// Steps the world n steps, adding the wall and CPU time to cost.
 void timedStep(World& world, std::int64_t n, Cost& cost) {
     const auto start = std::chrono::steady_clock::now();
+    const double cpuStart = processCpuSeconds();
     world.step(n);
+    cost.cpuSeconds += processCpuSeconds() - cpuStart;
     cost.wallSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     cost.simulatedTime += static_cast<double>(n) * world.model().timeStep;
     cost.particleSteps += static_cast<double>(n) * world.state().grainCount;
@@ -98,12 +135,23 @@ struct Row {
     std::string note;  ///< why a run has no error (blew up ...)
 };
 
-std::string number(double value) {
-    if (std::isinf(value)) return "inf";
-    if (std::isnan(value)) return "nan";
-    char text[32];
-    std::snprintf(text, sizeof text, "%.6g", value);
-    return text;
+/// Runs one problem at one setting for its metrics (rows of that setting and problem, which share one run
+/// and so its cost) and appends them: a run that throws (the guard fired, a refused setting) gives every
+/// metric an infinite error and the message.
+void measureRows(const Setting& setting, const std::string& problem, const std::vector<std::string>& metrics,
+                 const std::function<void(std::vector<Row>&)>& measure, std::vector<Row>& rows) {
+    std::vector<Row> group;
+    for (const std::string& metric : metrics) group.push_back(Row{setting, problem, metric, 0, 0, {}, {}});
+    try {
+        measure(group);
+    } catch (const std::exception& error) {
+        for (Row& row : group) {
+            row.error = INFINITY;
+            row.note = error.what();
+        }
+    }
+    for (Row& row : group) row.cost = group.front().cost;
+    rows.insert(rows.end(), group.begin(), group.end());
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -164,9 +212,8 @@ CollisionResult collide(World& world, Cost& cost) {
 
 void collisionProblem(const Setting& setting, std::vector<Row>& rows) {
     const double p = GrainParams{}.polydispersity, rMin = 0.5 * (1 - p), rMax = 0.5 * (1 + p);
-    Row restitution{setting, "two_disk_collision", "restitution", 0, 0, {}, {}};
-    Row contact{setting, "two_disk_collision", "contact_time", 0, 0, {}, {}};
-    try {
+    measureRows(setting, "two_disk_collision", {"restitution", "contact_time"}, [&](std::vector<Row>& group) {
+        Row &restitution = group[0], &contact = group[1];
         for (const auto& [r1, r2] : {std::pair{rMin, rMin}, std::pair{0.5, 0.5}, std::pair{rMax, rMax}, std::pair{rMin, rMax}}) {
             SceneParams scene = twoDisks(r1, r2);
             setting.applyTo(scene);
@@ -181,13 +228,7 @@ void collisionProblem(const Setting& setting, std::vector<Row>& rows) {
             restitution.error = std::max(restitution.error, std::fabs(measured.restitution / exact.restitution - 1));
             contact.error = std::max(contact.error, std::fabs(measured.contactTime / exact.contactDuration - 1));
         }
-    } catch (const std::exception& error) {
-        restitution.error = contact.error = INFINITY;
-        restitution.note = contact.note = error.what();
-    }
-    contact.cost = restitution.cost;
-    rows.push_back(restitution);
-    rows.push_back(contact);
+    }, rows);
 }
 
 void slidingDiskProblem(const Setting& setting, double scale, std::vector<Row>& rows) {
@@ -196,28 +237,20 @@ void slidingDiskProblem(const Setting& setting, double scale, std::vector<Row>& 
     scene.domain.length = 40;
     scene.domain.floor = FloorKind::flatWall;
     scene.plow.enabled = false;
-    const double v0 = 3.0;
-    scene.grains.explicitGrains = {ExplicitGrain{2, 0.5, 0.5, v0, 0, 0}};
+    const double v0 = 3.0, r = 0.5;
+    scene.grains.explicitGrains = {ExplicitGrain{2, r, r, v0, 0, 0}};
     setting.applyTo(scene);
-    Row speed{setting, "sliding_disk", "final_speed", 0, 0, {}, {}};
-    Row dissipation{setting, "sliding_disk", "frictional_dissipation", 0, 0, {}, {}};
-    try {
+    measureRows(setting, "sliding_disk", {"final_speed", "frictional_dissipation"}, [&](std::vector<Row>& group) {
         World world(scene);
         world.prepareBed();
         world.resetLedger();
         // Slipping ends after v0 / (3 mu g) = 3.3 time units; run 4 (the scene file's total time).
         const auto steps = static_cast<std::int64_t>(std::ceil(std::max(3.6, 4.0 * scale) / world.model().timeStep));
-        timedStep(world, steps, speed.cost);
-        const double m = world.model().density * std::numbers::pi * 0.25;  // the engine's mass (m̄: one listed grain)
-        speed.error = std::fabs(world.state().vx[0] / (2.0 / 3.0 * v0) - 1);
-        dissipation.error = std::fabs(world.state().ledger.frictionalDissipation / (m * v0 * v0 / 6) - 1);
-    } catch (const std::exception& error) {
-        speed.error = dissipation.error = INFINITY;
-        speed.note = dissipation.note = error.what();
-    }
-    dissipation.cost = speed.cost;
-    rows.push_back(speed);
-    rows.push_back(dissipation);
+        timedStep(world, steps, group[0].cost);
+        const double m = world.model().density * std::numbers::pi * r * r;  // the engine's mass (m̄: one listed grain)
+        group[0].error = std::fabs(world.state().vx[0] / (2.0 / 3.0 * v0) - 1);
+        group[1].error = std::fabs(world.state().ledger.frictionalDissipation / (m * v0 * v0 / 6) - 1);
+    }, rows);
 }
 
 /// The elastic, frictionless gas of the chart's energy-drift problem (120 disks on the flat wall).
@@ -247,8 +280,7 @@ SceneParams elasticGasScene() {
 void elasticGasProblem(const Setting& setting, double scale, std::vector<Row>& rows) {
     SceneParams scene = elasticGasScene();
     setting.applyTo(scene);
-    Row drift{setting, "elastic_gas", "energy_drift", 0, 0, {}, {}};
-    try {
+    measureRows(setting, "elastic_gas", {"energy_drift"}, [&](std::vector<Row>& group) {
         World world(scene);
         world.prepareBed();
         const double e0 = world.observables().totalEnergy();
@@ -257,15 +289,11 @@ void elasticGasProblem(const Setting& setting, double scale, std::vector<Row>& r
         const auto steps = static_cast<std::int64_t>(std::ceil(duration / world.model().timeStep));
         double largest = 0;
         for (std::int64_t n = 0; n < steps; n += 10) {
-            timedStep(world, 10, drift.cost);
+            timedStep(world, 10, group[0].cost);
             largest = std::max(largest, std::fabs(world.observables().totalEnergy() - e0));
         }
-        drift.error = largest / kinetic0;
-    } catch (const std::exception& error) {
-        drift.error = INFINITY;
-        drift.note = error.what();
-    }
-    rows.push_back(drift);
+        group[0].error = largest / kinetic0;
+    }, rows);
 }
 
 /// A column of three grains at rest on the flat wall, at x = 499.5 of the paper's 500 d period
@@ -282,8 +310,8 @@ void restingColumnProblem(const Setting& setting, std::vector<Row>& rows) {
     const double x = 499.5, r = 0.5;
     for (int k = 0; k < 3; ++k) scene.grains.explicitGrains.push_back(ExplicitGrain{x, r + 2 * r * k, r, 0, 0, 0});
     setting.applyTo(scene);
-    Row overlap{setting, "resting_column", "overlap", 0, 0, {}, {}};
-    try {
+    measureRows(setting, "resting_column", {"overlap"}, [&](std::vector<Row>& group) {
+        Row& overlap = group[0];
         World world(scene);
         world.prepareBed();
         // Damped to rest (double: speeds below 1e-10, overlaps to 1e-9) in 30 time units, at any --scale:
@@ -293,18 +321,13 @@ void restingColumnProblem(const Setting& setting, std::vector<Row>& rows) {
         const State& s = world.state();
         double height[3] = {0, 0, 0};
         for (int i = 0; i < 3; ++i) height[s.grainId[static_cast<size_t>(i)]] = s.y[static_cast<size_t>(i)];
-        const double mass = world.model().density * std::numbers::pi * r * r,
-                     kn = normalStiffness(scene.material.stiffness, r / 2);
+        const double mass = world.model().density * std::numbers::pi * r * r, kn = normalStiffness(scene.material.stiffness, r / 2);
         for (int k = 0; k < 2; ++k) {
             const double measured = 2 * r - (height[k + 1] - height[k]);
             const double exact = (2 - k) * mass * scene.domain.gravity / kn;
             overlap.error = std::max(overlap.error, std::fabs(measured / exact - 1));
         }
-    } catch (const std::exception& error) {
-        overlap.error = INFINITY;
-        overlap.note = error.what();
-    }
-    rows.push_back(overlap);
+    }, rows);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -376,28 +399,19 @@ void plowProblem(const Setting& setting, const MoundStart& start, const std::map
                  std::vector<Row>& rows) {
     SceneParams scene = start.scene;
     setting.applyTo(scene);
-    Row drag{setting, "plow", "drag", 0, 0, {}, {}}, lift{setting, "plow", "lift", 0, 0, {}, {}},
-        mass{setting, "plow", "plowed_mass", 0, 0, {}, {}};
-    try {
+    measureRows(setting, "plow", {"drag", "lift", "plowed_mass"}, [&](std::vector<Row>& group) {
         World world(scene);
         world.restoreState(start.state);
-        const PlowWindow w = plowWindow(world, start.window, drag.cost);
+        const PlowWindow w = plowWindow(world, start.window, group[0].cost);
         const PlowWindow& ref = reference.at(setting.tangential);
         auto compare = [](Row& row, const BlockAverage& value, const BlockAverage& exact) {
             row.error = std::fabs(value.mean / exact.mean - 1);
             row.noise = std::hypot(value.error, exact.error) / std::fabs(exact.mean);
         };
-        compare(drag, w.drag, ref.drag);
-        compare(lift, w.lift, ref.lift);
-        compare(mass, w.mass, ref.mass);
-    } catch (const std::exception& error) {
-        drag.error = lift.error = mass.error = INFINITY;
-        drag.note = lift.note = mass.note = error.what();
-    }
-    lift.cost = mass.cost = drag.cost;
-    rows.push_back(drag);
-    rows.push_back(lift);
-    rows.push_back(mass);
+        compare(group[0], w.drag, ref.drag);
+        compare(group[1], w.lift, ref.lift);
+        compare(group[2], w.mass, ref.mass);
+    }, rows);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -417,12 +431,14 @@ void writeText(const std::filesystem::path& path, const std::string& text) {
 std::string paretoCsv(const std::vector<Row>& rows) {
     std::ostringstream out;
     out << "method,precision,dt_over_tau,tangential_model,skin,problem,error_metric,error,noise,"
-           "wall_seconds_per_time_unit,particle_steps_per_second\n";
+           "wall_seconds_per_time_unit,particle_steps_per_second,activity,cpu_seconds_per_time_unit,sleep_speed\n";
     for (const Row& r : rows)
         out << integratorName(r.setting.integrator) << "," << precisionName(r.setting.precision) << "," << number(r.setting.dtOverTau) << ","
             << tangentialName(r.setting.tangential) << "," << number(r.setting.skin) << "," << r.problem << "," << r.metric
             << "," << number(r.error) << "," << number(r.noise) << "," << number(r.cost.secondsPerTimeUnit()) << ","
-            << number(r.cost.particleStepsPerSecond()) << "\n";
+            << number(r.cost.particleStepsPerSecond()) << "," << activityName(r.setting.activity) << ","
+            << number(r.cost.cpuSecondsPerTimeUnit()) << ","
+            << (r.setting.activity == ActivityMode::adaptive ? number(r.setting.sleepSpeed) : "") << "\n";
     return out.str();
 }
 
@@ -432,7 +448,7 @@ std::vector<const Row*> rowsOf(const std::vector<Row>& rows, const std::string& 
     for (const Row& r : rows)
         if (r.problem == problem && r.metric == metric) out.push_back(&r);
     std::stable_sort(out.begin(), out.end(),
-                     [](const Row* a, const Row* b) { return a->cost.secondsPerTimeUnit() < b->cost.secondsPerTimeUnit(); });
+                     [](const Row* a, const Row* b) { return a->cost.cpuSecondsPerTimeUnit() < b->cost.cpuSecondsPerTimeUnit(); });
     return out;
 }
 
@@ -456,16 +472,17 @@ void writeParetoPng(const std::filesystem::path& path, const std::vector<Row>& r
     const auto byCost = rowsOf(rows, problem, metric);
     plot::Figure figure;
     figure.title = problem + ": " + metric + " error against cost";
-    figure.xLabel = "wall seconds per unit of simulated time (log)";
+    figure.xLabel = "CPU seconds per unit of simulated time (log)";
     figure.yLabel = metric + " relative error (log)";
     figure.logX = figure.logY = true;
     // Series hold pointers: keep every series' data alive until the figure is rendered.
     std::map<std::string, std::pair<std::vector<double>, std::vector<double>>> bySeries;
     std::vector<double> defaultX, defaultY, frontX, frontY, noiseX, noiseY;
     for (const Row* r : byCost) {
-        if (!std::isfinite(r->error) || !(r->cost.secondsPerTimeUnit() > 0)) continue;
-        const double x = std::log10(r->cost.secondsPerTimeUnit()), y = std::log10(std::max(r->error, kErrorFloor));
-        auto& series = bySeries[std::string(integratorName(r->setting.integrator)) + " " + precisionName(r->setting.precision)];
+        if (!std::isfinite(r->error) || !(r->cost.cpuSecondsPerTimeUnit() > 0)) continue;
+        const double x = std::log10(r->cost.cpuSecondsPerTimeUnit()), y = std::log10(std::max(r->error, kErrorFloor));
+        auto& series = bySeries[std::string(integratorName(r->setting.integrator)) + " " + precisionName(r->setting.precision) +
+                                (r->setting.activity == ActivityMode::adaptive ? " adaptive" : "")];
         series.first.push_back(x);
         series.second.push_back(y);
         if (r->setting.isDefault()) {
@@ -478,7 +495,7 @@ void writeParetoPng(const std::filesystem::path& path, const std::vector<Row>& r
         }
     }
     for (const Row* r : paretoFront(byCost)) {
-        frontX.push_back(std::log10(r->cost.secondsPerTimeUnit()));
+        frontX.push_back(std::log10(r->cost.cpuSecondsPerTimeUnit()));
         frontY.push_back(std::log10(std::max(r->error, kErrorFloor)));
     }
     std::size_t k = 0;
@@ -526,7 +543,22 @@ std::string summaryText(const std::vector<Row>& rows, const std::vector<std::pai
         if (base)
             out << "  default (" << base->setting.label() << "): error " << percent(base->error)
                 << (base->noise > 0 ? " (noise " + percent(base->noise) + (base->error < 2 * base->noise ? ", within noise)" : ")") : "")
-                << ", " << number(base->cost.secondsPerTimeUnit()) << " s per time unit\n";
+                << ", " << number(base->cost.cpuSecondsPerTimeUnit()) << " CPU s per time unit\n";
+        // The default with the float kernel and/or adaptive activity, the cheap variants a scene can switch on.
+        if (base)
+            for (const Row* r : byCost) {
+                Setting plain = r->setting;
+                plain.precision = Precision::doublePrecision;
+                plain.activity = ActivityMode::all;
+                if (r == base || !plain.isDefault() || r->setting.sleepSpeed != NumericsParams{}.sleepSpeed) continue;
+                out << "  default with" << (r->setting.precision == Precision::singlePrecision ? " float" : "")
+                    << (r->setting.precision == Precision::singlePrecision && r->setting.activity == ActivityMode::adaptive ? " and" : "")
+                    << (r->setting.activity == ActivityMode::adaptive ? " adaptive activity" : "") << ": error " << percent(r->error);
+                if (r->noise > 0 && r->error < 2 * r->noise) out << " (within noise " << percent(r->noise) << ")";
+                if (r->cost.cpuSecondsPerTimeUnit() > 0)
+                    out << ", " << number(base->cost.cpuSecondsPerTimeUnit() / r->cost.cpuSecondsPerTimeUnit()) << "x the default's speed";
+                out << "\n";
+            }
         for (double tolerance : {0.01, 0.05}) {
             const Row* cheapest = nullptr;
             for (const Row* r : byCost)
@@ -541,8 +573,8 @@ std::string summaryText(const std::vector<Row>& rows, const std::vector<std::pai
             }
             out << cheapest->setting.label() << ", error " << percent(cheapest->error);
             if (cheapest->noise > 0 && cheapest->error < 2 * cheapest->noise) out << " (within noise " << percent(cheapest->noise) << ")";
-            if (base && cheapest->cost.secondsPerTimeUnit() > 0)
-                out << ", " << number(base->cost.secondsPerTimeUnit() / cheapest->cost.secondsPerTimeUnit())
+            if (base && cheapest->cost.cpuSecondsPerTimeUnit() > 0)
+                out << ", " << number(base->cost.cpuSecondsPerTimeUnit() / cheapest->cost.cpuSecondsPerTimeUnit())
                     << "x the default's speed";
             out << "\n";
         }
@@ -561,7 +593,10 @@ std::string summaryText(const std::vector<Row>& rows, const std::vector<std::pai
 // ---------------------------------------------------------------------------------------------
 // The grid.
 
-std::vector<Setting> settingsGrid(bool quick, bool withTangential, bool withSkin) {
+/// The settings of a problem: the collision-type problems take the integrators, steps and the float kernel;
+/// the plow (`plow`) also the tangential models, the skins (full chart) and adaptive activity.
+std::vector<Setting> settingsGrid(bool quick, bool plow) {
+    const bool withTangential = plow, withSkin = plow;
     const std::vector<double> dts = quick ? std::vector<double>{0.005, 0.01, 0.02, 0.04}
                                           : std::vector<double>{0.0025, 0.005, 0.01, 0.02, 0.04, 0.08};
     std::vector<TangentialModel> models = {TangentialModel::regularizedCoulomb};
@@ -584,16 +619,45 @@ std::vector<Setting> settingsGrid(bool quick, bool withTangential, bool withSkin
         for (TangentialModel model : models)
             if (!quick || dt == NumericsParams{}.timeStepOverTau)
                 grid.push_back({Integrator::velocityVerlet, dt, model, 0.15, Precision::singlePrecision});
+    // Adaptive activity (issue 11) on the plow, where grains come to rest: velocity Verlet with regularized
+    // Coulomb friction in either precision, every step but the finest (the dearest) in the full chart, the
+    // default step in the quick one; at the default step also half and twice the default sleep speed. The
+    // other problems keep every grain moving or are too short for a grain to fall asleep.
+    if (plow) {
+        const double sleepSpeed = NumericsParams{}.sleepSpeed;
+        for (Precision precision : {Precision::doublePrecision, Precision::singlePrecision})
+            for (double dt : dts)
+                if (quick ? dt == NumericsParams{}.timeStepOverTau : dt > dts.front())
+                    grid.push_back({Integrator::velocityVerlet, dt, TangentialModel::regularizedCoulomb, 0.15, precision,
+                                    ActivityMode::adaptive, sleepSpeed});
+        for (double speed : {0.5 * sleepSpeed, 2 * sleepSpeed})
+            grid.push_back({Integrator::velocityVerlet, NumericsParams{}.timeStepOverTau, TangentialModel::regularizedCoulomb, 0.15,
+                            Precision::doublePrecision, ActivityMode::adaptive, speed});
+    }
     return grid;
 }
 
 // ---------------------------------------------------------------------------------------------
 // The stability map.
 
+/// An integrator and the pair kernel's precision: what the stability map bisects over.
+struct StabilityMethod {
+    Integrator integrator = Integrator::velocityVerlet;
+    Precision precision = Precision::doublePrecision;
+    /// The scene at dt/tau = ratio with this method.
+    void applyTo(SceneParams& scene, double ratio) const {
+        scene.numerics.integrator = integrator;
+        scene.numerics.precision = precision;
+        scene.numerics.timeStepOverTau = ratio;
+    }
+    std::string name() const { return std::string(integratorName(integrator)) + " " + precisionName(precision); }
+};
+
 struct StabilityRow {
-    Integrator integrator;
+    StabilityMethod method;
     std::string caseName;
-    double measured = 0, analytic = -1;  ///< analytic < 0: no closed form
+    double measured = 0;
+    double analytic = -1;  ///< analytic < 0: no closed form
 };
 
 /// Listed grains weigh m̄ on average over the list (grainDensity), so a lone r = 0.4 grain would weigh
@@ -636,10 +700,9 @@ double criticalRatio(const std::function<bool(double)>& blowsUp, double from, in
 
 /// Blow-up of a collision scene: the guard fires, or the energy after the contact exceeds the energy
 /// before by more than 1 % (no work is injected).
-bool collisionBlowsUp(const SceneParams& base, Integrator integrator, double dtOverTau) {
+bool collisionBlowsUp(const SceneParams& base, const StabilityMethod& method, double dtOverTau) {
     SceneParams scene = base;
-    scene.numerics.integrator = integrator;
-    scene.numerics.timeStepOverTau = dtOverTau;
+    method.applyTo(scene, dtOverTau);
     try {
         World world(scene);
         world.prepareBed();
@@ -670,7 +733,7 @@ struct RestingContact {
 /// A grain of radius r pressed on the flat wall by gravity and let go at 1.5 times its resting overlap
 /// (it swings by half of it and never leaves the wall), given a bed's mass (giveBedMasses). The grain is
 /// body 0 in every sort of the list: it is lower and to the left of the ballast.
-RestingContact restingContact(double radius, Integrator integrator, double dtOverTau) {
+RestingContact restingContact(double radius, const StabilityMethod& method, double dtOverTau) {
     RestingContact c;
     SceneParams& scene = c.scene;
     scene.domain.length = 10;
@@ -678,8 +741,7 @@ RestingContact restingContact(double radius, Integrator integrator, double dtOve
     scene.plow.enabled = false;
     scene.material.friction = 0;
     scene.numerics.maxOverlapFraction = 1.0;
-    scene.numerics.integrator = integrator;
-    scene.numerics.timeStepOverTau = dtOverTau;
+    method.applyTo(scene, dtOverTau);
     // Let go at 1.5 times its resting overlap: it swings by half of it and never leaves the wall.
     c.mass = grainMass(radius, scene.grains.polydispersity);
     c.stiffness = normalStiffness(scene.material.stiffness, radius);
@@ -689,8 +751,8 @@ RestingContact restingContact(double radius, Integrator integrator, double dtOve
     return c;
 }
 
-bool restingBlowsUp(double radius, Integrator integrator, double dtOverTau) {
-    const RestingContact contact = restingContact(radius, integrator, dtOverTau);
+bool restingBlowsUp(double radius, const StabilityMethod& method, double dtOverTau) {
+    const RestingContact contact = restingContact(radius, method, dtOverTau);
     try {
         World world(contact.scene);
         world.prepareBed();
@@ -717,7 +779,7 @@ bool restingBlowsUp(double radius, Integrator integrator, double dtOverTau) {
 /// overlap reaches at this speed), so the pair is contactKinds' grain-plow kind (reduced radius
 /// r a / (r + a), the grain's mass against a rigid blade) and has the pair's analytic limit. Blow-up: the
 /// guard fires, or the grain leaves with more than 1 % above the kinetic energy it came with (e^2 > 1.01).
-bool bladeCollisionBlowsUp(double radius, Integrator integrator, double dtOverTau) {
+bool bladeCollisionBlowsUp(double radius, const StabilityMethod& method, double dtOverTau) {
     SceneParams scene;
     scene.name = "grain on the blade's end";
     scene.domain.length = 20;
@@ -725,8 +787,7 @@ bool bladeCollisionBlowsUp(double radius, Integrator integrator, double dtOverTa
     scene.domain.floor = FloorKind::none;
     scene.material.friction = 0;
     scene.numerics.maxOverlapFraction = 1.0;
-    scene.numerics.integrator = integrator;
-    scene.numerics.timeStepOverTau = dtOverTau;
+    method.applyTo(scene, dtOverTau);
     scene.plow.angleOfAttack = 90;
     scene.plow.bladeLength = 2;
     scene.plow.speed = 0;
@@ -775,65 +836,69 @@ std::vector<StabilityRow> stabilityMap(bool quick, double scale, const MoundStar
         const double kn = normalStiffness(material.stiffness, reducedRadius), cn = normalDamping(eta, reducedRadius);
         return linearStableTimeStep(integrator, kn, cn, mEff) / tau;
     };
-    for (Integrator integrator : {Integrator::velocityVerlet, Integrator::symplecticEuler, Integrator::gear}) {
-        if (progress.due(true)) progress.show(std::string("accuracy --stability: ") + integratorName(integrator));
-        // Smallest grain pair, head on, frictionless.
-        SceneParams pair = twoDisks(rMin, rMin);
-        pair.material.friction = 0;
-        pair.numerics.maxOverlapFraction = 1.0;
-        SceneParams wall = pair;
-        giveBedMasses(pair, 16);
-        rows.push_back({integrator, "grain-grain collision (smallest pair)",
-                        criticalRatio([&](double r) { return collisionBlowsUp(pair, integrator, r); }, 0.02, iterations),
-                        analyticOf(integrator, rMin / 2, mMin / 2)});
-        // The smallest grain into the flat wall.
-        wall.domain.floor = FloorKind::flatWall;
-        wall.grains.explicitGrains = {ExplicitGrain{5, rMin + 0.05, rMin, 0, -1, 0}};
-        giveBedMasses(wall, 12);
-        rows.push_back({integrator, "grain-wall collision (smallest grain)",
-                        criticalRatio([&](double r) { return collisionBlowsUp(wall, integrator, r); }, 0.02, iterations),
-                        analyticOf(integrator, rMin, mMin)});
-        rows.push_back({integrator, "grain-wall resting contact (smallest grain)",
-                        criticalRatio([&](double r) { return restingBlowsUp(rMin, integrator, r); }, 0.02, iterations),
-                        analyticOf(integrator, rMin, mMin)});
-        const double bladeDisk = PlowParams{}.diskDiameter / 2;
-        rows.push_back({integrator, "grain-blade collision (smallest grain, end disk)",
-                        criticalRatio([&](double r) { return bladeCollisionBlowsUp(rMin, integrator, r); }, 0.02, iterations),
-                        analyticOf(integrator, rMin * bladeDisk / (rMin + bladeDisk), mMin)});
-        if (!mound) continue;
-        for (double speed : {2.0, 4.0, 8.0, 16.0}) {
-            if (progress.due()) progress.show(std::string("accuracy --stability: ") + integratorName(integrator) + " plow v = " + number(speed));
-            auto blowsUp = [&](double ratio) {
+    // Each integrator with each precision of the pair kernel. The linear limits do not depend on the
+    // precision (k_n dt^2 / m sets them, not the last bits of the overlap); the float rows measure whether
+    // the float kernel's rounding moves where a run blows up. The wall's law is double in either precision.
+    for (Integrator integrator : {Integrator::velocityVerlet, Integrator::symplecticEuler, Integrator::gear})
+        for (Precision precision : {Precision::doublePrecision, Precision::singlePrecision}) {
+            const StabilityMethod method{integrator, precision};
+            if (progress.due(true)) progress.show("accuracy --stability: " + method.name());
+            // Smallest grain pair, head on, frictionless.
+            SceneParams pair = twoDisks(rMin, rMin);
+            pair.material.friction = 0;
+            pair.numerics.maxOverlapFraction = 1.0;
+            SceneParams wall = pair;
+            giveBedMasses(pair, 16);
+            rows.push_back({method, "grain-grain collision (smallest pair)",
+                            criticalRatio([&](double r) { return collisionBlowsUp(pair, method, r); }, 0.02, iterations),
+                            analyticOf(integrator, rMin / 2, mMin / 2)});
+            // The smallest grain into the flat wall.
+            wall.domain.floor = FloorKind::flatWall;
+            wall.grains.explicitGrains = {ExplicitGrain{5, rMin + 0.05, rMin, 0, -1, 0}};
+            giveBedMasses(wall, 12);
+            rows.push_back({method, "grain-wall collision (smallest grain)",
+                            criticalRatio([&](double r) { return collisionBlowsUp(wall, method, r); }, 0.02, iterations),
+                            analyticOf(integrator, rMin, mMin)});
+            rows.push_back({method, "grain-wall resting contact (smallest grain)",
+                            criticalRatio([&](double r) { return restingBlowsUp(rMin, method, r); }, 0.02, iterations),
+                            analyticOf(integrator, rMin, mMin)});
+            const double bladeDisk = PlowParams{}.diskDiameter / 2;
+            rows.push_back({method, "grain-blade collision (smallest grain, end disk)",
+                            criticalRatio([&](double r) { return bladeCollisionBlowsUp(rMin, method, r); }, 0.02, iterations),
+                            analyticOf(integrator, rMin * bladeDisk / (rMin + bladeDisk), mMin)});
+            if (!mound) continue;
+            for (double speed : {2.0, 4.0, 8.0, 16.0}) {
+                if (progress.due()) progress.show("accuracy --stability: " + method.name() + " plow v = " + number(speed));
+                auto blowsUp = [&](double ratio) {
+                    SceneParams scene = mound->scene;
+                    method.applyTo(scene, ratio);
+                    try {
+                        World world(scene);
+                        world.restoreState(mound->state);
+                        world.setPlowSpeed(speed);
+                        world.resetLedger();
+                        const auto steps = static_cast<std::int64_t>(std::ceil(std::max(0.2, 1.0 * scale) / world.model().timeStep));
+                        world.step(steps);
+                        // No guard: the ledger stays closed within 5 % of the work done (and 1 m g d).
+                        const double work = std::fabs(world.state().ledger.injectedWork);
+                        return !(std::fabs(world.observables().energyResidual) < 0.05 * work + 1.0);
+                    } catch (const BlowUpError&) {
+                        return true;
+                    }
+                };
                 SceneParams scene = mound->scene;
-                scene.numerics.integrator = integrator;
-                scene.numerics.timeStepOverTau = ratio;
-                try {
-                    World world(scene);
-                    world.restoreState(mound->state);
-                    world.setPlowSpeed(speed);
-                    world.resetLedger();
-                    const auto steps = static_cast<std::int64_t>(std::ceil(std::max(0.2, 1.0 * scale) / world.model().timeStep));
-                    world.step(steps);
-                    // No guard: the ledger stays closed within 5 % of the work done (and 1 m g d).
-                    const double work = std::fabs(world.state().ledger.injectedWork);
-                    return !(std::fabs(world.observables().energyResidual) < 0.05 * work + 1.0);
-                } catch (const BlowUpError&) {
-                    return true;
-                }
-            };
-            SceneParams scene = mound->scene;
-            scene.numerics.integrator = integrator;
-            const Model model = World(scene).model();
-            rows.push_back({integrator, "plow v = " + number(speed), criticalRatio(blowsUp, 0.005, iterations),
-                            model.stability.stableTimeStep / model.tau});
+                method.applyTo(scene, scene.numerics.timeStepOverTau);
+                const Model model = World(scene).model();
+                rows.push_back({method, "plow v = " + number(speed), criticalRatio(blowsUp, 0.005, iterations),
+                                model.stability.stableTimeStep / model.tau});
+            }
         }
-    }
     return rows;
 }
 
 void writeStabilityPng(const std::filesystem::path& path, const std::vector<StabilityRow>& rows) {
     plot::Figure figure;
-    figure.title = "critical dt/tau of each integrator";
+    figure.title = "critical dt/tau of each integrator and precision";
     figure.xLabel = "case (see the notes)";
     figure.yLabel = "critical dt/tau (log)";
     figure.logY = true;
@@ -841,22 +906,29 @@ void writeStabilityPng(const std::filesystem::path& path, const std::vector<Stab
     for (const auto& r : rows)
         if (std::find(cases.begin(), cases.end(), r.caseName) == cases.end()) cases.push_back(r.caseName);
     for (size_t c = 0; c < cases.size(); ++c) figure.notes.push_back(std::to_string(c + 1) + ": " + cases[c]);
-    std::map<int, std::pair<std::vector<double>, std::vector<double>>> measured, analytic;
+    // Per case: the integrators side by side, each with its double (square) and float (triangle) point and
+    // its linear limit (diamond, one per integrator: it does not depend on the precision).
+    std::map<std::pair<int, int>, std::pair<std::vector<double>, std::vector<double>>> measured;
+    std::map<int, std::pair<std::vector<double>, std::vector<double>>> analytic;
     for (const auto& r : rows) {
-        const double x = 1 + static_cast<double>(std::find(cases.begin(), cases.end(), r.caseName) - cases.begin());
-        const double shift = 0.12 * (static_cast<int>(r.integrator) - 1);
+        const int integrator = static_cast<int>(r.method.integrator), precision = static_cast<int>(r.method.precision);
+        const double x = 1 + static_cast<double>(std::find(cases.begin(), cases.end(), r.caseName) - cases.begin()) +
+                         0.14 * (integrator - 1);
         if (r.measured > 0) {
-            measured[static_cast<int>(r.integrator)].first.push_back(x + shift);
-            measured[static_cast<int>(r.integrator)].second.push_back(std::log10(r.measured));
+            auto& series = measured[{integrator, precision}];
+            series.first.push_back(x + 0.035 * (2 * precision - 1));
+            series.second.push_back(std::log10(r.measured));
         }
-        if (r.analytic > 0) {
-            analytic[static_cast<int>(r.integrator)].first.push_back(x + shift);
-            analytic[static_cast<int>(r.integrator)].second.push_back(std::log10(r.analytic));
+        if (r.analytic > 0 && r.method.precision == Precision::doublePrecision) {
+            analytic[integrator].first.push_back(x);
+            analytic[integrator].second.push_back(std::log10(r.analytic));
         }
     }
-    for (auto& [k, data] : measured) {
-        plot::Series s{std::string(integratorName(static_cast<Integrator>(k))) + " measured", data.first.data(),
-                       data.second.data(), data.first.size(), plot::palette(static_cast<size_t>(k)), plot::Series::Style::points, 5.f};
+    for (auto& [key, data] : measured) {
+        const StabilityMethod method{static_cast<Integrator>(key.first), static_cast<Precision>(key.second)};
+        plot::Series s{method.name() + " measured", data.first.data(), data.second.data(), data.first.size(),
+                       plot::palette(static_cast<size_t>(key.first)), plot::Series::Style::points, 5.f};
+        s.marker = method.precision == Precision::singlePrecision ? plot::Series::Marker::triangle : plot::Series::Marker::square;
         figure.series.push_back(s);
     }
     for (auto& [k, data] : analytic) {
@@ -884,13 +956,13 @@ void writeFigure(const std::filesystem::path& out, const std::string& name, cons
 void verletLimitFigure(const std::filesystem::path& out, double rMin, std::string& notes) {
     const MaterialParams material;
     const double tau = collisionTime(material.stiffness);
-    const RestingContact probe = restingContact(rMin, Integrator::velocityVerlet, 0.01);
+    const RestingContact probe = restingContact(rMin, StabilityMethod{}, 0.01);
     const double limit = analyzeCollision(probe.stiffness, normalDamping(resolvedEta(material), rMin), probe.mass)
                              .stableTimeStep / tau;
     std::vector<std::vector<double>> times(2), energies(2);
     const double factors[2] = {0.95, 1.05};
     for (int k = 0; k < 2; ++k) {
-        const RestingContact contact = restingContact(rMin, Integrator::velocityVerlet, factors[k] * limit);
+        const RestingContact contact = restingContact(rMin, StabilityMethod{}, factors[k] * limit);
         World world(contact.scene);
         world.prepareBed();
         const double initial = contact.energy(world.state());
@@ -959,17 +1031,7 @@ void creepFigure(const std::filesystem::path& out, std::string& notes) {
     const TangentialModel models[2] = {TangentialModel::regularizedCoulomb, TangentialModel::spring};
     std::vector<std::vector<double>> times(2), heights(2);
     for (int k = 0; k < 2; ++k) {
-        SceneParams scene;
-        scene.name = "pyramid";
-        scene.domain.length = 20.0;
-        scene.domain.floor = FloorKind::flatWall;
-        scene.plow.enabled = false;
-        scene.grains.polydispersity = 0.0;
-        scene.material.friction = 0.3;
-        scene.material.tangentialDamping = 10.0;
-        scene.material.tangentialModel = models[k];
-        scene.grains.explicitGrains = {ExplicitGrain{10.0, 0.5, 0.5}, ExplicitGrain{11.0, 0.5, 0.5},
-                                       ExplicitGrain{10.5, 0.5 + std::sqrt(0.75), 0.5}};
+        const SceneParams scene = pyramidScene(models[k]);
         World world(scene);
         world.prepareBed();
         const auto every = static_cast<std::int64_t>(std::ceil(0.1 / world.model().timeStep));
@@ -981,7 +1043,7 @@ void creepFigure(const std::filesystem::path& out, std::string& notes) {
         }
         notes += std::string(k == 0 ? "regularized Coulomb" : "spring") + " pyramid: top disk at y = " +
                  number(heights[k].back()) + " d after t = " + number(times[k].back()) + " (built at " +
-                 number(0.5 + std::sqrt(0.75)) + ")\n";
+                 number(scene.grains.explicitGrains[2].y) + ")\n";
     }
     plot::Figure figure;
     figure.title = "three-disk pyramid on the wall (mu = 0.3): creep without static friction";
@@ -996,12 +1058,13 @@ void creepFigure(const std::filesystem::path& out, std::string& notes) {
 /// The plow's critical dt/tau against its speed (the map's plow rows), with dt = tau/100: where the
 /// default stops being enough. Nothing without plow rows.
 void plowSpeedFigure(const std::filesystem::path& out, const std::vector<StabilityRow>& rows, std::string& notes) {
-    std::map<int, std::pair<std::vector<double>, std::vector<double>>> series;
+    std::map<std::pair<int, int>, std::pair<std::vector<double>, std::vector<double>>> series;  // (integrator, precision)
     for (const auto& r : rows) {
         if (r.caseName.rfind("plow v = ", 0) != 0 || !(r.measured > 0)) continue;
         const double speed = std::stod(r.caseName.substr(9));
-        series[static_cast<int>(r.integrator)].first.push_back(std::log10(speed));
-        series[static_cast<int>(r.integrator)].second.push_back(std::log10(r.measured));
+        auto& data = series[{static_cast<int>(r.method.integrator), static_cast<int>(r.method.precision)}];
+        data.first.push_back(std::log10(speed));
+        data.second.push_back(std::log10(r.measured));
     }
     if (series.empty()) return;
     plot::Figure figure;
@@ -1010,9 +1073,11 @@ void plowSpeedFigure(const std::filesystem::path& out, const std::vector<Stabili
     figure.yLabel = "critical dt/tau (log)";
     figure.logX = figure.logY = true;
     double low = 1e30, high = -1e30;
-    for (auto& [k, data] : series) {
-        plot::Series s{integratorName(static_cast<Integrator>(k)), data.first.data(), data.second.data(),
-                       data.first.size(), plot::palette(static_cast<size_t>(k)), plot::Series::Style::points, 5.f};
+    for (auto& [key, data] : series) {
+        const StabilityMethod method{static_cast<Integrator>(key.first), static_cast<Precision>(key.second)};
+        plot::Series s{method.name(), data.first.data(), data.second.data(), data.first.size(),
+                       plot::palette(static_cast<size_t>(key.first)), plot::Series::Style::points, 5.f};
+        s.marker = method.precision == Precision::singlePrecision ? plot::Series::Marker::triangle : plot::Series::Marker::square;
         figure.series.push_back(s);
         low = std::min(low, data.first.front());
         high = std::max(high, data.first.back());
@@ -1026,7 +1091,7 @@ void plowSpeedFigure(const std::filesystem::path& out, const std::vector<Stabili
             }
         }
         if (!data.second.empty() && data.second.front() <= -2) where = "below every speed run";
-        notes += std::string(integratorName(static_cast<Integrator>(k))) + ": dt = tau/100 stops being enough " + where + "\n";
+        notes += method.name() + ": dt = tau/100 stops being enough " + where + "\n";
     }
     plot::Line defaultStep;
     defaultStep.label = "dt = tau/100 (the default)";
@@ -1039,6 +1104,13 @@ void plowSpeedFigure(const std::filesystem::path& out, const std::vector<Stabili
 
 }  // namespace
 
+SceneParams pyramidScene(TangentialModel model) {
+    SceneParams scene = parseScene(pyramidSceneText(), "pyramid.toml (built in)").params;
+    scene.material.tangentialModel = model;
+    if (model == TangentialModel::spring) scene.name = "pyramid-spring";
+    return scene;
+}
+
 int runAccuracy(const AccuracyOptions& options) {
     if (options.outDir.empty()) throw badInput("accuracy: give an output folder with -o OUT");
     if (!(options.scale > 0 && options.scale <= 1)) throw badInput("accuracy: --scale must be in (0, 1]");
@@ -1049,6 +1121,8 @@ int runAccuracy(const AccuracyOptions& options) {
     std::filesystem::remove(out / "snapshots", ignored);  // a run folder's, empty here
     ProgressLine progress(!options.quiet);
     const auto started = std::chrono::steady_clock::now();
+    const double cpuStarted = processCpuSeconds();
+    const std::string loadAtStart = loadAverage();
     std::ostringstream preface;
     preface << "furrow accuracy" << (options.stability ? " --stability" : "") << (options.quick ? " --quick" : "")
             << (options.scale < 1 ? " (scale " + number(options.scale) + ")" : "") << "\n";
@@ -1063,12 +1137,15 @@ int runAccuracy(const AccuracyOptions& options) {
              << "critical dt/tau by bisection (blow-up: the guard fires, a collision gains more than 1 % energy, a resting\n"
                 "contact's oscillation doubles, or the plow's ledger opens by more than 5 % of the work); the analytic\n"
                 "column is the linear limit of the integrator's step for that pair (velocity Verlet and symplectic Euler:\n"
-                "omega0 dt < 2 (sqrt(1 + zeta^2) - zeta)), for the plow the scene's own limit (furrow info)\n\n";
+                "omega0 dt < 2 (sqrt(1 + zeta^2) - zeta)), for the plow the scene's own limit (furrow info); each integrator\n"
+                "with the pair kernel in double and in float (the linear limit is the same for both; the flat wall's law\n"
+                "is double in either precision)\n\n";
         for (const auto& r : rows) {
-            csv << integratorName(r.integrator) << ",double,\"" << r.caseName << "\"," << number(r.measured) << ","
+            csv << integratorName(r.method.integrator) << "," << precisionName(r.method.precision) << ",\"" << r.caseName << "\"," << number(r.measured) << ","
                 << (r.analytic > 0 ? number(r.analytic) : "") << "\n";
             char line[200];
-            std::snprintf(line, sizeof line, "  %-17s %-50s measured %-9s linear %s\n", integratorName(r.integrator),
+            std::snprintf(line, sizeof line, "  %-17s %-6s %-50s measured %-9s linear %s\n", integratorName(r.method.integrator),
+                          precisionName(r.method.precision),
                           r.caseName.c_str(), number(r.measured).c_str(), r.analytic > 0 ? number(r.analytic).c_str() : "-");
             text << line;
         }
@@ -1088,8 +1165,8 @@ int runAccuracy(const AccuracyOptions& options) {
     }
 
     std::vector<Row> rows;
-    const auto collisionGrid = settingsGrid(options.quick, false, false);
-    const auto fullGrid = settingsGrid(options.quick, true, true);
+    const auto collisionGrid = settingsGrid(options.quick, false);
+    const auto fullGrid = settingsGrid(options.quick, true);
     size_t done = 0;
     const size_t total = collisionGrid.size() * 4 + fullGrid.size();
     auto show = [&](const std::string& what, const Setting& setting) {
@@ -1145,7 +1222,11 @@ int runAccuracy(const AccuracyOptions& options) {
             << mound.scene.plow.speed << ", window " << mound.window << " time units from OUT/mound.state; reference "
             << "velocity_verlet at dt = tau/400 per tangential model; 'within noise' = error below twice the block error\n"
             << "wall time of this invocation: "
-            << duration(std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count()) << "\n";
+            << duration(std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count()) << " (CPU "
+            << duration(processCpuSeconds() - cpuStarted) << "); load average (1 min) " << loadAtStart << " at the start, "
+            << loadAverage() << " at the end\n"
+            << "cost: CPU seconds of this process per unit of simulated time (one thread; the chart's axis and the\n"
+            << "speed-ups below); the wall-clock columns of pareto.csv include the time other programs held the core\n";
     const std::string summary = summaryText(rows, metrics, preface.str());
     writeText(out / "summary.txt", summary);
     std::fputs(summary.c_str(), stdout);

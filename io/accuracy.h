@@ -24,15 +24,23 @@
 //   OUT/summary.txt     per (problem, metric): the default's error and cost, the cheapest setting within
 //                       1 % and within 5 % and its speed-up over the default (also printed)
 //   OUT/mound.state     the plow problem's starting state
-// `--stability` instead bisects the critical dt/tau of each integrator for the stiffest pair kinds and
-// the plow at v = 2, 4, 8, 16 and writes OUT/stability.csv (method, precision, case,
-// measured_critical_dt_over_tau, analytic_critical_dt_over_tau), OUT/stability.png and the summary.
+// `--stability` instead bisects the critical dt/tau of each integrator, with the pair kernel in double and
+// in float, for the stiffest pair kinds and the plow at v = 2, 4, 8, 16 and writes OUT/stability.csv
+// (method, precision, case, measured_critical_dt_over_tau, analytic_critical_dt_over_tau), OUT/stability.png
+// and the summary.
 #pragma once
 
 #include <csignal>
 #include <string>
 
+#include "furrow/params.h"
+
 namespace furrow {
+
+/// The three-disk pyramid of assets/scenes/pyramid.toml (embedded) with the given tangential model:
+/// regularized Coulomb is pyramid.toml, the spring pyramid_spring.toml. The creep figure of `--stability`
+/// and the wall-friction test run it.
+SceneParams pyramidScene(TangentialModel model);
 
 struct AccuracyOptions {
     std::string outDir;

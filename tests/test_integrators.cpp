@@ -491,12 +491,16 @@ TEST(GearIntegrator, ResumeAndThreadsAreBitIdentical) {
     EXPECT_EQ(stateHash(threaded.state()), straight);
 }
 
-// Gear's ledger closes in a bed with the plow coming down, at dt = tau / 200. (At tau / 100 this bed's
+// Gear's ledger closes in a bed with the plow coming down, at dt = tau / 200, with the pair kernel in
+// either precision (float: the ledger stays double, tests/test_precision.cpp). (At tau / 100 this bed's
 // tangential dampers sit at 70 % of Gear's own limit, 0.014 tau, and the ledger opens by 0.5 m g d in 20
 // time units against 4e-6 for velocity Verlet: Gear wants smaller steps than Verlet.)
-TEST(GearIntegrator, LedgerClosesInABed) {
+class GearLedger : public ::testing::TestWithParam<Precision> {};
+
+TEST_P(GearLedger, ClosesInABed) {
     SceneParams scene = gearPlowScene();
     scene.numerics.timeStepOverTau = 0.005;
+    scene.numerics.precision = GetParam();
     World world(scene);
     world.prepareBed();
     world.placePlow();
@@ -506,6 +510,11 @@ TEST(GearIntegrator, LedgerClosesInABed) {
     ASSERT_GT(o.frictionalDissipation + o.collisionalDissipation, 1e-3);
     EXPECT_LT(std::fabs(o.energyResidual), 1e-4) << "residual " << o.energyResidual;
 }
+
+INSTANTIATE_TEST_SUITE_P(GearIntegrator, GearLedger, ::testing::Values(Precision::doublePrecision, Precision::singlePrecision),
+                         [](const ::testing::TestParamInfo<Precision>& param) {
+                             return param.param == Precision::singlePrecision ? std::string("Float") : std::string("Double");
+                         });
 
 /// The ledger's residual over the dissipated energy after a damped collision (e = 0.5).
 double collisionLedgerError(Integrator integrator, double dtOverTau) {

@@ -1,7 +1,8 @@
 // furrow tests — [numerics] precision = "float": the pair kernel in single precision against the double
 // one on the collision problems (within the float tolerance stated below), where float bites (a resting
 // contact's tiny overlap; positions near x = 500 d), the combinations it runs with (spring model, Gear,
-// adaptive activity, the blade, the flat wall) and the scenes it refuses.
+// adaptive activity, the blade, the flat wall; Gear's ledger in float: GearLedger in
+// tests/test_integrators.cpp) and the scenes it refuses.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -175,22 +176,6 @@ TEST(FloatPrecision, PlowRunClosesTheLedger) {
             << (model == TangentialModel::spring ? "spring" : "regularized") << " residual " << o.energyResidual
             << " of " << o.injectedWork;
     }
-}
-
-// Gear in float: its ledger closes in the bed with the blade (GearIntegrator.LedgerClosesInABed's bound).
-TEST(FloatPrecision, GearLedgerClosesInABed) {
-    SceneParams scene = testing::smallPlowScene(300, 30, 4, 1.5);
-    scene.numerics.integrator = Integrator::gear;
-    scene.numerics.timeStepOverTau = 0.005;
-    scene.numerics.precision = Precision::singlePrecision;
-    World world(scene);
-    world.prepareBed();
-    world.placePlow();
-    world.resetLedger();
-    world.step(2000);
-    const Observables& o = world.observables();
-    ASSERT_GT(o.frictionalDissipation + o.collisionalDissipation, 1e-3);
-    EXPECT_LT(std::fabs(o.energyResidual), 1e-4) << "residual " << o.energyResidual;
 }
 
 // Adaptive activity in float: a settled bed falls asleep (the float forces are still a function of the

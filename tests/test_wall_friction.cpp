@@ -3,6 +3,7 @@
 
 #include <algorithm>
 
+#include "accuracy.h"
 #include "test_support.h"
 
 namespace furrow {
@@ -67,22 +68,13 @@ INSTANTIATE_TEST_SUITE_P(Models, SlidingDisk,
                                                                            : std::string("RegularizedCoulomb");
                          });
 
-/// The three-disk pyramid (assets/scenes/pyramid.toml, pyramid_spring.toml): with mu = 0.3 above the
-/// static minimum 2 - sqrt 3 = 0.27 the tangential spring holds it (the top disk stays within 1e-3 d of
-/// its height over 20 time units), while regularized Coulomb friction, which has no static friction,
-/// lets the bottom disks creep apart and the top one fall (below 1 d, from 1.366 d).
+/// The three-disk pyramid (assets/scenes/pyramid.toml, pyramid_spring.toml, as `furrow accuracy
+/// --stability`'s creep figure runs them: furrow::pyramidScene): with mu = 0.3 above the static minimum
+/// 2 - sqrt 3 = 0.27 the tangential spring holds it (the top disk stays within 1e-3 d of its height over
+/// 20 time units), while regularized Coulomb friction, which has no static friction, lets the bottom
+/// disks creep apart and the top one fall (below 1 d, from 1.366 d).
 double pyramidTopHeight(TangentialModel model, double time) {
-    SceneParams scene;
-    scene.name = "pyramid";
-    scene.domain.length = 20.0;
-    scene.domain.floor = FloorKind::flatWall;
-    scene.plow.enabled = false;
-    scene.grains.polydispersity = 0.0;
-    scene.material.friction = 0.3;
-    scene.material.tangentialDamping = 10.0;
-    scene.material.tangentialModel = model;
-    scene.grains.explicitGrains = {ExplicitGrain{10.0, 0.5, 0.5}, ExplicitGrain{11.0, 0.5, 0.5}, ExplicitGrain{10.5, 1.3661, 0.5}};
-    World world(scene);
+    World world(pyramidScene(model));
     world.prepareBed();
     world.step(static_cast<std::int64_t>(time / world.model().timeStep));
     const State& s = world.state();
