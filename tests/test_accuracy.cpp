@@ -64,7 +64,9 @@ AccuracyRun runAccuracyCommand(const std::string& name, const std::string& flags
     if (run.result.code != 0) return run;
     run.csv = lines(readText(run.out / csvName));
     EXPECT_FALSE(run.csv.empty());
-    if (!run.csv.empty()) EXPECT_EQ(run.csv[0], header);
+    if (!run.csv.empty()) {
+        EXPECT_EQ(run.csv[0], header);
+    }
     return run;
 }
 
@@ -202,8 +204,11 @@ TEST(Accuracy, StabilityMapColumns) {
         ASSERT_TRUE(rowsOf.at("float").count(key)) << key;
         const auto [measured, analytic] = rowsOf.at("float").at(key);
         EXPECT_EQ(analytic, value.second) << key;
-        if (key.find("grain-wall") != std::string::npos) EXPECT_EQ(measured, value.first) << key;
-        else EXPECT_NEAR(measured / value.first, 1.0, 0.02) << key << ": float " << measured << ", double " << value.first;
+        if (key.find("grain-wall") != std::string::npos) {
+            EXPECT_EQ(measured, value.first) << key;
+        } else {
+            EXPECT_NEAR(measured / value.first, 1.0, 0.02) << key << ": float " << measured << ", double " << value.first;
+        }
     }
     EXPECT_TRUE(isPng(out / "stability.png"));
 
