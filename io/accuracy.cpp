@@ -220,8 +220,8 @@ void collisionProblem(const Setting& setting, std::vector<Row>& rows) {
             World world(scene);
             world.prepareBed();
             // The engine's masses: listed grains weigh m̄ on average over the listed grains (Model::density).
-            const double density = world.model().density, m1 = density * std::numbers::pi * r1 * r1,
-                         m2 = density * std::numbers::pi * r2 * r2, reduced = r1 * r2 / (r1 + r2);
+            const double m1 = diskMass(world.model().density, r1), m2 = diskMass(world.model().density, r2),
+                         reduced = r1 * r2 / (r1 + r2);
             const PairCollision exact = analyzeCollision(normalStiffness(scene.material.stiffness, reduced),
                                                          normalDamping(world.model().eta, reduced), m1 * m2 / (m1 + m2));
             const CollisionResult measured = collide(world, restitution.cost);
@@ -247,7 +247,7 @@ void slidingDiskProblem(const Setting& setting, double scale, std::vector<Row>& 
         // Slipping ends after v0 / (3 mu g) = 3.3 time units; run 4 (the scene file's total time).
         const auto steps = static_cast<std::int64_t>(std::ceil(std::max(3.6, 4.0 * scale) / world.model().timeStep));
         timedStep(world, steps, group[0].cost);
-        const double m = world.model().density * std::numbers::pi * r * r;  // the engine's mass (m̄: one listed grain)
+        const double m = diskMass(world.model().density, r);  // the engine's mass (m̄: one listed grain)
         group[0].error = std::fabs(world.state().vx[0] / (2.0 / 3.0 * v0) - 1);
         group[1].error = std::fabs(world.state().ledger.frictionalDissipation / (m * v0 * v0 / 6) - 1);
     }, rows);
@@ -321,7 +321,7 @@ void restingColumnProblem(const Setting& setting, std::vector<Row>& rows) {
         const State& s = world.state();
         double height[3] = {0, 0, 0};
         for (int i = 0; i < 3; ++i) height[s.grainId[static_cast<size_t>(i)]] = s.y[static_cast<size_t>(i)];
-        const double mass = world.model().density * std::numbers::pi * r * r, kn = normalStiffness(scene.material.stiffness, r / 2);
+        const double mass = diskMass(world.model().density, r), kn = normalStiffness(scene.material.stiffness, r / 2);
         for (int k = 0; k < 2; ++k) {
             const double measured = 2 * r - (height[k + 1] - height[k]);
             const double exact = (2 - k) * mass * scene.domain.gravity / kn;

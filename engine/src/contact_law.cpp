@@ -99,7 +99,7 @@ double materialDensity(double polydispersity) {
 }
 
 double grainMass(double radius, double polydispersity) {
-    return materialDensity(polydispersity) * std::numbers::pi * radius * radius;
+    return diskMass(materialDensity(polydispersity), radius);
 }
 
 double grainDensity(const GrainParams& grains) {

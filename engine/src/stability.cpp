@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <map>
-#include <numbers>
 
 #include "furrow/contact_law.h"
 
@@ -11,7 +10,7 @@ namespace furrow {
 
 std::vector<ContactKind> contactKinds(const SceneParams& scene, double density, double minGrainRadius) {
     const double rMin = minGrainRadius;
-    const double mMin = density * std::numbers::pi * rMin * rMin;
+    const double mMin = diskMass(density, rMin);
     std::vector<ContactKind> kinds;
     const auto& listed = scene.grains.explicitGrains;
     if (listed.empty()) {
@@ -23,8 +22,8 @@ std::vector<ContactKind> contactKinds(const SceneParams& scene, double density, 
         for (auto i = radii.begin(); i != radii.end(); ++i)
             for (auto j = i; j != radii.end(); ++j) {
                 if (j == i && i->second < 2) continue;
-                const double r1 = i->first, r2 = j->first, m1 = density * std::numbers::pi * r1 * r1,
-                             m2 = density * std::numbers::pi * r2 * r2;  // the engine's masses (grainDensity)
+                const double r1 = i->first, r2 = j->first, m1 = diskMass(density, r1),
+                             m2 = diskMass(density, r2);  // the engine's masses (grainDensity)
                 const double mEff = m1 * m2 / (m1 + m2);
                 kinds.push_back({"grain-grain", r1 * r2 / (r1 + r2), mEff, mEff / 3, r1 + r2});
             }
@@ -99,7 +98,7 @@ StabilityLimits stabilityLimits(const SceneParams& scene, double eta, double den
 
 FloatResolution floatResolution(const SceneParams& scene, double density, double minGrainRadius) {
     FloatResolution resolution;
-    const double weight = density * std::numbers::pi * minGrainRadius * minGrainRadius * scene.domain.gravity;
+    const double weight = diskMass(density, minGrainRadius) * scene.domain.gravity;
     for (const auto& kind : contactKinds(scene, density, minGrainRadius)) {
         if (kind.name == "grain-wall") continue;  // the wall's law is double in either precision
         const double step = FloatResolution::unitRoundoff * kind.contactDistance;

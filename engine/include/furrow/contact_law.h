@@ -6,6 +6,8 @@
 // a flat wall has infinite radius).
 #pragma once
 
+#include <numbers>
+
 #include "furrow/params.h"
 
 namespace furrow {
@@ -80,8 +82,12 @@ double materialDensity(double polydispersity);
 /// scene's grains is m̄. A prepared bed: materialDensity(p), the mean over the diameter distribution.
 /// Listed grains (grains.list): N / sum of pi r_i^2, the mean over the listed grains themselves, so two
 /// disks of radius 0.5 weigh m̄ each whatever grains.polydispersity says (it only describes beds).
-/// Model::density holds it; every grain mass in the engine is density * pi r^2.
+/// Model::density holds it; every grain mass in the engine is density * pi r^2 (diskMass).
 double grainDensity(const GrainParams& grains);
+
+/// Mass of a disk of radius r at areal density `density` (grainDensity; Model::density), density pi r^2
+/// (unit: m̄).
+inline double diskMass(double density, double radius) { return density * std::numbers::pi * radius * radius; }
 
 /// The disk's moment of inertia over m r^2 (I = m r^2 / 2, not the sphere's 2/5; MODEL.md, "Grains").
 inline constexpr double kDiskInertiaFactor = 0.5;
