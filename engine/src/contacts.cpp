@@ -209,14 +209,10 @@ PairArrays<T> pairArrays(State& state, const std::vector<double>& invRadius, Nei
     const size_t pairs = list.partner.size();
     constexpr bool single = std::is_same_v<T, float>;
     forces.single = single;
-    PairResults<T>& out = [&]() -> PairResults<T>& {
-        if constexpr (single) return forces.inFloat;
-        else return forces.inDouble;
-    }();
+    PairResults<T>& out = forces.results<T>();
     if constexpr (single) forces.inDouble = {};
     else forces.inFloat = {};
-    for (auto* v : {&out.forceX, &out.forceY, &out.tangentialForce, &out.normalX, &out.normalY, &out.normalDamping})
-        v->resize(pairs);
+    for (auto* v : out.vectors()) v->resize(pairs);
     if (spring) {
         out.springPower.resize(pairs);
         list.springStretch.resize(pairs, 0.0);

@@ -32,7 +32,9 @@
 // Who writes and who reads each buffer is said above its declaration below.
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <type_traits>
 #include <vector>
 
 #include "furrow/world.h"
@@ -141,14 +143,19 @@ struct NeighborList {
 /// so storing float loses nothing the double buffers kept and halves what the gather reads).
 template <class T>
 struct PairResults {
+    using value_type = T;
     std::vector<T> forceX, forceY;   ///< force on the row's grain i (unit: m̄ g)
     std::vector<T> tangentialForce;  ///< F_t along t (unit: m̄ g)
     std::vector<T> normalX, normalY; ///< unit normal from j to i (0 where not in contact)
     std::vector<T> normalDamping;    ///< F_n - k_n delta (unit: m̄ g)
     std::vector<T> springPower;      ///< spring model: d/dt of ½ k_t xi² over the step (unit: m̄ g sqrt(g d))
+    /// The six per-pair vectors (not springPower), for loops over all of them (a list build's copies).
+    std::array<std::vector<T>*, 6> vectors() {
+        return {&forceX, &forceY, &tangentialForce, &normalX, &normalY, &normalDamping};
+    }
     /// Sized for `pairs`, all zero (springPower only with the spring model, else empty).
     void zero(size_t pairs, bool spring) {
-        for (auto* v : {&forceX, &forceY, &tangentialForce, &normalX, &normalY, &normalDamping}) v->assign(pairs, T(0));
+        for (auto* v : vectors()) v->assign(pairs, T(0));
         if (spring) springPower.assign(pairs, T(0));
         else springPower.clear();
     }
@@ -174,6 +181,13 @@ struct PairForces {
         const bool spring = single ? !inFloat.springPower.empty() : !inDouble.springPower.empty();
         if (single) inFloat.zero(pairs, spring);
         else inDouble.zero(pairs, spring);
+    }
+    /// The buffers of precision T (inDouble or inFloat), e.g. the same precision of another PairForces
+    /// inside visit: `other.results<typename std::decay_t<decltype(r)>::value_type>()`.
+    template <class T>
+    PairResults<T>& results() {
+        if constexpr (std::is_same_v<T, float>) return inFloat;
+        else return inDouble;
     }
     /// Calls f(results) with the buffers of this step's precision (a PairResults<double> or <float>).
     template <class Visit>
