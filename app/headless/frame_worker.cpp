@@ -106,7 +106,6 @@ void FrameWorker::queuePng(std::string path, const std::vector<std::uint8_t>& rg
 }
 
 void FrameWorker::runPngEncoder() {
-    ::pthread_setname_np(::pthread_self(), kPngThreadName);
     for (;;) {
         PngJob job;
         {
@@ -148,7 +147,10 @@ void FrameWorker::run() {
             movie_ = std::make_unique<MoviePipe>(settings_.ffmpeg, settings_.moviePath, settings_.width, settings_.height,
                                                  settings_.movieFramesPerSecond, settings_.ffmpegLog, settings_.movieEncoding);
         const bool pngs = !settings_.pngFolder.empty();
-        if (pngs && settings_.pngThread) png = std::thread([this] { runPngEncoder(); });
+        if (pngs && settings_.pngThread) {
+            png = std::thread([this] { runPngEncoder(); });
+            ::pthread_setname_np(png.native_handle(), kPngThreadName);  // named before anyone can look
+        }
         {
             std::lock_guard lock(mutex_);
             glDescription_ = renderer.glDescription();
