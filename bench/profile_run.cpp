@@ -1,8 +1,14 @@
 // furrow — a plain driver for profilers (perf, callgrind): prepares a bed of N grains with the plow,
 // runs until the mound forms, then times S steps.   profile_run [grains] [steps] [threads]
 // or continues a saved bed without a plow:           profile_run STATE_FILE [steps] [threads]
-// A fourth argument "float" runs the pair kernel in float ([numerics] precision).
+// Words after the third argument: "float" runs the pair kernel in float ([numerics] precision);
+// "adaptive" runs with [numerics] activity = "adaptive" (from a state file: after three sleep times, as
+// BM_StepPaperPlowAdaptive; FURROW_ADAPTIVE_STATE=FILE keeps that state there and reuses it).
+// Prints the process's CPU time and the calling (stepping) thread's, which a loaded machine does not inflate.
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <filesystem>
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
@@ -31,27 +37,44 @@ int main(int argc, char** argv) {
         scene.plow.enabled = bed.plowDiskCount > 0;
         grains = bed.grainCount;
     }
-    if (argc > 4 && std::string(argv[4]) == "float") scene.numerics.precision = furrow::Precision::singlePrecision;
+    bool adaptive = false;
+    for (int k = 4; k < argc; ++k) {
+        if (std::string(argv[k]) == "float") scene.numerics.precision = furrow::Precision::singlePrecision;
+        if (std::string(argv[k]) == "adaptive") adaptive = true;
+    }
+    if (adaptive) scene.numerics.activity = furrow::ActivityMode::adaptive;
     furrow::World world(scene);
     if (fromFile) {
-        world.restoreState(furrow::loadState(argv[1]));
+        const char* kept = adaptive ? std::getenv("FURROW_ADAPTIVE_STATE") : nullptr;
+        if (kept && std::filesystem::exists(kept)) {
+            world.restoreState(furrow::loadState(kept));
+        } else {
+            world.restoreState(furrow::loadState(argv[1]));
+            if (adaptive) world.step(static_cast<long>(std::ceil(3 * scene.numerics.sleepTime / world.model().timeStep)));
+            if (kept) furrow::saveState(world.captureState(), kept);
+        }
         world.step(100);
     } else {
         world.prepareBed();
         world.placePlow();
         world.step(static_cast<long>(10.0 / world.model().timeStep));
     }
-    auto cpuNow = [] {
+    auto cpuNow = [](clockid_t clock) {
         timespec t{};
-        clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+        clock_gettime(clock, &t);
         return t.tv_sec + 1e-9 * t.tv_nsec;
     };
-    const double cpu0 = cpuNow();
+    const double cpu0 = cpuNow(CLOCK_PROCESS_CPUTIME_ID), thread0 = cpuNow(CLOCK_THREAD_CPUTIME_ID);
     const auto t0 = std::chrono::steady_clock::now();
-    world.step(steps);
+    for (long done = 0; done < steps; done += 100) world.step(std::min(100L, steps - done));  // as furrow_bench
+
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const double cpuSeconds = cpuNow() - cpu0;
+    const double cpuSeconds = cpuNow(CLOCK_PROCESS_CPUTIME_ID) - cpu0;
+    const double threadSeconds = cpuNow(CLOCK_THREAD_CPUTIME_ID) - thread0;
     std::printf("cpu time: %.3g particle-steps per cpu-second\n", grains * steps / cpuSeconds);
+    std::printf("cpu per 100 steps: process %.2f ms, stepping thread %.2f ms; awake fraction %.3f; state hash %016llx\n",
+                1e5 * cpuSeconds / steps, 1e5 * threadSeconds / steps, world.observables().awakeFraction,
+                static_cast<unsigned long long>(furrow::stateHash(world.state())));
     std::printf("%d grains, %d threads: %.3g particle-steps/s (%.1f us/step), %lld contacts, drag %.1f\n", grains,
                 threads, grains * steps / seconds, 1e6 * seconds / steps,
                 static_cast<long long>(world.observables().contactCount), world.observables().dragForce);
