@@ -72,7 +72,8 @@ TEST(BlowUpGuard, StableTimeStepDoesNotThrow) {
 }
 
 // world.h: after BlowUpError "the state is then the failed one (do not continue from it),
-// observables() still hold the last good step's values": never a non-finite observable.
+// observables() still hold the last measured step's values": never a non-finite observable (with
+// step(1), every step is measured).
 // (Until 393df19 the header promised that the state itself was left at the last good step, which the
 // engine never did; the contract was changed to this.)
 TEST(BlowUpGuard, ObservablesKeepLastGoodStep) {

@@ -5,7 +5,9 @@
 
 #include <chrono>
 
+#include <algorithm>
 #include <atomic>
+#include <utility>
 
 #include "test_support.h"
 
@@ -105,6 +107,47 @@ TEST(Determinism, CoreSharingFlagDoesNotChangeHash) {
     ui.join();
     world.setCoreSharingFlag(nullptr);
     EXPECT_EQ(stateHash(world.state()), plain);
+}
+
+/// The plowing run stepped in calls of `call` steps (the last call shorter), with activity `mode`.
+std::pair<std::uint64_t, Observables> steppedInCalls(const State& bed, ActivityMode mode, std::int64_t call) {
+    SceneParams scene = plowRunScene();
+    scene.numerics.activity = mode;
+    scene.numerics.sleepTime = 0.1;  // (450 steps) so grains sleep and wake within the run
+    World world(scene);
+    world.restoreState(bed);
+    world.placePlow();
+    const std::int64_t steps = 2000;
+    for (std::int64_t done = 0; done < steps; done += call) world.step(std::min(call, steps - done));
+    return {stateHash(world.state()), world.observables()};
+}
+
+// The observables only outputs read are measured at the last step of each step() call: how a run is cut
+// into calls changes neither the state nor what is measured at its end (every activity mode).
+TEST(Determinism, StepCallsDoNotChangeResults) {
+    World preparer(plowRunScene());
+    preparer.prepareBed();
+    const State bed = preparer.captureState();
+    for (const ActivityMode mode : {ActivityMode::all, ActivityMode::adaptive}) {
+        const auto [wholeHash, whole] = steppedInCalls(bed, mode, 2000);
+        ASSERT_GT(whole.liftForce, 0.0) << "the plow never touched the bed";
+        ASSERT_GT(whole.contactLength, 0.0);
+        if (mode == ActivityMode::adaptive) ASSERT_LT(whole.awakeFraction, 0.9) << "nothing fell asleep";
+        for (const std::int64_t call : {1, 37, 50}) {
+            const auto [hash, o] = steppedInCalls(bed, mode, call);
+            EXPECT_EQ(hash, wholeHash) << "calls of " << call;
+            EXPECT_EQ(o.step, whole.step);
+            EXPECT_EQ(o.liftForce, whole.liftForce) << "calls of " << call;
+            EXPECT_EQ(o.dragForce, whole.dragForce);
+            EXPECT_EQ(o.contactLength, whole.contactLength);
+            EXPECT_EQ(o.plowedMassArea, whole.plowedMassArea);
+            EXPECT_EQ(o.plowedMassMomentum, whole.plowedMassMomentum);
+            EXPECT_EQ(o.plowedMassGeometric, whole.plowedMassGeometric);
+            EXPECT_EQ(o.totalEnergy(), whole.totalEnergy());
+            EXPECT_EQ(o.energyResidual, whole.energyResidual);
+            EXPECT_EQ(o.awakeFraction, whole.awakeFraction);
+        }
+    }
 }
 
 // numerics.threads in the scene: a restored bed steps to the same hash with 1 and 2 threads.

@@ -398,28 +398,32 @@ BodySums World::Impl::adaptiveBodySums(int chunk, bool kick) {
         for (int i = begin; i < end; ++i) gravitational += mass[i] * g * state.y[i];
         sums.gravitational = gravitational;
     }
-    // Area method (as kickAndSumBodies): a sleeping chunk's extent says when it cannot count.
-    if (state.plowDiskCount > 0) {
-        const double tipX = state.plow.tipX, tipY = std::min(state.plow.tipY, state.plowedSurfaceHeight);
-        const double toe = state.moundToeDistance, L = model.scene.domain.length;
-        bool inWindow = !awake.empty();
-        if (!inWindow && a.extentYMax[c] > tipY) {
-            double ahead = a.extentXMin[c] - tipX;
-            ahead -= L * std::floor(ahead * (1.0 / L));
-            inWindow = ahead <= toe || ahead + (a.extentXMax[c] - a.extentXMin[c]) >= L;
-        }
-        if (inWindow) {
-            double areaMass = 0;
-            for (int i = begin; i < end; ++i) {
-                if (!(state.y[i] > tipY)) continue;
-                double ahead = state.x[i] - tipX;
-                ahead -= L * std::floor(ahead * (1.0 / L));
-                if (ahead <= toe) areaMass += mass[i];
-            }
-            sums.areaMass = areaMass;
-        }
-    }
     return sums;
+}
+
+double World::Impl::adaptiveAreaMass(int chunk) const {
+    // Area method (as kickAndSumBodies): a sleeping chunk's extent says when it cannot count.
+    const auto& a = activity;
+    const size_t c = static_cast<size_t>(chunk);
+    if (state.plowDiskCount == 0) return 0.0;
+    const int begin = chunk * kChunkSize, end = std::min(state.grainCount, begin + kChunkSize);
+    const double tipX = state.plow.tipX, tipY = std::min(state.plow.tipY, state.plowedSurfaceHeight);
+    const double toe = state.moundToeDistance, L = model.scene.domain.length;
+    bool inWindow = !a.chunkAwake[c].empty();
+    if (!inWindow && a.extentYMax[c] > tipY) {
+        double ahead = a.extentXMin[c] - tipX;
+        ahead -= L * std::floor(ahead * (1.0 / L));
+        inWindow = ahead <= toe || ahead + (a.extentXMax[c] - a.extentXMin[c]) >= L;
+    }
+    if (!inWindow) return 0.0;
+    double areaMass = 0;
+    for (int i = begin; i < end; ++i) {
+        if (!(state.y[i] > tipY)) continue;
+        double ahead = state.x[i] - tipX;
+        ahead -= L * std::floor(ahead * (1.0 / L));
+        if (ahead <= toe) areaMass += mass[i];
+    }
+    return areaMass;
 }
 
 }  // namespace furrow

@@ -139,7 +139,14 @@ StepTotals mergeChunkSums(const ChunkSums& chunks) {
 
 }  // namespace
 
-void World::Impl::measure(bool integrateLedger) {
+void World::Impl::measure(bool integrateLedger, bool outputs) {
+    // What only outputs read (the blade's forces and contact length, the plowed masses) is measured on
+    // output steps only; the surface profile's steps need the contact length, and a free blade's
+    // injected power its disks' forces, so both measure everything. The ledger and the guard read the
+    // chunk sums only, at every step.
+    const bool profileStep = integrateLedger && state.plowDiskCount > 0 &&
+                             state.step % model.scene.measurement.profileInterval == 0;
+    outputs = outputs || profileStep || bladeIsFree();
     Observables o;
     o.time = state.time;
     o.step = state.step;
@@ -153,6 +160,7 @@ void World::Impl::measure(bool integrateLedger) {
     o.injectedPower = total.injectedPower;
     o.contactCount = total.contacts;
     o.maxOverlapFraction = total.maxOverlapFraction;
+    if (bladeIsFree()) bladeEnergies(o.bladeKinetic, o.bladePotential);
 
     // Blow-up guard: never publish non-finite values or let grains pass through each other.
     if (!std::isfinite(o.totalEnergy()) || !std::isfinite(total.momentumX) || !std::isfinite(o.injectedPower) ||
@@ -165,7 +173,7 @@ void World::Impl::measure(bool integrateLedger) {
         throw BlowUpError(blowUpMessage(what.str()));
     }
 
-    if (state.plowDiskCount > 0) {
+    if (state.plowDiskCount > 0 && outputs) {
         const auto& plowParams = model.scene.plow;
         const double alpha = plowParams.angleOfAttack * std::numbers::pi / 180.0;
         const double frontX = std::sin(alpha), frontY = -std::cos(alpha);  // front-face normal
@@ -205,18 +213,22 @@ void World::Impl::measure(bool integrateLedger) {
         o.liftForce = forceY;
         o.dragForce = plowParams.speed >= 0 ? -forceX : forceX;
         o.bladeVelocityY = state.plow.velocityY;
-        if (bladeIsFree()) {
-            // A free blade is part of the system: the grains' work on it (vertical) is an internal exchange,
-            // booked by its energies; only the imposed horizontal motion injects work.
-            o.injectedPower = -forceX * state.plow.velocityX;
-            bladeEnergies(o.bladeKinetic, o.bladePotential);
-        }
+        // A free blade is part of the system: the grains' work on it (vertical) is an internal exchange,
+        // booked by its energies; only the imposed horizontal motion injects work.
+        if (bladeIsFree()) o.injectedPower = -forceX * state.plow.velocityX;
         o.contactLength = lastWetted;
         o.plowTipX = state.plow.tipX;
         o.plowTipY = state.plow.tipY;
         o.plowAtDepth = state.plow.phase == PlowPhase::holding;
         if (plowParams.speed != 0) o.plowedMassMomentum = total.momentumX / plowParams.speed;
-        o.plowedMassArea = total.areaMass;
+        // Area method: fused into the body sums with every grain integrated; with adaptive activity a
+        // pass of its own, here (the same sums in the same order).
+        double areaMass = total.areaMass;
+        if (activity.enabled) {
+            areaMass = 0;
+            for (int chunk = 0; chunk < chunkCount(); ++chunk) areaMass += adaptiveAreaMass(chunk);
+        }
+        o.plowedMassArea = areaMass;
         const double theta = state.avalancheAngle * std::numbers::pi / 180.0;
         const double sinAlpha = std::sin(alpha);
         o.plowedMassGeometric = 0.5 * model.density * state.bedPackingFraction * o.contactLength * o.contactLength *
@@ -237,6 +249,7 @@ void World::Impl::measure(bool integrateLedger) {
         ledger.bladeDampingDissipation += halfDt * (ledger.lastBladeDampingPower + dampingPower);
         ledger.lastBladeDampingPower = dampingPower;
     }
+    if (!outputs) return;  // observables keep the last measured step's values
     o.injectedWork = ledger.injectedWork;
     o.collisionalDissipation = ledger.collisionalDissipation;
     o.frictionalDissipation = ledger.frictionalDissipation;
@@ -250,10 +263,7 @@ void World::Impl::measure(bool integrateLedger) {
     observables = o;
     // Only real steps refresh the profile (its running mean is state): a measurement of a restored
     // state must not update it a second time.
-    if (integrateLedger && state.plowDiskCount > 0 && state.step % model.scene.measurement.profileInterval == 0) {
-        refreshSurfaceProfile();
-        observables.moundToeDistance = state.moundToeDistance;
-    }
+    if (profileStep) refreshSurfaceProfile();
     observables.moundToeDistance = state.moundToeDistance;
     observables.plowedSurfaceHeight = state.plowedSurfaceHeight;
 }

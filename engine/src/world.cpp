@@ -286,10 +286,12 @@ void World::setThreads(int threads) {
 double World::measureSurfaceHeight() const { return impl_->measureSurfaceHeight(); }
 
 void World::step(std::int64_t n) {
-    for (std::int64_t i = 0; i < n; ++i) impl_->stepOnce();
+    // The observables only outputs read are measured at the last step of the call (every caller reads
+    // them after step returns); the ledger and the guard at every step.
+    for (std::int64_t i = 0; i < n; ++i) impl_->stepOnce(i + 1 == n);
 }
 
-void World::Impl::stepOnce() {
+void World::Impl::stepOnce(bool outputs) {
     // Adaptive activity: who sleeps is decided from v(n) before the drift, who wakes from x(n+1) and
     // the blade after the list (activity.cpp); the stages then visit only what is awake (velocity
     // Verlet only: validateScene refuses the other integrators with it).
@@ -316,7 +318,7 @@ void World::Impl::stepOnce() {
     activity.fullPass = false;
     state.time += model.timeStep;
     state.step += 1;
-    measure(true);
+    measure(true, outputs);
 }
 
 void World::resetLedger() {

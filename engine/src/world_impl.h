@@ -265,7 +265,11 @@ struct World::Impl {
     /// Stages 5a-c, fused per chunk: writes the body forces, wall, chunkSums.wall and chunkSums.bodies,
     /// and (when kick) the velocities, or Gear's corrected state. kick also advances the wall's springs.
     void gatherKick(bool kick);
-    void measure(bool integrateLedger);
+    /// Merges the stages' sums: the guard and (integrateLedger) the ledger at every step; with outputs
+    /// also what only outputs read (lift, drag, contact length, the plowed masses, the blade disks'
+    /// forces), and the surface profile at its interval. Without outputs, observables keep the last
+    /// measured step's values.
+    void measure(bool integrateLedger, bool outputs = true);
     void computeForces();  ///< forces at the current state with no kick (after preparation)
 
     // Plow and measurements.
@@ -287,7 +291,8 @@ struct World::Impl {
     double measureSurfaceHeight() const;
     double measurePackingFraction(double surface) const;
     std::string blowUpMessage(const std::string& what) const;
-    void stepOnce();
+    /// One step; outputs: measure its observables (the last step of World::step's call, see measure).
+    void stepOnce(bool outputs);
 
     // Adaptive activity (activity.cpp).
     /// Sizes the flags and caches for the state's bodies from state.quietSteps; next step is a full pass.
@@ -305,8 +310,10 @@ struct World::Impl {
     void markChanged(int grain);
     /// This step's touched chunks (and the awake count), from the flags, after the wake stage.
     void buildTouched();
-    /// Body sums of the adaptive step (kinetic over awake grains; cached potential; area mass).
+    /// Body sums of the adaptive step (kinetic over awake grains; cached potential); no area mass.
     BodySums adaptiveBodySums(int chunk, bool kick);
+    /// The area method's plowed mass of a chunk with adaptive activity (measure, on output steps only).
+    double adaptiveAreaMass(int chunk) const;
     /// Pair, wall and body stages of an adaptive step (contacts.cpp, integrate.cpp).
     void contactForcesAdaptive(bool advanceHistory);
     void gatherKickAdaptive(bool kick);

@@ -3,7 +3,7 @@
 //   furrow::World world(scene);      // validates the scene, derives eta, dt, ...
 //   world.prepareBed();              // drop and settle (or place explicit grains)
 //   world.placePlow();               // blade above the measured surface, ready to lower
-//   world.step(1000);                // velocity Verlet, observables every step
+//   world.step(1000);                // velocity Verlet; observables of the last of these steps
 //   world.observables().dragForce;
 #pragma once
 
@@ -87,7 +87,8 @@ Model makeModel(const SceneParams& scene);
 /// with its disks on the blade. World::restoreState calls it; readers call it to refuse a file early.
 void checkStateFits(const State& state, const Model& model);
 
-/// Everything measured at one step (MODEL.md, "Measurements").
+/// Everything measured at one step (MODEL.md, "Measurements"): the last step of each World::step call
+/// (the energy ledger's integrals advance at every step; what only outputs read is not measured in between).
 struct Observables {
     double time = 0;                 ///< (unit: sqrt(d / g))
     std::int64_t step = 0;
@@ -157,8 +158,9 @@ public:
     /// Adds the blade with its tip startClearance above the measured surface, lowering towards
     /// tipDepth below it. Restarts the energy ledger.
     void placePlow();
-    /// Advances n steps. Throws BlowUpError when the guard fires; the state is then the failed one
-    /// (do not continue from it), observables() still hold the last good step's values.
+    /// Advances n steps and measures the observables of the last. Throws BlowUpError when the guard
+    /// fires; the state is then the failed one (do not continue from it), observables() still hold the
+    /// last measured step's values (the end of the previous call, or a surface-profile step of this one).
     void step(std::int64_t n = 1);
 
     const Model& model() const;
