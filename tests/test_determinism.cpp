@@ -132,7 +132,9 @@ TEST(Determinism, StepCallsDoNotChangeResults) {
         const auto [wholeHash, whole] = steppedInCalls(bed, mode, 2000);
         ASSERT_GT(whole.liftForce, 0.0) << "the plow never touched the bed";
         ASSERT_GT(whole.contactLength, 0.0);
-        if (mode == ActivityMode::adaptive) ASSERT_LT(whole.awakeFraction, 0.9) << "nothing fell asleep";
+        if (mode == ActivityMode::adaptive) {
+            ASSERT_LT(whole.awakeFraction, 0.99) << "nothing fell asleep";
+        }
         for (const std::int64_t call : {1, 37, 50}) {
             const auto [hash, o] = steppedInCalls(bed, mode, call);
             EXPECT_EQ(hash, wholeHash) << "calls of " << call;

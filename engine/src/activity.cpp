@@ -85,7 +85,6 @@ void World::Impl::resetActivity() {
     const size_t c = static_cast<size_t>(chunks);
     a.chunkAwake.resize(c);
     a.chunkCandidates.resize(c);
-    a.chunkTouches.assign(c, {});
     a.chunkChanged.assign(c, 1);
     a.chunkTouched.assign(c, 1);
     a.frozenPairs.assign(c, {});
@@ -95,6 +94,8 @@ void World::Impl::resetActivity() {
     a.extentXMax.assign(c, 0.0);
     a.extentYMax.assign(c, 0.0);
     a.freshGrains.clear();
+    a.chunkFull.assign(c, 0);
+    a.fullChunks.clear();
     a.fullPass = true;
 }
 
@@ -104,6 +105,33 @@ void World::Impl::markChanged(int grain) {
     if (!list.hasPairs) return;
     for (std::int32_t q = list.reverseStart[grain]; q < list.reverseStart[grain + 1]; ++q)
         a.chunkChanged[static_cast<size_t>(list.reverseRow[q] / kChunkSize)] = 1;
+}
+
+void World::Impl::countSleepingNeighbor(int grain, int change) {
+    auto& counts = activity.sleepingNeighbors;
+    for (std::int32_t p = list.start[grain]; p < list.start[grain + 1]; ++p)
+        if (list.partner[p] < state.grainCount) counts[static_cast<size_t>(list.partner[p])] += change;
+    for (std::int32_t q = list.reverseStart[grain]; q < list.reverseStart[grain + 1]; ++q)
+        counts[static_cast<size_t>(list.reverseRow[q])] += change;
+}
+
+void World::Impl::countSleepingNeighbors() {
+    auto& a = activity;
+    const int n = state.grainCount;
+    a.sleepingNeighbors.resize(static_cast<size_t>(n));
+    pool.forChunks(chunkCount(), [&, n](int chunk) {
+        const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
+        for (int i = begin; i < end; ++i) {
+            std::int32_t count = 0;
+            for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) {
+                const std::int32_t j = list.partner[p];
+                count += j < n && !(a.bodyFlags[j] & Activity::kAwake);
+            }
+            for (std::int32_t q = list.reverseStart[i]; q < list.reverseStart[i + 1]; ++q)
+                count += !(a.bodyFlags[list.reverseRow[q]] & Activity::kAwake);
+            a.sleepingNeighbors[static_cast<size_t>(i)] = count;
+        }
+    });
 }
 
 void World::Impl::refreshChunkCaches(int chunk) {
@@ -195,26 +223,15 @@ void World::Impl::buildTouched() {
         for (std::int32_t q = list.reverseStart[body]; q < list.reverseStart[body + 1]; ++q)
             a.chunkTouched[static_cast<size_t>(list.reverseRow[q] / kChunkSize)] = 1;
     };
-    // The chunks an awake chunk's grains touch (its own, and those whose rows hold their pairs), per
-    // awake chunk in parallel, then marked in chunk order.
-    a.chunkTouches.resize(static_cast<size_t>(chunks));
-    pool.forChunks(static_cast<int>(a.awakeChunks.size()), [&](int k) {
-        const size_t c = static_cast<size_t>(a.awakeChunks[static_cast<size_t>(k)]);
-        auto& touches = a.chunkTouches[c];
-        touches.clear();
-        touches.push_back(static_cast<std::int32_t>(c));
-        for (std::int32_t i : a.chunkAwake[c])
-            for (std::int32_t q = list.reverseStart[i]; q < list.reverseStart[i + 1]; ++q) {
-                const std::int32_t other = list.reverseRow[q] / kChunkSize;
-                if (other != touches.back()) touches.push_back(other);
-            }
-        std::sort(touches.begin(), touches.end());
-        touches.erase(std::unique(touches.begin(), touches.end()), touches.end());
-    });
-    for (int c : a.awakeChunks)
-        for (std::int32_t other : a.chunkTouches[static_cast<size_t>(c)]) a.chunkTouched[static_cast<size_t>(other)] = 1;
+    // An awake chunk touches itself and the chunks whose rows hold pairs of its grains (listed at each
+    // build for all its grains: visiting a chunk none of whose pairs has an awake end changes no sum).
+    for (int c : a.awakeChunks) {
+        a.chunkTouched[static_cast<size_t>(c)] = 1;
+        for (std::int32_t other : list.reverseChunks[static_cast<size_t>(c)]) a.chunkTouched[static_cast<size_t>(other)] = 1;
+    }
     for (std::int32_t i : a.freshGrains) touch(i);
-    for (int b = state.firstPlowDisk(); b < state.bodyCount(); ++b) touch(b);
+    for (std::int32_t c : list.plowChunks) a.chunkTouched[static_cast<size_t>(c)] = 1;  // touch(b) of every blade disk
+    for (std::int32_t c : a.fullChunks) a.chunkTouched[static_cast<size_t>(c)] = 1;
     for (int c = 0; c < chunks; ++c)
         if (a.chunkTouched[static_cast<size_t>(c)]) a.touchedChunks.push_back(c);
 }
@@ -277,6 +294,7 @@ void World::Impl::sleepStage() {
             a.bodyFlags[i] = Activity::kFresh;
             a.freshGrains.push_back(i);
             markChanged(i);
+            countSleepingNeighbor(i, 1);
         }
         removed += kinetic;
         a.chunkCandidates[static_cast<size_t>(c)].clear();
@@ -305,6 +323,7 @@ void World::Impl::wakeStage() {
         auto& candidates = a.chunkCandidates[c];
         candidates.clear();
         for (std::int32_t i : a.chunkAwake[c]) {
+            if (a.sleepingNeighbors[i] == 0) continue;  // nothing to wake
             const double rolling = state.radius[i] * state.spin[i];
             const double speed2 = state.vx[i] * state.vx[i] + state.vy[i] * state.vy[i] + rolling * rolling;
             const double force2 = state.fx[i] * state.fx[i] + state.fy[i] * state.fy[i];
@@ -365,6 +384,7 @@ void World::Impl::wakeStage() {
         a.bodyFlags[j] = Activity::kAwake;
         state.quietSteps[j] = 0;
         markChanged(j);
+        countSleepingNeighbor(j, -1);
     }
 }
 

@@ -320,10 +320,14 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
         const int chunk = touched[static_cast<size_t>(k)];
         const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
         PairSums sums;
-        if (single) pairForcesChunk<false, true>(a, floatLaw, list.start[firstGrain], list.start[lastGrain], sums);
-        else pairForcesChunk<false, true>(a, doubleLaw, list.start[firstGrain], list.start[lastGrain], sums);
+        PairArrays arrays = a;  // a chunk whose rows the last build made anew: every pair (see Activity)
+        arrays.fullPass = a.fullPass || activity.chunkFull[static_cast<size_t>(chunk)];
+        if (single) pairForcesChunk<false, true>(arrays, floatLaw, list.start[firstGrain], list.start[lastGrain], sums);
+        else pairForcesChunk<false, true>(arrays, doubleLaw, list.start[firstGrain], list.start[lastGrain], sums);
         chunkSums.pairs[static_cast<size_t>(chunk)] = withFrozen(static_cast<size_t>(chunk), sums);
     });
+    for (std::int32_t c : activity.fullChunks) activity.chunkFull[static_cast<size_t>(c)] = 0;
+    activity.fullChunks.clear();
 }
 
 namespace {

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <utility>
 #include <unordered_map>
 
 #include "world_impl.h"
@@ -30,6 +31,25 @@ Grid makeGrid(const State& state, double length, double cellSize) {
     grid.yMin = yMin - 1e-9;
     grid.ny = static_cast<int>(std::floor((yMax - grid.yMin) / cellSize)) + 1;
     return grid;
+}
+
+/// Gap along x between two extents [aLow, aHigh] and [bLow, bHigh] (each narrower than L) in the periodic
+/// domain: the smallest over the images of b (unit: d).
+double periodicGap(double aLow, double aHigh, double bLow, double bHigh, double length) {
+    double gap = 1e300;
+    for (const double shift : {-length, 0.0, length})
+        gap = std::min(gap, std::max(0.0, std::max(aLow, bLow + shift) - std::min(aHigh, bHigh + shift)));
+    return gap;
+}
+
+/// The x extent of bodies [first, last) at x (each taken to the image nearest anchor), widened to hold
+/// [low, high] (unit: d).
+void extendExtent(const double* x, int first, int last, double anchor, double length, double& low, double& high) {
+    for (int b = first; b < last; ++b) {
+        const double u = x[b] - length * std::nearbyint((x[b] - anchor) / length);
+        low = std::min(low, u);
+        high = std::max(high, u);
+    }
 }
 
 inline int cellOf(const Grid& grid, double x, double y) {
@@ -121,6 +141,9 @@ void World::Impl::rebuild(bool allowSort) {
     const int n = state.grainCount;
     const int bodies = state.bodyCount();
     const int sortInterval = model.scene.numerics.sortInterval;
+    // The reference positions are the last build's only while the list is valid (else kickDrift may
+    // have reset them): adaptive activity reuses rows only then.
+    const bool referencesAreBuild = list.valid;
 
     // Wrap x into [0, L); pair displacements use the minimum image, so wrapping never moves a pair.
     for (int i = 0; i < bodies; ++i) state.x[i] -= length * std::floor(state.x[i] / length);
@@ -138,6 +161,8 @@ void World::Impl::rebuild(bool allowSort) {
     // Cell grid by counting sort: cellBody lists bodies cell by cell, in index order within a cell.
     const Grid grid = makeGrid(state, length, 2 * model.maxGrainRadius + skin);
     const int cells = grid.nx * grid.ny;
+    const bool sameGrid = grid.nx == list.gridNx && grid.cellWidth == list.gridCellWidth &&
+                          grid.cellHeight == list.gridCellHeight && grid.yMin == list.gridYMin;
     list.gridNx = grid.nx;
     list.gridNy = grid.ny;
     list.gridCellWidth = grid.cellWidth;
@@ -158,8 +183,62 @@ void World::Impl::rebuild(bool allowSort) {
         for (int i = 0; i < bodies; ++i) list.cellBody[fill[list.bodyCell[i]]++] = i;
     }
 
-    // Rows per chunk, in parallel; each chunk writes only its own buffer.
+    // Adaptive activity: a chunk's rows can only change where something moved since the last build.
+    // A partner comes from the 3 x 3 cells around a grain, so less than two cell widths away in x; if
+    // no grain of the chunk moved and no moved grain or blade disk, then or now, comes that close to
+    // its grains, its rows are the last build's (same cells: the grid is checked to be the same) and so
+    // are their pair forces. Those chunks keep both; the others are searched anew and their pairs all
+    // evaluated at the next contact stage (Activity::chunkFull). The same rows as a full build, bit for bit.
     const int chunks = chunkCount();
+    const bool reuse = activity.enabled && !spring && referencesAreBuild && list.hasPairs && list.builtBodies == bodies &&
+                       list.start.size() == static_cast<size_t>(n) + 1 &&
+                       list.referenceX.size() == static_cast<size_t>(n) &&
+                       pairForces.forceX.size() == list.partner.size() && sameGrid;
+    auto& keep = list.keepRows;
+    keep.assign(static_cast<size_t>(chunks), 0);
+    if (reuse) {
+        auto& moved = list.chunkMoved;
+        moved.assign(static_cast<size_t>(chunks), 0);
+        list.chunkLow.resize(static_cast<size_t>(chunks));
+        list.chunkHigh.resize(static_cast<size_t>(chunks));
+        pool.forChunks(chunks, [&](int chunk) {
+            const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
+            bool any = false;
+            for (int i = begin; i < end; ++i)
+                any = any || state.x[i] != list.referenceX[i] || state.y[i] != list.referenceY[i];
+            double low = 1e300, high = -1e300;
+            const double anchor = list.referenceX[begin];
+            extendExtent(state.x.data(), begin, end, anchor, length, low, high);
+            if (any) extendExtent(list.referenceX.data(), begin, end, anchor, length, low, high);
+            moved[static_cast<size_t>(chunk)] = any;
+            list.chunkLow[static_cast<size_t>(chunk)] = low;
+            list.chunkHigh[static_cast<size_t>(chunk)] = high;
+        });
+        // What moved: the moved chunks' extents, the blade's now and at the build.
+        std::vector<std::pair<double, double>> moving;
+        for (int c = 0; c < chunks; ++c)
+            if (moved[static_cast<size_t>(c)]) moving.emplace_back(list.chunkLow[static_cast<size_t>(c)], list.chunkHigh[static_cast<size_t>(c)]);
+        if (state.plowDiskCount > 0) {
+            const int first = state.firstPlowDisk();
+            double low = 1e300, high = -1e300;
+            extendExtent(state.x.data(), first, bodies, state.x[first], length, low, high);
+            moving.emplace_back(low, high);
+            moving.emplace_back(list.bladeLow, list.bladeHigh);
+        }
+        const double reach = 2 * grid.cellWidth + skin;
+        for (int c = 0; c < chunks; ++c) {
+            if (moved[static_cast<size_t>(c)]) continue;
+            bool clear = true;
+            for (const auto& [low, high] : moving)
+                clear = clear && periodicGap(list.chunkLow[static_cast<size_t>(c)], list.chunkHigh[static_cast<size_t>(c)], low,
+                                             high, length) > reach;
+            keep[static_cast<size_t>(c)] = clear;
+        }
+        list.previousStart.swap(list.start);
+        list.previousPartner.swap(list.partner);
+    }
+
+    // Rows per chunk, in parallel; each chunk writes only its own buffer.
     list.chunkPartners.resize(static_cast<size_t>(chunks));
     list.rowCount.resize(static_cast<size_t>(n));
     const double* x = state.x.data();
@@ -170,6 +249,12 @@ void World::Impl::rebuild(bool allowSort) {
         auto& partners = list.chunkPartners[static_cast<size_t>(chunk)];
         partners.clear();
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
+        if (keep[static_cast<size_t>(chunk)]) {  // the last build's rows
+            const auto& built = list.previousStart;
+            partners.assign(list.previousPartner.begin() + built[begin], list.previousPartner.begin() + built[end]);
+            for (int i = begin; i < end; ++i) list.rowCount[i] = built[i + 1] - built[i];
+            return;
+        }
         for (int i = begin; i < end; ++i) {
             const size_t before = partners.size();
             const int c = list.bodyCell[i];
@@ -225,10 +310,50 @@ void World::Impl::rebuild(bool allowSort) {
                 list.reverseRow[q] = i;
             }
     }
-    // The per-pair forces of the old rows mean nothing for the new ones: zero until contactForces runs.
-    for (auto* v : {&pairForces.forceX, &pairForces.forceY, &pairForces.tangentialForce, &pairForces.normalX,
-                    &pairForces.normalY, &pairForces.normalDamping})
-        v->assign(static_cast<size_t>(pairs), 0.0);
+    list.reverseChunks.resize(static_cast<size_t>(chunks));
+    pool.forChunks(chunks, [&](int chunk) {
+        auto& touches = list.reverseChunks[static_cast<size_t>(chunk)];
+        touches.clear();
+        const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
+        for (std::int32_t q = list.reverseStart[begin]; q < list.reverseStart[end]; ++q) {
+            const std::int32_t other = list.reverseRow[q] / kChunkSize;
+            if (other != chunk && (touches.empty() || other != touches.back())) touches.push_back(other);
+        }
+        std::sort(touches.begin(), touches.end());
+        touches.erase(std::unique(touches.begin(), touches.end()), touches.end());
+    });
+    list.plowChunks.clear();
+    for (int b = state.firstPlowDisk(); b < bodies; ++b)
+        for (std::int32_t q = list.reverseStart[b]; q < list.reverseStart[b + 1]; ++q)
+            list.plowChunks.push_back(list.reverseRow[q] / kChunkSize);
+    std::sort(list.plowChunks.begin(), list.plowChunks.end());
+    list.plowChunks.erase(std::unique(list.plowChunks.begin(), list.plowChunks.end()), list.plowChunks.end());
+    // The per-pair forces of the old rows mean nothing for the new ones: zero until contactForces runs
+    // (kept rows keep theirs: the same pairs in the same order).
+    if (reuse) {
+        auto& before = previousPairForces;
+        std::vector<double>* now[] = {&pairForces.forceX,  &pairForces.forceY,  &pairForces.tangentialForce,
+                                      &pairForces.normalX, &pairForces.normalY, &pairForces.normalDamping};
+        std::vector<double>* old[] = {&before.forceX,  &before.forceY,  &before.tangentialForce,
+                                      &before.normalX, &before.normalY, &before.normalDamping};
+        for (int k = 0; k < 6; ++k) {
+            now[k]->swap(*old[k]);
+            now[k]->resize(static_cast<size_t>(pairs));
+        }
+        pool.forChunks(chunks, [&](int chunk) {
+            const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
+            const std::int32_t from = list.previousStart[begin], to = list.start[begin], count = list.start[end] - to;
+            for (int k = 0; k < 6; ++k) {
+                double* out = now[k]->data() + to;
+                if (keep[static_cast<size_t>(chunk)]) std::copy(old[k]->data() + from, old[k]->data() + from + count, out);
+                else std::fill(out, out + count, 0.0);
+            }
+        });
+    } else {
+        for (auto* v : {&pairForces.forceX, &pairForces.forceY, &pairForces.tangentialForce, &pairForces.normalX,
+                        &pairForces.normalY, &pairForces.normalDamping})
+            v->assign(static_cast<size_t>(pairs), 0.0);
+    }
     if (!pairForces.springPower.empty()) pairForces.springPower.assign(static_cast<size_t>(pairs), 0.0);
     pairRecording = PairRecording{};
     lastStepRecorded = false;
@@ -265,11 +390,29 @@ void World::Impl::rebuild(bool allowSort) {
     list.referenceY.assign(state.y.begin(), state.y.begin() + n);
     list.referencePlowX = state.plow.tipX;
     list.referencePlowY = state.plow.tipY;
+    list.builtBodies = bodies;
+    if (state.plowDiskCount > 0) {
+        const int first = state.firstPlowDisk();
+        list.bladeLow = 1e300, list.bladeHigh = -1e300;
+        extendExtent(state.x.data(), first, bodies, state.x[first], length, list.bladeLow, list.bladeHigh);
+    }
     for (auto& sums : chunkSums.drift) sums.maxDisplacement2 = 0;
     ++list.builds;
     list.valid = true;
     list.hasPairs = true;
-    if (activity.enabled) {
+    if (reuse) {
+        // The grain order did not change: the flags stay (grains fresh at this step are still evaluated
+        // at rest); the chunks searched anew are evaluated in full and their caches remade; the others'
+        // caches hold (same rows, flags and positions), but for the displacement from the new references.
+        for (int c = 0; c < chunks; ++c) {
+            if (keep[static_cast<size_t>(c)]) continue;
+            activity.chunkChanged[static_cast<size_t>(c)] = 1;
+            if (activity.chunkFull[static_cast<size_t>(c)]) continue;
+            activity.chunkFull[static_cast<size_t>(c)] = 1;
+            activity.fullChunks.push_back(c);
+        }
+        std::fill(activity.sleepingDisplacement2.begin(), activity.sleepingDisplacement2.end(), 0.0);
+    } else if (activity.enabled) {
         // New rows (and maybe a new grain order): every pair is evaluated again at the next contact
         // stage and every chunk's caches are remade; the flags follow the (permuted) quiet counters.
         for (int i = 0; i < n; ++i) activity.bodyFlags[i] = state.quietSteps[i] == kAsleep ? 0 : Activity::kAwake;
@@ -277,6 +420,7 @@ void World::Impl::rebuild(bool allowSort) {
         std::fill(activity.chunkChanged.begin(), activity.chunkChanged.end(), std::uint8_t{1});
         activity.fullPass = true;
     }
+    if (activity.enabled) countSleepingNeighbors();
 }
 
 }  // namespace furrow

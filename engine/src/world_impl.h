@@ -125,6 +125,20 @@ struct NeighborList {
     double gridCellWidth = 0, gridCellHeight = 0, gridYMin = 0;
     std::vector<std::vector<std::int32_t>> chunkPartners;
     std::vector<std::int32_t> rowCount, fill;
+    // Adaptive activity's reuse of rows (rebuild): the last build's rows, which chunks keep them, and
+    // what the decision needs (per chunk: whether a grain moved since the build, and the x extent of
+    // its grains now and then; the blade's x extent at the build).
+    std::vector<std::int32_t> previousStart, previousPartner;
+    std::vector<std::uint8_t> keepRows, chunkMoved;
+    std::vector<double> chunkLow, chunkHigh;
+    double bladeLow = 0, bladeHigh = 0;
+    int builtBodies = 0;  ///< bodies at the last build
+    /// Per chunk: the other chunks whose rows hold a pair with one of its grains, ascending (adaptive
+    /// activity: an awake chunk touches them).
+    std::vector<std::vector<std::int32_t>> reverseChunks;
+    /// The chunks whose rows hold a pair with a blade disk, ascending (adaptive activity: the pair stage
+    /// visits them at every step, the disks being always awake).
+    std::vector<std::int32_t> plowChunks;
 };
 
 /// Per-pair results of the contact law at this step, one entry per listed pair (same index as
@@ -208,8 +222,15 @@ struct Activity {
     std::vector<double> sleepingDisplacement2;         ///< largest squared displacement since the list's build (unit: d²)
     std::vector<double> extentXMin, extentXMax, extentYMax;  ///< the chunk's grains' centres (unit: d)
     std::vector<std::vector<std::int32_t>> chunkCandidates;  ///< per chunk: sleep or wake candidates (scratch)
-    std::vector<std::vector<std::int32_t>> chunkTouches;     ///< per awake chunk: the chunks it touches (buildTouched's scratch)
+    /// Per grain: its listed neighbours that are grains and not awake (the wake stage skips a grain with
+    /// none). Counted at each list build, kept up to date at each sleep and wake.
+    std::vector<std::int32_t> sleepingNeighbors;
     std::vector<std::int32_t> scratchChunks, woken;    ///< the stages' scratch lists
+    /// Chunks whose rows a list build made anew without a full pass (rebuild keeps the others' rows and
+    /// pair forces): every pair of theirs is evaluated at the next contact stage (so a pair of two
+    /// sleeping bodies gets its static force back), then the marks are cleared.
+    std::vector<std::uint8_t> chunkFull;
+    std::vector<std::int32_t> fullChunks;
     std::int32_t awakeCount = 0;
 };
 
@@ -225,6 +246,7 @@ struct World::Impl {
     std::vector<double> invRadius;  ///< every body, refreshed at each list build
     ChunkSums chunkSums;
     PairForces pairForces;
+    PairForces previousPairForces;  ///< rebuild's scratch: the last build's pair forces, carried to kept rows
     FloatPairInputs floatInputs;
     PairRecording pairRecording;
     WallContacts wall;
@@ -308,6 +330,10 @@ struct World::Impl {
     void refreshChangedChunks();
     /// Marks a grain's chunk and the chunks whose rows hold its pairs as changed.
     void markChanged(int grain);
+    /// Activity::sleepingNeighbors: of every grain, from the flags (after a list build); of a grain's
+    /// neighbours when it falls asleep (change = 1) or wakes (-1).
+    void countSleepingNeighbors();
+    void countSleepingNeighbor(int grain, int change);
     /// This step's touched chunks (and the awake count), from the flags, after the wake stage.
     void buildTouched();
     /// Body sums of the adaptive step (kinetic over awake grains; cached potential); no area mass.
