@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <type_traits>
 #include <utility>
 #include <unordered_map>
 
@@ -193,7 +194,8 @@ void World::Impl::rebuild(bool allowSort) {
     const bool reuse = activity.enabled && !spring && referencesAreBuild && list.hasPairs && list.builtBodies == bodies &&
                        list.start.size() == static_cast<size_t>(n) + 1 &&
                        list.referenceX.size() == static_cast<size_t>(n) &&
-                       pairForces.forceX.size() == list.partner.size() && sameGrid;
+                       pairForces.visit([](const auto& results) { return results.forceX.size(); }) == list.partner.size() &&
+                       sameGrid;
     auto& keep = list.keepRows;
     keep.assign(static_cast<size_t>(chunks), 0);
     if (reuse) {
@@ -331,30 +333,32 @@ void World::Impl::rebuild(bool allowSort) {
     // The per-pair forces of the old rows mean nothing for the new ones: zero until contactForces runs
     // (kept rows keep theirs: the same pairs in the same order).
     if (reuse) {
-        auto& before = previousPairForces;
-        std::vector<double>* now[] = {&pairForces.forceX,  &pairForces.forceY,  &pairForces.tangentialForce,
-                                      &pairForces.normalX, &pairForces.normalY, &pairForces.normalDamping};
-        std::vector<double>* old[] = {&before.forceX,  &before.forceY,  &before.tangentialForce,
-                                      &before.normalX, &before.normalY, &before.normalDamping};
-        for (int k = 0; k < 6; ++k) {
-            now[k]->swap(*old[k]);
-            now[k]->resize(static_cast<size_t>(pairs));
-        }
-        pool.forChunks(chunks, [&](int chunk) {
-            const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
-            const std::int32_t from = list.previousStart[begin], to = list.start[begin], count = list.start[end] - to;
+        previousPairForces.single = pairForces.single;
+        auto carry = [&](auto& now, auto& before) {
+            using Buffer = std::remove_reference_t<decltype(now.forceX)>;
+            using T = typename Buffer::value_type;
+            Buffer* current[] = {&now.forceX, &now.forceY, &now.tangentialForce, &now.normalX, &now.normalY, &now.normalDamping};
+            Buffer* built[] = {&before.forceX,  &before.forceY,  &before.tangentialForce,
+                               &before.normalX, &before.normalY, &before.normalDamping};
             for (int k = 0; k < 6; ++k) {
-                double* out = now[k]->data() + to;
-                if (keep[static_cast<size_t>(chunk)]) std::copy(old[k]->data() + from, old[k]->data() + from + count, out);
-                else std::fill(out, out + count, 0.0);
+                current[k]->swap(*built[k]);
+                current[k]->resize(static_cast<size_t>(pairs));
             }
-        });
+            pool.forChunks(chunks, [&](int chunk) {
+                const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
+                const std::int32_t from = list.previousStart[begin], to = list.start[begin], count = list.start[end] - to;
+                for (int k = 0; k < 6; ++k) {
+                    T* out = current[k]->data() + to;
+                    if (keep[static_cast<size_t>(chunk)]) std::copy(built[k]->data() + from, built[k]->data() + from + count, out);
+                    else std::fill(out, out + count, T(0));
+                }
+            });
+        };
+        if (pairForces.single) carry(pairForces.inFloat, previousPairForces.inFloat);
+        else carry(pairForces.inDouble, previousPairForces.inDouble);
     } else {
-        for (auto* v : {&pairForces.forceX, &pairForces.forceY, &pairForces.tangentialForce, &pairForces.normalX,
-                        &pairForces.normalY, &pairForces.normalDamping})
-            v->assign(static_cast<size_t>(pairs), 0.0);
+        pairForces.zero(static_cast<size_t>(pairs));
     }
-    if (!pairForces.springPower.empty()) pairForces.springPower.assign(static_cast<size_t>(pairs), 0.0);
     pairRecording = PairRecording{};
     lastStepRecorded = false;
 
