@@ -340,10 +340,21 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
         const int chunk = touched[static_cast<size_t>(k)];
         const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
         PairSums sums;
-        if (single) pairForcesChunk<false, true>(floatArrays, floatLaw, list.start[firstGrain], list.start[lastGrain], sums);
-        else pairForcesChunk<false, true>(doubleArrays, doubleLaw, list.start[firstGrain], list.start[lastGrain], sums);
+        // A chunk whose rows the last build made anew: every pair (see Activity::chunkFull).
+        const bool full = activity.chunkFull[static_cast<size_t>(chunk)] != 0;
+        if (single) {
+            PairArrays<float> arrays = floatArrays;
+            arrays.fullPass = arrays.fullPass || full;
+            pairForcesChunk<false, true>(arrays, floatLaw, list.start[firstGrain], list.start[lastGrain], sums);
+        } else {
+            PairArrays<double> arrays = doubleArrays;
+            arrays.fullPass = arrays.fullPass || full;
+            pairForcesChunk<false, true>(arrays, doubleLaw, list.start[firstGrain], list.start[lastGrain], sums);
+        }
         chunkSums.pairs[static_cast<size_t>(chunk)] = withFrozen(static_cast<size_t>(chunk), sums);
     });
+    for (std::int32_t c : activity.fullChunks) activity.chunkFull[static_cast<size_t>(c)] = 0;
+    activity.fullChunks.clear();
 }
 
 namespace {
