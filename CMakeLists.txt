@@ -54,12 +54,20 @@ add_library(furrow_engine
   engine/src/neighbor_list.cpp
   engine/src/observables.cpp
   engine/src/plow.cpp
+  engine/src/simd.cpp
   engine/src/stability.cpp
   engine/src/state.cpp
   engine/src/thread_pool.cpp
   engine/src/world.cpp)
 target_include_directories(furrow_engine PUBLIC engine/include PRIVATE engine/src)
 target_compile_options(furrow_engine PRIVATE ${FURROW_ARCH_FLAGS})
+# The pair kernel a second time with AVX-512, chosen at run time where the CPU has it (furrow/simd.h);
+# the rest of the engine stays AVX2. Still no contraction: the same bits as the AVX2 kernel.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  target_sources(furrow_engine PRIVATE engine/src/contacts_avx512.cpp)
+  set_source_files_properties(engine/src/contacts_avx512.cpp PROPERTIES COMPILE_OPTIONS "-mavx512f;-mavx512dq;-mavx512vl")
+  target_compile_definitions(furrow_engine PRIVATE FURROW_AVX512_KERNEL)
+endif()
 # The slip face is fitted with the analysis library's least squares (no I/O in either).
 target_link_libraries(furrow_engine PUBLIC Threads::Threads PRIVATE furrow_analysis furrow_warnings)
 

@@ -21,7 +21,8 @@ add_executable(furrow_tests
   test_thread_pool.cpp
   test_activity.cpp
   test_plow_modes.cpp
-  test_precision.cpp)
+  test_precision.cpp
+  test_simd.cpp)
 target_link_libraries(furrow_tests PRIVATE furrow_engine furrow_io furrow_warnings GTest::gtest_main)
 target_include_directories(furrow_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine/src)  # thread_pool.h, pair_law.h
 target_compile_options(furrow_tests PRIVATE ${FURROW_ARCH_FLAGS})  # the AVX2 back end of the law, as the engine

@@ -28,7 +28,8 @@
 //   P_f = -F_t v_s - d/dt(½ k_t xi²)     (what the spring stores is not dissipated)
 //
 // The functions are templates over a wide type W (wide.h): W = double is the scalar path, W = Double4
-// the AVX2 one. Every operation is lane-wise and unfused (-ffp-contract=off), so both give the same bits.
+// the AVX2 one, W = Double8 the AVX-512 one (and float, Float8, Float16 in single precision). Every
+// operation is lane-wise and unfused (-ffp-contract=off), so all widths give the same bits.
 // Lanes that are not in contact come out as exact zeros (force, energy), except the spring's release.
 #pragma once
 
@@ -37,6 +38,7 @@
 #include "wide.h"
 
 namespace furrow {
+inline namespace FURROW_ISA_NAMESPACE {  // wide.h: one copy per instruction set
 
 /// The material's constants, broadcast to the lanes once per stage.
 template <class W>
@@ -181,4 +183,5 @@ ContactPowers<W> contactPowers(W normalX, W normalY, W relativeVx, W relativeVy,
     return {normalDamping * rate, -(tangentialForce * slip) - springPower};
 }
 
+}  // namespace FURROW_ISA_NAMESPACE
 }  // namespace furrow

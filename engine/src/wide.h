@@ -12,7 +12,8 @@
 //   Float8   eight floats in an AVX2 register: twice the pairs per instruction
 // Every back end has the same set: minOf/maxOf with the x86 rule, select, absOf, copySign, sqrtOf,
 // roundToNearest, anyLane, and WideOps (loads from and stores to double arrays, gathers, the position
-// difference, lane sums accumulated in WideOps<W>::Sum).
+// difference, lane sums accumulated in WideOps<W>::Sum, lane maxima folded into WideOps<W>::Fold).
+// Double8 and Float16 (AVX-512, at the end) exist only in the AVX-512 kernel's translation unit.
 //
 // minOf/maxOf follow the x86 instructions (minpd/maxpd), not std::min/std::max: maxOf(a, b) is
 // (a > b ? a : b), so a NaN or a signed zero gives the same lane in every back end.
@@ -26,7 +27,17 @@
 #include <immintrin.h>
 #endif
 
+// The instruction set this translation unit is built for names an inline namespace around every wide
+// type and everything written against them (wide.h, pair_law.h, pair_kernel.h): the AVX-512 kernel's unit
+// (contacts_avx512.cpp, built with -mavx512f -mavx512dq -mavx512vl) defines it as isa_avx512 before its
+// includes, so its copies of the inline functions and templates (e.g. contactLaw<false, Double4>) are other
+// symbols than the AVX2 build's and the linker cannot hand an AVX-512 copy to a machine without it.
+#ifndef FURROW_ISA_NAMESPACE
+#define FURROW_ISA_NAMESPACE isa_default
+#endif
+
 namespace furrow {
+inline namespace FURROW_ISA_NAMESPACE {
 
 // ---------------------------------------------------------------------------------------------
 // One lane: double.
@@ -50,6 +61,7 @@ struct WideOps<double> {
     using Mask = bool;
     using Lane = double;  ///< one lane's type
     using Sum = double;  ///< what a run's lane sums accumulate in
+    using Fold = double;  ///< what a run's lane maxima fold into (lane k holds the max of its lanes k)
     static constexpr int lanes = 1;
     static double splat(double value) { return value; }
     static double load(const double* p) { return *p; }
@@ -74,6 +86,7 @@ struct WideOps<double> {
     /// The lanes' sum, in lane order.
     static double sumLanes(double value) { return value; }
     static double maxLanes(double value) { return value; }
+    static void foldMax(double& fold, double value) { fold = maxOf(fold, value); }
 };
 
 #if defined(__AVX2__)
@@ -128,6 +141,7 @@ struct WideOps<Double4> {
     using Mask = Double4Mask;
     using Lane = double;
     using Sum = Double4;
+    using Fold = Double4;
     static constexpr int lanes = 4;
     static Double4 splat(double value) { return _mm256_set1_pd(value); }
     static Double4 load(const double* p) { return _mm256_loadu_pd(p); }
@@ -163,6 +177,7 @@ struct WideOps<Double4> {
         _mm256_store_pd(lane, value.v);
         return maxOf(maxOf(maxOf(lane[0], lane[1]), lane[2]), lane[3]);
     }
+    static void foldMax(Double4& fold, Double4 value) { fold = maxOf(fold, value); }
 };
 
 /// The widest back end this build has for double.
@@ -201,6 +216,7 @@ struct WideOps<float> {
     using Mask = bool;
     using Lane = float;
     using Sum = double;
+    using Fold = float;
     static constexpr int lanes = 1;
     static float splat(double value) { return static_cast<float>(value); }
     static float load(const double* p) { return static_cast<float>(*p); }
@@ -222,6 +238,7 @@ struct WideOps<float> {
     static void accumulate(double& sum, float value) { sum += static_cast<double>(value); }
     static double sumLanes(double value) { return value; }
     static double maxLanes(float value) { return value; }
+    static void foldMax(float& fold, float value) { fold = maxOf(fold, value); }
 };
 
 #if defined(__AVX2__)
@@ -280,6 +297,7 @@ struct WideOps<Float8> {
     using Mask = Float8Mask;
     using Lane = float;
     using Sum = Double4;
+    using Fold = Float8;
     static constexpr int lanes = 8;
     static Float8 splat(double value) { return _mm256_set1_ps(static_cast<float>(value)); }
     static Float8 load(const double* p) { return narrow(WideOps<Double4>::load(p), WideOps<Double4>::load(p + 4)); }
@@ -320,6 +338,7 @@ struct WideOps<Float8> {
         for (int k = 1; k < 8; ++k) largest = maxOf(largest, lane[k]);
         return largest;
     }
+    static void foldMax(Float8& fold, Float8 value) { fold = maxOf(fold, value); }
 };
 
 /// The widest back end this build has for float.
@@ -328,4 +347,183 @@ using WideFloat = Float8;
 using WideFloat = float;
 #endif
 
+#if defined(__AVX512F__) && defined(__AVX512DQ__) && defined(__AVX512VL__)
+// ---------------------------------------------------------------------------------------------
+// The AVX-512 back ends (built only in contacts_avx512.cpp, run where the CPU has AVX-512: furrow/simd.h):
+// eight doubles (Double8) and sixteen floats (Float16) per instruction, with the same IEEE operation per
+// lane as Double4 and Float8 (vminpd/vmaxpd, vsqrtpd, vrndscalepd to nearest even: the same rules), so a
+// lane gives the same bits in either width. A wide block is two (four) narrower blocks side by side, and
+// its lane sums fold into the narrower back end's accumulators in their order (Sum = Double4, Fold =
+// Double4 / Float8: accumulate and foldMax add the lower half first), so a run's sums are those of the
+// AVX2 run over the same pairs, bit for bit.
+
+/// A lane mask of eight doubles: one bit per lane (an AVX-512 mask register).
+struct Double8Mask {
+    __mmask8 bits;
+};
+
+struct Double8 {
+    __m512d v;
+    Double8() = default;
+    Double8(__m512d value) : v(value) {}  // NOLINT: implicit from the register
+    Double8(double value) : v(_mm512_set1_pd(value)) {}  // NOLINT: broadcast, as a scalar literal
+};
+
+inline Double8 operator+(Double8 a, Double8 b) { return _mm512_add_pd(a.v, b.v); }
+inline Double8 operator-(Double8 a, Double8 b) { return _mm512_sub_pd(a.v, b.v); }
+inline Double8 operator*(Double8 a, Double8 b) { return _mm512_mul_pd(a.v, b.v); }
+inline Double8 operator/(Double8 a, Double8 b) { return _mm512_div_pd(a.v, b.v); }
+inline Double8 operator-(Double8 a) { return _mm512_xor_pd(a.v, _mm512_set1_pd(-0.0)); }
+inline Double8& operator+=(Double8& a, Double8 b) { return a = a + b; }
+inline Double8& operator-=(Double8& a, Double8 b) { return a = a - b; }
+inline Double8Mask operator<(Double8 a, Double8 b) { return {_mm512_cmp_pd_mask(a.v, b.v, _CMP_LT_OQ)}; }
+inline Double8Mask operator>(Double8 a, Double8 b) { return {_mm512_cmp_pd_mask(a.v, b.v, _CMP_GT_OQ)}; }
+inline Double8Mask operator<=(Double8 a, Double8 b) { return {_mm512_cmp_pd_mask(a.v, b.v, _CMP_LE_OQ)}; }
+inline Double8Mask operator>=(Double8 a, Double8 b) { return {_mm512_cmp_pd_mask(a.v, b.v, _CMP_GE_OQ)}; }
+inline Double8Mask operator&&(Double8Mask a, Double8Mask b) { return {static_cast<__mmask8>(a.bits & b.bits)}; }
+inline Double8Mask operator||(Double8Mask a, Double8Mask b) { return {static_cast<__mmask8>(a.bits | b.bits)}; }
+inline Double8Mask operator!(Double8Mask a) { return {static_cast<__mmask8>(~a.bits)}; }
+
+inline Double8 minOf(Double8 a, Double8 b) { return _mm512_min_pd(a.v, b.v); }
+inline Double8 maxOf(Double8 a, Double8 b) { return _mm512_max_pd(a.v, b.v); }
+inline Double8 select(Double8Mask mask, Double8 ifTrue, Double8 ifFalse) {
+    return _mm512_mask_blend_pd(mask.bits, ifFalse.v, ifTrue.v);
+}
+inline Double8 absOf(Double8 a) { return _mm512_andnot_pd(_mm512_set1_pd(-0.0), a.v); }
+inline Double8 copySign(Double8 magnitude, Double8 sign) {
+    const __m512d signBit = _mm512_set1_pd(-0.0);
+    return _mm512_or_pd(_mm512_andnot_pd(signBit, magnitude.v), _mm512_and_pd(signBit, sign.v));
+}
+inline Double8 sqrtOf(Double8 a) { return _mm512_sqrt_pd(a.v); }
+inline bool anyLane(Double8Mask mask) { return mask.bits != 0; }
+inline Double8 roundToNearest(Double8 a) {
+    return _mm512_roundscale_pd(a.v, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+}
+inline Double4 lowHalf(Double8 a) { return _mm512_castpd512_pd256(a.v); }
+inline Double4 highHalf(Double8 a) { return _mm512_extractf64x4_pd(a.v, 1); }
+
+template <>
+struct WideOps<Double8> {
+    using Mask = Double8Mask;
+    using Lane = double;
+    using Sum = Double4;   ///< as two Double4 blocks: lanes 0-3, then 4-7
+    using Fold = Double4;
+    static constexpr int lanes = 8;
+    static Double8 splat(double value) { return _mm512_set1_pd(value); }
+    static Double8 load(const double* p) { return _mm512_loadu_pd(p); }
+    static Double8 load(const float* p) { return _mm512_cvtps_pd(_mm256_loadu_ps(p)); }
+    static void store(double* p, Double8 value) { _mm512_storeu_pd(p, value.v); }
+    static Double8 gather(const double* base, const std::int32_t* index) {
+        return _mm512_i32gather_pd(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(index)), base, 8);
+    }
+    static Double8 difference(const double* base, const std::int32_t* i, const std::int32_t* j, double length,
+                              double invLength) {
+        Double8 d = gather(base, i) - gather(base, j);
+        if (length > 0) d = d - Double8(length) * roundToNearest(d * Double8(invLength));
+        return d;
+    }
+    static void accumulate(Double4& sum, Double8 value) { sum = (sum + lowHalf(value)) + highHalf(value); }
+    static Double8 count(Double8Mask mask) { return _mm512_maskz_mov_pd(mask.bits, _mm512_set1_pd(1.0)); }
+    static Double8Mask atLeast(const std::int32_t* index, std::int32_t first) {
+        const __m256i lanes8 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(index));
+        return {_mm256_cmp_epi32_mask(lanes8, _mm256_set1_epi32(first), _MM_CMPINT_NLT)};
+    }
+    static double sumLanes(Double4 value) { return WideOps<Double4>::sumLanes(value); }
+    static void foldMax(Double4& fold, Double8 value) { fold = maxOf(maxOf(fold, lowHalf(value)), highHalf(value)); }
+    static double maxLanes(Double4 value) { return WideOps<Double4>::maxLanes(value); }
+};
+
+/// A lane mask of sixteen floats: one bit per lane.
+struct Float16Mask {
+    __mmask16 bits;
+};
+
+struct Float16 {
+    __m512 v;
+    Float16() = default;
+    Float16(__m512 value) : v(value) {}  // NOLINT: implicit from the register
+    Float16(float value) : v(_mm512_set1_ps(value)) {}  // NOLINT: broadcast, as a scalar literal
+};
+
+inline Float16 operator+(Float16 a, Float16 b) { return _mm512_add_ps(a.v, b.v); }
+inline Float16 operator-(Float16 a, Float16 b) { return _mm512_sub_ps(a.v, b.v); }
+inline Float16 operator*(Float16 a, Float16 b) { return _mm512_mul_ps(a.v, b.v); }
+inline Float16 operator/(Float16 a, Float16 b) { return _mm512_div_ps(a.v, b.v); }
+inline Float16 operator-(Float16 a) { return _mm512_xor_ps(a.v, _mm512_set1_ps(-0.0f)); }
+inline Float16& operator+=(Float16& a, Float16 b) { return a = a + b; }
+inline Float16& operator-=(Float16& a, Float16 b) { return a = a - b; }
+inline Float16Mask operator<(Float16 a, Float16 b) { return {_mm512_cmp_ps_mask(a.v, b.v, _CMP_LT_OQ)}; }
+inline Float16Mask operator>(Float16 a, Float16 b) { return {_mm512_cmp_ps_mask(a.v, b.v, _CMP_GT_OQ)}; }
+inline Float16Mask operator<=(Float16 a, Float16 b) { return {_mm512_cmp_ps_mask(a.v, b.v, _CMP_LE_OQ)}; }
+inline Float16Mask operator>=(Float16 a, Float16 b) { return {_mm512_cmp_ps_mask(a.v, b.v, _CMP_GE_OQ)}; }
+inline Float16Mask operator&&(Float16Mask a, Float16Mask b) { return {static_cast<__mmask16>(a.bits & b.bits)}; }
+inline Float16Mask operator||(Float16Mask a, Float16Mask b) { return {static_cast<__mmask16>(a.bits | b.bits)}; }
+inline Float16Mask operator!(Float16Mask a) { return {static_cast<__mmask16>(~a.bits)}; }
+
+inline Float16 minOf(Float16 a, Float16 b) { return _mm512_min_ps(a.v, b.v); }
+inline Float16 maxOf(Float16 a, Float16 b) { return _mm512_max_ps(a.v, b.v); }
+inline Float16 select(Float16Mask mask, Float16 ifTrue, Float16 ifFalse) {
+    return _mm512_mask_blend_ps(mask.bits, ifFalse.v, ifTrue.v);
+}
+inline Float16 absOf(Float16 a) { return _mm512_andnot_ps(_mm512_set1_ps(-0.0f), a.v); }
+inline Float16 copySign(Float16 magnitude, Float16 sign) {
+    const __m512 signBit = _mm512_set1_ps(-0.0f);
+    return _mm512_or_ps(_mm512_andnot_ps(signBit, magnitude.v), _mm512_and_ps(signBit, sign.v));
+}
+inline Float16 sqrtOf(Float16 a) { return _mm512_sqrt_ps(a.v); }
+inline bool anyLane(Float16Mask mask) { return mask.bits != 0; }
+inline Float16 roundToNearest(Float16 a) {
+    return _mm512_roundscale_ps(a.v, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+}
+
+/// Two Double8 halves (lanes 0-7, 8-15) rounded to one Float16; eight-lane and four-lane parts of one.
+inline Float16 narrow(Double8 low, Double8 high) {
+    return _mm512_insertf32x8(_mm512_castps256_ps512(_mm512_cvtpd_ps(low.v)), _mm512_cvtpd_ps(high.v), 1);
+}
+inline Float8 lowHalf(Float16 a) { return _mm512_castps512_ps256(a.v); }
+inline Float8 highHalf(Float16 a) { return _mm512_extractf32x8_ps(a.v, 1); }
+template <int Quarter>
+inline Double4 widenQuarter(Float16 a) {
+    return _mm256_cvtps_pd(_mm512_extractf32x4_ps(a.v, Quarter));
+}
+
+template <>
+struct WideOps<Float16> {
+    using Mask = Float16Mask;
+    using Lane = float;
+    using Sum = Double4;  ///< as four Double4 quarters, in lane order (two Float8 blocks)
+    using Fold = Float8;  ///< as two Float8 blocks
+    static constexpr int lanes = 16;
+    static Float16 splat(double value) { return _mm512_set1_ps(static_cast<float>(value)); }
+    static Float16 load(const double* p) { return narrow(WideOps<Double8>::load(p), WideOps<Double8>::load(p + 8)); }
+    static void store(double* p, Float16 value) {
+        WideOps<Double8>::store(p, _mm512_cvtps_pd(lowHalf(value).v));
+        WideOps<Double8>::store(p + 8, _mm512_cvtps_pd(highHalf(value).v));
+    }
+    static void store(float* p, Float16 value) { _mm512_storeu_ps(p, value.v); }
+    static Float16 gather(const double* base, const std::int32_t* index) {
+        return narrow(WideOps<Double8>::gather(base, index), WideOps<Double8>::gather(base, index + 8));
+    }
+    static Float16 gather(const float* base, const std::int32_t* index) {
+        return _mm512_i32gather_ps(_mm512_loadu_si512(index), base, 4);
+    }
+    static Float16 difference(const double* base, const std::int32_t* i, const std::int32_t* j, double length,
+                              double invLength) {
+        return narrow(WideOps<Double8>::difference(base, i, j, length, invLength),
+                      WideOps<Double8>::difference(base, i + 8, j + 8, length, invLength));
+    }
+    static Float16 count(Float16Mask mask) { return _mm512_maskz_mov_ps(mask.bits, _mm512_set1_ps(1.0f)); }
+    static Float16Mask atLeast(const std::int32_t* index, std::int32_t first) {
+        return {_mm512_cmp_epi32_mask(_mm512_loadu_si512(index), _mm512_set1_epi32(first), _MM_CMPINT_NLT)};
+    }
+    static void accumulate(Double4& sum, Float16 value) {
+        sum = (((sum + widenQuarter<0>(value)) + widenQuarter<1>(value)) + widenQuarter<2>(value)) + widenQuarter<3>(value);
+    }
+    static double sumLanes(Double4 value) { return WideOps<Double4>::sumLanes(value); }
+    static void foldMax(Float8& fold, Float16 value) { fold = maxOf(maxOf(fold, lowHalf(value)), highHalf(value)); }
+    static double maxLanes(Float8 value) { return WideOps<Float8>::maxLanes(value); }
+};
+#endif
+
+}  // namespace FURROW_ISA_NAMESPACE
 }  // namespace furrow

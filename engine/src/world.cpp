@@ -279,6 +279,8 @@ void World::setTimeStepOverTau(double timeStepOverTau) {
 
 void World::setCoreSharingFlag(const std::atomic<bool>* flag) { impl_->pool.setSoloFlag(flag); }
 
+SimdPath World::simdPath() const { return impl_->simd; }
+
 void World::setThreads(int threads) {
     impl_->pool.resize(std::max(1, threads));
     impl_->model.scene.numerics.threads = impl_->pool.threads();

@@ -37,6 +37,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "furrow/simd.h"
 #include "furrow/world.h"
 #include "thread_pool.h"
 
@@ -334,6 +335,8 @@ struct World::Impl {
     bool lastStepRecorded = false;  ///< pairRecording and wall powers are from the last step
     std::vector<double> profileTop, profileScratch, profileFitTop;  ///< surface-profile buffers, reused
     Activity activity;
+    /// The pair kernel's instruction set (furrow/simd.h), chosen when the World is made; read by contactForces.
+    SimdPath simd = selectSimdPath();
 
     explicit Impl(const SceneParams& scene);
 

@@ -17,6 +17,7 @@
 #include <string>
 
 #include "furrow/params.h"
+#include "furrow/simd.h"
 #include "furrow/stability.h"
 #include "furrow/state.h"
 
@@ -179,6 +180,9 @@ public:
     void resetLedger();
     /// Changes the worker thread count (results do not depend on it).
     void setThreads(int threads);
+    /// The pair kernel's instruction set, chosen when the World was made (furrow/simd.h: AVX-512 where the
+    /// CPU has it, else AVX2; FURROW_SIMD overrides). Results do not depend on it.
+    SimdPath simdPath() const;
     /// Core sharing: while *flag is true (set from any thread), each parallel stage runs on the
     /// stepping thread alone and the other threads sleep, so a program drawing on the CPU (the app's
     /// window under software GL) does not stall a stage on a descheduled worker. Results do not

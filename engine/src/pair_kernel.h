@@ -1,0 +1,191 @@
+// furrow — the pair kernel: the contact law (pair_law.h) over a run of the Verlet list's pairs, W lanes at a
+// time. Included by contacts.cpp (the build's back ends: AVX2, scalar) and by contacts_avx512.cpp (the
+// same templates built with AVX-512, run where the CPU has it: furrow/simd.h). PairArrays is plain data
+// shared by both; the templates are in wide.h's per-instruction-set namespace.
+#pragma once
+
+#include <cstdint>
+#include <type_traits>
+
+#include "activity.h"
+#include "pair_law.h"
+#include "world_impl.h"
+
+namespace furrow {
+
+/// What the pair kernels read and write (pointers into the state, the list and PairForces' buffers of
+/// the law's precision, T = double or float).
+template <class T>
+struct PairArrays {
+    const double* x;
+    const double* y;
+    const double* vx;
+    const double* vy;
+    const double* w;
+    const double* r;
+    const double* invR;
+    const std::int32_t* row;
+    const std::int32_t* partner;
+    T* forceX;
+    T* forceY;
+    T* tangentialForce;
+    T* normalX;
+    T* normalY;
+    T* normalDamping;
+    double* stretch;  ///< spring model only (state: double in either precision)
+    T* springPower;   ///< spring model only
+    /// Spring model: the velocities the tangential damper sees (World::Impl::dampingVelocities).
+    const double* dampingVx;
+    const double* dampingVy;
+    const double* dampingW;
+    double length, invLength;
+    double invDt;  ///< 1/dt when the histories advance, else 0 (no spring power)
+    std::int32_t firstPlow;
+    bool advanceHistory;
+    /// Adaptive activity: the bodies' flags (null: every pair), and whether every pair is evaluated.
+    const std::uint8_t* activityFlags = nullptr;
+    bool fullPass = false;
+    /// The float kernel with activity = "all": float copies of r, 1/r, v and spin (FloatPairInputs).
+    const float* radiusFloat = nullptr;
+    const float* invRadiusFloat = nullptr;
+    const float* vxFloat = nullptr;
+    const float* vyFloat = nullptr;
+    const float* spinFloat = nullptr;
+};
+
+/// The AVX-512 pair kernel on one chunk's pairs [begin, end) (contacts_avx512.cpp): Double8 (Float16 for
+/// float) blocks, then at most one Double4 (Float8) block and the last pairs one lane at a time, with the
+/// lane sums of the AVX2 run over the same pairs. Activity "all" only. Call only where
+/// simdPathAvailable(SimdPath::avx512).
+void pairForcesChunkAvx512(const PairArrays<double>& a, const MaterialParams& material, double eta, double timeStep,
+                           bool advanceHistory, bool spring, std::int32_t begin, std::int32_t end, PairSums& sums);
+void pairForcesChunkAvx512(const PairArrays<float>& a, const MaterialParams& material, double eta, double timeStep,
+                           bool advanceHistory, bool spring, std::int32_t begin, std::int32_t end, PairSums& sums);
+
+inline namespace FURROW_ISA_NAMESPACE {  // wide.h: one copy per instruction set
+
+/// Lane sums of the pair stage (reduced in lane order into PairSums at the end of a run). The sums
+/// accumulate in WideOps<W>::Sum: W itself for double, double lanes for float.
+template <class W>
+struct PairLaneSums {
+    using Sum = typename WideOps<W>::Sum;
+    using Fold = typename WideOps<W>::Fold;
+    Sum elastic = Sum(0.0), injected = Sum(0.0), contacts = Sum(0.0);
+    Fold maxOverlap = WideOps<Fold>::splat(0.0);
+    void add(Sum& sum, W value) { WideOps<W>::accumulate(sum, value); }
+    /// The sums so far, to go on with the narrower back end Narrow (the same Sum and Fold: an AVX-512 run's
+    /// last pairs run in AVX2 blocks into the same accumulators, as in the AVX2 run).
+    template <class Narrow>
+    PairLaneSums<Narrow> handedOn() const {
+        PairLaneSums<Narrow> next;
+        next.elastic = elastic;
+        next.injected = injected;
+        next.contacts = contacts;
+        next.maxOverlap = maxOverlap;
+        return next;
+    }
+    void addTo(PairSums& sums) const {
+        sums.elastic += WideOps<W>::sumLanes(elastic);
+        sums.injectedPower += WideOps<W>::sumLanes(injected);
+        sums.maxOverlapFraction = maxOf(sums.maxOverlapFraction, WideOps<W>::maxLanes(maxOverlap));
+        sums.contacts += WideOps<W>::sumLanes(contacts);
+    }
+};
+
+/// The law on pairs [p, end) in blocks of W's lanes; returns the first pair it left (fewer than a block);
+/// the lane sums go on in `lane`.
+/// Adaptive: a block whose pairs all join two sleeping bodies is skipped (they hold their static
+/// forces); in the others every lane is evaluated (a sleeping pair, at rest, gives its static force
+/// again) and only the lanes with an awake end are summed (the chunk's sleeping pairs are summed in
+/// Activity::frozenPairs).
+template <class W, bool Spring, bool Adaptive = false>
+std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const ContactLawConstants<W>& law, std::int32_t p,
+                           std::int32_t end, PairLaneSums<W>& lane) {
+    using Ops = WideOps<W>;
+    constexpr int lanes = Ops::lanes;
+    const W zero = Ops::splat(0.0);
+    const W quarter = Ops::splat(0.25), invDt = Ops::splat(a.invDt);
+    // The float kernel reads r, 1/r, v and spin from their float copies (one eight-lane gather each),
+    // except with adaptive activity, which gathers the doubles and rounds them (the same values).
+    constexpr bool floatInputs = std::is_same_v<typename Ops::Lane, float> && !Adaptive;
+    auto body = [](const double* values, [[maybe_unused]] const float* floatValues, const std::int32_t* index) {
+        if constexpr (floatInputs) return Ops::gather(floatValues, index);
+        else return Ops::gather(values, index);
+    };
+    for (; p + lanes <= end; p += lanes) {
+        const std::int32_t* i = a.row + p;
+        const std::int32_t* j = a.partner + p;
+        typename Ops::Mask summed{};
+        if constexpr (Adaptive) {
+            if (!pairActivityLanes<W>(a.activityFlags, i, j, summed) && !a.fullPass) continue;
+        }
+        // The centres' difference in double (the minimum image in x), whatever W's precision.
+        const W dx = Ops::difference(a.x, i, j, a.length, a.invLength);
+        const W dy = Ops::difference(a.y, i, j, 0.0, 0.0);
+        const W ri = body(a.r, a.radiusFloat, i), rj = body(a.r, a.radiusFloat, j);
+        const W touch = ri + rj;
+        const W distance2 = dx * dx + dy * dy;
+        ContactKinematics<W> c;
+        c.inContact = distance2 < touch * touch;
+        c.stretch = Spring ? Ops::load(a.stretch + p) : zero;
+        if (!anyLane(c.inContact) && (!Spring || !anyLane(absOf(c.stretch) > zero))) {
+            // No contact and no spring to let go: what the law gives for such lanes, without it.
+            for (auto* out : {a.forceX, a.forceY, a.tangentialForce, a.normalX, a.normalY, a.normalDamping})
+                Ops::store(out + p, zero);
+            if constexpr (Spring) Ops::store(a.springPower + p, zero);
+            continue;
+        }
+        // Lanes out of contact get distance = touch (delta = 0), so nothing divides by zero.
+        const W distance = select(c.inContact, sqrtOf(distance2), touch);
+        const W invDistance = Ops::splat(1.0) / distance;
+        c.normalX = select(c.inContact, dx * invDistance, zero);
+        c.normalY = select(c.inContact, dy * invDistance, zero);
+        c.overlap = touch - distance;
+        const W invRi = body(a.invR, a.invRadiusFloat, i), invRj = body(a.invR, a.invRadiusFloat, j);
+        c.curvature = invRi + invRj;
+        const W vxj = body(a.vx, a.vxFloat, j), vyj = body(a.vy, a.vyFloat, j);
+        c.relativeVx = body(a.vx, a.vxFloat, i) - vxj;
+        c.relativeVy = body(a.vy, a.vyFloat, i) - vyj;
+        c.rollingSpeed = ri * body(a.w, a.spinFloat, i) + rj * body(a.w, a.spinFloat, j);
+        if constexpr (Spring) {
+            c.dampingSlip = slipVelocity(c.normalX, c.normalY, Ops::gather(a.dampingVx, i) - Ops::gather(a.dampingVx, j),
+                                         Ops::gather(a.dampingVy, i) - Ops::gather(a.dampingVy, j),
+                                         ri * Ops::gather(a.dampingW, i) + rj * Ops::gather(a.dampingW, j));
+        } else {
+            c.dampingSlip = zero;
+        }
+        const ContactForce<W> f = contactLaw<Spring>(law, c);
+
+        Ops::store(a.forceX + p, f.forceX);
+        Ops::store(a.forceY + p, f.forceY);
+        Ops::store(a.tangentialForce + p, f.tangentialForce);
+        Ops::store(a.normalX + p, c.normalX);
+        Ops::store(a.normalY + p, c.normalY);
+        Ops::store(a.normalDamping + p, f.normalDamping);
+        if constexpr (Spring) {
+            Ops::store(a.springPower + p, f.springEnergyGain * invDt);
+            if (a.advanceHistory) Ops::store(a.stretch + p, f.stretch);
+        }
+        const auto plow = Ops::atLeast(j, a.firstPlow);
+        // The guard's overlap, delta / min(r_i, r_j) = delta max(1/r_i, 1/r_j). The blade is only 2 r_j
+        // thick: for a plow disk "half a radius" becomes "the grain's surface has reached the back face",
+        // delta = 2 r_j, so the reference is min(r_i, 4 r_j).
+        const W invReference = maxOf(invRi, select(plow, quarter * invRj, invRj));
+        if constexpr (Adaptive) {
+            lane.add(lane.elastic, select(summed, f.elasticEnergy, zero));
+            lane.add(lane.contacts, Ops::count(c.inContact && summed));
+            lane.add(lane.injected, select(plow && summed, f.forceX * vxj + f.forceY * vyj, zero));
+            Ops::foldMax(lane.maxOverlap, select(summed, c.overlap * invReference, zero));
+        } else {
+            lane.add(lane.elastic, f.elasticEnergy);
+            lane.add(lane.contacts, Ops::count(c.inContact));
+            // Work the plow does on the grain: its force on the grain times the blade's velocity.
+            lane.add(lane.injected, select(plow, f.forceX * vxj + f.forceY * vyj, zero));
+            Ops::foldMax(lane.maxOverlap, c.overlap * invReference);
+        }
+    }
+    return p;
+}
+
+}  // namespace FURROW_ISA_NAMESPACE
+}  // namespace furrow

@@ -1,0 +1,119 @@
+// furrow tests — the pair kernel's instruction sets (furrow/simd.h): the AVX-512 kernel gives the same bits
+// as the AVX2 one (whole plowing runs hashed, both precisions, both tangential models, 1 and 2 threads),
+// and FURROW_SIMD picks the path or says what is wrong with its value.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <stdexcept>
+#include <string>
+
+#include "furrow/simd.h"
+#include "furrow/world.h"
+#include "test_support.h"
+
+namespace furrow {
+namespace {
+
+/// Sets FURROW_SIMD for the scope (unset: nullptr), restoring what was there.
+class SimdOverride {
+public:
+    explicit SimdOverride(const char* value) {
+        if (const char* old = std::getenv("FURROW_SIMD")) saved_ = old, hadValue_ = true;
+        if (value) setenv("FURROW_SIMD", value, 1);
+        else unsetenv("FURROW_SIMD");
+    }
+    ~SimdOverride() {
+        if (hadValue_) setenv("FURROW_SIMD", saved_.c_str(), 1);
+        else unsetenv("FURROW_SIMD");
+    }
+
+private:
+    std::string saved_;
+    bool hadValue_ = false;
+};
+
+/// A plowed bed (blade, frozen floor, 400 grains in two chunks whose pair counts are no multiple of 8 or
+/// 16, so the runs' four-lane blocks and one-lane tails take part), prepared once per tangential model.
+State plowedBed(TangentialModel model) {
+    SceneParams scene = testing::smallPlowScene(400, 25.0, 6.0, 1.5);
+    scene.plow.loweringSpeed = 2.0;
+    scene.plow.startClearance = 0.2;
+    scene.material.tangentialModel = model;
+    World world(scene);
+    world.prepareBed();
+    world.placePlow();
+    world.step(4000);  // the blade in the bed: its pairs take part
+    return world.captureState();
+}
+
+std::uint64_t runHash(const State& start, TangentialModel model, Precision precision, int threads, const char* simd,
+                      SimdPath expected) {
+    SimdOverride path(simd);
+    SceneParams scene = testing::smallPlowScene(400, 25.0, 6.0, 1.5);
+    scene.plow.loweringSpeed = 2.0;
+    scene.plow.startClearance = 0.2;
+    scene.material.tangentialModel = model;
+    scene.numerics.precision = precision;
+    scene.numerics.threads = threads;
+    World world(scene);
+    EXPECT_EQ(world.simdPath(), expected) << simd;
+    world.restoreState(start);
+    world.step(1500);
+    EXPECT_GT(world.state().ledger.injectedWork, start.ledger.injectedWork + 1.0) << "the blade did no work";
+    return stateHash(world.state());
+}
+
+TEST(SimdPath, Avx512GivesTheSameBitsAsAvx2) {
+    if (!simdPathAvailable(SimdPath::avx512))
+        GTEST_SKIP() << "this CPU (or build) has no AVX-512 (avx512f, avx512dq, avx512vl): only the AVX2 kernel runs here";
+    for (TangentialModel model : {TangentialModel::regularizedCoulomb, TangentialModel::spring}) {
+        const State start = plowedBed(model);
+        for (Precision precision : {Precision::doublePrecision, Precision::singlePrecision}) {
+            const std::uint64_t avx2 = runHash(start, model, precision, 1, "avx2", SimdPath::avx2);
+            const std::uint64_t avx512 = runHash(start, model, precision, 1, "avx512", SimdPath::avx512);
+            const std::uint64_t avx512TwoThreads = runHash(start, model, precision, 2, nullptr, SimdPath::avx512);
+            const std::string what = std::string(model == TangentialModel::spring ? "spring" : "regularized") + ", " +
+                                     (precision == Precision::singlePrecision ? "float" : "double");
+            EXPECT_EQ(avx2, avx512) << what;
+            EXPECT_EQ(avx2, avx512TwoThreads) << what << ", 2 threads";
+            EXPECT_NE(avx2, stateHash(start)) << what << ": the run moved nothing";
+        }
+    }
+}
+
+TEST(SimdPath, WidestAvailableUnlessOverridden) {
+    SimdOverride unset(nullptr);
+    const SimdPath widest = selectSimdPath();
+    EXPECT_TRUE(simdPathAvailable(widest));
+    if (simdPathAvailable(SimdPath::avx512)) {
+        EXPECT_EQ(widest, SimdPath::avx512);
+    }
+    {
+        SimdOverride automatic("auto");
+        EXPECT_EQ(selectSimdPath(), widest);
+    }
+    if (simdPathAvailable(SimdPath::avx2)) {
+        SimdOverride avx2("avx2");
+        EXPECT_EQ(selectSimdPath(), SimdPath::avx2);
+        EXPECT_STREQ(simdPathName(selectSimdPath()), "avx2");
+    }
+}
+
+TEST(SimdPath, BadOverrideNamesTheFix) {
+    SimdOverride bad("sse9");
+    try {
+        selectSimdPath();
+        FAIL() << "FURROW_SIMD=sse9 accepted";
+    } catch (const std::invalid_argument& error) {
+        const std::string message = error.what();
+        EXPECT_NE(message.find("FURROW_SIMD=sse9"), std::string::npos) << message;
+        EXPECT_NE(message.find("auto, avx2 or avx512"), std::string::npos) << message;
+    }
+    if (!simdPathAvailable(SimdPath::avx512)) {
+        SimdOverride missing("avx512");
+        EXPECT_THROW(selectSimdPath(), std::invalid_argument);
+    }
+}
+
+}  // namespace
+}  // namespace furrow
