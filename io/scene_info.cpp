@@ -12,6 +12,7 @@
 #include "command.h"
 #include "furrow/coarse_grain.h"
 #include "furrow/contact_law.h"
+#include "furrow/simd.h"
 #include "furrow/stability.h"
 
 namespace furrow {
@@ -229,12 +230,19 @@ std::string describeScene(const Scene& sceneIn, int threads, bool calibrate) {
 
     const double ratio = s.numerics.timeStepOverTau, limit = model.stability.stableTimeStep / model.tau;
     print("  integrator       %s\n", integratorName(s.numerics.integrator));
-    if (s.numerics.precision == Precision::singlePrecision) {
+    // The kernel's instruction set, as a World made now picks it (furrow/simd.h; the same bits on every path).
+    const SimdPath simd = selectSimdPath();
+    const bool single = s.numerics.precision == Precision::singlePrecision;
+    const int lanes = (simd == SimdPath::avx512 ? 8 : simd == SimdPath::avx2 ? 4 : 1) * (single ? 2 : 1);
+    const std::string simdNote = std::string(simdPathName(simd)) + ", " + std::to_string(lanes) + " pair" +
+                                 (lanes > 1 ? "s" : "") + " per instruction" +
+                                 (simd == SimdPath::avx512 ? "; FURROW_SIMD=avx2 for the AVX2 kernel" : "");
+    if (single) {
         const FloatResolution r = floatResolution(s, model.density, model.minGrainRadius);
-        print("  pair kernel      float: overlaps to %.2g d, a force step of %.2g%% of the lightest grain's weight (%s)\n",
-              r.overlapStep, 100 * r.weightFraction, r.pair.c_str());
+        print("  pair kernel      float (%s): overlaps to %.2g d, a force step of %.2g%% of the lightest grain's weight (%s)\n",
+              simdNote.c_str(), r.overlapStep, 100 * r.weightFraction, r.pair.c_str());
     } else {
-        print("  pair kernel      double\n");
+        print("  pair kernel      double (%s)\n", simdNote.c_str());
     }
     print("  dt/tau           %.4g (dt = %.4g); stability limit dt/tau < %.4g (%s, %s)\n", ratio, model.timeStep, limit,
           model.stability.stiffestPair.c_str(), integratorLabel(s.numerics.integrator));

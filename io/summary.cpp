@@ -11,6 +11,7 @@
 #include "furrow/analysis/friction.h"
 #include "furrow/analysis/spectrum.h"
 #include "furrow/analysis/statistics.h"
+#include "furrow/simd.h"
 #include "json_text.h"
 #include "outputs.h"
 
@@ -65,6 +66,8 @@ Summary summarize(const Scene& scene, const Model& model, const Series& series, 
     json << "  \"final_time\": " << jsonNumber(n ? time[n - 1] : 0.0) << ",\n";
     json << "  \"time_step\": " << jsonNumber(model.timeStep) << ",\n";
     json << "  \"wall_seconds\": " << jsonNumber(wallSeconds) << ",\n";
+    // The pair kernel's instruction set the run's World picked (furrow/simd.h; it changes no result).
+    json << "  \"simd\": " << jsonString(simdPathName(selectSimdPath())) << ",\n";
     json << "  \"samples\": " << n << ",\n";
     // Adaptive activity: the mode and the run's mean awake fraction (1 with activity = "all").
     {
