@@ -39,7 +39,7 @@ double demoSpeedLimit(DemoKind kind) {
 
 namespace {
 /// The mass the engine gives a grain of radius r (Model::density, grainDensity) (unit: m̄).
-double massOf(const World& world, double radius) { return world.model().density * std::numbers::pi * radius * radius; }
+double massOf(const World& world, double radius) { return diskMass(world.model().density, radius); }
 }  // namespace
 
 DemoTracker::DemoTracker(const World& world) {

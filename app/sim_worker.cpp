@@ -24,7 +24,7 @@ double safeBladeSpeed(const Model& model) {
     const auto& s = model.scene;
     const double a = 0.5 * s.plow.diskDiameter, r = model.maxGrainRadius;
     const double kn = normalStiffness(s.material.stiffness, r * a / (r + a));
-    const double m = model.density * std::numbers::pi * r * r;
+    const double m = diskMass(model.density, r);
     // The guard measures a blade contact's overlap against min(r, 4 a) (engine/src/contacts.cpp, invReference).
     const double allowedOverlap = s.numerics.maxOverlapFraction * std::min(r, 4 * a);
     return 0.5 * allowedOverlap * std::sqrt(kn / m);

@@ -186,7 +186,7 @@ std::string describeScene(const Scene& sceneIn, int threads, bool calibrate) {
     };
     Range grainGrain, grainPlow, grainFloor;
     // The scene's own masses (grainDensity: listed grains weigh m̄ on average over the list).
-    auto massOf = [&](double r) { return model.density * std::numbers::pi * r * r; };
+    auto massOf = [&](double r) { return diskMass(model.density, r); };
     const double a2 = s.plow.diskDiameter / 2;
     auto addWithBoundaries = [&](double ri) {
         const double mi = massOf(ri);

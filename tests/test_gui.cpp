@@ -66,7 +66,7 @@ TEST(GuiApp, ScreenshotUnderXvfbShowsGrainsPlowAndPlots) {
     const std::string shot = std::string(FURROW_TEST_TMP) + "/gui.png";
     std::filesystem::remove(shot);
     const std::string log = std::string(FURROW_TEST_TMP) + "/gui.log";
-    ASSERT_EQ(furrowUnderXvfb("gui --size 1280 --until-time 4 --screenshot " + shot, log), 0) << "see " << log;
+    ASSERT_EQ(furrowUnderXvfb("gui --size 1280 --until-time 4 --screenshot " + shot, log), 0) << "see " << log << ":\n" << readFile(log);
     // The report names the time shown: at least the one asked for.
     std::smatch shown;
     const std::string report = readFile(log);
@@ -112,7 +112,7 @@ TEST(GuiApp, DemoShowsItsGrainOnTheWallWithItsOwnPlots) {
     std::filesystem::remove(shot);
     const std::string log = std::string(FURROW_TEST_TMP) + "/gui_demo.log";
     ASSERT_EQ(furrowUnderXvfb(std::string("gui ") + FURROW_SOURCE_DIR + "/assets/scenes/sliding_disk.toml --size 1280 --until-time 3 --color-by none --screenshot " + shot, log), 0)
-        << "see " << log;
+        << "see " << log << ":\n" << readFile(log);
     std::smatch shown;
     const std::string report = readFile(log);
     ASSERT_TRUE(std::regex_search(report, shown, std::regex("t = ([0-9.]+)"))) << report;
@@ -120,7 +120,7 @@ TEST(GuiApp, DemoShowsItsGrainOnTheWallWithItsOwnPlots) {
     Image image;
     int channels = 0;
     image.pixels = stbi_load(shot.c_str(), &image.width, &image.height, &channels, 3);
-    ASSERT_NE(image.pixels, nullptr);
+    ASSERT_NE(image.pixels, nullptr) << "no screenshot " << shot << "; the app's log:\n" << report;
     const int sceneLeft = 360, sceneBottom = image.height * 55 / 100;
     int sand = 0, wall = 0, speed = 0, rim = 0;
     for (int y = 0; y < image.height; ++y)
@@ -134,10 +134,11 @@ TEST(GuiApp, DemoShowsItsGrainOnTheWallWithItsOwnPlots) {
                 if (near(p, 255, 150, 60, 30)) ++rim;    // -omega r
             }
         }
-    EXPECT_GT(sand, 300) << "the disk in view";
-    EXPECT_GT(wall, 5000) << "the flat wall";
-    EXPECT_GT(speed, 100) << "the demo's v curve";
-    EXPECT_GT(rim, 100) << "the demo's -omega r curve";
+    // On failure the app's own log says what it showed (it failed once under load, with no log kept).
+    EXPECT_GT(sand, 300) << "the disk in view; the app's log:\n" << report;
+    EXPECT_GT(wall, 5000) << "the flat wall; the app's log:\n" << report;
+    EXPECT_GT(speed, 100) << "the demo's v curve; the app's log:\n" << report;
+    EXPECT_GT(rim, 100) << "the demo's -omega r curve; the app's log:\n" << report;
 }
 
 /// "Save plots" (issue 14 item 9), through --save-plots, which presses it at the last frame: the sliding-disk
@@ -153,7 +154,7 @@ TEST(GuiApp, SavePlotsWritesThePlotShownAsPngAndCsv) {
                                   folder.string(),
                               log),
               0)
-        << "see " << log;
+        << "see " << log << ":\n" << readFile(log);
     std::string png, csv;
     for (const auto& entry : std::filesystem::directory_iterator(folder)) {
         const std::string name = entry.path().string();
@@ -210,7 +211,7 @@ TEST(GuiApp, RecordsFramesAndAMovieThroughTheHeadlessRenderer) {
     const fs::path folder = fs::path(FURROW_TEST_TMP) / "gui_record";
     fs::remove_all(folder);
     const std::string log = std::string(FURROW_TEST_TMP) + "/gui_record.log";
-    ASSERT_EQ(furrowUnderXvfb("gui --size 960 --until-time 2 --record " + folder.string(), log), 0) << "see " << log;
+    ASSERT_EQ(furrowUnderXvfb("gui --size 960 --until-time 2 --record " + folder.string(), log), 0) << "see " << log << ":\n" << readFile(log);
 
     // frames.csv: one row per frame, times 0.1 apart (within one step, dt = 0.01 tau ~ 2.2e-4 here).
     std::FILE* csv = std::fopen((folder / "frames.csv").c_str(), "r");
@@ -231,8 +232,8 @@ TEST(GuiApp, RecordsFramesAndAMovieThroughTheHeadlessRenderer) {
     std::fclose(csv);
     // Frames at t0, t0 + 0.1, ... up to t = 2; t0 is when the app's first frame asked for recording, which
     // depends on how loaded the machine is: only the spacing and the end are checked.
-    ASSERT_GE(times.size(), 2u) << "see " << log;
-    EXPECT_GT(times.back(), 2 - 0.1 - 1e-3) << "see " << log;
+    ASSERT_GE(times.size(), 2u) << "see " << log << ":\n" << readFile(log);
+    EXPECT_GT(times.back(), 2 - 0.1 - 1e-3) << "see " << log << ":\n" << readFile(log);
     for (std::size_t k = 1; k < times.size(); ++k) EXPECT_NEAR(times[k] - times[k - 1], 0.1, 1e-3) << "frame " << k;
     for (std::size_t k = 0; k < times.size(); ++k) {
         char name[32];

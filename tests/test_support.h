@@ -40,7 +40,7 @@ inline SceneParams twoDiskScene(double length = 20.0) {
 /// The analytic collision of grains r1 and r2 in a scene (masses as the world has them: Model::density).
 inline PairCollision analyticPair(const World& world, double r1, double r2) {
     const auto& scene = world.model().scene;
-    const double m1 = world.model().density * std::numbers::pi * r1 * r1, m2 = world.model().density * std::numbers::pi * r2 * r2;
+    const double m1 = diskMass(world.model().density, r1), m2 = diskMass(world.model().density, r2);
     const double reduced = r1 * r2 / (r1 + r2);
     return analyzeCollision(normalStiffness(scene.material.stiffness, reduced), normalDamping(world.model().eta, reduced),
                             m1 * m2 / (m1 + m2));

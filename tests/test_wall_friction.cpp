@@ -28,7 +28,7 @@ SlidingResult slideToRolling(TangentialModel model, double v0) {
     const double r = 0.5;
     // One listed grain: it has the mean mass m̄ whatever grains.polydispersity says (grainDensity).
     scene.grains.explicitGrains = {ExplicitGrain{5.0, r, r, v0, 0.0, 0.0}};
-    const double mass = grainDensity(scene.grains) * std::numbers::pi * r * r;
+    const double mass = diskMass(grainDensity(scene.grains), r);
     const double kn = normalStiffness(scene.material.stiffness, r);  // wall: 1/r = 1/r_i
     // Started at its equilibrium overlap, so it does not bounce.
     scene.grains.explicitGrains = {ExplicitGrain{5.0, r - mass * scene.domain.gravity / kn, r, v0, 0.0, 0.0}};

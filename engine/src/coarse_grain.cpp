@@ -265,7 +265,7 @@ void CoarseGrainer::sampleWithDensity(const State& state, std::span<const Contac
     // second moment sum m v v W, from which the kinetic stress follows per cell.
     for (std::int32_t i = 0; i < state.grainCount; ++i) {
         const double r = state.radius[i];
-        const double m = density * std::numbers::pi * r * r, area = std::numbers::pi * r * r;
+        const double m = diskMass(density, r), area = std::numbers::pi * r * r;
         const double vx = state.vx[i] - frameVx, vy = state.vy[i] - frameVy;
         gatherWeights(state.x[i] - frameX, state.y[i]);
         for (const auto& f : footprint_) {

@@ -67,7 +67,7 @@ void World::Impl::deriveGrainConstants() {
     invInertia.resize(n);
     for (size_t i = 0; i < n; ++i) {
         const double r = state.radius[i];
-        mass[i] = model.density * std::numbers::pi * r * r;  // grainDensity: mean mass m̄ over the scene's grains
+        mass[i] = diskMass(model.density, r);  // grainDensity: mean mass m̄ over the scene's grains
         invMass[i] = 1.0 / mass[i];
         invInertia[i] = 1.0 / (kDiskInertiaFactor * mass[i] * r * r);  // disk: I = m r^2 / 2 (not the sphere's 2/5)
     }
