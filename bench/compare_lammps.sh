@@ -16,6 +16,8 @@
 # STATE is a furrow state of the paper scene with the plow (furrow_bench writes one to
 # bench-cache/paper_plow.state). Both codes start from it; see bench/RESULTS.md, "LAMMPS comparison".
 # PRECISION=float runs furrow's float kernel ([numerics] precision) against LAMMPS's double one.
+# furrow's pair kernel is AVX-512 where the CPU has it (furrow/simd.h); FURROW_SIMD=avx2 in the environment
+# times the AVX2 one (each furrow line names the kernel that ran).
 set -euo pipefail
 
 ROOT=$(cd "$(dirname "$0")/.." && pwd)

@@ -54,9 +54,9 @@ int main(int argc, char** argv) {
         const std::int64_t builds = world.captureState().listBuilds - builds0;
         const auto& o = world.observables();
         const double grains = world.state().grainCount;
-        std::printf("furrow: %s, %.0f grains, %ld steps, %d threads, %.4f s wall, %.4f s cpu, %.6g particle-steps/s, "
+        std::printf("furrow: %s, %s kernel, %.0f grains, %ld steps, %d threads, %.4f s wall, %.4f s cpu, %.6g particle-steps/s, "
                     "%.6g per cpu-second, %lld list builds, %lld contacts, drag %.2f lift %.2f\n",
-                    precision.c_str(), grains, steps, scene.numerics.threads, seconds, cpuSeconds,
+                    precision.c_str(), furrow::simdPathName(world.simdPath()), grains, steps, scene.numerics.threads, seconds, cpuSeconds,
                     grains * static_cast<double>(steps) / seconds, grains * static_cast<double>(steps) / cpuSeconds,
                     static_cast<long long>(builds), static_cast<long long>(o.contactCount), o.dragForce, o.liftForce);
     } catch (const std::exception& error) {
