@@ -126,6 +126,25 @@ void roundPairInputs(ThreadPool& pool, const State& state, const std::vector<dou
     a.spinFloat = out.spin.data();
 }
 
+/// BodyRecords from the state's doubles, split over the pool in blocks of kChunkSize bodies (every body:
+/// any pair may read any of them, so this pass ends before the pairs start).
+void fillBodyRecords(ThreadPool& pool, const State& state, const std::vector<double>& invRadius, BodyRecords& out,
+                     PairArrays<double>& a) {
+    const size_t bodies = state.x.size();
+    out.storage.resize(kBodyRecordSize * bodies + 8);  // + 8: room to start at a 64-byte boundary
+    double* records = out.records();
+    const int blocks = static_cast<int>((bodies + kChunkSize - 1) / kChunkSize);
+    pool.forChunks(blocks, [&](int block) {
+        const size_t first = static_cast<size_t>(block) * kChunkSize, last = std::min(bodies, first + kChunkSize);
+        for (size_t b = first; b < last; ++b) {
+            double* r = records + kBodyRecordSize * b;
+            r[0] = state.x[b], r[1] = state.y[b], r[2] = state.vx[b], r[3] = state.vy[b];
+            r[4] = state.spin[b], r[5] = state.radius[b], r[6] = invRadius[b], r[7] = 0.0;
+        }
+    });
+    a.bodyRecords = records;
+}
+
 }  // namespace
 
 void World::Impl::contactForces(bool advanceHistory) {
@@ -163,6 +182,7 @@ void World::Impl::contactForces(bool advanceHistory) {
     } else {
         PairArrays<double> a =
             pairArrays<double>(state, invRadius, list, pairForces, model, spring, advanceHistory, damping);
+        if (avx512) fillBodyRecords(pool, state, invRadius, bodyRecords, a);
         run(a, DoubleLaw(scene.material, model.eta, model.timeStep, advanceHistory));
     }
 }

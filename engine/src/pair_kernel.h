@@ -51,7 +51,12 @@ struct PairArrays {
     const float* vxFloat = nullptr;
     const float* vyFloat = nullptr;
     const float* spinFloat = nullptr;
+    /// The AVX-512 double kernel with activity = "all": BodyRecords (64-byte aligned), else null.
+    const double* bodyRecords = nullptr;
 };
+
+/// Values a body in BodyRecords: x, y, v_x, v_y, spin, radius, 1/radius, 0.
+inline constexpr int kBodyRecordSize = 8;
 
 /// The AVX-512 pair kernel on one chunk's pairs [begin, end) (contacts_avx512.cpp): Double8 (Float16 for
 /// float) blocks, then at most one Double4 (Float8) block and the last pairs one lane at a time, with the
@@ -112,6 +117,9 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
         if constexpr (floatInputs) return Ops::gather(floatValues, index);
         else return Ops::gather(values, index);
     };
+    // The AVX-512 double kernel reads both ends' inputs from their BodyRecords (the same values).
+    constexpr bool recordsPossible = Ops::bodyRecords && !Adaptive;
+    [[maybe_unused]] const bool useRecords = recordsPossible && a.bodyRecords != nullptr;
     for (; p + lanes <= end; p += lanes) {
         const std::int32_t* i = a.row + p;
         const std::int32_t* j = a.partner + p;
@@ -119,10 +127,38 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
         if constexpr (Adaptive) {
             if (!pairActivityLanes<W>(a.activityFlags, i, j, summed) && !a.fullPass) continue;
         }
+        [[maybe_unused]] W recordI[kBodyRecordSize], recordJ[kBodyRecordSize];
+        if constexpr (recordsPossible) {
+            if (useRecords) {
+                Ops::loadRecords(a.bodyRecords, i, recordI);
+                Ops::loadRecords(a.bodyRecords, j, recordJ);
+            }
+        }
+        // Field `field` of BodyRecords for the lanes' ends (`record`), else the array (or its float copy).
+        auto input = [&](int field, const W* record, const double* values, const float* floatValues,
+                         const std::int32_t* index) -> W {
+            if constexpr (recordsPossible) {
+                if (useRecords) return record[field];
+            }
+            (void)field, (void)record;
+            return body(values, floatValues, index);
+        };
         // The centres' difference in double (the minimum image in x), whatever W's precision.
-        const W dx = Ops::difference(a.x, i, j, a.length, a.invLength);
-        const W dy = Ops::difference(a.y, i, j, 0.0, 0.0);
-        const W ri = body(a.r, a.radiusFloat, i), rj = body(a.r, a.radiusFloat, j);
+        W dx, dy;
+        if constexpr (recordsPossible) {
+            if (useRecords) {
+                dx = recordI[0] - recordJ[0];
+                if (a.length > 0) dx = dx - W(a.length) * roundToNearest(dx * W(a.invLength));
+                dy = recordI[1] - recordJ[1];
+            } else {
+                dx = Ops::difference(a.x, i, j, a.length, a.invLength);
+                dy = Ops::difference(a.y, i, j, 0.0, 0.0);
+            }
+        } else {
+            dx = Ops::difference(a.x, i, j, a.length, a.invLength);
+            dy = Ops::difference(a.y, i, j, 0.0, 0.0);
+        }
+        const W ri = input(5, recordI, a.r, a.radiusFloat, i), rj = input(5, recordJ, a.r, a.radiusFloat, j);
         const W touch = ri + rj;
         const W distance2 = dx * dx + dy * dy;
         ContactKinematics<W> c;
@@ -141,12 +177,12 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
         c.normalX = select(c.inContact, dx * invDistance, zero);
         c.normalY = select(c.inContact, dy * invDistance, zero);
         c.overlap = touch - distance;
-        const W invRi = body(a.invR, a.invRadiusFloat, i), invRj = body(a.invR, a.invRadiusFloat, j);
+        const W invRi = input(6, recordI, a.invR, a.invRadiusFloat, i), invRj = input(6, recordJ, a.invR, a.invRadiusFloat, j);
         c.curvature = invRi + invRj;
-        const W vxj = body(a.vx, a.vxFloat, j), vyj = body(a.vy, a.vyFloat, j);
-        c.relativeVx = body(a.vx, a.vxFloat, i) - vxj;
-        c.relativeVy = body(a.vy, a.vyFloat, i) - vyj;
-        c.rollingSpeed = ri * body(a.w, a.spinFloat, i) + rj * body(a.w, a.spinFloat, j);
+        const W vxj = input(2, recordJ, a.vx, a.vxFloat, j), vyj = input(3, recordJ, a.vy, a.vyFloat, j);
+        c.relativeVx = input(2, recordI, a.vx, a.vxFloat, i) - vxj;
+        c.relativeVy = input(3, recordI, a.vy, a.vyFloat, i) - vyj;
+        c.rollingSpeed = ri * input(4, recordI, a.w, a.spinFloat, i) + rj * input(4, recordJ, a.w, a.spinFloat, j);
         if constexpr (Spring) {
             c.dampingSlip = slipVelocity(c.normalX, c.normalY, Ops::gather(a.dampingVx, i) - Ops::gather(a.dampingVx, j),
                                          Ops::gather(a.dampingVy, i) - Ops::gather(a.dampingVy, j),

@@ -61,6 +61,8 @@ struct WideOps<double> {
     using Mask = bool;
     using Lane = double;  ///< one lane's type
     using Sum = double;  ///< what a run's lane sums accumulate in
+    static constexpr bool bodyRecords = false;  ///< loadRecords (AVX-512 double only)
+    static void loadRecords(const double*, const std::int32_t*, void*) {}
     using Fold = double;  ///< what a run's lane maxima fold into (lane k holds the max of its lanes k)
     static constexpr int lanes = 1;
     static double splat(double value) { return value; }
@@ -142,6 +144,8 @@ struct WideOps<Double4> {
     using Lane = double;
     using Sum = Double4;
     using Fold = Double4;
+    static constexpr bool bodyRecords = false;  ///< loadRecords (AVX-512 double only)
+    static void loadRecords(const double*, const std::int32_t*, void*) {}
     static constexpr int lanes = 4;
     static Double4 splat(double value) { return _mm256_set1_pd(value); }
     static Double4 load(const double* p) { return _mm256_loadu_pd(p); }
@@ -217,6 +221,8 @@ struct WideOps<float> {
     using Lane = float;
     using Sum = double;
     using Fold = float;
+    static constexpr bool bodyRecords = false;  ///< loadRecords (AVX-512 double only)
+    static void loadRecords(const double*, const std::int32_t*, void*) {}
     static constexpr int lanes = 1;
     static float splat(double value) { return static_cast<float>(value); }
     static float load(const double* p) { return static_cast<float>(*p); }
@@ -298,6 +304,8 @@ struct WideOps<Float8> {
     using Lane = float;
     using Sum = Double4;
     using Fold = Float8;
+    static constexpr bool bodyRecords = false;  ///< loadRecords (AVX-512 double only)
+    static void loadRecords(const double*, const std::int32_t*, void*) {}
     static constexpr int lanes = 8;
     static Float8 splat(double value) { return _mm256_set1_ps(static_cast<float>(value)); }
     static Float8 load(const double* p) { return narrow(WideOps<Double4>::load(p), WideOps<Double4>::load(p + 4)); }
@@ -408,6 +416,28 @@ struct WideOps<Double8> {
     using Lane = double;
     using Sum = Double4;   ///< as two Double4 blocks: lanes 0-3, then 4-7
     using Fold = Double4;
+    static constexpr bool bodyRecords = true;
+    /// The eight lanes' bodies' records of eight doubles (64-byte aligned, BodyRecords), transposed:
+    /// field f of lane k's body in out[f] lane k.
+    static void loadRecords(const double* records, const std::int32_t* index, Double8 out[8]) {
+        __m512d row[8];
+        for (int k = 0; k < 8; ++k) row[k] = _mm512_load_pd(records + 8 * static_cast<std::ptrdiff_t>(index[k]));
+        __m512d t[8];
+        for (int k = 0; k < 4; ++k) {
+            t[2 * k] = _mm512_unpacklo_pd(row[2 * k], row[2 * k + 1]);      // fields 0 2 4 6 of lanes 2k, 2k+1
+            t[2 * k + 1] = _mm512_unpackhi_pd(row[2 * k], row[2 * k + 1]);  // fields 1 3 5 7
+        }
+        for (int odd = 0; odd < 2; ++odd) {
+            const __m512d u0 = _mm512_shuffle_f64x2(t[odd], t[2 + odd], 0x88);      // fields (0|1), (4|5) of lanes 0-3
+            const __m512d u1 = _mm512_shuffle_f64x2(t[odd], t[2 + odd], 0xDD);      // fields (2|3), (6|7) of lanes 0-3
+            const __m512d u2 = _mm512_shuffle_f64x2(t[4 + odd], t[6 + odd], 0x88);  // the same of lanes 4-7
+            const __m512d u3 = _mm512_shuffle_f64x2(t[4 + odd], t[6 + odd], 0xDD);
+            out[0 + odd] = _mm512_shuffle_f64x2(u0, u2, 0x88);
+            out[4 + odd] = _mm512_shuffle_f64x2(u0, u2, 0xDD);
+            out[2 + odd] = _mm512_shuffle_f64x2(u1, u3, 0x88);
+            out[6 + odd] = _mm512_shuffle_f64x2(u1, u3, 0xDD);
+        }
+    }
     static constexpr int lanes = 8;
     static Double8 splat(double value) { return _mm512_set1_pd(value); }
     static Double8 load(const double* p) { return _mm512_loadu_pd(p); }
@@ -493,6 +523,8 @@ struct WideOps<Float16> {
     using Lane = float;
     using Sum = Double4;  ///< as four Double4 quarters, in lane order (two Float8 blocks)
     using Fold = Float8;  ///< as two Float8 blocks
+    static constexpr bool bodyRecords = false;  ///< loadRecords (AVX-512 double only)
+    static void loadRecords(const double*, const std::int32_t*, void*) {}
     static constexpr int lanes = 16;
     static Float16 splat(double value) { return _mm512_set1_ps(static_cast<float>(value)); }
     static Float16 load(const double* p) { return narrow(WideOps<Double8>::load(p), WideOps<Double8>::load(p + 8)); }

@@ -236,6 +236,18 @@ struct FloatPairInputs {
     std::vector<float> radius, invRadius, vx, vy, spin;
 };
 
+/// The AVX-512 double kernel's per-body inputs in one cache line a body (activity = "all"): x, y, v_x,
+/// v_y, spin, radius, 1/radius, 0, from the state's doubles (the same values), so a block of eight pairs
+/// loads sixteen records and transposes them instead of fourteen eight-lane gathers. Written by
+/// contactForces at every evaluation, read only by its kernel.
+struct BodyRecords {
+    std::vector<double> storage;  ///< kBodyRecordSize values a body, from a 64-byte boundary (records())
+    double* records() {
+        auto address = reinterpret_cast<std::uintptr_t>(storage.data());
+        return storage.data() + ((64 - address % 64) % 64) / sizeof(double);
+    }
+};
+
 /// Per-pair dissipated powers, only while recording. Written by bookDissipation; read by forEachContact.
 struct PairRecording {
     std::vector<double> collisionalPower, frictionalPower;  ///< (unit: m̄ g sqrt(g d))
@@ -327,6 +339,7 @@ struct World::Impl {
     /// contactForces): bookDissipation then adds only the boundary bodies' side.
     bool grainPowersBooked = false;
     FloatPairInputs floatInputs;
+    BodyRecords bodyRecords;
     PairRecording pairRecording;
     WallContacts wall;
     DampingVelocities damping;
