@@ -107,6 +107,33 @@ void World::Impl::markChanged(int grain) {
         a.chunkChanged[static_cast<size_t>(list.reverseRow[q] / kChunkSize)] = 1;
 }
 
+void World::Impl::listBladeCandidates() {
+    // The grains in the cells around the blade: those the wake distance can reach before the next build.
+    // A sleeping grain has moved less than half the skin since the build, and the blade less than the
+    // skin (rebuildIfNeeded), so a margin of the wake distance, both radii and twice the skin covers them.
+    auto& out = list.bladeCandidates;
+    out.clear();
+    const Blade blade = bladeOf(model, state);
+    if (!activity.enabled || !blade.present || list.gridNx == 0) return;
+    const double margin =
+        model.scene.numerics.wakeDistance + model.maxGrainRadius + blade.diskRadius + 2 * model.scene.numerics.skin;
+    const double spanX = blade.length * blade.cosAlpha;
+    const double xLow = blade.tipX + std::min(0.0, spanX) - margin, xHigh = blade.tipX + std::max(0.0, spanX) + margin;
+    const double yLow = blade.tipY - margin, yHigh = blade.tipY + blade.length * blade.sinAlpha + margin;
+    const int nx = list.gridNx, ny = list.gridNy;
+    const int columnLow = static_cast<int>(std::floor(xLow / list.gridCellWidth));
+    const int columnHigh = static_cast<int>(std::floor(xHigh / list.gridCellWidth));
+    const int columns = std::min(nx, columnHigh - columnLow + 1);
+    const int rowLow = std::clamp(static_cast<int>(std::floor((yLow - list.gridYMin) / list.gridCellHeight)), 0, ny - 1);
+    const int rowHigh = std::clamp(static_cast<int>(std::floor((yHigh - list.gridYMin) / list.gridCellHeight)), 0, ny - 1);
+    for (int row = rowLow; row <= rowHigh; ++row)
+        for (int k = 0; k < columns; ++k) {
+            const int cell = row * nx + ((columnLow + k) % nx + nx) % nx;
+            for (int q = list.cellStart[cell]; q < list.cellStart[cell + 1]; ++q)
+                if (list.cellBody[q] < state.grainCount) out.push_back(list.cellBody[q]);
+        }
+}
+
 void World::Impl::countSleepingNeighbor(int grain, int change) {
     auto& counts = activity.sleepingNeighbors;
     for (std::int32_t p = list.start[grain]; p < list.start[grain + 1]; ++p)
@@ -300,7 +327,7 @@ void World::Impl::sleepStage() {
         a.chunkCandidates[static_cast<size_t>(c)].clear();
     }
     state.ledger.sleepDissipation += removed;
-    refreshChangedChunks();  // (reuses scratchChunks: chunksNow is done with)
+    // The chunks this changed are refreshed by kickDriftAdaptive, in its loop.
 }
 
 void World::Impl::wakeStage() {
@@ -352,32 +379,13 @@ void World::Impl::wakeStage() {
         woken.insert(woken.end(), candidates.begin(), candidates.end());
         candidates.clear();
     }
-    // 2. Sleeping grains near the blade, from the cells of the last build (a sleeping grain has moved
-    //    less than half the skin since).
+    // 2. Sleeping grains near the blade, from the grains listed at the last build (listBladeCandidates).
     const Blade blade = bladeOf(model, state);
-    if (blade.present && list.gridNx > 0) {
-        const double margin = numerics.wakeDistance + model.maxGrainRadius + blade.diskRadius + model.scene.numerics.skin;
-        const double spanX = blade.length * blade.cosAlpha;
-        const double xLow = blade.tipX + std::min(0.0, spanX) - margin, xHigh = blade.tipX + std::max(0.0, spanX) + margin;
-        const double yLow = blade.tipY - margin, yHigh = blade.tipY + blade.length * blade.sinAlpha + margin;
-        const int nx = list.gridNx, ny = list.gridNy;
-        const int columnLow = static_cast<int>(std::floor(xLow / list.gridCellWidth));
-        const int columnHigh = static_cast<int>(std::floor(xHigh / list.gridCellWidth));
-        const int columns = std::min(nx, columnHigh - columnLow + 1);
-        const int rowLow = std::clamp(static_cast<int>(std::floor((yLow - list.gridYMin) / list.gridCellHeight)), 0, ny - 1);
-        const int rowHigh = std::clamp(static_cast<int>(std::floor((yHigh - list.gridYMin) / list.gridCellHeight)), 0, ny - 1);
-        for (int row = rowLow; row <= rowHigh; ++row)
-            for (int k = 0; k < columns; ++k) {
-                const int column = ((columnLow + k) % nx + nx) % nx;
-                const int cell = row * nx + column;
-                for (int q = list.cellStart[cell]; q < list.cellStart[cell + 1]; ++q) {
-                    const int j = list.cellBody[q];
-                    if (j >= n || (a.bodyFlags[j] & Activity::kAwake)) continue;
-                    if (bladeGapOf(blade, state.x[j], state.y[j], state.radius[j]) <= numerics.wakeDistance)
-                        woken.push_back(j);
-                }
-            }
-    }
+    if (blade.present)
+        for (const std::int32_t j : list.bladeCandidates) {
+            if (a.bodyFlags[j] & Activity::kAwake) continue;
+            if (bladeGapOf(blade, state.x[j], state.y[j], state.radius[j]) <= numerics.wakeDistance) woken.push_back(j);
+        }
     // 3. Wake (a grain named twice wakes once); a woken grain starts at rest, quiet from 0.
     for (std::int32_t j : woken) {
         if (a.bodyFlags[j] & Activity::kAwake) continue;

@@ -176,19 +176,23 @@ void World::Impl::kickDrift() {
 
 void World::Impl::kickDriftAdaptive() {
     // kickDrift over the awake grains only (kickDriftGrain, the scalar form of its loop); a chunk's
-    // largest displacement includes its sleeping grains', cached (they do not move).
+    // largest displacement includes its sleeping grains', cached (they do not move). The chunks the
+    // sleep stage changed have their lists and caches remade first, in the same loop (refreshChunkCaches
+    // reads no awake grain of another chunk, and this loop moves only awake grains).
     ensureReferencePositions();
     auto& act = activity;
-    for (int chunk = 0; chunk < chunkCount(); ++chunk)
-        chunkSums.drift[static_cast<size_t>(chunk)].maxDisplacement2 = act.sleepingDisplacement2[static_cast<size_t>(chunk)];
     auto& chunks = act.scratchChunks;
     chunks.clear();
-    for (int c = 0; c < chunkCount(); ++c)
-        if (!act.chunkAwake[static_cast<size_t>(c)].empty()) chunks.push_back(c);
+    for (int c = 0; c < chunkCount(); ++c) {
+        const size_t chunk = static_cast<size_t>(c);
+        if (act.chunkChanged[chunk] || !act.chunkAwake[chunk].empty()) chunks.push_back(c);
+        else chunkSums.drift[chunk].maxDisplacement2 = act.sleepingDisplacement2[chunk];
+    }
     const DriftArrays a = driftArrays(state, invMass, invInertia, list, firstKickTime(), model.timeStep);
     pool.forChunks(static_cast<int>(chunks.size()), [&](int k) {
         const size_t chunk = static_cast<size_t>(chunks[static_cast<size_t>(k)]);
-        double maxDisplacement2 = chunkSums.drift[chunk].maxDisplacement2;
+        if (act.chunkChanged[chunk]) refreshChunkCaches(static_cast<int>(chunk));
+        double maxDisplacement2 = act.sleepingDisplacement2[chunk];
         for (std::int32_t i : act.chunkAwake[chunk]) maxDisplacement2 = std::max(maxDisplacement2, kickDriftGrain(a, i));
         chunkSums.drift[chunk].maxDisplacement2 = maxDisplacement2;
     });
@@ -748,8 +752,15 @@ void World::Impl::gatherKickAdaptive(bool kick) {
         const size_t c = static_cast<size_t>(chunk);
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
         pairForces.visit([&](const auto& results) {
+            // Per run of consecutive awake grains (each grain's sum is its own).
             const auto gather = gatherArrays(list, results, state, mass, g, nullptr);
-            for (std::int32_t i : activity.chunkAwake[c]) gatherPairForces<false, false>(gather, i, i + 1);
+            const auto& awake = activity.chunkAwake[c];
+            for (size_t first = 0; first < awake.size();) {
+                size_t last = first + 1;
+                while (last < awake.size() && awake[last] == awake[last - 1] + 1) ++last;
+                gatherPairForces<false, false>(gather, awake[first], awake[last - 1] + 1);
+                first = last;
+            }
         });
         chunkSums.wall[c] = hasWall ? wallContactsChunk<false>(wallArrays, wideLaw, law, begin, end) : WallSums{};
         chunkSums.bodies[c] = adaptiveBodySums(chunk, kick);

@@ -424,7 +424,10 @@ void World::Impl::rebuild(bool allowSort) {
         std::fill(activity.chunkChanged.begin(), activity.chunkChanged.end(), std::uint8_t{1});
         activity.fullPass = true;
     }
-    if (activity.enabled) countSleepingNeighbors();
+    if (activity.enabled) {
+        countSleepingNeighbors();
+        listBladeCandidates();
+    }
 }
 
 }  // namespace furrow

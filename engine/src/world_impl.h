@@ -17,7 +17,8 @@
 //   6. bookDissipation P_c, P_f of the forces F(n+1) with the full-step v(n+1): with activity = "all"
 //                      the boundary bodies' side of their pairs (5 booked the grains'); adaptive:
 //                      over the pair list                                                  (contacts.cpp)
-//   7. measure         merges the stages' sums; lift, drag, plowed mass, ledger, guard    (observables.cpp)
+//   7. measure         merges the stages' sums: ledger, guard; at the last step of a step(n) call
+//                      (and the profile's steps) also lift, drag, contact length, plowed mass (observables.cpp)
 // Damping and slip in the force use the half-step velocity v(n+1/2). The two half kicks around
 // t(n+1) change the kinetic energy by exactly F(n+1) . v(n+1) dt, so the ledger books the dissipated
 // powers with the full-step velocity and integrates them (and P_i) with the trapezoidal rule; what
@@ -146,6 +147,9 @@ struct NeighborList {
     /// Per chunk: the other chunks whose rows hold a pair with one of its grains, ascending (adaptive
     /// activity: an awake chunk touches them).
     std::vector<std::vector<std::int32_t>> reverseChunks;
+    /// Adaptive activity: the grains the blade can come within the wake distance of before the next
+    /// build (listBladeCandidates; the wake stage checks them).
+    std::vector<std::int32_t> bladeCandidates;
     /// The chunks whose rows hold a pair with a blade disk, ascending (adaptive activity: the pair stage
     /// visits them at every step, the disks being always awake).
     std::vector<std::int32_t> plowChunks;
@@ -420,6 +424,8 @@ struct World::Impl {
     /// neighbours when it falls asleep (change = 1) or wakes (-1).
     void countSleepingNeighbors();
     void countSleepingNeighbor(int grain, int change);
+    /// NeighborList::bladeCandidates, at a list build.
+    void listBladeCandidates();
     /// This step's touched chunks (and the awake count), from the flags, after the wake stage.
     void buildTouched();
     /// Body sums of the adaptive step (kinetic over awake grains; cached potential); no area mass.
