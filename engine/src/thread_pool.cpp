@@ -33,7 +33,7 @@ void ThreadPool::setClock(Clock clock) {
 }
 
 void ThreadPool::start(int threads) {
-    quit_ = false;
+    quit_.store(false, std::memory_order_relaxed);
     tuning_ = Tuning{};
     const int count = std::max(1, threads);
     count_ = count;  // before any worker starts: workers read it
@@ -45,8 +45,8 @@ void ThreadPool::start(int threads) {
 void ThreadPool::stop() {
     {
         std::lock_guard<std::mutex> lock(mutex_);
-        quit_ = true;
-        job_.fetch_add(1, std::memory_order_release);
+        quit_.store(true, std::memory_order_relaxed);
+        job_.fetch_add(1, std::memory_order_seq_cst);
     }
     wake_.notify_all();
     for (auto& worker : workers_) worker.join();
@@ -66,16 +66,23 @@ bool ThreadPool::claimFrom(Share& share, std::uint32_t job, int& chunk) {
 
 void ThreadPool::drain(std::uint32_t job, int self) {
     const int count = threads();
+    int finished = 0;
     for (int k = 0; k < count; ++k) {  // own share first, then the others'
         Share& share = shares_[static_cast<size_t>((self + k) % count)];
         int chunk;
         while (claimFrom(share, job, chunk)) {
             taskFunction_(taskContext_, chunk);
-            if (completed_.fetch_add(1, std::memory_order_acq_rel) + 1 == chunkCount_.load(std::memory_order_acquire)) {
-                std::lock_guard<std::mutex> lock(mutex_);  // the last chunk: wake the caller if it sleeps
-                done_.notify_all();
-            }
+            ++finished;
         }
+    }
+    // One count per thread and loop, not one per chunk: the counter's cache line then crosses between
+    // the cores once per loop. Every chunk is claimed by now, so the caller waits only for chunks a
+    // thread still runs.
+    if (finished == 0) return;
+    if (completed_.fetch_add(finished, std::memory_order_seq_cst) + finished == chunkCount_.load(std::memory_order_acquire) &&
+        callerSleeps_.load(std::memory_order_seq_cst)) {
+        std::lock_guard<std::mutex> lock(mutex_);  // the last chunk: wake the caller, who sleeps
+        done_.notify_all();
     }
 }
 
@@ -90,15 +97,16 @@ void ThreadPool::workerLoop(int self) {
             now = job_.load(std::memory_order_acquire);
         }
         if (now == seen) {
+            // Announce the sleep before checking for a job: a caller that publishes a job after this
+            // sees the announcement and takes the lock to notify (seq_cst on both sides).
             std::unique_lock<std::mutex> lock(mutex_);
-            wake_.wait(lock, [&] { return job_.load(std::memory_order_acquire) != seen || quit_; });
+            sleepers_.fetch_add(1, std::memory_order_seq_cst);
+            wake_.wait(lock, [&] { return job_.load(std::memory_order_seq_cst) != seen || quit_.load(std::memory_order_relaxed); });
+            sleepers_.fetch_sub(1, std::memory_order_relaxed);
             now = job_.load(std::memory_order_acquire);
         }
         seen = now;
-        {
-            std::lock_guard<std::mutex> lock(mutex_);
-            if (quit_) return;
-        }
+        if (quit_.load(std::memory_order_acquire)) return;  // written before the job number that woke us
         drain(now, self);
     }
 }
@@ -150,31 +158,36 @@ void ThreadPool::run(int chunkCount, TaskFn function, void* context) {
 
 void ThreadPool::runParallel(int chunkCount, TaskFn function, void* context) {
     const int count = threads();
-    std::uint32_t job;
-    {
-        std::lock_guard<std::mutex> lock(mutex_);
-        job = job_.load(std::memory_order_relaxed) + 1;
-        if (job == 0) job = 1;
-        taskFunction_ = function;
-        taskContext_ = context;
-        chunkCount_.store(chunkCount, std::memory_order_relaxed);
-        completed_.store(0, std::memory_order_relaxed);
-        for (int t = 0; t < count; ++t) {
-            Share& share = shares_[static_cast<size_t>(t)];
-            const int begin = static_cast<int>(static_cast<long>(chunkCount) * t / count);
-            share.end.store(static_cast<int>(static_cast<long>(chunkCount) * (t + 1) / count), std::memory_order_relaxed);
-            share.claim.store((static_cast<std::uint64_t>(job) << 32) | static_cast<std::uint32_t>(begin),
-                              std::memory_order_relaxed);
-        }
-        job_.store(job, std::memory_order_release);  // publishes everything above
+    // Publish the job without the lock: the workers are spinning between a step's loops; the lock and
+    // the notification only when one sleeps (sleepers_, see workerLoop).
+    std::uint32_t job = job_.load(std::memory_order_relaxed) + 1;
+    if (job == 0) job = 1;
+    taskFunction_ = function;
+    taskContext_ = context;
+    chunkCount_.store(chunkCount, std::memory_order_relaxed);
+    completed_.store(0, std::memory_order_relaxed);
+    for (int t = 0; t < count; ++t) {
+        Share& share = shares_[static_cast<size_t>(t)];
+        const int begin = static_cast<int>(static_cast<long>(chunkCount) * t / count);
+        // The claim (with the new job's tag) before the end: a thread still trying to claim a chunk of
+        // the last job that reads the new end then sees the claim changed, and its claim fails.
+        share.claim.store((static_cast<std::uint64_t>(job) << 32) | static_cast<std::uint32_t>(begin),
+                          std::memory_order_relaxed);
+        share.end.store(static_cast<int>(static_cast<long>(chunkCount) * (t + 1) / count), std::memory_order_release);
     }
-    wake_.notify_all();
+    job_.store(job, std::memory_order_seq_cst);  // publishes everything above
+    if (sleepers_.load(std::memory_order_seq_cst) > 0) {
+        { std::lock_guard<std::mutex> lock(mutex_); }  // a worker between its check and its wait holds it
+        wake_.notify_all();
+    }
     drain(job, 0);
     // Wait only for chunks a worker has claimed and not finished; sleep if it was preempted.
     for (int spin = 0; completed_.load(std::memory_order_acquire) < chunkCount && spin < 4000; ++spin) FURROW_PAUSE();
     if (completed_.load(std::memory_order_acquire) < chunkCount) {
         std::unique_lock<std::mutex> lock(mutex_);
-        done_.wait(lock, [&] { return completed_.load(std::memory_order_acquire) >= chunkCount; });
+        callerSleeps_.store(true, std::memory_order_seq_cst);
+        done_.wait(lock, [&] { return completed_.load(std::memory_order_seq_cst) >= chunkCount; });
+        callerSleeps_.store(false, std::memory_order_relaxed);
     }
 }
 

@@ -86,7 +86,9 @@ private:
     alignas(64) std::atomic<int> chunkCount_{0};     ///< a late worker may read it as the next job starts
     TaskFn taskFunction_ = nullptr;                  ///< published with job_ (release/acquire)
     void* taskContext_ = nullptr;
-    bool quit_ = false;
+    std::atomic<bool> quit_{false};
+    std::atomic<int> sleepers_{0};          ///< workers waiting on wake_ (the caller notifies only then)
+    std::atomic<bool> callerSleeps_{false};  ///< the caller waits on done_ (the last chunk's thread notifies only then)
     const std::atomic<bool>* soloFlag_ = nullptr;
     Clock clock_;
     bool loopSolo_ = true;  ///< written by run before the loop's tasks start (published to the workers with job_)
