@@ -275,32 +275,36 @@ void World::Impl::sleepStage() {
     const int n = state.grainCount;
     const int firstPlow = state.firstPlowDisk();
     std::int32_t* quiet = state.quietSteps.data();
+    auto& next = a.nextQuietSteps;
+    next.resize(static_cast<size_t>(n));
     auto& chunksNow = a.scratchChunks;  // the chunks with awake grains now
     chunksNow.clear();
     for (int c = 0; c < chunkCount(); ++c)
         if (!a.chunkAwake[static_cast<size_t>(c)].empty()) chunksNow.push_back(c);
-    // 1. Quiet counters, from v(n).
-    pool.forChunks(static_cast<int>(chunksNow.size()), [&](int k) {
-        for (std::int32_t i : a.chunkAwake[static_cast<size_t>(chunksNow[static_cast<size_t>(k)])]) {
-            const double rolling = state.radius[i] * state.spin[i];
-            const double speed2 = state.vx[i] * state.vx[i] + state.vy[i] * state.vy[i] + rolling * rolling;
-            quiet[i] = speed2 < quietSpeed2 ? std::min(quiet[i] + 1, hold) : 0;
-        }
-    });
+    // 1. Quiet counters, from v(n): an awake grain's new counter (quietAfter), written to nextQuietSteps
+    //    and copied to the state by kickDriftAdaptive's loop, so this one loop can read its neighbours'
+    //    counters as they were and form their new ones itself (the same values as a loop of its own).
     // 2. Candidates: quiet for the hold time, every listed neighbour quiet or asleep, no blade disk
     //    among them, and farther than the wake distance from the blade.
     const Blade blade = bladeOf(model, state);
+    auto quietAfter = [&](std::int32_t i) {
+        const double rolling = state.radius[i] * state.spin[i];
+        const double speed2 = state.vx[i] * state.vx[i] + state.vy[i] * state.vy[i] + rolling * rolling;
+        return speed2 < quietSpeed2 ? std::min(quiet[i] + 1, hold) : 0;
+    };
     auto settled = [&](std::int32_t body) {
         if (body >= firstPlow) return false;
         if (body >= n) return true;  // floor grain
-        return quiet[body] == kAsleep || quiet[body] >= hold;
+        return quiet[body] == kAsleep || quietAfter(body) >= hold;  // not asleep: awake, so counted in step 1
     };
     pool.forChunks(static_cast<int>(chunksNow.size()), [&](int k) {
         const size_t c = static_cast<size_t>(chunksNow[static_cast<size_t>(k)]);
         auto& candidates = a.chunkCandidates[c];
         candidates.clear();
         for (std::int32_t i : a.chunkAwake[c]) {
-            if (quiet[i] < hold) continue;
+            const std::int32_t counter = quietAfter(i);
+            next[static_cast<size_t>(i)] = counter;
+            if (counter < hold) continue;
             bool ok = true;
             for (std::int32_t p = list.start[i]; ok && p < list.start[i + 1]; ++p) ok = settled(list.partner[p]);
             for (std::int32_t q = list.reverseStart[i]; ok && q < list.reverseStart[i + 1]; ++q) ok = settled(list.reverseRow[q]);
@@ -308,6 +312,7 @@ void World::Impl::sleepStage() {
                 candidates.push_back(i);
         }
     });
+    a.countersPending = true;
     // 3. Fall asleep, in chunk order: the kinetic energy taken away is booked.
     double removed = 0;
     for (int c : chunksNow) {
@@ -330,9 +335,10 @@ void World::Impl::sleepStage() {
     // The chunks this changed are refreshed by kickDriftAdaptive, in its loop.
 }
 
-void World::Impl::wakeStage() {
+void World::Impl::wakeCandidates(int chunk) {
+    // Sleeping grains touched by an awake grain of the chunk that moves fast or is pushed hard (x(n+1),
+    // v(n+1/2), F(n)); reads the awake grain and its sleeping neighbours only (they do not move).
     auto& a = activity;
-    if (!list.hasPairs) return;
     const auto& numerics = model.scene.numerics;
     const double wakeSpeed2 = numerics.wakeSpeed * numerics.wakeSpeed;
     const double quietSpeed2 = numerics.sleepSpeed * numerics.sleepSpeed;
@@ -340,38 +346,50 @@ void World::Impl::wakeStage() {
     const double wakeForce2 = wakeForce * wakeForce;
     const int n = state.grainCount;
     const double length = model.scene.domain.length;
+    const size_t c = static_cast<size_t>(chunk);
+    auto& candidates = a.chunkCandidates[c];
+    candidates.clear();
+    for (std::int32_t i : a.chunkAwake[c]) {
+        if (a.sleepingNeighbors[i] == 0) continue;  // nothing to wake
+        const double rolling = state.radius[i] * state.spin[i];
+        const double speed2 = state.vx[i] * state.vx[i] + state.vy[i] * state.vy[i] + rolling * rolling;
+        const double force2 = state.fx[i] * state.fx[i] + state.fy[i] * state.fy[i];
+        const double m = mass[i];
+        // Pushed: a net force above the threshold on a grain that moves (faster than sleep_speed). A
+        // grain just woken carries its contacts' static load without the friction that held it
+        // (regularized Coulomb has none at rest): at rest, its force alone must not wake the bed.
+        const bool pushed = speed2 > quietSpeed2 && force2 > wakeForce2 * m * m;
+        if (!(speed2 > wakeSpeed2) && !pushed) continue;
+        auto visit = [&](std::int32_t j) {
+            if (j >= n || (a.bodyFlags[j] & Activity::kAwake)) return;
+            double dx = state.x[i] - state.x[j];
+            dx -= length * std::nearbyint(dx / length);
+            const double dy = state.y[i] - state.y[j];
+            const double touch = state.radius[i] + state.radius[j];
+            if (dx * dx + dy * dy < touch * touch) candidates.push_back(j);
+        };
+        for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) visit(list.partner[p]);
+        for (std::int32_t q = list.reverseStart[i]; q < list.reverseStart[i + 1]; ++q) visit(list.reverseRow[q]);
+    }
+}
+
+void World::Impl::wakeStage() {
+    auto& a = activity;
+    if (!list.hasPairs) return;
+    const auto& numerics = model.scene.numerics;
     auto& chunksNow = a.scratchChunks;
-    chunksNow.clear();
-    for (int c = 0; c < chunkCount(); ++c)
-        if (!a.chunkAwake[static_cast<size_t>(c)].empty()) chunksNow.push_back(c);
-    // 1. Sleeping grains touched by an awake grain that moves fast or is pushed hard (x(n+1), v(n+1/2), F(n)).
-    pool.forChunks(static_cast<int>(chunksNow.size()), [&](int k) {
-        const size_t c = static_cast<size_t>(chunksNow[static_cast<size_t>(k)]);
-        auto& candidates = a.chunkCandidates[c];
-        candidates.clear();
-        for (std::int32_t i : a.chunkAwake[c]) {
-            if (a.sleepingNeighbors[i] == 0) continue;  // nothing to wake
-            const double rolling = state.radius[i] * state.spin[i];
-            const double speed2 = state.vx[i] * state.vx[i] + state.vy[i] * state.vy[i] + rolling * rolling;
-            const double force2 = state.fx[i] * state.fx[i] + state.fy[i] * state.fy[i];
-            const double m = mass[i];
-            // Pushed: a net force above the threshold on a grain that moves (faster than sleep_speed). A
-            // grain just woken carries its contacts' static load without the friction that held it
-            // (regularized Coulomb has none at rest): at rest, its force alone must not wake the bed.
-            const bool pushed = speed2 > quietSpeed2 && force2 > wakeForce2 * m * m;
-            if (!(speed2 > wakeSpeed2) && !pushed) continue;
-            auto visit = [&](std::int32_t j) {
-                if (j >= n || (a.bodyFlags[j] & Activity::kAwake)) return;
-                double dx = state.x[i] - state.x[j];
-                dx -= length * std::nearbyint(dx / length);
-                const double dy = state.y[i] - state.y[j];
-                const double touch = state.radius[i] + state.radius[j];
-                if (dx * dx + dy * dy < touch * touch) candidates.push_back(j);
-            };
-            for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) visit(list.partner[p]);
-            for (std::int32_t q = list.reverseStart[i]; q < list.reverseStart[i + 1]; ++q) visit(list.reverseRow[q]);
-        }
-    });
+    if (a.wakeCandidatesBuild == list.builds) {
+        // 1. Found by kickDriftAdaptive's loop, right after each chunk's drift (the list has not been
+        //    rebuilt since: the same rows, awake lists and positions as a loop here would see).
+        chunksNow.swap(a.driftChunks);
+    } else {
+        // 1. The list was rebuilt after the drift: from its rows.
+        chunksNow.clear();
+        for (int c = 0; c < chunkCount(); ++c)
+            if (!a.chunkAwake[static_cast<size_t>(c)].empty()) chunksNow.push_back(c);
+        pool.forChunks(static_cast<int>(chunksNow.size()), [&](int k) { wakeCandidates(chunksNow[static_cast<size_t>(k)]); });
+    }
+    a.wakeCandidatesBuild = -1;
     auto& woken = a.woken;
     woken.clear();
     for (int c : chunksNow) {

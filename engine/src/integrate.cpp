@@ -181,7 +181,7 @@ void World::Impl::kickDriftAdaptive() {
     // reads no awake grain of another chunk, and this loop moves only awake grains).
     ensureReferencePositions();
     auto& act = activity;
-    auto& chunks = act.scratchChunks;
+    auto& chunks = act.driftChunks;
     chunks.clear();
     for (int c = 0; c < chunkCount(); ++c) {
         const size_t chunk = static_cast<size_t>(c);
@@ -189,12 +189,23 @@ void World::Impl::kickDriftAdaptive() {
         else chunkSums.drift[chunk].maxDisplacement2 = act.sleepingDisplacement2[chunk];
     }
     const DriftArrays a = driftArrays(state, invMass, invInertia, list, firstKickTime(), model.timeStep);
+    const bool counters = act.countersPending;
+    act.countersPending = false;
+    std::int32_t* quiet = state.quietSteps.data();
+    const std::int32_t* next = act.nextQuietSteps.data();
+    // The wake stage's first part rides along when the list has rows (and is not rebuilt before it).
+    const bool wake = list.hasPairs;
+    act.wakeCandidatesBuild = wake ? list.builds : -1;
     pool.forChunks(static_cast<int>(chunks.size()), [&](int k) {
         const size_t chunk = static_cast<size_t>(chunks[static_cast<size_t>(k)]);
         if (act.chunkChanged[chunk]) refreshChunkCaches(static_cast<int>(chunk));
         double maxDisplacement2 = act.sleepingDisplacement2[chunk];
+        // The sleep stage's counters of the grains still awake (those that fell asleep hold kAsleep).
+        if (counters)
+            for (std::int32_t i : act.chunkAwake[chunk]) quiet[i] = next[i];
         for (std::int32_t i : act.chunkAwake[chunk]) maxDisplacement2 = std::max(maxDisplacement2, kickDriftGrain(a, i));
         chunkSums.drift[chunk].maxDisplacement2 = maxDisplacement2;
+        if (wake) wakeCandidates(static_cast<int>(chunk));
     });
 }
 

@@ -304,6 +304,14 @@ struct Activity {
     /// none). Counted at each list build, kept up to date at each sleep and wake.
     std::vector<std::int32_t> sleepingNeighbors;
     std::vector<std::int32_t> scratchChunks, woken;    ///< the stages' scratch lists
+    /// The awake grains' quiet counters of this step (index: grain), written by sleepStage's loop and
+    /// copied to State::quietSteps by kickDriftAdaptive's (countersPending: not yet copied).
+    std::vector<std::int32_t> nextQuietSteps;
+    bool countersPending = false;
+    /// kickDriftAdaptive found the wake stage's candidates of its chunks (driftChunks, ascending) with
+    /// the list of this build (NeighborList::builds; -1: not found). wakeStage uses them if no build came between.
+    std::int64_t wakeCandidatesBuild = -1;
+    std::vector<std::int32_t> driftChunks;
     /// Chunks whose rows a list build made anew without a full pass (rebuild keeps the others' rows and
     /// pair forces): every pair of theirs is evaluated at the next contact stage (so a pair of two
     /// sleeping bodies gets its static force back), then the marks are cleared.
@@ -415,6 +423,8 @@ struct World::Impl {
     /// After the list: sleeping grains touched by fast or pushed awake grains, or near the blade, wake.
     /// Then the chunk lists and the touched chunks of this step.
     void wakeStage();
+    /// The wake stage's candidates of one chunk's awake grains (Activity::chunkCandidates).
+    void wakeCandidates(int chunk);
     /// The caches and awake list of a changed chunk (after sleep/wake events and list builds).
     void refreshChunkCaches(int chunk);
     void refreshChangedChunks();
