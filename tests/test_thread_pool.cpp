@@ -9,6 +9,7 @@
 #include <atomic>
 #include <cstdint>
 #include <thread>
+#include <vector>
 
 #include "thread_pool.h"
 
@@ -82,6 +83,21 @@ TEST(ThreadPool, ALaterProbeGivesTheWorkersBackWhenTheyHelpAgain) {
     const int untilNextProbes = ThreadPool::kTuningExploitLoops - (kPastTheProbes - 2 * ThreadPool::kTuningProbeLoops);
     const LoopCount count = runLoops(pool, untilNextProbes + kPastTheProbes, 400, 200, 100);
     EXPECT_EQ(count.parallelLoops, 400);
+}
+
+TEST(ThreadPool, WeightedSharesRunEveryChunkOnce) {
+    // Shares cut by weight (all of it in one chunk, zeros, even weights, a heavy head or tail): every
+    // chunk runs exactly once, on whichever thread, in parallel and solo loops alike.
+    ThreadPool pool(2);
+    const std::vector<std::vector<std::int32_t>> weights = {
+        {0, 0, 0, 0, 0, 0, 0}, {100, 0, 0, 0, 0, 0, 0}, {0, 0, 0, 0, 0, 0, 100}, {1, 1, 1, 1, 1, 1, 1},
+        {50, 40, 1, 1, 1}, {1, 1, 1, 40, 50}, {7}, {3, 9}};
+    for (int round = 0; round < 3 * ThreadPool::kTuningProbeLoops / static_cast<int>(weights.size()); ++round)
+        for (const auto& weight : weights) {
+            std::vector<std::atomic<int>> runs(weight.size());
+            pool.forChunks(static_cast<int>(weight.size()), weight.data(), [&](int chunk) { runs[static_cast<size_t>(chunk)]++; });
+            for (size_t chunk = 0; chunk < weight.size(); ++chunk) ASSERT_EQ(runs[chunk].load(), 1) << "chunk " << chunk;
+        }
 }
 
 }  // namespace

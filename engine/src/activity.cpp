@@ -242,6 +242,7 @@ void World::Impl::buildTouched() {
     if (a.fullPass || !list.hasPairs) {
         a.chunkTouched.assign(static_cast<size_t>(chunks), 1);
         for (int c = 0; c < chunks; ++c) a.touchedChunks.push_back(c);
+        weighTouched();
         return;
     }
     a.chunkTouched.assign(static_cast<size_t>(chunks), 0);
@@ -261,6 +262,22 @@ void World::Impl::buildTouched() {
     for (std::int32_t c : a.fullChunks) a.chunkTouched[static_cast<size_t>(c)] = 1;
     for (int c = 0; c < chunks; ++c)
         if (a.chunkTouched[static_cast<size_t>(c)]) a.touchedChunks.push_back(c);
+    weighTouched();
+}
+
+std::int32_t World::Impl::chunkWeight(int chunk, bool full) const {
+    // A chunk's awake grains set most of a loop's work on it; a chunk evaluated in full (after a build)
+    // costs all its pairs; any visited chunk a little (its blocks of pairs are scanned).
+    return (full ? kChunkSize : static_cast<std::int32_t>(activity.chunkAwake[static_cast<size_t>(chunk)].size())) + 16;
+}
+
+void World::Impl::weighTouched() {
+    auto& a = activity;
+    a.touchedWeight.resize(a.touchedChunks.size());
+    for (size_t k = 0; k < a.touchedChunks.size(); ++k) {
+        const int c = a.touchedChunks[k];
+        a.touchedWeight[k] = chunkWeight(c, a.fullPass || a.chunkFull[static_cast<size_t>(c)]);
+    }
 }
 
 void World::Impl::sleepStage() {
@@ -279,8 +296,13 @@ void World::Impl::sleepStage() {
     next.resize(static_cast<size_t>(n));
     auto& chunksNow = a.scratchChunks;  // the chunks with awake grains now
     chunksNow.clear();
+    auto& weight = a.loopWeight;
+    weight.clear();
     for (int c = 0; c < chunkCount(); ++c)
-        if (!a.chunkAwake[static_cast<size_t>(c)].empty()) chunksNow.push_back(c);
+        if (!a.chunkAwake[static_cast<size_t>(c)].empty()) {
+            chunksNow.push_back(c);
+            weight.push_back(chunkWeight(c, false));
+        }
     // 1. Quiet counters, from v(n): an awake grain's new counter (quietAfter), written to nextQuietSteps
     //    and copied to the state by kickDriftAdaptive's loop, so this one loop can read its neighbours'
     //    counters as they were and form their new ones itself (the same values as a loop of its own).
@@ -297,7 +319,7 @@ void World::Impl::sleepStage() {
         if (body >= n) return true;  // floor grain
         return quiet[body] == kAsleep || quietAfter(body) >= hold;  // not asleep: awake, so counted in step 1
     };
-    pool.forChunks(static_cast<int>(chunksNow.size()), [&](int k) {
+    pool.forChunks(static_cast<int>(chunksNow.size()), weight.data(), [&](int k) {
         const size_t c = static_cast<size_t>(chunksNow[static_cast<size_t>(k)]);
         auto& candidates = a.chunkCandidates[c];
         candidates.clear();

@@ -336,7 +336,7 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
         if (!activity.chunkTouched[static_cast<size_t>(chunk)])
             chunkSums.pairs[static_cast<size_t>(chunk)] = withFrozen(static_cast<size_t>(chunk), PairSums{});
     const auto& touched = activity.touchedChunks;
-    pool.forChunks(static_cast<int>(touched.size()), [&](int k) {
+    pool.forChunks(static_cast<int>(touched.size()), activity.touchedWeight.data(), [&](int k) {
         const int chunk = touched[static_cast<size_t>(k)];
         const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
         PairSums sums;
@@ -673,7 +673,7 @@ void World::Impl::bookDissipation() {
     pairForces.visit([&](const auto& f) {
         auto a = dissipationArrays(state, list, f, pairRecording, record);
         if (adaptive) a.activityFlags = activity.bodyFlags.data();
-        pool.forChunks(loopChunks, [&, hasWall](int k) {
+        pool.forChunks(loopChunks, adaptive ? activity.touchedWeight.data() : nullptr, [&, hasWall](int k) {
             const int chunk = adaptive ? activity.touchedChunks[static_cast<size_t>(k)] : k;
             const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
             const std::int32_t begin = list.start[firstGrain], end = list.start[lastGrain];

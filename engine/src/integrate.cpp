@@ -183,10 +183,16 @@ void World::Impl::kickDriftAdaptive() {
     auto& act = activity;
     auto& chunks = act.driftChunks;
     chunks.clear();
+    auto& weight = act.loopWeight;
+    weight.clear();
     for (int c = 0; c < chunkCount(); ++c) {
         const size_t chunk = static_cast<size_t>(c);
-        if (act.chunkChanged[chunk] || !act.chunkAwake[chunk].empty()) chunks.push_back(c);
-        else chunkSums.drift[chunk].maxDisplacement2 = act.sleepingDisplacement2[chunk];
+        if (act.chunkChanged[chunk] || !act.chunkAwake[chunk].empty()) {
+            chunks.push_back(c);
+            weight.push_back(chunkWeight(c, act.chunkChanged[chunk] != 0));  // a changed chunk's caches are remade
+        } else {
+            chunkSums.drift[chunk].maxDisplacement2 = act.sleepingDisplacement2[chunk];
+        }
     }
     const DriftArrays a = driftArrays(state, invMass, invInertia, list, firstKickTime(), model.timeStep);
     const bool counters = act.countersPending;
@@ -196,7 +202,7 @@ void World::Impl::kickDriftAdaptive() {
     // The wake stage's first part rides along when the list has rows (and is not rebuilt before it).
     const bool wake = list.hasPairs;
     act.wakeCandidatesBuild = wake ? list.builds : -1;
-    pool.forChunks(static_cast<int>(chunks.size()), [&](int k) {
+    pool.forChunks(static_cast<int>(chunks.size()), weight.data(), [&](int k) {
         const size_t chunk = static_cast<size_t>(chunks[static_cast<size_t>(k)]);
         if (act.chunkChanged[chunk]) refreshChunkCaches(static_cast<int>(chunk));
         double maxDisplacement2 = act.sleepingDisplacement2[chunk];
@@ -758,7 +764,7 @@ void World::Impl::gatherKickAdaptive(bool kick) {
     // The pool runs over the touched chunks (every chunk with an awake grain is one); the others only
     // add their cached sums, on the calling thread (a parallel loop's claims would cost more).
     const auto& touched = activity.touchedChunks;
-    pool.forChunks(static_cast<int>(touched.size()), [&, hasWall, g](int k) {
+    pool.forChunks(static_cast<int>(touched.size()), activity.touchedWeight.data(), [&, hasWall, g](int k) {
         const int chunk = touched[static_cast<size_t>(k)];
         const size_t c = static_cast<size_t>(chunk);
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);

@@ -136,7 +136,7 @@ void ThreadPool::tuningDone(double seconds) {
     if (tuning_.phase == Tuning::Phase::probeSolo) tuning_.soloSeconds += seconds;
 }
 
-void ThreadPool::run(int chunkCount, TaskFn function, void* context) {
+void ThreadPool::run(int chunkCount, TaskFn function, void* context, const std::int32_t* weight) {
     const bool shared = soloFlag_ && soloFlag_->load(std::memory_order_relaxed);
     if (workers_.empty() || chunkCount <= 1 || shared) {
         loopSolo_ = true;
@@ -152,12 +152,24 @@ void ThreadPool::run(int chunkCount, TaskFn function, void* context) {
         if (timed) tuningDone(clock_() - start);
         return;
     }
-    runParallel(chunkCount, function, context);
+    runParallel(chunkCount, function, context, weight);
     if (timed) tuningDone(clock_() - start);
 }
 
-void ThreadPool::runParallel(int chunkCount, TaskFn function, void* context) {
+void ThreadPool::runParallel(int chunkCount, TaskFn function, void* context, const std::int32_t* weight) {
     const int count = threads();
+    // Share t ends where the running sum of the weights passes (t + 1) / count of their total.
+    std::int64_t total = 0;
+    if (weight)
+        for (int chunk = 0; chunk < chunkCount; ++chunk) total += weight[chunk];
+    auto shareEnd = [&, sum = std::int64_t{0}, chunk = 0](int t) mutable {
+        if (!weight || total <= 0) return static_cast<int>(static_cast<long>(chunkCount) * (t + 1) / count);
+        const std::int64_t target = total * (t + 1) / count;
+        while (chunk < chunkCount && sum + weight[chunk] <= target) sum += weight[chunk++];
+        // The chunk that straddles the target goes to the share it weighs more in.
+        if (chunk < chunkCount && t + 1 < count && 2 * (target - sum) > weight[chunk]) sum += weight[chunk++];
+        return t + 1 == count ? chunkCount : chunk;
+    };
     // Publish the job without the lock: the workers are spinning between a step's loops; the lock and
     // the notification only when one sleeps (sleepers_, see workerLoop).
     std::uint32_t job = job_.load(std::memory_order_relaxed) + 1;
@@ -166,14 +178,15 @@ void ThreadPool::runParallel(int chunkCount, TaskFn function, void* context) {
     taskContext_ = context;
     chunkCount_.store(chunkCount, std::memory_order_relaxed);
     completed_.store(0, std::memory_order_relaxed);
-    for (int t = 0; t < count; ++t) {
+    for (int t = 0, begin = 0; t < count; ++t) {
         Share& share = shares_[static_cast<size_t>(t)];
-        const int begin = static_cast<int>(static_cast<long>(chunkCount) * t / count);
+        const int end = shareEnd(t);
         // The claim (with the new job's tag) before the end: a thread still trying to claim a chunk of
         // the last job that reads the new end then sees the claim changed, and its claim fails.
         share.claim.store((static_cast<std::uint64_t>(job) << 32) | static_cast<std::uint32_t>(begin),
                           std::memory_order_relaxed);
-        share.end.store(static_cast<int>(static_cast<long>(chunkCount) * (t + 1) / count), std::memory_order_release);
+        share.end.store(end, std::memory_order_release);
+        begin = end;
     }
     job_.store(job, std::memory_order_seq_cst);  // publishes everything above
     if (sleepers_.load(std::memory_order_seq_cst) > 0) {

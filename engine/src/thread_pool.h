@@ -54,9 +54,17 @@ public:
     /// The task is called through a plain function pointer: nothing is allocated per loop.
     template <class Task>
     void forChunks(int chunkCount, Task&& task) {
+        forChunks(chunkCount, nullptr, static_cast<Task&&>(task));
+    }
+    /// The same, with each thread's contiguous share cut to hold about the same total of weight[chunk]
+    /// (an estimate of each chunk's cost, >= 0; nullptr: the same number of chunks): where the work of a
+    /// loop is bunched in a few chunks, the threads then seldom take each other's chunks and a chunk's
+    /// data stays on one core. Which thread runs a chunk changes no result.
+    template <class Task>
+    void forChunks(int chunkCount, const std::int32_t* weight, Task&& task) {
         using Callable = std::remove_reference_t<Task>;
         run(chunkCount, [](void* context, int chunk) { (*static_cast<Callable*>(context))(chunk); },
-            const_cast<void*>(static_cast<const void*>(&task)));
+            const_cast<void*>(static_cast<const void*>(&task)), weight);
     }
 
 private:
@@ -67,8 +75,8 @@ private:
         std::atomic<std::uint64_t> claim{0};
         std::atomic<int> end{0};
     };
-    void run(int chunkCount, TaskFn function, void* context);
-    void runParallel(int chunkCount, TaskFn function, void* context);
+    void run(int chunkCount, TaskFn function, void* context, const std::int32_t* weight);
+    void runParallel(int chunkCount, TaskFn function, void* context, const std::int32_t* weight);
     void start(int threads);
     void stop();
     void workerLoop(int self);

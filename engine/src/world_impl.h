@@ -292,6 +292,9 @@ struct Activity {
     std::vector<std::uint8_t> chunkChanged;  ///< per chunk: an event since its lists and caches were made
     std::vector<std::uint8_t> chunkTouched;  ///< per chunk: the pair and wall stages visit it this step
     std::vector<std::int32_t> touchedChunks; ///< the touched chunks, ascending
+    /// The loops' weights of their chunks (ThreadPool::forChunks with weights, chunkWeight): of the
+    /// touched chunks (the pair, gather and dissipation loops), and of the sleep stage's or the drift's.
+    std::vector<std::int32_t> touchedWeight, loopWeight;
     std::vector<std::int32_t> awakeChunks;   ///< chunks with awake grains, ascending
     std::vector<std::int32_t> freshGrains;   ///< grains that fell asleep at the start of this step
     // Caches per chunk (of its sleeping grains / its pairs of two sleeping bodies).
@@ -438,6 +441,10 @@ struct World::Impl {
     void listBladeCandidates();
     /// This step's touched chunks (and the awake count), from the flags, after the wake stage.
     void buildTouched();
+    /// Activity::touchedWeight from the touched chunks; chunkWeight: a chunk's estimated cost in the
+    /// adaptive loops (full: all its pairs are evaluated, or its caches remade).
+    void weighTouched();
+    std::int32_t chunkWeight(int chunk, bool full) const;
     /// Body sums of the adaptive step (kinetic over awake grains; cached potential); no area mass.
     BodySums adaptiveBodySums(int chunk, bool kick);
     /// The area method's plowed mass of a chunk with adaptive activity (measure, on output steps only).
