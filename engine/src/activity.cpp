@@ -107,6 +107,33 @@ void World::Impl::markChanged(int grain) {
         a.chunkChanged[static_cast<size_t>(list.reverseRow[q] / kChunkSize)] = 1;
 }
 
+void World::Impl::listBladeCandidates() {
+    // The grains in the cells around the blade: those the wake distance can reach before the next build.
+    // A sleeping grain has moved less than half the skin since the build, and the blade less than the
+    // skin (rebuildIfNeeded), so a margin of the wake distance, both radii and twice the skin covers them.
+    auto& out = list.bladeCandidates;
+    out.clear();
+    const Blade blade = bladeOf(model, state);
+    if (!activity.enabled || !blade.present || list.gridNx == 0) return;
+    const double margin =
+        model.scene.numerics.wakeDistance + model.maxGrainRadius + blade.diskRadius + 2 * model.scene.numerics.skin;
+    const double spanX = blade.length * blade.cosAlpha;
+    const double xLow = blade.tipX + std::min(0.0, spanX) - margin, xHigh = blade.tipX + std::max(0.0, spanX) + margin;
+    const double yLow = blade.tipY - margin, yHigh = blade.tipY + blade.length * blade.sinAlpha + margin;
+    const int nx = list.gridNx, ny = list.gridNy;
+    const int columnLow = static_cast<int>(std::floor(xLow / list.gridCellWidth));
+    const int columnHigh = static_cast<int>(std::floor(xHigh / list.gridCellWidth));
+    const int columns = std::min(nx, columnHigh - columnLow + 1);
+    const int rowLow = std::clamp(static_cast<int>(std::floor((yLow - list.gridYMin) / list.gridCellHeight)), 0, ny - 1);
+    const int rowHigh = std::clamp(static_cast<int>(std::floor((yHigh - list.gridYMin) / list.gridCellHeight)), 0, ny - 1);
+    for (int row = rowLow; row <= rowHigh; ++row)
+        for (int k = 0; k < columns; ++k) {
+            const int cell = row * nx + ((columnLow + k) % nx + nx) % nx;
+            for (int q = list.cellStart[cell]; q < list.cellStart[cell + 1]; ++q)
+                if (list.cellBody[q] < state.grainCount) out.push_back(list.cellBody[q]);
+        }
+}
+
 void World::Impl::countSleepingNeighbor(int grain, int change) {
     auto& counts = activity.sleepingNeighbors;
     for (std::int32_t p = list.start[grain]; p < list.start[grain + 1]; ++p)
@@ -215,6 +242,7 @@ void World::Impl::buildTouched() {
     if (a.fullPass || !list.hasPairs) {
         a.chunkTouched.assign(static_cast<size_t>(chunks), 1);
         for (int c = 0; c < chunks; ++c) a.touchedChunks.push_back(c);
+        weighTouched();
         return;
     }
     a.chunkTouched.assign(static_cast<size_t>(chunks), 0);
@@ -234,6 +262,22 @@ void World::Impl::buildTouched() {
     for (std::int32_t c : a.fullChunks) a.chunkTouched[static_cast<size_t>(c)] = 1;
     for (int c = 0; c < chunks; ++c)
         if (a.chunkTouched[static_cast<size_t>(c)]) a.touchedChunks.push_back(c);
+    weighTouched();
+}
+
+std::int32_t World::Impl::chunkWeight(int chunk, bool full) const {
+    // A chunk's awake grains set most of a loop's work on it; a chunk evaluated in full (after a build)
+    // costs all its pairs; any visited chunk a little (its blocks of pairs are scanned).
+    return (full ? kChunkSize : static_cast<std::int32_t>(activity.chunkAwake[static_cast<size_t>(chunk)].size())) + 16;
+}
+
+void World::Impl::weighTouched() {
+    auto& a = activity;
+    a.touchedWeight.resize(a.touchedChunks.size());
+    for (size_t k = 0; k < a.touchedChunks.size(); ++k) {
+        const int c = a.touchedChunks[k];
+        a.touchedWeight[k] = chunkWeight(c, a.fullPass || a.chunkFull[static_cast<size_t>(c)]);
+    }
 }
 
 void World::Impl::sleepStage() {
@@ -248,32 +292,41 @@ void World::Impl::sleepStage() {
     const int n = state.grainCount;
     const int firstPlow = state.firstPlowDisk();
     std::int32_t* quiet = state.quietSteps.data();
+    auto& next = a.nextQuietSteps;
+    next.resize(static_cast<size_t>(n));
     auto& chunksNow = a.scratchChunks;  // the chunks with awake grains now
     chunksNow.clear();
+    auto& weight = a.loopWeight;
+    weight.clear();
     for (int c = 0; c < chunkCount(); ++c)
-        if (!a.chunkAwake[static_cast<size_t>(c)].empty()) chunksNow.push_back(c);
-    // 1. Quiet counters, from v(n).
-    pool.forChunks(static_cast<int>(chunksNow.size()), [&](int k) {
-        for (std::int32_t i : a.chunkAwake[static_cast<size_t>(chunksNow[static_cast<size_t>(k)])]) {
-            const double rolling = state.radius[i] * state.spin[i];
-            const double speed2 = state.vx[i] * state.vx[i] + state.vy[i] * state.vy[i] + rolling * rolling;
-            quiet[i] = speed2 < quietSpeed2 ? std::min(quiet[i] + 1, hold) : 0;
+        if (!a.chunkAwake[static_cast<size_t>(c)].empty()) {
+            chunksNow.push_back(c);
+            weight.push_back(chunkWeight(c, false));
         }
-    });
+    // 1. Quiet counters, from v(n): an awake grain's new counter (quietAfter), written to nextQuietSteps
+    //    and copied to the state by kickDriftAdaptive's loop, so this one loop can read its neighbours'
+    //    counters as they were and form their new ones itself (the same values as a loop of its own).
     // 2. Candidates: quiet for the hold time, every listed neighbour quiet or asleep, no blade disk
     //    among them, and farther than the wake distance from the blade.
     const Blade blade = bladeOf(model, state);
+    auto quietAfter = [&](std::int32_t i) {
+        const double rolling = state.radius[i] * state.spin[i];
+        const double speed2 = state.vx[i] * state.vx[i] + state.vy[i] * state.vy[i] + rolling * rolling;
+        return speed2 < quietSpeed2 ? std::min(quiet[i] + 1, hold) : 0;
+    };
     auto settled = [&](std::int32_t body) {
         if (body >= firstPlow) return false;
         if (body >= n) return true;  // floor grain
-        return quiet[body] == kAsleep || quiet[body] >= hold;
+        return quiet[body] == kAsleep || quietAfter(body) >= hold;  // not asleep: awake, so counted in step 1
     };
-    pool.forChunks(static_cast<int>(chunksNow.size()), [&](int k) {
+    pool.forChunks(static_cast<int>(chunksNow.size()), weight.data(), [&](int k) {
         const size_t c = static_cast<size_t>(chunksNow[static_cast<size_t>(k)]);
         auto& candidates = a.chunkCandidates[c];
         candidates.clear();
         for (std::int32_t i : a.chunkAwake[c]) {
-            if (quiet[i] < hold) continue;
+            const std::int32_t counter = quietAfter(i);
+            next[static_cast<size_t>(i)] = counter;
+            if (counter < hold) continue;
             bool ok = true;
             for (std::int32_t p = list.start[i]; ok && p < list.start[i + 1]; ++p) ok = settled(list.partner[p]);
             for (std::int32_t q = list.reverseStart[i]; ok && q < list.reverseStart[i + 1]; ++q) ok = settled(list.reverseRow[q]);
@@ -281,6 +334,7 @@ void World::Impl::sleepStage() {
                 candidates.push_back(i);
         }
     });
+    a.countersPending = true;
     // 3. Fall asleep, in chunk order: the kinetic energy taken away is booked.
     double removed = 0;
     for (int c : chunksNow) {
@@ -300,12 +354,13 @@ void World::Impl::sleepStage() {
         a.chunkCandidates[static_cast<size_t>(c)].clear();
     }
     state.ledger.sleepDissipation += removed;
-    refreshChangedChunks();  // (reuses scratchChunks: chunksNow is done with)
+    // The chunks this changed are refreshed by kickDriftAdaptive, in its loop.
 }
 
-void World::Impl::wakeStage() {
+void World::Impl::wakeCandidates(int chunk) {
+    // Sleeping grains touched by an awake grain of the chunk that moves fast or is pushed hard (x(n+1),
+    // v(n+1/2), F(n)); reads the awake grain and its sleeping neighbours only (they do not move).
     auto& a = activity;
-    if (!list.hasPairs) return;
     const auto& numerics = model.scene.numerics;
     const double wakeSpeed2 = numerics.wakeSpeed * numerics.wakeSpeed;
     const double quietSpeed2 = numerics.sleepSpeed * numerics.sleepSpeed;
@@ -313,38 +368,50 @@ void World::Impl::wakeStage() {
     const double wakeForce2 = wakeForce * wakeForce;
     const int n = state.grainCount;
     const double length = model.scene.domain.length;
+    const size_t c = static_cast<size_t>(chunk);
+    auto& candidates = a.chunkCandidates[c];
+    candidates.clear();
+    for (std::int32_t i : a.chunkAwake[c]) {
+        if (a.sleepingNeighbors[i] == 0) continue;  // nothing to wake
+        const double rolling = state.radius[i] * state.spin[i];
+        const double speed2 = state.vx[i] * state.vx[i] + state.vy[i] * state.vy[i] + rolling * rolling;
+        const double force2 = state.fx[i] * state.fx[i] + state.fy[i] * state.fy[i];
+        const double m = mass[i];
+        // Pushed: a net force above the threshold on a grain that moves (faster than sleep_speed). A
+        // grain just woken carries its contacts' static load without the friction that held it
+        // (regularized Coulomb has none at rest): at rest, its force alone must not wake the bed.
+        const bool pushed = speed2 > quietSpeed2 && force2 > wakeForce2 * m * m;
+        if (!(speed2 > wakeSpeed2) && !pushed) continue;
+        auto visit = [&](std::int32_t j) {
+            if (j >= n || (a.bodyFlags[j] & Activity::kAwake)) return;
+            double dx = state.x[i] - state.x[j];
+            dx -= length * std::nearbyint(dx / length);
+            const double dy = state.y[i] - state.y[j];
+            const double touch = state.radius[i] + state.radius[j];
+            if (dx * dx + dy * dy < touch * touch) candidates.push_back(j);
+        };
+        for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) visit(list.partner[p]);
+        for (std::int32_t q = list.reverseStart[i]; q < list.reverseStart[i + 1]; ++q) visit(list.reverseRow[q]);
+    }
+}
+
+void World::Impl::wakeStage() {
+    auto& a = activity;
+    if (!list.hasPairs) return;
+    const auto& numerics = model.scene.numerics;
     auto& chunksNow = a.scratchChunks;
-    chunksNow.clear();
-    for (int c = 0; c < chunkCount(); ++c)
-        if (!a.chunkAwake[static_cast<size_t>(c)].empty()) chunksNow.push_back(c);
-    // 1. Sleeping grains touched by an awake grain that moves fast or is pushed hard (x(n+1), v(n+1/2), F(n)).
-    pool.forChunks(static_cast<int>(chunksNow.size()), [&](int k) {
-        const size_t c = static_cast<size_t>(chunksNow[static_cast<size_t>(k)]);
-        auto& candidates = a.chunkCandidates[c];
-        candidates.clear();
-        for (std::int32_t i : a.chunkAwake[c]) {
-            if (a.sleepingNeighbors[i] == 0) continue;  // nothing to wake
-            const double rolling = state.radius[i] * state.spin[i];
-            const double speed2 = state.vx[i] * state.vx[i] + state.vy[i] * state.vy[i] + rolling * rolling;
-            const double force2 = state.fx[i] * state.fx[i] + state.fy[i] * state.fy[i];
-            const double m = mass[i];
-            // Pushed: a net force above the threshold on a grain that moves (faster than sleep_speed). A
-            // grain just woken carries its contacts' static load without the friction that held it
-            // (regularized Coulomb has none at rest): at rest, its force alone must not wake the bed.
-            const bool pushed = speed2 > quietSpeed2 && force2 > wakeForce2 * m * m;
-            if (!(speed2 > wakeSpeed2) && !pushed) continue;
-            auto visit = [&](std::int32_t j) {
-                if (j >= n || (a.bodyFlags[j] & Activity::kAwake)) return;
-                double dx = state.x[i] - state.x[j];
-                dx -= length * std::nearbyint(dx / length);
-                const double dy = state.y[i] - state.y[j];
-                const double touch = state.radius[i] + state.radius[j];
-                if (dx * dx + dy * dy < touch * touch) candidates.push_back(j);
-            };
-            for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) visit(list.partner[p]);
-            for (std::int32_t q = list.reverseStart[i]; q < list.reverseStart[i + 1]; ++q) visit(list.reverseRow[q]);
-        }
-    });
+    if (a.wakeCandidatesBuild == list.builds) {
+        // 1. Found by kickDriftAdaptive's loop, right after each chunk's drift (the list has not been
+        //    rebuilt since: the same rows, awake lists and positions as a loop here would see).
+        chunksNow.swap(a.driftChunks);
+    } else {
+        // 1. The list was rebuilt after the drift: from its rows.
+        chunksNow.clear();
+        for (int c = 0; c < chunkCount(); ++c)
+            if (!a.chunkAwake[static_cast<size_t>(c)].empty()) chunksNow.push_back(c);
+        pool.forChunks(static_cast<int>(chunksNow.size()), [&](int k) { wakeCandidates(chunksNow[static_cast<size_t>(k)]); });
+    }
+    a.wakeCandidatesBuild = -1;
     auto& woken = a.woken;
     woken.clear();
     for (int c : chunksNow) {
@@ -352,32 +419,13 @@ void World::Impl::wakeStage() {
         woken.insert(woken.end(), candidates.begin(), candidates.end());
         candidates.clear();
     }
-    // 2. Sleeping grains near the blade, from the cells of the last build (a sleeping grain has moved
-    //    less than half the skin since).
+    // 2. Sleeping grains near the blade, from the grains listed at the last build (listBladeCandidates).
     const Blade blade = bladeOf(model, state);
-    if (blade.present && list.gridNx > 0) {
-        const double margin = numerics.wakeDistance + model.maxGrainRadius + blade.diskRadius + model.scene.numerics.skin;
-        const double spanX = blade.length * blade.cosAlpha;
-        const double xLow = blade.tipX + std::min(0.0, spanX) - margin, xHigh = blade.tipX + std::max(0.0, spanX) + margin;
-        const double yLow = blade.tipY - margin, yHigh = blade.tipY + blade.length * blade.sinAlpha + margin;
-        const int nx = list.gridNx, ny = list.gridNy;
-        const int columnLow = static_cast<int>(std::floor(xLow / list.gridCellWidth));
-        const int columnHigh = static_cast<int>(std::floor(xHigh / list.gridCellWidth));
-        const int columns = std::min(nx, columnHigh - columnLow + 1);
-        const int rowLow = std::clamp(static_cast<int>(std::floor((yLow - list.gridYMin) / list.gridCellHeight)), 0, ny - 1);
-        const int rowHigh = std::clamp(static_cast<int>(std::floor((yHigh - list.gridYMin) / list.gridCellHeight)), 0, ny - 1);
-        for (int row = rowLow; row <= rowHigh; ++row)
-            for (int k = 0; k < columns; ++k) {
-                const int column = ((columnLow + k) % nx + nx) % nx;
-                const int cell = row * nx + column;
-                for (int q = list.cellStart[cell]; q < list.cellStart[cell + 1]; ++q) {
-                    const int j = list.cellBody[q];
-                    if (j >= n || (a.bodyFlags[j] & Activity::kAwake)) continue;
-                    if (bladeGapOf(blade, state.x[j], state.y[j], state.radius[j]) <= numerics.wakeDistance)
-                        woken.push_back(j);
-                }
-            }
-    }
+    if (blade.present)
+        for (const std::int32_t j : list.bladeCandidates) {
+            if (a.bodyFlags[j] & Activity::kAwake) continue;
+            if (bladeGapOf(blade, state.x[j], state.y[j], state.radius[j]) <= numerics.wakeDistance) woken.push_back(j);
+        }
     // 3. Wake (a grain named twice wakes once); a woken grain starts at rest, quiet from 0.
     for (std::int32_t j : woken) {
         if (a.bodyFlags[j] & Activity::kAwake) continue;
