@@ -128,8 +128,9 @@ void roundPairInputs(ThreadPool& pool, const State& state, const std::vector<dou
 
 /// BodyRecords from the state's doubles, split over the pool in blocks of kChunkSize bodies (every body:
 /// any pair may read any of them, so this pass ends before the pairs start).
+template <class T>
 void fillBodyRecords(ThreadPool& pool, const State& state, const std::vector<double>& invRadius, BodyRecords& out,
-                     PairArrays<double>& a) {
+                     PairArrays<T>& a) {
     const size_t bodies = state.x.size();
     out.storage.resize(kBodyRecordSize * bodies + 8);  // + 8: room to start at a 64-byte boundary
     double* records = out.records();
@@ -177,7 +178,9 @@ void World::Impl::contactForces(bool advanceHistory) {
     if (scene.numerics.precision == Precision::singlePrecision) {
         PairArrays<float> a =
             pairArrays<float>(state, invRadius, list, pairForces, model, spring, advanceHistory, damping);
-        roundPairInputs(pool, state, invRadius, floatInputs, a);
+        // AVX-512 reads BodyRecords and rounds as it reads; its last pairs gather the doubles and round.
+        if (avx512) fillBodyRecords(pool, state, invRadius, bodyRecords, a);
+        else roundPairInputs(pool, state, invRadius, floatInputs, a);
         run(a, FloatLaw(scene.material, model.eta, model.timeStep, advanceHistory));
     } else {
         PairArrays<double> a =

@@ -113,9 +113,13 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
     // The float kernel reads r, 1/r, v and spin from their float copies (one eight-lane gather each),
     // except with adaptive activity, which gathers the doubles and rounds them (the same values).
     constexpr bool floatInputs = std::is_same_v<typename Ops::Lane, float> && !Adaptive;
+    // (Without the float copies, e.g. the AVX-512 float kernel's last pairs, the doubles are gathered and
+    // rounded: the same values.)
     auto body = [](const double* values, [[maybe_unused]] const float* floatValues, const std::int32_t* index) {
-        if constexpr (floatInputs) return Ops::gather(floatValues, index);
-        else return Ops::gather(values, index);
+        if constexpr (floatInputs) {
+            if (floatValues) return Ops::gather(floatValues, index);
+        }
+        return Ops::gather(values, index);
     };
     // The AVX-512 double kernel reads both ends' inputs from their BodyRecords (the same values).
     constexpr bool recordsPossible = Ops::bodyRecords && !Adaptive;
@@ -127,7 +131,7 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
         if constexpr (Adaptive) {
             if (!pairActivityLanes<W>(a.activityFlags, i, j, summed) && !a.fullPass) continue;
         }
-        [[maybe_unused]] W recordI[kBodyRecordSize], recordJ[kBodyRecordSize];
+        [[maybe_unused]] typename Ops::Records recordI, recordJ;
         if constexpr (recordsPossible) {
             if (useRecords) {
                 Ops::loadRecords(a.bodyRecords, i, recordI);
@@ -135,10 +139,10 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
             }
         }
         // Field `field` of BodyRecords for the lanes' ends (`record`), else the array (or its float copy).
-        auto input = [&](int field, const W* record, const double* values, const float* floatValues,
+        auto input = [&](int field, const typename Ops::Records& record, const double* values, const float* floatValues,
                          const std::int32_t* index) -> W {
             if constexpr (recordsPossible) {
-                if (useRecords) return record[field];
+                if (useRecords) return Ops::recordField(record, field);
             }
             (void)field, (void)record;
             return body(values, floatValues, index);
@@ -147,9 +151,8 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
         W dx, dy;
         if constexpr (recordsPossible) {
             if (useRecords) {
-                dx = recordI[0] - recordJ[0];
-                if (a.length > 0) dx = dx - W(a.length) * roundToNearest(dx * W(a.invLength));
-                dy = recordI[1] - recordJ[1];
+                dx = Ops::recordDifference(recordI, recordJ, 0, a.length, a.invLength);
+                dy = Ops::recordDifference(recordI, recordJ, 1, 0.0, 0.0);
             } else {
                 dx = Ops::difference(a.x, i, j, a.length, a.invLength);
                 dy = Ops::difference(a.y, i, j, 0.0, 0.0);

@@ -52,6 +52,9 @@ inline bool anyLane(bool mask) { return mask; }
 /// Round to the nearest integer, ties to even (the default rounding mode, as _MM_FROUND_TO_NEAREST_INT).
 inline double roundToNearest(double a) { return std::nearbyint(a); }
 
+/// What the back ends without BodyRecords loads keep of them: nothing.
+struct NoRecords {};
+
 /// Loads, stores and broadcasts for a wide type W; lanes are consecutive pairs or bodies.
 template <class W>
 struct WideOps;
@@ -61,8 +64,8 @@ struct WideOps<double> {
     using Mask = bool;
     using Lane = double;  ///< one lane's type
     using Sum = double;  ///< what a run's lane sums accumulate in
-    static constexpr bool bodyRecords = false;  ///< loadRecords (AVX-512 double only)
-    static void loadRecords(const double*, const std::int32_t*, void*) {}
+    static constexpr bool bodyRecords = false;  ///< loadRecords, recordField (AVX-512 only)
+    using Records = NoRecords;
     using Fold = double;  ///< what a run's lane maxima fold into (lane k holds the max of its lanes k)
     static constexpr int lanes = 1;
     static double splat(double value) { return value; }
@@ -144,8 +147,8 @@ struct WideOps<Double4> {
     using Lane = double;
     using Sum = Double4;
     using Fold = Double4;
-    static constexpr bool bodyRecords = false;  ///< loadRecords (AVX-512 double only)
-    static void loadRecords(const double*, const std::int32_t*, void*) {}
+    static constexpr bool bodyRecords = false;  ///< loadRecords, recordField (AVX-512 only)
+    using Records = NoRecords;
     static constexpr int lanes = 4;
     static Double4 splat(double value) { return _mm256_set1_pd(value); }
     static Double4 load(const double* p) { return _mm256_loadu_pd(p); }
@@ -221,8 +224,8 @@ struct WideOps<float> {
     using Lane = float;
     using Sum = double;
     using Fold = float;
-    static constexpr bool bodyRecords = false;  ///< loadRecords (AVX-512 double only)
-    static void loadRecords(const double*, const std::int32_t*, void*) {}
+    static constexpr bool bodyRecords = false;  ///< loadRecords, recordField (AVX-512 only)
+    using Records = NoRecords;
     static constexpr int lanes = 1;
     static float splat(double value) { return static_cast<float>(value); }
     static float load(const double* p) { return static_cast<float>(*p); }
@@ -304,8 +307,8 @@ struct WideOps<Float8> {
     using Lane = float;
     using Sum = Double4;
     using Fold = Float8;
-    static constexpr bool bodyRecords = false;  ///< loadRecords (AVX-512 double only)
-    static void loadRecords(const double*, const std::int32_t*, void*) {}
+    static constexpr bool bodyRecords = false;  ///< loadRecords, recordField (AVX-512 only)
+    using Records = NoRecords;
     static constexpr int lanes = 8;
     static Float8 splat(double value) { return _mm256_set1_ps(static_cast<float>(value)); }
     static Float8 load(const double* p) { return narrow(WideOps<Double4>::load(p), WideOps<Double4>::load(p + 4)); }
@@ -417,9 +420,24 @@ struct WideOps<Double8> {
     using Sum = Double4;   ///< as two Double4 blocks: lanes 0-3, then 4-7
     using Fold = Double4;
     static constexpr bool bodyRecords = true;
+    /// The lanes' bodies' BodyRecords, transposed: field f of lane k's body in field[f] lane k.
+    struct Records {
+        Double8 field[8];
+    };
+    static void loadRecords(const double* records, const std::int32_t* index, Records& out) {
+        transposeRecords(records, index, out.field);
+    }
+    static Double8 recordField(const Records& r, int f) { return r.field[f]; }
+    /// Field f of the i ends minus that of the j ends, minus length times its nearest integer over length
+    /// (the periodic image; length 0: none), as difference() forms it.
+    static Double8 recordDifference(const Records& i, const Records& j, int f, double length, double invLength) {
+        Double8 d = i.field[f] - j.field[f];
+        if (length > 0) d = d - Double8(length) * roundToNearest(d * Double8(invLength));
+        return d;
+    }
     /// The eight lanes' bodies' records of eight doubles (64-byte aligned, BodyRecords), transposed:
     /// field f of lane k's body in out[f] lane k.
-    static void loadRecords(const double* records, const std::int32_t* index, Double8 out[8]) {
+    static void transposeRecords(const double* records, const std::int32_t* index, Double8 out[8]) {
         __m512d row[8];
         for (int k = 0; k < 8; ++k) row[k] = _mm512_load_pd(records + 8 * static_cast<std::ptrdiff_t>(index[k]));
         __m512d t[8];
@@ -523,9 +541,26 @@ struct WideOps<Float16> {
     using Lane = float;
     using Sum = Double4;  ///< as four Double4 quarters, in lane order (two Float8 blocks)
     using Fold = Float8;  ///< as two Float8 blocks
-    static constexpr bool bodyRecords = false;  ///< loadRecords (AVX-512 double only)
-    static void loadRecords(const double*, const std::int32_t*, void*) {}
     static constexpr int lanes = 16;
+    static constexpr bool bodyRecords = true;
+    /// Lanes 0-7 and 8-15's BodyRecords (doubles), transposed; a field is rounded to float as it is read
+    /// (as FloatPairInputs rounds it), a position difference is formed in double and then rounded.
+    struct Records {
+        Double8 low[8], high[8];
+    };
+    static void loadRecords(const double* records, const std::int32_t* index, Records& out) {
+        WideOps<Double8>::transposeRecords(records, index, out.low);
+        WideOps<Double8>::transposeRecords(records, index + 8, out.high);
+    }
+    static Float16 recordField(const Records& r, int f) { return narrow(r.low[f], r.high[f]); }
+    static Float16 recordDifference(const Records& i, const Records& j, int f, double length, double invLength) {
+        auto half = [&](Double8 a, Double8 b) {
+            Double8 d = a - b;
+            if (length > 0) d = d - Double8(length) * roundToNearest(d * Double8(invLength));
+            return d;
+        };
+        return narrow(half(i.low[f], j.low[f]), half(i.high[f], j.high[f]));
+    }
     static Float16 splat(double value) { return _mm512_set1_ps(static_cast<float>(value)); }
     static Float16 load(const double* p) { return narrow(WideOps<Double8>::load(p), WideOps<Double8>::load(p + 8)); }
     static void store(double* p, Float16 value) {
