@@ -85,6 +85,25 @@ TEST(ThreadPool, ALaterProbeGivesTheWorkersBackWhenTheyHelpAgain) {
     EXPECT_EQ(count.parallelLoops, 400);
 }
 
+TEST(ThreadPool, SlowFirstLoopsDoNotTurnTheProbeSolo) {
+    // A world's first loops restore and rebuild its list (here 60 loops at 3 ms each, all in the probe's
+    // first, parallel slice); after them two threads halve the work. The slices' medians keep the workers.
+    ThreadPool pool(2);
+    pool.setClock(simulatedSeconds);
+    int parallelLoops = 0;
+    for (int loop = 0; loop < kPastTheProbes; ++loop) {
+        bool solo = false;
+        pool.forChunks(4, [&](int chunk) {
+            if (chunk != 0) return;
+            solo = pool.loopSolo();
+            const std::int64_t cost = loop < ThreadPool::kTuningSliceLoops ? 3000 : solo ? 200 : 100;
+            simulatedNanoseconds.fetch_add(1000 * cost);
+        });
+        if (loop >= kPastTheProbes - 400) parallelLoops += !solo;
+    }
+    EXPECT_EQ(parallelLoops, 400);
+}
+
 TEST(ThreadPool, WeightedSharesRunEveryChunkOnce) {
     // Shares cut by weight (all of it in one chunk, zeros, even weights, a heavy head or tail): every
     // chunk runs exactly once, on whichever thread, in parallel and solo loops alike.

@@ -114,26 +114,29 @@ void ThreadPool::workerLoop(int self) {
 bool ThreadPool::tunedSolo(bool& timed) {
     auto& t = tuning_;
     if (t.left <= 0) {  // next phase
-        switch (t.phase) {
-            case Tuning::Phase::probeParallel: t.phase = Tuning::Phase::probeSolo, t.left = Tuning::kProbeLoops; break;
-            case Tuning::Phase::probeSolo:
-                t.phase = Tuning::Phase::exploit, t.left = Tuning::kExploitLoops;
-                t.solo = t.soloSeconds < Tuning::kSoloMargin * t.parallelSeconds;
-                break;
-            case Tuning::Phase::exploit:
-                t.phase = Tuning::Phase::probeParallel, t.left = Tuning::kProbeLoops;
-                t.parallelSeconds = t.soloSeconds = 0;
-                break;
+        if (t.phase == Tuning::Phase::probe) {
+            auto median = [](std::array<double, Tuning::kSlices> seconds) {
+                std::sort(seconds.begin(), seconds.end());
+                return 0.5 * (seconds[(Tuning::kSlices - 1) / 2] + seconds[Tuning::kSlices / 2]);
+            };
+            t.solo = median(t.soloSeconds) < Tuning::kSoloMargin * median(t.parallelSeconds);
+            t.phase = Tuning::Phase::exploit, t.left = Tuning::kExploitLoops;
+        } else {
+            t.phase = Tuning::Phase::probe, t.left = 2 * Tuning::kProbeLoops;
+            t.parallelSeconds.fill(0.0);
+            t.soloSeconds.fill(0.0);
         }
     }
+    timed = t.phase == Tuning::Phase::probe;
+    if (timed) t.slice = (2 * Tuning::kProbeLoops - t.left) / Tuning::kSliceLoops;
     --t.left;
-    timed = t.phase != Tuning::Phase::exploit;
-    return t.phase == Tuning::Phase::probeSolo || (t.phase == Tuning::Phase::exploit && t.solo);
+    return timed ? t.slice % 2 == 1 : t.solo;
 }
 
 void ThreadPool::tuningDone(double seconds) {
-    if (tuning_.phase == Tuning::Phase::probeParallel) tuning_.parallelSeconds += seconds;
-    if (tuning_.phase == Tuning::Phase::probeSolo) tuning_.soloSeconds += seconds;
+    auto& t = tuning_;
+    if (t.phase != Tuning::Phase::probe) return;
+    (t.slice % 2 == 1 ? t.soloSeconds : t.parallelSeconds)[static_cast<size_t>(t.slice / 2)] += seconds;
 }
 
 void ThreadPool::run(int chunkCount, TaskFn function, void* context, const std::int32_t* weight) {

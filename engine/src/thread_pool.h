@@ -11,10 +11,14 @@
 //
 // On a shared machine that chunk can hold up every loop (the worker's core is given to someone else
 // for milliseconds), and two threads then run slower than one. So the pool now and then times ~100
-// steps' worth of loops with its workers and as many on the caller alone, and uses the faster for the
-// next ~6000 steps (Tuning). Results do not depend on it.
+// steps' worth of loops with its workers and as many on the caller alone, in alternating slices of
+// 60 loops, and uses the mode whose median slice was faster for the next ~6000 steps (Tuning): the
+// slices of both modes see the same mix of loops (a world's first loops restore and rebuild its list,
+// a list build now and then costs several steps), and a median is not moved by one slow slice.
+// Results do not depend on it.
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
@@ -39,8 +43,10 @@ public:
     /// program (the app drawing its window) gets the other cores without stalling a loop on a
     /// descheduled worker. Results do not change. flag must outlive the pool (nullptr: none).
     void setSoloFlag(const std::atomic<bool>* flag) { soloFlag_ = flag; }
-    /// Loops per probe window of the adaptive mode (see Tuning).
+    /// Loops per mode in a probe phase of the adaptive mode (see Tuning): the phase is twice as long.
     static constexpr int kTuningProbeLoops = 600;
+    /// Loops per slice of a probe phase (slices alternate between the modes, parallel first).
+    static constexpr int kTuningSliceLoops = 60;
     /// Loops of the exploit phase between two pairs of probe windows.
     static constexpr int kTuningExploitLoops = 60 * kTuningProbeLoops;
     /// The clock the adaptive mode times its probe windows with (unit: seconds, any origin). The default
@@ -105,12 +111,16 @@ private:
     /// it has a chunk in, and two threads can then be slower than one. The pool times a window of loops
     /// in each mode now and then and uses the faster one in between (results are the same either way).
     struct Tuning {
-        static constexpr int kProbeLoops = kTuningProbeLoops;  ///< loops per probe window (about 100 steps)
+        static constexpr int kProbeLoops = kTuningProbeLoops;  ///< loops per mode and probe phase (about 100 steps)
+        static constexpr int kSliceLoops = kTuningSliceLoops;
+        static constexpr int kSlices = kProbeLoops / kSliceLoops;  ///< slices per mode and probe phase
+        static_assert(kProbeLoops % kSliceLoops == 0);
         static constexpr int kExploitLoops = kTuningExploitLoops;  ///< loops between probes
         static constexpr double kSoloMargin = 0.95;            ///< solo must be 5 % faster to be chosen
-        enum class Phase { probeParallel, probeSolo, exploit } phase = Phase::probeParallel;
-        int left = kProbeLoops;       ///< loops left in this phase
-        double parallelSeconds = 0, soloSeconds = 0;  ///< wall time of the last probe windows
+        enum class Phase { probe, exploit } phase = Phase::probe;
+        int left = 2 * kProbeLoops;   ///< loops left in this phase
+        int slice = 0;                ///< the running loop's slice of the probe (even: parallel, odd: solo)
+        std::array<double, kSlices> parallelSeconds{}, soloSeconds{};  ///< wall time of each slice
         bool solo = false;            ///< the mode of the exploit phase
     } tuning_;
     /// Whether this loop runs on the caller alone, and whether to time it (probe phases).
