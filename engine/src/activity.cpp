@@ -317,7 +317,9 @@ void World::Impl::sleepStage() {
     auto settled = [&](std::int32_t body) {
         if (body >= firstPlow) return false;
         if (body >= n) return true;  // floor grain
-        return quiet[body] == kAsleep || quietAfter(body) >= hold;  // not asleep: awake, so counted in step 1
+        if (quiet[body] == kAsleep) return true;
+        // Awake, so counted in step 1: quietAfter(body) >= hold, its speed looked at only if the count can reach the hold.
+        return quiet[body] + 1 >= hold && quietAfter(body) >= hold;
     };
     pool.forChunks(static_cast<int>(chunksNow.size()), weight.data(), [&](int k) {
         const size_t c = static_cast<size_t>(chunksNow[static_cast<size_t>(k)]);
