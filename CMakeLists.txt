@@ -80,8 +80,11 @@ find_path(FURROW_STB_INCLUDE stb_image_write.h PATH_SUFFIXES stb REQUIRED)
 add_library(furrow_plot plot/src/plot.cpp plot/src/raster.cpp)
 target_include_directories(furrow_plot PUBLIC plot/include PRIVATE app/render)
 target_include_directories(furrow_plot SYSTEM PRIVATE ${FURROW_STB_INCLUDE})
-find_package(ZLIB REQUIRED)  # the PNG encoder's deflate (plot/src/raster.cpp)
-target_link_libraries(furrow_plot PUBLIC furrow_analysis PRIVATE ZLIB::ZLIB furrow_warnings)
+# The PNG encoder's deflate (plot/src/raster.cpp): ISA-L's igzip (Debian libisal-dev).
+find_path(FURROW_ISAL_INCLUDE isa-l/igzip_lib.h REQUIRED)
+find_library(FURROW_ISAL_LIBRARY isal REQUIRED)
+target_include_directories(furrow_plot SYSTEM PRIVATE ${FURROW_ISAL_INCLUDE})
+target_link_libraries(furrow_plot PUBLIC furrow_analysis PRIVATE ${FURROW_ISAL_LIBRARY} furrow_warnings)
 
 # File formats beside the engine: bed files, scene files (toml++, header-only), outputs, headless runs.
 # The default scene, the pyramid demo (furrow accuracy --stability's creep figure), version and commit are

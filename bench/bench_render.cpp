@@ -3,12 +3,13 @@
 // simulation down. Plain timing, run on purpose; figures go to bench/RESULTS.md ("Rendering",
 // "Simulation slowdown when recording").
 //
-//   furrow_bench_render [STATE] [--frames N] [--steps N] [--every N] [--repeat N] [--no-before]
+//   furrow_bench_render [STATE] [--frames N] [--steps N] [--every N] [--repeat N] [--no-before] [--before-issue11]
 //                       [--nice N] [--x264-threads N] [--preset P] [--compact] [--png-inline]
 //
 // The slowdown part runs "no frames", "movie", "movie + PNG" and "movie + PNG, before" (the recording as
-// it was before issue 11's changes: niceness 0, x264's own thread count and lookahead, PNG on the drawing
-// thread; its PNG filter and deflate strategy are today's, the encoder is one for all) in
+// it was at session 7's end, d840dfb, as far as settings reach: x264 veryfast; with --before-issue11 as it
+// was before issue 11's changes: niceness 0, x264 veryfast with its own thread count and lookahead, PNG on
+// the drawing thread; the PNG encoder and the renderer are today's in every row, they are one for all) in
 // turn --repeat times (default 3) and reports the medians of the rates and of the slowdowns paired
 // within each round (same run, so the machine's load moves all of them alike). Each rate counts the
 // whole recording, the worker's start (context, ffmpeg) and the end of the movie (its last frames are
@@ -20,7 +21,7 @@
 // /proc/self/task/*/schedstat), the recording's (the process's CPU beyond the simulation's threads,
 // i.e. the drawing thread, the PNG thread, llvmpipe's raster threads, plus ffmpeg's from wait4), per
 // frame and as a share of the machine (CPU over wall time x cores), and the other programs' share of
-// the machine during the run (/proc/stat). --nice, --x264-threads, --preset, --compact (B-frames and
+// the machine during the run (/proc/stat). --nice, --x264-threads, --preset, --compact (veryfast, B-frames and
 // lookahead instead of zerolatency) and --png-inline change
 // the recording of the first three rows (FrameWorkerSettings); LP_NUM_THREADS in the environment sets
 // llvmpipe's raster threads (read once, at the first context).
@@ -149,7 +150,7 @@ int main(int argc, char** argv) {
     int repeat = 3;
     int niceness = -1, encoderThreads = -1;  // -1: the FrameWorker's defaults
     std::string preset;
-    bool pngInline = false, baseline = true, compact = false;
+    bool pngInline = false, baseline = true, compact = false, beforeIssue11 = false;
     for (int a = 1; a < argc; ++a) {
         if (!std::strcmp(argv[a], "--frames") && a + 1 < argc) frames = std::atoi(argv[++a]);
         else if (!std::strcmp(argv[a], "--nice") && a + 1 < argc) niceness = std::max(0, std::atoi(argv[++a]));
@@ -158,6 +159,7 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[a], "--png-inline")) pngInline = true;
         else if (!std::strcmp(argv[a], "--compact")) compact = true;
         else if (!std::strcmp(argv[a], "--no-before")) baseline = false;
+        else if (!std::strcmp(argv[a], "--before-issue11")) beforeIssue11 = true;
         else if (!std::strcmp(argv[a], "--steps") && a + 1 < argc) steps = std::atoll(argv[++a]);
         else if (!std::strcmp(argv[a], "--every") && a + 1 < argc) every = std::atoll(argv[++a]);
         else if (!std::strcmp(argv[a], "--repeat") && a + 1 < argc) repeat = std::max(1, std::atoi(argv[++a]));
@@ -212,6 +214,7 @@ int main(int argc, char** argv) {
             for (int k = 0; k < 3; ++k) renderer.draw(c.snap, width, height);  // warm-up (shader JIT)
             renderer.readPixels(width, height, rgba);
             double drawSum = 0, readSum = 0;
+            const double cpu0 = usageSeconds(RUSAGE_SELF);
             for (int k = 0; k < frames; ++k) {
                 const auto t0 = clock_type::now();
                 renderer.draw(c.snap, width, height);
@@ -221,15 +224,17 @@ int main(int argc, char** argv) {
                 drawSum += seconds(t0, t1);
                 readSum += seconds(t1, t2);
             }
+            const double cpuMs = 1e3 * (usageSeconds(RUSAGE_SELF) - cpu0) / frames;  // this thread and llvmpipe's
             rgb.resize(rgba.size() / 4 * 3);
             for (size_t p = 0; p < rgba.size() / 4; ++p) std::memcpy(&rgb[3 * p], &rgba[4 * p], 3);
             const auto p0 = clock_type::now();
             furrow::headless::writePng("/tmp/furrow_bench_render.png", width, height, rgb);
             const double pngMs = 1e3 * seconds(p0, clock_type::now());
             const double frameMs = 1e3 * (drawSum + readSum) / frames;
-            std::printf("%-32s %d grains: %.1f ms/frame = %.1f frames/s (submit %.1f + raster/readback %.1f ms); PNG encoding %.0f ms\n",
+            std::printf("%-32s %d grains: %.1f ms/frame = %.1f frames/s (submit %.1f + raster/readback %.1f ms), CPU %.1f ms/frame; "
+                        "PNG encoding %.0f ms\n",
                         c.name, static_cast<int>(c.snap.grainX.size()), frameMs, 1e3 / frameMs, 1e3 * drawSum / frames,
-                        1e3 * readSum / frames, pngMs);
+                        1e3 * readSum / frames, cpuMs, pngMs);
         }
         if (world) std::printf("makeSnapshot (grains by speed): %.2f ms\n", snapshotMs);
     }
@@ -256,12 +261,15 @@ int main(int argc, char** argv) {
     if (encoderThreads >= 0) now.movieEncoding.threads = encoderThreads;
     if (!preset.empty()) now.movieEncoding.preset = preset;
     if (pngInline) now.pngThread = false;
-    if (compact) now.movieEncoding.lowLatency = false;
-    furrow::headless::FrameWorkerSettings before = now;  // the recording before the changes of issue 11
-    before.niceness = 0;
-    before.movieEncoding.threads = 0;
-    before.movieEncoding.lowLatency = false;
-    before.pngThread = false;
+    if (compact) now.movieEncoding = furrow::headless::MovieEncoding::compact();
+    furrow::headless::FrameWorkerSettings before = now;  // the recording at session 7's end (d840dfb)
+    before.movieEncoding.preset = "veryfast";
+    if (beforeIssue11) {  // the recording before the changes of issue 11
+        before.niceness = 0;
+        before.movieEncoding.threads = 0;
+        before.movieEncoding.lowLatency = false;
+        before.pngThread = false;
+    }
     std::vector<Mode> modes = {{"no frames", false, false, now}, {"movie", true, false, now}, {"movie + PNG", true, true, now}};
     if (baseline) modes.push_back({"movie + PNG, before", true, true, before});
     const int processors = static_cast<int>(::sysconf(_SC_NPROCESSORS_ONLN));

@@ -5,7 +5,7 @@ set -euo pipefail
 core=(build-essential cmake ninja-build pkg-config git
       libgtest-dev libgmock-dev libbenchmark-dev
       libtomlplusplus-dev libcli11-dev libeigen3-dev   # scene files, the command line, least-squares fits
-      libosmesa6-dev libgl-dev libstb-dev zlib1g-dev ffmpeg   # the renderer, furrow render and its tests (OSMesa, PNG, H.264)
+      libosmesa6-dev libgl-dev libstb-dev libisal-dev ffmpeg   # the renderer, furrow render and its tests (OSMesa, PNG, H.264)
       libsdl2-dev libimgui-dev xvfb xauth          # the app (SDL2 + Dear ImGui) and its test under Xvfb
       clang libclang-rt-dev                         # the libFuzzer targets (cmake --preset fuzz, scripts/fuzz.sh)
       strace                                        # the kill-at-every-checkpoint-syscall test (fault injection)

@@ -22,7 +22,11 @@ std::string findFfmpeg(const std::string& given);
 
 /// How ffmpeg's libx264 encodes a movie.
 struct MovieEncoding {
-    std::string preset = "veryfast";  ///< x264 preset, ultrafast ... veryslow: faster ones spend less CPU for a larger file
+    /// x264 preset, ultrafast ... veryslow: faster ones spend less CPU for a larger file. ultrafast at the same
+    /// crf: 6.5 ms of CPU a 1280x720 frame of the paper scene instead of 14 ms (veryfast), for a file 2.1 times
+    /// larger (12 Mbit/s at 30 frames/s) at the same quality (PSNR 42.8 dB against 41.7, SSIM 0.976 against 0.977,
+    /// against the frames in yuv420p; bench/RESULTS.md, "Simulation slowdown when recording").
+    std::string preset = "ultrafast";
     int crf = 20;                     ///< constant rate factor, 0 (lossless) ... 51: lower is better and larger
     /// x264's threads; 0: x264's choice (1.5 per core, frame-parallel). One thread spends the least CPU per
     /// frame (measured in bench/RESULTS.md, "Simulation slowdown when recording") and leaves the cores to the
@@ -30,8 +34,18 @@ struct MovieEncoding {
     int threads = 1;
     /// x264's zerolatency tuning: no B-frames and no lookahead, so each frame is encoded as it arrives (no
     /// burst when the movie ends) for 23 % less CPU and an 11 % larger file at the same quality (PSNR
-    /// 44.1 dB against 44.0 on the paper scene's frames). false: B-frames and lookahead (the smaller file).
+    /// 44.1 dB against 44.0 on the paper scene's frames, veryfast). false: B-frames and lookahead.
     bool lowLatency = true;
+
+    /// The small movie (furrow render --movie-compact): veryfast with B-frames and lookahead, 2.5 times
+    /// smaller than the default (830 kB against 2.05 MB for 40 frames, PSNR 41.2 dB) for 2.7 times its
+    /// encoding CPU (18 ms a frame against 6.5).
+    static MovieEncoding compact() {
+        MovieEncoding encoding;
+        encoding.preset = "veryfast";
+        encoding.lowLatency = false;
+        return encoding;
+    }
 };
 
 /// An ffmpeg process encoding raw RGB frames from a pipe into H.264 (yuv420p, so common players

@@ -82,8 +82,8 @@ std::shared_ptr<RenderCommandOptions> addRenderCommand(CLI::App& app) {
     c->add_option("--movie-fps", o->movieRate, "Playback frames per second of the movie")->check(CLI::PositiveNumber)->capture_default_str();
     c->add_flag("--no-png", o->noPng, "Write the movie only, no PNG frames");
     c->add_flag("--movie-compact", o->movieCompact,
-                "x264 with B-frames and lookahead: a 10 % smaller movie for 30 % more encoding CPU (default: zerolatency, "
-                "each frame encoded as it arrives)");
+                "x264 veryfast with B-frames and lookahead: a 2.5 times smaller movie for 2.7 times the encoding CPU "
+                "(default: ultrafast zerolatency, each frame encoded as it arrives)");
     c->add_option("--ffmpeg", o->ffmpeg, "The ffmpeg executable (default: ffmpeg on PATH)");
     c->add_option("--from", o->from, "Start from a saved state (a bed from furrow prepare, or a checkpoint with its plow)")
         ->check(CLI::ExistingFile);
@@ -249,7 +249,7 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
     output.width = width;
     output.height = height;
     output.movieFramesPerSecond = o.movieRate;
-    output.movieEncoding.lowLatency = !o.movieCompact;
+    if (o.movieCompact) output.movieEncoding = headless::MovieEncoding::compact();
     if (!o.movie.empty()) {
         output.ffmpeg = headless::findFfmpeg(o.ffmpeg);
         if (output.ffmpeg.empty())

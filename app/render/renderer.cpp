@@ -286,16 +286,37 @@ void Renderer::drawDisks(const std::vector<float>& x, const std::vector<float>& 
                          float grow, float rim) {
     const size_t n = x.size();
     if (n == 0) return;
-    scratch_.resize(4 * n);
     float minX = x[0], maxX = x[0];
     for (size_t i = 0; i < n; ++i) {
-        scratch_[4 * i + 0] = x[i];
-        scratch_[4 * i + 1] = y[i];
-        scratch_[4 * i + 2] = radius[i];
-        scratch_[4 * i + 3] = value ? (*value)[i] : 0.f;
         minX = std::min(minX, x[i]);
         maxX = std::max(maxX, x[i]);
     }
+    const double margin = 2.0 + (grow + 1) * pixel_;
+    int first, last;
+    imagesOf(minX - margin, maxX + margin, first, last);
+    // Only the disks that can reach the view, per periodic image, in their order: the software rasterizer
+    // runs the vertex shader of every instance on the drawing thread, and the paper scene's camera shows a
+    // quarter of the bed. A disk's quad reaches max(radius, minRadius pixels) + grow + 1 pixels from its
+    // centre (grain.vert.glsl); one pixel more covers rounding. The disks left out would have drawn no pixel,
+    // so the image is the same.
+    const double left = centerX_ - halfWidth_, right = centerX_ + halfWidth_;
+    const double bottom = centerY_ - halfHeight_, top = centerY_ + halfHeight_;
+    const double smallest = minRadius * pixel_, beyond = (grow + 2) * pixel_;
+    scratch_.clear();
+    imageInstances_.clear();
+    for (int k = first; k <= last; ++k) {
+        const double shift = k * length_;
+        size_t kept = 0;
+        for (size_t i = 0; i < n; ++i) {
+            const double reach = std::max(static_cast<double>(radius[i]), smallest) + beyond;
+            const double cx = x[i] + shift;
+            if (cx + reach < left || cx - reach > right || y[i] + reach < bottom || y[i] - reach > top) continue;
+            scratch_.insert(scratch_.end(), {x[i], y[i], radius[i], value ? (*value)[i] : 0.f});
+            ++kept;
+        }
+        imageInstances_.push_back(kept);
+    }
+    if (scratch_.empty()) return;
     gl::UseProgram(grain_.id);
     setView(grain_);
     gl::Uniform1f(grain_.uniform("u_pixel"), static_cast<float>(pixel_));
@@ -315,13 +336,25 @@ void Renderer::drawDisks(const std::vector<float>& x, const std::vector<float>& 
     gl::BindVertexArray(quadVao_);
     gl::BindBuffer(GL_ARRAY_BUFFER, instanceBuffer_);
     gl::BufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(scratch_.size() * sizeof(float)), scratch_.data(), GL_STREAM_DRAW);
-    const double margin = 2.0 + (grow + 1) * pixel_;
-    int first, last;
-    imagesOf(minX - margin, maxX + margin, first, last);
+    size_t start = 0;  // the image's first instance in the buffer
     for (int k = first; k <= last; ++k) {
-        gl::Uniform1f(grain_.uniform("u_offsetX"), static_cast<float>(k * length_));
-        gl::DrawArraysInstanced(GL_TRIANGLES, 0, 6, static_cast<GLsizei>(n));
+        const size_t count = imageInstances_[static_cast<size_t>(k - first)];
+        if (count > 0) {
+            setInstanceStart(start);
+            gl::Uniform1f(grain_.uniform("u_offsetX"), static_cast<float>(k * length_));
+            gl::DrawArraysInstanced(GL_TRIANGLES, 0, 6, static_cast<GLsizei>(count));
+        }
+        start += count;
     }
+}
+
+void Renderer::setInstanceStart(size_t instance) {
+    // Per instance x, y, radius, value (4 floats), from the given instance of instanceBuffer_ on.
+    const GLsizei stride = 4 * sizeof(float);
+    const auto at = [&](size_t component) { return reinterpret_cast<void*>((4 * instance + component) * sizeof(float)); };
+    gl::VertexAttribPointer(1, 2, GL_FLOAT, GL_FALSE, stride, at(0));
+    gl::VertexAttribPointer(2, 1, GL_FLOAT, GL_FALSE, stride, at(2));
+    gl::VertexAttribPointer(3, 1, GL_FLOAT, GL_FALSE, stride, at(3));
 }
 
 void Renderer::drawField(const FieldImage& field) {

@@ -66,6 +66,8 @@ private:
     void drawDisks(const std::vector<float>& x, const std::vector<float>& y, const std::vector<float>& radius,
                    const std::vector<float>* value, const ColorScale* scale, Rgb color, float alpha, float minRadius,
                    float grow, float rim);
+    /// Points the instance attributes (quadVao_, instanceBuffer_ bound) at the given instance.
+    void setInstanceStart(size_t instance);
     void drawField(const FieldImage& field);
     void drawStreamlines(const std::vector<Polyline>& lines);
     void drawOverlay(const RenderSnapshot& snapshot);
@@ -84,7 +86,8 @@ private:
     // Per-frame view, set by draw().
     int width_ = 0, height_ = 0;
     double centerX_ = 0, centerY_ = 0, halfWidth_ = 1, halfHeight_ = 1, pixel_ = 1, length_ = 1;
-    std::vector<float> scratch_;
+    std::vector<float> scratch_;          ///< drawDisks' instances, periodic image after image
+    std::vector<size_t> imageInstances_;  ///< drawDisks' instance count per periodic image
     std::vector<std::uint8_t> fieldPixels_;
     std::vector<float> visibleX_, visibleY_, visibleRadius_;  ///< grains not under the field
 };

@@ -7,41 +7,58 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <cstdint>
 #include <filesystem>
+#include <vector>
 
 #include "font.h"  // app/render/font.h: the 5x7 bitmap font of the renderer's overlay
 
-#include <zlib.h>
+#include <isa-l/igzip_lib.h>
 
 namespace {
 
-/// stb_image_write's deflate replaced by zlib's at level 1 with run-length matches only (Z_RLE), the rows
-/// filtered "up" (each byte minus the one above: flat areas and vertical edges become runs of zeros).
-/// On a recorded frame (1280x720, 20 000 anti-aliased grains) deflate takes 14 ms instead of 20 ms
-/// (level 1, unfiltered) for a 22 % larger file; on the plots it is as fast and half the size; the app
-/// window's PNG is 17 % larger and 20 % faster (bench/RESULTS.md, "Simulation slowdown when recording").
-/// malloc'd, as stb frees it with STBIW_FREE.
-unsigned char* zlibCompress(unsigned char* data, int length, int* outLength, int /*quality*/) {
-    z_stream stream{};
-    if (deflateInit2(&stream, 1, Z_DEFLATED, 15, 8, Z_RLE) != Z_OK) return nullptr;
-    const uLong bound = deflateBound(&stream, static_cast<uLong>(length));
-    auto* out = static_cast<unsigned char*>(std::malloc(bound));
-    if (!out) {
-        deflateEnd(&stream);
-        return nullptr;
-    }
+/// stb_image_write's deflate replaced by ISA-L's (igzip) at its level 1, zlib-wrapped, the rows filtered
+/// "up" (each byte minus the one above: flat areas and vertical edges become runs of zeros). On a
+/// recorded frame (1280x720, 20 000 anti-aliased grains) deflate takes 4.4 ms of CPU instead of 17-23 ms
+/// with zlib's level 1 run-length deflate, for the same size (847 against 846 kB); the whole PNG 7 ms
+/// instead of 26 (bench/RESULTS.md, "Simulation slowdown when recording"). Any inflater reads it (it is
+/// plain deflate). malloc'd, as stb frees it with STBIW_FREE.
+unsigned char* isalCompress(unsigned char* data, int length, int* outLength, int /*quality*/) {
+    // Level 1's hash tables, kept per thread (the PNG thread encodes frame after frame).
+    thread_local std::vector<std::uint8_t> levelBuffer(ISAL_DEF_LVL1_DEFAULT);
+    isal_zstream stream;
+    isal_deflate_init(&stream);
+    stream.level = 1;
+    stream.level_buf = levelBuffer.data();
+    stream.level_buf_size = static_cast<std::uint32_t>(levelBuffer.size());
+    stream.gzip_flag = IGZIP_ZLIB;
+    stream.end_of_stream = 1;
+    stream.flush = NO_FLUSH;
     stream.next_in = data;
-    stream.avail_in = static_cast<uInt>(length);
+    stream.avail_in = static_cast<std::uint32_t>(length);
+    // Stored blocks bound the output: 5 bytes per 64 kB block, the zlib header and trailer.
+    std::size_t capacity = static_cast<std::size_t>(length) + static_cast<std::size_t>(length) / 1024 + 1024;
+    auto* out = static_cast<unsigned char*>(std::malloc(capacity));
+    if (!out) return nullptr;
     stream.next_out = out;
-    stream.avail_out = static_cast<uInt>(bound);
-    const int status = deflate(&stream, Z_FINISH);
-    *outLength = static_cast<int>(stream.total_out);
-    deflateEnd(&stream);
-    if (status != Z_STREAM_END) {
-        std::free(out);
-        return nullptr;
+    stream.avail_out = static_cast<std::uint32_t>(capacity);
+    while (true) {
+        if (isal_deflate(&stream) != COMP_OK) break;
+        if (stream.internal_state.state == ZSTATE_END) {
+            *outLength = static_cast<int>(stream.total_out);
+            return out;
+        }
+        if (stream.avail_out == 0) {  // not expected (see the bound above), but handled: more room
+            auto* bigger = static_cast<unsigned char*>(std::realloc(out, 2 * capacity));
+            if (!bigger) break;
+            out = bigger;
+            stream.next_out = out + capacity;
+            stream.avail_out = static_cast<std::uint32_t>(capacity);
+            capacity *= 2;
+        }
     }
-    return out;
+    std::free(out);
+    return nullptr;
 }
 
 }  // namespace
@@ -49,7 +66,7 @@ unsigned char* zlibCompress(unsigned char* data, int length, int* outLength, int
 // furrow's one PNG encoder, compiled here with internal linkage.
 #define STB_IMAGE_WRITE_STATIC
 #define STB_IMAGE_WRITE_IMPLEMENTATION
-#define STBIW_ZLIB_COMPRESS zlibCompress
+#define STBIW_ZLIB_COMPRESS isalCompress
 #if defined(__GNUC__)
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmissing-field-initializers"
@@ -235,7 +252,7 @@ void writePng(const std::string& path, const Image& image) {
 void writePng(const std::string& path, int width, int height, int channels, const std::uint8_t* pixels) {
     if (width <= 0 || height <= 0 || (channels != 3 && channels != 4) || !pixels)
         throw PlotError(path + ": cannot write an empty or malformed image");
-    stbi_write_force_png_filter = 2;  // the "up" filter on every row: see zlibCompress
+    stbi_write_force_png_filter = 2;  // the "up" filter on every row: see isalCompress
     const std::string partial = path + ".partial";
     errno = 0;
     if (!stbi_write_png(partial.c_str(), width, height, channels, pixels, width * channels)) {

@@ -35,9 +35,9 @@ void rasterize(const std::vector<Primitive>& primitives, Image& image, int textS
 void writePng(const std::string& path, const Image& image);
 
 /// furrow's one PNG encoder (plots, rendered frames, the app's window): channels 3 (RGB) or 4 (RGBA), rows
-/// top first, width * channels bytes each; written to PATH.partial and renamed. stb's writer with zlib's
-/// deflate at level 1 and no row filter: about a third of the CPU of stb's own deflate, and smaller files
-/// on these flat-coloured pictures (bench/RESULTS.md, "PNG encoding"). Throws PlotError naming the path.
+/// top first, width * channels bytes each; written to PATH.partial and renamed. stb's writer with the "up"
+/// row filter and ISA-L's deflate at its level 1: a quarter of the CPU of zlib's level 1 for the same size
+/// (bench/RESULTS.md, "Simulation slowdown when recording"). Throws PlotError naming the path.
 void writePng(const std::string& path, int width, int height, int channels, const std::uint8_t* pixels);
 
 }  // namespace furrow::plot
