@@ -4,10 +4,10 @@
 // "Simulation slowdown when recording").
 //
 //   furrow_bench_render [STATE] [--frames N] [--steps N] [--every N] [--repeat N] [--no-before] [--before-issue11]
-//                       [--nice N] [--x264-threads N] [--preset P] [--compact] [--png-inline]
+//                       [--nice N] [--x264-threads N] [--preset P] [--compact] [--png-inline] [--no-batch] [--other-row]
 //
 // The slowdown part runs "no frames", "movie", "movie + PNG" and "movie + PNG, before" (the recording as
-// it was at session 7's end, d840dfb, as far as settings reach: x264 veryfast; with --before-issue11 as it
+// it was at session 7's end, d840dfb, as far as settings reach: x264 veryfast, SCHED_OTHER; with --before-issue11 as it
 // was before issue 11's changes: niceness 0, x264 veryfast with its own thread count and lookahead, PNG on
 // the drawing thread; the PNG encoder and the renderer are today's in every row, they are one for all) in
 // turn --repeat times (default 3) and reports the medians of the rates and of the slowdowns paired
@@ -22,9 +22,10 @@
 // i.e. the drawing thread, the PNG thread, llvmpipe's raster threads, plus ffmpeg's from wait4), per
 // frame and as a share of the machine (CPU over wall time x cores), and the other programs' share of
 // the machine during the run (/proc/stat). --nice, --x264-threads, --preset, --compact (veryfast, B-frames and
-// lookahead instead of zerolatency) and --png-inline change
-// the recording of the first three rows (FrameWorkerSettings); LP_NUM_THREADS in the environment sets
-// llvmpipe's raster threads (read once, at the first context).
+// lookahead instead of zerolatency), --png-inline and --no-batch (SCHED_OTHER) change the recording of the
+// first three rows (FrameWorkerSettings); --other-row adds "movie + PNG, SCHED_OTHER" (the rows' recording but
+// SCHED_OTHER). LP_NUM_THREADS in the environment sets llvmpipe's raster threads (read once, at the first
+// context; OffscreenContext makes it 0 unless it is set).
 //
 // STATE: a saved paper-scene state (default build/bench-cache/paper_plow.state, the mound formed);
 // without one, a synthetic 20 000-grain bed (a jittered lattice) is drawn and the movie part is skipped.
@@ -150,7 +151,7 @@ int main(int argc, char** argv) {
     int repeat = 3;
     int niceness = -1, encoderThreads = -1;  // -1: the FrameWorker's defaults
     std::string preset;
-    bool pngInline = false, baseline = true, compact = false, beforeIssue11 = false;
+    bool pngInline = false, baseline = true, compact = false, beforeIssue11 = false, noBatch = false, otherRow = false;
     for (int a = 1; a < argc; ++a) {
         if (!std::strcmp(argv[a], "--frames") && a + 1 < argc) frames = std::atoi(argv[++a]);
         else if (!std::strcmp(argv[a], "--nice") && a + 1 < argc) niceness = std::max(0, std::atoi(argv[++a]));
@@ -160,6 +161,8 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[a], "--compact")) compact = true;
         else if (!std::strcmp(argv[a], "--no-before")) baseline = false;
         else if (!std::strcmp(argv[a], "--before-issue11")) beforeIssue11 = true;
+        else if (!std::strcmp(argv[a], "--no-batch")) noBatch = true;
+        else if (!std::strcmp(argv[a], "--other-row")) otherRow = true;
         else if (!std::strcmp(argv[a], "--steps") && a + 1 < argc) steps = std::atoll(argv[++a]);
         else if (!std::strcmp(argv[a], "--every") && a + 1 < argc) every = std::atoll(argv[++a]);
         else if (!std::strcmp(argv[a], "--repeat") && a + 1 < argc) repeat = std::max(1, std::atoi(argv[++a]));
@@ -261,9 +264,11 @@ int main(int argc, char** argv) {
     if (encoderThreads >= 0) now.movieEncoding.threads = encoderThreads;
     if (!preset.empty()) now.movieEncoding.preset = preset;
     if (pngInline) now.pngThread = false;
+    if (noBatch) now.batchScheduling = false;
     if (compact) now.movieEncoding = furrow::headless::MovieEncoding::compact();
     furrow::headless::FrameWorkerSettings before = now;  // the recording at session 7's end (d840dfb)
     before.movieEncoding.preset = "veryfast";
+    before.batchScheduling = false;
     if (beforeIssue11) {  // the recording before the changes of issue 11
         before.niceness = 0;
         before.movieEncoding.threads = 0;
@@ -271,6 +276,11 @@ int main(int argc, char** argv) {
         before.pngThread = false;
     }
     std::vector<Mode> modes = {{"no frames", false, false, now}, {"movie", true, false, now}, {"movie + PNG", true, true, now}};
+    if (otherRow) {
+        furrow::headless::FrameWorkerSettings other = now;
+        other.batchScheduling = false;
+        modes.push_back({"movie + PNG, SCHED_OTHER", true, true, other});
+    }
     if (baseline) modes.push_back({"movie + PNG, before", true, true, before});
     const int processors = static_cast<int>(::sysconf(_SC_NPROCESSORS_ONLN));
     const double tick = 1.0 / static_cast<double>(::sysconf(_SC_CLK_TCK));
@@ -356,10 +366,11 @@ int main(int argc, char** argv) {
     }
     std::printf("load average after: %s", loadAverage().c_str());
     std::printf("simulation, %lld steps, a frame every %lld steps (%lld frames), %d threads on %d cores, 1280x720, medians of %d "
-                "interleaved rounds; recording at niceness +%d, x264 %s%s, %d thread(s), PNG %s\n",
+                "interleaved rounds; recording at niceness +%d%s, x264 %s%s, %d thread(s), PNG %s\n",
                 steps, every, (steps + every - 1) / every, scene.params.numerics.threads, processors, repeat, now.niceness,
+                now.batchScheduling ? " SCHED_BATCH" : "",
                 now.movieEncoding.preset.c_str(), now.movieEncoding.lowLatency ? " zerolatency" : "", now.movieEncoding.threads, now.pngThread ? "on its own thread" : "on the drawing thread");
-    std::printf("  %-22s %8s %9s %7s %11s %33s %10s %11s %7s\n", "", "steps/s", "slowdown", "finish", "recording", "CPU per frame, ms: drawing/llvmpipe+rest/PNG/ffmpeg",
+    std::printf("  %-26s %8s %9s %7s %11s %33s %10s %11s %7s\n", "", "steps/s", "slowdown", "finish", "recording", "CPU per frame, ms: drawing/llvmpipe+rest/PNG/ffmpeg",
                 "of cores", "sim CPU", "others");
     for (size_t m = 0; m < modes.size(); ++m) {
         std::vector<double> rate, finish, perFrame, drawing, rest, png, encoder, share, simCpu, others;
@@ -377,10 +388,10 @@ int main(int argc, char** argv) {
             others.push_back(100 * t.othersShare);
         }
         if (m == 0)
-            std::printf("  %-22s %8.0f %9s %7s %11s %33s %10s %8.0f us %6.0f %%\n", modes[m].name, median(rate), "", "", "", "", "", median(simCpu),
+            std::printf("  %-26s %8.0f %9s %7s %11s %33s %10s %8.0f us %6.0f %%\n", modes[m].name, median(rate), "", "", "", "", "", median(simCpu),
                         median(others));
         else
-            std::printf("  %-22s %8.0f %7.1f %% %5.2f s %6.1f ms/f %12.1f / %4.1f / %4.1f / %4.1f %8.1f %% %8.0f us %6.0f %%\n", modes[m].name,
+            std::printf("  %-26s %8.0f %7.1f %% %5.2f s %6.1f ms/f %12.1f / %4.1f / %4.1f / %4.1f %8.1f %% %8.0f us %6.0f %%\n", modes[m].name,
                         median(rate), median(slowdowns[m]), median(finish), median(perFrame), median(drawing), median(rest), median(png),
                         median(encoder), median(share), median(simCpu), median(others));
     }

@@ -16,6 +16,7 @@
 #include <sstream>
 #include <vector>
 
+#include <sched.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -263,11 +264,12 @@ furrow::render::RenderSnapshot rowOfGrains(double shift) {
     return snap;
 }
 
-/// Niceness (field 19 of stat) and name of a thread or process, from its /proc folder.
+/// Niceness (field 19 of stat), scheduling class (field 41) and name of a thread or process, from its /proc folder.
 struct Scheduled {
     std::string name;
     int niceness = 0;
     int parent = 0;
+    int policy = -1;
 };
 Scheduled scheduled(const fs::path& folder) {
     Scheduled s;
@@ -277,14 +279,15 @@ Scheduled scheduled(const fs::path& folder) {
     s.name = stat.substr(open + 1, close - open - 1);
     std::stringstream rest(stat.substr(close + 2));
     std::string field;
-    for (int k = 3; k <= 19 && rest >> field; ++k) {
+    for (int k = 3; k <= 41 && rest >> field; ++k) {
         if (k == 4) s.parent = std::stoi(field);
         if (k == 19) s.niceness = std::stoi(field);
+        if (k == 41) s.policy = std::stoi(field);
     }
     return s;
 }
 
-TEST(FrameWorker, RecordingThreadsAndFfmpegRunNicerThanTheCaller) {
+TEST(FrameWorker, RecordingThreadsAndFfmpegRunNicerThanTheCallerAndInTheBatchClass) {
     const std::string ffmpeg = furrow::headless::findFfmpeg("");
     if (ffmpeg.empty()) GTEST_SKIP() << "no ffmpeg on PATH";
     const fs::path dir = scratch("nicer");
@@ -304,6 +307,8 @@ TEST(FrameWorker, RecordingThreadsAndFfmpegRunNicerThanTheCaller) {
     for (const auto& task : fs::directory_iterator("/proc/self/task")) before.push_back(task.path().filename().string());
     furrow::headless::FrameWorker worker(settings);
     EXPECT_EQ(worker.recordingNiceness(), caller + 7);
+    EXPECT_TRUE(worker.recordingBatch());
+    const int callerPolicy = sched_getscheduler(0);
     worker.submit(rowOfGrains(0), "frame_000000.png");
     worker.submit(rowOfGrains(1), "frame_000001.png");  // waits until the first is taken: both recording threads are up
 
@@ -314,9 +319,11 @@ TEST(FrameWorker, RecordingThreadsAndFfmpegRunNicerThanTheCaller) {
         const Scheduled t = scheduled(task.path());
         if (std::find(before.begin(), before.end(), task.path().filename().string()) != before.end()) {
             EXPECT_EQ(t.niceness, caller) << t.name << ": a thread of the caller's side was made nicer";
+            EXPECT_EQ(t.policy, callerPolicy) << t.name << ": a thread of the caller's side changed its scheduling class";
         } else if (t.name.find(":disk$") == std::string::npos) {
             ++seen[t.name];
             EXPECT_EQ(t.niceness, caller + 7) << t.name << " (a thread the recording started)";
+            EXPECT_EQ(t.policy, SCHED_BATCH) << t.name << " (a thread the recording started)";
         }
     }
     EXPECT_GE(seen[furrow::headless::FrameWorker::kDrawingThreadName], 1);
@@ -329,6 +336,7 @@ TEST(FrameWorker, RecordingThreadsAndFfmpegRunNicerThanTheCaller) {
         if (p.parent != getpid()) continue;
         ++ffmpegs;
         EXPECT_EQ(p.niceness, caller + 7) << p.name << " (a child of the test)";
+        EXPECT_EQ(p.policy, SCHED_BATCH) << p.name << " (a child of the test)";
     }
     EXPECT_EQ(ffmpegs, 1);
     worker.finish();

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include <pthread.h>
+#include <sched.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -42,6 +43,16 @@ int makeThreadNicer(int more) {
     return ::setpriority(PRIO_PROCESS, static_cast<id_t>(self), wanted) == 0 ? wanted : now;
 }
 
+/// Puts a thread (0: the calling one) in the SCHED_BATCH class, keeping its niceness: the scheduler then does
+/// not let it preempt a running thread when it wakes (a frame handed over, the pipe drained, a PNG queued), so
+/// it takes its share of the core at the running thread's next tick or sleep instead of stopping one of the
+/// simulation's threads mid-stage. No privilege is needed; if it fails, the thread keeps SCHED_OTHER.
+bool makeBatch(pid_t thread) {
+    sched_param none{};
+    none.sched_priority = 0;
+    return ::sched_setscheduler(thread, SCHED_BATCH, &none) == 0;
+}
+
 /// The ids of this process's threads that the drawing thread may have started: Mesa's raster threads
 /// (llvmpipe-N) and those that kept the name they inherited (llvmpipe's compute-shader pool).
 std::set<std::string> mesaThreads() {
@@ -56,12 +67,14 @@ std::set<std::string> mesaThreads() {
     return ids;
 }
 
-/// Makes a thread at least `niceness` nice (Mesa's shader cache thread is already at 19: left so).
-void makeAtLeastThisNice(const std::string& id, int niceness) {
+/// Makes a thread at least `niceness` nice (Mesa's shader cache thread is already at 19: left so), and
+/// SCHED_BATCH if asked.
+void makeAtLeastThisNice(const std::string& id, int niceness, bool batch) {
     const auto thread = static_cast<id_t>(std::stoi(id));
     errno = 0;
     const int now = ::getpriority(PRIO_PROCESS, thread);
     if (errno == 0 && now < niceness) ::setpriority(PRIO_PROCESS, thread, niceness);
+    if (batch) makeBatch(static_cast<pid_t>(thread));
 }
 
 }  // namespace
@@ -100,7 +113,10 @@ void FrameWorker::queuePng(std::string path, const std::vector<std::uint8_t>& rg
     std::unique_lock lock(mutex_);
     changed_.wait(lock, [this] { return !pngPending_.has_value() || failed_; });
     if (failed_) throw std::runtime_error("the PNG encoder failed");  // error_ holds its own message
-    pngPending_.emplace(PngJob{std::move(path), rgb});
+    // The PNG thread's last buffer, so that a frame's pixels go into memory already mapped.
+    std::vector<std::uint8_t> pixels = std::move(pngSpare_);
+    pixels.assign(rgb.begin(), rgb.end());
+    pngPending_.emplace(PngJob{std::move(path), std::move(pixels)});
     lock.unlock();
     changed_.notify_all();
 }
@@ -121,6 +137,7 @@ void FrameWorker::runPngEncoder() {
             writePng(job.path, settings_.width, settings_.height, job.rgb);
             std::lock_guard lock(mutex_);
             times_.pngCpu += threadCpuSeconds() - cpu;
+            pngSpare_ = std::move(job.rgb);
         } catch (...) {
             fail(std::current_exception());
             return;
@@ -141,8 +158,9 @@ void FrameWorker::run() {
         // Then nicer: this thread, the threads llvmpipe started with the context, and what starts from
         // here on (ffmpeg, the PNG thread), which inherits this thread's niceness.
         const int niceness = makeThreadNicer(settings_.niceness);
+        const bool batch = settings_.batchScheduling && makeBatch(0);
         for (const std::string& id : mesaThreads())
-            if (!before.count(id)) makeAtLeastThisNice(id, niceness);
+            if (!before.count(id)) makeAtLeastThisNice(id, niceness, batch);
         if (!settings_.moviePath.empty())
             movie_ = std::make_unique<MoviePipe>(settings_.ffmpeg, settings_.moviePath, settings_.width, settings_.height,
                                                  settings_.movieFramesPerSecond, settings_.ffmpegLog, settings_.movieEncoding);
@@ -155,6 +173,7 @@ void FrameWorker::run() {
             std::lock_guard lock(mutex_);
             glDescription_ = renderer.glDescription();
             niceness_ = niceness;
+            batch_ = batch;
             ready_ = true;
         }
         changed_.notify_all();
@@ -172,13 +191,19 @@ void FrameWorker::run() {
             const double cpuStart = threadCpuSeconds();
             const auto start = clock::now();
             renderer.draw(job.snapshot, settings_.width, settings_.height);
-            renderer.readPixels(settings_.width, settings_.height, rgba);
+            renderer.readPixelsBottomUp(settings_.width, settings_.height, rgba);
             const auto drawn = clock::now();
-            rgb.resize(rgba.size() / 4 * 3);
-            for (size_t p = 0, n = rgba.size() / 4; p < n; ++p) {
-                rgb[3 * p + 0] = rgba[4 * p + 0];
-                rgb[3 * p + 1] = rgba[4 * p + 1];
-                rgb[3 * p + 2] = rgba[4 * p + 2];
+            // RGBA bottom row first to RGB top row first, in one pass.
+            const auto width = static_cast<size_t>(settings_.width), height = static_cast<size_t>(settings_.height);
+            rgb.resize(width * height * 3);
+            for (size_t row = 0; row < height; ++row) {
+                const std::uint8_t* from = rgba.data() + (height - 1 - row) * width * 4;
+                std::uint8_t* to = rgb.data() + row * width * 3;
+                for (size_t p = 0; p < width; ++p) {
+                    to[3 * p + 0] = from[4 * p + 0];
+                    to[3 * p + 1] = from[4 * p + 1];
+                    to[3 * p + 2] = from[4 * p + 2];
+                }
             }
             double inlinePngCpu = 0;
             if (pngs && !job.pngName.empty()) {

@@ -4,12 +4,14 @@
 //
 // The recording shares the cores with the simulation's threads, which run in step (a stage waits for
 // its slowest thread): a recording thread that preempts one of them stalls both. So the recording
-// runs at a lower scheduling priority (niceness) once it has started (the context and the shaders
-// are made at the caller's): the drawing thread, the llvmpipe raster threads its context started,
-// the PNG thread and ffmpeg (both started after, so they inherit it); they take what the simulation
-// leaves idle and whatever they need once it waits for them in submit(). PNG files are encoded on a thread of their own, so that drawing the next frame and
-// the movie do not wait for the PNG encoder (28 ms a 1280x720 frame). Figures: bench/RESULTS.md,
-// "Simulation slowdown when recording".
+// runs at a lower scheduling priority (niceness) in the SCHED_BATCH class once it has started (the
+// context and the shaders are made at the caller's): the drawing thread, the llvmpipe threads its
+// context started (none unless LP_NUM_THREADS is set: see OffscreenContext), the PNG thread and ffmpeg
+// (both started after, so they inherit both); they take what the simulation leaves idle and whatever
+// they need once it waits for them in submit(), and a wake-up of theirs does not preempt a running
+// simulation thread. PNG files are encoded on a thread of their own, so that drawing the next frame and
+// the movie do not wait for the PNG encoder. Figures: bench/RESULTS.md, "Simulation slowdown when
+// recording".
 #pragma once
 
 #include <condition_variable>
@@ -40,6 +42,9 @@ struct FrameWorkerSettings {
     int niceness = 10;
     /// PNG files encoded on their own thread (true) or on the drawing thread between drawing and the movie.
     bool pngThread = true;
+    /// The recording's threads and ffmpeg in the SCHED_BATCH class (at the same niceness): they do not
+    /// preempt the simulation's threads when they wake, they wait for the next scheduler tick or a sleep.
+    bool batchScheduling = true;
 };
 
 /// Time spent per frame, summed (seconds).
@@ -73,6 +78,8 @@ public:
     double movieCpuSeconds() const { return movieCpu_; }
     /// The niceness the recording's threads and ffmpeg run at (known once the constructor returns).
     int recordingNiceness() const { return niceness_; }
+    /// Whether they run in the SCHED_BATCH class (known once the constructor returns).
+    bool recordingBatch() const { return batch_; }
 
     /// The drawing thread's name (in /proc/self/task/*/comm), and the PNG thread's.
     static constexpr const char* kDrawingThreadName = "furrow-frames";
@@ -102,12 +109,14 @@ private:
     int movieFrames_ = 0;
     double movieCpu_ = 0;
     int niceness_ = 0;
+    bool batch_ = false;
     /// The PNG thread's one slot (guarded by mutex_): a file name and its pixels.
     struct PngJob {
         std::string path;
         std::vector<std::uint8_t> rgb;
     };
     std::optional<PngJob> pngPending_;
+    std::vector<std::uint8_t> pngSpare_;  ///< the PNG thread's last pixel buffer, for the next frame
     bool pngQuit_ = false;
     std::thread thread_;
 };

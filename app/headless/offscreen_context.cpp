@@ -4,6 +4,7 @@
 
 #include <GL/osmesa.h>
 
+#include <cstdlib>
 #include <string>
 
 #include "render_error.h"
@@ -11,6 +12,11 @@
 namespace furrow::headless {
 
 OffscreenContext::OffscreenContext(int width, int height) : width_(width), height_(height) {
+    // llvmpipe rasterizes on the thread that draws, with no raster threads of its own, unless LP_NUM_THREADS
+    // says otherwise (Mesa reads it once, at the process's first context): a recording runs beside the
+    // simulation's threads, and one thread spends the least CPU a frame and preempts one core at a time
+    // (bench/RESULTS.md, "Simulation slowdown when recording").
+    ::setenv("LP_NUM_THREADS", "0", 0);
     const int attributes[] = {OSMESA_FORMAT,
                               OSMESA_RGBA,
                               OSMESA_DEPTH_BITS,

@@ -9,7 +9,8 @@ namespace furrow::headless {
 class OffscreenContext {
 public:
     /// Creates a width x height RGBA context and makes it current on this thread; throws
-    /// render::RenderError if OSMesa cannot give a 3.3 core profile.
+    /// render::RenderError if OSMesa cannot give a 3.3 core profile. Sets LP_NUM_THREADS=0 unless it is
+    /// set: llvmpipe draws on the calling thread only.
     OffscreenContext(int width, int height);
     ~OffscreenContext();
     OffscreenContext(const OffscreenContext&) = delete;

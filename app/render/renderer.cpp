@@ -596,11 +596,15 @@ void Renderer::draw(const RenderSnapshot& snap, int x, int y, int width, int hei
     gl::UseProgram(0);
 }
 
-void Renderer::readPixels(int width, int height, std::vector<std::uint8_t>& out) const {
-    const size_t row = static_cast<size_t>(width) * 4;
-    out.resize(row * static_cast<size_t>(height));
+void Renderer::readPixelsBottomUp(int width, int height, std::vector<std::uint8_t>& out) const {
+    out.resize(static_cast<size_t>(width) * 4 * static_cast<size_t>(height));
     gl::PixelStorei(GL_PACK_ALIGNMENT, 1);
     gl::ReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, out.data());
+}
+
+void Renderer::readPixels(int width, int height, std::vector<std::uint8_t>& out) const {
+    const size_t row = static_cast<size_t>(width) * 4;
+    readPixelsBottomUp(width, height, out);
     // GL's first row is the bottom one.
     std::vector<std::uint8_t> swap(row);
     for (int y = 0; y < height / 2; ++y) {

@@ -48,6 +48,8 @@ public:
     void draw(const RenderSnapshot& snapshot, int x, int y, int width, int height);
     /// Reads the frame back as RGBA8, top row first (width * height * 4 bytes).
     void readPixels(int width, int height, std::vector<std::uint8_t>& rgba) const;
+    /// The same in GL's order, bottom row first (for a caller that reorders the rows anyway).
+    void readPixelsBottomUp(int width, int height, std::vector<std::uint8_t>& rgba) const;
 
     Style style;
     /// Overlay scale: 1 at 720 pixels high (text and bars grow with the image).
