@@ -17,7 +17,8 @@
 //   6. bookDissipation P_c, P_f of the forces F(n+1) with the full-step v(n+1): with activity = "all"
 //                      the boundary bodies' side of their pairs (5 booked the grains'); adaptive:
 //                      over the pair list                                                  (contacts.cpp)
-//   7. measure         merges the stages' sums; lift, drag, plowed mass, ledger, guard    (observables.cpp)
+//   7. measure         merges the stages' sums: ledger, guard; at the last step of a step(n) call
+//                      (and the profile's steps) also lift, drag, contact length, plowed mass (observables.cpp)
 // Damping and slip in the force use the half-step velocity v(n+1/2). The two half kicks around
 // t(n+1) change the kinetic energy by exactly F(n+1) . v(n+1) dt, so the ledger books the dissipated
 // powers with the full-step velocity and integrates them (and P_i) with the trapezoidal rule; what
@@ -147,6 +148,9 @@ struct NeighborList {
     /// Per chunk: the other chunks whose rows hold a pair with one of its grains, ascending (adaptive
     /// activity: an awake chunk touches them).
     std::vector<std::vector<std::int32_t>> reverseChunks;
+    /// Adaptive activity: the grains the blade can come within the wake distance of before the next
+    /// build (listBladeCandidates; the wake stage checks them).
+    std::vector<std::int32_t> bladeCandidates;
     /// The chunks whose rows hold a pair with a blade disk, ascending (adaptive activity: the pair stage
     /// visits them at every step, the disks being always awake).
     std::vector<std::int32_t> plowChunks;
@@ -289,6 +293,9 @@ struct Activity {
     std::vector<std::uint8_t> chunkChanged;  ///< per chunk: an event since its lists and caches were made
     std::vector<std::uint8_t> chunkTouched;  ///< per chunk: the pair and wall stages visit it this step
     std::vector<std::int32_t> touchedChunks; ///< the touched chunks, ascending
+    /// The loops' weights of their chunks (ThreadPool::forChunks with weights, chunkWeight): of the
+    /// touched chunks (the pair, gather and dissipation loops), and of the sleep stage's or the drift's.
+    std::vector<std::int32_t> touchedWeight, loopWeight;
     std::vector<std::int32_t> awakeChunks;   ///< chunks with awake grains, ascending
     std::vector<std::int32_t> freshGrains;   ///< grains that fell asleep at the start of this step
     // Caches per chunk (of its sleeping grains / its pairs of two sleeping bodies).
@@ -301,6 +308,14 @@ struct Activity {
     /// none). Counted at each list build, kept up to date at each sleep and wake.
     std::vector<std::int32_t> sleepingNeighbors;
     std::vector<std::int32_t> scratchChunks, woken;    ///< the stages' scratch lists
+    /// The awake grains' quiet counters of this step (index: grain), written by sleepStage's loop and
+    /// copied to State::quietSteps by kickDriftAdaptive's (countersPending: not yet copied).
+    std::vector<std::int32_t> nextQuietSteps;
+    bool countersPending = false;
+    /// kickDriftAdaptive found the wake stage's candidates of its chunks (driftChunks, ascending) with
+    /// the list of this build (NeighborList::builds; -1: not found). wakeStage uses them if no build came between.
+    std::int64_t wakeCandidatesBuild = -1;
+    std::vector<std::int32_t> driftChunks;
     /// Chunks whose rows a list build made anew without a full pass (rebuild keeps the others' rows and
     /// pair forces): every pair of theirs is evaluated at the next contact stage (so a pair of two
     /// sleeping bodies gets its static force back), then the marks are cleared.
@@ -414,6 +429,8 @@ struct World::Impl {
     /// After the list: sleeping grains touched by fast or pushed awake grains, or near the blade, wake.
     /// Then the chunk lists and the touched chunks of this step.
     void wakeStage();
+    /// The wake stage's candidates of one chunk's awake grains (Activity::chunkCandidates).
+    void wakeCandidates(int chunk);
     /// The caches and awake list of a changed chunk (after sleep/wake events and list builds).
     void refreshChunkCaches(int chunk);
     void refreshChangedChunks();
@@ -423,8 +440,14 @@ struct World::Impl {
     /// neighbours when it falls asleep (change = 1) or wakes (-1).
     void countSleepingNeighbors();
     void countSleepingNeighbor(int grain, int change);
+    /// NeighborList::bladeCandidates, at a list build.
+    void listBladeCandidates();
     /// This step's touched chunks (and the awake count), from the flags, after the wake stage.
     void buildTouched();
+    /// Activity::touchedWeight from the touched chunks; chunkWeight: a chunk's estimated cost in the
+    /// adaptive loops (full: all its pairs are evaluated, or its caches remade).
+    void weighTouched();
+    std::int32_t chunkWeight(int chunk, bool full) const;
     /// Body sums of the adaptive step (kinetic over awake grains; cached potential); no area mass.
     BodySums adaptiveBodySums(int chunk, bool kick);
     /// The area method's plowed mass of a chunk with adaptive activity (measure, on output steps only).
