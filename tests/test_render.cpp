@@ -205,6 +205,64 @@ TEST(RenderCommand, MovieHasRequestedFramesSizeAndCodec) {
     EXPECT_NE(probe.out.find("nb_read_frames=7"), std::string::npos) << probe.out;
 }
 
+TEST(RenderCommand, MovieShowsWhatThePngFramesShow) {
+    // The movie's frames (converted to yuv420p by furrow, encoded by x264) against the PNG frames of the
+    // same run: a wrong plane order, colour matrix or row order would leave little of the picture.
+    const fs::path dir = scratch("movie_psnr");
+    std::ofstream(dir / "known.toml") << knownScene();
+    const fs::path movie = dir / "known.mp4";
+    const auto r = furrow("render '" + (dir / "known.toml").string() + "' -o '" + (dir / "frames").string() +
+                              "' --frames 5 --every 20 --size 320x240 --movie '" + movie.string() + "' -q",
+                          dir);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const auto psnr = shell("ffmpeg -hide_banner -nostdin -i '" + movie.string() + "' -framerate 30 -i '" + (dir / "frames").string() +
+                                "/frame_%06d.png' -lavfi '[0:v]format=rgb24[a];[1:v]format=rgb24[b];[a][b]psnr' -f null -",
+                            dir);
+    ASSERT_EQ(psnr.code, 0) << psnr.err;
+    const auto at = psnr.err.find("average:");  // ffmpeg's filters report on stderr
+    ASSERT_NE(at, std::string::npos) << psnr.err;
+    // yuv420p halves the colour resolution, so sharp coloured edges lose a little; x264 at crf 20 loses a little more.
+    EXPECT_GT(std::stod(psnr.err.substr(at + 8)), 30.0) << psnr.err;
+}
+
+TEST(Movie, Yuv420ConversionGivesBt601LimitedRangeColours) {
+    // ITU-R BT.601 in studio range: Y = 16 + 219 E_Y, Cb = 128 + 224 (B - E_Y) / 1.772, Cr = 128 + 224 (R - E_Y) / 1.402,
+    // E_Y = 0.299 R + 0.587 G + 0.114 B (R, G, B in [0, 1]); chroma of a 2x2 block from its mean colour.
+    const int width = 8, height = 4;
+    std::vector<std::uint8_t> rgb(width * height * 3);
+    for (int k = 0; k < width * height * 3; ++k) rgb[static_cast<size_t>(k)] = static_cast<std::uint8_t>((k * 97 + 13) % 256);
+    const std::uint8_t corners[][3] = {{255, 255, 255}, {0, 0, 0}, {255, 0, 0}, {0, 255, 0}};  // white, black, red, green blocks
+    for (int b = 0; b < 4; ++b)
+        for (int dy = 0; dy < 2; ++dy)
+            for (int dx = 0; dx < 2; ++dx)
+                for (int c = 0; c < 3; ++c) rgb[static_cast<size_t>(((dy) * width + 2 * b + dx) * 3 + c)] = corners[b][c];
+    std::vector<std::uint8_t> yuv(width * height * 3 / 2);
+    furrow::headless::rgbToYuv420(rgb.data(), width, height, yuv.data());
+    auto luma = [](double r, double g, double b) { return (0.299 * r + 0.587 * g + 0.114 * b) / 255; };
+    for (int y = 0; y < height; ++y)
+        for (int x = 0; x < width; ++x) {
+            const std::uint8_t* p = &rgb[static_cast<size_t>((y * width + x) * 3)];
+            EXPECT_NEAR(yuv[static_cast<size_t>(y * width + x)], 16 + 219 * luma(p[0], p[1], p[2]), 1.0) << x << "," << y;
+        }
+    for (int y = 0; y < height / 2; ++y)
+        for (int x = 0; x < width / 2; ++x) {
+            double mean[3] = {0, 0, 0};
+            for (int dy = 0; dy < 2; ++dy)
+                for (int dx = 0; dx < 2; ++dx)
+                    for (int c = 0; c < 3; ++c) mean[c] += 0.25 * rgb[static_cast<size_t>(((2 * y + dy) * width + 2 * x + dx) * 3 + c)];
+            const double e = luma(mean[0], mean[1], mean[2]);
+            const size_t at = static_cast<size_t>(y * (width / 2) + x);
+            EXPECT_NEAR(yuv[static_cast<size_t>(width * height) + at], 128 + 224 * (mean[2] / 255 - e) / 1.772, 1.0) << x << "," << y;
+            EXPECT_NEAR(yuv[static_cast<size_t>(width * height * 5 / 4) + at], 128 + 224 * (mean[0] / 255 - e) / 1.402, 1.0) << x << "," << y;
+        }
+    // The textbook values: white 235/128/128, black 16/128/128, red 82/90/240 (rounded).
+    EXPECT_EQ(yuv[0], 235);
+    EXPECT_EQ(yuv[2], 16);
+    EXPECT_NEAR(yuv[4], 82, 1);
+    EXPECT_NEAR(yuv[width * height + 2], 90, 1);
+    EXPECT_NEAR(yuv[width * height * 5 / 4 + 2], 240, 1);
+}
+
 TEST(RenderCommand, RefusesMissingFfmpegUnwritableFolderAndBadSize) {
     const fs::path dir = scratch("errors");
     std::string scene = (dir / "known.toml").string();

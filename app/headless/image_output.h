@@ -17,6 +17,10 @@ public:
 /// Writes width x height RGB8 pixels (top row first) as a PNG; throws OutputError.
 void writePng(const std::string& path, int width, int height, const std::vector<std::uint8_t>& rgb);
 
+/// Converts width x height RGB8 pixels (top row first; width and height even) to yuv420p (planes Y, U, V)
+/// with BT.601 limited-range colours, as swscale does by default; yuv holds width * height * 3 / 2 bytes.
+void rgbToYuv420(const std::uint8_t* rgb, int width, int height, std::uint8_t* yuv);
+
 /// The ffmpeg executable: the given path if it is executable, else "ffmpeg" on PATH; empty if none.
 std::string findFfmpeg(const std::string& given);
 
@@ -48,8 +52,8 @@ struct MovieEncoding {
     }
 };
 
-/// An ffmpeg process encoding raw RGB frames from a pipe into H.264 (yuv420p, so common players
-/// open it). ffmpeg runs in its own process group: a Ctrl-C reaches furrow only, which then closes
+/// An ffmpeg process encoding raw frames from a pipe into H.264 (yuv420p, so common players open it;
+/// the frames are converted from RGB before they go down the pipe). ffmpeg runs in its own process group: a Ctrl-C reaches furrow only, which then closes
 /// the pipe so that ffmpeg finishes the file properly. ffmpeg inherits the scheduling niceness of
 /// the thread that constructs the pipe (FrameWorker lowers its own first).
 class MoviePipe {
@@ -78,6 +82,7 @@ private:
     int pid_ = -1;
     int frames_ = 0;
     double cpuSeconds_ = 0;
+    std::vector<std::uint8_t> yuv_;  ///< the frame in yuv420p, as it goes down the pipe
 };
 
 }  // namespace furrow::headless
