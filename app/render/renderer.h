@@ -48,6 +48,8 @@ public:
     void draw(const RenderSnapshot& snapshot, int x, int y, int width, int height);
     /// Reads the frame back as RGBA8, top row first (width * height * 4 bytes).
     void readPixels(int width, int height, std::vector<std::uint8_t>& rgba) const;
+    /// The same in GL's order, bottom row first (for a caller that reorders the rows anyway).
+    void readPixelsBottomUp(int width, int height, std::vector<std::uint8_t>& rgba) const;
 
     Style style;
     /// Overlay scale: 1 at 720 pixels high (text and bars grow with the image).
@@ -66,6 +68,8 @@ private:
     void drawDisks(const std::vector<float>& x, const std::vector<float>& y, const std::vector<float>& radius,
                    const std::vector<float>* value, const ColorScale* scale, Rgb color, float alpha, float minRadius,
                    float grow, float rim);
+    /// Points the instance attributes (quadVao_, instanceBuffer_ bound) at the given instance.
+    void setInstanceStart(size_t instance);
     void drawField(const FieldImage& field);
     void drawStreamlines(const std::vector<Polyline>& lines);
     void drawOverlay(const RenderSnapshot& snapshot);
@@ -84,7 +88,8 @@ private:
     // Per-frame view, set by draw().
     int width_ = 0, height_ = 0;
     double centerX_ = 0, centerY_ = 0, halfWidth_ = 1, halfHeight_ = 1, pixel_ = 1, length_ = 1;
-    std::vector<float> scratch_;
+    std::vector<float> scratch_;          ///< drawDisks' instances, periodic image after image
+    std::vector<size_t> imageInstances_;  ///< drawDisks' instance count per periodic image
     std::vector<std::uint8_t> fieldPixels_;
     std::vector<float> visibleX_, visibleY_, visibleRadius_;  ///< grains not under the field
 };
