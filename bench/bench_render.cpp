@@ -9,7 +9,8 @@
 // The slowdown part runs "no frames", "movie", "movie + PNG" and "movie + PNG, before" (the recording as
 // it was at session 7's end, d840dfb, as far as settings reach: x264 veryfast, SCHED_OTHER; with --before-issue11 as it
 // was before issue 11's changes: niceness 0, x264 veryfast with its own thread count and lookahead, PNG on
-// the drawing thread; the PNG encoder and the renderer are today's in every row, they are one for all) in
+// the drawing thread; the PNG encoder, the renderer, llvmpipe's thread count and the movie's yuv420p
+// conversion are today's in every row, they are one for all) in
 // turn --repeat times (default 3) and reports the medians of the rates and of the slowdowns paired
 // within each round (same run, so the machine's load moves all of them alike). Each rate counts the
 // whole recording, the worker's start (context, ffmpeg) and the end of the movie (its last frames are
