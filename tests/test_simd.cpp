@@ -3,9 +3,12 @@
 // and FURROW_SIMD picks the path or says what is wrong with its value.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <stdexcept>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "furrow/simd.h"
 #include "furrow/world.h"
@@ -78,6 +81,70 @@ TEST(SimdPath, Avx512GivesTheSameBitsAsAvx2) {
             EXPECT_EQ(avx2, avx512TwoThreads) << what << ", 2 threads";
             EXPECT_NE(avx2, stateHash(start)) << what << ": the run moved nothing";
         }
+    }
+}
+
+/// Adaptive activity (regularized Coulomb): the AVX-512 kernel skips eight- or sixteen-lane blocks of sleeping
+/// pairs where the AVX2 kernel skips four- or eight-lane ones, and evaluates again the sleeping pairs that
+/// share a block with an awake one: the same bits, with a settled bed asleep and the blade waking it. The
+/// pair stage's sums (elastic energy, contacts, the largest overlap) count awake lanes only (the sleeping
+/// pairs' are cached): they are compared too, since a wrong sum need not reach the state.
+struct AdaptiveRun {
+    std::uint64_t hash = 0;
+    double leastAwake = 1;
+    std::vector<double> elastic, maxOverlap, residual;
+    std::vector<std::int64_t> contacts;
+};
+
+AdaptiveRun adaptiveRun(const State& bed, Precision precision, int threads, const char* simd, SimdPath expected) {
+    SimdOverride path(simd);
+    SceneParams scene = testing::smallPlowScene(400, 25.0, 6.0, 1.5);
+    scene.plow.loweringSpeed = 2.0;
+    scene.plow.startClearance = 0.2;
+    scene.numerics.precision = precision;
+    scene.numerics.threads = threads;
+    scene.numerics.activity = ActivityMode::adaptive;
+    scene.numerics.sleepTime = 0.1;  // grains fall asleep within the run
+    World world(scene);
+    EXPECT_EQ(world.simdPath(), expected) << simd;
+    world.restoreState(bed);
+    world.placePlow();  // the blade comes down into a settled bed that falls asleep around it
+    AdaptiveRun run;
+    for (int call = 0; call < 6; ++call) {
+        world.step(500);
+        const Observables& o = world.observables();
+        run.leastAwake = std::min(run.leastAwake, o.awakeFraction);
+        run.elastic.push_back(o.elastic);
+        run.maxOverlap.push_back(o.maxOverlapFraction);
+        run.residual.push_back(o.energyResidual);
+        run.contacts.push_back(o.contactCount);
+    }
+    run.hash = stateHash(world.state());
+    return run;
+}
+
+void expectSameRun(const AdaptiveRun& a, const AdaptiveRun& b, const std::string& what) {
+    EXPECT_EQ(a.hash, b.hash) << what;
+    EXPECT_EQ(a.leastAwake, b.leastAwake) << what;
+    EXPECT_EQ(a.elastic, b.elastic) << what << ": elastic energy";
+    EXPECT_EQ(a.maxOverlap, b.maxOverlap) << what << ": largest overlap";
+    EXPECT_EQ(a.residual, b.residual) << what << ": ledger residual";
+    EXPECT_EQ(a.contacts, b.contacts) << what << ": contacts";
+}
+
+TEST(SimdPath, Avx512GivesTheSameBitsAsAvx2WithSleepingGrains) {
+    if (!simdPathAvailable(SimdPath::avx512))
+        GTEST_SKIP() << "this CPU (or build) has no AVX-512 (avx512f, avx512dq, avx512vl): only the AVX2 kernel runs here";
+    World preparer(testing::smallPlowScene(400, 25.0, 6.0, 1.5));
+    preparer.prepareBed();
+    const State bed = preparer.captureState();
+    for (Precision precision : {Precision::doublePrecision, Precision::singlePrecision}) {
+        const std::string what = precision == Precision::singlePrecision ? "float" : "double";
+        const AdaptiveRun avx2 = adaptiveRun(bed, precision, 1, "avx2", SimdPath::avx2);
+        EXPECT_LT(avx2.leastAwake, 0.9) << what << ": too few grains fell asleep for the test to mean anything";
+        EXPECT_GT(avx2.leastAwake, 0.0) << what;
+        expectSameRun(avx2, adaptiveRun(bed, precision, 1, "avx512", SimdPath::avx512), what);
+        expectSameRun(avx2, adaptiveRun(bed, precision, 2, nullptr, SimdPath::avx512), what + ", 2 threads");
     }
 }
 

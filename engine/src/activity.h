@@ -35,6 +35,22 @@ inline Float8Mask laneMask<Float8>(const bool* lane) {
 }
 #endif
 
+#if defined(__AVX512F__) && defined(__AVX512DQ__) && defined(__AVX512VL__)
+template <>
+inline Double8Mask laneMask<Double8>(const bool* lane) {
+    unsigned bits = 0;
+    for (int k = 0; k < 8; ++k) bits |= lane[k] ? 1u << k : 0u;
+    return {static_cast<__mmask8>(bits)};
+}
+
+template <>
+inline Float16Mask laneMask<Float16>(const bool* lane) {
+    unsigned bits = 0;
+    for (int k = 0; k < 16; ++k) bits |= lane[k] ? 1u << k : 0u;
+    return {static_cast<__mmask16>(bits)};
+}
+#endif
+
 /// The lanes of pairs [p, p + lanes) whose law is evaluated (an awake or fresh end) and whose results
 /// are summed (an awake end). Returns whether any lane is evaluated.
 template <class W>

@@ -207,6 +207,7 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
     const DoubleLaw doubleLaw(scene.material, model.eta, model.timeStep, advanceHistory);
     const FloatLaw floatLaw(scene.material, model.eta, model.timeStep, advanceHistory);
     const int n = state.grainCount;
+    [[maybe_unused]] const bool avx512 = simd == SimdPath::avx512;
     auto withFrozen = [&](size_t c, PairSums sums) {
         const PairSums& frozen = activity.frozenPairs[c];
         sums.elastic = sums.elastic + frozen.elastic;
@@ -226,15 +227,20 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
         PairSums sums;
         // A chunk whose rows the last build made anew: every pair (see Activity::chunkFull).
         const bool full = activity.chunkFull[static_cast<size_t>(chunk)] != 0;
-        if (single) {
-            PairArrays<float> arrays = floatArrays;
+        const std::int32_t begin = list.start[firstGrain], end = list.start[lastGrain];
+        // The AVX-512 build where the CPU has it (furrow/simd.h), the same bits as this file's AVX2 kernel.
+        auto run = [&](auto arrays, const auto& law) {
             arrays.fullPass = arrays.fullPass || full;
-            pairForcesChunk<false, true>(arrays, floatLaw, list.start[firstGrain], list.start[lastGrain], sums);
-        } else {
-            PairArrays<double> arrays = doubleArrays;
-            arrays.fullPass = arrays.fullPass || full;
-            pairForcesChunk<false, true>(arrays, doubleLaw, list.start[firstGrain], list.start[lastGrain], sums);
-        }
+#if defined(FURROW_AVX512_KERNEL)
+            if (avx512) {
+                pairForcesChunkAvx512Adaptive(arrays, scene.material, model.eta, model.timeStep, advanceHistory, begin, end, sums);
+                return;
+            }
+#endif
+            pairForcesChunk<false, true>(arrays, law, begin, end, sums);
+        };
+        if (single) run(floatArrays, floatLaw);
+        else run(doubleArrays, doubleLaw);
         chunkSums.pairs[static_cast<size_t>(chunk)] = withFrozen(static_cast<size_t>(chunk), sums);
     });
     for (std::int32_t c : activity.fullChunks) activity.chunkFull[static_cast<size_t>(c)] = 0;

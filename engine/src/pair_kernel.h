@@ -60,12 +60,20 @@ inline constexpr int kBodyRecordSize = 8;
 
 /// The AVX-512 pair kernel on one chunk's pairs [begin, end) (contacts_avx512.cpp): Double8 (Float16 for
 /// float) blocks, then at most one Double4 (Float8) block and the last pairs one lane at a time, with the
-/// lane sums of the AVX2 run over the same pairs. Activity "all" only. Call only where
+/// lane sums of the AVX2 run over the same pairs. Call only where
 /// simdPathAvailable(SimdPath::avx512).
 void pairForcesChunkAvx512(const PairArrays<double>& a, const MaterialParams& material, double eta, double timeStep,
                            bool advanceHistory, bool spring, std::int32_t begin, std::int32_t end, PairSums& sums);
 void pairForcesChunkAvx512(const PairArrays<float>& a, const MaterialParams& material, double eta, double timeStep,
                            bool advanceHistory, bool spring, std::int32_t begin, std::int32_t end, PairSums& sums);
+/// The same with adaptive activity (regularized Coulomb only): an eight-lane (sixteen for float) block is
+/// skipped only if no lane has an awake or fresh end; a sleeping pair evaluated in a block with awake
+/// lanes gives its static force again, and only the awake lanes are summed, so the results and the sums
+/// are the AVX2 run's (which skips four-lane blocks).
+void pairForcesChunkAvx512Adaptive(const PairArrays<double>& a, const MaterialParams& material, double eta, double timeStep,
+                                   bool advanceHistory, std::int32_t begin, std::int32_t end, PairSums& sums);
+void pairForcesChunkAvx512Adaptive(const PairArrays<float>& a, const MaterialParams& material, double eta, double timeStep,
+                                   bool advanceHistory, std::int32_t begin, std::int32_t end, PairSums& sums);
 
 inline namespace FURROW_ISA_NAMESPACE {  // wide.h: one copy per instruction set
 
