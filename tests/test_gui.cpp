@@ -17,6 +17,7 @@
 #include <vector>
 
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <stb_image.h>
 
@@ -45,11 +46,17 @@ std::string readFile(const std::string& path) {
 
 /// Runs `furrow ARGS > log 2>&1` under a fresh Xvfb; returns system()'s status. `xvfb-run -a` picks a
 /// free display number, but two started at once (another test suite on the machine) can pick the same
-/// one, and one of them finds no display: that case is tried again, up to three times.
+/// one, and one of them finds no display: that case is tried again, up to five times.
 int furrowUnderXvfb(const std::string& args, const std::string& log) {
-    const std::string command = std::string("xvfb-run -a -s '-screen 0 1280x720x24' ") + FURROW_BINARY + " " + args + " > " + log + " 2>&1";
     int status = 0;
-    for (int attempt = 0; attempt < 3; ++attempt) {
+    for (int attempt = 0; attempt < 5; ++attempt) {
+        // Each test process starts its search for a free display at its own number (-n, from its pid), and
+        // a retry further on and a little later, so that two tests started at once do not keep colliding
+        // (two collisions in a row were seen once under load).
+        const int first = 100 + static_cast<int>(getpid() % 3000) + attempt * 131;
+        const std::string command = "xvfb-run -a -n " + std::to_string(first) + " -s '-screen 0 1280x720x24' " + FURROW_BINARY + " " +
+                                    args + " > " + log + " 2>&1";
+        if (attempt > 0) usleep(static_cast<useconds_t>(150000 * attempt));
         status = std::system(command.c_str());
         // Two xvfb-run -a started at once can pick the same display: one of them finds no display, or its
         // Xvfb exits at once; both are the test machine's, not the app's, so try again.
