@@ -35,12 +35,18 @@ private:
     bool hadValue_ = false;
 };
 
-/// A plowed bed (blade, frozen floor, 400 grains in two chunks whose pair counts are no multiple of 8 or
-/// 16, so the runs' four-lane blocks and one-lane tails take part), prepared once per tangential model.
-State plowedBed(TangentialModel model) {
+/// The tests' scene: 400 grains in two chunks and a blade lowered quickly into them.
+SceneParams bladeScene() {
     SceneParams scene = testing::smallPlowScene(400, 25.0, 6.0, 1.5);
     scene.plow.loweringSpeed = 2.0;
     scene.plow.startClearance = 0.2;
+    return scene;
+}
+
+/// A plowed bed (blade, frozen floor, 400 grains in two chunks whose pair counts are no multiple of 8 or
+/// 16, so the runs' four-lane blocks and one-lane tails take part), prepared once per tangential model.
+State plowedBed(TangentialModel model) {
+    SceneParams scene = bladeScene();
     scene.material.tangentialModel = model;
     World world(scene);
     world.prepareBed();
@@ -52,9 +58,7 @@ State plowedBed(TangentialModel model) {
 std::uint64_t runHash(const State& start, TangentialModel model, Precision precision, int threads, const char* simd,
                       SimdPath expected) {
     SimdOverride path(simd);
-    SceneParams scene = testing::smallPlowScene(400, 25.0, 6.0, 1.5);
-    scene.plow.loweringSpeed = 2.0;
-    scene.plow.startClearance = 0.2;
+    SceneParams scene = bladeScene();
     scene.material.tangentialModel = model;
     scene.numerics.precision = precision;
     scene.numerics.threads = threads;
@@ -98,9 +102,7 @@ struct AdaptiveRun {
 
 AdaptiveRun adaptiveRun(const State& bed, Precision precision, int threads, const char* simd, SimdPath expected) {
     SimdOverride path(simd);
-    SceneParams scene = testing::smallPlowScene(400, 25.0, 6.0, 1.5);
-    scene.plow.loweringSpeed = 2.0;
-    scene.plow.startClearance = 0.2;
+    SceneParams scene = bladeScene();
     scene.numerics.precision = precision;
     scene.numerics.threads = threads;
     scene.numerics.activity = ActivityMode::adaptive;
