@@ -146,12 +146,43 @@ void fillBodyRecords(ThreadPool& pool, const State& state, const std::vector<dou
     a.bodyRecords = records;
 }
 
+/// GatherRecords' ring for the list's pairs (after each build): a power of two lines that holds every
+/// line live at once while the chunks run in order, each chunk's kernel then its gather. When chunk c's
+/// kernel runs, the chunks before it are gathered: the lines still needed are its own pairs' and those of
+/// earlier pairs whose partner is a grain of chunk c or later.
+void sizeGatherRing(const NeighborList& list, int grains, int chunks, GatherRecords& out) {
+    const std::int32_t* start = list.start.data();
+    // Per chunk: the first pair with a partner in it; then, from the last chunk down, in it or later.
+    std::vector<std::int32_t> oldest(static_cast<size_t>(chunks) + 1, start[grains]);
+    for (int i = 0; i < grains; ++i)
+        for (std::int32_t p = start[i]; p < start[i + 1]; ++p) {
+            const std::int32_t j = list.partner[static_cast<size_t>(p)];
+            if (j < grains) {
+                auto& first = oldest[static_cast<size_t>(j / kChunkSize)];
+                first = std::min(first, p);
+            }
+        }
+    std::int64_t span = 1;
+    for (int chunk = chunks - 1; chunk >= 0; --chunk) {
+        const size_t c = static_cast<size_t>(chunk);
+        oldest[c] = std::min(oldest[c], oldest[c + 1]);
+        const int first = chunk * kChunkSize, last = std::min(grains, first + kChunkSize);
+        span = std::max<std::int64_t>(span, start[last] - std::min(oldest[c], start[first]));
+    }
+    std::int64_t slots = 8;
+    while (slots < span) slots *= 2;
+    out.mask = static_cast<std::int32_t>(slots - 1);
+    out.storage.resize(static_cast<size_t>(slots) * 8 + 8);  // + 8: room to start at a 64-byte boundary
+    out.listRevision = list.revision;
+}
+
 }  // namespace
 
-void World::Impl::contactForces(bool advanceHistory) {
+void World::Impl::contactForces(bool advanceHistory, ChunkTask afterChunk) {
     grainPowersBooked = false;  // the next gatherKick books these results' powers
+    gatherRecords.written = false;
     if (activity.enabled) {
-        contactForcesAdaptive(advanceHistory);
+        contactForcesAdaptive(advanceHistory);  // (never with afterChunk: see contactForcesAndGatherKick)
         return;
     }
     const auto& scene = model.scene;
@@ -161,7 +192,7 @@ void World::Impl::contactForces(bool advanceHistory) {
     // kernel, or this file's (AVX2); the same bits either way.
     const bool avx512 = simd == SimdPath::avx512;
     auto run = [&](auto& a, const auto& law) {
-        pool.forChunks(chunkCount(), [&, spring, avx512](int chunk) {
+        auto kernel = [&, spring, avx512](int chunk) {
             const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
             const std::int32_t begin = list.start[firstGrain], end = list.start[lastGrain];
             PairSums sums;
@@ -173,7 +204,16 @@ void World::Impl::contactForces(bool advanceHistory) {
             if (spring) pairForcesChunk<true>(a, law, begin, end, sums);
             else pairForcesChunk<false>(a, law, begin, end, sums);
             chunkSums.pairs[static_cast<size_t>(chunk)] = sums;
-        });
+        };
+        if (!afterChunk) {
+            pool.forChunks(chunkCount(), kernel);
+            return;
+        }
+        // In chunk order on this thread, each chunk's follow-up after its kernel (see the declaration).
+        for (int chunk = 0; chunk < chunkCount(); ++chunk) {
+            kernel(chunk);
+            afterChunk(chunk);
+        }
     };
     if (scene.numerics.precision == Precision::singlePrecision) {
         PairArrays<float> a =
@@ -186,6 +226,13 @@ void World::Impl::contactForces(bool advanceHistory) {
         PairArrays<double> a =
             pairArrays<double>(state, invRadius, list, pairForces, model, spring, advanceHistory, damping);
         if (avx512) fillBodyRecords(pool, state, invRadius, bodyRecords, a);
+        // Chunk by chunk with the gather (afterChunk): the kernel writes the gather's lines as well.
+        if (avx512 && afterChunk && !spring) {
+            if (gatherRecords.listRevision != list.revision) sizeGatherRing(list, n, chunkCount(), gatherRecords);
+            a.gatherLines = gatherRecords.lines();
+            a.gatherMask = gatherRecords.mask;
+            gatherRecords.written = true;
+        }
         run(a, DoubleLaw(scene.material, model.eta, model.timeStep, advanceHistory));
     }
 }

@@ -57,4 +57,75 @@ void pairForcesChunkAvx512Adaptive(const PairArrays<float>& a, const MaterialPar
     chunkRun<false, Float16, Float8, float, true>(a, material, eta, timeStep, advanceHistory, begin, end, sums);
 }
 
+void gatherLinesAvx512(const GatherLineArrays& a, int begin, int end) {
+    const std::int32_t* __restrict rowStart = a.rowStart;
+    const std::int32_t* __restrict reverseStart = a.reverseStart;
+    const std::int32_t* __restrict reversePair = a.reversePair;
+    const double* lines = a.lines;
+    const std::int32_t mask = a.mask;
+    auto line = [lines, mask](std::int32_t p) { return lines + 8 * static_cast<std::ptrdiff_t>(p & mask); };
+    // -0.0 where the partner's term changes sign: all but F_t (lane 2) and the spare (lane 7).
+    const __m512d partnerSign = _mm512_set_pd(0.0, -0.0, -0.0, -0.0, -0.0, 0.0, -0.0, -0.0);
+    // Grain i's eight sums. The first four lines of a row and of a partner list are added without a
+    // branch (masked loads of zero past the end: +0 and -0 change no sum, which starts at +0 and so is
+    // never -0), so there is no loop exit to mispredict for the common lengths (1 to 4); longer lists
+    // add the rest after.
+    constexpr int kUnrolled = 4;
+    auto sums = [&](int i) {
+        const std::int32_t rowFirst = rowStart[i], rowCount = rowStart[i + 1] - rowFirst;
+        const std::int32_t reverseFirst = reverseStart[i], reverseCount = reverseStart[i + 1] - reverseFirst;
+        __m512d sum = _mm512_setzero_pd();
+        for (int k = 0; k < kUnrolled; ++k) {
+            const __mmask8 present = k < rowCount ? 0xFF : 0;
+            sum = _mm512_add_pd(sum, _mm512_maskz_load_pd(present, line(rowFirst + k)));
+        }
+        for (std::int32_t p = rowFirst + kUnrolled; p < rowFirst + rowCount; ++p) sum = _mm512_add_pd(sum, _mm512_load_pd(line(p)));
+        if (reverseFirst + kUnrolled <= a.reverseEntries) {
+            for (int k = 0; k < kUnrolled; ++k) {
+                const __mmask8 present = k < reverseCount ? 0xFF : 0;
+                const __m512d partner = _mm512_maskz_load_pd(present, line(reversePair[reverseFirst + k]));
+                sum = _mm512_add_pd(sum, _mm512_xor_pd(partner, partnerSign));
+            }
+            for (std::int32_t q = reverseFirst + kUnrolled; q < reverseFirst + reverseCount; ++q)
+                sum = _mm512_add_pd(sum, _mm512_xor_pd(_mm512_load_pd(line(reversePair[q])), partnerSign));
+        } else {  // the last entries of reversePair: no index to read past them
+            for (std::int32_t q = reverseFirst; q < reverseFirst + reverseCount; ++q)
+                sum = _mm512_add_pd(sum, _mm512_xor_pd(_mm512_load_pd(line(reversePair[q])), partnerSign));
+        }
+        return sum;
+    };
+    // Eight grains at a time: their sums transposed into one register a sum, then the outputs as the
+    // scalar tail below forms them, lane by lane.
+    int i = begin;
+    for (; i + 8 <= end; i += 8) {
+        __m512d grain[8];
+        for (int k = 0; k < 8; ++k) grain[k] = sums(i + k);
+        Double8 sum[8];
+        WideOps<Double8>::transpose(grain, sum);
+        const Double8 m = WideOps<Double8>::load(a.m + i), r = WideOps<Double8>::load(a.r + i);
+        const Double8 torque = -r * sum[2];
+        WideOps<Double8>::store(a.fx + i, sum[0]);
+        WideOps<Double8>::store(a.fy + i, sum[1] - m * Double8(a.g));
+        WideOps<Double8>::store(a.tq + i, torque);
+        WideOps<Double8>::store(a.dampingForceX + i, sum[3]);
+        WideOps<Double8>::store(a.dampingForceY + i, sum[4]);
+        WideOps<Double8>::store(a.slidingForceX + i, sum[5]);
+        WideOps<Double8>::store(a.slidingForceY + i, sum[6]);
+        WideOps<Double8>::store(a.pairTorque + i, torque);
+    }
+    for (; i < end; ++i) {
+        alignas(64) double total[8];
+        _mm512_store_pd(total, sums(i));
+        a.fx[i] = total[0];
+        a.fy[i] = total[1] - a.m[i] * a.g;
+        const double torque = -a.r[i] * total[2];
+        a.tq[i] = torque;
+        a.dampingForceX[i] = total[3];
+        a.dampingForceY[i] = total[4];
+        a.slidingForceX[i] = total[5];
+        a.slidingForceY[i] = total[6];
+        a.pairTorque[i] = torque;
+    }
+}
+
 }  // namespace furrow

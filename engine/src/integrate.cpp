@@ -11,6 +11,7 @@
 #endif
 
 #include "activity.h"
+#include "pair_kernel.h"
 #include "furrow/contact_law.h"
 #include "pair_law.h"
 #include "world_impl.h"
@@ -688,8 +689,18 @@ BodySums kickAndSumBodies(const KickArrays& a, int begin, int end) {
 
 }  // namespace
 
-void World::Impl::gatherKick(bool kick) {
+void World::Impl::contactForcesAndGatherKick(bool kick) {
+    if (pool.threads() == 1 && !activity.enabled) {
+        gatherKick(kick, true);
+        return;
+    }
+    contactForces();
+    gatherKick(kick);
+}
+
+void World::Impl::gatherKick(bool kick, bool withContactForces) {
     if (activity.enabled) {
+        if (withContactForces) contactForces();
         gatherKickAdaptive(kick);
         return;
     }
@@ -725,13 +736,32 @@ void World::Impl::gatherKick(bool kick) {
     prepareGrainPowers();
     const bool gearCorrector = kick && scene.numerics.integrator == Integrator::gear;
     const GearArrays gear = gearCorrector ? gearArrays(state, invMass, invInertia, model.timeStep) : GearArrays{};
-    pairForces.visit([&](const auto& results) {
-        const auto gather = gatherArrays(list, results, state, mass, g, &grainPowers);
-        pool.forChunks(chunkCount(), [&, hasWall, spring, gearCorrector](int chunk) {
+    auto chunkStages = [&, hasWall, spring, gearCorrector](int chunk) {
+        // Whether this evaluation's kernel wrote the gather's lines (contactForces decides before its
+        // kernels run, so with withContactForces this is read after the decision).
+        const bool lines = gatherRecords.written;
+        pairForces.visit([&](const auto& results) {
+            // (per chunk: with withContactForces, the kernel sizes the results after this function starts)
+            const auto gather = gatherArrays(list, results, state, mass, g, &grainPowers);
             const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
-            // 5a. gatherPairForces, with the powers' per-grain terms
-            const double springPower = spring ? gatherPairForces<true, true>(gather, begin, end)
-                                              : gatherPairForces<true, false>(gather, begin, end);
+            // 5a. gatherPairForces, with the powers' per-grain terms (from the kernel's lines if it wrote
+            // them: the same sums)
+            double springPower = 0;
+#if defined(FURROW_AVX512_KERNEL)
+            if (lines) {
+                const GatherLineArrays lineArrays{gather.rowStart,     gather.reverseStart,  gather.reversePair,
+                                                  static_cast<std::int32_t>(list.reversePair.size()),
+                                                  gatherRecords.lines(), gatherRecords.mask, gather.r,
+                                                  gather.m,             gather.g,            gather.fx,
+                                                  gather.fy,            gather.tq,           gather.dampingForceX,
+                                                  gather.dampingForceY, gather.slidingForceX, gather.slidingForceY,
+                                                  gather.pairTorque};
+                gatherLinesAvx512(lineArrays, begin, end);
+            }
+#endif
+            if (!lines)
+                springPower = spring ? gatherPairForces<true, true>(gather, begin, end)
+                                     : gatherPairForces<true, false>(gather, begin, end);
             // 5b. wallContacts
             WallSums wallSums;
             if (hasWall)
@@ -745,7 +775,9 @@ void World::Impl::gatherKick(bool kick) {
             // 5d. bookGrainPowers: the grains' velocities are v(n+1) now (or Gear's corrected ones)
             chunkSums.dissipation[static_cast<size_t>(chunk)] = bookGrainPowers(begin, end, springPower);
         });
-    });
+    };
+    if (withContactForces) contactForces(true, ChunkTask::of(chunkStages));
+    else pool.forChunks(chunkCount(), chunkStages);
     grainPowersBooked = true;
 }
 

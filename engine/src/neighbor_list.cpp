@@ -402,6 +402,7 @@ void World::Impl::rebuild(bool allowSort) {
     }
     for (auto& sums : chunkSums.drift) sums.maxDisplacement2 = 0;
     ++list.builds;
+    ++list.revision;
     list.valid = true;
     list.hasPairs = true;
     if (reuse) {

@@ -53,6 +53,10 @@ struct PairArrays {
     const float* spinFloat = nullptr;
     /// The AVX-512 double kernel with activity = "all": BodyRecords (64-byte aligned), else null.
     const double* bodyRecords = nullptr;
+    /// The regularized double kernel writes the gather's lines (GatherRecords: 64-byte aligned, pair p
+    /// at slot p & gatherMask), else null.
+    double* gatherLines = nullptr;
+    std::int32_t gatherMask = 0;
 };
 
 /// Values a body in BodyRecords: x, y, v_x, v_y, spin, radius, 1/radius, 0.
@@ -74,6 +78,33 @@ void pairForcesChunkAvx512Adaptive(const PairArrays<double>& a, const MaterialPa
                                    bool advanceHistory, std::int32_t begin, std::int32_t end, PairSums& sums);
 void pairForcesChunkAvx512Adaptive(const PairArrays<float>& a, const MaterialParams& material, double eta, double timeStep,
                                    bool advanceHistory, std::int32_t begin, std::int32_t end, PairSums& sums);
+
+/// What the force gather from GatherRecords' lines reads and writes (gatherLinesAvx512).
+struct GatherLineArrays {
+    const std::int32_t* rowStart;
+    const std::int32_t* reverseStart;
+    const std::int32_t* reversePair;
+    std::int32_t reverseEntries;  ///< reversePair's size
+    const double* lines;          ///< GatherRecords::lines()
+    std::int32_t mask;            ///< GatherRecords::mask
+    const double* r;
+    const double* m;
+    double g;
+    double* fx;
+    double* fy;
+    double* tq;
+    double* dampingForceX;  ///< GrainPowerTerms
+    double* dampingForceY;
+    double* slidingForceX;
+    double* slidingForceY;
+    double* pairTorque;
+};
+
+/// The force gather of grains [begin, end) from the kernel's lines (integrate.cpp's gatherPairForces with
+/// the powers' terms, regularized law): per grain its row's lines, then its partner lines negated but for
+/// F_t, one line per instruction, each of the eight sums in its lane in the scalar order. Call only where
+/// simdPathAvailable(SimdPath::avx512), after the lines of every pair of these grains are written.
+void gatherLinesAvx512(const GatherLineArrays& a, int begin, int end);
 
 inline namespace FURROW_ISA_NAMESPACE {  // wide.h: one copy per instruction set
 
@@ -105,6 +136,25 @@ struct PairLaneSums {
     }
 };
 
+/// The gather's lines of W's lanes' pairs p + k (GatherRecords): the seven terms, in line order, and 0,
+/// at slot (p + k) & mask.
+template <class W>
+void storeGatherLines(double* lines, std::int32_t p, std::int32_t mask, const W (&term)[7]) {
+    using Ops = WideOps<W>;
+    if constexpr (requires { Ops::storeGatherLines(lines, p, mask, term); }) {
+        Ops::storeGatherLines(lines, p, mask, term);  // a transposition in registers
+    } else {
+        constexpr int lanes = Ops::lanes;
+        double lane[7][lanes];
+        for (int t = 0; t < 7; ++t) Ops::store(lane[t], term[t]);
+        for (int k = 0; k < lanes; ++k) {
+            double* line = lines + 8 * static_cast<std::ptrdiff_t>((p + k) & mask);
+            for (int t = 0; t < 7; ++t) line[t] = lane[t][k];
+            line[7] = 0.0;
+        }
+    }
+}
+
 /// The law on pairs [p, end) in blocks of W's lanes; returns the first pair it left (fewer than a block);
 /// the lane sums go on in `lane`.
 /// Adaptive: a block whose pairs all join two sleeping bodies is skipped (they hold their static
@@ -132,6 +182,9 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
     // The AVX-512 double kernel reads both ends' inputs from their BodyRecords (the same values).
     constexpr bool recordsPossible = Ops::bodyRecords && !Adaptive;
     [[maybe_unused]] const bool useRecords = recordsPossible && a.bodyRecords != nullptr;
+    // The gather's lines (GatherRecords): the regularized double law with activity = "all".
+    constexpr bool linesPossible = std::is_same_v<typename Ops::Lane, double> && !Spring && !Adaptive;
+    [[maybe_unused]] const bool writeLines = linesPossible && a.gatherLines != nullptr;
     for (; p + lanes <= end; p += lanes) {
         const std::int32_t* i = a.row + p;
         const std::int32_t* j = a.partner + p;
@@ -180,6 +233,12 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
             for (auto* out : {a.forceX, a.forceY, a.tangentialForce, a.normalX, a.normalY, a.normalDamping})
                 Ops::store(out + p, zero);
             if constexpr (Spring) Ops::store(a.springPower + p, zero);
+            if constexpr (linesPossible) {
+                if (writeLines) {
+                    const W none[7] = {zero, zero, zero, zero, zero, zero, zero};
+                    storeGatherLines<W>(a.gatherLines, p, a.gatherMask, none);
+                }
+            }
             continue;
         }
         // Lanes out of contact get distance = touch (delta = 0), so nothing divides by zero.
@@ -212,6 +271,18 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
         if constexpr (Spring) {
             Ops::store(a.springPower + p, f.springEnergyGain * invDt);
             if (a.advanceHistory) Ops::store(a.stretch + p, f.stretch);
+        }
+        if constexpr (linesPossible) {
+            if (writeLines) {  // gatherPairForces' products of the stored values, formed here
+                const W terms[7] = {f.forceX,
+                                    f.forceY,
+                                    f.tangentialForce,
+                                    f.normalDamping * c.normalX,
+                                    f.normalDamping * c.normalY,
+                                    -(f.tangentialForce * c.normalY),
+                                    f.tangentialForce * c.normalX};
+                storeGatherLines<W>(a.gatherLines, p, a.gatherMask, terms);
+            }
         }
         const auto plow = Ops::atLeast(j, a.firstPlow);
         // The guard's overlap, delta / min(r_i, r_j) = delta max(1/r_i, 1/r_j). The blade is only 2 r_j

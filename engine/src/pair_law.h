@@ -113,7 +113,7 @@ struct ContactForce {
 
 /// The contact law: forces and energies of a contact from its kinematics (velocities of the half step).
 template <bool Spring, class W>
-ContactForce<W> contactLaw(const ContactLawConstants<W>& law, const ContactKinematics<W>& c) {
+[[gnu::always_inline]] inline ContactForce<W> contactLaw(const ContactLawConstants<W>& law, const ContactKinematics<W>& c) {
     const W zero = WideOps<W>::splat(0.0), half = WideOps<W>::splat(0.5);
     const W kn = pairStiffness(law, c.curvature);
     const W cn = pairDamping(law, c.curvature);

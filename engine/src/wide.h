@@ -440,6 +440,19 @@ struct WideOps<Double8> {
     static void transposeRecords(const double* records, const std::int32_t* index, Double8 out[8]) {
         __m512d row[8];
         for (int k = 0; k < 8; ++k) row[k] = _mm512_load_pd(records + 8 * static_cast<std::ptrdiff_t>(index[k]));
+        transpose(row, out);
+    }
+    /// The gather's lines of the eight lanes' pairs p + k (GatherRecords, pair_kernel.h's
+    /// storeGatherLines): the seven terms and 0 transposed into one line a lane, at slot (p + k) & mask.
+    static void storeGatherLines(double* lines, std::int32_t p, std::int32_t mask, const Double8 (&term)[7]) {
+        const __m512d fields[8] = {term[0].v, term[1].v, term[2].v, term[3].v,
+                                   term[4].v, term[5].v, term[6].v, _mm512_setzero_pd()};
+        Double8 line[8];
+        transpose(fields, line);
+        for (int k = 0; k < 8; ++k) _mm512_store_pd(lines + 8 * static_cast<std::ptrdiff_t>((p + k) & mask), line[k].v);
+    }
+    /// An 8 x 8 transposition: value f of row[k] to value k of out[f] (24 shuffles).
+    static void transpose(const __m512d (&row)[8], Double8 out[8]) {
         __m512d t[8];
         for (int k = 0; k < 4; ++k) {
             t[2 * k] = _mm512_unpacklo_pd(row[2 * k], row[2 * k + 1]);      // fields 0 2 4 6 of lanes 2k, 2k+1

@@ -319,8 +319,7 @@ void World::Impl::stepOnce(bool outputs) {
     const bool predictDamping = model.scene.material.tangentialModel == TangentialModel::spring &&
                                 model.scene.numerics.integrator == Integrator::velocityVerlet;
     if (predictDamping) predictDampingVelocities();
-    contactForces();
-    gatherKick(true);
+    contactForcesAndGatherKick(true);
     damping.predicted = false;
     kickBlade();
     bookDissipation();

@@ -127,6 +127,9 @@ struct NeighborList {
     std::vector<double> referenceX, referenceY;           ///< grain positions at the last build
     double referencePlowX = 0, referencePlowY = 0;
     std::int64_t builds = 0;
+    /// Counts this World's builds (builds is the state's count and comes back with a restore): what the
+    /// rows' derived tables (GatherRecords' slots) check before they are reused.
+    std::uint64_t revision = 0;
     bool valid = false;     ///< rows are up to date (else the next step rebuilds)
     bool hasPairs = false;  ///< rows (and spring stretches) refer to the current body order
 
@@ -252,6 +255,28 @@ struct BodyRecords {
     }
 };
 
+/// The force gather's terms of each pair as one cache line, written by the AVX-512 double kernel (the
+/// regularized law, activity = "all", one thread: contactForcesAndGatherKick) with its results:
+///   F_x, F_y, F_t, (F_n - k_n delta) n_x, (F_n - k_n delta) n_y, -F_t n_y, F_t n_x, 0
+/// the eight terms gatherPairForces adds for the row's grain; the partner adds the line with every term
+/// but F_t negated (a - b and a + (-b) are one IEEE operation). So the gather adds whole lines, eight
+/// sums per instruction in the scalar order, instead of six loads from six arrays per pair: the same bits.
+/// The chunks run in order, each chunk's kernel then its gather, so the lines live at once (from their
+/// chunk's kernel to the gather of their partner's chunk) span a few chunks' pairs: they are kept in a
+/// ring of a power of two lines, pair p at slot p & mask, sized at each list build for the widest such
+/// span, and stay in cache from the kernel to the gather.
+/// Written by contactForces (the ring's size: at the first evaluation after a build); read by gatherKick.
+struct GatherRecords {
+    std::vector<double> storage;     ///< slots x 8 values from a 64-byte boundary (lines())
+    std::int32_t mask = 0;           ///< slots - 1 (slots: a power of two)
+    std::uint64_t listRevision = 0;  ///< NeighborList::revision the ring is sized for (0: none yet)
+    bool written = false;            ///< this evaluation's kernel wrote the lines (gatherKick reads them)
+    double* lines() {
+        auto address = reinterpret_cast<std::uintptr_t>(storage.data());
+        return storage.data() + ((64 - address % 64) % 64) / sizeof(double);
+    }
+};
+
 /// Per-pair dissipated powers, only while recording. Written by bookDissipation; read by forEachContact.
 struct PairRecording {
     std::vector<double> collisionalPower, frictionalPower;  ///< (unit: m̄ g sqrt(g d))
@@ -336,6 +361,20 @@ struct Activity {
     std::int32_t awakeCount = 0;
 };
 
+/// A stage's work on one chunk, called by another stage's loop over the chunks (contactForces runs the
+/// gather's after each chunk's kernel, contactForcesAndGatherKick): a callable by reference, so nothing
+/// is allocated per step. The callable must outlive the loop.
+struct ChunkTask {
+    void (*call)(void*, int) = nullptr;
+    void* context = nullptr;
+    template <class Task>
+    static ChunkTask of(Task& task) {
+        return {[](void* c, int chunk) { (*static_cast<Task*>(c))(chunk); }, &task};
+    }
+    void operator()(int chunk) const { call(context, chunk); }
+    explicit operator bool() const { return call != nullptr; }
+};
+
 struct World::Impl {
     Model model;
     State state;
@@ -355,6 +394,7 @@ struct World::Impl {
     bool grainPowersBooked = false;
     FloatPairInputs floatInputs;
     BodyRecords bodyRecords;
+    GatherRecords gatherRecords;
     PairRecording pairRecording;
     WallContacts wall;
     DampingVelocities damping;
@@ -383,8 +423,16 @@ struct World::Impl {
     void rebuild(bool allowSort = true);
     void sortGrains();
     /// The contact law on every listed pair: writes pairForces, chunkSums.pairs and (advancing) the
-    /// spring histories.
-    void contactForces(bool advanceHistory = true);
+    /// spring histories. With afterChunk (activity = "all" only), the chunks run in order on the calling
+    /// thread, each chunk's kernel followed by afterChunk(chunk) (contactForcesAndGatherKick).
+    void contactForces(bool advanceHistory = true, ChunkTask afterChunk = {});
+    /// Stages 4 and 5: contactForces, then gatherKick(kick). On one thread with activity = "all" they
+    /// run chunk by chunk, a chunk's kernel and then its gather and kick, while the chunk's pair results
+    /// are still in cache: every pair of a grain is in the row of a grain at or below it (partners
+    /// j > i), so when the kernel of chunks 0..c has run, chunk c's pairs all have their results; and the
+    /// kick of chunk c changes only its own grains, which no later chunk's kernel reads. The same
+    /// arithmetic in the same order as the two loops: the same bits.
+    void contactForcesAndGatherKick(bool kick);
     /// Fills `damping` with the predicted velocities and marks them predicted (velocity Verlet with the
     /// spring model; stepOnce clears the mark after the step's wall contacts).
     void predictDampingVelocities();
@@ -403,7 +451,8 @@ struct World::Impl {
     void sumBodyEnergies();
     /// Stages 5a-c, fused per chunk: writes the body forces, wall, chunkSums.wall and chunkSums.bodies,
     /// and (when kick) the velocities, or Gear's corrected state. kick also advances the wall's springs.
-    void gatherKick(bool kick);
+    /// withContactForces: contactForces runs first, chunk by chunk with these stages (contactForcesAndGatherKick).
+    void gatherKick(bool kick, bool withContactForces = false);
     /// Merges the stages' sums: the guard and (integrateLedger) the ledger at every step; with outputs
     /// also what only outputs read (lift, drag, contact length, the plowed masses, the blade disks'
     /// forces), and the surface profile at its interval. Without outputs, observables keep the last
