@@ -1,5 +1,6 @@
 // furrow tests — the pair kernel's instruction sets (furrow/simd.h): the AVX-512 kernel gives the same bits
-// as the AVX2 one (whole plowing runs hashed, both precisions, both tangential models, 1 and 2 threads),
+// as the AVX2 one (whole plowing runs hashed, both precisions, both tangential models, 1 and 2 threads; a
+// wide bed for the one-thread gather's line ring),
 // and FURROW_SIMD picks the path or says what is wrong with its value.
 #include <gtest/gtest.h>
 
@@ -86,6 +87,40 @@ TEST(SimdPath, Avx512GivesTheSameBitsAsAvx2) {
             EXPECT_NE(avx2, stateHash(start)) << what << ": the run moved nothing";
         }
     }
+}
+
+/// On one thread the AVX-512 double kernel hands the gather each pair's terms as a cache line in a ring
+/// sized at each list build for the lines live at once (GatherRecords): a bed of many chunks, whose
+/// pairs outnumber the ring's lines several times over (2400 grains, ten chunks, ~6000 pairs, a ring of
+/// 2048 lines), so lines are overwritten while others wait for their partner's gather. The same bits as
+/// the AVX2 kernel's two loops, through list builds (each one sizes the ring again).
+TEST(SimdPath, Avx512GatherLinesGiveTheSameBitsOnAWideBed) {
+    if (!simdPathAvailable(SimdPath::avx512))
+        GTEST_SKIP() << "this CPU (or build) has no AVX-512 (avx512f, avx512dq, avx512vl): only the AVX2 kernel runs here";
+    SceneParams scene = testing::smallPlowScene(2400, 150.0, 6.0, 1.5);
+    scene.plow.loweringSpeed = 2.0;
+    scene.plow.startClearance = 0.2;
+    State start;
+    {
+        World world(scene);
+        world.prepareBed();
+        world.placePlow();
+        world.step(2000);  // the blade in the bed
+        start = world.captureState();
+    }
+    auto run = [&](const char* simd, SimdPath expected) {
+        SimdOverride path(simd);
+        World world(scene);
+        EXPECT_EQ(world.simdPath(), expected) << simd;
+        world.restoreState(start);
+        const std::int64_t builds = world.captureState().listBuilds;
+        world.step(1000);
+        EXPECT_GT(world.captureState().listBuilds, builds + 1) << "the run rebuilt its list too seldom to test the ring's sizing";
+        return stateHash(world.state());
+    };
+    const std::uint64_t avx2 = run("avx2", SimdPath::avx2);
+    EXPECT_EQ(avx2, run("avx512", SimdPath::avx512));
+    EXPECT_NE(avx2, stateHash(start)) << "the run moved nothing";
 }
 
 /// Adaptive activity (regularized Coulomb): the AVX-512 kernel skips eight- or sixteen-lane blocks of sleeping
