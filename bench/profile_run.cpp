@@ -75,6 +75,14 @@ int main(int argc, char** argv) {
     std::printf("cpu per 100 steps: process %.2f ms, stepping thread %.2f ms; awake fraction %.3f; state hash %016llx\n",
                 1e5 * cpuSeconds / steps, 1e5 * threadSeconds / steps, world.observables().awakeFraction,
                 static_cast<unsigned long long>(furrow::stateHash(world.state())));
+    // The state hash includes the ledger's dissipated energies D_c, D_f, whose sums a regrouping of the
+    // booking changes in the last bits; the trajectory's own bits are the hash without them.
+    furrow::State trajectory = world.state();
+    trajectory.ledger.collisionalDissipation = trajectory.ledger.frictionalDissipation = 0;
+    const furrow::Observables& o = world.observables();
+    std::printf("trajectory hash (the state hash with D_c = D_f = 0) %016llx; ledger D_c %.15g, D_f %.15g, residual %.6g; last step P_c %.17g, P_f %.17g\n",
+                static_cast<unsigned long long>(furrow::stateHash(trajectory)), o.collisionalDissipation,
+                o.frictionalDissipation, o.energyResidual, o.collisionalPower, o.frictionalPower);
     std::printf("%d grains, %d threads: %.3g particle-steps/s (%.1f us/step), %lld contacts, drag %.1f\n", grains,
                 threads, grains * steps / seconds, 1e6 * seconds / steps,
                 static_cast<long long>(world.observables().contactCount), world.observables().dragForce);

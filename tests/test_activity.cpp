@@ -32,15 +32,18 @@ SceneParams bedScene() {
     return scene;
 }
 
+State prepareBed(FloorKind floor) {
+    SceneParams scene = bedScene();
+    scene.domain.floor = floor;
+    scene.plow.enabled = false;
+    scene.preparation.settledKineticEnergy = 1e-5;  // still: no grain left rolling on the surface
+    World world(scene);
+    world.prepareBed();
+    return world.captureState();
+}
+
 const State& preparedBed() {
-    static const State bed = [] {
-        SceneParams scene = bedScene();
-        scene.plow.enabled = false;
-        scene.preparation.settledKineticEnergy = 1e-5;  // still: no grain left rolling on the surface
-        World world(scene);
-        world.prepareBed();
-        return world.captureState();
-    }();
+    static const State bed = prepareBed(bedScene().domain.floor);
     return bed;
 }
 
@@ -48,12 +51,14 @@ int sleepingCount(const State& s) {
     return static_cast<int>(std::count(s.quietSteps.begin(), s.quietSteps.end(), kAsleep));
 }
 
-/// The prepared bed run with activity until every grain sleeps (or maxSteps).
-State asleepBed(std::int64_t maxSteps = 20000) {
+/// The prepared bed (of bedScene's floor unless another bed is given) run with activity until every
+/// grain sleeps (or maxSteps).
+State asleepBed(std::int64_t maxSteps = 20000, const State* prepared = nullptr, FloorKind floor = bedScene().domain.floor) {
     SceneParams scene = adaptive(bedScene());
+    scene.domain.floor = floor;
     scene.plow.enabled = false;
     World world(scene);
-    world.restoreState(preparedBed());
+    world.restoreState(prepared ? *prepared : preparedBed());
     for (std::int64_t done = 0; done < maxSteps && sleepingCount(world.state()) < world.state().grainCount; done += 500)
         world.step(500);
     return world.captureState();
@@ -248,6 +253,74 @@ TEST(Activity, LedgerClosesWithSleepingGrains) {
     EXPECT_LT(std::fabs(o.energyResidual), 0.005 * o.injectedWork)
         << "residual " << o.energyResidual << " of injected work " << o.injectedWork << " (sleep " << o.sleepDissipation << ")";
 }
+
+// Adaptive activity books P_c and P_f per body in the force gather: the awake grains' side with their
+// v(n+1) (a sleeping grain is at rest), then the blade's and the floor's side. A recording forms each
+// contact's own powers by the pair formula (MODEL.md, "Energy"): they must add up to the step's powers
+// (the same sums regrouped: to rounding), and recording must not change what a step reports. On a bed
+// partly asleep with the blade in it, on floor grains and on a flat wall (booked with its grains).
+class ActivityPowers : public ::testing::TestWithParam<FloorKind> {};
+
+TEST_P(ActivityPowers, RecordedContactsAddUpToTheStepsPowers) {
+    const FloorKind floor = GetParam();
+    const State bed = floor == bedScene().domain.floor ? asleepBed() : [&] {
+        const State prepared = prepareBed(floor);
+        return asleepBed(20000, &prepared, floor);
+    }();
+    ASSERT_EQ(sleepingCount(bed), bed.grainCount);
+    SceneParams scene = adaptive(bedScene());
+    scene.domain.floor = floor;
+    World preparer(scene);
+    preparer.restoreState(bed);
+    preparer.placePlow();
+    preparer.step(1000);  // the blade is in the bed (on the flat wall it has woken most of it)
+    const State start = preparer.captureState();
+    World plain(scene), sampled(scene);
+    plain.restoreState(start);
+    sampled.restoreState(start);
+    int recordedSteps = 0, differingSteps = 0, leastAsleep = bed.grainCount, mostAsleep = 0;
+    double largestBladePower = 0, largestWallPower = 0;
+    for (int step = 0; step < 300; ++step) {
+        const bool record = step % 7 == 3;
+        sampled.setContactRecording(record);
+        plain.step();
+        sampled.step();
+        recordedSteps += record;
+        const Observables& a = plain.observables();
+        const Observables& b = sampled.observables();
+        if (a.collisionalPower != b.collisionalPower || a.frictionalPower != b.frictionalPower) ++differingSteps;
+        leastAsleep = std::min(leastAsleep, sleepingCount(plain.state()));
+        mostAsleep = std::max(mostAsleep, sleepingCount(plain.state()));
+        if (!record) continue;
+        double collisional = 0, frictional = 0, scale = 0;
+        const State& s = sampled.state();
+        sampled.forEachContact([&](const ContactRecord& c) {
+            collisional += c.collisionalPower;
+            frictional += c.frictionalPower;
+            scale += std::fabs(c.collisionalPower) + std::fabs(c.frictionalPower);
+            const double power = std::fabs(c.collisionalPower) + std::fabs(c.frictionalPower);
+            if (c.bodyB >= s.firstPlowDisk()) largestBladePower = std::max(largestBladePower, power);
+            if (c.bodyB < 0) largestWallPower = std::max(largestWallPower, power);
+            if (s.quietSteps[c.bodyA] == kAsleep && (c.bodyB < 0 || (c.bodyB < s.grainCount && s.quietSteps[c.bodyB] == kAsleep))) {
+                EXPECT_EQ(power, 0.0) << "a contact of sleeping grains dissipates";
+            }
+        });
+        EXPECT_NEAR(collisional, b.collisionalPower, 1e-12 * scale) << "step " << step;
+        EXPECT_NEAR(frictional, b.frictionalPower, 1e-12 * scale) << "step " << step;
+    }
+    EXPECT_EQ(differingSteps, 0) << "of " << recordedSteps << " recorded steps";
+    EXPECT_EQ(stateHash(plain.state()), stateHash(sampled.state()));
+    // What the test needs to test: sleeping and awake grains, the blade dissipating, and the wall.
+    EXPECT_GT(leastAsleep, floor == FloorKind::flatWall ? 10 : 100) << "most asleep " << mostAsleep;
+    EXPECT_LT(mostAsleep, bed.grainCount) << "least asleep " << leastAsleep;
+    EXPECT_GT(largestBladePower, 0.0) << "no blade contact dissipated";
+    if (floor == FloorKind::flatWall) {
+        EXPECT_GT(largestWallPower, 0.0) << "no wall contact dissipated";
+    }
+}
+
+INSTANTIATE_TEST_SUITE_P(Floors, ActivityPowers, ::testing::Values(FloorKind::frozenGrains, FloorKind::flatWall),
+                         [](const auto& param) { return param.param == FloorKind::flatWall ? "FlatWall" : "FloorGrains"; });
 
 // A state with sleeping grains restored with activity = "all" wakes every grain (they are at rest).
 TEST(Activity, AllWakesASleepingState) {

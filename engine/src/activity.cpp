@@ -438,7 +438,7 @@ void World::Impl::wakeStage() {
     }
 }
 
-BodySums World::Impl::adaptiveBodySums(int chunk, bool kick) {
+BodySums World::Impl::adaptiveBodySums(int chunk, bool kick, DissipationSums* powers) {
     auto& a = activity;
     const size_t c = static_cast<size_t>(chunk);
     const int begin = chunk * kChunkSize, end = std::min(state.grainCount, begin + kChunkSize);
@@ -459,6 +459,25 @@ BodySums World::Impl::adaptiveBodySums(int chunk, bool kick) {
         sums.translationalKinetic += 0.5 * m * (vx[i] * vx[i] + vy[i] * vy[i]);
         sums.rotationalKinetic += 0.5 * (w[i] * w[i]) * 0.5 * (m * (r * r));
         sums.momentumX += m * vx[i];
+    }
+    if (powers) {
+        // P_c = -sum v . dampingForce, P_f = -sum (v . slidingForce + w pairTorque) over the awake grains
+        // (a sleeping grain's v = w = 0 exactly: sleepStage zeroes them, no stage moves it, a state file
+        // with a moving sleeper is refused), plus their flat-wall contacts (n = +y, v_wall = 0).
+        const GrainPowerTerms& t = grainPowers;
+        const bool hasWall = wall.normalDamping.size() == static_cast<size_t>(state.grainCount) && state.grainCount > 0;
+        double collisional = 0, frictional = 0;
+        for (std::int32_t i : awake) {
+            collisional -= vx[i] * t.dampingForceX[i] + vy[i] * t.dampingForceY[i];
+            frictional -= (vx[i] * t.slidingForceX[i] + vy[i] * t.slidingForceY[i]) + w[i] * t.pairTorque[i];
+            if (hasWall) {
+                const ContactPowers<double> wallPower = contactPowers(0.0, 1.0, vx[i], vy[i], state.radius[i] * w[i],
+                                                                      wall.normalDamping[i], wall.tangentialForce[i], 0.0);
+                collisional += wallPower.collisional;
+                frictional += wallPower.frictional;
+            }
+        }
+        *powers = {collisional, frictional};
     }
     // Potential energy: every grain, cached while the chunk sleeps.
     if (awake.empty()) {

@@ -12,11 +12,11 @@
 // contactForces only writes each pair's entry of PairForces (force on the row's grain i); gatherKick sums
 // them per body in a fixed order. So no kernel scatters, and any thread count gives the same sums.
 //
-// The dissipated powers (MODEL.md, "Energy"): with activity = "all" the gather sums their per-grain
-// terms in the same pass as the forces (GrainPowerTerms) and bookGrainPowers books each grain's after
-// its kick; bookDissipation then adds the boundary bodies' side (boundaryPowers) and, recording, each
-// pair's own powers (pairPowersRun). Adaptive activity, and an evaluation without a gather, book over
-// the pair list with pairPowersRun.
+// The dissipated powers (MODEL.md, "Energy"): the gather sums their per-grain terms in the same pass as
+// the forces (GrainPowerTerms) and bookGrainPowers books each grain's after its kick (adaptive activity:
+// the awake grains', adaptiveBodySums; a sleeping grain is at rest); bookDissipation then adds the
+// boundary bodies' side (boundaryPowers) and, recording, each pair's own powers (pairPowersRun). An
+// evaluation without a gather books over the pair list with pairPowersRun (bookPairwise).
 #include <algorithm>
 #include <cmath>
 #include <type_traits>
@@ -536,8 +536,14 @@ void World::Impl::bookDissipation() {
         // gatherKick booked the grains' side (and the wall); the floor's and the blade's side is left,
         // with their v(n+1) (a free blade's after kickBlade). Recording: each pair's own powers, by the
         // pairwise formula (their sum is the total to rounding; the total does not depend on recording).
+        // Adaptive activity: the awake grains' side was booked (gatherKickAdaptive); the blade's disks
+        // are always awake, and their pairs are evaluated at every step (NeighborList::plowChunks).
         chunkSums.dissipation[boundary] = pairForces.visit([&](const auto& f) { return boundaryPowers(state, list, f); });
         if (!record) return;
+        if (adaptive) {
+            bookPairwise(false);  // the recording only (the wall's per-grain powers with it)
+            return;
+        }
         pairForces.visit([&](const auto& f) {
             const auto a = dissipationArrays(state, list, f, pairRecording, true);
             pool.forChunks(chunkCount(), [&](int chunk) {
@@ -551,13 +557,22 @@ void World::Impl::bookDissipation() {
         return;
     }
     chunkSums.dissipation[boundary] = {};
+    bookPairwise(true);
+}
+
+void World::Impl::bookPairwise(bool book) {
+    // P_c, P_f over the pair list and the wall contacts, per chunk (book: into chunkSums.dissipation),
+    // and while recording each pair's and wall contact's own powers.
+    const bool record = recordContacts;
+    const bool adaptive = activity.enabled;
+    const int n = state.grainCount;
     const bool hasWall = hasWallContacts(state, wall);
     if (record) sizeWallRecording(state, wall, adaptive);
     WallPowerArrays wallArrays = wallPowerArrays(state, wall, record);
     if (adaptive) wallArrays.activityFlags = activity.bodyFlags.data();
     // Adaptive: the untouched chunks dissipate nothing, and the pool runs over the touched ones only.
     const int loopChunks = adaptive ? static_cast<int>(activity.touchedChunks.size()) : chunkCount();
-    if (adaptive)
+    if (adaptive && book)
         for (int chunk = 0; chunk < chunkCount(); ++chunk)
             if (!activity.chunkTouched[static_cast<size_t>(chunk)]) chunkSums.dissipation[static_cast<size_t>(chunk)] = {};
     pairForces.visit([&](const auto& f) {
@@ -578,7 +593,7 @@ void World::Impl::bookDissipation() {
                 sums.collisionalPower += wallSums.collisionalPower;
                 sums.frictionalPower += wallSums.frictionalPower;
             }
-            chunkSums.dissipation[static_cast<size_t>(chunk)] = sums;
+            if (book) chunkSums.dissipation[static_cast<size_t>(chunk)] = sums;
         });
     });
 }

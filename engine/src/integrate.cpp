@@ -761,6 +761,7 @@ void World::Impl::gatherKickAdaptive(bool kick) {
     const auto wideLaw = contactLawConstants<WideDouble>(scene.material, model.eta, model.timeStep, kick);
     const auto law = contactLawConstants<double>(scene.material, model.eta, model.timeStep, kick);
     const double g = scene.domain.gravity;
+    prepareGrainPowers();
     // The pool runs over the touched chunks (every chunk with an awake grain is one); the others only
     // add their cached sums, on the calling thread (a parallel loop's claims would cost more).
     const auto& touched = activity.touchedChunks;
@@ -769,21 +770,28 @@ void World::Impl::gatherKickAdaptive(bool kick) {
         const size_t c = static_cast<size_t>(chunk);
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
         pairForces.visit([&](const auto& results) {
-            // Per run of consecutive awake grains (each grain's sum is its own).
-            const auto gather = gatherArrays(list, results, state, mass, g, nullptr);
+            // Per run of consecutive awake grains (each grain's sum is its own), with the powers'
+            // per-grain terms (GrainPowerTerms) from the same entries.
+            const auto gather = gatherArrays(list, results, state, mass, g, &grainPowers);
             const auto& awake = activity.chunkAwake[c];
             for (size_t first = 0; first < awake.size();) {
                 size_t last = first + 1;
                 while (last < awake.size() && awake[last] == awake[last - 1] + 1) ++last;
-                gatherPairForces<false, false>(gather, awake[first], awake[last - 1] + 1);
+                gatherPairForces<true, false>(gather, awake[first], awake[last - 1] + 1);
                 first = last;
             }
         });
         chunkSums.wall[c] = hasWall ? wallContactsChunk<false>(wallArrays, wideLaw, law, begin, end) : WallSums{};
-        chunkSums.bodies[c] = adaptiveBodySums(chunk, kick);
+        // The kick, with the awake grains' P_c, P_f booked with their v(n+1) (a sleeping grain has v = w = 0:
+        // no term); the boundary bodies' side is left to bookDissipation.
+        chunkSums.bodies[c] = adaptiveBodySums(chunk, kick, &chunkSums.dissipation[c]);
     });
     for (int chunk = 0; chunk < chunkCount(); ++chunk)
-        if (!activity.chunkTouched[static_cast<size_t>(chunk)]) chunkSums.bodies[static_cast<size_t>(chunk)] = adaptiveBodySums(chunk, kick);
+        if (!activity.chunkTouched[static_cast<size_t>(chunk)]) {
+            chunkSums.bodies[static_cast<size_t>(chunk)] = adaptiveBodySums(chunk, kick);
+            chunkSums.dissipation[static_cast<size_t>(chunk)] = {};  // all asleep: at rest
+        }
+    grainPowersBooked = true;
 }
 
 void World::Impl::predictDampingVelocities() {

@@ -7,16 +7,17 @@
 //   4. contactForces   the contact law (pair_law.h) on every listed pair at x(n+1), v(n+1/2) (contacts.cpp);
 //                      with the spring model its tangential damper sees v(n+1) predicted (DampingVelocities)
 //   5. gatherKick      four stages fused per chunk (integrate.cpp):
-//        gatherPairForces  per-body sums of the pair forces, gravity; with activity = "all" in the same
-//                          pass the dissipated powers' per-grain terms (GrainPowerTerms)
+//        gatherPairForces  per-body sums of the pair forces, gravity; in the same pass the dissipated
+//                          powers' per-grain terms (GrainPowerTerms; adaptive: of the awake grains)
 //        wallContacts      the flat wall's contacts (the same law, 1/r_j = 0), added to the body forces
 //        kickAndSumBodies  v(n+1) = v(n+1/2) + a(n+1) dt/2, fused with the body sums (energies, M)
-//        bookGrainPowers   activity = "all": the grains' P_c, P_f with their v(n+1), and the wall's (contacts.cpp)
+//        bookGrainPowers   the grains' P_c, P_f with their v(n+1), and the wall's (contacts.cpp; adaptive:
+//                          adaptiveBodySums, the awake grains', in the kick's loop, activity.cpp)
 //   5'. kickBlade      a free blade (plow.mode = "free"): its force F(n+1) (lift, weight, spring,
 //                      damper) and second half kick; the disks then carry v(n+1)          (plow.cpp)
-//   6. bookDissipation P_c, P_f of the forces F(n+1) with the full-step v(n+1): with activity = "all"
-//                      the boundary bodies' side of their pairs (5 booked the grains'); adaptive:
-//                      over the pair list                                                  (contacts.cpp)
+//   6. bookDissipation P_c, P_f of the forces F(n+1) with the full-step v(n+1): the boundary bodies'
+//                      side of their pairs (5 booked the grains'); over the pair list only after an
+//                      evaluation without a gather (placePlow) and for a recording's per-pair powers (contacts.cpp)
 //   7. measure         merges the stages' sums: ledger, guard; at the last step of a step(n) call
 //                      (and the profile's steps) also lift, drag, contact length, plowed mass (observables.cpp)
 // Damping and slip in the force use the half-step velocity v(n+1/2). The two half kicks around
@@ -81,9 +82,9 @@ struct alignas(64) BodySums {
     double areaMass = 0;              ///< area method's plowed mass (unit: m̄)
 };
 
-/// Written by bookDissipation (pairs, then the chunk's wall contacts) or, with activity = "all", by
-/// gatherKick's bookGrainPowers (the chunk's grains' side of their pairs and their wall contacts) and
-/// bookDissipation (the boundary bodies' side); read by measure.
+/// Written by gatherKick's bookGrainPowers (adaptive: adaptiveBodySums) (the chunk's grains' side of their
+/// pairs and their wall contacts) and bookDissipation (the boundary bodies' side), or, after an evaluation
+/// without a gather, by bookDissipation alone (pairs, then the chunk's wall contacts); read by measure.
 struct alignas(64) DissipationSums {
     double collisionalPower = 0;  ///< P_c (unit: m̄ g sqrt(g d))
     double frictionalPower = 0;   ///< P_f (unit: m̄ g sqrt(g d))
@@ -181,9 +182,9 @@ struct PairResults {
 };
 
 /// The pair results of this step, in one of the two precisions. Written by contactForces (sized there,
-/// `single` set from the scene). Read by: gatherKick (all: the forces per body, and the dissipated
-/// powers' per-body terms, GrainPowerTerms), bookDissipation (normal, normalDamping, tangentialForce,
-/// springPower: the boundary bodies' side, adaptive activity's and a recording's per-pair powers),
+/// `single` set from the scene). Read by: gatherKick (the forces per body, and the dissipated powers'
+/// per-body terms, GrainPowerTerms), bookDissipation (normal, normalDamping, tangentialForce,
+/// springPower: the boundary bodies' side and a recording's per-pair powers),
 /// measure and kickBlade (force, for the plow's lift and drag), forEachContact (force, normalDamping).
 struct PairForces {
     bool single = false;  ///< inFloat holds the results (else inDouble); the other is empty
@@ -219,13 +220,13 @@ struct PairForces {
     }
 };
 
-/// The dissipated powers' per-grain terms (activity = "all"), summed by the force gather from the same
-/// pair entries as the forces, with the sign each pair acts on the grain (+ in its row, - as partner):
+/// The dissipated powers' per-grain terms (adaptive activity: of the awake grains only), summed by the
+/// force gather from the same pair entries as the forces, with the sign each pair acts on the grain (+ in its row, - as partner):
 /// with them P_c = -sum_i v_i . dampingForce_i and P_f = -sum_i (v_i . slidingForce_i + w_i pairTorque_i)
 /// - sum spring power, the pair sums of MODEL.md's P_c = (F_n - k_n delta) d(delta)/dt and
 /// P_f = -F_t v_s regrouped by body (d(delta)/dt and v_s are linear in the two bodies' velocities), so
 /// the powers need v(n+1) of each grain only and are booked right after its kick. Written by gatherKick
-/// (gatherPairForces), read by the same chunk's bookGrainPowers; index: grain.
+/// (gatherPairForces), read by the same chunk's bookGrainPowers or adaptiveBodySums; index: grain.
 struct GrainPowerTerms {
     std::vector<double> dampingForceX, dampingForceY;  ///< sum of (F_n - k_n delta) n (unit: m̄ g)
     std::vector<double> slidingForceX, slidingForceY;  ///< sum of F_t t (unit: m̄ g)
@@ -391,8 +392,12 @@ struct World::Impl {
     /// P_c and P_f with the full-step velocities v(n+1) (after the kick): writes chunkSums.dissipation,
     /// and pairRecording and the wall's powers while recording. After gatherKick's per-grain booking
     /// (grainPowersBooked) only the boundary bodies' side and the recording; else every pair and wall
-    /// contact (adaptive activity, an evaluation without a gather).
+    /// contact (an evaluation without a gather).
     void bookDissipation();
+    /// bookDissipation's pairwise loop (pairPowersRun, wallPowersRun) over the pairs and wall contacts
+    /// (adaptive: of the touched chunks, an awake end only); book: the chunks' sums into
+    /// chunkSums.dissipation, else only the recording (an adaptive step booked per body).
+    void bookPairwise(bool book);
     /// The powers of the grains [begin, end) of one chunk from GrainPowerTerms and their v(n+1), plus
     /// their wall contacts' (and, recording, the wall's per-grain powers); springPower: the chunk's
     /// pairs' sum. Called by gatherKick after the chunk's kick.
@@ -461,8 +466,10 @@ struct World::Impl {
     /// adaptive loops (full: all its pairs are evaluated, or its caches remade).
     void weighTouched();
     std::int32_t chunkWeight(int chunk, bool full) const;
-    /// Body sums of the adaptive step (kinetic over awake grains; cached potential); no area mass.
-    BodySums adaptiveBodySums(int chunk, bool kick);
+    /// Body sums of the adaptive step (kinetic over awake grains; cached potential); no area mass. With
+    /// powers (gatherKickAdaptive): also the awake grains' side of P_c, P_f from GrainPowerTerms and
+    /// their v(n+1), with their wall contacts' (the same regrouping as bookGrainPowers).
+    BodySums adaptiveBodySums(int chunk, bool kick, DissipationSums* powers = nullptr);
     /// The area method's plowed mass of a chunk with adaptive activity (measure, on output steps only).
     double adaptiveAreaMass(int chunk) const;
     /// Pair, wall and body stages of an adaptive step (contacts.cpp, integrate.cpp).
