@@ -142,11 +142,12 @@ void World::Impl::countSleepingNeighbor(int grain, int change) {
         counts[static_cast<size_t>(list.reverseRow[q])] += change;
 }
 
-void World::Impl::countSleepingNeighbors() {
+void World::Impl::countSleepingNeighbors(const std::vector<std::int32_t>* chunks) {
     auto& a = activity;
     const int n = state.grainCount;
     a.sleepingNeighbors.resize(static_cast<size_t>(n));
-    pool.forChunks(chunkCount(), [&, n](int chunk) {
+    pool.forChunks(chunks ? static_cast<int>(chunks->size()) : chunkCount(), [&, n](int k) {
+        const int chunk = chunks ? (*chunks)[static_cast<size_t>(k)] : k;
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
         for (int i = begin; i < end; ++i) {
             std::int32_t count = 0;

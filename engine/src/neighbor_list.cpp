@@ -61,6 +61,86 @@ inline int cellOf(const Grid& grid, double x, double y) {
     return cy * grid.nx + cx;
 }
 
+/// What a row search reads: the grid of this build and the bodies' positions and radii.
+struct CellSearch {
+    Grid grid;
+    const std::int32_t* cellStart;
+    const std::int32_t* cellBody;
+    const std::int32_t* bodyCell;
+    const double* x;
+    const double* y;
+    const double* r;
+    double length, skin;
+};
+
+/// Grain i's row: its partners j > i within r_i + r_j + skin, appended to `partners` in the order of
+/// the 3 x 3 cells around its cell (rows -1, 0, 1; in each, columns -1, 0, 1 with the periodic wrap),
+/// index order within a cell. A grid row's three cells are one range of cellBody unless the wrap splits
+/// it. Returns the row's length.
+std::int32_t searchRow(const CellSearch& s, int i, std::vector<std::int32_t>& partners) {
+    const int nx = s.grid.nx;
+    const int c = s.bodyCell[i];
+    const int cy = c / nx, cx = c - cy * nx;
+    // Up to two ranges of cellBody per grid row (the wrap at the first and last column).
+    std::int32_t from[6], to[6];
+    int ranges = 0;
+    std::int32_t candidates = 0;
+    for (int oy = -1; oy <= 1; ++oy) {
+        const int rowOfCells = cy + oy;
+        if (rowOfCells < 0 || rowOfCells >= s.grid.ny) continue;
+        const int base = rowOfCells * nx;
+        auto add = [&](int firstCell, int lastCell) {  // cells [firstCell, lastCell] of this grid row
+            from[ranges] = s.cellStart[base + firstCell];
+            to[ranges] = s.cellStart[base + lastCell + 1];
+            candidates += to[ranges] - from[ranges];
+            ++ranges;
+        };
+        if (cx == 0) {
+            add(nx - 1, nx - 1);
+            add(0, 1);
+        } else if (cx == nx - 1) {
+            add(nx - 2, nx - 1);
+            add(0, 0);
+        } else {
+            add(cx - 1, cx + 1);
+        }
+    }
+    const size_t before = partners.size();
+    partners.resize(before + static_cast<size_t>(candidates));
+    std::int32_t* out = partners.data() + before;
+    std::int32_t found = 0;
+    const double xi = s.x[i], yi = s.y[i], ri = s.r[i];
+    const double length = s.length, invLength = 1.0 / length, skin = s.skin;
+    const std::int32_t* cellBody = s.cellBody;
+    const double* x = s.x;
+    const double* y = s.y;
+    const double* r = s.r;
+    for (int k = 0; k < ranges; ++k)
+        for (std::int32_t q = from[k]; q < to[k]; ++q) {
+            const std::int32_t j = cellBody[q];
+            double dx = xi - x[j];
+            dx -= length * std::nearbyint(dx * invLength);
+            const double dy = yi - y[j];
+            const double reach = ri + r[j] + skin;
+            out[found] = j;
+            found += j > i && dx * dx + dy * dy < reach * reach;
+        }
+    partners.resize(before + static_cast<size_t>(found));
+    return found;
+}
+
+/// Whether any of the 3 x 3 cells around `cell` (periodic in x) is marked in `touched`.
+bool nearTouchedCell(const Grid& grid, int cell, const std::uint8_t* touched) {
+    const int nx = grid.nx;
+    const int cy = cell / nx, cx = cell - cy * nx;
+    const int left = cx == 0 ? nx - 1 : cx - 1, right = cx == nx - 1 ? 0 : cx + 1;
+    for (int rowOfCells = std::max(0, cy - 1); rowOfCells <= std::min(grid.ny - 1, cy + 1); ++rowOfCells) {
+        const std::uint8_t* row = touched + static_cast<size_t>(rowOfCells) * nx;
+        if (row[left] | row[cx] | row[right]) return true;
+    }
+    return false;
+}
+
 }  // namespace
 
 void World::Impl::rebuildIfNeeded() {
@@ -160,6 +240,8 @@ void World::Impl::rebuild(bool allowSort) {
     }
 
     // Cell grid by counting sort: cellBody lists bodies cell by cell, in index order within a cell.
+    // The last build's cells stay in previousBodyCell (the row reuse below marks where bodies moved).
+    list.previousBodyCell.swap(list.bodyCell);
     const Grid grid = makeGrid(state, length, 2 * model.maxGrainRadius + skin);
     const int cells = grid.nx * grid.ny;
     const bool sameGrid = grid.nx == list.gridNx && grid.cellWidth == list.gridCellWidth &&
@@ -236,6 +318,33 @@ void World::Impl::rebuild(bool allowSort) {
                                              high, length) > reach;
             keep[static_cast<size_t>(c)] = clear;
         }
+        // A grain's count of sleeping neighbours changes only with its rows: the rows of its chunk and
+        // of the chunks whose rows hold its pairs (reverseChunks, of this build and of the last).
+        auto& recount = list.chunkRecount;
+        recount.assign(static_cast<size_t>(chunks), 0);
+        for (int c = 0; c < chunks; ++c) {
+            bool changed = !keep[static_cast<size_t>(c)];
+            for (std::int32_t other : list.reverseChunks[static_cast<size_t>(c)]) changed = changed || !keep[static_cast<size_t>(other)];
+            recount[static_cast<size_t>(c)] = changed;
+        }
+        // In the chunks searched anew, a grain keeps its row too if it did not move and no moved body
+        // (a grain or a blade disk, now or at the build) lies in the 3 x 3 cells around it: its
+        // partners are in those cells, within them in index order, and none of them changed.
+        // (The grid may have lost rows at the top since: a cell above it marks the top row's cell below.)
+        auto& touchedCells = list.cellTouched;
+        touchedCells.assign(static_cast<size_t>(cells), 0);
+        auto touch = [&](int body) {
+            touchedCells[static_cast<size_t>(list.bodyCell[body])] = 1;
+            const int before = list.previousBodyCell[body];
+            touchedCells[static_cast<size_t>(before < cells ? before : (grid.ny - 1) * grid.nx + before % grid.nx)] = 1;
+        };
+        for (int c = 0; c < chunks; ++c) {
+            if (!moved[static_cast<size_t>(c)]) continue;
+            const int begin = c * kChunkSize, end = std::min(n, begin + kChunkSize);
+            for (int i = begin; i < end; ++i)
+                if (state.x[i] != list.referenceX[i] || state.y[i] != list.referenceY[i]) touch(i);
+        }
+        for (int b = state.firstPlowDisk(); b < bodies; ++b) touch(b);
         list.previousStart.swap(list.start);
         list.previousPartner.swap(list.partner);
     }
@@ -246,8 +355,13 @@ void World::Impl::rebuild(bool allowSort) {
     const double* x = state.x.data();
     const double* y = state.y.data();
     const double* r = state.radius.data();
-    const double invLength = 1.0 / length;
-    pool.forChunks(chunks, [&](int chunk) {
+    const CellSearch search{grid, list.cellStart.data(), list.cellBody.data(), list.bodyCell.data(), x, y, r, length, skin};
+    // A kept chunk only copies its rows: weigh the loop so the searched ones (bunched around the blade)
+    // are shared between the threads.
+    auto& weight = list.searchWeight;
+    weight.resize(static_cast<size_t>(chunks));
+    for (int c = 0; c < chunks; ++c) weight[static_cast<size_t>(c)] = keep[static_cast<size_t>(c)] ? 16 : kChunkSize;
+    pool.forChunks(chunks, weight.data(), [&](int chunk) {
         auto& partners = list.chunkPartners[static_cast<size_t>(chunk)];
         partners.clear();
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
@@ -258,27 +372,14 @@ void World::Impl::rebuild(bool allowSort) {
             return;
         }
         for (int i = begin; i < end; ++i) {
-            const size_t before = partners.size();
-            const int c = list.bodyCell[i];
-            const int cx = c % grid.nx, cy = c / grid.nx;
-            for (int oy = -1; oy <= 1; ++oy) {
-                const int ny = cy + oy;
-                if (ny < 0 || ny >= grid.ny) continue;
-                for (int ox = -1; ox <= 1; ++ox) {
-                    const int nxCell = (cx + ox + grid.nx) % grid.nx;
-                    const int neighbor = ny * grid.nx + nxCell;
-                    for (int q = list.cellStart[neighbor]; q < list.cellStart[neighbor + 1]; ++q) {
-                        const int j = list.cellBody[q];
-                        if (j <= i) continue;
-                        double dx = x[i] - x[j];
-                        dx -= length * std::nearbyint(dx * invLength);
-                        const double dy = y[i] - y[j];
-                        const double reach = r[i] + r[j] + skin;
-                        if (dx * dx + dy * dy < reach * reach) partners.push_back(j);
-                    }
-                }
+            if (reuse && state.x[i] == list.referenceX[i] && state.y[i] == list.referenceY[i] &&
+                !nearTouchedCell(grid, list.bodyCell[i], list.cellTouched.data())) {
+                const auto& built = list.previousStart;
+                partners.insert(partners.end(), list.previousPartner.begin() + built[i], list.previousPartner.begin() + built[i + 1]);
+                list.rowCount[i] = built[i + 1] - built[i];
+                continue;
             }
-            list.rowCount[i] = static_cast<std::int32_t>(partners.size() - before);
+            list.rowCount[i] = searchRow(search, i, partners);
         }
     });
 
@@ -424,7 +525,17 @@ void World::Impl::rebuild(bool allowSort) {
         std::fill(activity.chunkChanged.begin(), activity.chunkChanged.end(), std::uint8_t{1});
         activity.fullPass = true;
     }
-    if (activity.enabled) {
+    if (reuse) {
+        auto& recount = list.chunkRecount;
+        list.recountChunks.clear();
+        for (int c = 0; c < chunks; ++c) {
+            bool changed = recount[static_cast<size_t>(c)] != 0;
+            for (std::int32_t other : list.reverseChunks[static_cast<size_t>(c)]) changed = changed || !keep[static_cast<size_t>(other)];
+            if (changed) list.recountChunks.push_back(c);
+        }
+        countSleepingNeighbors(&list.recountChunks);
+        listBladeCandidates();
+    } else if (activity.enabled) {
         countSleepingNeighbors();
         listBladeCandidates();
     }

@@ -142,6 +142,14 @@ struct NeighborList {
     // its grains now and then; the blade's x extent at the build).
     std::vector<std::int32_t> previousStart, previousPartner;
     std::vector<std::uint8_t> keepRows, chunkMoved;
+    /// The last build's bodyCell, and per cell whether a moved body (a grain or a blade disk) is in it
+    /// now or was at the last build: a grain of a searched chunk with no such cell around it keeps its row.
+    std::vector<std::int32_t> previousBodyCell;
+    std::vector<std::uint8_t> cellTouched;
+    /// The chunks whose grains' sleeping-neighbour counts a build with kept rows recounts (scratch).
+    std::vector<std::uint8_t> chunkRecount;
+    std::vector<std::int32_t> recountChunks;
+    std::vector<std::int32_t> searchWeight;  ///< the row search's weight of each chunk (ThreadPool::forChunks)
     std::vector<double> chunkLow, chunkHigh;
     double bladeLow = 0, bladeHigh = 0;
     int builtBodies = 0;  ///< bodies at the last build
@@ -449,9 +457,10 @@ struct World::Impl {
     void refreshChangedChunks();
     /// Marks a grain's chunk and the chunks whose rows hold its pairs as changed.
     void markChanged(int grain);
-    /// Activity::sleepingNeighbors: of every grain, from the flags (after a list build); of a grain's
-    /// neighbours when it falls asleep (change = 1) or wakes (-1).
-    void countSleepingNeighbors();
+    /// Activity::sleepingNeighbors: from the flags, of every grain or (chunks: ascending chunk indices)
+    /// of the grains of those chunks (after a list build); of a grain's neighbours when it falls asleep
+    /// (change = 1) or wakes (-1).
+    void countSleepingNeighbors(const std::vector<std::int32_t>* chunks = nullptr);
     void countSleepingNeighbor(int grain, int change);
     /// NeighborList::bladeCandidates, at a list build.
     void listBladeCandidates();
