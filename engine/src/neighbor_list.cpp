@@ -227,7 +227,11 @@ void World::Impl::rebuild(bool allowSort) {
     const bool referencesAreBuild = list.valid;
 
     // Wrap x into [0, L); pair displacements use the minimum image, so wrapping never moves a pair.
-    for (int i = 0; i < bodies; ++i) state.x[i] -= length * std::floor(state.x[i] / length);
+    const int bodyChunks = (bodies + kChunkSize - 1) / kChunkSize;
+    pool.forChunks(bodyChunks, [&](int chunk) {
+        for (int i = chunk * kChunkSize, end = std::min(bodies, i + kChunkSize); i < end; ++i)
+            state.x[i] -= length * std::floor(state.x[i] / length);
+    });
     if (allowSort && sortInterval > 0 && list.builds % sortInterval == 0) sortGrains();
 
     // Old rows, kept to carry spring histories when the grain order did not change.
@@ -253,11 +257,11 @@ void World::Impl::rebuild(bool allowSort) {
     list.gridYMin = grid.yMin;
     list.cellStart.assign(static_cast<size_t>(cells) + 1, 0);
     list.bodyCell.resize(static_cast<size_t>(bodies));
-    for (int i = 0; i < bodies; ++i) {
-        const int c = cellOf(grid, state.x[i], state.y[i]);
-        list.bodyCell[i] = c;
-        ++list.cellStart[c + 1];
-    }
+    pool.forChunks(bodyChunks, [&](int chunk) {
+        for (int i = chunk * kChunkSize, end = std::min(bodies, i + kChunkSize); i < end; ++i)
+            list.bodyCell[i] = cellOf(grid, state.x[i], state.y[i]);
+    });
+    for (int i = 0; i < bodies; ++i) ++list.cellStart[list.bodyCell[i] + 1];
     for (int c = 0; c < cells; ++c) list.cellStart[c + 1] += list.cellStart[c];
     list.cellBody.resize(static_cast<size_t>(bodies));
     {
@@ -365,12 +369,12 @@ void World::Impl::rebuild(bool allowSort) {
         auto& partners = list.chunkPartners[static_cast<size_t>(chunk)];
         partners.clear();
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
-        if (keep[static_cast<size_t>(chunk)]) {  // the last build's rows
+        if (keep[static_cast<size_t>(chunk)]) {  // the last build's rows (copied below)
             const auto& built = list.previousStart;
-            partners.assign(list.previousPartner.begin() + built[begin], list.previousPartner.begin() + built[end]);
             for (int i = begin; i < end; ++i) list.rowCount[i] = built[i + 1] - built[i];
             return;
         }
+        bool allKept = reuse;
         for (int i = begin; i < end; ++i) {
             if (reuse && state.x[i] == list.referenceX[i] && state.y[i] == list.referenceY[i] &&
                 !nearTouchedCell(grid, list.bodyCell[i], list.cellTouched.data())) {
@@ -379,8 +383,11 @@ void World::Impl::rebuild(bool allowSort) {
                 list.rowCount[i] = built[i + 1] - built[i];
                 continue;
             }
+            allKept = false;
             list.rowCount[i] = searchRow(search, i, partners);
         }
+        // Every grain kept its row (none moved): the chunk keeps its pair forces too, as a kept chunk.
+        if (allKept) keep[static_cast<size_t>(chunk)] = 1;
     });
 
     // Concatenate rows; then the reverse index (pairs by partner, in pair order).
@@ -391,13 +398,24 @@ void World::Impl::rebuild(bool allowSort) {
     list.partner.resize(static_cast<size_t>(pairs));
     list.row.resize(static_cast<size_t>(pairs));
     pool.forChunks(chunks, [&](int chunk) {
-        const auto& partners = list.chunkPartners[static_cast<size_t>(chunk)];
-        std::copy(partners.begin(), partners.end(), list.partner.begin() + list.start[chunk * kChunkSize]);
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
-        for (int i = begin; i < end; ++i) std::fill(list.row.begin() + list.start[i], list.row.begin() + list.start[i + 1], i);
+        std::int32_t* partner = list.partner.data();
+        if (keep[static_cast<size_t>(chunk)]) {
+            const std::int32_t* built = list.previousPartner.data();
+            std::copy(built + list.previousStart[begin], built + list.previousStart[end], partner + list.start[begin]);
+        } else {
+            const auto& partners = list.chunkPartners[static_cast<size_t>(chunk)];
+            std::copy(partners.begin(), partners.end(), partner + list.start[begin]);
+        }
+        std::int32_t* row = list.row.data();
+        const std::int32_t* start = list.start.data();
+        for (int i = begin; i < end; ++i)
+            for (std::int32_t p = start[i]; p < start[i + 1]; ++p) row[p] = i;
     });
     invRadius.resize(static_cast<size_t>(bodies));
-    for (int b = 0; b < bodies; ++b) invRadius[b] = 1.0 / state.radius[b];
+    pool.forChunks(bodyChunks, [&](int chunk) {
+        for (int b = chunk * kChunkSize, end = std::min(bodies, b + kChunkSize); b < end; ++b) invRadius[b] = 1.0 / state.radius[b];
+    });
     list.reverseStart.assign(static_cast<size_t>(bodies) + 1, 0);
     for (std::int32_t p = 0; p < pairs; ++p) ++list.reverseStart[list.partner[p] + 1];
     for (int b = 0; b < bodies; ++b) list.reverseStart[b + 1] += list.reverseStart[b];
