@@ -370,21 +370,34 @@ TEST(FrameWorker, RecordingThreadsAndFfmpegRunNicerThanTheCallerAndInTheBatchCla
     worker.submit(rowOfGrains(0), "frame_000000.png");
     worker.submit(rowOfGrains(1), "frame_000001.png");  // waits until the first is taken: both recording threads are up
 
-    // The recording's threads: the drawing thread and those Mesa started from it (which keep its name
-    // unless they name themselves llvmpipe-N; Mesa's shader cache thread sets itself to 19), the PNG thread.
+    // The recording's threads: the drawing thread, the PNG thread (both exactly at the recording's
+    // niceness) and those Mesa started from the drawing thread, which carry its name until they name
+    // themselves llvmpipe-N or "<process>:disk$0". Mesa's shader cache thread first sets itself to 19,
+    // then names itself (util_queue_thread_func): in between it is a "furrow-frames" at 19, which a loaded
+    // machine can make last long enough to be seen here (reproduced by delaying its prctl(PR_SET_NAME)
+    // under strace). So Mesa's threads must be at least as nice as the recording, not exactly.
+    const std::string drawingThread = std::to_string(worker.drawingThreadId());
     std::map<std::string, int> seen;  // thread name -> how many
     for (const auto& task : fs::directory_iterator("/proc/self/task")) {
         const Scheduled t = scheduled(task.path());
-        if (std::find(before.begin(), before.end(), task.path().filename().string()) != before.end()) {
+        const std::string id = task.path().filename().string();
+        if (std::find(before.begin(), before.end(), id) != before.end()) {
             EXPECT_EQ(t.niceness, caller) << t.name << ": a thread of the caller's side was made nicer";
             EXPECT_EQ(t.policy, callerPolicy) << t.name << ": a thread of the caller's side changed its scheduling class";
         } else if (t.name.find(":disk$") == std::string::npos) {
-            ++seen[t.name];
-            EXPECT_EQ(t.niceness, caller + 7) << t.name << " (a thread the recording started)";
-            EXPECT_EQ(t.policy, SCHED_BATCH) << t.name << " (a thread the recording started)";
+            ++seen[id == drawingThread ? "drawing thread" : t.name];
+            if (id == drawingThread) {
+                EXPECT_EQ(t.name, furrow::headless::FrameWorker::kDrawingThreadName);
+            }
+            if (id == drawingThread || t.name == furrow::headless::FrameWorker::kPngThreadName) {
+                EXPECT_EQ(t.niceness, caller + 7) << t.name << " " << id << " (a thread the recording started)";
+            } else {
+                EXPECT_GE(t.niceness, caller + 7) << t.name << " " << id << " (a thread Mesa started from the drawing thread)";
+            }
+            EXPECT_EQ(t.policy, SCHED_BATCH) << t.name << " " << id << " (a thread the recording started)";
         }
     }
-    EXPECT_GE(seen[furrow::headless::FrameWorker::kDrawingThreadName], 1);
+    EXPECT_EQ(seen["drawing thread"], 1);
     EXPECT_EQ(seen[furrow::headless::FrameWorker::kPngThreadName], 1);
     int ffmpegs = 0;
     for (const auto& process : fs::directory_iterator("/proc")) {

@@ -173,6 +173,7 @@ void FrameWorker::run() {
             std::lock_guard lock(mutex_);
             glDescription_ = renderer.glDescription();
             niceness_ = niceness;
+            drawingThreadId_ = static_cast<int>(::gettid());
             batch_ = batch;
             ready_ = true;
         }

@@ -80,6 +80,9 @@ public:
     int recordingNiceness() const { return niceness_; }
     /// Whether they run in the SCHED_BATCH class (known once the constructor returns).
     bool recordingBatch() const { return batch_; }
+    /// The drawing thread's id (gettid; known once the constructor returns). Mesa's threads started from it
+    /// carry its name until they name themselves, so the name alone does not single it out.
+    int drawingThreadId() const { return drawingThreadId_; }
 
     /// The drawing thread's name (in /proc/self/task/*/comm), and the PNG thread's.
     static constexpr const char* kDrawingThreadName = "furrow-frames";
@@ -109,6 +112,7 @@ private:
     int movieFrames_ = 0;
     double movieCpu_ = 0;
     int niceness_ = 0;
+    int drawingThreadId_ = 0;
     bool batch_ = false;
     /// The PNG thread's one slot (guarded by mutex_): a file name and its pixels.
     struct PngJob {
