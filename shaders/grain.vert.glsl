@@ -1,12 +1,15 @@
-// Instanced disks: one quad per grain, the disk cut out in the fragment shader. The colour is a
-// per-grain constant, so it is looked up here, once per corner, not once per pixel.
+// Disks: one point sprite per grain (gl_PointSize), or a quad of four corners when a disk is larger than
+// the context's largest point; the disk is cut out in the fragment shader from the distance of the
+// fragment to the disk's centre in window coordinates. The colour is a per-grain constant, so it is
+// looked up here, once per vertex, not once per pixel.
 #version 330 core
-layout(location = 0) in vec2 corner;   // quad corner in [-1, 1]^2
-layout(location = 1) in vec2 center;   // per instance (unit: d)
-layout(location = 2) in float radius;  // per instance (unit: d)
-layout(location = 3) in float value;   // per instance: the coloured quantity
-uniform vec2 u_viewCenter;   // world point at the image centre (unit: d)
-uniform vec2 u_viewHalf;     // half the visible width and height (unit: d)
+layout(location = 1) in vec2 center;   // the grain's, at each of its vertices (unit: d)
+layout(location = 2) in float radius;  // (unit: d)
+layout(location = 3) in float value;   // the coloured quantity
+uniform vec2 u_viewCenter;   // world point at the viewport's centre (unit: d)
+uniform vec2 u_viewHalf;     // half the viewport's width and height (unit: d)
+uniform vec4 u_viewport;     // the viewport: x, y, width, height (unit: pixels)
+uniform int u_points;        // 1: one point a disk; 0: corner gl_VertexID & 3 of a quad
 uniform float u_offsetX;     // periodic image shift, a multiple of L (unit: d)
 uniform float u_pixel;       // world size of one pixel (unit: d)
 uniform float u_minRadius;   // smallest drawn radius (unit: pixels)
@@ -16,15 +19,24 @@ uniform int u_mapped;          // 1: colour from value through the map; 0: u_col
 uniform vec4 u_color;          // uniform colour
 uniform vec2 u_range;          // values at the ends of the map
 uniform int u_log;             // logarithmic mapping
-out vec2 v_local;            // fragment position from the centre (unit: pixels)
-out float v_radius;          // drawn radius (unit: pixels)
+flat out vec2 v_center;      // the disk's centre in window coordinates, as gl_FragCoord (unit: pixels)
+flat out float v_radius;     // drawn radius (unit: pixels)
 flat out vec3 v_color;
 void main() {
     float r = max(radius / u_pixel, u_minRadius) + u_grow;
-    float extent = r + 1.0;  // one pixel more for the anti-aliased edge
-    vec2 p = center + vec2(u_offsetX, 0.0) + corner * extent * u_pixel;
-    v_local = corner * extent;
+    // Fragments farther than r + 0.5 from the centre have no coverage (grain.frag.glsl); 0.1 pixel more
+    // covers the rasterizer's snapping of positions (1/256 pixel in llvmpipe).
+    float extent = r + 0.6;
+    vec2 ndc = (center + vec2(u_offsetX, 0.0) - u_viewCenter) / u_viewHalf;
+    v_center = u_viewport.xy + (ndc * 0.5 + 0.5) * u_viewport.zw;
     v_radius = r;
+    if (u_points == 1) {
+        gl_PointSize = 2.0 * extent;
+    } else {
+        // Corner k of the quad: (-1, -1), (1, -1), (1, 1), (-1, 1).
+        int k = gl_VertexID & 3;
+        ndc += vec2(k == 1 || k == 2 ? 1.0 : -1.0, k >= 2 ? 1.0 : -1.0) * (extent * u_pixel) / u_viewHalf;
+    }
     vec3 c = u_color.rgb;
     if (u_mapped == 1) {
         float t = u_log == 1 ? (log(max(value, u_range.x)) - log(u_range.x)) / (log(u_range.y) - log(u_range.x))
@@ -32,5 +44,5 @@ void main() {
         c = textureLod(u_colormap, vec2(clamp(t, 0.0, 1.0) * (255.0 / 256.0) + 0.5 / 256.0, 0.5), 0.0).rgb;
     }
     v_color = c;
-    gl_Position = vec4((p - u_viewCenter) / u_viewHalf, 0.0, 1.0);
+    gl_Position = vec4(ndc, 0.0, 1.0);
 }

@@ -11,6 +11,7 @@
 #define FURROW_GL_FUNCTIONS(X)                                      \
     X(PFNGLGETSTRINGPROC, GetString)                                \
     X(PFNGLGETERRORPROC, GetError)                                  \
+    X(PFNGLGETFLOATVPROC, GetFloatv)                                \
     X(PFNGLVIEWPORTPROC, Viewport)                                  \
     X(PFNGLSCISSORPROC, Scissor)                                    \
     X(PFNGLCLEARCOLORPROC, ClearColor)                              \
@@ -45,12 +46,12 @@
     X(PFNGLGENBUFFERSPROC, GenBuffers)                              \
     X(PFNGLBINDBUFFERPROC, BindBuffer)                              \
     X(PFNGLBUFFERDATAPROC, BufferData)                              \
+    X(PFNGLBUFFERSUBDATAPROC, BufferSubData)                        \
     X(PFNGLDELETEBUFFERSPROC, DeleteBuffers)                        \
     X(PFNGLENABLEVERTEXATTRIBARRAYPROC, EnableVertexAttribArray)    \
     X(PFNGLVERTEXATTRIBPOINTERPROC, VertexAttribPointer)            \
-    X(PFNGLVERTEXATTRIBDIVISORPROC, VertexAttribDivisor)            \
     X(PFNGLDRAWARRAYSPROC, DrawArrays)                              \
-    X(PFNGLDRAWARRAYSINSTANCEDPROC, DrawArraysInstanced)            \
+    X(PFNGLDRAWELEMENTSPROC, DrawElements)                          \
     X(PFNGLGENTEXTURESPROC, GenTextures)                            \
     X(PFNGLBINDTEXTUREPROC, BindTexture)                            \
     X(PFNGLDELETETEXTURESPROC, DeleteTextures)                      \

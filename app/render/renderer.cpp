@@ -155,27 +155,26 @@ Renderer::Renderer(gl::GetProcAddress getProcAddress) {
     line_.id = compile(shaders::line_vert, shaders::line_frag, "line");
     overlay_.id = compile(shaders::overlay_vert, shaders::overlay_frag, "overlay");
 
-    // Disks: a unit quad (two triangles) per instance; instance data x, y, radius, value.
-    const float corners[] = {-1, -1, 1, -1, 1, 1, -1, -1, 1, 1, -1, 1};
-    gl::GenVertexArrays(1, &quadVao_);
-    gl::BindVertexArray(quadVao_);
-    gl::GenBuffers(1, &quadBuffer_);
-    gl::BindBuffer(GL_ARRAY_BUFFER, quadBuffer_);
-    gl::BufferData(GL_ARRAY_BUFFER, sizeof corners, corners, GL_STATIC_DRAW);
-    gl::EnableVertexAttribArray(0);
-    gl::VertexAttribPointer(0, 2, GL_FLOAT, GL_FALSE, 0, nullptr);
-    gl::GenBuffers(1, &instanceBuffer_);
-    gl::BindBuffer(GL_ARRAY_BUFFER, instanceBuffer_);
+    // Disks: a point sprite a disk. Not an instanced quad: llvmpipe runs its vertex pipeline once per
+    // instance, and rasterizes a point as one rectangle where a quad is two triangles, each with its own
+    // set-up and the blocks along the diagonal shaded twice; triangle set-up and those blocks were most of
+    // the drawing's time (bench/RESULTS.md, "Session 9: recording").
+    gl::GenVertexArrays(1, &diskVao_);
+    gl::BindVertexArray(diskVao_);
+    gl::GenBuffers(1, &diskBuffer_);
+    gl::BindBuffer(GL_ARRAY_BUFFER, diskBuffer_);
     const GLsizei stride = 4 * sizeof(float);
     gl::EnableVertexAttribArray(1);
     gl::VertexAttribPointer(1, 2, GL_FLOAT, GL_FALSE, stride, nullptr);
-    gl::VertexAttribDivisor(1, 1);
     gl::EnableVertexAttribArray(2);
     gl::VertexAttribPointer(2, 1, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(2 * sizeof(float)));
-    gl::VertexAttribDivisor(2, 1);
     gl::EnableVertexAttribArray(3);
     gl::VertexAttribPointer(3, 1, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(3 * sizeof(float)));
-    gl::VertexAttribDivisor(3, 1);
+    gl::GenBuffers(1, &diskIndexBuffer_);
+    gl::BindBuffer(GL_ELEMENT_ARRAY_BUFFER, diskIndexBuffer_);  // part of diskVao_'s state
+    float pointSizes[2] = {1, 1};
+    gl::GetFloatv(GL_POINT_SIZE_RANGE, pointSizes);
+    largestPoint_ = pointSizes[1];
 
     const float unit[] = {0, 0, 1, 0, 1, 1, 0, 0, 1, 1, 0, 1};
     gl::GenVertexArrays(1, &fieldVao_);
@@ -237,9 +236,9 @@ Renderer::Renderer(gl::GetProcAddress getProcAddress) {
 Renderer::~Renderer() {
     if (!gl::DeleteProgram) return;
     for (unsigned p : {grain_.id, field_.id, line_.id, overlay_.id}) gl::DeleteProgram(p);
-    unsigned buffers[] = {quadBuffer_, instanceBuffer_, fieldQuadBuffer_, lineBuffer_, overlayBuffer_};
+    unsigned buffers[] = {diskBuffer_, diskIndexBuffer_, fieldQuadBuffer_, lineBuffer_, overlayBuffer_};
     gl::DeleteBuffers(5, buffers);
-    unsigned arrays[] = {quadVao_, fieldVao_, lineVao_, overlayVao_};
+    unsigned arrays[] = {diskVao_, fieldVao_, lineVao_, overlayVao_};
     gl::DeleteVertexArrays(4, arrays);
     gl::DeleteTextures(1, &fieldTexture_);
     gl::DeleteTextures(1, &fontTexture_);
@@ -295,13 +294,19 @@ void Renderer::drawDisks(const std::vector<float>& x, const std::vector<float>& 
     int first, last;
     imagesOf(minX - margin, maxX + margin, first, last);
     // Only the disks that can reach the view, per periodic image, in their order: the software rasterizer
-    // runs the vertex shader of every instance on the drawing thread, and the paper scene's camera shows a
-    // quarter of the bed. A disk's quad reaches max(radius, minRadius pixels) + grow + 1 pixels from its
-    // centre (grain.vert.glsl); one pixel more covers rounding. The disks left out would have drawn no pixel,
-    // so the image is the same.
+    // runs the vertex shader of every vertex on the drawing thread, and the paper scene's camera shows a
+    // quarter of the bed. A disk's point or quad reaches max(radius, minRadius pixels) + grow + 0.6 pixels
+    // from its centre (grain.vert.glsl); 1.4 pixels more cover rounding. The disks left out would have
+    // drawn no pixel, so the image is the same.
     const double left = centerX_ - halfWidth_, right = centerX_ + halfWidth_;
     const double bottom = centerY_ - halfHeight_, top = centerY_ + halfHeight_;
     const double smallest = minRadius * pixel_, beyond = (grow + 2) * pixel_;
+    // Points while the largest disk fits in the largest point (2 (r + 0.6) pixels, grain.vert.glsl), else quads.
+    float largestRadius = 0;
+    for (size_t i = 0; i < n; ++i) largestRadius = std::max(largestRadius, radius[i]);
+    const double largestExtent = std::max(largestRadius / pixel_, static_cast<double>(minRadius)) + grow + 0.6;
+    const bool points = 2 * largestExtent <= largestPoint_;
+    const int vertices = points ? 1 : 4;  // a disk's
     scratch_.clear();
     imageInstances_.clear();
     for (int k = first; k <= last; ++k) {
@@ -311,7 +316,8 @@ void Renderer::drawDisks(const std::vector<float>& x, const std::vector<float>& 
             const double reach = std::max(static_cast<double>(radius[i]), smallest) + beyond;
             const double cx = x[i] + shift;
             if (cx + reach < left || cx - reach > right || y[i] + reach < bottom || y[i] - reach > top) continue;
-            scratch_.insert(scratch_.end(), {x[i], y[i], radius[i], value ? (*value)[i] : 0.f});
+            const float v = value ? (*value)[i] : 0.f;
+            for (int c = 0; c < vertices; ++c) scratch_.insert(scratch_.end(), {x[i], y[i], radius[i], v});
             ++kept;
         }
         imageInstances_.push_back(kept);
@@ -319,6 +325,17 @@ void Renderer::drawDisks(const std::vector<float>& x, const std::vector<float>& 
     if (scratch_.empty()) return;
     gl::UseProgram(grain_.id);
     setView(grain_);
+    // A point is dropped whole when its centre is outside the viewport (GL clips points by their centre),
+    // so for points the viewport reaches the largest disk's extent beyond the image on every side; the
+    // scissor keeps the drawing inside.
+    const int beyondImage = points ? static_cast<int>(std::ceil(largestExtent)) + 1 : 0;
+    const int vx = x_ - beyondImage, vy = y_ - beyondImage, vw = width_ + 2 * beyondImage, vh = height_ + 2 * beyondImage;
+    gl::Viewport(vx, vy, vw, vh);
+    gl::Uniform2f(grain_.uniform("u_viewHalf"), static_cast<float>(halfWidth_ + beyondImage * pixel_),
+                  static_cast<float>(halfHeight_ + beyondImage * pixel_));
+    gl::Uniform4f(grain_.uniform("u_viewport"), static_cast<float>(vx), static_cast<float>(vy), static_cast<float>(vw),
+                  static_cast<float>(vh));
+    gl::Uniform1i(grain_.uniform("u_points"), points ? 1 : 0);
     gl::Uniform1f(grain_.uniform("u_pixel"), static_cast<float>(pixel_));
     gl::Uniform1f(grain_.uniform("u_minRadius"), minRadius);
     gl::Uniform1f(grain_.uniform("u_grow"), grow);
@@ -333,28 +350,47 @@ void Renderer::drawDisks(const std::vector<float>& x, const std::vector<float>& 
         gl::Uniform2f(grain_.uniform("u_range"), scale->low, scale->high);
         gl::Uniform1i(grain_.uniform("u_log"), scale->log ? 1 : 0);
     }
-    gl::BindVertexArray(quadVao_);
-    gl::BindBuffer(GL_ARRAY_BUFFER, instanceBuffer_);
-    gl::BufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(scratch_.size() * sizeof(float)), scratch_.data(), GL_STREAM_DRAW);
-    size_t start = 0;  // the image's first instance in the buffer
+    gl::BindVertexArray(diskVao_);
+    upload(diskBuffer_, diskBufferBytes_, scratch_.size());
+    const size_t disks = scratch_.size() / (4 * static_cast<size_t>(vertices));
+    if (!points && disks * 6 > diskIndexCount_) {
+        // Corner k of disk i is vertex 4 i + k; the triangles (0, 1, 2) and (0, 2, 3).
+        std::vector<std::uint32_t> indices;
+        const size_t grown = std::max(disks, 2 * diskIndexCount_ / 6);
+        indices.reserve(6 * grown);
+        for (size_t i = 0; i < grown; ++i) {
+            const auto c = static_cast<std::uint32_t>(4 * i);
+            indices.insert(indices.end(), {c, c + 1, c + 2, c, c + 2, c + 3});
+        }
+        gl::BufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(indices.size() * sizeof(std::uint32_t)), indices.data(),
+                       GL_STATIC_DRAW);
+        diskIndexCount_ = indices.size();
+    }
+    if (points) gl::Enable(GL_PROGRAM_POINT_SIZE);
+    size_t start = 0;  // the image's first disk in the buffer
     for (int k = first; k <= last; ++k) {
         const size_t count = imageInstances_[static_cast<size_t>(k - first)];
         if (count > 0) {
-            setInstanceStart(start);
             gl::Uniform1f(grain_.uniform("u_offsetX"), static_cast<float>(k * length_));
-            gl::DrawArraysInstanced(GL_TRIANGLES, 0, 6, static_cast<GLsizei>(count));
+            if (points) gl::DrawArrays(GL_POINTS, static_cast<GLint>(start), static_cast<GLsizei>(count));
+            else
+                gl::DrawElements(GL_TRIANGLES, static_cast<GLsizei>(6 * count), GL_UNSIGNED_INT,
+                                 reinterpret_cast<void*>(6 * start * sizeof(std::uint32_t)));
         }
         start += count;
     }
+    if (points) gl::Disable(GL_PROGRAM_POINT_SIZE);
+    gl::Viewport(x_, y_, width_, height_);
 }
 
-void Renderer::setInstanceStart(size_t instance) {
-    // Per instance x, y, radius, value (4 floats), from the given instance of instanceBuffer_ on.
-    const GLsizei stride = 4 * sizeof(float);
-    const auto at = [&](size_t component) { return reinterpret_cast<void*>((4 * instance + component) * sizeof(float)); };
-    gl::VertexAttribPointer(1, 2, GL_FLOAT, GL_FALSE, stride, at(0));
-    gl::VertexAttribPointer(2, 1, GL_FLOAT, GL_FALSE, stride, at(2));
-    gl::VertexAttribPointer(3, 1, GL_FLOAT, GL_FALSE, stride, at(3));
+void Renderer::upload(unsigned buffer, size_t& capacity, size_t floats) {
+    const size_t bytes = floats * sizeof(float);
+    gl::BindBuffer(GL_ARRAY_BUFFER, buffer);
+    if (bytes > capacity) {
+        capacity = std::max(bytes, 2 * capacity);
+        gl::BufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(capacity), nullptr, GL_DYNAMIC_DRAW);
+    }
+    gl::BufferSubData(GL_ARRAY_BUFFER, 0, static_cast<GLsizeiptr>(bytes), scratch_.data());
 }
 
 void Renderer::drawField(const FieldImage& field) {
@@ -524,6 +560,8 @@ void Renderer::drawOverlay(const RenderSnapshot& snap) {
 }
 
 void Renderer::draw(const RenderSnapshot& snap, int x, int y, int width, int height) {
+    x_ = x;
+    y_ = y;
     width_ = width;
     height_ = height;
     length_ = snap.domainLength > 0 ? snap.domainLength : 1e30;

@@ -68,8 +68,10 @@ private:
     void drawDisks(const std::vector<float>& x, const std::vector<float>& y, const std::vector<float>& radius,
                    const std::vector<float>* value, const ColorScale* scale, Rgb color, float alpha, float minRadius,
                    float grow, float rim);
-    /// Points the instance attributes (quadVao_, instanceBuffer_ bound) at the given instance.
-    void setInstanceStart(size_t instance);
+    /// Uploads `floats` floats of scratch_ into buffer (bound to GL_ARRAY_BUFFER), whose storage holds
+    /// `capacity` bytes: the storage is reallocated only when it must grow (llvmpipe pays for a new one
+    /// with fresh pages every frame otherwise).
+    void upload(unsigned buffer, size_t& capacity, size_t floats);
     void drawField(const FieldImage& field);
     void drawStreamlines(const std::vector<Polyline>& lines);
     void drawOverlay(const RenderSnapshot& snapshot);
@@ -78,7 +80,12 @@ private:
     void setView(Program& program);
 
     Program grain_, field_, line_, overlay_;
-    unsigned quadVao_ = 0, quadBuffer_ = 0, instanceBuffer_ = 0;
+    // Disks: one point a disk with the disk's x, y, radius and value (4 floats), drawn as a point sprite;
+    // disks larger than the context's largest point as quads, four such vertices a disk (corner k of disk i
+    // is vertex 4 i + k, the corner itself gl_VertexID & 3) and two triangles from a fixed index buffer.
+    unsigned diskVao_ = 0, diskBuffer_ = 0, diskIndexBuffer_ = 0;
+    size_t diskBufferBytes_ = 0, diskIndexCount_ = 0;
+    float largestPoint_ = 1;  ///< the context's largest point size (unit: pixels)
     unsigned fieldVao_ = 0, fieldQuadBuffer_ = 0, fieldTexture_ = 0;
     unsigned lineVao_ = 0, lineBuffer_ = 0;
     unsigned overlayVao_ = 0, overlayBuffer_ = 0;
@@ -86,10 +93,10 @@ private:
     std::map<ColorMap, unsigned> colormaps_;
 
     // Per-frame view, set by draw().
-    int width_ = 0, height_ = 0;
+    int x_ = 0, y_ = 0, width_ = 0, height_ = 0;
     double centerX_ = 0, centerY_ = 0, halfWidth_ = 1, halfHeight_ = 1, pixel_ = 1, length_ = 1;
-    std::vector<float> scratch_;          ///< drawDisks' instances, periodic image after image
-    std::vector<size_t> imageInstances_;  ///< drawDisks' instance count per periodic image
+    std::vector<float> scratch_;          ///< drawDisks' vertices, periodic image after image
+    std::vector<size_t> imageInstances_;  ///< drawDisks' disk count per periodic image
     std::vector<std::uint8_t> fieldPixels_;
     std::vector<float> visibleX_, visibleY_, visibleRadius_;  ///< grains not under the field
 };
