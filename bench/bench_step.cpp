@@ -88,7 +88,8 @@ void stepBenchmark(benchmark::State& bench, bool withPlow,
 }
 
 void BM_StepPaperPlow(benchmark::State& bench) { stepBenchmark(bench, true); }
-/// The same run with [numerics] precision = "float": the pair kernel eight pairs per AVX2 instruction.
+/// The same run with [numerics] precision = "float": the pair kernel eight pairs per AVX2 instruction
+/// (sixteen per AVX-512 instruction where the CPU has it).
 void BM_StepPaperPlowFloat(benchmark::State& bench) { stepBenchmark(bench, true, furrow::Precision::singlePrecision); }
 void BM_StepBedOnly(benchmark::State& bench) { stepBenchmark(bench, false); }
 

@@ -518,9 +518,10 @@ const std::vector<Row>& rows() {
                                            {"gear", Integrator::gear}}));
         r.push_back(choiceRow<Precision>({.name = "numerics.precision",
                                           .doc = "arithmetic of the pair kernel: double, or float (the contact law eight pairs "
-                                                 "per AVX2 instruction; positions, pair buffers, sums and the ledger stay "
-                                                 "double; refused where a resting force would be coarser than 1 % of the "
-                                                 "lightest grain's weight)",
+                                                 "per AVX2 instruction, sixteen per AVX-512 instruction where the CPU has it; "
+                                                 "the pair buffers hold its float results, positions and their differences, "
+                                                 "the per-body sums and the ledger stay double; refused where a resting force "
+                                                 "would be coarser than 1 % of the lightest grain's weight)",
                                           .hint = "furrow accuracy measures what float costs in accuracy"},
                                          [](auto& s) -> auto& { return s.params.numerics.precision; },
                                          {{"double", Precision::doublePrecision}, {"float", Precision::singlePrecision}}));

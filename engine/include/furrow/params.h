@@ -116,7 +116,7 @@ enum class Integrator {
 /// Arithmetic of the pair kernel (the contact law over the Verlet list; MODEL.md, "Precision").
 enum class Precision {
     doublePrecision,  ///< double, four pairs per AVX2 instruction (the default, the reference)
-    singlePrecision,  ///< float, eight pairs per AVX2 instruction; positions, their differences, the per-body sums and the ledger stay double
+    singlePrecision,  ///< float, eight pairs per AVX2 instruction (sixteen with AVX-512); positions, their differences, the per-body sums and the ledger stay double
 };
 
 /// Time step and neighbour search.
