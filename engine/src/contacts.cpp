@@ -128,15 +128,20 @@ void roundPairInputs(ThreadPool& pool, const State& state, const std::vector<dou
 
 /// BodyRecords from the state's doubles, split over the pool in blocks of kChunkSize bodies (every body:
 /// any pair may read any of them, so this pass ends before the pairs start).
+/// The grains' are left as they are if kickDrift wrote them at this step with this list (BodyRecords).
 template <class T>
-void fillBodyRecords(ThreadPool& pool, const State& state, const std::vector<double>& invRadius, BodyRecords& out,
-                     PairArrays<T>& a) {
+void fillBodyRecords(ThreadPool& pool, const State& state, const std::vector<double>& invRadius, std::uint64_t listRevision,
+                     BodyRecords& out, PairArrays<T>& a) {
     const size_t bodies = state.x.size();
+    const bool grainsWritten = out.grainsStep == state.step && out.grainsListRevision == listRevision &&
+                               out.storage.size() == kBodyRecordSize * bodies + 8;
+    out.grainsStep = -1;
     out.storage.resize(kBodyRecordSize * bodies + 8);  // + 8: room to start at a 64-byte boundary
     double* records = out.records();
-    const int blocks = static_cast<int>((bodies + kChunkSize - 1) / kChunkSize);
+    const size_t from = grainsWritten ? static_cast<size_t>(state.grainCount) : 0;
+    const int blocks = static_cast<int>((bodies - from + kChunkSize - 1) / kChunkSize);
     pool.forChunks(blocks, [&](int block) {
-        const size_t first = static_cast<size_t>(block) * kChunkSize, last = std::min(bodies, first + kChunkSize);
+        const size_t first = from + static_cast<size_t>(block) * kChunkSize, last = std::min(bodies, first + kChunkSize);
         for (size_t b = first; b < last; ++b) {
             double* r = records + kBodyRecordSize * b;
             r[0] = state.x[b], r[1] = state.y[b], r[2] = state.vx[b], r[3] = state.vy[b];
@@ -219,13 +224,13 @@ void World::Impl::contactForces(bool advanceHistory, ChunkTask afterChunk) {
         PairArrays<float> a =
             pairArrays<float>(state, invRadius, list, pairForces, model, spring, advanceHistory, damping);
         // AVX-512 reads BodyRecords and rounds as it reads; its last pairs gather the doubles and round.
-        if (avx512) fillBodyRecords(pool, state, invRadius, bodyRecords, a);
+        if (avx512) fillBodyRecords(pool, state, invRadius, list.revision, bodyRecords, a);
         else roundPairInputs(pool, state, invRadius, floatInputs, a);
         run(a, FloatLaw(scene.material, model.eta, model.timeStep, advanceHistory));
     } else {
         PairArrays<double> a =
             pairArrays<double>(state, invRadius, list, pairForces, model, spring, advanceHistory, damping);
-        if (avx512) fillBodyRecords(pool, state, invRadius, bodyRecords, a);
+        if (avx512) fillBodyRecords(pool, state, invRadius, list.revision, bodyRecords, a);
         // Chunk by chunk with the gather (afterChunk): the kernel writes the gather's lines as well.
         if (avx512 && afterChunk && !spring) {
             if (gatherRecords.listRevision != list.revision) sizeGatherRing(list, n, chunkCount(), gatherRecords);

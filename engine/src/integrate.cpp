@@ -137,7 +137,22 @@ void World::Impl::kickDrift() {
     ensureReferencePositions();
     const DriftArrays a = driftArrays(state, invMass, invInertia, list, firstKickTime(), model.timeStep);
     const int n = state.grainCount;
-    pool.forChunks(chunkCount(), [&a, n, this](int chunk) {
+    // The AVX-512 kernel's BodyRecords of the grains, written here from the values just drifted (the
+    // kernel's fill then does only the other bodies, unless a list build comes between: BodyRecords).
+    const size_t bodies = state.x.size();
+    double* records = nullptr;
+    if (simd == SimdPath::avx512 && invRadius.size() == bodies) {
+        bodyRecords.storage.resize(kBodyRecordSize * bodies + 8);  // as contactForces sizes it
+        records = bodyRecords.records();
+    }
+    const double* radius = state.radius.data();
+    const double* invR = invRadius.data();
+    auto recordGrain = [records, radius, invR, &a](int i) {
+        double* r = records + kBodyRecordSize * static_cast<std::ptrdiff_t>(i);
+        r[0] = a.x[i], r[1] = a.y[i], r[2] = a.vx[i], r[3] = a.vy[i];
+        r[4] = a.w[i], r[5] = radius[i], r[6] = invR[i], r[7] = 0.0;
+    };
+    pool.forChunks(chunkCount(), [&a, n, records, radius, invR, &recordGrain, this](int chunk) {
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
         double maxDisplacement2 = 0;
         int i = begin;
@@ -165,14 +180,35 @@ void World::Impl::kickDrift() {
             const __m256d dx = _mm256_sub_pd(px, _mm256_loadu_pd(a.rx + i));
             const __m256d dy = _mm256_sub_pd(py, _mm256_loadu_pd(a.ry + i));
             farthest = _mm256_max_pd(farthest, _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)));
+            if (records) {  // the four grains' records: (x, y, v_x, v_y) and (spin, r, 1/r, 0) transposed
+                const __m256d low[4] = {px, py, velocityX, velocityY};
+                const __m256d high[4] = {spin, _mm256_loadu_pd(radius + i), _mm256_loadu_pd(invR + i), _mm256_setzero_pd()};
+                double* r = records + kBodyRecordSize * static_cast<std::ptrdiff_t>(i);
+                for (int half = 0; half < 2; ++half) {
+                    const __m256d* v = half == 0 ? low : high;
+                    const __m256d t0 = _mm256_unpacklo_pd(v[0], v[1]), t1 = _mm256_unpackhi_pd(v[0], v[1]);
+                    const __m256d t2 = _mm256_unpacklo_pd(v[2], v[3]), t3 = _mm256_unpackhi_pd(v[2], v[3]);
+                    _mm256_store_pd(r + 4 * half, _mm256_permute2f128_pd(t0, t2, 0x20));
+                    _mm256_store_pd(r + kBodyRecordSize + 4 * half, _mm256_permute2f128_pd(t1, t3, 0x20));
+                    _mm256_store_pd(r + 2 * kBodyRecordSize + 4 * half, _mm256_permute2f128_pd(t0, t2, 0x31));
+                    _mm256_store_pd(r + 3 * kBodyRecordSize + 4 * half, _mm256_permute2f128_pd(t1, t3, 0x31));
+                }
+            }
         }
         alignas(32) double lane[4];
         _mm256_store_pd(lane, farthest);
         maxDisplacement2 = std::max({lane[0], lane[1], lane[2], lane[3]});
 #endif
-        for (; i < end; ++i) maxDisplacement2 = std::max(maxDisplacement2, kickDriftGrain(a, i));
+        for (; i < end; ++i) {
+            maxDisplacement2 = std::max(maxDisplacement2, kickDriftGrain(a, i));
+            if (records) recordGrain(i);
+        }
         chunkSums.drift[static_cast<size_t>(chunk)].maxDisplacement2 = maxDisplacement2;
     });
+    if (records) {
+        bodyRecords.grainsStep = state.step;
+        bodyRecords.grainsListRevision = list.revision;
+    }
 }
 
 void World::Impl::kickDriftAdaptive() {

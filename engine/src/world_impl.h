@@ -254,10 +254,15 @@ struct FloatPairInputs {
 
 /// The AVX-512 double kernel's per-body inputs in one cache line a body (activity = "all"): x, y, v_x,
 /// v_y, spin, radius, 1/radius, 0, from the state's doubles (the same values), so a block of eight pairs
-/// loads sixteen records and transposes them instead of fourteen eight-lane gathers. Written by
-/// contactForces at every evaluation, read only by its kernel.
+/// loads sixteen records and transposes them instead of fourteen eight-lane gathers. Written by kickDrift
+/// (the grains', as it drifts them) and contactForces (the rest, or all), read only by the kernel.
 struct BodyRecords {
     std::vector<double> storage;  ///< kBodyRecordSize values a body, from a 64-byte boundary (records())
+    /// kickDrift wrote the grains' records as it drifted them, at this step (State::step) with the list of
+    /// this revision (NeighborList::revision: a build wraps and may sort the grains): if neither changed,
+    /// contactForces fills only the other bodies' (floor grains, blade disks), else all of them.
+    std::int64_t grainsStep = -1;
+    std::uint64_t grainsListRevision = 0;
     double* records() {
         auto address = reinterpret_cast<std::uintptr_t>(storage.data());
         return storage.data() + ((64 - address % 64) % 64) / sizeof(double);
