@@ -93,7 +93,8 @@ TEST(SimdPath, Avx512GivesTheSameBitsAsAvx2) {
 /// sized at each list build for the lines live at once (GatherRecords): a bed of many chunks, whose
 /// pairs outnumber the ring's lines several times over (2400 grains, ten chunks, ~6000 pairs, a ring of
 /// 2048 lines), so lines are overwritten while others wait for their partner's gather. The same bits as
-/// the AVX2 kernel's two loops, through list builds (each one sizes the ring again).
+/// the AVX2 kernel's two loops, through list builds (each one sizes the ring again), in both precisions
+/// (the float kernel's lines are its widened results and their double products).
 TEST(SimdPath, Avx512GatherLinesGiveTheSameBitsOnAWideBed) {
     if (!simdPathAvailable(SimdPath::avx512))
         GTEST_SKIP() << "this CPU (or build) has no AVX-512 (avx512f, avx512dq, avx512vl): only the AVX2 kernel runs here";
@@ -108,9 +109,11 @@ TEST(SimdPath, Avx512GatherLinesGiveTheSameBitsOnAWideBed) {
         world.step(2000);  // the blade in the bed
         start = world.captureState();
     }
-    auto run = [&](const char* simd, SimdPath expected) {
+    auto run = [&](const char* simd, SimdPath expected, Precision precision) {
         SimdOverride path(simd);
-        World world(scene);
+        SceneParams runScene = scene;
+        runScene.numerics.precision = precision;
+        World world(runScene);
         EXPECT_EQ(world.simdPath(), expected) << simd;
         world.restoreState(start);
         const std::int64_t builds = world.captureState().listBuilds;
@@ -118,9 +121,12 @@ TEST(SimdPath, Avx512GatherLinesGiveTheSameBitsOnAWideBed) {
         EXPECT_GT(world.captureState().listBuilds, builds + 1) << "the run rebuilt its list too seldom to test the ring's sizing";
         return stateHash(world.state());
     };
-    const std::uint64_t avx2 = run("avx2", SimdPath::avx2);
-    EXPECT_EQ(avx2, run("avx512", SimdPath::avx512));
-    EXPECT_NE(avx2, stateHash(start)) << "the run moved nothing";
+    for (Precision precision : {Precision::doublePrecision, Precision::singlePrecision}) {
+        const std::string what = precision == Precision::singlePrecision ? "float" : "double";
+        const std::uint64_t avx2 = run("avx2", SimdPath::avx2, precision);
+        EXPECT_EQ(avx2, run("avx512", SimdPath::avx512, precision)) << what;
+        EXPECT_NE(avx2, stateHash(start)) << what << ": the run moved nothing";
+    }
 }
 
 /// Adaptive activity (regularized Coulomb): the AVX-512 kernel skips eight- or sixteen-lane blocks of sleeping

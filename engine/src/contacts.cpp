@@ -196,6 +196,13 @@ void World::Impl::contactForces(bool advanceHistory, ChunkTask afterChunk) {
     // The kernel's instruction set (chosen at construction, furrow/simd.h): the AVX-512 build of the same
     // kernel, or this file's (AVX2); the same bits either way.
     const bool avx512 = simd == SimdPath::avx512;
+    // Chunk by chunk with the gather (afterChunk): the kernel writes the gather's lines as well.
+    auto useGatherLines = [&](auto& a) {
+        if (gatherRecords.listRevision != list.revision) sizeGatherRing(list, n, chunkCount(), gatherRecords);
+        a.gatherLines = gatherRecords.lines();
+        a.gatherMask = gatherRecords.mask;
+        gatherRecords.written = true;
+    };
     auto run = [&](auto& a, const auto& law) {
         auto kernel = [&, spring, avx512](int chunk) {
             const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
@@ -226,18 +233,13 @@ void World::Impl::contactForces(bool advanceHistory, ChunkTask afterChunk) {
         // AVX-512 reads BodyRecords and rounds as it reads; its last pairs gather the doubles and round.
         if (avx512) fillBodyRecords(pool, state, invRadius, list.revision, bodyRecords, a);
         else roundPairInputs(pool, state, invRadius, floatInputs, a);
+        if (avx512 && afterChunk && !spring) useGatherLines(a);
         run(a, FloatLaw(scene.material, model.eta, model.timeStep, advanceHistory));
     } else {
         PairArrays<double> a =
             pairArrays<double>(state, invRadius, list, pairForces, model, spring, advanceHistory, damping);
         if (avx512) fillBodyRecords(pool, state, invRadius, list.revision, bodyRecords, a);
-        // Chunk by chunk with the gather (afterChunk): the kernel writes the gather's lines as well.
-        if (avx512 && afterChunk && !spring) {
-            if (gatherRecords.listRevision != list.revision) sizeGatherRing(list, n, chunkCount(), gatherRecords);
-            a.gatherLines = gatherRecords.lines();
-            a.gatherMask = gatherRecords.mask;
-            gatherRecords.written = true;
-        }
+        if (avx512 && afterChunk && !spring) useGatherLines(a);
         run(a, DoubleLaw(scene.material, model.eta, model.timeStep, advanceHistory));
     }
 }

@@ -53,8 +53,8 @@ struct PairArrays {
     const float* spinFloat = nullptr;
     /// The AVX-512 double kernel with activity = "all": BodyRecords (64-byte aligned), else null.
     const double* bodyRecords = nullptr;
-    /// The regularized double kernel writes the gather's lines (GatherRecords: 64-byte aligned, pair p
-    /// at slot p & gatherMask), else null.
+    /// The regularized kernel (AVX-512, one thread) writes the gather's lines (GatherRecords: 64-byte
+    /// aligned, pair p at slot p & gatherMask, double in either precision), else null.
     double* gatherLines = nullptr;
     std::int32_t gatherMask = 0;
 };
@@ -136,20 +136,28 @@ struct PairLaneSums {
     }
 };
 
-/// The gather's lines of W's lanes' pairs p + k (GatherRecords): the seven terms, in line order, and 0,
-/// at slot (p + k) & mask.
+/// The gather's lines of W's lanes' pairs p + k (GatherRecords) from their stored results (F_x, F_y, F_t,
+/// n_x, n_y, F_n - k_n delta; float ones widened, exactly): F_x, F_y, F_t, the products the gather forms in
+/// double, (F_n - k_n delta) n_x, (F_n - k_n delta) n_y, -F_t n_y, F_t n_x, and 0, at slot (p + k) & mask.
 template <class W>
-void storeGatherLines(double* lines, std::int32_t p, std::int32_t mask, const W (&term)[7]) {
+void storeGatherLines(double* lines, std::int32_t p, std::int32_t mask, const W (&result)[6]) {
     using Ops = WideOps<W>;
-    if constexpr (requires { Ops::storeGatherLines(lines, p, mask, term); }) {
-        Ops::storeGatherLines(lines, p, mask, term);  // a transposition in registers
+    if constexpr (requires { Ops::storeGatherLines(lines, p, mask, result); }) {
+        Ops::storeGatherLines(lines, p, mask, result);  // a transposition in registers
     } else {
         constexpr int lanes = Ops::lanes;
-        double lane[7][lanes];
-        for (int t = 0; t < 7; ++t) Ops::store(lane[t], term[t]);
+        double lane[6][lanes];
+        for (int t = 0; t < 6; ++t) Ops::store(lane[t], result[t]);  // (float lanes widened)
         for (int k = 0; k < lanes; ++k) {
             double* line = lines + 8 * static_cast<std::ptrdiff_t>((p + k) & mask);
-            for (int t = 0; t < 7; ++t) line[t] = lane[t][k];
+            const double tangential = lane[2][k], normalX = lane[3][k], normalY = lane[4][k], damping = lane[5][k];
+            line[0] = lane[0][k];
+            line[1] = lane[1][k];
+            line[2] = tangential;
+            line[3] = damping * normalX;
+            line[4] = damping * normalY;
+            line[5] = -(tangential * normalY);
+            line[6] = tangential * normalX;
             line[7] = 0.0;
         }
     }
@@ -182,8 +190,8 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
     // The AVX-512 double kernel reads both ends' inputs from their BodyRecords (the same values).
     constexpr bool recordsPossible = Ops::bodyRecords && !Adaptive;
     [[maybe_unused]] const bool useRecords = recordsPossible && a.bodyRecords != nullptr;
-    // The gather's lines (GatherRecords): the regularized double law with activity = "all".
-    constexpr bool linesPossible = std::is_same_v<typename Ops::Lane, double> && !Spring && !Adaptive;
+    // The gather's lines (GatherRecords): the regularized law with activity = "all".
+    constexpr bool linesPossible = !Spring && !Adaptive;
     [[maybe_unused]] const bool writeLines = linesPossible && a.gatherLines != nullptr;
     for (; p + lanes <= end; p += lanes) {
         const std::int32_t* i = a.row + p;
@@ -235,7 +243,7 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
             if constexpr (Spring) Ops::store(a.springPower + p, zero);
             if constexpr (linesPossible) {
                 if (writeLines) {
-                    const W none[7] = {zero, zero, zero, zero, zero, zero, zero};
+                    const W none[6] = {zero, zero, zero, zero, zero, zero};
                     storeGatherLines<W>(a.gatherLines, p, a.gatherMask, none);
                 }
             }
@@ -273,15 +281,9 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
             if (a.advanceHistory) Ops::store(a.stretch + p, f.stretch);
         }
         if constexpr (linesPossible) {
-            if (writeLines) {  // gatherPairForces' products of the stored values, formed here
-                const W terms[7] = {f.forceX,
-                                    f.forceY,
-                                    f.tangentialForce,
-                                    f.normalDamping * c.normalX,
-                                    f.normalDamping * c.normalY,
-                                    -(f.tangentialForce * c.normalY),
-                                    f.tangentialForce * c.normalX};
-                storeGatherLines<W>(a.gatherLines, p, a.gatherMask, terms);
+            if (writeLines) {  // the stored results; their products in double are formed there
+                const W results[6] = {f.forceX, f.forceY, f.tangentialForce, c.normalX, c.normalY, f.normalDamping};
+                storeGatherLines<W>(a.gatherLines, p, a.gatherMask, results);
             }
         }
         const auto plow = Ops::atLeast(j, a.firstPlow);

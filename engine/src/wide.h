@@ -443,10 +443,18 @@ struct WideOps<Double8> {
         transpose(row, out);
     }
     /// The gather's lines of the eight lanes' pairs p + k (GatherRecords, pair_kernel.h's
-    /// storeGatherLines): the seven terms and 0 transposed into one line a lane, at slot (p + k) & mask.
-    static void storeGatherLines(double* lines, std::int32_t p, std::int32_t mask, const Double8 (&term)[7]) {
-        const __m512d fields[8] = {term[0].v, term[1].v, term[2].v, term[3].v,
-                                   term[4].v, term[5].v, term[6].v, _mm512_setzero_pd()};
+    /// storeGatherLines) from the pairs' stored results (F_x, F_y, F_t, n_x, n_y, F_n - k_n delta): the
+    /// seven terms and 0 transposed into one line a lane, at slot (p + k) & mask.
+    static void storeGatherLines(double* lines, std::int32_t p, std::int32_t mask, const Double8 (&result)[6]) {
+        const Double8 tangential = result[2], damping = result[5];
+        const __m512d fields[8] = {result[0].v,
+                                   result[1].v,
+                                   tangential.v,
+                                   (damping * result[3]).v,
+                                   (damping * result[4]).v,
+                                   (-(tangential * result[4])).v,
+                                   (tangential * result[3]).v,
+                                   _mm512_setzero_pd()};
         Double8 line[8];
         transpose(fields, line);
         for (int k = 0; k < 8; ++k) _mm512_store_pd(lines + 8 * static_cast<std::ptrdiff_t>((p + k) & mask), line[k].v);
@@ -550,6 +558,17 @@ inline Double4 widenQuarter(Float16 a) {
 
 template <>
 struct WideOps<Float16> {
+    /// The gather's lines (WideOps<Double8>::storeGatherLines) of the sixteen lanes' pairs, from their
+    /// float results widened (exactly): the terms are double products, as the gather forms them.
+    static void storeGatherLines(double* lines, std::int32_t p, std::int32_t mask, const Float16 (&result)[6]) {
+        Double8 low[6], high[6];
+        for (int t = 0; t < 6; ++t) {
+            low[t] = _mm512_cvtps_pd(_mm512_castps512_ps256(result[t].v));
+            high[t] = _mm512_cvtps_pd(_mm512_extractf32x8_ps(result[t].v, 1));
+        }
+        WideOps<Double8>::storeGatherLines(lines, p, mask, low);
+        WideOps<Double8>::storeGatherLines(lines, p + 8, mask, high);
+    }
     using Mask = Float16Mask;
     using Lane = float;
     using Sum = Double4;  ///< as four Double4 quarters, in lane order (two Float8 blocks)

@@ -269,8 +269,9 @@ struct BodyRecords {
     }
 };
 
-/// The force gather's terms of each pair as one cache line, written by the AVX-512 double kernel (the
-/// regularized law, activity = "all", one thread: contactForcesAndGatherKick) with its results:
+/// The force gather's terms of each pair as one cache line, written by the AVX-512 kernel (the
+/// regularized law, activity = "all", one thread: contactForcesAndGatherKick) with its results, in double
+/// in either precision (float results widened, the products formed in double, as the gather forms them):
 ///   F_x, F_y, F_t, (F_n - k_n delta) n_x, (F_n - k_n delta) n_y, -F_t n_y, F_t n_x, 0
 /// the eight terms gatherPairForces adds for the row's grain; the partner adds the line with every term
 /// but F_t negated (a - b and a + (-b) are one IEEE operation). So the gather adds whole lines, eight
