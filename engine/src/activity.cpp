@@ -142,23 +142,30 @@ void World::Impl::countSleepingNeighbor(int grain, int change) {
         counts[static_cast<size_t>(list.reverseRow[q])] += change;
 }
 
+std::int32_t World::Impl::sleepingNeighborCount(int grain) const {
+    const auto& flags = activity.bodyFlags;
+    const int n = state.grainCount;
+    std::int32_t count = 0;
+    for (std::int32_t p = list.start[grain]; p < list.start[grain + 1]; ++p) {
+        const std::int32_t j = list.partner[p];
+        count += j < n && !(flags[j] & Activity::kAwake);
+    }
+    for (std::int32_t q = list.reverseStart[grain]; q < list.reverseStart[grain + 1]; ++q)
+        count += !(flags[list.reverseRow[q]] & Activity::kAwake);
+    return count;
+}
+
 void World::Impl::countSleepingNeighbors(const std::vector<std::int32_t>* chunks) {
+    // Only the awake grains' counts are read (wakeCandidates); a sleeping grain's is counted when it
+    // wakes (wakeStage), and the +-1 of its neighbours' events keep it right from then on.
     auto& a = activity;
     const int n = state.grainCount;
     a.sleepingNeighbors.resize(static_cast<size_t>(n));
     pool.forChunks(chunks ? static_cast<int>(chunks->size()) : chunkCount(), [&, n](int k) {
         const int chunk = chunks ? (*chunks)[static_cast<size_t>(k)] : k;
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
-        for (int i = begin; i < end; ++i) {
-            std::int32_t count = 0;
-            for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) {
-                const std::int32_t j = list.partner[p];
-                count += j < n && !(a.bodyFlags[j] & Activity::kAwake);
-            }
-            for (std::int32_t q = list.reverseStart[i]; q < list.reverseStart[i + 1]; ++q)
-                count += !(a.bodyFlags[list.reverseRow[q]] & Activity::kAwake);
-            a.sleepingNeighbors[static_cast<size_t>(i)] = count;
-        }
+        for (int i = begin; i < end; ++i)
+            if (a.bodyFlags[i] & Activity::kAwake) a.sleepingNeighbors[static_cast<size_t>(i)] = sleepingNeighborCount(i);
     });
 }
 
@@ -166,10 +173,9 @@ void World::Impl::refreshChunkCaches(int chunk) {
     auto& a = activity;
     const size_t c = static_cast<size_t>(chunk);
     const int begin = chunk * kChunkSize, end = std::min(state.grainCount, begin + kChunkSize);
-    const double g = model.scene.domain.gravity;
     auto& awake = a.chunkAwake[c];
     awake.clear();
-    double gravitational = 0, displacement2 = 0;
+    double displacement2 = 0;
     double xMin = 1e300, xMax = -1e300, yMax = -1e300;
     const bool references = list.referenceX.size() == static_cast<size_t>(state.grainCount);
     for (int i = begin; i < end; ++i) {
@@ -178,12 +184,11 @@ void World::Impl::refreshChunkCaches(int chunk) {
             const double dx = state.x[i] - list.referenceX[i], dy = state.y[i] - list.referenceY[i];
             displacement2 = std::max(displacement2, dx * dx + dy * dy);
         }
-        gravitational += mass[i] * g * state.y[i];
         xMin = std::min(xMin, state.x[i]);
         xMax = std::max(xMax, state.x[i]);
         yMax = std::max(yMax, state.y[i]);
     }
-    a.gravitational[c] = gravitational;
+    a.gravitational[c] = chunkGravitational(begin, end);
     a.sleepingDisplacement2[c] = displacement2;
     a.extentXMin[c] = xMin;
     a.extentXMax[c] = xMax;
@@ -436,6 +441,7 @@ void World::Impl::wakeStage() {
         state.quietSteps[j] = 0;
         markChanged(j);
         countSleepingNeighbor(j, -1);
+        a.sleepingNeighbors[static_cast<size_t>(j)] = sleepingNeighborCount(j);  // not kept while it slept
     }
 }
 
@@ -443,7 +449,7 @@ BodySums World::Impl::adaptiveBodySums(int chunk, bool kick, DissipationSums* po
     auto& a = activity;
     const size_t c = static_cast<size_t>(chunk);
     const int begin = chunk * kChunkSize, end = std::min(state.grainCount, begin + kChunkSize);
-    const double g = model.scene.domain.gravity, halfDt = kick ? 0.5 * model.timeStep : 0.0;
+    const double halfDt = kick ? 0.5 * model.timeStep : 0.0;
     const auto& awake = a.chunkAwake[c];
     BodySums sums;
     // The second half kick of the awake grains, and the sums a sleeping grain adds nothing to.
@@ -481,14 +487,22 @@ BodySums World::Impl::adaptiveBodySums(int chunk, bool kick, DissipationSums* po
         *powers = {collisional, frictional};
     }
     // Potential energy: every grain, cached while the chunk sleeps.
-    if (awake.empty()) {
-        sums.gravitational = a.gravitational[c];
-    } else {
-        double gravitational = 0;
-        for (int i = begin; i < end; ++i) gravitational += mass[i] * g * state.y[i];
-        sums.gravitational = gravitational;
-    }
+    sums.gravitational = awake.empty() ? a.gravitational[c] : chunkGravitational(begin, end);
     return sums;
+}
+
+double World::Impl::chunkGravitational(int begin, int end) const {
+    // In kickAndSumBodies' order (lanes of four with AVX2, then the last grains one by one): the same
+    // bits as the all-grains step's sum for the same state, and four chains instead of one.
+    using Ops = WideOps<WideDouble>;
+    const double g = model.scene.domain.gravity;
+    const WideDouble gravity = Ops::splat(g);
+    WideDouble lanes = Ops::splat(0.0);
+    int i = begin;
+    for (; i + Ops::lanes <= end; i += Ops::lanes) lanes = lanes + (Ops::load(mass.data() + i) * gravity) * Ops::load(state.y.data() + i);
+    double gravitational = Ops::sumLanes(lanes);
+    for (; i < end; ++i) gravitational += mass[i] * g * state.y[i];
+    return gravitational;
 }
 
 double World::Impl::adaptiveAreaMass(int chunk) const {

@@ -105,8 +105,8 @@ struct DriftArrays {
 };
 
 /// The first half kick and the drift of grain i, v(n+1/2) = v(n) + a(n) halfDt, x(n+1) = x(n) + v(n+1/2) dt;
-/// returns its squared displacement from the reference position. The one scalar form: kickDrift's
-/// tail after the AVX2 blocks (the same operations, lane by lane) and kickDriftAdaptive's awake grains.
+/// returns its squared displacement from the reference position. The one scalar form: kickDriftRun's
+/// tail after its AVX2 blocks (the same operations, lane by lane).
 inline double kickDriftGrain(const DriftArrays& a, int i) {
     a.vx[i] += a.halfDt * a.fx[i] * a.im[i];
     a.vy[i] += a.halfDt * a.fy[i] * a.im[i];
@@ -132,50 +132,59 @@ void World::Impl::ensureReferencePositions() {
     list.referenceY.assign(state.y.begin(), state.y.begin() + state.grainCount);
 }
 
+namespace {
+
+/// kickDriftGrain on grains [begin, end), four at a time with AVX2 (the same operations, lane by lane:
+/// the same bits), the rest one by one; returns the largest squared displacement.
+double kickDriftRun(const DriftArrays& a, int begin, int end) {
+    double maxDisplacement2 = 0;
+    int i = begin;
+#if defined(__AVX2__)
+    const __m256d h = _mm256_set1_pd(a.halfDt), step = _mm256_set1_pd(a.dt);
+    __m256d farthest = _mm256_setzero_pd();
+    for (; i + 4 <= end; i += 4) {
+        const __m256d velocityX =
+            _mm256_add_pd(_mm256_loadu_pd(a.vx + i),
+                          _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(a.fx + i)), _mm256_loadu_pd(a.im + i)));
+        const __m256d velocityY =
+            _mm256_add_pd(_mm256_loadu_pd(a.vy + i),
+                          _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(a.fy + i)), _mm256_loadu_pd(a.im + i)));
+        const __m256d spin =
+            _mm256_add_pd(_mm256_loadu_pd(a.w + i),
+                          _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(a.tq + i)), _mm256_loadu_pd(a.ii + i)));
+        const __m256d px = _mm256_add_pd(_mm256_loadu_pd(a.x + i), _mm256_mul_pd(step, velocityX));
+        const __m256d py = _mm256_add_pd(_mm256_loadu_pd(a.y + i), _mm256_mul_pd(step, velocityY));
+        _mm256_storeu_pd(a.vx + i, velocityX);
+        _mm256_storeu_pd(a.vy + i, velocityY);
+        _mm256_storeu_pd(a.w + i, spin);
+        _mm256_storeu_pd(a.x + i, px);
+        _mm256_storeu_pd(a.y + i, py);
+        const __m256d dx = _mm256_sub_pd(px, _mm256_loadu_pd(a.rx + i));
+        const __m256d dy = _mm256_sub_pd(py, _mm256_loadu_pd(a.ry + i));
+        farthest = _mm256_max_pd(farthest, _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)));
+    }
+    alignas(32) double lane[4];
+    _mm256_store_pd(lane, farthest);
+    maxDisplacement2 = std::max({lane[0], lane[1], lane[2], lane[3]});
+#endif
+    for (; i < end; ++i) maxDisplacement2 = std::max(maxDisplacement2, kickDriftGrain(a, i));
+    return maxDisplacement2;
+}
+
+}  // namespace
+
 void World::Impl::kickDrift() {
     ensureReferencePositions();
     const DriftArrays a = driftArrays(state, invMass, invInertia, list, firstKickTime(), model.timeStep);
     const int n = state.grainCount;
     pool.forChunks(chunkCount(), [&a, n, this](int chunk) {
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
-        double maxDisplacement2 = 0;
-        int i = begin;
-#if defined(__AVX2__)
-        // kickDriftGrain four grains at a time.
-        const __m256d h = _mm256_set1_pd(a.halfDt), step = _mm256_set1_pd(a.dt);
-        __m256d farthest = _mm256_setzero_pd();
-        for (; i + 4 <= end; i += 4) {
-            const __m256d velocityX =
-                _mm256_add_pd(_mm256_loadu_pd(a.vx + i),
-                              _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(a.fx + i)), _mm256_loadu_pd(a.im + i)));
-            const __m256d velocityY =
-                _mm256_add_pd(_mm256_loadu_pd(a.vy + i),
-                              _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(a.fy + i)), _mm256_loadu_pd(a.im + i)));
-            const __m256d spin =
-                _mm256_add_pd(_mm256_loadu_pd(a.w + i),
-                              _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(a.tq + i)), _mm256_loadu_pd(a.ii + i)));
-            const __m256d px = _mm256_add_pd(_mm256_loadu_pd(a.x + i), _mm256_mul_pd(step, velocityX));
-            const __m256d py = _mm256_add_pd(_mm256_loadu_pd(a.y + i), _mm256_mul_pd(step, velocityY));
-            _mm256_storeu_pd(a.vx + i, velocityX);
-            _mm256_storeu_pd(a.vy + i, velocityY);
-            _mm256_storeu_pd(a.w + i, spin);
-            _mm256_storeu_pd(a.x + i, px);
-            _mm256_storeu_pd(a.y + i, py);
-            const __m256d dx = _mm256_sub_pd(px, _mm256_loadu_pd(a.rx + i));
-            const __m256d dy = _mm256_sub_pd(py, _mm256_loadu_pd(a.ry + i));
-            farthest = _mm256_max_pd(farthest, _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)));
-        }
-        alignas(32) double lane[4];
-        _mm256_store_pd(lane, farthest);
-        maxDisplacement2 = std::max({lane[0], lane[1], lane[2], lane[3]});
-#endif
-        for (; i < end; ++i) maxDisplacement2 = std::max(maxDisplacement2, kickDriftGrain(a, i));
-        chunkSums.drift[static_cast<size_t>(chunk)].maxDisplacement2 = maxDisplacement2;
+        chunkSums.drift[static_cast<size_t>(chunk)].maxDisplacement2 = kickDriftRun(a, begin, end);
     });
 }
 
 void World::Impl::kickDriftAdaptive() {
-    // kickDrift over the awake grains only (kickDriftGrain, the scalar form of its loop); a chunk's
+    // kickDrift over the awake grains only (kickDriftRun over each run of them); a chunk's
     // largest displacement includes its sleeping grains', cached (they do not move). The chunks the
     // sleep stage changed have their lists and caches remade first, in the same loop (refreshChunkCaches
     // reads no awake grain of another chunk, and this loop moves only awake grains).
@@ -209,7 +218,14 @@ void World::Impl::kickDriftAdaptive() {
         // The sleep stage's counters of the grains still awake (those that fell asleep hold kAsleep).
         if (counters)
             for (std::int32_t i : act.chunkAwake[chunk]) quiet[i] = next[i];
-        for (std::int32_t i : act.chunkAwake[chunk]) maxDisplacement2 = std::max(maxDisplacement2, kickDriftGrain(a, i));
+        // Per run of consecutive awake grains (kickDriftRun: the same bits as one grain at a time).
+        const auto& awake = act.chunkAwake[chunk];
+        for (size_t first = 0; first < awake.size();) {
+            size_t last = first + 1;
+            while (last < awake.size() && awake[last] == awake[last - 1] + 1) ++last;
+            maxDisplacement2 = std::max(maxDisplacement2, kickDriftRun(a, awake[first], awake[last - 1] + 1));
+            first = last;
+        }
         chunkSums.drift[chunk].maxDisplacement2 = maxDisplacement2;
         if (wake) wakeCandidates(static_cast<int>(chunk));
     });

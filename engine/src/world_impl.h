@@ -326,7 +326,8 @@ struct Activity {
     std::vector<double> extentXMin, extentXMax, extentYMax;  ///< the chunk's grains' centres (unit: d)
     std::vector<std::vector<std::int32_t>> chunkCandidates;  ///< per chunk: sleep or wake candidates (scratch)
     /// Per grain: its listed neighbours that are grains and not awake (the wake stage skips a grain with
-    /// none). Counted at each list build, kept up to date at each sleep and wake.
+    /// none). Right for the awake grains only (the others' are not read): counted at each list build and
+    /// when a grain wakes, kept up to date at each sleep and wake.
     std::vector<std::int32_t> sleepingNeighbors;
     std::vector<std::int32_t> scratchChunks, woken;    ///< the stages' scratch lists
     /// The awake grains' quiet counters of this step (index: grain), written by sleepStage's loop and
@@ -462,11 +463,13 @@ struct World::Impl {
     void refreshChangedChunks();
     /// Marks a grain's chunk and the chunks whose rows hold its pairs as changed.
     void markChanged(int grain);
-    /// Activity::sleepingNeighbors: from the flags, of every grain or (chunks: ascending chunk indices)
-    /// of the grains of those chunks (after a list build); of a grain's neighbours when it falls asleep
-    /// (change = 1) or wakes (-1).
+    /// Activity::sleepingNeighbors: from the flags, of every awake grain or (chunks: ascending chunk
+    /// indices) of the awake grains of those chunks (after a list build); of a grain's neighbours when
+    /// it falls asleep (change = 1) or wakes (-1).
     void countSleepingNeighbors(const std::vector<std::int32_t>* chunks = nullptr);
     void countSleepingNeighbor(int grain, int change);
+    /// A grain's listed neighbours that are grains and not awake, from the flags.
+    std::int32_t sleepingNeighborCount(int grain) const;
     /// NeighborList::bladeCandidates, at a list build.
     void listBladeCandidates();
     /// This step's touched chunks (and the awake count), from the flags, after the wake stage.
@@ -479,6 +482,8 @@ struct World::Impl {
     /// powers (gatherKickAdaptive): also the awake grains' side of P_c, P_f from GrainPowerTerms and
     /// their v(n+1), with their wall contacts' (the same regrouping as bookGrainPowers).
     BodySums adaptiveBodySums(int chunk, bool kick, DissipationSums* powers = nullptr);
+    /// sum m g y over grains [begin, end) of a chunk, in kickAndSumBodies' order (unit: m̄ g d).
+    double chunkGravitational(int begin, int end) const;
     /// The area method's plowed mass of a chunk with adaptive activity (measure, on output steps only).
     double adaptiveAreaMass(int chunk) const;
     /// Pair, wall and body stages of an adaptive step (contacts.cpp, integrate.cpp).
