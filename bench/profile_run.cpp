@@ -4,7 +4,8 @@
 // Words after the third argument: "float" runs the pair kernel in float ([numerics] precision);
 // "adaptive" runs with [numerics] activity = "adaptive" (from a state file: after three sleep times, as
 // BM_StepPaperPlowAdaptive; FURROW_ADAPTIVE_STATE=FILE keeps that state there and reuses it).
-// Prints the process's CPU time and the calling (stepping) thread's, which a loaded machine does not inflate.
+// Prints the process's CPU time and the calling (stepping) thread's, which a loaded machine does not inflate, the state
+// hash and the trajectory hash (without the ledger's dissipated energies, whose rounding a regrouped booking changes).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
