@@ -315,9 +315,19 @@ void World::Impl::sleepStage() {
     // 2. Candidates: quiet for the hold time, every listed neighbour quiet or asleep, no blade disk
     //    among them, and farther than the wake distance from the blade.
     const Blade blade = bladeOf(model, state);
+    // The arrays as plain pointers: the loop's stores (next) then do not make the compiler reload them.
+    const double* __restrict radius = state.radius.data();
+    const double* __restrict spin = state.spin.data();
+    const double* __restrict vx = state.vx.data();
+    const double* __restrict vy = state.vy.data();
+    const std::int32_t* __restrict rowStart = list.start.data();
+    const std::int32_t* __restrict partner = list.partner.data();
+    const std::int32_t* __restrict reverseStart = list.reverseStart.data();
+    const std::int32_t* __restrict reverseRow = list.reverseRow.data();
+    std::int32_t* __restrict nextQuiet = next.data();
     auto quietAfter = [&](std::int32_t i) {
-        const double rolling = state.radius[i] * state.spin[i];
-        const double speed2 = state.vx[i] * state.vx[i] + state.vy[i] * state.vy[i] + rolling * rolling;
+        const double rolling = radius[i] * spin[i];
+        const double speed2 = vx[i] * vx[i] + vy[i] * vy[i] + rolling * rolling;
         return speed2 < quietSpeed2 ? std::min(quiet[i] + 1, hold) : 0;
     };
     auto settled = [&](std::int32_t body) {
@@ -333,12 +343,12 @@ void World::Impl::sleepStage() {
         candidates.clear();
         for (std::int32_t i : a.chunkAwake[c]) {
             const std::int32_t counter = quietAfter(i);
-            next[static_cast<size_t>(i)] = counter;
+            nextQuiet[i] = counter;
             if (counter < hold) continue;
             bool ok = true;
-            for (std::int32_t p = list.start[i]; ok && p < list.start[i + 1]; ++p) ok = settled(list.partner[p]);
-            for (std::int32_t q = list.reverseStart[i]; ok && q < list.reverseStart[i + 1]; ++q) ok = settled(list.reverseRow[q]);
-            if (ok && bladeGapOf(blade, state.x[i], state.y[i], state.radius[i]) > numerics.wakeDistance)
+            for (std::int32_t p = rowStart[i]; ok && p < rowStart[i + 1]; ++p) ok = settled(partner[p]);
+            for (std::int32_t q = reverseStart[i]; ok && q < reverseStart[i + 1]; ++q) ok = settled(reverseRow[q]);
+            if (ok && bladeGapOf(blade, state.x[i], state.y[i], radius[i]) > numerics.wakeDistance)
                 candidates.push_back(i);
         }
     });
