@@ -103,11 +103,16 @@ struct DriftArrays {
     const double* __restrict ry;
     double halfDt;  ///< the first kick's time (firstKickTime)
     double dt;
+    /// kickDrift with the AVX-512 kernel: the grains' BodyRecords written as they drift (else null), from
+    /// these and the radii.
+    double* records = nullptr;
+    const double* radius = nullptr;
+    const double* invRadius = nullptr;
 };
 
 /// The first half kick and the drift of grain i, v(n+1/2) = v(n) + a(n) halfDt, x(n+1) = x(n) + v(n+1/2) dt;
-/// returns its squared displacement from the reference position. The one scalar form: kickDrift's
-/// tail after the AVX2 blocks (the same operations, lane by lane) and kickDriftAdaptive's awake grains.
+/// returns its squared displacement from the reference position. The one scalar form: kickDriftRun's
+/// tail after its AVX2 blocks (the same operations, lane by lane).
 inline double kickDriftGrain(const DriftArrays& a, int i) {
     a.vx[i] += a.halfDt * a.fx[i] * a.im[i];
     a.vy[i] += a.halfDt * a.fy[i] * a.im[i];
@@ -133,86 +138,94 @@ void World::Impl::ensureReferencePositions() {
     list.referenceY.assign(state.y.begin(), state.y.begin() + state.grainCount);
 }
 
+namespace {
+
+/// kickDriftGrain on grains [begin, end), four at a time with AVX2 (the same operations, lane by lane:
+/// the same bits), the rest one by one; returns the largest squared displacement.
+double kickDriftRun(const DriftArrays& a, int begin, int end) {
+    double maxDisplacement2 = 0;
+    int i = begin;
+#if defined(__AVX2__)
+    const __m256d h = _mm256_set1_pd(a.halfDt), step = _mm256_set1_pd(a.dt);
+    __m256d farthest = _mm256_setzero_pd();
+    for (; i + 4 <= end; i += 4) {
+        const __m256d velocityX =
+            _mm256_add_pd(_mm256_loadu_pd(a.vx + i),
+                          _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(a.fx + i)), _mm256_loadu_pd(a.im + i)));
+        const __m256d velocityY =
+            _mm256_add_pd(_mm256_loadu_pd(a.vy + i),
+                          _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(a.fy + i)), _mm256_loadu_pd(a.im + i)));
+        const __m256d spin =
+            _mm256_add_pd(_mm256_loadu_pd(a.w + i),
+                          _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(a.tq + i)), _mm256_loadu_pd(a.ii + i)));
+        const __m256d px = _mm256_add_pd(_mm256_loadu_pd(a.x + i), _mm256_mul_pd(step, velocityX));
+        const __m256d py = _mm256_add_pd(_mm256_loadu_pd(a.y + i), _mm256_mul_pd(step, velocityY));
+        _mm256_storeu_pd(a.vx + i, velocityX);
+        _mm256_storeu_pd(a.vy + i, velocityY);
+        _mm256_storeu_pd(a.w + i, spin);
+        _mm256_storeu_pd(a.x + i, px);
+        _mm256_storeu_pd(a.y + i, py);
+        const __m256d dx = _mm256_sub_pd(px, _mm256_loadu_pd(a.rx + i));
+        const __m256d dy = _mm256_sub_pd(py, _mm256_loadu_pd(a.ry + i));
+        farthest = _mm256_max_pd(farthest, _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)));
+        if (a.records) {  // the four grains' records: (x, y, v_x, v_y) and (spin, r, 1/r, 0) transposed
+            const __m256d low[4] = {px, py, velocityX, velocityY};
+            const __m256d high[4] = {spin, _mm256_loadu_pd(a.radius + i), _mm256_loadu_pd(a.invRadius + i),
+                                     _mm256_setzero_pd()};
+            double* r = a.records + kBodyRecordSize * static_cast<std::ptrdiff_t>(i);
+            for (int half = 0; half < 2; ++half) {
+                const __m256d* v = half == 0 ? low : high;
+                const __m256d t0 = _mm256_unpacklo_pd(v[0], v[1]), t1 = _mm256_unpackhi_pd(v[0], v[1]);
+                const __m256d t2 = _mm256_unpacklo_pd(v[2], v[3]), t3 = _mm256_unpackhi_pd(v[2], v[3]);
+                _mm256_store_pd(r + 4 * half, _mm256_permute2f128_pd(t0, t2, 0x20));
+                _mm256_store_pd(r + kBodyRecordSize + 4 * half, _mm256_permute2f128_pd(t1, t3, 0x20));
+                _mm256_store_pd(r + 2 * kBodyRecordSize + 4 * half, _mm256_permute2f128_pd(t0, t2, 0x31));
+                _mm256_store_pd(r + 3 * kBodyRecordSize + 4 * half, _mm256_permute2f128_pd(t1, t3, 0x31));
+            }
+        }
+    }
+    alignas(32) double lane[4];
+    _mm256_store_pd(lane, farthest);
+    maxDisplacement2 = std::max({lane[0], lane[1], lane[2], lane[3]});
+#endif
+    for (; i < end; ++i) {
+        maxDisplacement2 = std::max(maxDisplacement2, kickDriftGrain(a, i));
+        if (a.records) {
+            double* r = a.records + kBodyRecordSize * static_cast<std::ptrdiff_t>(i);
+            r[0] = a.x[i], r[1] = a.y[i], r[2] = a.vx[i], r[3] = a.vy[i];
+            r[4] = a.w[i], r[5] = a.radius[i], r[6] = a.invRadius[i], r[7] = 0.0;
+        }
+    }
+    return maxDisplacement2;
+}
+
+}  // namespace
+
 void World::Impl::kickDrift() {
     ensureReferencePositions();
-    const DriftArrays a = driftArrays(state, invMass, invInertia, list, firstKickTime(), model.timeStep);
+    DriftArrays a = driftArrays(state, invMass, invInertia, list, firstKickTime(), model.timeStep);
     const int n = state.grainCount;
     // The AVX-512 kernel's BodyRecords of the grains, written here from the values just drifted (the
     // kernel's fill then does only the other bodies, unless a list build comes between: BodyRecords).
     const size_t bodies = state.x.size();
-    double* records = nullptr;
     if (simd == SimdPath::avx512 && invRadius.size() == bodies) {
         bodyRecords.storage.resize(kBodyRecordSize * bodies + 8);  // as contactForces sizes it
-        records = bodyRecords.records();
+        a.records = bodyRecords.records();
+        a.radius = state.radius.data();
+        a.invRadius = invRadius.data();
     }
-    const double* radius = state.radius.data();
-    const double* invR = invRadius.data();
-    auto recordGrain = [records, radius, invR, &a](int i) {
-        double* r = records + kBodyRecordSize * static_cast<std::ptrdiff_t>(i);
-        r[0] = a.x[i], r[1] = a.y[i], r[2] = a.vx[i], r[3] = a.vy[i];
-        r[4] = a.w[i], r[5] = radius[i], r[6] = invR[i], r[7] = 0.0;
-    };
-    pool.forChunks(chunkCount(), [&a, n, records, radius, invR, &recordGrain, this](int chunk) {
+    pool.forChunks(chunkCount(), [&a, n, this](int chunk) {
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
-        double maxDisplacement2 = 0;
-        int i = begin;
-#if defined(__AVX2__)
-        // kickDriftGrain four grains at a time.
-        const __m256d h = _mm256_set1_pd(a.halfDt), step = _mm256_set1_pd(a.dt);
-        __m256d farthest = _mm256_setzero_pd();
-        for (; i + 4 <= end; i += 4) {
-            const __m256d velocityX =
-                _mm256_add_pd(_mm256_loadu_pd(a.vx + i),
-                              _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(a.fx + i)), _mm256_loadu_pd(a.im + i)));
-            const __m256d velocityY =
-                _mm256_add_pd(_mm256_loadu_pd(a.vy + i),
-                              _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(a.fy + i)), _mm256_loadu_pd(a.im + i)));
-            const __m256d spin =
-                _mm256_add_pd(_mm256_loadu_pd(a.w + i),
-                              _mm256_mul_pd(_mm256_mul_pd(h, _mm256_loadu_pd(a.tq + i)), _mm256_loadu_pd(a.ii + i)));
-            const __m256d px = _mm256_add_pd(_mm256_loadu_pd(a.x + i), _mm256_mul_pd(step, velocityX));
-            const __m256d py = _mm256_add_pd(_mm256_loadu_pd(a.y + i), _mm256_mul_pd(step, velocityY));
-            _mm256_storeu_pd(a.vx + i, velocityX);
-            _mm256_storeu_pd(a.vy + i, velocityY);
-            _mm256_storeu_pd(a.w + i, spin);
-            _mm256_storeu_pd(a.x + i, px);
-            _mm256_storeu_pd(a.y + i, py);
-            const __m256d dx = _mm256_sub_pd(px, _mm256_loadu_pd(a.rx + i));
-            const __m256d dy = _mm256_sub_pd(py, _mm256_loadu_pd(a.ry + i));
-            farthest = _mm256_max_pd(farthest, _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)));
-            if (records) {  // the four grains' records: (x, y, v_x, v_y) and (spin, r, 1/r, 0) transposed
-                const __m256d low[4] = {px, py, velocityX, velocityY};
-                const __m256d high[4] = {spin, _mm256_loadu_pd(radius + i), _mm256_loadu_pd(invR + i), _mm256_setzero_pd()};
-                double* r = records + kBodyRecordSize * static_cast<std::ptrdiff_t>(i);
-                for (int half = 0; half < 2; ++half) {
-                    const __m256d* v = half == 0 ? low : high;
-                    const __m256d t0 = _mm256_unpacklo_pd(v[0], v[1]), t1 = _mm256_unpackhi_pd(v[0], v[1]);
-                    const __m256d t2 = _mm256_unpacklo_pd(v[2], v[3]), t3 = _mm256_unpackhi_pd(v[2], v[3]);
-                    _mm256_store_pd(r + 4 * half, _mm256_permute2f128_pd(t0, t2, 0x20));
-                    _mm256_store_pd(r + kBodyRecordSize + 4 * half, _mm256_permute2f128_pd(t1, t3, 0x20));
-                    _mm256_store_pd(r + 2 * kBodyRecordSize + 4 * half, _mm256_permute2f128_pd(t0, t2, 0x31));
-                    _mm256_store_pd(r + 3 * kBodyRecordSize + 4 * half, _mm256_permute2f128_pd(t1, t3, 0x31));
-                }
-            }
-        }
-        alignas(32) double lane[4];
-        _mm256_store_pd(lane, farthest);
-        maxDisplacement2 = std::max({lane[0], lane[1], lane[2], lane[3]});
-#endif
-        for (; i < end; ++i) {
-            maxDisplacement2 = std::max(maxDisplacement2, kickDriftGrain(a, i));
-            if (records) recordGrain(i);
-        }
-        chunkSums.drift[static_cast<size_t>(chunk)].maxDisplacement2 = maxDisplacement2;
+        chunkSums.drift[static_cast<size_t>(chunk)].maxDisplacement2 = kickDriftRun(a, begin, end);
     });
-    if (records) {
+    if (a.records) {
         bodyRecords.grainsStep = state.step;
         bodyRecords.grainsListRevision = list.revision;
     }
 }
 
 void World::Impl::kickDriftAdaptive() {
-    // kickDrift over the awake grains only (kickDriftGrain, the scalar form of its loop); a chunk's
+    // kickDrift over the awake grains only (kickDriftRun over each run of them); a chunk's
     // largest displacement includes its sleeping grains', cached (they do not move). The chunks the
     // sleep stage changed have their lists and caches remade first, in the same loop (refreshChunkCaches
     // reads no awake grain of another chunk, and this loop moves only awake grains).
@@ -246,7 +259,14 @@ void World::Impl::kickDriftAdaptive() {
         // The sleep stage's counters of the grains still awake (those that fell asleep hold kAsleep).
         if (counters)
             for (std::int32_t i : act.chunkAwake[chunk]) quiet[i] = next[i];
-        for (std::int32_t i : act.chunkAwake[chunk]) maxDisplacement2 = std::max(maxDisplacement2, kickDriftGrain(a, i));
+        // Per run of consecutive awake grains (kickDriftRun: the same bits as one grain at a time).
+        const auto& awake = act.chunkAwake[chunk];
+        for (size_t first = 0; first < awake.size();) {
+            size_t last = first + 1;
+            while (last < awake.size() && awake[last] == awake[last - 1] + 1) ++last;
+            maxDisplacement2 = std::max(maxDisplacement2, kickDriftRun(a, awake[first], awake[last - 1] + 1));
+            first = last;
+        }
         chunkSums.drift[chunk].maxDisplacement2 = maxDisplacement2;
         if (wake) wakeCandidates(static_cast<int>(chunk));
     });
