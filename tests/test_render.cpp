@@ -225,6 +225,24 @@ TEST(RenderCommand, MovieShowsWhatThePngFramesShow) {
     EXPECT_GT(std::stod(psnr.err.substr(at + 8)), 30.0) << psnr.err;
 }
 
+TEST(Movie, Yuv420FromBottomUpRgbaIsTheSameAsFromTheRgbImage) {
+    // The movie's frames go from glReadPixels' RGBA (bottom row first) straight to yuv420p: the same bytes
+    // as flipping to RGB first, for an image whose rows and columns all differ.
+    const int width = 10, height = 6;
+    std::vector<std::uint8_t> rgba(width * height * 4), rgb(width * height * 3);
+    for (int y = 0; y < height; ++y)
+        for (int x = 0; x < width; ++x)
+            for (int c = 0; c < 4; ++c) {
+                const auto value = static_cast<std::uint8_t>((y * 71 + x * 29 + c * 113 + x * y * 7) % 256);
+                rgba[static_cast<size_t>(((height - 1 - y) * width + x) * 4 + c)] = value;
+                if (c < 3) rgb[static_cast<size_t>((y * width + x) * 3 + c)] = value;
+            }
+    std::vector<std::uint8_t> fromRgb(width * height * 3 / 2), fromRgba(width * height * 3 / 2);
+    furrow::headless::rgbToYuv420(rgb.data(), width, height, fromRgb.data());
+    furrow::headless::rgbaBottomUpToYuv420(rgba.data(), width, height, fromRgba.data());
+    EXPECT_EQ(fromRgba, fromRgb);
+}
+
 TEST(Movie, Yuv420ConversionGivesBt601LimitedRangeColours) {
     // ITU-R BT.601 in studio range: Y = 16 + 219 E_Y, Cb = 128 + 224 (B - E_Y) / 1.772, Cr = 128 + 224 (R - E_Y) / 1.402,
     // E_Y = 0.299 R + 0.587 G + 0.114 B (R, G, B in [0, 1]); chroma of a 2x2 block from its mean colour.

@@ -109,14 +109,15 @@ void FrameWorker::fail(std::exception_ptr error) {
     changed_.notify_all();
 }
 
-void FrameWorker::queuePng(std::string path, const std::vector<std::uint8_t>& rgb) {
+void FrameWorker::queuePng(std::string path, std::vector<std::uint8_t>& rgb) {
     std::unique_lock lock(mutex_);
     changed_.wait(lock, [this] { return !pngPending_.has_value() || failed_; });
     if (failed_) throw std::runtime_error("the PNG encoder failed");  // error_ holds its own message
-    // The PNG thread's last buffer, so that a frame's pixels go into memory already mapped.
-    std::vector<std::uint8_t> pixels = std::move(pngSpare_);
-    pixels.assign(rgb.begin(), rgb.end());
-    pngPending_.emplace(PngJob{std::move(path), std::move(pixels)});
+    // The frame's buffer goes to the PNG thread as it is (no copy); the drawing thread goes on with the PNG
+    // thread's last buffer, already mapped.
+    pngPending_.emplace(PngJob{std::move(path), std::move(rgb)});
+    rgb = std::move(pngSpare_);
+    pngSpare_.clear();
     lock.unlock();
     changed_.notify_all();
 }
@@ -194,30 +195,31 @@ void FrameWorker::run() {
             renderer.draw(job.snapshot, settings_.width, settings_.height);
             renderer.readPixelsBottomUp(settings_.width, settings_.height, rgba);
             const auto drawn = clock::now();
-            // RGBA bottom row first to RGB top row first, in one pass.
-            const auto width = static_cast<size_t>(settings_.width), height = static_cast<size_t>(settings_.height);
-            rgb.resize(width * height * 3);
-            for (size_t row = 0; row < height; ++row) {
-                const std::uint8_t* from = rgba.data() + (height - 1 - row) * width * 4;
-                std::uint8_t* to = rgb.data() + row * width * 3;
-                for (size_t p = 0; p < width; ++p) {
-                    to[3 * p + 0] = from[4 * p + 0];
-                    to[3 * p + 1] = from[4 * p + 1];
-                    to[3 * p + 2] = from[4 * p + 2];
-                }
-            }
             double inlinePngCpu = 0;
             if (pngs && !job.pngName.empty()) {
+                // RGBA bottom row first to RGB top row first, in one pass.
+                const auto width = static_cast<size_t>(settings_.width), height = static_cast<size_t>(settings_.height);
+                rgb.resize(width * height * 3);
+                for (size_t row = 0; row < height; ++row) {
+                    const std::uint8_t* from = rgba.data() + (height - 1 - row) * width * 4;
+                    std::uint8_t* to = rgb.data() + row * width * 3;
+                    for (size_t p = 0; p < width; ++p) {
+                        to[3 * p + 0] = from[4 * p + 0];
+                        to[3 * p + 1] = from[4 * p + 1];
+                        to[3 * p + 2] = from[4 * p + 2];
+                    }
+                }
                 std::string path = settings_.pngFolder + "/" + job.pngName;
                 if (png.joinable()) {
-                    queuePng(std::move(path), rgb);
+                    queuePng(std::move(path), rgb);  // takes rgb's buffer, leaves the PNG thread's last one
                 } else {
                     const double pngStart = threadCpuSeconds();
                     writePng(path, settings_.width, settings_.height, rgb);
                     inlinePngCpu = threadCpuSeconds() - pngStart;
                 }
             }
-            if (movie_ && job.toMovie) movie_->write(rgb);
+            // The movie from the pixels as read back: its yuv420p straight from RGBA, no RGB copy.
+            if (movie_ && job.toMovie) movie_->writeRgbaBottomUp(rgba);
             const auto written = clock::now();
             const double cpu = threadCpuSeconds() - cpuStart;
             std::lock_guard lock(mutex_);

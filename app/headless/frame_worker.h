@@ -91,8 +91,9 @@ public:
 private:
     void run();
     void runPngEncoder();
-    /// Hands a frame to the PNG thread (waits while it still encodes the one before).
-    void queuePng(std::string path, const std::vector<std::uint8_t>& rgb);
+    /// Hands a frame to the PNG thread (waits while it still encodes the one before): takes rgb's buffer
+    /// and leaves in rgb the PNG thread's last one (or none).
+    void queuePng(std::string path, std::vector<std::uint8_t>& rgb);
     void fail(std::exception_ptr error);
 
     FrameWorkerSettings settings_;
@@ -120,7 +121,7 @@ private:
         std::vector<std::uint8_t> rgb;
     };
     std::optional<PngJob> pngPending_;
-    std::vector<std::uint8_t> pngSpare_;  ///< the PNG thread's last pixel buffer, for the next frame
+    std::vector<std::uint8_t> pngSpare_;  ///< the PNG thread's last pixel buffer, for the drawing thread's next frame
     bool pngQuit_ = false;
     std::thread thread_;
 };

@@ -30,16 +30,23 @@ void writePng(const std::string& path, int width, int height, const std::vector<
     }
 }
 
-void rgbToYuv420(const std::uint8_t* rgb, int width, int height, std::uint8_t* yuv) {
+namespace {
+
+/// rgbToYuv420 for pixels of bytesPerPixel bytes (R, G, B first), the image's top row at `top` and each
+/// row rowStride bytes after the one above it (negative for bottom-up rows).
+template <int bytesPerPixel>
+void toYuv420(const std::uint8_t* top, std::ptrdiff_t rowStride, int width, int height, std::uint8_t* yuv) {
     // BT.601, limited range (16-235, 16-240), in 8-bit fixed point: swscale's default for rgb24 -> yuv420p,
     // which the movie used before (64.9 dB PSNR between the two on the paper scene's frames).
+    constexpr std::size_t n = bytesPerPixel;
     const auto w = static_cast<std::size_t>(width), h = static_cast<std::size_t>(height);
+    const auto rowAt = [&](std::size_t row) { return top + static_cast<std::ptrdiff_t>(row) * rowStride; };
     std::uint8_t* luma = yuv;
     for (std::size_t row = 0; row < h; ++row) {
-        const std::uint8_t* p = rgb + row * w * 3;
+        const std::uint8_t* p = rowAt(row);
         std::uint8_t* y = luma + row * w;
         for (std::size_t x = 0; x < w; ++x) {
-            const int r = p[3 * x], g = p[3 * x + 1], b = p[3 * x + 2];
+            const int r = p[n * x], g = p[n * x + 1], b = p[n * x + 2];
             y[x] = static_cast<std::uint8_t>((66 * r + 129 * g + 25 * b + 128 + (16 << 8)) >> 8);
         }
     }
@@ -47,19 +54,30 @@ void rgbToYuv420(const std::uint8_t* rgb, int width, int height, std::uint8_t* y
     std::uint8_t* u = yuv + w * h;
     std::uint8_t* v = u + (w / 2) * (h / 2);
     for (std::size_t row = 0; row < h / 2; ++row) {
-        const std::uint8_t* a = rgb + 2 * row * w * 3;
-        const std::uint8_t* b = a + w * 3;
+        const std::uint8_t* a = rowAt(2 * row);
+        const std::uint8_t* b = rowAt(2 * row + 1);
         std::uint8_t* uRow = u + row * (w / 2);
         std::uint8_t* vRow = v + row * (w / 2);
         for (std::size_t x = 0; x < w / 2; ++x) {
-            const std::size_t k = 6 * x;
-            const int r = a[k] + a[k + 3] + b[k] + b[k + 3];
-            const int g = a[k + 1] + a[k + 4] + b[k + 1] + b[k + 4];
-            const int bl = a[k + 2] + a[k + 5] + b[k + 2] + b[k + 5];
+            const std::size_t k = 2 * n * x;
+            const int r = a[k] + a[k + n] + b[k] + b[k + n];
+            const int g = a[k + 1] + a[k + n + 1] + b[k + 1] + b[k + n + 1];
+            const int bl = a[k + 2] + a[k + n + 2] + b[k + 2] + b[k + n + 2];
             uRow[x] = static_cast<std::uint8_t>((-38 * r - 74 * g + 112 * bl + 512 + (128 << 10)) >> 10);
             vRow[x] = static_cast<std::uint8_t>((112 * r - 94 * g - 18 * bl + 512 + (128 << 10)) >> 10);
         }
     }
+}
+
+}  // namespace
+
+void rgbToYuv420(const std::uint8_t* rgb, int width, int height, std::uint8_t* yuv) {
+    toYuv420<3>(rgb, static_cast<std::ptrdiff_t>(width) * 3, width, height, yuv);
+}
+
+void rgbaBottomUpToYuv420(const std::uint8_t* rgba, int width, int height, std::uint8_t* yuv) {
+    const auto row = static_cast<std::ptrdiff_t>(width) * 4;
+    toYuv420<4>(rgba + (height - 1) * row, -row, width, height, yuv);
 }
 
 std::string findFfmpeg(const std::string& given) {
@@ -90,6 +108,10 @@ MoviePipe::MoviePipe(const std::string& ffmpeg, const std::string& path, int wid
     int fds[2];
     if (::pipe(fds) != 0) throw OutputError(std::string("cannot create a pipe to ffmpeg: ") + std::strerror(errno));
     ::fcntl(fds[1], F_SETFD, FD_CLOEXEC);
+    // A pipe of 1 MiB (Linux's default limit for an unprivileged process) instead of 64 KiB: a 1280x720
+    // frame (1.4 MB in yuv420p) goes down in two writes instead of twenty-two, each a wake-up of ffmpeg and a
+    // switch back. If it is refused the pipe keeps its size.
+    ::fcntl(fds[1], F_SETPIPE_SZ, 1 << 20);
     char size[32], rate[32];
     std::snprintf(size, sizeof size, "%dx%d", width, height);
     std::snprintf(rate, sizeof rate, "%.6g", framesPerSecond);
@@ -149,6 +171,21 @@ void MoviePipe::write(const std::vector<std::uint8_t>& rgb) {
                           std::to_string(width_) + "x" + std::to_string(height_) + " RGB");
     yuv_.resize(pixels * 3 / 2);
     rgbToYuv420(rgb.data(), width_, height_, yuv_.data());
+    sendYuv();
+}
+
+void MoviePipe::writeRgbaBottomUp(const std::vector<std::uint8_t>& rgba) {
+    if (fd_ < 0) throw OutputError("the movie " + path_ + " is already finished");
+    const size_t pixels = static_cast<size_t>(width_) * static_cast<size_t>(height_);
+    if (rgba.size() != pixels * 4)
+        throw OutputError("cannot write a frame of " + std::to_string(rgba.size()) + " bytes to " + path_ + ": it is " +
+                          std::to_string(width_) + "x" + std::to_string(height_) + " RGBA");
+    yuv_.resize(pixels * 3 / 2);
+    rgbaBottomUpToYuv420(rgba.data(), width_, height_, yuv_.data());
+    sendYuv();
+}
+
+void MoviePipe::sendYuv() {
     const size_t bytes = yuv_.size();
     size_t done = 0;
     while (done < bytes) {

@@ -20,6 +20,9 @@ void writePng(const std::string& path, int width, int height, const std::vector<
 /// Converts width x height RGB8 pixels (top row first; width and height even) to yuv420p (planes Y, U, V)
 /// with BT.601 limited-range colours, as swscale does by default; yuv holds width * height * 3 / 2 bytes.
 void rgbToYuv420(const std::uint8_t* rgb, int width, int height, std::uint8_t* yuv);
+/// The same from RGBA8 pixels bottom row first, as glReadPixels gives them (the alpha byte ignored): the
+/// same bytes as rgbToYuv420 of those pixels flipped and without alpha, with no RGB copy in between.
+void rgbaBottomUpToYuv420(const std::uint8_t* rgba, int width, int height, std::uint8_t* yuv);
 
 /// The ffmpeg executable: the given path if it is executable, else "ffmpeg" on PATH; empty if none.
 std::string findFfmpeg(const std::string& given);
@@ -67,6 +70,8 @@ public:
 
     /// Sends one frame (width * height * 3 bytes, top row first); throws OutputError if ffmpeg died.
     void write(const std::vector<std::uint8_t>& rgb);
+    /// The same from width * height * 4 bytes of RGBA, bottom row first (glReadPixels' order).
+    void writeRgbaBottomUp(const std::vector<std::uint8_t>& rgba);
     /// Closes the pipe and waits for ffmpeg; throws OutputError if it failed. Called by the destructor too.
     void finish();
     int frames() const { return frames_; }
@@ -83,6 +88,7 @@ private:
     int frames_ = 0;
     double cpuSeconds_ = 0;
     std::vector<std::uint8_t> yuv_;  ///< the frame in yuv420p, as it goes down the pipe
+    void sendYuv();
 };
 
 }  // namespace furrow::headless
