@@ -143,6 +143,55 @@ TEST(Activity, DroppedGrainWakesWhatItHits) {
     EXPECT_LT(std::fabs(o.energyResidual), 0.01 * dissipated) << "residual " << o.energyResidual;
 }
 
+// The wake rule holds at every step, also at a list build that sorts the grains: no grain moving well
+// above wake_speed ends a step touching a grain that still sleeps. A rain of grains onto the sleeping
+// bed with a thin skin rebuilds (and, with sort_interval = 1, sorts) the list at nearly every step; the
+// wake stage must then read the awake grains in their new order.
+TEST(Activity, WakeRuleHoldsAtSortingListBuilds) {
+    State s = asleepBed();
+    ASSERT_EQ(sleepingCount(s), s.grainCount);
+    std::vector<int> order(static_cast<size_t>(s.grainCount));
+    for (int i = 0; i < s.grainCount; ++i) order[static_cast<size_t>(i)] = i;
+    std::sort(order.begin(), order.end(), [&](int a, int b) { return s.y[a] > s.y[b]; });
+    for (int k = 0; k < 12; ++k) {  // the twelve highest grains, lifted 1 d and thrown along the surface
+        const int i = order[static_cast<size_t>(k)];
+        s.y[i] += 1.0;
+        s.vx[i] = 3.0;
+        s.vy[i] = -1.0;
+        s.quietSteps[i] = 0;
+    }
+    s.listReferenceX.clear();
+    s.listReferenceY.clear();
+    SceneParams scene = adaptive(bedScene());
+    scene.plow.enabled = false;
+    scene.numerics.skin = 0.002;     // a fast grain uses it up in about a step
+    scene.numerics.sortInterval = 1;
+    World world(scene);
+    world.restoreState(s);
+    const double fast = 2 * scene.numerics.wakeSpeed;
+    const double length = scene.domain.length;
+    int checked = 0;
+    for (int step = 0; step < 3000; ++step) {
+        world.step(1);
+        const State& now = world.state();
+        for (int i = 0; i < now.grainCount; ++i) {
+            if (now.quietSteps[i] == kAsleep || std::hypot(now.vx[i], now.vy[i]) < fast) continue;
+            for (int j = 0; j < now.grainCount; ++j) {
+                if (now.quietSteps[j] != kAsleep) continue;
+                double dx = now.x[i] - now.x[j];
+                dx -= length * std::nearbyint(dx / length);
+                const double dy = now.y[i] - now.y[j], touch = now.radius[i] + now.radius[j];
+                ++checked;
+                ASSERT_GE(dx * dx + dy * dy, touch * touch)
+                    << "step " << now.step << ": grain " << now.grainId[i] << " at speed "
+                    << std::hypot(now.vx[i], now.vy[i]) << " touches sleeping grain " << now.grainId[j];
+            }
+        }
+    }
+    EXPECT_GT(checked, 0);
+    EXPECT_LT(sleepingCount(world.state()), world.state().grainCount) << "the rain woke no grain";
+}
+
 // The blade, lowered onto a sleeping bed, wakes what comes within the wake distance of it, and leaves
 // the far side of the bed asleep.
 TEST(Activity, BladeWakesWhatItApproaches) {

@@ -423,7 +423,10 @@ void World::Impl::wakeStage() {
         //    rebuilt since: the same rows, awake lists and positions as a loop here would see).
         chunksNow.swap(a.driftChunks);
     } else {
-        // 1. The list was rebuilt after the drift: from its rows.
+        // 1. The list was rebuilt after the drift: from its rows. A build that sorted the grains (or made
+        //    new rows) marked every chunk changed, and their awake lists still name the old order: remake
+        //    the changed chunks' caches first (the contact stage would; it then finds them current).
+        refreshChangedChunks();  // uses scratchChunks: before chunksNow is filled
         chunksNow.clear();
         for (int c = 0; c < chunkCount(); ++c)
             if (!a.chunkAwake[static_cast<size_t>(c)].empty()) chunksNow.push_back(c);
