@@ -233,10 +233,8 @@ std::string describeScene(const Scene& sceneIn, int threads, bool calibrate) {
     // The kernel's instruction set, as a World made now picks it (furrow/simd.h; the same bits on every path).
     const SimdPath simd = selectSimdPath();
     const bool single = s.numerics.precision == Precision::singlePrecision;
-    const int lanes = (simd == SimdPath::avx512 ? 8 : simd == SimdPath::avx2 ? 4 : 1) * (single ? 2 : 1);
-    const std::string simdNote = std::string(simdPathName(simd)) + ", " + std::to_string(lanes) + " pair" +
-                                 (lanes > 1 ? "s" : "") + " per instruction" +
-                                 (simd == SimdPath::avx512 ? "; FURROW_SIMD=avx2 for the AVX2 kernel" : "");
+    const std::string simdNote =
+        pairKernelText(simd, single) + (simd == SimdPath::avx512 ? "; FURROW_SIMD=avx2 for the AVX2 kernel" : "");
     if (single) {
         const FloatResolution r = floatResolution(s, model.density, model.minGrainRadius);
         print("  pair kernel      float (%s): overlaps to %.2g d, a force step of %.2g%% of the lightest grain's weight (%s)\n",

@@ -37,6 +37,7 @@
 #include "command.h"  // timeLeftText
 #include "furrow/analysis/spectrum.h"
 #include "furrow/plot/raster.h"
+#include "furrow/simd.h"
 #include "plot.h"
 #include "recording.h"
 #include "renderer.h"
@@ -272,9 +273,20 @@ void numericsPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& fra
         ImGui::TextColored(margin > 1.5 ? ImVec4(0.6f, 1, 0.6f, 1) : ImVec4(1, 0.5f, 0.4f, 1),
                            "stable below dt/tau = %.4f (%s): margin x%.1f", limit, st.stability.stiffestPair.c_str(), margin);
     }
-    ImGui::TextDisabled("pair kernel: %s", st.scene.numerics.precision == Precision::singlePrecision
-                                               ? "float (eight pairs per AVX2 instruction)"
-                                               : "double");
+    {
+        // The kernel a World made now runs (furrow/simd.h); a FURROW_SIMD it refuses is reported where the
+        // simulation's World is made, so here it only leaves the path out.
+        static const std::optional<SimdPath> simd = []() -> std::optional<SimdPath> {
+            try {
+                return selectSimdPath();
+            } catch (const std::invalid_argument&) {
+                return std::nullopt;
+            }
+        }();
+        const bool single = st.scene.numerics.precision == Precision::singlePrecision;
+        ImGui::TextDisabled("pair kernel: %s%s%s%s", single ? "float" : "double", simd ? " (" : "",
+                            simd ? pairKernelText(*simd, single).c_str() : "", simd ? ")" : "");
+    }
     sceneKeyTooltip("numerics.precision", "set in the scene file; furrow accuracy shows what float costs");
     if (ImGui::SliderInt("threads", &ui.threads, 1, std::max(2, static_cast<int>(std::thread::hardware_concurrency()))))
         worker.send(app::command::SetThreads{ui.threads});

@@ -19,6 +19,17 @@ const char* simdPathName(SimdPath path) {
     return "scalar";
 }
 
+int pairsPerInstruction(SimdPath path, bool single) {
+    const int doubles = path == SimdPath::avx512 ? 8 : path == SimdPath::avx2 ? 4 : 1;
+    return path == SimdPath::scalar ? 1 : doubles * (single ? 2 : 1);
+}
+
+std::string pairKernelText(SimdPath path, bool single) {
+    const int lanes = pairsPerInstruction(path, single);
+    return std::string(simdPathName(path)) + ", " + std::to_string(lanes) + (lanes > 1 ? " pairs" : " pair") +
+           " per instruction";
+}
+
 bool simdPathAvailable(SimdPath path) {
     constexpr bool hasAvx2 = !std::is_same_v<WideDouble, double>;
     switch (path) {

@@ -8,6 +8,8 @@
 // compare the two on one machine.
 #pragma once
 
+#include <string>
+
 namespace furrow {
 
 /// The instruction set of the pair kernel (the contact law over the Verlet list).
@@ -19,6 +21,10 @@ enum class SimdPath {
 
 /// "scalar", "avx2" or "avx512".
 const char* simdPathName(SimdPath path);
+/// Pairs the contact law evaluates per instruction on the path, in double or (single) float.
+int pairsPerInstruction(SimdPath path, bool single);
+/// The path's name and width for people, e.g. "avx512, 16 pairs per instruction".
+std::string pairKernelText(SimdPath path, bool single);
 /// Whether this build and this CPU can run the path.
 bool simdPathAvailable(SimdPath path);
 /// The path a World constructed now runs: FURROW_SIMD if set ("auto", "avx2", "avx512"), else the widest
