@@ -485,7 +485,7 @@ BodySums World::Impl::adaptiveBodySums(int chunk, bool kick, DissipationSums* po
         // (a sleeping grain's v = w = 0 exactly: sleepStage zeroes them, no stage moves it, a state file
         // with a moving sleeper is refused), plus their flat-wall contacts (n = +y, v_wall = 0).
         const GrainPowerTerms& t = grainPowers;
-        const bool hasWall = wall.normalDamping.size() == static_cast<size_t>(state.grainCount) && state.grainCount > 0;
+        const bool hasWall = hasWallContacts(state, wall);
         double collisional = 0, frictional = 0;
         for (std::int32_t i : awake) {
             collisional -= vx[i] * t.dampingForceX[i] + vy[i] * t.dampingForceY[i];

@@ -2,11 +2,24 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 #include "wide.h"
 #include "world_impl.h"
 
 namespace furrow {
+
+/// Calls run(begin, end) for each run [begin, end) of consecutive grains in an ascending list (a chunk's
+/// awake grains), so a stage can treat each run as a range.
+template <class Run>
+void forEachRun(const std::vector<std::int32_t>& grains, Run&& run) {
+    for (size_t first = 0; first < grains.size();) {
+        size_t last = first + 1;
+        while (last < grains.size() && grains[last] == grains[last - 1] + 1) ++last;
+        run(grains[first], grains[last - 1] + 1);
+        first = last;
+    }
+}
 
 /// A lane mask from one bool per lane.
 template <class W>

@@ -501,10 +501,6 @@ DissipationArrays<T> dissipationArrays(const State& state, const NeighborList& l
             record ? recording.frictionalPower.data() : nullptr};
 }
 
-bool hasWallContacts(const State& state, const WallContacts& wall) {
-    return wall.normalDamping.size() == static_cast<size_t>(state.grainCount) && state.grainCount > 0;
-}
-
 /// Recording: the wall's per-grain powers sized (and zeroed for adaptive activity, whose skipped chunks
 /// dissipate nothing), before the chunks write them.
 void sizeWallRecording(const State& state, WallContacts& wall, bool adaptive) {

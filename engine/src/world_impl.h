@@ -309,6 +309,11 @@ struct WallContacts {
     std::vector<double> collisionalPower, frictionalPower;
 };
 
+/// Whether the wall's per-grain contacts are sized for this state (a flat wall and grains).
+inline bool hasWallContacts(const State& state, const WallContacts& wall) {
+    return wall.normalDamping.size() == static_cast<size_t>(state.grainCount) && state.grainCount > 0;
+}
+
 /// Spring model with velocity Verlet: the velocities the tangential damper sees at t(n+1), predicted
 /// from the half step and the forces of step n, v(n+1/2) + dt/2 F(n)/m (the same for the spin); the
 /// floor's and the plow's bodies keep their own (imposed) velocities. The damper then sees its
