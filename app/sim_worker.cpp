@@ -670,6 +670,7 @@ struct SimWorker::Simulation {
         status.timeStep = w.model().timeStep;
         status.tau = w.model().tau;
         status.stability = w.model().stability;
+        status.simdPath = w.simdPath();
         status.energyScale = std::fabs(w.observables().injectedWork);
         status.plowAtDepth = w.observables().plowAtDepth;
         status.scene = w.model().scene;  // the live values, as World's setters keep them

@@ -211,6 +211,7 @@ struct SimStatus {
     int grainCount = 0;
     double timeStep = 0, tau = 0;   ///< (unit: sqrt(d / g))
     StabilityLimits stability;      ///< the model's time-step limits (Model::stability)
+    std::optional<SimdPath> simdPath;  ///< the pair kernel's instruction set the World runs (World::simdPath; none before one publishes)
     double energyScale = 0;         ///< injected work + |initial energy| for a relative residual (unit: m̄ g d)
     bool plowAtDepth = false;
     std::int64_t fieldSamples = 0;  ///< samples averaged in the heatmap and streamlines shown (0: none)

@@ -274,18 +274,9 @@ void numericsPanel(UiState& ui, app::SimWorker& worker, const app::SimFrame& fra
                            "stable below dt/tau = %.4f (%s): margin x%.1f", limit, st.stability.stiffestPair.c_str(), margin);
     }
     {
-        // The kernel a World made now runs (furrow/simd.h); a FURROW_SIMD it refuses is reported where the
-        // simulation's World is made, so here it only leaves the path out.
-        static const std::optional<SimdPath> simd = []() -> std::optional<SimdPath> {
-            try {
-                return selectSimdPath();
-            } catch (const std::invalid_argument&) {
-                return std::nullopt;
-            }
-        }();
         const bool single = st.scene.numerics.precision == Precision::singlePrecision;
-        ImGui::TextDisabled("pair kernel: %s%s%s%s", single ? "float" : "double", simd ? " (" : "",
-                            simd ? pairKernelText(*simd, single).c_str() : "", simd ? ")" : "");
+        const std::string path = st.simdPath ? " (" + pairKernelText(*st.simdPath, single) + ")" : "";
+        ImGui::TextDisabled("pair kernel: %s%s", single ? "float" : "double", path.c_str());
     }
     sceneKeyTooltip("numerics.precision", "set in the scene file; furrow accuracy shows what float costs");
     if (ImGui::SliderInt("threads", &ui.threads, 1, std::max(2, static_cast<int>(std::thread::hardware_concurrency()))))

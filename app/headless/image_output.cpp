@@ -163,17 +163,6 @@ MoviePipe::~MoviePipe() {
     }
 }
 
-void MoviePipe::write(const std::vector<std::uint8_t>& rgb) {
-    if (fd_ < 0) throw OutputError("the movie " + path_ + " is already finished");
-    const size_t pixels = static_cast<size_t>(width_) * static_cast<size_t>(height_);
-    if (rgb.size() != pixels * 3)
-        throw OutputError("cannot write a frame of " + std::to_string(rgb.size()) + " bytes to " + path_ + ": it is " +
-                          std::to_string(width_) + "x" + std::to_string(height_) + " RGB");
-    yuv_.resize(pixels * 3 / 2);
-    rgbToYuv420(rgb.data(), width_, height_, yuv_.data());
-    sendYuv();
-}
-
 void MoviePipe::writeRgbaBottomUp(const std::vector<std::uint8_t>& rgba) {
     if (fd_ < 0) throw OutputError("the movie " + path_ + " is already finished");
     const size_t pixels = static_cast<size_t>(width_) * static_cast<size_t>(height_);

@@ -68,9 +68,8 @@ public:
     MoviePipe(const MoviePipe&) = delete;
     MoviePipe& operator=(const MoviePipe&) = delete;
 
-    /// Sends one frame (width * height * 3 bytes, top row first); throws OutputError if ffmpeg died.
-    void write(const std::vector<std::uint8_t>& rgb);
-    /// The same from width * height * 4 bytes of RGBA, bottom row first (glReadPixels' order).
+    /// Sends one frame, width * height * 4 bytes of RGBA, bottom row first (glReadPixels' order); throws
+    /// OutputError if ffmpeg died.
     void writeRgbaBottomUp(const std::vector<std::uint8_t>& rgba);
     /// Closes the pipe and waits for ffmpeg; throws OutputError if it failed. Called by the destructor too.
     void finish();
