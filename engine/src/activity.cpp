@@ -5,6 +5,8 @@
 //   sleepStage  quiet counters from v(n); a grain quiet for the hold time whose listed neighbours are
 //               quiet or asleep, and that is farther than the wake distance from the blade, falls
 //               asleep: v = w = 0, its kinetic energy booked as ledger.sleepDissipation.
+//               Its tests (sleepTestChunk) usually ran already at the end of the step before, in the
+//               pair loop after each chunk's kick (contactForcesAdaptive; Activity::sleepTestsStep).
 //   wakeStage   a sleeping grain wakes when an awake grain touching it moves faster than wake_speed or
 //               is pushed harder than wake_acceleration, or when its surface comes within wake_distance
 //               of the blade's. A woken grain starts at rest (it missed this step's drift) and wakes its

@@ -31,6 +31,9 @@
 //   Gear: gearPredict replaces kickDrift (a Taylor step of x, v, a, da/dt, d2a/dt2 and of the spin's
 //     derivatives, State::gearHistory); stage 4 evaluates the law at the predicted x(n+1), v(n+1);
 //     gatherKick runs the corrector (5c') in place of the kick. The spring model has no Gear path.
+// Adaptive activity (activity.cpp) adds sleepStage before 1 (its tests usually already run by the step
+// before, in the loop of 4 and 5), wakeStage after 3, and runs 4 and 5 as one loop of stages over the
+// touched chunks (contactForcesAdaptive, ThreadPool::forChunkStages).
 // Who writes and who reads each buffer is said above its declaration below.
 #pragma once
 
