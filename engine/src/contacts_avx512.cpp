@@ -71,18 +71,35 @@ void gatherLinesAvx512(const GatherLineArrays& a, int begin, int end) {
     // never -0), so there is no loop exit to mispredict for the common lengths (1 to 4); longer lists
     // add the rest after.
     constexpr int kUnrolled = 4;
+    // Lane masks of the first four entries of a list of `count`: all eight lanes of load k if k < count.
+    // The bits pass through an empty asm statement, so that the compiler cannot see which masks are
+    // empty and turn the masked loads back into branches on the count (GCC did, for the row's four).
+    auto presentBits = [](std::int32_t count) {
+        std::uint32_t bits = (1u << std::min<std::uint32_t>(static_cast<std::uint32_t>(count), kUnrolled)) - 1;
+        asm("" : "+r"(bits));
+        return bits;
+    };
+    auto laneMask = [](std::uint32_t bits, int k) { return _cvtu32_mask8(0xFFu & (0u - ((bits >> k) & 1u))); };
     auto sums = [&](int i) {
         const std::int32_t rowFirst = rowStart[i], rowCount = rowStart[i + 1] - rowFirst;
         const std::int32_t reverseFirst = reverseStart[i], reverseCount = reverseStart[i + 1] - reverseFirst;
         __m512d sum = _mm512_setzero_pd();
-        for (int k = 0; k < kUnrolled; ++k) {
-            const __mmask8 present = k < rowCount ? 0xFF : 0;
-            sum = _mm512_add_pd(sum, _mm512_maskz_load_pd(present, line(rowFirst + k)));
+        const std::uint32_t rowBits = presentBits(rowCount);
+        // A row's lines are consecutive slots unless the ring wraps inside its first four.
+        const std::int32_t rowSlot = rowFirst & mask;
+        if (rowSlot <= mask - (kUnrolled - 1)) {
+            const double* rowLines = lines + 8 * static_cast<std::ptrdiff_t>(rowSlot);
+            for (int k = 0; k < kUnrolled; ++k)
+                sum = _mm512_add_pd(sum, _mm512_maskz_load_pd(laneMask(rowBits, k), rowLines + 8 * k));
+        } else {
+            for (int k = 0; k < kUnrolled; ++k)
+                sum = _mm512_add_pd(sum, _mm512_maskz_load_pd(laneMask(rowBits, k), line(rowFirst + k)));
         }
         for (std::int32_t p = rowFirst + kUnrolled; p < rowFirst + rowCount; ++p) sum = _mm512_add_pd(sum, _mm512_load_pd(line(p)));
         if (reverseFirst + kUnrolled <= a.reverseEntries) {
+            const std::uint32_t reverseBits = presentBits(reverseCount);
             for (int k = 0; k < kUnrolled; ++k) {
-                const __mmask8 present = k < reverseCount ? 0xFF : 0;
+                const __mmask8 present = laneMask(reverseBits, k);
                 const __m512d partner = _mm512_maskz_load_pd(present, line(reversePair[reverseFirst + k]));
                 sum = _mm512_add_pd(sum, _mm512_xor_pd(partner, partnerSign));
             }

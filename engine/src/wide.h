@@ -457,7 +457,14 @@ struct WideOps<Double8> {
                                    _mm512_setzero_pd()};
         Double8 line[8];
         transpose(fields, line);
-        for (int k = 0; k < 8; ++k) _mm512_store_pd(lines + 8 * static_cast<std::ptrdiff_t>((p + k) & mask), line[k].v);
+        // The eight slots are consecutive unless the ring wraps inside them (once a lap of the ring).
+        const std::int32_t first = p & mask;
+        if (first <= mask - 7) {
+            double* out = lines + 8 * static_cast<std::ptrdiff_t>(first);
+            for (int k = 0; k < 8; ++k) _mm512_store_pd(out + 8 * k, line[k].v);
+        } else {
+            for (int k = 0; k < 8; ++k) _mm512_store_pd(lines + 8 * static_cast<std::ptrdiff_t>((p + k) & mask), line[k].v);
+        }
     }
     /// An 8 x 8 transposition: value f of row[k] to value k of out[f] (24 shuffles).
     static void transpose(const __m512d (&row)[8], Double8 out[8]) {
