@@ -190,6 +190,8 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
     // The AVX-512 double kernel reads both ends' inputs from their BodyRecords (the same values).
     constexpr bool recordsPossible = Ops::bodyRecords && !Adaptive;
     [[maybe_unused]] const bool useRecords = recordsPossible && a.bodyRecords != nullptr;
+    // BodyRecords' fields as the state's arrays (the same values: BodyRecords is filled from them).
+    [[maybe_unused]] const double* const bodyFields[7] = {a.x, a.y, a.vx, a.vy, a.w, a.r, a.invR};
     // The gather's lines (GatherRecords): the regularized law with activity = "all".
     constexpr bool linesPossible = !Spring && !Adaptive;
     [[maybe_unused]] const bool writeLines = linesPossible && a.gatherLines != nullptr;
@@ -203,7 +205,11 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
         [[maybe_unused]] typename Ops::Records recordI, recordJ;
         if constexpr (recordsPossible) {
             if (useRecords) {
-                Ops::loadRecords(a.bodyRecords, i, recordI);
+                // The row ends (nondecreasing within the block) mostly lie within eight consecutive grains.
+                bool near = false;
+                if constexpr (requires { Ops::loadNearRecords(bodyFields, i, recordI); })
+                    near = Ops::loadNearRecords(bodyFields, i, recordI);
+                if (!near) Ops::loadRecords(a.bodyRecords, i, recordI);
                 Ops::loadRecords(a.bodyRecords, j, recordJ);
             }
         }
