@@ -185,7 +185,8 @@ int main(int argc, char** argv) {
         std::printf("no state at %s: a synthetic 20 000-grain bed (movie part skipped)\n", statePath.c_str());
     }
 
-    // 1. The drawing itself: draw + glReadPixels (which waits for llvmpipe), PNG encoding timed apart.
+    // 1. The drawing itself: draw + glReadPixels (which waits for llvmpipe; bottom row first, as the recording
+    //    reads it), PNG encoding timed apart.
     {
         furrow::headless::OffscreenContext context(width, height);
         furrow::render::Renderer renderer(&furrow::headless::OffscreenContext::getProcAddress);
@@ -216,21 +217,21 @@ int main(int argc, char** argv) {
         std::vector<std::uint8_t> rgba, rgb;
         for (auto& c : cases) {
             for (int k = 0; k < 3; ++k) renderer.draw(c.snap, width, height);  // warm-up (shader JIT)
-            renderer.readPixels(width, height, rgba);
+            renderer.readPixelsBottomUp(width, height, rgba);
             double drawSum = 0, readSum = 0;
             const double cpu0 = usageSeconds(RUSAGE_SELF);
             for (int k = 0; k < frames; ++k) {
                 const auto t0 = clock_type::now();
                 renderer.draw(c.snap, width, height);
                 const auto t1 = clock_type::now();
-                renderer.readPixels(width, height, rgba);
+                renderer.readPixelsBottomUp(width, height, rgba);
                 const auto t2 = clock_type::now();
                 drawSum += seconds(t0, t1);
                 readSum += seconds(t1, t2);
             }
             const double cpuMs = 1e3 * (usageSeconds(RUSAGE_SELF) - cpu0) / frames;  // this thread and llvmpipe's
             rgb.resize(rgba.size() / 4 * 3);
-            for (size_t p = 0; p < rgba.size() / 4; ++p) std::memcpy(&rgb[3 * p], &rgba[4 * p], 3);
+            furrow::headless::rgbaBottomUpToRgb(rgba.data(), width, height, rgb.data());
             const auto p0 = clock_type::now();
             furrow::headless::writePng("/tmp/furrow_bench_render.png", width, height, rgb);
             const double pngMs = 1e3 * seconds(p0, clock_type::now());

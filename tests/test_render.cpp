@@ -183,7 +183,10 @@ TEST(RenderCommand, FlatWallIsDrawnUnderTheGrains) {
     EXPECT_TRUE(near(image.at(px(10.0), py(0.5)), style.sand, 3)) << "the disk on the wall";
 }
 
-TEST(RenderCommand, MovieHasRequestedFramesSizeAndCodec) {
+TEST(RenderCommand, MovieHasRequestedFramesSizeAndCodecAndShowsWhatThePngFramesShow) {
+    // One run, its movie and its PNG frames: the frame count, size, codec and pixel format players need, and
+    // the movie's frames (converted to yuv420p by furrow, encoded by x264) against the PNG frames: a wrong
+    // plane order, colour matrix or row order would leave little of the picture.
     const fs::path dir = scratch("movie");
     std::ofstream(dir / "known.toml") << knownScene();
     const fs::path movie = dir / "known.mp4";
@@ -203,18 +206,6 @@ TEST(RenderCommand, MovieHasRequestedFramesSizeAndCodec) {
     EXPECT_NE(probe.out.find("height=240"), std::string::npos) << probe.out;
     EXPECT_NE(probe.out.find("pix_fmt=yuv420p"), std::string::npos) << probe.out;
     EXPECT_NE(probe.out.find("nb_read_frames=7"), std::string::npos) << probe.out;
-}
-
-TEST(RenderCommand, MovieShowsWhatThePngFramesShow) {
-    // The movie's frames (converted to yuv420p by furrow, encoded by x264) against the PNG frames of the
-    // same run: a wrong plane order, colour matrix or row order would leave little of the picture.
-    const fs::path dir = scratch("movie_psnr");
-    std::ofstream(dir / "known.toml") << knownScene();
-    const fs::path movie = dir / "known.mp4";
-    const auto r = furrow("render '" + (dir / "known.toml").string() + "' -o '" + (dir / "frames").string() +
-                              "' --frames 5 --every 20 --size 320x240 --movie '" + movie.string() + "' -q",
-                          dir);
-    ASSERT_EQ(r.code, 0) << r.err;
     const auto psnr = shell("ffmpeg -hide_banner -nostdin -i '" + movie.string() + "' -framerate 30 -i '" + (dir / "frames").string() +
                                 "/frame_%06d.png' -lavfi '[0:v]format=rgb24[a];[1:v]format=rgb24[b];[a][b]psnr' -f null -",
                             dir);
@@ -225,9 +216,10 @@ TEST(RenderCommand, MovieShowsWhatThePngFramesShow) {
     EXPECT_GT(std::stod(psnr.err.substr(at + 8)), 30.0) << psnr.err;
 }
 
-TEST(Movie, Yuv420FromBottomUpRgbaIsTheSameAsFromTheRgbImage) {
+TEST(Movie, Yuv420AndRgbFromBottomUpRgbaAreTheSameAsFromTheRgbImage) {
     // The movie's frames go from glReadPixels' RGBA (bottom row first) straight to yuv420p: the same bytes
-    // as flipping to RGB first, for an image whose rows and columns all differ.
+    // as flipping to RGB first, for an image whose rows and columns all differ; and the flip to RGB (the PNG
+    // frames, the app's screenshot) gives that RGB image.
     const int width = 10, height = 6;
     std::vector<std::uint8_t> rgba(width * height * 4), rgb(width * height * 3);
     for (int y = 0; y < height; ++y)
@@ -241,6 +233,9 @@ TEST(Movie, Yuv420FromBottomUpRgbaIsTheSameAsFromTheRgbImage) {
     furrow::headless::rgbToYuv420(rgb.data(), width, height, fromRgb.data());
     furrow::headless::rgbaBottomUpToYuv420(rgba.data(), width, height, fromRgba.data());
     EXPECT_EQ(fromRgba, fromRgb);
+    std::vector<std::uint8_t> flipped(rgb.size());
+    furrow::headless::rgbaBottomUpToRgb(rgba.data(), width, height, flipped.data());
+    EXPECT_EQ(flipped, rgb);
 }
 
 TEST(Movie, Yuv420ConversionGivesBt601LimitedRangeColours) {

@@ -38,6 +38,7 @@
 #include "furrow/analysis/spectrum.h"
 #include "furrow/plot/raster.h"
 #include "furrow/simd.h"
+#include "image_output.h"  // rgbaBottomUpToRgb
 #include "plot.h"
 #include "recording.h"
 #include "renderer.h"
@@ -841,11 +842,7 @@ bool saveWindowPng(const std::string& path, int width, int height) {
     gl::PixelStorei(GL_PACK_ALIGNMENT, 1);
     gl::ReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, rgba.data());
     std::vector<std::uint8_t> rgb(static_cast<std::size_t>(width) * height * 3);
-    for (int y = 0; y < height; ++y)
-        for (int x = 0; x < width; ++x)
-            for (int c = 0; c < 3; ++c)
-                rgb[(static_cast<std::size_t>(y) * width + x) * 3 + c] =
-                    rgba[(static_cast<std::size_t>(height - 1 - y) * width + x) * 4 + c];
+    headless::rgbaBottomUpToRgb(rgba.data(), width, height, rgb.data());
     try {
         plot::writePng(path, width, height, 3, rgb.data());
         return true;

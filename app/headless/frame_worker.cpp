@@ -197,18 +197,8 @@ void FrameWorker::run() {
             const auto drawn = clock::now();
             double inlinePngCpu = 0;
             if (pngs && !job.pngName.empty()) {
-                // RGBA bottom row first to RGB top row first, in one pass.
-                const auto width = static_cast<size_t>(settings_.width), height = static_cast<size_t>(settings_.height);
-                rgb.resize(width * height * 3);
-                for (size_t row = 0; row < height; ++row) {
-                    const std::uint8_t* from = rgba.data() + (height - 1 - row) * width * 4;
-                    std::uint8_t* to = rgb.data() + row * width * 3;
-                    for (size_t p = 0; p < width; ++p) {
-                        to[3 * p + 0] = from[4 * p + 0];
-                        to[3 * p + 1] = from[4 * p + 1];
-                        to[3 * p + 2] = from[4 * p + 2];
-                    }
-                }
+                rgb.resize(static_cast<size_t>(settings_.width) * static_cast<size_t>(settings_.height) * 3);
+                rgbaBottomUpToRgb(rgba.data(), settings_.width, settings_.height, rgb.data());
                 std::string path = settings_.pngFolder + "/" + job.pngName;
                 if (png.joinable()) {
                     queuePng(std::move(path), rgb);  // takes rgb's buffer, leaves the PNG thread's last one

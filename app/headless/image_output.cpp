@@ -80,6 +80,19 @@ void rgbaBottomUpToYuv420(const std::uint8_t* rgba, int width, int height, std::
     toYuv420<4>(rgba + (height - 1) * row, -row, width, height, yuv);
 }
 
+void rgbaBottomUpToRgb(const std::uint8_t* rgba, int width, int height, std::uint8_t* rgb) {
+    const auto w = static_cast<std::size_t>(width), h = static_cast<std::size_t>(height);
+    for (std::size_t row = 0; row < h; ++row) {
+        const std::uint8_t* from = rgba + (h - 1 - row) * w * 4;
+        std::uint8_t* to = rgb + row * w * 3;
+        for (std::size_t p = 0; p < w; ++p) {  // the compiler's shuffles: 0.15-0.2 ms a 1280x720 frame
+            to[3 * p + 0] = from[4 * p + 0];
+            to[3 * p + 1] = from[4 * p + 1];
+            to[3 * p + 2] = from[4 * p + 2];
+        }
+    }
+}
+
 std::string findFfmpeg(const std::string& given) {
     auto executable = [](const std::string& p) {
         struct stat info {};

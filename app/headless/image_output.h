@@ -23,6 +23,9 @@ void rgbToYuv420(const std::uint8_t* rgb, int width, int height, std::uint8_t* y
 /// The same from RGBA8 pixels bottom row first, as glReadPixels gives them (the alpha byte ignored): the
 /// same bytes as rgbToYuv420 of those pixels flipped and without alpha, with no RGB copy in between.
 void rgbaBottomUpToYuv420(const std::uint8_t* rgba, int width, int height, std::uint8_t* yuv);
+/// RGBA8 pixels bottom row first, as glReadPixels gives them, to RGB8 top row first (the alpha byte
+/// dropped), as writePng takes them; rgb holds width * height * 3 bytes.
+void rgbaBottomUpToRgb(const std::uint8_t* rgba, int width, int height, std::uint8_t* rgb);
 
 /// The ffmpeg executable: the given path if it is executable, else "ffmpeg" on PATH; empty if none.
 std::string findFfmpeg(const std::string& given);

@@ -640,18 +640,4 @@ void Renderer::readPixelsBottomUp(int width, int height, std::vector<std::uint8_
     gl::ReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, out.data());
 }
 
-void Renderer::readPixels(int width, int height, std::vector<std::uint8_t>& out) const {
-    const size_t row = static_cast<size_t>(width) * 4;
-    readPixelsBottomUp(width, height, out);
-    // GL's first row is the bottom one.
-    std::vector<std::uint8_t> swap(row);
-    for (int y = 0; y < height / 2; ++y) {
-        std::uint8_t* a = out.data() + static_cast<size_t>(y) * row;
-        std::uint8_t* b = out.data() + static_cast<size_t>(height - 1 - y) * row;
-        std::memcpy(swap.data(), a, row);
-        std::memcpy(a, b, row);
-        std::memcpy(b, swap.data(), row);
-    }
-}
-
 }  // namespace furrow::render

@@ -46,9 +46,8 @@ public:
     /// Draws into the framebuffer's rectangle whose lower-left pixel is (x, y); the rest of the
     /// framebuffer is left alone (the app draws the scene straight into its window this way).
     void draw(const RenderSnapshot& snapshot, int x, int y, int width, int height);
-    /// Reads the frame back as RGBA8, top row first (width * height * 4 bytes).
-    void readPixels(int width, int height, std::vector<std::uint8_t>& rgba) const;
-    /// The same in GL's order, bottom row first (for a caller that reorders the rows anyway).
+    /// Reads the frame back as RGBA8 in GL's order, bottom row first (width * height * 4 bytes); the
+    /// movie's yuv420p and the PNG's RGB are made from it as they are (headless/image_output.h).
     void readPixelsBottomUp(int width, int height, std::vector<std::uint8_t>& rgba) const;
 
     Style style;

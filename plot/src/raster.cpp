@@ -13,6 +13,7 @@
 
 #include "font.h"  // app/render/font.h: the 5x7 bitmap font of the renderer's overlay
 
+#include <isa-l/crc.h>
 #include <isa-l/igzip_lib.h>
 
 namespace {
@@ -67,6 +68,10 @@ unsigned char* isalCompress(unsigned char* data, int length, int* outLength, int
 #define STB_IMAGE_WRITE_STATIC
 #define STB_IMAGE_WRITE_IMPLEMENTATION
 #define STBIW_ZLIB_COMPRESS isalCompress
+// PNG's chunk checksum is gzip's CRC-32 (reflected, initial and final value inverted): ISA-L's folded
+// (PCLMUL) one gives the same value as stb's table, one byte at a time, for 0.02 ms instead of 2.1 on a
+// recorded frame's 850 kB (bench/RESULTS.md, "Session 10: recording").
+#define STBIW_CRC32(buffer, length) crc32_gzip_refl(0, buffer, static_cast<std::uint64_t>(length))
 #if defined(__GNUC__)
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmissing-field-initializers"
