@@ -6,11 +6,13 @@
 //   furrow_bench_render [STATE] [--frames N] [--steps N] [--every N] [--repeat N] [--no-before] [--before-issue11]
 //                       [--nice N] [--x264-threads N] [--preset P] [--compact] [--png-inline] [--no-batch] [--other-row]
 //
-// The slowdown part runs "no frames", "movie", "movie + PNG" and "movie + PNG, before" (the recording as
-// it was at session 7's end, d840dfb, as far as settings reach: x264 veryfast, SCHED_OTHER; with --before-issue11 as it
-// was before issue 11's changes: niceness 0, x264 veryfast with its own thread count and lookahead, PNG on
-// the drawing thread; the PNG encoder, the renderer, llvmpipe's thread count and the movie's yuv420p
-// conversion are today's in every row, they are one for all) in
+// The slowdown part runs "no frames", "movie", "movie + PNG", and (unless --no-before) "movie, not sharing"
+// and "movie + PNG, not sharing": the same recording without the core-sharing flag (FrameWorker::
+// coreSharingFlag given to World::setCoreSharingFlag), i.e. as at session 9's end (df925a4) but for the
+// PNG's CRC; --before-issue11 adds the recording as it was before issue 11's changes (niceness 0, x264
+// veryfast with its own thread count and lookahead, PNG on the drawing thread, SCHED_OTHER, not sharing;
+// the PNG encoder, the renderer, llvmpipe's thread count and the movie's yuv420p conversion are today's in
+// every row, they are one for all). The rows run in
 // turn --repeat times (default 3) and reports the medians of the rates and of the slowdowns paired
 // within each round (same run, so the machine's load moves all of them alike). Each rate counts the
 // whole recording, the worker's start (context, ffmpeg) and the end of the movie (its last frames are
@@ -61,6 +63,8 @@ double seconds(clock_type::time_point a, clock_type::time_point b) { return std:
 struct Timing {
     double stepsPerSecond = 0;
     double finishSeconds = 0;         ///< the movie's end: the frames still queued in ffmpeg encoded
+    double startSeconds = 0;          ///< the worker's start: the caller waits for the context and the shaders
+    double sharedShare = 0;           ///< the part of the wall time the simulation ran on one thread (core-sharing flag up)
     double simulationCpuPerStep = 0;  ///< CPU seconds of the stepping thread and the pool's workers per step
     double recordingCpu = 0;          ///< CPU seconds of the process beyond the simulation's threads, plus ffmpeg's
     double drawingCpu = 0, pngCpu = 0, ffmpegCpu = 0;  ///< its parts the FrameWorker measures (s)
@@ -256,6 +260,7 @@ int main(int argc, char** argv) {
         const char* name;
         bool movie = false, png = false;
         furrow::headless::FrameWorkerSettings settings;
+        bool shareCores = true;  ///< the simulation on one thread while the recording works (coreSharingFlag)
     };
     furrow::headless::FrameWorkerSettings now;  // the recording as the app and furrow render do it (defaults)
     now.width = width;
@@ -268,22 +273,26 @@ int main(int argc, char** argv) {
     if (pngInline) now.pngThread = false;
     if (noBatch) now.batchScheduling = false;
     if (compact) now.movieEncoding = furrow::headless::MovieEncoding::compact();
-    furrow::headless::FrameWorkerSettings before = now;  // the recording at session 7's end (d840dfb)
-    before.movieEncoding.preset = "veryfast";
-    before.batchScheduling = false;
-    if (beforeIssue11) {  // the recording before the changes of issue 11
-        before.niceness = 0;
-        before.movieEncoding.threads = 0;
-        before.movieEncoding.lowLatency = false;
-        before.pngThread = false;
-    }
     std::vector<Mode> modes = {{"no frames", false, false, now}, {"movie", true, false, now}, {"movie + PNG", true, true, now}};
     if (otherRow) {
         furrow::headless::FrameWorkerSettings other = now;
         other.batchScheduling = false;
         modes.push_back({"movie + PNG, SCHED_OTHER", true, true, other});
     }
-    if (baseline) modes.push_back({"movie + PNG, before", true, true, before});
+    if (baseline) {  // the recording at session 9's end (df925a4): the simulation keeps both threads
+        modes.push_back({"movie, not sharing", true, false, now, false});
+        modes.push_back({"movie + PNG, not sharing", true, true, now, false});
+    }
+    if (beforeIssue11) {  // the recording before the changes of issue 11
+        furrow::headless::FrameWorkerSettings before = now;
+        before.movieEncoding.preset = "veryfast";
+        before.batchScheduling = false;
+        before.niceness = 0;
+        before.movieEncoding.threads = 0;
+        before.movieEncoding.lowLatency = false;
+        before.pngThread = false;
+        modes.push_back({"movie + PNG, before", true, true, before, false});
+    }
     const int processors = static_cast<int>(::sysconf(_SC_NPROCESSORS_ONLN));
     const double tick = 1.0 / static_cast<double>(::sysconf(_SC_CLK_TCK));
 
@@ -311,7 +320,9 @@ int main(int argc, char** argv) {
             if (mode.movie) settings.moviePath = "/tmp/furrow_bench_render.mp4";
             if (mode.png) settings.pngFolder = "/tmp";
             worker = std::make_unique<furrow::headless::FrameWorker>(settings);
+            if (mode.shareCores) world->setCoreSharingFlag(worker->coreSharingFlag());
         }
+        const auto started = clock_type::now();
         furrow::render::SnapshotSettings look;
         look.coloring = furrow::render::GrainColoring::speedLab;
         Timing timing;
@@ -322,6 +333,7 @@ int main(int argc, char** argv) {
         }
         const auto stepped = clock_type::now();
         if (worker) worker->finish();
+        world->setCoreSharingFlag(nullptr);
         const auto t1 = clock_type::now();
         const double simulationSeconds = simulationCpu() - simulation0;
         const double process = usageSeconds(RUSAGE_SELF) - process0, children = usageSeconds(RUSAGE_CHILDREN) - children0;
@@ -329,6 +341,7 @@ int main(int argc, char** argv) {
         const double wall = seconds(t0, t1);
         timing.stepsPerSecond = static_cast<double>(steps) / wall;
         timing.finishSeconds = seconds(stepped, t1);
+        timing.startSeconds = seconds(t0, started);
         timing.simulationCpuPerStep = simulationSeconds / static_cast<double>(steps);
         timing.recordingCpu = process - simulationSeconds + children;
         if (worker) {
@@ -338,6 +351,7 @@ int main(int argc, char** argv) {
             timing.pngCpu = t.pngCpu;
             timing.ffmpegCpu = worker->movieCpuSeconds();
             timing.restCpu = timing.recordingCpu - t.drawingThreadCpu - t.pngCpu - timing.ffmpegCpu;
+            timing.sharedShare = mode.shareCores ? t.coreSharing / wall : 0;
         }
         timing.recordingShare = timing.recordingCpu / (wall * processors);
         const double busy = (machine1.busy - machine0.busy) * tick, total = (machine1.total - machine0.total) * tick;
@@ -372,14 +386,16 @@ int main(int argc, char** argv) {
                 steps, every, (steps + every - 1) / every, scene.params.numerics.threads, processors, repeat, now.niceness,
                 now.batchScheduling ? " SCHED_BATCH" : "",
                 now.movieEncoding.preset.c_str(), now.movieEncoding.lowLatency ? " zerolatency" : "", now.movieEncoding.threads, now.pngThread ? "on its own thread" : "on the drawing thread");
-    std::printf("  %-26s %8s %9s %7s %11s %33s %10s %11s %7s\n", "", "steps/s", "slowdown", "finish", "recording", "CPU per frame, ms: drawing/llvmpipe+rest/PNG/ffmpeg",
-                "of cores", "sim CPU", "others");
+    std::printf("  %-26s %8s %9s %7s %7s %11s %33s %10s %7s %11s %7s\n", "", "steps/s", "slowdown", "start", "finish", "recording",
+                "CPU per frame, ms: drawing/llvmpipe+rest/PNG/ffmpeg", "of cores", "shared", "sim CPU", "others");
     for (size_t m = 0; m < modes.size(); ++m) {
-        std::vector<double> rate, finish, perFrame, drawing, rest, png, encoder, share, simCpu, others;
+        std::vector<double> rate, starting, finish, perFrame, drawing, rest, png, encoder, share, shared, simCpu, others;
         for (const Timing& t : results[m]) {
             const double frameCount = std::max(1, t.frames);
             rate.push_back(t.stepsPerSecond);
+            starting.push_back(t.startSeconds);
             finish.push_back(t.finishSeconds);
+            shared.push_back(100 * t.sharedShare);
             perFrame.push_back(1e3 * t.recordingCpu / frameCount);
             drawing.push_back(1e3 * t.drawingCpu / frameCount);
             rest.push_back(1e3 * t.restCpu / frameCount);
@@ -390,15 +406,17 @@ int main(int argc, char** argv) {
             others.push_back(100 * t.othersShare);
         }
         if (m == 0)
-            std::printf("  %-26s %8.0f %9s %7s %11s %33s %10s %8.0f us %6.0f %%\n", modes[m].name, median(rate), "", "", "", "", "", median(simCpu),
-                        median(others));
+            std::printf("  %-26s %8.0f %9s %7s %7s %11s %33s %10s %7s %8.0f us %6.0f %%\n", modes[m].name, median(rate), "", "", "", "", "", "", "",
+                        median(simCpu), median(others));
         else
-            std::printf("  %-26s %8.0f %7.1f %% %5.2f s %6.1f ms/f %12.1f / %4.1f / %4.1f / %4.1f %8.1f %% %8.0f us %6.0f %%\n", modes[m].name,
-                        median(rate), median(slowdowns[m]), median(finish), median(perFrame), median(drawing), median(rest), median(png),
-                        median(encoder), median(share), median(simCpu), median(others));
+            std::printf("  %-26s %8.0f %7.1f %% %5.2f s %5.2f s %6.1f ms/f %12.1f / %4.1f / %4.1f / %4.1f %8.1f %% %5.1f %% %8.0f us %6.0f %%\n",
+                        modes[m].name, median(rate), median(slowdowns[m]), median(starting), median(finish), median(perFrame), median(drawing),
+                        median(rest), median(png), median(encoder), median(share), median(shared), median(simCpu), median(others));
     }
-    std::printf("  (slowdown: median of the rounds' own ratios to \"no frames\"; recording: CPU of the process beyond the simulation's\n"
-                "   threads plus ffmpeg's, per frame; of cores: that CPU over wall time x cores; sim CPU: the stepping and pool threads'\n"
-                "   CPU per step; others: CPU of other programs on the machine over the run, from /proc/stat)\n");
+    std::printf("  (slowdown: median of the rounds' own ratios to \"no frames\"; start: the worker's constructor (context, shaders, ffmpeg\n"
+                "   spawned), the caller waiting; finish: the movie's end after the last step; recording: CPU of the process beyond the\n"
+                "   simulation's threads plus ffmpeg's, per frame; of cores: that CPU over wall time x cores; shared: the part of the\n"
+                "   wall time the core-sharing flag was up (the simulation on one thread); sim CPU: the stepping and pool threads' CPU\n"
+                "   per step; others: CPU of other programs on the machine over the run, from /proc/stat)\n");
     return 0;
 }

@@ -7,13 +7,16 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <thread>
 #include <vector>
 
 #include <sched.h>
@@ -459,6 +462,43 @@ TEST(FrameWorker, PngThreadWritesTheFramesTheDrawingThreadWould) {
             EXPECT_FALSE(own.rgb == before.rgb) << name << " repeats the frame before it";
         }
     }
+}
+
+TEST(FrameWorker, CoreSharingFlagStaysUpUntilTheEncoderHasTakenTheFrame) {
+    // A stand-in for ffmpeg that reads nothing until told to (a file appears), then everything: while it holds
+    // back, the frame is not encoded, so the flag must stay up after the frame is drawn (its PNG written);
+    // once the encoder has read everything and waits for more, the flag must come down.
+    const fs::path dir = scratch("core_sharing");
+    const fs::path go = dir / "go", encoder = dir / "encoder.sh";
+    std::ofstream(encoder) << "#!/bin/sh\nwhile [ ! -e '" << go.string() << "' ]; do sleep 0.01; done\nexec cat > /dev/null\n";
+    fs::permissions(encoder, fs::perms::owner_all);
+    furrow::headless::FrameWorkerSettings settings;
+    settings.width = 160;
+    settings.height = 120;
+    settings.pngFolder = dir.string();
+    settings.moviePath = (dir / "m.mp4").string();
+    settings.ffmpeg = encoder.string();
+    settings.ffmpegLog = (dir / "encoder.log").string();
+    furrow::headless::FrameWorker worker(settings);
+    const std::atomic<bool>& busy = *worker.coreSharingFlag();
+    auto waitFor = [](auto condition) {  // a condition, not a time: a loaded machine only takes longer
+        for (int k = 0; k < 6000 && !condition(); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        return condition();
+    };
+    worker.submit(rowOfGrains(0), "frame_000000.png");
+    EXPECT_TRUE(busy.load()) << "not up from the submit on";
+    ASSERT_TRUE(waitFor([&] { return fs::exists(dir / "frame_000000.png"); })) << "the frame was not drawn";
+    bool stayedUp = true;
+    for (int k = 0; k < 30 && stayedUp; ++k) {
+        stayedUp = busy.load();
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    EXPECT_TRUE(stayedUp) << "down before the encoder took the frame";
+    std::ofstream(go) << "";
+    EXPECT_TRUE(waitFor([&] { return !busy.load(); })) << "still up after the encoder took the frame";
+    worker.finish();
+    EXPECT_FALSE(busy.load());
+    EXPECT_EQ(worker.movieFrames(), 1);
 }
 
 }  // namespace

@@ -98,6 +98,17 @@ FrameWorker::~FrameWorker() {
     }
 }
 
+void FrameWorker::addBusy(int change) {
+    const bool was = busyParts_ > 0;
+    busyParts_ = failed_ ? 0 : std::max(0, busyParts_ + change);
+    const bool now = busyParts_ > 0;
+    if (now == was) return;
+    busy_.store(now, std::memory_order_relaxed);
+    const auto at = std::chrono::steady_clock::now();
+    if (now) busySince_ = at;
+    else times_.coreSharing += std::chrono::duration<double>(at - busySince_).count();
+}
+
 void FrameWorker::fail(std::exception_ptr error) {
     {
         std::lock_guard lock(mutex_);
@@ -105,6 +116,7 @@ void FrameWorker::fail(std::exception_ptr error) {
         failed_ = true;
         ready_ = true;
         pending_.reset();
+        addBusy(0);  // nothing is at work any more
     }
     changed_.notify_all();
 }
@@ -116,6 +128,7 @@ void FrameWorker::queuePng(std::string path, std::vector<std::uint8_t>& rgb) {
     // The frame's buffer goes to the PNG thread as it is (no copy); the drawing thread goes on with the PNG
     // thread's last buffer, already mapped.
     pngPending_.emplace(PngJob{std::move(path), std::move(rgb)});
+    addBusy(+1);  // until the PNG thread has written it
     rgb = std::move(pngSpare_);
     pngSpare_.clear();
     lock.unlock();
@@ -139,6 +152,7 @@ void FrameWorker::runPngEncoder() {
             std::lock_guard lock(mutex_);
             times_.pngCpu += threadCpuSeconds() - cpu;
             pngSpare_ = std::move(job.rgb);
+            addBusy(-1);
         } catch (...) {
             fail(std::current_exception());
             return;
@@ -177,8 +191,14 @@ void FrameWorker::run() {
             drawingThreadId_ = static_cast<int>(::gettid());
             batch_ = batch;
             ready_ = true;
+            if (movie_) addBusy(+1);  // ffmpeg is starting (0.25 s of CPU: it loads some 200 libraries)
         }
         changed_.notify_all();
+        if (movie_) {
+            movie_->waitUntilEncoderIdle();
+            std::lock_guard lock(mutex_);
+            addBusy(-1);
+        }
         std::vector<std::uint8_t> rgba, rgb;
         for (;;) {
             Job job;
@@ -208,9 +228,11 @@ void FrameWorker::run() {
                     inlinePngCpu = threadCpuSeconds() - pngStart;
                 }
             }
-            // The movie from the pixels as read back: its yuv420p straight from RGBA, no RGB copy.
+            // The movie from the pixels as read back: its yuv420p straight from RGBA, no RGB copy. Then wait
+            // until ffmpeg has encoded it, so that the core-sharing flag stays up while it does.
             if (movie_ && job.toMovie) movie_->writeRgbaBottomUp(rgba);
             const auto written = clock::now();
+            if (movie_ && job.toMovie) movie_->waitUntilEncoderIdle();
             const double cpu = threadCpuSeconds() - cpuStart;
             std::lock_guard lock(mutex_);
             ++times_.frames;
@@ -218,6 +240,7 @@ void FrameWorker::run() {
             times_.encoding += std::chrono::duration<double>(written - drawn).count();
             times_.drawingThreadCpu += cpu - inlinePngCpu;
             times_.pngCpu += inlinePngCpu;
+            addBusy(-1);  // this frame's submit
         }
     } catch (...) {
         fail(std::current_exception());
@@ -241,6 +264,7 @@ void FrameWorker::submit(render::RenderSnapshot snapshot, const std::string& png
         return;
     }
     pending_.emplace(Job{std::move(snapshot), pngName, toMovie});
+    addBusy(+1);  // until the drawing thread is done with it
     lock.unlock();
     changed_.notify_all();
 }
@@ -254,6 +278,10 @@ void FrameWorker::finish() {
     }
     changed_.notify_all();
     if (thread_.joinable()) thread_.join();
+    {
+        std::lock_guard lock(mutex_);
+        addBusy(-busyParts_);  // nothing is at work once the threads have stopped
+    }
     std::exception_ptr error;
     {
         std::lock_guard lock(mutex_);

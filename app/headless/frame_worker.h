@@ -10,10 +10,19 @@
 // (both started after, so they inherit both); they take what the simulation leaves idle and whatever
 // they need once it waits for them in submit(), and a wake-up of theirs does not preempt a running
 // simulation thread. PNG files are encoded on a thread of their own, so that drawing the next frame and
-// the movie do not wait for the PNG encoder. Figures: bench/RESULTS.md, "Simulation slowdown when
-// recording".
+// the movie do not wait for the PNG encoder.
+//
+// Even so, whenever a recording thread runs, it runs on a core one of the simulation's threads had, and
+// the other one then waits for that thread's chunk at the end of the stage: both are stalled. So while
+// the recording works (from a frame's submit() until it is drawn, its PNG written and ffmpeg has encoded
+// it, and while ffmpeg starts), coreSharingFlag() is true: given to World::setCoreSharingFlag, the
+// simulation then steps on its own thread and leaves the other core to the recording, losing a third of
+// its speed for that time instead of all of it. Figures: bench/RESULTS.md, "Simulation slowdown when
+// recording" and "Session 10: recording".
 #pragma once
 
+#include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <exception>
 #include <memory>
@@ -54,6 +63,7 @@ struct FrameTimes {
     double encoding = 0;  ///< what follows on the drawing thread: PNG encoding (unless on its own thread) and the movie pipe, wall time
     double drawingThreadCpu = 0;  ///< CPU time of the drawing thread (llvmpipe's raster threads not included)
     double pngCpu = 0;            ///< CPU time of the PNG encoding, on whichever thread it runs
+    double coreSharing = 0;       ///< wall time with coreSharingFlag() up (ends of spans reached so far)
 };
 
 class FrameWorker {
@@ -84,6 +94,11 @@ public:
     /// carry its name until they name themselves, so the name alone does not single it out.
     int drawingThreadId() const { return drawingThreadId_; }
 
+    /// True while the recording works: a frame submitted and not yet drawn, its PNG being encoded, ffmpeg
+    /// starting or encoding a frame. Give it to World::setCoreSharingFlag (and take it back before the
+    /// worker goes): the simulation then steps on one thread and the recording has the other core.
+    const std::atomic<bool>* coreSharingFlag() const { return &busy_; }
+
     /// The drawing thread's name (in /proc/self/task/*/comm), and the PNG thread's.
     static constexpr const char* kDrawingThreadName = "furrow-frames";
     static constexpr const char* kPngThreadName = "furrow-png";
@@ -95,6 +110,8 @@ private:
     /// and leaves in rgb the PNG thread's last one (or none).
     void queuePng(std::string path, std::vector<std::uint8_t>& rgb);
     void fail(std::exception_ptr error);
+    /// One more (+1) or one less (-1) piece of the recording at work; sets busy_ (mutex_ held).
+    void addBusy(int change);
 
     FrameWorkerSettings settings_;
     std::unique_ptr<MoviePipe> movie_;
@@ -115,6 +132,9 @@ private:
     int niceness_ = 0;
     int drawingThreadId_ = 0;
     bool batch_ = false;
+    int busyParts_ = 0;               ///< frames submitted and not drawn, PNGs queued or encoding, ffmpeg starting or encoding (mutex_)
+    std::atomic<bool> busy_{false};   ///< busyParts_ > 0, read by the simulation's pool without the lock
+    std::chrono::steady_clock::time_point busySince_;  ///< when busy_ last went up (mutex_)
     /// The PNG thread's one slot (guarded by mutex_): a file name and its pixels.
     struct PngJob {
         std::string path;

@@ -2,13 +2,16 @@
 #include "image_output.h"
 
 #include <cerrno>
+#include <chrono>
 #include <csignal>
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include <fcntl.h>
 #include <spawn.h>
+#include <sys/ioctl.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -167,6 +170,7 @@ MoviePipe::MoviePipe(const std::string& ffmpeg, const std::string& path, int wid
     }
     pid_ = pid;
     fd_ = fds[1];
+    statFd_ = ::open(("/proc/" + std::to_string(pid) + "/stat").c_str(), O_RDONLY | O_CLOEXEC);  // -1: encoderIdle says idle
 }
 
 MoviePipe::~MoviePipe() {
@@ -199,8 +203,28 @@ void MoviePipe::sendYuv() {
     ++frames_;
 }
 
+bool MoviePipe::encoderIdle() const {
+    if (fd_ < 0 || statFd_ < 0) return true;
+    int unread = 0;
+    if (::ioctl(fd_, FIONREAD, &unread) == 0 && unread > 0) return false;
+    char text[512];
+    const ssize_t n = ::pread(statFd_, text, sizeof text - 1, 0);
+    if (n <= 0) return true;  // ffmpeg has gone
+    text[n] = 0;
+    // "PID (COMMAND) STATE ...": the command may hold spaces and parentheses, the state follows the last ')'.
+    const char* end = std::strrchr(text, ')');
+    if (!end || end[1] != ' ') return true;
+    return end[2] != 'R' && end[2] != 'D';
+}
+
+void MoviePipe::waitUntilEncoderIdle(double limit) const {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(limit);
+    while (!encoderIdle() && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(std::chrono::microseconds(250));
+}
+
 void MoviePipe::finish() {
     if (fd_ < 0) return;
+    if (statFd_ >= 0) ::close(statFd_), statFd_ = -1;
     ::close(fd_);
     fd_ = -1;
     int status = 0;

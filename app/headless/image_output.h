@@ -81,12 +81,20 @@ public:
     int processId() const { return pid_; }
     /// CPU time (user + system, seconds) ffmpeg used, known once finish() has waited for it; 0 before.
     double cpuSeconds() const { return cpuSeconds_; }
+    /// Whether ffmpeg has taken every byte sent and sleeps waiting for more, so it has started up and
+    /// encoded every frame sent (x264 with zerolatency encodes a frame as it arrives): no unread byte in
+    /// the pipe (FIONREAD) and ffmpeg not running (its state in /proc/PID/stat neither R nor D). True
+    /// when it has exited or /proc cannot be read.
+    bool encoderIdle() const;
+    /// Waits until encoderIdle(), looking every 0.25 ms, for at most `limit` seconds.
+    void waitUntilEncoderIdle(double limit = 2.0) const;
 
 private:
     std::string path_, logPath_;
     int width_, height_;
     int fd_ = -1;
     int pid_ = -1;
+    int statFd_ = -1;  ///< /proc/PID/stat of ffmpeg, for encoderIdle
     int frames_ = 0;
     double cpuSeconds_ = 0;
     std::vector<std::uint8_t> yuv_;  ///< the frame in yuv420p, as it goes down the pipe

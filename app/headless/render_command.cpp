@@ -327,6 +327,10 @@ int runRenderCommand(const RenderCommandOptions& o, const volatile std::sig_atom
         throw CommandError(exitcode::blowUp, std::string("render: while preparing the bed: ") + error.what());
     }
 
+    // While the recording works on a frame, the simulation steps on one thread and leaves it a core
+    // (FrameWorker::coreSharingFlag); the worker outlives the world.
+    world.setCoreSharingFlag(worker->coreSharingFlag());
+
     // Frame times.
     const long long every = o.every > 0 ? o.every : std::max(1LL, std::llround(1.0 / ((o.fps > 0 ? o.fps : 10.0) * dt)));
     const double renderTime = o.duration > 0 ? o.duration : scene.run.totalTime;
