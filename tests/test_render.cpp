@@ -7,13 +7,16 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <thread>
 #include <vector>
 
 #include <sched.h>
@@ -183,7 +186,10 @@ TEST(RenderCommand, FlatWallIsDrawnUnderTheGrains) {
     EXPECT_TRUE(near(image.at(px(10.0), py(0.5)), style.sand, 3)) << "the disk on the wall";
 }
 
-TEST(RenderCommand, MovieHasRequestedFramesSizeAndCodec) {
+TEST(RenderCommand, MovieHasRequestedFramesSizeAndCodecAndShowsWhatThePngFramesShow) {
+    // One run, its movie and its PNG frames: the frame count, size, codec and pixel format players need, and
+    // the movie's frames (converted to yuv420p by furrow, encoded by x264) against the PNG frames: a wrong
+    // plane order, colour matrix or row order would leave little of the picture.
     const fs::path dir = scratch("movie");
     std::ofstream(dir / "known.toml") << knownScene();
     const fs::path movie = dir / "known.mp4";
@@ -203,18 +209,6 @@ TEST(RenderCommand, MovieHasRequestedFramesSizeAndCodec) {
     EXPECT_NE(probe.out.find("height=240"), std::string::npos) << probe.out;
     EXPECT_NE(probe.out.find("pix_fmt=yuv420p"), std::string::npos) << probe.out;
     EXPECT_NE(probe.out.find("nb_read_frames=7"), std::string::npos) << probe.out;
-}
-
-TEST(RenderCommand, MovieShowsWhatThePngFramesShow) {
-    // The movie's frames (converted to yuv420p by furrow, encoded by x264) against the PNG frames of the
-    // same run: a wrong plane order, colour matrix or row order would leave little of the picture.
-    const fs::path dir = scratch("movie_psnr");
-    std::ofstream(dir / "known.toml") << knownScene();
-    const fs::path movie = dir / "known.mp4";
-    const auto r = furrow("render '" + (dir / "known.toml").string() + "' -o '" + (dir / "frames").string() +
-                              "' --frames 5 --every 20 --size 320x240 --movie '" + movie.string() + "' -q",
-                          dir);
-    ASSERT_EQ(r.code, 0) << r.err;
     const auto psnr = shell("ffmpeg -hide_banner -nostdin -i '" + movie.string() + "' -framerate 30 -i '" + (dir / "frames").string() +
                                 "/frame_%06d.png' -lavfi '[0:v]format=rgb24[a];[1:v]format=rgb24[b];[a][b]psnr' -f null -",
                             dir);
@@ -225,9 +219,10 @@ TEST(RenderCommand, MovieShowsWhatThePngFramesShow) {
     EXPECT_GT(std::stod(psnr.err.substr(at + 8)), 30.0) << psnr.err;
 }
 
-TEST(Movie, Yuv420FromBottomUpRgbaIsTheSameAsFromTheRgbImage) {
+TEST(Movie, Yuv420AndRgbFromBottomUpRgbaAreTheSameAsFromTheRgbImage) {
     // The movie's frames go from glReadPixels' RGBA (bottom row first) straight to yuv420p: the same bytes
-    // as flipping to RGB first, for an image whose rows and columns all differ.
+    // as flipping to RGB first, for an image whose rows and columns all differ; and the flip to RGB (the PNG
+    // frames, the app's screenshot) gives that RGB image.
     const int width = 10, height = 6;
     std::vector<std::uint8_t> rgba(width * height * 4), rgb(width * height * 3);
     for (int y = 0; y < height; ++y)
@@ -241,6 +236,9 @@ TEST(Movie, Yuv420FromBottomUpRgbaIsTheSameAsFromTheRgbImage) {
     furrow::headless::rgbToYuv420(rgb.data(), width, height, fromRgb.data());
     furrow::headless::rgbaBottomUpToYuv420(rgba.data(), width, height, fromRgba.data());
     EXPECT_EQ(fromRgba, fromRgb);
+    std::vector<std::uint8_t> flipped(rgb.size());
+    furrow::headless::rgbaBottomUpToRgb(rgba.data(), width, height, flipped.data());
+    EXPECT_EQ(flipped, rgb);
 }
 
 TEST(Movie, Yuv420ConversionGivesBt601LimitedRangeColours) {
@@ -464,6 +462,43 @@ TEST(FrameWorker, PngThreadWritesTheFramesTheDrawingThreadWould) {
             EXPECT_FALSE(own.rgb == before.rgb) << name << " repeats the frame before it";
         }
     }
+}
+
+TEST(FrameWorker, CoreSharingFlagStaysUpUntilTheEncoderHasTakenTheFrame) {
+    // A stand-in for ffmpeg that reads nothing until told to (a file appears), then everything: while it holds
+    // back, the frame is not encoded, so the flag must stay up after the frame is drawn (its PNG written);
+    // once the encoder has read everything and waits for more, the flag must come down.
+    const fs::path dir = scratch("core_sharing");
+    const fs::path go = dir / "go", encoder = dir / "encoder.sh";
+    std::ofstream(encoder) << "#!/bin/sh\nwhile [ ! -e '" << go.string() << "' ]; do sleep 0.01; done\nexec cat > /dev/null\n";
+    fs::permissions(encoder, fs::perms::owner_all);
+    furrow::headless::FrameWorkerSettings settings;
+    settings.width = 160;
+    settings.height = 120;
+    settings.pngFolder = dir.string();
+    settings.moviePath = (dir / "m.mp4").string();
+    settings.ffmpeg = encoder.string();
+    settings.ffmpegLog = (dir / "encoder.log").string();
+    furrow::headless::FrameWorker worker(settings);
+    const std::atomic<bool>& busy = *worker.coreSharingFlag();
+    auto waitFor = [](auto condition) {  // a condition, not a time: a loaded machine only takes longer
+        for (int k = 0; k < 6000 && !condition(); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        return condition();
+    };
+    worker.submit(rowOfGrains(0), "frame_000000.png");
+    EXPECT_TRUE(busy.load()) << "not up from the submit on";
+    ASSERT_TRUE(waitFor([&] { return fs::exists(dir / "frame_000000.png"); })) << "the frame was not drawn";
+    bool stayedUp = true;
+    for (int k = 0; k < 30 && stayedUp; ++k) {
+        stayedUp = busy.load();
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    EXPECT_TRUE(stayedUp) << "down before the encoder took the frame";
+    std::ofstream(go) << "";
+    EXPECT_TRUE(waitFor([&] { return !busy.load(); })) << "still up after the encoder took the frame";
+    worker.finish();
+    EXPECT_FALSE(busy.load());
+    EXPECT_EQ(worker.movieFrames(), 1);
 }
 
 }  // namespace
