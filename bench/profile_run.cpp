@@ -3,7 +3,10 @@
 // or continues a saved bed without a plow:           profile_run STATE_FILE [steps] [threads]
 // Words after the third argument: "float" runs the pair kernel in float ([numerics] precision);
 // "adaptive" runs with [numerics] activity = "adaptive" (from a state file: after three sleep times, as
-// BM_StepPaperPlowAdaptive; FURROW_ADAPTIVE_STATE=FILE keeps that state there and reuses it).
+// BM_StepPaperPlowAdaptive; FURROW_ADAPTIVE_STATE=FILE keeps that state there and reuses it); a word
+// ending in ".toml" runs the state with that scene file's parameters instead of the benchmarks' paper scene
+// (a checkpoint of `furrow run`, e.g. the whole paper run's mid-run state: as it is, without the three
+// sleep times, its sleep state taken from the file).
 // Prints the process's CPU time and the calling (stepping) thread's, which a loaded machine does not inflate, the state
 // hash and the trajectory hash (without the ledger's dissipated energies, whose rounding a regrouped booking changes).
 #include <algorithm>
@@ -17,6 +20,7 @@
 
 #include "bed_file.h"
 #include "paper_scene.h"
+#include "scene_file.h"
 #include "furrow/world.h"
 
 int main(int argc, char** argv) {
@@ -39,15 +43,24 @@ int main(int argc, char** argv) {
         grains = bed.grainCount;
     }
     bool adaptive = false;
+    std::string sceneFile;
     for (int k = 4; k < argc; ++k) {
-        if (std::string(argv[k]) == "float") scene.numerics.precision = furrow::Precision::singlePrecision;
-        if (std::string(argv[k]) == "adaptive") adaptive = true;
+        const std::string word = argv[k];
+        if (word == "float") scene.numerics.precision = furrow::Precision::singlePrecision;
+        if (word == "adaptive") adaptive = true;
+        if (word.size() > 5 && word.ends_with(".toml")) sceneFile = word;
+    }
+    if (!sceneFile.empty()) {
+        scene = furrow::loadSceneFile(sceneFile).params;
+        scene.numerics.threads = threads;
     }
     if (adaptive) scene.numerics.activity = furrow::ActivityMode::adaptive;
     furrow::World world(scene);
     if (fromFile) {
         const char* kept = adaptive ? std::getenv("FURROW_ADAPTIVE_STATE") : nullptr;
-        if (kept && std::filesystem::exists(kept)) {
+        if (!sceneFile.empty()) {
+            world.restoreState(furrow::loadState(argv[1]));
+        } else if (kept && std::filesystem::exists(kept)) {
             world.restoreState(furrow::loadState(kept));
         } else {
             world.restoreState(furrow::loadState(argv[1]));
