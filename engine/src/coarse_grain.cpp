@@ -115,20 +115,30 @@ void CoarseGrainer::appendWeights(double px, double py, double scale) {
     const double h = s.cellSize, invH = 1.0 / h;
     const int j0 = firstCell(py - cutoff_ - s.originY, invH, s.ny), j1 = lastCell(py + cutoff_ - s.originY, invH, s.ny);
     if (j0 > j1) return;
+    // x is periodic: wrap px into [originX, originX + L); the grid spans at most L and the cutoff is below
+    // L / 2, so each cell sees at most one of the images px - L, px, px + L. Most points of a sample lie
+    // outside a grid around the plow: their columns are looked at before any weight is formed.
+    const double base = px - length_ * std::floor((px - s.originX) / length_);
+    std::array<int, 3> firstColumn{}, lastColumn{};
+    bool anyColumn = false;
+    for (int image = -1; image <= 1; ++image) {
+        const double qx = base + image * length_;
+        firstColumn[static_cast<size_t>(image + 1)] = firstCell(qx - cutoff_ - s.originX, invH, s.nx);
+        lastColumn[static_cast<size_t>(image + 1)] = lastCell(qx + cutoff_ - s.originX, invH, s.nx);
+        anyColumn = anyColumn || firstColumn[static_cast<size_t>(image + 1)] <= lastColumn[static_cast<size_t>(image + 1)];
+    }
+    if (!anyColumn) return;
     const bool gaussian = s.kernel == CoarseGrainKernel::gaussian;
     if (gaussian)
         for (int j = j0; j <= j1; ++j) {
             const double dy = s.originY + (j + 0.5) * h - py;
             rowWeight_[static_cast<size_t>(j - j0)] = std::exp(-dy * dy * inverseTwoWidth2_);
         }
-    // x is periodic: wrap px into [originX, originX + L); the grid spans at most L and the cutoff is below
-    // L / 2, so each cell sees at most one of the images px - L, px, px + L.
-    const double base = px - length_ * std::floor((px - s.originX) / length_);
     const double amplitude = scale * normalisation_;
     for (int image = -1; image <= 1; ++image) {
         const double qx = base + image * length_;
-        const int i0 = firstCell(qx - cutoff_ - s.originX, invH, s.nx);
-        const int i1 = lastCell(qx + cutoff_ - s.originX, invH, s.nx);
+        const int i0 = firstColumn[static_cast<size_t>(image + 1)];
+        const int i1 = lastColumn[static_cast<size_t>(image + 1)];
         if (i0 > i1) continue;
         if (gaussian)
             for (int i = i0; i <= i1; ++i) {
@@ -179,6 +189,16 @@ void CoarseGrainer::gatherBranchWeights(double startX, double startY, double bra
     const int j0 = firstCell(minY - cutoff_ - s.originY, invH, s.ny);
     const int j1 = lastCell(maxY + cutoff_ - s.originY, invH, s.ny);
     if (j0 > j1) return;
+    // The images' columns first: a branch outside the grid costs no weight.
+    std::array<int, 3> firstColumn{}, lastColumn{};
+    bool anyColumn = false;
+    for (int image = -1; image <= 1; ++image) {
+        const double offset = image * length_;
+        firstColumn[static_cast<size_t>(image + 1)] = firstCell(minX + offset - cutoff_ - s.originX, invH, s.nx);
+        lastColumn[static_cast<size_t>(image + 1)] = lastCell(maxX + offset + cutoff_ - s.originX, invH, s.nx);
+        anyColumn = anyColumn || firstColumn[static_cast<size_t>(image + 1)] <= lastColumn[static_cast<size_t>(image + 1)];
+    }
+    if (!anyColumn) return;
     const bool gaussian = s.kernel == CoarseGrainKernel::gaussian;
     const auto rows = static_cast<size_t>(j1 - j0 + 1);
     if (branchRow_.size() < 2 * nodes * rows) branchRow_.resize(2 * nodes * rows);
@@ -194,8 +214,8 @@ void CoarseGrainer::gatherBranchWeights(double startX, double startY, double bra
     }
     for (int image = -1; image <= 1; ++image) {
         const double offset = image * length_;
-        const int i0 = firstCell(minX + offset - cutoff_ - s.originX, invH, s.nx);
-        const int i1 = lastCell(maxX + offset + cutoff_ - s.originX, invH, s.nx);
+        const int i0 = firstColumn[static_cast<size_t>(image + 1)];
+        const int i1 = lastColumn[static_cast<size_t>(image + 1)];
         if (i0 > i1) continue;
         const auto columns = static_cast<size_t>(i1 - i0 + 1);
         if (branchColumn_.size() < 2 * nodes * columns) branchColumn_.resize(2 * nodes * columns);
