@@ -325,31 +325,46 @@ void World::Impl::sleepStage() {
     const std::int32_t* __restrict reverseStart = list.reverseStart.data();
     const std::int32_t* __restrict reverseRow = list.reverseRow.data();
     std::int32_t* __restrict nextQuiet = next.data();
-    auto quietAfter = [&](std::int32_t i) {
+    // By value: the task below copies them, so the pointers stay in registers across its calls.
+    const auto quietAfter = [=](std::int32_t i) {
         const double rolling = radius[i] * spin[i];
         const double speed2 = vx[i] * vx[i] + vy[i] * vy[i] + rolling * rolling;
         return speed2 < quietSpeed2 ? std::min(quiet[i] + 1, hold) : 0;
     };
-    auto settled = [&](std::int32_t body) {
+    const auto settled = [=](std::int32_t body) {
         if (body >= firstPlow) return false;
         if (body >= n) return true;  // floor grain
         if (quiet[body] == kAsleep) return true;
         // Awake, so counted in step 1: quietAfter(body) >= hold, its speed looked at only if the count can reach the hold.
         return quiet[body] + 1 >= hold && quietAfter(body) >= hold;
     };
+    const double* __restrict x = state.x.data();
+    const double* __restrict y = state.y.data();
+    const double wakeDistance = numerics.wakeDistance;
     pool.forChunks(static_cast<int>(chunksNow.size()), weight.data(), [&](int k) {
+        const auto counterOf = quietAfter;
+        const auto neighbourSettled = settled;
+        std::int32_t* __restrict out = nextQuiet;
+        const std::int32_t* __restrict rows = rowStart;
+        const std::int32_t* __restrict partners = partner;
+        const std::int32_t* __restrict reverse = reverseStart;
+        const std::int32_t* __restrict reverseRows = reverseRow;
+        const std::int32_t holdSteps = hold;
         const size_t c = static_cast<size_t>(chunksNow[static_cast<size_t>(k)]);
         auto& candidates = a.chunkCandidates[c];
         candidates.clear();
-        for (std::int32_t i : a.chunkAwake[c]) {
-            const std::int32_t counter = quietAfter(i);
-            nextQuiet[i] = counter;
-            if (counter < hold) continue;
+        const auto& awake = a.chunkAwake[c];
+        const std::int32_t* grains = awake.data();
+        const size_t count = awake.size();
+        for (size_t g = 0; g < count; ++g) {
+            const std::int32_t i = grains[g];
+            const std::int32_t counter = counterOf(i);
+            out[i] = counter;
+            if (counter < holdSteps) continue;
             bool ok = true;
-            for (std::int32_t p = rowStart[i]; ok && p < rowStart[i + 1]; ++p) ok = settled(partner[p]);
-            for (std::int32_t q = reverseStart[i]; ok && q < reverseStart[i + 1]; ++q) ok = settled(reverseRow[q]);
-            if (ok && bladeGapOf(blade, state.x[i], state.y[i], radius[i]) > numerics.wakeDistance)
-                candidates.push_back(i);
+            for (std::int32_t p = rows[i]; ok && p < rows[i + 1]; ++p) ok = neighbourSettled(partners[p]);
+            for (std::int32_t q = reverse[i]; ok && q < reverse[i + 1]; ++q) ok = neighbourSettled(reverseRows[q]);
+            if (ok && bladeGapOf(blade, x[i], y[i], radius[i]) > wakeDistance) candidates.push_back(i);
         }
     });
     a.countersPending = true;
@@ -389,27 +404,47 @@ void World::Impl::wakeCandidates(int chunk) {
     const size_t c = static_cast<size_t>(chunk);
     auto& candidates = a.chunkCandidates[c];
     candidates.clear();
-    for (std::int32_t i : a.chunkAwake[c]) {
-        if (a.sleepingNeighbors[i] == 0) continue;  // nothing to wake
-        const double rolling = state.radius[i] * state.spin[i];
-        const double speed2 = state.vx[i] * state.vx[i] + state.vy[i] * state.vy[i] + rolling * rolling;
-        const double force2 = state.fx[i] * state.fx[i] + state.fy[i] * state.fy[i];
-        const double m = mass[i];
+    // The arrays as plain pointers (locals: push_back's call does not make the compiler reload them).
+    const double* __restrict x = state.x.data();
+    const double* __restrict y = state.y.data();
+    const double* __restrict vx = state.vx.data();
+    const double* __restrict vy = state.vy.data();
+    const double* __restrict spin = state.spin.data();
+    const double* __restrict fx = state.fx.data();
+    const double* __restrict fy = state.fy.data();
+    const double* __restrict radius = state.radius.data();
+    const double* __restrict grainMass = mass.data();
+    const std::uint8_t* __restrict flags = a.bodyFlags.data();
+    const std::int32_t* __restrict sleeping = a.sleepingNeighbors.data();
+    const std::int32_t* __restrict rowStart = list.start.data();
+    const std::int32_t* __restrict partner = list.partner.data();
+    const std::int32_t* __restrict reverseStart = list.reverseStart.data();
+    const std::int32_t* __restrict reverseRow = list.reverseRow.data();
+    const auto& awake = a.chunkAwake[c];
+    const std::int32_t* grains = awake.data();
+    const size_t count = awake.size();
+    for (size_t g = 0; g < count; ++g) {
+        const std::int32_t i = grains[g];
+        if (sleeping[i] == 0) continue;  // nothing to wake
+        const double rolling = radius[i] * spin[i];
+        const double speed2 = vx[i] * vx[i] + vy[i] * vy[i] + rolling * rolling;
+        const double force2 = fx[i] * fx[i] + fy[i] * fy[i];
+        const double m = grainMass[i];
         // Pushed: a net force above the threshold on a grain that moves (faster than sleep_speed). A
         // grain just woken carries its contacts' static load without the friction that held it
         // (regularized Coulomb has none at rest): at rest, its force alone must not wake the bed.
         const bool pushed = speed2 > quietSpeed2 && force2 > wakeForce2 * m * m;
         if (!(speed2 > wakeSpeed2) && !pushed) continue;
         auto visit = [&](std::int32_t j) {
-            if (j >= n || (a.bodyFlags[j] & Activity::kAwake)) return;
-            double dx = state.x[i] - state.x[j];
+            if (j >= n || (flags[j] & Activity::kAwake)) return;
+            double dx = x[i] - x[j];
             dx -= length * std::nearbyint(dx / length);
-            const double dy = state.y[i] - state.y[j];
-            const double touch = state.radius[i] + state.radius[j];
+            const double dy = y[i] - y[j];
+            const double touch = radius[i] + radius[j];
             if (dx * dx + dy * dy < touch * touch) candidates.push_back(j);
         };
-        for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) visit(list.partner[p]);
-        for (std::int32_t q = list.reverseStart[i]; q < list.reverseStart[i + 1]; ++q) visit(list.reverseRow[q]);
+        for (std::int32_t p = rowStart[i]; p < rowStart[i + 1]; ++p) visit(partner[p]);
+        for (std::int32_t q = reverseStart[i]; q < reverseStart[i + 1]; ++q) visit(reverseRow[q]);
     }
 }
 
@@ -458,6 +493,70 @@ void World::Impl::wakeStage() {
     }
 }
 
+namespace {
+
+/// What adaptiveBodySums reads and writes, as plain pointers (its stores to v and w then do not make
+/// the compiler reload them at every grain).
+struct BodySumArrays {
+    double* __restrict vx;
+    double* __restrict vy;
+    double* __restrict spin;
+    const double* __restrict fx;
+    const double* __restrict fy;
+    const double* __restrict torque;
+    const double* __restrict invMass;
+    const double* __restrict invInertia;
+    const double* __restrict mass;
+    const double* __restrict radius;
+    const double* __restrict dampingForceX;
+    const double* __restrict dampingForceY;
+    const double* __restrict slidingForceX;
+    const double* __restrict slidingForceY;
+    const double* __restrict pairTorque;
+    const double* __restrict wallNormalDamping;
+    const double* __restrict wallTangentialForce;
+};
+
+/// The kick, the body sums and the powers of the awake grains, one grain at a time: each sum adds its
+/// grains in the order of the list, as separate loops over it would (the same bits).
+template <bool Kick, bool Powers, bool Wall>
+void sumAwakeBodies(const BodySumArrays& a, const std::vector<std::int32_t>& awake, double halfDt, BodySums& sums,
+                    double& collisional, double& frictional) {
+    double translational = 0, rotational = 0, momentumX = 0, pc = 0, pf = 0;
+    for (const std::int32_t i : awake) {
+        double vx = a.vx[i], vy = a.vy[i], w = a.spin[i];
+        if constexpr (Kick) {
+            vx += halfDt * a.fx[i] * a.invMass[i];
+            vy += halfDt * a.fy[i] * a.invMass[i];
+            w += halfDt * a.torque[i] * a.invInertia[i];
+            a.vx[i] = vx;
+            a.vy[i] = vy;
+            a.spin[i] = w;
+        }
+        const double m = a.mass[i], r = a.radius[i];
+        translational += 0.5 * m * (vx * vx + vy * vy);
+        rotational += 0.5 * (w * w) * 0.5 * (m * (r * r));
+        momentumX += m * vx;
+        if constexpr (Powers) {
+            pc -= vx * a.dampingForceX[i] + vy * a.dampingForceY[i];
+            pf -= (vx * a.slidingForceX[i] + vy * a.slidingForceY[i]) + w * a.pairTorque[i];
+            if constexpr (Wall) {
+                const ContactPowers<double> wallPower =
+                    contactPowers(0.0, 1.0, vx, vy, r * w, a.wallNormalDamping[i], a.wallTangentialForce[i], 0.0);
+                pc += wallPower.collisional;
+                pf += wallPower.frictional;
+            }
+        }
+    }
+    sums.translationalKinetic = translational;
+    sums.rotationalKinetic = rotational;
+    sums.momentumX = momentumX;
+    collisional = pc;
+    frictional = pf;
+}
+
+}  // namespace
+
 BodySums World::Impl::adaptiveBodySums(int chunk, bool kick, DissipationSums* powers) {
     auto& a = activity;
     const size_t c = static_cast<size_t>(chunk);
@@ -465,39 +564,44 @@ BodySums World::Impl::adaptiveBodySums(int chunk, bool kick, DissipationSums* po
     const double halfDt = kick ? 0.5 * model.timeStep : 0.0;
     const auto& awake = a.chunkAwake[c];
     BodySums sums;
-    // The second half kick of the awake grains, and the sums a sleeping grain adds nothing to.
-    double* vx = state.vx.data();
-    double* vy = state.vy.data();
-    double* w = state.spin.data();
-    for (std::int32_t i : awake) {
-        if (kick) {
-            vx[i] += halfDt * state.fx[i] * invMass[i];
-            vy[i] += halfDt * state.fy[i] * invMass[i];
-            w[i] += halfDt * state.torque[i] * invInertia[i];
-        }
-        const double m = mass[i], r = state.radius[i];
-        sums.translationalKinetic += 0.5 * m * (vx[i] * vx[i] + vy[i] * vy[i]);
-        sums.rotationalKinetic += 0.5 * (w[i] * w[i]) * 0.5 * (m * (r * r));
-        sums.momentumX += m * vx[i];
-    }
-    if (powers) {
-        // P_c = -sum v . dampingForce, P_f = -sum (v . slidingForce + w pairTorque) over the awake grains
-        // (a sleeping grain's v = w = 0 exactly: sleepStage zeroes them, no stage moves it, a state file
-        // with a moving sleeper is refused), plus their flat-wall contacts (n = +y, v_wall = 0).
+    // The second half kick of the awake grains, and the sums a sleeping grain adds nothing to. With the
+    // powers: P_c = -sum v . dampingForce, P_f = -sum (v . slidingForce + w pairTorque) over the awake
+    // grains (a sleeping grain's v = w = 0 exactly: sleepStage zeroes them, no stage moves it, a state
+    // file with a moving sleeper is refused), plus their flat-wall contacts (n = +y, v_wall = 0).
+    if (!awake.empty()) {
         const GrainPowerTerms& t = grainPowers;
-        const bool hasWall = hasWallContacts(state, wall);
+        const bool hasWall = powers && hasWallContacts(state, wall);
+        const BodySumArrays arrays{state.vx.data(),
+                                   state.vy.data(),
+                                   state.spin.data(),
+                                   state.fx.data(),
+                                   state.fy.data(),
+                                   state.torque.data(),
+                                   invMass.data(),
+                                   invInertia.data(),
+                                   mass.data(),
+                                   state.radius.data(),
+                                   powers ? t.dampingForceX.data() : nullptr,
+                                   powers ? t.dampingForceY.data() : nullptr,
+                                   powers ? t.slidingForceX.data() : nullptr,
+                                   powers ? t.slidingForceY.data() : nullptr,
+                                   powers ? t.pairTorque.data() : nullptr,
+                                   hasWall ? wall.normalDamping.data() : nullptr,
+                                   hasWall ? wall.tangentialForce.data() : nullptr};
         double collisional = 0, frictional = 0;
-        for (std::int32_t i : awake) {
-            collisional -= vx[i] * t.dampingForceX[i] + vy[i] * t.dampingForceY[i];
-            frictional -= (vx[i] * t.slidingForceX[i] + vy[i] * t.slidingForceY[i]) + w[i] * t.pairTorque[i];
-            if (hasWall) {
-                const ContactPowers<double> wallPower = contactPowers(0.0, 1.0, vx[i], vy[i], state.radius[i] * w[i],
-                                                                      wall.normalDamping[i], wall.tangentialForce[i], 0.0);
-                collisional += wallPower.collisional;
-                frictional += wallPower.frictional;
-            }
+        if (!powers) {
+            if (kick) sumAwakeBodies<true, false, false>(arrays, awake, halfDt, sums, collisional, frictional);
+            else sumAwakeBodies<false, false, false>(arrays, awake, halfDt, sums, collisional, frictional);
+        } else if (hasWall) {
+            if (kick) sumAwakeBodies<true, true, true>(arrays, awake, halfDt, sums, collisional, frictional);
+            else sumAwakeBodies<false, true, true>(arrays, awake, halfDt, sums, collisional, frictional);
+        } else {
+            if (kick) sumAwakeBodies<true, true, false>(arrays, awake, halfDt, sums, collisional, frictional);
+            else sumAwakeBodies<false, true, false>(arrays, awake, halfDt, sums, collisional, frictional);
         }
-        *powers = {collisional, frictional};
+        if (powers) *powers = {collisional, frictional};
+    } else if (powers) {
+        *powers = {0.0, 0.0};
     }
     // Potential energy: every grain, cached while the chunk sleeps.
     sums.gravitational = awake.empty() ? a.gravitational[c] : chunkGravitational(begin, end);
