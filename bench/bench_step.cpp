@@ -133,28 +133,44 @@ const furrow::State& adaptiveMoundState() {
     return state;
 }
 
+/// The adaptive rows' timed segment: this many iterations of 100 steps from the restored state.
+constexpr std::int64_t kAdaptiveSegment = 30;
+
 /// BM_StepPaperPlow with adaptive activity: items are all 20 000 grains times the steps, as there, so
-/// the ratio of the two is the speed-up a user sees.
+/// the ratio of the two is the speed-up a user sees. The mound moves on and the awake region with it,
+/// so every row times the same work: segments of 3000 steps, each from the restored state (restore and
+/// the 200 warm-up steps outside the timing), a fixed number of them (the rows' and repetitions'
+/// workloads and awake fractions are then the same, whatever the speed).
 void BM_StepPaperPlowAdaptive(benchmark::State& bench) {
     const furrow::State& start = adaptiveMoundState();
     furrow::SceneParams scene = paperScene();
     scene.numerics.activity = furrow::ActivityMode::adaptive;
     scene.numerics.threads = static_cast<int>(bench.range(0));
     furrow::World world(scene);
-    world.restoreState(start);
-    world.step(200);
-    for (auto _ : bench) world.step(100);
+    std::int64_t done = 0;
+    double awake = 0;  // the mean over the timed iterations' last steps
+    for (auto _ : bench) {
+        if (done % kAdaptiveSegment == 0) {
+            bench.PauseTiming();
+            world.restoreState(start);
+            world.step(200);
+            bench.ResumeTiming();
+        }
+        world.step(100);
+        awake += world.observables().awakeFraction;
+        ++done;
+    }
     const double grains = world.state().grainCount;
     bench.SetItemsProcessed(static_cast<std::int64_t>(bench.iterations() * 100 * grains));
     bench.counters["grains"] = grains;
-    bench.counters["awake_fraction"] = world.observables().awakeFraction;
+    bench.counters["awake_fraction"] = done > 0 ? awake / static_cast<double>(done) : 0.0;
 }
 
 }  // namespace
 
 BENCHMARK(BM_StepPaperPlow)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
 BENCHMARK(BM_StepPaperPlowFloat)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
-BENCHMARK(BM_StepPaperPlowAdaptive)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
+BENCHMARK(BM_StepPaperPlowAdaptive)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->Iterations(5 * kAdaptiveSegment)->UseRealTime();
 BENCHMARK(BM_StepBedOnly)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
 BENCHMARK(BM_PairKernelDouble)->Unit(benchmark::kMicrosecond)->MinTime(2.0);
 BENCHMARK(BM_PairKernelFloat)->Unit(benchmark::kMicrosecond)->MinTime(2.0);

@@ -78,6 +78,7 @@ int main(int argc, char** argv) {
         clock_gettime(clock, &t);
         return t.tv_sec + 1e-9 * t.tv_nsec;
     };
+    const std::int64_t builds0 = world.captureState().listBuilds;
     const double cpu0 = cpuNow(CLOCK_PROCESS_CPUTIME_ID), thread0 = cpuNow(CLOCK_THREAD_CPUTIME_ID);
     const auto t0 = std::chrono::steady_clock::now();
     for (long done = 0; done < steps; done += 100) world.step(std::min(100L, steps - done));  // as furrow_bench
@@ -97,8 +98,9 @@ int main(int argc, char** argv) {
     std::printf("trajectory hash (the state hash with D_c = D_f = 0) %016llx; ledger D_c %.15g, D_f %.15g, residual %.6g; last step P_c %.17g, P_f %.17g\n",
                 static_cast<unsigned long long>(furrow::stateHash(trajectory)), o.collisionalDissipation,
                 o.frictionalDissipation, o.energyResidual, o.collisionalPower, o.frictionalPower);
-    std::printf("%d grains, %d threads: %.3g particle-steps/s (%.1f us/step), %lld contacts, drag %.1f\n", grains,
-                threads, grains * steps / seconds, 1e6 * seconds / steps,
-                static_cast<long long>(world.observables().contactCount), world.observables().dragForce);
+    std::printf("%d grains, %d threads: %.3g particle-steps/s (%.1f us/step), %lld contacts, drag %.1f, %lld list builds\n",
+                grains, threads, grains * steps / seconds, 1e6 * seconds / steps,
+                static_cast<long long>(world.observables().contactCount), world.observables().dragForce,
+                static_cast<long long>(world.captureState().listBuilds - builds0));
     return 0;
 }
