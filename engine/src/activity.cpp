@@ -15,6 +15,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "activity.h"
 #include "pair_law.h"
 #include "world_impl.h"
 
@@ -353,19 +354,19 @@ void World::Impl::sleepStage() {
         const size_t c = static_cast<size_t>(chunksNow[static_cast<size_t>(k)]);
         auto& candidates = a.chunkCandidates[c];
         candidates.clear();
-        const auto& awake = a.chunkAwake[c];
-        const std::int32_t* grains = awake.data();
-        const size_t count = awake.size();
-        for (size_t g = 0; g < count; ++g) {
-            const std::int32_t i = grains[g];
-            const std::int32_t counter = counterOf(i);
-            out[i] = counter;
-            if (counter < holdSteps) continue;
-            bool ok = true;
-            for (std::int32_t p = rows[i]; ok && p < rows[i + 1]; ++p) ok = neighbourSettled(partners[p]);
-            for (std::int32_t q = reverse[i]; ok && q < reverse[i + 1]; ++q) ok = neighbourSettled(reverseRows[q]);
-            if (ok && bladeGapOf(blade, x[i], y[i], radius[i]) > wakeDistance) candidates.push_back(i);
-        }
+        // Per run of consecutive awake grains: the counters first (a loop over a range, wide), then the
+        // few grains quiet for the hold time are looked at (settled reads the counters before this step,
+        // so the order of the two passes changes nothing).
+        forEachRun(a.chunkAwake[c], [&](int first, int last) {
+            for (int i = first; i < last; ++i) out[i] = counterOf(i);
+            for (int i = first; i < last; ++i) {
+                if (out[i] < holdSteps) continue;
+                bool ok = true;
+                for (std::int32_t p = rows[i]; ok && p < rows[i + 1]; ++p) ok = neighbourSettled(partners[p]);
+                for (std::int32_t q = reverse[i]; ok && q < reverse[i + 1]; ++q) ok = neighbourSettled(reverseRows[q]);
+                if (ok && bladeGapOf(blade, x[i], y[i], radius[i]) > wakeDistance) candidates.push_back(i);
+            }
+        });
     });
     a.countersPending = true;
     // 3. Fall asleep, in chunk order: the kinetic energy taken away is booked.
@@ -517,37 +518,63 @@ struct BodySumArrays {
     const double* __restrict wallTangentialForce;
 };
 
-/// The kick, the body sums and the powers of the awake grains, one grain at a time: each sum adds its
-/// grains in the order of the list, as separate loops over it would (the same bits).
+/// v += dt/2 F / m over grains [first, last) (restrict parameters: the loop is then wide).
+inline void kickRange(double* __restrict velocity, const double* __restrict force, const double* __restrict inverse,
+                      double halfDt, int first, int last) {
+    for (int i = first; i < last; ++i) velocity[i] += halfDt * force[i] * inverse[i];
+}
+
+/// The kick, the body sums and the powers of the awake grains, per run of consecutive ones: the kick
+/// and each grain's terms over a range (wide), then the terms added one grain at a time, each sum in the
+/// order of the list, as one loop per sum over the grains would (the same bits).
 template <bool Kick, bool Powers, bool Wall>
 void sumAwakeBodies(const BodySumArrays& a, const std::vector<std::int32_t>& awake, double halfDt, BodySums& sums,
                     double& collisional, double& frictional) {
+    constexpr int kBlock = 32;
     double translational = 0, rotational = 0, momentumX = 0, pc = 0, pf = 0;
-    for (const std::int32_t i : awake) {
-        double vx = a.vx[i], vy = a.vy[i], w = a.spin[i];
+    forEachRun(awake, [&](int first, int last) {
         if constexpr (Kick) {
-            vx += halfDt * a.fx[i] * a.invMass[i];
-            vy += halfDt * a.fy[i] * a.invMass[i];
-            w += halfDt * a.torque[i] * a.invInertia[i];
-            a.vx[i] = vx;
-            a.vy[i] = vy;
-            a.spin[i] = w;
+            kickRange(a.vx, a.fx, a.invMass, halfDt, first, last);
+            kickRange(a.vy, a.fy, a.invMass, halfDt, first, last);
+            kickRange(a.spin, a.torque, a.invInertia, halfDt, first, last);
         }
-        const double m = a.mass[i], r = a.radius[i];
-        translational += 0.5 * m * (vx * vx + vy * vy);
-        rotational += 0.5 * (w * w) * 0.5 * (m * (r * r));
-        momentumX += m * vx;
-        if constexpr (Powers) {
-            pc -= vx * a.dampingForceX[i] + vy * a.dampingForceY[i];
-            pf -= (vx * a.slidingForceX[i] + vy * a.slidingForceY[i]) + w * a.pairTorque[i];
-            if constexpr (Wall) {
-                const ContactPowers<double> wallPower =
-                    contactPowers(0.0, 1.0, vx, vy, r * w, a.wallNormalDamping[i], a.wallTangentialForce[i], 0.0);
-                pc += wallPower.collisional;
-                pf += wallPower.frictional;
+        for (int from = first; from < last; from += kBlock) {
+            const int count = std::min(kBlock, last - from);
+            double kinetic[kBlock], rolling[kBlock], momentum[kBlock], damping[kBlock], sliding[kBlock];
+            double wallDamping[kBlock], wallSliding[kBlock];
+            for (int k = 0; k < count; ++k) {
+                const int i = from + k;
+                const double vx = a.vx[i], vy = a.vy[i], w = a.spin[i];
+                const double m = a.mass[i], r = a.radius[i];
+                kinetic[k] = 0.5 * m * (vx * vx + vy * vy);
+                rolling[k] = 0.5 * (w * w) * 0.5 * (m * (r * r));
+                momentum[k] = m * vx;
+                if constexpr (Powers) {
+                    damping[k] = vx * a.dampingForceX[i] + vy * a.dampingForceY[i];
+                    sliding[k] = (vx * a.slidingForceX[i] + vy * a.slidingForceY[i]) + w * a.pairTorque[i];
+                    if constexpr (Wall) {
+                        const ContactPowers<double> wallPower =
+                            contactPowers(0.0, 1.0, vx, vy, r * w, a.wallNormalDamping[i], a.wallTangentialForce[i], 0.0);
+                        wallDamping[k] = wallPower.collisional;
+                        wallSliding[k] = wallPower.frictional;
+                    }
+                }
+            }
+            for (int k = 0; k < count; ++k) {
+                translational += kinetic[k];
+                rotational += rolling[k];
+                momentumX += momentum[k];
+                if constexpr (Powers) {
+                    pc -= damping[k];
+                    pf -= sliding[k];
+                    if constexpr (Wall) {
+                        pc += wallDamping[k];
+                        pf += wallSliding[k];
+                    }
+                }
             }
         }
-    }
+    });
     sums.translationalKinetic = translational;
     sums.rotationalKinetic = rotational;
     sums.momentumX = momentumX;
