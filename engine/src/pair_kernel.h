@@ -190,7 +190,11 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
     // The AVX-512 double kernel reads both ends' inputs from their BodyRecords (the same values).
     constexpr bool recordsPossible = Ops::bodyRecords && !Adaptive;
     [[maybe_unused]] const bool useRecords = recordsPossible && a.bodyRecords != nullptr;
-    // BodyRecords' fields as the state's arrays (the same values: BodyRecords is filled from them).
+    // The row ends (nondecreasing within a block) mostly lie within eight consecutive grains: then their
+    // inputs are one load and one permutation a field from the state's arrays (Ops::loadNearRecords, the
+    // AVX-512 double kernel, either activity), the same values as BodyRecords or a gather.
+    constexpr bool nearPossible = requires(const double* const (&fields)[7], const std::int32_t* index,
+                                           typename Ops::Records& out) { Ops::loadNearRecords(fields, index, out); };
     [[maybe_unused]] const double* const bodyFields[7] = {a.x, a.y, a.vx, a.vy, a.w, a.r, a.invR};
     // The gather's lines (GatherRecords): the regularized law with activity = "all".
     constexpr bool linesPossible = !Spring && !Adaptive;
@@ -202,41 +206,41 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
         if constexpr (Adaptive) {
             if (!pairActivityLanes<W>(a.activityFlags, i, j, summed) && !a.fullPass) continue;
         }
+        // Where each end's inputs come from: its lanes' records (fromRecord), else a gather of the arrays.
         [[maybe_unused]] typename Ops::Records recordI, recordJ;
+        [[maybe_unused]] bool fromRecordI = false, fromRecordJ = false;
+        if constexpr (nearPossible) fromRecordI = Ops::loadNearRecords(bodyFields, i, recordI);
         if constexpr (recordsPossible) {
             if (useRecords) {
-                // The row ends (nondecreasing within the block) mostly lie within eight consecutive grains.
-                bool near = false;
-                if constexpr (requires { Ops::loadNearRecords(bodyFields, i, recordI); })
-                    near = Ops::loadNearRecords(bodyFields, i, recordI);
-                if (!near) Ops::loadRecords(a.bodyRecords, i, recordI);
+                if (!fromRecordI) Ops::loadRecords(a.bodyRecords, i, recordI);
                 Ops::loadRecords(a.bodyRecords, j, recordJ);
+                fromRecordI = fromRecordJ = true;
             }
         }
-        // Field `field` of BodyRecords for the lanes' ends (`record`), else the array (or its float copy).
-        auto input = [&](int field, const typename Ops::Records& record, const double* values, const float* floatValues,
-                         const std::int32_t* index) -> W {
-            if constexpr (recordsPossible) {
-                if (useRecords) return Ops::recordField(record, field);
+        // Field `field` of the lanes' records (`record`), else the array (or its float copy).
+        auto input = [&](int field, [[maybe_unused]] bool fromRecord, const typename Ops::Records& record,
+                         const double* values, const float* floatValues, const std::int32_t* index) -> W {
+            if constexpr (recordsPossible || nearPossible) {
+                if (fromRecord) return Ops::recordField(record, field);
             }
             (void)field, (void)record;
             return body(values, floatValues, index);
         };
         // The centres' difference in double (the minimum image in x), whatever W's precision.
-        W dx, dy;
-        if constexpr (recordsPossible) {
-            if (useRecords) {
-                dx = Ops::recordDifference(recordI, recordJ, 0, a.length, a.invLength);
-                dy = Ops::recordDifference(recordI, recordJ, 1, 0.0, 0.0);
-            } else {
-                dx = Ops::difference(a.x, i, j, a.length, a.invLength);
-                dy = Ops::difference(a.y, i, j, 0.0, 0.0);
+        auto difference = [&](int field, const double* values, double length, double invLength) -> W {
+            if constexpr (recordsPossible || nearPossible) {
+                if (fromRecordJ) return Ops::recordDifference(recordI, recordJ, field, length, invLength);
             }
-        } else {
-            dx = Ops::difference(a.x, i, j, a.length, a.invLength);
-            dy = Ops::difference(a.y, i, j, 0.0, 0.0);
-        }
-        const W ri = input(5, recordI, a.r, a.radiusFloat, i), rj = input(5, recordJ, a.r, a.radiusFloat, j);
+            if constexpr (nearPossible) {
+                if (fromRecordI)
+                    return Ops::minimumImage(Ops::recordField(recordI, field) - Ops::gather(values, j), length, invLength);
+            }
+            (void)field;
+            return Ops::difference(values, i, j, length, invLength);
+        };
+        const W dx = difference(0, a.x, a.length, a.invLength);
+        const W dy = difference(1, a.y, 0.0, 0.0);
+        const W ri = input(5, fromRecordI, recordI, a.r, a.radiusFloat, i), rj = input(5, fromRecordJ, recordJ, a.r, a.radiusFloat, j);
         const W touch = ri + rj;
         const W distance2 = dx * dx + dy * dy;
         ContactKinematics<W> c;
@@ -261,12 +265,13 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
         c.normalX = select(c.inContact, dx * invDistance, zero);
         c.normalY = select(c.inContact, dy * invDistance, zero);
         c.overlap = touch - distance;
-        const W invRi = input(6, recordI, a.invR, a.invRadiusFloat, i), invRj = input(6, recordJ, a.invR, a.invRadiusFloat, j);
+        const W invRi = input(6, fromRecordI, recordI, a.invR, a.invRadiusFloat, i),
+                invRj = input(6, fromRecordJ, recordJ, a.invR, a.invRadiusFloat, j);
         c.curvature = invRi + invRj;
-        const W vxj = input(2, recordJ, a.vx, a.vxFloat, j), vyj = input(3, recordJ, a.vy, a.vyFloat, j);
-        c.relativeVx = input(2, recordI, a.vx, a.vxFloat, i) - vxj;
-        c.relativeVy = input(3, recordI, a.vy, a.vyFloat, i) - vyj;
-        c.rollingSpeed = ri * input(4, recordI, a.w, a.spinFloat, i) + rj * input(4, recordJ, a.w, a.spinFloat, j);
+        const W vxj = input(2, fromRecordJ, recordJ, a.vx, a.vxFloat, j), vyj = input(3, fromRecordJ, recordJ, a.vy, a.vyFloat, j);
+        c.relativeVx = input(2, fromRecordI, recordI, a.vx, a.vxFloat, i) - vxj;
+        c.relativeVy = input(3, fromRecordI, recordI, a.vy, a.vyFloat, i) - vyj;
+        c.rollingSpeed = ri * input(4, fromRecordI, recordI, a.w, a.spinFloat, i) + rj * input(4, fromRecordJ, recordJ, a.w, a.spinFloat, j);
         if constexpr (Spring) {
             c.dampingSlip = slipVelocity(c.normalX, c.normalY, Ops::gather(a.dampingVx, i) - Ops::gather(a.dampingVx, j),
                                          Ops::gather(a.dampingVy, i) - Ops::gather(a.dampingVy, j),

@@ -442,7 +442,10 @@ struct WideOps<Double8> {
     /// Field f of the i ends minus that of the j ends, minus length times its nearest integer over length
     /// (the periodic image; length 0: none), as difference() forms it.
     static Double8 recordDifference(const Records& i, const Records& j, int f, double length, double invLength) {
-        Double8 d = i.field[f] - j.field[f];
+        return minimumImage(i.field[f] - j.field[f], length, invLength);
+    }
+    /// d minus length times its nearest integer over length (the periodic image; length 0: d).
+    static Double8 minimumImage(Double8 d, double length, double invLength) {
         if (length > 0) d = d - Double8(length) * roundToNearest(d * Double8(invLength));
         return d;
     }
@@ -505,9 +508,7 @@ struct WideOps<Double8> {
     }
     static Double8 difference(const double* base, const std::int32_t* i, const std::int32_t* j, double length,
                               double invLength) {
-        Double8 d = gather(base, i) - gather(base, j);
-        if (length > 0) d = d - Double8(length) * roundToNearest(d * Double8(invLength));
-        return d;
+        return minimumImage(gather(base, i) - gather(base, j), length, invLength);
     }
     static void accumulate(Double4& sum, Double8 value) { sum = (sum + lowHalf(value)) + highHalf(value); }
     static Double8 count(Double8Mask mask) { return _mm512_maskz_mov_pd(mask.bits, _mm512_set1_pd(1.0)); }
