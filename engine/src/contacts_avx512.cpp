@@ -63,7 +63,8 @@ void gatherLinesAvx512(const GatherLineArrays& a, int begin, int end) {
     const std::int32_t* __restrict reversePair = a.reversePair;
     const double* lines = a.lines;
     const std::int32_t mask = a.mask;
-    auto line = [lines, mask](std::int32_t p) { return lines + 8 * static_cast<std::ptrdiff_t>(p & mask); };
+    // (The slot as an unsigned 32-bit value: widened for free, where a signed one takes a sign extension.)
+    auto line = [lines, mask](std::int32_t p) { return lines + 8 * static_cast<std::size_t>(static_cast<std::uint32_t>(p & mask)); };
     // -0.0 where the partner's term changes sign: all but F_t (lane 2) and the spare (lane 7).
     const __m512d partnerSign = _mm512_set_pd(0.0, -0.0, -0.0, -0.0, -0.0, 0.0, -0.0, -0.0);
     // Grain i's eight sums. The first four lines of a row and of a partner list are added without a
@@ -71,35 +72,37 @@ void gatherLinesAvx512(const GatherLineArrays& a, int begin, int end) {
     // never -0), so there is no loop exit to mispredict for the common lengths (1 to 4); longer lists
     // add the rest after.
     constexpr int kUnrolled = 4;
-    // Lane masks of the first four entries of a list of `count`: all eight lanes of load k if k < count.
-    // The bits pass through an empty asm statement, so that the compiler cannot see which masks are
-    // empty and turn the masked loads back into branches on the count (GCC did, for the row's four).
-    auto presentBits = [](std::int32_t count) {
-        std::uint32_t bits = (1u << std::min<std::uint32_t>(static_cast<std::uint32_t>(count), kUnrolled)) - 1;
-        asm("" : "+r"(bits));
-        return bits;
+    // Lane masks of the first four entries of a list of `count`: byte k of presentBytes is 0xFF (all eight
+    // lanes of load k) if k < count, else 0; load k's mask is that byte (a shift and a kmov). The bytes pass
+    // through an empty asm statement, so that the compiler cannot see which masks are empty and turn the
+    // masked loads back into branches on the count (GCC did, for the row's four).
+    auto presentBytes = [](std::int32_t count) {
+        const std::uint32_t present = std::min<std::uint32_t>(static_cast<std::uint32_t>(count), kUnrolled);
+        auto bytes = static_cast<std::uint32_t>((std::uint64_t{1} << (8 * present)) - 1);
+        asm("" : "+r"(bytes));
+        return bytes;
     };
-    auto laneMask = [](std::uint32_t bits, int k) { return _cvtu32_mask8(0xFFu & (0u - ((bits >> k) & 1u))); };
+    auto laneMask = [](std::uint32_t bytes, int k) { return _cvtu32_mask8(bytes >> (8 * k)); };
     auto sums = [&](int i) {
         const std::int32_t rowFirst = rowStart[i], rowCount = rowStart[i + 1] - rowFirst;
         const std::int32_t reverseFirst = reverseStart[i], reverseCount = reverseStart[i + 1] - reverseFirst;
         __m512d sum = _mm512_setzero_pd();
-        const std::uint32_t rowBits = presentBits(rowCount);
+        const std::uint32_t rowBytes = presentBytes(rowCount);
         // A row's lines are consecutive slots unless the ring wraps inside its first four.
         const std::int32_t rowSlot = rowFirst & mask;
         if (rowSlot <= mask - (kUnrolled - 1)) {
-            const double* rowLines = lines + 8 * static_cast<std::ptrdiff_t>(rowSlot);
+            const double* rowLines = lines + 8 * static_cast<std::size_t>(static_cast<std::uint32_t>(rowSlot));
             for (int k = 0; k < kUnrolled; ++k)
-                sum = _mm512_add_pd(sum, _mm512_maskz_load_pd(laneMask(rowBits, k), rowLines + 8 * k));
+                sum = _mm512_add_pd(sum, _mm512_maskz_load_pd(laneMask(rowBytes, k), rowLines + 8 * k));
         } else {
             for (int k = 0; k < kUnrolled; ++k)
-                sum = _mm512_add_pd(sum, _mm512_maskz_load_pd(laneMask(rowBits, k), line(rowFirst + k)));
+                sum = _mm512_add_pd(sum, _mm512_maskz_load_pd(laneMask(rowBytes, k), line(rowFirst + k)));
         }
         for (std::int32_t p = rowFirst + kUnrolled; p < rowFirst + rowCount; ++p) sum = _mm512_add_pd(sum, _mm512_load_pd(line(p)));
         if (reverseFirst + kUnrolled <= a.reverseEntries) {
-            const std::uint32_t reverseBits = presentBits(reverseCount);
+            const std::uint32_t reverseBytes = presentBytes(reverseCount);
             for (int k = 0; k < kUnrolled; ++k) {
-                const __mmask8 present = laneMask(reverseBits, k);
+                const __mmask8 present = laneMask(reverseBytes, k);
                 const __m512d partner = _mm512_maskz_load_pd(present, line(reversePair[reverseFirst + k]));
                 sum = _mm512_add_pd(sum, _mm512_xor_pd(partner, partnerSign));
             }
