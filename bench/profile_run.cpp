@@ -3,7 +3,10 @@
 // or continues a saved bed without a plow:           profile_run STATE_FILE [steps] [threads]
 // Words after the third argument: "float" runs the pair kernel in float ([numerics] precision);
 // "adaptive" runs with [numerics] activity = "adaptive" (from a state file: after three sleep times, as
-// BM_StepPaperPlowAdaptive; FURROW_ADAPTIVE_STATE=FILE keeps that state there and reuses it).
+// BM_StepPaperPlowAdaptive; FURROW_ADAPTIVE_STATE=FILE keeps that state there and reuses it); a word
+// ending in ".toml" runs the state with that scene file's parameters instead of the benchmarks' paper scene
+// (a checkpoint of `furrow run`, e.g. the whole paper run's mid-run state: as it is, without the three
+// sleep times, its sleep state taken from the file).
 // Prints the process's CPU time and the calling (stepping) thread's, which a loaded machine does not inflate, the state
 // hash and the trajectory hash (without the ledger's dissipated energies, whose rounding a regrouped booking changes).
 #include <algorithm>
@@ -17,6 +20,7 @@
 
 #include "bed_file.h"
 #include "paper_scene.h"
+#include "scene_file.h"
 #include "furrow/world.h"
 
 int main(int argc, char** argv) {
@@ -39,15 +43,24 @@ int main(int argc, char** argv) {
         grains = bed.grainCount;
     }
     bool adaptive = false;
+    std::string sceneFile;
     for (int k = 4; k < argc; ++k) {
-        if (std::string(argv[k]) == "float") scene.numerics.precision = furrow::Precision::singlePrecision;
-        if (std::string(argv[k]) == "adaptive") adaptive = true;
+        const std::string word = argv[k];
+        if (word == "float") scene.numerics.precision = furrow::Precision::singlePrecision;
+        if (word == "adaptive") adaptive = true;
+        if (word.size() > 5 && word.ends_with(".toml")) sceneFile = word;
+    }
+    if (!sceneFile.empty()) {
+        scene = furrow::loadSceneFile(sceneFile).params;
+        scene.numerics.threads = threads;
     }
     if (adaptive) scene.numerics.activity = furrow::ActivityMode::adaptive;
     furrow::World world(scene);
     if (fromFile) {
         const char* kept = adaptive ? std::getenv("FURROW_ADAPTIVE_STATE") : nullptr;
-        if (kept && std::filesystem::exists(kept)) {
+        if (!sceneFile.empty()) {
+            world.restoreState(furrow::loadState(argv[1]));
+        } else if (kept && std::filesystem::exists(kept)) {
             world.restoreState(furrow::loadState(kept));
         } else {
             world.restoreState(furrow::loadState(argv[1]));
@@ -65,6 +78,7 @@ int main(int argc, char** argv) {
         clock_gettime(clock, &t);
         return t.tv_sec + 1e-9 * t.tv_nsec;
     };
+    const std::int64_t builds0 = world.captureState().listBuilds;
     const double cpu0 = cpuNow(CLOCK_PROCESS_CPUTIME_ID), thread0 = cpuNow(CLOCK_THREAD_CPUTIME_ID);
     const auto t0 = std::chrono::steady_clock::now();
     for (long done = 0; done < steps; done += 100) world.step(std::min(100L, steps - done));  // as furrow_bench
@@ -84,8 +98,9 @@ int main(int argc, char** argv) {
     std::printf("trajectory hash (the state hash with D_c = D_f = 0) %016llx; ledger D_c %.15g, D_f %.15g, residual %.6g; last step P_c %.17g, P_f %.17g\n",
                 static_cast<unsigned long long>(furrow::stateHash(trajectory)), o.collisionalDissipation,
                 o.frictionalDissipation, o.energyResidual, o.collisionalPower, o.frictionalPower);
-    std::printf("%d grains, %d threads: %.3g particle-steps/s (%.1f us/step), %lld contacts, drag %.1f\n", grains,
-                threads, grains * steps / seconds, 1e6 * seconds / steps,
-                static_cast<long long>(world.observables().contactCount), world.observables().dragForce);
+    std::printf("%d grains, %d threads: %.3g particle-steps/s (%.1f us/step), %lld contacts, drag %.1f, %lld list builds\n",
+                grains, threads, grains * steps / seconds, 1e6 * seconds / steps,
+                static_cast<long long>(world.observables().contactCount), world.observables().dragForce,
+                static_cast<long long>(world.captureState().listBuilds - builds0));
     return 0;
 }
