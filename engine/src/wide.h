@@ -431,12 +431,15 @@ struct WideOps<Double8> {
     /// The same fields (BodyRecords' first seven) from the bodies' arrays, if the lanes' bodies lie within
     /// eight consecutive ones (the row ends of a block: a row holds 2.5 pairs on average): one load and
     /// one permutation a field instead of eight records and a transposition. Returns false otherwise.
+    /// (The loads read only up to the last lane's body, so nothing past the arrays' end.)
     static bool loadNearRecords(const double* const (&fields)[7], const std::int32_t* index, Records& out) {
-        const std::int32_t first = index[0];
-        if (index[7] - first >= 8) return false;
+        const std::int32_t first = index[0], span = index[7] - first;
+        if (span >= 8) return false;
         const __m512i lane = _mm512_cvtepi32_epi64(
             _mm256_sub_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(index)), _mm256_set1_epi32(first)));
-        for (int f = 0; f < 7; ++f) out.field[f] = _mm512_permutexvar_pd(lane, _mm512_loadu_pd(fields[f] + first));
+        const __mmask8 present = _cvtu32_mask8((2u << span) - 1);
+        for (int f = 0; f < 7; ++f)
+            out.field[f] = _mm512_permutexvar_pd(lane, _mm512_maskz_loadu_pd(present, fields[f] + first));
         return true;
     }
     /// Field f of the i ends minus that of the j ends, minus length times its nearest integer over length
