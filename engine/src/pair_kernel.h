@@ -305,13 +305,15 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
         if constexpr (Adaptive) {
             lane.add(lane.elastic, select(summed, f.elasticEnergy, zero));
             lane.add(lane.contacts, Ops::count(c.inContact && summed));
-            lane.add(lane.injected, select(plow && summed, f.forceX * vxj + f.forceY * vyj, zero));
+            if (anyLane(plow && summed)) lane.add(lane.injected, select(plow && summed, f.forceX * vxj + f.forceY * vyj, zero));
             Ops::foldMax(lane.maxOverlap, select(summed, c.overlap * invReference, zero));
         } else {
             lane.add(lane.elastic, f.elasticEnergy);
             lane.add(lane.contacts, Ops::count(c.inContact));
-            // Work the plow does on the grain: its force on the grain times the blade's velocity.
-            lane.add(lane.injected, select(plow, f.forceX * vxj + f.forceY * vyj, zero));
+            // Work the plow does on the grain: its force on the grain times the blade's velocity. Only
+            // blocks with a blade pair add it: the lanes' sums start at +0 and so are never -0, so adding
+            // the +0 of a block without one changes no bit.
+            if (anyLane(plow)) lane.add(lane.injected, select(plow, f.forceX * vxj + f.forceY * vyj, zero));
             Ops::foldMax(lane.maxOverlap, c.overlap * invReference);
         }
     }
