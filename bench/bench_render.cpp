@@ -37,6 +37,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -95,6 +96,12 @@ std::vector<ProcessThread> processThreads() {
         threads.push_back(t);
     }
     return threads;
+}
+
+double threadCpuSeconds() {
+    timespec t{};
+    ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
 double usageSeconds(int who) {
@@ -200,15 +207,22 @@ int main(int argc, char** argv) {
             furrow::render::RenderSnapshot snap;
         };
         std::vector<Case> cases;
-        double snapshotMs = 0;
+        double snapshotMs = 0, snapshotCpuMs = 0;
         if (world) {
             const auto camera = furrow::render::defaultCamera(*world, aspect);
             furrow::render::SnapshotSettings look;
             look.coloring = furrow::render::GrainColoring::speedLab;
+            // As the recording calls it: one snapshot at a time, handed on (each call allocates its own arrays).
+            cases.push_back({"grains by speed", furrow::render::makeSnapshot(*world, look, camera)});
+            const int calls = 50;
             const auto t0 = clock_type::now();
-            for (int k = 0; k < 10; ++k) cases.push_back({"grains by speed", furrow::render::makeSnapshot(*world, look, camera)});
-            snapshotMs = 1e3 * seconds(t0, clock_type::now()) / 10;
-            cases.resize(1);
+            const double cpu0 = threadCpuSeconds();
+            for (int k = 0; k < calls; ++k) {
+                furrow::render::RenderSnapshot handedOn = furrow::render::makeSnapshot(*world, look, camera);
+                if (handedOn.grainX.empty()) std::printf("empty snapshot\n");
+            }
+            snapshotCpuMs = 1e3 * (threadCpuSeconds() - cpu0) / calls;
+            snapshotMs = 1e3 * seconds(t0, clock_type::now()) / calls;
             furrow::CoarseGrainer grainer(furrow::render::fieldGridFor(*world, camera, aspect, 0.5, 1.0));
             grainer.sample(*world);
             const auto fields = grainer.fields();
@@ -245,7 +259,7 @@ int main(int argc, char** argv) {
                         c.name, static_cast<int>(c.snap.grainX.size()), frameMs, 1e3 / frameMs, 1e3 * drawSum / frames,
                         1e3 * readSum / frames, cpuMs, pngMs);
         }
-        if (world) std::printf("makeSnapshot (grains by speed): %.2f ms\n", snapshotMs);
+        if (world) std::printf("makeSnapshot (grains by speed): %.2f ms CPU a call (%.2f ms wall), on the stepping thread\n", snapshotCpuMs, snapshotMs);
     }
     if (!world || steps <= 0 || every <= 0) return 0;
 
