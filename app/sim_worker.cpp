@@ -222,11 +222,11 @@ struct SimWorker::Simulation {
     };
     std::optional<Recording> recording;
 
-    const std::atomic<bool>& uiDrawing;  ///< the worlds' core-sharing flag (SimWorker::setUiDrawing)
+    const std::atomic<bool>& coreSharing;  ///< the worlds' core-sharing flag (SimWorker::setUiDrawing, setRecordingWorking)
 
     Simulation(SimWorkerSettings s, TripleBuffer<SimFrame>& f, std::atomic<bool>& q, std::atomic<bool>& cancel,
-               const std::atomic<bool>& drawing)
-        : settings(std::move(s)), frames(f), quit(q), cancelPreparation(cancel), uiDrawing(drawing) {
+               const std::atomic<bool>& sharing)
+        : settings(std::move(s)), frames(f), quit(q), cancelPreparation(cancel), coreSharing(sharing) {
         pausedByDemo = !settings.startPaused && settings.demosOpenPaused && demoKindOf(settings.scene) != DemoKind::none;
         paused = settings.startPaused || pausedByDemo;
         view = settings.view;
@@ -261,7 +261,7 @@ struct SimWorker::Simulation {
         try {
             auto fresh = std::make_unique<World>(scene);
             fresh->setThreads(threads);
-            fresh->setCoreSharingFlag(&uiDrawing);
+            fresh->setCoreSharingFlag(&coreSharing);
             if (bed) {
                 fresh->restoreState(*bed);
             } else {
@@ -748,7 +748,7 @@ void SimWorker::stop() {
 }
 
 void SimWorker::run() {
-    Simulation simulation(settings_, frames_, quit_, cancelPreparation_, uiDrawing_);
+    Simulation simulation(settings_, frames_, quit_, cancelPreparation_, coreSharing_);
     simulation.speedLimit = Simulation::defaultSpeedLimit(settings_.scene);
     std::vector<Command> batch;
     try {

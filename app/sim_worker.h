@@ -266,10 +266,13 @@ public:
     const SimFrame& frame() const { return frames_.front(); }
     /// Stops and joins the thread (also done by the destructor).
     void stop();
-    /// The UI says it is drawing (any thread, lock-free): meanwhile the simulation runs each stage on
-    /// its own thread alone (World::setCoreSharingFlag), leaving the other cores to the drawing. For a
-    /// window drawn on the CPU (software GL); results are unchanged.
-    void setUiDrawing(bool drawing) { uiDrawing_.store(drawing, std::memory_order_relaxed); }
+    /// The UI says it is drawing (any thread): meanwhile the simulation runs each stage on its own
+    /// thread alone (World::setCoreSharingFlag), leaving the other cores to the drawing. For a window
+    /// drawn on the CPU (software GL); results are unchanged.
+    void setUiDrawing(bool drawing) { shareCores(uiDrawing_, drawing); }
+    /// The same for the Record panel's recording while it works on a frame (any thread: the recorder's
+    /// threads call it, headless::FrameWorkerSettings::coreSharingChanged): it draws and encodes on the CPU.
+    void setRecordingWorking(bool working) { shareCores(recordingWorking_, working); }
 
 private:
     /// The worker thread's side: the World, the sample history, the status and the recording; lives in
@@ -281,7 +284,16 @@ private:
     CommandQueue commands_;
     TripleBuffer<SimFrame> frames_;
     std::atomic<bool> quit_{false};
-    std::atomic<bool> uiDrawing_{false};
+    /// The worlds' core-sharing flag: up while the UI draws or the recording works (either may say so
+    /// from its own thread, hence the lock around the two and their union).
+    std::atomic<bool> coreSharing_{false};
+    std::mutex sharingMutex_;
+    bool uiDrawing_ = false, recordingWorking_ = false;  ///< guarded by sharingMutex_
+    void shareCores(bool& who, bool value) {
+        std::lock_guard<std::mutex> lock(sharingMutex_);
+        who = value;
+        coreSharing_.store(uiDrawing_ || recordingWorking_, std::memory_order_relaxed);
+    }
     /// Set by send() for a NewScene or Reset: a bed preparation under way stops at its next progress
     /// report (it would otherwise hold the commands back until it ends). Cleared before each drain.
     std::atomic<bool> cancelPreparation_{false};

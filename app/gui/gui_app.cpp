@@ -153,6 +153,9 @@ void startRecording(UiState& ui, app::SimWorker& worker) {
         settings.width = size.width;
         settings.height = size.height;
         settings.movieFramesPerSecond = ui.movieRate;
+        // While the recording draws and encodes a frame, the simulation steps on one thread (as while the
+        // window is drawn on the CPU): a recording thread would otherwise stall both of its threads.
+        settings.coreSharingChanged = [&worker](bool working) { worker.setRecordingWorking(working); };
         app::RecordRequest request;
         request.recorder = startRecorder(settings);
         request.framesPerTime = ui.recordRate;

@@ -31,6 +31,7 @@ HeadlessRecorder::HeadlessRecorder(const RecorderSettings& settings) : settings_
     std::fprintf(csv_, "frame,step,time,plow_tip_x,plow_tip_y,camera_x,camera_y,camera_width,image_width,image_height\n");
 
     headless::FrameWorkerSettings frames;
+    frames.coreSharingChanged = settings_.coreSharingChanged;
     frames.width = settings_.width;
     frames.height = settings_.height;
     if (settings_.pngFrames) frames.pngFolder = folder.string();

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdio>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -21,6 +22,9 @@ struct RecorderSettings {
     bool movie = true;
     int width = 1280, height = 720;
     double movieFramesPerSecond = 30;
+    /// Told when the recording starts and stops working on a frame (headless::FrameWorkerSettings::
+    /// coreSharingChanged): the app hands it to SimWorker::setRecordingWorking.
+    std::function<void(bool)> coreSharingChanged;
 };
 
 /// A FrameRecorder that draws with headless::FrameWorker. Constructed on the UI thread (errors: no

@@ -104,6 +104,7 @@ void FrameWorker::addBusy(int change) {
     const bool now = busyParts_ > 0;
     if (now == was) return;
     busy_.store(now, std::memory_order_relaxed);
+    if (settings_.coreSharingChanged) settings_.coreSharingChanged(now);
     const auto at = std::chrono::steady_clock::now();
     if (now) busySince_ = at;
     else times_.coreSharing += std::chrono::duration<double>(at - busySince_).count();

@@ -25,6 +25,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <exception>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -54,6 +55,10 @@ struct FrameWorkerSettings {
     /// The recording's threads and ffmpeg in the SCHED_BATCH class (at the same niceness): they do not
     /// preempt the simulation's threads when they wake, they wait for the next scheduler tick or a sleep.
     bool batchScheduling = true;
+    /// Called when coreSharingFlag() goes up (true) or down (false), on whichever thread changes it, with the
+    /// worker's lock held (keep it short): for a caller whose world's flag has other users too (the app's,
+    /// which its window's drawing raises as well). Empty: none.
+    std::function<void(bool)> coreSharingChanged;
 };
 
 /// Time spent per frame, summed (seconds).
