@@ -3,8 +3,7 @@
 // where the workers help, it keeps them; solo must win by the margin; a later probe undoes a choice the
 // machine no longer supports. The pool's clock is injected: each loop costs what the test says its mode
 // costs (a parallel loop with a held-up worker, a solo loop of the caller's work), so the decisions do
-// not depend on this machine's speed or load. Loops of stages (forChunkStages) run each stage after
-// what it reads.
+// not depend on this machine's speed or load.
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -118,67 +117,6 @@ TEST(ThreadPool, WeightedSharesRunEveryChunkOnce) {
             pool.forChunks(static_cast<int>(weight.size()), weight.data(), [&](int chunk) { runs[static_cast<size_t>(chunk)]++; });
             for (size_t chunk = 0; chunk < weight.size(); ++chunk) ASSERT_EQ(runs[chunk].load(), 1) << "chunk " << chunk;
         }
-}
-
-TEST(ThreadPool, StagesRunAfterWhatTheyReadAndGiveTheSequentialResult) {
-    // Three stages over K chunks in one loop, each chunk's stage reading its ring neighbours' results of
-    // the stage before (as the adaptive pair loop's gather reads neighbouring rows' pairs): every chunk
-    // runs each stage once, never before ready says its inputs are done, and the values are those of
-    // the stages run one after the other. In parallel loops (weights uneven, so the shares differ) and
-    // in the probe's solo slices alike.
-    ThreadPool pool(2);
-    constexpr int kChunks = 23;
-    std::vector<std::int32_t> weight(kChunks);
-    for (int k = 0; k < kChunks; ++k) weight[static_cast<size_t>(k)] = 1 + (k * 7) % 11;
-    auto left = [](int k) { return (k + kChunks - 1) % kChunks; };
-    auto right = [](int k) { return (k + 1) % kChunks; };
-    std::vector<std::int64_t> expected[3];
-    for (auto& v : expected) v.resize(kChunks);
-    for (int round = 0; round < 3 * ThreadPool::kTuningProbeLoops; ++round) {
-        std::vector<std::int64_t> value[3];
-        std::vector<std::atomic<int>> runs[3];
-        for (int s = 0; s < 3; ++s) {
-            value[s].assign(kChunks, -1);
-            runs[s] = std::vector<std::atomic<int>>(kChunks);
-        }
-        std::atomic<int> early{0};
-        pool.forChunkStages(
-            kChunks, 3, weight.data(),
-            [&](int stage, int k) {
-                const size_t c = static_cast<size_t>(k);
-                // A little work per chunk, so the two threads' stages overlap.
-                volatile std::int64_t busy = 0;
-                for (int i = 0; i < 2000; ++i) busy = busy + i;
-                if (stage == 0) {
-                    value[0][c] = round + 3 * k;
-                } else {
-                    const auto& in = value[stage - 1];
-                    const std::int64_t a = in[static_cast<size_t>(left(k))], b = in[c], d = in[static_cast<size_t>(right(k))];
-                    if (a < 0 || b < 0 || d < 0) early.fetch_add(1);
-                    value[stage][c] = a + 2 * b + 5 * d;
-                }
-                runs[stage][c]++;
-            },
-            [&](int stage, int k) {
-                return pool.stageDone(stage - 1, left(k)) && pool.stageDone(stage - 1, k) && pool.stageDone(stage - 1, right(k));
-            });
-        for (int k = 0; k < kChunks; ++k) expected[0][static_cast<size_t>(k)] = round + 3 * k;
-        for (int s = 1; s < 3; ++s)
-            for (int k = 0; k < kChunks; ++k)
-                expected[s][static_cast<size_t>(k)] = expected[s - 1][static_cast<size_t>(left(k))] +
-                                                      2 * expected[s - 1][static_cast<size_t>(k)] +
-                                                      5 * expected[s - 1][static_cast<size_t>(right(k))];
-        ASSERT_EQ(early.load(), 0) << "a stage ran before its inputs, round " << round;
-        for (int s = 0; s < 3; ++s)
-            for (int k = 0; k < kChunks; ++k) {
-                ASSERT_EQ(runs[s][static_cast<size_t>(k)].load(), 1) << "stage " << s << " chunk " << k;
-                ASSERT_EQ(value[s][static_cast<size_t>(k)], expected[s][static_cast<size_t>(k)]) << "stage " << s << " chunk " << k;
-            }
-        // A one-stage loop between them uses the same shares: its chunks run once too.
-        std::vector<std::atomic<int>> single(kChunks);
-        pool.forChunks(kChunks, weight.data(), [&](int k) { single[static_cast<size_t>(k)]++; });
-        for (int k = 0; k < kChunks; ++k) ASSERT_EQ(single[static_cast<size_t>(k)].load(), 1);
-    }
 }
 
 }  // namespace

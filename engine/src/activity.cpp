@@ -5,8 +5,6 @@
 //   sleepStage  quiet counters from v(n); a grain quiet for the hold time whose listed neighbours are
 //               quiet or asleep, and that is farther than the wake distance from the blade, falls
 //               asleep: v = w = 0, its kinetic energy booked as ledger.sleepDissipation.
-//               Its tests (sleepTestChunk) usually ran already at the end of the step before, in the
-//               pair loop after each chunk's kick (contactForcesAdaptive; Activity::sleepTestsStep).
 //   wakeStage   a sleeping grain wakes when an awake grain touching it moves faster than wake_speed or
 //               is pushed harder than wake_acceleration, or when its surface comes within wake_distance
 //               of the blade's. A woken grain starts at rest (it missed this step's drift) and wakes its
@@ -26,7 +24,10 @@ namespace furrow {
 namespace {
 
 /// The blade as a segment from the tip, and what a gap to it needs.
-using Blade = BladeSegment;
+struct Blade {
+    bool present = false;
+    double tipX = 0, tipY = 0, cosAlpha = 0, sinAlpha = 0, length = 0, diskRadius = 0, period = 0;
+};
 
 Blade bladeOf(const Model& model, const State& state) {
     Blade b;
@@ -94,7 +95,6 @@ void World::Impl::resetActivity() {
     a.extentXMax.assign(c, 0.0);
     a.extentYMax.assign(c, 0.0);
     a.freshGrains.clear();
-    a.sleepTestsStep = -1;
     a.chunkFull.assign(c, 0);
     a.fullChunks.clear();
     a.fullPass = true;
@@ -225,15 +225,14 @@ void World::Impl::refreshChunkCaches(int chunk) {
     a.chunkChanged[c] = 0;
 }
 
-bool World::Impl::refreshChangedChunks() {
+void World::Impl::refreshChangedChunks() {
     auto& a = activity;
     auto& changed = a.scratchChunks;
     changed.clear();
     for (int c = 0; c < chunkCount(); ++c)
         if (a.chunkChanged[static_cast<size_t>(c)]) changed.push_back(c);
-    if (changed.empty()) return false;
+    if (changed.empty()) return;
     pool.forChunks(static_cast<int>(changed.size()), [&](int k) { refreshChunkCaches(changed[static_cast<size_t>(k)]); });
-    return true;
 }
 
 void World::Impl::buildTouched() {
@@ -273,96 +272,51 @@ void World::Impl::buildTouched() {
     weighTouched();
 }
 
-std::int32_t World::Impl::chunkWeight(ChunkLoop loop, int chunk) const {
-    // What a chunk costs in each loop, in units of about ten cycles: per-chunk timings (rdtsc) of the
-    // paper mound's adaptive steps fitted to a part per visited chunk (its scan of its grains or of its
-    // rows' pairs, its wall contacts) and a part per awake grain (bench/RESULTS.md, session 10). The
-    // part per chunk is most of the cost of a chunk with few awake grains.
-    const auto& a = activity;
-    const size_t c = static_cast<size_t>(chunk);
-    const std::int32_t awake = static_cast<std::int32_t>(a.chunkAwake[c].size());
-    const int first = chunk * kChunkSize, last = std::min(state.grainCount, first + kChunkSize);
-    const std::int32_t sleepTests = awake > 0 ? 81 + (14 * awake) / 25 : 0;  // 810 cycles + 5.6 per awake grain
-    switch (loop) {
-        case ChunkLoop::sleep: return sleepTests;
-        case ChunkLoop::drift:  // 660 + 6.5 per awake grain; remaking a changed chunk's caches 1550
-            return 66 + (13 * awake) / 20 + (a.chunkChanged[c] ? 155 : 0);
-        case ChunkLoop::pairs: {
-            // The pairs: 4.7 per pair of its rows scanned + 36 per awake grain (every pair: 25 per pair);
-            // the gather and kick: 1210 + 36 per awake grain; then its sleep tests.
-            const bool rows = list.start.size() == static_cast<size_t>(state.grainCount) + 1;
-            const std::int32_t pairs = rows ? list.start[last] - list.start[first] : 3 * (last - first);
-            const std::int32_t kernel = a.fullPass || a.chunkFull[c] ? (5 * pairs) / 2 : (47 * pairs) / 100 + (18 * awake) / 5;
-            return kernel + (121 * (last - first)) / kChunkSize + (18 * awake) / 5 + sleepTests;
-        }
-    }
-    return 1;
+std::int32_t World::Impl::chunkWeight(int chunk, bool full) const {
+    // A chunk's awake grains set most of a loop's work on it; a chunk evaluated in full (after a build)
+    // costs all its pairs; any visited chunk a little (its blocks of pairs are scanned).
+    return (full ? kChunkSize : static_cast<std::int32_t>(activity.chunkAwake[static_cast<size_t>(chunk)].size())) + 16;
 }
 
 void World::Impl::weighTouched() {
     auto& a = activity;
     a.touchedWeight.resize(a.touchedChunks.size());
-    a.touchedIndex.assign(static_cast<size_t>(chunkCount()), -1);
     for (size_t k = 0; k < a.touchedChunks.size(); ++k) {
         const int c = a.touchedChunks[k];
-        a.touchedWeight[k] = chunkWeight(ChunkLoop::pairs, c);
-        a.touchedIndex[static_cast<size_t>(c)] = static_cast<std::int32_t>(k);
+        a.touchedWeight[k] = chunkWeight(c, a.fullPass || a.chunkFull[static_cast<size_t>(c)]);
     }
 }
 
-void World::Impl::listNeighbourChunks() {
+void World::Impl::sleepStage() {
     auto& a = activity;
-    const size_t chunks = static_cast<size_t>(chunkCount());
-    if (a.neighbourRevision == list.revision && a.neighbourChunks.size() == chunks) return;
-    a.neighbourChunks.resize(chunks);
-    for (size_t c = 0; c < chunks; ++c) a.neighbourChunks[c] = list.reverseChunks[c];
-    // d in reverseChunks[c]: d's rows hold partners in c, so c is among d's rows' partners' chunks.
-    for (size_t c = 0; c < chunks; ++c)
-        for (std::int32_t d : list.reverseChunks[c]) a.neighbourChunks[static_cast<size_t>(d)].push_back(static_cast<std::int32_t>(c));
-    for (auto& neighbours : a.neighbourChunks) {
-        std::sort(neighbours.begin(), neighbours.end());
-        neighbours.erase(std::unique(neighbours.begin(), neighbours.end()), neighbours.end());
-    }
-    a.neighbourRevision = list.revision;
-}
-
-bool World::Impl::pairLoopStageReady(int stage, int chunk) const {
-    // The gather and kick of a chunk (stage 1) sum the pairs of its rows and of the rows that hold its
-    // grains (reverseChunks), and its kick changes velocities those rows' kernels read: it waits for
-    // their pairs (stage 0). Its sleep tests (stage 2) read its grains' and their listed neighbours'
-    // v(n+1): they wait for those chunks' kicks. Chunks not touched have no stages (nothing in them moves).
-    const auto& a = activity;
-    const size_t c = static_cast<size_t>(chunk);
-    if (!pool.stageDone(stage - 1, a.touchedIndex[c])) return false;
-    for (std::int32_t d : stage == 1 ? list.reverseChunks[c] : a.neighbourChunks[c]) {
-        const std::int32_t k = a.touchedIndex[static_cast<size_t>(d)];
-        if (k >= 0 && !pool.stageDone(stage - 1, k)) return false;
-    }
-    return true;
-}
-
-SleepTest World::Impl::sleepTestOf() const {
-    SleepTest t;
-    t.blade = bladeOf(model, state);
-    t.hold = holdSteps();
-    t.quietSpeed2 = model.scene.numerics.sleepSpeed * model.scene.numerics.sleepSpeed;
-    t.wakeDistance = model.scene.numerics.wakeDistance;
-    return t;
-}
-
-void World::Impl::sleepTestChunk(const SleepTest& test, int chunk) {
+    for (std::int32_t i : a.freshGrains) a.bodyFlags[i] &= static_cast<std::uint8_t>(~Activity::kFresh);
+    a.freshGrains.clear();
+    refreshChangedChunks();
+    if (!list.hasPairs) return;  // the neighbour condition needs the rows
+    const auto& numerics = model.scene.numerics;
+    const std::int32_t hold = holdSteps();
+    const double quietSpeed2 = numerics.sleepSpeed * numerics.sleepSpeed;
+    const int n = state.grainCount;
+    const int firstPlow = state.firstPlowDisk();
+    std::int32_t* quiet = state.quietSteps.data();
+    auto& next = a.nextQuietSteps;
+    next.resize(static_cast<size_t>(n));
+    auto& chunksNow = a.scratchChunks;  // the chunks with awake grains now
+    chunksNow.clear();
+    auto& weight = a.loopWeight;
+    weight.clear();
+    for (int c = 0; c < chunkCount(); ++c)
+        if (!a.chunkAwake[static_cast<size_t>(c)].empty()) {
+            chunksNow.push_back(c);
+            weight.push_back(chunkWeight(c, false));
+        }
     // 1. Quiet counters, from v(n): an awake grain's new counter (quietAfter), written to nextQuietSteps
-    //    and copied to the state by kickDriftAdaptive's loop, so this loop can read its neighbours'
+    //    and copied to the state by kickDriftAdaptive's loop, so this one loop can read its neighbours'
     //    counters as they were and form their new ones itself (the same values as a loop of its own).
     // 2. Candidates: quiet for the hold time, every listed neighbour quiet or asleep, no blade disk
     //    among them, and farther than the wake distance from the blade.
-    auto& a = activity;
-    const std::int32_t hold = test.hold;
-    const double quietSpeed2 = test.quietSpeed2;
-    const int n = state.grainCount;
-    const int firstPlow = state.firstPlowDisk();
+    const Blade blade = bladeOf(model, state);
     // The arrays as plain pointers: the loop's stores (next) then do not make the compiler reload them.
-    const std::int32_t* __restrict quiet = state.quietSteps.data();
     const double* __restrict radius = state.radius.data();
     const double* __restrict spin = state.spin.data();
     const double* __restrict vx = state.vx.data();
@@ -371,8 +325,8 @@ void World::Impl::sleepTestChunk(const SleepTest& test, int chunk) {
     const std::int32_t* __restrict partner = list.partner.data();
     const std::int32_t* __restrict reverseStart = list.reverseStart.data();
     const std::int32_t* __restrict reverseRow = list.reverseRow.data();
-    std::int32_t* __restrict nextQuiet = a.nextQuietSteps.data();
-    // By value: the loop below then keeps the pointers in registers.
+    std::int32_t* __restrict nextQuiet = next.data();
+    // By value: the task below copies them, so the pointers stay in registers across its calls.
     const auto quietAfter = [=](std::int32_t i) {
         const double rolling = radius[i] * spin[i];
         const double speed2 = vx[i] * vx[i] + vy[i] * vy[i] + rolling * rolling;
@@ -385,58 +339,37 @@ void World::Impl::sleepTestChunk(const SleepTest& test, int chunk) {
         // Awake, so counted in step 1: quietAfter(body) >= hold, its speed looked at only if the count can reach the hold.
         return quiet[body] + 1 >= hold && quietAfter(body) >= hold;
     };
-    const size_t c = static_cast<size_t>(chunk);
-    auto& candidates = a.chunkCandidates[c];
-    candidates.clear();
     const double* __restrict x = state.x.data();
     const double* __restrict y = state.y.data();
-    const BladeSegment& blade = test.blade;
-    const double wakeDistance = test.wakeDistance;
-    // Per run of consecutive awake grains: the counters first (a loop over a range, wide), then the
-    // few grains quiet for the hold time are looked at (settled reads the counters before this step,
-    // so the order of the two passes changes nothing).
-    forEachRun(a.chunkAwake[c], [&](int first, int last) {
-        for (int i = first; i < last; ++i) nextQuiet[i] = quietAfter(i);
-        for (int i = first; i < last; ++i) {
-            if (nextQuiet[i] < hold) continue;
-            bool ok = true;
-            for (std::int32_t p = rowStart[i]; ok && p < rowStart[i + 1]; ++p) ok = settled(partner[p]);
-            for (std::int32_t q = reverseStart[i]; ok && q < reverseStart[i + 1]; ++q) ok = settled(reverseRow[q]);
-            if (ok && bladeGapOf(blade, x[i], y[i], radius[i]) > wakeDistance) candidates.push_back(i);
-        }
+    const double wakeDistance = numerics.wakeDistance;
+    pool.forChunks(static_cast<int>(chunksNow.size()), weight.data(), [&](int k) {
+        const auto counterOf = quietAfter;
+        const auto neighbourSettled = settled;
+        std::int32_t* __restrict out = nextQuiet;
+        const std::int32_t* __restrict rows = rowStart;
+        const std::int32_t* __restrict partners = partner;
+        const std::int32_t* __restrict reverse = reverseStart;
+        const std::int32_t* __restrict reverseRows = reverseRow;
+        const std::int32_t holdSteps = hold;
+        const size_t c = static_cast<size_t>(chunksNow[static_cast<size_t>(k)]);
+        auto& candidates = a.chunkCandidates[c];
+        candidates.clear();
+        // Per run of consecutive awake grains: the counters first (a loop over a range, wide), then the
+        // few grains quiet for the hold time are looked at (settled reads the counters before this step,
+        // so the order of the two passes changes nothing).
+        forEachRun(a.chunkAwake[c], [&](int first, int last) {
+            for (int i = first; i < last; ++i) out[i] = counterOf(i);
+            for (int i = first; i < last; ++i) {
+                if (out[i] < holdSteps) continue;
+                bool ok = true;
+                for (std::int32_t p = rows[i]; ok && p < rows[i + 1]; ++p) ok = neighbourSettled(partners[p]);
+                for (std::int32_t q = reverse[i]; ok && q < reverse[i + 1]; ++q) ok = neighbourSettled(reverseRows[q]);
+                if (ok && bladeGapOf(blade, x[i], y[i], radius[i]) > wakeDistance) candidates.push_back(i);
+            }
+        });
     });
-}
-
-void World::Impl::sleepStage() {
-    auto& a = activity;
-    for (std::int32_t i : a.freshGrains) a.bodyFlags[i] &= static_cast<std::uint8_t>(~Activity::kFresh);
-    a.freshGrains.clear();
-    // The tests may have run in the last step's pair loop (after its kicks: the same state as here).
-    // A chunk remade now would make them stale (nothing between the two changes one).
-    const bool changed = refreshChangedChunks();
-    bool testsDone = a.sleepTestsStep == state.step && !changed;
-    if (a.sleepTestsStep >= 0 && !testsDone)
-        for (auto& candidates : a.chunkCandidates) candidates.clear();
-    a.sleepTestsStep = -1;
-    if (!list.hasPairs) return;  // the neighbour condition needs the rows
-    a.nextQuietSteps.resize(static_cast<size_t>(state.grainCount));
-    auto& chunksNow = a.scratchChunks;  // the chunks with awake grains now
-    chunksNow.clear();
-    auto& weight = a.loopWeight;
-    weight.clear();
-    for (int c = 0; c < chunkCount(); ++c)
-        if (!a.chunkAwake[static_cast<size_t>(c)].empty()) {
-            chunksNow.push_back(c);
-            weight.push_back(chunkWeight(ChunkLoop::sleep, c));
-        }
-    if (!testsDone) {
-        const SleepTest test = sleepTestOf();
-        pool.forChunks(static_cast<int>(chunksNow.size()), weight.data(),
-                       [&](int k) { sleepTestChunk(test, chunksNow[static_cast<size_t>(k)]); });
-    }
     a.countersPending = true;
     // 3. Fall asleep, in chunk order: the kinetic energy taken away is booked.
-    std::int32_t* quiet = state.quietSteps.data();
     double removed = 0;
     for (int c : chunksNow) {
         double kinetic = 0;

@@ -187,7 +187,7 @@ void World::Impl::contactForces(bool advanceHistory, ChunkTask afterChunk) {
     grainPowersBooked = false;  // the next gatherKick books these results' powers
     gatherRecords.written = false;
     if (activity.enabled) {
-        contactForcesAdaptive(advanceHistory);  // (never with afterChunk: see gatherKickAdaptive)
+        contactForcesAdaptive(advanceHistory);  // (never with afterChunk: see contactForcesAndGatherKick)
         return;
     }
     const auto& scene = model.scene;
@@ -244,7 +244,7 @@ void World::Impl::contactForces(bool advanceHistory, ChunkTask afterChunk) {
     }
 }
 
-void World::Impl::contactForcesAdaptive(bool advanceHistory, ChunkTask gather, ChunkTask sleepTests) {
+void World::Impl::contactForcesAdaptive(bool advanceHistory) {
     // The touched chunks' pairs (regularized Coulomb only: validateScene refuses the spring model with
     // activity); a chunk's sums are its awake pairs' plus its cached sleeping pairs'.
     refreshChangedChunks();
@@ -275,7 +275,7 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory, ChunkTask gather, C
         if (!activity.chunkTouched[static_cast<size_t>(chunk)])
             chunkSums.pairs[static_cast<size_t>(chunk)] = withFrozen(static_cast<size_t>(chunk), PairSums{});
     const auto& touched = activity.touchedChunks;
-    auto kernel = [&](int k) {
+    pool.forChunks(static_cast<int>(touched.size()), activity.touchedWeight.data(), [&](int k) {
         const int chunk = touched[static_cast<size_t>(k)];
         const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
         PairSums sums;
@@ -296,22 +296,7 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory, ChunkTask gather, C
         if (single) run(floatArrays, floatLaw);
         else run(doubleArrays, doubleLaw);
         chunkSums.pairs[static_cast<size_t>(chunk)] = withFrozen(static_cast<size_t>(chunk), sums);
-    };
-    const int touchedCount = static_cast<int>(touched.size());
-    if (!gather) {
-        pool.forChunks(touchedCount, activity.touchedWeight.data(), kernel);
-    } else {
-        // One loop of stages (pairLoopStageReady says what each waits for): a fork and a join per step
-        // instead of one per stage, and a chunk's gather while its pairs are still in cache.
-        listNeighbourChunks();
-        pool.forChunkStages(
-            touchedCount, sleepTests ? 3 : 2, activity.touchedWeight.data(),
-            [&](int stage, int k) {
-                if (stage == 0) kernel(k);
-                else (stage == 1 ? gather : sleepTests)(touched[static_cast<size_t>(k)]);
-            },
-            [&](int stage, int k) { return pairLoopStageReady(stage, touched[static_cast<size_t>(k)]); });
-    }
+    });
     for (std::int32_t c : activity.fullChunks) activity.chunkFull[static_cast<size_t>(c)] = 0;
     activity.fullChunks.clear();
 }

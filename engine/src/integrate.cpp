@@ -239,7 +239,7 @@ void World::Impl::kickDriftAdaptive() {
         const size_t chunk = static_cast<size_t>(c);
         if (act.chunkChanged[chunk] || !act.chunkAwake[chunk].empty()) {
             chunks.push_back(c);
-            weight.push_back(chunkWeight(ChunkLoop::drift, c));  // a changed chunk's caches are remade too
+            weight.push_back(chunkWeight(c, act.chunkChanged[chunk] != 0));  // a changed chunk's caches are remade
         } else {
             chunkSums.drift[chunk].maxDisplacement2 = act.sleepingDisplacement2[chunk];
         }
@@ -741,12 +741,8 @@ BodySums kickAndSumBodies(const KickArrays& a, int begin, int end) {
 
 }  // namespace
 
-void World::Impl::contactForcesAndGatherKick(bool kick, bool sleepTestsAhead) {
-    if (activity.enabled) {
-        gatherKickAdaptive(kick, true, sleepTestsAhead);
-        return;
-    }
-    if (pool.threads() == 1) {
+void World::Impl::contactForcesAndGatherKick(bool kick) {
+    if (pool.threads() == 1 && !activity.enabled) {
         gatherKick(kick, true);
         return;
     }
@@ -756,7 +752,8 @@ void World::Impl::contactForcesAndGatherKick(bool kick, bool sleepTestsAhead) {
 
 void World::Impl::gatherKick(bool kick, bool withContactForces) {
     if (activity.enabled) {
-        gatherKickAdaptive(kick, withContactForces);
+        if (withContactForces) contactForces();
+        gatherKickAdaptive(kick);
         return;
     }
     const auto& scene = model.scene;
@@ -836,7 +833,7 @@ void World::Impl::gatherKick(bool kick, bool withContactForces) {
     grainPowersBooked = true;
 }
 
-void World::Impl::gatherKickAdaptive(bool kick, bool withContactForces, bool sleepTestsAhead) {
+void World::Impl::gatherKickAdaptive(bool kick) {
     // gatherKick for the awake grains of the touched chunks: their pair forces and the wall's, then the
     // second half kick. The wall is evaluated for every grain of a touched chunk (a sleeping grain at
     // rest: its entries hold its static contact), its force added to the awake ones.
@@ -851,13 +848,14 @@ void World::Impl::gatherKickAdaptive(bool kick, bool withContactForces, bool sle
     prepareGrainPowers();
     // The pool runs over the touched chunks (every chunk with an awake grain is one); the others only
     // add their cached sums, on the calling thread (a parallel loop's claims would cost more).
-    auto gatherChunk = [&, hasWall, g](int chunk) {
+    const auto& touched = activity.touchedChunks;
+    pool.forChunks(static_cast<int>(touched.size()), activity.touchedWeight.data(), [&, hasWall, g](int k) {
+        const int chunk = touched[static_cast<size_t>(k)];
         const size_t c = static_cast<size_t>(chunk);
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
         pairForces.visit([&](const auto& results) {
             // Per run of consecutive awake grains (each grain's sum is its own), with the powers'
-            // per-grain terms (GrainPowerTerms) from the same entries. (Per chunk: with
-            // withContactForces, the kernel sizes the results after this function starts.)
+            // per-grain terms (GrainPowerTerms) from the same entries.
             const auto gather = gatherArrays(list, results, state, mass, g, &grainPowers);
             forEachRun(activity.chunkAwake[c], [&](int first, int last) { gatherPairForces<true, false>(gather, first, last); });
         });
@@ -865,23 +863,7 @@ void World::Impl::gatherKickAdaptive(bool kick, bool withContactForces, bool sle
         // The kick, with the awake grains' P_c, P_f booked with their v(n+1) (a sleeping grain has v = w = 0:
         // no term); the boundary bodies' side is left to bookDissipation.
         chunkSums.bodies[c] = adaptiveBodySums(chunk, kick, &chunkSums.dissipation[c]);
-    };
-    const auto& touched = activity.touchedChunks;  // (made by contactForcesAdaptive with withContactForces)
-    if (withContactForces) {
-        // In the pair loop, after each chunk's pairs; the next step's sleep tests after the kicks (they
-        // read v(n+1), which nothing changes before the next step's sleep stage).
-        const bool sleepTests = sleepTestsAhead && list.hasPairs;
-        const SleepTest test = sleepTests ? sleepTestOf() : SleepTest{};
-        if (sleepTests) activity.nextQuietSteps.resize(static_cast<size_t>(n));
-        grainPowersBooked = false;  // as contactForces: these results' powers are booked below
-        gatherRecords.written = false;
-        auto sleepTestTask = [&](int chunk) { sleepTestChunk(test, chunk); };
-        contactForcesAdaptive(true, ChunkTask::of(gatherChunk), sleepTests ? ChunkTask::of(sleepTestTask) : ChunkTask{});
-        if (sleepTests) activity.sleepTestsStep = state.step + 1;
-    } else {
-        pool.forChunks(static_cast<int>(touched.size()), activity.touchedWeight.data(),
-                       [&](int k) { gatherChunk(touched[static_cast<size_t>(k)]); });
-    }
+    });
     for (int chunk = 0; chunk < chunkCount(); ++chunk)
         if (!activity.chunkTouched[static_cast<size_t>(chunk)]) {
             chunkSums.bodies[static_cast<size_t>(chunk)] = adaptiveBodySums(chunk, kick);

@@ -37,7 +37,7 @@ void ThreadPool::start(int threads) {
     tuning_ = Tuning{};
     const int count = std::max(1, threads);
     count_ = count;  // before any worker starts: workers read it
-    shares_ = std::make_unique<Share[]>(static_cast<size_t>(kMaxStages * count));
+    shares_ = std::make_unique<Share[]>(static_cast<size_t>(count));
     workers_.reserve(static_cast<size_t>(count - 1));
     for (int i = 1; i < count; ++i) workers_.emplace_back([this, i] { workerLoop(i); });
 }
@@ -54,44 +54,25 @@ void ThreadPool::stop() {
     count_ = 1;
 }
 
-bool ThreadPool::claimFrom(Share& share, std::uint32_t job, int& chunk, bool down) {
-    // Upward the claim holds the next chunk and end the share's end; downward the claim holds one past
-    // the next chunk and end the share's start.
+bool ThreadPool::claimFrom(Share& share, std::uint32_t job, int& chunk) {
     std::uint64_t claim = share.claim.load(std::memory_order_acquire);
     do {
         if (static_cast<std::uint32_t>(claim >> 32) != job) return false;
-        const int next = static_cast<int>(claim & 0xffffffffu);
-        const int bound = share.end.load(std::memory_order_acquire);
-        if (down ? next <= bound : next >= bound) return false;
-        chunk = down ? next - 1 : next;
-    } while (!share.claim.compare_exchange_weak(claim, down ? claim - 1 : claim + 1, std::memory_order_acq_rel,
-                                                std::memory_order_acquire));
+        chunk = static_cast<int>(claim & 0xffffffffu);
+        if (chunk >= share.end.load(std::memory_order_acquire)) return false;
+    } while (!share.claim.compare_exchange_weak(claim, claim + 1, std::memory_order_acq_rel, std::memory_order_acquire));
     return true;
 }
 
 void ThreadPool::drain(std::uint32_t job, int self) {
     const int count = threads();
     int finished = 0;
-    // Stage by stage (a one-stage loop's later shares are empty); in each, own share first, then the
-    // others'. A stage's chunk waits until ready: its inputs of the stage before are being finished by
-    // other threads (every chunk of that stage is claimed once a thread gets here).
-    for (int stage = 0; stage < kMaxStages; ++stage) {
-        const bool down = stage % 2 == 1;
-        for (int k = 0; k < count; ++k) {
-            Share& share = shares_[static_cast<size_t>(stage * count + (self + k) % count)];
-            int chunk;
-            while (claimFrom(share, job, chunk, down)) {
-                if (stage > 0)
-                    for (int spin = 0; !readyFunction_(readyContext_, stage, chunk); ++spin) {
-                        if (spin < 4000) FURROW_PAUSE();
-                        else std::this_thread::yield();  // the thread it waits for lost its core
-                    }
-                taskFunction_(taskContext_, stage, chunk);
-                if (stage + 1 < stages_)
-                    stageDone_[static_cast<size_t>(stage) * stageCapacity_ + static_cast<size_t>(chunk)].store(
-                        job, std::memory_order_release);
-                ++finished;
-            }
+    for (int k = 0; k < count; ++k) {  // own share first, then the others'
+        Share& share = shares_[static_cast<size_t>((self + k) % count)];
+        int chunk;
+        while (claimFrom(share, job, chunk)) {
+            taskFunction_(taskContext_, chunk);
+            ++finished;
         }
     }
     // One count per thread and loop, not one per chunk: the counter's cache line then crosses between
@@ -158,18 +139,11 @@ void ThreadPool::tuningDone(double seconds) {
     (t.slice % 2 == 1 ? t.soloSeconds : t.parallelSeconds)[static_cast<size_t>(t.slice / 2)] += seconds;
 }
 
-void ThreadPool::run(int chunkCount, int stages, TaskFn function, void* context, ReadyFn ready, void* readyContext,
-                     const std::int32_t* weight) {
-    stages = std::clamp(stages, 1, kMaxStages);
-    // On the caller alone the stages run one after the other: each reads the one before complete.
-    auto inOrder = [&] {
-        for (int stage = 0; stage < stages; ++stage)
-            for (int chunk = 0; chunk < chunkCount; ++chunk) function(context, stage, chunk);
-    };
+void ThreadPool::run(int chunkCount, TaskFn function, void* context, const std::int32_t* weight) {
     const bool shared = soloFlag_ && soloFlag_->load(std::memory_order_relaxed);
     if (workers_.empty() || chunkCount <= 1 || shared) {
         loopSolo_ = true;
-        inOrder();
+        for (int chunk = 0; chunk < chunkCount; ++chunk) function(context, chunk);
         return;
     }
     bool timed = false;
@@ -177,25 +151,16 @@ void ThreadPool::run(int chunkCount, int stages, TaskFn function, void* context,
     loopSolo_ = solo;
     const double start = timed ? clock_() : 0.0;
     if (solo) {
-        inOrder();
+        for (int chunk = 0; chunk < chunkCount; ++chunk) function(context, chunk);
         if (timed) tuningDone(clock_() - start);
         return;
     }
-    taskFunction_ = function;
-    taskContext_ = context;
-    readyFunction_ = ready;
-    readyContext_ = readyContext;
-    stages_ = stages;
-    runParallel(chunkCount, stages, weight);
+    runParallel(chunkCount, function, context, weight);
     if (timed) tuningDone(clock_() - start);
 }
 
-void ThreadPool::runParallel(int chunkCount, int stages, const std::int32_t* weight) {
+void ThreadPool::runParallel(int chunkCount, TaskFn function, void* context, const std::int32_t* weight) {
     const int count = threads();
-    if (stages > 1 && stageCapacity_ < static_cast<size_t>(chunkCount)) {  // no worker reads it between loops
-        stageCapacity_ = static_cast<size_t>(chunkCount);
-        stageDone_ = std::make_unique<std::atomic<std::uint32_t>[]>(kMaxStages * stageCapacity_);
-    }
     // Share t ends where the running sum of the weights passes (t + 1) / count of their total.
     std::int64_t total = 0;
     if (weight)
@@ -212,23 +177,18 @@ void ThreadPool::runParallel(int chunkCount, int stages, const std::int32_t* wei
     // the notification only when one sleeps (sleepers_, see workerLoop).
     std::uint32_t job = job_.load(std::memory_order_relaxed) + 1;
     if (job == 0) job = 1;
-    const int tasks = stages * chunkCount;
-    chunkCount_.store(tasks, std::memory_order_relaxed);
+    taskFunction_ = function;
+    taskContext_ = context;
+    chunkCount_.store(chunkCount, std::memory_order_relaxed);
     completed_.store(0, std::memory_order_relaxed);
     for (int t = 0, begin = 0; t < count; ++t) {
+        Share& share = shares_[static_cast<size_t>(t)];
         const int end = shareEnd(t);
-        for (int stage = 0; stage < kMaxStages; ++stage) {
-            Share& share = shares_[static_cast<size_t>(stage * count + t)];
-            // Upward: claim at the start, bound at the end; downward the other way (claimFrom); a stage
-            // this loop does not have: an empty share. The claim (with the new job's tag) before the
-            // bound: a thread still trying to claim a chunk of the last job that reads the new bound then
-            // sees the claim changed, and its claim fails.
-            const bool down = stage % 2 == 1;
-            const int from = stage < stages ? (down ? end : begin) : 0, bound = stage < stages ? (down ? begin : end) : 0;
-            share.claim.store((static_cast<std::uint64_t>(job) << 32) | static_cast<std::uint32_t>(from),
-                              std::memory_order_relaxed);
-            share.end.store(bound, std::memory_order_release);
-        }
+        // The claim (with the new job's tag) before the end: a thread still trying to claim a chunk of
+        // the last job that reads the new end then sees the claim changed, and its claim fails.
+        share.claim.store((static_cast<std::uint64_t>(job) << 32) | static_cast<std::uint32_t>(begin),
+                          std::memory_order_relaxed);
+        share.end.store(end, std::memory_order_release);
         begin = end;
     }
     job_.store(job, std::memory_order_seq_cst);  // publishes everything above
@@ -238,11 +198,11 @@ void ThreadPool::runParallel(int chunkCount, int stages, const std::int32_t* wei
     }
     drain(job, 0);
     // Wait only for chunks a worker has claimed and not finished; sleep if it was preempted.
-    for (int spin = 0; completed_.load(std::memory_order_acquire) < tasks && spin < 4000; ++spin) FURROW_PAUSE();
-    if (completed_.load(std::memory_order_acquire) < tasks) {
+    for (int spin = 0; completed_.load(std::memory_order_acquire) < chunkCount && spin < 4000; ++spin) FURROW_PAUSE();
+    if (completed_.load(std::memory_order_acquire) < chunkCount) {
         std::unique_lock<std::mutex> lock(mutex_);
         callerSleeps_.store(true, std::memory_order_seq_cst);
-        done_.wait(lock, [&] { return completed_.load(std::memory_order_seq_cst) >= tasks; });
+        done_.wait(lock, [&] { return completed_.load(std::memory_order_seq_cst) >= chunkCount; });
         callerSleeps_.store(false, std::memory_order_relaxed);
     }
 }

@@ -16,15 +16,6 @@
 // slices of both modes see the same mix of loops (a world's first loops restore and rebuild its list,
 // a list build now and then costs several steps), and a median is not moved by one slow slice.
 // Results do not depend on it.
-//
-// Stages (forChunkStages): a loop may run up to kMaxStages stages over the same chunks, each thread
-// taking its share of stage s once no chunk of stage s - 1 is left to claim, and running stage s of a
-// chunk once the caller's ready(s, chunk) says the chunks of stage s - 1 it reads are done
-// (stageDone). So a few stages with local data dependencies cost one fork and one join instead of one
-// per stage. Odd stages run each share from its end down, even ones from its start up: with two
-// shares of [0, m) and [m, K), a thread's first chunks of a stage then need chunks the other thread did
-// first in the stage before (m - 1 needs m; K - 1 needs 0), and the chunks at the shares' meeting point,
-// which the other thread does last, come last.
 #pragma once
 
 #include <array>
@@ -78,69 +69,37 @@ public:
     template <class Task>
     void forChunks(int chunkCount, const std::int32_t* weight, Task&& task) {
         using Callable = std::remove_reference_t<Task>;
-        run(chunkCount, 1, [](void* context, int, int chunk) { (*static_cast<Callable*>(context))(chunk); },
-            const_cast<void*>(static_cast<const void*>(&task)), nullptr, nullptr, weight);
-    }
-    /// The most stages forChunkStages runs in one loop.
-    static constexpr int kMaxStages = 3;
-    /// Runs stage(s, chunk) for s in [0, stages) and chunk in [0, chunkCount) in one loop: stage s of a
-    /// chunk after ready(s, chunk) (s >= 1) returns true, which it must once the chunks of stage s - 1
-    /// that it reads are done (stageDone; every chunk of stage s - 1 is claimed by then, so it waits at
-    /// most for chunks that other threads are running). On one thread, and solo, the stages run one
-    /// after the other over all chunks. Shares cut by weight as forChunks', the same for every stage.
-    template <class Stage, class Ready>
-    void forChunkStages(int chunkCount, int stages, const std::int32_t* weight, Stage&& stage, Ready&& ready) {
-        using StageCallable = std::remove_reference_t<Stage>;
-        using ReadyCallable = std::remove_reference_t<Ready>;
-        run(chunkCount, stages,
-            [](void* context, int s, int chunk) { (*static_cast<StageCallable*>(context))(s, chunk); },
-            const_cast<void*>(static_cast<const void*>(&stage)),
-            [](void* context, int s, int chunk) { return (*static_cast<ReadyCallable*>(context))(s, chunk); },
-            const_cast<void*>(static_cast<const void*>(&ready)), weight);
-    }
-    /// Inside forChunkStages' ready: whether stage `stage` of `chunk` has finished in the running loop
-    /// (a stage's writes are visible to the thread that sees it finished).
-    bool stageDone(int stage, int chunk) const {
-        return stageDone_[static_cast<size_t>(stage) * stageCapacity_ + static_cast<size_t>(chunk)].load(std::memory_order_acquire) ==
-               job_.load(std::memory_order_relaxed);
+        run(chunkCount, [](void* context, int chunk) { (*static_cast<Callable*>(context))(chunk); },
+            const_cast<void*>(static_cast<const void*>(&task)), weight);
     }
 
 private:
-    using TaskFn = void (*)(void*, int, int);   ///< (context, stage, chunk)
-    using ReadyFn = bool (*)(void*, int, int);  ///< (context, stage, chunk)
+    using TaskFn = void (*)(void*, int);
     /// One thread's share of a loop: the next chunk to claim (tagged with the job number, so a late
     /// worker can neither run nor swallow a chunk of a newer job) and the end of the share.
     struct alignas(64) Share {
         std::atomic<std::uint64_t> claim{0};
         std::atomic<int> end{0};
     };
-    void run(int chunkCount, int stages, TaskFn function, void* context, ReadyFn ready, void* readyContext,
-             const std::int32_t* weight);
-    void runParallel(int chunkCount, int stages, const std::int32_t* weight);
+    void run(int chunkCount, TaskFn function, void* context, const std::int32_t* weight);
+    void runParallel(int chunkCount, TaskFn function, void* context, const std::int32_t* weight);
     void start(int threads);
     void stop();
     void workerLoop(int self);
-    /// Claims the next chunk of a share: upward (from its start) or, for odd stages, downward (from its end).
-    bool claimFrom(Share& share, std::uint32_t job, int& chunk, bool down);
+    bool claimFrom(Share& share, std::uint32_t job, int& chunk);
     void drain(std::uint32_t job, int self);
 
     std::vector<std::thread> workers_;
     int count_ = 1;  ///< threads including the caller; fixed while the workers run
-    std::unique_ptr<Share[]> shares_;  ///< kMaxStages x threads: stage s's share of thread t at s * count_ + t
+    std::unique_ptr<Share[]> shares_;
     std::mutex mutex_;
     std::condition_variable wake_;
     std::condition_variable done_;
     alignas(64) std::atomic<std::uint32_t> job_{0};  ///< current job number (0: none yet)
     alignas(64) std::atomic<int> completed_{0};      ///< chunks of the current job finished
-    alignas(64) std::atomic<int> chunkCount_{0};     ///< tasks (chunks x stages); a late worker may read it as the next job starts
+    alignas(64) std::atomic<int> chunkCount_{0};     ///< a late worker may read it as the next job starts
     TaskFn taskFunction_ = nullptr;                  ///< published with job_ (release/acquire)
     void* taskContext_ = nullptr;
-    ReadyFn readyFunction_ = nullptr;
-    void* readyContext_ = nullptr;
-    int stages_ = 1;  ///< of the running loop; read by a thread only after it claimed one of its chunks
-    /// Per stage and chunk: the job whose stage ran on the chunk (stageDone); written by the threads.
-    std::unique_ptr<std::atomic<std::uint32_t>[]> stageDone_;
-    size_t stageCapacity_ = 0;  ///< chunks per stage in stageDone_ (grown by the caller between loops)
     std::atomic<bool> quit_{false};
     std::atomic<int> sleepers_{0};          ///< workers waiting on wake_ (the caller notifies only then)
     std::atomic<bool> callerSleeps_{false};  ///< the caller waits on done_ (the last chunk's thread notifies only then)

@@ -297,8 +297,6 @@ std::int64_t World::evaluatePairForces() {
 void World::step(std::int64_t n) {
     // The observables only outputs read are measured at the last step of the call (every caller reads
     // them after step returns); the ledger and the guard at every step.
-    // Adaptive: a step's sleep tests run ahead in the step before only within this call.
-    impl_->activity.sleepTestsStep = -1;
     for (std::int64_t i = 0; i < n; ++i) impl_->stepOnce(i + 1 == n);
 }
 
@@ -321,8 +319,7 @@ void World::Impl::stepOnce(bool outputs) {
     const bool predictDamping = model.scene.material.tangentialModel == TangentialModel::spring &&
                                 model.scene.numerics.integrator == Integrator::velocityVerlet;
     if (predictDamping) predictDampingVelocities();
-    // Adaptive: with the next step's sleep tests unless this is the call's last step.
-    contactForcesAndGatherKick(true, adaptive && !outputs);
+    contactForcesAndGatherKick(true);
     damping.predicted = false;
     kickBlade();
     bookDissipation();

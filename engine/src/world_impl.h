@@ -31,9 +31,6 @@
 //   Gear: gearPredict replaces kickDrift (a Taylor step of x, v, a, da/dt, d2a/dt2 and of the spin's
 //     derivatives, State::gearHistory); stage 4 evaluates the law at the predicted x(n+1), v(n+1);
 //     gatherKick runs the corrector (5c') in place of the kick. The spring model has no Gear path.
-// Adaptive activity (activity.cpp) adds sleepStage before 1 (its tests usually already run by the step
-// before, in the loop of 4 and 5), wakeStage after 3, and runs 4 and 5 as one loop of stages over the
-// touched chunks (contactForcesAdaptive, ThreadPool::forChunkStages).
 // Who writes and who reads each buffer is said above its declaration below.
 #pragma once
 
@@ -353,10 +350,8 @@ struct Activity {
     std::vector<std::uint8_t> chunkChanged;  ///< per chunk: an event since its lists and caches were made
     std::vector<std::uint8_t> chunkTouched;  ///< per chunk: the pair and wall stages visit it this step
     std::vector<std::int32_t> touchedChunks; ///< the touched chunks, ascending
-    std::vector<std::int32_t> touchedIndex;  ///< per chunk: its index in touchedChunks, -1 if not touched
     /// The loops' weights of their chunks (ThreadPool::forChunks with weights, chunkWeight): of the
-    /// touched chunks (the pair loop with its gather and sleep tests, the dissipation's), and of the sleep
-    /// stage's or the drift's loop.
+    /// touched chunks (the pair, gather and dissipation loops), and of the sleep stage's or the drift's.
     std::vector<std::int32_t> touchedWeight, loopWeight;
     std::vector<std::int32_t> awakeChunks;   ///< chunks with awake grains, ascending
     std::vector<std::int32_t> freshGrains;   ///< grains that fell asleep at the start of this step
@@ -375,15 +370,6 @@ struct Activity {
     /// copied to State::quietSteps by kickDriftAdaptive's (countersPending: not yet copied).
     std::vector<std::int32_t> nextQuietSteps;
     bool countersPending = false;
-    /// The sleep tests of step sleepTestsStep (nextQuietSteps, chunkCandidates) were run by the step
-    /// before, in its pair loop after each chunk's kick (the state they read is final there); -1: none.
-    /// Only within one World::step call (nothing can change the state between its steps).
-    std::int64_t sleepTestsStep = -1;
-    /// Per chunk: the chunks whose grains its grains' listed pairs join (reverseChunks and the chunks
-    /// of its rows' partners), ascending, for the list of revision neighbourRevision (the pair loop's
-    /// sleep tests wait for their kicks).
-    std::vector<std::vector<std::int32_t>> neighbourChunks;
-    std::uint64_t neighbourRevision = 0;
     /// kickDriftAdaptive found the wake stage's candidates of its chunks (driftChunks, ascending) with
     /// the list of this build (NeighborList::builds; -1: not found). wakeStage uses them if no build came between.
     std::int64_t wakeCandidatesBuild = -1;
@@ -394,23 +380,6 @@ struct Activity {
     std::vector<std::uint8_t> chunkFull;
     std::vector<std::int32_t> fullChunks;
     std::int32_t awakeCount = 0;
-};
-
-/// The adaptive step's loops over chunks, each with its own cost per chunk (World::Impl::chunkWeight).
-enum class ChunkLoop { sleep, drift, pairs };
-
-/// The blade as a segment from its tip, for the gaps of the sleep and wake tests (activity.cpp).
-struct BladeSegment {
-    bool present = false;
-    double tipX = 0, tipY = 0, cosAlpha = 0, sinAlpha = 0, length = 0, diskRadius = 0, period = 0;
-};
-
-/// What a step's sleep tests read besides the state and the list (World::Impl::sleepTestOf).
-struct SleepTest {
-    BladeSegment blade;
-    std::int32_t hold = 1;   ///< quiet steps to fall asleep
-    double quietSpeed2 = 0;  ///< sleep_speed squared
-    double wakeDistance = 0;
 };
 
 /// A stage's work on one chunk, called by another stage's loop over the chunks (contactForces runs the
@@ -478,14 +447,13 @@ struct World::Impl {
     /// spring histories. With afterChunk (activity = "all" only), the chunks run in order on the calling
     /// thread, each chunk's kernel followed by afterChunk(chunk) (contactForcesAndGatherKick).
     void contactForces(bool advanceHistory = true, ChunkTask afterChunk = {});
-    /// Stages 4 and 5: contactForces, then gatherKick(kick). Adaptive: both in one loop over the touched
-    /// chunks (gatherKickAdaptive), with sleepTestsAhead also the next step's sleep tests. On one thread with activity = "all" they
+    /// Stages 4 and 5: contactForces, then gatherKick(kick). On one thread with activity = "all" they
     /// run chunk by chunk, a chunk's kernel and then its gather and kick, while the chunk's pair results
     /// are still in cache: every pair of a grain is in the row of a grain at or below it (partners
     /// j > i), so when the kernel of chunks 0..c has run, chunk c's pairs all have their results; and the
     /// kick of chunk c changes only its own grains, which no later chunk's kernel reads. The same
     /// arithmetic in the same order as the two loops: the same bits.
-    void contactForcesAndGatherKick(bool kick, bool sleepTestsAhead = false);
+    void contactForcesAndGatherKick(bool kick);
     /// Fills `damping` with the predicted velocities and marks them predicted (velocity Verlet with the
     /// spring model; stepOnce clears the mark after the step's wall contacts).
     void predictDampingVelocities();
@@ -552,8 +520,7 @@ struct World::Impl {
     void wakeCandidates(int chunk);
     /// The caches and awake list of a changed chunk (after sleep/wake events and list builds).
     void refreshChunkCaches(int chunk);
-    /// Remakes the changed chunks' caches; returns whether there were any.
-    bool refreshChangedChunks();
+    void refreshChangedChunks();
     /// Marks a grain's chunk and the chunks whose rows hold its pairs as changed.
     void markChanged(int grain);
     /// Activity::sleepingNeighbors: from the flags, of every awake grain or (chunks: ascending chunk
@@ -567,10 +534,10 @@ struct World::Impl {
     void listBladeCandidates();
     /// This step's touched chunks (and the awake count), from the flags, after the wake stage.
     void buildTouched();
-    /// Activity::touchedWeight and gatherWeight from the touched chunks; chunkWeight: a chunk's estimated
-    /// cost in one of the adaptive loops (measured, see its definition).
+    /// Activity::touchedWeight from the touched chunks; chunkWeight: a chunk's estimated cost in the
+    /// adaptive loops (full: all its pairs are evaluated, or its caches remade).
     void weighTouched();
-    std::int32_t chunkWeight(ChunkLoop loop, int chunk) const;
+    std::int32_t chunkWeight(int chunk, bool full) const;
     /// Body sums of the adaptive step (kinetic over awake grains; cached potential); no area mass. With
     /// powers (gatherKickAdaptive): also the awake grains' side of P_c, P_f from GrainPowerTerms and
     /// their v(n+1), with their wall contacts' (the same regrouping as bookGrainPowers).
@@ -580,21 +547,8 @@ struct World::Impl {
     /// The area method's plowed mass of a chunk with adaptive activity (measure, on output steps only).
     double adaptiveAreaMass(int chunk) const;
     /// Pair, wall and body stages of an adaptive step (contacts.cpp, integrate.cpp).
-    /// With gather: one loop of stages over the touched chunks (ThreadPool::forChunkStages): the pairs of
-    /// a chunk's rows, then its gather(chunk) once the pairs it sums are evaluated, then (sleepTests) its
-    /// sleepTests(chunk) once its grains' and their neighbours' kicks are done.
-    void contactForcesAdaptive(bool advanceHistory, ChunkTask gather = {}, ChunkTask sleepTests = {});
-    /// withContactForces: in contactForcesAdaptive's loop; sleepTestsAhead: with the next step's sleep
-    /// tests after the kicks (Activity::sleepTestsStep).
-    void gatherKickAdaptive(bool kick, bool withContactForces = false, bool sleepTestsAhead = false);
-    /// Whether stage `stage` of the pair loop may run on a touched chunk (contactForcesAdaptive).
-    bool pairLoopStageReady(int stage, int chunk) const;
-    /// Activity::neighbourChunks for the list's revision.
-    void listNeighbourChunks();
-    /// The constants of this step's sleep tests; the tests of one chunk's awake grains: their quiet
-    /// counters into nextQuietSteps, the grains that may fall asleep into chunkCandidates.
-    SleepTest sleepTestOf() const;
-    void sleepTestChunk(const SleepTest& test, int chunk);
+    void contactForcesAdaptive(bool advanceHistory);
+    void gatherKickAdaptive(bool kick);
     void kickDriftAdaptive();
     double bladeGap(int grain) const;  ///< grain surface to the blade surface (unit: d); 1e300 without a plow
     std::int32_t holdSteps() const;
