@@ -526,8 +526,10 @@ inline void kickRange(double* __restrict velocity, const double* __restrict forc
 
 /// The kick, the body sums and the powers of the awake grains, per run of consecutive ones: the kick
 /// and each grain's terms over a range (wide), then the terms added one grain at a time, each sum in the
-/// order of the list, as one loop per sum over the grains would (the same bits).
-template <bool Kick, bool Powers, bool Wall>
+/// order of the list, as one loop per sum over the grains would (the same bits). Without Energies only
+/// the kick and the powers (the kinetic energies and momentum are left at 0: a step whose outputs
+/// nobody reads, see World::Impl::bodyEnergiesDeferred).
+template <bool Kick, bool Energies, bool Powers, bool Wall>
 void sumAwakeBodies(const BodySumArrays& a, const std::vector<std::int32_t>& awake, double halfDt, BodySums& sums,
                     double& collisional, double& frictional) {
     constexpr int kBlock = 32;
@@ -545,25 +547,29 @@ void sumAwakeBodies(const BodySumArrays& a, const std::vector<std::int32_t>& awa
             for (int k = 0; k < count; ++k) {
                 const int i = from + k;
                 const double vx = a.vx[i], vy = a.vy[i], w = a.spin[i];
-                const double m = a.mass[i], r = a.radius[i];
-                kinetic[k] = 0.5 * m * (vx * vx + vy * vy);
-                rolling[k] = 0.5 * (w * w) * 0.5 * (m * (r * r));
-                momentum[k] = m * vx;
+                if constexpr (Energies) {
+                    const double m = a.mass[i], r = a.radius[i];
+                    kinetic[k] = 0.5 * m * (vx * vx + vy * vy);
+                    rolling[k] = 0.5 * (w * w) * 0.5 * (m * (r * r));
+                    momentum[k] = m * vx;
+                }
                 if constexpr (Powers) {
                     damping[k] = vx * a.dampingForceX[i] + vy * a.dampingForceY[i];
                     sliding[k] = (vx * a.slidingForceX[i] + vy * a.slidingForceY[i]) + w * a.pairTorque[i];
                     if constexpr (Wall) {
-                        const ContactPowers<double> wallPower =
-                            contactPowers(0.0, 1.0, vx, vy, r * w, a.wallNormalDamping[i], a.wallTangentialForce[i], 0.0);
+                        const ContactPowers<double> wallPower = contactPowers(
+                            0.0, 1.0, vx, vy, a.radius[i] * w, a.wallNormalDamping[i], a.wallTangentialForce[i], 0.0);
                         wallDamping[k] = wallPower.collisional;
                         wallSliding[k] = wallPower.frictional;
                     }
                 }
             }
             for (int k = 0; k < count; ++k) {
-                translational += kinetic[k];
-                rotational += rolling[k];
-                momentumX += momentum[k];
+                if constexpr (Energies) {
+                    translational += kinetic[k];
+                    rotational += rolling[k];
+                    momentumX += momentum[k];
+                }
                 if constexpr (Powers) {
                     pc -= damping[k];
                     pf -= sliding[k];
@@ -590,6 +596,9 @@ BodySums World::Impl::adaptiveBodySums(int chunk, bool kick, DissipationSums* po
     const int begin = chunk * kChunkSize, end = std::min(state.grainCount, begin + kChunkSize);
     const double halfDt = kick ? 0.5 * model.timeStep : 0.0;
     const auto& awake = a.chunkAwake[c];
+    // A step's energies and momentum wait for measure, which forms them only if it publishes (with
+    // the kick done, by the pass without powers below: the same terms in the same order).
+    const bool energies = !(powers && kick && bodyEnergiesDeferred);
     BodySums sums;
     // The second half kick of the awake grains, and the sums a sleeping grain adds nothing to. With the
     // powers: P_c = -sum v . dampingForce, P_f = -sum (v . slidingForce + w pairTorque) over the awake
@@ -617,21 +626,24 @@ BodySums World::Impl::adaptiveBodySums(int chunk, bool kick, DissipationSums* po
                                    hasWall ? wall.tangentialForce.data() : nullptr};
         double collisional = 0, frictional = 0;
         if (!powers) {
-            if (kick) sumAwakeBodies<true, false, false>(arrays, awake, halfDt, sums, collisional, frictional);
-            else sumAwakeBodies<false, false, false>(arrays, awake, halfDt, sums, collisional, frictional);
+            if (kick) sumAwakeBodies<true, true, false, false>(arrays, awake, halfDt, sums, collisional, frictional);
+            else sumAwakeBodies<false, true, false, false>(arrays, awake, halfDt, sums, collisional, frictional);
+        } else if (!energies) {  // the kick and the powers only (the kick always comes with them here)
+            if (hasWall) sumAwakeBodies<true, false, true, true>(arrays, awake, halfDt, sums, collisional, frictional);
+            else sumAwakeBodies<true, false, true, false>(arrays, awake, halfDt, sums, collisional, frictional);
         } else if (hasWall) {
-            if (kick) sumAwakeBodies<true, true, true>(arrays, awake, halfDt, sums, collisional, frictional);
-            else sumAwakeBodies<false, true, true>(arrays, awake, halfDt, sums, collisional, frictional);
+            if (kick) sumAwakeBodies<true, true, true, true>(arrays, awake, halfDt, sums, collisional, frictional);
+            else sumAwakeBodies<false, true, true, true>(arrays, awake, halfDt, sums, collisional, frictional);
         } else {
-            if (kick) sumAwakeBodies<true, true, false>(arrays, awake, halfDt, sums, collisional, frictional);
-            else sumAwakeBodies<false, true, false>(arrays, awake, halfDt, sums, collisional, frictional);
+            if (kick) sumAwakeBodies<true, true, true, false>(arrays, awake, halfDt, sums, collisional, frictional);
+            else sumAwakeBodies<false, true, true, false>(arrays, awake, halfDt, sums, collisional, frictional);
         }
         if (powers) *powers = {collisional, frictional};
     } else if (powers) {
         *powers = {0.0, 0.0};
     }
     // Potential energy: every grain, cached while the chunk sleeps.
-    sums.gravitational = awake.empty() ? a.gravitational[c] : chunkGravitational(begin, end);
+    if (energies) sums.gravitational = awake.empty() ? a.gravitational[c] : chunkGravitational(begin, end);
     return sums;
 }
 

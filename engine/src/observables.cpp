@@ -147,6 +147,12 @@ void World::Impl::measure(bool integrateLedger, bool outputs) {
     const bool profileStep = integrateLedger && state.plowDiskCount > 0 &&
                              state.step % model.scene.measurement.profileInterval == 0;
     outputs = outputs || profileStep || bladeIsFree();
+    // Adaptive activity: the energies and momentum of the awake grains were left out of the kick's
+    // loop (stepOnce); formed here when they are published, from the same v(n+1) in the same order.
+    if (bodyEnergiesDeferred && outputs)
+        for (int chunk = 0; chunk < chunkCount(); ++chunk) chunkSums.bodies[static_cast<size_t>(chunk)] = adaptiveBodySums(chunk, false);
+    const bool energiesFormed = !bodyEnergiesDeferred || outputs;
+    bodyEnergiesDeferred = false;
     Observables o;
     o.time = state.time;
     o.step = state.step;
@@ -162,8 +168,11 @@ void World::Impl::measure(bool integrateLedger, bool outputs) {
     o.maxOverlapFraction = total.maxOverlapFraction;
     if (bladeIsFree()) bladeEnergies(o.bladeKinetic, o.bladePotential);
 
-    // Blow-up guard: never publish non-finite values or let grains pass through each other.
+    // Blow-up guard: never publish non-finite values or let grains pass through each other. On a step
+    // without the energies, the powers carry every awake grain's v(n+1) and w(n+1) (a non-finite one
+    // makes its term non-finite: v . 0 is NaN for v = inf or NaN).
     if (!std::isfinite(o.totalEnergy()) || !std::isfinite(total.momentumX) || !std::isfinite(o.injectedPower) ||
+        (!energiesFormed && !(std::isfinite(o.collisionalPower) && std::isfinite(o.frictionalPower))) ||
         !std::isfinite(state.plow.tipY) || !std::isfinite(state.plow.velocityY))
         throw BlowUpError(blowUpMessage("positions or velocities became non-finite"));
     if (o.maxOverlapFraction > model.scene.numerics.maxOverlapFraction) {

@@ -319,6 +319,7 @@ void World::Impl::stepOnce(bool outputs) {
     const bool predictDamping = model.scene.material.tangentialModel == TangentialModel::spring &&
                                 model.scene.numerics.integrator == Integrator::velocityVerlet;
     if (predictDamping) predictDampingVelocities();
+    bodyEnergiesDeferred = adaptive;  // measure forms them if it publishes (observables.cpp)
     contactForcesAndGatherKick(true);
     damping.predicted = false;
     kickBlade();

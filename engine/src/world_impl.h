@@ -413,6 +413,10 @@ struct World::Impl {
     /// gatherKick booked the grains' side of this evaluation's powers (set there, cleared by
     /// contactForces): bookDissipation then adds only the boundary bodies' side.
     bool grainPowersBooked = false;
+    /// Adaptive activity: this step's kinetic energies, potential energy and momentum are left to
+    /// measure, which forms them only when it publishes outputs (set by stepOnce, read by
+    /// adaptiveBodySums, cleared by measure). The ledger's powers are formed at every step regardless.
+    bool bodyEnergiesDeferred = false;
     FloatPairInputs floatInputs;
     BodyRecords bodyRecords;
     GatherRecords gatherRecords;
