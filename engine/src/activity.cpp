@@ -86,6 +86,9 @@ void World::Impl::resetActivity() {
     const size_t c = static_cast<size_t>(chunks);
     a.chunkAwake.resize(c);
     a.chunkCandidates.resize(c);
+    a.chunkHeld.resize(c);
+    a.nextQuietSteps.resize(static_cast<size_t>(n));
+    a.countersStep = -1;
     a.chunkChanged.assign(c, 1);
     a.chunkTouched.assign(c, 1);
     a.frozenPairs.assign(c, {});
@@ -342,6 +345,11 @@ void World::Impl::sleepStage() {
     const double* __restrict x = state.x.data();
     const double* __restrict y = state.y.data();
     const double wakeDistance = numerics.wakeDistance;
+    // The counters formed by the last step's kick (adaptiveBodySums): only the grains quiet for the hold
+    // time are left to look at.
+    const bool early = a.countersStep == state.step && a.countersRevision == list.revision &&
+                       a.countersHold == hold && a.countersSpeed2 == quietSpeed2;
+    a.countersStep = -1;
     pool.forChunks(static_cast<int>(chunksNow.size()), weight.data(), [&](int k) {
         const auto counterOf = quietAfter;
         const auto neighbourSettled = settled;
@@ -354,18 +362,23 @@ void World::Impl::sleepStage() {
         const size_t c = static_cast<size_t>(chunksNow[static_cast<size_t>(k)]);
         auto& candidates = a.chunkCandidates[c];
         candidates.clear();
+        auto look = [&](int i) {  // a grain quiet for the hold time
+            bool ok = true;
+            for (std::int32_t p = rows[i]; ok && p < rows[i + 1]; ++p) ok = neighbourSettled(partners[p]);
+            for (std::int32_t q = reverse[i]; ok && q < reverse[i + 1]; ++q) ok = neighbourSettled(reverseRows[q]);
+            if (ok && bladeGapOf(blade, x[i], y[i], radius[i]) > wakeDistance) candidates.push_back(i);
+        };
+        if (early) {
+            for (const std::int32_t i : a.chunkHeld[c]) look(i);
+            return;
+        }
         // Per run of consecutive awake grains: the counters first (a loop over a range, wide), then the
         // few grains quiet for the hold time are looked at (settled reads the counters before this step,
         // so the order of the two passes changes nothing).
         forEachRun(a.chunkAwake[c], [&](int first, int last) {
             for (int i = first; i < last; ++i) out[i] = counterOf(i);
-            for (int i = first; i < last; ++i) {
-                if (out[i] < holdSteps) continue;
-                bool ok = true;
-                for (std::int32_t p = rows[i]; ok && p < rows[i + 1]; ++p) ok = neighbourSettled(partners[p]);
-                for (std::int32_t q = reverse[i]; ok && q < reverse[i + 1]; ++q) ok = neighbourSettled(reverseRows[q]);
-                if (ok && bladeGapOf(blade, x[i], y[i], radius[i]) > wakeDistance) candidates.push_back(i);
-            }
+            for (int i = first; i < last; ++i)
+                if (out[i] >= holdSteps) look(i);
         });
     });
     a.countersPending = true;
@@ -516,6 +529,11 @@ struct BodySumArrays {
     const double* __restrict pairTorque;
     const double* __restrict wallNormalDamping;
     const double* __restrict wallTangentialForce;
+    // The next sleep stage's counters (sleepStage's quietAfter, from v(n+1)), with Counters.
+    const std::int32_t* __restrict quietSteps;
+    std::int32_t* __restrict nextQuietSteps;
+    std::int32_t hold;
+    double quietSpeed2;
 };
 
 /// v += dt/2 F / m over grains [first, last) (restrict parameters: the loop is then wide).
@@ -529,9 +547,9 @@ inline void kickRange(double* __restrict velocity, const double* __restrict forc
 /// order of the list, as one loop per sum over the grains would (the same bits). Without Energies only
 /// the kick and the powers (the kinetic energies and momentum are left at 0: a step whose outputs
 /// nobody reads, see World::Impl::bodyEnergiesDeferred).
-template <bool Kick, bool Energies, bool Powers, bool Wall>
+template <bool Kick, bool Energies, bool Powers, bool Wall, bool Counters = false>
 void sumAwakeBodies(const BodySumArrays& a, const std::vector<std::int32_t>& awake, double halfDt, BodySums& sums,
-                    double& collisional, double& frictional) {
+                    double& collisional, double& frictional, std::vector<std::int32_t>* held = nullptr) {
     constexpr int kBlock = 32;
     double translational = 0, rotational = 0, momentumX = 0, pc = 0, pf = 0;
     forEachRun(awake, [&](int first, int last) {
@@ -563,7 +581,15 @@ void sumAwakeBodies(const BodySumArrays& a, const std::vector<std::int32_t>& awa
                         wallSliding[k] = wallPower.frictional;
                     }
                 }
+                if constexpr (Counters) {  // as sleepStage's quietAfter
+                    const double rollingSpeed = a.radius[i] * w;
+                    const double speed2 = vx * vx + vy * vy + rollingSpeed * rollingSpeed;
+                    a.nextQuietSteps[i] = speed2 < a.quietSpeed2 ? std::min(a.quietSteps[i] + 1, a.hold) : 0;
+                }
             }
+            if constexpr (Counters)
+                for (int i = from; i < from + count; ++i)
+                    if (a.nextQuietSteps[i] >= a.hold) held->push_back(i);
             for (int k = 0; k < count; ++k) {
                 if constexpr (Energies) {
                     translational += kinetic[k];
@@ -623,14 +649,21 @@ BodySums World::Impl::adaptiveBodySums(int chunk, bool kick, DissipationSums* po
                                    powers ? t.slidingForceY.data() : nullptr,
                                    powers ? t.pairTorque.data() : nullptr,
                                    hasWall ? wall.normalDamping.data() : nullptr,
-                                   hasWall ? wall.tangentialForce.data() : nullptr};
+                                   hasWall ? wall.tangentialForce.data() : nullptr,
+                                   state.quietSteps.data(),
+                                   a.nextQuietSteps.data(),
+                                   holdSteps(),
+                                   model.scene.numerics.sleepSpeed * model.scene.numerics.sleepSpeed};
         double collisional = 0, frictional = 0;
         if (!powers) {
             if (kick) sumAwakeBodies<true, true, false, false>(arrays, awake, halfDt, sums, collisional, frictional);
             else sumAwakeBodies<false, true, false, false>(arrays, awake, halfDt, sums, collisional, frictional);
         } else if (!energies) {  // the kick and the powers only (the kick always comes with them here)
-            if (hasWall) sumAwakeBodies<true, false, true, true>(arrays, awake, halfDt, sums, collisional, frictional);
-            else sumAwakeBodies<true, false, true, false>(arrays, awake, halfDt, sums, collisional, frictional);
+            // and the next sleep stage's counters
+            auto& held = a.chunkHeld[c];
+            held.clear();
+            if (hasWall) sumAwakeBodies<true, false, true, true, true>(arrays, awake, halfDt, sums, collisional, frictional, &held);
+            else sumAwakeBodies<true, false, true, false, true>(arrays, awake, halfDt, sums, collisional, frictional, &held);
         } else if (hasWall) {
             if (kick) sumAwakeBodies<true, true, true, true>(arrays, awake, halfDt, sums, collisional, frictional);
             else sumAwakeBodies<false, true, true, true>(arrays, awake, halfDt, sums, collisional, frictional);

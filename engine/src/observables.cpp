@@ -152,6 +152,12 @@ void World::Impl::measure(bool integrateLedger, bool outputs) {
     if (bodyEnergiesDeferred && outputs)
         for (int chunk = 0; chunk < chunkCount(); ++chunk) chunkSums.bodies[static_cast<size_t>(chunk)] = adaptiveBodySums(chunk, false);
     const bool energiesFormed = !bodyEnergiesDeferred || outputs;
+    if (bodyEnergiesDeferred) {  // the kick's loop also formed the next sleep stage's counters
+        activity.countersStep = state.step;
+        activity.countersRevision = list.revision;
+        activity.countersHold = holdSteps();
+        activity.countersSpeed2 = model.scene.numerics.sleepSpeed * model.scene.numerics.sleepSpeed;
+    }
     bodyEnergiesDeferred = false;
     Observables o;
     o.time = state.time;

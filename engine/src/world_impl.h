@@ -370,6 +370,16 @@ struct Activity {
     /// copied to State::quietSteps by kickDriftAdaptive's (countersPending: not yet copied).
     std::vector<std::int32_t> nextQuietSteps;
     bool countersPending = false;
+    /// The next sleep stage's counters, formed early by the kick's loop (adaptiveBodySums) from the
+    /// same v(n+1) and counters, into nextQuietSteps, with per chunk its awake grains quiet for the hold
+    /// time (ascending). Valid for the sleep stage of step countersStep only, with the list revision,
+    /// hold and sleep speed they were formed with (else sleepStage forms them itself: a restore, a
+    /// build or a live setter between the steps).
+    std::vector<std::vector<std::int32_t>> chunkHeld;
+    std::int64_t countersStep = -1;
+    std::uint64_t countersRevision = 0;
+    std::int32_t countersHold = 0;
+    double countersSpeed2 = 0;
     /// kickDriftAdaptive found the wake stage's candidates of its chunks (driftChunks, ascending) with
     /// the list of this build (NeighborList::builds; -1: not found). wakeStage uses them if no build came between.
     std::int64_t wakeCandidatesBuild = -1;
