@@ -1,6 +1,7 @@
 // furrow — cell grid, Verlet list with periodic images, and the periodic spatial sort.
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numeric>
 #include <type_traits>
 #include <utility>
@@ -139,6 +140,29 @@ bool nearTouchedCell(const Grid& grid, int cell, const std::uint8_t* touched) {
         if (row[left] | row[cx] | row[right]) return true;
     }
     return false;
+}
+
+/// A build that keeps some chunks' rows (adaptive activity) moves their per-pair entries from the last
+/// build's offsets (`from`, per grain) to this build's (`to`) in place. The kept segments keep their order
+/// and do not overlap, before or after: those moving left are moved first, in ascending order, then those
+/// moving right, in descending order, so none is overwritten before it has moved. The entries of the
+/// chunks searched anew are the caller's to write (after this: their new ranges may hold kept entries
+/// not yet moved).
+template <class T>
+void moveKeptRows(std::vector<T>& values, const std::vector<std::int32_t>& from, const std::vector<std::int32_t>& to,
+                  const std::vector<std::uint8_t>& keep, int grains, size_t pairs) {
+    const int chunks = static_cast<int>(keep.size());
+    if (values.size() < pairs) values.resize(pairs);
+    auto move = [&](int chunk, int direction) {
+        const int begin = chunk * kChunkSize, end = std::min(grains, begin + kChunkSize);
+        const std::int32_t source = from[begin], target = to[begin];
+        if (!keep[static_cast<size_t>(chunk)] || (target - source) * direction <= 0) return;
+        const size_t count = static_cast<size_t>(to[end] - target);
+        std::memmove(values.data() + target, values.data() + source, count * sizeof(T));
+    };
+    for (int c = 0; c < chunks; ++c) move(c, -1);
+    for (int c = chunks - 1; c >= 0; --c) move(c, +1);
+    values.resize(pairs);
 }
 
 }  // namespace
@@ -349,8 +373,9 @@ void World::Impl::rebuild(bool allowSort) {
                 if (state.x[i] != list.referenceX[i] || state.y[i] != list.referenceY[i]) touch(i);
         }
         for (int b = state.firstPlowDisk(); b < bodies; ++b) touch(b);
+        // The last build's rows stay in partner (and their pair entries in pairForces) until they are
+        // moved to this build's offsets, below.
         list.previousStart.swap(list.start);
-        list.previousPartner.swap(list.partner);
     }
 
     // Rows per chunk, in parallel; each chunk writes only its own buffer.
@@ -379,7 +404,7 @@ void World::Impl::rebuild(bool allowSort) {
             if (reuse && state.x[i] == list.referenceX[i] && state.y[i] == list.referenceY[i] &&
                 !nearTouchedCell(grid, list.bodyCell[i], list.cellTouched.data())) {
                 const auto& built = list.previousStart;
-                partners.insert(partners.end(), list.previousPartner.begin() + built[i], list.previousPartner.begin() + built[i + 1]);
+                partners.insert(partners.end(), list.partner.begin() + built[i], list.partner.begin() + built[i + 1]);
                 list.rowCount[i] = built[i + 1] - built[i];
                 continue;
             }
@@ -395,18 +420,34 @@ void World::Impl::rebuild(bool allowSort) {
     list.start[0] = 0;
     for (int i = 0; i < n; ++i) list.start[i + 1] = list.start[i] + list.rowCount[i];
     const std::int32_t pairs = list.start[n];
-    list.partner.resize(static_cast<size_t>(pairs));
-    list.row.resize(static_cast<size_t>(pairs));
+    if (reuse) {
+        // The kept chunks' rows, their pairs' row indices and pair forces (the same pairs in the same
+        // order) moved to this build's offsets in place, one array per task; then the searched chunks'
+        // new rows, and zero pair forces until contactForces runs.
+        pool.forChunks(8, [&](int k) {
+            if (k == 0) moveKeptRows(list.partner, list.previousStart, list.start, keep, n, static_cast<size_t>(pairs));
+            if (k == 1) moveKeptRows(list.row, list.previousStart, list.start, keep, n, static_cast<size_t>(pairs));
+            if (k < 2) return;
+            pairForces.visit([&](auto& results) {
+                auto& values = *results.vectors()[static_cast<size_t>(k - 2)];
+                using T = typename std::decay_t<decltype(values)>::value_type;
+                moveKeptRows(values, list.previousStart, list.start, keep, n, static_cast<size_t>(pairs));
+                for (int c = 0; c < chunks; ++c)
+                    if (!keep[static_cast<size_t>(c)]) {
+                        const int begin = c * kChunkSize, end = std::min(n, begin + kChunkSize);
+                        std::fill(values.begin() + list.start[begin], values.begin() + list.start[end], T(0));
+                    }
+            });
+        });
+    } else {
+        list.partner.resize(static_cast<size_t>(pairs));
+        list.row.resize(static_cast<size_t>(pairs));
+    }
     pool.forChunks(chunks, [&](int chunk) {
+        if (keep[static_cast<size_t>(chunk)]) return;  // moved above
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
-        std::int32_t* partner = list.partner.data();
-        if (keep[static_cast<size_t>(chunk)]) {
-            const std::int32_t* built = list.previousPartner.data();
-            std::copy(built + list.previousStart[begin], built + list.previousStart[end], partner + list.start[begin]);
-        } else {
-            const auto& partners = list.chunkPartners[static_cast<size_t>(chunk)];
-            std::copy(partners.begin(), partners.end(), partner + list.start[begin]);
-        }
+        const auto& partners = list.chunkPartners[static_cast<size_t>(chunk)];
+        std::copy(partners.begin(), partners.end(), list.partner.data() + list.start[begin]);
         std::int32_t* row = list.row.data();
         const std::int32_t* start = list.start.data();
         for (int i = begin; i < end; ++i)
@@ -450,34 +491,8 @@ void World::Impl::rebuild(bool allowSort) {
     std::sort(list.plowChunks.begin(), list.plowChunks.end());
     list.plowChunks.erase(std::unique(list.plowChunks.begin(), list.plowChunks.end()), list.plowChunks.end());
     // The per-pair forces of the old rows mean nothing for the new ones: zero until contactForces runs
-    // (kept rows keep theirs: the same pairs in the same order).
-    if (reuse) {
-        previousPairForces.single = pairForces.single;
-        auto carry = [&](auto& now, auto& before) {
-            using Buffer = std::remove_reference_t<decltype(now.forceX)>;
-            using T = typename Buffer::value_type;
-            Buffer* current[] = {&now.forceX, &now.forceY, &now.tangentialForce, &now.normalX, &now.normalY, &now.normalDamping};
-            Buffer* built[] = {&before.forceX,  &before.forceY,  &before.tangentialForce,
-                               &before.normalX, &before.normalY, &before.normalDamping};
-            for (int k = 0; k < 6; ++k) {
-                current[k]->swap(*built[k]);
-                current[k]->resize(static_cast<size_t>(pairs));
-            }
-            pool.forChunks(chunks, [&](int chunk) {
-                const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
-                const std::int32_t from = list.previousStart[begin], to = list.start[begin], count = list.start[end] - to;
-                for (int k = 0; k < 6; ++k) {
-                    T* out = current[k]->data() + to;
-                    if (keep[static_cast<size_t>(chunk)]) std::copy(built[k]->data() + from, built[k]->data() + from + count, out);
-                    else std::fill(out, out + count, T(0));
-                }
-            });
-        };
-        if (pairForces.single) carry(pairForces.inFloat, previousPairForces.inFloat);
-        else carry(pairForces.inDouble, previousPairForces.inDouble);
-    } else {
-        pairForces.zero(static_cast<size_t>(pairs));
-    }
+    // (kept rows keep theirs, moved above: the same pairs in the same order).
+    if (!reuse) pairForces.zero(static_cast<size_t>(pairs));
     pairRecording = PairRecording{};
     lastStepRecorded = false;
 

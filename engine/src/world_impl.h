@@ -144,7 +144,7 @@ struct NeighborList {
     // Adaptive activity's reuse of rows (rebuild): the last build's rows, which chunks keep them, and
     // what the decision needs (per chunk: whether a grain moved since the build, and the x extent of
     // its grains now and then; the blade's x extent at the build).
-    std::vector<std::int32_t> previousStart, previousPartner;
+    std::vector<std::int32_t> previousStart;
     std::vector<std::uint8_t> keepRows, chunkMoved;
     /// The last build's bodyCell, and per cell whether a moved body (a grain or a blade disk) is in it
     /// now or was at the last build: a grain of a searched chunk with no such cell around it keeps its row.
@@ -418,7 +418,6 @@ struct World::Impl {
     std::vector<double> invRadius;  ///< every body, refreshed at each list build
     ChunkSums chunkSums;
     PairForces pairForces;
-    PairForces previousPairForces;  ///< rebuild's scratch: the last build's pair forces, carried to kept rows
     GrainPowerTerms grainPowers;
     /// gatherKick booked the grains' side of this evaluation's powers (set there, cleared by
     /// contactForces): bookDissipation then adds only the boundary bodies' side.
