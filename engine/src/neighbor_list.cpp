@@ -74,45 +74,47 @@ struct CellSearch {
     double length, skin;
 };
 
-/// Grain i's row: its partners j > i within r_i + r_j + skin, appended to `partners` in the order of
-/// the 3 x 3 cells around its cell (rows -1, 0, 1; in each, columns -1, 0, 1 with the periodic wrap),
-/// index order within a cell. A grid row's three cells are one range of cellBody unless the wrap splits
-/// it. Returns the row's length.
-std::int32_t searchRow(const CellSearch& s, int i, std::vector<std::int32_t>& partners) {
+/// Room for `count` more entries after the first `used` of a chunk's buffer of rows (its size is its
+/// capacity: the entries past `used` are scratch, so no step fills them).
+inline std::int32_t* roomFor(std::vector<std::int32_t>& buffer, size_t used, size_t count) {
+    if (buffer.size() < used + count) buffer.resize(std::max(2 * buffer.size(), used + count));
+    return buffer.data() + used;
+}
+
+/// Grain i's row: its partners j > i within r_i + r_j + skin, written to `partners` after its first
+/// `used` entries, in the order of the 3 x 3 cells around its cell (rows -1, 0, 1; in each, columns -1,
+/// 0, 1 with the periodic wrap), index order within a cell. Returns the row's length.
+std::int32_t searchRow(const CellSearch& s, int i, std::vector<std::int32_t>& partners, size_t used) {
     const int nx = s.grid.nx;
     const int c = s.bodyCell[i];
     const int cy = c / nx, cx = c - cy * nx;
-    // Up to two ranges of cellBody per grid row (the wrap at the first and last column).
-    std::int32_t from[6], to[6];
+    const int left = cx == 0 ? nx - 1 : cx - 1, right = cx == nx - 1 ? 0 : cx + 1;
+    // Per cell, the range of cellBody from its first body after i: a cell lists its bodies in index
+    // order, so the rest (j <= i: not in i's row) are skipped, and a cell whose last body is not after
+    // i is skipped whole (with the sort, about the cells of the column or row before i's).
+    std::int32_t from[9], to[9];
     int ranges = 0;
     std::int32_t candidates = 0;
+    const std::int32_t* cellBody = s.cellBody;
     for (int oy = -1; oy <= 1; ++oy) {
         const int rowOfCells = cy + oy;
         if (rowOfCells < 0 || rowOfCells >= s.grid.ny) continue;
         const int base = rowOfCells * nx;
-        auto add = [&](int firstCell, int lastCell) {  // cells [firstCell, lastCell] of this grid row
-            from[ranges] = s.cellStart[base + firstCell];
-            to[ranges] = s.cellStart[base + lastCell + 1];
-            candidates += to[ranges] - from[ranges];
+        for (const int column : {left, cx, right}) {
+            std::int32_t first = s.cellStart[base + column];
+            const std::int32_t last = s.cellStart[base + column + 1];
+            if (first == last || cellBody[last - 1] <= i) continue;
+            while (cellBody[first] <= i) ++first;
+            from[ranges] = first;
+            to[ranges] = last;
+            candidates += last - first;
             ++ranges;
-        };
-        if (cx == 0) {
-            add(nx - 1, nx - 1);
-            add(0, 1);
-        } else if (cx == nx - 1) {
-            add(nx - 2, nx - 1);
-            add(0, 0);
-        } else {
-            add(cx - 1, cx + 1);
         }
     }
-    const size_t before = partners.size();
-    partners.resize(before + static_cast<size_t>(candidates));
-    std::int32_t* out = partners.data() + before;
+    std::int32_t* out = roomFor(partners, used, static_cast<size_t>(candidates));
     std::int32_t found = 0;
     const double xi = s.x[i], yi = s.y[i], ri = s.r[i];
     const double length = s.length, invLength = 1.0 / length, skin = s.skin;
-    const std::int32_t* cellBody = s.cellBody;
     const double* x = s.x;
     const double* y = s.y;
     const double* r = s.r;
@@ -124,9 +126,8 @@ std::int32_t searchRow(const CellSearch& s, int i, std::vector<std::int32_t>& pa
             const double dy = yi - y[j];
             const double reach = ri + r[j] + skin;
             out[found] = j;
-            found += j > i && dx * dx + dy * dy < reach * reach;
+            found += dx * dx + dy * dy < reach * reach;  // j > i: the ranges start after i
         }
-    partners.resize(before + static_cast<size_t>(found));
     return found;
 }
 
@@ -392,7 +393,7 @@ void World::Impl::rebuild(bool allowSort) {
     for (int c = 0; c < chunks; ++c) weight[static_cast<size_t>(c)] = keep[static_cast<size_t>(c)] ? 16 : kChunkSize;
     pool.forChunks(chunks, weight.data(), [&](int chunk) {
         auto& partners = list.chunkPartners[static_cast<size_t>(chunk)];
-        partners.clear();
+        size_t used = 0;  // entries of partners written (start's differences give them back below)
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
         if (keep[static_cast<size_t>(chunk)]) {  // the last build's rows (copied below)
             const auto& built = list.previousStart;
@@ -404,12 +405,16 @@ void World::Impl::rebuild(bool allowSort) {
             if (reuse && state.x[i] == list.referenceX[i] && state.y[i] == list.referenceY[i] &&
                 !nearTouchedCell(grid, list.bodyCell[i], list.cellTouched.data())) {
                 const auto& built = list.previousStart;
-                partners.insert(partners.end(), list.partner.begin() + built[i], list.partner.begin() + built[i + 1]);
-                list.rowCount[i] = built[i + 1] - built[i];
+                const std::int32_t count = built[i + 1] - built[i];
+                std::copy(list.partner.begin() + built[i], list.partner.begin() + built[i + 1],
+                          roomFor(partners, used, static_cast<size_t>(count)));
+                used += static_cast<size_t>(count);
+                list.rowCount[i] = count;
                 continue;
             }
             allKept = false;
-            list.rowCount[i] = searchRow(search, i, partners);
+            list.rowCount[i] = searchRow(search, i, partners, used);
+            used += static_cast<size_t>(list.rowCount[i]);
         }
         // Every grain kept its row (none moved): the chunk keeps its pair forces too, as a kept chunk.
         if (allKept) keep[static_cast<size_t>(chunk)] = 1;
@@ -446,8 +451,8 @@ void World::Impl::rebuild(bool allowSort) {
     pool.forChunks(chunks, [&](int chunk) {
         if (keep[static_cast<size_t>(chunk)]) return;  // moved above
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
-        const auto& partners = list.chunkPartners[static_cast<size_t>(chunk)];
-        std::copy(partners.begin(), partners.end(), list.partner.data() + list.start[begin]);
+        const std::int32_t* partners = list.chunkPartners[static_cast<size_t>(chunk)].data();
+        std::copy(partners, partners + (list.start[end] - list.start[begin]), list.partner.data() + list.start[begin]);
         std::int32_t* row = list.row.data();
         const std::int32_t* start = list.start.data();
         for (int i = begin; i < end; ++i)
@@ -457,20 +462,56 @@ void World::Impl::rebuild(bool allowSort) {
     pool.forChunks(bodyChunks, [&](int chunk) {
         for (int b = chunk * kChunkSize, end = std::min(bodies, b + kChunkSize); b < end; ++b) invRadius[b] = 1.0 / state.radius[b];
     });
-    list.reverseStart.assign(static_cast<size_t>(bodies) + 1, 0);
-    for (std::int32_t p = 0; p < pairs; ++p) ++list.reverseStart[list.partner[p] + 1];
-    for (int b = 0; b < bodies; ++b) list.reverseStart[b + 1] += list.reverseStart[b];
-    list.reversePair.resize(static_cast<size_t>(pairs));
-    list.reverseRow.resize(static_cast<size_t>(pairs));
+    // A counting sort by partner, the rows cut in shares of about equal pairs, one per thread: each share
+    // counts its pairs per partner, then fills its entries after those of the shares before it, so the
+    // entries are in pair order whatever the number of shares.
     {
-        auto& fill = list.fill;
-        fill.assign(list.reverseStart.begin(), list.reverseStart.end() - 1);
-        for (int i = 0; i < n; ++i)
-            for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) {
-                const std::int32_t q = fill[list.partner[p]]++;
-                list.reversePair[q] = p;
-                list.reverseRow[q] = i;
+        const int shares = std::max(1, std::min(pool.threads(), n));
+        auto& firstRow = list.reverseShareRow;
+        firstRow.resize(static_cast<size_t>(shares) + 1);
+        for (int k = 0; k <= shares; ++k)
+            firstRow[static_cast<size_t>(k)] = static_cast<std::int32_t>(
+                std::lower_bound(list.start.begin(), list.start.end() - 1,
+                                 static_cast<std::int32_t>(static_cast<std::int64_t>(pairs) * k / shares)) -
+                list.start.begin());
+        firstRow[static_cast<size_t>(shares)] = n;
+        auto& counts = list.reverseShareCount;  // share k's counts at [k * bodies, (k + 1) * bodies)
+        counts.resize(static_cast<size_t>(shares) * static_cast<size_t>(bodies));
+        pool.forChunks(shares, [&](int k) {
+            std::int32_t* count = counts.data() + static_cast<size_t>(k) * static_cast<size_t>(bodies);
+            std::fill(count, count + bodies, 0);
+            const std::int32_t* partner = list.partner.data();
+            for (std::int32_t p = list.start[firstRow[static_cast<size_t>(k)]]; p < list.start[firstRow[static_cast<size_t>(k) + 1]]; ++p)
+                ++count[partner[p]];
+        });
+        // Partner b's entries start at reverseStart[b]; share k's, after the shares' before it.
+        list.reverseStart.resize(static_cast<size_t>(bodies) + 1);
+        std::int32_t next = 0;
+        for (int b = 0; b < bodies; ++b) {
+            list.reverseStart[static_cast<size_t>(b)] = next;
+            for (int k = 0; k < shares; ++k) {
+                std::int32_t& count = counts[static_cast<size_t>(k) * static_cast<size_t>(bodies) + static_cast<size_t>(b)];
+                const std::int32_t entries = count;
+                count = next;
+                next += entries;
             }
+        }
+        list.reverseStart[static_cast<size_t>(bodies)] = next;
+        list.reversePair.resize(static_cast<size_t>(pairs));
+        list.reverseRow.resize(static_cast<size_t>(pairs));
+        pool.forChunks(shares, [&](int k) {
+            std::int32_t* fill = counts.data() + static_cast<size_t>(k) * static_cast<size_t>(bodies);
+            const std::int32_t* partner = list.partner.data();
+            const std::int32_t* start = list.start.data();
+            std::int32_t* reversePair = list.reversePair.data();
+            std::int32_t* reverseRow = list.reverseRow.data();
+            for (std::int32_t i = firstRow[static_cast<size_t>(k)]; i < firstRow[static_cast<size_t>(k) + 1]; ++i)
+                for (std::int32_t p = start[i]; p < start[i + 1]; ++p) {
+                    const std::int32_t q = fill[partner[p]]++;
+                    reversePair[q] = p;
+                    reverseRow[q] = i;
+                }
+        });
     }
     list.reverseChunks.resize(static_cast<size_t>(chunks));
     pool.forChunks(chunks, [&](int chunk) {

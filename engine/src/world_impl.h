@@ -139,8 +139,11 @@ struct NeighborList {
     std::vector<std::int32_t> cellStart, cellBody, bodyCell;
     int gridNx = 0, gridNy = 0;
     double gridCellWidth = 0, gridCellHeight = 0, gridYMin = 0;
-    std::vector<std::vector<std::int32_t>> chunkPartners;
+    std::vector<std::vector<std::int32_t>> chunkPartners;  ///< a chunk's new rows: the first (start's) entries; size = capacity
     std::vector<std::int32_t> rowCount, fill;
+    /// The reverse index's counting sort in shares of rows: each share's first row, and per share its
+    /// counts per partner, then where its entries of each partner go (rebuild's scratch).
+    std::vector<std::int32_t> reverseShareRow, reverseShareCount;
     // Adaptive activity's reuse of rows (rebuild): the last build's rows, which chunks keep them, and
     // what the decision needs (per chunk: whether a grain moved since the build, and the x extent of
     // its grains now and then; the blade's x extent at the build).
