@@ -258,6 +258,7 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
     else doubleArrays = pairArrays<double>(state, invRadius, list, pairForces, model, false, advanceHistory, damping);
     doubleArrays.activityFlags = floatArrays.activityFlags = activity.bodyFlags.data();
     doubleArrays.fullPass = floatArrays.fullPass = activity.fullPass;
+    doubleArrays.bodyCount = floatArrays.bodyCount = static_cast<std::int32_t>(state.x.size());
     const DoubleLaw doubleLaw(scene.material, model.eta, model.timeStep, advanceHistory);
     const FloatLaw floatLaw(scene.material, model.eta, model.timeStep, advanceHistory);
     const int n = state.grainCount;

@@ -45,6 +45,8 @@ struct PairArrays {
     /// Adaptive activity: the bodies' flags (null: every pair), and whether every pair is evaluated.
     const std::uint8_t* activityFlags = nullptr;
     bool fullPass = false;
+    /// The bodies (the arrays' size), for the AVX-512 adaptive kernel's partner windows; 0: gathers.
+    std::int32_t bodyCount = 0;
     /// The float kernel with activity = "all": float copies of r, 1/r, v and spin (FloatPairInputs).
     const float* radiusFloat = nullptr;
     const float* invRadiusFloat = nullptr;
@@ -196,6 +198,10 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
     constexpr bool nearPossible = requires(const double* const (&fields)[7], const std::int32_t* index,
                                            typename Ops::Records& out) { Ops::loadNearRecords(fields, index, out); };
     [[maybe_unused]] const double* const bodyFields[7] = {a.x, a.y, a.vx, a.vy, a.w, a.r, a.invR};
+    // Without BodyRecords (adaptive activity) the partners mostly lie within two windows of eight
+    // consecutive bodies (Ops::loadPartnerWindows): the same values as a gather.
+    constexpr bool windowsPossible = requires(const double* const (&fields)[7], const std::int32_t* index,
+                                              typename Ops::Records& out) { Ops::loadPartnerWindows(fields, index, 0, 0, out); };
     // The gather's lines (GatherRecords): the regularized law with activity = "all".
     constexpr bool linesPossible = !Spring && !Adaptive;
     [[maybe_unused]] const bool writeLines = linesPossible && a.gatherLines != nullptr;
@@ -216,6 +222,10 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
                 Ops::loadRecords(a.bodyRecords, j, recordJ);
                 fromRecordI = fromRecordJ = true;
             }
+        }
+        if constexpr (windowsPossible) {  // (only with the row ends' records: difference() pairs them)
+            if (fromRecordI && !fromRecordJ && a.bodyCount > 0)
+                fromRecordJ = Ops::loadPartnerWindows(bodyFields, j, i[0], a.bodyCount, recordJ);
         }
         // Field `field` of the lanes' records (`record`), else the array (or its float copy).
         auto input = [&](int field, [[maybe_unused]] bool fromRecord, const typename Ops::Records& record,

@@ -442,6 +442,45 @@ struct WideOps<Double8> {
             out.field[f] = _mm512_permutexvar_pd(lane, _mm512_maskz_loadu_pd(present, fields[f] + first));
         return true;
     }
+    /// The same fields of the partners (the j ends) from the bodies' arrays, if they lie within two windows
+    /// of eight consecutive bodies: the eight after the block's first row grain (`firstRow`; its column's
+    /// neighbours above) and the eight from the smallest partner outside those (the next column's): two
+    /// loads and one two-source permutation a field instead of a gather (eight loads). Returns false
+    /// otherwise. (The loads stop before `bodies`, the arrays' size.)
+    static bool loadPartnerWindows(const double* const (&fields)[7], const std::int32_t* index, std::int32_t firstRow,
+                                   std::int32_t bodies, Records& out) {
+        const __m256i j = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(index));
+        const __m256i eight = _mm256_set1_epi32(8);
+        const std::int32_t baseA = firstRow + 1;
+        const __m256i offsetA = _mm256_sub_epi32(j, _mm256_set1_epi32(baseA));
+        const __mmask8 inA = _mm256_cmp_epu32_mask(offsetA, eight, _MM_CMPINT_LT);
+        auto present = [bodies](std::int32_t base) {  // the window's bodies before the arrays' end
+            const std::int32_t room = bodies - base;
+            return _cvtu32_mask8(room >= 8 ? 0xFFu : (1u << room) - 1u);
+        };
+        if (_cvtmask8_u32(inA) == 0xFFu) {
+            const __m512i lane = _mm512_cvtepi32_epi64(offsetA);
+            const __mmask8 loadA = present(baseA);
+            for (int f = 0; f < 7; ++f) out.field[f] = _mm512_permutexvar_pd(lane, _mm512_maskz_loadu_pd(loadA, fields[f] + baseA));
+            return true;
+        }
+        // The smallest partner outside window A (its lanes set to the largest int32 first).
+        const __m256i other = _mm256_mask_blend_epi32(inA, j, _mm256_set1_epi32(0x7FFFFFFF));
+        __m256i least = _mm256_min_epi32(other, _mm256_permute2x128_si256(other, other, 1));
+        least = _mm256_min_epi32(least, _mm256_shuffle_epi32(least, _MM_SHUFFLE(1, 0, 3, 2)));
+        least = _mm256_min_epi32(least, _mm256_shuffle_epi32(least, _MM_SHUFFLE(2, 3, 0, 1)));
+        const std::int32_t baseB = _mm256_cvtsi256_si32(least);
+        const __m256i offsetB = _mm256_sub_epi32(j, _mm256_set1_epi32(baseB));
+        const __mmask8 inB = _mm256_cmp_epu32_mask(offsetB, eight, _MM_CMPINT_LT);
+        if (_cvtmask8_u32(_kor_mask8(inA, inB)) != 0xFFu) return false;
+        // Lanes in window A take their offset in it (0-7), the others 8 + their offset in window B.
+        const __m512i lane = _mm512_cvtepi32_epi64(_mm256_mask_blend_epi32(inA, _mm256_add_epi32(offsetB, eight), offsetA));
+        const __mmask8 loadA = present(baseA), loadB = present(baseB);
+        for (int f = 0; f < 7; ++f)
+            out.field[f] = _mm512_permutex2var_pd(_mm512_maskz_loadu_pd(loadA, fields[f] + baseA), lane,
+                                                  _mm512_maskz_loadu_pd(loadB, fields[f] + baseB));
+        return true;
+    }
     /// Field f of the i ends minus that of the j ends, minus length times its nearest integer over length
     /// (the periodic image; length 0: none), as difference() forms it.
     static Double8 recordDifference(const Records& i, const Records& j, int f, double length, double invLength) {
