@@ -280,11 +280,14 @@ std::int32_t World::Impl::chunkWeight(int chunk, bool full) const {
 
 void World::Impl::weighTouched() {
     auto& a = activity;
-    a.touchedWeight.resize(a.touchedChunks.size());
+    a.touchedWeight.resize(a.touchedChunks.size() + 1);
     for (size_t k = 0; k < a.touchedChunks.size(); ++k) {
         const int c = a.touchedChunks[k];
         a.touchedWeight[k] = chunkWeight(c, a.fullPass || a.chunkFull[static_cast<size_t>(c)]);
     }
+    // gatherKickAdaptive's last task, the boundary bodies' terms: a few loads per pair of theirs.
+    listBoundaryBodies();
+    a.touchedWeight.back() = boundaryPairs / 4 + static_cast<std::int32_t>(boundaryBodies.size()) / 8 + 1;
 }
 
 void World::Impl::sleepStage() {

@@ -15,7 +15,8 @@
 // The dissipated powers (MODEL.md, "Energy"): the gather sums their per-grain terms in the same pass as
 // the forces (GrainPowerTerms) and bookGrainPowers books each grain's after its kick (adaptive activity:
 // the awake grains', adaptiveBodySums; a sleeping grain is at rest); bookDissipation then adds the
-// boundary bodies' side (boundaryPowers) and, recording, each pair's own powers (pairPowersRun). An
+// boundary bodies' side (boundaryPowers: the blade's disks and any moving floor grain; with activity the
+// gather's loop forms it as one more task) and, recording, each pair's own powers (pairPowersRun). An
 // evaluation without a gather books over the pair list with pairPowersRun (bookPairwise).
 #include <algorithm>
 #include <cmath>
@@ -185,6 +186,7 @@ void sizeGatherRing(const NeighborList& list, int grains, int chunks, GatherReco
 
 void World::Impl::contactForces(bool advanceHistory, ChunkTask afterChunk) {
     grainPowersBooked = false;  // the next gatherKick books these results' powers
+    boundaryTermsFormed = boundaryPowersBooked = false;
     gatherRecords.written = false;
     if (activity.enabled) {
         contactForcesAdaptive(advanceHistory);  // (never with afterChunk: see contactForcesAndGatherKick)
@@ -454,31 +456,23 @@ int grainPowersRun(const GrainPowerArrays& a, int i, int end, W& collisional, W&
     return i;
 }
 
-/// The boundary bodies' (floor grains', plow disks') side of their pairs, with their v(n+1): the same
-/// per-body terms as GrainPowerTerms, summed over each body's reverse pairs (every one of its pairs is
-/// in a grain's row, so it is the partner, and the pair acts on it with the opposite sign). A body at
-/// rest (the floor) takes no power and is skipped.
+/// The boundary bodies' (floor grains', plow disks') side of their pairs: the same per-body terms as
+/// GrainPowerTerms, summed over each body's reverse pairs (every one of its pairs is in a grain's row,
+/// so it is the partner, and the pair acts on it with the opposite sign).
 template <class T>
-DissipationSums boundaryPowers(const State& state, const NeighborList& list, const PairResults<T>& f) {
-    DissipationSums sums;
-    for (int b = state.grainCount; b < state.bodyCount(); ++b) {
-        const double vx = state.vx[b], vy = state.vy[b], w = state.spin[b];
-        if (vx == 0.0 && vy == 0.0 && w == 0.0) continue;
-        double dampingX = 0, dampingY = 0, slidingX = 0, slidingY = 0, tangentialSum = 0;
-        for (std::int32_t q = list.reverseStart[b]; q < list.reverseStart[b + 1]; ++q) {
-            const std::int32_t p = list.reversePair[q];
-            const double nx = f.normalX[p], ny = f.normalY[p], damping = f.normalDamping[p];
-            const double tangential = f.tangentialForce[p];
-            dampingX -= damping * nx;
-            dampingY -= damping * ny;
-            slidingX += tangential * ny;  // -F_t t, t = (-n_y, n_x)
-            slidingY -= tangential * nx;
-            tangentialSum += tangential;
-        }
-        sums.collisionalPower -= vx * dampingX + vy * dampingY;
-        sums.frictionalPower -= (vx * slidingX + vy * slidingY) + w * (-state.radius[b] * tangentialSum);
+BoundaryForceTerms boundaryForceTermsOf(const NeighborList& list, const PairResults<T>& f, int b) {
+    BoundaryForceTerms t;
+    for (std::int32_t q = list.reverseStart[b]; q < list.reverseStart[b + 1]; ++q) {
+        const std::int32_t p = list.reversePair[q];
+        const double nx = f.normalX[p], ny = f.normalY[p], damping = f.normalDamping[p];
+        const double tangential = f.tangentialForce[p];
+        t.dampingX -= damping * nx;
+        t.dampingY -= damping * ny;
+        t.slidingX += tangential * ny;  // -F_t t, t = (-n_y, n_x)
+        t.slidingY -= tangential * nx;
+        t.tangentialSum += tangential;
     }
-    return sums;
+    return t;
 }
 
 /// The pairwise booking's arrays over the pair results of precision T (recording pointers if record).
@@ -529,6 +523,39 @@ WallPowerArrays wallPowerArrays(const State& state, WallContacts& wall, bool rec
 }
 
 }  // namespace
+
+void World::Impl::listBoundaryBodies() {
+    if (boundaryBodiesRevision == list.revision) return;
+    boundaryBodies.clear();
+    for (int b = state.grainCount; b < state.firstPlowDisk(); ++b)
+        if (state.vx[b] != 0.0 || state.vy[b] != 0.0 || state.spin[b] != 0.0) boundaryBodies.push_back(b);
+    for (int b = state.firstPlowDisk(); b < state.bodyCount(); ++b) boundaryBodies.push_back(b);
+    boundaryTerms.resize(boundaryBodies.size());
+    boundaryPairs = 0;
+    if (list.reverseStart.size() == static_cast<size_t>(state.bodyCount()) + 1)
+        for (const std::int32_t b : boundaryBodies) boundaryPairs += list.reverseStart[b + 1] - list.reverseStart[b];
+    boundaryBodiesRevision = list.revision;
+}
+
+void World::Impl::boundaryForceTerms() {
+    pairForces.visit([&](const auto& f) {
+        for (size_t k = 0; k < boundaryBodies.size(); ++k) boundaryTerms[k] = boundaryForceTermsOf(list, f, boundaryBodies[k]);
+    });
+}
+
+DissipationSums World::Impl::boundaryPowers() const {
+    // A body at rest (the floor) takes no power; the others' with their v(n+1).
+    DissipationSums sums;
+    for (size_t k = 0; k < boundaryBodies.size(); ++k) {
+        const int b = boundaryBodies[k];
+        const double vx = state.vx[b], vy = state.vy[b], w = state.spin[b];
+        if (vx == 0.0 && vy == 0.0 && w == 0.0) continue;
+        const BoundaryForceTerms& t = boundaryTerms[k];
+        sums.collisionalPower -= vx * t.dampingX + vy * t.dampingY;
+        sums.frictionalPower -= (vx * t.slidingX + vy * t.slidingY) + w * (-state.radius[b] * t.tangentialSum);
+    }
+    return sums;
+}
 
 void World::Impl::prepareGrainPowers() {
     const size_t n = static_cast<size_t>(state.grainCount);
@@ -588,7 +615,14 @@ void World::Impl::bookDissipation() {
         // pairwise formula (their sum is the total to rounding; the total does not depend on recording).
         // Adaptive activity: the awake grains' side was booked (gatherKickAdaptive); the blade's disks
         // are always awake, and their pairs are evaluated at every step (NeighborList::plowChunks).
-        chunkSums.dissipation[boundary] = pairForces.visit([&](const auto& f) { return boundaryPowers(state, list, f); });
+        // (Adaptive: gatherKickAdaptive's loop formed the terms, and booked them too unless the blade is
+        // free: kickBlade gives its disks v(n+1) after the gather.)
+        if (!boundaryPowersBooked) {
+            listBoundaryBodies();
+            if (!boundaryTermsFormed) boundaryForceTerms();
+            chunkSums.dissipation[boundary] = boundaryPowers();
+        }
+        boundaryTermsFormed = boundaryPowersBooked = false;
         if (!record) return;
         if (adaptive) {
             bookPairwise(false);  // the recording only (the wall's per-grain powers with it)

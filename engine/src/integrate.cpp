@@ -847,9 +847,17 @@ void World::Impl::gatherKickAdaptive(bool kick) {
     const double g = scene.domain.gravity;
     prepareGrainPowers();
     // The pool runs over the touched chunks (every chunk with an awake grain is one); the others only
-    // add their cached sums, on the calling thread (a parallel loop's claims would cost more).
+    // add their cached sums, on the calling thread (a parallel loop's claims would cost more). One more
+    // task after the chunks forms the boundary bodies' terms for bookDissipation (weighTouched weighs it).
     const auto& touched = activity.touchedChunks;
-    pool.forChunks(static_cast<int>(touched.size()), activity.touchedWeight.data(), [&, hasWall, g](int k) {
+    listBoundaryBodies();
+    const bool bookBoundary = !bladeIsFree();  // a free blade's disks get v(n+1) from kickBlade, after this
+    pool.forChunks(static_cast<int>(touched.size()) + 1, activity.touchedWeight.data(), [&, hasWall, g](int k) {
+        if (k == static_cast<int>(touched.size())) {
+            boundaryForceTerms();
+            if (bookBoundary) chunkSums.dissipation[static_cast<size_t>(chunkCount())] = boundaryPowers();
+            return;
+        }
         const int chunk = touched[static_cast<size_t>(k)];
         const size_t c = static_cast<size_t>(chunk);
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
@@ -870,6 +878,8 @@ void World::Impl::gatherKickAdaptive(bool kick) {
             chunkSums.dissipation[static_cast<size_t>(chunk)] = {};  // all asleep: at rest
         }
     grainPowersBooked = true;
+    boundaryTermsFormed = true;
+    boundaryPowersBooked = bookBoundary;
 }
 
 void World::Impl::predictDampingVelocities() {

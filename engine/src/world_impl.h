@@ -90,6 +90,13 @@ struct alignas(64) DissipationSums {
     double frictionalPower = 0;   ///< P_f (unit: m̄ g sqrt(g d))
 };
 
+/// A boundary body's (floor grain's, blade disk's) sums over its pairs for its side of P_c and P_f: the
+/// pairs' damping force -sum F_d n, sliding force -sum F_t t and sum F_t (the torque is -r times it).
+/// Formed by World::Impl::boundaryForceTerms, booked with the body's v(n+1) by bookDissipation.
+struct BoundaryForceTerms {
+    double dampingX = 0, dampingY = 0, slidingX = 0, slidingY = 0, tangentialSum = 0;
+};
+
 /// The stages' per-chunk sums, one vector per stage, each of chunkCount() entries.
 struct ChunkSums {
     std::vector<DriftSums> drift;
@@ -351,7 +358,8 @@ struct Activity {
     std::vector<std::uint8_t> chunkTouched;  ///< per chunk: the pair and wall stages visit it this step
     std::vector<std::int32_t> touchedChunks; ///< the touched chunks, ascending
     /// The loops' weights of their chunks (ThreadPool::forChunks with weights, chunkWeight): of the
-    /// touched chunks (the pair, gather and dissipation loops), and of the sleep stage's or the drift's.
+    /// touched chunks (the pair, gather and dissipation loops; one entry more, the gather loop's last
+    /// task: the boundary bodies' terms), and of the sleep stage's or the drift's.
     std::vector<std::int32_t> touchedWeight, loopWeight;
     std::vector<std::int32_t> awakeChunks;   ///< chunks with awake grains, ascending
     std::vector<std::int32_t> freshGrains;   ///< grains that fell asleep at the start of this step
@@ -413,6 +421,23 @@ struct World::Impl {
     /// gatherKick booked the grains' side of this evaluation's powers (set there, cleared by
     /// contactForces): bookDissipation then adds only the boundary bodies' side.
     bool grainPowersBooked = false;
+    /// The boundary bodies whose side of their pairs' powers bookDissipation books: the floor grains
+    /// with a velocity (none in a bed furrow prepares: they are frozen; only a state file could give
+    /// them one), then the blade's disks, in body order. Listed once per list revision (every new state
+    /// brings a build before the next booking), by listBoundaryBodies.
+    std::vector<std::int32_t> boundaryBodies;
+    std::uint64_t boundaryBodiesRevision = ~std::uint64_t{0};
+    /// Each boundary body's BoundaryForceTerms (they do not depend on its velocity): formed by gatherKickAdaptive's loop as one more task (boundaryTermsFormed, cleared by
+    /// contactForces), else by bookDissipation on the calling thread. Same sums either way.
+    std::vector<BoundaryForceTerms> boundaryTerms;
+    std::int32_t boundaryPairs = 0;     ///< the boundary bodies' pairs (the gather loop's weight of their task)
+    bool boundaryTermsFormed = false;
+    bool boundaryPowersBooked = false;  ///< and chunkSums.dissipation's boundary entry from them (not a free blade)
+    void listBoundaryBodies();
+    /// boundaryTerms[k] for k in [0, boundaryBodies.size()), from this evaluation's pair results.
+    void boundaryForceTerms();
+    /// The boundary bodies' side of P_c and P_f from boundaryTerms and their v(n+1), in body order.
+    DissipationSums boundaryPowers() const;
     FloatPairInputs floatInputs;
     BodyRecords bodyRecords;
     GatherRecords gatherRecords;
