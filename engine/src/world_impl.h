@@ -378,6 +378,16 @@ struct Activity {
     /// copied to State::quietSteps by kickDriftAdaptive's (countersPending: not yet copied).
     std::vector<std::int32_t> nextQuietSteps;
     bool countersPending = false;
+    /// The next sleep stage's counters, formed early by the kick's loop (adaptiveBodySums) from the
+    /// same v(n+1) and counters, into nextQuietSteps, with per chunk its awake grains quiet for the hold
+    /// time (ascending). Valid for the sleep stage of step countersStep only, with the list revision,
+    /// hold and sleep speed they were formed with (else sleepStage forms them itself: a restore, a
+    /// build or a live setter between the steps).
+    std::vector<std::vector<std::int32_t>> chunkHeld;
+    std::int64_t countersStep = -1;
+    std::uint64_t countersRevision = 0;
+    std::int32_t countersHold = 0;
+    double countersSpeed2 = 0;
     /// kickDriftAdaptive found the wake stage's candidates of its chunks (driftChunks, ascending) with
     /// the list of this build (NeighborList::builds; -1: not found). wakeStage uses them if no build came between.
     std::int64_t wakeCandidatesBuild = -1;
@@ -427,8 +437,9 @@ struct World::Impl {
     /// brings a build before the next booking), by listBoundaryBodies.
     std::vector<std::int32_t> boundaryBodies;
     std::uint64_t boundaryBodiesRevision = ~std::uint64_t{0};
-    /// Each boundary body's BoundaryForceTerms (they do not depend on its velocity): formed by gatherKickAdaptive's loop as one more task (boundaryTermsFormed, cleared by
-    /// contactForces), else by bookDissipation on the calling thread. Same sums either way.
+    /// Each boundary body's BoundaryForceTerms (they do not depend on its velocity): formed by
+    /// gatherKickAdaptive's loop as one more task (boundaryTermsFormed, cleared by contactForces), else
+    /// by bookDissipation on the calling thread. Same sums either way.
     std::vector<BoundaryForceTerms> boundaryTerms;
     std::int32_t boundaryPairs = 0;     ///< the boundary bodies' pairs (the gather loop's weight of their task)
     bool boundaryTermsFormed = false;
@@ -438,6 +449,10 @@ struct World::Impl {
     void boundaryForceTerms();
     /// The boundary bodies' side of P_c and P_f from boundaryTerms and their v(n+1), in body order.
     DissipationSums boundaryPowers() const;
+    /// Adaptive activity: this step's kinetic energies, potential energy and momentum are left to
+    /// measure, which forms them only when it publishes outputs (set by stepOnce, read by
+    /// adaptiveBodySums, cleared by measure). The ledger's powers are formed at every step regardless.
+    bool bodyEnergiesDeferred = false;
     FloatPairInputs floatInputs;
     BodyRecords bodyRecords;
     GatherRecords gatherRecords;
