@@ -3,21 +3,34 @@
 // simulation down. Plain timing, run on purpose; figures go to bench/RESULTS.md ("Rendering",
 // "Simulation slowdown when recording").
 //
-//   furrow_bench_render [STATE] [--frames N] [--steps N] [--every N] [--repeat N] [--no-before] [--before-issue11]
+//   furrow_bench_render [STATE] [--frames N] [--steps N] [--every N] [--repeat N] [--not-sharing] [--before-issue11]
 //                       [--nice N] [--x264-threads N] [--preset P] [--compact] [--png-inline] [--no-batch] [--other-row]
 //
-// The slowdown part runs "no frames", "movie", "movie + PNG", and (unless --no-before) "movie, not sharing"
-// and "movie + PNG, not sharing": the same recording without the core-sharing flag (FrameWorker::
-// coreSharingFlag given to World::setCoreSharingFlag), i.e. as at session 9's end (df925a4) but for the
-// PNG's CRC; --before-issue11 adds the recording as it was before issue 11's changes (niceness 0, x264
-// veryfast with its own thread count and lookahead, PNG on the drawing thread, SCHED_OTHER, not sharing;
-// the PNG encoder, the renderer, llvmpipe's thread count and the movie's yuv420p conversion are today's in
-// every row, they are one for all). The rows run in
-// turn --repeat times (default 3) and reports the medians of the rates and of the slowdowns paired
-// within each round (same run, so the machine's load moves all of them alike). Each rate counts the
-// whole recording, the worker's start (context, ffmpeg) and the end of the movie (its last frames are
-// encoded when it is finished) included; that end is also timed apart ("finish"), since it is a
-// one-off cost that a longer run spreads thinner.
+// The slowdown part records "movie" and "movie + PNG" (and with --not-sharing "movie, not sharing" and "movie +
+// PNG, not sharing": the same recording without the core-sharing flag, FrameWorker::coreSharingFlag given to
+// World::setCoreSharingFlag, i.e. as at session 9's end (df925a4) but for the PNG's CRC; --before-issue11 adds
+// the recording as it was before issue 11's changes: niceness 0, x264 veryfast with its own thread count and
+// lookahead, PNG on the drawing thread, SCHED_OTHER, not sharing; the PNG encoder, the renderer, llvmpipe's
+// thread count and the movie's yuv420p conversion are today's in every row, they are one for all).
+//
+// Rows, and the host's drift: this machine's speed drifts by more than a recording costs within minutes (the
+// same simulation ran at 3221, 3636 and 2710 steps/s in three rounds of session 10's quiet window). So every
+// recording run is bracketed by two "no frames" runs, N R1 N R2 N R1 N ... (one N between each pair of
+// recording runs, --repeat rounds of every recording row), and a run's slowdown is its rate against the mean
+// of the N runs just before and just after it: a drift linear over those three runs cancels. The medians of
+// those slowdowns over the rounds are reported, with the drift between the two brackets ("drift").
+//
+// Row length: 54 000 steps by default, a frame every 450 steps (the paper scene's 10 frames per unit of
+// simulated time, `furrow render`'s default): 120 frames, 4 s of movie at 30 frames/s. What a user records is
+// longer still (`furrow render` records the whole run by default: the paper run's 1.9 million steps are
+// some 4 200 frames; the app's Record panel records until stopped), so a row's one-off costs, ffmpeg's start
+// (0.25-0.4 s of CPU) and the movie's end, weigh more in it than in a real recording: the "steady" column
+// gives the limit of a long recording, the slowdown between the first quarter of the row and its last step
+// (against the same steps of the N runs), without the start and the end. --steps 18000 gives the 40-frame rows
+// of the sections before session 11.
+//
+// Each rate counts the whole recording, the worker's start (context, ffmpeg) and the end of the movie (its
+// last frames are encoded when it is finished) included; that end is also timed apart ("finish").
 //
 // On a shared machine the wall-time slowdown of a few per cent is below the noise of a few runs, so
 // each run also books CPU time: the simulation's threads (this one and the pool's, from
@@ -26,9 +39,9 @@
 // frame and as a share of the machine (CPU over wall time x cores), and the other programs' share of
 // the machine during the run (/proc/stat). --nice, --x264-threads, --preset, --compact (veryfast, B-frames and
 // lookahead instead of zerolatency), --png-inline and --no-batch (SCHED_OTHER) change the recording of the
-// first three rows (FrameWorkerSettings); --other-row adds "movie + PNG, SCHED_OTHER" (the rows' recording but
-// SCHED_OTHER). LP_NUM_THREADS in the environment sets llvmpipe's raster threads (read once, at the first
-// context; OffscreenContext makes it 0 unless it is set).
+// "movie" and "movie + PNG" rows (FrameWorkerSettings); --other-row adds "movie + PNG, SCHED_OTHER" (the rows'
+// recording but SCHED_OTHER). LP_NUM_THREADS in the environment sets llvmpipe's raster threads (read once, at
+// the first context; OffscreenContext makes it 0 unless it is set).
 //
 // STATE: a saved paper-scene state (default build/bench-cache/paper_plow.state, the mound formed);
 // without one, a synthetic 20 000-grain bed (a jittered lattice) is drawn and the movie part is skipped.
@@ -63,6 +76,7 @@ double seconds(clock_type::time_point a, clock_type::time_point b) { return std:
 /// The outcome of one run of the slowdown part.
 struct Timing {
     double stepsPerSecond = 0;
+    double steadyStepsPerSecond = 0;  ///< from the first quarter of the steps to the last (a frame just handed over at both ends)
     double finishSeconds = 0;         ///< the movie's end: the frames still queued in ffmpeg encoded
     double startSeconds = 0;          ///< the worker's start: the caller waits for the context and the shaders
     double sharedShare = 0;           ///< the part of the wall time the simulation ran on one thread (core-sharing flag up)
@@ -159,11 +173,11 @@ furrow::render::RenderSnapshot syntheticSnapshot() {
 int main(int argc, char** argv) {
     std::string statePath = "build/bench-cache/paper_plow.state";
     int frames = 60;
-    long long steps = 18000, every = 450;
+    long long steps = 54000, every = 450;
     int repeat = 3;
     int niceness = -1, encoderThreads = -1;  // -1: the FrameWorker's defaults
     std::string preset;
-    bool pngInline = false, baseline = true, compact = false, beforeIssue11 = false, noBatch = false, otherRow = false;
+    bool pngInline = false, baseline = false, compact = false, beforeIssue11 = false, noBatch = false, otherRow = false;
     for (int a = 1; a < argc; ++a) {
         if (!std::strcmp(argv[a], "--frames") && a + 1 < argc) frames = std::atoi(argv[++a]);
         else if (!std::strcmp(argv[a], "--nice") && a + 1 < argc) niceness = std::max(0, std::atoi(argv[++a]));
@@ -171,7 +185,8 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[a], "--preset") && a + 1 < argc) preset = argv[++a];
         else if (!std::strcmp(argv[a], "--png-inline")) pngInline = true;
         else if (!std::strcmp(argv[a], "--compact")) compact = true;
-        else if (!std::strcmp(argv[a], "--no-before")) baseline = false;
+        else if (!std::strcmp(argv[a], "--not-sharing")) baseline = true;
+        else if (!std::strcmp(argv[a], "--no-before")) baseline = false;  // the default since session 11
         else if (!std::strcmp(argv[a], "--before-issue11")) beforeIssue11 = true;
         else if (!std::strcmp(argv[a], "--no-batch")) noBatch = true;
         else if (!std::strcmp(argv[a], "--other-row")) otherRow = true;
@@ -340,10 +355,20 @@ int main(int argc, char** argv) {
         furrow::render::SnapshotSettings look;
         look.coloring = furrow::render::GrainColoring::speedLab;
         Timing timing;
-        for (long long done = 0; done < steps; done += every) {
+        // The steady part: from the first chunk boundary at or past a quarter of the steps (ffmpeg long started), just
+        // after that frame's hand-over, to the last one's: each chunk of steps in it is followed by one frame.
+        const long long steadyFrom = (steps / 4 + every - 1) / every * every;
+        long long steadyDone = steps;
+        auto steadyStart = clock_type::now();
+        for (long long done = 0; done < steps;) {
             world->step(every);
+            done += every;
             if (worker) worker->submit(furrow::render::makeSnapshot(*world, look, furrow::render::defaultCamera(*world, aspect)),
                                        "furrow_bench_render_frame.png", mode.movie);
+            if (done == steadyFrom) {
+                steadyStart = clock_type::now();
+                steadyDone = done;
+            }
         }
         const auto stepped = clock_type::now();
         if (worker) worker->finish();
@@ -354,6 +379,7 @@ int main(int argc, char** argv) {
         const MachineTicks machine1 = machineTicks();
         const double wall = seconds(t0, t1);
         timing.stepsPerSecond = static_cast<double>(steps) / wall;
+        timing.steadyStepsPerSecond = steadyDone < steps ? static_cast<double>(steps - steadyDone) / seconds(steadyStart, stepped) : 0;
         timing.finishSeconds = seconds(stepped, t1);
         timing.startSeconds = seconds(t0, started);
         timing.simulationCpuPerStep = simulationSeconds / static_cast<double>(steps);
@@ -378,30 +404,37 @@ int main(int argc, char** argv) {
         return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
     };
     std::printf("load average before: %s", loadAverage().c_str());
+    // N R1 N R2 N ... N: every recording run between two "no frames" runs (see the top of this file).
     std::vector<std::vector<Timing>> results(modes.size());
-    std::vector<std::vector<double>> slowdowns(modes.size());
+    std::vector<std::vector<double>> slowdowns(modes.size()), steadySlowdowns(modes.size()), drifts(modes.size());
+    results[0].push_back(run(modes[0]));
+    std::printf("  %s %.0f steps/s (others %.0f %%)\n", modes[0].name, results[0].back().stepsPerSecond, 100 * results[0].back().othersShare);
     for (int r = 0; r < repeat; ++r) {
         std::printf("  round %d:", r + 1);
-        for (size_t m = 0; m < modes.size(); ++m) {
-            results[m].push_back(run(modes[m]));
-            const Timing& t = results[m].back();
-            slowdowns[m].push_back(100 * (1 - t.stepsPerSecond / results[0].back().stepsPerSecond));
-            if (m == 0)
-                std::printf(" %s %.0f steps/s (others %.0f %%)", modes[m].name, t.stepsPerSecond, 100 * t.othersShare);
-            else
-                std::printf(" | %s %.0f (%.1f %%, recording %.1f %% of the cores)", modes[m].name, t.stepsPerSecond, slowdowns[m].back(),
-                            100 * t.recordingShare);
+        for (size_t m = 1; m < modes.size(); ++m) {
+            const Timing recorded = run(modes[m]);
+            const Timing before = results[0].back();
+            const Timing after = run(modes[0]);
+            results[m].push_back(recorded);
+            results[0].push_back(after);
+            const double reference = 0.5 * (before.stepsPerSecond + after.stepsPerSecond);
+            const double steadyReference = 0.5 * (before.steadyStepsPerSecond + after.steadyStepsPerSecond);
+            slowdowns[m].push_back(100 * (1 - recorded.stepsPerSecond / reference));
+            steadySlowdowns[m].push_back(100 * (1 - recorded.steadyStepsPerSecond / steadyReference));
+            drifts[m].push_back(100 * std::fabs(after.stepsPerSecond - before.stepsPerSecond) / reference);
+            std::printf(" | %s %.0f (%.1f %%, steady %.1f %%) %s %.0f", modes[m].name, recorded.stepsPerSecond, slowdowns[m].back(),
+                        steadySlowdowns[m].back(), modes[0].name, after.stepsPerSecond);
         }
         std::printf("\n");
     }
     std::printf("load average after: %s", loadAverage().c_str());
     std::printf("simulation, %lld steps, a frame every %lld steps (%lld frames), %d threads on %d cores, 1280x720, medians of %d "
-                "interleaved rounds; recording at niceness +%d%s, x264 %s%s, %d thread(s), PNG %s\n",
+                "rounds, each recording run between two \"no frames\" runs; recording at niceness +%d%s, x264 %s%s, %d thread(s), PNG %s\n",
                 steps, every, (steps + every - 1) / every, scene.params.numerics.threads, processors, repeat, now.niceness,
                 now.batchScheduling ? " SCHED_BATCH" : "",
                 now.movieEncoding.preset.c_str(), now.movieEncoding.lowLatency ? " zerolatency" : "", now.movieEncoding.threads, now.pngThread ? "on its own thread" : "on the drawing thread");
-    std::printf("  %-26s %8s %9s %7s %7s %11s %33s %10s %7s %11s %7s\n", "", "steps/s", "slowdown", "start", "finish", "recording",
-                "CPU per frame, ms: drawing/llvmpipe+rest/PNG/ffmpeg", "of cores", "shared", "sim CPU", "others");
+    std::printf("  %-26s %8s %9s %8s %6s %7s %7s %11s %33s %10s %7s %11s %7s\n", "", "steps/s", "slowdown", "steady", "drift", "start", "finish",
+                "recording", "CPU per frame, ms: drawing/llvmpipe+rest/PNG/ffmpeg", "of cores", "shared", "sim CPU", "others");
     for (size_t m = 0; m < modes.size(); ++m) {
         std::vector<double> rate, starting, finish, perFrame, drawing, rest, png, encoder, share, shared, simCpu, others;
         for (const Timing& t : results[m]) {
@@ -420,17 +453,22 @@ int main(int argc, char** argv) {
             others.push_back(100 * t.othersShare);
         }
         if (m == 0)
-            std::printf("  %-26s %8.0f %9s %7s %7s %11s %33s %10s %7s %8.0f us %6.0f %%\n", modes[m].name, median(rate), "", "", "", "", "", "", "",
-                        median(simCpu), median(others));
+            std::printf("  %-26s %8.0f %9s %8s %6s %7s %7s %11s %33s %10s %7s %8.0f us %6.0f %%   (runs %.0f ... %.0f steps/s)\n", modes[m].name,
+                        median(rate), "", "", "", "", "", "", "", "", "", median(simCpu), median(others), *std::min_element(rate.begin(), rate.end()),
+                        *std::max_element(rate.begin(), rate.end()));
         else
-            std::printf("  %-26s %8.0f %7.1f %% %5.2f s %5.2f s %6.1f ms/f %12.1f / %4.1f / %4.1f / %4.1f %8.1f %% %5.1f %% %8.0f us %6.0f %%\n",
-                        modes[m].name, median(rate), median(slowdowns[m]), median(starting), median(finish), median(perFrame), median(drawing),
-                        median(rest), median(png), median(encoder), median(share), median(shared), median(simCpu), median(others));
+            std::printf("  %-26s %8.0f %7.1f %% %6.1f %% %4.1f %% %5.2f s %5.2f s %6.1f ms/f %12.1f / %4.1f / %4.1f / %4.1f %8.1f %% %5.1f %% %8.0f us %6.0f %%\n",
+                        modes[m].name, median(rate), median(slowdowns[m]), median(steadySlowdowns[m]), median(drifts[m]), median(starting),
+                        median(finish), median(perFrame), median(drawing), median(rest), median(png), median(encoder), median(share), median(shared),
+                        median(simCpu), median(others));
     }
-    std::printf("  (slowdown: median of the rounds' own ratios to \"no frames\"; start: the worker's constructor (context, shaders, ffmpeg\n"
-                "   spawned), the caller waiting; finish: the movie's end after the last step; recording: CPU of the process beyond the\n"
-                "   simulation's threads plus ffmpeg's, per frame; of cores: that CPU over wall time x cores; shared: the part of the\n"
-                "   wall time the core-sharing flag was up (the simulation on one thread); sim CPU: the stepping and pool threads' CPU\n"
-                "   per step; others: CPU of other programs on the machine over the run, from /proc/stat)\n");
+    std::printf("  (slowdown: median over the rounds of 1 - the run's rate / the mean rate of the \"no frames\" runs just before and after\n"
+                "   it; steady: the same from the first quarter of the steps to the last, without the movie's start and end (the limit of\n"
+                "   a long recording); drift: median of how far those two \"no frames\" runs differ, over their mean; start: the worker's\n"
+                "   constructor (context, shaders, ffmpeg spawned), the caller waiting; finish: the movie's end after the last step;\n"
+                "   recording: CPU of the process beyond the simulation's threads plus ffmpeg's, per frame; of cores: that CPU over wall\n"
+                "   time x cores; shared: the part of the wall time the core-sharing flag was up (the simulation on one thread); sim\n"
+                "   CPU: the stepping and pool threads' CPU per step; others: CPU of other programs on the machine over the run, from\n"
+                "   /proc/stat)\n");
     return 0;
 }
