@@ -14,6 +14,7 @@ uniform float u_offsetX;     // periodic image shift, a multiple of L (unit: d)
 uniform float u_pixel;       // world size of one pixel (unit: d)
 uniform float u_minRadius;   // smallest drawn radius (unit: pixels)
 uniform float u_grow;        // added to every radius, for outlines (unit: pixels)
+uniform float u_rim;         // rim width (unit: pixels); 0 for none
 uniform sampler2D u_colormap;  // 256 x 1 lookup table
 uniform int u_mapped;          // 1: colour from value through the map; 0: u_color
 uniform vec4 u_color;          // uniform colour
@@ -22,6 +23,7 @@ uniform int u_log;             // logarithmic mapping
 flat out vec2 v_center;      // the disk's centre in window coordinates, as gl_FragCoord (unit: pixels)
 flat out float v_radius;     // drawn radius (unit: pixels)
 flat out vec3 v_color;
+flat out float v_rimStart;   // where the rim starts darkening (unit: pixels from the centre); 1e30: no rim
 void main() {
     float r = max(radius / u_pixel, u_minRadius) + u_grow;
     // Fragments farther than r + 0.5 from the centre have no coverage (grain.frag.glsl); 0.1 pixel more
@@ -30,6 +32,8 @@ void main() {
     vec2 ndc = (center + vec2(u_offsetX, 0.0) - u_viewCenter) / u_viewHalf;
     v_center = u_viewport.xy + (ndc * 0.5 + 0.5) * u_viewport.zw;
     v_radius = r;
+    // Disks of 4 pixels or less have no rim (it would cover them).
+    v_rimStart = u_rim > 0.0 && r > 4.0 ? r - u_rim - 1.0 : 1e30;
     if (u_points == 1) {
         gl_PointSize = 2.0 * extent;
     } else {
