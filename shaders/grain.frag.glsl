@@ -1,7 +1,8 @@
 // Anti-aliased disk: coverage from the distance to the edge; a darker rim separates touching grains.
 // What is the same for every fragment of a disk (where its rim starts) comes from the vertex shader: the
 // software rasterizer runs this shader for every pixel of every disk, and a per-disk test or edge computed
-// here costs each of them (the rim's test and edges here were 6-7 % of the drawing on the paper scene, bench/RESULTS.md "Session 11: recording").
+// here costs each of them (the rim's test and edges here were 6-7 % of the drawing on the paper scene:
+// bench/RESULTS.md, "Session 11: recording").
 #version 330 core
 flat in vec2 v_center;
 flat in float v_radius;
