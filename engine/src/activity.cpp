@@ -85,6 +85,7 @@ void World::Impl::resetActivity() {
     for (int b = state.firstPlowDisk(); b < state.bodyCount(); ++b) a.bodyFlags[b] = Activity::kAwake;
     const size_t c = static_cast<size_t>(chunks);
     a.chunkAwake.resize(c);
+    a.chunkRuns.resize(c);
     a.chunkCandidates.resize(c);
     a.chunkHeld.resize(c);
     a.nextQuietSteps.resize(static_cast<size_t>(n));
@@ -179,12 +180,16 @@ void World::Impl::refreshChunkCaches(int chunk) {
     const int begin = chunk * kChunkSize, end = std::min(state.grainCount, begin + kChunkSize);
     auto& awake = a.chunkAwake[c];
     awake.clear();
+    auto& runs = a.chunkRuns[c];
+    runs.clear();
     double displacement2 = 0;
     double xMin = 1e300, xMax = -1e300, yMax = -1e300;
     const bool references = list.referenceX.size() == static_cast<size_t>(state.grainCount);
     for (int i = begin; i < end; ++i) {
-        if (a.bodyFlags[i] & Activity::kAwake) awake.push_back(i);
-        else if (references) {
+        if (a.bodyFlags[i] & Activity::kAwake) {
+            awake.push_back(i);
+            runs.add(i);
+        } else if (references) {
             const double dx = state.x[i] - list.referenceX[i], dy = state.y[i] - list.referenceY[i];
             displacement2 = std::max(displacement2, dx * dx + dy * dy);
         }
@@ -378,7 +383,7 @@ void World::Impl::sleepStage() {
         // Per run of consecutive awake grains: the counters first (a loop over a range, wide), then the
         // few grains quiet for the hold time are looked at (settled reads the counters before this step,
         // so the order of the two passes changes nothing).
-        forEachRun(a.chunkAwake[c], [&](int first, int last) {
+        forEachRun(a.chunkRuns[c], [&](int first, int last) {
             for (int i = first; i < last; ++i) out[i] = counterOf(i);
             for (int i = first; i < last; ++i)
                 if (out[i] >= holdSteps) look(i);
@@ -551,11 +556,11 @@ inline void kickRange(double* __restrict velocity, const double* __restrict forc
 /// the kick and the powers (the kinetic energies and momentum are left at 0: a step whose outputs
 /// nobody reads, see World::Impl::bodyEnergiesDeferred).
 template <bool Kick, bool Energies, bool Powers, bool Wall, bool Counters = false>
-void sumAwakeBodies(const BodySumArrays& a, const std::vector<std::int32_t>& awake, double halfDt, BodySums& sums,
+void sumAwakeBodies(const BodySumArrays& a, const GrainRuns& runs, double halfDt, BodySums& sums,
                     double& collisional, double& frictional, std::vector<std::int32_t>* held = nullptr) {
     constexpr int kBlock = 32;
     double translational = 0, rotational = 0, momentumX = 0, pc = 0, pf = 0;
-    forEachRun(awake, [&](int first, int last) {
+    forEachRun(runs, [&](int first, int last) {
         if constexpr (Kick) {
             kickRange(a.vx, a.fx, a.invMass, halfDt, first, last);
             kickRange(a.vy, a.fy, a.invMass, halfDt, first, last);
@@ -659,20 +664,20 @@ BodySums World::Impl::adaptiveBodySums(int chunk, bool kick, DissipationSums* po
                                    model.scene.numerics.sleepSpeed * model.scene.numerics.sleepSpeed};
         double collisional = 0, frictional = 0;
         if (!powers) {
-            if (kick) sumAwakeBodies<true, true, false, false>(arrays, awake, halfDt, sums, collisional, frictional);
-            else sumAwakeBodies<false, true, false, false>(arrays, awake, halfDt, sums, collisional, frictional);
+            if (kick) sumAwakeBodies<true, true, false, false>(arrays, a.chunkRuns[c], halfDt, sums, collisional, frictional);
+            else sumAwakeBodies<false, true, false, false>(arrays, a.chunkRuns[c], halfDt, sums, collisional, frictional);
         } else if (!energies) {  // the kick and the powers only (the kick always comes with them here)
             // and the next sleep stage's counters
             auto& held = a.chunkHeld[c];
             held.clear();
-            if (hasWall) sumAwakeBodies<true, false, true, true, true>(arrays, awake, halfDt, sums, collisional, frictional, &held);
-            else sumAwakeBodies<true, false, true, false, true>(arrays, awake, halfDt, sums, collisional, frictional, &held);
+            if (hasWall) sumAwakeBodies<true, false, true, true, true>(arrays, a.chunkRuns[c], halfDt, sums, collisional, frictional, &held);
+            else sumAwakeBodies<true, false, true, false, true>(arrays, a.chunkRuns[c], halfDt, sums, collisional, frictional, &held);
         } else if (hasWall) {
-            if (kick) sumAwakeBodies<true, true, true, true>(arrays, awake, halfDt, sums, collisional, frictional);
-            else sumAwakeBodies<false, true, true, true>(arrays, awake, halfDt, sums, collisional, frictional);
+            if (kick) sumAwakeBodies<true, true, true, true>(arrays, a.chunkRuns[c], halfDt, sums, collisional, frictional);
+            else sumAwakeBodies<false, true, true, true>(arrays, a.chunkRuns[c], halfDt, sums, collisional, frictional);
         } else {
-            if (kick) sumAwakeBodies<true, true, true, false>(arrays, awake, halfDt, sums, collisional, frictional);
-            else sumAwakeBodies<false, true, true, false>(arrays, awake, halfDt, sums, collisional, frictional);
+            if (kick) sumAwakeBodies<true, true, true, false>(arrays, a.chunkRuns[c], halfDt, sums, collisional, frictional);
+            else sumAwakeBodies<false, true, true, false>(arrays, a.chunkRuns[c], halfDt, sums, collisional, frictional);
         }
         if (powers) *powers = {collisional, frictional};
     } else if (powers) {

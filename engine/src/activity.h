@@ -21,6 +21,13 @@ void forEachRun(const std::vector<std::int32_t>& grains, Run&& run) {
     }
 }
 
+/// The same over a chunk's runs made in advance (Activity::chunkRuns).
+template <class Run>
+void forEachRun(const GrainRuns& runs, Run&& run) {
+    const std::int32_t* bound = runs.bounds.data();
+    for (size_t k = 0; k < runs.bounds.size(); k += 2) run(bound[k], bound[k + 1]);
+}
+
 /// A lane mask from one bool per lane.
 template <class W>
 typename WideOps<W>::Mask laneMask(const bool* lane);

@@ -260,7 +260,7 @@ void World::Impl::kickDriftAdaptive() {
         if (counters)
             for (std::int32_t i : act.chunkAwake[chunk]) quiet[i] = next[i];
         // Per run of consecutive awake grains (kickDriftRun: the same bits as one grain at a time).
-        forEachRun(act.chunkAwake[chunk], [&](int begin, int end) {
+        forEachRun(act.chunkRuns[chunk], [&](int begin, int end) {
             maxDisplacement2 = std::max(maxDisplacement2, kickDriftRun(a, begin, end));
         });
         chunkSums.drift[chunk].maxDisplacement2 = maxDisplacement2;
@@ -865,7 +865,7 @@ void World::Impl::gatherKickAdaptive(bool kick) {
             // Per run of consecutive awake grains (each grain's sum is its own), with the powers'
             // per-grain terms (GrainPowerTerms) from the same entries.
             const auto gather = gatherArrays(list, results, state, mass, g, &grainPowers);
-            forEachRun(activity.chunkAwake[c], [&](int first, int last) { gatherPairForces<true, false>(gather, first, last); });
+            forEachRun(activity.chunkRuns[c], [&](int first, int last) { gatherPairForces<true, false>(gather, first, last); });
         });
         chunkSums.wall[c] = hasWall ? wallContactsChunk<false>(wallArrays, wideLaw, law, begin, end) : WallSums{};
         // The kick, with the awake grains' P_c, P_f booked with their v(n+1) (a sleeping grain has v = w = 0:

@@ -339,6 +339,17 @@ struct DampingVelocities {
     const double* spin(const State& s) const { return predicted ? spinRate.data() : s.spin.data(); }
 };
 
+/// Runs [begin, end) of consecutive grains of an ascending list, as begin0, end0, begin1, end1, ...
+struct GrainRuns {
+    std::vector<std::int32_t> bounds;
+    void clear() { bounds.clear(); }
+    /// Appends grain i (after the last one appended).
+    void add(std::int32_t i) {
+        if (!bounds.empty() && bounds.back() == i) bounds.back() = i + 1;
+        else bounds.insert(bounds.end(), {i, i + 1});
+    }
+};
+
 // ---------------------------------------------------------------------------------------------
 /// Adaptive activity (numerics.activity = "adaptive", MODEL.md "Adaptive activity"): a small layer
 /// the stages consult, kept apart from them. Per body, flags say who is awake (a plow disk always is,
@@ -357,6 +368,9 @@ struct Activity {
     bool fullPass = true;                 ///< every chunk and pair this step (after a build or a restore)
     std::vector<std::uint8_t> bodyFlags;  ///< per body
     std::vector<std::vector<std::int32_t>> chunkAwake;  ///< per chunk: its awake grains, ascending
+    /// Per chunk: the same grains as runs of consecutive ones (the stages' loops over ranges, forEachRun),
+    /// made with chunkAwake.
+    std::vector<GrainRuns> chunkRuns;
     std::vector<std::uint8_t> chunkChanged;  ///< per chunk: an event since its lists and caches were made
     std::vector<std::uint8_t> chunkTouched;  ///< per chunk: the pair and wall stages visit it this step
     std::vector<std::int32_t> touchedChunks; ///< the touched chunks, ascending
