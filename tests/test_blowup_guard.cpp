@@ -99,5 +99,29 @@ TEST(BlowUpGuard, ObservablesKeepLastGoodStep) {
     EXPECT_EQ(world.state().step, o.step + 1) << "the state is the failed step's";
 }
 
+// With adaptive activity the kinetic energies are formed only on the steps a step(n) call publishes;
+// on the others the guard reads the powers (every awake grain's v(n+1)). A blow-up then stops the run
+// at the same step, with the same message, whether every step is published (step(1)) or only the
+// call's last one (step(1000)).
+TEST(BlowUpGuard, AdaptiveRunStopsAtTheSameStepWhateverTheCalls) {
+    const State bed = settledBed();
+    auto blowUp = [&](std::int64_t stepsPerCall) {
+        SceneParams scene = bedScene(2.0);
+        scene.numerics.activity = ActivityMode::adaptive;
+        World world(scene);
+        world.restoreState(bed);
+        try {
+            for (std::int64_t done = 0; done < 1000; done += stepsPerCall) world.step(stepsPerCall);
+        } catch (const BlowUpError& error) {
+            return std::pair<std::int64_t, std::string>{world.state().step, error.what()};
+        }
+        return std::pair<std::int64_t, std::string>{-1, ""};
+    };
+    const auto everyStep = blowUp(1), lastStepOnly = blowUp(1000);
+    ASSERT_GE(everyStep.first, 0) << "no BlowUpError in 1000 steps at dt/tau = 2";
+    EXPECT_EQ(lastStepOnly.first, everyStep.first);
+    EXPECT_EQ(lastStepOnly.second, everyStep.second);
+}
+
 }  // namespace
 }  // namespace furrow
