@@ -525,12 +525,16 @@ void World::Impl::rebuild(bool allowSort) {
         std::sort(touches.begin(), touches.end());
         touches.erase(std::unique(touches.begin(), touches.end()), touches.end());
     });
-    list.plowChunks.clear();
-    for (int b = state.firstPlowDisk(); b < bodies; ++b)
-        for (std::int32_t q = list.reverseStart[b]; q < list.reverseStart[b + 1]; ++q)
-            list.plowChunks.push_back(list.reverseRow[q] / kChunkSize);
-    std::sort(list.plowChunks.begin(), list.plowChunks.end());
-    list.plowChunks.erase(std::unique(list.plowChunks.begin(), list.plowChunks.end()), list.plowChunks.end());
+    // The chunks whose rows hold a pair with a blade disk, ascending (marked per chunk, then listed).
+    {
+        auto& marked = list.plowChunkMarks;
+        marked.assign(static_cast<size_t>(chunks), 0);
+        for (std::int32_t q = list.reverseStart[state.firstPlowDisk()]; q < list.reverseStart[bodies]; ++q)
+            marked[static_cast<size_t>(list.reverseRow[q] / kChunkSize)] = 1;
+        list.plowChunks.clear();
+        for (int c = 0; c < chunks; ++c)
+            if (marked[static_cast<size_t>(c)]) list.plowChunks.push_back(c);
+    }
     // The per-pair forces of the old rows mean nothing for the new ones: zero until contactForces runs
     // (kept rows keep theirs, moved above: the same pairs in the same order).
     if (!reuse) pairForces.zero(static_cast<size_t>(pairs));

@@ -176,6 +176,7 @@ struct NeighborList {
     /// The chunks whose rows hold a pair with a blade disk, ascending (adaptive activity: the pair stage
     /// visits them at every step, the disks being always awake).
     std::vector<std::int32_t> plowChunks;
+    std::vector<std::uint8_t> plowChunkMarks;  ///< rebuild's scratch for plowChunks (per chunk)
 };
 
 /// Per-pair results of the contact law at this step, one entry per listed pair (same index as
