@@ -8,6 +8,10 @@
 #include <cmath>
 #include <numbers>
 
+#if defined(__AVX2__)
+#include <immintrin.h>
+#endif
+
 #include "furrow/stability.h"
 #include "world_impl.h"
 
@@ -19,15 +23,42 @@ void World::Impl::updatePlowDisks() {
     const double alpha = model.scene.plow.angleOfAttack * std::numbers::pi / 180.0;
     const double c = std::cos(alpha), s = std::sin(alpha);
     const int first = state.firstPlowDisk();
-    for (int k = 0; k < state.plowDiskCount; ++k) {
-        const double arc = state.plowDiskArc[k];
-        double px = state.plow.tipX + arc * c;
+    // Four disks at a time with AVX2 (the blade has hundreds and this runs on the calling thread at
+    // every step), the same operations lane by lane (the same bits), the rest one by one.
+    const double* __restrict arcs = state.plowDiskArc.data();
+    double* __restrict x = state.x.data() + first;
+    double* __restrict y = state.y.data() + first;
+    double* __restrict vx = state.vx.data() + first;
+    double* __restrict vy = state.vy.data() + first;
+    double* __restrict spin = state.spin.data() + first;
+    const double tipX = state.plow.tipX, tipY = state.plow.tipY;
+    const double velocityX = state.plow.velocityX, velocityY = state.plow.velocityY;
+    const int disks = state.plowDiskCount;
+    int k = 0;
+#if defined(__AVX2__)
+    const __m256d tip = _mm256_set1_pd(tipX), tipHeight = _mm256_set1_pd(tipY), cosine = _mm256_set1_pd(c);
+    const __m256d sine = _mm256_set1_pd(s), period = _mm256_set1_pd(length);
+    const __m256d speedX = _mm256_set1_pd(velocityX), speedY = _mm256_set1_pd(velocityY), zero = _mm256_setzero_pd();
+    for (; k + 4 <= disks; k += 4) {
+        const __m256d arc = _mm256_loadu_pd(arcs + k);
+        __m256d px = _mm256_add_pd(tip, _mm256_mul_pd(arc, cosine));
+        px = _mm256_sub_pd(px, _mm256_mul_pd(period, _mm256_floor_pd(_mm256_div_pd(px, period))));
+        _mm256_storeu_pd(x + k, px);
+        _mm256_storeu_pd(y + k, _mm256_add_pd(tipHeight, _mm256_mul_pd(arc, sine)));
+        _mm256_storeu_pd(vx + k, speedX);
+        _mm256_storeu_pd(vy + k, speedY);
+        _mm256_storeu_pd(spin + k, zero);
+    }
+#endif
+    for (; k < disks; ++k) {
+        const double arc = arcs[k];
+        double px = tipX + arc * c;
         px -= length * std::floor(px / length);
-        state.x[first + k] = px;
-        state.y[first + k] = state.plow.tipY + arc * s;
-        state.vx[first + k] = state.plow.velocityX;
-        state.vy[first + k] = state.plow.velocityY;
-        state.spin[first + k] = 0.0;
+        x[k] = px;
+        y[k] = tipY + arc * s;
+        vx[k] = velocityX;
+        vy[k] = velocityY;
+        spin[k] = 0.0;
     }
 }
 
