@@ -69,6 +69,14 @@ furrow::State preparedState(bool withPlow) {
     return furrow::loadState(plowPath);
 }
 
+/// The share of the parallel loops between two counts that the pool ran on the stepping thread alone
+/// (threads > 1: its tuner found that faster on this machine, at that time; 0 on one thread).
+double soloShare(const furrow::World::LoopCounts& before, const furrow::World::LoopCounts& after) {
+    const double solo = static_cast<double>(after.solo - before.solo);
+    const double all = solo + static_cast<double>(after.parallel - before.parallel);
+    return all > 0 ? solo / all : 0.0;
+}
+
 void stepBenchmark(benchmark::State& bench, bool withPlow,
                    furrow::Precision precision = furrow::Precision::doublePrecision) {
     static std::map<bool, furrow::State> cache;
@@ -80,11 +88,13 @@ void stepBenchmark(benchmark::State& bench, bool withPlow,
     furrow::World world(scene);
     world.restoreState(cache[withPlow]);
     world.step(200);  // warm up: list built, caches hot
+    const furrow::World::LoopCounts warm = world.loopCounts();
     for (auto _ : bench) world.step(100);
     const double grains = world.state().grainCount;
     bench.SetItemsProcessed(static_cast<std::int64_t>(bench.iterations() * 100 * grains));
     bench.counters["grains"] = grains;
     bench.counters["contacts"] = static_cast<double>(world.observables().contactCount);
+    bench.counters["solo_loops"] = soloShare(warm, world.loopCounts());
 }
 
 void BM_StepPaperPlow(benchmark::State& bench) { stepBenchmark(bench, true); }
@@ -164,6 +174,7 @@ void BM_StepPaperPlowAdaptive(benchmark::State& bench) {
     bench.SetItemsProcessed(static_cast<std::int64_t>(bench.iterations() * 100 * grains));
     bench.counters["grains"] = grains;
     bench.counters["awake_fraction"] = done > 0 ? awake / static_cast<double>(done) : 0.0;
+    bench.counters["solo_loops"] = soloShare({}, world.loopCounts());  // (with the untimed restores and warm-ups)
 }
 
 }  // namespace

@@ -79,6 +79,7 @@ int main(int argc, char** argv) {
         return t.tv_sec + 1e-9 * t.tv_nsec;
     };
     const std::int64_t builds0 = world.captureState().listBuilds;
+    const furrow::World::LoopCounts loops0 = world.loopCounts();
     const double cpu0 = cpuNow(CLOCK_PROCESS_CPUTIME_ID), thread0 = cpuNow(CLOCK_THREAD_CPUTIME_ID);
     const auto t0 = std::chrono::steady_clock::now();
     for (long done = 0; done < steps; done += 100) world.step(std::min(100L, steps - done));  // as furrow_bench
@@ -102,5 +103,11 @@ int main(int argc, char** argv) {
                 grains, threads, grains * steps / seconds, 1e6 * seconds / steps,
                 static_cast<long long>(world.observables().contactCount), world.observables().dragForce,
                 static_cast<long long>(world.captureState().listBuilds - builds0));
+    // Which mode the timed steps ran in: the pool runs a loop on the stepping thread alone when its
+    // tuner finds that faster (a loaded machine), so a 2-thread figure with many solo loops is not one
+    // of two threads.
+    const furrow::World::LoopCounts loops = world.loopCounts();
+    std::printf("parallel loops: %lld on all threads, %lld on the stepping thread alone\n",
+                static_cast<long long>(loops.parallel - loops0.parallel), static_cast<long long>(loops.solo - loops0.solo));
     return 0;
 }

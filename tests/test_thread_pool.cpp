@@ -104,6 +104,28 @@ TEST(ThreadPool, SlowFirstLoopsDoNotTurnTheProbeSolo) {
     EXPECT_EQ(parallelLoops, 400);
 }
 
+TEST(ThreadPool, ItsLoopCountsSayWhichModeEachLoopRanIn) {
+    // The counts a benchmark reports (World::loopCounts): every loop of more than one chunk, by the mode
+    // it ran in (the tuner's, or the solo flag's); a one-chunk loop has no choice and is not counted.
+    ThreadPool pool(2);
+    pool.setClock(simulatedSeconds);
+    const LoopCount count = runLoops(pool, kPastTheProbes, kPastTheProbes, 80, 2000);
+    ASSERT_GT(count.parallelLoops, 0);  // the probe's parallel slices
+    ASSERT_GT(count.soloLoops, count.parallelLoops);
+    EXPECT_EQ(pool.parallelLoops(), count.parallelLoops);
+    EXPECT_EQ(pool.soloLoops(), count.soloLoops);
+    pool.forChunks(1, [](int) {});
+    std::atomic<bool> shared{true};
+    pool.setSoloFlag(&shared);
+    pool.forChunks(4, [](int) {});
+    pool.setSoloFlag(nullptr);
+    EXPECT_EQ(pool.parallelLoops(), count.parallelLoops);
+    EXPECT_EQ(pool.soloLoops(), count.soloLoops + 1);
+    pool.resize(1);
+    pool.resize(2);
+    EXPECT_EQ(pool.parallelLoops() + pool.soloLoops(), 0) << "counted from the pool's start";
+}
+
 TEST(ThreadPool, WeightedSharesRunEveryChunkOnce) {
     // Shares cut by weight (all of it in one chunk, zeros, even weights, a heavy head or tail): every
     // chunk runs exactly once, on whichever thread, in parallel and solo loops alike.

@@ -37,6 +37,7 @@ void ThreadPool::start(int threads) {
     tuning_ = Tuning{};
     const int count = std::max(1, threads);
     count_ = count;  // before any worker starts: workers read it
+    parallelLoops_ = soloLoops_ = 0;
     shares_ = std::make_unique<Share[]>(static_cast<size_t>(count));
     workers_.reserve(static_cast<size_t>(count - 1));
     for (int i = 1; i < count; ++i) workers_.emplace_back([this, i] { workerLoop(i); });
@@ -143,12 +144,14 @@ void ThreadPool::run(int chunkCount, TaskFn function, void* context, const std::
     const bool shared = soloFlag_ && soloFlag_->load(std::memory_order_relaxed);
     if (workers_.empty() || chunkCount <= 1 || shared) {
         loopSolo_ = true;
+        if (!workers_.empty() && chunkCount > 1) ++soloLoops_;
         for (int chunk = 0; chunk < chunkCount; ++chunk) function(context, chunk);
         return;
     }
     bool timed = false;
     const bool solo = tunedSolo(timed);
     loopSolo_ = solo;
+    ++(solo ? soloLoops_ : parallelLoops_);
     const double start = timed ? clock_() : 0.0;
     if (solo) {
         for (int chunk = 0; chunk < chunkCount; ++chunk) function(context, chunk);

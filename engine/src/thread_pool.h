@@ -55,6 +55,10 @@ public:
     void setClock(Clock clock);
     /// Whether the loop now running (or, between loops, the last one) runs on the calling thread alone.
     bool loopSolo() const { return loopSolo_; }
+    /// Loops of more than one chunk since the pool started, with workers to share them: run on all
+    /// threads, and on the calling thread alone (the tuner's solo mode or the solo flag). For benchmarks.
+    std::int64_t parallelLoops() const { return parallelLoops_; }
+    std::int64_t soloLoops() const { return soloLoops_; }
 
     /// Runs task(chunk) for chunk in [0, chunkCount), on all threads; returns when all are done.
     /// The task is called through a plain function pointer: nothing is allocated per loop.
@@ -106,6 +110,7 @@ private:
     const std::atomic<bool>* soloFlag_ = nullptr;
     Clock clock_;
     bool loopSolo_ = true;  ///< written by run before the loop's tasks start (published to the workers with job_)
+    std::int64_t parallelLoops_ = 0, soloLoops_ = 0;  ///< (the calling thread's counts)
 
     /// Adaptive mode for shared machines: a worker descheduled by another program holds up every loop
     /// it has a chunk in, and two threads can then be slower than one. The pool times a window of loops

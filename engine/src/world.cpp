@@ -281,6 +281,8 @@ void World::setCoreSharingFlag(const std::atomic<bool>* flag) { impl_->pool.setS
 
 SimdPath World::simdPath() const { return impl_->simd; }
 
+World::LoopCounts World::loopCounts() const { return {impl_->pool.parallelLoops(), impl_->pool.soloLoops()}; }
+
 void World::setThreads(int threads) {
     impl_->pool.resize(std::max(1, threads));
     impl_->model.scene.numerics.threads = impl_->pool.threads();

@@ -188,6 +188,13 @@ public:
     /// window under software GL) does not stall a stage on a descheduled worker. Results do not
     /// change. flag must outlive the World; nullptr ends it.
     void setCoreSharingFlag(const std::atomic<bool>* flag);
+    /// The stepping loops that could run on several threads (threads > 1) since the World was made or
+    /// setThreads: how many did, and how many ran on the stepping thread alone (the pool's own choice
+    /// on a shared machine, or the core-sharing flag). For benchmarks: says which mode a figure timed.
+    struct LoopCounts {
+        std::int64_t parallel = 0, solo = 0;
+    };
+    LoopCounts loopCounts() const;
 
     // Live changes, applied from the next step (the app's controls). Each validates like the scene
     // file and throws ParameterError on a bad value, leaving everything as it was.
