@@ -445,8 +445,17 @@ GatherArrays<T> gatherArrays(const NeighborList& list, const PairResults<T>& f, 
 /// Book: in the same pass over the same entries, the powers' per-grain terms (GrainPowerTerms): the
 /// damping part (F_n - k_n delta) n and the sliding part F_t t, t = (-n_y, n_x), with the sign the
 /// pair acts on i. Returns (Spring and Book) the spring power of the rows' pairs (each pair once).
+// GCC vectorizes the gather's row loop into four-lane loads and an in-order sum of the lanes taken out
+// one by one, slower than the plain loop for rows of 2.5 entries on average (same bits either way;
+// bench/RESULTS.md, session 11: 2-4 % of the adaptive step, 3-5 % of the all-grains step on two threads).
+#if defined(__GNUC__) && !defined(__clang__)
+#define FURROW_NOT_VECTORIZED [[gnu::optimize("no-tree-vectorize")]]
+#else
+#define FURROW_NOT_VECTORIZED
+#endif
+
 template <bool Book, bool Spring, class T>
-double gatherPairForces(const GatherArrays<T>& a, int begin, int end) {
+FURROW_NOT_VECTORIZED double gatherPairForces(const GatherArrays<T>& a, int begin, int end) {
     const std::int32_t* __restrict rowStart = a.rowStart;
     const std::int32_t* __restrict reverseStart = a.reverseStart;
     const std::int32_t* __restrict reversePair = a.reversePair;
