@@ -156,6 +156,10 @@ if(FURROW_BUILD_RENDER)
   target_include_directories(furrow_headless SYSTEM PRIVATE ${FURROW_STB_INCLUDE} ${FURROW_OSMESA_INCLUDE})
   target_link_libraries(furrow_headless PUBLIC furrow_render furrow_io Threads::Threads
                         PRIVATE ${FURROW_OSMESA_LIBRARY} CLI11::CLI11 furrow_warnings)
+  # The frames' pixel conversions (RGBA to yuv420p for the movie, to RGB for the PNGs) on the engine's
+  # instruction set: the compiler vectorizes them to a third of the CPU (the same bytes; bench/RESULTS.md,
+  # "Session 11: recording").
+  set_source_files_properties(app/headless/image_output.cpp PROPERTIES COMPILE_OPTIONS "${FURROW_ARCH_FLAGS}")
   if(TARGET furrow)
     target_link_libraries(furrow PRIVATE furrow_headless)
     target_compile_definitions(furrow PRIVATE FURROW_HAVE_RENDER)

@@ -222,8 +222,9 @@ TEST(RenderCommand, MovieHasRequestedFramesSizeAndCodecAndShowsWhatThePngFramesS
 TEST(Movie, Yuv420AndRgbFromBottomUpRgbaAreTheSameAsFromTheRgbImage) {
     // The movie's frames go from glReadPixels' RGBA (bottom row first) straight to yuv420p: the same bytes
     // as flipping to RGB first, for an image whose rows and columns all differ; and the flip to RGB (the PNG
-    // frames, the app's screenshot) gives that RGB image.
-    const int width = 10, height = 6;
+    // frames, the app's screenshot) gives that RGB image. 70 pixels wide: the compiler's vector loops (up to 32
+    // pixels a turn with AVX2) and their scalar tails both run.
+    const int width = 70, height = 6;
     std::vector<std::uint8_t> rgba(width * height * 4), rgb(width * height * 3);
     for (int y = 0; y < height; ++y)
         for (int x = 0; x < width; ++x)
