@@ -265,14 +265,19 @@ int main(int argc, char** argv) {
             const double cpuMs = 1e3 * (usageSeconds(RUSAGE_SELF) - cpu0) / frames;  // this thread and llvmpipe's
             rgb.resize(rgba.size() / 4 * 3);
             furrow::headless::rgbaBottomUpToRgb(rgba.data(), width, height, rgb.data());
-            const auto p0 = clock_type::now();
+            // The PNG as the recording's PNG thread writes it, frame after frame: the first call's CPU apart (its
+            // buffers are new pages, each faulted in: about 15 ms more on this virtual machine), then the mean of 5.
+            double pngCpu = threadCpuSeconds();
             furrow::headless::writePng("/tmp/furrow_bench_render.png", width, height, rgb);
-            const double pngMs = 1e3 * seconds(p0, clock_type::now());
+            const double firstPngMs = 1e3 * (threadCpuSeconds() - pngCpu);
+            pngCpu = threadCpuSeconds();
+            for (int k = 0; k < 5; ++k) furrow::headless::writePng("/tmp/furrow_bench_render.png", width, height, rgb);
+            const double pngMs = 1e3 * (threadCpuSeconds() - pngCpu) / 5;
             const double frameMs = 1e3 * (drawSum + readSum) / frames;
             std::printf("%-32s %d grains: %.1f ms/frame = %.1f frames/s (submit %.1f + raster/readback %.1f ms), CPU %.1f ms/frame; "
-                        "PNG encoding %.0f ms\n",
+                        "PNG encoding %.1f ms CPU (the first %.1f)\n",
                         c.name, static_cast<int>(c.snap.grainX.size()), frameMs, 1e3 / frameMs, 1e3 * drawSum / frames,
-                        1e3 * readSum / frames, cpuMs, pngMs);
+                        1e3 * readSum / frames, cpuMs, pngMs, firstPngMs);
         }
         if (world) std::printf("makeSnapshot (grains by speed): %.2f ms CPU a call (%.2f ms wall), on the stepping thread\n", snapshotCpuMs, snapshotMs);
     }
