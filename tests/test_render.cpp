@@ -315,6 +315,17 @@ TEST(RenderCommand, RefusesMissingFfmpegUnwritableFolderAndBadSize) {
     r = furrow("render " + scene + " -o '" + (dir / "d").string() + "' --frames 1 --size 321x180 --movie '" + (dir / "d.mp4").string() + "'", dir);
     EXPECT_EQ(r.code, 1);
     EXPECT_NE(r.err.find("even"), std::string::npos) << r.err;
+    // A count or a time that must be positive says so (not CLI11's "not in range 0.000000 to 1.797...e308").
+    for (const char* option : {"--frames 0", "--duration 0", "--every -3", "--zoom 0", "--start -1"}) {
+        r = furrow("render " + scene + " -o '" + (dir / "f").string() + "' " + option, dir);
+        EXPECT_EQ(r.code, 1) << option;
+        const std::string name = std::string(option).substr(0, std::string(option).find(' '));
+        EXPECT_NE(r.err.find(name), std::string::npos) << option << ": " << r.err;
+        EXPECT_NE(r.err.find(name == "--start" ? "must be 0 or more" : "must be greater than 0"), std::string::npos)
+            << option << ": " << r.err;
+        EXPECT_EQ(r.err.find("179769"), std::string::npos) << option << ": " << r.err;
+    }
+    EXPECT_FALSE(fs::exists(dir / "f" / "frame_000000.png"));
     // --set is checked like the scene file.
     r = furrow("render " + scene + " -o '" + (dir / "e").string() + "' --frames 1 --set plow.angel=30", dir);
     EXPECT_EQ(r.code, 1);

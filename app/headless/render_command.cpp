@@ -35,6 +35,25 @@ struct RenderCommandOptions {
     bool streamlines = false, log = false, linear = false, quiet = false, noPng = false, allowUnstable = false, movieCompact = false;
 };
 
+namespace {
+
+/// CLI11 checks of a number's sign whose message says what is wanted: CLI11's PositiveNumber and
+/// NonNegativeNumber print "Value 0 not in range 0.000000 to 1797693134862315708...".
+CLI::Validator numberAbove(bool allowZero) {
+    return CLI::Validator(
+        [allowZero](std::string& text) -> std::string {
+            double value = 0;
+            if (!CLI::detail::lexical_cast(text, value)) return "'" + text + "' is not a number";
+            if (allowZero ? value >= 0 : value > 0) return {};
+            return std::string(allowZero ? "must be 0 or more" : "must be greater than 0") + ", not " + text;
+        },
+        allowZero ? "NONNEGATIVE" : "POSITIVE");
+}
+const CLI::Validator positiveNumber = numberAbove(false);
+const CLI::Validator nonNegativeNumber = numberAbove(true);
+
+}  // namespace
+
 std::shared_ptr<RenderCommandOptions> addRenderCommand(CLI::App& app) {
     auto o = std::make_shared<RenderCommandOptions>();
     auto* c = app.add_subcommand("render", "Simulate a scene and draw it without a display: PNG frames and an H.264 movie");
@@ -48,13 +67,13 @@ std::shared_ptr<RenderCommandOptions> addRenderCommand(CLI::App& app) {
                   "Override a scene key: --set plow.angle=30 --set 'bed.file=\"bed.state\"' (TOML values; checked like the file)")
         ->allow_extra_args(false);
     c->add_option("-o,--output", o->outDir, "Folder for frame_NNNNNN.png and frames.csv (created if needed)")->required();
-    c->add_option("--every", o->every, "Steps between frames")->check(CLI::PositiveNumber);
+    c->add_option("--every", o->every, "Steps between frames")->check(positiveNumber);
     c->add_option("--fps", o->fps, "Frames per unit of simulated time sqrt(d/g), instead of --every (default 10)")
-        ->check(CLI::PositiveNumber);
-    c->add_option("--frames", o->frames, "Number of frames (default: the scene's run.total_time)")->check(CLI::PositiveNumber);
-    c->add_option("--duration", o->duration, "Simulated time to render, instead of --frames (sqrt(d/g))")->check(CLI::PositiveNumber);
+        ->check(positiveNumber);
+    c->add_option("--frames", o->frames, "Number of frames (default: the scene's run.total_time)")->check(positiveNumber);
+    c->add_option("--duration", o->duration, "Simulated time to render, instead of --frames (sqrt(d/g))")->check(positiveNumber);
     c->add_option("--start", o->start, "Simulate this long after placing the plow before the first frame (sqrt(d/g))")
-        ->check(CLI::NonNegativeNumber);
+        ->check(nonNegativeNumber);
     c->add_option("--size", o->size, "Image size WIDTHxHEIGHT in pixels")->capture_default_str();
     c->add_option("--color-by", o->colorBy, "Grain colour: " + render::grainColoringNames())->capture_default_str();
     c->add_option("--field", o->field,
@@ -72,14 +91,14 @@ std::shared_ptr<RenderCommandOptions> addRenderCommand(CLI::App& app) {
     c->add_flag("--streamlines", o->streamlines, "Velocity streamlines in the plow frame, through the coarse-grained field");
     c->add_option("--seeds", o->seeds, "Number of streamlines")->check(CLI::Range(1, 500))->capture_default_str();
     c->add_option("--cg-every", o->cgEvery, "Steps between coarse-graining samples (default: a quarter of --every, at most 200)")
-        ->check(CLI::PositiveNumber);
-    c->add_option("--cg-cell", o->cgCell, "Coarse-graining cell size (d)")->check(CLI::PositiveNumber)->capture_default_str();
-    c->add_option("--cg-width", o->cgWidth, "Gaussian kernel width w (d)")->check(CLI::PositiveNumber)->capture_default_str();
+        ->check(positiveNumber);
+    c->add_option("--cg-cell", o->cgCell, "Coarse-graining cell size (d)")->check(positiveNumber)->capture_default_str();
+    c->add_option("--cg-width", o->cgWidth, "Gaussian kernel width w (d)")->check(positiveNumber)->capture_default_str();
     c->add_option("--camera", o->camera, "Fixed camera X,Y,WIDTH (d) instead of following the plow");
-    c->add_option("--zoom", o->zoom, "Zoom factor on the default camera (2 shows half the width)")->check(CLI::PositiveNumber);
+    c->add_option("--zoom", o->zoom, "Zoom factor on the default camera (2 shows half the width)")->check(positiveNumber);
     c->add_option("--pan", o->pan, "Shift the camera by DX,DY (d)");
     c->add_option("--movie", o->movie, "Also encode an H.264 movie (yuv420p) through ffmpeg, e.g. out.mp4");
-    c->add_option("--movie-fps", o->movieRate, "Playback frames per second of the movie")->check(CLI::PositiveNumber)->capture_default_str();
+    c->add_option("--movie-fps", o->movieRate, "Playback frames per second of the movie")->check(positiveNumber)->capture_default_str();
     c->add_flag("--no-png", o->noPng, "Write the movie only, no PNG frames");
     c->add_flag("--movie-compact", o->movieCompact,
                 "x264 veryfast with B-frames and lookahead: a 2.5 times smaller movie for 2.7 times the encoding CPU "
