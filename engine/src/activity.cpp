@@ -339,9 +339,7 @@ void World::Impl::sleepStage() {
     std::int32_t* __restrict nextQuiet = next.data();
     // By value: the task below copies them, so the pointers stay in registers across its calls.
     const auto quietAfter = [=](std::int32_t i) {
-        const double rolling = radius[i] * spin[i];
-        const double speed2 = vx[i] * vx[i] + vy[i] * vy[i] + rolling * rolling;
-        return speed2 < quietSpeed2 ? std::min(quiet[i] + 1, hold) : 0;
+        return quietStepsAfter(vx[i], vy[i], radius[i] * spin[i], quietSpeed2, quiet[i], hold);
     };
     const auto settled = [=](std::int32_t body) {
         if (body >= firstPlow) return false;
@@ -589,11 +587,8 @@ void sumAwakeBodies(const BodySumArrays& a, const GrainRuns& runs, double halfDt
                         wallSliding[k] = wallPower.frictional;
                     }
                 }
-                if constexpr (Counters) {  // as sleepStage's quietAfter
-                    const double rollingSpeed = a.radius[i] * w;
-                    const double speed2 = vx * vx + vy * vy + rollingSpeed * rollingSpeed;
-                    a.nextQuietSteps[i] = speed2 < a.quietSpeed2 ? std::min(a.quietSteps[i] + 1, a.hold) : 0;
-                }
+                if constexpr (Counters)
+                    a.nextQuietSteps[i] = quietStepsAfter(vx, vy, a.radius[i] * w, a.quietSpeed2, a.quietSteps[i], a.hold);
             }
             if constexpr (Counters)
                 for (int i = from; i < from + count; ++i)

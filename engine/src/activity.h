@@ -1,6 +1,7 @@
 // furrow — adaptive activity's helpers shared by the stages (the layer itself: world_impl.h, Activity).
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -9,23 +10,20 @@
 
 namespace furrow {
 
-/// Calls run(begin, end) for each run [begin, end) of consecutive grains in an ascending list (a chunk's
-/// awake grains), so a stage can treat each run as a range.
-template <class Run>
-void forEachRun(const std::vector<std::int32_t>& grains, Run&& run) {
-    for (size_t first = 0; first < grains.size();) {
-        size_t last = first + 1;
-        while (last < grains.size() && grains[last] == grains[last - 1] + 1) ++last;
-        run(grains[first], grains[last - 1] + 1);
-        first = last;
-    }
-}
-
-/// The same over a chunk's runs made in advance (Activity::chunkRuns).
+/// Calls run(begin, end) for each run [begin, end) of consecutive grains of a chunk's awake grains, made
+/// with its awake list (Activity::chunkRuns), so a stage can treat each run as a range.
 template <class Run>
 void forEachRun(const GrainRuns& runs, Run&& run) {
     const std::int32_t* bound = runs.bounds.data();
     for (size_t k = 0; k < runs.bounds.size(); k += 2) run(bound[k], bound[k + 1]);
+}
+
+/// A grain's quiet counter after a step at this speed (v, w r): one more step below the sleep speed,
+/// up to the hold time, or 0 (sleepStage from v(n), the kick's loop from v(n+1)).
+inline std::int32_t quietStepsAfter(double vx, double vy, double rollingSpeed, double quietSpeed2, std::int32_t quiet,
+                                    std::int32_t hold) {
+    const double speed2 = vx * vx + vy * vy + rollingSpeed * rollingSpeed;
+    return speed2 < quietSpeed2 ? std::min(quiet + 1, hold) : 0;
 }
 
 /// A lane mask from one bool per lane.
