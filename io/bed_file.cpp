@@ -343,6 +343,10 @@ std::vector<char> stateFileBytes(const State& state) {
     return file;
 }
 
+bool hasStateFileMagic(const std::string& bytes) {
+    return bytes.size() >= sizeof kMagic && std::memcmp(bytes.data(), kMagic, sizeof kMagic) == 0;
+}
+
 State parseStateFile(const std::vector<char>& file, const std::string& path) {
     if (file.size() < kHeaderBytes || std::memcmp(file.data(), kMagic, sizeof kMagic) != 0)
         throw StateFileError(path + ": not a furrow state file");

@@ -32,6 +32,9 @@ inline constexpr std::uint32_t kStateFileVersion = 6;  // 4: Gear history; 5: ad
 /// Largest state file loadState reads (unit: bytes); kMaxStateBodies bodies fit well below it.
 inline constexpr std::uint64_t kMaxStateFileBytes = std::uint64_t{1} << 32;
 
+/// Whether bytes begin as a furrow state file does (its magic): for the message of a tool given a state
+/// where it wants a scene.
+bool hasStateFileMagic(const std::string& bytes);
 /// The bytes of a state file (header, records, checksum) for the state.
 std::vector<char> stateFileBytes(const State& state);
 /// Parses the bytes of a state file (any version this furrow reads) and checks it with

@@ -1,5 +1,6 @@
 // furrow — scene file parsing, checking and writing (toml++).
 #include "scene_file.h"
+
 #include "scene_keys.h"
 
 #include <algorithm>
@@ -17,6 +18,7 @@
 #include <toml++/toml.h>
 #include <unistd.h>
 
+#include "bed_file.h"
 #include "furrow/contact_law.h"
 #include "toml_guard.h"
 
@@ -937,8 +939,18 @@ Scene loadSceneFile(const std::string& path, const std::vector<std::string>& ove
     if (!in) throw SceneFileError(path + ": cannot open scene file");
     std::ostringstream text;
     text << in.rdbuf();
+    const std::string bytes = text.str();
+    // A state (a prepared bed, a checkpoint) or another binary file given for a scene: say so, not the
+    // TOML parser's complaint about its first byte.
+    if (hasStateFileMagic(bytes))
+        throw SceneFileError(path + ": this is a furrow state file (a prepared bed or a checkpoint), not a scene; give a "
+                                    "scene file (TOML, e.g. assets/scenes/default.toml): a scene starts from a state with "
+                                    "bed.file = \"" + path + "\", and `furrow run --resume FOLDER` continues a stopped run");
+    if (bytes.find('\0') != std::string::npos)
+        throw SceneFileError(path + ": not a text file (it holds NUL bytes); give a scene file (TOML, e.g. "
+                                    "assets/scenes/default.toml)");
     const auto base = std::filesystem::path(path).parent_path();
-    return parseScene(text.str(), path, base.empty() ? "." : base.string(), overrides);
+    return parseScene(bytes, path, base.empty() ? "." : base.string(), overrides);
 }
 
 double estimatedSceneBytes(const Scene& scene, const Model& model) {

@@ -13,6 +13,7 @@
 #include <toml++/toml.h>
 
 #include "vti_reader.h"
+#include "bed_file.h"
 #include "build_info.h"
 #include "furrow/analysis/spectrum.h"
 #include "furrow/analysis/statistics.h"
@@ -45,6 +46,35 @@ TEST(SceneFile, MalformedTomlNamesTheLine) {
     const auto message = errorOf("name = \"x\"\n[grains]\ncount = = 3\n");
     EXPECT_NE(message.find("test.toml:3:"), std::string::npos) << message;
     EXPECT_NE(message.find("malformed TOML"), std::string::npos) << message;
+}
+
+/// The message of the SceneFileError that loading the file raises; "" if none.
+std::string loadErrorOf(const std::filesystem::path& path) {
+    try {
+        loadSceneFile(path.string());
+    } catch (const SceneFileError& error) {
+        return error.what();
+    }
+    return "";
+}
+
+TEST(SceneFile, AStateOrBinaryFileGivenForASceneSaysWhatItIs) {
+    // A prepared bed or checkpoint passed where a scene goes (`furrow info bed.state`): named as a state
+    // file, with where a state does go, not as the TOML parser's complaint about its first byte.
+    const auto dir = std::filesystem::temp_directory_path() / "furrow_scene_not_text";
+    std::filesystem::create_directories(dir);
+    const auto statePath = dir / "bed.state";
+    const std::vector<char> bytes = stateFileBytes(State{});
+    std::ofstream(statePath, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    auto message = loadErrorOf(statePath);
+    EXPECT_NE(message.find("bed.state: this is a furrow state file"), std::string::npos) << message;
+    EXPECT_NE(message.find("bed.file ="), std::string::npos) << message;
+    EXPECT_NE(message.find("--resume"), std::string::npos) << message;
+    const auto binaryPath = dir / "picture.png";
+    std::ofstream(binaryPath, std::ios::binary).write("\x89PNG\r\n\x1a\n\0\0\0\rIHDR", 16);
+    message = loadErrorOf(binaryPath);
+    EXPECT_NE(message.find("picture.png: not a text file"), std::string::npos) << message;
+    std::filesystem::remove_all(dir);
 }
 
 TEST(SceneFile, UnknownKeySuggestsTheNearest) {
