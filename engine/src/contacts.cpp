@@ -528,12 +528,18 @@ WallPowerArrays wallPowerArrays(const State& state, WallContacts& wall, bool rec
 void World::Impl::listBoundaryBodies() {
     if (boundaryBodiesRevision == list.revision) return;
     boundaryBodies.clear();
+    // A body none of whose pairs is listed has zero terms, and takes nothing from P_c and P_f (taking
+    // zeros from a sum that starts at +0 leaves its bits): the blade's disks away from the grains (most
+    // of the 801) are left out.
+    const bool rows = list.reverseStart.size() == static_cast<size_t>(state.bodyCount()) + 1;
+    auto listed = [&](int b) { return !rows || list.reverseStart[b + 1] > list.reverseStart[b]; };
     for (int b = state.grainCount; b < state.firstPlowDisk(); ++b)
-        if (state.vx[b] != 0.0 || state.vy[b] != 0.0 || state.spin[b] != 0.0) boundaryBodies.push_back(b);
-    for (int b = state.firstPlowDisk(); b < state.bodyCount(); ++b) boundaryBodies.push_back(b);
+        if ((state.vx[b] != 0.0 || state.vy[b] != 0.0 || state.spin[b] != 0.0) && listed(b)) boundaryBodies.push_back(b);
+    for (int b = state.firstPlowDisk(); b < state.bodyCount(); ++b)
+        if (listed(b)) boundaryBodies.push_back(b);
     boundaryTerms.resize(boundaryBodies.size());
     boundaryPairs = 0;
-    if (list.reverseStart.size() == static_cast<size_t>(state.bodyCount()) + 1)
+    if (rows)
         for (const std::int32_t b : boundaryBodies) boundaryPairs += list.reverseStart[b + 1] - list.reverseStart[b];
     boundaryBodiesRevision = list.revision;
 }

@@ -450,8 +450,8 @@ struct World::Impl {
     bool grainPowersBooked = false;
     /// The boundary bodies whose side of their pairs' powers bookDissipation books: the floor grains
     /// with a velocity (none in a bed furrow prepares: they are frozen; only a state file could give
-    /// them one), then the blade's disks, in body order. Listed once per list revision (every new state
-    /// brings a build before the next booking), by listBoundaryBodies.
+    /// them one), then the blade's disks, in body order; only those with a listed pair. Listed once per
+    /// list revision (every new state brings a build before the next booking), by listBoundaryBodies.
     std::vector<std::int32_t> boundaryBodies;
     std::uint64_t boundaryBodiesRevision = ~std::uint64_t{0};
     /// Each boundary body's BoundaryForceTerms (they do not depend on its velocity): formed by
