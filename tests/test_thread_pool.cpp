@@ -141,5 +141,22 @@ TEST(ThreadPool, WeightedSharesRunEveryChunkOnce) {
         }
 }
 
+TEST(ThreadPool, GivenSharesRunEveryChunkOnce) {
+    // Shares given by their ends (forChunksInShares): empty shares, a share of everything, ends past the
+    // loop's chunks or before the last share's (clamped), none: every chunk runs exactly once.
+    for (const int threads : {2, 3}) {
+        ThreadPool pool(threads);
+        const std::vector<std::vector<std::int32_t>> ends = {{0, 0}, {7, 7}, {3, 5}, {20, 2}, {-4, 1}, {1, 6}};
+        for (int round = 0; round < 3 * ThreadPool::kTuningProbeLoops / static_cast<int>(ends.size()); ++round)
+            for (const auto& end : ends)
+                for (const std::int32_t* given : {end.data(), static_cast<const std::int32_t*>(nullptr)}) {
+                    std::vector<std::atomic<int>> runs(7);
+                    pool.forChunksInShares(7, given, [&](int chunk) { runs[static_cast<size_t>(chunk)]++; });
+                    for (size_t chunk = 0; chunk < runs.size(); ++chunk)
+                        ASSERT_EQ(runs[chunk].load(), 1) << threads << " threads, chunk " << chunk;
+                }
+    }
+}
+
 }  // namespace
 }  // namespace furrow

@@ -102,6 +102,7 @@ void World::Impl::resetActivity() {
     a.chunkFull.assign(c, 0);
     a.fullChunks.clear();
     a.fullPass = true;
+    a.shareSplit.clear();
 }
 
 void World::Impl::markChanged(int grain) {
@@ -240,7 +241,8 @@ void World::Impl::refreshChangedChunks() {
     for (int c = 0; c < chunkCount(); ++c)
         if (a.chunkChanged[static_cast<size_t>(c)]) changed.push_back(c);
     if (changed.empty()) return;
-    pool.forChunks(static_cast<int>(changed.size()), [&](int k) { refreshChunkCaches(changed[static_cast<size_t>(k)]); });
+    pool.forChunksInShares(static_cast<int>(changed.size()), sharesOf(changed),
+                           [&](int k) { refreshChunkCaches(changed[static_cast<size_t>(k)]); });
 }
 
 void World::Impl::buildTouched() {
@@ -296,6 +298,32 @@ void World::Impl::weighTouched() {
     // gatherKickAdaptive's last task, the boundary bodies' terms: a few loads per pair of theirs.
     listBoundaryBodies();
     a.touchedWeight.back() = boundaryPairs / 4 + static_cast<std::int32_t>(boundaryBodies.size()) / 8 + 1;
+    // The cuts of this step's shares (Activity::shareSplit), as the pool cuts by weights: the pair and
+    // gather loops weigh the chunks alike, and the gather's last task (the boundary terms, in the last
+    // share) counts half in each, so the two loops' shares are off by the same small amount.
+    const int threads = pool.threads();
+    a.shareSplit.clear();
+    if (threads < 2) return;
+    const size_t chunks = a.touchedChunks.size();
+    std::int64_t total = a.touchedWeight.back();
+    for (size_t k = 0; k < chunks; ++k) total += 2 * static_cast<std::int64_t>(a.touchedWeight[k]);
+    std::int64_t sum = 0;
+    size_t k = 0;
+    for (int t = 0; t + 1 < threads; ++t) {
+        const std::int64_t target = total * (t + 1) / threads;
+        while (k < chunks && sum + 2 * a.touchedWeight[k] <= target) sum += 2 * a.touchedWeight[k++];
+        if (k < chunks && 2 * (target - sum) > 2 * a.touchedWeight[k]) sum += 2 * a.touchedWeight[k++];
+        a.shareSplit.push_back(k < chunks ? a.touchedChunks[k] : chunkCount());
+    }
+}
+
+const std::int32_t* World::Impl::sharesOf(const std::vector<std::int32_t>& chunks) {
+    auto& a = activity;
+    if (a.shareSplit.empty() || a.shareSplit.size() + 1 != static_cast<size_t>(pool.threads())) return nullptr;
+    a.shareEnds.clear();
+    for (const std::int32_t split : a.shareSplit)
+        a.shareEnds.push_back(static_cast<std::int32_t>(std::lower_bound(chunks.begin(), chunks.end(), split) - chunks.begin()));
+    return a.shareEnds.data();
 }
 
 void World::Impl::sleepStage() {
@@ -356,7 +384,7 @@ void World::Impl::sleepStage() {
     const bool early = a.countersStep == state.step && a.countersRevision == list.revision &&
                        a.countersHold == hold && a.countersSpeed2 == quietSpeed2;
     a.countersStep = -1;
-    pool.forChunks(static_cast<int>(chunksNow.size()), weight.data(), [&](int k) {
+    auto sleepTests = [&](int k) {
         const auto counterOf = quietAfter;
         const auto neighbourSettled = settled;
         std::int32_t* __restrict out = nextQuiet;
@@ -386,7 +414,12 @@ void World::Impl::sleepStage() {
             for (int i = first; i < last; ++i)
                 if (out[i] >= holdSteps) look(i);
         });
-    });
+    };
+    // Cut where the step's other loops are (sharesOf), else by the chunks' weights.
+    if (const std::int32_t* shares = sharesOf(chunksNow))
+        pool.forChunksInShares(static_cast<int>(chunksNow.size()), shares, sleepTests);
+    else
+        pool.forChunks(static_cast<int>(chunksNow.size()), weight.data(), sleepTests);
     a.countersPending = true;
     // 3. Fall asleep, in chunk order: the kinetic energy taken away is booked.
     double removed = 0;
@@ -485,7 +518,8 @@ void World::Impl::wakeStage() {
         chunksNow.clear();
         for (int c = 0; c < chunkCount(); ++c)
             if (!a.chunkAwake[static_cast<size_t>(c)].empty()) chunksNow.push_back(c);
-        pool.forChunks(static_cast<int>(chunksNow.size()), [&](int k) { wakeCandidates(chunksNow[static_cast<size_t>(k)]); });
+        pool.forChunksInShares(static_cast<int>(chunksNow.size()), sharesOf(chunksNow),
+                               [&](int k) { wakeCandidates(chunksNow[static_cast<size_t>(k)]); });
     }
     a.wakeCandidatesBuild = -1;
     auto& woken = a.woken;

@@ -278,7 +278,7 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
         if (!activity.chunkTouched[static_cast<size_t>(chunk)])
             chunkSums.pairs[static_cast<size_t>(chunk)] = withFrozen(static_cast<size_t>(chunk), PairSums{});
     const auto& touched = activity.touchedChunks;
-    pool.forChunks(static_cast<int>(touched.size()), activity.touchedWeight.data(), [&](int k) {
+    pool.forChunksInShares(static_cast<int>(touched.size()), sharesOf(touched), [&](int k) {
         const int chunk = touched[static_cast<size_t>(k)];
         const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
         PairSums sums;

@@ -252,7 +252,7 @@ void World::Impl::kickDriftAdaptive() {
     // The wake stage's first part rides along when the list has rows (and is not rebuilt before it).
     const bool wake = list.hasPairs;
     act.wakeCandidatesBuild = wake ? list.builds : -1;
-    pool.forChunks(static_cast<int>(chunks.size()), weight.data(), [&](int k) {
+    auto drift = [&](int k) {
         const size_t chunk = static_cast<size_t>(chunks[static_cast<size_t>(k)]);
         if (act.chunkChanged[chunk]) refreshChunkCaches(static_cast<int>(chunk));
         double maxDisplacement2 = act.sleepingDisplacement2[chunk];
@@ -265,7 +265,10 @@ void World::Impl::kickDriftAdaptive() {
         });
         chunkSums.drift[chunk].maxDisplacement2 = maxDisplacement2;
         if (wake) wakeCandidates(static_cast<int>(chunk));
-    });
+    };
+    // Cut where the last contact stage's loops were (sharesOf), else by the chunks' weights.
+    if (const std::int32_t* shares = sharesOf(chunks)) pool.forChunksInShares(static_cast<int>(chunks.size()), shares, drift);
+    else pool.forChunks(static_cast<int>(chunks.size()), weight.data(), drift);
 }
 
 namespace {
@@ -861,7 +864,7 @@ void World::Impl::gatherKickAdaptive(bool kick) {
     const auto& touched = activity.touchedChunks;
     listBoundaryBodies();
     const bool bookBoundary = !bladeIsFree();  // a free blade's disks get v(n+1) from kickBlade, after this
-    pool.forChunks(static_cast<int>(touched.size()) + 1, activity.touchedWeight.data(), [&, hasWall, g](int k) {
+    pool.forChunksInShares(static_cast<int>(touched.size()) + 1, sharesOf(touched), [&, hasWall, g](int k) {
         if (k == static_cast<int>(touched.size())) {
             boundaryForceTerms();
             if (bookBoundary) chunkSums.dissipation[static_cast<size_t>(chunkCount())] = boundaryPowers();

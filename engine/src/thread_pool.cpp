@@ -140,7 +140,8 @@ void ThreadPool::tuningDone(double seconds) {
     (t.slice % 2 == 1 ? t.soloSeconds : t.parallelSeconds)[static_cast<size_t>(t.slice / 2)] += seconds;
 }
 
-void ThreadPool::run(int chunkCount, TaskFn function, void* context, const std::int32_t* weight) {
+void ThreadPool::run(int chunkCount, TaskFn function, void* context, const std::int32_t* weight,
+                     const std::int32_t* shareEnd) {
     const bool shared = soloFlag_ && soloFlag_->load(std::memory_order_relaxed);
     if (workers_.empty() || chunkCount <= 1 || shared) {
         loopSolo_ = true;
@@ -158,17 +159,18 @@ void ThreadPool::run(int chunkCount, TaskFn function, void* context, const std::
         if (timed) tuningDone(clock_() - start);
         return;
     }
-    runParallel(chunkCount, function, context, weight);
+    runParallel(chunkCount, function, context, weight, shareEnd);
     if (timed) tuningDone(clock_() - start);
 }
 
-void ThreadPool::runParallel(int chunkCount, TaskFn function, void* context, const std::int32_t* weight) {
+void ThreadPool::runParallel(int chunkCount, TaskFn function, void* context, const std::int32_t* weight,
+                             const std::int32_t* shareEnd) {
     const int count = threads();
     // Share t ends where the running sum of the weights passes (t + 1) / count of their total.
     std::int64_t total = 0;
     if (weight)
         for (int chunk = 0; chunk < chunkCount; ++chunk) total += weight[chunk];
-    auto shareEnd = [&, sum = std::int64_t{0}, chunk = 0](int t) mutable {
+    auto weightedEnd = [&, sum = std::int64_t{0}, chunk = 0](int t) mutable {
         if (!weight || total <= 0) return static_cast<int>(static_cast<long>(chunkCount) * (t + 1) / count);
         const std::int64_t target = total * (t + 1) / count;
         while (chunk < chunkCount && sum + weight[chunk] <= target) sum += weight[chunk++];
@@ -186,7 +188,9 @@ void ThreadPool::runParallel(int chunkCount, TaskFn function, void* context, con
     completed_.store(0, std::memory_order_relaxed);
     for (int t = 0, begin = 0; t < count; ++t) {
         Share& share = shares_[static_cast<size_t>(t)];
-        const int end = shareEnd(t);
+        const int end = t + 1 == count ? chunkCount
+                        : shareEnd     ? std::clamp(static_cast<int>(shareEnd[t]), begin, chunkCount)
+                                       : weightedEnd(t);
         // The claim (with the new job's tag) before the end: a thread still trying to claim a chunk of
         // the last job that reads the new end then sees the claim changed, and its claim fails.
         share.claim.store((static_cast<std::uint64_t>(job) << 32) | static_cast<std::uint32_t>(begin),

@@ -64,7 +64,7 @@ public:
     /// The task is called through a plain function pointer: nothing is allocated per loop.
     template <class Task>
     void forChunks(int chunkCount, Task&& task) {
-        forChunks(chunkCount, nullptr, static_cast<Task&&>(task));
+        forChunks(chunkCount, static_cast<const std::int32_t*>(nullptr), static_cast<Task&&>(task));
     }
     /// The same, with each thread's contiguous share cut to hold about the same total of weight[chunk]
     /// (an estimate of each chunk's cost, >= 0; nullptr: the same number of chunks): where the work of a
@@ -74,7 +74,18 @@ public:
     void forChunks(int chunkCount, const std::int32_t* weight, Task&& task) {
         using Callable = std::remove_reference_t<Task>;
         run(chunkCount, [](void* context, int chunk) { (*static_cast<Callable*>(context))(chunk); },
-            const_cast<void*>(static_cast<const void*>(&task)), weight);
+            const_cast<void*>(static_cast<const void*>(&task)), weight, nullptr);
+    }
+    /// The same, with the shares given: share t < threads() - 1 ends at shareEnd[t] (ascending, at most
+    /// chunkCount), the last one at chunkCount (shareEnd nullptr: the same number of chunks each). A
+    /// caller whose loops visit the same chunks (or some of them) cuts them all at the same chunks, so
+    /// a chunk's data stays on one core from loop to loop, where each loop's own weights would cut each
+    /// at another place. Which thread runs a chunk changes no result.
+    template <class Task>
+    void forChunksInShares(int chunkCount, const std::int32_t* shareEnd, Task&& task) {
+        using Callable = std::remove_reference_t<Task>;
+        run(chunkCount, [](void* context, int chunk) { (*static_cast<Callable*>(context))(chunk); },
+            const_cast<void*>(static_cast<const void*>(&task)), nullptr, shareEnd);
     }
 
 private:
@@ -85,8 +96,9 @@ private:
         std::atomic<std::uint64_t> claim{0};
         std::atomic<int> end{0};
     };
-    void run(int chunkCount, TaskFn function, void* context, const std::int32_t* weight);
-    void runParallel(int chunkCount, TaskFn function, void* context, const std::int32_t* weight);
+    void run(int chunkCount, TaskFn function, void* context, const std::int32_t* weight, const std::int32_t* shareEnd);
+    void runParallel(int chunkCount, TaskFn function, void* context, const std::int32_t* weight,
+                     const std::int32_t* shareEnd);
     void start(int threads);
     void stop();
     void workerLoop(int self);

@@ -379,6 +379,14 @@ struct Activity {
     /// touched chunks (the pair, gather and dissipation loops; one entry more, the gather loop's last
     /// task: the boundary bodies' terms), and of the sleep stage's or the drift's.
     std::vector<std::int32_t> touchedWeight, loopWeight;
+    /// Where the adaptive loops cut the threads' shares (ThreadPool::forChunksInShares): share t + 1
+    /// starts at the first chunk of a loop's list >= shareSplit[t]. Cut once per step by weighTouched
+    /// from the touched chunks' weights, for the contact stage's loops and the next step's sleep tests
+    /// and drift: every loop then keeps a chunk on the same thread (its grains' data on one core) where
+    /// each loop's own weights would cut each at another chunk. Empty (one thread, before the first
+    /// contact stage): the loops cut by their weights. Which thread runs a chunk changes no result.
+    std::vector<std::int32_t> shareSplit;
+    std::vector<std::int32_t> shareEnds;  ///< scratch: shareSplit as the ends of one loop's shares (sharesOf)
     std::vector<std::int32_t> awakeChunks;   ///< chunks with awake grains, ascending
     std::vector<std::int32_t> freshGrains;   ///< grains that fell asleep at the start of this step
     // Caches per chunk (of its sleeping grains / its pairs of two sleeping bodies).
@@ -594,6 +602,8 @@ struct World::Impl {
     /// Activity::touchedWeight from the touched chunks; chunkWeight: a chunk's estimated cost in the
     /// adaptive loops (full: all its pairs are evaluated, or its caches remade).
     void weighTouched();
+    /// Activity::shareSplit as the share ends of a loop over `chunks` (ascending; nullptr: cut by weights).
+    const std::int32_t* sharesOf(const std::vector<std::int32_t>& chunks);
     std::int32_t chunkWeight(int chunk, bool full) const;
     /// Body sums of the adaptive step (kinetic over awake grains; cached potential); no area mass. With
     /// powers (gatherKickAdaptive): also the awake grains' side of P_c, P_f from GrainPowerTerms and
