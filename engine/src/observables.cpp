@@ -30,12 +30,27 @@ void World::Impl::refreshSurfaceProfile() {
     const int bins = std::max(4, static_cast<int>(std::floor(length / params.profileBinWidth)));
     const double width = length / bins;
     std::vector<double>& top = profileTop;
-    top.assign(static_cast<size_t>(bins), -1e300);
-    for (int i = 0; i < state.grainCount; ++i) {
-        double ahead = state.x[i] - state.plow.tipX;
-        ahead -= length * std::floor(ahead / length);
-        const int b = std::min(bins - 1, static_cast<int>(ahead / width));
-        top[b] = std::max(top[b], state.y[i] + state.radius[i]);
+    // Per block of grains (a fixed number of blocks, whatever the threads), then merged: each column's
+    // top is the largest y + r of its grains in any order (no NaN enters: max(top, NaN) keeps top).
+    constexpr int kBlocks = 8;
+    const size_t columns = static_cast<size_t>(bins);
+    profileBlockTop.assign(kBlocks * columns, -1e300);
+    const int n = state.grainCount;
+    pool.forChunks(kBlocks, [&, n](int block) {
+        double* blockTop = profileBlockTop.data() + static_cast<size_t>(block) * columns;
+        const int begin = static_cast<int>(static_cast<std::int64_t>(n) * block / kBlocks);
+        const int end = static_cast<int>(static_cast<std::int64_t>(n) * (block + 1) / kBlocks);
+        for (int i = begin; i < end; ++i) {
+            double ahead = state.x[i] - state.plow.tipX;
+            ahead -= length * std::floor(ahead / length);
+            const int b = std::min(bins - 1, static_cast<int>(ahead / width));
+            blockTop[b] = std::max(blockTop[b], state.y[i] + state.radius[i]);
+        }
+    });
+    top.assign(columns, -1e300);
+    for (int block = 0; block < kBlocks; ++block) {
+        const double* blockTop = profileBlockTop.data() + static_cast<size_t>(block) * columns;
+        for (size_t b = 0; b < columns; ++b) top[b] = std::max(top[b], blockTop[b]);
     }
     // Plowed surface: the bed just behind the plow, [0.05 L, 0.3 L] behind the tip. The mound slides on
     // it, so the area method counts the grains above it (in steady state it is also the far field).
@@ -149,8 +164,19 @@ void World::Impl::measure(bool integrateLedger, bool outputs) {
     outputs = outputs || profileStep || bladeIsFree();
     // Adaptive activity: the energies and momentum of the awake grains were left out of the kick's
     // loop (stepOnce); formed here when they are published, from the same v(n+1) in the same order.
-    if (bodyEnergiesDeferred && outputs)
-        for (int chunk = 0; chunk < chunkCount(); ++chunk) chunkSums.bodies[static_cast<size_t>(chunk)] = adaptiveBodySums(chunk, false);
+    // The same loop forms the chunks' area masses (adaptive, outputs with the plow: summed below in chunk order).
+    const bool deferred = bodyEnergiesDeferred && outputs;
+    const bool areas = activity.enabled && state.plowDiskCount > 0 && outputs;
+    if (deferred || areas) {
+        auto& weight = activity.loopWeight;
+        weight.clear();
+        for (int chunk = 0; chunk < chunkCount(); ++chunk) weight.push_back(chunkWeight(chunk, false));
+        chunkAreaMass.resize(static_cast<size_t>(chunkCount()));
+        pool.forChunks(chunkCount(), weight.data(), [&, deferred, areas](int chunk) {
+            if (deferred) chunkSums.bodies[static_cast<size_t>(chunk)] = adaptiveBodySums(chunk, false);
+            if (areas) chunkAreaMass[static_cast<size_t>(chunk)] = adaptiveAreaMass(chunk);
+        });
+    }
     const bool energiesFormed = !bodyEnergiesDeferred || outputs;
     if (bodyEnergiesDeferred) {  // the kick's loop also formed the next sleep stage's counters
         activity.countersStep = state.step;
@@ -241,7 +267,7 @@ void World::Impl::measure(bool integrateLedger, bool outputs) {
         double areaMass = total.areaMass;
         if (activity.enabled) {
             areaMass = 0;
-            for (int chunk = 0; chunk < chunkCount(); ++chunk) areaMass += adaptiveAreaMass(chunk);
+            for (const double chunkMass : chunkAreaMass) areaMass += chunkMass;
         }
         o.plowedMassArea = areaMass;
         const double theta = state.avalancheAngle * std::numbers::pi / 180.0;

@@ -488,6 +488,8 @@ struct World::Impl {
     bool recordContacts = false;
     bool lastStepRecorded = false;  ///< pairRecording and wall powers are from the last step
     std::vector<double> profileTop, profileScratch, profileFitTop;  ///< surface-profile buffers, reused
+    std::vector<double> profileBlockTop;  ///< the column tops of each block of grains (refreshSurfaceProfile)
+    std::vector<double> chunkAreaMass;    ///< adaptive: each chunk's area-method mass (measure, outputs steps)
     Activity activity;
     /// The pair kernel's instruction set (furrow/simd.h), chosen when the World is made; read by contactForces.
     SimdPath simd = selectSimdPath();
