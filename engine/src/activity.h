@@ -71,19 +71,28 @@ inline Float16Mask laneMask<Float16>(const bool* lane) {
 
 /// The lanes of pairs [p, p + lanes) whose law is evaluated (an awake or fresh end) and whose results
 /// are summed (an awake end). Returns whether any lane is evaluated.
+/// The lanes' flags (of both ends, OR-ed) go into 64-bit words, a byte a lane, and the awake bits come out
+/// of a word by one multiplication: no array of bools, whose bytes GCC spilled in the AVX-512 kernel and
+/// read back as wider words (a failed store-to-load forwarding once a block: ~16 % of that kernel's
+/// samples on the mound).
 template <class W>
 bool pairActivityLanes(const std::uint8_t* flags, const std::int32_t* row, const std::int32_t* partner,
                        typename WideOps<W>::Mask& summed) {
+    static_assert(Activity::kAwake == 1, "the awake flag is bit 0 of a lane's byte");
     constexpr int lanes = WideOps<W>::lanes;
-    bool sum[lanes];
-    bool any = false;
-    for (int k = 0; k < lanes; ++k) {
-        const std::uint8_t either = flags[row[k]] | flags[partner[k]];
-        sum[k] = (either & Activity::kAwake) != 0;
-        any = any || either != 0;
+    std::uint64_t any = 0;
+    std::uint32_t awake = 0;
+    for (int first = 0; first < lanes; first += 8) {
+        std::uint64_t word = 0;
+        for (int k = 0; k < 8 && first + k < lanes; ++k)
+            word |= std::uint64_t{static_cast<std::uint8_t>(flags[row[first + k]] | flags[partner[first + k]])} << (8 * k);
+        any |= word;
+        // Bit 0 of byte k lands on bit 56 + k; the product's other terms land on distinct bits below 56
+        // or past 63, so nothing carries into the top byte.
+        awake |= static_cast<std::uint32_t>(((word & 0x0101010101010101ull) * 0x0102040810204080ull) >> 56) << first;
     }
-    summed = laneMask<W>(sum);
-    return any;
+    summed = WideOps<W>::maskOfBits(awake);
+    return any != 0;
 }
 
 /// The lanes of grains [i, i + lanes) that are awake.

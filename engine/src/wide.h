@@ -12,7 +12,8 @@
 //   Float8   eight floats in an AVX2 register: twice the pairs per instruction
 // Every back end has the same set: minOf/maxOf with the x86 rule, select, absOf, copySign, sqrtOf,
 // roundToNearest, anyLane, and WideOps (loads from and stores to double arrays, gathers, the position
-// difference, lane sums accumulated in WideOps<W>::Sum, lane maxima folded into WideOps<W>::Fold).
+// difference, lane sums accumulated in WideOps<W>::Sum, lane maxima folded into WideOps<W>::Fold, a mask
+// from one bit a lane: maskOfBits).
 // Double8 and Float16 (AVX-512, at the end) exist only in the AVX-512 kernel's translation unit.
 //
 // minOf/maxOf follow the x86 instructions (minpd/maxpd), not std::min/std::max: maxOf(a, b) is
@@ -68,6 +69,8 @@ struct WideOps<double> {
     using Records = NoRecords;
     using Fold = double;  ///< what a run's lane maxima fold into (lane k holds the max of its lanes k)
     static constexpr int lanes = 1;
+    /// The mask whose lane k is bit k of bits (activity.h's flag test).
+    static bool maskOfBits(std::uint32_t bits) { return (bits & 1u) != 0; }
     static double splat(double value) { return value; }
     static double load(const double* p) { return *p; }
     /// A float buffer's value, widened (exactly).
@@ -150,6 +153,10 @@ struct WideOps<Double4> {
     static constexpr bool bodyRecords = false;  ///< loadRecords, recordField (AVX-512 only)
     using Records = NoRecords;
     static constexpr int lanes = 4;
+    static Double4Mask maskOfBits(std::uint32_t bits) {
+        const __m256i lane = _mm256_set_epi64x(8, 4, 2, 1);
+        return {_mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_and_si256(_mm256_set1_epi64x(bits), lane), lane))};
+    }
     static Double4 splat(double value) { return _mm256_set1_pd(value); }
     static Double4 load(const double* p) { return _mm256_loadu_pd(p); }
     /// Four values of a float buffer, widened (exactly).
@@ -227,6 +234,7 @@ struct WideOps<float> {
     static constexpr bool bodyRecords = false;  ///< loadRecords, recordField (AVX-512 only)
     using Records = NoRecords;
     static constexpr int lanes = 1;
+    static bool maskOfBits(std::uint32_t bits) { return (bits & 1u) != 0; }
     static float splat(double value) { return static_cast<float>(value); }
     static float load(const double* p) { return static_cast<float>(*p); }
     static void store(double* p, float value) { *p = value; }
@@ -310,6 +318,10 @@ struct WideOps<Float8> {
     static constexpr bool bodyRecords = false;  ///< loadRecords, recordField (AVX-512 only)
     using Records = NoRecords;
     static constexpr int lanes = 8;
+    static Float8Mask maskOfBits(std::uint32_t bits) {
+        const __m256i lane = _mm256_set_epi32(128, 64, 32, 16, 8, 4, 2, 1);
+        return {_mm256_castsi256_ps(_mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(static_cast<int>(bits)), lane), lane))};
+    }
     static Float8 splat(double value) { return _mm256_set1_ps(static_cast<float>(value)); }
     static Float8 load(const double* p) { return narrow(WideOps<Double4>::load(p), WideOps<Double4>::load(p + 4)); }
     static void store(double* p, Float8 value) {
@@ -428,6 +440,7 @@ struct WideOps<Double8> {
         transposeRecords(records, index, out.field);
     }
     static Double8 recordField(const Records& r, int f) { return r.field[f]; }
+    static Double8Mask maskOfBits(std::uint32_t bits) { return {static_cast<__mmask8>(bits)}; }
     /// The same fields (BodyRecords' first seven) from the bodies' arrays, if the lanes' bodies lie within
     /// eight consecutive ones (the row ends of a block: a row holds 2.5 pairs on average): one load and
     /// one permutation a field instead of eight records and a transposition. Returns false otherwise.
@@ -646,6 +659,7 @@ struct WideOps<Float16> {
         WideOps<Double8>::transposeRecords(records, index + 8, out.high);
     }
     static Float16 recordField(const Records& r, int f) { return narrow(r.low[f], r.high[f]); }
+    static Float16Mask maskOfBits(std::uint32_t bits) { return {static_cast<__mmask16>(bits)}; }
     static Float16 recordDifference(const Records& i, const Records& j, int f, double length, double invLength) {
         auto half = [&](Double8 a, Double8 b) {
             Double8 d = a - b;
