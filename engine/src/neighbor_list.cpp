@@ -1,5 +1,6 @@
 // furrow — cell grid, Verlet list with periodic images, and the periodic spatial sort.
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <numeric>
@@ -18,15 +19,9 @@ struct Grid {
     double cellWidth = 0, cellHeight = 0, yMin = 0;
 };
 
-Grid makeGrid(const State& state, double length, double cellSize) {
+/// The grid of cells of about cellSize over the bodies' heights [yMin, yMax] (0, 0 without bodies).
+Grid makeGrid(double yMin, double yMax, double length, double cellSize) {
     Grid grid;
-    double yMin = 0, yMax = 0;
-    const int n = state.bodyCount();
-    if (n > 0) {
-        auto [lo, hi] = std::minmax_element(state.y.begin(), state.y.begin() + n);
-        yMin = *lo;
-        yMax = *hi;
-    }
     grid.nx = std::max(3, static_cast<int>(std::floor(length / cellSize)));
     grid.cellWidth = length / grid.nx;
     grid.cellHeight = cellSize;
@@ -60,6 +55,41 @@ inline int cellOf(const Grid& grid, double x, double y) {
     int cy = static_cast<int>((y - grid.yMin) / grid.cellHeight);
     cy = std::clamp(cy, 0, grid.ny - 1);
     return cy * grid.nx + cx;
+}
+
+/// A counting sort in shares (contiguous ranges of its entries, one per thread; the sorted order does not
+/// depend on their number): counts[k * keys + key] holds share k's count of entries with each key. Writes
+/// start[key] (keys + 1 values: where each key's entries begin, then their total) and turns each count into
+/// where share k's first entry of that key goes, after the key's entries of the shares before it. In
+/// parallel over one range of keys per share: each range's total (more than one share), then its starts.
+void shareStarts(ThreadPool& pool, int shares, int keys, std::int32_t* counts, std::int32_t* start,
+                 std::vector<std::int32_t>& rangeBase) {
+    auto firstKey = [&](int t) { return static_cast<int>(static_cast<std::int64_t>(keys) * t / shares); };
+    rangeBase.assign(static_cast<size_t>(shares) + 1, 0);
+    if (shares > 1) {
+        pool.forChunks(shares, [&](int t) {
+            std::int32_t total = 0;
+            for (int k = 0; k < shares; ++k) {
+                const std::int32_t* count = counts + static_cast<size_t>(k) * static_cast<size_t>(keys);
+                for (int key = firstKey(t); key < firstKey(t + 1); ++key) total += count[key];
+            }
+            rangeBase[static_cast<size_t>(t) + 1] = total;
+        });
+        for (int t = 0; t < shares; ++t) rangeBase[static_cast<size_t>(t) + 1] += rangeBase[static_cast<size_t>(t)];
+    }
+    pool.forChunks(shares, [&](int t) {
+        std::int32_t next = rangeBase[static_cast<size_t>(t)];
+        for (int key = firstKey(t); key < firstKey(t + 1); ++key) {
+            start[key] = next;
+            for (int k = 0; k < shares; ++k) {
+                std::int32_t& count = counts[static_cast<size_t>(k) * static_cast<size_t>(keys) + static_cast<size_t>(key)];
+                const std::int32_t entries = count;
+                count = next;
+                next += entries;
+            }
+        }
+        if (t == shares - 1) start[keys] = next;
+    });
 }
 
 /// What a row search reads: the grid of this build and the bodies' positions and radii.
@@ -186,8 +216,13 @@ void World::Impl::rebuildIfNeeded() {
 void World::Impl::sortGrains() {
     // Reorder grains by cell (row-major), so neighbours sit close in memory.
     const double length = model.scene.domain.length;
-    const Grid grid = makeGrid(state, length, 2 * model.maxGrainRadius + model.scene.numerics.skin);
     const int n = state.grainCount;
+    double yMin = 0, yMax = 0;
+    if (state.bodyCount() > 0) {
+        const auto [low, high] = std::minmax_element(state.y.begin(), state.y.begin() + state.bodyCount());
+        yMin = *low, yMax = *high;
+    }
+    const Grid grid = makeGrid(yMin, yMax, length, 2 * model.maxGrainRadius + model.scene.numerics.skin);
     std::vector<std::int32_t>& cell = list.bodyCell;
     cell.resize(static_cast<size_t>(n));
     for (int i = 0; i < n; ++i) cell[i] = cellOf(grid, state.x[i], state.y[i]);
@@ -251,13 +286,59 @@ void World::Impl::rebuild(bool allowSort) {
     // have reset them): adaptive activity reuses rows only then.
     const bool referencesAreBuild = list.valid;
 
-    // Wrap x into [0, L); pair displacements use the minimum image, so wrapping never moves a pair.
+    const bool sorting = allowSort && sortInterval > 0 && list.builds % sortInterval == 0;
+    // Adaptive activity: a chunk's rows can only change where something moved since the last build.
+    // A partner comes from the 3 x 3 cells around a grain, so less than two cell widths away in x; if
+    // no grain of the chunk moved and no moved grain or blade disk, then or now, comes that close to
+    // its grains, its rows are the last build's (same cells: the grid is checked to be the same, below)
+    // and so are their pair forces. Those chunks keep both; the others are searched anew and their pairs
+    // all evaluated at the next contact stage (Activity::chunkFull). The same rows as a full build, bit
+    // for bit. (A sort changes the grain order: no row is kept.)
+    const int chunks = chunkCount();
+    const bool mayReuse = activity.enabled && !spring && !sorting && referencesAreBuild && list.hasPairs &&
+                          list.builtBodies == bodies && list.start.size() == static_cast<size_t>(n) + 1 &&
+                          list.referenceX.size() == static_cast<size_t>(n) &&
+                          pairForces.visit([](const auto& results) { return results.forceX.size(); }) == list.partner.size();
+    auto& moved = list.chunkMoved;
+    if (mayReuse) {
+        moved.assign(static_cast<size_t>(chunks), 0);
+        list.chunkLow.resize(static_cast<size_t>(chunks));
+        list.chunkHigh.resize(static_cast<size_t>(chunks));
+    }
+
+    // One pass over the bodies by chunks: wrap x into [0, L) (pair displacements use the minimum image, so
+    // wrapping never moves a pair), the chunk's range of y (for the grid), and for a build that may keep
+    // rows whether a grain of the chunk moved since the last build and the x extent of its grains now and,
+    // if one moved, then.
     const int bodyChunks = (bodies + kChunkSize - 1) / kChunkSize;
+    list.chunkYLow.resize(static_cast<size_t>(bodyChunks));
+    list.chunkYHigh.resize(static_cast<size_t>(bodyChunks));
     pool.forChunks(bodyChunks, [&](int chunk) {
-        for (int i = chunk * kChunkSize, end = std::min(bodies, i + kChunkSize); i < end; ++i)
-            state.x[i] -= length * std::floor(state.x[i] / length);
+        const int begin = chunk * kChunkSize, end = std::min(bodies, begin + kChunkSize);
+        double* x = state.x.data();
+        const double* y = state.y.data();
+        double yLow = y[begin], yHigh = y[begin];
+        for (int i = begin; i < end; ++i) {
+            x[i] -= length * std::floor(x[i] / length);
+            yLow = std::min(yLow, y[i]);
+            yHigh = std::max(yHigh, y[i]);
+        }
+        list.chunkYLow[static_cast<size_t>(chunk)] = yLow;
+        list.chunkYHigh[static_cast<size_t>(chunk)] = yHigh;
+        if (!mayReuse || chunk >= chunks) return;
+        const int grainEnd = std::min(n, end);
+        bool any = false;
+        for (int i = begin; i < grainEnd; ++i)
+            any = any || x[i] != list.referenceX[i] || y[i] != list.referenceY[i];
+        double low = 1e300, high = -1e300;
+        const double anchor = list.referenceX[begin];
+        extendExtent(x, begin, grainEnd, anchor, length, low, high);
+        if (any) extendExtent(list.referenceX.data(), begin, grainEnd, anchor, length, low, high);
+        moved[static_cast<size_t>(chunk)] = any;
+        list.chunkLow[static_cast<size_t>(chunk)] = low;
+        list.chunkHigh[static_cast<size_t>(chunk)] = high;
     });
-    if (allowSort && sortInterval > 0 && list.builds % sortInterval == 0) sortGrains();
+    if (sorting) sortGrains();  // permutes the bodies' y: their range stays
 
     // Old rows, kept to carry spring histories when the grain order did not change.
     std::vector<std::int32_t> oldStart, oldPartner;
@@ -271,7 +352,12 @@ void World::Impl::rebuild(bool allowSort) {
     // Cell grid by counting sort: cellBody lists bodies cell by cell, in index order within a cell.
     // The last build's cells stay in previousBodyCell (the row reuse below marks where bodies moved).
     list.previousBodyCell.swap(list.bodyCell);
-    const Grid grid = makeGrid(state, length, 2 * model.maxGrainRadius + skin);
+    double yMin = 0, yMax = 0;
+    if (bodyChunks > 0) {
+        yMin = *std::min_element(list.chunkYLow.begin(), list.chunkYLow.end());
+        yMax = *std::max_element(list.chunkYHigh.begin(), list.chunkYHigh.end());
+    }
+    const Grid grid = makeGrid(yMin, yMax, length, 2 * model.maxGrainRadius + skin);
     const int cells = grid.nx * grid.ny;
     const bool sameGrid = grid.nx == list.gridNx && grid.cellWidth == list.gridCellWidth &&
                           grid.cellHeight == list.gridCellHeight && grid.yMin == list.gridYMin;
@@ -280,53 +366,53 @@ void World::Impl::rebuild(bool allowSort) {
     list.gridCellWidth = grid.cellWidth;
     list.gridCellHeight = grid.cellHeight;
     list.gridYMin = grid.yMin;
-    list.cellStart.assign(static_cast<size_t>(cells) + 1, 0);
-    list.bodyCell.resize(static_cast<size_t>(bodies));
-    pool.forChunks(bodyChunks, [&](int chunk) {
-        for (int i = chunk * kChunkSize, end = std::min(bodies, i + kChunkSize); i < end; ++i)
-            list.bodyCell[i] = cellOf(grid, state.x[i], state.y[i]);
-    });
-    for (int i = 0; i < bodies; ++i) ++list.cellStart[list.bodyCell[i] + 1];
-    for (int c = 0; c < cells; ++c) list.cellStart[c + 1] += list.cellStart[c];
-    list.cellBody.resize(static_cast<size_t>(bodies));
+    const bool reuse = mayReuse && sameGrid;
+    // A build that keeps rows marks the cells a moved body (a grain or a blade disk) is in now or was in
+    // at the last build (see the row search below). (The grid may have lost rows at the top since: a
+    // cell above it marks the top row's cell below.)
+    auto& touchedCells = list.cellTouched;
+    if (reuse) touchedCells.assign(static_cast<size_t>(cells), 0);
+    // In shares of the bodies, one per thread: each share finds its bodies' cells and counts them per
+    // cell (and marks the touched cells), then (after the starts) places its bodies after those of the
+    // shares before it.
     {
-        auto& fill = list.fill;
-        fill.assign(list.cellStart.begin(), list.cellStart.end() - 1);
-        for (int i = 0; i < bodies; ++i) list.cellBody[fill[list.bodyCell[i]]++] = i;
+        const int shares = std::max(1, std::min(pool.threads(), bodies));
+        auto firstBody = [&](int k) { return static_cast<int>(static_cast<std::int64_t>(bodies) * k / shares); };
+        auto& counts = list.cellShareCount;  // share k's counts at [k * cells, (k + 1) * cells)
+        counts.resize(static_cast<size_t>(shares) * static_cast<size_t>(cells));
+        list.bodyCell.resize(static_cast<size_t>(bodies));
+        pool.forChunks(shares, [&](int k) {
+            std::int32_t* count = counts.data() + static_cast<size_t>(k) * static_cast<size_t>(cells);
+            std::fill(count, count + cells, 0);
+            std::int32_t* bodyCell = list.bodyCell.data();
+            const int firstPlow = state.firstPlowDisk();
+            for (int i = firstBody(k); i < firstBody(k + 1); ++i) {
+                bodyCell[i] = cellOf(grid, state.x[i], state.y[i]);
+                ++count[bodyCell[i]];
+                if (!reuse || !(i < n ? state.x[i] != list.referenceX[i] || state.y[i] != list.referenceY[i] : i >= firstPlow))
+                    continue;
+                // Both shares may mark a cell: the same byte, stored atomically.
+                const int before = list.previousBodyCell[i];
+                std::atomic_ref<std::uint8_t>(touchedCells[static_cast<size_t>(bodyCell[i])]).store(1, std::memory_order_relaxed);
+                std::atomic_ref<std::uint8_t>(
+                    touchedCells[static_cast<size_t>(before < cells ? before : (grid.ny - 1) * grid.nx + before % grid.nx)])
+                    .store(1, std::memory_order_relaxed);
+            }
+        });
+        list.cellStart.resize(static_cast<size_t>(cells) + 1);
+        shareStarts(pool, shares, cells, counts.data(), list.cellStart.data(), list.shareBase);
+        list.cellBody.resize(static_cast<size_t>(bodies));
+        pool.forChunks(shares, [&](int k) {
+            std::int32_t* fill = counts.data() + static_cast<size_t>(k) * static_cast<size_t>(cells);
+            const std::int32_t* bodyCell = list.bodyCell.data();
+            std::int32_t* cellBody = list.cellBody.data();
+            for (int i = firstBody(k); i < firstBody(k + 1); ++i) cellBody[fill[bodyCell[i]]++] = i;
+        });
     }
 
-    // Adaptive activity: a chunk's rows can only change where something moved since the last build.
-    // A partner comes from the 3 x 3 cells around a grain, so less than two cell widths away in x; if
-    // no grain of the chunk moved and no moved grain or blade disk, then or now, comes that close to
-    // its grains, its rows are the last build's (same cells: the grid is checked to be the same) and so
-    // are their pair forces. Those chunks keep both; the others are searched anew and their pairs all
-    // evaluated at the next contact stage (Activity::chunkFull). The same rows as a full build, bit for bit.
-    const int chunks = chunkCount();
-    const bool reuse = activity.enabled && !spring && referencesAreBuild && list.hasPairs && list.builtBodies == bodies &&
-                       list.start.size() == static_cast<size_t>(n) + 1 &&
-                       list.referenceX.size() == static_cast<size_t>(n) &&
-                       pairForces.visit([](const auto& results) { return results.forceX.size(); }) == list.partner.size() &&
-                       sameGrid;
     auto& keep = list.keepRows;
     keep.assign(static_cast<size_t>(chunks), 0);
     if (reuse) {
-        auto& moved = list.chunkMoved;
-        moved.assign(static_cast<size_t>(chunks), 0);
-        list.chunkLow.resize(static_cast<size_t>(chunks));
-        list.chunkHigh.resize(static_cast<size_t>(chunks));
-        pool.forChunks(chunks, [&](int chunk) {
-            const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
-            bool any = false;
-            for (int i = begin; i < end; ++i)
-                any = any || state.x[i] != list.referenceX[i] || state.y[i] != list.referenceY[i];
-            double low = 1e300, high = -1e300;
-            const double anchor = list.referenceX[begin];
-            extendExtent(state.x.data(), begin, end, anchor, length, low, high);
-            if (any) extendExtent(list.referenceX.data(), begin, end, anchor, length, low, high);
-            moved[static_cast<size_t>(chunk)] = any;
-            list.chunkLow[static_cast<size_t>(chunk)] = low;
-            list.chunkHigh[static_cast<size_t>(chunk)] = high;
-        });
         // What moved: the moved chunks' extents, the blade's now and at the build.
         std::vector<std::pair<double, double>> moving;
         for (int c = 0; c < chunks; ++c)
@@ -357,23 +443,9 @@ void World::Impl::rebuild(bool allowSort) {
             recount[static_cast<size_t>(c)] = changed;
         }
         // In the chunks searched anew, a grain keeps its row too if it did not move and no moved body
-        // (a grain or a blade disk, now or at the build) lies in the 3 x 3 cells around it: its
-        // partners are in those cells, within them in index order, and none of them changed.
-        // (The grid may have lost rows at the top since: a cell above it marks the top row's cell below.)
-        auto& touchedCells = list.cellTouched;
-        touchedCells.assign(static_cast<size_t>(cells), 0);
-        auto touch = [&](int body) {
-            touchedCells[static_cast<size_t>(list.bodyCell[body])] = 1;
-            const int before = list.previousBodyCell[body];
-            touchedCells[static_cast<size_t>(before < cells ? before : (grid.ny - 1) * grid.nx + before % grid.nx)] = 1;
-        };
-        for (int c = 0; c < chunks; ++c) {
-            if (!moved[static_cast<size_t>(c)]) continue;
-            const int begin = c * kChunkSize, end = std::min(n, begin + kChunkSize);
-            for (int i = begin; i < end; ++i)
-                if (state.x[i] != list.referenceX[i] || state.y[i] != list.referenceY[i]) touch(i);
-        }
-        for (int b = state.firstPlowDisk(); b < bodies; ++b) touch(b);
+        // (a grain or a blade disk, now or at the build) lies in the 3 x 3 cells around it (cellTouched,
+        // marked above): its partners are in those cells, within them in index order, and none of them
+        // changed.
         // The last build's rows stay in partner (and their pair entries in pairForces) until they are
         // moved to this build's offsets, below.
         list.previousStart.swap(list.start);
@@ -381,6 +453,7 @@ void World::Impl::rebuild(bool allowSort) {
 
     // Rows per chunk, in parallel; each chunk writes only its own buffer.
     list.chunkPartners.resize(static_cast<size_t>(chunks));
+    list.partnerChunks.resize(static_cast<size_t>(chunks));
     list.rowCount.resize(static_cast<size_t>(n));
     const double* x = state.x.data();
     const double* y = state.y.data();
@@ -418,7 +491,23 @@ void World::Impl::rebuild(bool allowSort) {
         }
         // Every grain kept its row (none moved): the chunk keeps its pair forces too, as a kept chunk.
         if (allKept) keep[static_cast<size_t>(chunk)] = 1;
+        // The other chunks its rows' grain partners are in (a kept chunk's are the last build's).
+        auto& others = list.partnerChunks[static_cast<size_t>(chunk)];
+        others.clear();
+        for (size_t q = 0; q < used; ++q) {
+            const std::int32_t j = partners[q];
+            const std::int32_t other = j / kChunkSize;
+            if (j < n && other != chunk && (others.empty() || other != others.back())) others.push_back(other);
+        }
+        std::sort(others.begin(), others.end());
+        others.erase(std::unique(others.begin(), others.end()), others.end());
     });
+    // Per chunk, the chunks whose rows hold a pair with one of its grains, ascending: the chunks k
+    // whose partnerChunks hold it, in the order of k.
+    list.reverseChunks.resize(static_cast<size_t>(chunks));
+    for (auto& touches : list.reverseChunks) touches.clear();
+    for (int k = 0; k < chunks; ++k)
+        for (const std::int32_t c : list.partnerChunks[static_cast<size_t>(k)]) list.reverseChunks[static_cast<size_t>(c)].push_back(k);
 
     // Concatenate rows; then the reverse index (pairs by partner, in pair order).
     list.start.resize(static_cast<size_t>(n) + 1);
@@ -458,10 +547,14 @@ void World::Impl::rebuild(bool allowSort) {
         for (int i = begin; i < end; ++i)
             for (std::int32_t p = start[i]; p < start[i + 1]; ++p) row[p] = i;
     });
-    invRadius.resize(static_cast<size_t>(bodies));
-    pool.forChunks(bodyChunks, [&](int chunk) {
-        for (int b = chunk * kChunkSize, end = std::min(bodies, b + kChunkSize); b < end; ++b) invRadius[b] = 1.0 / state.radius[b];
-    });
+    // 1/r of every body; a build that keeps rows has the last build's bodies in the same order, whose
+    // radii only a placement, a preparation or a restore changes (each makes the list invalid).
+    if (!reuse || invRadius.size() != static_cast<size_t>(bodies)) {
+        invRadius.resize(static_cast<size_t>(bodies));
+        pool.forChunks(bodyChunks, [&](int chunk) {
+            for (int b = chunk * kChunkSize, end = std::min(bodies, b + kChunkSize); b < end; ++b) invRadius[b] = 1.0 / state.radius[b];
+        });
+    }
     // A counting sort by partner, the rows cut in shares of about equal pairs, one per thread: each share
     // counts its pairs per partner, then fills its entries after those of the shares before it, so the
     // entries are in pair order whatever the number of shares.
@@ -486,17 +579,7 @@ void World::Impl::rebuild(bool allowSort) {
         });
         // Partner b's entries start at reverseStart[b]; share k's, after the shares' before it.
         list.reverseStart.resize(static_cast<size_t>(bodies) + 1);
-        std::int32_t next = 0;
-        for (int b = 0; b < bodies; ++b) {
-            list.reverseStart[static_cast<size_t>(b)] = next;
-            for (int k = 0; k < shares; ++k) {
-                std::int32_t& count = counts[static_cast<size_t>(k) * static_cast<size_t>(bodies) + static_cast<size_t>(b)];
-                const std::int32_t entries = count;
-                count = next;
-                next += entries;
-            }
-        }
-        list.reverseStart[static_cast<size_t>(bodies)] = next;
+        shareStarts(pool, shares, bodies, counts.data(), list.reverseStart.data(), list.shareBase);
         list.reversePair.resize(static_cast<size_t>(pairs));
         list.reverseRow.resize(static_cast<size_t>(pairs));
         pool.forChunks(shares, [&](int k) {
@@ -513,18 +596,7 @@ void World::Impl::rebuild(bool allowSort) {
                 }
         });
     }
-    list.reverseChunks.resize(static_cast<size_t>(chunks));
-    pool.forChunks(chunks, [&](int chunk) {
-        auto& touches = list.reverseChunks[static_cast<size_t>(chunk)];
-        touches.clear();
-        const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
-        for (std::int32_t q = list.reverseStart[begin]; q < list.reverseStart[end]; ++q) {
-            const std::int32_t other = list.reverseRow[q] / kChunkSize;
-            if (other != chunk && (touches.empty() || other != touches.back())) touches.push_back(other);
-        }
-        std::sort(touches.begin(), touches.end());
-        touches.erase(std::unique(touches.begin(), touches.end()), touches.end());
-    });
+
     // The chunks whose rows hold a pair with a blade disk, ascending (marked per chunk, then listed).
     {
         auto& marked = list.plowChunkMarks;
@@ -569,8 +641,16 @@ void World::Impl::rebuild(bool allowSort) {
         }
     }
 
-    list.referenceX.assign(state.x.begin(), state.x.begin() + n);
-    list.referenceY.assign(state.y.begin(), state.y.begin() + n);
+    // The reference positions: a build that keeps rows copies only the chunks in which a grain moved
+    // (in the others every grain is at its reference).
+    list.referenceX.resize(static_cast<size_t>(n));
+    list.referenceY.resize(static_cast<size_t>(n));
+    pool.forChunks(chunks, [&](int chunk) {
+        if (reuse && !moved[static_cast<size_t>(chunk)]) return;
+        const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
+        std::copy(state.x.begin() + begin, state.x.begin() + end, list.referenceX.begin() + begin);
+        std::copy(state.y.begin() + begin, state.y.begin() + end, list.referenceY.begin() + begin);
+    });
     list.referencePlowX = state.plow.tipX;
     list.referencePlowY = state.plow.tipY;
     list.builtBodies = bodies;

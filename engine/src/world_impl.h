@@ -147,7 +147,12 @@ struct NeighborList {
     int gridNx = 0, gridNy = 0;
     double gridCellWidth = 0, gridCellHeight = 0, gridYMin = 0;
     std::vector<std::vector<std::int32_t>> chunkPartners;  ///< a chunk's new rows: the first (start's) entries; size = capacity
-    std::vector<std::int32_t> rowCount, fill;
+    std::vector<std::int32_t> rowCount;
+    /// Per body chunk, its bodies' range of y (the grid's height); the cells' counting sort in shares of
+    /// the bodies: per share its counts per cell, then where its bodies of each cell go; a counting sort's
+    /// per-share range totals (shareStarts). Rebuild's scratch.
+    std::vector<double> chunkYLow, chunkYHigh;
+    std::vector<std::int32_t> cellShareCount, shareBase;
     /// The reverse index's counting sort in shares of rows: each share's first row, and per share its
     /// counts per partner, then where its entries of each partner go (rebuild's scratch).
     std::vector<std::int32_t> reverseShareRow, reverseShareCount;
@@ -170,6 +175,9 @@ struct NeighborList {
     /// Per chunk: the other chunks whose rows hold a pair with one of its grains, ascending (adaptive
     /// activity: an awake chunk touches them).
     std::vector<std::vector<std::int32_t>> reverseChunks;
+    /// Per chunk: the other chunks in which its rows' grain partners are, ascending (found with its rows:
+    /// a chunk that keeps its rows keeps them; reverseChunks is their inverse).
+    std::vector<std::vector<std::int32_t>> partnerChunks;
     /// Adaptive activity: the grains the blade can come within the wake distance of before the next
     /// build (listBladeCandidates; the wake stage checks them).
     std::vector<std::int32_t> bladeCandidates;
