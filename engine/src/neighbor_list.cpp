@@ -42,8 +42,11 @@ double periodicGap(double aLow, double aHigh, double bLow, double bHigh, double 
 /// The x extent of bodies [first, last) at x (each taken to the image nearest anchor), widened to hold
 /// [low, high] (unit: d).
 void extendExtent(const double* x, int first, int last, double anchor, double length, double& low, double& high) {
+    const double near = 0.25 * length;
     for (int b = first; b < last; ++b) {
-        const double u = x[b] - length * std::nearbyint((x[b] - anchor) / length);
+        // Within a quarter of L of the anchor the nearest image is x itself (the rounded quotient is 0
+        // and x - L * (+-0) = x): no division.
+        const double u = std::abs(x[b] - anchor) < near ? x[b] : x[b] - length * std::nearbyint((x[b] - anchor) / length);
         low = std::min(low, u);
         high = std::max(high, u);
     }
@@ -311,6 +314,7 @@ void World::Impl::rebuild(bool allowSort) {
     // rows whether a grain of the chunk moved since the last build and the x extent of its grains now and,
     // if one moved, then.
     const int bodyChunks = (bodies + kChunkSize - 1) / kChunkSize;
+    const double insideHigh = length * (1 - 1e-9);
     list.chunkYLow.resize(static_cast<size_t>(bodyChunks));
     list.chunkYHigh.resize(static_cast<size_t>(bodyChunks));
     pool.forChunks(bodyChunks, [&](int chunk) {
@@ -319,7 +323,8 @@ void World::Impl::rebuild(bool allowSort) {
         const double* y = state.y.data();
         double yLow = y[begin], yHigh = y[begin];
         for (int i = begin; i < end; ++i) {
-            x[i] -= length * std::floor(x[i] / length);
+            // Inside (0, L) less a margin the quotient's floor is 0 and x stays as it is: no division.
+            if (!(x[i] > 0 && x[i] < insideHigh)) x[i] -= length * std::floor(x[i] / length);
             yLow = std::min(yLow, y[i]);
             yHigh = std::max(yHigh, y[i]);
         }
@@ -328,8 +333,7 @@ void World::Impl::rebuild(bool allowSort) {
         if (!mayReuse || chunk >= chunks) return;
         const int grainEnd = std::min(n, end);
         bool any = false;
-        for (int i = begin; i < grainEnd; ++i)
-            any = any || x[i] != list.referenceX[i] || y[i] != list.referenceY[i];
+        for (int i = begin; i < grainEnd; ++i) any |= (x[i] != list.referenceX[i]) | (y[i] != list.referenceY[i]);
         double low = 1e300, high = -1e300;
         const double anchor = list.referenceX[begin];
         extendExtent(x, begin, grainEnd, anchor, length, low, high);
@@ -386,10 +390,16 @@ void World::Impl::rebuild(bool allowSort) {
             std::fill(count, count + cells, 0);
             std::int32_t* bodyCell = list.bodyCell.data();
             const int firstPlow = state.firstPlowDisk();
-            for (int i = firstBody(k); i < firstBody(k + 1); ++i) {
-                bodyCell[i] = cellOf(grid, state.x[i], state.y[i]);
-                ++count[bodyCell[i]];
-                if (!reuse || !(i < n ? state.x[i] != list.referenceX[i] || state.y[i] != list.referenceY[i] : i >= firstPlow))
+            const int first = firstBody(k), last = firstBody(k + 1);
+            const double* x = state.x.data();
+            const double* y = state.y.data();
+            const Grid g = grid;
+            for (int i = first; i < last; ++i) bodyCell[i] = cellOf(g, x[i], y[i]);
+            for (int i = first; i < last; ++i) ++count[bodyCell[i]];
+            if (!reuse) return;
+            for (int i = first; i < last; ++i) {
+                if (i < n ? !moved[static_cast<size_t>(i / kChunkSize)] || (state.x[i] == list.referenceX[i] && state.y[i] == list.referenceY[i])
+                          : i < firstPlow)
                     continue;
                 // Both shares may mark a cell: the same byte, stored atomically.
                 const int before = list.previousBodyCell[i];
@@ -406,7 +416,8 @@ void World::Impl::rebuild(bool allowSort) {
             std::int32_t* fill = counts.data() + static_cast<size_t>(k) * static_cast<size_t>(cells);
             const std::int32_t* bodyCell = list.bodyCell.data();
             std::int32_t* cellBody = list.cellBody.data();
-            for (int i = firstBody(k); i < firstBody(k + 1); ++i) cellBody[fill[bodyCell[i]]++] = i;
+            const int first = firstBody(k), last = firstBody(k + 1);
+            for (int i = first; i < last; ++i) cellBody[fill[bodyCell[i]]++] = i;
         });
     }
 
