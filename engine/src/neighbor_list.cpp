@@ -3,7 +3,6 @@
 #include <atomic>
 #include <cmath>
 #include <cstring>
-#include <numeric>
 #include <type_traits>
 #include <utility>
 #include <unordered_map>
@@ -69,20 +68,30 @@ void shareStarts(ThreadPool& pool, int shares, int keys, std::int32_t* counts, s
                  std::vector<std::int32_t>& rangeBase) {
     auto firstKey = [&](int t) { return static_cast<int>(static_cast<std::int64_t>(keys) * t / shares); };
     rangeBase.assign(static_cast<size_t>(shares) + 1, 0);
-    if (shares > 1) {
-        pool.forChunks(shares, [&](int t) {
-            std::int32_t total = 0;
-            for (int k = 0; k < shares; ++k) {
-                const std::int32_t* count = counts + static_cast<size_t>(k) * static_cast<size_t>(keys);
-                for (int key = firstKey(t); key < firstKey(t + 1); ++key) total += count[key];
-            }
-            rangeBase[static_cast<size_t>(t) + 1] = total;
-        });
-        for (int t = 0; t < shares; ++t) rangeBase[static_cast<size_t>(t) + 1] += rangeBase[static_cast<size_t>(t)];
+    if (shares == 1) {  // one pass
+        std::int32_t next = 0;
+        for (int key = 0; key < keys; ++key) {
+            start[key] = next;
+            const std::int32_t entries = counts[key];
+            counts[key] = next;
+            next += entries;
+        }
+        start[keys] = next;
+        return;
     }
     pool.forChunks(shares, [&](int t) {
+        std::int32_t total = 0;
+        const int first = firstKey(t), last = firstKey(t + 1);
+        for (int k = 0; k < shares; ++k) {
+            const std::int32_t* count = counts + static_cast<size_t>(k) * static_cast<size_t>(keys);
+            for (int key = first; key < last; ++key) total += count[key];
+        }
+        rangeBase[static_cast<size_t>(t) + 1] = total;
+    });
+    for (int t = 0; t < shares; ++t) rangeBase[static_cast<size_t>(t) + 1] += rangeBase[static_cast<size_t>(t)];
+    pool.forChunks(shares, [&](int t) {
         std::int32_t next = rangeBase[static_cast<size_t>(t)];
-        for (int key = firstKey(t); key < firstKey(t + 1); ++key) {
+        for (int key = firstKey(t), last = firstKey(t + 1); key < last; ++key) {
             start[key] = next;
             for (int k = 0; k < shares; ++k) {
                 std::int32_t& count = counts[static_cast<size_t>(k) * static_cast<size_t>(keys) + static_cast<size_t>(key)];
@@ -228,39 +237,61 @@ void World::Impl::sortGrains() {
     const Grid grid = makeGrid(yMin, yMax, length, 2 * model.maxGrainRadius + model.scene.numerics.skin);
     std::vector<std::int32_t>& cell = list.bodyCell;
     cell.resize(static_cast<size_t>(n));
-    for (int i = 0; i < n; ++i) cell[i] = cellOf(grid, state.x[i], state.y[i]);
     // Adaptive activity sorts by column (x, then y): a chunk is then a narrow vertical strip, so the
     // few awake grains around the blade fill few chunks and the sleeping ones are skipped chunk by chunk.
-    if (activity.enabled)
-        for (int i = 0; i < n; ++i) cell[i] = (cell[i] % grid.nx) * grid.ny + cell[i] / grid.nx;
-    std::vector<std::int32_t> order(static_cast<size_t>(n));
-    std::iota(order.begin(), order.end(), 0);
-    std::stable_sort(order.begin(), order.end(), [&](std::int32_t a, std::int32_t b) { return cell[a] < cell[b]; });
-
-    auto permute = [&](auto& values) {
-        using T = typename std::decay_t<decltype(values)>::value_type;
-        std::vector<T> sorted(values.begin(), values.begin() + n);
-        for (int i = 0; i < n; ++i) sorted[i] = values[order[i]];
-        std::copy(sorted.begin(), sorted.end(), values.begin());
-    };
-    for (auto* v : {&state.x, &state.y, &state.vx, &state.vy, &state.spin, &state.radius, &state.fx, &state.fy,
-                    &state.torque, &mass, &invMass, &invInertia})
-        permute(*v);
-    permute(state.grainId);
-    if (!state.wallSpringStretch.empty()) permute(state.wallSpringStretch);
-    if (state.quietSteps.size() == static_cast<size_t>(n)) permute(state.quietSteps);
-    if (state.gearHistory.size() == static_cast<size_t>(n) * kGearHistoryRows) {
-        // Row by row: each row is one derivative of every grain.
-        std::vector<double> sorted(static_cast<size_t>(n));
-        for (int k = 0; k < kGearHistoryRows; ++k) {
-            double* values = state.gearHistory.data() + static_cast<size_t>(k) * n;
-            for (int i = 0; i < n; ++i) sorted[i] = values[order[i]];
-            std::copy(sorted.begin(), sorted.end(), values);
+    const bool byColumn = activity.enabled;
+    pool.forChunks(chunkCount(), [&](int chunk) {
+        for (int i = chunk * kChunkSize, end = std::min(n, i + kChunkSize); i < end; ++i) {
+            const int c = cellOf(grid, state.x[i], state.y[i]);
+            cell[i] = byColumn ? (c % grid.nx) * grid.ny + c / grid.nx : c;
         }
+    });
+    // The grains in the order of their keys, in index order within a key (a stable sort): a counting
+    // sort in shares of the grains, one per thread.
+    const int keys = grid.nx * grid.ny;
+    std::vector<std::int32_t> order(static_cast<size_t>(n));
+    {
+        const int shares = std::max(1, std::min(pool.threads(), n));
+        auto firstGrain = [&](int k) { return static_cast<int>(static_cast<std::int64_t>(n) * k / shares); };
+        auto& counts = list.cellShareCount;
+        counts.resize(static_cast<size_t>(shares) * static_cast<size_t>(keys));
+        pool.forChunks(shares, [&](int k) {
+            std::int32_t* count = counts.data() + static_cast<size_t>(k) * static_cast<size_t>(keys);
+            std::fill(count, count + keys, 0);
+            for (int i = firstGrain(k), last = firstGrain(k + 1); i < last; ++i) ++count[cell[i]];
+        });
+        list.cellStart.resize(static_cast<size_t>(keys) + 1);  // scratch here (the build remakes it)
+        shareStarts(pool, shares, keys, counts.data(), list.cellStart.data(), list.shareBase);
+        pool.forChunks(shares, [&](int k) {
+            std::int32_t* fill = counts.data() + static_cast<size_t>(k) * static_cast<size_t>(keys);
+            for (int i = firstGrain(k), last = firstGrain(k + 1); i < last; ++i) order[static_cast<size_t>(fill[cell[i]]++)] = i;
+        });
     }
+
+    // Every per-grain array in the new order, one array per task (the Gear history row by row: each row
+    // is one derivative of every grain).
+    std::vector<std::vector<double>*> doubles{&state.x,      &state.y,  &state.vx,     &state.vy,
+                                              &state.spin,   &state.radius, &state.fx, &state.fy,
+                                              &state.torque, &mass,     &invMass,      &invInertia};
+    if (!state.wallSpringStretch.empty()) doubles.push_back(&state.wallSpringStretch);
     for (auto* v : {&wall.normalForce, &wall.tangentialForce, &wall.normalDamping, &wall.springPower,
                     &wall.collisionalPower, &wall.frictionalPower})
-        if (v->size() == static_cast<size_t>(n)) permute(*v);
+        if (v->size() == static_cast<size_t>(n)) doubles.push_back(v);
+    std::vector<std::vector<std::int32_t>*> integers{&state.grainId};
+    if (state.quietSteps.size() == static_cast<size_t>(n)) integers.push_back(&state.quietSteps);
+    const int gearRows = state.gearHistory.size() == static_cast<size_t>(n) * kGearHistoryRows ? kGearHistoryRows : 0;
+    auto permute = [&](auto* values) {
+        using T = std::remove_pointer_t<decltype(values)>;
+        std::vector<T> sorted(static_cast<size_t>(n));
+        for (int i = 0; i < n; ++i) sorted[static_cast<size_t>(i)] = values[order[static_cast<size_t>(i)]];
+        std::copy(sorted.begin(), sorted.end(), values);
+    };
+    const int arrays = static_cast<int>(doubles.size() + integers.size());
+    pool.forChunks(arrays + gearRows, [&](int k) {
+        if (k < static_cast<int>(doubles.size())) permute(doubles[static_cast<size_t>(k)]->data());
+        else if (k < arrays) permute(integers[static_cast<size_t>(k) - doubles.size()]->data());
+        else permute(state.gearHistory.data() + static_cast<size_t>(k - arrays) * static_cast<size_t>(n));
+    });
 
     // Carry spring histories over to the new indices: remember them by id, re-applied after the build.
     if (model.scene.material.tangentialModel == TangentialModel::spring && list.hasPairs && pendingHistory.empty()) {
@@ -397,17 +428,20 @@ void World::Impl::rebuild(bool allowSort) {
             for (int i = first; i < last; ++i) bodyCell[i] = cellOf(g, x[i], y[i]);
             for (int i = first; i < last; ++i) ++count[bodyCell[i]];
             if (!reuse) return;
-            for (int i = first; i < last; ++i) {
-                if (i < n ? !moved[static_cast<size_t>(i / kChunkSize)] || (state.x[i] == list.referenceX[i] && state.y[i] == list.referenceY[i])
-                          : i < firstPlow)
-                    continue;
-                // Both shares may mark a cell: the same byte, stored atomically.
-                const int before = list.previousBodyCell[i];
-                std::atomic_ref<std::uint8_t>(touchedCells[static_cast<size_t>(bodyCell[i])]).store(1, std::memory_order_relaxed);
+            // Both shares may mark a cell: the same byte, stored atomically.
+            auto touch = [&](int body) {
+                const int before = list.previousBodyCell[body];
+                std::atomic_ref<std::uint8_t>(touchedCells[static_cast<size_t>(bodyCell[body])]).store(1, std::memory_order_relaxed);
                 std::atomic_ref<std::uint8_t>(
                     touchedCells[static_cast<size_t>(before < cells ? before : (grid.ny - 1) * grid.nx + before % grid.nx)])
                     .store(1, std::memory_order_relaxed);
+            };
+            for (int c = first / kChunkSize; c < chunks && c * kChunkSize < last; ++c) {
+                if (!moved[static_cast<size_t>(c)]) continue;
+                for (int i = std::max(first, c * kChunkSize), end = std::min({last, n, (c + 1) * kChunkSize}); i < end; ++i)
+                    if (x[i] != list.referenceX[i] || y[i] != list.referenceY[i]) touch(i);
             }
+            for (int b = std::max(first, firstPlow); b < last; ++b) touch(b);
         });
         list.cellStart.resize(static_cast<size_t>(cells) + 1);
         shareStarts(pool, shares, cells, counts.data(), list.cellStart.data(), list.shareBase);
