@@ -203,6 +203,8 @@ void World::Impl::contactForces(bool advanceHistory, ChunkTask afterChunk) {
         if (gatherRecords.listRevision != list.revision) sizeGatherRing(list, n, chunkCount(), gatherRecords);
         a.gatherLines = gatherRecords.lines();
         a.gatherMask = gatherRecords.mask;
+        // Without recording only the boundary bodies' pairs are read for their normal and F_t (PairForces).
+        if (!recordContacts) a.firstBoundary = n;
         gatherRecords.written = true;
     };
     auto run = [&](auto& a, const auto& law) {

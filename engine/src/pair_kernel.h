@@ -59,6 +59,11 @@ struct PairArrays {
     /// aligned, pair p at slot p & gatherMask, double in either precision), else null.
     double* gatherLines = nullptr;
     std::int32_t gatherMask = 0;
+    /// With the gather's lines and no recording, the normal and F_t (normalX, normalY, tangentialForce) are
+    /// read only for the pairs of a boundary body (bookDissipation's boundaryForceTerms: floor grains and
+    /// blade disks, index firstBoundary and up, always the partner): the kernel stores them only in blocks
+    /// with such a partner (PairForces, world_impl.h). 0: in every block.
+    std::int32_t firstBoundary = 0;
 };
 
 /// Values a body in BodyRecords: x, y, v_x, v_y, spin, radius, 1/radius, 0.
@@ -205,6 +210,14 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
     // The gather's lines (GatherRecords): the regularized law with activity = "all".
     constexpr bool linesPossible = !Spring && !Adaptive;
     [[maybe_unused]] const bool writeLines = linesPossible && a.gatherLines != nullptr;
+    // Whether this block stores the normal and F_t (a.firstBoundary): every block but, with the lines and
+    // no recording, those without a boundary partner (one comparison of the partners a block).
+    auto storesNormal = [&](const std::int32_t* j) {
+        if constexpr (linesPossible) {
+            if (a.firstBoundary > 0) return anyLane(Ops::atLeast(j, a.firstBoundary));
+        }
+        return true;
+    };
     for (; p + lanes <= end; p += lanes) {
         const std::int32_t* i = a.row + p;
         const std::int32_t* j = a.partner + p;
@@ -258,8 +271,9 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
         c.stretch = Spring ? Ops::load(a.stretch + p) : zero;
         if (!anyLane(c.inContact) && (!Spring || !anyLane(absOf(c.stretch) > zero))) {
             // No contact and no spring to let go: what the law gives for such lanes, without it.
-            for (auto* out : {a.forceX, a.forceY, a.tangentialForce, a.normalX, a.normalY, a.normalDamping})
-                Ops::store(out + p, zero);
+            for (auto* out : {a.forceX, a.forceY, a.normalDamping}) Ops::store(out + p, zero);
+            if (storesNormal(j))
+                for (auto* out : {a.tangentialForce, a.normalX, a.normalY}) Ops::store(out + p, zero);
             if constexpr (Spring) Ops::store(a.springPower + p, zero);
             if constexpr (linesPossible) {
                 if (writeLines) {
@@ -293,10 +307,12 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
 
         Ops::store(a.forceX + p, f.forceX);
         Ops::store(a.forceY + p, f.forceY);
-        Ops::store(a.tangentialForce + p, f.tangentialForce);
-        Ops::store(a.normalX + p, c.normalX);
-        Ops::store(a.normalY + p, c.normalY);
         Ops::store(a.normalDamping + p, f.normalDamping);
+        if (storesNormal(j)) {
+            Ops::store(a.tangentialForce + p, f.tangentialForce);
+            Ops::store(a.normalX + p, c.normalX);
+            Ops::store(a.normalY + p, c.normalY);
+        }
         if constexpr (Spring) {
             Ops::store(a.springPower + p, f.springEnergyGain * invDt);
             if (a.advanceHistory) Ops::store(a.stretch + p, f.stretch);

@@ -208,6 +208,11 @@ struct PairResults {
 /// per-body terms, GrainPowerTerms), bookDissipation (normal, normalDamping, tangentialForce,
 /// springPower: the boundary bodies' side and a recording's per-pair powers),
 /// measure and kickBlade (force, for the plow's lift and drag), forEachContact (force, normalDamping).
+/// The step whose kernel writes GatherRecords' lines without recording (activity = "all", one thread,
+/// AVX-512: gatherKick reads the lines) writes normalX, normalY and tangentialForce only in the kernel's
+/// blocks with a boundary partner (PairArrays::firstBoundary), the only pairs read for them then
+/// (boundaryForceTerms); elsewhere they hold an earlier step's values. A new reader of them on that path
+/// must set firstBoundary to 0 (contactForces).
 struct PairForces {
     bool single = false;  ///< inFloat holds the results (else inDouble); the other is empty
     PairResults<double> inDouble;
