@@ -1,6 +1,7 @@
 // furrow — cell grid, Verlet list with periodic images, and the periodic spatial sort.
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <type_traits>
@@ -499,6 +500,7 @@ void World::Impl::rebuild(bool allowSort) {
     // Rows per chunk, in parallel; each chunk writes only its own buffer.
     list.chunkPartners.resize(static_cast<size_t>(chunks));
     list.partnerChunks.resize(static_cast<size_t>(chunks));
+    list.farPartnerChunks.resize(static_cast<size_t>(chunks));
     list.rowCount.resize(static_cast<size_t>(n));
     const double* x = state.x.data();
     const double* y = state.y.data();
@@ -536,16 +538,25 @@ void World::Impl::rebuild(bool allowSort) {
         }
         // Every grain kept its row (none moved): the chunk keeps its pair forces too, as a kept chunk.
         if (allKept) keep[static_cast<size_t>(chunk)] = 1;
-        // The other chunks its rows' grain partners are in (a kept chunk's are the last build's).
+        // The other chunks its rows' grain partners are in, ascending (a kept chunk's are the last build's).
+        // A partner j > i is in this chunk or after it: the 63 chunks after it are marked in a mask, without
+        // a branch; the farther ones (across the periodic wrap) are listed. Non-grain partners do not count.
         auto& others = list.partnerChunks[static_cast<size_t>(chunk)];
         others.clear();
+        std::uint64_t near = 0;
+        auto& far = list.farPartnerChunks[static_cast<size_t>(chunk)];
+        far.clear();
         for (size_t q = 0; q < used; ++q) {
             const std::int32_t j = partners[q];
-            const std::int32_t other = j / kChunkSize;
-            if (j < n && other != chunk && (others.empty() || other != others.back())) others.push_back(other);
+            const std::uint32_t offset = static_cast<std::uint32_t>(j / kChunkSize - chunk) - 1u;  // 0: the next chunk
+            const bool grain = j < n;
+            near |= static_cast<std::uint64_t>(grain && offset < 63u) << (offset & 63u);
+            if (grain && offset >= 63u && offset != ~0u) far.push_back(j / kChunkSize);
         }
-        std::sort(others.begin(), others.end());
-        others.erase(std::unique(others.begin(), others.end()), others.end());
+        for (; near != 0; near &= near - 1) others.push_back(chunk + 1 + std::countr_zero(near));
+        std::sort(far.begin(), far.end());
+        far.erase(std::unique(far.begin(), far.end()), far.end());
+        others.insert(others.end(), far.begin(), far.end());
     });
     // Per chunk, the chunks whose rows hold a pair with one of its grains, ascending: the chunks k
     // whose partnerChunks hold it, in the order of k.
@@ -562,13 +573,14 @@ void World::Impl::rebuild(bool allowSort) {
     if (reuse) {
         // The kept chunks' rows, their pairs' row indices and pair forces (the same pairs in the same
         // order) moved to this build's offsets in place, one array per task; then the searched chunks'
-        // new rows, and zero pair forces until contactForces runs.
+        // new rows, and zero pair forces until contactForces runs. The two index arrays lead the two halves
+        // of the tasks (partner, 3 force arrays; row, 3 force arrays): as many bytes in each half.
         pool.forChunks(8, [&](int k) {
             if (k == 0) moveKeptRows(list.partner, list.previousStart, list.start, keep, n, static_cast<size_t>(pairs));
-            if (k == 1) moveKeptRows(list.row, list.previousStart, list.start, keep, n, static_cast<size_t>(pairs));
-            if (k < 2) return;
+            if (k == 4) moveKeptRows(list.row, list.previousStart, list.start, keep, n, static_cast<size_t>(pairs));
+            if (k % 4 == 0) return;
             pairForces.visit([&](auto& results) {
-                auto& values = *results.vectors()[static_cast<size_t>(k - 2)];
+                auto& values = *results.vectors()[static_cast<size_t>(k < 4 ? k - 1 : k - 2)];
                 using T = typename std::decay_t<decltype(values)>::value_type;
                 moveKeptRows(values, list.previousStart, list.start, keep, n, static_cast<size_t>(pairs));
                 for (int c = 0; c < chunks; ++c)

@@ -178,6 +178,7 @@ struct NeighborList {
     /// Per chunk: the other chunks in which its rows' grain partners are, ascending (found with its rows:
     /// a chunk that keeps its rows keeps them; reverseChunks is their inverse).
     std::vector<std::vector<std::int32_t>> partnerChunks;
+    std::vector<std::vector<std::int32_t>> farPartnerChunks;  ///< the row search's scratch for partnerChunks (per chunk)
     /// Adaptive activity: the grains the blade can come within the wake distance of before the next
     /// build (listBladeCandidates; the wake stage checks them).
     std::vector<std::int32_t> bladeCandidates;
