@@ -178,6 +178,7 @@ struct NeighborList {
     /// Per chunk: the other chunks in which its rows' grain partners are, ascending (found with its rows:
     /// a chunk that keeps its rows keeps them; reverseChunks is their inverse).
     std::vector<std::vector<std::int32_t>> partnerChunks;
+    std::vector<std::vector<std::int32_t>> farPartnerChunks;  ///< the row search's scratch for partnerChunks (per chunk)
     /// Adaptive activity: the grains the blade can come within the wake distance of before the next
     /// build (listBladeCandidates; the wake stage checks them).
     std::vector<std::int32_t> bladeCandidates;
@@ -216,6 +217,11 @@ struct PairResults {
 /// per-body terms, GrainPowerTerms), bookDissipation (normal, normalDamping, tangentialForce,
 /// springPower: the boundary bodies' side and a recording's per-pair powers),
 /// measure and kickBlade (force, for the plow's lift and drag), forEachContact (force, normalDamping).
+/// The step whose kernel writes GatherRecords' lines without recording (activity = "all", one thread,
+/// AVX-512: gatherKick reads the lines) writes normalX, normalY and tangentialForce only in the kernel's
+/// blocks with a boundary partner (PairArrays::firstBoundary), the only pairs read for them then
+/// (boundaryForceTerms); elsewhere they hold an earlier step's values. A new reader of them on that path
+/// must set firstBoundary to 0 (contactForces).
 struct PairForces {
     bool single = false;  ///< inFloat holds the results (else inDouble); the other is empty
     PairResults<double> inDouble;
