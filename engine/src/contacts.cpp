@@ -203,6 +203,8 @@ void World::Impl::contactForces(bool advanceHistory, ChunkTask afterChunk) {
         if (gatherRecords.listRevision != list.revision) sizeGatherRing(list, n, chunkCount(), gatherRecords);
         a.gatherLines = gatherRecords.lines();
         a.gatherMask = gatherRecords.mask;
+        // Without recording only the boundary bodies' pairs are read for their normal and F_t (PairForces).
+        if (!recordContacts) a.firstBoundary = n;
         gatherRecords.written = true;
     };
     auto run = [&](auto& a, const auto& law) {
@@ -278,7 +280,7 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
         if (!activity.chunkTouched[static_cast<size_t>(chunk)])
             chunkSums.pairs[static_cast<size_t>(chunk)] = withFrozen(static_cast<size_t>(chunk), PairSums{});
     const auto& touched = activity.touchedChunks;
-    pool.forChunks(static_cast<int>(touched.size()), activity.touchedWeight.data(), [&](int k) {
+    pool.forChunksInShares(static_cast<int>(touched.size()), sharesOf(touched), [&](int k) {
         const int chunk = touched[static_cast<size_t>(k)];
         const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
         PairSums sums;
@@ -528,12 +530,18 @@ WallPowerArrays wallPowerArrays(const State& state, WallContacts& wall, bool rec
 void World::Impl::listBoundaryBodies() {
     if (boundaryBodiesRevision == list.revision) return;
     boundaryBodies.clear();
+    // A body none of whose pairs is listed has zero terms, and takes nothing from P_c and P_f (taking
+    // zeros from a sum that starts at +0 leaves its bits): the blade's disks away from the grains (most
+    // of the 801) are left out.
+    const bool rows = list.reverseStart.size() == static_cast<size_t>(state.bodyCount()) + 1;
+    auto listed = [&](int b) { return !rows || list.reverseStart[b + 1] > list.reverseStart[b]; };
     for (int b = state.grainCount; b < state.firstPlowDisk(); ++b)
-        if (state.vx[b] != 0.0 || state.vy[b] != 0.0 || state.spin[b] != 0.0) boundaryBodies.push_back(b);
-    for (int b = state.firstPlowDisk(); b < state.bodyCount(); ++b) boundaryBodies.push_back(b);
+        if ((state.vx[b] != 0.0 || state.vy[b] != 0.0 || state.spin[b] != 0.0) && listed(b)) boundaryBodies.push_back(b);
+    for (int b = state.firstPlowDisk(); b < state.bodyCount(); ++b)
+        if (listed(b)) boundaryBodies.push_back(b);
     boundaryTerms.resize(boundaryBodies.size());
     boundaryPairs = 0;
-    if (list.reverseStart.size() == static_cast<size_t>(state.bodyCount()) + 1)
+    if (rows)
         for (const std::int32_t b : boundaryBodies) boundaryPairs += list.reverseStart[b + 1] - list.reverseStart[b];
     boundaryBodiesRevision = list.revision;
 }

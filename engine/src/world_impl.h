@@ -178,6 +178,7 @@ struct NeighborList {
     /// Per chunk: the other chunks in which its rows' grain partners are, ascending (found with its rows:
     /// a chunk that keeps its rows keeps them; reverseChunks is their inverse).
     std::vector<std::vector<std::int32_t>> partnerChunks;
+    std::vector<std::vector<std::int32_t>> farPartnerChunks;  ///< the row search's scratch for partnerChunks (per chunk)
     /// Adaptive activity: the grains the blade can come within the wake distance of before the next
     /// build (listBladeCandidates; the wake stage checks them).
     std::vector<std::int32_t> bladeCandidates;
@@ -216,6 +217,11 @@ struct PairResults {
 /// per-body terms, GrainPowerTerms), bookDissipation (normal, normalDamping, tangentialForce,
 /// springPower: the boundary bodies' side and a recording's per-pair powers),
 /// measure and kickBlade (force, for the plow's lift and drag), forEachContact (force, normalDamping).
+/// The step whose kernel writes GatherRecords' lines without recording (activity = "all", one thread,
+/// AVX-512: gatherKick reads the lines) writes normalX, normalY and tangentialForce only in the kernel's
+/// blocks with a boundary partner (PairArrays::firstBoundary), the only pairs read for them then
+/// (boundaryForceTerms); elsewhere they hold an earlier step's values. A new reader of them on that path
+/// must set firstBoundary to 0 (contactForces).
 struct PairForces {
     bool single = false;  ///< inFloat holds the results (else inDouble); the other is empty
     PairResults<double> inDouble;
@@ -387,6 +393,14 @@ struct Activity {
     /// touched chunks (the pair, gather and dissipation loops; one entry more, the gather loop's last
     /// task: the boundary bodies' terms), and of the sleep stage's or the drift's.
     std::vector<std::int32_t> touchedWeight, loopWeight;
+    /// Where the adaptive loops cut the threads' shares (ThreadPool::forChunksInShares): share t + 1
+    /// starts at the first chunk of a loop's list >= shareSplit[t]. Cut once per step by weighTouched
+    /// from the touched chunks' weights, for the contact stage's loops and the next step's sleep tests
+    /// and drift: every loop then keeps a chunk on the same thread (its grains' data on one core) where
+    /// each loop's own weights would cut each at another chunk. Empty (one thread, before the first
+    /// contact stage): the loops cut by their weights. Which thread runs a chunk changes no result.
+    std::vector<std::int32_t> shareSplit;
+    std::vector<std::int32_t> shareEnds;  ///< scratch: shareSplit as the ends of one loop's shares (sharesOf)
     std::vector<std::int32_t> awakeChunks;   ///< chunks with awake grains, ascending
     std::vector<std::int32_t> freshGrains;   ///< grains that fell asleep at the start of this step
     // Caches per chunk (of its sleeping grains / its pairs of two sleeping bodies).
@@ -458,8 +472,8 @@ struct World::Impl {
     bool grainPowersBooked = false;
     /// The boundary bodies whose side of their pairs' powers bookDissipation books: the floor grains
     /// with a velocity (none in a bed furrow prepares: they are frozen; only a state file could give
-    /// them one), then the blade's disks, in body order. Listed once per list revision (every new state
-    /// brings a build before the next booking), by listBoundaryBodies.
+    /// them one), then the blade's disks, in body order; only those with a listed pair. Listed once per
+    /// list revision (every new state brings a build before the next booking), by listBoundaryBodies.
     std::vector<std::int32_t> boundaryBodies;
     std::uint64_t boundaryBodiesRevision = ~std::uint64_t{0};
     /// Each boundary body's BoundaryForceTerms (they do not depend on its velocity): formed by
@@ -488,6 +502,8 @@ struct World::Impl {
     bool recordContacts = false;
     bool lastStepRecorded = false;  ///< pairRecording and wall powers are from the last step
     std::vector<double> profileTop, profileScratch, profileFitTop;  ///< surface-profile buffers, reused
+    std::vector<double> profileBlockTop;  ///< the column tops of each block of grains (refreshSurfaceProfile)
+    std::vector<double> chunkAreaMass;    ///< adaptive: each chunk's area-method mass (measure, outputs steps)
     Activity activity;
     /// The pair kernel's instruction set (furrow/simd.h), chosen when the World is made; read by contactForces.
     SimdPath simd = selectSimdPath();
@@ -602,6 +618,8 @@ struct World::Impl {
     /// Activity::touchedWeight from the touched chunks; chunkWeight: a chunk's estimated cost in the
     /// adaptive loops (full: all its pairs are evaluated, or its caches remade).
     void weighTouched();
+    /// Activity::shareSplit as the share ends of a loop over `chunks` (ascending; nullptr: cut by weights).
+    const std::int32_t* sharesOf(const std::vector<std::int32_t>& chunks);
     std::int32_t chunkWeight(int chunk, bool full) const;
     /// Body sums of the adaptive step (kinetic over awake grains; cached potential); no area mass. With
     /// powers (gatherKickAdaptive): also the awake grains' side of P_c, P_f from GrainPowerTerms and
