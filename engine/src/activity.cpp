@@ -300,21 +300,18 @@ void World::Impl::weighTouched() {
     a.touchedWeight.back() = boundaryPairs / 4 + static_cast<std::int32_t>(boundaryBodies.size()) / 8 + 1;
     // The cuts of this step's shares (Activity::shareSplit), as the pool cuts by weights: the pair and
     // gather loops weigh the chunks alike, and the gather's last task (the boundary terms, in the last
-    // share) counts half in each, so the two loops' shares are off by the same small amount.
+    // share) counts half in each (the chunks' weights doubled), so the two loops' shares are off by the
+    // same small amount.
     const int threads = pool.threads();
     a.shareSplit.clear();
     if (threads < 2) return;
     const size_t chunks = a.touchedChunks.size();
-    std::int64_t total = a.touchedWeight.back();
-    for (size_t k = 0; k < chunks; ++k) total += 2 * static_cast<std::int64_t>(a.touchedWeight[k]);
-    std::int64_t sum = 0;
-    size_t k = 0;
-    for (int t = 0; t + 1 < threads; ++t) {
-        const std::int64_t target = total * (t + 1) / threads;
-        while (k < chunks && sum + 2 * a.touchedWeight[k] <= target) sum += 2 * a.touchedWeight[k++];
-        if (k < chunks && 2 * (target - sum) > 2 * a.touchedWeight[k]) sum += 2 * a.touchedWeight[k++];
-        a.shareSplit.push_back(k < chunks ? a.touchedChunks[k] : chunkCount());
-    }
+    a.shareWeight.resize(chunks + 1);
+    for (size_t k = 0; k < chunks; ++k) a.shareWeight[k] = 2 * a.touchedWeight[k];
+    a.shareWeight[chunks] = a.touchedWeight.back();
+    ThreadPool::weightedShareEnds(a.shareWeight.data(), static_cast<int>(chunks) + 1, threads, a.shareEnds);
+    for (const std::int32_t k : a.shareEnds)
+        a.shareSplit.push_back(static_cast<size_t>(k) < chunks ? a.touchedChunks[static_cast<size_t>(k)] : chunkCount());
 }
 
 const std::int32_t* World::Impl::sharesOf(const std::vector<std::int32_t>& chunks) {

@@ -163,21 +163,30 @@ void ThreadPool::run(int chunkCount, TaskFn function, void* context, const std::
     if (timed) tuningDone(clock_() - start);
 }
 
-void ThreadPool::runParallel(int chunkCount, TaskFn function, void* context, const std::int32_t* weight,
-                             const std::int32_t* shareEnd) {
-    const int count = threads();
-    // Share t ends where the running sum of the weights passes (t + 1) / count of their total.
+void ThreadPool::weightedShareEnds(const std::int32_t* weight, int chunkCount, int threads, std::vector<std::int32_t>& ends) {
+    // Share t ends where the running sum of the weights passes (t + 1) / threads of their total.
+    ends.resize(static_cast<size_t>(std::max(0, threads - 1)));
     std::int64_t total = 0;
     if (weight)
         for (int chunk = 0; chunk < chunkCount; ++chunk) total += weight[chunk];
-    auto weightedEnd = [&, sum = std::int64_t{0}, chunk = 0](int t) mutable {
-        if (!weight || total <= 0) return static_cast<int>(static_cast<long>(chunkCount) * (t + 1) / count);
-        const std::int64_t target = total * (t + 1) / count;
+    std::int64_t sum = 0;
+    int chunk = 0;
+    for (int t = 0; t + 1 < threads; ++t) {
+        if (!weight || total <= 0) {
+            ends[static_cast<size_t>(t)] = static_cast<std::int32_t>(static_cast<long>(chunkCount) * (t + 1) / threads);
+            continue;
+        }
+        const std::int64_t target = total * (t + 1) / threads;
         while (chunk < chunkCount && sum + weight[chunk] <= target) sum += weight[chunk++];
-        // The chunk that straddles the target goes to the share it weighs more in.
-        if (chunk < chunkCount && t + 1 < count && 2 * (target - sum) > weight[chunk]) sum += weight[chunk++];
-        return t + 1 == count ? chunkCount : chunk;
-    };
+        if (chunk < chunkCount && 2 * (target - sum) > weight[chunk]) sum += weight[chunk++];
+        ends[static_cast<size_t>(t)] = chunk;
+    }
+}
+
+void ThreadPool::runParallel(int chunkCount, TaskFn function, void* context, const std::int32_t* weight,
+                             const std::int32_t* shareEnd) {
+    const int count = threads();
+    if (!shareEnd) weightedShareEnds(weight, chunkCount, count, weightedEnds_);
     // Publish the job without the lock: the workers are spinning between a step's loops; the lock and
     // the notification only when one sleeps (sleepers_, see workerLoop).
     std::uint32_t job = job_.load(std::memory_order_relaxed) + 1;
@@ -189,8 +198,7 @@ void ThreadPool::runParallel(int chunkCount, TaskFn function, void* context, con
     for (int t = 0, begin = 0; t < count; ++t) {
         Share& share = shares_[static_cast<size_t>(t)];
         const int end = t + 1 == count ? chunkCount
-                        : shareEnd     ? std::clamp(static_cast<int>(shareEnd[t]), begin, chunkCount)
-                                       : weightedEnd(t);
+                        : std::clamp(static_cast<int>(shareEnd ? shareEnd[t] : weightedEnds_[static_cast<size_t>(t)]), begin, chunkCount);
         // The claim (with the new job's tag) before the end: a thread still trying to claim a chunk of
         // the last job that reads the new end then sees the claim changed, and its claim fails.
         share.claim.store((static_cast<std::uint64_t>(job) << 32) | static_cast<std::uint32_t>(begin),

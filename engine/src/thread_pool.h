@@ -88,6 +88,11 @@ public:
             const_cast<void*>(static_cast<const void*>(&task)), nullptr, shareEnd);
     }
 
+    /// Where forChunks with weights cuts the threads' shares: ends[t], t < threads - 1, the chunk share t
+    /// ends at, each share holding about the same total of weight[chunk] (the chunk that straddles a cut
+    /// goes to the share it weighs more in; weight nullptr or all zero: the same number of chunks each).
+    static void weightedShareEnds(const std::int32_t* weight, int chunkCount, int threads, std::vector<std::int32_t>& ends);
+
 private:
     using TaskFn = void (*)(void*, int);
     /// One thread's share of a loop: the next chunk to claim (tagged with the job number, so a late
@@ -108,6 +113,7 @@ private:
     std::vector<std::thread> workers_;
     int count_ = 1;  ///< threads including the caller; fixed while the workers run
     std::unique_ptr<Share[]> shares_;
+    std::vector<std::int32_t> weightedEnds_;  ///< runParallel's scratch (weightedShareEnds)
     std::mutex mutex_;
     std::condition_variable wake_;
     std::condition_variable done_;

@@ -400,7 +400,8 @@ struct Activity {
     /// each loop's own weights would cut each at another chunk. Empty (one thread, before the first
     /// contact stage): the loops cut by their weights. Which thread runs a chunk changes no result.
     std::vector<std::int32_t> shareSplit;
-    std::vector<std::int32_t> shareEnds;  ///< scratch: shareSplit as the ends of one loop's shares (sharesOf)
+    std::vector<std::int32_t> shareEnds;  ///< scratch: shareSplit as the ends of one loop's shares (sharesOf, weighTouched)
+    std::vector<std::int32_t> shareWeight;  ///< weighTouched's scratch: the weights its cut is made from
     std::vector<std::int32_t> awakeChunks;   ///< chunks with awake grains, ascending
     std::vector<std::int32_t> freshGrains;   ///< grains that fell asleep at the start of this step
     // Caches per chunk (of its sleeping grains / its pairs of two sleeping bodies).
