@@ -41,15 +41,7 @@ int main(int argc, char** argv) {
     scene.numerics.threads = std::atoi(argv[3]);
     scene.numerics.activity = mode == "adaptive" ? furrow::ActivityMode::adaptive : furrow::ActivityMode::all;
     scene.plow.enabled = start.plowDiskCount > 0;
-    // Thresholds other than the defaults (for measuring them): FURROW_SLEEP_SPEED, _SLEEP_TIME, _WAKE_SPEED, _WAKE_DISTANCE.
-    auto setting = [](const char* name, double& value) {
-        if (const char* text = std::getenv(name)) value = std::atof(text);
-    };
-    setting("FURROW_SLEEP_SPEED", scene.numerics.sleepSpeed);
-    setting("FURROW_SLEEP_TIME", scene.numerics.sleepTime);
-    setting("FURROW_WAKE_SPEED", scene.numerics.wakeSpeed);
-    setting("FURROW_WAKE_DISTANCE", scene.numerics.wakeDistance);
-    setting("FURROW_WAKE_ACCELERATION", scene.numerics.wakeAcceleration);
+    furrow::bench::applyActivityOverrides(scene.numerics);  // FURROW_SLEEP_SPEED and the others
     furrow::World world(scene);
     world.restoreState(start);
     const auto steps = static_cast<long>(duration / world.model().timeStep);

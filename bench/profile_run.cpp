@@ -6,7 +6,8 @@
 // BM_StepPaperPlowAdaptive; FURROW_ADAPTIVE_STATE=FILE keeps that state there and reuses it); a word
 // ending in ".toml" runs the state with that scene file's parameters instead of the benchmarks' paper scene
 // (a checkpoint of `furrow run`, e.g. the whole paper run's mid-run state: as it is, without the three
-// sleep times, its sleep state taken from the file).
+// sleep times, its sleep state taken from the file). FURROW_SLEEP_SPEED and the other thresholds as in
+// bench/paper_scene.h (then give FURROW_ADAPTIVE_STATE a file of its own).
 // Prints the process's CPU time and the calling (stepping) thread's, which a loaded machine does not inflate, the state
 // hash and the trajectory hash (without the ledger's dissipated energies, whose rounding a regrouped booking changes).
 #include <algorithm>
@@ -55,6 +56,7 @@ int main(int argc, char** argv) {
         scene.numerics.threads = threads;
     }
     if (adaptive) scene.numerics.activity = furrow::ActivityMode::adaptive;
+    furrow::bench::applyActivityOverrides(scene.numerics);  // FURROW_SLEEP_SPEED and the others
     furrow::World world(scene);
     if (fromFile) {
         const char* kept = adaptive ? std::getenv("FURROW_ADAPTIVE_STATE") : nullptr;
