@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <thread>
 
 #include "activity.h"
 #include "pair_law.h"
@@ -321,6 +322,88 @@ const std::int32_t* World::Impl::sharesOf(const std::vector<std::int32_t>& chunk
     for (const std::int32_t split : a.shareSplit)
         a.shareEnds.push_back(static_cast<std::int32_t>(std::lower_bound(chunks.begin(), chunks.end(), split) - chunks.begin()));
     return a.shareEnds.data();
+}
+
+void World::Impl::kernelsThenGathers(ChunkTask kernel, ChunkTask afterChunk) {
+    auto& a = activity;
+    const auto& touched = a.touchedChunks;
+    const int count = static_cast<int>(touched.size());
+    const int threads = pool.threads();
+    const std::int32_t* shares = threads > 1 ? sharesOf(touched) : nullptr;
+    if ((threads > 1 && !shares) || list.reverseChunks.size() != static_cast<size_t>(chunkCount())) {
+        // No cut of this step's shares, or no rows to tell what a gather waits for: two loops.
+        pool.forChunksInShares(count, shares, [&](int k) { kernel(k); });
+        pool.forChunksInShares(count + 1, shares, [&](int k) { afterChunk(k); });
+        return;
+    }
+    if (a.kernelDoneSize < static_cast<size_t>(chunkCount())) {
+        a.kernelDoneSize = static_cast<size_t>(chunkCount());
+        a.kernelDone = std::make_unique<std::atomic<std::uint32_t>[]>(a.kernelDoneSize);
+        a.contactLoop = 0;
+    }
+    if (++a.contactLoop == 0) {  // the loop number wrapped: no flag may hold a new loop's number
+        for (size_t c = 0; c < a.kernelDoneSize; ++c) a.kernelDone[c].store(0, std::memory_order_relaxed);
+        a.contactLoop = 1;
+    }
+    const std::uint32_t loop = a.contactLoop;
+    // The threads' shares of the touched chunks (as the step's other loops cut them), [shareBegin(t),
+    // shareEnd(t)) of touched; the boundary task in the last one.
+    const int shareCount = shares ? threads : 1;
+    auto shareBegin = [&](int t) { return t == 0 ? 0 : static_cast<int>(shares[t - 1]); };
+    auto shareEnd = [&](int t) { return t + 1 == shareCount ? count : static_cast<int>(shares[t]); };
+    // Which share each chunk's tasks are in (-1: not touched), and the gathers that wait for a kernel of
+    // another share (an earlier one: reverseChunks are chunks before).
+    auto& share = a.contactShare;
+    share.assign(static_cast<size_t>(chunkCount()), -1);
+    for (int t = 0; t < shareCount; ++t)
+        for (int k = shareBegin(t); k < shareEnd(t); ++k) share[static_cast<size_t>(touched[static_cast<size_t>(k)])] = t;
+    auto& waits = a.gatherWaits;
+    waits.assign(static_cast<size_t>(chunkCount()), 0);
+    for (const std::int32_t c : touched)
+        for (const std::int32_t d : list.reverseChunks[static_cast<size_t>(c)])
+            if (share[static_cast<size_t>(d)] >= 0 && share[static_cast<size_t>(d)] != share[static_cast<size_t>(c)])
+                waits[static_cast<size_t>(c)] = 1;
+    auto& order = a.contactOrder;
+    order.clear();
+    auto& ends = a.contactShareEnds;
+    ends.clear();
+    for (int t = 0; t < shareCount; ++t) {
+        const int first = shareBegin(t), last = shareEnd(t);
+        for (int k = first; k < last; ++k) order.push_back(2 * k);
+        for (int k = first; k < last; ++k)
+            if (!waits[static_cast<size_t>(touched[static_cast<size_t>(k)])]) order.push_back(2 * k + 1);
+        for (int k = first; k < last; ++k)
+            if (waits[static_cast<size_t>(touched[static_cast<size_t>(k)])]) order.push_back(2 * k + 1);
+        if (t + 1 == shareCount) order.push_back(2 * count + 1);
+        ends.push_back(static_cast<std::int32_t>(order.size()));
+    }
+    auto done = [&](std::int32_t chunk) {
+        return !a.chunkTouched[static_cast<size_t>(chunk)] ||
+               a.kernelDone[static_cast<size_t>(chunk)].load(std::memory_order_acquire) == loop;
+    };
+    auto waitFor = [&](std::int32_t chunk) {
+        for (int spin = 0; !done(chunk); ++spin) {
+            if (spin < 2000) ThreadPool::spinPause();
+            else std::this_thread::yield();  // the thread that runs that kernel may wait for this core
+        }
+    };
+    pool.forChunksInShares(static_cast<int>(order.size()), ends.data(), [&](int task) {
+        const int item = order[static_cast<size_t>(task)];
+        const int k = item / 2;
+        if (item % 2 == 0) {
+            kernel(k);
+            a.kernelDone[static_cast<size_t>(touched[static_cast<size_t>(k)])].store(loop, std::memory_order_release);
+            return;
+        }
+        if (k == count) {
+            for (const std::int32_t c : touched) waitFor(c);
+        } else {
+            const size_t c = static_cast<size_t>(touched[static_cast<size_t>(k)]);
+            waitFor(static_cast<std::int32_t>(c));
+            for (const std::int32_t d : list.reverseChunks[c]) waitFor(d);
+        }
+        afterChunk(k);
+    });
 }
 
 void World::Impl::sleepStage() {

@@ -189,7 +189,7 @@ void World::Impl::contactForces(bool advanceHistory, ChunkTask afterChunk) {
     boundaryTermsFormed = boundaryPowersBooked = false;
     gatherRecords.written = false;
     if (activity.enabled) {
-        contactForcesAdaptive(advanceHistory);  // (never with afterChunk: see contactForcesAndGatherKick)
+        contactForcesAdaptive(advanceHistory, afterChunk);
         return;
     }
     const auto& scene = model.scene;
@@ -248,7 +248,7 @@ void World::Impl::contactForces(bool advanceHistory, ChunkTask afterChunk) {
     }
 }
 
-void World::Impl::contactForcesAdaptive(bool advanceHistory) {
+void World::Impl::contactForcesAdaptive(bool advanceHistory, ChunkTask afterChunk) {
     // The touched chunks' pairs (regularized Coulomb only: validateScene refuses the spring model with
     // activity); a chunk's sums are its awake pairs' plus its cached sleeping pairs'.
     refreshChangedChunks();
@@ -280,7 +280,7 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
         if (!activity.chunkTouched[static_cast<size_t>(chunk)])
             chunkSums.pairs[static_cast<size_t>(chunk)] = withFrozen(static_cast<size_t>(chunk), PairSums{});
     const auto& touched = activity.touchedChunks;
-    pool.forChunksInShares(static_cast<int>(touched.size()), sharesOf(touched), [&](int k) {
+    auto kernel = [&](int k) {
         const int chunk = touched[static_cast<size_t>(k)];
         const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
         PairSums sums;
@@ -301,7 +301,9 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
         if (single) run(floatArrays, floatLaw);
         else run(doubleArrays, doubleLaw);
         chunkSums.pairs[static_cast<size_t>(chunk)] = withFrozen(static_cast<size_t>(chunk), sums);
-    });
+    };
+    if (afterChunk) kernelsThenGathers(ChunkTask::of(kernel), afterChunk);
+    else pool.forChunksInShares(static_cast<int>(touched.size()), sharesOf(touched), kernel);
     for (std::int32_t c : activity.fullChunks) activity.chunkFull[static_cast<size_t>(c)] = 0;
     activity.fullChunks.clear();
 }

@@ -754,7 +754,7 @@ BodySums kickAndSumBodies(const KickArrays& a, int begin, int end) {
 }  // namespace
 
 void World::Impl::contactForcesAndGatherKick(bool kick) {
-    if (pool.threads() == 1 && !activity.enabled) {
+    if (pool.threads() == 1 || activity.enabled) {
         gatherKick(kick, true);
         return;
     }
@@ -764,8 +764,7 @@ void World::Impl::contactForcesAndGatherKick(bool kick) {
 
 void World::Impl::gatherKick(bool kick, bool withContactForces) {
     if (activity.enabled) {
-        if (withContactForces) contactForces();
-        gatherKickAdaptive(kick);
+        gatherKickAdaptive(kick, withContactForces);
         return;
     }
     const auto& scene = model.scene;
@@ -845,7 +844,7 @@ void World::Impl::gatherKick(bool kick, bool withContactForces) {
     grainPowersBooked = true;
 }
 
-void World::Impl::gatherKickAdaptive(bool kick) {
+void World::Impl::gatherKickAdaptive(bool kick, bool withContactForces) {
     // gatherKick for the awake grains of the touched chunks: their pair forces and the wall's, then the
     // second half kick. The wall is evaluated for every grain of a touched chunk (a sleeping grain at
     // rest: its entries hold its static contact), its force added to the awake ones.
@@ -864,7 +863,7 @@ void World::Impl::gatherKickAdaptive(bool kick) {
     const auto& touched = activity.touchedChunks;
     listBoundaryBodies();
     const bool bookBoundary = !bladeIsFree();  // a free blade's disks get v(n+1) from kickBlade, after this
-    pool.forChunksInShares(static_cast<int>(touched.size()) + 1, sharesOf(touched), [&, hasWall, g](int k) {
+    auto gatherTask = [&, hasWall, g](int k) {
         if (k == static_cast<int>(touched.size())) {
             boundaryForceTerms();
             if (bookBoundary) chunkSums.dissipation[static_cast<size_t>(chunkCount())] = boundaryPowers();
@@ -883,7 +882,10 @@ void World::Impl::gatherKickAdaptive(bool kick) {
         // The kick, with the awake grains' P_c, P_f booked with their v(n+1) (a sleeping grain has v = w = 0:
         // no term); the boundary bodies' side is left to bookDissipation.
         chunkSums.bodies[c] = adaptiveBodySums(chunk, kick, &chunkSums.dissipation[c]);
-    });
+    };
+    // With the contact stage: its kernels and these tasks in one loop (kernelsThenGathers).
+    if (withContactForces) contactForces(true, ChunkTask::of(gatherTask));
+    else pool.forChunksInShares(static_cast<int>(touched.size()) + 1, sharesOf(touched), gatherTask);
     for (int chunk = 0; chunk < chunkCount(); ++chunk)
         if (!activity.chunkTouched[static_cast<size_t>(chunk)]) {
             chunkSums.bodies[static_cast<size_t>(chunk)] = adaptiveBodySums(chunk, kick);

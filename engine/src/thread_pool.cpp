@@ -163,6 +163,8 @@ void ThreadPool::run(int chunkCount, TaskFn function, void* context, const std::
     if (timed) tuningDone(clock_() - start);
 }
 
+void ThreadPool::spinPause() { FURROW_PAUSE(); }
+
 void ThreadPool::weightedShareEnds(const std::int32_t* weight, int chunkCount, int threads, std::vector<std::int32_t>& ends) {
     // Share t ends where the running sum of the weights passes (t + 1) / threads of their total.
     ends.resize(static_cast<size_t>(std::max(0, threads - 1)));

@@ -91,6 +91,9 @@ public:
     /// Where forChunks with weights cuts the threads' shares: ends[t], t < threads - 1, the chunk share t
     /// ends at, each share holding about the same total of weight[chunk] (the chunk that straddles a cut
     /// goes to the share it weighs more in; weight nullptr or all zero: the same number of chunks each).
+    /// One pause of a spin-wait (a task waiting for another thread's task: a CPU hint, no syscall).
+    static void spinPause();
+
     static void weightedShareEnds(const std::int32_t* weight, int chunkCount, int threads, std::vector<std::int32_t>& ends);
 
 private:

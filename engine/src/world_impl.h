@@ -35,7 +35,9 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <cstdint>
+#include <memory>
 #include <type_traits>
 #include <vector>
 
@@ -402,6 +404,15 @@ struct Activity {
     std::vector<std::int32_t> shareSplit;
     std::vector<std::int32_t> shareEnds;  ///< scratch: shareSplit as the ends of one loop's shares (sharesOf, weighTouched)
     std::vector<std::int32_t> shareWeight;  ///< weighTouched's scratch: the weights its cut is made from
+    /// The contact stage's one loop (kernelsThenGathers): its tasks in the order the threads claim them
+    /// (2k: the pair kernel of touched chunk k, 2k + 1: its gather and kick; the last: the boundary task),
+    /// its shares' ends, and per chunk the loop's number once its kernel is done.
+    std::vector<std::int32_t> contactOrder, contactShareEnds;
+    std::vector<std::int32_t> contactShare;  ///< scratch, per chunk: the share its tasks are in (-1: not touched)
+    std::vector<std::uint8_t> gatherWaits;   ///< scratch, per chunk: 1 if its gather waits for another share's kernel
+    std::unique_ptr<std::atomic<std::uint32_t>[]> kernelDone;
+    size_t kernelDoneSize = 0;
+    std::uint32_t contactLoop = 0;
     std::vector<std::int32_t> awakeChunks;   ///< chunks with awake grains, ascending
     std::vector<std::int32_t> freshGrains;   ///< grains that fell asleep at the start of this step
     // Caches per chunk (of its sleeping grains / its pairs of two sleeping bodies).
@@ -526,8 +537,10 @@ struct World::Impl {
     void rebuild(bool allowSort = true);
     void sortGrains();
     /// The contact law on every listed pair: writes pairForces, chunkSums.pairs and (advancing) the
-    /// spring histories. With afterChunk (activity = "all" only), the chunks run in order on the calling
-    /// thread, each chunk's kernel followed by afterChunk(chunk) (contactForcesAndGatherKick).
+    /// spring histories. With afterChunk and activity = "all", the chunks run in order on the calling
+    /// thread, each chunk's kernel followed by afterChunk(chunk) (contactForcesAndGatherKick); with
+    /// adaptive activity, afterChunk(k) of touched chunk k (and k = their count: the boundary task) in
+    /// the kernels' loop (kernelsThenGathers).
     void contactForces(bool advanceHistory = true, ChunkTask afterChunk = {});
     /// Stages 4 and 5: contactForces, then gatherKick(kick). On one thread with activity = "all" they
     /// run chunk by chunk, a chunk's kernel and then its gather and kick, while the chunk's pair results
@@ -631,8 +644,19 @@ struct World::Impl {
     /// The area method's plowed mass of a chunk with adaptive activity (measure, on output steps only).
     double adaptiveAreaMass(int chunk) const;
     /// Pair, wall and body stages of an adaptive step (contacts.cpp, integrate.cpp).
-    void contactForcesAdaptive(bool advanceHistory);
-    void gatherKickAdaptive(bool kick);
+    /// With afterChunk (gatherKickAdaptive's task over the touched chunks and the boundary task), the
+    /// kernels and afterChunk in one loop (kernelsThenGathers).
+    void contactForcesAdaptive(bool advanceHistory, ChunkTask afterChunk = {});
+    /// One loop over the touched chunks: each chunk's kernel, and its gather once the kernels it reads
+    /// are done (a chunk's gather reads the pairs of its reverseChunks' rows, and kicks the v those read;
+    /// rows pair i with j > i, so they are chunks before it), the boundary task after every kernel. Each
+    /// share runs its kernels, then its gathers, those that wait for an earlier share's kernels last: a
+    /// thread then seldom waits, there is no join between the stages, and in whatever order the threads
+    /// take the tasks no task waits for one not yet taken. The same sums as the two loops; which thread
+    /// runs a task changes no result.
+    void kernelsThenGathers(ChunkTask kernel, ChunkTask afterChunk);
+    /// With withContactForces, contactForcesAdaptive runs the kernels in the same loop.
+    void gatherKickAdaptive(bool kick, bool withContactForces = false);
     void kickDriftAdaptive();
     double bladeGap(int grain) const;  ///< grain surface to the blade surface (unit: d); 1e300 without a plow
     std::int32_t holdSteps() const;
