@@ -125,19 +125,28 @@ void pairKernelBenchmark(benchmark::State& bench, furrow::Precision precision) {
 void BM_PairKernelDouble(benchmark::State& bench) { pairKernelBenchmark(bench, furrow::Precision::doublePrecision); }
 void BM_PairKernelFloat(benchmark::State& bench) { pairKernelBenchmark(bench, furrow::Precision::singlePrecision); }
 
+/// The paper scene with numerics.activity = "adaptive": the default thresholds, or those of
+/// FURROW_SLEEP_SPEED and the others (bench/paper_scene.h) for measuring them.
+furrow::SceneParams adaptiveScene() {
+    furrow::SceneParams scene = paperScene();
+    scene.numerics.activity = furrow::ActivityMode::adaptive;
+    furrow::bench::applyActivityOverrides(scene.numerics);
+    return scene;
+}
+
 /// The mound state run with numerics.activity = "adaptive" for three hold times, so the still part of
 /// the bed has fallen asleep (made once per process, from the same cached mound state).
 const furrow::State& adaptiveMoundState() {
     static const furrow::State state = [] {
-        furrow::SceneParams scene = paperScene();
-        scene.numerics.activity = furrow::ActivityMode::adaptive;
+        const furrow::SceneParams scene = adaptiveScene();
         furrow::World world(scene);
         world.restoreState(preparedState(true));
         const auto steps = static_cast<std::int64_t>(std::ceil(3 * scene.numerics.sleepTime / world.model().timeStep));
         std::fprintf(stderr, "bench: %lld adaptive steps from the mound state (the still bed falls asleep)\n",
                      static_cast<long long>(steps));
         world.step(steps);
-        std::fprintf(stderr, "bench: awake fraction %.3f\n", world.observables().awakeFraction);
+        std::fprintf(stderr, "bench: awake fraction %.3f (sleep_speed %g)\n", world.observables().awakeFraction,
+                     scene.numerics.sleepSpeed);
         return world.captureState();
     }();
     return state;
@@ -153,8 +162,7 @@ constexpr std::int64_t kAdaptiveSegment = 30;
 /// workloads and awake fractions are then the same, whatever the speed).
 void BM_StepPaperPlowAdaptive(benchmark::State& bench) {
     const furrow::State& start = adaptiveMoundState();
-    furrow::SceneParams scene = paperScene();
-    scene.numerics.activity = furrow::ActivityMode::adaptive;
+    furrow::SceneParams scene = adaptiveScene();
     scene.numerics.threads = static_cast<int>(bench.range(0));
     furrow::World world(scene);
     std::int64_t done = 0;
