@@ -231,6 +231,7 @@ void World::Impl::refreshChunkCaches(int chunk) {
         }
     }
     a.frozenPairs[c] = frozen;
+    refreshPairFlags(chunk);
     a.chunkChanged[c] = 0;
 }
 

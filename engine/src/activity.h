@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cstring>
 #include <vector>
 
 #include "wide.h"
@@ -89,6 +90,28 @@ bool pairActivityLanes(const std::uint8_t* flags, const std::int32_t* row, const
         any |= word;
         // Bit 0 of byte k lands on bit 56 + k; the product's other terms land on distinct bits below 56
         // or past 63, so nothing carries into the top byte.
+        awake |= static_cast<std::uint32_t>(((word & 0x0101010101010101ull) * 0x0102040810204080ull) >> 56) << first;
+    }
+    summed = WideOps<W>::maskOfBits(awake);
+    return any != 0;
+}
+
+/// The same from the pairs' own flags at pairs [p, p + lanes) (Activity::pairFlags: both ends' flags
+/// OR-ed, a byte a pair): one load of eight bytes a word, where the above loads two indices and two
+/// flags a lane.
+template <class W>
+bool pairActivityLanes(const std::uint8_t* pairFlags, std::int32_t p, typename WideOps<W>::Mask& summed) {
+    constexpr int lanes = WideOps<W>::lanes;
+    std::uint64_t any = 0;
+    std::uint32_t awake = 0;
+    for (int first = 0; first < lanes; first += 8) {
+        std::uint64_t word = 0;
+        if constexpr (lanes >= 8) {
+            std::memcpy(&word, pairFlags + p + first, 8);
+        } else {
+            for (int k = 0; k < lanes; ++k) word |= std::uint64_t{pairFlags[p + k]} << (8 * k);
+        }
+        any |= word;
         awake |= static_cast<std::uint32_t>(((word & 0x0101010101010101ull) * 0x0102040810204080ull) >> 56) << first;
     }
     summed = WideOps<W>::maskOfBits(awake);

@@ -158,15 +158,13 @@ void fillBodyRecords(ThreadPool& pool, const State& state, const std::vector<dou
 /// earlier pairs whose partner is a grain of chunk c or later.
 void sizeGatherRing(const NeighborList& list, int grains, int chunks, GatherRecords& out) {
     const std::int32_t* start = list.start.data();
-    // Per chunk: the first pair with a partner in it; then, from the last chunk down, in it or later.
+    // Per chunk: the first pair with a partner in it (a grain's first entry in the reverse index, whose
+    // entries are in pair order); then, from the last chunk down, in it or later.
     std::vector<std::int32_t> oldest(static_cast<size_t>(chunks) + 1, start[grains]);
-    for (int i = 0; i < grains; ++i)
-        for (std::int32_t p = start[i]; p < start[i + 1]; ++p) {
-            const std::int32_t j = list.partner[static_cast<size_t>(p)];
-            if (j < grains) {
-                auto& first = oldest[static_cast<size_t>(j / kChunkSize)];
-                first = std::min(first, p);
-            }
+    for (int j = 0; j < grains; ++j)
+        if (list.reverseStart[j] < list.reverseStart[j + 1]) {
+            auto& first = oldest[static_cast<size_t>(j / kChunkSize)];
+            first = std::min(first, list.reversePair[static_cast<size_t>(list.reverseStart[j])]);
         }
     std::int64_t span = 1;
     for (int chunk = chunks - 1; chunk >= 0; --chunk) {
@@ -189,7 +187,7 @@ void World::Impl::contactForces(bool advanceHistory, ChunkTask afterChunk) {
     boundaryTermsFormed = boundaryPowersBooked = false;
     gatherRecords.written = false;
     if (activity.enabled) {
-        contactForcesAdaptive(advanceHistory);  // (never with afterChunk: see contactForcesAndGatherKick)
+        contactForcesAdaptive(advanceHistory, afterChunk);
         return;
     }
     const auto& scene = model.scene;
@@ -248,7 +246,7 @@ void World::Impl::contactForces(bool advanceHistory, ChunkTask afterChunk) {
     }
 }
 
-void World::Impl::contactForcesAdaptive(bool advanceHistory) {
+void World::Impl::contactForcesAdaptive(bool advanceHistory, ChunkTask afterChunk) {
     // The touched chunks' pairs (regularized Coulomb only: validateScene refuses the spring model with
     // activity); a chunk's sums are its awake pairs' plus its cached sleeping pairs'.
     refreshChangedChunks();
@@ -260,7 +258,15 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
     PairArrays<float> floatArrays{};
     if (single) floatArrays = pairArrays<float>(state, invRadius, list, pairForces, model, false, advanceHistory, damping);
     else doubleArrays = pairArrays<double>(state, invRadius, list, pairForces, model, false, advanceHistory, damping);
-    doubleArrays.activityFlags = floatArrays.activityFlags = activity.bodyFlags.data();
+    // The pairs' flags (Activity::pairFlags): every row's anew after a list build, else as the chunks'
+    // refreshes left them.
+    auto& pairFlags = activity.pairFlags;
+    if (activity.pairFlagsRevision != list.revision) {
+        pairFlags.resize(list.partner.size() + 8);  // + 8: a block's eight-byte load past the last pair
+        activity.pairFlagsRevision = list.revision;
+        pool.forChunks(chunkCount(), [&](int chunk) { refreshPairFlags(chunk); });
+    }
+    doubleArrays.pairFlags = floatArrays.pairFlags = pairFlags.data();
     doubleArrays.fullPass = floatArrays.fullPass = activity.fullPass;
     doubleArrays.bodyCount = floatArrays.bodyCount = static_cast<std::int32_t>(state.x.size());
     const DoubleLaw doubleLaw(scene.material, model.eta, model.timeStep, advanceHistory);
@@ -280,8 +286,7 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
         if (!activity.chunkTouched[static_cast<size_t>(chunk)])
             chunkSums.pairs[static_cast<size_t>(chunk)] = withFrozen(static_cast<size_t>(chunk), PairSums{});
     const auto& touched = activity.touchedChunks;
-    pool.forChunksInShares(static_cast<int>(touched.size()), sharesOf(touched), [&](int k) {
-        const int chunk = touched[static_cast<size_t>(k)];
+    auto kernel = [&](int chunk) {
         const int firstGrain = chunk * kChunkSize, lastGrain = std::min(n, firstGrain + kChunkSize);
         PairSums sums;
         // A chunk whose rows the last build made anew: every pair (see Activity::chunkFull).
@@ -301,9 +306,37 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory) {
         if (single) run(floatArrays, floatLaw);
         else run(doubleArrays, doubleLaw);
         chunkSums.pairs[static_cast<size_t>(chunk)] = withFrozen(static_cast<size_t>(chunk), sums);
-    });
+    };
+    if (afterChunk) {  // in chunk order on this thread, each touched chunk's follow-up after its kernel
+        for (const std::int32_t chunk : touched) {
+            kernel(chunk);
+            afterChunk(chunk);
+        }
+    } else {
+        pool.forChunksInShares(static_cast<int>(touched.size()), sharesOf(touched),
+                               [&](int k) { kernel(touched[static_cast<size_t>(k)]); });
+    }
     for (std::int32_t c : activity.fullChunks) activity.chunkFull[static_cast<size_t>(c)] = 0;
     activity.fullChunks.clear();
+    // This step's fresh grains were evaluated once, at rest: their pairs' fresh bits go (the next sleep
+    // stage clears theirs in bodyFlags without marking a chunk changed).
+    constexpr auto notFresh = static_cast<std::uint8_t>(~Activity::kFresh);
+    for (const std::int32_t i : activity.freshGrains) {
+        for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) pairFlags[static_cast<size_t>(p)] &= notFresh;
+        for (std::int32_t q = list.reverseStart[i]; q < list.reverseStart[i + 1]; ++q)
+            pairFlags[static_cast<size_t>(list.reversePair[q])] &= notFresh;
+    }
+}
+
+void World::Impl::refreshPairFlags(int chunk) {
+    auto& a = activity;
+    if (a.pairFlagsRevision != list.revision) return;  // (made anew for every row before the next kernel)
+    const std::uint8_t* flags = a.bodyFlags.data();
+    const std::int32_t* partner = list.partner.data();
+    std::uint8_t* out = a.pairFlags.data();
+    const int begin = chunk * kChunkSize, end = std::min(state.grainCount, begin + kChunkSize);
+    for (int i = begin; i < end; ++i)
+        for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) out[p] = flags[i] | flags[partner[p]];
 }
 
 namespace {

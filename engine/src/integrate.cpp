@@ -754,7 +754,7 @@ BodySums kickAndSumBodies(const KickArrays& a, int begin, int end) {
 }  // namespace
 
 void World::Impl::contactForcesAndGatherKick(bool kick) {
-    if (pool.threads() == 1 && !activity.enabled) {
+    if (pool.threads() == 1) {
         gatherKick(kick, true);
         return;
     }
@@ -764,8 +764,7 @@ void World::Impl::contactForcesAndGatherKick(bool kick) {
 
 void World::Impl::gatherKick(bool kick, bool withContactForces) {
     if (activity.enabled) {
-        if (withContactForces) contactForces();
-        gatherKickAdaptive(kick);
+        gatherKickAdaptive(kick, withContactForces);
         return;
     }
     const auto& scene = model.scene;
@@ -845,7 +844,7 @@ void World::Impl::gatherKick(bool kick, bool withContactForces) {
     grainPowersBooked = true;
 }
 
-void World::Impl::gatherKickAdaptive(bool kick) {
+void World::Impl::gatherKickAdaptive(bool kick, bool withContactForces) {
     // gatherKick for the awake grains of the touched chunks: their pair forces and the wall's, then the
     // second half kick. The wall is evaluated for every grain of a touched chunk (a sleeping grain at
     // rest: its entries hold its static contact), its force added to the awake ones.
@@ -861,16 +860,16 @@ void World::Impl::gatherKickAdaptive(bool kick) {
     // The pool runs over the touched chunks (every chunk with an awake grain is one); the others only
     // add their cached sums, on the calling thread (a parallel loop's claims would cost more). One more
     // task after the chunks forms the boundary bodies' terms for bookDissipation (weighTouched weighs it).
+    // withContactForces (one thread): each touched chunk's stages right after its kernel, in chunk order
+    // (as contactForcesAndGatherKick's), the boundary bodies' task after the last.
     const auto& touched = activity.touchedChunks;
     listBoundaryBodies();
     const bool bookBoundary = !bladeIsFree();  // a free blade's disks get v(n+1) from kickBlade, after this
-    pool.forChunksInShares(static_cast<int>(touched.size()) + 1, sharesOf(touched), [&, hasWall, g](int k) {
-        if (k == static_cast<int>(touched.size())) {
-            boundaryForceTerms();
-            if (bookBoundary) chunkSums.dissipation[static_cast<size_t>(chunkCount())] = boundaryPowers();
-            return;
-        }
-        const int chunk = touched[static_cast<size_t>(k)];
+    auto boundaryTask = [&] {
+        boundaryForceTerms();
+        if (bookBoundary) chunkSums.dissipation[static_cast<size_t>(chunkCount())] = boundaryPowers();
+    };
+    auto chunkStages = [&, hasWall, g](int chunk) {
         const size_t c = static_cast<size_t>(chunk);
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
         pairForces.visit([&](const auto& results) {
@@ -883,7 +882,16 @@ void World::Impl::gatherKickAdaptive(bool kick) {
         // The kick, with the awake grains' P_c, P_f booked with their v(n+1) (a sleeping grain has v = w = 0:
         // no term); the boundary bodies' side is left to bookDissipation.
         chunkSums.bodies[c] = adaptiveBodySums(chunk, kick, &chunkSums.dissipation[c]);
-    });
+    };
+    if (withContactForces) {
+        contactForces(true, ChunkTask::of(chunkStages));
+        boundaryTask();
+    } else {
+        pool.forChunksInShares(static_cast<int>(touched.size()) + 1, sharesOf(touched), [&](int k) {
+            if (k == static_cast<int>(touched.size())) boundaryTask();
+            else chunkStages(touched[static_cast<size_t>(k)]);
+        });
+    }
     for (int chunk = 0; chunk < chunkCount(); ++chunk)
         if (!activity.chunkTouched[static_cast<size_t>(chunk)]) {
             chunkSums.bodies[static_cast<size_t>(chunk)] = adaptiveBodySums(chunk, kick);

@@ -42,8 +42,9 @@ struct PairArrays {
     double invDt;  ///< 1/dt when the histories advance, else 0 (no spring power)
     std::int32_t firstPlow;
     bool advanceHistory;
-    /// Adaptive activity: the bodies' flags (null: every pair), and whether every pair is evaluated.
-    const std::uint8_t* activityFlags = nullptr;
+    /// Adaptive activity: the pairs' flags (Activity::pairFlags; null: every pair), and whether every
+    /// pair is evaluated.
+    const std::uint8_t* pairFlags = nullptr;
     bool fullPass = false;
     /// The bodies (the arrays' size), for the AVX-512 adaptive kernel's partner windows; 0: gathers.
     std::int32_t bodyCount = 0;
@@ -223,7 +224,7 @@ std::int32_t pairForcesRun(const PairArrays<typename WideOps<W>::Lane>& a, const
         const std::int32_t* j = a.partner + p;
         typename Ops::Mask summed{};
         if constexpr (Adaptive) {
-            if (!pairActivityLanes<W>(a.activityFlags, i, j, summed) && !a.fullPass) continue;
+            if (!pairActivityLanes<W>(a.pairFlags, p, summed) && !a.fullPass) continue;
         }
         // Where each end's inputs come from: its lanes' records (fromRecord), else a gather of the arrays.
         [[maybe_unused]] typename Ops::Records recordI, recordJ;

@@ -382,6 +382,14 @@ struct Activity {
     bool enabled = false;
     bool fullPass = true;                 ///< every chunk and pair this step (after a build or a restore)
     std::vector<std::uint8_t> bodyFlags;  ///< per body
+    /// Per pair (the list's order, + 8 bytes for a block's load past the last pair): its ends' bodyFlags
+    /// OR-ed, the pair kernel's test of a block (pairActivityLanes). Made for every row when the list
+    /// revision is not pairFlagsRevision (contactForcesAdaptive), and for a chunk's rows when its caches
+    /// are (refreshChunkCaches: a sleep or wake marks the chunks whose rows hold the grain's pairs); the
+    /// fresh bits go after the contact stage that evaluates them. Pairs that carry a fresh bit a step
+    /// longer would only be evaluated once more at rest: the same results.
+    std::vector<std::uint8_t> pairFlags;
+    std::uint64_t pairFlagsRevision = ~std::uint64_t{0};
     std::vector<std::vector<std::int32_t>> chunkAwake;  ///< per chunk: its awake grains, ascending
     /// Per chunk: the same grains as runs of consecutive ones (the stages' loops over ranges, forEachRun),
     /// made with chunkAwake.
@@ -526,11 +534,11 @@ struct World::Impl {
     void rebuild(bool allowSort = true);
     void sortGrains();
     /// The contact law on every listed pair: writes pairForces, chunkSums.pairs and (advancing) the
-    /// spring histories. With afterChunk (activity = "all" only), the chunks run in order on the calling
-    /// thread, each chunk's kernel followed by afterChunk(chunk) (contactForcesAndGatherKick).
+    /// spring histories. With afterChunk, the chunks (adaptive: the touched ones) run in order on the
+    /// calling thread, each chunk's kernel followed by afterChunk(chunk) (contactForcesAndGatherKick).
     void contactForces(bool advanceHistory = true, ChunkTask afterChunk = {});
-    /// Stages 4 and 5: contactForces, then gatherKick(kick). On one thread with activity = "all" they
-    /// run chunk by chunk, a chunk's kernel and then its gather and kick, while the chunk's pair results
+    /// Stages 4 and 5: contactForces, then gatherKick(kick). On one thread they run chunk by chunk
+    /// (adaptive: the touched chunks), a chunk's kernel and then its gather and kick, while the chunk's pair results
     /// are still in cache: every pair of a grain is in the row of a grain at or below it (partners
     /// j > i), so when the kernel of chunks 0..c has run, chunk c's pairs all have their results; and the
     /// kick of chunk c changes only its own grains, which no later chunk's kernel reads. The same
@@ -631,8 +639,10 @@ struct World::Impl {
     /// The area method's plowed mass of a chunk with adaptive activity (measure, on output steps only).
     double adaptiveAreaMass(int chunk) const;
     /// Pair, wall and body stages of an adaptive step (contacts.cpp, integrate.cpp).
-    void contactForcesAdaptive(bool advanceHistory);
-    void gatherKickAdaptive(bool kick);
+    void contactForcesAdaptive(bool advanceHistory, ChunkTask afterChunk = {});
+    /// Activity::pairFlags of the chunk's rows from bodyFlags (if made for this list revision).
+    void refreshPairFlags(int chunk);
+    void gatherKickAdaptive(bool kick, bool withContactForces = false);
     void kickDriftAdaptive();
     double bladeGap(int grain) const;  ///< grain surface to the blade surface (unit: d); 1e300 without a plow
     std::int32_t holdSteps() const;
