@@ -232,6 +232,7 @@ void World::Impl::refreshChunkCaches(int chunk) {
         }
     }
     a.frozenPairs[c] = frozen;
+    refreshPairFlags(chunk);
     a.chunkChanged[c] = 0;
 }
 
@@ -332,8 +333,9 @@ void World::Impl::kernelsThenGathers(ChunkTask kernel, ChunkTask afterChunk) {
     const std::int32_t* shares = threads > 1 ? sharesOf(touched) : nullptr;
     if ((threads > 1 && !shares) || list.reverseChunks.size() != static_cast<size_t>(chunkCount())) {
         // No cut of this step's shares, or no rows to tell what a gather waits for: two loops.
-        pool.forChunksInShares(count, shares, [&](int k) { kernel(k); });
-        pool.forChunksInShares(count + 1, shares, [&](int k) { afterChunk(k); });
+        pool.forChunksInShares(count, shares, [&](int k) { kernel(touched[static_cast<size_t>(k)]); });
+        pool.forChunksInShares(count + 1, shares,
+                               [&](int k) { afterChunk(k == count ? chunkCount() : touched[static_cast<size_t>(k)]); });
         return;
     }
     if (a.kernelDoneSize < static_cast<size_t>(chunkCount())) {
@@ -391,18 +393,20 @@ void World::Impl::kernelsThenGathers(ChunkTask kernel, ChunkTask afterChunk) {
         const int item = order[static_cast<size_t>(task)];
         const int k = item / 2;
         if (item % 2 == 0) {
-            kernel(k);
-            a.kernelDone[static_cast<size_t>(touched[static_cast<size_t>(k)])].store(loop, std::memory_order_release);
+            const std::int32_t chunk = touched[static_cast<size_t>(k)];
+            kernel(chunk);
+            a.kernelDone[static_cast<size_t>(chunk)].store(loop, std::memory_order_release);
             return;
         }
         if (k == count) {
             for (const std::int32_t c : touched) waitFor(c);
-        } else {
-            const size_t c = static_cast<size_t>(touched[static_cast<size_t>(k)]);
-            waitFor(static_cast<std::int32_t>(c));
-            for (const std::int32_t d : list.reverseChunks[c]) waitFor(d);
+            afterChunk(chunkCount());
+            return;
         }
-        afterChunk(k);
+        const std::int32_t chunk = touched[static_cast<size_t>(k)];
+        waitFor(chunk);
+        for (const std::int32_t d : list.reverseChunks[static_cast<size_t>(chunk)]) waitFor(d);
+        afterChunk(chunk);
     });
 }
 

@@ -863,13 +863,11 @@ void World::Impl::gatherKickAdaptive(bool kick, bool withContactForces) {
     const auto& touched = activity.touchedChunks;
     listBoundaryBodies();
     const bool bookBoundary = !bladeIsFree();  // a free blade's disks get v(n+1) from kickBlade, after this
-    auto gatherTask = [&, hasWall, g](int k) {
-        if (k == static_cast<int>(touched.size())) {
-            boundaryForceTerms();
-            if (bookBoundary) chunkSums.dissipation[static_cast<size_t>(chunkCount())] = boundaryPowers();
-            return;
-        }
-        const int chunk = touched[static_cast<size_t>(k)];
+    auto boundaryTask = [&] {
+        boundaryForceTerms();
+        if (bookBoundary) chunkSums.dissipation[static_cast<size_t>(chunkCount())] = boundaryPowers();
+    };
+    auto chunkStages = [&, hasWall, g](int chunk) {
         const size_t c = static_cast<size_t>(chunk);
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
         pairForces.visit([&](const auto& results) {
@@ -883,9 +881,20 @@ void World::Impl::gatherKickAdaptive(bool kick, bool withContactForces) {
         // no term); the boundary bodies' side is left to bookDissipation.
         chunkSums.bodies[c] = adaptiveBodySums(chunk, kick, &chunkSums.dissipation[c]);
     };
-    // With the contact stage: its kernels and these tasks in one loop (kernelsThenGathers).
-    if (withContactForces) contactForces(true, ChunkTask::of(gatherTask));
-    else pool.forChunksInShares(static_cast<int>(touched.size()) + 1, sharesOf(touched), gatherTask);
+    // withContactForces: the kernels' loop runs chunkStages(chunk) after the kernels each reads, in chunk
+    // order on one thread (as contactForcesAndGatherKick's), and the boundary task after every kernel.
+    auto afterKernels = [&](int chunk) {
+        if (chunk == chunkCount()) boundaryTask();
+        else chunkStages(chunk);
+    };
+    if (withContactForces) {
+        contactForces(true, ChunkTask::of(afterKernels));
+    } else {
+        pool.forChunksInShares(static_cast<int>(touched.size()) + 1, sharesOf(touched), [&](int k) {
+            if (k == static_cast<int>(touched.size())) boundaryTask();
+            else chunkStages(touched[static_cast<size_t>(k)]);
+        });
+    }
     for (int chunk = 0; chunk < chunkCount(); ++chunk)
         if (!activity.chunkTouched[static_cast<size_t>(chunk)]) {
             chunkSums.bodies[static_cast<size_t>(chunk)] = adaptiveBodySums(chunk, kick);

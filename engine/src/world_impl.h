@@ -384,6 +384,14 @@ struct Activity {
     bool enabled = false;
     bool fullPass = true;                 ///< every chunk and pair this step (after a build or a restore)
     std::vector<std::uint8_t> bodyFlags;  ///< per body
+    /// Per pair (the list's order, + 8 bytes for a block's load past the last pair): its ends' bodyFlags
+    /// OR-ed, the pair kernel's test of a block (pairActivityLanes). Made for every row when the list
+    /// revision is not pairFlagsRevision (contactForcesAdaptive), and for a chunk's rows when its caches
+    /// are (refreshChunkCaches: a sleep or wake marks the chunks whose rows hold the grain's pairs); the
+    /// fresh bits go after the contact stage that evaluates them. Pairs that carry a fresh bit a step
+    /// longer would only be evaluated once more at rest: the same results.
+    std::vector<std::uint8_t> pairFlags;
+    std::uint64_t pairFlagsRevision = ~std::uint64_t{0};
     std::vector<std::vector<std::int32_t>> chunkAwake;  ///< per chunk: its awake grains, ascending
     /// Per chunk: the same grains as runs of consecutive ones (the stages' loops over ranges, forEachRun),
     /// made with chunkAwake.
@@ -537,17 +545,18 @@ struct World::Impl {
     void rebuild(bool allowSort = true);
     void sortGrains();
     /// The contact law on every listed pair: writes pairForces, chunkSums.pairs and (advancing) the
-    /// spring histories. With afterChunk and activity = "all", the chunks run in order on the calling
-    /// thread, each chunk's kernel followed by afterChunk(chunk) (contactForcesAndGatherKick); with
-    /// adaptive activity, afterChunk(k) of touched chunk k (and k = their count: the boundary task) in
-    /// the kernels' loop (kernelsThenGathers).
+    /// spring histories. With afterChunk, each chunk's kernel (adaptive: each touched chunk's) is followed
+    /// by afterChunk(chunk) once the kernels it reads are done: with activity = "all" or one thread in
+    /// chunk order on the calling thread (contactForcesAndGatherKick); adaptive on more threads in one
+    /// loop (kernelsThenGathers); adaptive, afterChunk(chunkCount()) after every kernel (the boundary task).
     void contactForces(bool advanceHistory = true, ChunkTask afterChunk = {});
-    /// Stages 4 and 5: contactForces, then gatherKick(kick). On one thread with activity = "all" they
-    /// run chunk by chunk, a chunk's kernel and then its gather and kick, while the chunk's pair results
+    /// Stages 4 and 5: contactForces, then gatherKick(kick). On one thread they run chunk by chunk
+    /// (adaptive: the touched chunks), a chunk's kernel and then its gather and kick, while the chunk's pair results
     /// are still in cache: every pair of a grain is in the row of a grain at or below it (partners
     /// j > i), so when the kernel of chunks 0..c has run, chunk c's pairs all have their results; and the
     /// kick of chunk c changes only its own grains, which no later chunk's kernel reads. The same
-    /// arithmetic in the same order as the two loops: the same bits.
+    /// arithmetic in the same order as the two loops: the same bits. Adaptive on more threads: the same
+    /// in one loop, a chunk's gather and kick once the kernels it reads are done (kernelsThenGathers).
     void contactForcesAndGatherKick(bool kick);
     /// Fills `damping` with the predicted velocities and marks them predicted (velocity Verlet with the
     /// spring model; stepOnce clears the mark after the step's wall contacts).
@@ -644,18 +653,19 @@ struct World::Impl {
     /// The area method's plowed mass of a chunk with adaptive activity (measure, on output steps only).
     double adaptiveAreaMass(int chunk) const;
     /// Pair, wall and body stages of an adaptive step (contacts.cpp, integrate.cpp).
-    /// With afterChunk (gatherKickAdaptive's task over the touched chunks and the boundary task), the
-    /// kernels and afterChunk in one loop (kernelsThenGathers).
+    /// With afterChunk: see contactForces.
     void contactForcesAdaptive(bool advanceHistory, ChunkTask afterChunk = {});
-    /// One loop over the touched chunks: each chunk's kernel, and its gather once the kernels it reads
-    /// are done (a chunk's gather reads the pairs of its reverseChunks' rows, and kicks the v those read;
-    /// rows pair i with j > i, so they are chunks before it), the boundary task after every kernel. Each
-    /// share runs its kernels, then its gathers, those that wait for an earlier share's kernels last: a
-    /// thread then seldom waits, there is no join between the stages, and in whatever order the threads
-    /// take the tasks no task waits for one not yet taken. The same sums as the two loops; which thread
-    /// runs a task changes no result.
+    /// Activity::pairFlags of the chunk's rows from bodyFlags (if made for this list revision).
+    void refreshPairFlags(int chunk);
+    /// One loop over the touched chunks: each chunk's kernel, and afterChunk(chunk) (its gather and kick)
+    /// once the kernels it reads are done (a chunk's gather reads the pairs of its reverseChunks' rows,
+    /// and kicks the v those read; rows pair i with j > i, so they are chunks before it), then
+    /// afterChunk(chunkCount()) (the boundary task) after every kernel. Each share runs its kernels, then
+    /// its gathers, those that wait for an earlier share's kernels last: a thread then seldom waits,
+    /// there is no join between the stages, and in whatever order the threads take the tasks no task
+    /// waits for one not yet taken. The same sums as the two loops; which thread runs a task changes no
+    /// result.
     void kernelsThenGathers(ChunkTask kernel, ChunkTask afterChunk);
-    /// With withContactForces, contactForcesAdaptive runs the kernels in the same loop.
     void gatherKickAdaptive(bool kick, bool withContactForces = false);
     void kickDriftAdaptive();
     double bladeGap(int grain) const;  ///< grain surface to the blade surface (unit: d); 1e300 without a plow
