@@ -256,11 +256,10 @@ void World::Impl::kickDriftAdaptive() {
         const size_t chunk = static_cast<size_t>(chunks[static_cast<size_t>(k)]);
         if (act.chunkChanged[chunk]) refreshChunkCaches(static_cast<int>(chunk));
         double maxDisplacement2 = act.sleepingDisplacement2[chunk];
-        // The sleep stage's counters of the grains still awake (those that fell asleep hold kAsleep).
-        if (counters)
-            for (std::int32_t i : act.chunkAwake[chunk]) quiet[i] = next[i];
-        // Per run of consecutive awake grains (kickDriftRun: the same bits as one grain at a time).
+        // Per run of consecutive awake grains (kickDriftRun: the same bits as one grain at a time), with
+        // the sleep stage's counters of the grains still awake (those that fell asleep hold kAsleep).
         forEachRun(act.chunkRuns[chunk], [&](int begin, int end) {
+            if (counters) std::copy(next + begin, next + end, quiet + begin);
             maxDisplacement2 = std::max(maxDisplacement2, kickDriftRun(a, begin, end));
         });
         chunkSums.drift[chunk].maxDisplacement2 = maxDisplacement2;
