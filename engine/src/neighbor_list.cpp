@@ -10,6 +10,10 @@
 
 #include "world_impl.h"
 
+#if defined(__AVX2__)
+#include <immintrin.h>
+#endif
+
 namespace furrow {
 
 namespace {
@@ -43,12 +47,87 @@ double periodicGap(double aLow, double aHigh, double bLow, double bHigh, double 
 /// [low, high] (unit: d).
 void extendExtent(const double* x, int first, int last, double anchor, double length, double& low, double& high) {
     const double near = 0.25 * length;
-    for (int b = first; b < last; ++b) {
-        // Within a quarter of L of the anchor the nearest image is x itself (the rounded quotient is 0
-        // and x - L * (+-0) = x): no division.
+    // Within a quarter of L of the anchor the nearest image is x itself (the rounded quotient is 0 and
+    // x - L * (+-0) = x): no division.
+    auto extend = [&](int b) {
         const double u = std::abs(x[b] - anchor) < near ? x[b] : x[b] - length * std::nearbyint((x[b] - anchor) / length);
         low = std::min(low, u);
         high = std::max(high, u);
+    };
+    int b = first;
+#if defined(__AVX2__)
+    // Four at a time while all four are near the anchor (min and max lane by lane, then over the lanes:
+    // the same extent in any order); four with one far, one by one.
+    const __m256d anchors = _mm256_set1_pd(anchor), nearBound = _mm256_set1_pd(near);
+    const __m256d magnitude = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7fffffffffffffffLL));
+    __m256d lows = _mm256_set1_pd(low), highs = _mm256_set1_pd(high);
+    for (; b + 4 <= last; b += 4) {
+        const __m256d u = _mm256_loadu_pd(x + b);
+        const __m256d distance = _mm256_and_pd(_mm256_sub_pd(u, anchors), magnitude);
+        if (_mm256_movemask_pd(_mm256_cmp_pd(distance, nearBound, _CMP_LT_OQ)) != 0xF) {
+            for (int k = b; k < b + 4; ++k) extend(k);
+            continue;
+        }
+        lows = _mm256_min_pd(u, lows);
+        highs = _mm256_max_pd(u, highs);
+    }
+    alignas(32) double lane[8];
+    _mm256_store_pd(lane, lows);
+    _mm256_store_pd(lane + 4, highs);
+    low = std::min({low, lane[0], lane[1], lane[2], lane[3]});
+    high = std::max({high, lane[4], lane[5], lane[6], lane[7]});
+#endif
+    for (; b < last; ++b) extend(b);
+}
+
+/// Whether a grain of [first, last) is not at its position of the last build (x != rx or y != ry).
+bool anyMoved(const double* x, const double* y, const double* rx, const double* ry, int first, int last) {
+    int i = first;
+    bool any = false;
+#if defined(__AVX2__)
+    __m256d differs = _mm256_setzero_pd();
+    for (; i + 4 <= last; i += 4) {  // != is true for NaN too: unordered or not equal
+        differs = _mm256_or_pd(differs, _mm256_cmp_pd(_mm256_loadu_pd(x + i), _mm256_loadu_pd(rx + i), _CMP_NEQ_UQ));
+        differs = _mm256_or_pd(differs, _mm256_cmp_pd(_mm256_loadu_pd(y + i), _mm256_loadu_pd(ry + i), _CMP_NEQ_UQ));
+    }
+    any = _mm256_movemask_pd(differs) != 0;
+#endif
+    for (; i < last; ++i) any |= (x[i] != rx[i]) | (y[i] != ry[i]);
+    return any;
+}
+
+/// Wraps x of bodies [first, last) into [0, L) and widens [yLow, yHigh] to their y.
+void wrapAndSpan(double* x, const double* y, int first, int last, double length, double& yLow, double& yHigh) {
+    // Inside (0, L) less a margin the quotient's floor is 0 and x stays as it is: no division.
+    const double insideHigh = length * (1 - 1e-9);
+    auto wrap = [&](int i) {
+        if (!(x[i] > 0 && x[i] < insideHigh)) x[i] -= length * std::floor(x[i] / length);
+    };
+    int i = first;
+#if defined(__AVX2__)
+    // Four at a time (a four with one outside wrapped one by one); the y range lane by lane, then over the
+    // lanes: the same range in any order.
+    const __m256d zero = _mm256_setzero_pd(), high = _mm256_set1_pd(insideHigh);
+    __m256d lows = _mm256_set1_pd(yLow), highs = _mm256_set1_pd(yHigh);
+    for (; i + 4 <= last; i += 4) {
+        const __m256d u = _mm256_loadu_pd(x + i);
+        const __m256d inside = _mm256_and_pd(_mm256_cmp_pd(u, zero, _CMP_GT_OQ), _mm256_cmp_pd(u, high, _CMP_LT_OQ));
+        if (_mm256_movemask_pd(inside) != 0xF)
+            for (int k = i; k < i + 4; ++k) wrap(k);
+        const __m256d v = _mm256_loadu_pd(y + i);
+        lows = _mm256_min_pd(v, lows);
+        highs = _mm256_max_pd(v, highs);
+    }
+    alignas(32) double lane[8];
+    _mm256_store_pd(lane, lows);
+    _mm256_store_pd(lane + 4, highs);
+    yLow = std::min({yLow, lane[0], lane[1], lane[2], lane[3]});
+    yHigh = std::max({yHigh, lane[4], lane[5], lane[6], lane[7]});
+#endif
+    for (; i < last; ++i) {
+        wrap(i);
+        yLow = std::min(yLow, y[i]);
+        yHigh = std::max(yHigh, y[i]);
     }
 }
 
@@ -346,7 +425,6 @@ void World::Impl::rebuild(bool allowSort) {
     // rows whether a grain of the chunk moved since the last build and the x extent of its grains now and,
     // if one moved, then.
     const int bodyChunks = (bodies + kChunkSize - 1) / kChunkSize;
-    const double insideHigh = length * (1 - 1e-9);
     list.chunkYLow.resize(static_cast<size_t>(bodyChunks));
     list.chunkYHigh.resize(static_cast<size_t>(bodyChunks));
     pool.forChunks(bodyChunks, [&](int chunk) {
@@ -354,18 +432,12 @@ void World::Impl::rebuild(bool allowSort) {
         double* x = state.x.data();
         const double* y = state.y.data();
         double yLow = y[begin], yHigh = y[begin];
-        for (int i = begin; i < end; ++i) {
-            // Inside (0, L) less a margin the quotient's floor is 0 and x stays as it is: no division.
-            if (!(x[i] > 0 && x[i] < insideHigh)) x[i] -= length * std::floor(x[i] / length);
-            yLow = std::min(yLow, y[i]);
-            yHigh = std::max(yHigh, y[i]);
-        }
+        wrapAndSpan(x, y, begin, end, length, yLow, yHigh);
         list.chunkYLow[static_cast<size_t>(chunk)] = yLow;
         list.chunkYHigh[static_cast<size_t>(chunk)] = yHigh;
         if (!mayReuse || chunk >= chunks) return;
         const int grainEnd = std::min(n, end);
-        bool any = false;
-        for (int i = begin; i < grainEnd; ++i) any |= (x[i] != list.referenceX[i]) | (y[i] != list.referenceY[i]);
+        const bool any = anyMoved(x, y, list.referenceX.data(), list.referenceY.data(), begin, grainEnd);
         double low = 1e300, high = -1e300;
         const double anchor = list.referenceX[begin];
         extendExtent(x, begin, grainEnd, anchor, length, low, high);
