@@ -240,16 +240,22 @@ std::int32_t searchRow(const CellSearch& s, int i, std::vector<std::int32_t>& pa
     const double* x = s.x;
     const double* y = s.y;
     const double* r = s.r;
-    for (int k = 0; k < ranges; ++k)
-        for (std::int32_t q = from[k]; q < to[k]; ++q) {
-            const std::int32_t j = cellBody[q];
-            double dx = xi - x[j];
-            dx -= length * std::nearbyint(dx * invLength);
-            const double dy = yi - y[j];
-            const double reach = ri + r[j] + skin;
-            out[found] = j;
-            found += dx * dx + dy * dy < reach * reach;  // j > i: the ranges start after i
-        }
+    auto test = [&](auto periodic) {
+        for (int k = 0; k < ranges; ++k)
+            for (std::int32_t q = from[k]; q < to[k]; ++q) {
+                const std::int32_t j = cellBody[q];
+                double dx = xi - x[j];
+                if constexpr (decltype(periodic)::value) dx -= length * std::nearbyint(dx * invLength);
+                const double dy = yi - y[j];
+                const double reach = ri + r[j] + skin;
+                out[found] = j;
+                found += dx * dx + dy * dy < reach * reach;  // j > i: the ranges start after i
+            }
+    };
+    // Away from the wrap the cells around i's are its neighbours in x (every x is in [0, L)): |dx| is a
+    // few cell widths, its rounded quotient by L is +-0 and the minimum image is dx itself.
+    if (cx == 0 || cx == nx - 1) test(std::true_type{});
+    else test(std::false_type{});
     return found;
 }
 
