@@ -717,18 +717,19 @@ void World::Impl::rebuild(bool allowSort) {
         shareStarts(pool, shares, bodies, counts.data(), list.reverseStart.data(), list.shareBase);
         list.reversePair.resize(static_cast<size_t>(pairs));
         list.reverseRow.resize(static_cast<size_t>(pairs));
+        // One loop over the share's pairs, each pair's row from list.row (written above): no loop per row.
         pool.forChunks(shares, [&](int k) {
-            std::int32_t* fill = counts.data() + static_cast<size_t>(k) * static_cast<size_t>(bodies);
-            const std::int32_t* partner = list.partner.data();
-            const std::int32_t* start = list.start.data();
-            std::int32_t* reversePair = list.reversePair.data();
-            std::int32_t* reverseRow = list.reverseRow.data();
-            for (std::int32_t i = firstRow[static_cast<size_t>(k)]; i < firstRow[static_cast<size_t>(k) + 1]; ++i)
-                for (std::int32_t p = start[i]; p < start[i + 1]; ++p) {
-                    const std::int32_t q = fill[partner[p]]++;
-                    reversePair[q] = p;
-                    reverseRow[q] = i;
-                }
+            std::int32_t* __restrict fill = counts.data() + static_cast<size_t>(k) * static_cast<size_t>(bodies);
+            const std::int32_t* __restrict partner = list.partner.data();
+            const std::int32_t* __restrict row = list.row.data();
+            std::int32_t* __restrict reversePair = list.reversePair.data();
+            std::int32_t* __restrict reverseRow = list.reverseRow.data();
+            const std::int32_t end = list.start[firstRow[static_cast<size_t>(k) + 1]];
+            for (std::int32_t p = list.start[firstRow[static_cast<size_t>(k)]]; p < end; ++p) {
+                const std::int32_t q = fill[partner[p]]++;
+                reversePair[q] = p;
+                reverseRow[q] = row[p];
+            }
         });
     }
 
