@@ -677,10 +677,21 @@ void World::Impl::rebuild(bool allowSort) {
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
         const std::int32_t* partners = list.chunkPartners[static_cast<size_t>(chunk)].data();
         std::copy(partners, partners + (list.start[end] - list.start[begin]), list.partner.data() + list.start[begin]);
-        std::int32_t* row = list.row.data();
-        const std::int32_t* start = list.start.data();
-        for (int i = begin; i < end; ++i)
-            for (std::int32_t p = start[i]; p < start[i + 1]; ++p) row[p] = i;
+        std::int32_t* __restrict row = list.row.data();
+        const std::int32_t* __restrict start = list.start.data();
+        // A row of at most kRowBlock pairs is written as a block of kRowBlock entries (one wide store; the
+        // next rows overwrite the excess, in order), not by a loop of its length (its exit mispredicted
+        // at every short row); the chunk's last rows, and longer ones, entry by entry.
+        constexpr std::int32_t kRowBlock = 8;
+        const std::int32_t chunkEnd = start[end];
+        for (int i = begin; i < end; ++i) {
+            const std::int32_t first = start[i], last = start[i + 1];
+            if (last - first <= kRowBlock && first + kRowBlock <= chunkEnd) {
+                for (std::int32_t k = 0; k < kRowBlock; ++k) row[first + k] = i;
+            } else {
+                for (std::int32_t p = first; p < last; ++p) row[p] = i;
+            }
+        }
     });
     // 1/r of every body; a build that keeps rows has the last build's bodies in the same order, whose
     // radii only a placement, a preparation or a restore changes (each makes the list invalid).
