@@ -210,24 +210,29 @@ void World::Impl::refreshChunkCaches(int chunk) {
     if (list.hasPairs && list.start.size() == static_cast<size_t>(state.grainCount) + 1) {
         const auto law = contactLawConstants<double>(model.scene.material, model.eta, model.timeStep, false);
         const double length = model.scene.domain.length, invLength = 1.0 / length;
-        for (int i = begin; i < end; ++i) {
-            if (a.bodyFlags[i] & Activity::kAwake) continue;
-            for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) {
-                const std::int32_t j = list.partner[p];
-                if (a.bodyFlags[j] & Activity::kAwake) continue;
-                double dx = state.x[i] - state.x[j];
-                dx = dx - length * roundToNearest(dx * invLength);
-                const double dy = state.y[i] - state.y[j];
-                const double touch = state.radius[i] + state.radius[j];
-                const double distance2 = dx * dx + dy * dy;
-                if (!(distance2 < touch * touch)) continue;
-                const double overlap = touch - sqrtOf(distance2);
-                const double kn = pairStiffness(law, invRadius[i] + invRadius[j]);
-                frozen.elastic += 0.5 * kn * (overlap * overlap);
-                frozen.contacts += 1.0;
-                frozen.maxOverlapFraction =
-                    maxOf(frozen.maxOverlapFraction, overlap * maxOf(invRadius[i], invRadius[j]));
-            }
+        // One loop over the chunk's pairs in list order (each pair's row from list.row), not a loop per
+        // row: the same pairs in the same order.
+        const std::uint8_t* __restrict flags = a.bodyFlags.data();
+        const std::int32_t* __restrict row = list.row.data();
+        const std::int32_t* __restrict partner = list.partner.data();
+        const double* __restrict x = state.x.data();
+        const double* __restrict y = state.y.data();
+        const double* __restrict radius = state.radius.data();
+        const double* __restrict inverseRadius = invRadius.data();
+        for (std::int32_t p = list.start[begin], last = list.start[end]; p < last; ++p) {
+            const std::int32_t i = row[p], j = partner[p];
+            if ((flags[i] | flags[j]) & Activity::kAwake) continue;
+            double dx = x[i] - x[j];
+            dx = dx - length * roundToNearest(dx * invLength);
+            const double dy = y[i] - y[j];
+            const double touch = radius[i] + radius[j];
+            const double distance2 = dx * dx + dy * dy;
+            if (!(distance2 < touch * touch)) continue;
+            const double overlap = touch - sqrtOf(distance2);
+            const double kn = pairStiffness(law, inverseRadius[i] + inverseRadius[j]);
+            frozen.elastic += 0.5 * kn * (overlap * overlap);
+            frozen.contacts += 1.0;
+            frozen.maxOverlapFraction = maxOf(frozen.maxOverlapFraction, overlap * maxOf(inverseRadius[i], inverseRadius[j]));
         }
     }
     a.frozenPairs[c] = frozen;
