@@ -184,6 +184,9 @@ void shareStarts(ThreadPool& pool, int shares, int keys, std::int32_t* counts, s
     });
 }
 
+/// Rows of at most this many entries are copied or filled as one block of this many (one wide store).
+constexpr std::int32_t kRowBlock = 8;
+
 /// What a row search reads: the grid of this build and the bodies' positions and radii.
 struct CellSearch {
     Grid grid;
@@ -604,8 +607,15 @@ void World::Impl::rebuild(bool allowSort) {
                 !nearTouchedCell(grid, list.bodyCell[i], list.cellTouched.data())) {
                 const auto& built = list.previousStart;
                 const std::int32_t count = built[i + 1] - built[i];
-                std::copy(list.partner.begin() + built[i], list.partner.begin() + built[i + 1],
-                          roomFor(partners, used, static_cast<size_t>(count)));
+                // A short row as one block of kRowBlock entries (the entries past it are scratch), without
+                // a call or a loop of its length.
+                const std::int32_t* from = list.partner.data() + built[i];
+                if (count <= kRowBlock && static_cast<size_t>(built[i]) + kRowBlock <= list.partner.size()) {
+                    std::int32_t* to = roomFor(partners, used, kRowBlock);
+                    for (std::int32_t k = 0; k < kRowBlock; ++k) to[k] = from[k];
+                } else {
+                    std::copy(from, from + count, roomFor(partners, used, static_cast<size_t>(count)));
+                }
                 used += static_cast<size_t>(count);
                 list.rowCount[i] = count;
                 continue;
@@ -682,7 +692,6 @@ void World::Impl::rebuild(bool allowSort) {
         // A row of at most kRowBlock pairs is written as a block of kRowBlock entries (one wide store; the
         // next rows overwrite the excess, in order), not by a loop of its length (its exit mispredicted
         // at every short row); the chunk's last rows, and longer ones, entry by entry.
-        constexpr std::int32_t kRowBlock = 8;
         const std::int32_t chunkEnd = start[end];
         for (int i = begin; i < end; ++i) {
             const std::int32_t first = start[i], last = start[i + 1];
