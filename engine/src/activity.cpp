@@ -167,11 +167,25 @@ void World::Impl::countSleepingNeighbors(const std::vector<std::int32_t>* chunks
     auto& a = activity;
     const int n = state.grainCount;
     a.sleepingNeighbors.resize(static_cast<size_t>(n));
+    // Per chunk, sleepingNeighborCount of all its grains at once (the sleeping ones' counts are not read):
+    // one loop over its rows' pairs (each pair's row from list.row) and one over its grains' reverse
+    // entries (each entry's grain the partner of its pair), not two loops per grain.
     pool.forChunks(chunks ? static_cast<int>(chunks->size()) : chunkCount(), [&, n](int k) {
         const int chunk = chunks ? (*chunks)[static_cast<size_t>(k)] : k;
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
-        for (int i = begin; i < end; ++i)
-            if (a.bodyFlags[i] & Activity::kAwake) a.sleepingNeighbors[static_cast<size_t>(i)] = sleepingNeighborCount(i);
+        const std::uint8_t* __restrict flags = a.bodyFlags.data();
+        const std::int32_t* __restrict row = list.row.data();
+        const std::int32_t* __restrict partner = list.partner.data();
+        const std::int32_t* __restrict reversePair = list.reversePair.data();
+        const std::int32_t* __restrict reverseRow = list.reverseRow.data();
+        std::int32_t* __restrict count = a.sleepingNeighbors.data();
+        std::fill(count + begin, count + end, 0);
+        for (std::int32_t p = list.start[begin], last = list.start[end]; p < last; ++p) {
+            const std::int32_t j = partner[p];
+            count[row[p]] += j < n && !(flags[j] & Activity::kAwake);
+        }
+        for (std::int32_t q = list.reverseStart[begin], last = list.reverseStart[end]; q < last; ++q)
+            count[partner[reversePair[q]]] += !(flags[reverseRow[q]] & Activity::kAwake);
     });
 }
 
