@@ -250,6 +250,7 @@ void World::Impl::refreshChunkCaches(int chunk) {
         }
     }
     a.frozenPairs[c] = frozen;
+    refreshPairFlags(chunk);
     a.chunkChanged[c] = 0;
 }
 
