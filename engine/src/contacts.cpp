@@ -331,12 +331,13 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory, ChunkTask afterChun
 void World::Impl::refreshPairFlags(int chunk) {
     auto& a = activity;
     if (a.pairFlagsRevision != list.revision) return;  // (made anew for every row before the next kernel)
-    const std::uint8_t* flags = a.bodyFlags.data();
-    const std::int32_t* partner = list.partner.data();
-    std::uint8_t* out = a.pairFlags.data();
+    const std::uint8_t* __restrict flags = a.bodyFlags.data();
+    const std::int32_t* __restrict row = list.row.data();
+    const std::int32_t* __restrict partner = list.partner.data();
+    std::uint8_t* __restrict out = a.pairFlags.data();
     const int begin = chunk * kChunkSize, end = std::min(state.grainCount, begin + kChunkSize);
-    for (int i = begin; i < end; ++i)
-        for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) out[p] = flags[i] | flags[partner[p]];
+    // One flat loop over the chunk's pairs (a loop per row would end in a mispredicted branch per row).
+    for (std::int32_t p = list.start[begin], last = list.start[end]; p < last; ++p) out[p] = flags[row[p]] | flags[partner[p]];
 }
 
 namespace {
