@@ -490,12 +490,8 @@ void World::Impl::wakeCandidates(int chunk) {
     const std::int32_t* __restrict partner = list.partner.data();
     const std::int32_t* __restrict reverseStart = list.reverseStart.data();
     const std::int32_t* __restrict reverseRow = list.reverseRow.data();
-    const auto& awake = a.chunkAwake[c];
-    const std::int32_t* grains = awake.data();
-    const size_t count = awake.size();
-    for (size_t g = 0; g < count; ++g) {
-        const std::int32_t i = grains[g];
-        if (sleeping[i] == 0) continue;  // nothing to wake
+    auto look = [&](std::int32_t i) {
+        if (sleeping[i] == 0) return;  // nothing to wake
         const double rolling = radius[i] * spin[i];
         const double speed2 = vx[i] * vx[i] + vy[i] * vy[i] + rolling * rolling;
         const double force2 = fx[i] * fx[i] + fy[i] * fy[i];
@@ -504,7 +500,7 @@ void World::Impl::wakeCandidates(int chunk) {
         // grain just woken carries its contacts' static load without the friction that held it
         // (regularized Coulomb has none at rest): at rest, its force alone must not wake the bed.
         const bool pushed = speed2 > quietSpeed2 && force2 > wakeForce2 * m * m;
-        if (!(speed2 > wakeSpeed2) && !pushed) continue;
+        if (!(speed2 > wakeSpeed2) && !pushed) return;
         auto visit = [&](std::int32_t j) {
             if (j >= n || (flags[j] & Activity::kAwake)) return;
             double dx = x[i] - x[j];
@@ -515,7 +511,21 @@ void World::Impl::wakeCandidates(int chunk) {
         };
         for (std::int32_t p = rowStart[i]; p < rowStart[i + 1]; ++p) visit(partner[p]);
         for (std::int32_t q = reverseStart[i]; q < reverseStart[i + 1]; ++q) visit(reverseRow[q]);
-    }
+    };
+    // Per run of consecutive awake grains (the awake list's), in eights: most awake grains have no
+    // sleeping neighbour (the counts are >= 0: their OR is 0), and an eight of them is passed over by one
+    // wide test instead of a test and a branch a grain.
+    constexpr int kEight = 8;
+    forEachRun(a.chunkRuns[c], [&](int first, int last) {
+        int i = first;
+        for (; i + kEight <= last; i += kEight) {
+            std::int32_t any = 0;
+            for (int k = 0; k < kEight; ++k) any |= sleeping[i + k];
+            if (any == 0) continue;
+            for (int k = 0; k < kEight; ++k) look(i + k);
+        }
+        for (; i < last; ++i) look(i);
+    });
 }
 
 void World::Impl::wakeStage() {
