@@ -753,7 +753,7 @@ BodySums kickAndSumBodies(const KickArrays& a, int begin, int end) {
 }  // namespace
 
 void World::Impl::contactForcesAndGatherKick(bool kick) {
-    if (pool.threads() == 1) {
+    if (pool.threads() == 1 || activity.enabled) {
         gatherKick(kick, true);
         return;
     }
@@ -859,8 +859,6 @@ void World::Impl::gatherKickAdaptive(bool kick, bool withContactForces) {
     // The pool runs over the touched chunks (every chunk with an awake grain is one); the others only
     // add their cached sums, on the calling thread (a parallel loop's claims would cost more). One more
     // task after the chunks forms the boundary bodies' terms for bookDissipation (weighTouched weighs it).
-    // withContactForces (one thread): each touched chunk's stages right after its kernel, in chunk order
-    // (as contactForcesAndGatherKick's), the boundary bodies' task after the last.
     const auto& touched = activity.touchedChunks;
     listBoundaryBodies();
     const bool bookBoundary = !bladeIsFree();  // a free blade's disks get v(n+1) from kickBlade, after this
@@ -882,9 +880,14 @@ void World::Impl::gatherKickAdaptive(bool kick, bool withContactForces) {
         // no term); the boundary bodies' side is left to bookDissipation.
         chunkSums.bodies[c] = adaptiveBodySums(chunk, kick, &chunkSums.dissipation[c]);
     };
+    // withContactForces: the kernels' loop runs chunkStages(chunk) after the kernels each reads, in chunk
+    // order on one thread (as contactForcesAndGatherKick's), and the boundary task after every kernel.
+    auto afterKernels = [&](int chunk) {
+        if (chunk == chunkCount()) boundaryTask();
+        else chunkStages(chunk);
+    };
     if (withContactForces) {
-        contactForces(true, ChunkTask::of(chunkStages));
-        boundaryTask();
+        contactForces(true, ChunkTask::of(afterKernels));
     } else {
         pool.forChunksInShares(static_cast<int>(touched.size()) + 1, sharesOf(touched), [&](int k) {
             if (k == static_cast<int>(touched.size())) boundaryTask();
