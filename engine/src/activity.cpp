@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <thread>
 
 #include "activity.h"
 #include "pair_law.h"
@@ -167,11 +168,25 @@ void World::Impl::countSleepingNeighbors(const std::vector<std::int32_t>* chunks
     auto& a = activity;
     const int n = state.grainCount;
     a.sleepingNeighbors.resize(static_cast<size_t>(n));
+    // Per chunk, sleepingNeighborCount of all its grains at once (the sleeping ones' counts are not read):
+    // one loop over its rows' pairs (each pair's row from list.row) and one over its grains' reverse
+    // entries (each entry's grain the partner of its pair), not two loops per grain.
     pool.forChunks(chunks ? static_cast<int>(chunks->size()) : chunkCount(), [&, n](int k) {
         const int chunk = chunks ? (*chunks)[static_cast<size_t>(k)] : k;
         const int begin = chunk * kChunkSize, end = std::min(n, begin + kChunkSize);
-        for (int i = begin; i < end; ++i)
-            if (a.bodyFlags[i] & Activity::kAwake) a.sleepingNeighbors[static_cast<size_t>(i)] = sleepingNeighborCount(i);
+        const std::uint8_t* __restrict flags = a.bodyFlags.data();
+        const std::int32_t* __restrict row = list.row.data();
+        const std::int32_t* __restrict partner = list.partner.data();
+        const std::int32_t* __restrict reversePair = list.reversePair.data();
+        const std::int32_t* __restrict reverseRow = list.reverseRow.data();
+        std::int32_t* __restrict count = a.sleepingNeighbors.data();
+        std::fill(count + begin, count + end, 0);
+        for (std::int32_t p = list.start[begin], last = list.start[end]; p < last; ++p) {
+            const std::int32_t j = partner[p];
+            count[row[p]] += j < n && !(flags[j] & Activity::kAwake);
+        }
+        for (std::int32_t q = list.reverseStart[begin], last = list.reverseStart[end]; q < last; ++q)
+            count[partner[reversePair[q]]] += !(flags[reverseRow[q]] & Activity::kAwake);
     });
 }
 
@@ -210,24 +225,29 @@ void World::Impl::refreshChunkCaches(int chunk) {
     if (list.hasPairs && list.start.size() == static_cast<size_t>(state.grainCount) + 1) {
         const auto law = contactLawConstants<double>(model.scene.material, model.eta, model.timeStep, false);
         const double length = model.scene.domain.length, invLength = 1.0 / length;
-        for (int i = begin; i < end; ++i) {
-            if (a.bodyFlags[i] & Activity::kAwake) continue;
-            for (std::int32_t p = list.start[i]; p < list.start[i + 1]; ++p) {
-                const std::int32_t j = list.partner[p];
-                if (a.bodyFlags[j] & Activity::kAwake) continue;
-                double dx = state.x[i] - state.x[j];
-                dx = dx - length * roundToNearest(dx * invLength);
-                const double dy = state.y[i] - state.y[j];
-                const double touch = state.radius[i] + state.radius[j];
-                const double distance2 = dx * dx + dy * dy;
-                if (!(distance2 < touch * touch)) continue;
-                const double overlap = touch - sqrtOf(distance2);
-                const double kn = pairStiffness(law, invRadius[i] + invRadius[j]);
-                frozen.elastic += 0.5 * kn * (overlap * overlap);
-                frozen.contacts += 1.0;
-                frozen.maxOverlapFraction =
-                    maxOf(frozen.maxOverlapFraction, overlap * maxOf(invRadius[i], invRadius[j]));
-            }
+        // One loop over the chunk's pairs in list order (each pair's row from list.row), not a loop per
+        // row: the same pairs in the same order.
+        const std::uint8_t* __restrict flags = a.bodyFlags.data();
+        const std::int32_t* __restrict row = list.row.data();
+        const std::int32_t* __restrict partner = list.partner.data();
+        const double* __restrict x = state.x.data();
+        const double* __restrict y = state.y.data();
+        const double* __restrict radius = state.radius.data();
+        const double* __restrict inverseRadius = invRadius.data();
+        for (std::int32_t p = list.start[begin], last = list.start[end]; p < last; ++p) {
+            const std::int32_t i = row[p], j = partner[p];
+            if ((flags[i] | flags[j]) & Activity::kAwake) continue;
+            double dx = x[i] - x[j];
+            dx = dx - length * roundToNearest(dx * invLength);
+            const double dy = y[i] - y[j];
+            const double touch = radius[i] + radius[j];
+            const double distance2 = dx * dx + dy * dy;
+            if (!(distance2 < touch * touch)) continue;
+            const double overlap = touch - sqrtOf(distance2);
+            const double kn = pairStiffness(law, inverseRadius[i] + inverseRadius[j]);
+            frozen.elastic += 0.5 * kn * (overlap * overlap);
+            frozen.contacts += 1.0;
+            frozen.maxOverlapFraction = maxOf(frozen.maxOverlapFraction, overlap * maxOf(inverseRadius[i], inverseRadius[j]));
         }
     }
     a.frozenPairs[c] = frozen;
@@ -322,6 +342,91 @@ const std::int32_t* World::Impl::sharesOf(const std::vector<std::int32_t>& chunk
     for (const std::int32_t split : a.shareSplit)
         a.shareEnds.push_back(static_cast<std::int32_t>(std::lower_bound(chunks.begin(), chunks.end(), split) - chunks.begin()));
     return a.shareEnds.data();
+}
+
+void World::Impl::kernelsThenGathers(ChunkTask kernel, ChunkTask afterChunk) {
+    auto& a = activity;
+    const auto& touched = a.touchedChunks;
+    const int count = static_cast<int>(touched.size());
+    const int threads = pool.threads();
+    const std::int32_t* shares = threads > 1 ? sharesOf(touched) : nullptr;
+    if ((threads > 1 && !shares) || list.reverseChunks.size() != static_cast<size_t>(chunkCount())) {
+        // No cut of this step's shares, or no rows to tell what a gather waits for: two loops.
+        pool.forChunksInShares(count, shares, [&](int k) { kernel(touched[static_cast<size_t>(k)]); });
+        pool.forChunksInShares(count + 1, shares,
+                               [&](int k) { afterChunk(k == count ? chunkCount() : touched[static_cast<size_t>(k)]); });
+        return;
+    }
+    if (a.kernelDoneSize < static_cast<size_t>(chunkCount())) {
+        a.kernelDoneSize = static_cast<size_t>(chunkCount());
+        a.kernelDone = std::make_unique<std::atomic<std::uint32_t>[]>(a.kernelDoneSize);
+        a.contactLoop = 0;
+    }
+    if (++a.contactLoop == 0) {  // the loop number wrapped: no flag may hold a new loop's number
+        for (size_t c = 0; c < a.kernelDoneSize; ++c) a.kernelDone[c].store(0, std::memory_order_relaxed);
+        a.contactLoop = 1;
+    }
+    const std::uint32_t loop = a.contactLoop;
+    // The threads' shares of the touched chunks (as the step's other loops cut them), [shareBegin(t),
+    // shareEnd(t)) of touched; the boundary task in the last one.
+    const int shareCount = shares ? threads : 1;
+    auto shareBegin = [&](int t) { return t == 0 ? 0 : static_cast<int>(shares[t - 1]); };
+    auto shareEnd = [&](int t) { return t + 1 == shareCount ? count : static_cast<int>(shares[t]); };
+    // Which share each chunk's tasks are in (-1: not touched), and the gathers that wait for a kernel of
+    // another share (an earlier one: reverseChunks are chunks before).
+    auto& share = a.contactShare;
+    share.assign(static_cast<size_t>(chunkCount()), -1);
+    for (int t = 0; t < shareCount; ++t)
+        for (int k = shareBegin(t); k < shareEnd(t); ++k) share[static_cast<size_t>(touched[static_cast<size_t>(k)])] = t;
+    auto& waits = a.gatherWaits;
+    waits.assign(static_cast<size_t>(chunkCount()), 0);
+    for (const std::int32_t c : touched)
+        for (const std::int32_t d : list.reverseChunks[static_cast<size_t>(c)])
+            if (share[static_cast<size_t>(d)] >= 0 && share[static_cast<size_t>(d)] != share[static_cast<size_t>(c)])
+                waits[static_cast<size_t>(c)] = 1;
+    auto& order = a.contactOrder;
+    order.clear();
+    auto& ends = a.contactShareEnds;
+    ends.clear();
+    for (int t = 0; t < shareCount; ++t) {
+        const int first = shareBegin(t), last = shareEnd(t);
+        for (int k = first; k < last; ++k) order.push_back(2 * k);
+        for (int k = first; k < last; ++k)
+            if (!waits[static_cast<size_t>(touched[static_cast<size_t>(k)])]) order.push_back(2 * k + 1);
+        for (int k = first; k < last; ++k)
+            if (waits[static_cast<size_t>(touched[static_cast<size_t>(k)])]) order.push_back(2 * k + 1);
+        if (t + 1 == shareCount) order.push_back(2 * count + 1);
+        ends.push_back(static_cast<std::int32_t>(order.size()));
+    }
+    auto done = [&](std::int32_t chunk) {
+        return !a.chunkTouched[static_cast<size_t>(chunk)] ||
+               a.kernelDone[static_cast<size_t>(chunk)].load(std::memory_order_acquire) == loop;
+    };
+    auto waitFor = [&](std::int32_t chunk) {
+        for (int spin = 0; !done(chunk); ++spin) {
+            if (spin < 2000) ThreadPool::spinPause();
+            else std::this_thread::yield();  // the thread that runs that kernel may wait for this core
+        }
+    };
+    pool.forChunksInShares(static_cast<int>(order.size()), ends.data(), [&](int task) {
+        const int item = order[static_cast<size_t>(task)];
+        const int k = item / 2;
+        if (item % 2 == 0) {
+            const std::int32_t chunk = touched[static_cast<size_t>(k)];
+            kernel(chunk);
+            a.kernelDone[static_cast<size_t>(chunk)].store(loop, std::memory_order_release);
+            return;
+        }
+        if (k == count) {
+            for (const std::int32_t c : touched) waitFor(c);
+            afterChunk(chunkCount());
+            return;
+        }
+        const std::int32_t chunk = touched[static_cast<size_t>(k)];
+        waitFor(chunk);
+        for (const std::int32_t d : list.reverseChunks[static_cast<size_t>(chunk)]) waitFor(d);
+        afterChunk(chunk);
+    });
 }
 
 void World::Impl::sleepStage() {
@@ -471,12 +576,8 @@ void World::Impl::wakeCandidates(int chunk) {
     const std::int32_t* __restrict partner = list.partner.data();
     const std::int32_t* __restrict reverseStart = list.reverseStart.data();
     const std::int32_t* __restrict reverseRow = list.reverseRow.data();
-    const auto& awake = a.chunkAwake[c];
-    const std::int32_t* grains = awake.data();
-    const size_t count = awake.size();
-    for (size_t g = 0; g < count; ++g) {
-        const std::int32_t i = grains[g];
-        if (sleeping[i] == 0) continue;  // nothing to wake
+    auto look = [&](std::int32_t i) {
+        if (sleeping[i] == 0) return;  // nothing to wake
         const double rolling = radius[i] * spin[i];
         const double speed2 = vx[i] * vx[i] + vy[i] * vy[i] + rolling * rolling;
         const double force2 = fx[i] * fx[i] + fy[i] * fy[i];
@@ -485,7 +586,7 @@ void World::Impl::wakeCandidates(int chunk) {
         // grain just woken carries its contacts' static load without the friction that held it
         // (regularized Coulomb has none at rest): at rest, its force alone must not wake the bed.
         const bool pushed = speed2 > quietSpeed2 && force2 > wakeForce2 * m * m;
-        if (!(speed2 > wakeSpeed2) && !pushed) continue;
+        if (!(speed2 > wakeSpeed2) && !pushed) return;
         auto visit = [&](std::int32_t j) {
             if (j >= n || (flags[j] & Activity::kAwake)) return;
             double dx = x[i] - x[j];
@@ -496,7 +597,21 @@ void World::Impl::wakeCandidates(int chunk) {
         };
         for (std::int32_t p = rowStart[i]; p < rowStart[i + 1]; ++p) visit(partner[p]);
         for (std::int32_t q = reverseStart[i]; q < reverseStart[i + 1]; ++q) visit(reverseRow[q]);
-    }
+    };
+    // Per run of consecutive awake grains (the awake list's), in eights: most awake grains have no
+    // sleeping neighbour (the counts are >= 0: their OR is 0), and an eight of them is passed over by one
+    // wide test instead of a test and a branch a grain.
+    constexpr int kEight = 8;
+    forEachRun(a.chunkRuns[c], [&](int first, int last) {
+        int i = first;
+        for (; i + kEight <= last; i += kEight) {
+            std::int32_t any = 0;
+            for (int k = 0; k < kEight; ++k) any |= sleeping[i + k];
+            if (any == 0) continue;
+            for (int k = 0; k < kEight; ++k) look(i + k);
+        }
+        for (; i < last; ++i) look(i);
+    });
 }
 
 void World::Impl::wakeStage() {

@@ -307,11 +307,14 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory, ChunkTask afterChun
         else run(doubleArrays, doubleLaw);
         chunkSums.pairs[static_cast<size_t>(chunk)] = withFrozen(static_cast<size_t>(chunk), sums);
     };
-    if (afterChunk) {  // in chunk order on this thread, each touched chunk's follow-up after its kernel
+    if (afterChunk && pool.threads() == 1) {  // in chunk order, each touched chunk's follow-up after its kernel
         for (const std::int32_t chunk : touched) {
             kernel(chunk);
             afterChunk(chunk);
         }
+        afterChunk(chunkCount());
+    } else if (afterChunk) {
+        kernelsThenGathers(ChunkTask::of(kernel), afterChunk);
     } else {
         pool.forChunksInShares(static_cast<int>(touched.size()), sharesOf(touched),
                                [&](int k) { kernel(touched[static_cast<size_t>(k)]); });

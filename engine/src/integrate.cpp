@@ -256,11 +256,10 @@ void World::Impl::kickDriftAdaptive() {
         const size_t chunk = static_cast<size_t>(chunks[static_cast<size_t>(k)]);
         if (act.chunkChanged[chunk]) refreshChunkCaches(static_cast<int>(chunk));
         double maxDisplacement2 = act.sleepingDisplacement2[chunk];
-        // The sleep stage's counters of the grains still awake (those that fell asleep hold kAsleep).
-        if (counters)
-            for (std::int32_t i : act.chunkAwake[chunk]) quiet[i] = next[i];
-        // Per run of consecutive awake grains (kickDriftRun: the same bits as one grain at a time).
+        // Per run of consecutive awake grains (kickDriftRun: the same bits as one grain at a time), with
+        // the sleep stage's counters of the grains still awake (those that fell asleep hold kAsleep).
         forEachRun(act.chunkRuns[chunk], [&](int begin, int end) {
+            if (counters) std::copy(next + begin, next + end, quiet + begin);
             maxDisplacement2 = std::max(maxDisplacement2, kickDriftRun(a, begin, end));
         });
         chunkSums.drift[chunk].maxDisplacement2 = maxDisplacement2;
@@ -754,7 +753,7 @@ BodySums kickAndSumBodies(const KickArrays& a, int begin, int end) {
 }  // namespace
 
 void World::Impl::contactForcesAndGatherKick(bool kick) {
-    if (pool.threads() == 1) {
+    if (pool.threads() == 1 || activity.enabled) {
         gatherKick(kick, true);
         return;
     }
@@ -860,8 +859,6 @@ void World::Impl::gatherKickAdaptive(bool kick, bool withContactForces) {
     // The pool runs over the touched chunks (every chunk with an awake grain is one); the others only
     // add their cached sums, on the calling thread (a parallel loop's claims would cost more). One more
     // task after the chunks forms the boundary bodies' terms for bookDissipation (weighTouched weighs it).
-    // withContactForces (one thread): each touched chunk's stages right after its kernel, in chunk order
-    // (as contactForcesAndGatherKick's), the boundary bodies' task after the last.
     const auto& touched = activity.touchedChunks;
     listBoundaryBodies();
     const bool bookBoundary = !bladeIsFree();  // a free blade's disks get v(n+1) from kickBlade, after this
@@ -883,9 +880,14 @@ void World::Impl::gatherKickAdaptive(bool kick, bool withContactForces) {
         // no term); the boundary bodies' side is left to bookDissipation.
         chunkSums.bodies[c] = adaptiveBodySums(chunk, kick, &chunkSums.dissipation[c]);
     };
+    // withContactForces: the kernels' loop runs chunkStages(chunk) after the kernels each reads, in chunk
+    // order on one thread (as contactForcesAndGatherKick's), and the boundary task after every kernel.
+    auto afterKernels = [&](int chunk) {
+        if (chunk == chunkCount()) boundaryTask();
+        else chunkStages(chunk);
+    };
     if (withContactForces) {
-        contactForces(true, ChunkTask::of(chunkStages));
-        boundaryTask();
+        contactForces(true, ChunkTask::of(afterKernels));
     } else {
         pool.forChunksInShares(static_cast<int>(touched.size()) + 1, sharesOf(touched), [&](int k) {
             if (k == static_cast<int>(touched.size())) boundaryTask();
