@@ -40,11 +40,22 @@ void World::Impl::refreshSurfaceProfile() {
         double* blockTop = profileBlockTop.data() + static_cast<size_t>(block) * columns;
         const int begin = static_cast<int>(static_cast<std::int64_t>(n) * block / kBlocks);
         const int end = static_cast<int>(static_cast<std::int64_t>(n) * (block + 1) / kBlocks);
+        // Within (-L, L) less a margin the quotient's floor is -1 or 0 and ahead - L * floor is ahead + L
+        // or ahead (the same operations' bits: a - (-L) is a + L, a - 0 is a): no division.
+        const double* __restrict x = state.x.data();
+        const double* __restrict y = state.y.data();
+        const double* __restrict radius = state.radius.data();
+        const double tipX = state.plow.tipX, near = length * (1 - 1e-9);
         for (int i = begin; i < end; ++i) {
-            double ahead = state.x[i] - state.plow.tipX;
-            ahead -= length * std::floor(ahead / length);
+            double ahead = x[i] - tipX;
+            if (ahead >= 0 && ahead < near) {
+            } else if (ahead < 0 && ahead > -near) {
+                ahead += length;
+            } else {
+                ahead -= length * std::floor(ahead / length);
+            }
             const int b = std::min(bins - 1, static_cast<int>(ahead / width));
-            blockTop[b] = std::max(blockTop[b], state.y[i] + state.radius[i]);
+            blockTop[b] = std::max(blockTop[b], y[i] + radius[i]);
         }
     });
     top.assign(columns, -1e300);
