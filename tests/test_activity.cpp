@@ -238,15 +238,18 @@ struct PlowRun {
     std::uint64_t hash;
     Observables observables;
     int sleeping;
+    World::LoopCounts loops;
 };
 
-PlowRun plowRun(int threads, std::int64_t steps, bool switchMidway) {
+/// everyLoopParallel: the pool's tuner off (World::setLoopTuning), every loop on all threads.
+PlowRun plowRun(int threads, std::int64_t steps, bool switchMidway, bool everyLoopParallel = false) {
     static const State bed = asleepBed();
     SceneParams scene = adaptive(bedScene());
     World world(scene);
     world.restoreState(bed);
     world.placePlow();
     world.setThreads(threads);
+    world.setLoopTuning(!everyLoopParallel);
     int sleepingWhileWorking = 0;
     for (std::int64_t done = 0; done < steps; done += 250) {
         if (switchMidway && done == steps / 2) world.setThreads(threads == 1 ? 2 : 1);
@@ -254,7 +257,7 @@ PlowRun plowRun(int threads, std::int64_t steps, bool switchMidway) {
         if (world.observables().injectedWork > 0)
             sleepingWhileWorking = std::max(sleepingWhileWorking, sleepingCount(world.state()));
     }
-    return {stateHash(world.state()), world.observables(), sleepingWhileWorking};
+    return {stateHash(world.state()), world.observables(), sleepingWhileWorking, world.loopCounts()};
 }
 
 // Sleeping grains change nothing about determinism: 1 and 2 threads, and a switch midway, give one hash.
@@ -265,6 +268,21 @@ TEST(Activity, ThreadCountDoesNotChangeHash) {
     EXPECT_EQ(one.hash, two.hash);
     EXPECT_EQ(one.hash, switched.hash);
     EXPECT_GT(one.observables.injectedWork, 0.0) << "the plow never touched the bed";
+    EXPECT_GT(one.sleeping, 100) << "nothing slept while plowing: the test would not test sleeping";
+}
+
+// Every loop on all threads (the tuner may leave a loaded machine's runs on the stepping thread): the
+// contact stage's one loop, whose gathers wait for the kernels of other threads' shares, gives one
+// thread's hash on 2, 3 and 4 threads, with shares of the three chunks empty and more threads than cores
+// (a thread waited for may be preempted).
+TEST(Activity, EveryLoopOnAllThreadsGivesOneThreadsHash) {
+    const PlowRun one = plowRun(1, 3000, false);
+    for (const int threads : {2, 3, 4}) {
+        const PlowRun many = plowRun(threads, 3000, false, true);
+        EXPECT_EQ(many.hash, one.hash) << threads << " threads";
+        EXPECT_EQ(many.loops.solo, 0) << threads << " threads";
+        EXPECT_GT(many.loops.parallel, 3000) << threads << " threads";
+    }
     EXPECT_GT(one.sleeping, 100) << "nothing slept while plowing: the test would not test sleeping";
 }
 

@@ -70,6 +70,14 @@ inline Float16Mask laneMask<Float16>(const bool* lane) {
 }
 #endif
 
+/// The awake bits of a word of eight lanes' flags (a byte a lane): bit k set if lane k's byte has
+/// Activity::kAwake. Bit 0 of byte k lands on bit 56 + k; the product's other terms land on distinct
+/// bits below 56 or past 63, so nothing carries into the top byte.
+inline std::uint32_t awakeBitsOfWord(std::uint64_t word) {
+    static_assert(Activity::kAwake == 1, "the awake flag is bit 0 of a lane's byte");
+    return static_cast<std::uint32_t>(((word & 0x0101010101010101ull) * 0x0102040810204080ull) >> 56);
+}
+
 /// The lanes of pairs [p, p + lanes) whose law is evaluated (an awake or fresh end) and whose results
 /// are summed (an awake end). Returns whether any lane is evaluated.
 /// The lanes' flags (of both ends, OR-ed) go into 64-bit words, a byte a lane, and the awake bits come out
@@ -79,7 +87,6 @@ inline Float16Mask laneMask<Float16>(const bool* lane) {
 template <class W>
 bool pairActivityLanes(const std::uint8_t* flags, const std::int32_t* row, const std::int32_t* partner,
                        typename WideOps<W>::Mask& summed) {
-    static_assert(Activity::kAwake == 1, "the awake flag is bit 0 of a lane's byte");
     constexpr int lanes = WideOps<W>::lanes;
     std::uint64_t any = 0;
     std::uint32_t awake = 0;
@@ -88,9 +95,7 @@ bool pairActivityLanes(const std::uint8_t* flags, const std::int32_t* row, const
         for (int k = 0; k < 8 && first + k < lanes; ++k)
             word |= std::uint64_t{static_cast<std::uint8_t>(flags[row[first + k]] | flags[partner[first + k]])} << (8 * k);
         any |= word;
-        // Bit 0 of byte k lands on bit 56 + k; the product's other terms land on distinct bits below 56
-        // or past 63, so nothing carries into the top byte.
-        awake |= static_cast<std::uint32_t>(((word & 0x0101010101010101ull) * 0x0102040810204080ull) >> 56) << first;
+        awake |= awakeBitsOfWord(word) << first;
     }
     summed = WideOps<W>::maskOfBits(awake);
     return any != 0;
@@ -112,7 +117,7 @@ bool pairActivityLanes(const std::uint8_t* pairFlags, std::int32_t p, typename W
             for (int k = 0; k < lanes; ++k) word |= std::uint64_t{pairFlags[p + k]} << (8 * k);
         }
         any |= word;
-        awake |= static_cast<std::uint32_t>(((word & 0x0101010101010101ull) * 0x0102040810204080ull) >> 56) << first;
+        awake |= awakeBitsOfWord(word) << first;
     }
     summed = WideOps<W>::maskOfBits(awake);
     return any != 0;

@@ -262,7 +262,7 @@ void World::Impl::contactForcesAdaptive(bool advanceHistory, ChunkTask afterChun
     // refreshes left them.
     auto& pairFlags = activity.pairFlags;
     if (activity.pairFlagsRevision != list.revision) {
-        pairFlags.resize(list.partner.size() + 8);  // + 8: a block's eight-byte load past the last pair
+        pairFlags.resize(list.partner.size() + 8);  // + 8: slack (the blocks are whole: no load passes a run's end)
         activity.pairFlagsRevision = list.revision;
         pool.forChunks(chunkCount(), [&](int chunk) { refreshPairFlags(chunk); });
     }

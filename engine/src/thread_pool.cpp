@@ -150,7 +150,7 @@ void ThreadPool::run(int chunkCount, TaskFn function, void* context, const std::
         return;
     }
     bool timed = false;
-    const bool solo = tunedSolo(timed);
+    const bool solo = tuningOn_ && tunedSolo(timed);
     loopSolo_ = solo;
     ++(solo ? soloLoops_ : parallelLoops_);
     const double start = timed ? clock_() : 0.0;

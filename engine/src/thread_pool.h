@@ -43,6 +43,11 @@ public:
     /// program (the app drawing its window) gets the other cores without stalling a loop on a
     /// descheduled worker. Results do not change. flag must outlive the pool (nullptr: none).
     void setSoloFlag(const std::atomic<bool>* flag) { soloFlag_ = flag; }
+    /// Whether the pool chooses between its workers and the calling thread alone by timing them (Tuning,
+    /// the default), or runs every loop of more than one chunk on all threads (false: tests and
+    /// benchmarks of the parallel paths, which the tuner may leave unused on a loaded machine). Kept
+    /// across resize. Results do not change.
+    void setTuning(bool tuning) { tuningOn_ = tuning; }
     /// Loops per mode in a probe phase of the adaptive mode (see Tuning): the phase is twice as long.
     static constexpr int kTuningProbeLoops = 600;
     /// Loops per slice of a probe phase (slices alternate between the modes, parallel first).
@@ -88,12 +93,11 @@ public:
             const_cast<void*>(static_cast<const void*>(&task)), nullptr, shareEnd);
     }
 
+    /// One pause of a spin-wait (a task waiting for another thread's task: a CPU hint, no syscall).
+    static void spinPause();
     /// Where forChunks with weights cuts the threads' shares: ends[t], t < threads - 1, the chunk share t
     /// ends at, each share holding about the same total of weight[chunk] (the chunk that straddles a cut
     /// goes to the share it weighs more in; weight nullptr or all zero: the same number of chunks each).
-    /// One pause of a spin-wait (a task waiting for another thread's task: a CPU hint, no syscall).
-    static void spinPause();
-
     static void weightedShareEnds(const std::int32_t* weight, int chunkCount, int threads, std::vector<std::int32_t>& ends);
 
 private:
@@ -129,6 +133,7 @@ private:
     std::atomic<int> sleepers_{0};          ///< workers waiting on wake_ (the caller notifies only then)
     std::atomic<bool> callerSleeps_{false};  ///< the caller waits on done_ (the last chunk's thread notifies only then)
     const std::atomic<bool>* soloFlag_ = nullptr;
+    bool tuningOn_ = true;  ///< setTuning
     Clock clock_;
     bool loopSolo_ = true;  ///< written by run before the loop's tasks start (published to the workers with job_)
     std::int64_t parallelLoops_ = 0, soloLoops_ = 0;  ///< (the calling thread's counts)

@@ -279,6 +279,8 @@ void World::setTimeStepOverTau(double timeStepOverTau) {
 
 void World::setCoreSharingFlag(const std::atomic<bool>* flag) { impl_->pool.setSoloFlag(flag); }
 
+void World::setLoopTuning(bool tuning) { impl_->pool.setTuning(tuning); }
+
 SimdPath World::simdPath() const { return impl_->simd; }
 
 World::LoopCounts World::loopCounts() const { return {impl_->pool.parallelLoops(), impl_->pool.soloLoops()}; }

@@ -384,7 +384,7 @@ struct Activity {
     bool enabled = false;
     bool fullPass = true;                 ///< every chunk and pair this step (after a build or a restore)
     std::vector<std::uint8_t> bodyFlags;  ///< per body
-    /// Per pair (the list's order, + 8 bytes for a block's load past the last pair): its ends' bodyFlags
+    /// Per pair (the list's order, + 8 bytes of slack): its ends' bodyFlags
     /// OR-ed, the pair kernel's test of a block (pairActivityLanes). Made for every row when the list
     /// revision is not pairFlagsRevision (contactForcesAdaptive), and for a chunk's rows when its caches
     /// are (refreshChunkCaches: a sleep or wake marks the chunks whose rows hold the grain's pairs); the

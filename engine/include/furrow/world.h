@@ -188,6 +188,10 @@ public:
     /// window under software GL) does not stall a stage on a descheduled worker. Results do not
     /// change. flag must outlive the World; nullptr ends it.
     void setCoreSharingFlag(const std::atomic<bool>* flag);
+    /// Whether the stepping loops may run on the stepping thread alone where the pool's timing finds that
+    /// faster on a shared machine (true, the default), or every loop runs on all threads (false: tests
+    /// and benchmarks of the parallel stages). Results do not depend on it.
+    void setLoopTuning(bool tuning);
     /// The stepping loops that could run on several threads (threads > 1) since the World was made or
     /// setThreads: how many did, and how many ran on the stepping thread alone (the pool's own choice
     /// on a shared machine, or the core-sharing flag). For benchmarks: says which mode a figure timed.
