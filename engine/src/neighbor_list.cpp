@@ -43,6 +43,17 @@ double periodicGap(double aLow, double aHigh, double bLow, double bHigh, double 
     return gap;
 }
 
+#if defined(__AVX2__)
+/// Widens [low, high] to four lanes' minima and maxima (lane by lane, in lane order).
+inline void foldLanes(__m256d lows, __m256d highs, double& low, double& high) {
+    alignas(32) double lane[8];
+    _mm256_store_pd(lane, lows);
+    _mm256_store_pd(lane + 4, highs);
+    low = std::min({low, lane[0], lane[1], lane[2], lane[3]});
+    high = std::max({high, lane[4], lane[5], lane[6], lane[7]});
+}
+#endif
+
 /// The x extent of bodies [first, last) at x (each taken to the image nearest anchor), widened to hold
 /// [low, high] (unit: d).
 void extendExtent(const double* x, int first, int last, double anchor, double length, double& low, double& high) {
@@ -71,11 +82,7 @@ void extendExtent(const double* x, int first, int last, double anchor, double le
         lows = _mm256_min_pd(u, lows);
         highs = _mm256_max_pd(u, highs);
     }
-    alignas(32) double lane[8];
-    _mm256_store_pd(lane, lows);
-    _mm256_store_pd(lane + 4, highs);
-    low = std::min({low, lane[0], lane[1], lane[2], lane[3]});
-    high = std::max({high, lane[4], lane[5], lane[6], lane[7]});
+    foldLanes(lows, highs, low, high);
 #endif
     for (; b < last; ++b) extend(b);
 }
@@ -118,11 +125,7 @@ void wrapAndSpan(double* x, const double* y, int first, int last, double length,
         lows = _mm256_min_pd(v, lows);
         highs = _mm256_max_pd(v, highs);
     }
-    alignas(32) double lane[8];
-    _mm256_store_pd(lane, lows);
-    _mm256_store_pd(lane + 4, highs);
-    yLow = std::min({yLow, lane[0], lane[1], lane[2], lane[3]});
-    yHigh = std::max({yHigh, lane[4], lane[5], lane[6], lane[7]});
+    foldLanes(lows, highs, yLow, yHigh);
 #endif
     for (; i < last; ++i) {
         wrap(i);
