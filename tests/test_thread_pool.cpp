@@ -158,5 +158,34 @@ TEST(ThreadPool, GivenSharesRunEveryChunkOnce) {
     }
 }
 
+TEST(ThreadPool, ATaskMayWaitForAnEarlierChunkOfItsShareOrOfAnEarlierShare) {
+    // The order kernelsThenGathers relies on (forChunksInShares): here each chunk waits for the one
+    // before it, the first of a share for the last of the share before, so the loop runs as one chain
+    // across the threads (more threads than this machine's cores: a thread waited for may be preempted).
+    // A claim out of order, or a thread that takes another share before its own, would hang the loop.
+    constexpr int kChunks = 16;
+    for (const int threads : {2, 3, 4}) {
+        ThreadPool pool(threads);
+        pool.setTuning(false);
+        std::vector<std::int32_t> ends;
+        for (int t = 1; t < threads; ++t) ends.push_back(kChunks * t / threads);
+        for (int loop = 0; loop < 200; ++loop) {
+            std::vector<std::atomic<int>> link(kChunks);  // 1 + the link before (0: not yet)
+            pool.forChunksInShares(kChunks, ends.data(), [&](int chunk) {
+                int before = 0;
+                if (chunk > 0)
+                    for (int spin = 0; (before = link[static_cast<size_t>(chunk - 1)].load(std::memory_order_acquire)) == 0; ++spin) {
+                        if (spin < 2000) ThreadPool::spinPause();
+                        else std::this_thread::yield();
+                    }
+                link[static_cast<size_t>(chunk)].store(before + 1, std::memory_order_release);
+            });
+            ASSERT_EQ(link[kChunks - 1].load(), kChunks) << threads << " threads";
+        }
+        EXPECT_EQ(pool.soloLoops(), 0);
+        EXPECT_EQ(pool.parallelLoops(), 200);
+    }
+}
+
 }  // namespace
 }  // namespace furrow

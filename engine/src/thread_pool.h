@@ -85,7 +85,10 @@ public:
     /// chunkCount), the last one at chunkCount (shareEnd nullptr: the same number of chunks each). A
     /// caller whose loops visit the same chunks (or some of them) cuts them all at the same chunks, so
     /// a chunk's data stays on one core from loop to loop, where each loop's own weights would cut each
-    /// at another place. Which thread runs a chunk changes no result.
+    /// at another place. Which thread runs a chunk changes no result. Each thread starts on its own share
+    /// and a share's chunks are claimed in ascending order (the caller's share 0, and a solo loop, run
+    /// in chunk order), so a task may wait for a task of an earlier chunk of its share or of an earlier
+    /// share (kernelsThenGathers): that one is claimed first, by a thread that waits only for earlier ones.
     template <class Task>
     void forChunksInShares(int chunkCount, const std::int32_t* shareEnd, Task&& task) {
         using Callable = std::remove_reference_t<Task>;
