@@ -217,23 +217,37 @@ std::int32_t searchRow(const CellSearch& s, int i, std::vector<std::int32_t>& pa
     // Per cell, the range of cellBody from its first body after i: a cell lists its bodies in index
     // order, so the rest (j <= i: not in i's row) are skipped, and a cell whose last body is not after
     // i is skipped whole (with the sort, about the cells of the column or row before i's).
+    // A range that starts where the last one ends (consecutive cells whose bodies are all after i) extends
+    // it: the same bodies in the same order, in fewer ranges.
     std::int32_t from[9], to[9];
     int ranges = 0;
     std::int32_t candidates = 0;
     const std::int32_t* cellBody = s.cellBody;
+    auto add = [&](std::int32_t first, std::int32_t last) {
+        if (first == last || cellBody[last - 1] <= i) return;
+        while (cellBody[first] <= i) ++first;
+        candidates += last - first;
+        if (ranges > 0 && to[ranges - 1] == first) {
+            to[ranges - 1] = last;
+            return;
+        }
+        from[ranges] = first;
+        to[ranges] = last;
+        ++ranges;
+    };
+    const bool inside = cx > 0 && cx < nx - 1;
     for (int oy = -1; oy <= 1; ++oy) {
         const int rowOfCells = cy + oy;
         if (rowOfCells < 0 || rowOfCells >= s.grid.ny) continue;
         const int base = rowOfCells * nx;
-        for (const int column : {left, cx, right}) {
-            std::int32_t first = s.cellStart[base + column];
-            const std::int32_t last = s.cellStart[base + column + 1];
-            if (first == last || cellBody[last - 1] <= i) continue;
-            while (cellBody[first] <= i) ++first;
-            from[ranges] = first;
-            to[ranges] = last;
-            candidates += last - first;
-            ++ranges;
+        if (inside) {  // the three cells are consecutive cells: four starts
+            const std::int32_t* start = s.cellStart + base + cx - 1;
+            const std::int32_t s0 = start[0], s1 = start[1], s2 = start[2], s3 = start[3];
+            add(s0, s1);
+            add(s1, s2);
+            add(s2, s3);
+        } else {
+            for (const int column : {left, cx, right}) add(s.cellStart[base + column], s.cellStart[base + column + 1]);
         }
     }
     std::int32_t* out = roomFor(partners, used, static_cast<size_t>(candidates));
@@ -257,8 +271,8 @@ std::int32_t searchRow(const CellSearch& s, int i, std::vector<std::int32_t>& pa
     };
     // Away from the wrap the cells around i's are its neighbours in x (every x is in [0, L)): |dx| is a
     // few cell widths, its rounded quotient by L is +-0 and the minimum image is dx itself.
-    if (cx == 0 || cx == nx - 1) test(std::true_type{});
-    else test(std::false_type{});
+    if (inside) test(std::false_type{});
+    else test(std::true_type{});
     return found;
 }
 
