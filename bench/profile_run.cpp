@@ -7,7 +7,8 @@
 // ending in ".toml" runs the state with that scene file's parameters instead of the benchmarks' paper scene
 // (a checkpoint of `furrow run`, e.g. the whole paper run's mid-run state: as it is, without the three
 // sleep times, its sleep state taken from the file). FURROW_SLEEP_SPEED and the other thresholds as in
-// bench/paper_scene.h (then give FURROW_ADAPTIVE_STATE a file of its own).
+// bench/paper_scene.h (then give FURROW_ADAPTIVE_STATE a file of its own). FURROW_LOOP_TUNING=off runs every
+// loop on all threads (World::setLoopTuning: the pool's tuner does not send loops to the stepping thread alone).
 // Prints the process's CPU time and the calling (stepping) thread's, which a loaded machine does not inflate, the state
 // hash and the trajectory hash (without the ledger's dissipated energies, whose rounding a regrouped booking changes).
 #include <algorithm>
@@ -58,6 +59,7 @@ int main(int argc, char** argv) {
     if (adaptive) scene.numerics.activity = furrow::ActivityMode::adaptive;
     furrow::bench::applyActivityOverrides(scene.numerics);  // FURROW_SLEEP_SPEED and the others
     furrow::World world(scene);
+    if (const char* tuning = std::getenv("FURROW_LOOP_TUNING"); tuning && std::string(tuning) == "off") world.setLoopTuning(false);
     if (fromFile) {
         const char* kept = adaptive ? std::getenv("FURROW_ADAPTIVE_STATE") : nullptr;
         if (!sceneFile.empty()) {
