@@ -302,6 +302,7 @@ TEST(Activity, ResumeThroughStateFileIsBitIdentical) {
     World resumed(scene);
     resumed.restoreState(saved);
     resumed.setThreads(2);
+    resumed.setLoopTuning(false);  // every loop on both threads
     resumed.step(3000);
     EXPECT_EQ(stateHash(resumed.state()), stateHash(straight.state()));
     EXPECT_EQ(resumed.observables().liftForce, straight.observables().liftForce);

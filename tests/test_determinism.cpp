@@ -64,6 +64,7 @@ std::uint64_t plowRunHash(const State& bed, int threadsDuringRun, bool switchMid
     world.restoreState(bed);
     world.placePlow();
     world.setThreads(threadsDuringRun);
+    world.setLoopTuning(false);  // every loop on all threads (the tuner may keep a loaded machine's on one)
     world.step(1000);
     if (switchMidway) world.setThreads(threadsDuringRun == 1 ? 2 : 1);
     world.step(1000);
