@@ -28,7 +28,7 @@ void guardTomlText(const std::string& text, const std::string& sourceName) {
     enum class Mode { normal, comment, basic, literal, multiBasic, multiLiteral };
     Mode mode = Mode::normal;
     int line = 1;
-    int depth = 0;           // open '[' and '{' of values (arrays may span lines)
+    std::string open;        // the open '[' and '{' of values, innermost last (arrays may span lines)
     bool header = false;     // inside a [table] or [[array of tables]] header
     bool lineStart = true;   // nothing but blanks before this point on the line (normal mode)
     const size_t n = text.size();
@@ -103,7 +103,7 @@ void guardTomlText(const std::string& text, const std::string& sourceName) {
                 }
                 break;
             case '[':
-                if (wasLineStart && depth == 0 && !header) {
+                if (wasLineStart && open.empty() && !header) {
                     header = true;
                     size_t j = i + 1;
                     if (j < n && text[j] == '[') ++j;
@@ -113,20 +113,24 @@ void guardTomlText(const std::string& text, const std::string& sourceName) {
                                "; expected a key such as [plow] or [[grains.list]]");
                     i = j - 1;
                 } else if (!header) {
-                    ++depth;
+                    open.push_back('[');
                 }
                 break;
             case ']':
                 if (header) {
                     header = false;
                     if (i + 1 < n && text[i + 1] == ']') ++i;
-                } else if (depth > 0) {
-                    --depth;
+                } else if (!open.empty()) {
+                    if (open.back() != '[') refuse("a ']' closes an inline table opened with '{'; close it with '}'");
+                    open.pop_back();
                 }
                 break;
-            case '{': ++depth; break;
+            case '{': open.push_back('{'); break;
             case '}':
-                if (depth > 0) --depth;
+                if (!open.empty()) {
+                    if (open.back() != '{') refuse("a '}' closes an array opened with '['; close it with ']'");
+                    open.pop_back();
+                }
                 break;
             default: break;
         }

@@ -30,6 +30,16 @@ TEST(TomlGuard, NonAsciiKeyIsRefusedWithItsLine) {
     EXPECT_NE(refusal("name = 1 \xe3\x80\x81\n").find("outside ASCII"), std::string::npos);
 }
 
+TEST(TomlGuard, BracketClosingTheOtherKindIsRefused) {
+    // The fuzzer's input (a --set value; toml++ asserted in parse_value): the guard keeps it from toml++, so the
+    // value is read as the text it is, which run.total_time refuses; the same in a file is refused as such.
+    EXPECT_NE(refusal("", {"run.total_time=[[[}[[[["}).find("run.total_time"), std::string::npos);
+    EXPECT_NE(refusal("[run]\ntotal_time = 5\nx = [1,\n }\n").find("test.toml:4: a '}' closes an array"), std::string::npos);
+    EXPECT_NE(refusal("x = {a = [1]]\n").find("a ']' closes an inline table"), std::string::npos);
+    // Nested arrays and inline tables that close in order are left to the scene's own checks.
+    EXPECT_EQ(refusal("x = [[1, 2], {a = [3]}]\n").find("closes"), std::string::npos);
+}
+
 TEST(TomlGuard, TableHeaderWithoutAKeyIsRefused) {
     for (const char* text : {"[=", "[=\n", "[ =]\n", "[[=]]\n", "name = \"x\"\n[\n", "[#]\n"}) {
         const std::string message = refusal(text);
