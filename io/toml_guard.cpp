@@ -2,6 +2,8 @@
 // headers and the brackets of values, and nothing else (toml++ does the parsing).
 #include "toml_guard.h"
 
+#include <cctype>
+
 #include <string>
 
 #include "scene_file.h"
@@ -84,6 +86,16 @@ void guardTomlText(const std::string& text, const std::string& sourceName) {
             refuse("a character outside ASCII outside a string or comment (scene keys are ASCII; quote the text)");
         const bool wasLineStart = lineStart;
         if (c != ' ' && c != '\t' && c != '\r') lineStart = false;
+        // A quote right after a bare key or value character (`x = 1.'m`, `x = a"b"`) opens no string for
+        // toml++, which goes on reading the value's text there (and reaches its non-ASCII whitespace test):
+        // TOML has no such construct but a dotted key's `.'b'`, which a key name's letter precedes.
+        if ((c == '"' || c == '\'') && i > 0) {
+            const char before = text[i - 1];
+            const bool afterNumber = before == '.' && i > 1 && std::isdigit(static_cast<unsigned char>(text[i - 2]));
+            if (bareKeyCharacter(before) || before == '+' || afterNumber)
+                refuse(std::string("a quote right after ") + printable(before) +
+                       "; a string starts after '=', a space, '[', '{' or ','");
+        }
         switch (c) {
             case '#': mode = Mode::comment; break;
             case '"':

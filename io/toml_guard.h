@@ -8,7 +8,9 @@
 //   - a table header whose first character is neither a bare-key character nor a quote (`[=`): a failed
 //     assertion in builds without NDEBUG (parser.inl:3037), an unchecked assumption in clang release builds;
 //   - a bracket that closes the other kind (`x = [}` or `x = {a = 1]`): a failed assertion in
-//     parse_value (parser.inl:2549) in builds without NDEBUG.
+//     parse_value (parser.inl:2549) in builds without NDEBUG;
+//   - a quote right after a bare value's text (`x = 1.'m\xcc\x84'`): no string for toml++, which reads on
+//     into the non-ASCII text as the value's (the first case's unreachable whitespace test).
 // furrow's keys are ASCII and TOML never closes '[' with '}', so no refusal costs a valid scene. Text inside strings and comments is
 // left to toml++ (which checks its UTF-8).
 #pragma once

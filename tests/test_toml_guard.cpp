@@ -40,6 +40,17 @@ TEST(TomlGuard, BracketClosingTheOtherKindIsRefused) {
     EXPECT_EQ(refusal("x = [[1, 2], {a = [3]}]\n").find("closes"), std::string::npos);
 }
 
+TEST(TomlGuard, QuoteRightAfterAValuesTextIsRefused) {
+    // The fuzzer's input: toml++ took `1.'m` for a value and read on into the non-ASCII bytes.
+    EXPECT_NE(refusal("[plow]\ntip_depth = 1.'m\xcc\x84, x'\n").find("test.toml:2: a quote right after '.'"),
+              std::string::npos);
+    EXPECT_NE(refusal("name = fuzz\"x\"\n").find("a quote right after 'z'"), std::string::npos);
+    // Dotted keys with quoted parts and strings after '=', '[' or ',' are TOML and pass the guard.
+    EXPECT_EQ(refusal("name = \"a\"\ndescription = 'b'\nx = [\"c\",'d']\n").find("a quote right after"),
+              std::string::npos);
+    EXPECT_EQ(refusal("plow.'angle' = 30\n").find("a quote right after"), std::string::npos);
+}
+
 TEST(TomlGuard, TableHeaderWithoutAKeyIsRefused) {
     for (const char* text : {"[=", "[=\n", "[ =]\n", "[[=]]\n", "name = \"x\"\n[\n", "[#]\n"}) {
         const std::string message = refusal(text);
